@@ -1,0 +1,68 @@
+# mimic: the two commands are `make demo` and `make test`. See README.md.
+SHELL := /bin/bash
+BUILD ?= build
+BUILD_SAN ?= build-sanitize
+JOBS ?= $(shell nproc)
+CMAKE_FLAGS ?=
+WERROR ?= OFF
+
+# Every Debian package the project needs to build, test, benchmark and run its demo.
+PACKAGES := build-essential cmake pkg-config clang-format \
+  libgstreamer1.0-dev libgstreamer-plugins-base1.0-dev gstreamer1.0-tools \
+  gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly gstreamer1.0-libav \
+  libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
+  libeigen3-dev libyaml-cpp-dev libusb-1.0-0-dev libcli11-dev nlohmann-json3-dev \
+  umockdev libumockdev-dev libgtest-dev libgmock-dev libbenchmark-dev \
+  python3-sklearn gnuplot-nox
+
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+.PHONY: all deps build test test-sanitize demo bench format format-check clean install
+
+all: build
+
+# Installs only what is missing: quick when everything is there.
+deps:
+	@missing=$$(for p in $(PACKAGES); do \
+	  [ "$$(dpkg-query -W -f='$${db:Status-Abbrev}' $$p 2>/dev/null)" = "ii " ] || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "make deps: installing $$(echo $$missing | wc -w) Debian packages: $$missing"; \
+	  $(SUDO) apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; \
+	else echo "make deps: all $(words $(PACKAGES)) Debian packages present"; fi
+
+$(BUILD)/CMakeCache.txt:
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DMIMIC_WERROR=$(WERROR) $(CMAKE_FLAGS)
+
+build: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j $(JOBS)
+
+test: build
+	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) --timeout 600
+
+# A second build with AddressSanitizer and UndefinedBehaviorSanitizer; any report fails the test.
+test-sanitize: deps
+	cmake -S . -B $(BUILD_SAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIMIC_SANITIZE=ON \
+	  -DMIMIC_BUILD_BENCH=OFF -DMIMIC_WERROR=$(WERROR) $(CMAKE_FLAGS)
+	cmake --build $(BUILD_SAN) -j $(JOBS)
+	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:verify_asan_link_order=0 \
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	  ctest --test-dir $(BUILD_SAN) --output-on-failure -j $(JOBS) --timeout 900
+
+demo: build
+	@bash tests/demo.sh $(BUILD)
+
+bench: build
+	@bash tests/bench/run.sh $(BUILD)
+
+format:
+	@git ls-files '*.cpp' '*.hpp' '*.h' '*.c' | xargs clang-format -i
+
+format-check:
+	@git ls-files '*.cpp' '*.hpp' '*.h' '*.c' | xargs clang-format --dry-run --Werror
+
+install: build
+	cmake --install $(BUILD)
+
+clean:
+	rm -rf $(BUILD) $(BUILD_SAN)

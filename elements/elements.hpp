@@ -1,0 +1,7 @@
+// GST_ELEMENT_REGISTER_DECLARE for every element of the plugin (each defined in its own file).
+#pragma once
+
+#include <gst/gst.h>
+
+G_BEGIN_DECLS
+G_END_DECLS

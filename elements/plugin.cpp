@@ -1,0 +1,18 @@
+// The mimic GStreamer plugin: registers every element (one GST_ELEMENT_REGISTER per element).
+#include <gst/gst.h>
+
+#include "elements/elements.hpp"
+#include "elements/streams.hpp"
+
+static gboolean plugin_init(GstPlugin* plugin) {
+  mimic::gst::register_metas();
+  gboolean ok = TRUE;
+  // One line per element, in the order of the pipeline.
+  (void)plugin;
+  return ok;
+}
+
+GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, mimic,
+                  "mimic: learn behaviours from coloured markers with on-line PCA, synthesise and play "
+                  "them on a virtual or real robot",
+                  plugin_init, VERSION, "LGPL", "mimic", "mimic")

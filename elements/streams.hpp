@@ -1,0 +1,59 @@
+// What flows between mimic's elements: caps, buffer payloads and metadata. One place, so every element
+// agrees (see docs/formats.md, "Streams").
+//
+//   application/x-mimic-markers   one Frame per buffer; payload = per marker, dims coordinates then
+//                                 confidence, float64 native-endian; a missing marker has NaN
+//                                 coordinates and confidence 0. PTS = frame time.
+//   application/x-mimic-sequence  one Sequence per buffer; payload = X_i column-major (frame after
+//                                 frame), dims*l*q float64. PTS = first frame, duration = span.
+//   caps fields: markers=(string)"a,b,..." bones=(string)"a-b,..." dims=(int)2|3
+//                framerate=(fraction) (markers), frames=(int)q (sequence)
+//
+// Metadata (GstCustomMeta, survives videoconvert, videoscale, queue and tee):
+//   MimicMarkersMeta  markers found by markertrack, in pixels of the buffer's video frame
+//   MimicTruthMeta    ground truth from humanoidsrc, same form
+//   MimicLabelMeta    the behaviour label of a buffer (any stream)
+#pragma once
+
+#include <gst/gst.h>
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "core/markers.hpp"
+
+namespace mimic::gst {
+
+inline constexpr const char* kMarkersCapsName = "application/x-mimic-markers";
+inline constexpr const char* kSequenceCapsName = "application/x-mimic-sequence";
+inline constexpr const char* kMarkersMeta = "MimicMarkersMeta";
+inline constexpr const char* kTruthMeta = "MimicTruthMeta";
+inline constexpr const char* kLabelMeta = "MimicLabelMeta";
+
+// Registers the custom metas; idempotent and thread-safe. plugin_init calls it.
+void register_metas();
+
+// Caps. layout_from_caps returns nullopt when fields are absent or invalid (error says why).
+GstCaps* markers_caps(const Layout& layout, int fps_n, int fps_d);
+GstCaps* sequence_caps(const Layout& layout, int frames);
+std::optional<Layout> layout_from_caps(const GstCaps* caps, std::string* error = nullptr);
+
+// Payloads.
+GstBuffer* frame_to_buffer(const Layout& layout, const Frame& frame);
+// False when the buffer's size does not match the layout.
+bool buffer_to_frame(GstBuffer* buf, const Layout& layout, Frame& frame);
+GstBuffer* sequence_to_buffer(const Sequence& seq);
+bool buffer_to_sequence(GstBuffer* buf, const Layout& layout, int frames, Sequence& seq);
+
+// Marker metadata on video buffers. Coordinates are in pixels of a width x height frame; videoscale
+// rescales them through the meta's transform function.
+void add_markers_meta(GstBuffer* buf, const char* meta_name, const Layout& layout, const Frame& frame,
+                      int width, int height);
+bool get_markers_meta(GstBuffer* buf, const char* meta_name, Layout& layout, Frame& frame,
+                      int* width = nullptr, int* height = nullptr);
+
+void set_label_meta(GstBuffer* buf, std::string_view label);
+std::optional<std::string> get_label_meta(GstBuffer* buf);
+
+}  // namespace mimic::gst

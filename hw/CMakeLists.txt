@@ -1,0 +1,10 @@
+# USB transports and servo-controller protocols. Protocol encoders are pure; I/O is in the transports.
+file(GLOB MIMIC_HW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+if(MIMIC_HW_SOURCES)
+  add_library(mimic_hw STATIC ${MIMIC_HW_SOURCES})
+  target_link_libraries(mimic_hw PUBLIC mimic_core PkgConfig::LIBUSB PRIVATE mimic_warnings)
+  target_include_directories(mimic_hw PUBLIC ${CMAKE_SOURCE_DIR})
+else()
+  add_library(mimic_hw INTERFACE)
+  target_link_libraries(mimic_hw INTERFACE mimic_core PkgConfig::LIBUSB)
+endif()

@@ -1,0 +1,76 @@
+// mimic: the command line. Subcommands register themselves (see command.hpp).
+#include <unistd.h>
+
+#include <algorithm>
+#include <iostream>
+#include <map>
+#include <vector>
+
+#include "core/error.hpp"
+#include "pipelines/cli/command.hpp"
+
+namespace mimic::cli {
+
+namespace {
+std::multimap<int, Setup>& registry() {
+  static std::multimap<int, Setup> r;
+  return r;
+}
+int g_exit = 0;
+}  // namespace
+
+Registrar::Registrar(int order, Setup setup) { registry().emplace(order, std::move(setup)); }
+
+CLI::App& group(CLI::App& parent, const std::string& name, const std::string& description) {
+  for (CLI::App* sub : parent.get_subcommands([](const CLI::App*) { return true; }))
+    if (sub->get_name() == name) return *sub;
+  CLI::App* g = parent.add_subcommand(name, description);
+  g->require_subcommand(1);
+  return *g;
+}
+
+void set_exit(int code) { g_exit = code; }
+int exit_code() { return g_exit; }
+
+bool stderr_is_tty() { return isatty(STDERR_FILENO) == 1; }
+
+Progress::Progress(std::string what, std::size_t total)
+    : what_(std::move(what)), total_(total), enabled_(stderr_is_tty()) {}
+Progress::~Progress() { finish(); }
+
+void Progress::update(std::size_t done, const std::string& item) {
+  if (!enabled_ || finished_) return;
+  std::fprintf(stderr, "\r\033[K%s %zu/%zu %s", what_.c_str(), done, total_, item.c_str());
+  std::fflush(stderr);
+}
+
+void Progress::finish() {
+  if (!enabled_ || finished_) return;
+  finished_ = true;
+  std::fprintf(stderr, "\r\033[K");
+  std::fflush(stderr);
+}
+
+}  // namespace mimic::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "mimic: learns behaviours by watching markers, synthesises new ones and plays them on a "
+      "virtual or real robot."};
+  app.name("mimic");
+  app.set_version_flag("--version", std::string("mimic ") + MIMIC_VERSION);
+  app.require_subcommand(1);
+  for (auto& [order, setup] : mimic::cli::registry()) setup(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);  // --help gives 0, usage errors 2
+  } catch (const mimic::Error& e) {
+    std::cerr << "mimic: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "mimic: error: " << e.what() << "\n";
+    return 1;
+  }
+  return mimic::cli::exit_code();
+}

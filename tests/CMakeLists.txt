@@ -1,0 +1,49 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+pkg_check_modules(GSTCHECK REQUIRED IMPORTED_TARGET gstreamer-check-1.0)
+
+set(MIMIC_TEST_DATA_DIR "${MIMIC_SHARED_DIR}/data")
+
+# mimic_test(NAME name SOURCES ... LIBS ... [ENV k=v ...] [WRAPPER cmd...])
+# One GoogleTest executable; each TEST becomes a CTest test.
+function(mimic_test)
+  cmake_parse_arguments(T "" "NAME" "SOURCES;LIBS;ENV;WRAPPER;LABELS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES})
+  target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gmock GTest::gtest_main mimic_warnings)
+  target_compile_definitions(${T_NAME} PRIVATE
+    MIMIC_SHARED_DIR="${MIMIC_SHARED_DIR}"
+    MIMIC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    MIMIC_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    MIMIC_PLUGIN_DIR="${MIMIC_PLUGIN_DIR}"
+    MIMIC_CLI="$<TARGET_FILE:mimic>")
+  set(env "MIMIC_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp" ${T_ENV})
+  gtest_discover_tests(${T_NAME} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "${env}" LABELS "${T_LABELS}"
+                       TEST_PREFIX "${T_NAME}.")
+endfunction()
+
+# Core: every tests/core/*.cpp in one executable, no GStreamer, no USB.
+file(GLOB CORE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
+mimic_test(NAME test_core SOURCES ${CORE_TEST_SOURCES} LIBS mimic_core LABELS core)
+
+# Elements: GstHarness tests against the built plugin.
+file(GLOB ELEMENT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/elements/*.cpp)
+if(ELEMENT_TEST_SOURCES)
+  mimic_test(NAME test_elements SOURCES ${ELEMENT_TEST_SOURCES} LIBS mimic_gst PkgConfig::GSTCHECK
+             ENV "GST_PLUGIN_PATH=${MIMIC_PLUGIN_DIR}" "GST_REGISTRY=${CMAKE_BINARY_DIR}/test-registry.bin"
+             LABELS elements)
+  add_dependencies(test_elements gstmimic)
+endif()
+
+# The command line: runs build/bin/mimic as a user would.
+file(GLOB CLI_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+if(CLI_TEST_SOURCES)
+  mimic_test(NAME test_cli SOURCES ${CLI_TEST_SOURCES} LIBS mimic_core
+             ENV "GST_PLUGIN_PATH=${MIMIC_PLUGIN_DIR}" "GST_REGISTRY=${CMAKE_BINARY_DIR}/test-registry.bin"
+             LABELS cli)
+  add_dependencies(test_cli mimic gstmimic)
+endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hw/CMakeLists.txt)
+  add_subdirectory(hw)
+endif()
