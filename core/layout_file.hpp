@@ -1,4 +1,5 @@
-// Layout files (YAML, docs/formats.md): a marker layout on its own, e.g. the 20 joints of MSR Action3D.
+// Layout files (YAML, docs/formats.md): a marker layout on its own, e.g. the 20 joints of MSR
+// Action3D.
 //
 //   dims: 2
 //   markers: [head, neck, ...]

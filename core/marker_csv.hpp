@@ -34,7 +34,8 @@ class MarkerCsvParser {
   std::size_t line_number() const;         // lines fed so far
   std::size_t frames() const;              // data rows accepted so far
   // End of input. `ended_with_newline` is false when the last line had no newline (a truncated
-  // file). Throws on an empty file, a missing header, a file with no rows, or a truncated last line.
+  // file). Throws on an empty file, a missing header, a file with no rows, or a truncated last
+  // line.
   void finish(bool ended_with_newline);
 
  private:

@@ -24,7 +24,8 @@ Layout::Layout(std::vector<std::string> names, int dims, std::vector<Bone> bones
     if (!valid_name(names_[i]))
       throw Error("layout: marker name '" + names_[i] + "' is not made of [A-Za-z0-9_.]");
     for (std::size_t j = 0; j < i; ++j)
-      if (names_[j] == names_[i]) throw Error("layout: marker name '" + names_[i] + "' appears twice");
+      if (names_[j] == names_[i])
+        throw Error("layout: marker name '" + names_[i] + "' appears twice");
   }
   for (const Bone& b : bones_) {
     if (b.a >= names_.size() || b.b >= names_.size())
@@ -90,8 +91,8 @@ Layout Layout::from_strings(std::string_view names, int dims, std::string_view b
 }
 
 std::size_t Frame::missing() const {
-  return std::size_t(std::count_if(markers.begin(), markers.end(),
-                                   [](const Marker& m) { return !m.visible; }));
+  return std::size_t(
+      std::count_if(markers.begin(), markers.end(), [](const Marker& m) { return !m.visible; }));
 }
 
 Sequence Sequence::from_frames(const Layout& layout, std::span<const Frame> frames,

@@ -22,13 +22,13 @@ struct Bone {
   bool operator==(const Bone&) const = default;
 };
 
-// The ordered list of markers with their dims (2 or 3) and bones. One name per idea: caps, files and
-// models all carry a layout in the canonical text forms below.
+// The ordered list of markers with their dims (2 or 3) and bones. One name per idea: caps, files
+// and models all carry a layout in the canonical text forms below.
 class Layout {
  public:
   Layout() = default;
-  // Throws mimic::Error on an empty or duplicate name, a name that is not [A-Za-z0-9_.]+, dims other
-  // than 2 or 3, or a bone naming a marker out of range or joining a marker to itself.
+  // Throws mimic::Error on an empty or duplicate name, a name that is not [A-Za-z0-9_.]+, dims
+  // other than 2 or 3, or a bone naming a marker out of range or joining a marker to itself.
   Layout(std::vector<std::string> names, int dims, std::vector<Bone> bones = {});
 
   const std::vector<std::string>& names() const { return names_; }

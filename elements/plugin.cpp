@@ -12,7 +12,8 @@ static gboolean plugin_init(GstPlugin* plugin) {
   return ok;
 }
 
-GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, mimic,
-                  "mimic: learn behaviours from coloured markers with on-line PCA, synthesise and play "
-                  "them on a virtual or real robot",
-                  plugin_init, VERSION, "LGPL", "mimic", "mimic")
+GST_PLUGIN_DEFINE(
+    GST_VERSION_MAJOR, GST_VERSION_MINOR, mimic,
+    "mimic: learn behaviours from coloured markers with on-line PCA, synthesise and play "
+    "them on a virtual or real robot",
+    plugin_init, VERSION, "LGPL", "mimic", "mimic")

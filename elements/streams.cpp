@@ -175,13 +175,14 @@ bool buffer_to_sequence(GstBuffer* buf, const Layout& layout, int frames, Sequen
   if (GST_BUFFER_PTS_IS_VALID(buf)) {
     seq.t_begin = double(GST_BUFFER_PTS(buf)) / GST_SECOND;
     seq.t_end = seq.t_begin;
-    if (GST_BUFFER_DURATION_IS_VALID(buf)) seq.t_end += double(GST_BUFFER_DURATION(buf)) / GST_SECOND;
+    if (GST_BUFFER_DURATION_IS_VALID(buf))
+      seq.t_end += double(GST_BUFFER_DURATION(buf)) / GST_SECOND;
   }
   return true;
 }
 
-void add_markers_meta(GstBuffer* buf, const char* meta_name, const Layout& layout, const Frame& frame,
-                      int width, int height) {
+void add_markers_meta(GstBuffer* buf, const char* meta_name, const Layout& layout,
+                      const Frame& frame, int width, int height) {
   register_metas();
   GstCustomMeta* meta = gst_buffer_add_custom_meta(buf, meta_name);
   GstStructure* s = gst_custom_meta_get_structure(meta);
@@ -191,12 +192,13 @@ void add_markers_meta(GstBuffer* buf, const char* meta_name, const Layout& layou
                     G_TYPE_STRING, layout.bones_string().c_str(), "dims", G_TYPE_INT, layout.dims(),
                     "width", G_TYPE_INT, width, "height", G_TYPE_INT, height, "data", G_TYPE_BYTES,
                     bytes, nullptr);
-  if (!frame.label.empty()) gst_structure_set(s, "label", G_TYPE_STRING, frame.label.c_str(), nullptr);
+  if (!frame.label.empty())
+    gst_structure_set(s, "label", G_TYPE_STRING, frame.label.c_str(), nullptr);
   g_bytes_unref(bytes);
 }
 
-bool get_markers_meta(GstBuffer* buf, const char* meta_name, Layout& layout, Frame& frame, int* width,
-                      int* height) {
+bool get_markers_meta(GstBuffer* buf, const char* meta_name, Layout& layout, Frame& frame,
+                      int* width, int* height) {
   GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, meta_name);
   if (!meta) return false;
   GstStructure* s = gst_custom_meta_get_structure(meta);
@@ -213,7 +215,8 @@ bool get_markers_meta(GstBuffer* buf, const char* meta_name, Layout& layout, Fra
   const GValue* v = gst_structure_get_value(s, "data");
   if (!v || !G_VALUE_HOLDS(v, G_TYPE_BYTES)) return false;
   gsize n = 0;
-  const auto* d = static_cast<const double*>(g_bytes_get_data(static_cast<GBytes*>(g_value_get_boxed(v)), &n));
+  const auto* d =
+      static_cast<const double*>(g_bytes_get_data(static_cast<GBytes*>(g_value_get_boxed(v)), &n));
   if (!unpack(d, n / sizeof(double), layout, frame)) return false;
   if (width) gst_structure_get_int(s, "width", width);
   if (height) gst_structure_get_int(s, "height", height);

@@ -1,5 +1,5 @@
-// What flows between mimic's elements: caps, buffer payloads and metadata. One place, so every element
-// agrees (see docs/formats.md, "Streams").
+// What flows between mimic's elements: caps, buffer payloads and metadata. One place, so every
+// element agrees (see docs/formats.md, "Streams").
 //
 //   application/x-mimic-markers   one Frame per buffer; payload = per marker, dims coordinates then
 //                                 confidence, float64 native-endian; a missing marker has NaN
@@ -48,8 +48,8 @@ bool buffer_to_sequence(GstBuffer* buf, const Layout& layout, int frames, Sequen
 
 // Marker metadata on video buffers. Coordinates are in pixels of a width x height frame; videoscale
 // rescales them through the meta's transform function.
-void add_markers_meta(GstBuffer* buf, const char* meta_name, const Layout& layout, const Frame& frame,
-                      int width, int height);
+void add_markers_meta(GstBuffer* buf, const char* meta_name, const Layout& layout,
+                      const Frame& frame, int width, int height);
 bool get_markers_meta(GstBuffer* buf, const char* meta_name, Layout& layout, Frame& frame,
                       int* width = nullptr, int* height = nullptr);
 

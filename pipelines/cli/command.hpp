@@ -9,9 +9,9 @@
 
 namespace mimic::cli {
 
-// Adds one or more subcommands to `root`. A subcommand's callback does the work and sets the exit code
-// with set_exit(); failures are reported by throwing mimic::Error (printed as "mimic: error: ...",
-// exit status 1) or CLI::Error (usage, exit status 2).
+// Adds one or more subcommands to `root`. A subcommand's callback does the work and sets the exit
+// code with set_exit(); failures are reported by throwing mimic::Error (printed as "mimic: error:
+// ...", exit status 1) or CLI::Error (usage, exit status 2).
 using Setup = std::function<void(CLI::App& root)>;
 
 struct Registrar {
