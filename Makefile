@@ -56,10 +56,10 @@ bench: build
 	@bash tests/bench/run.sh $(BUILD)
 
 format:
-	@git ls-files '*.cpp' '*.hpp' '*.h' '*.c' | xargs -r clang-format -i
+	@git ls-files --cached --others --exclude-standard '*.cpp' '*.hpp' '*.h' '*.c' | xargs -r clang-format -i
 
 format-check:
-	@git ls-files '*.cpp' '*.hpp' '*.h' '*.c' | xargs -r clang-format --dry-run --Werror
+	@git ls-files --cached --others --exclude-standard '*.cpp' '*.hpp' '*.h' '*.c' | xargs -r clang-format --dry-run --Werror
 
 install: build
 	cmake --install $(BUILD)
