@@ -1,0 +1,174 @@
+#include "core/layout_file.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cstdio>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+
+namespace mimic {
+
+namespace {
+
+constexpr std::size_t kMaxLayoutFile = 1 << 20;
+
+[[noreturn]] void fail_at(const std::string& src, const YAML::Mark& m, const std::string& msg) {
+  if (m.is_null()) throw ParseError(src, 1, 1, msg);
+  throw ParseError(src, std::size_t(m.line) + 1, std::size_t(m.column) + 1, msg);
+}
+
+std::string shown(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size() && i < 40; ++i) {
+    auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c >= 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", unsigned(c));
+      out += buf;
+    } else {
+      out += char(c);
+    }
+  }
+  if (s.size() > 40) out += "...";
+  return out;
+}
+
+std::string kind(const YAML::Node& n) {
+  if (n.IsMap()) return "a map";
+  if (n.IsSequence()) return "a list";
+  if (n.IsNull()) return "nothing";
+  return "'" + shown(n.Scalar()) + "'";
+}
+
+}  // namespace
+
+Layout parse_layout_yaml(const std::string& text, const std::string& src) {
+  if (text.size() > kMaxLayoutFile)
+    throw ParseError(src, 0, 0,
+                     "layout file larger than " + std::to_string(kMaxLayoutFile) + " bytes");
+  // Control bytes (binary data) are refused before YAML sees them, with their place.
+  std::size_t line = 1, col = 1;
+  for (unsigned char c : text) {
+    if (c == '\n') {
+      ++line;
+      col = 1;
+      continue;
+    }
+    if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "0x%02x", unsigned(c));
+      throw ParseError(src, line, col,
+                       std::string("unexpected control byte ") + buf + " (binary data?)");
+    }
+    ++col;
+  }
+
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    fail_at(src, e.mark, "invalid YAML: " + e.msg);
+  }
+  const std::string shape = "expected a map with 'dims', 'markers' and 'bones'";
+  if (!root.IsDefined() || root.IsNull())
+    throw ParseError(src, 1, 1, "empty layout file, " + shape);
+  if (!root.IsMap()) fail_at(src, root.Mark(), shape + ", found " + kind(root));
+
+  YAML::Node dims_n, markers_n, bones_n;
+  for (const auto& kv : root) {
+    const YAML::Node k = kv.first;
+    if (!k.IsScalar()) fail_at(src, k.Mark(), "expected a key 'dims', 'markers' or 'bones'");
+    const std::string& key = k.Scalar();
+    YAML::Node* slot = key == "dims"      ? &dims_n
+                       : key == "markers" ? &markers_n
+                       : key == "bones"   ? &bones_n
+                                          : nullptr;
+    if (!slot)
+      fail_at(src, k.Mark(),
+              "unknown key '" + shown(key) + "', expected 'dims', 'markers' or 'bones'");
+    if (slot->IsDefined()) fail_at(src, k.Mark(), "key '" + key + "' given twice");
+    *slot = kv.second;
+  }
+  if (!dims_n.IsDefined()) fail_at(src, root.Mark(), "missing 'dims: 2' or 'dims: 3'");
+  if (!markers_n.IsDefined()) fail_at(src, root.Mark(), "missing 'markers: [name, ...]'");
+
+  int dims = 0;
+  if (dims_n.IsScalar() && dims_n.Scalar() == "2") dims = 2;
+  if (dims_n.IsScalar() && dims_n.Scalar() == "3") dims = 3;
+  if (!dims) fail_at(src, dims_n.Mark(), "expected dims 2 or 3, found " + kind(dims_n));
+
+  if (!markers_n.IsSequence() || markers_n.size() == 0)
+    fail_at(src, markers_n.Mark(),
+            "expected 'markers' to be a list of names, found " + kind(markers_n));
+  std::vector<std::string> names;
+  for (const YAML::Node& n : markers_n) {
+    if (!n.IsScalar() || !Layout::valid_name(n.Scalar()))
+      fail_at(src, n.Mark(), "expected a marker name made of [A-Za-z0-9_.], found " + kind(n));
+    if (std::find(names.begin(), names.end(), n.Scalar()) != names.end())
+      fail_at(src, n.Mark(), "marker '" + n.Scalar() + "' appears twice");
+    names.push_back(n.Scalar());
+  }
+
+  std::vector<Bone> bones;
+  if (bones_n.IsDefined() && !bones_n.IsNull()) {
+    if (!bones_n.IsSequence())
+      fail_at(src, bones_n.Mark(),
+              "expected 'bones' to be a list of [name, name] pairs, found " + kind(bones_n));
+    for (const YAML::Node& b : bones_n) {
+      // (Iterated rather than indexed: YAML::Node::operator[] trips GCC 12's -Wdangling-pointer.)
+      std::vector<YAML::Node> pair;
+      if (b.IsSequence())
+        for (const YAML::Node& e : b) pair.push_back(e);
+      if (pair.size() != 2 || !pair[0].IsScalar() || !pair[1].IsScalar())
+        fail_at(src, b.Mark(), "expected a bone [name, name], found " + kind(b));
+      std::size_t ends[2];
+      for (std::size_t e = 0; e < 2; ++e) {
+        auto it = std::find(names.begin(), names.end(), pair[e].Scalar());
+        if (it == names.end())
+          fail_at(src, pair[e].Mark(),
+                  "bone end '" + shown(pair[e].Scalar()) + "' is not one of the markers");
+        ends[e] = std::size_t(it - names.begin());
+      }
+      if (ends[0] == ends[1])
+        fail_at(src, b.Mark(), "bone joins marker '" + names[ends[0]] + "' to itself");
+      bones.push_back({ends[0], ends[1]});
+    }
+  }
+  return Layout(std::move(names), dims, std::move(bones));
+}
+
+Layout read_layout_file(const std::string& path) {
+  return parse_layout_yaml(read_file(path), path);
+}
+
+namespace {
+// Plain YAML scalars that would read back as null.
+std::string yaml_name(const std::string& n) {
+  return n == "null" || n == "Null" || n == "NULL" ? "'" + n + "'" : n;
+}
+}  // namespace
+
+std::string layout_yaml(const Layout& layout) {
+  if (layout.empty()) throw Error("layout file: the layout has no markers");
+  std::string s = "dims: " + std::to_string(layout.dims()) + "\nmarkers: [";
+  for (std::size_t i = 0; i < layout.size(); ++i) {
+    if (i) s += ", ";
+    s += yaml_name(layout.names()[i]);
+  }
+  s += "]\nbones: [";
+  for (std::size_t i = 0; i < layout.bones().size(); ++i) {
+    const Bone& b = layout.bones()[i];
+    if (i) s += ", ";
+    s += "[" + yaml_name(layout.names()[b.a]) + ", " + yaml_name(layout.names()[b.b]) + "]";
+  }
+  s += "]\n";
+  return s;
+}
+
+void write_layout_file(const std::string& path, const Layout& layout) {
+  write_file_atomically(path, layout_yaml(layout));
+}
+
+}  // namespace mimic
