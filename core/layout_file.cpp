@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <optional>
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/marker_csv.hpp"
 
 namespace mimic {
 
@@ -19,21 +21,7 @@ constexpr std::size_t kMaxLayoutFile = 1 << 20;
   throw ParseError(src, std::size_t(m.line) + 1, std::size_t(m.column) + 1, msg);
 }
 
-std::string shown(const std::string& s) {
-  std::string out;
-  for (std::size_t i = 0; i < s.size() && i < 40; ++i) {
-    auto c = static_cast<unsigned char>(s[i]);
-    if (c < 0x20 || c >= 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02x", unsigned(c));
-      out += buf;
-    } else {
-      out += char(c);
-    }
-  }
-  if (s.size() > 40) out += "...";
-  return out;
-}
+std::string shown(const std::string& s) { return printable_excerpt(s); }
 
 std::string kind(const YAML::Node& n) {
   if (n.IsMap()) return "a map";
@@ -76,23 +64,25 @@ Layout parse_layout_yaml(const std::string& text, const std::string& src) {
     throw ParseError(src, 1, 1, "empty layout file, " + shape);
   if (!root.IsMap()) fail_at(src, root.Mark(), shape + ", found " + kind(root));
 
-  YAML::Node dims_n, markers_n, bones_n;
+  std::optional<YAML::Node> dims_o, markers_o, bones_o;
   for (const auto& kv : root) {
     const YAML::Node k = kv.first;
     if (!k.IsScalar()) fail_at(src, k.Mark(), "expected a key 'dims', 'markers' or 'bones'");
     const std::string& key = k.Scalar();
-    YAML::Node* slot = key == "dims"      ? &dims_n
-                       : key == "markers" ? &markers_n
-                       : key == "bones"   ? &bones_n
-                                          : nullptr;
+    std::optional<YAML::Node>* slot = key == "dims"      ? &dims_o
+                                      : key == "markers" ? &markers_o
+                                      : key == "bones"   ? &bones_o
+                                                         : nullptr;
     if (!slot)
       fail_at(src, k.Mark(),
               "unknown key '" + shown(key) + "', expected 'dims', 'markers' or 'bones'");
-    if (slot->IsDefined()) fail_at(src, k.Mark(), "key '" + key + "' given twice");
-    *slot = kv.second;
+    if (slot->has_value()) fail_at(src, k.Mark(), "key '" + key + "' given twice");
+    slot->emplace(kv.second);
   }
-  if (!dims_n.IsDefined()) fail_at(src, root.Mark(), "missing 'dims: 2' or 'dims: 3'");
-  if (!markers_n.IsDefined()) fail_at(src, root.Mark(), "missing 'markers: [name, ...]'");
+  if (!dims_o) fail_at(src, root.Mark(), "missing 'dims: 2' or 'dims: 3'");
+  if (!markers_o) fail_at(src, root.Mark(), "missing 'markers: [name, ...]'");
+  const YAML::Node& dims_n = *dims_o;
+  const YAML::Node& markers_n = *markers_o;
 
   int dims = 0;
   if (dims_n.IsScalar() && dims_n.Scalar() == "2") dims = 2;
@@ -112,7 +102,8 @@ Layout parse_layout_yaml(const std::string& text, const std::string& src) {
   }
 
   std::vector<Bone> bones;
-  if (bones_n.IsDefined() && !bones_n.IsNull()) {
+  if (bones_o && !bones_o->IsNull()) {
+    const YAML::Node& bones_n = *bones_o;
     if (!bones_n.IsSequence())
       fail_at(src, bones_n.Mark(),
               "expected 'bones' to be a list of [name, name] pairs, found " + kind(bones_n));

@@ -22,25 +22,21 @@ bool key_char(char c) {
 
 bool is_control(unsigned char c) { return (c < 0x20 && c != '\t') || c == 0x7f; }
 
-// A field as it appears in a message: at most 40 bytes, anything unprintable as \xNN.
-std::string shown(std::string_view s) {
-  std::string out;
-  const std::size_t n = std::min<std::size_t>(s.size(), 40);
-  for (std::size_t i = 0; i < n; ++i) {
-    auto c = static_cast<unsigned char>(s[i]);
-    if (c < 0x20 || c >= 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\x%02x", unsigned(c));
-      out += buf;
-    } else {
-      out += char(c);
-    }
+std::string shown(std::string_view s) { return printable_excerpt(s); }
+
+// A number in a message: whole numbers in plain digits (1e7 as 10000000), others shortest.
+std::string fmt(double v) {
+  if (std::isfinite(v) && v == std::trunc(v) && std::fabs(v) < 1e15) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    return buf;
   }
-  if (s.size() > n) out += "...";
-  return out;
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
-std::string fmt(double v) {
+std::string exact(double v) {
   char buf[32];
   auto r = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, r.ptr);
@@ -100,6 +96,23 @@ bool reserved_key(std::string_view k) {
 }
 
 }  // namespace
+
+std::string printable_excerpt(std::string_view s, std::size_t max) {
+  std::string out;
+  const std::size_t n = std::min(s.size(), max);
+  for (std::size_t i = 0; i < n; ++i) {
+    auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c >= 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", unsigned(c));
+      out += buf;
+    } else {
+      out += char(c);
+    }
+  }
+  if (s.size() > n) out += "...";
+  return out;
+}
 
 bool valid_marker_label(std::string_view label) {
   return std::all_of(label.begin(), label.end(), [](char c) {
@@ -466,7 +479,7 @@ std::string marker_csv_header(const MarkerFileHeader& h) {
   s += "\n# dims: " + std::to_string(l.dims());
   s += "\n# markers: " + l.names_string();
   s += "\n# bones: " + l.bones_string();
-  if (h.fps != 0) s += "\n# fps: " + fmt(h.fps);
+  if (h.fps != 0) s += "\n# fps: " + exact(h.fps);
   if (h.frames != 0) s += "\n# frames: " + std::to_string(h.frames);
   for (std::size_t i = 0; i < h.meta.size(); ++i) {
     const auto& [k, v] = h.meta[i];

@@ -59,6 +59,10 @@ struct MarkerFile {
 // quoted).
 bool valid_marker_label(std::string_view label);
 
+// `text` as it is shown in an error message: at most `max` bytes (then "..."), every byte outside
+// printable ASCII as \xNN, so a message stays one readable line whatever the input.
+std::string printable_excerpt(std::string_view text, std::size_t max = 40);
+
 // Incremental parser: feed it one line at a time (without the newline; a trailing CR is dropped).
 // Every error is a mimic::ParseError naming source:line:column and what was expected.
 class MarkerCsvParser {

@@ -212,7 +212,7 @@ SkeletonFile parse_skeleton(std::string_view text, const std::string& source,
       if (r.ec != std::errc() || r.ptr != line.data() + j || !std::isfinite(v[k]))
         throw ParseError(source, line_no, i + 1,
                          std::string("expected a finite number for ") + what[k] + ", found '" +
-                             std::string(line.substr(i, std::min<std::size_t>(j - i, 40))) + "'");
+                             printable_excerpt(line.substr(i, j - i)) + "'");
       if (k == 2 && !(v[k] >= 0 && v[k] <= kMaxDepth))
         throw ParseError(source, line_no, i + 1,
                          "depth " + std::string(line.substr(i, j - i)) + " is outside [0, 1e5]");
