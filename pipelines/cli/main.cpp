@@ -64,7 +64,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);  // --help gives 0, usage errors 2
+    // app.exit prints the help or the usage error; its own codes (e.g. 106 for a missing
+    // argument) are folded into the documented ones: --help gives 0, usage errors 2.
+    return app.exit(e) == 0 ? 0 : 2;
   } catch (const mimic::Error& e) {
     std::cerr << "mimic: error: " << e.what() << "\n";
     return 1;
