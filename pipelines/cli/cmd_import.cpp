@@ -7,6 +7,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "core/atomic_batch.hpp"
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/layout_file.hpp"
@@ -38,7 +39,9 @@ void run_import_msr(const ImportOptions& o) {
   const int dims = o.depth ? 3 : 2;
   const Layout& layout = msr::layout(dims);
   const std::string layout_path = (fs::path(o.out) / kLayoutFileName).string();
-  write_file_atomically(
+  // Every output is written atomically, with one disk sync for the lot (commit() below).
+  AtomicFileBatch batch;
+  batch.add(
       layout_path,
       "# MSR Action3D skeleton, 20 joints in file order, named by the subject's body side;\n"
       "# bones from the dataset's drawskt.m. Coordinates: u (pixel column), v (pixel row, down)" +
@@ -69,7 +72,7 @@ void run_import_msr(const ImportOptions& o) {
     s.file.header.meta.emplace_back("cvpr12_list", e.in_cvpr12_list ? "yes" : "no");
     s.file.header.meta.emplace_back("layout_file", kLayoutFileName);
     const std::string out_path = (fs::path(o.out) / (stem + ".csv")).string();
-    write_marker_file(out_path, s.file);
+    batch.add(out_path, marker_csv(s.file));
     ++written;
     frames += s.stats.frames;
     untracked += s.stats.untracked;
@@ -89,6 +92,7 @@ void run_import_msr(const ImportOptions& o) {
                     {"all_zero", s.stats.all_zero}});
   }
   progress.finish();
+  batch.commit();
 
   const std::size_t missing = untracked + out_of_frame;
   const std::size_t values = frames * msr::kJoints;

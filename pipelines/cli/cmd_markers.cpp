@@ -33,6 +33,10 @@ std::string num(double v, int decimals = 3) {
   return s;
 }
 
+std::string count(std::size_t n, const char* what) {
+  return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
+}
+
 void run_check(const CheckOptions& o) {
   nlohmann::json report = nlohmann::json::object();
   report["files"] = nlohmann::json::array();
@@ -73,8 +77,9 @@ void run_check(const CheckOptions& o) {
     const std::size_t values = f.frames.size() * l.size();
     const double t0 = f.frames.front().time, t1 = f.frames.back().time;
     std::ostringstream line;
-    line << path << ": valid, " << l.size() << " markers (" << l.dims() << "D, " << l.bones().size()
-         << " bones), " << f.frames.size() << " frames over " << num(t1 - t0) << " s";
+    line << path << ": valid, " << count(l.size(), "marker") << " (" << l.dims() << "D, "
+         << count(l.bones().size(), "bone") << "), " << count(f.frames.size(), "frame") << " over "
+         << num(t1 - t0) << " s";
     if (f.header.fps > 0) line << " at " << num(f.header.fps) << " fps";
     line << ", labels ";
     bool first = true;
@@ -84,7 +89,8 @@ void run_check(const CheckOptions& o) {
     }
     line << ", missing " << missing << " of " << values << " markers ("
          << num(values ? 100.0 * double(missing) / double(values) : 0.0, 2) << "%)";
-    if (frames_missing) line << " in " << frames_missing << " frames";
+    if (frames_missing) line << " in " << count(frames_missing, "frame");
+    if (auto g = f.header.get("glitch")) line << ", glitch: " << *g;
     progress.finish();
     std::cout << line.str() << "\n";
 
