@@ -147,6 +147,7 @@ std::optional<Frame> MarkerCsvParser::line(std::string_view text) {
   last_length_ = text.size();
   if (state_ == State::kMagic) {
     const std::string_view magic = kMarkerCsvMagic;
+    if (text.substr(0, 3) == "\xef\xbb\xbf") text.remove_prefix(3);  // a UTF-8 byte order mark
     if (text != magic) {
       std::size_t i = 0;
       while (i < text.size() && i < magic.size() && text[i] == magic[i]) ++i;
@@ -250,6 +251,7 @@ void MarkerCsvParser::columns_line(std::string_view text) {
   std::vector<std::string_view> toks;
   split_fields(markers_text_, toks);
   for (std::string_view t : toks) {
+    t = trim(t);  // "a, b" is accepted too
     const std::size_t col = markers_column_ + std::size_t(t.data() - markers_text_.data());
     if (!Layout::valid_name(t))
       fail_at(markers_line_, col,
@@ -264,6 +266,7 @@ void MarkerCsvParser::columns_line(std::string_view text) {
   if (!bones_text_.empty()) {
     split_fields(bones_text_, toks);
     for (std::string_view t : toks) {
+      t = trim(t);
       const std::size_t col = bones_column_ + std::size_t(t.data() - bones_text_.data());
       const std::size_t dash = t.find('-');
       std::optional<std::size_t> a, b;
@@ -273,8 +276,8 @@ void MarkerCsvParser::columns_line(std::string_view text) {
           if (it == names.end()) return std::nullopt;
           return std::size_t(it - names.begin());
         };
-        a = find(t.substr(0, dash));
-        b = find(t.substr(dash + 1));
+        a = find(trim(t.substr(0, dash)));
+        b = find(trim(t.substr(dash + 1)));
       }
       if (!a || !b)
         fail_at(bones_line_, col,
@@ -285,7 +288,13 @@ void MarkerCsvParser::columns_line(std::string_view text) {
       bones.push_back({*a, *b});
     }
   }
-  header_.layout = Layout(std::move(names), dims_, std::move(bones));
+  try {
+    header_.layout = Layout(std::move(names), dims_, std::move(bones));
+  } catch (const ParseError&) {
+    throw;
+  } catch (const Error& e) {  // checked above already; kept so nothing but ParseError escapes
+    fail_at(markers_line_, markers_column_, e.what());
+  }
 
   // The column line must name exactly the layout's columns.
   const Layout& l = header_.layout;
@@ -366,22 +375,25 @@ Frame MarkerCsvParser::row(std::string_view text) {
     for (std::size_t d = 0; d <= dims; ++d) {
       std::string_view s = fields_[base + d];
       const std::size_t col = column_of(text, s);
-      const std::string what = "'" + name + "." + (d < dims ? coordinate_suffix(d) : "conf") + "'";
+      // Built only for a message (this loop runs for every field of every row).
+      auto what = [&] {
+        return "'" + name + "." + (d < dims ? coordinate_suffix(d) : "conf") + "'";
+      };
       switch (parse_number(s, v[d])) {
         case Num::kEmpty:
         case Num::kNaN:
           break;
         case Num::kBad:
-          fail(col, "expected a number for " + what + ", found '" + shown(s) + "'");
+          fail(col, "expected a number for " + what() + ", found '" + shown(s) + "'");
         case Num::kRange:
         case Num::kInf:
           if (d == dims)
             fail(col, "confidence '" + shown(s) + "' of marker '" + name + "' is outside [0, 1]");
-          fail(col, what + " value '" + shown(s) +
+          fail(col, what() + " value '" + shown(s) +
                         "' is beyond the limit |value| <= " + fmt(kMarkerCsvMaxCoordinate));
         case Num::kOk:
           if (d < dims && std::fabs(v[d]) > kMarkerCsvMaxCoordinate)
-            fail(col, what + " value " + fmt(v[d]) +
+            fail(col, what() + " value " + fmt(v[d]) +
                           " is beyond the limit |value| <= " + fmt(kMarkerCsvMaxCoordinate));
           has[d] = true;
           break;

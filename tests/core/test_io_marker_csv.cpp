@@ -64,19 +64,20 @@ TEST(IoMarkerCsv, ReadsAValidFile) {
 
 TEST(IoMarkerCsv, AcceptsCrlfCommentsBlankLinesMetadataAndNan) {
   std::string text =
-      "# mimic markers v1\r\n"
+      "\xef\xbb\xbf# mimic markers v1\r\n"
       "# a free comment without a key\r\n"
       "# dims: 3\r\n"
-      "# markers: p\r\n"
+      "# markers: p, q\r\n"
+      "# bones: p - q\r\n"
       "# subject:  7 \r\n"
       "# frames: 2\r\n"
       "\r\n"
-      "time,label,p.x,p.y,p.z,p.conf\r\n"
-      "0,,1,2,3,1\r\n"
+      "time,label,p.x,p.y,p.z,p.conf,q.x,q.y,q.z,q.conf\r\n"
+      "0,,1,2,3,1,,,,\r\n"
       "# a comment between rows\r\n"
-      "0,,nan,NaN,,0\r\n";
+      "0,,nan,NaN,,0,4,5,6,0\r\n";
   MarkerFile f = parse_marker_csv(text, "t.csv");
-  EXPECT_EQ(f.header.layout.dims(), 3);
+  EXPECT_EQ(f.header.layout, Layout({"p", "q"}, 3, {{0, 1}}));
   EXPECT_EQ(f.header.fps, 0.0);
   EXPECT_EQ(f.header.frames, 2u);
   EXPECT_EQ(f.header.get("subject"), std::optional<std::string>("7"));
@@ -84,6 +85,7 @@ TEST(IoMarkerCsv, AcceptsCrlfCommentsBlankLinesMetadataAndNan) {
   ASSERT_EQ(f.frames.size(), 2u);
   EXPECT_EQ(f.frames[0].markers[0].p[2], 3.0);
   EXPECT_FALSE(f.frames[1].markers[0].visible);
+  EXPECT_EQ(f.frames[1].markers[1].p[2], 6.0);
 }
 
 TEST(IoMarkerCsv, RefusesEmptyTruncatedAndBinaryFiles) {
