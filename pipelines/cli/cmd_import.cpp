@@ -91,8 +91,9 @@ void run_import_msr(const ImportOptions& o) {
                     {"out_of_frame", s.stats.out_of_frame},
                     {"all_zero", s.stats.all_zero}});
   }
-  progress.finish();
+  progress.update(entries.size(), "syncing to disk");
   batch.commit();
+  progress.finish();
 
   const std::size_t missing = untracked + out_of_frame;
   const std::size_t values = frames * msr::kJoints;
