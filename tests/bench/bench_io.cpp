@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,16 +15,29 @@
 using namespace mimic;
 using Clock = std::chrono::steady_clock;
 
+double cpu_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+// Median wall and CPU seconds over `reps` runs (CPU time is the steadier one on a shared machine).
+struct Timing {
+  double wall = 0, cpu = 0;
+};
 template <class F>
-double median_seconds(int reps, F&& f) {
-  std::vector<double> t;
+Timing median_seconds(int reps, F&& f) {
+  std::vector<double> w, c;
   for (int r = 0; r < reps; ++r) {
     auto t0 = Clock::now();
+    double c0 = cpu_now();
     f();
-    t.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    c.push_back(cpu_now() - c0);
+    w.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
   }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
+  std::sort(w.begin(), w.end());
+  std::sort(c.begin(), c.end());
+  return {w[w.size() / 2], c[c.size() / 2]};
 }
 
 int main(int argc, char** argv) {
@@ -44,29 +58,32 @@ int main(int argc, char** argv) {
     f.frames.push_back(std::move(fr));
   }
   std::string text;
-  const double tw = median_seconds(5, [&] { text = marker_csv(f); });
+  const Timing tw = median_seconds(5, [&] { text = marker_csv(f); });
   std::size_t rows = 0;
-  const double tr =
+  const Timing tr =
       median_seconds(5, [&] { rows = parse_marker_csv(text, "bench").frames.size(); });
   if (rows != n) return 1;
   std::printf("{\"frames\": %zu, \"markers\": %zu, \"bytes\": %zu,\n", n, l.size(), text.size());
-  std::printf(" \"write_s\": %.4f, \"write_frames_per_s\": %.0f, \"write_MB_per_s\": %.1f,\n", tw,
-              double(n) / tw, double(text.size()) / tw / 1e6);
-  std::printf(" \"read_s\": %.4f, \"read_frames_per_s\": %.0f, \"read_MB_per_s\": %.1f", tr,
-              double(n) / tr, double(text.size()) / tr / 1e6);
-
+  std::printf(" \"write_wall_s\": %.4f, \"write_cpu_s\": %.4f, \"write_frames_per_cpu_s\": %.0f,\n",
+              tw.wall, tw.cpu, double(n) / tw.cpu);
+  std::printf(
+      " \"read_wall_s\": %.4f, \"read_cpu_s\": %.4f, \"read_frames_per_cpu_s\": %.0f, "
+      "\"read_MB_per_cpu_s\": %.1f",
+      tr.wall, tr.cpu, double(n) / tr.cpu, double(text.size()) / tr.cpu / 1e6);
   if (argc > 1) {
     // The real skeleton files, already in memory: parsing only.
     std::vector<std::pair<std::string, std::string>> files;
     for (const auto& e : msr::list_dataset(argv[1])) files.emplace_back(e.path, read_file(e.path));
     std::size_t frames = 0;
-    const double ts = median_seconds(5, [&] {
+    const Timing ts = median_seconds(5, [&] {
       frames = 0;
       for (const auto& [p, t] : files)
         frames += msr::parse_skeleton(t, p, msr::parse_file_name(p)).stats.frames;
     });
-    std::printf(",\n \"msr_files\": %zu, \"msr_frames\": %zu, \"msr_parse_s\": %.4f", files.size(),
-                frames, ts);
+    std::printf(
+        ",\n \"msr_files\": %zu, \"msr_frames\": %zu, \"msr_parse_wall_s\": %.4f, "
+        "\"msr_parse_cpu_s\": %.4f",
+        files.size(), frames, ts.wall, ts.cpu);
   }
   std::printf("}\n");
   return 0;

@@ -15,10 +15,10 @@ if [ -d "$DATA" ]; then
     echo "# mimic import msr-action3d $DATA -o TMP; then mimic markers check TMP/*.csv"
     for i in 1 2 3; do
       rm -rf "$tmp/out"
-      /usr/bin/time -f "import: %e s wall, %U s user, %S s sys" \
-        "$BUILD/bin/mimic" import msr-action3d "$DATA" -o "$tmp/out" >/dev/null
-      /usr/bin/time -f "check:  %e s wall, %U s user, %S s sys" \
-        "$BUILD/bin/mimic" markers check "$tmp"/out/*.csv >/dev/null
+      TIMEFORMAT="import: %R s wall, %U s user, %S s sys"
+      time "$BUILD/bin/mimic" import msr-action3d "$DATA" -o "$tmp/out" >/dev/null
+      TIMEFORMAT="check:  %R s wall, %U s user, %S s sys"
+      time "$BUILD/bin/mimic" markers check "$tmp"/out/*.csv >/dev/null
     done
   } 2>&1 | tee "$OUT/io-import.txt"
   rm -rf "$tmp"
