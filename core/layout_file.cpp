@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <optional>
 
 #include "core/atomic_file.hpp"
@@ -131,6 +132,9 @@ Layout parse_layout_yaml(const std::string& text, const std::string& src) {
 }
 
 Layout read_layout_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw Error(path + ": is a folder, not a layout file");
   return parse_layout_yaml(read_file(path), path);
 }
 

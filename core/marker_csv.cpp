@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <system_error>
 
 #include "core/atomic_file.hpp"
@@ -471,6 +472,9 @@ MarkerFile parse_marker_csv(std::string_view text, const std::string& source_nam
 }
 
 MarkerFile read_marker_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw Error(path + ": is a folder, not a marker file");
   return parse_marker_csv(read_file(path), path);
 }
 

@@ -406,6 +406,12 @@ TEST(IoMarkerCsv, WritesAndReadsFiles) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("absent.csv: cannot open"), std::string::npos);
   }
+  try {
+    read_marker_file(dir.string());
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.what(), dir.string() + ": is a folder, not a marker file");
+  }
   write_file_atomically(path, kHead + "0,wave,1,abc,1,3,4,1\n");
   try {
     read_marker_file(path);
