@@ -68,6 +68,8 @@ std::vector<std::string> LdaModel::labels() const {
 
 void LdaModel::check_shape(const Sequence& s, std::string_view label) {
   if (label.empty()) throw Error("lda: a sequence without a label cannot be added to a class");
+  if (label.find_first_of("\r\n") != std::string_view::npos)
+    throw Error("lda: a class label may not contain a line break");
   if (s.X.size() == 0)
     throw Error("lda: sequence '" + std::string(label) + "' is empty (no frames or no markers)");
   if (!s.X.allFinite())
