@@ -3,7 +3,9 @@
 
 #include <cmath>
 
+#include "core/blend.hpp"
 #include "core/error.hpp"
+#include "core/lda.hpp"
 #include "core/playback.hpp"
 #include "synth_test_data.hpp"
 
@@ -184,4 +186,30 @@ TEST(Chain, DirectTransitionsWhenNotViaRest) {
   EXPECT_THROW(chain(Eigen::VectorXd::Zero(4), {a}, o), Error);  // rows differ
   o.max_speed = 0.0;
   EXPECT_THROW(chain(rest, {a}, o), Error);
+}
+
+TEST(Chain, PlaysSynthesisedBlendsAtAnyRate) {
+  // From the model to playback: blends of the figure's behaviours, resampled to 25 fps and
+  // chained from and back to the model's own rest pose under a 120 px/s bound.
+  const Figure fig;
+  std::mt19937 rng(12);
+  LdaModel model(LdaOptions{SampleSpace::kSpatiotemporal, false});
+  for (const auto& s : fig.training(3, 16, rng)) model.add(s);
+  std::vector<Sequence> parts;
+  for (const char* spec : {"M2+M5", "M1:0.5+M4", "M3"}) {
+    Sequence s = blend(model, spec).sequence;
+    s.t_end = 4.0;  // the training sequences' span
+    parts.push_back(resample(s, 61, 4.0));
+  }
+  ChainOptions o;
+  o.rate = 25.0;
+  o.max_speed = 120.0;
+  const Eigen::VectorXd rest = model.rest_pose();
+  const ChainResult r = chain(rest, parts, o);
+  EXPECT_EQ(r.sequence.label, "M2+M5>M1:0.5+M4>M3");
+  EXPECT_LE(max_marker_speed(r.sequence.X, 2, o.rate), o.max_speed);
+  EXPECT_EQ(Eigen::VectorXd(r.sequence.X.col(0)), rest);
+  EXPECT_EQ(Eigen::VectorXd(r.sequence.X.col(r.sequence.X.cols() - 1)), rest);
+  // About 3 x 4 s of behaviour at 25 fps plus transitions.
+  EXPECT_GE(r.sequence.X.cols(), 3 * 100);
 }
