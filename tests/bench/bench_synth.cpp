@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/lda.hpp"
@@ -69,6 +70,21 @@ SubsetScore brute_force(const LdaModel& model, std::uint64_t mask) {
   return s;
 }
 
+// The first line of /proc/<file> that starts with `key` (or the whole first line), trimmed.
+std::string proc_line(const char* file, const std::string& key) {
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (key.empty()) return line;
+    if (line.rfind(key, 0) == 0) {
+      const auto colon = line.find(':');
+      return colon == std::string::npos ? line
+                                        : line.substr(line.find_first_not_of(" \t", colon + 1));
+    }
+  }
+  return "unknown";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -93,7 +109,10 @@ int main(int argc, char** argv) {
   const double scalars_s = median_seconds(21, [&] { sc = ClassScalars::from_model(model); });
 
   nlohmann::json report;
-  report["machine"] = {{"threads", 1}};
+  report["machine"] = {{"hardware_threads", std::thread::hardware_concurrency()},
+                       {"cpu", proc_line("/proc/cpuinfo", "model name")},
+                       {"loadavg_at_start", proc_line("/proc/loadavg", "")},
+                       {"threads_used", 1}};
   report["classes"] = c;
   report["sequence"] = {{"rows", rows}, {"frames", frames}, {"space", "spatial"}};
   report["class_scalars_seconds"] = scalars_s;
