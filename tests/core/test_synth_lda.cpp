@@ -269,6 +269,14 @@ TEST(LdaState, TextRoundTripIsExact) {
   }
 }
 
+TEST(LdaState, EmptyModelRoundTrips) {
+  const LdaModel empty(LdaOptions{SampleSpace::kSpatiotemporal, false});
+  const LdaModel back = LdaModel::from_text(empty.to_text());
+  EXPECT_EQ(back.classes(), 0u);
+  EXPECT_EQ(back.options().space, SampleSpace::kSpatiotemporal);
+  EXPECT_EQ(back.to_text(), empty.to_text());
+}
+
 TEST(LdaState, SaveAndLoadThroughAFile) {
   const char* tmp = std::getenv("MIMIC_TEST_TMP");
   const std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path();
