@@ -1,0 +1,590 @@
+#include "core/segment.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+
+namespace mimic {
+
+namespace {
+
+constexpr double kEps = 1e-9;  // seconds; GStreamer times are whole nanoseconds
+
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+bool usable(const Marker& m, std::size_t dims) {
+  if (!m.visible) return false;
+  for (std::size_t d = 0; d < dims; ++d)
+    if (!std::isfinite(m.p[d])) return false;
+  return true;
+}
+
+// Diagonal of the bounding box of the visible markers; 0 when fewer than two are visible.
+double frame_size(const Frame& f, std::size_t dims) {
+  std::array<double, 3> lo{}, hi{};
+  std::size_t n = 0;
+  for (const Marker& m : f.markers) {
+    if (!usable(m, dims)) continue;
+    for (std::size_t d = 0; d < dims; ++d) {
+      lo[d] = n ? std::min(lo[d], m.p[d]) : m.p[d];
+      hi[d] = n ? std::max(hi[d], m.p[d]) : m.p[d];
+    }
+    ++n;
+  }
+  if (n < 2) return 0.0;
+  double s = 0;
+  for (std::size_t d = 0; d < dims; ++d) s += (hi[d] - lo[d]) * (hi[d] - lo[d]);
+  return std::sqrt(s);
+}
+
+double median(std::vector<double>& v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The most frequent non-empty label; ties go to the one seen first.
+std::string majority_label(std::span<const Frame> frames) {
+  std::vector<std::pair<std::string, std::size_t>> counts;
+  for (const Frame& f : frames) {
+    if (f.label.empty()) continue;
+    auto it = std::find_if(counts.begin(), counts.end(),
+                           [&](const auto& c) { return c.first == f.label; });
+    if (it == counts.end())
+      counts.emplace_back(f.label, 1);
+    else
+      ++it->second;
+  }
+  std::string best;
+  std::size_t best_n = 0;
+  for (const auto& [label, n] : counts)
+    if (n > best_n) {
+      best = label;
+      best_n = n;
+    }
+  return best;
+}
+
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Labelled time ranges
+
+std::vector<LabelRange> parse_label_ranges(std::string_view text, const std::string& source) {
+  std::vector<LabelRange> out;
+  std::size_t line_no = 0;
+  bool first_content = true;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    std::size_t nl = text.find('\n', pos);
+    std::string_view line = text.substr(pos, nl == std::string_view::npos ? text.npos : nl - pos);
+    pos = nl == std::string_view::npos ? text.size() : nl + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    std::string_view t = trim(line);
+    if (t.empty() || t.front() == '#') continue;
+
+    // Fields with their 1-based columns (of the first non-blank character).
+    struct Field {
+      std::string_view text;
+      std::size_t column;
+    };
+    std::vector<Field> fields;
+    std::size_t start = 0;
+    for (;;) {
+      std::size_t comma = line.find(',', start);
+      std::string_view raw =
+          line.substr(start, comma == std::string_view::npos ? line.npos : comma - start);
+      std::size_t lead = 0;
+      while (lead < raw.size() && (raw[lead] == ' ' || raw[lead] == '\t')) ++lead;
+      fields.push_back({trim(raw), start + lead + 1});
+      if (comma == std::string_view::npos) break;
+      start = comma + 1;
+    }
+    const bool header = fields.size() == 3 && fields[0].text == "start" &&
+                        fields[1].text == "end" && fields[2].text == "label";
+    if (first_content && header) {
+      first_content = false;
+      continue;
+    }
+    first_content = false;
+    if (fields.size() < 3)
+      throw ParseError(source, line_no, 0,
+                       "expected 3 fields start,end,label, found " + std::to_string(fields.size()));
+    if (fields.size() > 3)
+      throw ParseError(source, line_no, fields[3].column - 1,
+                       "unexpected 4th field (a label may not contain ',')");
+    auto time = [&](const Field& f, const char* what) {
+      if (f.text.empty())
+        throw ParseError(source, line_no, f.column,
+                         std::string(what) + ": expected a time in seconds, found nothing");
+      double v = 0;
+      auto [end, ec] = std::from_chars(f.text.data(), f.text.data() + f.text.size(), v);
+      if (ec != std::errc() || end != f.text.data() + f.text.size())
+        throw ParseError(source, line_no, f.column,
+                         std::string(what) + ": expected a time in seconds, found '" +
+                             std::string(f.text) + "'");
+      if (!std::isfinite(v) || v < 0)
+        throw ParseError(source, line_no, f.column,
+                         std::string(what) + ": expected a finite time >= 0, found '" +
+                             std::string(f.text) + "'");
+      return v;
+    };
+    LabelRange r;
+    r.line = line_no;
+    r.start = time(fields[0], "start");
+    r.end = time(fields[1], "end");
+    if (!(r.end > r.start))
+      throw ParseError(source, line_no, fields[1].column,
+                       "end " + std::string(fields[1].text) + " is not after start " +
+                           std::string(fields[0].text));
+    if (fields[2].text.empty())
+      throw ParseError(source, line_no, fields[2].column, "label: expected a label, found nothing");
+    r.label = std::string(fields[2].text);
+    if (!out.empty() && r.start < out.back().end - kEps)
+      throw ParseError(source, line_no, fields[0].column,
+                       "range starts at " + std::string(fields[0].text) +
+                           " s, before the range on line " + std::to_string(out.back().line) +
+                           " ends (" + num(out.back().end) +
+                           " s); ranges must be in time order and must not overlap");
+    out.push_back(std::move(r));
+  }
+  if (out.empty()) throw ParseError(source, 0, 0, "no labelled time ranges in the file");
+  return out;
+}
+
+std::vector<LabelRange> read_label_ranges(const std::string& path) {
+  return parse_label_ranges(read_file(path), path);
+}
+
+std::string_view label_at(std::span<const LabelRange> ranges, double t) {
+  auto it = std::upper_bound(ranges.begin(), ranges.end(), t,
+                             [](double v, const LabelRange& r) { return v < r.start; });
+  if (it == ranges.begin()) return {};
+  --it;
+  return t < it->end ? std::string_view(it->label) : std::string_view();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Configuration
+
+void validate(const Layout& layout, const SegmentConfig& c) {
+  validate(layout, c.prepare);
+  auto positive = [](double v, const char* field, const char* unit) {
+    if (!(v > 0) || !std::isfinite(v))
+      throw Error(std::string(field) + ": must be a finite number of " + unit + " > 0, not " +
+                  num(v));
+  };
+  auto nonneg = [](double v, const char* field) {
+    if (!(v >= 0) || !std::isfinite(v))
+      throw Error(std::string(field) + ": must be a finite number of seconds >= 0, not " + num(v));
+  };
+  nonneg(c.min_duration, "min-duration");
+  nonneg(c.max_duration, "max-duration");
+  if (c.max_duration > 0 && c.max_duration < c.min_duration)
+    throw Error("max-duration: " + num(c.max_duration) + " s is below min-duration " +
+                num(c.min_duration) + " s");
+  switch (c.mode) {
+    case SegmentMode::window:
+      if (c.window.length_frames == 0) {
+        positive(c.window.length, "window", "seconds");
+        nonneg(c.window.hop, "hop");
+      }
+      break;
+    case SegmentMode::motion: {
+      const MotionConfig& m = c.motion;
+      positive(m.threshold, "motion-threshold", "body sizes");
+      if (!(m.hysteresis > 0 && m.hysteresis <= 1))
+        throw Error("hysteresis: must be in (0, 1], not " + num(m.hysteresis));
+      positive(m.still_time, "still-time", "seconds");
+      positive(m.still_threshold, "still-threshold", "body sizes");
+      if (!m.root.empty() && !layout.index_of(m.root))
+        throw Error("root-marker: marker '" + m.root + "' is not in the layout (" +
+                    layout.names_string() + ")");
+      if (m.rest_pose) {
+        if (m.rest_pose->markers.size() != layout.size())
+          throw Error("rest pose: has " + std::to_string(m.rest_pose->markers.size()) +
+                      " markers, the layout " + std::to_string(layout.size()));
+        if (frame_size(*m.rest_pose, std::size_t(layout.dims())) <= 0)
+          throw Error("rest pose: needs at least two visible, distinct markers");
+      }
+      break;
+    }
+    case SegmentMode::labels:
+      for (std::size_t i = 0; i < c.ranges.size(); ++i) {
+        const LabelRange& r = c.ranges[i];
+        if (!(r.end > r.start))
+          throw Error("ranges: range " + std::to_string(i + 1) + " ends before it starts");
+        if (i && r.start < c.ranges[i - 1].end - kEps)
+          throw Error("ranges: range " + std::to_string(i + 1) +
+                      " overlaps the one before (ranges must be in time order)");
+      }
+      break;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Segmenter
+
+Segmenter::Segmenter(Layout layout, SegmentConfig config)
+    : layout_(std::move(layout)), config_(std::move(config)) {
+  validate(layout_, config_);
+  reset(true);
+}
+
+void Segmenter::reset(bool forget_rest_pose) {
+  last_time_.reset();
+  buffer_.clear();
+  t0_ = 0.0;
+  next_window_ = 0;
+  frame_index_ = 0;
+  buffer_first_index_ = 0;
+  history_.clear();
+  current_.clear();
+  run_label_.clear();
+  if (forget_rest_pose) {
+    rest_ = config_.motion.rest_pose;
+    body_size_ = rest_ ? frame_size(*rest_, std::size_t(layout_.dims())) : 0.0;
+  }
+  state_ = rest_ ? MotionState::wait_rest : MotionState::estimating;
+}
+
+SegmentResult Segmenter::finish(std::vector<Frame> frames, bool partial, std::string label,
+                                bool labelled_run) {
+  SegmentResult r;
+  r.frames = frames.size();
+  r.partial = partial;
+  r.label = labelled_run ? std::move(label) : majority_label(frames);
+  if (!frames.empty()) {
+    r.t_begin = frames.front().time;
+    r.t_end = frames.back().time;
+  }
+  ++stats_.segments;
+  auto drop = [&](DropReason reason, std::string msg) {
+    r.reason = reason;
+    r.message = std::move(msg);
+    ++stats_.dropped[std::size_t(reason)];
+    return r;
+  };
+  const double span = r.t_end - r.t_begin;
+  if (partial && !config_.emit_partial)
+    return drop(DropReason::partial, "the stream ended during the segment (emit-partial is off)");
+  if ((config_.mode != SegmentMode::window || partial) && span < config_.min_duration - kEps)
+    return drop(DropReason::too_short,
+                "it lasts " + num(span) + " s (min-duration " + num(config_.min_duration) + " s)");
+  if (config_.mode != SegmentMode::labels && config_.drop_unlabelled && r.label.empty())
+    return drop(DropReason::unlabelled, "no frame of it has a label (drop-unlabelled is on)");
+  Prepared p = prepare(layout_, frames, config_.prepare, r.label);
+  if (!p.ok()) return drop(p.reason, std::move(p.message));
+  r.sequence = std::move(p.sequence);
+  ++stats_.kept;
+  return r;
+}
+
+std::vector<SegmentResult> Segmenter::push(const Frame& f) {
+  if (f.markers.size() != layout_.size())
+    throw Error("segmenter: frame at " + num(f.time) + " s has " +
+                std::to_string(f.markers.size()) + " markers, the layout " +
+                std::to_string(layout_.size()));
+  std::vector<SegmentResult> out;
+  ++stats_.frames;
+  if (!std::isfinite(f.time) || (last_time_ && !(f.time > *last_time_))) {
+    ++stats_.frames_skipped;
+    return out;
+  }
+  last_time_ = f.time;
+  switch (config_.mode) {
+    case SegmentMode::window:
+      push_window(f, out);
+      break;
+    case SegmentMode::motion:
+      push_motion(f, out);
+      break;
+    case SegmentMode::labels:
+      push_labels(f, out);
+      break;
+  }
+  return out;
+}
+
+void Segmenter::push_window(const Frame& f, std::vector<SegmentResult>& out) {
+  const WindowConfig& w = config_.window;
+  if (w.length_frames > 0) {
+    const std::size_t L = w.length_frames;
+    const std::size_t H = w.hop_frames ? w.hop_frames : L;
+    const std::size_t idx = frame_index_++;
+    buffer_.push_back(f);
+    // Window k holds frames [k*H, k*H + L).
+    while (next_window_ * H + L - 1 <= idx) {
+      const std::size_t begin = next_window_ * H;
+      std::vector<Frame> seg(buffer_.begin() + std::ptrdiff_t(begin - buffer_first_index_),
+                             buffer_.begin() + std::ptrdiff_t(begin + L - buffer_first_index_));
+      out.push_back(finish(std::move(seg), false));
+      ++next_window_;
+      while (!buffer_.empty() && buffer_first_index_ < next_window_ * H) {
+        buffer_.pop_front();
+        ++buffer_first_index_;
+      }
+    }
+    return;
+  }
+  const double L = w.length;
+  const double H = w.hop > 0 ? w.hop : L;
+  if (frame_index_++ == 0) {
+    t0_ = f.time;
+    next_window_ = 0;
+  }
+  const double t = f.time;
+  auto start = [&](std::size_t k) { return t0_ + double(k) * H; };
+  while (t >= start(next_window_) + L - kEps) {
+    const double s = start(next_window_), e = s + L;
+    std::vector<Frame> seg;
+    for (const Frame& b : buffer_)
+      if (b.time >= s - kEps && b.time < e - kEps) seg.push_back(b);
+    if (!seg.empty()) out.push_back(finish(std::move(seg), false));
+    ++next_window_;
+    while (!buffer_.empty() && buffer_.front().time < start(next_window_) - kEps)
+      buffer_.pop_front();
+    if (buffer_.empty()) {
+      // Skip the windows that hold no frame: the first window that ends after t.
+      const double k = std::floor((t - t0_ - L + kEps) / H) + 1;
+      if (k > double(next_window_)) next_window_ = std::size_t(k);
+    }
+  }
+  // A frame before the next window's start (hop > window) belongs to no window.
+  if (t >= start(next_window_) - kEps) buffer_.push_back(f);
+}
+
+double Segmenter::deviation(const Frame& f) const {
+  if (!rest_ || body_size_ <= 0) return kNaN;
+  const std::size_t dims = std::size_t(layout_.dims());
+  const Frame& r = *rest_;
+  std::array<double, 3> fo{0, 0, 0}, ro{0, 0, 0};
+  if (!config_.motion.root.empty()) {
+    const std::size_t root = *layout_.index_of(config_.motion.root);
+    if (!usable(f.markers[root], dims) || !usable(r.markers[root], dims)) return kNaN;
+    fo = f.markers[root].p;
+    ro = r.markers[root].p;
+  }
+  double worst = -1;
+  for (std::size_t k = 0; k < layout_.size(); ++k) {
+    if (!usable(f.markers[k], dims) || !usable(r.markers[k], dims)) continue;
+    double s = 0;
+    for (std::size_t d = 0; d < dims; ++d) {
+      const double v = (f.markers[k].p[d] - fo[d]) - (r.markers[k].p[d] - ro[d]);
+      s += v * v;
+    }
+    worst = std::max(worst, std::sqrt(s));
+  }
+  return worst < 0 ? kNaN : worst / body_size_;
+}
+
+void Segmenter::update_history(const Frame& f) {
+  history_.push_back(f);
+  const double keep_from = f.time - config_.motion.still_time + kEps;
+  while (history_.size() >= 2 && history_[1].time <= keep_from) history_.pop_front();
+}
+
+bool Segmenter::still(double size) const {
+  if (size <= 0 || history_.size() < 2) return false;
+  if (history_.back().time - history_.front().time < config_.motion.still_time - kEps) return false;
+  const std::size_t dims = std::size_t(layout_.dims());
+  const double limit = config_.motion.still_threshold * size;
+  std::size_t seen = 0;
+  for (std::size_t k = 0; k < layout_.size(); ++k) {
+    std::array<double, 3> lo{}, hi{};
+    std::size_t n = 0;
+    for (const Frame& h : history_) {
+      const Marker& m = h.markers[k];
+      if (!usable(m, dims)) continue;
+      for (std::size_t d = 0; d < dims; ++d) {
+        lo[d] = n ? std::min(lo[d], m.p[d]) : m.p[d];
+        hi[d] = n ? std::max(hi[d], m.p[d]) : m.p[d];
+      }
+      ++n;
+    }
+    if (n == 0) continue;
+    ++seen;
+    double s = 0;
+    for (std::size_t d = 0; d < dims; ++d) s += (hi[d] - lo[d]) * (hi[d] - lo[d]);
+    if (std::sqrt(s) > limit) return false;
+  }
+  return seen > 0;
+}
+
+void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
+  const MotionConfig& mc = config_.motion;
+  const std::size_t dims = std::size_t(layout_.dims());
+  update_history(f);
+  if (state_ == MotionState::estimating) {
+    if (!still(frame_size(f, dims))) return;
+    Frame rest(layout_.size());
+    rest.time = history_.front().time;
+    for (std::size_t k = 0; k < layout_.size(); ++k) {
+      std::array<std::vector<double>, 3> v;
+      for (const Frame& h : history_)
+        if (usable(h.markers[k], dims))
+          for (std::size_t d = 0; d < dims; ++d) v[d].push_back(h.markers[k].p[d]);
+      if (v[0].empty()) continue;
+      Marker& m = rest.markers[k];
+      m.visible = true;
+      m.confidence = 1.0;
+      for (std::size_t d = 0; d < dims; ++d) m.p[d] = median(v[d]);
+    }
+    const double size = frame_size(rest, dims);
+    if (size <= 0) return;
+    rest_ = std::move(rest);
+    body_size_ = size;
+    state_ = MotionState::rest;
+    current_ = {f};
+    return;
+  }
+  const double dev = deviation(f);
+  const bool known = std::isfinite(dev);
+  const double hi = mc.threshold, lo = mc.threshold * mc.hysteresis;
+  const bool at_rest = known && dev <= lo;
+  const double max_d = config_.max_duration;
+  switch (state_) {
+    case MotionState::estimating:
+      break;
+    case MotionState::wait_rest:
+      if (at_rest) {
+        state_ = MotionState::rest;
+        current_ = {f};
+      }
+      break;
+    case MotionState::rest:
+      // current_ is the pre-roll: frames since the figure was last within the rest threshold.
+      if (at_rest) {
+        current_ = {f};
+      } else {
+        current_.push_back(f);
+        if (known && dev > hi) {
+          state_ = MotionState::moving;
+        } else if (max_d > 0) {
+          while (current_.size() > 1 && f.time - current_.front().time > max_d + kEps)
+            current_.erase(current_.begin());
+        }
+      }
+      break;
+    case MotionState::moving:
+      current_.push_back(f);
+      if (at_rest) {
+        out.push_back(finish(std::move(current_), false));
+        state_ = MotionState::rest;
+        current_ = {f};
+      } else if (still(body_size_)) {
+        // Ended when the stillness began.
+        const double cut = history_.front().time;
+        std::vector<Frame> seg;
+        for (Frame& c : current_)
+          if (c.time <= cut + kEps) seg.push_back(std::move(c));
+        out.push_back(finish(std::move(seg), false));
+        state_ = MotionState::held;
+        current_.clear();
+      } else if (max_d > 0 && f.time - current_.front().time >= max_d - kEps) {
+        out.push_back(finish(std::move(current_), false));
+        current_ = {f};  // still moving: the next segment starts here
+      }
+      break;
+    case MotionState::held:
+      if (at_rest) {
+        state_ = MotionState::rest;
+        current_ = {f};
+      } else if (!still(body_size_)) {
+        state_ = MotionState::moving;
+        current_.clear();
+        if (history_.size() >= 2) current_.push_back(history_[history_.size() - 2]);
+        current_.push_back(f);
+      }
+      break;
+  }
+}
+
+void Segmenter::push_labels(const Frame& f, std::vector<SegmentResult>& out) {
+  std::string label =
+      config_.ranges.empty() ? f.label : std::string(label_at(config_.ranges, f.time));
+  const bool active = !label.empty() && label != config_.rest_label;
+  if (!current_.empty() && label != run_label_) {
+    out.push_back(finish(std::move(current_), false, run_label_, true));
+    current_.clear();
+  }
+  if (!active) return;
+  if (current_.empty()) run_label_ = label;
+  Frame g = f;
+  g.label = label;
+  current_.push_back(std::move(g));
+  const double max_d = config_.max_duration;
+  if (max_d > 0 && f.time - current_.front().time >= max_d - kEps) {
+    out.push_back(finish(std::move(current_), false, run_label_, true));
+    current_ = {f};
+    current_.back().label = label;
+  }
+}
+
+std::vector<SegmentResult> Segmenter::flush() {
+  std::vector<SegmentResult> out;
+  switch (config_.mode) {
+    case SegmentMode::window: {
+      const WindowConfig& w = config_.window;
+      std::vector<Frame> seg;
+      if (w.length_frames > 0) {
+        const std::size_t H = w.hop_frames ? w.hop_frames : w.length_frames;
+        const std::size_t begin = next_window_ * H;
+        for (std::size_t i = 0; i < buffer_.size(); ++i)
+          if (buffer_first_index_ + i >= begin) seg.push_back(buffer_[i]);
+      } else {
+        const double H = w.hop > 0 ? w.hop : w.length;
+        const double s = t0_ + double(next_window_) * H;
+        for (const Frame& b : buffer_)
+          if (b.time >= s - kEps) seg.push_back(b);
+      }
+      if (!seg.empty()) out.push_back(finish(std::move(seg), true));
+      break;
+    }
+    case SegmentMode::motion:
+      if (state_ == MotionState::moving && !current_.empty())
+        out.push_back(finish(std::move(current_), true));
+      break;
+    case SegmentMode::labels:
+      if (!current_.empty()) out.push_back(finish(std::move(current_), true, run_label_, true));
+      break;
+  }
+  reset(false);
+  return out;
+}
+
+std::vector<Sequence> segment_all(const Layout& layout, std::span<const Frame> frames,
+                                  const SegmentConfig& config,
+                                  std::vector<SegmentResult>* dropped) {
+  Segmenter seg(layout, config);
+  std::vector<Sequence> kept;
+  auto take = [&](std::vector<SegmentResult>&& results) {
+    for (SegmentResult& r : results) {
+      if (r.ok())
+        kept.push_back(std::move(*r.sequence));
+      else if (dropped)
+        dropped->push_back(std::move(r));
+    }
+  };
+  for (const Frame& f : frames) take(seg.push(f));
+  take(seg.flush());
+  return kept;
+}
+
+}  // namespace mimic
