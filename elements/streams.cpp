@@ -91,10 +91,15 @@ bool unpack(const double* v, std::size_t n, const Layout& layout, Frame& frame) 
 void register_metas() {
   static gsize once = 0;
   if (g_once_init_enter(&once)) {
+    // Another copy of this code (the plugin module, when a test binary links mimic_gst too) may
+    // have registered them already; registering twice is a GLib critical.
     const gchar* tags[] = {nullptr};
-    gst_meta_register_custom(kMarkersMeta, tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kTruthMeta, tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
+    if (!gst_meta_get_info(kMarkersMeta))
+      gst_meta_register_custom(kMarkersMeta, tags, markers_meta_transform, nullptr, nullptr);
+    if (!gst_meta_get_info(kTruthMeta))
+      gst_meta_register_custom(kTruthMeta, tags, markers_meta_transform, nullptr, nullptr);
+    if (!gst_meta_get_info(kLabelMeta))
+      gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }
 }

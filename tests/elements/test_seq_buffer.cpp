@@ -1,0 +1,358 @@
+// seqbuffer through GstHarness: marker buffers or video with marker meta in, sequences out.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "core/markers.hpp"
+#include "elements/streams.hpp"
+
+using namespace mimic;
+
+namespace {
+
+const Layout kLayout({"a", "b"}, 2, {{0, 1}});
+
+Frame line_frame(std::size_t j, double t, std::string label = {}) {
+  Frame f(2);
+  f.time = t;
+  f.markers[0] = Marker::at(double(j), 0.5);
+  f.markers[1] = Marker::at(-1.0, 2.0 * double(j), 0, 0.75);
+  f.label = std::move(label);
+  return f;
+}
+
+GstBuffer* markers_buffer(const Frame& f) {
+  GstBuffer* b = gst::frame_to_buffer(kLayout, f);
+  GST_BUFFER_PTS(b) = GstClockTime(std::llround(f.time * GST_SECOND));
+  GST_BUFFER_DURATION(b) = GST_SECOND / 10;
+  return b;
+}
+
+class SeqBuffer : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    // ctest passes only the first variable of the ENVIRONMENT list set in tests/CMakeLists.txt
+    // (gtest_discover_tests drops the escaping), so point GStreamer at the built plugin here
+    // unless the caller already did.
+    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
+    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
+    gst_init(nullptr, nullptr);
+    element_ = gst_element_factory_make("seqbuffer", nullptr);
+    ASSERT_NE(element_, nullptr) << "seqbuffer not found; GST_PLUGIN_PATH=" << MIMIC_PLUGIN_DIR;
+    bus_ = gst_bus_new();
+    gst_element_set_bus(element_, bus_);
+  }
+  void TearDown() override {
+    if (h_) gst_harness_teardown(h_);
+    if (!h_ && element_) gst_object_unref(element_);
+    if (bus_) gst_object_unref(bus_);
+  }
+  // Creates the harness (which sets the element PLAYING) with caps on its source.
+  void start(const std::string& caps) {
+    h_ = gst_harness_new_with_element(element_, "sink", "src");
+    gst_harness_set_src_caps_str(h_, caps.c_str());
+  }
+  void start_markers() {
+    GstCaps* caps = gst::markers_caps(kLayout, 10, 1);
+    gchar* s = gst_caps_to_string(caps);
+    start(s);
+    g_free(s);
+    gst_caps_unref(caps);
+  }
+  void push(const Frame& f) { ASSERT_EQ(gst_harness_push(h_, markers_buffer(f)), GST_FLOW_OK); }
+  std::vector<GstBuffer*> pull_all() {
+    std::vector<GstBuffer*> out;
+    while (GstBuffer* b = gst_harness_try_pull(h_)) out.push_back(b);
+    return out;
+  }
+  static void unref(std::vector<GstBuffer*>& v) {
+    for (GstBuffer* b : v) gst_buffer_unref(b);
+    v.clear();
+  }
+  std::vector<std::string> warnings() {
+    std::vector<std::string> out;
+    while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_WARNING)) {
+      GError* err = nullptr;
+      gst_message_parse_warning(m, &err, nullptr);
+      out.push_back(err->message);
+      g_error_free(err);
+      gst_message_unref(m);
+    }
+    return out;
+  }
+  void send_eos() { ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos())); }
+  guint64 counter(const char* name) {
+    guint64 v = 0;
+    g_object_get(element_, name, &v, nullptr);
+    return v;
+  }
+
+  GstElement* element_ = nullptr;
+  GstBus* bus_ = nullptr;
+  GstHarness* h_ = nullptr;
+};
+
+Sequence to_sequence(GstBuffer* b, const Layout& l, int q) {
+  Sequence s;
+  EXPECT_TRUE(gst::buffer_to_sequence(b, l, q, s));
+  return s;
+}
+
+}  // namespace
+
+TEST_F(SeqBuffer, MarkerBuffersWithLabelsBecomeSequences) {
+  g_object_set(element_, "window", 1.0, "frames", 4u, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 27; ++j) push(line_frame(j, 0.1 * double(j), j < 10 ? "M1" : "M2"));
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 2u);  // [0, 1) seen complete at 1.0, [1, 2) at 2.0
+
+  GstCaps* caps = gst_pad_get_current_caps(h_->sinkpad);
+  ASSERT_NE(caps, nullptr);
+  const GstStructure* s = gst_caps_get_structure(caps, 0);
+  EXPECT_STREQ(gst_structure_get_name(s), "application/x-mimic-sequence");
+  EXPECT_STREQ(gst_structure_get_string(s, "markers"), "a,b");
+  EXPECT_STREQ(gst_structure_get_string(s, "bones"), "a-b");
+  int frames = 0, dims = 0;
+  EXPECT_TRUE(gst_structure_get_int(s, "frames", &frames));
+  EXPECT_TRUE(gst_structure_get_int(s, "dims", &dims));
+  EXPECT_EQ(frames, 4);
+  EXPECT_EQ(dims, 2);
+  gst_caps_unref(caps);
+
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 0u);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[0]), 900 * GST_MSECOND);
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(out[0], GST_BUFFER_FLAG_DISCONT));
+  EXPECT_EQ(GST_BUFFER_PTS(out[1]), GST_SECOND);
+  EXPECT_FALSE(GST_BUFFER_FLAG_IS_SET(out[1], GST_BUFFER_FLAG_DISCONT));
+  EXPECT_EQ(gst::get_label_meta(out[0]).value_or("?"), "M1");
+  EXPECT_EQ(gst::get_label_meta(out[1]).value_or("?"), "M2");
+  Sequence seq = to_sequence(out[0], kLayout, 4);
+  for (int j = 0; j < 4; ++j) {  // resampled at 0, 0.3, 0.6, 0.9 s
+    EXPECT_NEAR(seq.X(0, j), 3.0 * j, 1e-9);
+    EXPECT_NEAR(seq.X(1, j), 0.5, 1e-12);
+    EXPECT_NEAR(seq.X(3, j), 6.0 * j, 1e-9);
+  }
+  unref(out);
+
+  send_eos();  // the partial window [2.0, 2.6] is long enough and emitted
+  out = pull_all();
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 2 * GST_SECOND);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[0]), 600 * GST_MSECOND);
+  unref(out);
+  EXPECT_EQ(counter("sequences"), 3u);
+  EXPECT_EQ(counter("dropped"), 0u);
+  // EOS went on downstream (after stream-start, caps, segment).
+  bool eos = false;
+  while (GstEvent* e = gst_harness_try_pull_event(h_)) {
+    eos = eos || GST_EVENT_TYPE(e) == GST_EVENT_EOS;
+    gst_event_unref(e);
+  }
+  EXPECT_TRUE(eos);
+}
+
+TEST_F(SeqBuffer, EosDropsThePartialSegmentWhenAskedTo) {
+  g_object_set(element_, "window", 1.0, "frames", 4u, "emit-partial", FALSE, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 17; ++j) push(line_frame(j, 0.1 * double(j)));
+  send_eos();
+  auto out = pull_all();
+  EXPECT_EQ(out.size(), 1u);
+  unref(out);
+  EXPECT_EQ(counter("dropped"), 1u);
+}
+
+TEST_F(SeqBuffer, FlushResetsTheSegmenter) {
+  g_object_set(element_, "window", 1.0, "frames", 4u, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 15; ++j) push(line_frame(j, 0.1 * double(j)));
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 1u);
+  unref(out);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_start()));
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_stop(TRUE)));
+  GstSegment segment;
+  gst_segment_init(&segment, GST_FORMAT_TIME);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_segment(&segment)));
+  // After the flush the frames 1.0..1.4 s before it are forgotten: the next window starts at 5 s.
+  for (std::size_t j = 0; j < 11; ++j) push(line_frame(j, 5.0 + 0.1 * double(j)));
+  out = pull_all();
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 5 * GST_SECOND);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[0]), 900 * GST_MSECOND);
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(out[0], GST_BUFFER_FLAG_DISCONT));
+  unref(out);
+}
+
+TEST_F(SeqBuffer, DiscontDiscardsTheSegmentInProgress) {
+  g_object_set(element_, "window", 1.0, "frames", 4u, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 5; ++j) push(line_frame(j, 0.1 * double(j)));
+  GstBuffer* b = markers_buffer(line_frame(30, 3.0));
+  GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+  ASSERT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+  for (std::size_t j = 31; j < 41; ++j) push(line_frame(j, 0.1 * double(j)));
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 1u);  // [3.0, 4.0): the frames before the discontinuity are gone
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 3 * GST_SECOND);
+  unref(out);
+}
+
+TEST_F(SeqBuffer, MissingDataDropsWithOneWarningPerCauseAndASummary) {
+  g_object_set(element_, "window", 1.0, "frames", 4u, "max-gap", 0.25, "max-missing", 0.5, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 41; ++j) {
+    Frame f = line_frame(j, 0.1 * double(j));
+    // b missing for 0.4 s in the first, second and third window; one frame in the fourth.
+    if ((j % 10 >= 2 && j % 10 <= 5 && j < 30) || j == 35) f.markers[1] = Marker{};
+    push(f);
+  }
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 1u);  // only [3, 4): its one-frame gap is filled
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 3 * GST_SECOND);
+  Sequence seq = to_sequence(out[0], kLayout, 4);
+  EXPECT_NEAR(seq.X(3, 1), 2.0 * 33, 1e-9);  // b at 3.3 s, seen
+  unref(out);
+  auto w = warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0],
+            "Dropped the segment 0.000-0.900 s: marker 'b' is missing between 0.1 s and 0.6 s, "
+            "a gap of 0.5 s (max-gap 0.25 s) (further ones are counted and reported at the end "
+            "of the stream)");
+  send_eos();
+  w = warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0],
+            "Dropped 3 of 5 segments for missing data: 0 with more than max-missing, 3 with a gap "
+            "longer than max-gap, 0 with no body length");
+  EXPECT_EQ(counter("dropped"), 4u);  // and the one-frame partial window at EOS, too short
+  EXPECT_EQ(counter("sequences"), 1u);
+}
+
+TEST_F(SeqBuffer, LabelsModeWithRangesFile) {
+  const char* tmp = std::getenv("MIMIC_TEST_TMP");
+  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "seq_element_ranges.csv").string();
+  {
+    std::ofstream o(path);
+    o << "start,end,label\n0.5,1.5,M1\n1.5,2.0,rest\n2.0,3.0,M4\n";
+  }
+  g_object_set(element_, "mode", 2 /* labels */, "frames", 5u, "ranges-location", path.c_str(),
+               nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 35; ++j) push(line_frame(j, 0.1 * double(j), "ignored"));
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 500 * GST_MSECOND);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[0]), 900 * GST_MSECOND);
+  EXPECT_EQ(gst::get_label_meta(out[0]).value_or("?"), "M1");
+  EXPECT_EQ(GST_BUFFER_PTS(out[1]), 2 * GST_SECOND);
+  EXPECT_EQ(gst::get_label_meta(out[1]).value_or("?"), "M4");
+  unref(out);
+  std::filesystem::remove(path);
+}
+
+TEST_F(SeqBuffer, BadRangesFileFailsTheStartNamingFileLineColumn) {
+  const char* tmp = std::getenv("MIMIC_TEST_TMP");
+  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "seq_element_bad_ranges.csv").string();
+  {
+    std::ofstream o(path);
+    o << "0,1,M1\n1,0.5,M2\n";
+  }
+  g_object_set(element_, "mode", 2, "ranges-location", path.c_str(), nullptr);
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR);
+  ASSERT_NE(m, nullptr);
+  GError* err = nullptr;
+  gst_message_parse_error(m, &err, nullptr);
+  EXPECT_EQ(std::string(err->message), path + ":2:3: end 0.5 is not after start 1");
+  g_error_free(err);
+  gst_message_unref(m);
+  gst_element_set_state(element_, GST_STATE_NULL);
+  std::filesystem::remove(path);
+}
+
+TEST_F(SeqBuffer, UnknownRootMarkerIsAnErrorAtCaps) {
+  g_object_set(element_, "normalise", 1 /* root */, "root-marker", "hip", nullptr);
+  h_ = gst_harness_new_with_element(element_, "sink", "src");
+  GstCaps* caps = gst::markers_caps(kLayout, 10, 1);
+  gst_harness_push_event(h_, gst_event_new_caps(caps));  // sticky: refusal shows on data
+  gst_caps_unref(caps);
+  GstSegment segment;
+  gst_segment_init(&segment, GST_FORMAT_TIME);
+  gst_harness_push_event(h_, gst_event_new_segment(&segment));
+  EXPECT_NE(gst_harness_push(h_, markers_buffer(line_frame(0, 0.0))), GST_FLOW_OK);
+  GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR);
+  ASSERT_NE(m, nullptr);
+  GError* err = nullptr;
+  gst_message_parse_error(m, &err, nullptr);
+  EXPECT_STREQ(err->message, "root-marker: marker 'hip' is not in the layout (a,b)");
+  g_error_free(err);
+  gst_message_unref(m);
+}
+
+TEST_F(SeqBuffer, VideoWithMarkerMetaBecomesSequences) {
+  // Layout from the first meta; meta=truth picks humanoidsrc's ground truth over markertrack's.
+  const Layout body({"head", "hip", "rhand"}, 2, {{0, 1}, {1, 2}});
+  g_object_set(element_, "meta", 1 /* truth */, "window-frames", 8u, "frames", 8u, "normalise",
+               2 /* root-scale */, "root-marker", "hip", "scale-markers", "hip,head", nullptr);
+  start("video/x-raw,format=GRAY8,width=16,height=12,framerate=15/1");
+  for (std::size_t j = 0; j < 10; ++j) {
+    GstBuffer* b = gst_buffer_new_allocate(nullptr, 16 * 12, nullptr);
+    gst_buffer_memset(b, 0, 0, 16 * 12);
+    GST_BUFFER_PTS(b) = j * GST_SECOND / 15;
+    Frame truth(3), tracked(3);
+    truth.markers[0] = Marker::at(8, 2);
+    truth.markers[1] = Marker::at(8, 7);
+    truth.markers[2] = Marker::at(11, 7 - 0.5 * double(j));
+    for (std::size_t k = 0; k < 3; ++k) tracked.markers[k] = Marker::at(double(k), double(k));
+    gst::add_markers_meta(b, gst::kTruthMeta, body, truth, 16, 12);
+    gst::add_markers_meta(b, gst::kMarkersMeta, body, tracked, 16, 12);
+    gst::set_label_meta(b, "M1");
+    ASSERT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+  }
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 1u);
+  GstCaps* caps = gst_pad_get_current_caps(h_->sinkpad);
+  ASSERT_NE(caps, nullptr);
+  auto layout = gst::layout_from_caps(caps);
+  ASSERT_TRUE(layout);
+  EXPECT_EQ(*layout, body);
+  gst_caps_unref(caps);
+  EXPECT_EQ(GST_BUFFER_PTS(out[0]), 0u);
+  EXPECT_EQ(GST_BUFFER_DURATION(out[0]), 7 * GST_SECOND / 15);
+  EXPECT_EQ(gst::get_label_meta(out[0]).value_or("?"), "M1");
+  Sequence seq = to_sequence(out[0], body, 8);
+  for (int j = 0; j < 8; ++j) {
+    EXPECT_NEAR(seq.X(0, j), 0.0, 1e-12);            // head above the hip...
+    EXPECT_NEAR(seq.X(1, j), -1.0, 1e-12);           // ...by one body length
+    EXPECT_NEAR(seq.X(2, j), 0.0, 1e-12);            // hip at the origin
+    EXPECT_NEAR(seq.X(4, j), 0.6, 1e-9);             // rhand 3 px right of 5 px
+    EXPECT_NEAR(seq.X(5, j), -0.5 * j / 5.0, 1e-9);  // rising 0.5 px per frame
+  }
+  unref(out);
+}
+
+TEST_F(SeqBuffer, VideoWithoutMetaWarnsOnce) {
+  start("video/x-raw,format=GRAY8,width=4,height=4,framerate=15/1");
+  for (std::size_t j = 0; j < 5; ++j) {
+    GstBuffer* b = gst_buffer_new_allocate(nullptr, 16, nullptr);
+    GST_BUFFER_PTS(b) = j * GST_SECOND / 15;
+    ASSERT_EQ(gst_harness_push(h_, b), GST_FLOW_OK);
+  }
+  auto w = warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0],
+            "Video buffers without MimicMarkersMeta are skipped until one carries the layout");
+  EXPECT_EQ(gst_harness_try_pull(h_), nullptr);
+}
