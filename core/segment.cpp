@@ -308,15 +308,22 @@ std::vector<SegmentResult> Segmenter::push(const Frame& f) {
     return out;
   }
   last_time_ = f.time;
+  const Frame* in = &f;
+  Frame relabelled;
+  if (!config_.ranges.empty()) {  // the ranges file, not the frame, says what is going on
+    relabelled = f;
+    relabelled.label = std::string(label_at(config_.ranges, f.time));
+    in = &relabelled;
+  }
   switch (config_.mode) {
     case SegmentMode::window:
-      push_window(f, out);
+      push_window(*in, out);
       break;
     case SegmentMode::motion:
-      push_motion(f, out);
+      push_motion(*in, out);
       break;
     case SegmentMode::labels:
-      push_labels(f, out);
+      push_labels(*in, out);
       break;
   }
   return out;
@@ -517,8 +524,7 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
 }
 
 void Segmenter::push_labels(const Frame& f, std::vector<SegmentResult>& out) {
-  std::string label =
-      config_.ranges.empty() ? f.label : std::string(label_at(config_.ranges, f.time));
+  const std::string& label = f.label;
   const bool active = !label.empty() && label != config_.rest_label;
   if (!current_.empty() && label != run_label_) {
     out.push_back(finish(std::move(current_), false, run_label_, true));
@@ -526,14 +532,11 @@ void Segmenter::push_labels(const Frame& f, std::vector<SegmentResult>& out) {
   }
   if (!active) return;
   if (current_.empty()) run_label_ = label;
-  Frame g = f;
-  g.label = label;
-  current_.push_back(std::move(g));
+  current_.push_back(f);
   const double max_d = config_.max_duration;
   if (max_d > 0 && f.time - current_.front().time >= max_d - kEps) {
     out.push_back(finish(std::move(current_), false, run_label_, true));
     current_ = {f};
-    current_.back().label = label;
   }
 }
 

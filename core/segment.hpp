@@ -71,8 +71,8 @@ struct SegmentConfig {
   SegmentMode mode = SegmentMode::window;
   WindowConfig window;
   MotionConfig motion;
-  // labels mode: when non-empty, frames are labelled from these ranges (their own label is
-  // ignored).
+  // When non-empty, frames are labelled from these ranges (their own label is ignored), in every
+  // mode: labels mode cuts at their boundaries, window and motion segments take the majority.
   std::vector<LabelRange> ranges;
   // motion and labels segments shorter than this are dropped (too_short), as are partial
   // segments of any mode at the end of the stream.

@@ -261,8 +261,6 @@ bool make_config(GstSeqBuffer* self, State& st) {
     c.prepare.normalise.scale_b = s.scale_markers.substr(comma + 1);
   }
   if (!s.ranges_location.empty()) {
-    if (s.mode != SegmentMode::labels)
-      GST_WARNING_OBJECT(self, "ranges-location is only used in mode=labels");
     try {
       c.ranges = mimic::read_label_ranges(s.ranges_location);
     } catch (const mimic::ParseError& e) {
@@ -855,8 +853,8 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
   g_object_class_install_property(
       gobject_class, PROP_RANGES_LOCATION,
       g_param_spec_string("ranges-location", "Ranges location",
-                          "mode=labels: file of labelled time ranges \"start,end,label\" "
-                          "(docs/formats.md); overrides the frames' labels",
+                          "File of labelled time ranges \"start,end,label\" (docs/formats.md); "
+                          "its labels replace the frames' own, in every mode",
                           nullptr, rw));
   g_object_class_install_property(
       gobject_class, PROP_REST_LABEL,

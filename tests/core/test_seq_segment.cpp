@@ -448,3 +448,13 @@ TEST(SeqConfig, BadSettingsNameTheField) {
     EXPECT_STREQ(e.what(), "max-duration: 2 s is below min-duration 3 s");
   }
 }
+
+TEST(SeqLabels, RangesLabelWindowsToo) {
+  auto f = line_frames(40, 10.0);
+  SegmentConfig c = window_seconds(2.0, 0.0);
+  c.ranges = parse_label_ranges("0.0,1.2,M1\n1.2,4.0,M3\n", "r.csv");
+  auto r = run(kLine, f, c);
+  ASSERT_EQ(r.size(), 2u);
+  EXPECT_EQ(r[0].label, "M1");  // 12 of 20 frames
+  EXPECT_EQ(r[1].label, "M3");
+}
