@@ -51,6 +51,7 @@ constexpr const char* DEFAULT_REST_LABEL = "rest";
 constexpr gboolean DEFAULT_DROP_UNLABELLED = FALSE;
 constexpr gboolean DEFAULT_EMIT_PARTIAL = TRUE;
 constexpr MetaSource DEFAULT_META = MetaSource::tracked;
+constexpr gboolean DEFAULT_POST_MESSAGES = FALSE;
 
 enum {
   PROP_0,
@@ -77,6 +78,7 @@ enum {
   PROP_DROP_UNLABELLED,
   PROP_EMIT_PARTIAL,
   PROP_META,
+  PROP_POST_MESSAGES,
   PROP_SEQUENCES,
   PROP_DROPPED,
 };
@@ -106,12 +108,15 @@ struct Settings {
   bool drop_unlabelled = DEFAULT_DROP_UNLABELLED;
   bool emit_partial = DEFAULT_EMIT_PARTIAL;
   MetaSource meta = DEFAULT_META;
+  bool post_messages = DEFAULT_POST_MESSAGES;
 };
 
 // Run-time state, created at READY -> PAUSED, touched only by the streaming thread while running.
 struct State {
   SegmentConfig config;
   MetaSource meta = DEFAULT_META;
+  bool post_messages = false;
+  GstSegment segment;                   // the input's, for stream and running time
   bool video = false;                   // video/x-raw in: frames come from marker meta
   std::optional<Layout> layout;         // from the caps or the first meta
   std::optional<mimic::Segmenter> seg;  // once the layout is known
@@ -123,6 +128,7 @@ struct State {
   bool warned_no_pts = false, warned_no_meta = false, warned_skipped = false;
   guint64 no_pts = 0, no_meta = 0;
 
+  State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
   ~State() {
     for (GstEvent* e : pending) gst_event_unref(e);
   }
@@ -248,6 +254,7 @@ bool make_config(GstSeqBuffer* self, State& st) {
   c.prepare.normalise.root = s.root_marker;
   c.prepare.normalise.reference = s.root_reference;
   st.meta = s.meta;
+  st.post_messages = s.post_messages;
   if (!s.scale_markers.empty()) {
     const auto comma = s.scale_markers.find(',');
     if (comma == std::string::npos || s.scale_markers.find(',', comma + 1) != std::string::npos) {
@@ -298,6 +305,21 @@ bool start_stream(GstSeqBuffer* self, State& st, const Layout& layout) {
   return true;
 }
 
+// An element message "seqbuffer" per segment, kept or dropped (post-messages).
+void post_segment_message(GstSeqBuffer* self, State& st, const mimic::SegmentResult& r) {
+  if (!st.post_messages) return;
+  const GstClockTime ts = to_clock(r.t_begin);
+  GstStructure* s = gst_structure_new(
+      "seqbuffer", "timestamp", G_TYPE_UINT64, ts, "stream-time", G_TYPE_UINT64,
+      gst_segment_to_stream_time(&st.segment, GST_FORMAT_TIME, ts), "running-time", G_TYPE_UINT64,
+      gst_segment_to_running_time(&st.segment, GST_FORMAT_TIME, ts), "duration", G_TYPE_UINT64,
+      to_clock(r.t_end) - ts, "label", G_TYPE_STRING, r.label.c_str(), "frames", G_TYPE_UINT,
+      guint(r.frames), "partial", G_TYPE_BOOLEAN, gboolean(r.partial), "kept", G_TYPE_BOOLEAN,
+      gboolean(r.ok()), "reason", G_TYPE_STRING, r.ok() ? "" : mimic::to_string(r.reason),
+      "message", G_TYPE_STRING, r.message.c_str(), nullptr);
+  gst_element_post_message(GST_ELEMENT(self), gst_message_new_element(GST_OBJECT(self), s));
+}
+
 void note_drop(GstSeqBuffer* self, State& st, const mimic::SegmentResult& r) {
   const auto i = std::size_t(r.reason);
   ++st.dropped[i];
@@ -321,6 +343,7 @@ void note_drop(GstSeqBuffer* self, State& st, const mimic::SegmentResult& r) {
 GstFlowReturn emit(GstSeqBuffer* self, State& st, std::vector<mimic::SegmentResult>& results) {
   GstFlowReturn ret = GST_FLOW_OK;
   for (mimic::SegmentResult& r : results) {
+    post_segment_message(self, st, r);
     if (!r.ok()) {
       note_drop(self, st, r);
       continue;
@@ -487,6 +510,19 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       }
       return start_stream(self, st, *layout) ? TRUE : FALSE;
     }
+    case GST_EVENT_SEGMENT:
+      gst_event_copy_segment(event, &st.segment);
+      if (st.segment.format != GST_FORMAT_TIME) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Only TIME segments are supported"),
+                          ("got a %s segment", gst_format_get_name(st.segment.format)));
+        gst_event_unref(event);
+        return FALSE;
+      }
+      if (!st.caps_sent) {
+        st.pending.push_back(event);  // after our caps
+        return TRUE;
+      }
+      return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_FLUSH_STOP:
       if (st.seg) st.seg->reset();
       st.discont = true;
@@ -603,6 +639,9 @@ static void gst_seq_buffer_set_property(GObject* object, guint id, const GValue*
     case PROP_META:
       s.meta = MetaSource(g_value_get_enum(value));
       break;
+    case PROP_POST_MESSAGES:
+      s.post_messages = g_value_get_boolean(value);
+      break;
     default:
       G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
       GST_OBJECT_UNLOCK(self);
@@ -691,6 +730,9 @@ static void gst_seq_buffer_get_property(GObject* object, guint id, GValue* value
       break;
     case PROP_META:
       g_value_set_enum(value, int(s.meta));
+      break;
+    case PROP_POST_MESSAGES:
+      g_value_set_boolean(value, s.post_messages);
       break;
     case PROP_SEQUENCES:
       g_value_set_uint64(value, self->sequences);
@@ -877,6 +919,13 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
       gobject_class, PROP_META,
       g_param_spec_enum("meta", "Meta", "video/x-raw input: which marker meta to read", meta_type(),
                         int(DEFAULT_META), rw));
+  g_object_class_install_property(
+      gobject_class, PROP_POST_MESSAGES,
+      g_param_spec_boolean("post-messages", "Post messages",
+                           "Post an element message \"seqbuffer\" per segment, kept or dropped "
+                           "(timestamp, stream-time, running-time, duration, label, frames, "
+                           "partial, kept, reason, message)",
+                           DEFAULT_POST_MESSAGES, rw));
   g_object_class_install_property(
       gobject_class, PROP_SEQUENCES,
       g_param_spec_uint64("sequences", "Sequences", "Sequences pushed since the last start", 0,

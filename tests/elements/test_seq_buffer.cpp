@@ -356,3 +356,36 @@ TEST_F(SeqBuffer, VideoWithoutMetaWarnsOnce) {
             "Video buffers without MimicMarkersMeta are skipped until one carries the layout");
   EXPECT_EQ(gst_harness_try_pull(h_), nullptr);
 }
+
+TEST_F(SeqBuffer, PostsOneMessagePerSegmentWhenAsked) {
+  g_object_set(element_, "window", 1.0, "frames", 4u, "post-messages", TRUE, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 21; ++j) {
+    Frame f = line_frame(j, 0.1 * double(j), "M5");
+    if (j >= 12 && j <= 17) f.markers[0] = Marker{};  // a gap of 0.7 s in the second window
+    push(f);
+  }
+  std::vector<const GstStructure*> msgs;
+  std::vector<GstMessage*> keep;
+  while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ELEMENT)) {
+    keep.push_back(m);
+    msgs.push_back(gst_message_get_structure(m));
+  }
+  ASSERT_EQ(msgs.size(), 2u);
+  EXPECT_TRUE(gst_structure_has_name(msgs[0], "seqbuffer"));
+  guint64 ts = 1, rt = 1, dur = 0;
+  gboolean kept = FALSE;
+  EXPECT_TRUE(gst_structure_get_uint64(msgs[0], "timestamp", &ts));
+  EXPECT_TRUE(gst_structure_get_uint64(msgs[0], "running-time", &rt));
+  EXPECT_TRUE(gst_structure_get_uint64(msgs[0], "duration", &dur));
+  EXPECT_TRUE(gst_structure_get_boolean(msgs[0], "kept", &kept));
+  EXPECT_EQ(ts, 0u);
+  EXPECT_EQ(rt, 0u);
+  EXPECT_EQ(dur, 900 * GST_MSECOND);
+  EXPECT_TRUE(kept);
+  EXPECT_STREQ(gst_structure_get_string(msgs[0], "label"), "M5");
+  EXPECT_TRUE(gst_structure_get_boolean(msgs[1], "kept", &kept));
+  EXPECT_FALSE(kept);
+  EXPECT_STREQ(gst_structure_get_string(msgs[1], "reason"), "too much missing");
+  for (GstMessage* m : keep) gst_message_unref(m);
+}
