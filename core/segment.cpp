@@ -256,6 +256,8 @@ void Segmenter::reset(bool forget_rest_pose) {
   buffer_first_index_ = 0;
   history_.clear();
   current_.clear();
+  last_seen_ = Frame();
+  last_seen_time_.clear();
   run_label_.clear();
   if (forget_rest_pose) {
     rest_ = config_.motion.rest_pose;
@@ -377,27 +379,45 @@ void Segmenter::push_window(const Frame& f, std::vector<SegmentResult>& out) {
   if (t >= start(next_window_) - kEps) buffer_.push_back(f);
 }
 
-double Segmenter::deviation(const Frame& f) const {
+double Segmenter::deviation(const Frame& f, bool* complete) const {
+  *complete = false;
   if (!rest_ || body_size_ <= 0) return kNaN;
   const std::size_t dims = std::size_t(layout_.dims());
   const Frame& r = *rest_;
+  // A marker missing now counts at its last sighting, if that is at most max-gap old.
+  const double max_gap = config_.prepare.max_gap;
+  auto position = [&](std::size_t k) -> const Marker* {
+    if (usable(f.markers[k], dims)) return &f.markers[k];
+    if (k < last_seen_.markers.size() && usable(last_seen_.markers[k], dims) &&
+        f.time - last_seen_time_[k] <= max_gap + kEps)
+      return &last_seen_.markers[k];
+    return nullptr;
+  };
   std::array<double, 3> fo{0, 0, 0}, ro{0, 0, 0};
   if (!config_.motion.root.empty()) {
     const std::size_t root = *layout_.index_of(config_.motion.root);
-    if (!usable(f.markers[root], dims) || !usable(r.markers[root], dims)) return kNaN;
-    fo = f.markers[root].p;
+    const Marker* m = position(root);
+    if (!m || !usable(r.markers[root], dims)) return kNaN;
+    fo = m->p;
     ro = r.markers[root].p;
   }
   double worst = -1;
+  bool all = true;
   for (std::size_t k = 0; k < layout_.size(); ++k) {
-    if (!usable(f.markers[k], dims) || !usable(r.markers[k], dims)) continue;
+    if (!usable(r.markers[k], dims)) continue;
+    const Marker* m = position(k);
+    if (!m) {
+      all = false;
+      continue;
+    }
     double s = 0;
     for (std::size_t d = 0; d < dims; ++d) {
-      const double v = (f.markers[k].p[d] - fo[d]) - (r.markers[k].p[d] - ro[d]);
+      const double v = (m->p[d] - fo[d]) - (r.markers[k].p[d] - ro[d]);
       s += v * v;
     }
     worst = std::max(worst, std::sqrt(s));
   }
+  *complete = all;
   return worst < 0 ? kNaN : worst / body_size_;
 }
 
@@ -425,6 +445,11 @@ bool Segmenter::still(double size) const {
       }
       ++n;
     }
+    // A marker of the rest pose must be seen at both ends of the window to be judged still: an
+    // unseen one may be the one moving.
+    if (rest_ && usable(rest_->markers[k], dims) &&
+        (!usable(history_.front().markers[k], dims) || !usable(history_.back().markers[k], dims)))
+      return false;
     if (n == 0) continue;
     ++seen;
     double s = 0;
@@ -438,6 +463,18 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
   const MotionConfig& mc = config_.motion;
   const std::size_t dims = std::size_t(layout_.dims());
   update_history(f);
+  if (last_seen_.markers.size() != layout_.size()) {
+    last_seen_ = Frame(layout_.size());
+    last_seen_time_.assign(layout_.size(), 0.0);
+  }
+  // Deviation first (it needs the sightings before this frame), then remember this frame's.
+  bool complete = false;
+  const double dev = deviation(f, &complete);
+  for (std::size_t k = 0; k < layout_.size(); ++k)
+    if (usable(f.markers[k], dims)) {
+      last_seen_.markers[k] = f.markers[k];
+      last_seen_time_[k] = f.time;
+    }
   if (state_ == MotionState::estimating) {
     if (!still(frame_size(f, dims))) return;
     Frame rest(layout_.size());
@@ -461,10 +498,11 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
     current_ = {f};
     return;
   }
-  const double dev = deviation(f);
   const bool known = std::isfinite(dev);
   const double hi = mc.threshold, lo = mc.threshold * mc.hysteresis;
-  const bool at_rest = known && dev <= lo;
+  // Back at rest needs every marker of the rest pose accounted for: a moving hand that is
+  // missing must not make the figure look at rest.
+  const bool at_rest = known && complete && dev <= lo;
   const double max_d = config_.max_duration;
   switch (state_) {
     case MotionState::estimating:

@@ -142,8 +142,10 @@ class Segmenter {
   void push_window(const Frame& f, std::vector<SegmentResult>& out);
   void push_motion(const Frame& f, std::vector<SegmentResult>& out);
   void push_labels(const Frame& f, std::vector<SegmentResult>& out);
-  double deviation(const Frame& f) const;  // NaN when unknown
-  bool still(double size) const;           // over history_
+  // Largest marker distance from the rest pose in body sizes (NaN when unknown); *complete is
+  // false when some marker of the rest pose is neither seen nor recently seen.
+  double deviation(const Frame& f, bool* complete) const;
+  bool still(double size) const;  // over history_
   void update_history(const Frame& f);
 
   Layout layout_;
@@ -162,8 +164,10 @@ class Segmenter {
   MotionState state_ = MotionState::estimating;
   std::optional<Frame> rest_;
   double body_size_ = 0.0;
-  std::deque<Frame> history_;   // the last still_time seconds (and one frame before)
-  std::vector<Frame> current_;  // segment in progress (moving) or pre-roll (rest)
+  std::deque<Frame> history_;           // the last still_time seconds (and one frame before)
+  std::vector<Frame> current_;          // segment in progress (moving) or pre-roll (rest)
+  Frame last_seen_;                     // each marker's last sighting...
+  std::vector<double> last_seen_time_;  // ...and its time
 
   // labels mode
   std::string run_label_;

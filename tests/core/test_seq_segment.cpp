@@ -458,3 +458,18 @@ TEST(SeqLabels, RangesLabelWindowsToo) {
   EXPECT_EQ(r[0].label, "M1");  // 12 of 20 frames
   EXPECT_EQ(r[1].label, "M3");
 }
+
+TEST(SeqMotion, AMissingMovingMarkerDoesNotLookAtRest) {
+  auto f = performance({{1, 0}, {2, 3}, {3, 0}}, 4.0);
+  for (Frame& fr : f)  // the raised hand unseen for 0.1 s, then for 0.5 s (> max-gap)
+    if ((fr.time > 1.6 && fr.time < 1.75) || (fr.time > 1.95 && fr.time < 2.5))
+      fr.markers[3] = Marker{};
+  SegmentConfig c = motion_config();
+  c.prepare.max_missing = 0.5;
+  c.prepare.max_gap = 1.0;
+  auto r = run(kBody, f, c);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_NEAR(r[0].t_begin, 1.15, 1e-9);
+  EXPECT_NEAR(r[0].t_end, 2.85, 1e-9);
+  EXPECT_TRUE(r[0].ok()) << r[0].message;
+}
