@@ -271,9 +271,13 @@ Prepared prepare(const Layout& layout, std::span<const Frame> frames, const Prep
                                          "% of the marker samples are missing (max-missing " +
                                          num(100 * config.max_missing) + "%)");
   std::string why;
-  auto filled = fill_gaps(layout, frames, config.max_gap, &why);
-  if (!filled) return drop(DropReason::gap, why);
-  Sequence s = resample(layout, *filled, config.frames, std::move(label));
+  std::optional<std::vector<Frame>> filled;
+  if (p.missing_fraction > 0) {  // nothing to fill otherwise: no copy
+    filled = fill_gaps(layout, frames, config.max_gap, &why);
+    if (!filled) return drop(DropReason::gap, why);
+  }
+  Sequence s = resample(layout, filled ? std::span<const Frame>(*filled) : frames, config.frames,
+                        std::move(label));
   if (!normalise(layout, s, config.normalise, &why)) return drop(DropReason::degenerate, why);
   p.sequence = std::move(s);
   return p;
