@@ -110,6 +110,16 @@ TEST(SeqWindow, FramesWithHopGiveExactCounts) {
   EXPECT_EQ(r[3].reason, DropReason::too_short);
 }
 
+TEST(SeqWindow, HopLongerThanTheWindowSkipsFramesBetween) {
+  auto r = run(kLine, line_frames(100, 10.0), window_seconds(1.0, 2.0));
+  ASSERT_EQ(r.size(), 5u);  // [0,1) [2,3) [4,5) [6,7) [8,9); nothing open at the end
+  for (std::size_t k = 0; k < 5; ++k) {
+    EXPECT_NEAR(r[k].t_begin, 2.0 * double(k), 1e-9);
+    EXPECT_EQ(r[k].frames, 10u);
+    EXPECT_FALSE(r[k].partial);
+  }
+}
+
 TEST(SeqWindow, TimeHolesSkipEmptyWindows) {
   auto frames = line_frames(20, 10.0);                               // 0 .. 1.9
   for (Frame& f : line_frames(20, 10.0, 10.0)) frames.push_back(f);  // 10 .. 11.9
