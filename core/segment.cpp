@@ -528,6 +528,7 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
       }
       break;
     case MotionState::moving:
+      cut_before(f, out, false);
       current_.push_back(f);
       if (at_rest) {
         out.push_back(finish(std::move(current_), false));
@@ -561,6 +562,15 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
   }
 }
 
+void Segmenter::cut_before(const Frame& f, std::vector<SegmentResult>& out, bool labelled_run) {
+  const double max_d = config_.max_duration;
+  if (max_d <= 0 || current_.empty() || f.time - current_.front().time <= max_d + kEps) return;
+  Frame last = current_.back();
+  out.push_back(finish(std::move(current_), false, run_label_, labelled_run));
+  current_.clear();
+  if (f.time - last.time <= max_d + kEps) current_.push_back(std::move(last));
+}
+
 void Segmenter::push_labels(const Frame& f, std::vector<SegmentResult>& out) {
   const std::string& label = f.label;
   const bool active = !label.empty() && label != config_.rest_label;
@@ -570,6 +580,7 @@ void Segmenter::push_labels(const Frame& f, std::vector<SegmentResult>& out) {
   }
   if (!active) return;
   if (current_.empty()) run_label_ = label;
+  cut_before(f, out, true);
   current_.push_back(f);
   const double max_d = config_.max_duration;
   if (max_d > 0 && f.time - current_.front().time >= max_d - kEps) {

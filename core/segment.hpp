@@ -77,7 +77,8 @@ struct SegmentConfig {
   // motion and labels segments shorter than this are dropped (too_short), as are partial
   // segments of any mode at the end of the stream.
   double min_duration = 0.5;
-  // motion and labels segments are cut at this length (0 = no limit).
+  // motion and labels segments never last longer: they are cut at the last frame within this
+  // length, or at a frame exactly at it (0 = no limit).
   double max_duration = 10.0;
   std::string rest_label = "rest";  // labels mode: runs with this label are not behaviours
   bool drop_unlabelled = false;     // window/motion modes: drop segments without a label
@@ -142,6 +143,9 @@ class Segmenter {
   void push_window(const Frame& f, std::vector<SegmentResult>& out);
   void push_motion(const Frame& f, std::vector<SegmentResult>& out);
   void push_labels(const Frame& f, std::vector<SegmentResult>& out);
+  // Before adding f: when f would take the segment past max-duration, the segment ends at its
+  // last frame and the next one starts there.
+  void cut_before(const Frame& f, std::vector<SegmentResult>& out, bool labelled_run);
   // Largest marker distance from the rest pose in body sizes (NaN when unknown); *complete is
   // false when some marker of the rest pose is neither seen nor recently seen.
   double deviation(const Frame& f, bool* complete) const;

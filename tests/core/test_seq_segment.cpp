@@ -1,6 +1,7 @@
 // Segmentation: fixed windows, motion (rest pose, stillness, hysteresis), labels.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 
 #include "core/error.hpp"
@@ -482,4 +483,78 @@ TEST(SeqMotion, AMissingMovingMarkerDoesNotLookAtRest) {
   EXPECT_NEAR(r[0].t_begin, 1.15, 1e-9);
   EXPECT_NEAR(r[0].t_end, 2.85, 1e-9);
   EXPECT_TRUE(r[0].ok()) << r[0].message;
+}
+
+// Random streams through every mode: whatever comes in, what comes out is well formed.
+TEST(SeqSegmenter, RandomStreamsGiveWellFormedSequences) {
+  std::uint64_t seed = 42;
+  auto rnd = [&] {
+    seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+    return double(seed >> 11) / double(1ull << 53);
+  };
+  const char* labels[] = {"", "rest", "M1", "M2"};
+  std::array<std::size_t, 3> kept_by_mode{}, dropped_by_mode{};
+  for (int trial = 0; trial < 30; ++trial) {
+    SegmentConfig c;
+    c.mode = SegmentMode(trial % 3);
+    c.window.length = 0.5 + 2 * rnd();
+    c.window.hop = trial % 2 ? 0.0 : 0.1 + rnd();
+    if (trial % 5 == 0) c.window.length_frames = 5 + std::size_t(20 * rnd());
+    c.min_duration = 0.3 * rnd();
+    c.max_duration = trial % 4 ? 3.0 : 0.0;
+    c.emit_partial = trial % 2;
+    c.prepare.frames = 2 + std::size_t(20 * rnd());
+    c.prepare.max_gap = 0.3 * rnd();
+    c.prepare.max_missing = rnd();
+    if (trial % 3 == 1)
+      c.prepare.normalise = {Normalisation::root_scale, "hip", RootReference::frame, "hip", "head"};
+    Segmenter s(kBody, c);
+    std::vector<SegmentResult> out;
+    double t = 0;
+    double lift = 0;
+    std::string label;
+    for (int j = 0; j < 600; ++j) {
+      t += rnd() < 0.02 ? -0.1 : 0.01 + 0.09 * rnd();  // jitter, sometimes backwards
+      if (rnd() < 0.05) lift = 4 * rnd();
+      if (rnd() < 0.03) label = labels[std::size_t(4 * rnd())];
+      Frame f = body(t, lift + 0.05 * rnd());
+      f.label = label;
+      for (Marker& m : f.markers)
+        if (rnd() < 0.1) m = Marker{};
+      if (rnd() < 0.01) s.reset();
+      for (SegmentResult& r : s.push(f)) out.push_back(std::move(r));
+    }
+    for (SegmentResult& r : s.flush()) out.push_back(std::move(r));
+    EXPECT_EQ(s.stats().segments, out.size());
+    std::size_t kept = 0;
+    for (const SegmentResult& r : out) {
+      EXPECT_LE(r.t_begin, r.t_end);
+      if (!r.ok()) {
+        EXPECT_NE(r.reason, DropReason::none);
+        EXPECT_FALSE(r.message.empty());
+        continue;
+      }
+      ++kept;
+      const Sequence& q = *r.sequence;
+      EXPECT_EQ(q.X.rows(), 12);
+      EXPECT_EQ(std::size_t(q.X.cols()), c.prepare.frames);
+      EXPECT_TRUE(q.X.allFinite());
+      EXPECT_LT(q.t_begin, q.t_end);
+      EXPECT_EQ(q.label, r.label);
+      if (c.mode == SegmentMode::labels) {
+        EXPECT_FALSE(r.label.empty());
+        EXPECT_NE(r.label, "rest");
+      }
+      if (c.mode != SegmentMode::window && c.max_duration > 0) {
+        EXPECT_LE(r.t_end - r.t_begin, c.max_duration + 1e-9);
+      }
+    }
+    EXPECT_EQ(s.stats().kept, kept);
+    kept_by_mode[std::size_t(c.mode)] += kept;
+    dropped_by_mode[std::size_t(c.mode)] += out.size() - kept;
+  }
+  for (std::size_t m = 0; m < 3; ++m) {  // every mode really produced and dropped segments
+    EXPECT_GT(kept_by_mode[m], 10u) << "mode " << m;
+    EXPECT_GT(dropped_by_mode[m], 0u) << "mode " << m;
+  }
 }
