@@ -389,3 +389,29 @@ TEST_F(SeqBuffer, PostsOneMessagePerSegmentWhenAsked) {
   EXPECT_STREQ(gst_structure_get_string(msgs[1], "reason"), "too much missing");
   for (GstMessage* m : keep) gst_message_unref(m);
 }
+
+TEST_F(SeqBuffer, BadBuffersAreErrorsOrSkippedWithOneWarning) {
+  start_markers();
+  GstBuffer* nopts = markers_buffer(line_frame(0, 0.0));
+  GST_BUFFER_PTS(nopts) = GST_CLOCK_TIME_NONE;
+  EXPECT_EQ(gst_harness_push(h_, nopts), GST_FLOW_OK);
+  EXPECT_EQ(gst_harness_push(h_, gst_buffer_copy(nopts)), GST_FLOW_OK);
+  auto w = warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0], "Buffers without a timestamp are skipped");
+  GstBuffer* small = gst_buffer_new_allocate(nullptr, 24, nullptr);
+  GST_BUFFER_PTS(small) = 0;
+  EXPECT_EQ(gst_harness_push(h_, small), GST_FLOW_ERROR);
+  GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR);
+  ASSERT_NE(m, nullptr);
+  GError* err = nullptr;
+  gchar* debug = nullptr;
+  gst_message_parse_error(m, &err, &debug);
+  EXPECT_STREQ(err->message, "A markers buffer does not match its caps");
+  EXPECT_NE(std::string(debug).find("24 bytes, the layout a,b (dims 2) needs 48"),
+            std::string::npos)
+      << debug;
+  g_error_free(err);
+  g_free(debug);
+  gst_message_unref(m);
+}
