@@ -533,6 +533,13 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         emit(self, st, results);
       }
       post_summary(self, st);
+      if (st.seg && st.config.mode == SegmentMode::labels && st.seg->stats().frames > 0 &&
+          st.seg->stats().segments == 0)
+        GST_ELEMENT_WARNING(self, STREAM, FAILED,
+                            ("mode=labels, but no frame had a behaviour label: no sequences"),
+                            ("%zu frames; labels come from MimicLabelMeta, the marker meta's "
+                             "label or ranges-location; rest-label is '%s'",
+                             st.seg->stats().frames, st.config.rest_label.c_str()));
       if (st.warned_no_meta && !st.layout)
         GST_ELEMENT_WARNING(self, STREAM, FAILED,
                             ("No video buffer carried marker meta: no sequences"),

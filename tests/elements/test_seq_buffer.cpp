@@ -415,3 +415,14 @@ TEST_F(SeqBuffer, BadBuffersAreErrorsOrSkippedWithOneWarning) {
   g_free(debug);
   gst_message_unref(m);
 }
+
+TEST_F(SeqBuffer, LabelsModeWithoutLabelsSaysSoAtEos) {
+  g_object_set(element_, "mode", 2, nullptr);
+  start_markers();
+  for (std::size_t j = 0; j < 20; ++j) push(line_frame(j, 0.1 * double(j), j < 10 ? "" : "rest"));
+  send_eos();
+  EXPECT_EQ(gst_harness_try_pull(h_), nullptr);
+  auto w = warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0], "mode=labels, but no frame had a behaviour label: no sequences");
+}
