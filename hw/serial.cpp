@@ -1,0 +1,126 @@
+#include "hw/serial.hpp"
+
+#include <algorithm>
+
+namespace mimic::hw {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+int remaining_ms(Clock::time_point deadline) {
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+  return int(std::max<long>(1, long(left.count())));
+}
+
+[[noreturn]] void timeout(const UsbDeviceInfo& info, std::size_t got, std::size_t want,
+                          int timeout_ms) {
+  throw UsbError(UsbError::Kind::Timeout,
+                 info.where() + ": no complete reply within " + std::to_string(timeout_ms) +
+                     " ms (got " + std::to_string(got) + " of " + std::to_string(want) + " bytes)");
+}
+}  // namespace
+
+Bytes SerialPort::read_until(std::uint8_t terminator, std::size_t max, int timeout_ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  Bytes out;
+  while (out.size() < max) {
+    if (Clock::now() >= deadline) timeout(info(), out.size(), max, timeout_ms);
+    Bytes b = read_exact(1, remaining_ms(deadline));
+    out.push_back(b[0]);
+    if (b[0] == terminator) return out;
+  }
+  throw UsbError(UsbError::Kind::Protocol, info().where() + ": garbage reply (" + to_hex(out) +
+                                               ") without the expected terminator");
+}
+
+FtdiPort::FtdiPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
+    : device_(std::move(device)), settings_(settings) {
+  const auto pid = device_->info().product_id;
+  chip_ =
+      pid == ftdi::kProductFt232h || pid == 0x6010 || pid == 0x6011 ? ftdi::Chip::H : ftdi::Chip::R;
+  for (const auto& i : device_->interfaces())
+    if (i.number == 0 && i.max_packet > 2) packet_size_ = std::size_t(i.max_packet);
+  device_->claim_interface(0);
+  const int t = settings_.timeout_ms;
+  device_->control(ftdi::reset(), t);
+  device_->control(ftdi::set_baud(settings_.baud, chip_), t);
+  device_->control(ftdi::set_line_format(settings_.format), t);
+  device_->control(ftdi::set_latency(settings_.latency_ms), t);
+  purge();
+}
+
+void FtdiPort::purge() {
+  device_->control(ftdi::purge_rx(), settings_.timeout_ms);
+  device_->control(ftdi::purge_tx(), settings_.timeout_ms);
+  pending_.clear();
+}
+
+void FtdiPort::write(std::span<const std::uint8_t> bytes) {
+  device_->bulk_write(ftdi::kEndpointOut, bytes, settings_.timeout_ms);
+}
+
+bool FtdiPort::fill(int timeout_ms) {
+  bool timed_out = false;
+  const Bytes raw = device_->bulk_read(ftdi::kEndpointIn, packet_size_ * 4, timeout_ms, &timed_out);
+  const int st = ftdi::strip_status(raw, packet_size_, pending_);
+  if (st >= 0) status_ = st;
+  return !timed_out;
+}
+
+Bytes FtdiPort::read_exact(std::size_t n, int timeout_ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (pending_.size() < n) {
+    if (Clock::now() >= deadline) timeout(info(), pending_.size(), n, timeout_ms);
+    fill(remaining_ms(deadline));
+  }
+  Bytes out(pending_.begin(), pending_.begin() + long(n));
+  pending_.erase(pending_.begin(), pending_.begin() + long(n));
+  return out;
+}
+
+CdcAcmPort::CdcAcmPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
+    : device_(std::move(device)), settings_(settings) {
+  int comm = -1, data = -1;
+  for (const auto& i : device_->interfaces()) {
+    if (i.cls == 0x02 && comm < 0) comm = i.number;
+    if (i.cls == 0x0A && data < 0 && i.bulk_in && i.bulk_out) {
+      data = i.number;
+      in_ = i.bulk_in;
+      out_ = i.bulk_out;
+      packet_size_ = std::size_t(std::max(8, i.max_packet));
+    }
+  }
+  if (comm < 0 || data < 0)
+    throw UsbError(UsbError::Kind::NotFound,
+                   device_->info().where() + ": no CDC-ACM communication and data interfaces");
+  device_->claim_interface(comm);
+  device_->claim_interface(data);
+  const auto parity = settings_.format.parity == ftdi::Parity::Even  ? cdc_acm::Parity::Even
+                      : settings_.format.parity == ftdi::Parity::Odd ? cdc_acm::Parity::Odd
+                                                                     : cdc_acm::Parity::None;
+  const auto stop = settings_.format.stop == ftdi::StopBits::Two ? cdc_acm::StopBits::Two
+                                                                 : cdc_acm::StopBits::One;
+  device_->control(cdc_acm::set_line_coding(std::uint32_t(settings_.baud), settings_.format.bits,
+                                            parity, stop, comm),
+                   settings_.timeout_ms);
+  device_->control(cdc_acm::set_control_line_state(true, true, comm), settings_.timeout_ms);
+}
+
+void CdcAcmPort::write(std::span<const std::uint8_t> bytes) {
+  device_->bulk_write(out_, bytes, settings_.timeout_ms);
+}
+
+Bytes CdcAcmPort::read_exact(std::size_t n, int timeout_ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (pending_.size() < n) {
+    if (Clock::now() >= deadline) timeout(info(), pending_.size(), n, timeout_ms);
+    const Bytes b = device_->bulk_read(in_, packet_size_, remaining_ms(deadline));
+    pending_.insert(pending_.end(), b.begin(), b.end());
+  }
+  Bytes out(pending_.begin(), pending_.begin() + long(n));
+  pending_.erase(pending_.begin(), pending_.begin() + long(n));
+  return out;
+}
+
+void CdcAcmPort::purge() { pending_.clear(); }
+
+}  // namespace mimic::hw

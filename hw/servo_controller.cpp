@@ -1,0 +1,569 @@
+#include "hw/servo_controller.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "hw/dynamixel.hpp"
+#include "hw/kondo.hpp"
+#include "hw/maestro.hpp"
+#include "hw/serial.hpp"
+
+namespace mimic::hw {
+
+namespace {
+
+// RCB-1's speed byte and RCB-4's speed (frame count) for position commands: the host already
+// sends small slew-limited steps every frame, so the boards are asked to move at once.
+constexpr std::uint8_t kRcb1Speed = 0;
+constexpr std::uint8_t kRcb4Speed = 1;
+
+std::uint16_t u16(int v, const char* what) {
+  if (v < 0 || v > 0xFFFF) throw Error(std::string(what) + ": value " + std::to_string(v));
+  return std::uint16_t(v);
+}
+
+Bytes setup_packet(const ControlRequest& r) {
+  return {r.request_type,         r.request,
+          std::uint8_t(r.value),  std::uint8_t(r.value >> 8),
+          std::uint8_t(r.index),  std::uint8_t(r.index >> 8),
+          std::uint8_t(r.length), std::uint8_t(r.length >> 8)};
+}
+
+std::vector<WirePacket> encode_maestro(std::span<const ServoTarget> t) {
+  std::vector<WirePacket> out;
+  for (const ServoTarget& s : t)
+    out.push_back(
+        {{s.channel}, setup_packet(maestro::set_target(s.channel, u16(s.value, "maestro")))});
+  return out;
+}
+
+std::vector<WirePacket> encode_maestro_serial(std::span<const ServoTarget> t) {
+  std::vector<WirePacket> out;
+  for (const ServoTarget& s : t)
+    out.push_back({{s.channel}, maestro::compact::set_target(s.channel, u16(s.value, "maestro"))});
+  return out;
+}
+
+std::vector<WirePacket> encode_rcb1(std::span<const ServoTarget> t) {
+  std::array<std::array<std::uint8_t, 12>, 2> pos;
+  for (auto& b : pos) b.fill(kondo::rcb1::kUnused);
+  std::array<std::vector<int>, 2> ch;
+  for (const ServoTarget& s : t) {
+    if (s.channel < 0 || s.channel >= 24)
+      throw Error("rcb1: channel " + std::to_string(s.channel) + " outside 0..23");
+    if (s.value < 0 || s.value > 180)
+      throw Error("rcb1: position " + std::to_string(s.value) + " outside 0..180 degrees");
+    pos[std::size_t(s.channel / 12)][std::size_t(s.channel % 12)] = std::uint8_t(s.value);
+    ch[std::size_t(s.channel / 12)].push_back(s.channel);
+  }
+  std::vector<WirePacket> out;
+  for (int b = 0; b < 2; ++b)
+    if (!ch[std::size_t(b)].empty())
+      out.push_back(
+          {ch[std::size_t(b)], kondo::rcb1::set_positions(b, kRcb1Speed, pos[std::size_t(b)])});
+  return out;
+}
+
+std::vector<WirePacket> encode_rcb4(std::span<const ServoTarget> t) {
+  std::vector<kondo::rcb4::ServoPosition> p;
+  std::vector<int> ch;
+  for (const ServoTarget& s : t) {
+    p.push_back({s.channel, u16(s.value, "rcb4")});
+    ch.push_back(s.channel);
+  }
+  if (p.empty()) return {};
+  return {{ch, kondo::rcb4::multi_servo_same_speed(p, kRcb4Speed)}};
+}
+
+std::vector<WirePacket> encode_ics(std::span<const ServoTarget> t) {
+  std::vector<WirePacket> out;
+  for (const ServoTarget& s : t)
+    out.push_back({{s.channel}, kondo::ics::set_position(s.channel, u16(s.value, "ics"))});
+  return out;
+}
+
+std::vector<WirePacket> encode_dynamixel(std::span<const ServoTarget> t) {
+  std::vector<dynamixel::SyncItem> items;
+  std::vector<int> ch;
+  for (const ServoTarget& s : t) {
+    if (s.channel < 0 || s.channel > 252)
+      throw Error("dynamixel: id " + std::to_string(s.channel) + " outside 0..252");
+    if (s.value < 0 || s.value > dynamixel::kPositionMax)
+      throw Error("dynamixel: position " + std::to_string(s.value) + " outside 0..4095");
+    items.push_back({std::uint8_t(s.channel), std::uint32_t(s.value)});
+    ch.push_back(s.channel);
+  }
+  if (items.empty()) return {};
+  return {{ch, dynamixel::sync_write(dynamixel::addr::kGoalPosition, 4, items)}};
+}
+
+// ---------------------------------------------------------------------------------------------
+
+class MaestroUsb : public ServoController {
+ public:
+  MaestroUsb(std::unique_ptr<UsbDevice> d, maestro::Model m, int timeout_ms)
+      : dev_(std::move(d)), model_(m), timeout_(timeout_ms) {
+    dev_->control(maestro::clear_errors(), timeout_);
+  }
+  std::string model() const override { return model_.name; }
+  std::string serial() const override { return dev_->info().serial; }
+  int channels() const override { return model_.channels; }
+  void configure(std::span<const ChannelRates> rates) override {
+    for (const ChannelRates& r : rates) {
+      // speed: 0.25 us per 10 ms; acceleration: 0.25 us per 10 ms per 80 ms; 0 would mean "none".
+      const int sp = std::clamp(int(std::ceil(r.units_per_s * 0.01)), 1, 3000);
+      const int ac = std::clamp(int(std::ceil(r.units_per_s2 * 0.01 * 0.08)), 1, 255);
+      dev_->control(maestro::set_speed(r.channel, std::uint16_t(sp)), timeout_);
+      dev_->control(maestro::set_acceleration(r.channel, std::uint16_t(ac)), timeout_);
+    }
+  }
+  void set_targets(std::span<const ServoTarget> t, double) override {
+    for (const ServoTarget& s : t)
+      dev_->control(maestro::set_target(s.channel, u16(s.value, "maestro")), timeout_);
+  }
+  std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
+    const ControlRequest r =
+        model_.micro() ? maestro::get_variables(model_) : maestro::get_servo_settings(model_);
+    const auto servos = maestro::parse_servos(model_, dev_->control(r, timeout_));
+    std::vector<int> out;
+    for (int c : ch)
+      out.push_back(c >= 0 && c < int(servos.size()) ? servos[std::size_t(c)].position : -1);
+    return out;
+  }
+  std::string read_errors() override {
+    const std::uint16_t e =
+        maestro::parse_errors(dev_->control(maestro::get_variables(model_), timeout_));
+    return e ? maestro::describe_errors(e) : std::string();
+  }
+  bool arm_watchdog(int ms) override {
+    dev_->control(maestro::set_serial_timeout(ms), timeout_);
+    return true;
+  }
+  bool relax(std::span<const int> ch) override {
+    for (int c : ch) dev_->control(maestro::set_target(c, 0), timeout_);  // 0 = no pulses
+    return true;
+  }
+  void hold(std::span<const ServoTarget> current) override { set_targets(current, 0); }
+
+ private:
+  std::unique_ptr<UsbDevice> dev_;
+  maestro::Model model_;
+  int timeout_;
+};
+
+class MaestroSerial : public ServoController {
+ public:
+  MaestroSerial(std::unique_ptr<SerialPort> p, maestro::Model m, int timeout_ms)
+      : port_(std::move(p)), model_(m), timeout_(timeout_ms) {}
+  std::string model() const override { return std::string(model_.name) + " (virtual COM port)"; }
+  std::string serial() const override { return port_->info().serial; }
+  int channels() const override { return model_.channels; }
+  void configure(std::span<const ChannelRates> rates) override {
+    for (const ChannelRates& r : rates) {
+      const int sp = std::clamp(int(std::ceil(r.units_per_s * 0.01)), 1, 3000);
+      const int ac = std::clamp(int(std::ceil(r.units_per_s2 * 0.01 * 0.08)), 1, 255);
+      port_->write(maestro::compact::set_speed(r.channel, std::uint16_t(sp)));
+      port_->write(maestro::compact::set_acceleration(r.channel, std::uint16_t(ac)));
+    }
+  }
+  void set_targets(std::span<const ServoTarget> t, double) override {
+    Bytes all;
+    for (const WirePacket& p : encode_maestro_serial(t))
+      all.insert(all.end(), p.bytes.begin(), p.bytes.end());
+    if (!all.empty()) port_->write(all);
+  }
+  std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
+    std::vector<int> out;
+    for (int c : ch) {
+      port_->write(maestro::compact::get_position(c));
+      out.push_back(maestro::compact::parse_u16(port_->read_exact(2, timeout_)));
+    }
+    return out;
+  }
+  std::string read_errors() override {
+    port_->write(maestro::compact::get_errors());
+    const std::uint16_t e = maestro::compact::parse_u16(port_->read_exact(2, timeout_));
+    return e ? maestro::describe_errors(e) : std::string();
+  }
+  bool relax(std::span<const int> ch) override {
+    std::vector<ServoTarget> t;
+    for (int c : ch) t.push_back({c, 0});
+    set_targets(t, 0);
+    return true;
+  }
+  void hold(std::span<const ServoTarget> current) override { set_targets(current, 0); }
+
+ private:
+  std::unique_ptr<SerialPort> port_;
+  maestro::Model model_;
+  int timeout_;
+};
+
+class Rcb1 : public ServoController {
+ public:
+  Rcb1(std::unique_ptr<SerialPort> p, int timeout_ms) : port_(std::move(p)), timeout_(timeout_ms) {}
+  std::string model() const override { return "Kondo RCB-1"; }
+  std::string serial() const override { return port_->info().serial; }
+  int channels() const override { return 24; }
+  void set_targets(std::span<const ServoTarget> t, double) override {
+    for (const WirePacket& p : encode_rcb1(t)) {
+      port_->write(p.bytes);
+      port_->read_until(kondo::rcb1::kAck, 16, timeout_);
+    }
+  }
+  std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
+    std::map<int, std::array<std::uint8_t, 12>> boards;
+    std::vector<int> out;
+    for (int c : ch) {
+      const int b = c / 12;
+      if (!boards.count(b)) {
+        port_->write(kondo::rcb1::read_positions(b));
+        boards[b] =
+            kondo::rcb1::parse_positions(port_->read_exact(kondo::rcb1::kReadReplySize, timeout_));
+      }
+      out.push_back(boards[b][std::size_t(c % 12)]);
+    }
+    return out;
+  }
+  bool relax(std::span<const int>) override { return false; }  // RCB-1 has no free command
+  void hold(std::span<const ServoTarget> current) override { set_targets(current, 0); }
+
+ private:
+  std::unique_ptr<SerialPort> port_;
+  int timeout_;
+};
+
+class Rcb4 : public ServoController {
+ public:
+  Rcb4(std::unique_ptr<SerialPort> p, int timeout_ms) : port_(std::move(p)), timeout_(timeout_ms) {
+    port_->write(kondo::rcb4::ack());
+    expect_ack();
+  }
+  std::string model() const override { return "Kondo RCB-4"; }
+  std::string serial() const override { return port_->info().serial; }
+  int channels() const override { return kondo::rcb4::kMaxId + 1; }
+  void set_targets(std::span<const ServoTarget> t, double) override {
+    for (const WirePacket& p : encode_rcb4(t)) {
+      port_->write(p.bytes);
+      expect_ack();
+    }
+  }
+  bool relax(std::span<const int> ch) override {
+    send_all(ch, kondo::rcb4::kFree);
+    return true;
+  }
+  void hold(std::span<const ServoTarget> current) override {
+    std::vector<int> ch;
+    for (const ServoTarget& s : current) ch.push_back(s.channel);
+    send_all(ch, kondo::rcb4::kHold);
+  }
+
+ private:
+  void send_all(std::span<const int> ch, std::uint16_t v) {
+    std::vector<kondo::rcb4::ServoPosition> p;
+    for (int c : ch) p.push_back({c, v});
+    if (p.empty()) return;
+    port_->write(kondo::rcb4::multi_servo_same_speed(p, kRcb4Speed));
+    expect_ack();
+  }
+  void expect_ack() {
+    const Bytes r = port_->read_exact(4, timeout_);
+    if (!kondo::rcb4::is_ack(r))
+      throw UsbError(UsbError::Kind::Protocol,
+                     port_->info().where() + ": RCB-4 answered " + to_hex(r) + " instead of ACK");
+  }
+  std::unique_ptr<SerialPort> port_;
+  int timeout_;
+};
+
+class Ics : public ServoController {
+ public:
+  Ics(std::unique_ptr<SerialPort> p, int timeout_ms) : port_(std::move(p)), timeout_(timeout_ms) {}
+  std::string model() const override { return "Kondo ICS 3.5 bus"; }
+  std::string serial() const override { return port_->info().serial; }
+  int channels() const override { return kondo::ics::kMaxId + 1; }
+  void set_targets(std::span<const ServoTarget> t, double) override {
+    for (const ServoTarget& s : t) send(s.channel, u16(s.value, "ics"));
+  }
+  bool relax(std::span<const int> ch) override {
+    for (int c : ch) send(c, kondo::ics::kFree);
+    return true;
+  }
+  void hold(std::span<const ServoTarget> current) override { set_targets(current, 0); }
+
+ private:
+  void send(int id, std::uint16_t v) {
+    const Bytes cmd = kondo::ics::set_position(id, v);
+    port_->write(cmd);
+    const Bytes r = port_->read_exact(6, timeout_);  // the adapter's echo, then the servo
+    if (!std::equal(cmd.begin(), cmd.end(), r.begin()))
+      throw UsbError(UsbError::Kind::Protocol, port_->info().where() + ": ICS echo " +
+                                                   to_hex(std::span(r).first(3)) +
+                                                   " differs from the command " + to_hex(cmd));
+    try {
+      kondo::ics::parse_position_reply(id, std::span(r).subspan(3));
+    } catch (const Error& e) {
+      throw UsbError(UsbError::Kind::Protocol, port_->info().where() + ": " + e.what());
+    }
+  }
+  std::unique_ptr<SerialPort> port_;
+  int timeout_;
+};
+
+class Dynamixel : public ServoController {
+ public:
+  Dynamixel(std::unique_ptr<SerialPort> p, int timeout_ms)
+      : port_(std::move(p)), timeout_(timeout_ms) {}
+  std::string model() const override { return "Dynamixel 2.0 bus"; }
+  std::string serial() const override { return port_->info().serial; }
+  int channels() const override { return 253; }
+  void configure(std::span<const ChannelRates> rates) override {
+    for (const ChannelRates& r : rates) {
+      // Profile velocity in 0.229 rpm, acceleration in 214.577 rev/min^2; 4096 units per turn.
+      const double rpm = r.units_per_s / 4096.0 * 60.0;
+      const double rpm2 = r.units_per_s2 / 4096.0 * 3600.0;
+      write_u32(r.channel, dynamixel::addr::kProfileVelocity,
+                std::uint32_t(std::max(1.0, std::ceil(rpm / 0.229))));
+      write_u32(r.channel, dynamixel::addr::kProfileAcceleration,
+                std::uint32_t(std::max(1.0, std::ceil(rpm2 / 214.577))));
+    }
+  }
+  void set_targets(std::span<const ServoTarget> t, double) override {
+    for (const ServoTarget& s : t) enable(s.channel);
+    for (const WirePacket& p : encode_dynamixel(t)) port_->write(p.bytes);  // no status reply
+  }
+  std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
+    std::vector<int> out;
+    for (int c : ch) {
+      port_->write(dynamixel::read(std::uint8_t(c), dynamixel::addr::kPresentPosition, 4));
+      const dynamixel::Status s = status(c, 4);
+      out.push_back(int(std::int32_t(dynamixel::le32(s.params))));
+    }
+    return out;
+  }
+  bool arm_watchdog(int ms) override {
+    watchdog_ = std::clamp((ms + 19) / 20, 1, 127);
+    for (int id : enabled_) write_u8(id, dynamixel::addr::kBusWatchdog, std::uint8_t(watchdog_));
+    return true;
+  }
+  bool relax(std::span<const int> ch) override {
+    for (int c : ch) {
+      write_u8(c, dynamixel::addr::kTorqueEnable, 0);
+      enabled_.erase(std::remove(enabled_.begin(), enabled_.end(), c), enabled_.end());
+    }
+    return true;
+  }
+  void hold(std::span<const ServoTarget> current) override { set_targets(current, 0); }
+
+ private:
+  void enable(int id) {
+    if (std::find(enabled_.begin(), enabled_.end(), id) != enabled_.end()) return;
+    write_u8(id, dynamixel::addr::kTorqueEnable, 1);
+    if (watchdog_) write_u8(id, dynamixel::addr::kBusWatchdog, std::uint8_t(watchdog_));
+    enabled_.push_back(id);
+  }
+  dynamixel::Status status(int id, std::size_t nparams) {
+    const Bytes r = port_->read_exact(11 + nparams, timeout_);
+    std::size_t used = 0;
+    std::optional<dynamixel::Status> s;
+    try {
+      s = dynamixel::parse_status(r, &used);
+    } catch (const Error& e) {
+      throw UsbError(UsbError::Kind::Protocol, port_->info().where() + ": " + e.what());
+    }
+    if (!s || s->id != id)
+      throw UsbError(UsbError::Kind::Protocol, port_->info().where() +
+                                                   ": no status packet from Dynamixel id " +
+                                                   std::to_string(id) + " (got " + to_hex(r) + ")");
+    if (s->error & 0x7F)
+      throw UsbError(UsbError::Kind::Protocol, port_->info().where() + ": Dynamixel id " +
+                                                   std::to_string(id) + " reports error " +
+                                                   std::to_string(s->error & 0x7F));
+    return *s;
+  }
+  void write_u8(int id, std::uint16_t address, std::uint8_t v) {
+    const std::uint8_t d[1] = {v};
+    port_->write(dynamixel::write(std::uint8_t(id), address, d));
+    status(id, 0);
+  }
+  void write_u32(int id, std::uint16_t address, std::uint32_t v) {
+    port_->write(dynamixel::write_u32(std::uint8_t(id), address, v));
+    status(id, 0);
+  }
+  std::unique_ptr<SerialPort> port_;
+  int timeout_;
+  int watchdog_ = 0;
+  std::vector<int> enabled_;
+};
+
+class LogBackend : public ServoController {
+ public:
+  LogBackend(const std::string& path, const std::string& protocol, int channels)
+      : encode_(encoder_for(protocol)), protocol_(protocol), channels_(channels) {
+    if (path.empty()) throw Error("log backend: no log-location given");
+    f_ = std::fopen(path.c_str(), "w");
+    if (!f_) throw Error("log backend: cannot write " + path);
+    std::fputs("time,channel,target,raw\n", f_);
+    std::fflush(f_);
+  }
+  ~LogBackend() override {
+    if (f_) std::fclose(f_);
+  }
+  std::string model() const override { return "log (" + protocol_ + " bytes)"; }
+  std::string serial() const override { return {}; }
+  int channels() const override { return channels_; }
+  void set_targets(std::span<const ServoTarget> t, double time) override {
+    for (const WirePacket& p : encode_(t)) {
+      const std::string raw = to_hex(p.bytes);
+      for (const ServoTarget& s : t)
+        if (std::find(p.channels.begin(), p.channels.end(), s.channel) != p.channels.end())
+          std::fprintf(f_, "%.6f,%d,%d,%s\n", time, s.channel, s.value, raw.c_str());
+    }
+    if (std::fflush(f_) != 0) throw Error("log backend: write failed");
+  }
+  bool relax(std::span<const int> ch) override {
+    for (int c : ch) std::fprintf(f_, ",%d,relax,\n", c);
+    std::fflush(f_);
+    return true;
+  }
+  void hold(std::span<const ServoTarget> current) override {
+    for (const ServoTarget& s : current) std::fprintf(f_, ",%d,hold,\n", s.channel);
+    std::fflush(f_);
+  }
+
+ private:
+  TargetEncoder encode_;
+  std::string protocol_;
+  int channels_;
+  std::FILE* f_ = nullptr;
+};
+
+constexpr std::uint16_t kFtdiPids[] = {ftdi::kProductFt232r, ftdi::kProductFt232h, 0x6010, 0x6011,
+                                       0x6015};
+constexpr std::uint16_t kMaestroPids[] = {0x0089, 0x008A, 0x008B, 0x008C};
+
+std::unique_ptr<UsbDevice> open_ftdi(const OpenOptions& o, bool prefer_u2d2) {
+  std::string first_error;
+  if (!prefer_u2d2) {
+    try {
+      return UsbDevice::open(kondo::kVendorId, {}, o.serial);
+    } catch (const UsbError& e) {
+      if (e.kind() != UsbError::Kind::NotFound) throw;
+      first_error = e.what();
+    }
+  }
+  try {
+    return UsbDevice::open(ftdi::kVendorId, kFtdiPids, o.serial);
+  } catch (const UsbError& e) {
+    if (e.kind() != UsbError::Kind::NotFound || first_error.empty()) throw;
+    throw UsbError(UsbError::Kind::NotFound, first_error + "; " + e.what());
+  }
+}
+
+}  // namespace
+
+TargetEncoder encoder_for(const std::string& protocol) {
+  if (protocol == "maestro") return encode_maestro;
+  if (protocol == "maestro-serial") return encode_maestro_serial;
+  if (protocol == "rcb1") return encode_rcb1;
+  if (protocol == "rcb4") return encode_rcb4;
+  if (protocol == "ics") return encode_ics;
+  if (protocol == "dynamixel") return encode_dynamixel;
+  throw Error("unknown servo protocol '" + protocol +
+              "' (expected maestro, maestro-serial, rcb1, rcb4, ics or dynamixel)");
+}
+
+std::unique_ptr<ServoController> make_log_backend(const std::string& path,
+                                                  const std::string& protocol, int channels) {
+  return std::make_unique<LogBackend>(path, protocol, channels);
+}
+
+std::vector<DetectedController> detect_controllers() {
+  std::vector<DetectedController> out;
+  for (const UsbDeviceInfo& u : list_usb_devices()) {
+    DetectedController d;
+    d.usb = u;
+    d.serial = u.serial;
+    if (u.vendor_id == maestro::kVendorId) {
+      const auto m = maestro::model_for(u.product_id);
+      if (!m) continue;
+      d.device = "maestro";
+      d.model = std::string("Pololu ") + m->name;
+      d.channels = m->channels;
+    } else if (u.vendor_id == kondo::kVendorId) {
+      d.device = u.product_id == kondo::kProductRcb4Cable ? "rcb4" : "rcb1|rcb4|ics";
+      d.model = u.product_id == kondo::kProductRcb4Cable   ? "Kondo RCB-4 cable (FTDI)"
+                : u.product_id == kondo::kProductDualUsbHs ? "Kondo Dual USB Adapter HS (FTDI)"
+                                                           : "Kondo USB adapter (FTDI)";
+    } else if (u.vendor_id == ftdi::kVendorId &&
+               std::find(std::begin(kFtdiPids), std::end(kFtdiPids), u.product_id) !=
+                   std::end(kFtdiPids)) {
+      d.device = u.product_id == ftdi::kProductFt232h ? "dynamixel" : "rcb1|rcb4|ics|dynamixel";
+      d.model =
+          u.product_id == ftdi::kProductFt232h ? "FTDI FT232H (Robotis U2D2?)" : "FTDI USB-serial";
+    } else {
+      continue;
+    }
+    if (!u.product.empty()) d.model += " \"" + u.product + "\"";
+    out.push_back(d);
+  }
+  return out;
+}
+
+std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
+  std::string dev = o.device;
+  if (dev == "log") return make_log_backend(o.log_location, o.log_protocol, o.channels);
+  if (dev == "auto") {
+    std::string seen;
+    for (const DetectedController& d : detect_controllers()) {
+      if (!o.serial.empty() && d.serial != o.serial) continue;
+      if (d.device == "maestro" || d.device == "rcb4" || d.device == "dynamixel") {
+        dev = d.device;
+        break;
+      }
+      seen += (seen.empty() ? "" : ", ") + d.model + " (" + d.usb.where() + ")";
+    }
+    if (dev == "auto")
+      throw UsbError(
+          UsbError::Kind::NotFound,
+          "device=auto found no Maestro, RCB-4 cable or U2D2" +
+              (seen.empty() ? std::string()
+                            : "; found " + seen + ": set device= to the protocol behind it") +
+              " (see `mimic devices`)");
+  }
+  SerialSettings s;
+  s.timeout_ms = o.timeout_ms;
+  if (dev == "maestro") {
+    auto d = UsbDevice::open(maestro::kVendorId, kMaestroPids, o.serial);
+    const auto m = *maestro::model_for(d->info().product_id);
+    return std::make_unique<MaestroUsb>(std::move(d), m, o.timeout_ms);
+  }
+  if (dev == "maestro-serial") {
+    auto d = UsbDevice::open(maestro::kVendorId, kMaestroPids, o.serial);
+    const auto m = *maestro::model_for(d->info().product_id);
+    s.baud = o.baud ? o.baud : 115200;
+    return std::make_unique<MaestroSerial>(std::make_unique<CdcAcmPort>(std::move(d), s), m,
+                                           o.timeout_ms);
+  }
+  if (dev == "rcb1" || dev == "rcb4" || dev == "ics") {
+    s.baud = o.baud ? o.baud : 115200;
+    s.format = dev == "rcb1" ? ftdi::k8N1 : ftdi::k8E1;
+    auto port = std::make_unique<FtdiPort>(open_ftdi(o, false), s);
+    if (dev == "rcb1") return std::make_unique<Rcb1>(std::move(port), o.timeout_ms);
+    if (dev == "rcb4") return std::make_unique<Rcb4>(std::move(port), o.timeout_ms);
+    return std::make_unique<Ics>(std::move(port), o.timeout_ms);
+  }
+  if (dev == "dynamixel") {
+    s.baud = o.baud ? o.baud : 57600;
+    s.format = ftdi::k8N1;
+    return std::make_unique<Dynamixel>(std::make_unique<FtdiPort>(open_ftdi(o, true), s),
+                                       o.timeout_ms);
+  }
+  throw Error("unknown device '" + dev +
+              "' (expected log, maestro, maestro-serial, rcb1, rcb4, ics, dynamixel or auto)");
+}
+
+}  // namespace mimic::hw

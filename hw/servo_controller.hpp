@@ -1,0 +1,99 @@
+// Servo controllers behind one interface: the Maestro over native USB or its virtual COM port,
+// Kondo RCB-1 / RCB-4 / ICS and Robotis Dynamixel 2.0 behind an FTDI chip, and the `log`
+// backend (a CSV of every command: the dry run). Targets are in each device's own units (see
+// docs/robots.md); the safety limiting happens before, in core/servo_safety.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "hw/bytes.hpp"
+#include "hw/usb.hpp"
+
+namespace mimic::hw {
+
+struct ServoTarget {
+  int channel = 0;
+  int value = 0;  // device units
+};
+
+// Device-side limits where the controller has them (Maestro speed/acceleration, Dynamixel
+// profile velocity/acceleration), in device units per second and per second squared.
+struct ChannelRates {
+  int channel = 0;
+  double units_per_s = 0;
+  double units_per_s2 = 0;
+};
+
+// The bytes a protocol puts on the wire for a set of targets: one packet per entry, with the
+// channels it carries. The log backend and the real controllers share these encoders.
+struct WirePacket {
+  std::vector<int> channels;
+  Bytes bytes;
+};
+using TargetEncoder = std::function<std::vector<WirePacket>(std::span<const ServoTarget>)>;
+// protocol: maestro (the 8-byte SETUP packets of SET_TARGET), maestro-serial (compact), rcb1,
+// rcb4, ics, dynamixel. Throws mimic::Error for another name.
+TargetEncoder encoder_for(const std::string& protocol);
+
+class ServoController {
+ public:
+  virtual ~ServoController() = default;
+  virtual std::string model() const = 0;
+  virtual std::string serial() const = 0;
+  virtual int channels() const = 0;
+  // Device-side rate limits, where the device has them (default: none).
+  virtual void configure(std::span<const ChannelRates> /*rates*/) {}
+  // Sends targets; `stream_time` (seconds) is only recorded by the log backend.
+  virtual void set_targets(std::span<const ServoTarget> targets, double stream_time) = 0;
+  // Present positions of `channels` in device units, or nullopt when the device cannot tell.
+  virtual std::optional<std::vector<int>> read_positions(std::span<const int> /*channels*/) {
+    return std::nullopt;
+  }
+  // Device error bits as text, or "" when none / not supported.
+  virtual std::string read_errors() { return {}; }
+  // Arms the device's own watchdog so the servos stop when the host stops talking; returns
+  // false when the device has none (RCB-1, RCB-4, ICS, log).
+  virtual bool arm_watchdog(int /*milliseconds*/) { return false; }
+  // Frees the servos (no torque) where possible; returns false when the device cannot, in which
+  // case the caller holds instead.
+  virtual bool relax(std::span<const int> channels) = 0;
+  // Keeps the servos at `current` (the last commanded positions).
+  virtual void hold(std::span<const ServoTarget> current) = 0;
+};
+
+struct OpenOptions {
+  // maestro | maestro-serial | rcb1 | rcb4 | ics | dynamixel | log | auto
+  std::string device = "auto";
+  std::string serial;  // match this USB serial number (empty: the first found)
+  int timeout_ms = 100;
+  int baud = 0;                          // 0: the protocol's default
+  std::string log_location;              // log backend: the CSV file
+  std::string log_protocol = "maestro";  // log backend: whose bytes to record
+  int channels = 24;                     // log backend: channel count to report
+};
+
+// Opens a controller; throws UsbError / mimic::Error with a readable message.
+std::unique_ptr<ServoController> open_controller(const OpenOptions& options);
+
+// A servo controller seen on the USB bus.
+struct DetectedController {
+  std::string device;  // the servosink device= value to use: maestro, rcb1, dynamixel, ...
+  std::string model;
+  std::string serial;
+  int channels = 0;  // 0 = depends on the bus behind the adapter
+  UsbDeviceInfo usb;
+};
+std::vector<DetectedController> detect_controllers();
+
+// The log backend on its own (also used by the bench): every target a row of
+// time,channel,target,raw (hex of the packet that carries it).
+std::unique_ptr<ServoController> make_log_backend(const std::string& path,
+                                                  const std::string& protocol, int channels);
+
+}  // namespace mimic::hw
