@@ -1,6 +1,7 @@
 #include "hw/serial.hpp"
 
 #include <algorithm>
+#include <cstdio>
 
 namespace mimic::hw {
 
@@ -23,8 +24,19 @@ Bytes SerialPort::read_until(std::uint8_t terminator, std::size_t max, int timeo
   const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
   Bytes out;
   while (out.size() < max) {
-    if (Clock::now() >= deadline) timeout(info(), out.size(), max, timeout_ms);
-    Bytes b = read_exact(1, remaining_ms(deadline));
+    Bytes b;
+    try {
+      if (Clock::now() >= deadline) throw UsbError(UsbError::Kind::Timeout, "");
+      b = read_exact(1, remaining_ms(deadline));
+    } catch (const UsbError& e) {
+      if (e.kind() != UsbError::Kind::Timeout) throw;
+      char t[8];
+      std::snprintf(t, sizeof t, "%02x", unsigned(terminator));
+      throw UsbError(UsbError::Kind::Timeout,
+                     info().where() + ": no complete reply within " + std::to_string(timeout_ms) +
+                         " ms (got " + std::to_string(out.size()) + " bytes" +
+                         (out.empty() ? std::string() : " " + to_hex(out)) + ", no " + t + ")");
+    }
     out.push_back(b[0]);
     if (b[0] == terminator) return out;
   }

@@ -100,6 +100,21 @@ std::vector<WirePacket> encode_dynamixel(std::span<const ServoTarget> t) {
   return {{ch, dynamixel::sync_write(dynamixel::addr::kGoalPosition, 4, items)}};
 }
 
+// After a failed exchange the line may still carry late or stray bytes: drop them before the
+// next command (best effort: the port may be gone).
+template <class F>
+auto purging(SerialPort& port, F f) {
+  try {
+    return f();
+  } catch (const Error&) {
+    try {
+      port.purge();
+    } catch (const Error&) {
+    }
+    throw;
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 
 class MaestroUsb : public ServoController {
@@ -178,14 +193,18 @@ class MaestroSerial : public ServoController {
   std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
     std::vector<int> out;
     for (int c : ch) {
-      port_->write(maestro::compact::get_position(c));
-      out.push_back(maestro::compact::parse_u16(port_->read_exact(2, timeout_)));
+      out.push_back(purging(*port_, [&] {
+        port_->write(maestro::compact::get_position(c));
+        return maestro::compact::parse_u16(port_->read_exact(2, timeout_));
+      }));
     }
     return out;
   }
   std::string read_errors() override {
-    port_->write(maestro::compact::get_errors());
-    const std::uint16_t e = maestro::compact::parse_u16(port_->read_exact(2, timeout_));
+    const std::uint16_t e = purging(*port_, [&] {
+      port_->write(maestro::compact::get_errors());
+      return maestro::compact::parse_u16(port_->read_exact(2, timeout_));
+    });
     return e ? maestro::describe_errors(e) : std::string();
   }
   bool relax(std::span<const int> ch) override {
@@ -220,9 +239,11 @@ class Rcb1 : public ServoController {
     for (int c : ch) {
       const int b = c / 12;
       if (!boards.count(b)) {
-        port_->write(kondo::rcb1::read_positions(b));
-        boards[b] =
-            kondo::rcb1::parse_positions(port_->read_exact(kondo::rcb1::kReadReplySize, timeout_));
+        boards[b] = purging(*port_, [&] {
+          port_->write(kondo::rcb1::read_positions(b));
+          return kondo::rcb1::parse_positions(
+              port_->read_exact(kondo::rcb1::kReadReplySize, timeout_));
+        });
       }
       out.push_back(boards[b][std::size_t(c % 12)]);
     }
@@ -270,10 +291,12 @@ class Rcb4 : public ServoController {
     expect_ack();
   }
   void expect_ack() {
-    const Bytes r = port_->read_exact(4, timeout_);
-    if (!kondo::rcb4::is_ack(r))
-      throw UsbError(UsbError::Kind::Protocol,
-                     port_->info().where() + ": RCB-4 answered " + to_hex(r) + " instead of ACK");
+    purging(*port_, [&] {
+      const Bytes r = port_->read_exact(4, timeout_);
+      if (!kondo::rcb4::is_ack(r))
+        throw UsbError(UsbError::Kind::Protocol,
+                       port_->info().where() + ": RCB-4 answered " + to_hex(r) + " instead of ACK");
+    });
   }
   std::unique_ptr<SerialPort> port_;
   int timeout_;
@@ -296,6 +319,9 @@ class Ics : public ServoController {
 
  private:
   void send(int id, std::uint16_t v) {
+    purging(*port_, [&] { send_once(id, v); });
+  }
+  void send_once(int id, std::uint16_t v) {
     const Bytes cmd = kondo::ics::set_position(id, v);
     port_->write(cmd);
     const Bytes r = port_->read_exact(6, timeout_);  // the adapter's echo, then the servo
@@ -366,6 +392,9 @@ class Dynamixel : public ServoController {
     enabled_.push_back(id);
   }
   dynamixel::Status status(int id, std::size_t nparams) {
+    return purging(*port_, [&] { return status_once(id, nparams); });
+  }
+  dynamixel::Status status_once(int id, std::size_t nparams) {
     const Bytes r = port_->read_exact(11 + nparams, timeout_);
     std::size_t used = 0;
     std::optional<dynamixel::Status> s;

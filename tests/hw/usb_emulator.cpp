@@ -74,10 +74,14 @@ struct UsbEmulator::Impl {
     UMockdevIoctlData* data;  // the resolved struct usbdevfs_urb (holds a ref)
     std::string node;
   };
-  std::deque<Urb> done;       // completed, to be reaped
-  std::vector<Urb> waiting;   // bulk IN with no data yet
-  std::vector<Urb> hung;      // never complete
-  std::deque<Urb> discarded;  // to be reaped with -ENOENT
+  // Per client (one per open file descriptor: each libusb handle reaps only its own URBs).
+  struct Queues {
+    std::deque<Urb> done;       // completed, to be reaped
+    std::vector<Urb> waiting;   // bulk IN with no data yet
+    std::vector<Urb> hung;      // never complete
+    std::deque<Urb> discarded;  // to be reaped with -ENOENT
+  };
+  std::map<UMockdevIoctlClient*, Queues> queues;
 
   Fault current_fault() {
     if (fault_countdown == 0) {
@@ -156,6 +160,11 @@ struct UsbEmulator::Impl {
     UMockdevIoctlData* arg = umockdev_ioctl_client_get_arg(client);
     const std::string node = umockdev_ioctl_client_get_devnode(client);
     std::lock_guard<std::mutex> lock(mu);
+    Queues& q = queues[client];
+    auto& done = q.done;
+    auto& waiting = q.waiting;
+    auto& hung = q.hung;
+    auto& discarded = q.discarded;
     switch (request) {
       case USBDEVFS_GET_CAPABILITIES: {
         UMockdevIoctlData* d = umockdev_ioctl_data_resolve(arg, 0, sizeof(guint32), nullptr);
@@ -283,10 +292,12 @@ UsbEmulator::~UsbEmulator() {
     umockdev_testbed_detach_ioctl(impl_->testbed, node.c_str(), nullptr);
     g_object_unref(h);
   }
-  for (auto* l : {&impl_->done, &impl_->discarded})
-    for (auto& u : *l) umockdev_ioctl_data_unref(u.data);
-  for (auto* l : {&impl_->waiting, &impl_->hung})
-    for (auto& u : *l) umockdev_ioctl_data_unref(u.data);
+  for (auto& [client, q] : impl_->queues) {
+    for (auto* l : {&q.done, &q.discarded})
+      for (auto& u : *l) umockdev_ioctl_data_unref(u.data);
+    for (auto* l : {&q.waiting, &q.hung})
+      for (auto& u : *l) umockdev_ioctl_data_unref(u.data);
+  }
   g_object_unref(impl_->testbed);
 }
 
