@@ -205,8 +205,10 @@ RobotProfile RobotProfile::parse(const std::string& text_in, const std::string& 
     jp.limits.max_acceleration =
         number(file, need(file, lim, "acceleration", w + " limits"), "acceleration");
     if (jp.limits.min >= jp.limits.max) fail(file, lim, w + " limits need min < max");
-    if (!(jp.limits.max_velocity > 0) || !(jp.limits.max_acceleration > 0))
-      fail(file, lim, w + " velocity and acceleration limits must be positive");
+    if (!(jp.limits.max_velocity > 0))
+      fail(file, lim["velocity"], w + " velocity must be positive");
+    if (!(jp.limits.max_acceleration > 0))
+      fail(file, lim["acceleration"], w + " acceleration must be positive");
     const YAML::Node hn = j["home"];
     jp.limits.home =
         hn ? number(file, hn, w + " home") : std::clamp(0.0, jp.limits.min, jp.limits.max);

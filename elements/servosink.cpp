@@ -1,0 +1,822 @@
+// servosink: marker frames (or behaviour sequences) in, servo commands out, at the buffers'
+// timestamps. Between the two sit the robot profile (retargeting, calibration, limits) and the
+// safety limiter of core/servo_safety: whatever arrives, what leaves is inside the limits and
+// slew limited. EOS sends the robot home slowly (or holds or relaxes it); an error, a gap in the
+// stream, a USB timeout or unplugging holds or relaxes it and posts an element error; the
+// device's own watchdog is armed where it has one. See docs/elements.md, "servosink".
+#include <gst/base/gstbasesink.h>
+#include <gst/gst.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/error.hpp"
+#include "core/retarget.hpp"
+#include "core/servo_safety.hpp"
+#include "elements/elements.hpp"
+#include "elements/streams.hpp"
+#include "hw/servo_controller.hpp"
+
+GST_DEBUG_CATEGORY_STATIC(servosink_debug);
+#define GST_CAT_DEFAULT servosink_debug
+
+namespace {
+
+enum MimicServoDevice {
+  DEVICE_AUTO,
+  DEVICE_LOG,
+  DEVICE_MAESTRO,
+  DEVICE_MAESTRO_SERIAL,
+  DEVICE_RCB1,
+  DEVICE_RCB4,
+  DEVICE_ICS,
+  DEVICE_DYNAMIXEL,
+};
+enum MimicServoEos { EOS_HOME, EOS_HOLD, EOS_RELAX };
+enum MimicServoOnError { ONERR_HOLD, ONERR_RELAX };
+
+const char* device_name(int d) {
+  static const char* n[] = {"auto", "log",  "maestro", "maestro-serial",
+                            "rcb1", "rcb4", "ics",     "dynamixel"};
+  return n[d];
+}
+
+GType device_get_type() {
+  static gsize id = 0;
+  static const GEnumValue values[] = {
+      {DEVICE_AUTO, "The first Maestro, RCB-4 cable or U2D2 found", "auto"},
+      {DEVICE_LOG, "No hardware: write every command to log-location (CSV)", "log"},
+      {DEVICE_MAESTRO, "Pololu Maestro, native USB", "maestro"},
+      {DEVICE_MAESTRO_SERIAL, "Pololu Maestro, virtual COM port (compact protocol)",
+       "maestro-serial"},
+      {DEVICE_RCB1, "Kondo RCB-1 (KHR-1) behind an FTDI adapter", "rcb1"},
+      {DEVICE_RCB4, "Kondo RCB-4 behind an FTDI adapter", "rcb4"},
+      {DEVICE_ICS, "Kondo ICS 3.5 servo bus behind an FTDI adapter", "ics"},
+      {DEVICE_DYNAMIXEL, "Robotis Dynamixel 2.0 (X series) behind an FTDI adapter (U2D2)",
+       "dynamixel"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&id))
+    g_once_init_leave(&id, g_enum_register_static("MimicServoDevice", values));
+  return GType(id);
+}
+
+GType eos_get_type() {
+  static gsize id = 0;
+  static const GEnumValue values[] = {
+      {EOS_HOME, "Go home slowly (home-velocity of the profile)", "home"},
+      {EOS_HOLD, "Hold the last position", "hold"},
+      {EOS_RELAX, "Free the servos (no torque) where the device can", "relax"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&id))
+    g_once_init_leave(&id, g_enum_register_static("MimicServoEos", values));
+  return GType(id);
+}
+
+GType onerror_get_type() {
+  static gsize id = 0;
+  static const GEnumValue values[] = {
+      {ONERR_HOLD, "Hold the last safe position", "hold"},
+      {ONERR_RELAX, "Free the servos (no torque) where the device can, else hold", "relax"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&id))
+    g_once_init_leave(&id, g_enum_register_static("MimicServoOnError", values));
+  return GType(id);
+}
+
+constexpr int DEFAULT_DEVICE = DEVICE_LOG;
+constexpr const char* DEFAULT_LOG_LOCATION = "servosink.csv";
+constexpr int DEFAULT_ON_EOS = EOS_HOME;
+constexpr int DEFAULT_ON_ERROR = ONERR_HOLD;
+constexpr guint DEFAULT_TIMEOUT = 100;         // ms per USB transfer
+constexpr guint DEFAULT_GAP_TIMEOUT = 500;     // ms without a buffer while PLAYING
+constexpr guint DEFAULT_WATCHDOG = 500;        // ms, device watchdog
+constexpr gdouble DEFAULT_MAX_RATE = 0.0;      // Hz, 0 = every buffer
+constexpr guint DEFAULT_HOME_TIMEOUT = 10000;  // ms, the longest the EOS home ramp may take
+
+enum {
+  PROP_0,
+  PROP_DEVICE,
+  PROP_SERIAL,
+  PROP_PROFILE,
+  PROP_LOG_LOCATION,
+  PROP_ON_EOS,
+  PROP_ON_ERROR,
+  PROP_TIMEOUT,
+  PROP_GAP_TIMEOUT,
+  PROP_WATCHDOG,
+  PROP_MAX_RATE,
+  PROP_HOME_TIMEOUT,
+  PROP_STATS,
+};
+
+struct Settings {
+  int device = DEFAULT_DEVICE;
+  std::string serial;
+  std::string profile;
+  std::string log_location = DEFAULT_LOG_LOCATION;
+  int on_eos = DEFAULT_ON_EOS;
+  int on_error = DEFAULT_ON_ERROR;
+  guint timeout = DEFAULT_TIMEOUT;
+  guint gap_timeout = DEFAULT_GAP_TIMEOUT;
+  guint watchdog = DEFAULT_WATCHDOG;
+  gdouble max_rate = DEFAULT_MAX_RATE;
+  guint home_timeout = DEFAULT_HOME_TIMEOUT;
+};
+
+struct Stats {
+  guint64 commands = 0;  // frames turned into commands
+  guint64 targets = 0;   // single servo targets
+  guint64 latency_n = 0;
+  double latency_sum = 0, latency_max = 0;  // seconds, buffer time -> transfer done
+};
+
+// Run-time state, created in start() and dropped in stop().
+struct State {
+  mimic::RobotProfile profile;
+  std::unique_ptr<mimic::hw::ServoController> device;
+  std::vector<int> channels;
+  std::vector<double> readback;  // degrees, NaN where unknown
+  std::optional<mimic::ServoSafety> safety;
+  std::optional<mimic::Retargeter> retarget;
+  mimic::Layout layout;
+  bool is_sequence = false;
+  int seq_frames = 0;
+  std::vector<mimic::hw::ServoTarget> last;  // the last commanded targets
+  bool failed = false;                       // after an error: nothing more is sent
+  bool finished = false;                     // the EOS action ran
+  double last_t = -1e300;                    // last command time (max_rate)
+  Stats stats;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+};
+
+}  // namespace
+
+struct MimicServoSink {
+  GstBaseSink parent;
+  std::mutex* settings_mu;
+  Settings* settings;
+  std::mutex* mu;  // guards state and the device
+  State* state;
+  // The gap watchdog thread.
+  std::thread* gap_thread;
+  std::mutex* gap_mu;
+  std::condition_variable* gap_cv;
+  bool gap_quit;
+  std::atomic<bool>* playing;
+  std::atomic<gint64>* last_activity_us;  // steady clock
+  std::atomic<bool>* unlocked;            // unlock(): abort waits (homing)
+};
+
+struct MimicServoSinkClass {
+  GstBaseSinkClass parent_class;
+};
+
+G_DEFINE_TYPE(MimicServoSink, mimic_servo_sink, GST_TYPE_BASE_SINK)
+GST_ELEMENT_REGISTER_DEFINE(servosink, "servosink", GST_RANK_NONE, mimic_servo_sink_get_type())
+
+namespace {
+
+gint64 now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+Settings settings_copy(MimicServoSink* self) {
+  std::lock_guard<std::mutex> l(*self->settings_mu);
+  return *self->settings;
+}
+
+std::vector<mimic::hw::ServoTarget> to_targets(const State& st, std::span<const double> deg) {
+  std::vector<mimic::hw::ServoTarget> t;
+  for (std::size_t j = 0; j < st.profile.joints.size(); ++j)
+    t.push_back({st.profile.joints[j].channel, st.profile.to_units(j, deg[j])});
+  return t;
+}
+
+// Holds or relaxes after a problem; never throws (the device may be gone).
+void make_safe(MimicServoSink* self, State& st, int action, const char* why) {
+  if (!st.device) return;
+  try {
+    if (action == ONERR_RELAX && st.device->relax(st.channels)) {
+      GST_INFO_OBJECT(self, "%s: servos relaxed", why);
+    } else {
+      if (!st.last.empty()) st.device->hold(st.last);
+      GST_INFO_OBJECT(self, "%s: servos held", why);
+    }
+  } catch (const std::exception& e) {
+    GST_WARNING_OBJECT(self, "%s: could not make the servos safe: %s", why, e.what());
+  }
+  if (st.safety) st.safety->hold();
+}
+
+// The common end of every failure: safe, then an element error. Called with mu held.
+void fail(MimicServoSink* self, State& st, const std::string& what, const std::string& detail) {
+  if (st.failed) return;
+  st.failed = true;
+  const Settings s = settings_copy(self);
+  make_safe(self, st, s.on_error, what.c_str());
+  const std::string action = s.on_error == ONERR_RELAX ? "relaxed" : "held";
+  GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("%s (servos %s)", what.c_str(), action.c_str()),
+                    ("%s", detail.c_str()));
+}
+
+void send(MimicServoSink* self, State& st, std::span<const double> deg, double stream_time) {
+  st.last = to_targets(st, deg);
+  st.device->set_targets(st.last, stream_time);
+  st.stats.commands++;
+  st.stats.targets += st.last.size();
+  (void)self;
+}
+
+double running_seconds(GstBaseSink* sink, GstClockTime pts) {
+  if (!GST_CLOCK_TIME_IS_VALID(pts)) return mimic::kNaN;
+  const GstClockTime rt = gst_segment_to_running_time(&sink->segment, GST_FORMAT_TIME, pts);
+  return GST_CLOCK_TIME_IS_VALID(rt) ? double(rt) / GST_SECOND : mimic::kNaN;
+}
+
+void note_latency(GstBaseSink* sink, State& st, GstClockTime pts) {
+  GstClock* clock = gst_element_get_clock(GST_ELEMENT(sink));
+  if (!clock) return;
+  const GstClockTime now = gst_clock_get_time(clock);
+  gst_object_unref(clock);
+  const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(sink));
+  const GstClockTime rt = gst_segment_to_running_time(&sink->segment, GST_FORMAT_TIME, pts);
+  if (!GST_CLOCK_TIME_IS_VALID(rt) || now < base) return;
+  const double lat = (double(now - base) - double(rt)) / GST_SECOND;
+  if (lat < 0) return;
+  st.stats.latency_n++;
+  st.stats.latency_sum += lat;
+  st.stats.latency_max = std::max(st.stats.latency_max, lat);
+}
+
+// One frame's worth: retarget, limit, send. Called with mu held.
+bool render_frame(MimicServoSink* self, State& st, const mimic::Frame& f, double t,
+                  double stream_time) {
+  const Settings s = settings_copy(self);
+  if (s.max_rate > 0 && std::isfinite(t) && t - st.last_t < 1.0 / s.max_rate) return true;
+  if (!st.safety->started()) st.safety->start(st.readback, std::isfinite(t) ? t : 0.0);
+  const std::vector<double> want = st.retarget->angles(f);
+  const std::span<const double> out = st.safety->step(want, t);
+  try {
+    send(self, st, out, stream_time);
+  } catch (const std::exception& e) {
+    fail(self, st, std::string("servo device failed: ") + e.what(), e.what());
+    return false;
+  }
+  if (std::isfinite(t)) st.last_t = std::max(st.last_t, t);
+  self->last_activity_us->store(now_us());
+  return true;
+}
+
+void gap_loop(MimicServoSink* self) {
+  std::unique_lock<std::mutex> lk(*self->gap_mu);
+  while (!self->gap_quit) {
+    const Settings s = settings_copy(self);
+    const auto period =
+        std::chrono::milliseconds(s.gap_timeout ? std::max(5u, s.gap_timeout / 4) : 100);
+    self->gap_cv->wait_for(lk, period);
+    if (self->gap_quit) break;
+    if (!s.gap_timeout || !self->playing->load()) continue;
+    const gint64 idle_us = now_us() - self->last_activity_us->load();
+    if (idle_us < gint64(s.gap_timeout) * 1000) continue;
+    lk.unlock();
+    {
+      std::lock_guard<std::mutex> l(*self->mu);
+      State* st = self->state;
+      if (st && st->device && !st->failed && !st->finished && self->playing->load()) {
+        const std::string what = "no marker buffer for " + std::to_string(idle_us / 1000) +
+                                 " ms (gap-timeout " + std::to_string(s.gap_timeout) + " ms)";
+        fail(self, *st, what, "a gap in the stream: the upstream element stalled or stopped");
+      }
+    }
+    lk.lock();
+  }
+}
+
+// ---- GstBaseSink vfuncs -------------------------------------------------------------------------
+
+gboolean servo_start(GstBaseSink* sink) {
+  auto* self = reinterpret_cast<MimicServoSink*>(sink);
+  const Settings s = settings_copy(self);
+  auto st = std::make_unique<State>();
+  if (s.profile.empty()) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("no robot profile: set profile=FILE.yaml"),
+                      ("see pipelines/profiles/ and docs/robots.md"));
+    return FALSE;
+  }
+  try {
+    st->profile = mimic::RobotProfile::load(s.profile);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("robot profile: %s", e.what()),
+                      ("profile=%s", s.profile.c_str()));
+    return FALSE;
+  }
+  for (const auto& j : st->profile.joints) st->channels.push_back(j.channel);
+  mimic::hw::OpenOptions o;
+  o.device = device_name(s.device);
+  o.serial = s.serial;
+  o.timeout_ms = int(s.timeout);
+  o.log_location = s.log_location;
+  o.log_protocol = st->profile.controller == "log" ? "maestro" : st->profile.controller;
+  o.channels = st->profile.channels;
+  try {
+    st->device = mimic::hw::open_controller(o);
+    GST_INFO_OBJECT(self, "opened %s (serial '%s', %d channels)", st->device->model().c_str(),
+                    st->device->serial().c_str(), st->device->channels());
+    const int maxch = *std::max_element(st->channels.begin(), st->channels.end());
+    if (maxch >= st->device->channels())
+      throw mimic::Error("profile " + s.profile + " uses channel " + std::to_string(maxch) +
+                         " but " + st->device->model() + " has " +
+                         std::to_string(st->device->channels()));
+    // Device-side rate limits a little above the host's, a second line of defence.
+    std::vector<mimic::hw::ChannelRates> rates;
+    for (const auto& j : st->profile.joints)
+      rates.push_back({j.channel, 1.25 * j.limits.max_velocity * j.calibration.scale,
+                       1.25 * j.limits.max_acceleration * j.calibration.scale});
+    st->device->configure(rates);
+    // Soft start from what the device can tell.
+    st->readback.assign(st->profile.joints.size(), mimic::kNaN);
+    if (auto p = st->device->read_positions(st->channels)) {
+      for (std::size_t j = 0; j < p->size(); ++j) {
+        const double u = (*p)[j];
+        if (u >= st->profile.unit_min && u <= st->profile.unit_max)
+          st->readback[j] = st->profile.to_degrees(j, u);
+      }
+      GST_INFO_OBJECT(self, "read back the present positions for a soft start");
+    } else {
+      GST_INFO_OBJECT(self, "%s cannot report positions: starting from home",
+                      st->device->model().c_str());
+    }
+    if (s.watchdog > 0) {
+      if (st->device->arm_watchdog(int(s.watchdog)))
+        GST_INFO_OBJECT(self, "device watchdog armed: %u ms", s.watchdog);
+      else
+        GST_INFO_OBJECT(self, "%s has no watchdog: the host holds or frees the servos itself",
+                        st->device->model().c_str());
+    }
+    st->safety.emplace(st->profile.limits(), st->profile.safety);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(
+        self, RESOURCE, OPEN_READ_WRITE,
+        ("cannot open the servo controller (device=%s): %s", o.device.c_str(), e.what()),
+        ("serial='%s' timeout=%u ms", s.serial.c_str(), s.timeout));
+    return FALSE;
+  }
+  {
+    std::lock_guard<std::mutex> l(*self->mu);
+    delete self->state;
+    self->state = st.release();
+  }
+  self->last_activity_us->store(now_us());
+  self->unlocked->store(false);
+  {
+    std::lock_guard<std::mutex> l(*self->gap_mu);
+    self->gap_quit = false;
+  }
+  self->gap_thread = new std::thread(gap_loop, self);
+  return TRUE;
+}
+
+gboolean servo_stop(GstBaseSink* sink) {
+  auto* self = reinterpret_cast<MimicServoSink*>(sink);
+  {
+    std::lock_guard<std::mutex> l(*self->gap_mu);
+    self->gap_quit = true;
+  }
+  self->gap_cv->notify_all();
+  if (self->gap_thread) {
+    self->gap_thread->join();
+    delete self->gap_thread;
+    self->gap_thread = nullptr;
+  }
+  std::lock_guard<std::mutex> l(*self->mu);
+  if (self->state) {
+    State& st = *self->state;
+    // Stopped without EOS (READY, an application stop): hold or relax as on an error.
+    if (!st.failed && !st.finished) make_safe(self, st, settings_copy(self).on_error, "stopped");
+    GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " commands sent", st.stats.commands);
+    delete self->state;
+    self->state = nullptr;
+  }
+  return TRUE;
+}
+
+gboolean servo_set_caps(GstBaseSink* sink, GstCaps* caps) {
+  auto* self = reinterpret_cast<MimicServoSink*>(sink);
+  std::string why;
+  auto layout = mimic::gst::layout_from_caps(caps, &why);
+  if (!layout) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("bad marker caps: %s", why.c_str()), (nullptr));
+    return FALSE;
+  }
+  const GstStructure* s = gst_caps_get_structure(caps, 0);
+  std::lock_guard<std::mutex> l(*self->mu);
+  if (!self->state) return FALSE;
+  State& st = *self->state;
+  st.is_sequence = gst_structure_has_name(s, mimic::gst::kSequenceCapsName);
+  st.seq_frames = 0;
+  if (st.is_sequence && !gst_structure_get_int(s, "frames", &st.seq_frames)) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("sequence caps without 'frames'"), (nullptr));
+    return FALSE;
+  }
+  try {
+    st.retarget.emplace(st.profile, *layout);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("%s", e.what()), (nullptr));
+    return FALSE;
+  }
+  st.layout = *layout;
+  return TRUE;
+}
+
+GstFlowReturn servo_render(GstBaseSink* sink, GstBuffer* buf) {
+  auto* self = reinterpret_cast<MimicServoSink*>(sink);
+  std::unique_lock<std::mutex> l(*self->mu);
+  if (!self->state) return GST_FLOW_FLUSHING;
+  State& st = *self->state;
+  if (st.failed) return GST_FLOW_ERROR;
+  if (!st.retarget) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("no caps before the first buffer"), (nullptr));
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  const GstClockTime pts = GST_BUFFER_PTS(buf);
+  if (!st.is_sequence) {
+    mimic::Frame f;
+    if (!mimic::gst::buffer_to_frame(buf, st.layout, f)) {
+      fail(self, st,
+           "marker buffer of " + std::to_string(gst_buffer_get_size(buf)) +
+               " bytes does not match the layout " + st.layout.names_string(),
+           "bad input");
+      return GST_FLOW_ERROR;
+    }
+    if (!render_frame(self, st, f, running_seconds(sink, pts),
+                      GST_CLOCK_TIME_IS_VALID(pts) ? double(pts) / GST_SECOND : mimic::kNaN))
+      return GST_FLOW_ERROR;
+    note_latency(sink, st, pts);
+    return GST_FLOW_OK;
+  }
+  // A sequence: its frames spread evenly over the buffer's duration, each at its own time.
+  mimic::Sequence seq;
+  if (!mimic::gst::buffer_to_sequence(buf, st.layout, st.seq_frames, seq)) {
+    fail(self, st, "sequence buffer does not match the layout and frame count", "bad input");
+    return GST_FLOW_ERROR;
+  }
+  const GstClockTime dur = GST_BUFFER_DURATION(buf);
+  const std::size_t q = seq.frames();
+  for (std::size_t j = 0; j < q; ++j) {
+    GstClockTime tj = pts;
+    if (GST_CLOCK_TIME_IS_VALID(pts) && GST_CLOCK_TIME_IS_VALID(dur) && q > 1)
+      tj = pts + gst_util_uint64_scale(dur, j, q - 1);
+    if (j > 0 && GST_CLOCK_TIME_IS_VALID(tj) && gst_base_sink_get_sync(sink)) {
+      const GstClockTime rt = gst_segment_to_running_time(&sink->segment, GST_FORMAT_TIME, tj);
+      l.unlock();
+      const GstClockReturn r = gst_base_sink_wait_clock(sink, rt, nullptr);
+      l.lock();
+      if (!self->state) return GST_FLOW_FLUSHING;
+      if (r == GST_CLOCK_UNSCHEDULED) return GST_FLOW_FLUSHING;
+    }
+    const mimic::Frame f = seq.frame(st.layout, j, double(tj) / GST_SECOND);
+    if (!render_frame(self, st, f, running_seconds(sink, tj),
+                      GST_CLOCK_TIME_IS_VALID(tj) ? double(tj) / GST_SECOND : mimic::kNaN))
+      return GST_FLOW_ERROR;
+    note_latency(sink, st, tj);
+  }
+  return GST_FLOW_OK;
+}
+
+void go_home(MimicServoSink* self, State& st, std::unique_lock<std::mutex>& l, guint timeout_ms) {
+  const double dt = std::min(0.02, st.profile.safety.max_step_dt);
+  const auto t_start = std::chrono::steady_clock::now();
+  double t = std::isfinite(st.last_t) && st.last_t > -1e299 ? st.last_t : 0.0;
+  if (!st.safety->started()) st.safety->start(st.readback, t);
+  while (!st.safety->at_home(0.05)) {
+    if (self->unlocked->load()) return;
+    if (std::chrono::steady_clock::now() - t_start > std::chrono::milliseconds(timeout_ms)) {
+      GST_ELEMENT_WARNING(self, RESOURCE, WRITE,
+                          ("going home took longer than home-timeout (%u ms): holding", timeout_ms),
+                          (nullptr));
+      make_safe(self, st, ONERR_HOLD, "home timeout");
+      return;
+    }
+    t += dt;
+    send(self, st, st.safety->step_home(t), t);
+    l.unlock();
+    std::this_thread::sleep_for(std::chrono::duration<double>(dt));
+    l.lock();
+    if (!self->state) return;
+  }
+}
+
+gboolean servo_event(GstBaseSink* sink, GstEvent* event) {
+  auto* self = reinterpret_cast<MimicServoSink*>(sink);
+  switch (GST_EVENT_TYPE(event)) {
+    case GST_EVENT_EOS: {
+      const Settings s = settings_copy(self);
+      std::unique_lock<std::mutex> l(*self->mu);
+      if (self->state && !self->state->failed && !self->state->finished) {
+        State& st = *self->state;
+        try {
+          if (s.on_eos == EOS_HOME) {
+            GST_INFO_OBJECT(self, "EOS: going home");
+            go_home(self, st, l, s.home_timeout);
+          } else if (s.on_eos == EOS_RELAX) {
+            make_safe(self, st, ONERR_RELAX, "EOS");
+          } else {
+            make_safe(self, st, ONERR_HOLD, "EOS");
+          }
+          if (self->state) self->state->finished = true;
+        } catch (const std::exception& e) {
+          if (self->state) fail(self, *self->state, std::string("at EOS: ") + e.what(), e.what());
+        }
+      }
+      break;
+    }
+    case GST_EVENT_FLUSH_START: {
+      // A seek: hold where we are (no error: flushing is part of normal operation).
+      std::lock_guard<std::mutex> l(*self->mu);
+      if (self->state && !self->state->failed) make_safe(self, *self->state, ONERR_HOLD, "flush");
+      break;
+    }
+    case GST_EVENT_FLUSH_STOP:
+      self->last_activity_us->store(now_us());
+      break;
+    default:
+      break;
+  }
+  return GST_BASE_SINK_CLASS(mimic_servo_sink_parent_class)->event(sink, event);
+}
+
+gboolean servo_unlock(GstBaseSink* sink) {
+  reinterpret_cast<MimicServoSink*>(sink)->unlocked->store(true);
+  return TRUE;
+}
+
+gboolean servo_unlock_stop(GstBaseSink* sink) {
+  reinterpret_cast<MimicServoSink*>(sink)->unlocked->store(false);
+  return TRUE;
+}
+
+GstStateChangeReturn servo_change_state(GstElement* element, GstStateChange transition) {
+  auto* self = reinterpret_cast<MimicServoSink*>(element);
+  if (transition == GST_STATE_CHANGE_PAUSED_TO_PLAYING) {
+    self->last_activity_us->store(now_us());
+    self->playing->store(true);
+  }
+  if (transition == GST_STATE_CHANGE_PLAYING_TO_PAUSED) self->playing->store(false);
+  return GST_ELEMENT_CLASS(mimic_servo_sink_parent_class)->change_state(element, transition);
+}
+
+// ---- GObject
+// --------------------------------------------------------------------------------------
+
+void servo_set_property(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
+  auto* self = reinterpret_cast<MimicServoSink*>(object);
+  std::lock_guard<std::mutex> l(*self->settings_mu);
+  Settings& s = *self->settings;
+  auto str = [&] {
+    return std::string(g_value_get_string(value) ? g_value_get_string(value) : "");
+  };
+  switch (id) {
+    case PROP_DEVICE:
+      s.device = g_value_get_enum(value);
+      break;
+    case PROP_SERIAL:
+      s.serial = str();
+      break;
+    case PROP_PROFILE:
+      s.profile = str();
+      break;
+    case PROP_LOG_LOCATION:
+      s.log_location = str();
+      break;
+    case PROP_ON_EOS:
+      s.on_eos = g_value_get_enum(value);
+      break;
+    case PROP_ON_ERROR:
+      s.on_error = g_value_get_enum(value);
+      break;
+    case PROP_TIMEOUT:
+      s.timeout = g_value_get_uint(value);
+      break;
+    case PROP_GAP_TIMEOUT:
+      s.gap_timeout = g_value_get_uint(value);
+      break;
+    case PROP_WATCHDOG:
+      s.watchdog = g_value_get_uint(value);
+      break;
+    case PROP_MAX_RATE:
+      s.max_rate = g_value_get_double(value);
+      break;
+    case PROP_HOME_TIMEOUT:
+      s.home_timeout = g_value_get_uint(value);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      return;
+  }
+  GST_DEBUG_OBJECT(self, "set %s", pspec->name);
+}
+
+void servo_get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
+  auto* self = reinterpret_cast<MimicServoSink*>(object);
+  if (id == PROP_STATS) {
+    std::lock_guard<std::mutex> l(*self->mu);
+    Stats s = self->state ? self->state->stats : Stats{};
+    guint64 invalid = 0, jumps = 0, stops = 0;
+    if (self->state && self->state->safety) {
+      invalid = self->state->safety->invalid_inputs();
+      jumps = self->state->safety->rejected_jumps();
+      stops = self->state->safety->limit_stops();
+    }
+    GstStructure* st =
+        gst_structure_new("servosink-stats", "commands", G_TYPE_UINT64, s.commands, "targets",
+                          G_TYPE_UINT64, s.targets, "latency-mean", G_TYPE_DOUBLE,
+                          s.latency_n ? s.latency_sum / double(s.latency_n) : 0.0, "latency-max",
+                          G_TYPE_DOUBLE, s.latency_max, "latency-samples", G_TYPE_UINT64,
+                          s.latency_n, "invalid-inputs", G_TYPE_UINT64, invalid, "rejected-jumps",
+                          G_TYPE_UINT64, jumps, "limit-stops", G_TYPE_UINT64, stops, nullptr);
+    g_value_take_boxed(value, st);
+    return;
+  }
+  std::lock_guard<std::mutex> l(*self->settings_mu);
+  const Settings& s = *self->settings;
+  switch (id) {
+    case PROP_DEVICE:
+      g_value_set_enum(value, s.device);
+      break;
+    case PROP_SERIAL:
+      g_value_set_string(value, s.serial.c_str());
+      break;
+    case PROP_PROFILE:
+      g_value_set_string(value, s.profile.c_str());
+      break;
+    case PROP_LOG_LOCATION:
+      g_value_set_string(value, s.log_location.c_str());
+      break;
+    case PROP_ON_EOS:
+      g_value_set_enum(value, s.on_eos);
+      break;
+    case PROP_ON_ERROR:
+      g_value_set_enum(value, s.on_error);
+      break;
+    case PROP_TIMEOUT:
+      g_value_set_uint(value, s.timeout);
+      break;
+    case PROP_GAP_TIMEOUT:
+      g_value_set_uint(value, s.gap_timeout);
+      break;
+    case PROP_WATCHDOG:
+      g_value_set_uint(value, s.watchdog);
+      break;
+    case PROP_MAX_RATE:
+      g_value_set_double(value, s.max_rate);
+      break;
+    case PROP_HOME_TIMEOUT:
+      g_value_set_uint(value, s.home_timeout);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      break;
+  }
+}
+
+void servo_finalize(GObject* object) {
+  auto* self = reinterpret_cast<MimicServoSink*>(object);
+  delete self->state;
+  delete self->settings;
+  delete self->settings_mu;
+  delete self->mu;
+  delete self->gap_mu;
+  delete self->gap_cv;
+  delete self->playing;
+  delete self->last_activity_us;
+  delete self->unlocked;
+  G_OBJECT_CLASS(mimic_servo_sink_parent_class)->finalize(object);
+}
+
+}  // namespace
+
+static void mimic_servo_sink_init(MimicServoSink* self) {
+  self->settings_mu = new std::mutex;
+  self->settings = new Settings;
+  self->mu = new std::mutex;
+  self->state = nullptr;
+  self->gap_thread = nullptr;
+  self->gap_mu = new std::mutex;
+  self->gap_cv = new std::condition_variable;
+  self->gap_quit = false;
+  self->playing = new std::atomic<bool>(false);
+  self->last_activity_us = new std::atomic<gint64>(0);
+  self->unlocked = new std::atomic<bool>(false);
+  gst_base_sink_set_sync(GST_BASE_SINK(self), TRUE);
+}
+
+static void mimic_servo_sink_class_init(MimicServoSinkClass* klass) {
+  GObjectClass* oc = G_OBJECT_CLASS(klass);
+  GstElementClass* ec = GST_ELEMENT_CLASS(klass);
+  GstBaseSinkClass* bc = GST_BASE_SINK_CLASS(klass);
+  GST_DEBUG_CATEGORY_INIT(servosink_debug, "servosink", 0, "mimic servo controller sink");
+  oc->set_property = servo_set_property;
+  oc->get_property = servo_get_property;
+  oc->finalize = servo_finalize;
+  const auto rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS);
+  const auto ready = GParamFlags(rw | GST_PARAM_MUTABLE_READY);
+  const auto playing = GParamFlags(rw | GST_PARAM_MUTABLE_PLAYING);
+  g_object_class_install_property(
+      oc, PROP_DEVICE,
+      g_param_spec_enum("device", "Device", "The servo controller (log = no hardware, a dry run)",
+                        device_get_type(), DEFAULT_DEVICE, ready));
+  g_object_class_install_property(
+      oc, PROP_SERIAL,
+      g_param_spec_string("serial", "Serial number",
+                          "USB serial number of the controller to use (empty: the first found; "
+                          "see `mimic devices`)",
+                          "", ready));
+  g_object_class_install_property(
+      oc, PROP_PROFILE,
+      g_param_spec_string("profile", "Robot profile",
+                          "Robot profile (YAML): joints from markers, channels, calibration, "
+                          "limits, home (see docs/robots.md)",
+                          "", ready));
+  g_object_class_install_property(
+      oc, PROP_LOG_LOCATION,
+      g_param_spec_string("log-location", "Log location",
+                          "device=log: the CSV file (time,channel,target,raw bytes)",
+                          DEFAULT_LOG_LOCATION, ready));
+  g_object_class_install_property(
+      oc, PROP_ON_EOS,
+      g_param_spec_enum("on-eos", "On EOS", "What the robot does at the end of the stream",
+                        eos_get_type(), DEFAULT_ON_EOS, playing));
+  g_object_class_install_property(
+      oc, PROP_ON_ERROR,
+      g_param_spec_enum("on-error", "On error",
+                        "What the robot does on an error, a gap, a USB timeout, unplugging or a "
+                        "stop without EOS",
+                        onerror_get_type(), DEFAULT_ON_ERROR, playing));
+  g_object_class_install_property(
+      oc, PROP_TIMEOUT,
+      g_param_spec_uint("timeout", "Timeout", "Timeout of each USB transfer or reply (ms)", 1,
+                        10000, DEFAULT_TIMEOUT, ready));
+  g_object_class_install_property(
+      oc, PROP_GAP_TIMEOUT,
+      g_param_spec_uint("gap-timeout", "Gap timeout",
+                        "While PLAYING, no buffer for this long (ms) is an error: the servos are "
+                        "held or relaxed (0 = never)",
+                        0, 600000, DEFAULT_GAP_TIMEOUT, playing));
+  g_object_class_install_property(
+      oc, PROP_WATCHDOG,
+      g_param_spec_uint("watchdog", "Watchdog",
+                        "Arm the device's own watchdog (Maestro serial timeout, Dynamixel bus "
+                        "watchdog) so the servos stop if the host dies (ms, 0 = leave it off)",
+                        0, 600000, DEFAULT_WATCHDOG, ready));
+  g_object_class_install_property(
+      oc, PROP_MAX_RATE,
+      g_param_spec_double("max-rate", "Maximum rate",
+                          "At most this many commands per second (Hz; 0 = one per buffer)", 0, 1000,
+                          DEFAULT_MAX_RATE, playing));
+  g_object_class_install_property(
+      oc, PROP_HOME_TIMEOUT,
+      g_param_spec_uint("home-timeout", "Home timeout",
+                        "on-eos=home: the longest the way home may take before holding (ms)", 1,
+                        600000, DEFAULT_HOME_TIMEOUT, playing));
+  g_object_class_install_property(
+      oc, PROP_STATS,
+      g_param_spec_boxed("stats", "Statistics",
+                         "commands, targets, latency-mean/-max (s, buffer time to transfer "
+                         "done), invalid-inputs, rejected-jumps, limit-stops",
+                         GST_TYPE_STRUCTURE,
+                         GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
+  gst_type_mark_as_plugin_api(device_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(eos_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(onerror_get_type(), GstPluginAPIFlags(0));
+
+  GstCaps* caps = gst_caps_from_string(
+      "application/x-mimic-markers, dims=(int)[2,3]; "
+      "application/x-mimic-sequence, dims=(int)[2,3], frames=(int)[1,2147483647]");
+  gst_element_class_add_pad_template(
+      ec, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));
+  gst_caps_unref(caps);
+  gst_element_class_set_static_metadata(
+      ec, "Servo controller sink", "Sink/Device",
+      "Drives a robot's servos from a marker stream through a robot profile, within its limits "
+      "(Pololu Maestro, Kondo RCB-1/RCB-4/ICS, Dynamixel, or a CSV log)",
+      "mimic");
+  ec->change_state = GST_DEBUG_FUNCPTR(servo_change_state);
+  bc->start = GST_DEBUG_FUNCPTR(servo_start);
+  bc->stop = GST_DEBUG_FUNCPTR(servo_stop);
+  bc->set_caps = GST_DEBUG_FUNCPTR(servo_set_caps);
+  bc->render = GST_DEBUG_FUNCPTR(servo_render);
+  bc->event = GST_DEBUG_FUNCPTR(servo_event);
+  bc->unlock = GST_DEBUG_FUNCPTR(servo_unlock);
+  bc->unlock_stop = GST_DEBUG_FUNCPTR(servo_unlock_stop);
+}

@@ -1,0 +1,324 @@
+// servosink with the log backend (GstHarness): commands at the buffers' timestamps, limits on the
+// wire whatever the input (randomised), EOS home/relax, the gap watchdog, bad profiles and caps.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "core/retarget.hpp"
+#include "elements/streams.hpp"
+
+using namespace mimic;
+
+namespace {
+
+std::string tmp_dir() {
+  const char* t = std::getenv("MIMIC_TEST_TMP");
+  std::string d = std::string(t ? t : "/tmp") + "/servosink";
+  g_mkdir_with_parents(d.c_str(), 0755);
+  return d;
+}
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const std::string p = tmp_dir() + "/" + name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+// Three joints of the built-in humanoid, fast home so tests stay short.
+const char* kProfile = R"(robot: test3
+controller: maestro
+channels: 6
+units: {min: 3968, max: 8000}
+safety: {max_step_interval: 0.05, jump_threshold: 60, jump_confirm: 3, home_velocity: 400}
+joints:
+  - name: r_shoulder
+    channel: 1
+    bone: {from: neck, to: r_elbow, reference: down}
+    calibration: {scale: 44.444, offset: 6000, direction: 1}
+    limits: {min: -40, max: 40, velocity: 120, acceleration: 2000}
+    home: 10
+  - name: r_elbow
+    channel: 2
+    angle: {at: r_elbow, from: neck, to: r_hand}
+    zero: 180
+    calibration: {scale: 44.444, offset: 6000, direction: -1}
+    limits: {min: -40, max: 0, velocity: 150, acceleration: 2000}
+  - name: head
+    channel: 0
+    bone: {from: neck, to: head, reference: up}
+    calibration: {scale: 44.444, offset: 6000, direction: 1}
+    limits: {min: -30, max: 30, velocity: 90, acceleration: 2000}
+)";
+
+Layout humanoid() { return Layout(humanoid_marker_names(), 2); }
+
+Frame standing(double t, double arm = 0) {
+  Frame f(11);
+  const double pose[11][2] = {{50, 10}, {50, 20}, {40, 35}, {40, 50}, {60, 35}, {60, 50},
+                              {50, 50}, {45, 70}, {45, 90}, {55, 70}, {55, 90}};
+  for (int k = 0; k < 11; ++k) f.markers[std::size_t(k)] = Marker::at(pose[k][0], pose[k][1]);
+  // Swing the right arm: the elbow marker around the neck.
+  f.markers[2] = Marker::at(50 - 15 * std::sin(arm), 20 + 15 * std::cos(arm));
+  f.markers[3] = Marker::at(50 - 30 * std::sin(arm), 20 + 30 * std::cos(arm));
+  f.time = t;
+  return f;
+}
+
+struct Row {
+  double time;
+  int channel;
+  std::string target;
+  std::string raw;
+};
+
+std::vector<Row> read_log(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::vector<Row> rows;
+  std::getline(in, line);
+  EXPECT_EQ(line, "time,channel,target,raw");
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string t, c, v, r;
+    std::getline(ss, t, ',');
+    std::getline(ss, c, ',');
+    std::getline(ss, v, ',');
+    std::getline(ss, r, ',');
+    rows.push_back({t.empty() ? kNaN : std::stod(t), std::stoi(c), v, r});
+  }
+  return rows;
+}
+
+struct Sink {
+  GstHarness* h;
+  GstBus* bus;
+  std::string log;
+  Sink(const std::string& profile_path, const std::string& extra, const std::string& log_name) {
+    log = tmp_dir() + "/" + log_name;
+    const std::string desc = "servosink name=servo device=log sync=false profile=\"" +
+                             profile_path + "\" log-location=\"" + log + "\" " + extra;
+    h = gst_harness_new_parse(desc.c_str());
+    bus = gst_bus_new();
+    gst_element_set_bus(h->element, bus);
+  }
+  ~Sink() {
+    gst_harness_teardown(h);
+    gst_object_unref(bus);
+  }
+  // gst_harness_new_parse wraps the element in a bin.
+  GstElement* element() {
+    GstElement* e = gst_bin_get_by_name(GST_BIN(h->element), "servo");
+    gst_object_unref(e);
+    return e;
+  }
+  void caps() { gst_harness_set_src_caps(h, gst::markers_caps(humanoid(), 30, 1)); }
+  GstFlowReturn push(const Frame& f) {
+    GstBuffer* b = gst::frame_to_buffer(humanoid(), f);
+    GST_BUFFER_PTS(b) = GstClockTime(f.time * GST_SECOND);
+    return gst_harness_push(h, b);
+  }
+  std::string error(GstClockTime wait = GST_SECOND) {
+    GstMessage* m = gst_bus_timed_pop_filtered(bus, wait, GST_MESSAGE_ERROR);
+    if (!m) return "";
+    GError* e = nullptr;
+    gst_message_parse_error(m, &e, nullptr);
+    std::string s = e->message;
+    g_error_free(e);
+    gst_message_unref(m);
+    return s;
+  }
+};
+
+}  // namespace
+
+class ServoSink : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { gst_init(nullptr, nullptr); }
+};
+
+TEST_F(ServoSink, WritesOneCommandPerJointAtTheBufferTimes) {
+  const std::string prof = write_file("p1.yaml", kProfile);
+  Sink s(prof, "on-eos=hold", "log1.csv");
+  s.caps();
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(s.push(standing(k / 30.0)), GST_FLOW_OK);
+  GstStructure* st = nullptr;
+  g_object_get(s.element(), "stats", &st, nullptr);
+  guint64 commands = 0;
+  ASSERT_TRUE(gst_structure_get_uint64(st, "commands", &commands)) << gst_structure_to_string(st);
+  gst_structure_free(st);
+  EXPECT_EQ(commands, 10u);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto rows = read_log(s.log);
+  ASSERT_GE(rows.size(), 30u);
+  EXPECT_NEAR(rows[0].time, 0.0, 1e-9);
+  EXPECT_NEAR(rows[27].time, 9 / 30.0, 1e-6);
+  // Joint order: r_shoulder (1), r_elbow (2), head (0); the raw bytes are Maestro SET_TARGET
+  // SETUP packets: 40 85 <target LE> <channel LE> 00 00.
+  EXPECT_EQ(rows[0].channel, 1);
+  EXPECT_EQ(rows[2].channel, 0);
+  const int v = std::stoi(rows[0].target);
+  char raw[64];
+  std::snprintf(raw, sizeof raw, "40 85 %02x %02x 01 00 00 00", v & 0xFF, v >> 8);
+  EXPECT_EQ(rows[0].raw, raw);
+  // No read-back from the log: a soft start from home (r_shoulder 10 degrees = 6444).
+  EXPECT_NEAR(v, 6444, 10);
+  EXPECT_EQ(rows.back().target, "hold");
+}
+
+TEST_F(ServoSink, RandomisedMarkerStreamsNeverBreakALimitOnTheWire) {
+  const std::string prof = write_file("p2.yaml", kProfile);
+  const RobotProfile p = RobotProfile::parse(kProfile, "p2.yaml");
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 4; ++trial) {
+    const std::string name = "log2_" + std::to_string(trial) + ".csv";
+    {
+      Sink s(prof, "on-eos=hold gap-timeout=0", name);
+      s.caps();
+      double t = 0;
+      for (int k = 0; k < 600; ++k) {
+        const double r = u(rng);
+        t += r < 0.85 ? 1 / 30.0 : r < 0.95 ? 0.3 * u(rng) : 0.0;  // drops, bursts, dt = 0
+        double tk = t;
+        if (u(rng) < 0.03) tk = std::max(0.0, t - 0.5 * u(rng));  // time going backwards
+        Frame f = standing(tk, 2 * std::sin(tk * 3));
+        for (auto& m : f.markers) {
+          const double q = u(rng);
+          if (q < 0.05)
+            m = Marker{};  // missing
+          else if (q < 0.07)
+            m.p[0] = kNaN;  // NaN
+          else if (q < 0.09)
+            m.p[1] = std::numeric_limits<double>::infinity();
+          else if (q < 0.14)
+            m.p[0] += (u(rng) - 0.5) * 1e4;  // huge jump
+        }
+        ASSERT_EQ(s.push(f), GST_FLOW_OK);
+      }
+    }
+    const auto rows = read_log(tmp_dir() + "/" + name);
+    ASSERT_GT(rows.size(), 1000u);
+    std::map<int, std::pair<double, int>> last;  // channel -> (time, value)
+    double tmax = -1;
+    for (const Row& row : rows) {
+      if (row.target == "hold" || row.target == "relax") continue;
+      const int v = std::stoi(row.target);
+      std::size_t j = 0;
+      while (p.joints[j].channel != row.channel) ++j;
+      const auto& jp = p.joints[j];
+      const int a = p.to_units(j, jp.limits.min), b = p.to_units(j, jp.limits.max);
+      ASSERT_GE(v, std::min(a, b)) << row.time;
+      ASSERT_LE(v, std::max(a, b)) << row.time;
+      if (last.count(row.channel)) {
+        const double dt = std::max(0.0, row.time - std::max(tmax, last[row.channel].first));
+        const double allowed =
+            jp.limits.max_velocity * jp.calibration.scale * std::min(dt, p.safety.max_step_dt) + 1;
+        ASSERT_LE(std::abs(v - last[row.channel].second), allowed)
+            << "channel " << row.channel << " at " << row.time;
+        tmax = std::max(tmax, last[row.channel].first);
+      }
+      last[row.channel] = {row.time, v};
+    }
+  }
+}
+
+TEST_F(ServoSink, EosGoesHomeSlowly) {
+  const std::string prof = write_file("p3.yaml", kProfile);
+  const RobotProfile p = RobotProfile::parse(kProfile, "p3.yaml");
+  Sink s(prof, "on-eos=home", "log3.csv");
+  s.caps();
+  for (int k = 0; k < 60; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.6)), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto rows = read_log(s.log);
+  std::map<int, int> final_value;
+  for (const Row& r : rows) final_value[r.channel] = std::stoi(r.target);
+  for (std::size_t j = 0; j < p.joints.size(); ++j)
+    EXPECT_EQ(final_value[p.joints[j].channel], p.to_units(j, p.joints[j].limits.home))
+        << p.joints[j].name;
+  EXPECT_GT(rows.size(), 60u * 3 + 3 * 3);  // the ramp home took several steps
+}
+
+TEST_F(ServoSink, EosRelaxes) {
+  const std::string prof = write_file("p4.yaml", kProfile);
+  Sink s(prof, "on-eos=relax", "log4.csv");
+  s.caps();
+  ASSERT_EQ(s.push(standing(0)), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto rows = read_log(s.log);
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(rows[3].target, "relax");
+}
+
+TEST_F(ServoSink, AGapInTheStreamHoldsAndPostsAnError) {
+  const std::string prof = write_file("p5.yaml", kProfile);
+  Sink s(prof, "gap-timeout=100 on-error=hold", "log5.csv");
+  s.caps();
+  ASSERT_EQ(s.push(standing(0)), GST_FLOW_OK);
+  const std::string e = s.error(2 * GST_SECOND);
+  EXPECT_NE(e.find("no marker buffer for"), std::string::npos) << e;
+  EXPECT_NE(e.find("servos held"), std::string::npos) << e;
+  EXPECT_EQ(s.push(standing(0.1)), GST_FLOW_ERROR);  // nothing more is sent
+  const auto rows = read_log(s.log);
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_EQ(rows[5].target, "hold");
+}
+
+TEST_F(ServoSink, BadProfileNamesFileLineAndColumn) {
+  std::string bad = kProfile;
+  bad.replace(bad.find("velocity: 150"), 13, "velocity: -5");
+  const std::string prof = write_file("bad.yaml", bad);
+  GstElement* e = gst_element_factory_make("servosink", nullptr);
+  ASSERT_TRUE(e);
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  g_object_set(e, "profile", prof.c_str(), "log-location", (tmp_dir() + "/bad.csv").c_str(),
+               nullptr);
+  EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  ASSERT_TRUE(m);
+  GError* err = nullptr;
+  gst_message_parse_error(m, &err, nullptr);
+  EXPECT_NE(std::string(err->message).find(prof + ":18:"), std::string::npos) << err->message;
+  EXPECT_NE(std::string(err->message).find("velocity must be positive"), std::string::npos)
+      << err->message;
+  g_error_free(err);
+  gst_message_unref(m);
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_object_unref(e);
+  gst_object_unref(bus);
+}
+
+TEST_F(ServoSink, CapsWithoutTheProfilesMarkersAreRefused) {
+  const std::string prof = write_file("p6.yaml", kProfile);
+  Sink s(prof, "", "log6.csv");
+  gst_harness_set_src_caps(s.h, gst::markers_caps(Layout({"head", "neck"}, 2), 30, 1));
+  GstBuffer* b = gst_buffer_new_allocate(nullptr, 6 * sizeof(double), nullptr);
+  EXPECT_NE(gst_harness_push(s.h, b), GST_FLOW_OK);
+  const std::string e = s.error();
+  EXPECT_NE(e.find("needs marker 'r_elbow'"), std::string::npos) << e;
+}
+
+TEST_F(ServoSink, SequencesPlayFrameByFrame) {
+  const std::string prof = write_file("p7.yaml", kProfile);
+  Sink s(prof, "on-eos=hold", "log7.csv");
+  const Layout l = humanoid();
+  gst_harness_set_src_caps(s.h, gst::sequence_caps(l, 5));
+  std::vector<Frame> fr;
+  for (int k = 0; k < 5; ++k) fr.push_back(standing(k * 0.1, 0.1 * k));
+  const Sequence seq = Sequence::from_frames(l, fr);
+  GstBuffer* b = gst::sequence_to_buffer(seq);
+  GST_BUFFER_PTS(b) = 0;
+  GST_BUFFER_DURATION(b) = 400 * GST_MSECOND;
+  ASSERT_EQ(gst_harness_push(s.h, b), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto rows = read_log(s.log);
+  ASSERT_EQ(rows.size(), 5u * 3 + 3);
+  EXPECT_NEAR(rows[3].time, 0.1, 1e-6);
+  EXPECT_NEAR(rows[12].time, 0.4, 1e-6);
+}
