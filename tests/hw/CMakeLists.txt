@@ -15,3 +15,9 @@ target_link_libraries(mimic_usb_emulator PUBLIC mimic_hw PkgConfig::UMOCKDEV PRI
 target_include_directories(mimic_usb_emulator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 mimic_test(NAME test_hw_usb SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_hw_usb.cpp
            LIBS mimic_usb_emulator mimic_hw ENV ${MIMIC_UMOCKDEV_ENV} LABELS hw)
+
+# test_hw_servosink: the servosink element (registered statically, no plugin scan) on the
+# emulated Maestro.
+mimic_test(NAME test_hw_servosink SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_hw_servosink.cpp
+           LIBS mimic_usb_emulator mimic_gst PkgConfig::GSTCHECK ENV ${MIMIC_UMOCKDEV_ENV}
+           LABELS hw)

@@ -1,0 +1,216 @@
+// servosink driving an emulated Maestro (umockdev, unmodified libusb): soft start from the
+// read-back position, the serial-timeout watchdog armed, device-side speed/acceleration, and
+// faults mid-stream (STALL, a hung device, unplugging) each ending in an element error within
+// the set timeout, with every command that reached the device inside the limits.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#include "core/retarget.hpp"
+#include "elements/elements.hpp"
+#include "elements/streams.hpp"
+#include "usb_emulator.hpp"
+
+using namespace mimic;
+using namespace mimic::test;
+
+namespace {
+
+const char* kProfile = R"(robot: test3
+controller: maestro
+channels: 6
+units: {min: 3968, max: 8000}
+safety: {max_step_interval: 0.05, home_velocity: 400}
+joints:
+  - name: r_shoulder
+    channel: 1
+    bone: {from: neck, to: r_elbow, reference: down}
+    calibration: {scale: 44.444, offset: 6000, direction: 1}
+    limits: {min: -40, max: 40, velocity: 120, acceleration: 2000}
+  - name: head
+    channel: 0
+    bone: {from: neck, to: head, reference: up}
+    calibration: {scale: 44.444, offset: 6000, direction: 1}
+    limits: {min: -30, max: 30, velocity: 90, acceleration: 2000}
+)";
+
+std::string profile_path() {
+  const char* t = std::getenv("MIMIC_TEST_TMP");
+  const std::string d = std::string(t ? t : "/tmp") + "/hw_servosink";
+  g_mkdir_with_parents(d.c_str(), 0755);
+  const std::string p = d + "/maestro3.yaml";
+  std::ofstream(p) << kProfile;
+  return p;
+}
+
+Frame pose(double t, double shoulder_deg) {
+  const Layout l(humanoid_marker_names(), 2);
+  Frame f(l.size());
+  for (std::size_t k = 0; k < l.size(); ++k) f.markers[k] = Marker::at(50, 50 + double(k));
+  const double a = shoulder_deg * M_PI / 180;
+  f.markers[1] = Marker::at(50, 20);                                        // neck
+  f.markers[0] = Marker::at(50, 10);                                        // head, straight up
+  f.markers[2] = Marker::at(50 - 15 * std::sin(a), 20 + 15 * std::cos(a));  // r_elbow
+  f.time = t;
+  return f;
+}
+
+struct Rig {
+  UsbEmulator emu;
+  std::shared_ptr<MaestroModel> model = std::make_shared<MaestroModel>(0x0089, 6, "00012345");
+  GstHarness* h = nullptr;
+  GstBus* bus = nullptr;
+  Rig() { emu.add(model, 2); }
+  void start(const std::string& extra) {
+    static bool once = [] {
+      gst_init(nullptr, nullptr);
+      return GST_ELEMENT_REGISTER(servosink, nullptr);
+    }();
+    (void)once;
+    const std::string d = "servosink name=servo device=maestro sync=false timeout=40 profile=\"" +
+                          profile_path() + "\" " + extra;
+    h = gst_harness_new_parse(d.c_str());
+    bus = gst_bus_new();
+    gst_element_set_bus(h->element, bus);
+    gst_harness_set_src_caps(h, gst::markers_caps(Layout(humanoid_marker_names(), 2), 30, 1));
+  }
+  ~Rig() {
+    if (h) gst_harness_teardown(h);
+    if (bus) gst_object_unref(bus);
+  }
+  GstFlowReturn push(const Frame& f) {
+    GstBuffer* b = gst::frame_to_buffer(Layout(humanoid_marker_names(), 2), f);
+    GST_BUFFER_PTS(b) = GstClockTime(f.time * GST_SECOND);
+    return gst_harness_push(h, b);
+  }
+  std::string error() {
+    GstMessage* m = gst_bus_timed_pop_filtered(bus, 2 * GST_SECOND, GST_MESSAGE_ERROR);
+    if (!m) return "";
+    GError* e = nullptr;
+    gst_message_parse_error(m, &e, nullptr);
+    std::string s = e->message;
+    g_error_free(e);
+    gst_message_unref(m);
+    return s;
+  }
+  std::vector<std::vector<int>> history() {
+    std::lock_guard<std::mutex> l(emu.mutex());
+    return model->history;
+  }
+  // Every target that reached the device is inside the profile's limits.
+  void expect_all_within_limits() {
+    const RobotProfile p = RobotProfile::parse(kProfile);
+    for (const auto& hv : history()) {
+      for (std::size_t j = 0; j < p.joints.size(); ++j) {
+        if (p.joints[j].channel != hv[0]) continue;
+        EXPECT_GE(hv[1], p.to_units(j, p.joints[j].limits.min));
+        EXPECT_LE(hv[1], p.to_units(j, p.joints[j].limits.max));
+      }
+    }
+  }
+};
+
+using Clock = std::chrono::steady_clock;
+
+}  // namespace
+
+TEST(ServoSinkMaestro, SoftStartFromReadBackAndWatchdog) {
+  Rig rig;
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    rig.model->position[1] = 7000;  // r_shoulder at 22.5 degrees
+    rig.model->position[0] = 6000;
+  }
+  rig.start("watchdog=300 on-eos=home");
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    EXPECT_EQ(rig.model->serial_timeout, 30);  // 300 ms in 10 ms units
+    EXPECT_GT(rig.model->speed[1], 0);         // device-side limits configured
+    EXPECT_GT(rig.model->accel[1], 0);
+  }
+  for (int k = 0; k < 40; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  const auto h = rig.history();
+  ASSERT_GE(h.size(), 80u);
+  // The first command starts from where the servo was (7000), not from home (6000).
+  EXPECT_EQ(h[0][0], 1);
+  EXPECT_NEAR(h[0][1], 7000, 120 * 44.444 * 0.05 + 1);
+  EXPECT_GT(h[0][1], 6700);
+  // ... and it ramps towards the target (0 degrees = 6000).
+  int last = 0;
+  for (const auto& x : h)
+    if (x[0] == 1) last = x[1];
+  EXPECT_NEAR(last, 6000, 2);
+  gst_harness_push_event(rig.h, gst_event_new_eos());
+  rig.expect_all_within_limits();
+}
+
+TEST(ServoSinkMaestro, StallMidStreamIsAnElementError) {
+  Rig rig;
+  rig.start("");
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 20.0)), GST_FLOW_OK);
+  rig.emu.set_fault(Fault::Stall);
+  EXPECT_EQ(rig.push(pose(0.2, 20.0)), GST_FLOW_ERROR);
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("USB STALL"), std::string::npos) << e;
+  EXPECT_NE(e.find("servos held"), std::string::npos) << e;
+  const std::size_t n = rig.history().size();
+  rig.emu.set_fault(Fault::None);
+  EXPECT_EQ(rig.push(pose(0.25, 20.0)), GST_FLOW_ERROR);  // nothing more is sent after an error
+  EXPECT_EQ(rig.history().size(), n);
+  rig.expect_all_within_limits();
+}
+
+TEST(ServoSinkMaestro, HungDeviceErrorsWithinTheTimeout) {
+  Rig rig;
+  rig.start("");
+  ASSERT_EQ(rig.push(pose(0, 10.0)), GST_FLOW_OK);
+  rig.emu.set_fault(Fault::Hang);
+  const auto t0 = Clock::now();
+  EXPECT_EQ(rig.push(pose(0.04, 10.0)), GST_FLOW_ERROR);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count();
+  // One timed-out transfer (40 ms), then the attempt to hold (another 40 ms): never a hang.
+  EXPECT_LT(ms, 1000);
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("no answer within 40 ms"), std::string::npos) << e;
+  rig.expect_all_within_limits();
+}
+
+TEST(ServoSinkMaestro, UnplugMidStream) {
+  Rig rig;
+  rig.start("on-error=relax");
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, -10.0)), GST_FLOW_OK);
+  rig.emu.set_fault(Fault::Unplugged);
+  EXPECT_EQ(rig.push(pose(0.1, -10.0)), GST_FLOW_ERROR);
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("unplugged"), std::string::npos) << e;
+  rig.expect_all_within_limits();
+}
+
+TEST(ServoSinkMaestro, CannotOpenIsAClearError) {
+  Rig rig;
+  rig.emu.set_fault(Fault::Stall);
+  gst_init(nullptr, nullptr);
+  GST_ELEMENT_REGISTER(servosink, nullptr);
+  GstElement* e = gst_element_factory_make("servosink", nullptr);
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  g_object_set(e, "profile", profile_path().c_str(), nullptr);
+  gst_util_set_object_arg(G_OBJECT(e), "device", "maestro");
+  EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  ASSERT_TRUE(m);
+  GError* err = nullptr;
+  gst_message_parse_error(m, &err, nullptr);
+  EXPECT_NE(std::string(err->message).find("cannot open the servo controller (device=maestro)"),
+            std::string::npos)
+      << err->message;
+  g_error_free(err);
+  gst_message_unref(m);
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_object_unref(e);
+  gst_object_unref(bus);
+}
