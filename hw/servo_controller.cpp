@@ -135,9 +135,17 @@ class MaestroUsb : public ServoController {
       dev_->control(maestro::set_acceleration(r.channel, std::uint16_t(ac)), timeout_);
     }
   }
+  // One control transfer per target, so only targets that changed are sent (a USB full-speed
+  // control transfer costs about a millisecond); at least one always goes, since every
+  // SET_TARGET restarts the serial-timeout watchdog.
   void set_targets(std::span<const ServoTarget> t, double) override {
-    for (const ServoTarget& s : t)
-      dev_->control(maestro::set_target(s.channel, u16(s.value, "maestro")), timeout_);
+    bool sent = false;
+    for (const ServoTarget& s : t) {
+      if (s.channel >= 0 && s.channel < 24 && sent_[std::size_t(s.channel)] == s.value) continue;
+      send(s);
+      sent = true;
+    }
+    if (!sent && !t.empty()) send(t[0]);
   }
   std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
     const ControlRequest r =
@@ -158,15 +166,28 @@ class MaestroUsb : public ServoController {
     return true;
   }
   bool relax(std::span<const int> ch) override {
-    for (int c : ch) dev_->control(maestro::set_target(c, 0), timeout_);  // 0 = no pulses
+    for (int c : ch) send({c, 0});  // 0 = no pulses
     return true;
   }
-  void hold(std::span<const ServoTarget> current) override { set_targets(current, 0); }
+  void hold(std::span<const ServoTarget> current) override {
+    for (const ServoTarget& s : current) send(s);
+  }
 
  private:
+  void send(const ServoTarget& s) {
+    if (s.channel >= 0 && s.channel < 24)
+      sent_[std::size_t(s.channel)] = -1;  // unknown if it fails
+    dev_->control(maestro::set_target(s.channel, u16(s.value, "maestro")), timeout_);
+    if (s.channel >= 0 && s.channel < 24) sent_[std::size_t(s.channel)] = s.value;
+  }
   std::unique_ptr<UsbDevice> dev_;
   maestro::Model model_;
   int timeout_;
+  std::array<int, 24> sent_ = [] {
+    std::array<int, 24> a;
+    a.fill(-1);
+    return a;
+  }();
 };
 
 class MaestroSerial : public ServoController {

@@ -134,7 +134,9 @@ TEST(ServoSinkMaestro, SoftStartFromReadBackAndWatchdog) {
   }
   for (int k = 0; k < 40; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
   const auto h = rig.history();
-  ASSERT_GE(h.size(), 80u);
+  // At least one SET_TARGET per frame (it restarts the watchdog); unchanged targets are not resent.
+  ASSERT_GE(h.size(), 40u);
+  ASSERT_LT(h.size(), 80u);
   // The first command starts from where the servo was (7000), not from home (6000).
   EXPECT_EQ(h[0][0], 1);
   EXPECT_NEAR(h[0][1], 7000, 120 * 44.444 * 0.05 + 1);

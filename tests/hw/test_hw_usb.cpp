@@ -119,6 +119,21 @@ TEST(UsbMaestro, WireRequestsMatchTheProtocol) {
   EXPECT_EQ(rig.model->target[3], 6000);
 }
 
+TEST(UsbMaestro, SendsOnlyChangedTargetsButAlwaysOne) {
+  MaestroRig rig;
+  auto c = rig.open();
+  const ServoTarget a[2] = {{0, 6000}, {1, 6000}};
+  const ServoTarget b[2] = {{0, 6000}, {1, 6100}};
+  c->set_targets(a, 0);
+  c->set_targets(b, 0);  // only channel 1 changed
+  c->set_targets(b, 0);  // nothing changed: channel 0 again, for the watchdog
+  c->hold(b);            // hold sends everything
+  std::lock_guard<std::mutex> lock(rig.emu.mutex());
+  EXPECT_EQ(rig.model->history,
+            (std::vector<std::vector<int>>{
+                {0, 6000}, {1, 6000}, {1, 6100}, {0, 6000}, {0, 6000}, {1, 6100}}));
+}
+
 TEST(UsbMaestro, ReadsBackPositionsAndErrors) {
   for (auto [pid, ch] : {std::pair<std::uint16_t, int>{0x0089, 6}, {0x008B, 18}}) {
     UsbEmulator* e = nullptr;
