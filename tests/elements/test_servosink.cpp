@@ -322,3 +322,51 @@ TEST_F(ServoSink, SequencesPlayFrameByFrame) {
   EXPECT_NEAR(rows[3].time, 0.1, 1e-6);
   EXPECT_NEAR(rows[12].time, 0.4, 1e-6);
 }
+
+// The documented replay: filesrc ! markerparse ! servosink device=log. markerparse lives in
+// another part of the plugin; the test skips until it is registered.
+TEST_F(ServoSink, ReplaysARecordedBehaviourThroughMarkerparse) {
+  GstElementFactory* mp = gst_element_factory_find("markerparse");
+  if (!mp) GTEST_SKIP() << "markerparse is not in this build of the plugin";
+  gst_object_unref(mp);
+  const Layout l = humanoid();
+  std::string csv =
+      "# mimic markers v1\n# dims: 2\n# markers: " + l.names_string() + "\n# fps: 30\ntime,label";
+  for (const auto& n : l.names()) csv += "," + n + ".x," + n + ".y," + n + ".conf";
+  csv += "\n";
+  for (int k = 0; k < 45; ++k) {
+    const Frame f = standing(k / 30.0, 0.5 * std::sin(k / 10.0));
+    char b[64];
+    std::snprintf(b, sizeof b, "%.17g,wave", f.time);
+    csv += b;
+    for (const auto& m : f.markers) {
+      std::snprintf(b, sizeof b, ",%.17g,%.17g,1", m.p[0], m.p[1]);
+      csv += b;
+    }
+    csv += "\n";
+  }
+  const std::string in = write_file("wave.csv", csv);
+  const std::string prof = write_file("p8.yaml", kProfile);
+  const std::string log = tmp_dir() + "/log8.csv";
+  const std::string desc = "filesrc location=\"" + in +
+                           "\" ! markerparse ! servosink device=log "
+                           "profile=\"" +
+                           prof + "\" log-location=\"" + log + "\" on-eos=hold sync=false";
+  GError* err = nullptr;
+  GstElement* pipe =
+      gst_parse_launch_full(desc.c_str(), nullptr, GST_PARSE_FLAG_FATAL_ERRORS, &err);
+  ASSERT_TRUE(pipe) << (err ? err->message : "");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  GstBus* bus = gst_element_get_bus(pipe);
+  GstMessage* m = gst_bus_timed_pop_filtered(bus, 10 * GST_SECOND,
+                                             GstMessageType(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+  ASSERT_TRUE(m);
+  EXPECT_EQ(GST_MESSAGE_TYPE(m), GST_MESSAGE_EOS);
+  gst_message_unref(m);
+  gst_object_unref(bus);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  const auto rows = read_log(log);
+  EXPECT_EQ(rows.size(), 45u * 3 + 3);  // three joints per frame, then the hold at EOS
+  EXPECT_NEAR(rows[3 * 44].time, 44 / 30.0, 1e-6);
+}
