@@ -138,17 +138,27 @@ int main(int argc, char** argv) {
   GST_ELEMENT_REGISTER(servosink, nullptr);
 #ifdef MIMIC_HAVE_USB_EMULATOR
   std::unique_ptr<mimic::test::UsbEmulator> emu;
+  std::shared_ptr<mimic::test::MaestroModel> model;
   if (o.device == "maestro") {
     emu = std::make_unique<mimic::test::UsbEmulator>();
-    emu->add(std::make_shared<mimic::test::MaestroModel>(0x008B, 18, "00BENCH1"), 2);
+    model = std::make_shared<mimic::test::MaestroModel>(0x008B, 18, "00BENCH1");
+    emu->add(model, 2);
   }
+  auto transfers = [&]() -> std::size_t {
+    if (!model) return 0;
+    std::lock_guard<std::mutex> l(emu->mutex());
+    return model->history.size();
+  };
 #else
   if (o.device != "log") {
     std::fprintf(stderr, "bench_servo: built without the USB emulator: only --device log\n");
     return 2;
   }
+  auto transfers = []() -> std::size_t { return 0; };
 #endif
+  const std::size_t x0 = transfers();
   const Result thr = run(o, false, o.frames, o.rate);
+  const std::size_t usb = transfers() - x0;
   const int paced = int(o.rate * o.seconds);
   const Result lat = run(o, true, paced, o.rate);
   const double cps = thr.commands / thr.seconds;
@@ -157,6 +167,11 @@ int main(int argc, char** argv) {
       "%.0f targets/s\n",
       o.device.c_str(), (unsigned long long)thr.commands, (unsigned long long)thr.targets,
       thr.seconds, cps, thr.targets / thr.seconds);
+  if (usb)
+    std::printf(
+        "servosink device=%s: %zu SET_TARGET control transfers reached the device "
+        "(%.0f/s; unchanged targets are not resent)\n",
+        o.device.c_str(), usb, double(usb) / thr.seconds);
   std::printf(
       "servosink device=%s sync=true at %.0f Hz: latency buffer time -> transfer done: "
       "mean %.3f ms, max %.3f ms over %llu commands\n",
@@ -169,10 +184,11 @@ int main(int argc, char** argv) {
           f,
           "{\"device\": \"%s\", \"commands\": %llu, \"targets\": %llu, \"seconds\": %.6f, "
           "\"commands_per_s\": %.1f, \"targets_per_s\": %.1f, \"rate_hz\": %.1f, "
-          "\"latency_mean_ms\": %.4f, \"latency_max_ms\": %.4f, \"latency_samples\": %llu}\n",
+          "\"latency_mean_ms\": %.4f, \"latency_max_ms\": %.4f, \"latency_samples\": %llu, "
+          "\"usb_transfers\": %zu}\n",
           o.device.c_str(), (unsigned long long)thr.commands, (unsigned long long)thr.targets,
           thr.seconds, cps, thr.targets / thr.seconds, o.rate, lat.latency_mean * 1e3,
-          lat.latency_max * 1e3, (unsigned long long)lat.latency_n);
+          lat.latency_max * 1e3, (unsigned long long)lat.latency_n, usb);
       std::fclose(f);
     }
   }
