@@ -9,7 +9,7 @@ mimic_test(NAME test_hw_protocols SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_hw_pr
 # verify_asan_link_order=0 (the Makefile's test-sanitize sets it; it is repeated here).
 pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
 find_library(UMOCKDEV_PRELOAD NAMES libumockdev-preload.so.0 umockdev-preload REQUIRED)
-set(MIMIC_UMOCKDEV_ENV "LD_PRELOAD=${UMOCKDEV_PRELOAD}" "ASAN_OPTIONS=detect_leaks=0:verify_asan_link_order=0")
+set(MIMIC_UMOCKDEV_ENV "LD_PRELOAD=${UMOCKDEV_PRELOAD}" "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:verify_asan_link_order=0")
 add_library(mimic_usb_emulator STATIC ${CMAKE_CURRENT_SOURCE_DIR}/usb_emulator.cpp)
 target_link_libraries(mimic_usb_emulator PUBLIC mimic_hw PkgConfig::UMOCKDEV PRIVATE mimic_warnings)
 target_include_directories(mimic_usb_emulator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
