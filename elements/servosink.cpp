@@ -333,6 +333,11 @@ gboolean servo_start(GstBaseSink* sink) {
     st->device = mimic::hw::open_controller(o);
     GST_INFO_OBJECT(self, "opened %s (serial '%s', %d channels)", st->device->model().c_str(),
                     st->device->serial().c_str(), st->device->channels());
+    if (!mimic::hw::same_units(st->profile.controller, st->device->protocol()))
+      throw mimic::Error("profile " + s.profile + " is written for controller '" +
+                         st->profile.controller + "' but the device speaks '" +
+                         st->device->protocol() +
+                         "': its units would be wrong (use a profile for this controller)");
     const int maxch = *std::max_element(st->channels.begin(), st->channels.end());
     if (maxch >= st->device->channels())
       throw mimic::Error("profile " + s.profile + " uses channel " + std::to_string(maxch) +

@@ -119,6 +119,7 @@ auto purging(SerialPort& port, F f) {
 
 class MaestroUsb : public ServoController {
  public:
+  std::string protocol() const override { return "maestro"; }
   MaestroUsb(std::unique_ptr<UsbDevice> d, maestro::Model m, int timeout_ms)
       : dev_(std::move(d)), model_(m), timeout_(timeout_ms) {
     dev_->control(maestro::clear_errors(), timeout_);
@@ -192,6 +193,7 @@ class MaestroUsb : public ServoController {
 
 class MaestroSerial : public ServoController {
  public:
+  std::string protocol() const override { return "maestro-serial"; }
   MaestroSerial(std::unique_ptr<SerialPort> p, maestro::Model m, int timeout_ms)
       : port_(std::move(p)), model_(m), timeout_(timeout_ms) {}
   std::string model() const override { return std::string(model_.name) + " (virtual COM port)"; }
@@ -244,6 +246,7 @@ class MaestroSerial : public ServoController {
 
 class Rcb1 : public ServoController {
  public:
+  std::string protocol() const override { return "rcb1"; }
   Rcb1(std::unique_ptr<SerialPort> p, int timeout_ms) : port_(std::move(p)), timeout_(timeout_ms) {}
   std::string model() const override { return "Kondo RCB-1"; }
   std::string serial() const override { return port_->info().serial; }
@@ -280,6 +283,7 @@ class Rcb1 : public ServoController {
 
 class Rcb4 : public ServoController {
  public:
+  std::string protocol() const override { return "rcb4"; }
   Rcb4(std::unique_ptr<SerialPort> p, int timeout_ms) : port_(std::move(p)), timeout_(timeout_ms) {
     port_->write(kondo::rcb4::ack());
     expect_ack();
@@ -325,6 +329,7 @@ class Rcb4 : public ServoController {
 
 class Ics : public ServoController {
  public:
+  std::string protocol() const override { return "ics"; }
   Ics(std::unique_ptr<SerialPort> p, int timeout_ms) : port_(std::move(p)), timeout_(timeout_ms) {}
   std::string model() const override { return "Kondo ICS 3.5 bus"; }
   std::string serial() const override { return port_->info().serial; }
@@ -362,6 +367,7 @@ class Ics : public ServoController {
 
 class Dynamixel : public ServoController {
  public:
+  std::string protocol() const override { return "dynamixel"; }
   Dynamixel(std::unique_ptr<SerialPort> p, int timeout_ms)
       : port_(std::move(p)), timeout_(timeout_ms) {}
   std::string model() const override { return "Dynamixel 2.0 bus"; }
@@ -451,6 +457,7 @@ class Dynamixel : public ServoController {
 
 class LogBackend : public ServoController {
  public:
+  std::string protocol() const override { return "log"; }
   LogBackend(const std::string& path, const std::string& protocol, int channels)
       : encode_(encoder_for(protocol)), protocol_(protocol), channels_(channels) {
     if (path.empty()) throw Error("log backend: no log-location given");
@@ -514,6 +521,16 @@ std::unique_ptr<UsbDevice> open_ftdi(const OpenOptions& o, bool prefer_u2d2) {
 }
 
 }  // namespace
+
+bool same_units(const std::string& profile_controller, const std::string& protocol) {
+  auto family = [](const std::string& p) {
+    if (p == "maestro-serial") return std::string("maestro");
+    if (p == "ics") return std::string("rcb4");
+    return p;
+  };
+  return protocol == "log" || profile_controller == "log" ||
+         family(profile_controller) == family(protocol);
+}
 
 TargetEncoder encoder_for(const std::string& protocol) {
   if (protocol == "maestro") return encode_maestro;

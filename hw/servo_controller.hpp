@@ -45,6 +45,9 @@ class ServoController {
  public:
   virtual ~ServoController() = default;
   virtual std::string model() const = 0;
+  // The protocol spoken, as a profile's `controller` names it (maestro, maestro-serial, rcb1,
+  // rcb4, ics, dynamixel, log): the device's units follow from it.
+  virtual std::string protocol() const = 0;
   virtual std::string serial() const = 0;
   virtual int channels() const = 0;
   // Device-side rate limits, where the device has them (default: none).
@@ -77,6 +80,11 @@ struct OpenOptions {
   std::string log_protocol = "maestro";  // log backend: whose bytes to record
   int channels = 24;                     // log backend: channel count to report
 };
+
+// True when a profile written for `profile_controller` may drive a device speaking `protocol`:
+// the same units (maestro and maestro-serial share quarter-microseconds, rcb4 and ics share
+// 3500..11500); the log takes any profile.
+bool same_units(const std::string& profile_controller, const std::string& protocol);
 
 // Opens a controller; throws UsbError / mimic::Error with a readable message.
 std::unique_ptr<ServoController> open_controller(const OpenOptions& options);

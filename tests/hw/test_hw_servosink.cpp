@@ -192,6 +192,33 @@ TEST(ServoSinkMaestro, UnplugMidStream) {
   rig.expect_all_within_limits();
 }
 
+TEST(ServoSinkMaestro, RefusesAProfileForAnotherController) {
+  Rig rig;
+  gst_init(nullptr, nullptr);
+  GST_ELEMENT_REGISTER(servosink, nullptr);
+  GstElement* e = gst_element_factory_make("servosink", nullptr);
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  const std::string prof =
+      std::string(MIMIC_SOURCE_DIR) + "/pipelines/profiles/khr1-rcb1.yaml";  // degrees 0..180
+  g_object_set(e, "profile", prof.c_str(), nullptr);
+  gst_util_set_object_arg(G_OBJECT(e), "device", "maestro");
+  EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  ASSERT_TRUE(m);
+  GError* err = nullptr;
+  gst_message_parse_error(m, &err, nullptr);
+  EXPECT_NE(std::string(err->message).find("written for controller 'rcb1'"), std::string::npos)
+      << err->message;
+  g_error_free(err);
+  gst_message_unref(m);
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_object_unref(e);
+  gst_object_unref(bus);
+  std::lock_guard<std::mutex> l(rig.emu.mutex());
+  EXPECT_TRUE(rig.model->history.empty());  // not a single target was sent
+}
+
 TEST(ServoSinkMaestro, CannotOpenIsAClearError) {
   Rig rig;
   rig.emu.set_fault(Fault::Stall);
