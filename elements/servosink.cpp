@@ -153,6 +153,7 @@ struct State {
   std::vector<mimic::hw::ServoTarget> last;  // the last commanded targets
   bool failed = false;                       // after an error: nothing more is sent
   bool finished = false;                     // the EOS action ran
+  bool watchdog_armed = false;               // the device's own watchdog is on
   double last_t = -1e300;                    // last command time (max_rate)
   Stats stats;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
@@ -203,20 +204,25 @@ std::vector<mimic::hw::ServoTarget> to_targets(const State& st, std::span<const 
   return t;
 }
 
-// Holds or relaxes after a problem; never throws (the device may be gone).
-void make_safe(MimicServoSink* self, State& st, int action, const char* why) {
-  if (!st.device) return;
+// Holds or relaxes after a problem; never throws (the device may be gone). Says what was done.
+std::string make_safe(MimicServoSink* self, State& st, int action, const char* why) {
+  if (st.safety) st.safety->hold();
+  if (!st.device) return "servos not commanded: no device";
   try {
     if (action == ONERR_RELAX && st.device->relax(st.channels)) {
       GST_INFO_OBJECT(self, "%s: servos relaxed", why);
-    } else {
-      if (!st.last.empty()) st.device->hold(st.last);
-      GST_INFO_OBJECT(self, "%s: servos held", why);
+      return "servos relaxed";
     }
+    if (!st.last.empty()) st.device->hold(st.last);
+    GST_INFO_OBJECT(self, "%s: servos held", why);
+    return action == ONERR_RELAX ? "servos held: the device cannot free them" : "servos held";
   } catch (const std::exception& e) {
     GST_WARNING_OBJECT(self, "%s: could not make the servos safe: %s", why, e.what());
+    return st.watchdog_armed
+               ? "the device did not take the safe command: its watchdog stops the servos"
+               : "the device did not take the safe command: servos left at their last, in-limit "
+                 "command";
   }
-  if (st.safety) st.safety->hold();
 }
 
 // The common end of every failure: safe, then an element error. Called with mu held.
@@ -224,9 +230,8 @@ void fail(MimicServoSink* self, State& st, const std::string& what, const std::s
   if (st.failed) return;
   st.failed = true;
   const Settings s = settings_copy(self);
-  make_safe(self, st, s.on_error, what.c_str());
-  const std::string action = s.on_error == ONERR_RELAX ? "relaxed" : "held";
-  GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("%s (servos %s)", what.c_str(), action.c_str()),
+  const std::string done = make_safe(self, st, s.on_error, what.c_str());
+  GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("%s (%s)", what.c_str(), done.c_str()),
                     ("%s", detail.c_str()));
 }
 
@@ -363,7 +368,7 @@ gboolean servo_start(GstBaseSink* sink) {
                       st->device->model().c_str());
     }
     if (s.watchdog > 0) {
-      if (st->device->arm_watchdog(int(s.watchdog)))
+      if ((st->watchdog_armed = st->device->arm_watchdog(int(s.watchdog))))
         GST_INFO_OBJECT(self, "device watchdog armed: %u ms", s.watchdog);
       else
         GST_INFO_OBJECT(self, "%s has no watchdog: the host holds or frees the servos itself",

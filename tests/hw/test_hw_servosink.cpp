@@ -158,7 +158,8 @@ TEST(ServoSinkMaestro, StallMidStreamIsAnElementError) {
   EXPECT_EQ(rig.push(pose(0.2, 20.0)), GST_FLOW_ERROR);
   const std::string e = rig.error();
   EXPECT_NE(e.find("USB STALL"), std::string::npos) << e;
-  EXPECT_NE(e.find("servos held"), std::string::npos) << e;
+  // The hold is refused too (everything stalls): the armed watchdog is what stops the servos.
+  EXPECT_NE(e.find("its watchdog stops the servos"), std::string::npos) << e;
   const std::size_t n = rig.history().size();
   rig.emu.set_fault(Fault::None);
   EXPECT_EQ(rig.push(pose(0.25, 20.0)), GST_FLOW_ERROR);  // nothing more is sent after an error
@@ -242,4 +243,122 @@ TEST(ServoSinkMaestro, CannotOpenIsAClearError) {
   gst_element_set_state(e, GST_STATE_NULL);
   gst_object_unref(e);
   gst_object_unref(bus);
+}
+
+// ---- servosink on FTDI buses --------------------------------------------------------------------
+
+namespace {
+template <class Bus>
+struct BusRig {
+  UsbEmulator emu;
+  std::shared_ptr<Bus> bus = std::make_shared<Bus>();
+  GstHarness* h = nullptr;
+  GstBus* gbus = nullptr;
+  BusRig(std::uint16_t vid, std::uint16_t pid) {
+    emu.add(std::make_shared<FtdiModel>(vid, pid, "FT000001", bus), 3);
+  }
+  void start(const std::string& device, const std::string& profile, const std::string& extra) {
+    gst_init(nullptr, nullptr);
+    GST_ELEMENT_REGISTER(servosink, nullptr);
+    const std::string d = "servosink device=" + device + " sync=false timeout=40 profile=\"" +
+                          profile + "\" " + extra;
+    h = gst_harness_new_parse(d.c_str());
+    gbus = gst_bus_new();
+    gst_element_set_bus(h->element, gbus);
+    gst_harness_set_src_caps(h, gst::markers_caps(Layout(humanoid_marker_names(), 2), 30, 1));
+  }
+  ~BusRig() {
+    if (h) gst_harness_teardown(h);
+    if (gbus) gst_object_unref(gbus);
+  }
+  GstFlowReturn push(const Frame& f) {
+    GstBuffer* b = gst::frame_to_buffer(Layout(humanoid_marker_names(), 2), f);
+    GST_BUFFER_PTS(b) = GstClockTime(f.time * GST_SECOND);
+    return gst_harness_push(h, b);
+  }
+  std::string error() {
+    GstMessage* m = gst_bus_timed_pop_filtered(gbus, 2 * GST_SECOND, GST_MESSAGE_ERROR);
+    if (!m) return "";
+    GError* e = nullptr;
+    gst_message_parse_error(m, &e, nullptr);
+    std::string s = e->message;
+    g_error_free(e);
+    gst_message_unref(m);
+    return s;
+  }
+  void reply(SerialBus::Reply r) {
+    std::lock_guard<std::mutex> l(emu.mutex());
+    bus->reply = r;
+  }
+};
+}  // namespace
+
+TEST(ServoSinkRcb1, Khr1ProfileThenGarbageMidStream) {
+  BusRig<Rcb1Bus> rig(0x165C, 0x0002);
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    rig.bus->pos[0][1] = 120;  // r_shoulder (channel 1) read back at 30 degrees
+  }
+  rig.start("rcb1", std::string(MIMIC_SOURCE_DIR) + "/pipelines/profiles/khr1-rcb1.yaml",
+            "on-error=relax");
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  {
+    // Soft start: the shoulder moved down from 120 (read back), at most 120 deg/s * 1/30 s a frame.
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    EXPECT_LT(rig.bus->pos[0][1], 120);
+    EXPECT_GT(rig.bus->pos[0][1], 120 - 10 * 4 - 1);
+  }
+  rig.reply(SerialBus::Reply::Garbage);
+  const auto t0 = Clock::now();
+  EXPECT_EQ(rig.push(pose(0.4, 0.0)), GST_FLOW_ERROR);
+  EXPECT_LT(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count(), 1000);
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("garbage reply"), std::string::npos) << e;
+  // The hold gets garbage back too; RCB-1 has no watchdog.
+  EXPECT_NE(e.find("servos left at their last, in-limit command"), std::string::npos) << e;
+}
+
+TEST(ServoSinkRcb1, RelaxFallsBackToHoldOnAGap) {
+  BusRig<Rcb1Bus> rig(0x165C, 0x0002);
+  rig.start("rcb1", std::string(MIMIC_SOURCE_DIR) + "/pipelines/profiles/khr1-rcb1.yaml",
+            "on-error=relax gap-timeout=100");
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  std::size_t before;
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    before = rig.bus->wire.size();
+  }
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("no marker buffer for"), std::string::npos) << e;
+  // RCB-1 cannot free its servos: relax falls back to holding, which the board acknowledged.
+  EXPECT_NE(e.find("servos held: the device cannot free them"), std::string::npos) << e;
+  std::lock_guard<std::mutex> l(rig.emu.mutex());
+  EXPECT_EQ(rig.bus->wire.size(), before + 2 * 16);  // one set-positions packet per board
+}
+
+TEST(ServoSinkIcs, SilentServoIsATimeoutError) {
+  BusRig<IcsBus> rig(0x165C, 0x0008);
+  const std::string prof =
+      std::string(std::getenv("MIMIC_TEST_TMP") ? std::getenv("MIMIC_TEST_TMP") : "/tmp") +
+      "/ics1.yaml";
+  std::ofstream(prof) << R"(robot: ics1
+controller: ics
+joints:
+  - name: head
+    channel: 3
+    bone: {from: neck, to: head, reference: up}
+    calibration: {scale: 29.63, offset: 7500}
+    limits: {min: -30, max: 30, velocity: 90, acceleration: 900}
+)";
+  rig.start("ics", prof, "");
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    EXPECT_NEAR(rig.bus->pos[3], 7500, 2);  // straight head = centre
+  }
+  rig.reply(SerialBus::Reply::Silent);
+  EXPECT_EQ(rig.push(pose(0.2, 0.0)), GST_FLOW_ERROR);
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("no complete reply within 40 ms"), std::string::npos) << e;
+  EXPECT_NE(e.find("servos left at their last, in-limit command"), std::string::npos) << e;
 }
