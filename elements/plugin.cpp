@@ -6,10 +6,10 @@
 
 static gboolean plugin_init(GstPlugin* plugin) {
   mimic::gst::register_metas();
-  gboolean ok = TRUE;
-  // One line per element, in the order of the pipeline.
+  // One line per element, in the order of the pipeline; the plugin loads if any registers.
+  gboolean ok = FALSE;
   ok |= GST_ELEMENT_REGISTER(seqbuffer, plugin);
-  (void)plugin;
+  ok |= GST_ELEMENT_REGISTER(servosink, plugin);
   return ok;
 }
 
