@@ -1,0 +1,654 @@
+// mimic run / mimic validate: declarative pipelines (docs/pipelines.md).
+//
+// Exit codes: 0 finished (EOS), 1 runtime error, 2 invalid pipeline (nothing was started),
+// 130 aborted by a second Ctrl-C.
+#include <glib-unix.h>
+#include <gst/gst.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+#include "pipelines/cli/command.hpp"
+#include "pipelines/spec/build.hpp"
+#include "pipelines/spec/messages.hpp"
+#include "pipelines/spec/spec.hpp"
+
+namespace mimic::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+namespace mp = mimic::pipelines;
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kExitDone = 0;
+constexpr int kExitRuntime = 1;
+constexpr int kExitInvalid = 2;
+constexpr int kExitAborted = 130;
+
+struct Options {
+  std::string file;
+  std::vector<std::string> sets;
+  std::string dot_dir;
+  std::string json_file;
+  bool quiet = false;
+  bool verbose = false;
+};
+
+json problems_json(const std::vector<mp::Problem>& ps) {
+  json out = json::array();
+  for (const mp::Problem& p : ps)
+    out.push_back({{"where", p.where},
+                   {"line", p.pos.line},
+                   {"column", p.pos.column},
+                   {"message", p.message},
+                   {"text", p.str()}});
+  return out;
+}
+
+void write_json(const std::string& path, const json& j) {
+  if (path.empty()) return;
+  if (path == "-") {
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  write_file_atomically(path, j.dump(2) + "\n");
+}
+
+// Loads and builds; prints every problem. nullptr when the pipeline is invalid.
+GstElement* load_and_build(const Options& o, mp::Spec& spec, mp::BuildInfo& info,
+                           std::vector<mp::Problem>& problems) {
+  mp::Diagnostics diag(o.file);
+  spec = mp::load_spec(o.file, o.sets, diag);
+  GstElement* pipe = nullptr;
+  if (spec.launch || !spec.elements.empty()) {
+    mp::init_gstreamer(MIMIC_BUILD_PLUGIN_DIR);
+    pipe = mp::build_pipeline(spec, diag, &info);
+  }
+  problems = diag.sorted();
+  if (!problems.empty()) {
+    if (pipe) gst_object_unref(pipe);
+    for (const mp::Problem& p : problems) std::cerr << p.str() << "\n";
+    std::cerr << "mimic: " << o.file << ": " << problems.size()
+              << (problems.size() == 1 ? " problem" : " problems") << ", pipeline not valid\n";
+    return nullptr;
+  }
+  return pipe;
+}
+
+class DotWriter {
+ public:
+  explicit DotWriter(std::string dir) : dir_(std::move(dir)) {
+    if (dir_.empty()) return;
+    std::error_code ec;
+    fs::create_directories(dir_, ec);
+    if (ec) throw Error("--dot " + dir_ + ": cannot create the folder: " + ec.message());
+  }
+  void dump(GstElement* pipe, const std::string& tag) {
+    if (dir_.empty() || !pipe) return;
+    gchar* data = gst_debug_bin_to_dot_data(GST_BIN(pipe), GST_DEBUG_GRAPH_SHOW_ALL);
+    char seq[16];
+    std::snprintf(seq, sizeof seq, "%02d", n_++);
+    const std::string path =
+        (fs::path(dir_) / (std::string(seq) + "-" + GST_ELEMENT_NAME(pipe) + "-" + tag + ".dot"))
+            .string();
+    write_file_atomically(path, data ? data : "");
+    g_free(data);
+    files_.push_back(path);
+  }
+  const std::vector<std::string>& files() const { return files_; }
+
+ private:
+  std::string dir_;
+  int n_ = 0;
+  std::vector<std::string> files_;
+};
+
+enum class Outcome { Running, Eos, Error, Aborted };
+
+struct SinkCount {
+  std::string name;
+  std::atomic<std::uint64_t> buffers{0};
+};
+
+class Runner {
+ public:
+  Runner(Options o, mp::Spec spec, mp::BuildInfo info)
+      : o_(std::move(o)), spec_(std::move(spec)), info_(std::move(info)), dot_(o_.dot_dir) {
+    tty_ = stderr_is_tty();
+  }
+
+  int run(GstElement* first) {
+    loop_ = g_main_loop_new(nullptr, FALSE);
+    const guint sigint = g_unix_signal_add(SIGINT, &Runner::on_signal, this);
+    const guint sigterm = g_unix_signal_add(SIGTERM, &Runner::on_signal, this);
+    const auto start = Clock::now();
+    const mp::Restart& r = spec_.restart;
+    double backoff = r.backoff;
+    int restarts = 0;
+    GstElement* pipe = first;
+    Outcome outcome = Outcome::Error;
+    while (true) {
+      const auto t0 = Clock::now();
+      outcome = run_once(pipe);
+      pipe = nullptr;
+      const double lasted = std::chrono::duration<double>(Clock::now() - t0).count();
+      if (outcome != Outcome::Error || interrupts_ > 0 || r.policy != mp::Restart::Policy::OnError)
+        break;
+      if (lasted >= r.reset_after) {
+        restarts = 0;
+        backoff = r.backoff;
+      }
+      if (restarts >= r.max) {
+        status("giving up after " + std::to_string(restarts) +
+               (restarts == 1 ? " restart" : " restarts"));
+        break;
+      }
+      ++restarts;
+      ++total_restarts_;
+      char b[32];
+      std::snprintf(b, sizeof b, "%g", backoff);
+      status(std::string("restarting in ") + b + " s (restart " + std::to_string(restarts) +
+             " of " + std::to_string(r.max) + ")");
+      if (!wait(backoff)) break;  // interrupted while waiting
+      backoff = std::min(backoff * 2, r.max_backoff);
+      mp::Diagnostics diag(spec_.file);
+      mp::BuildInfo info;
+      pipe = mp::build_pipeline(spec_, diag, &info);
+      if (!pipe) {
+        for (const mp::Problem& p : diag.sorted()) std::cerr << p.str() << "\n";
+        break;
+      }
+    }
+    if (pipe) gst_object_unref(pipe);
+    g_source_remove(sigint);
+    g_source_remove(sigterm);
+    g_main_loop_unref(loop_);
+    wall_ = std::chrono::duration<double>(Clock::now() - start).count();
+    const int code = outcome == Outcome::Eos       ? kExitDone
+                     : outcome == Outcome::Aborted ? kExitAborted
+                                                   : kExitRuntime;
+    summary(outcome, code);
+    return code;
+  }
+
+ private:
+  // One run of a built pipeline, until EOS, an error or an abort. Takes the pipeline.
+  Outcome run_once(GstElement* pipe) {
+    pipe_ = pipe;
+    outcome_ = Outcome::Running;
+    playing_ = false;
+    sinks_.clear();
+    attach_counters();
+    GstBus* bus = gst_element_get_bus(pipe_);
+    const guint watch = gst_bus_add_watch(bus, &Runner::on_bus, this);
+    guint tick = 0;
+    if (tty_) tick = g_timeout_add(250, &Runner::on_tick, this);
+    dot_.dump(pipe_, "null");
+    started_ = Clock::now();
+    last_tick_ = started_;
+    last_frames_ = 0;
+    fps_ = 0;
+    if (gst_element_set_state(pipe_, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) {
+      // The reason is on the bus; handle what is there now.
+      while (GstMessage* m = gst_bus_pop(bus)) {
+        handle(m);
+        gst_message_unref(m);
+      }
+      if (outcome_ == Outcome::Running) {
+        error_line(nullptr, "the pipeline could not start", "");
+        outcome_ = Outcome::Error;
+      }
+    } else {
+      g_main_loop_run(loop_);
+    }
+    if (tick) g_source_remove(tick);
+    clear_progress();
+    running_time_ = gst_element_get_current_running_time(pipe_);
+    if (outcome_ == Outcome::Aborted) {
+      // If the pipeline hangs while stopping, do not hang with it.
+      std::thread([] {
+        std::this_thread::sleep_for(std::chrono::seconds(3));
+        std::fprintf(stderr, "mimic: the pipeline did not stop; exiting\n");
+        _exit(kExitAborted);
+      }).detach();
+    }
+    gst_element_set_state(pipe_, GST_STATE_NULL);
+    g_source_remove(watch);
+    gst_object_unref(bus);
+    for (const auto& s : sinks_) {
+      frames_by_sink_[s->name] = s->buffers.load();
+      frames_ = std::max<std::uint64_t>(frames_, s->buffers.load());
+    }
+    gst_object_unref(pipe_);
+    pipe_ = nullptr;
+    return outcome_;
+  }
+
+  // Sleeps `seconds` unless interrupted; false when interrupted.
+  bool wait(double seconds) {
+    waiting_ = true;
+    const guint t = g_timeout_add(
+        static_cast<guint>(seconds * 1000),
+        [](gpointer d) -> gboolean {
+          g_main_loop_quit(static_cast<Runner*>(d)->loop_);
+          return G_SOURCE_REMOVE;
+        },
+        this);
+    wait_interrupted_ = false;
+    g_main_loop_run(loop_);
+    waiting_ = false;
+    if (wait_interrupted_) {
+      g_source_remove(t);
+      return false;
+    }
+    return true;
+  }
+
+  void attach_counters() {
+    GstIterator* it = gst_bin_iterate_sinks(GST_BIN(pipe_));
+    GValue v = G_VALUE_INIT;
+    while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
+      GstElement* e = GST_ELEMENT(g_value_get_object(&v));
+      auto count = std::make_shared<SinkCount>();
+      count->name = mp::object_path(GST_OBJECT(e));
+      GstIterator* pads = gst_element_iterate_sink_pads(e);
+      GValue pv = G_VALUE_INIT;
+      while (gst_iterator_next(pads, &pv) == GST_ITERATOR_OK) {
+        gst_pad_add_probe(
+            GST_PAD(g_value_get_object(&pv)),
+            GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_BUFFER_LIST),
+            [](GstPad*, GstPadProbeInfo* info, gpointer d) -> GstPadProbeReturn {
+              auto* c = static_cast<SinkCount*>(d);
+              if (GST_PAD_PROBE_INFO_TYPE(info) & GST_PAD_PROBE_TYPE_BUFFER_LIST)
+                c->buffers += gst_buffer_list_length(GST_PAD_PROBE_INFO_BUFFER_LIST(info));
+              else
+                c->buffers += 1;
+              return GST_PAD_PROBE_OK;
+            },
+            count.get(), nullptr);
+        g_value_reset(&pv);
+      }
+      g_value_unset(&pv);
+      gst_iterator_free(pads);
+      sinks_.push_back(count);
+      g_value_reset(&v);
+    }
+    g_value_unset(&v);
+    gst_iterator_free(it);
+  }
+
+  std::uint64_t frames_now() const {
+    std::uint64_t f = 0;
+    for (const auto& s : sinks_) f = std::max<std::uint64_t>(f, s->buffers.load());
+    return f;
+  }
+
+  static gboolean on_tick(gpointer d) {
+    auto* self = static_cast<Runner*>(d);
+    self->draw_progress();
+    return G_SOURCE_CONTINUE;
+  }
+
+  void draw_progress() {
+    if (!tty_ || !pipe_) return;
+    const auto now = Clock::now();
+    const std::uint64_t f = frames_now();
+    const double dt = std::chrono::duration<double>(now - last_tick_).count();
+    if (dt >= 1.0) {
+      fps_ = static_cast<double>(f - last_frames_) / dt;
+      last_frames_ = f;
+      last_tick_ = now;
+    }
+    char line[200];
+    std::snprintf(line, sizeof line, "%s: %llu frames  %.1f fps  %s", spec_.name.c_str(),
+                  static_cast<unsigned long long>(f), fps_,
+                  mp::format_clock(gst_element_get_current_running_time(pipe_)).c_str());
+    std::fprintf(stderr, "\r\033[K%s", line);
+    std::fflush(stderr);
+    progress_shown_ = true;
+  }
+
+  void clear_progress() {
+    if (!progress_shown_) return;
+    std::fprintf(stderr, "\r\033[K");
+    std::fflush(stderr);
+    progress_shown_ = false;
+  }
+
+  void status(const std::string& s) {
+    clear_progress();
+    std::cerr << "mimic: " << spec_.name << ": " << s << "\n";
+  }
+
+  static gboolean on_signal(gpointer d) {
+    auto* self = static_cast<Runner*>(d);
+    if (self->waiting_) {
+      self->wait_interrupted_ = true;
+      ++self->interrupts_;
+      self->status("interrupted while waiting to restart; stopping");
+      g_main_loop_quit(self->loop_);
+      return G_SOURCE_CONTINUE;
+    }
+    if (!self->pipe_) return G_SOURCE_CONTINUE;
+    ++self->interrupts_;
+    if (self->interrupts_ == 1) {
+      self->status("interrupted: sending end-of-stream to finish cleanly (Ctrl-C again to abort)");
+      // Not from here: sending EOS can block (a source waiting for preroll holds its lock), and
+      // the main loop must stay free to hear the second Ctrl-C.
+      gst_element_call_async(
+          self->pipe_,
+          [](GstElement* e, gpointer) { gst_element_send_event(e, gst_event_new_eos()); }, nullptr,
+          nullptr);
+    } else {
+      self->status("interrupted again: aborting");
+      self->outcome_ = Outcome::Aborted;
+      g_main_loop_quit(self->loop_);
+    }
+    return G_SOURCE_CONTINUE;
+  }
+
+  // "filesrc0 (demo.yaml:7:5)": the element and its place in the file.
+  std::string who(GstObject* src) {
+    if (!src) return spec_.name;
+    std::string path = mp::object_path(src);
+    for (GstObject* cur = src; cur; cur = GST_OBJECT_PARENT(cur)) {
+      if (!GST_OBJECT_NAME(cur)) continue;
+      auto it = info_.positions.find(GST_OBJECT_NAME(cur));
+      if (it != info_.positions.end() && GST_IS_ELEMENT(cur) && cur != GST_OBJECT(pipe_)) {
+        mp::Problem p{spec_.file, it->second, ""};
+        std::string where = p.str();
+        where.resize(where.size() - 2);  // drop ": "
+        return path + " (" + where + ")";
+      }
+    }
+    return path;
+  }
+
+  void error_line(GstObject* src, const std::string& msg, const std::string& debug) {
+    clear_progress();
+    std::cerr << "mimic: error: " << who(src) << ": " << msg << "\n";
+    if (!debug.empty()) std::cerr << "  debug: " << debug << "\n";
+  }
+
+  static gboolean on_bus(GstBus*, GstMessage* m, gpointer d) {
+    static_cast<Runner*>(d)->handle(m);
+    return G_SOURCE_CONTINUE;
+  }
+
+  void handle(GstMessage* m) {
+    switch (GST_MESSAGE_TYPE(m)) {
+      case GST_MESSAGE_EOS:
+        ++counts_["eos"];
+        if (outcome_ == Outcome::Running) outcome_ = Outcome::Eos;
+        dot_.dump(pipe_, "eos");
+        g_main_loop_quit(loop_);
+        break;
+      case GST_MESSAGE_ERROR: {
+        ++counts_["error"];
+        GError* err = nullptr;
+        gchar* dbg = nullptr;
+        gst_message_parse_error(m, &err, &dbg);
+        const std::string debug = o_.verbose ? (dbg ? dbg : "") : mp::clean_debug(dbg);
+        error_line(GST_MESSAGE_SRC(m), err ? err->message : "error", debug);
+        errors_.push_back({{"element", mp::object_path(GST_MESSAGE_SRC(m))},
+                           {"message", err ? err->message : ""},
+                           {"debug", mp::clean_debug(dbg)}});
+        if (err) g_error_free(err);
+        g_free(dbg);
+        if (outcome_ == Outcome::Running) {
+          outcome_ = Outcome::Error;
+          dot_.dump(pipe_, "error");
+        }
+        g_main_loop_quit(loop_);
+        break;
+      }
+      case GST_MESSAGE_WARNING:
+      case GST_MESSAGE_INFO: {
+        const bool warn = GST_MESSAGE_TYPE(m) == GST_MESSAGE_WARNING;
+        ++counts_[warn ? "warning" : "info"];
+        if (!warn && o_.quiet) break;
+        GError* err = nullptr;
+        gchar* dbg = nullptr;
+        if (warn)
+          gst_message_parse_warning(m, &err, &dbg);
+        else
+          gst_message_parse_info(m, &err, &dbg);
+        clear_progress();
+        std::cerr << "mimic: " << (warn ? "warning" : "info") << ": " << who(GST_MESSAGE_SRC(m))
+                  << ": " << (err ? err->message : "") << "\n";
+        const std::string debug = o_.verbose ? (dbg ? dbg : "") : mp::clean_debug(dbg);
+        if (!debug.empty()) std::cerr << "  debug: " << debug << "\n";
+        if (err) g_error_free(err);
+        g_free(dbg);
+        break;
+      }
+      case GST_MESSAGE_ELEMENT: {
+        const GstStructure* s = gst_message_get_structure(m);
+        if (!s) break;
+        const std::string name = gst_structure_get_name(s);
+        ++element_counts_[name];
+        if (o_.quiet) break;
+        print_element(GST_MESSAGE_SRC(m), s, name);
+        break;
+      }
+      case GST_MESSAGE_STATE_CHANGED: {
+        if (GST_MESSAGE_SRC(m) != GST_OBJECT(pipe_)) break;
+        GstState old_state, new_state, pending;
+        gst_message_parse_state_changed(m, &old_state, &new_state, &pending);
+        std::string tag = std::string(gst_element_state_get_name(old_state)) + "-" +
+                          gst_element_state_get_name(new_state);
+        for (char& c : tag) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        dot_.dump(pipe_, tag);
+        if (o_.verbose) status(std::string("state ") + tag);
+        if (new_state == GST_STATE_PLAYING && !playing_) {
+          playing_ = true;
+          status("playing");
+        }
+        break;
+      }
+      case GST_MESSAGE_CLOCK_LOST:
+        gst_element_set_state(pipe_, GST_STATE_PAUSED);
+        gst_element_set_state(pipe_, GST_STATE_PLAYING);
+        break;
+      case GST_MESSAGE_LATENCY:
+        gst_bin_recalculate_latency(GST_BIN(pipe_));
+        break;
+      case GST_MESSAGE_REQUEST_STATE: {
+        GstState s;
+        gst_message_parse_request_state(m, &s);
+        gst_element_set_state(pipe_, s);
+        break;
+      }
+      default:
+        break;
+    }
+  }
+
+  // Element messages: each structure name printed at most 10 times a second; the rest counted.
+  void print_element(GstObject* src, const GstStructure* s, const std::string& name) {
+    auto& rl = rate_[name];
+    const auto now = Clock::now();
+    if (now - rl.window >= std::chrono::seconds(1)) {
+      rl.window = now;
+      rl.shown = 0;
+    }
+    if (rl.shown >= 10) {
+      ++rl.suppressed;
+      return;
+    }
+    ++rl.shown;
+    GstClockTime t = mp::message_time(s);
+    if (!GST_CLOCK_TIME_IS_VALID(t) && pipe_) t = gst_element_get_current_running_time(pipe_);
+    clear_progress();
+    std::cout << "[" << mp::format_clock(t) << "] " << mp::object_path(src) << ": "
+              << mp::format_structure(s);
+    if (rl.suppressed) {
+      std::cout << "  (" << rl.suppressed << " more '" << name << "' not shown)";
+      rl.suppressed = 0;
+    }
+    std::cout << std::endl;
+  }
+
+  void summary(Outcome outcome, int code) {
+    const char* what = outcome == Outcome::Eos       ? "done"
+                       : outcome == Outcome::Aborted ? "aborted"
+                                                     : "failed";
+    char line[256];
+    std::snprintf(line, sizeof line, "%s: %llu frames, running time %s, %.2f s", what,
+                  static_cast<unsigned long long>(frames_), mp::format_clock(running_time_).c_str(),
+                  wall_);
+    if (!o_.quiet || outcome != Outcome::Eos) status(line);
+    if (o_.json_file.empty()) return;
+    json j;
+    j["pipeline"] = spec_.name;
+    j["file"] = spec_.file;
+    j["status"] = outcome == Outcome::Eos       ? "eos"
+                  : outcome == Outcome::Aborted ? "aborted"
+                                                : "error";
+    j["exit_code"] = code;
+    j["interrupted"] = interrupts_ > 0;
+    j["frames"] = frames_;
+    j["sinks"] = frames_by_sink_;
+    j["running_time_s"] = GST_CLOCK_TIME_IS_VALID(running_time_)
+                              ? static_cast<double>(running_time_) / GST_SECOND
+                              : 0.0;
+    j["wall_time_s"] = wall_;
+    j["restarts"] = total_restarts_;
+    json msgs = counts_;
+    msgs["element"] = element_counts_;
+    j["messages"] = msgs;
+    j["errors"] = errors_;
+    j["dot_files"] = dot_.files();
+    write_json(o_.json_file, j);
+  }
+
+  struct Rate {
+    Clock::time_point window{};
+    int shown = 0;
+    std::uint64_t suppressed = 0;
+  };
+
+  Options o_;
+  mp::Spec spec_;
+  mp::BuildInfo info_;
+  DotWriter dot_;
+  bool tty_ = false;
+  GMainLoop* loop_ = nullptr;
+  GstElement* pipe_ = nullptr;
+  Outcome outcome_ = Outcome::Running;
+  bool playing_ = false;
+  bool waiting_ = false;
+  bool wait_interrupted_ = false;
+  int interrupts_ = 0;
+  int total_restarts_ = 0;
+  std::vector<std::shared_ptr<SinkCount>> sinks_;
+  std::map<std::string, std::uint64_t> frames_by_sink_;
+  std::uint64_t frames_ = 0;
+  GstClockTime running_time_ = GST_CLOCK_TIME_NONE;
+  double wall_ = 0;
+  Clock::time_point started_, last_tick_;
+  std::uint64_t last_frames_ = 0;
+  double fps_ = 0;
+  bool progress_shown_ = false;
+  std::map<std::string, std::uint64_t> counts_;
+  std::map<std::string, std::uint64_t> element_counts_;
+  std::map<std::string, Rate> rate_;
+  json errors_ = json::array();
+};
+
+void add_common(CLI::App* cmd, Options& o) {
+  cmd->add_option("file", o.file, "The pipeline file (YAML, see docs/pipelines.md)")->required();
+  cmd->add_option("--set", o.sets, "Override a parameter of the file (repeatable)")
+      ->type_name("NAME=VALUE")
+      ->allow_extra_args(false);
+  cmd->add_option("--dot", o.dot_dir,
+                  "Write Graphviz .dot dumps of the pipeline to DIR (at state changes, EOS, error)")
+      ->type_name("DIR");
+}
+
+}  // namespace
+
+MIMIC_COMMAND(80, [](CLI::App& root) {
+  auto opts = std::make_shared<Options>();
+  CLI::App* run = root.add_subcommand(
+      "run",
+      "Check a pipeline file, then run it until it ends. Exit status: 0 done, 1 runtime error, 2 "
+      "invalid pipeline, 130 aborted (a second Ctrl-C). The first Ctrl-C finishes cleanly "
+      "(end-of-stream).");
+  add_common(run, *opts);
+  run->add_option(
+         "--json", opts->json_file,
+         "Write a summary (frames, durations, message counts, status) to FILE ('-': stdout)")
+      ->type_name("FILE");
+  run->add_flag("-q,--quiet", opts->quiet, "Print only warnings, errors and the final status");
+  run->add_flag("-v,--verbose", opts->verbose,
+                "Print state changes and the full debug text of errors");
+  run->callback([opts] {
+    mp::Spec spec;
+    mp::BuildInfo info;
+    std::vector<mp::Problem> problems;
+    GstElement* pipe = load_and_build(*opts, spec, info, problems);
+    if (!pipe) {
+      if (!opts->json_file.empty())
+        write_json(opts->json_file, {{"file", opts->file},
+                                     {"status", "invalid"},
+                                     {"exit_code", kExitInvalid},
+                                     {"problems", problems_json(problems)}});
+      set_exit(kExitInvalid);
+      return;
+    }
+    Runner runner(*opts, std::move(spec), std::move(info));
+    set_exit(runner.run(pipe));
+  });
+
+  auto vopts = std::make_shared<Options>();
+  CLI::App* val = root.add_subcommand(
+      "validate",
+      "Check a pipeline file without running it: every problem is printed as file:line:column. "
+      "Exit status 0 valid, 2 invalid.");
+  add_common(val, *vopts);
+  val->add_option("--json", vopts->json_file,
+                  "Write the result and the problems to FILE ('-': stdout)")
+      ->type_name("FILE");
+  val->callback([vopts] {
+    mp::Spec spec;
+    mp::BuildInfo info;
+    std::vector<mp::Problem> problems;
+    GstElement* pipe = load_and_build(*vopts, spec, info, problems);
+    json j{
+        {"file", vopts->file}, {"valid", pipe != nullptr}, {"problems", problems_json(problems)}};
+    if (pipe) {
+      DotWriter(vopts->dot_dir).dump(pipe, "validate");
+      gst_object_unref(pipe);
+      std::cout << vopts->file << ": valid: pipeline '" << spec.name << "', " << info.elements
+                << (info.elements == 1 ? " element" : " elements");
+      if (!spec.launch) {
+        std::cout << ", " << info.links << (info.links == 1 ? " link" : " links");
+        if (info.dynamic_links) std::cout << " (+" << info.dynamic_links << " when pads appear)";
+      }
+      std::cout << "\n";
+      j["pipeline"] = spec.name;
+      j["elements"] = info.elements;
+      j["links"] = info.links;
+    }
+    write_json(vopts->json_file, j);
+    set_exit(pipe ? kExitDone : kExitInvalid);
+  });
+});
+
+}  // namespace mimic::cli
