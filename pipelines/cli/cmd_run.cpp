@@ -219,6 +219,7 @@ class Runner {
     if (tick) g_source_remove(tick);
     clear_progress();
     running_time_ = gst_element_get_current_running_time(pipe_);
+    if (!GST_CLOCK_TIME_IS_VALID(running_time_)) running_time_ = 0;
     if (outcome_ == Outcome::Aborted) {
       // If the pipeline hangs while stopping, do not hang with it.
       std::thread([] {
@@ -230,10 +231,9 @@ class Runner {
     gst_element_set_state(pipe_, GST_STATE_NULL);
     g_source_remove(watch);
     gst_object_unref(bus);
-    for (const auto& s : sinks_) {
-      frames_by_sink_[s->name] = s->buffers.load();
-      frames_ = std::max<std::uint64_t>(frames_, s->buffers.load());
-    }
+    // Summed over restarts.
+    for (const auto& s : sinks_) frames_by_sink_[s->name] += s->buffers.load();
+    frames_ += frames_now();
     gst_object_unref(pipe_);
     pipe_ = nullptr;
     return outcome_;
@@ -309,10 +309,13 @@ class Runner {
     const auto now = Clock::now();
     const std::uint64_t f = frames_now();
     const double dt = std::chrono::duration<double>(now - last_tick_).count();
-    if (dt >= 1.0) {
+    if (dt >= 1.0) {  // over the last second
       fps_ = static_cast<double>(f - last_frames_) / dt;
       last_frames_ = f;
       last_tick_ = now;
+    } else if (last_frames_ == 0) {  // the first second: since the start
+      const double since = std::chrono::duration<double>(now - started_).count();
+      if (since > 0) fps_ = static_cast<double>(f) / since;
     }
     char line[200];
     std::snprintf(line, sizeof line, "%s: %llu frames  %.1f fps  %s", spec_.name.c_str(),
@@ -404,7 +407,9 @@ class Runner {
         gchar* dbg = nullptr;
         gst_message_parse_error(m, &err, &dbg);
         const std::string debug = o_.verbose ? (dbg ? dbg : "") : mp::clean_debug(dbg);
-        error_line(GST_MESSAGE_SRC(m), err ? err->message : "error", debug);
+        // The first error is the reason; those that follow are mostly its echo.
+        if (outcome_ == Outcome::Running || o_.verbose)
+          error_line(GST_MESSAGE_SRC(m), err ? err->message : "error", debug);
         errors_.push_back({{"element", mp::object_path(GST_MESSAGE_SRC(m))},
                            {"message", err ? err->message : ""},
                            {"debug", mp::clean_debug(dbg)}});

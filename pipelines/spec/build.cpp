@@ -821,8 +821,13 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
   GstElement* pipe = gst_pipeline_new(spec.name.c_str());
   std::vector<GstElement*> els(spec.elements.size(), nullptr);
   std::vector<bool> trouble(spec.elements.size(), false);
+  std::set<std::string> made;
   for (std::size_t i = 0; i < spec.elements.size(); ++i) {
     const Element& e = spec.elements[i];
+    if (!made.insert(e.name).second) {  // a duplicate name, already reported
+      trouble[i] = true;
+      continue;
+    }
     if (info) info->positions[e.name] = e.pos;
     GstElementFactory* f = gst_element_factory_find(e.factory.c_str());
     if (!f) {
@@ -902,8 +907,10 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
       if (!el) {
         diag.add(e.factory_pos, "element " + quoted(e.factory) + " could not be created");
         trouble[i] = true;
+      } else if (!gst_bin_add(GST_BIN(pipe), el)) {
+        diag.add(e.pos, "element " + quoted(e.name) + " could not be added to the pipeline");
+        trouble[i] = true;
       } else {
-        gst_bin_add(GST_BIN(pipe), el);
         els[i] = el;
       }
     } else {

@@ -101,6 +101,10 @@ std::string clean_debug(const char* debug) {
   std::string d = debug;
   const std::size_t nl = d.find(":\n");
   if (nl != std::string::npos && d.find("): ") < nl) d = d.substr(nl + 2);
+  // Only "file.c(123): function (): /GstPipeline:p/GstX:x", a place in GStreamer's code: nothing.
+  else if (d.find("): ") != std::string::npos && d.find(" (): /") != std::string::npos &&
+           d.find('\n') == std::string::npos)
+    return {};
   while (!d.empty() && (d.back() == '\n' || d.back() == ' ')) d.pop_back();
   for (char& c : d)
     if (c == '\n') c = ' ';
