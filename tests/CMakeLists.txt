@@ -47,3 +47,10 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hw/CMakeLists.txt)
   add_subdirectory(hw)
 endif()
+
+# Declarative pipelines: the YAML -> GstPipeline library (pipelines/spec/), without the command.
+file(GLOB PIPELINES_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/*.cpp)
+if(PIPELINES_TEST_SOURCES)
+  mimic_test(NAME test_pipelines SOURCES ${PIPELINES_TEST_SOURCES} LIBS mimic_pipelines
+             LABELS pipelines)
+endif()

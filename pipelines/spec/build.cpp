@@ -293,7 +293,18 @@ void delayed_link_free(gpointer data, GClosure*) {
   delete d;
 }
 
-void on_pad_added(GstElement*, GstPad* pad, gpointer data) {
+// Says on the bus, as a warning from `src`, why a new pad found no place downstream.
+void warn_unlinkable(GstElement* src, GstPad* pad, GstElement* sink) {
+  GstCaps* caps = gst_pad_query_caps(pad, nullptr);
+  const std::string text = "cannot link its new pad " + quoted(GST_PAD_NAME(pad)) + " (" +
+                           caps_summary(caps) + ") to " + quoted(GST_ELEMENT_NAME(sink));
+  gst_caps_unref(caps);
+  GError* err = g_error_new_literal(GST_CORE_ERROR, GST_CORE_ERROR_NEGOTIATION, text.c_str());
+  gst_element_post_message(src, gst_message_new_warning(GST_OBJECT(src), err, nullptr));
+  g_error_free(err);
+}
+
+void on_pad_added(GstElement* src, GstPad* pad, gpointer data) {
   auto* d = static_cast<DelayedLink*>(data);
   if (GST_PAD_DIRECTION(pad) != GST_PAD_SRC || gst_pad_is_linked(pad)) return;
   if (!d->src_pad.empty()) {
@@ -308,14 +319,12 @@ void on_pad_added(GstElement*, GstPad* pad, gpointer data) {
     sinkpad = gst_element_get_static_pad(d->sink, d->sink_pad.c_str());
     if (!sinkpad) sinkpad = gst_element_request_pad_simple(d->sink, d->sink_pad.c_str());
   }
-  if (!sinkpad) return;
-  if (!gst_pad_is_linked(sinkpad)) {
-    GstCaps* caps = gst_pad_query_caps(pad, nullptr);
-    const bool ok = gst_pad_query_accept_caps(sinkpad, caps) || gst_caps_is_any(caps) ||
-                    !gst_caps_is_fixed(caps);
-    gst_caps_unref(caps);
-    if (ok) gst_pad_link(pad, sinkpad);
+  if (!sinkpad) {
+    warn_unlinkable(src, pad, d->sink);
+    return;
   }
+  if (!gst_pad_is_linked(sinkpad) && GST_PAD_LINK_FAILED(gst_pad_link(pad, sinkpad)))
+    warn_unlinkable(src, pad, d->sink);
   gst_object_unref(sinkpad);
 }
 
@@ -944,7 +953,7 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
         auto* d = new DelayedLink{GST_ELEMENT(gst_object_ref(b)), l.src_pad, l.sink_pad};
         g_signal_connect_data(a, "pad-added", G_CALLBACK(on_pad_added), d, delayed_link_free,
                               GConnectFlags(0));
-        dynamic[l.src] = true;
+        dynamic[l.src] = dynamic[l.sink] = true;
         ++delayed;
         continue;
       }

@@ -8,11 +8,12 @@
 
 namespace mimic::pipelines {
 
-// Levenshtein distance (insertions, deletions, substitutions), case-insensitive; '_' equals '-'.
+// Edit distance (insertions, deletions, substitutions, swaps of neighbours), case-insensitive;
+// '_' equals '-'.
 std::size_t edit_distance(std::string_view a, std::string_view b);
 
 // The candidate closest to `name`, if close enough to be a likely typo (at most a third of the
-// letters differ, at least 2 allowed); ties go to the alphabetically first. Empty when none.
+// letters differ, at least one, never all); ties go to the alphabetically first. Empty when none.
 std::string closest(std::string_view name, const std::vector<std::string>& candidates);
 
 // " (did you mean 'x'?)" or "".

@@ -254,3 +254,37 @@ pipeline:
 }
 
 }  // namespace
+
+namespace {
+
+using namespace mimic_run_test;
+using ::testing::HasSubstr;
+using json = nlohmann::json;
+
+// decodebin's pads appear at run time: the link is made then, or a warning says why not.
+TEST(RunDynamic, PadsLinkWhenTheyAppear) {
+  const fs::path dir = temp_dir("dynamic");
+  write(dir / "make.yaml",
+        "launch: audiotestsrc num-buffers=8 samplesperbuffer=1000 ! wavenc ! filesink "
+        "location=in.wav\n");
+  ASSERT_EQ(mimic({"run", "make.yaml"}, dir).code, 0);
+  write(dir / "p.yaml", R"(params: {sink: audioconvert}
+pipeline:
+  - element: filesrc
+    properties: {location: in.wav}
+  - element: decodebin
+  - element: ${sink}
+  - element: fakesink
+)");
+  const Result v = mimic({"validate", "p.yaml"}, dir);
+  EXPECT_EQ(v.out, "p.yaml: valid: pipeline 'p', 4 elements, 2 links (+1 when pads appear)\n");
+  const Result r = mimic({"run", "p.yaml", "--json", "-"}, dir);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(json::parse(r.out)["frames"].get<int>(), 0);  // wavparse chooses its buffer sizes
+  const Result bad = mimic({"run", "p.yaml", "--set", "sink=videoconvert"}, dir);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_THAT(bad.err, HasSubstr("mimic: warning: decodebin0 (p.yaml:5:5): cannot link its new "
+                                 "pad 'src_0' (audio/x-raw, format=(string)S16LE"));
+}
+
+}  // namespace

@@ -257,7 +257,7 @@ restart: {policy: on-eror, backoff: soon}
       problems(r),
       ElementsAre("p.yaml:1:1: unknown key 'nme' in the pipeline file (did you mean 'name'?)",
                   "p.yaml:6:11: duplicate element name 't' (first at line 4)",
-                  "p.yaml:7:11: no element named 's' (did you mean 't'?)",
+                  "p.yaml:7:11: no element named 's'",
                   "p.yaml:9:19: unknown restart policy 'on-eror' (one of: never, "
                   "on-error) (did you mean 'on-error'?)",
                   "p.yaml:9:37: 'backoff' must be a duration like 1s or 500ms, not 'soon'"));
