@@ -462,7 +462,7 @@ class Runner {
         if (o_.verbose) status(std::string("state ") + tag);
         if (new_state == GST_STATE_PLAYING && !playing_) {
           playing_ = true;
-          status("playing");
+          if (!o_.quiet) status("playing");
         }
         break;
       }
@@ -600,7 +600,9 @@ MIMIC_COMMAND(80, [](CLI::App& root) {
          "--json", opts->json_file,
          "Write a summary (frames, durations, message counts, status) to FILE ('-': stdout)")
       ->type_name("FILE");
-  run->add_flag("-q,--quiet", opts->quiet, "Print only warnings, errors and the final status");
+  run->add_flag("-q,--quiet", opts->quiet,
+                "Print only warnings and errors (and the final status unless it is a success); no "
+                "element messages");
   run->add_flag("-v,--verbose", opts->verbose,
                 "Print state changes and the full debug text of errors");
   run->callback([opts] {
