@@ -197,6 +197,7 @@ class Loader {
     std::string name;                  // or one named elsewhere (resolved at the end)
     std::string pad;
     Pos pos;
+    bool broken = false;  // its ${name} was already reported
   };
   struct PendingLink {
     Ref src, sink;
@@ -475,6 +476,8 @@ void Loader::load_restart(const YAML::Node& n) {
 Loader::Ref Loader::parse_ref(const Text& t) {
   Ref r;
   r.pos = t.pos;
+  r.broken = t.broken;
+  if (r.broken) return r;
   const std::size_t dot = t.value.find('.');
   r.name = t.value.substr(0, dot);
   if (dot != std::string::npos) r.pad = t.value.substr(dot + 1);
@@ -506,7 +509,7 @@ std::optional<std::size_t> Loader::load_element(const YAML::Node& item) {
     e.properties.push_back(std::move(p));
   } else if (ks.count("element")) {
     auto t = text(ks["element"], "'element'");
-    if (!t) return std::nullopt;
+    if (!t || t->broken) return std::nullopt;  // a ${name} already reported
     e.factory = t->value;
     e.factory_pos = t->pos;
     if (ks.count("properties")) {
@@ -557,7 +560,7 @@ std::optional<std::size_t> Loader::load_element(const YAML::Node& item) {
     return std::nullopt;
   }
   if (ks.count("name")) {
-    if (auto t = text(ks["name"], "'name'")) {
+    if (auto t = text(ks["name"], "'name'"); t && !t->broken) {
       if (t->value.empty() || t->value.find_first_of(". \t/") != std::string::npos) {
         diag_.add(t->pos, "element name '" + t->value +
                               "' must not be empty or contain '.', '/' or spaces");
@@ -652,6 +655,7 @@ void Loader::resolve() {
     if (e.named) names.push_back(e.name);
   auto find = [&](const Ref& r) -> std::optional<std::size_t> {
     if (r.index) return r.index;
+    if (r.broken) return std::nullopt;
     auto it = by_name.find(r.name);
     if (it == by_name.end() || !spec_.elements[it->second].named) {
       diag_.add(r.pos, "no element named '" + r.name + "'" + did_you_mean(r.name, names));
@@ -686,7 +690,7 @@ void Loader::load(const YAML::Node& root, const std::vector<std::string>& sets) 
   load_params(ks.count("params") ? ks["params"] : YAML::Node(), sets);
   spec_.name = fs::path(spec_.file).stem().string();
   if (ks.count("name")) {
-    if (auto t = text(ks["name"], "'name'")) {
+    if (auto t = text(ks["name"], "'name'"); t && !t->broken) {
       if (t->value.empty() || t->value.find_first_of("/ \t.") != std::string::npos)
         diag_.add(t->pos, "pipeline name '" + t->value +
                               "' must not be empty or contain '.', '/' or spaces");

@@ -349,3 +349,27 @@ TEST_F(Validate, ShippedExampleIsValid) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace mimic_run_test;
+
+// An undefined ${name} is reported once, not again as an unknown element or reference.
+TEST(ValidateEcho, UndefinedParameterIsReportedOnce) {
+  const fs::path dir = temp_dir("echo");
+  write(dir / "p.yaml", R"(pipeline:
+  - element: videotestsrc
+  - element: ${sink}
+branches:
+  - from: ${tee}
+    chain: [{element: fakesink}]
+)");
+  const Result r = mimic({"validate", "p.yaml"}, dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err,
+            "p.yaml:3:14: undefined parameter 'sink'\n"
+            "p.yaml:5:11: undefined parameter 'tee'\n"
+            "mimic: p.yaml: 2 problems, pipeline not valid\n");
+}
+
+}  // namespace
