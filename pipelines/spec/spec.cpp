@@ -232,7 +232,7 @@ std::map<std::string, YAML::Node> Loader::keys(const YAML::Node& map,
   std::map<std::string, YAML::Node> out;
   std::map<std::string, Pos> seen;
   for (auto it = map.begin(); it != map.end(); ++it) {
-    const YAML::Node& k = it->first;
+    const YAML::Node k = it->first;  // a copy: it-> gives a temporary
     if (!k.IsScalar()) {
       diag_.add(mark_pos(k), "a key of " + what + " must be a name, not " + kind(k));
       continue;
@@ -325,8 +325,8 @@ void Loader::load_params(const YAML::Node& n, const std::vector<std::string>& se
   std::set<std::string> seen;
   if (n && n.IsMap()) {
     for (auto it = n.begin(); it != n.end(); ++it) {
-      const YAML::Node& k = it->first;
-      const YAML::Node& v = it->second;
+      const YAML::Node k = it->first;  // a copy: it-> gives a temporary
+      const YAML::Node v = it->second;
       if (!k.IsScalar()) {
         diag_.add(mark_pos(k), "a parameter name must be a name, not " + std::string(kind(k)));
         continue;
@@ -517,8 +517,8 @@ std::optional<std::size_t> Loader::load_element(const YAML::Node& item) {
       if (props.IsMap()) {
         std::map<std::string, std::size_t> seen;
         for (auto it = props.begin(); it != props.end(); ++it) {
-          const YAML::Node& k = it->first;
-          const YAML::Node& v = it->second;
+          const YAML::Node k = it->first;  // a copy: it-> gives a temporary
+          const YAML::Node v = it->second;
           if (!k.IsScalar()) {
             diag_.add(mark_pos(k), "a property name must be a name, not " + std::string(kind(k)));
             continue;
