@@ -75,17 +75,18 @@ params:
   label: "x-${frames}"
   out: {default: rec/out.csv, path: true}
 pipeline:
-  - element: ${el}
-    name: src
+  - element: videotestsrc
+    name: ${nme}
     properties: {num-buffers: "${frames}", text: "$${frames} and ${label}", location: "${out}"}
 )",
                            {"frames=3", "el=videotestsrc"}, d);
-  // el is not declared: reported; the rest substituted.
+  // el and nme are not declared: reported; the rest substituted.
   EXPECT_EQ(problems(d),
             "--set el=videotestsrc: unknown parameter 'el'\n"
-            "/data/run/p.yaml:8:14: undefined parameter 'el'\n");
+            "/data/run/p.yaml:9:11: undefined parameter 'nme'\n");
   EXPECT_EQ(s.name, "demo");
   ASSERT_EQ(s.elements.size(), 1u);
+  EXPECT_EQ(s.elements[0].name, "videotestsrc0");  // the broken name is not used
   const auto& props = s.elements[0].properties;
   ASSERT_EQ(props.size(), 3u);
   EXPECT_EQ(props[0].items[0].value, "3");
