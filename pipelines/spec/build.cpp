@@ -382,13 +382,14 @@ std::size_t offset_of(const std::string& text, Pos pos) {
 }
 
 // Unlinked "always" pads: GStreamer would stop with not-negotiated/not-linked at run time.
-void check_unlinked(GstElement* e, Pos pos, Diagnostics& diag) {
+void check_unlinked(GstElement* e, Pos pos, Diagnostics& diag, bool inputs = true) {
   GstIterator* it = gst_element_iterate_pads(e);
   GValue v = G_VALUE_INIT;
   while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
     GstPad* p = GST_PAD(g_value_get_object(&v));
     GstPadTemplate* t = GST_PAD_PAD_TEMPLATE(p);
-    if (!gst_pad_is_linked(p) && (!t || GST_PAD_TEMPLATE_PRESENCE(t) == GST_PAD_ALWAYS)) {
+    if (!gst_pad_is_linked(p) && (!t || GST_PAD_TEMPLATE_PRESENCE(t) == GST_PAD_ALWAYS) &&
+        (inputs || GST_PAD_DIRECTION(p) == GST_PAD_SRC)) {
       const bool src = GST_PAD_DIRECTION(p) == GST_PAD_SRC;
       diag.add(pos, std::string(src ? "the output" : "the input") + " of " +
                         quoted(GST_ELEMENT_NAME(e)) + " (pad " + quoted(GST_PAD_NAME(p)) +
@@ -593,13 +594,22 @@ GstElement* build_launch(const Spec& spec, Diagnostics& diag, BuildInfo* info) {
     gst_object_set_name(GST_OBJECT(pipe), spec.name.c_str());
   }
   resolve_launch_paths(pipe, spec.dir);
+  // The parser links "sometimes" pads when they appear, and does not say which: with any such
+  // element, unlinked inputs are not looked for.
+  bool dynamic = false;
   GstIterator* it = gst_bin_iterate_elements(GST_BIN(pipe));
   GValue v = G_VALUE_INIT;
+  while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
+    if (has_sometimes_src(GST_ELEMENT(g_value_get_object(&v)))) dynamic = true;
+    g_value_reset(&v);
+  }
+  gst_iterator_free(it);
+  it = gst_bin_iterate_elements(GST_BIN(pipe));
   std::size_t count = 0;
   while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
     GstElement* e = GST_ELEMENT(g_value_get_object(&v));
     ++count;
-    if (clean_before && !has_sometimes_src(e)) check_unlinked(e, l.pos, diag);
+    if (clean_before && !has_sometimes_src(e)) check_unlinked(e, l.pos, diag, !dynamic);
     if (info) info->positions[GST_ELEMENT_NAME(e)] = l.pos;
     g_value_reset(&v);
   }

@@ -288,3 +288,40 @@ pipeline:
 }
 
 }  // namespace
+
+namespace {
+
+using namespace mimic_run_test;
+using json = nlohmann::json;
+
+TEST(RunDynamic, LaunchWithDecodebin) {
+  const fs::path dir = temp_dir("launch-dynamic");
+  write(dir / "make.yaml",
+        "launch: audiotestsrc num-buffers=4 ! wavenc ! filesink location=in.wav\n");
+  ASSERT_EQ(mimic({"run", "make.yaml"}, dir).code, 0);
+  write(dir / "p.yaml", "launch: filesrc location=in.wav ! decodebin ! audioconvert ! fakesink\n");
+  const Result r = mimic({"run", "p.yaml", "--json", "-"}, dir);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(json::parse(r.out)["frames"].get<int>(), 0);
+}
+
+// A --set value that ends up in a path property is relative to the current directory, even when
+// the parameter is not declared `path: true`; the default is relative to the file.
+TEST(RunPaths, SetValuesAreRelativeToTheCurrentDirectory) {
+  const fs::path dir = temp_dir("set-paths");
+  write(dir / "conf/p.yaml", R"(params: {out: default.raw}
+pipeline:
+  - element: videotestsrc
+    properties: {num-buffers: 1}
+  - caps: video/x-raw,format=GRAY8,width=8,height=8
+  - element: filesink
+    properties: {location: "${out}"}
+)");
+  ASSERT_EQ(mimic({"run", "conf/p.yaml"}, dir).code, 0);
+  EXPECT_EQ(fs::file_size(dir / "conf/default.raw"), 64u);
+  ASSERT_EQ(mimic({"run", "conf/p.yaml", "--set", "out=given.raw"}, dir).code, 0);
+  EXPECT_EQ(fs::file_size(dir / "given.raw"), 64u);
+  EXPECT_FALSE(fs::exists(dir / "conf/given.raw"));
+}
+
+}  // namespace

@@ -373,3 +373,20 @@ branches:
 }
 
 }  // namespace
+
+namespace {
+
+using namespace mimic_run_test;
+using ::testing::ElementsAre;
+
+TEST(ValidateLaunch, UnlinkedSourceInLaunch) {
+  const fs::path dir = temp_dir("launch-unlinked");
+  write(dir / "p.yaml", "launch: videotestsrc ! fakesink audiotestsrc\n");
+  const Result r = mimic({"validate", "p.yaml"}, dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(lines(r.err),
+              ElementsAre("p.yaml:1:9: the output of 'audiotestsrc0' (pad 'src') is not linked",
+                          "mimic: p.yaml: 1 problem, pipeline not valid"));
+}
+
+}  // namespace
