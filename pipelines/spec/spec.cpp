@@ -392,6 +392,7 @@ void Loader::load_params(const YAML::Node& n, const std::vector<std::string>& se
       } else if (def && !def.IsNull()) {
         diag_.add(mark_pos(def), "parameter '" + p.name + "': a default must be a value, not " +
                                      std::string(kind(def)));
+        p.value = "";  // reported; not again as "no default"
       }
       if (auto o = overrides.find(p.name); o != overrides.end()) {
         const auto& [value, arg] = o->second;
@@ -715,8 +716,10 @@ void Loader::load(const YAML::Node& root, const std::vector<std::string>& sets) 
   }
   if (has_launch) {
     spec_.launch = text(ks["launch"], "'launch'");
-    if (spec_.launch && spec_.launch->value.find_first_not_of(" \t\n") == std::string::npos)
+    if (spec_.launch && spec_.launch->value.find_first_not_of(" \t\n") == std::string::npos) {
       diag_.add(spec_.launch->pos, "'launch' is empty");
+      spec_.launch.reset();
+    }
     return;
   }
   if (ks.count("pipeline")) load_chain(ks["pipeline"], std::nullopt, "'pipeline'");
