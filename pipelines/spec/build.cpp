@@ -839,12 +839,10 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
   const bool clean_before = diag.empty();
   GstElement* pipe = gst_pipeline_new(spec.name.c_str());
   std::vector<GstElement*> els(spec.elements.size(), nullptr);
-  std::vector<bool> trouble(spec.elements.size(), false);
   std::set<std::string> made;
   for (std::size_t i = 0; i < spec.elements.size(); ++i) {
     const Element& e = spec.elements[i];
     if (!made.insert(e.name).second) {  // a duplicate name, already reported
-      trouble[i] = true;
       continue;
     }
     if (info) info->positions[e.name] = e.pos;
@@ -852,14 +850,12 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
     if (!f) {
       diag.add(e.factory_pos,
                "unknown element " + quoted(e.factory) + did_you_mean(e.factory, factory_names()));
-      trouble[i] = true;
       continue;
     }
     GstPluginFeature* loaded = gst_plugin_feature_load(GST_PLUGIN_FEATURE(f));
     gst_object_unref(f);
     if (!loaded) {
       diag.add(e.factory_pos, "element " + quoted(e.factory) + " could not be loaded");
-      trouble[i] = true;
       continue;
     }
     f = GST_ELEMENT_FACTORY(loaded);
@@ -925,15 +921,12 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
           f, static_cast<guint>(names.size()), cnames.data(), values.data());
       if (!el) {
         diag.add(e.factory_pos, "element " + quoted(e.factory) + " could not be created");
-        trouble[i] = true;
       } else if (!gst_bin_add(GST_BIN(pipe), el)) {
         diag.add(e.pos, "element " + quoted(e.name) + " could not be added to the pipeline");
-        trouble[i] = true;
       } else {
         els[i] = el;
       }
     } else {
-      trouble[i] = true;
     }
     for (GValue& v : values)
       if (G_IS_VALUE(&v)) g_value_unset(&v);
@@ -969,7 +962,6 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
       }
     }
     diag.add(l.pos, link_problem(a, l.src_pad, b, l.sink_pad));
-    trouble[l.src] = trouble[l.sink] = true;
   }
   std::map<std::string, Pos> positions;
   for (const Element& e : spec.elements) positions[e.name] = e.pos;
