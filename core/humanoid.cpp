@@ -235,6 +235,12 @@ Renderer::Renderer(SceneOptions options) : opt_(options) {
   }
 }
 
+void Renderer::set_camera(double noise, double blur) {
+  if (!(noise >= 0) || !(blur >= 0)) throw Error("humanoid scene: noise and blur must be >= 0");
+  opt_.noise = noise;
+  opt_.blur = blur;
+}
+
 Frame Renderer::render(const Body& b, const Pose& pose, const Occluder& occluder,
                        std::uint64_t frame_index, cv::Mat& out) {
   const int W = opt_.width, H = opt_.height;

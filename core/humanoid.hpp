@@ -140,6 +140,8 @@ class Renderer {
  public:
   explicit Renderer(SceneOptions options);
   const SceneOptions& options() const { return opt_; }
+  // Changes the camera (noise and blur) between frames; the scene stays as it is.
+  void set_camera(double noise, double blur);
   // Draws the scene into `out` (reallocated to height x width CV_8UC3, BGR) and returns the truth
   // (layout order; visibility as described at the top). `frame_index` seeds the camera noise, so
   // a frame is reproducible on its own.

@@ -91,10 +91,20 @@ bool unpack(const double* v, std::size_t n, const Layout& layout, Frame& frame) 
 void register_metas() {
   static gsize once = 0;
   if (g_once_init_enter(&once)) {
+    // Another copy of this code (the plugin module, when a test binary links mimic_gst too) may
+    // have registered them already; registering twice is a GLib critical.
     const gchar* tags[] = {nullptr};
-    gst_meta_register_custom(kMarkersMeta, tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kTruthMeta, tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
+    // Marker coordinates depend on the frame size: tagged "video" and "size", videoscale (and
+    // videoconvert) call the transform with the scale quark; an element that changes the
+    // geometry in a way it cannot describe (videoflip, videocrop) drops them instead of passing
+    // wrong coordinates on. The label is geometry-free and untagged: everything copies it.
+    const gchar* size_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR, nullptr};
+    if (!gst_meta_get_info(kMarkersMeta))
+      gst_meta_register_custom(kMarkersMeta, size_tags, markers_meta_transform, nullptr, nullptr);
+    if (!gst_meta_get_info(kTruthMeta))
+      gst_meta_register_custom(kTruthMeta, size_tags, markers_meta_transform, nullptr, nullptr);
+    if (!gst_meta_get_info(kLabelMeta))
+      gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }
 }
