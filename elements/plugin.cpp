@@ -9,6 +9,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   gboolean ok = TRUE;
   // One line per element, in the order of the pipeline.
   ok |= GST_ELEMENT_REGISTER(humanoidsrc, plugin);
+  ok |= GST_ELEMENT_REGISTER(skeletonrender, plugin);
   (void)plugin;
   return ok;
 }

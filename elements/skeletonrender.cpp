@@ -1,0 +1,567 @@
+// skeletonrender: the virtual robot. application/x-mimic-markers in, video of the articulated
+// figure (bones from the layout, marker discs) out, one video frame per marker frame with the
+// same timestamps, so any behaviour (tracked, replayed, learned or synthesised) can be watched or
+// recorded:  ... ! skeletonrender ! videoconvert ! x264enc ! mp4mux ! filesink
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <string>
+
+#include "core/humanoid.hpp"
+#include "elements/elements.hpp"
+#include "elements/stream_video.hpp"
+#include "elements/streams.hpp"
+
+GST_DEBUG_CATEGORY_STATIC(skeletonrender_debug);
+#define GST_CAT_DEFAULT skeletonrender_debug
+
+typedef enum {
+  MIMIC_SKELETON_FIT_AUTO = 0,
+  MIMIC_SKELETON_FIT_NONE = 1,
+} MimicSkeletonFit;
+
+#define MIMIC_TYPE_SKELETON_FIT (mimic_skeleton_fit_get_type())
+static GType mimic_skeleton_fit_get_type() {
+  static gsize id = 0;
+  static const GEnumValue values[] = {
+      {MIMIC_SKELETON_FIT_AUTO,
+       "Fit the figure of the first frames into the picture and keep that scale (grow it only "
+       "when a marker would leave the picture)",
+       "auto"},
+      {MIMIC_SKELETON_FIT_NONE, "Marker coordinates are output pixels", "none"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&id)) {
+    GType t = g_enum_register_static("MimicSkeletonFit", values);
+    g_once_init_leave(&id, t);
+  }
+  return GType(id);
+}
+
+namespace {
+
+constexpr gint DEFAULT_WIDTH = 0;
+constexpr gint DEFAULT_HEIGHT = 0;
+constexpr guint DEFAULT_BACKGROUND = 0xff202428;
+constexpr guint DEFAULT_BONE_COLOUR = 0xffc8c8c8;
+constexpr double DEFAULT_MARKER_RADIUS = 5.0;
+constexpr gint DEFAULT_BONE_THICKNESS = 3;
+constexpr gboolean DEFAULT_SHOW_LABELS = FALSE;
+constexpr gboolean DEFAULT_SHOW_BEHAVIOUR = TRUE;
+constexpr MimicSkeletonFit DEFAULT_FIT = MIMIC_SKELETON_FIT_AUTO;
+constexpr double DEFAULT_MARGIN = 0.3;
+
+enum {
+  PROP_0,
+  PROP_WIDTH,
+  PROP_HEIGHT,
+  PROP_BACKGROUND,
+  PROP_BONE_COLOUR,
+  PROP_MARKER_RADIUS,
+  PROP_BONE_THICKNESS,
+  PROP_SHOW_LABELS,
+  PROP_SHOW_BEHAVIOUR,
+  PROP_FIT,
+  PROP_MARGIN,
+};
+
+struct Settings {
+  gint width = DEFAULT_WIDTH;
+  gint height = DEFAULT_HEIGHT;
+  guint background = DEFAULT_BACKGROUND;
+  guint bone_colour = DEFAULT_BONE_COLOUR;
+  double marker_radius = DEFAULT_MARKER_RADIUS;
+  gint bone_thickness = DEFAULT_BONE_THICKNESS;
+  bool show_labels = DEFAULT_SHOW_LABELS;
+  bool show_behaviour = DEFAULT_SHOW_BEHAVIOUR;
+  MimicSkeletonFit fit = DEFAULT_FIT;
+  double margin = DEFAULT_MARGIN;
+};
+
+struct State {
+  std::optional<mimic::Layout> layout;
+  gint fps_n = 0, fps_d = 1;
+  bool negotiated = false;
+  GstVideoInfo info{};
+  mimic::gst::BgrVideoWriter writer;
+  std::vector<cv::Scalar> colours;
+  // fit=auto: the view (data coordinates) shown in the picture.
+  bool have_view = false;
+  cv::Rect2d view;
+};
+
+cv::Scalar argb_to_bgr(guint argb) {
+  return cv::Scalar((argb >> 0) & 0xff, (argb >> 8) & 0xff, (argb >> 16) & 0xff);
+}
+
+// The humanoid's colour for its marker names, else evenly spread hues.
+std::vector<cv::Scalar> marker_colours(const mimic::Layout& layout) {
+  std::vector<cv::Scalar> out;
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    std::optional<cv::Scalar> c;
+    for (const auto& m : mimic::humanoid::kMarkers)
+      if (m.name == layout.names()[k]) c = cv::Scalar(m.bgr[0], m.bgr[1], m.bgr[2]);
+    if (!c) {
+      cv::Mat px(1, 1, CV_8UC3, cv::Scalar(int(std::fmod(k * 0.618034, 1.0) * 180), 230, 255));
+      cv::cvtColor(px, px, cv::COLOR_HSV2BGR);
+      const cv::Vec3b v = px.at<cv::Vec3b>(0, 0);
+      c = cv::Scalar(v[0], v[1], v[2]);
+    }
+    out.push_back(*c);
+  }
+  return out;
+}
+
+// A rectangle of the given aspect (w/h) containing r, centred on it.
+cv::Rect2d with_aspect(const cv::Rect2d& r, double aspect) {
+  double w = r.width, h = r.height;
+  if (w < h * aspect)
+    w = h * aspect;
+  else
+    h = w / aspect;
+  const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
+  return {cx - 0.5 * w, cy - 0.5 * h, w, h};
+}
+
+}  // namespace
+
+#define MIMIC_TYPE_SKELETON_RENDER (mimic_skeleton_render_get_type())
+G_DECLARE_FINAL_TYPE(MimicSkeletonRender, mimic_skeleton_render, MIMIC, SKELETON_RENDER, GstElement)
+
+struct _MimicSkeletonRender {
+  GstElement parent;
+  GstPad* sinkpad;
+  GstPad* srcpad;
+  std::mutex* lock;  // guards settings
+  Settings* settings;
+  State* state;  // streaming thread
+};
+
+G_DEFINE_TYPE(MimicSkeletonRender, mimic_skeleton_render, GST_TYPE_ELEMENT)
+GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(skeletonrender, "skeletonrender", GST_RANK_NONE,
+                                      MIMIC_TYPE_SKELETON_RENDER, mimic::gst::register_metas())
+
+static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
+    "sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS("application/x-mimic-markers"));
+static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
+    "src", GST_PAD_SRC, GST_PAD_ALWAYS,
+    GST_STATIC_CAPS("video/x-raw, format = (string) " MIMIC_DRAW_VIDEO_FORMATS
+                    ", width = (int) [ 16, 8192 ], height = (int) [ 16, 8192 ], "
+                    "framerate = (fraction) [ 0/1, 1000/1 ], pixel-aspect-ratio = (fraction) 1/1"));
+
+static Settings settings_copy(MimicSkeletonRender* self) {
+  std::lock_guard<std::mutex> g(*self->lock);
+  return *self->settings;
+}
+
+static void mimic_skeleton_render_set_property(GObject* object, guint id, const GValue* value,
+                                               GParamSpec* pspec) {
+  auto* self = MIMIC_SKELETON_RENDER(object);
+  std::lock_guard<std::mutex> g(*self->lock);
+  Settings& s = *self->settings;
+  switch (id) {
+    case PROP_WIDTH:
+      s.width = g_value_get_int(value);
+      break;
+    case PROP_HEIGHT:
+      s.height = g_value_get_int(value);
+      break;
+    case PROP_BACKGROUND:
+      s.background = g_value_get_uint(value);
+      break;
+    case PROP_BONE_COLOUR:
+      s.bone_colour = g_value_get_uint(value);
+      break;
+    case PROP_MARKER_RADIUS:
+      s.marker_radius = g_value_get_double(value);
+      break;
+    case PROP_BONE_THICKNESS:
+      s.bone_thickness = g_value_get_int(value);
+      break;
+    case PROP_SHOW_LABELS:
+      s.show_labels = g_value_get_boolean(value);
+      break;
+    case PROP_SHOW_BEHAVIOUR:
+      s.show_behaviour = g_value_get_boolean(value);
+      break;
+    case PROP_FIT:
+      s.fit = MimicSkeletonFit(g_value_get_enum(value));
+      break;
+    case PROP_MARGIN:
+      s.margin = g_value_get_double(value);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      return;
+  }
+  GST_DEBUG_OBJECT(self, "set %s", pspec->name);
+}
+
+static void mimic_skeleton_render_get_property(GObject* object, guint id, GValue* value,
+                                               GParamSpec* pspec) {
+  auto* self = MIMIC_SKELETON_RENDER(object);
+  std::lock_guard<std::mutex> g(*self->lock);
+  const Settings& s = *self->settings;
+  switch (id) {
+    case PROP_WIDTH:
+      g_value_set_int(value, s.width);
+      break;
+    case PROP_HEIGHT:
+      g_value_set_int(value, s.height);
+      break;
+    case PROP_BACKGROUND:
+      g_value_set_uint(value, s.background);
+      break;
+    case PROP_BONE_COLOUR:
+      g_value_set_uint(value, s.bone_colour);
+      break;
+    case PROP_MARKER_RADIUS:
+      g_value_set_double(value, s.marker_radius);
+      break;
+    case PROP_BONE_THICKNESS:
+      g_value_set_int(value, s.bone_thickness);
+      break;
+    case PROP_SHOW_LABELS:
+      g_value_set_boolean(value, s.show_labels);
+      break;
+    case PROP_SHOW_BEHAVIOUR:
+      g_value_set_boolean(value, s.show_behaviour);
+      break;
+    case PROP_FIT:
+      g_value_set_enum(value, s.fit);
+      break;
+    case PROP_MARGIN:
+      g_value_set_double(value, s.margin);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      break;
+  }
+}
+
+// Picks the output caps: the properties' size (or downstream's preference near 640x480), the
+// marker stream's framerate.
+static bool negotiate_output(MimicSkeletonRender* self) {
+  State* st = self->state;
+  const Settings s = settings_copy(self);
+  GstCaps* want = gst_pad_get_pad_template_caps(self->srcpad);
+  want = gst_caps_make_writable(want);
+  gst_caps_set_simple(want, "framerate", GST_TYPE_FRACTION, st->fps_n, st->fps_d, nullptr);
+  if (s.width > 0) gst_caps_set_simple(want, "width", G_TYPE_INT, s.width, nullptr);
+  if (s.height > 0) gst_caps_set_simple(want, "height", G_TYPE_INT, s.height, nullptr);
+  GstCaps* caps = gst_pad_peer_query_caps(self->srcpad, want);
+  gst_caps_unref(want);
+  if (gst_caps_is_empty(caps)) {
+    gst_caps_unref(caps);
+    GST_ELEMENT_ERROR(
+        self, CORE, NEGOTIATION, ("skeletonrender: downstream accepts no raw video"),
+        ("width=%d height=%d framerate=%d/%d", s.width, s.height, st->fps_n, st->fps_d));
+    return false;
+  }
+  caps = gst_caps_truncate(caps);
+  caps = gst_caps_make_writable(caps);
+  GstStructure* str = gst_caps_get_structure(caps, 0);
+  gst_structure_fixate_field_nearest_int(str, "width", 640);
+  gst_structure_fixate_field_nearest_int(str, "height", 480);
+  gst_structure_fixate_field_nearest_fraction(str, "framerate", st->fps_n, st->fps_d);
+  gst_structure_fixate_field(str, "format");
+  caps = gst_caps_fixate(caps);
+  GstVideoInfo info;
+  if (!gst_video_info_from_caps(&info, caps) || !st->writer.configure(info)) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
+                      ("skeletonrender cannot produce %" GST_PTR_FORMAT, caps), (nullptr));
+    gst_caps_unref(caps);
+    return false;
+  }
+  const bool ok = gst_pad_set_caps(self->srcpad, caps);
+  GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT, caps);
+  gst_caps_unref(caps);
+  if (!ok) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("skeletonrender: downstream refused the caps"),
+                      (nullptr));
+    return false;
+  }
+  st->info = info;
+  st->negotiated = true;
+  st->have_view = false;
+  return true;
+}
+
+static gboolean mimic_skeleton_render_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+  auto* self = MIMIC_SKELETON_RENDER(parent);
+  State* st = self->state;
+  switch (GST_EVENT_TYPE(event)) {
+    case GST_EVENT_CAPS: {
+      GstCaps* caps = nullptr;
+      gst_event_parse_caps(event, &caps);
+      std::string why;
+      auto layout = mimic::gst::layout_from_caps(caps, &why);
+      if (!layout) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT,
+                          ("skeletonrender: invalid marker caps: %s", why.c_str()),
+                          ("caps %" GST_PTR_FORMAT, caps));
+        gst_event_unref(event);
+        return FALSE;
+      }
+      const GstStructure* s = gst_caps_get_structure(caps, 0);
+      gint n = 0, d = 1;
+      if (!gst_structure_get_fraction(s, "framerate", &n, &d) || n < 0 || d <= 0) n = 0, d = 1;
+      st->layout = *layout;
+      st->colours = marker_colours(*layout);
+      st->fps_n = n;
+      st->fps_d = d;
+      st->negotiated = false;
+      gst_event_unref(event);
+      return negotiate_output(self);
+    }
+    case GST_EVENT_FLUSH_STOP:
+      break;
+    default:
+      break;
+  }
+  return gst_pad_event_default(pad, parent, event);
+}
+
+static void draw(MimicSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
+                 mimic::Frame& drawn) {
+  State* st = self->state;
+  cv::Mat& canvas = st->writer.canvas();
+  canvas.setTo(argb_to_bgr(s.background));
+  const mimic::Layout& layout = *st->layout;
+  const double W = canvas.cols, H = canvas.rows;
+
+  // Data -> picture transform.
+  double scale = 1.0, ox = 0.0, oy = 0.0;
+  if (s.fit == MIMIC_SKELETON_FIT_AUTO) {
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    bool any = false;
+    for (const auto& m : frame.markers) {
+      if (!m.visible) continue;
+      x0 = std::min(x0, m.p[0]);
+      y0 = std::min(y0, m.p[1]);
+      x1 = std::max(x1, m.p[0]);
+      y1 = std::max(y1, m.p[1]);
+      any = true;
+    }
+    if (any) {
+      const cv::Rect2d box(x0, y0, x1 - x0, y1 - y0);
+      const double extent = std::max({box.width, box.height, 1e-6});
+      if (!st->have_view) {
+        // The first frame's figure, padded by `margin` of its size on every side (room for the
+        // limbs to move), at the picture's aspect.
+        const double pad = s.margin * extent;
+        st->view = with_aspect(
+            cv::Rect2d(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad), W / H);
+        st->have_view = true;
+        GST_DEBUG_OBJECT(self, "view %.3f,%.3f %.3fx%.3f", st->view.x, st->view.y, st->view.width,
+                         st->view.height);
+      } else if (box.x < st->view.x || box.y < st->view.y ||
+                 box.x + box.width > st->view.x + st->view.width ||
+                 box.y + box.height > st->view.y + st->view.height) {
+        const double pad = 0.05 * extent;
+        const double nx0 = std::min(st->view.x, box.x - pad),
+                     ny0 = std::min(st->view.y, box.y - pad);
+        const double nx1 = std::max(st->view.x + st->view.width, box.x + box.width + pad);
+        const double ny1 = std::max(st->view.y + st->view.height, box.y + box.height + pad);
+        st->view = with_aspect(cv::Rect2d(nx0, ny0, nx1 - nx0, ny1 - ny0), W / H);
+        GST_DEBUG_OBJECT(self, "view grown to %.3f,%.3f %.3fx%.3f", st->view.x, st->view.y,
+                         st->view.width, st->view.height);
+      }
+    }
+    if (st->have_view) {
+      scale = W / st->view.width;
+      ox = -st->view.x * scale;
+      oy = -st->view.y * scale;
+    }
+  }
+  constexpr int kShift = 4;
+  auto to_px = [&](const mimic::Marker& m) {
+    return cv::Point2d(m.p[0] * scale + ox, m.p[1] * scale + oy);
+  };
+  auto fixed = [&](cv::Point2d p) {
+    return cv::Point(int(std::lround((p.x - 0.5) * 16)), int(std::lround((p.y - 0.5) * 16)));
+  };
+  drawn = mimic::Frame(layout.size());
+  drawn.time = frame.time;
+  drawn.label = frame.label;
+  for (std::size_t k = 0; k < layout.size() && k < frame.markers.size(); ++k)
+    if (frame.markers[k].visible) {
+      const cv::Point f = fixed(to_px(frame.markers[k]));
+      drawn.markers[k] = mimic::Marker::at(f.x / 16.0 + 0.5, f.y / 16.0 + 0.5, mimic::kNaN,
+                                           frame.markers[k].confidence);
+    }
+  const cv::Scalar bone = argb_to_bgr(s.bone_colour);
+  for (const auto& b : layout.bones()) {
+    const auto &ma = drawn.markers[b.a], &mb = drawn.markers[b.b];
+    if (!ma.visible || !mb.visible) continue;
+    cv::line(canvas, fixed({ma.p[0], ma.p[1]}), fixed({mb.p[0], mb.p[1]}), bone,
+             std::max(1, s.bone_thickness), cv::LINE_AA, kShift);
+  }
+  const int rr = std::max(1, int(std::lround(s.marker_radius * 16)));
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    const auto& m = drawn.markers[k];
+    if (!m.visible) continue;
+    cv::circle(canvas, fixed({m.p[0], m.p[1]}), rr, st->colours[k], cv::FILLED, cv::LINE_AA,
+               kShift);
+    if (s.show_labels)
+      cv::putText(canvas, layout.names()[k],
+                  cv::Point(int(m.p[0] + s.marker_radius + 2), int(m.p[1])),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(235, 235, 235), 1, cv::LINE_AA);
+  }
+  if (s.show_behaviour && !frame.label.empty())
+    cv::putText(canvas, frame.label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
+                cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
+}
+
+static GstFlowReturn mimic_skeleton_render_chain(GstPad*, GstObject* parent, GstBuffer* in) {
+  auto* self = MIMIC_SKELETON_RENDER(parent);
+  State* st = self->state;
+  if (!st->layout || !st->negotiated) {
+    gst_buffer_unref(in);
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("skeletonrender: marker buffer before caps"),
+                      (nullptr));
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  mimic::Frame frame;
+  if (!mimic::gst::buffer_to_frame(in, *st->layout, frame)) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT,
+                      ("skeletonrender: marker buffer does not match the "
+                       "layout"),
+                      ("%" G_GSIZE_FORMAT " bytes, layout of %zu markers in %d dims needs %zu",
+                       gst_buffer_get_size(in), st->layout->size(), st->layout->dims(),
+                       st->layout->size() * std::size_t(st->layout->dims() + 1) * sizeof(double)));
+    gst_buffer_unref(in);
+    return GST_FLOW_ERROR;
+  }
+  const Settings s = settings_copy(self);
+  mimic::Frame drawn;
+  draw(self, s, frame, drawn);
+  GstBuffer* out = gst_buffer_new_allocate(nullptr, GST_VIDEO_INFO_SIZE(&st->info), nullptr);
+  if (!st->writer.write(out)) {
+    gst_buffer_unref(out);
+    gst_buffer_unref(in);
+    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("skeletonrender: cannot write the frame"), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  gst_buffer_copy_into(
+      out, in, GstBufferCopyFlags(GST_BUFFER_COPY_TIMESTAMPS | GST_BUFFER_COPY_FLAGS), 0, -1);
+  if (!frame.label.empty()) mimic::gst::set_label_meta(out, frame.label);
+  mimic::gst::add_markers_meta(out, mimic::gst::kTruthMeta, *st->layout, drawn, st->info.width,
+                               st->info.height);
+  gst_buffer_unref(in);
+  return gst_pad_push(self->srcpad, out);
+}
+
+static GstStateChangeReturn mimic_skeleton_render_change_state(GstElement* element,
+                                                               GstStateChange transition) {
+  auto* self = MIMIC_SKELETON_RENDER(element);
+  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
+    delete self->state;
+    self->state = new State();
+  }
+  GstStateChangeReturn ret =
+      GST_ELEMENT_CLASS(mimic_skeleton_render_parent_class)->change_state(element, transition);
+  if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
+    delete self->state;
+    self->state = new State();
+  }
+  return ret;
+}
+
+static void mimic_skeleton_render_finalize(GObject* object) {
+  auto* self = MIMIC_SKELETON_RENDER(object);
+  delete self->state;
+  delete self->settings;
+  delete self->lock;
+  G_OBJECT_CLASS(mimic_skeleton_render_parent_class)->finalize(object);
+}
+
+static void mimic_skeleton_render_class_init(MimicSkeletonRenderClass* klass) {
+  auto* gobject_class = G_OBJECT_CLASS(klass);
+  auto* element_class = GST_ELEMENT_CLASS(klass);
+  gobject_class->set_property = mimic_skeleton_render_set_property;
+  gobject_class->get_property = mimic_skeleton_render_get_property;
+  gobject_class->finalize = mimic_skeleton_render_finalize;
+  element_class->change_state = GST_DEBUG_FUNCPTR(mimic_skeleton_render_change_state);
+
+  constexpr auto rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS);
+  constexpr auto ready = GParamFlags(rw | GST_PARAM_MUTABLE_READY);
+  constexpr auto playing = GParamFlags(rw | GST_PARAM_MUTABLE_PLAYING);
+  g_object_class_install_property(
+      gobject_class, PROP_WIDTH,
+      g_param_spec_int("width", "Width",
+                       "Output width in pixels (0 = what downstream prefers, else 640)", 0, 8192,
+                       DEFAULT_WIDTH, ready));
+  g_object_class_install_property(
+      gobject_class, PROP_HEIGHT,
+      g_param_spec_int("height", "Height",
+                       "Output height in pixels (0 = what downstream prefers, else 480)", 0, 8192,
+                       DEFAULT_HEIGHT, ready));
+  g_object_class_install_property(
+      gobject_class, PROP_BACKGROUND,
+      g_param_spec_uint("background", "Background",
+                        "Background colour as 0xAARRGGBB (alpha ignored)", 0, G_MAXUINT32,
+                        DEFAULT_BACKGROUND, playing));
+  g_object_class_install_property(
+      gobject_class, PROP_BONE_COLOUR,
+      g_param_spec_uint("bone-colour", "Bone colour", "Colour of the bones as 0xAARRGGBB", 0,
+                        G_MAXUINT32, DEFAULT_BONE_COLOUR, playing));
+  g_object_class_install_property(
+      gobject_class, PROP_MARKER_RADIUS,
+      g_param_spec_double("marker-radius", "Marker radius",
+                          "Radius of the marker discs in output pixels (colours: the humanoid's "
+                          "for its marker names, evenly spread hues otherwise)",
+                          0.5, 200.0, DEFAULT_MARKER_RADIUS, playing));
+  g_object_class_install_property(
+      gobject_class, PROP_BONE_THICKNESS,
+      g_param_spec_int("bone-thickness", "Bone thickness",
+                       "Thickness of the bones (from the layout in the caps) in pixels", 1, 100,
+                       DEFAULT_BONE_THICKNESS, playing));
+  g_object_class_install_property(
+      gobject_class, PROP_SHOW_LABELS,
+      g_param_spec_boolean("show-labels", "Show labels", "Write each marker's name beside it",
+                           DEFAULT_SHOW_LABELS, playing));
+  g_object_class_install_property(
+      gobject_class, PROP_SHOW_BEHAVIOUR,
+      g_param_spec_boolean(
+          "show-behaviour", "Show behaviour",
+          "Write the frame's behaviour label (MimicLabelMeta) in the top-left corner",
+          DEFAULT_SHOW_BEHAVIOUR, playing));
+  g_object_class_install_property(
+      gobject_class, PROP_FIT,
+      g_param_spec_enum("fit", "Fit", "How marker coordinates map to output pixels",
+                        MIMIC_TYPE_SKELETON_FIT, DEFAULT_FIT, ready));
+  g_object_class_install_property(
+      gobject_class, PROP_MARGIN,
+      g_param_spec_double("margin", "Margin",
+                          "fit=auto: room left around the first frame's figure on every side, as "
+                          "a fraction of its size (limbs moving out of it grow the view)",
+                          0.0, 5.0, DEFAULT_MARGIN, ready));
+  gst_type_mark_as_plugin_api(MIMIC_TYPE_SKELETON_FIT, GstPluginAPIFlags(0));
+
+  gst_element_class_set_static_metadata(
+      element_class, "Virtual robot (skeleton renderer)", "Converter/Video",
+      "Renders a marker stream as video of the articulated figure: bones from the layout, "
+      "coloured marker discs; same timestamps as the markers",
+      "mimic");
+  gst_element_class_add_static_pad_template(element_class, &sink_template);
+  gst_element_class_add_static_pad_template(element_class, &src_template);
+  GST_DEBUG_CATEGORY_INIT(skeletonrender_debug, "skeletonrender", 0, "mimic virtual robot");
+}
+
+static void mimic_skeleton_render_init(MimicSkeletonRender* self) {
+  self->lock = new std::mutex();
+  self->settings = new Settings();
+  self->state = new State();
+  self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
+  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(mimic_skeleton_render_chain));
+  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(mimic_skeleton_render_sink_event));
+  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
+  self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  gst_pad_use_fixed_caps(self->srcpad);
+  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+}
