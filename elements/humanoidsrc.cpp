@@ -107,19 +107,19 @@ hm::PerformerOptions performer_options(const Settings& s, double fps) {
 
 }  // namespace
 
-#define MIMIC_TYPE_HUMANOID_SRC (mimic_humanoid_src_get_type())
-G_DECLARE_FINAL_TYPE(MimicHumanoidSrc, mimic_humanoid_src, MIMIC, HUMANOID_SRC, GstPushSrc)
+#define GST_TYPE_HUMANOID_SRC (gst_humanoid_src_get_type())
+G_DECLARE_FINAL_TYPE(GstHumanoidSrc, gst_humanoid_src, GST, HUMANOID_SRC, GstPushSrc)
 
-struct _MimicHumanoidSrc {
+struct _GstHumanoidSrc {
   GstPushSrc parent;
   std::mutex* lock;  // guards settings
   Settings* settings;
   State* state;  // streaming thread only
 };
 
-G_DEFINE_TYPE(MimicHumanoidSrc, mimic_humanoid_src, GST_TYPE_PUSH_SRC)
+G_DEFINE_TYPE(GstHumanoidSrc, gst_humanoid_src, GST_TYPE_PUSH_SRC)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(humanoidsrc, "humanoidsrc", GST_RANK_NONE,
-                                      MIMIC_TYPE_HUMANOID_SRC, mimic::gst::register_metas())
+                                      GST_TYPE_HUMANOID_SRC, mimic::gst::register_metas())
 
 static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
     "src", GST_PAD_SRC, GST_PAD_ALWAYS,
@@ -127,14 +127,14 @@ static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
                     ", width = (int) [ 16, 8192 ], height = (int) [ 16, 8192 ], "
                     "framerate = (fraction) [ 1/1, 1000/1 ], pixel-aspect-ratio = (fraction) 1/1"));
 
-static Settings settings_copy(MimicHumanoidSrc* self) {
+static Settings settings_copy(GstHumanoidSrc* self) {
   std::lock_guard<std::mutex> g(*self->lock);
   return *self->settings;
 }
 
-static void mimic_humanoid_src_set_property(GObject* object, guint id, const GValue* value,
-                                            GParamSpec* pspec) {
-  auto* self = MIMIC_HUMANOID_SRC(object);
+static void gst_humanoid_src_set_property(GObject* object, guint id, const GValue* value,
+                                          GParamSpec* pspec) {
+  auto* self = GST_HUMANOID_SRC(object);
   std::lock_guard<std::mutex> g(*self->lock);
   Settings& s = *self->settings;
   switch (id) {
@@ -187,9 +187,9 @@ static void mimic_humanoid_src_set_property(GObject* object, guint id, const GVa
   GST_DEBUG_OBJECT(self, "set %s", pspec->name);
 }
 
-static void mimic_humanoid_src_get_property(GObject* object, guint id, GValue* value,
-                                            GParamSpec* pspec) {
-  auto* self = MIMIC_HUMANOID_SRC(object);
+static void gst_humanoid_src_get_property(GObject* object, guint id, GValue* value,
+                                          GParamSpec* pspec) {
+  auto* self = GST_HUMANOID_SRC(object);
   std::lock_guard<std::mutex> g(*self->lock);
   const Settings& s = *self->settings;
   switch (id) {
@@ -238,8 +238,8 @@ static void mimic_humanoid_src_get_property(GObject* object, guint id, GValue* v
   }
 }
 
-static gboolean mimic_humanoid_src_start(GstBaseSrc* src) {
-  auto* self = MIMIC_HUMANOID_SRC(src);
+static gboolean gst_humanoid_src_start(GstBaseSrc* src) {
+  auto* self = GST_HUMANOID_SRC(src);
   const Settings s = settings_copy(self);
   try {
     hm::Performer check(performer_options(s, 30.0), hm::Body::standard(640, 480));
@@ -256,14 +256,14 @@ static gboolean mimic_humanoid_src_start(GstBaseSrc* src) {
   return TRUE;
 }
 
-static gboolean mimic_humanoid_src_stop(GstBaseSrc* src) {
-  auto* self = MIMIC_HUMANOID_SRC(src);
+static gboolean gst_humanoid_src_stop(GstBaseSrc* src) {
+  auto* self = GST_HUMANOID_SRC(src);
   delete self->state;
   self->state = nullptr;
   return TRUE;
 }
 
-static GstCaps* mimic_humanoid_src_fixate(GstBaseSrc* src, GstCaps* caps) {
+static GstCaps* gst_humanoid_src_fixate(GstBaseSrc* src, GstCaps* caps) {
   caps = gst_caps_make_writable(caps);
   caps = gst_caps_truncate(caps);
   GstStructure* st = gst_caps_get_structure(caps, 0);
@@ -273,11 +273,11 @@ static GstCaps* mimic_humanoid_src_fixate(GstBaseSrc* src, GstCaps* caps) {
   gst_structure_fixate_field(st, "format");
   if (gst_structure_has_field(st, "pixel-aspect-ratio"))
     gst_structure_fixate_field_nearest_fraction(st, "pixel-aspect-ratio", 1, 1);
-  return GST_BASE_SRC_CLASS(mimic_humanoid_src_parent_class)->fixate(src, caps);
+  return GST_BASE_SRC_CLASS(gst_humanoid_src_parent_class)->fixate(src, caps);
 }
 
-static gboolean mimic_humanoid_src_set_caps(GstBaseSrc* src, GstCaps* caps) {
-  auto* self = MIMIC_HUMANOID_SRC(src);
+static gboolean gst_humanoid_src_set_caps(GstBaseSrc* src, GstCaps* caps) {
+  auto* self = GST_HUMANOID_SRC(src);
   State* st = self->state;
   if (!st) return FALSE;
   GstVideoInfo info;
@@ -326,7 +326,7 @@ static gboolean mimic_humanoid_src_set_caps(GstBaseSrc* src, GstCaps* caps) {
   return TRUE;
 }
 
-static gboolean mimic_humanoid_src_decide_allocation(GstBaseSrc* src, GstQuery* query) {
+static gboolean gst_humanoid_src_decide_allocation(GstBaseSrc* src, GstQuery* query) {
   GstCaps* caps = nullptr;
   gst_query_parse_allocation(query, &caps, nullptr);
   GstVideoInfo info;
@@ -351,13 +351,13 @@ static gboolean mimic_humanoid_src_decide_allocation(GstBaseSrc* src, GstQuery* 
   else
     gst_query_add_allocation_pool(query, pool, size, min, max);
   gst_object_unref(pool);
-  return GST_BASE_SRC_CLASS(mimic_humanoid_src_parent_class)->decide_allocation(src, query);
+  return GST_BASE_SRC_CLASS(gst_humanoid_src_parent_class)->decide_allocation(src, query);
 }
 
-static gboolean mimic_humanoid_src_is_seekable(GstBaseSrc*) { return FALSE; }
+static gboolean gst_humanoid_src_is_seekable(GstBaseSrc*) { return FALSE; }
 
-static void mimic_humanoid_src_get_times(GstBaseSrc* src, GstBuffer* buf, GstClockTime* start,
-                                         GstClockTime* end) {
+static void gst_humanoid_src_get_times(GstBaseSrc* src, GstBuffer* buf, GstClockTime* start,
+                                       GstClockTime* end) {
   *start = *end = GST_CLOCK_TIME_NONE;
   if (!gst_base_src_is_live(src)) return;
   if (GST_BUFFER_PTS_IS_VALID(buf)) {
@@ -366,8 +366,8 @@ static void mimic_humanoid_src_get_times(GstBaseSrc* src, GstBuffer* buf, GstClo
   }
 }
 
-static GstFlowReturn mimic_humanoid_src_fill(GstPushSrc* psrc, GstBuffer* buf) {
-  auto* self = MIMIC_HUMANOID_SRC(psrc);
+static GstFlowReturn gst_humanoid_src_fill(GstPushSrc* psrc, GstBuffer* buf) {
+  auto* self = GST_HUMANOID_SRC(psrc);
   State* st = self->state;
   if (!st || !st->have_info || !st->performer) return GST_FLOW_NOT_NEGOTIATED;
   const std::optional<hm::PerformerState> ps = st->performer->next();
@@ -424,23 +424,23 @@ static GstFlowReturn mimic_humanoid_src_fill(GstPushSrc* psrc, GstBuffer* buf) {
   return GST_FLOW_OK;
 }
 
-static void mimic_humanoid_src_finalize(GObject* object) {
-  auto* self = MIMIC_HUMANOID_SRC(object);
+static void gst_humanoid_src_finalize(GObject* object) {
+  auto* self = GST_HUMANOID_SRC(object);
   delete self->state;
   delete self->settings;
   delete self->lock;
-  G_OBJECT_CLASS(mimic_humanoid_src_parent_class)->finalize(object);
+  G_OBJECT_CLASS(gst_humanoid_src_parent_class)->finalize(object);
 }
 
-static void mimic_humanoid_src_class_init(MimicHumanoidSrcClass* klass) {
+static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   auto* base_class = GST_BASE_SRC_CLASS(klass);
   auto* push_class = GST_PUSH_SRC_CLASS(klass);
 
-  gobject_class->set_property = mimic_humanoid_src_set_property;
-  gobject_class->get_property = mimic_humanoid_src_get_property;
-  gobject_class->finalize = mimic_humanoid_src_finalize;
+  gobject_class->set_property = gst_humanoid_src_set_property;
+  gobject_class->get_property = gst_humanoid_src_get_property;
+  gobject_class->finalize = gst_humanoid_src_finalize;
 
   constexpr auto rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS);
   constexpr auto ready = GParamFlags(rw | GST_PARAM_MUTABLE_READY);
@@ -526,19 +526,19 @@ static void mimic_humanoid_src_class_init(MimicHumanoidSrcClass* klass) {
       "mimic");
   gst_element_class_add_static_pad_template(element_class, &src_template);
 
-  base_class->start = GST_DEBUG_FUNCPTR(mimic_humanoid_src_start);
-  base_class->stop = GST_DEBUG_FUNCPTR(mimic_humanoid_src_stop);
-  base_class->fixate = GST_DEBUG_FUNCPTR(mimic_humanoid_src_fixate);
-  base_class->set_caps = GST_DEBUG_FUNCPTR(mimic_humanoid_src_set_caps);
-  base_class->decide_allocation = GST_DEBUG_FUNCPTR(mimic_humanoid_src_decide_allocation);
-  base_class->is_seekable = GST_DEBUG_FUNCPTR(mimic_humanoid_src_is_seekable);
-  base_class->get_times = GST_DEBUG_FUNCPTR(mimic_humanoid_src_get_times);
-  push_class->fill = GST_DEBUG_FUNCPTR(mimic_humanoid_src_fill);
+  base_class->start = GST_DEBUG_FUNCPTR(gst_humanoid_src_start);
+  base_class->stop = GST_DEBUG_FUNCPTR(gst_humanoid_src_stop);
+  base_class->fixate = GST_DEBUG_FUNCPTR(gst_humanoid_src_fixate);
+  base_class->set_caps = GST_DEBUG_FUNCPTR(gst_humanoid_src_set_caps);
+  base_class->decide_allocation = GST_DEBUG_FUNCPTR(gst_humanoid_src_decide_allocation);
+  base_class->is_seekable = GST_DEBUG_FUNCPTR(gst_humanoid_src_is_seekable);
+  base_class->get_times = GST_DEBUG_FUNCPTR(gst_humanoid_src_get_times);
+  push_class->fill = GST_DEBUG_FUNCPTR(gst_humanoid_src_fill);
 
   GST_DEBUG_CATEGORY_INIT(humanoidsrc_debug, "humanoidsrc", 0, "mimic humanoid performer");
 }
 
-static void mimic_humanoid_src_init(MimicHumanoidSrc* self) {
+static void gst_humanoid_src_init(GstHumanoidSrc* self) {
   self->lock = new std::mutex();
   self->settings = new Settings();
   self->state = nullptr;

@@ -10,6 +10,8 @@ static gboolean plugin_init(GstPlugin* plugin) {
   // One line per element, in the order of the pipeline.
   ok |= GST_ELEMENT_REGISTER(humanoidsrc, plugin);
   ok |= GST_ELEMENT_REGISTER(skeletonrender, plugin);
+  ok |= GST_ELEMENT_REGISTER(markerenc, plugin);
+  ok |= GST_ELEMENT_REGISTER(markerparse, plugin);
   (void)plugin;
   return ok;
 }

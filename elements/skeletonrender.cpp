@@ -129,10 +129,10 @@ cv::Rect2d with_aspect(const cv::Rect2d& r, double aspect) {
 
 }  // namespace
 
-#define MIMIC_TYPE_SKELETON_RENDER (mimic_skeleton_render_get_type())
-G_DECLARE_FINAL_TYPE(MimicSkeletonRender, mimic_skeleton_render, MIMIC, SKELETON_RENDER, GstElement)
+#define GST_TYPE_SKELETON_RENDER (gst_skeleton_render_get_type())
+G_DECLARE_FINAL_TYPE(GstSkeletonRender, gst_skeleton_render, GST, SKELETON_RENDER, GstElement)
 
-struct _MimicSkeletonRender {
+struct _GstSkeletonRender {
   GstElement parent;
   GstPad* sinkpad;
   GstPad* srcpad;
@@ -141,9 +141,9 @@ struct _MimicSkeletonRender {
   State* state;  // streaming thread
 };
 
-G_DEFINE_TYPE(MimicSkeletonRender, mimic_skeleton_render, GST_TYPE_ELEMENT)
+G_DEFINE_TYPE(GstSkeletonRender, gst_skeleton_render, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(skeletonrender, "skeletonrender", GST_RANK_NONE,
-                                      MIMIC_TYPE_SKELETON_RENDER, mimic::gst::register_metas())
+                                      GST_TYPE_SKELETON_RENDER, mimic::gst::register_metas())
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS("application/x-mimic-markers"));
@@ -153,14 +153,14 @@ static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
                     ", width = (int) [ 16, 8192 ], height = (int) [ 16, 8192 ], "
                     "framerate = (fraction) [ 0/1, 1000/1 ], pixel-aspect-ratio = (fraction) 1/1"));
 
-static Settings settings_copy(MimicSkeletonRender* self) {
+static Settings settings_copy(GstSkeletonRender* self) {
   std::lock_guard<std::mutex> g(*self->lock);
   return *self->settings;
 }
 
-static void mimic_skeleton_render_set_property(GObject* object, guint id, const GValue* value,
-                                               GParamSpec* pspec) {
-  auto* self = MIMIC_SKELETON_RENDER(object);
+static void gst_skeleton_render_set_property(GObject* object, guint id, const GValue* value,
+                                             GParamSpec* pspec) {
+  auto* self = GST_SKELETON_RENDER(object);
   std::lock_guard<std::mutex> g(*self->lock);
   Settings& s = *self->settings;
   switch (id) {
@@ -201,9 +201,9 @@ static void mimic_skeleton_render_set_property(GObject* object, guint id, const 
   GST_DEBUG_OBJECT(self, "set %s", pspec->name);
 }
 
-static void mimic_skeleton_render_get_property(GObject* object, guint id, GValue* value,
-                                               GParamSpec* pspec) {
-  auto* self = MIMIC_SKELETON_RENDER(object);
+static void gst_skeleton_render_get_property(GObject* object, guint id, GValue* value,
+                                             GParamSpec* pspec) {
+  auto* self = GST_SKELETON_RENDER(object);
   std::lock_guard<std::mutex> g(*self->lock);
   const Settings& s = *self->settings;
   switch (id) {
@@ -245,7 +245,7 @@ static void mimic_skeleton_render_get_property(GObject* object, guint id, GValue
 
 // Picks the output caps: the properties' size (or downstream's preference near 640x480), the
 // marker stream's framerate.
-static bool negotiate_output(MimicSkeletonRender* self) {
+static bool negotiate_output(GstSkeletonRender* self) {
   State* st = self->state;
   const Settings s = settings_copy(self);
   GstCaps* want = gst_pad_get_pad_template_caps(self->srcpad);
@@ -291,8 +291,8 @@ static bool negotiate_output(MimicSkeletonRender* self) {
   return true;
 }
 
-static gboolean mimic_skeleton_render_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  auto* self = MIMIC_SKELETON_RENDER(parent);
+static gboolean gst_skeleton_render_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+  auto* self = GST_SKELETON_RENDER(parent);
   State* st = self->state;
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
@@ -326,7 +326,7 @@ static gboolean mimic_skeleton_render_sink_event(GstPad* pad, GstObject* parent,
   return gst_pad_event_default(pad, parent, event);
 }
 
-static void draw(MimicSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
+static void draw(GstSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
                  mimic::Frame& drawn) {
   State* st = self->state;
   cv::Mat& canvas = st->writer.canvas();
@@ -417,8 +417,8 @@ static void draw(MimicSkeletonRender* self, const Settings& s, const mimic::Fram
                 cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
 }
 
-static GstFlowReturn mimic_skeleton_render_chain(GstPad*, GstObject* parent, GstBuffer* in) {
-  auto* self = MIMIC_SKELETON_RENDER(parent);
+static GstFlowReturn gst_skeleton_render_chain(GstPad*, GstObject* parent, GstBuffer* in) {
+  auto* self = GST_SKELETON_RENDER(parent);
   State* st = self->state;
   if (!st->layout || !st->negotiated) {
     gst_buffer_unref(in);
@@ -456,15 +456,15 @@ static GstFlowReturn mimic_skeleton_render_chain(GstPad*, GstObject* parent, Gst
   return gst_pad_push(self->srcpad, out);
 }
 
-static GstStateChangeReturn mimic_skeleton_render_change_state(GstElement* element,
-                                                               GstStateChange transition) {
-  auto* self = MIMIC_SKELETON_RENDER(element);
+static GstStateChangeReturn gst_skeleton_render_change_state(GstElement* element,
+                                                             GstStateChange transition) {
+  auto* self = GST_SKELETON_RENDER(element);
   if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
     delete self->state;
     self->state = new State();
   }
   GstStateChangeReturn ret =
-      GST_ELEMENT_CLASS(mimic_skeleton_render_parent_class)->change_state(element, transition);
+      GST_ELEMENT_CLASS(gst_skeleton_render_parent_class)->change_state(element, transition);
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
     delete self->state;
     self->state = new State();
@@ -472,21 +472,21 @@ static GstStateChangeReturn mimic_skeleton_render_change_state(GstElement* eleme
   return ret;
 }
 
-static void mimic_skeleton_render_finalize(GObject* object) {
-  auto* self = MIMIC_SKELETON_RENDER(object);
+static void gst_skeleton_render_finalize(GObject* object) {
+  auto* self = GST_SKELETON_RENDER(object);
   delete self->state;
   delete self->settings;
   delete self->lock;
-  G_OBJECT_CLASS(mimic_skeleton_render_parent_class)->finalize(object);
+  G_OBJECT_CLASS(gst_skeleton_render_parent_class)->finalize(object);
 }
 
-static void mimic_skeleton_render_class_init(MimicSkeletonRenderClass* klass) {
+static void gst_skeleton_render_class_init(GstSkeletonRenderClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
-  gobject_class->set_property = mimic_skeleton_render_set_property;
-  gobject_class->get_property = mimic_skeleton_render_get_property;
-  gobject_class->finalize = mimic_skeleton_render_finalize;
-  element_class->change_state = GST_DEBUG_FUNCPTR(mimic_skeleton_render_change_state);
+  gobject_class->set_property = gst_skeleton_render_set_property;
+  gobject_class->get_property = gst_skeleton_render_get_property;
+  gobject_class->finalize = gst_skeleton_render_finalize;
+  element_class->change_state = GST_DEBUG_FUNCPTR(gst_skeleton_render_change_state);
 
   constexpr auto rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS);
   constexpr auto ready = GParamFlags(rw | GST_PARAM_MUTABLE_READY);
@@ -553,13 +553,13 @@ static void mimic_skeleton_render_class_init(MimicSkeletonRenderClass* klass) {
   GST_DEBUG_CATEGORY_INIT(skeletonrender_debug, "skeletonrender", 0, "mimic virtual robot");
 }
 
-static void mimic_skeleton_render_init(MimicSkeletonRender* self) {
+static void gst_skeleton_render_init(GstSkeletonRender* self) {
   self->lock = new std::mutex();
   self->settings = new Settings();
   self->state = new State();
   self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
-  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(mimic_skeleton_render_chain));
-  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(mimic_skeleton_render_sink_event));
+  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_skeleton_render_chain));
+  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_skeleton_render_sink_event));
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);

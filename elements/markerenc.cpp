@@ -1,0 +1,372 @@
+// markerenc: a marker stream (application/x-mimic-markers, or video carrying MimicMarkersMeta /
+// MimicTruthMeta) to the marker CSV text of docs/formats.md: the header first, then one row per
+// buffer, so `... ! markerenc ! filesink location=take.csv` records a stream that
+// `filesrc location=take.csv ! markerparse` replays with the same values and timestamps.
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "core/error.hpp"
+#include "core/marker_csv.hpp"
+#include "elements/elements.hpp"
+#include "elements/streams.hpp"
+
+GST_DEBUG_CATEGORY_STATIC(markerenc_debug);
+#define GST_CAT_DEFAULT markerenc_debug
+
+typedef enum {
+  MIMIC_MARKER_ENC_META_TRACKED = 0,
+  MIMIC_MARKER_ENC_META_TRUTH = 1,
+} MimicMarkerEncMeta;
+
+#define MIMIC_TYPE_MARKER_ENC_META (gst_marker_enc_meta_get_type())
+static GType gst_marker_enc_meta_get_type() {
+  static gsize id = 0;
+  static const GEnumValue values[] = {
+      {MIMIC_MARKER_ENC_META_TRACKED, "Markers found by markertrack (MimicMarkersMeta)", "tracked"},
+      {MIMIC_MARKER_ENC_META_TRUTH, "Ground truth of humanoidsrc (MimicTruthMeta)", "truth"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&id)) {
+    GType t = g_enum_register_static("MimicMarkerEncMeta", values);
+    g_once_init_leave(&id, t);
+  }
+  return GType(id);
+}
+
+namespace {
+
+constexpr MimicMarkerEncMeta DEFAULT_META = MIMIC_MARKER_ENC_META_TRACKED;
+
+enum { PROP_0, PROP_META };
+
+struct State {
+  bool video = false;  // video/x-raw input: the markers come from a meta
+  std::optional<mimic::Layout> caps_layout;
+  double fps = 0.0;
+  std::optional<mimic::Layout> layout;  // of the file, fixed by the header
+  bool header_sent = false;
+  bool caps_sent = false;
+  double last_time = 0.0;
+  bool have_time = false;
+  guint64 rows = 0;
+  guint64 offset = 0;  // bytes pushed
+  guint64 skipped = 0;
+  bool warned_missing = false, warned_backwards = false;
+  int video_width = 0, video_height = 0;
+  std::string meta_name;
+};
+
+}  // namespace
+
+#define GST_TYPE_MARKER_ENC (gst_marker_enc_get_type())
+G_DECLARE_FINAL_TYPE(GstMarkerEnc, gst_marker_enc, GST, MARKER_ENC, GstElement)
+
+struct _GstMarkerEnc {
+  GstElement parent;
+  GstPad* sinkpad;
+  GstPad* srcpad;
+  std::mutex* lock;
+  MimicMarkerEncMeta meta;
+  State* state;
+};
+
+G_DEFINE_TYPE(GstMarkerEnc, gst_marker_enc, GST_TYPE_ELEMENT)
+GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(markerenc, "markerenc", GST_RANK_NONE, GST_TYPE_MARKER_ENC,
+                                      mimic::gst::register_metas())
+
+static GstStaticPadTemplate sink_template =
+    GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS("application/x-mimic-markers; video/x-raw(ANY)"));
+static GstStaticPadTemplate src_template =
+    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS("text/x-csv"));
+
+static void gst_marker_enc_set_property(GObject* object, guint id, const GValue* value,
+                                        GParamSpec* pspec) {
+  auto* self = GST_MARKER_ENC(object);
+  std::lock_guard<std::mutex> g(*self->lock);
+  switch (id) {
+    case PROP_META:
+      self->meta = MimicMarkerEncMeta(g_value_get_enum(value));
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      return;
+  }
+  GST_DEBUG_OBJECT(self, "set %s", pspec->name);
+}
+
+static void gst_marker_enc_get_property(GObject* object, guint id, GValue* value,
+                                        GParamSpec* pspec) {
+  auto* self = GST_MARKER_ENC(object);
+  std::lock_guard<std::mutex> g(*self->lock);
+  switch (id) {
+    case PROP_META:
+      g_value_set_enum(value, self->meta);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      break;
+  }
+}
+
+static GstFlowReturn push_text(GstMarkerEnc* self, const std::string& text, GstClockTime pts,
+                               GstClockTime duration, bool header) {
+  State* st = self->state;
+  if (!st->caps_sent) {
+    GstCaps* caps = gst_caps_new_empty_simple("text/x-csv");
+    gst_pad_set_caps(self->srcpad, caps);
+    gst_caps_unref(caps);
+    st->caps_sent = true;
+  }
+  GstBuffer* out = gst_buffer_new_allocate(nullptr, text.size(), nullptr);
+  gst_buffer_fill(out, 0, text.data(), text.size());
+  GST_BUFFER_PTS(out) = pts;
+  GST_BUFFER_DURATION(out) = duration;
+  GST_BUFFER_OFFSET(out) = st->offset;
+  st->offset += text.size();
+  GST_BUFFER_OFFSET_END(out) = st->offset;
+  if (header) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_HEADER);
+  return gst_pad_push(self->srcpad, out);
+}
+
+static gboolean gst_marker_enc_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+  auto* self = GST_MARKER_ENC(parent);
+  State* st = self->state;
+  if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS) {
+    GstCaps* caps = nullptr;
+    gst_event_parse_caps(event, &caps);
+    const GstStructure* s = gst_caps_get_structure(caps, 0);
+    st->video = gst_structure_has_name(s, "video/x-raw");
+    gint n = 0, d = 1;
+    st->fps =
+        gst_structure_get_fraction(s, "framerate", &n, &d) && n > 0 && d > 0 ? double(n) / d : 0.0;
+    if (!st->video) {
+      std::string why;
+      auto layout = mimic::gst::layout_from_caps(caps, &why);
+      if (!layout) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("markerenc: invalid marker caps: %s", why.c_str()),
+                          ("caps %" GST_PTR_FORMAT, caps));
+        gst_event_unref(event);
+        return FALSE;
+      }
+      if (st->layout && !(*layout == *st->layout)) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT,
+                          ("markerenc: the layout changed mid-stream (one file holds one layout)"),
+                          ("was '%s', now '%s'", st->layout->names_string().c_str(),
+                           layout->names_string().c_str()));
+        gst_event_unref(event);
+        return FALSE;
+      }
+      st->caps_layout = *layout;
+    }
+    gst_event_unref(event);
+    if (!st->caps_sent) {
+      GstCaps* out = gst_caps_new_empty_simple("text/x-csv");
+      const gboolean ok = gst_pad_set_caps(self->srcpad, out);
+      gst_caps_unref(out);
+      st->caps_sent = ok;
+      return ok;
+    }
+    return TRUE;
+  }
+  if (GST_EVENT_TYPE(event) == GST_EVENT_EOS) {
+    if (st->skipped > 0)
+      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " buffers without markers were not written",
+                      st->skipped);
+    if (st->rows == 0)
+      GST_ELEMENT_WARNING(self, STREAM, FORMAT, ("markerenc: no marker frame was written"),
+                          ("the stream ended before any buffer carried markers"));
+  }
+  return gst_pad_event_default(pad, parent, event);
+}
+
+static GstFlowReturn gst_marker_enc_chain(GstPad*, GstObject* parent, GstBuffer* in) {
+  auto* self = GST_MARKER_ENC(parent);
+  State* st = self->state;
+  mimic::Layout layout;
+  mimic::Frame frame;
+  bool have = false;
+  if (st->video) {
+    MimicMarkerEncMeta which;
+    {
+      std::lock_guard<std::mutex> g(*self->lock);
+      which = self->meta;
+    }
+    const char* name =
+        which == MIMIC_MARKER_ENC_META_TRUTH ? mimic::gst::kTruthMeta : mimic::gst::kMarkersMeta;
+    int w = 0, h = 0;
+    have = mimic::gst::get_markers_meta(in, name, layout, frame, &w, &h);
+    if (have && frame.label.empty()) frame.label = mimic::gst::get_label_meta(in).value_or("");
+    if (!have && st->layout) {
+      // Known layout, no markers on this frame: a row with every marker missing.
+      layout = *st->layout;
+      frame = mimic::Frame(layout.size());
+      frame.label = mimic::gst::get_label_meta(in).value_or("");
+      have = true;
+      if (!st->warned_missing) {
+        GST_ELEMENT_WARNING(
+            self, STREAM, FORMAT,
+            ("markerenc: a video buffer has no %s; written with every marker "
+             "missing",
+             name),
+            ("first at buffer %" GST_TIME_FORMAT, GST_TIME_ARGS(GST_BUFFER_PTS(in))));
+        st->warned_missing = true;
+      }
+    } else if (!have) {
+      if (!st->warned_missing) {
+        GST_ELEMENT_WARNING(self, STREAM, FORMAT,
+                            ("markerenc: video buffers carry no %s (meta=%s?); skipped until one "
+                             "does",
+                             name, which == MIMIC_MARKER_ENC_META_TRUTH ? "tracked" : "truth"),
+                            (nullptr));
+        st->warned_missing = true;
+      }
+      ++st->skipped;
+      gst_buffer_unref(in);
+      return GST_FLOW_OK;
+    }
+    if (!st->header_sent && w > 0 && h > 0) {
+      // The frame size, so a reader knows what the pixel coordinates refer to.
+      st->video_width = w;
+      st->video_height = h;
+      st->meta_name = name;
+    }
+  } else {
+    if (!st->caps_layout) {
+      gst_buffer_unref(in);
+      GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("markerenc: marker buffer before caps"),
+                        (nullptr));
+      return GST_FLOW_NOT_NEGOTIATED;
+    }
+    layout = *st->caps_layout;
+    if (!mimic::gst::buffer_to_frame(in, layout, frame)) {
+      GST_ELEMENT_ERROR(self, STREAM, FORMAT,
+                        ("markerenc: marker buffer does not match the layout of the caps"),
+                        ("%" G_GSIZE_FORMAT " bytes for %zu markers in %d dims",
+                         gst_buffer_get_size(in), layout.size(), layout.dims()));
+      gst_buffer_unref(in);
+      return GST_FLOW_ERROR;
+    }
+    have = true;
+  }
+
+  // Time: the buffer's PTS in seconds.
+  const GstClockTime pts = GST_BUFFER_PTS(in);
+  const GstClockTime duration = GST_BUFFER_DURATION(in);
+  if (!GST_CLOCK_TIME_IS_VALID(pts)) {
+    GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("markerenc: buffer without a timestamp"),
+                      ("row %" G_GUINT64_FORMAT " would have no time", st->rows + 1));
+    gst_buffer_unref(in);
+    return GST_FLOW_ERROR;
+  }
+  frame.time = double(pts) / GST_SECOND;
+  gst_buffer_unref(in);
+  if (st->have_time && frame.time < st->last_time) {
+    if (!st->warned_backwards) {
+      GST_ELEMENT_WARNING(self, STREAM, FORMAT,
+                          ("markerenc: time went backwards (%.9f s after %.9f s); such frames are "
+                           "dropped, a marker file's times never decrease",
+                           frame.time, st->last_time),
+                          (nullptr));
+      st->warned_backwards = true;
+    }
+    return GST_FLOW_OK;
+  }
+
+  GstFlowReturn ret = GST_FLOW_OK;
+  try {
+    if (!st->header_sent) {
+      mimic::MarkerFileHeader header;
+      header.layout = layout;
+      header.fps = st->fps;
+      if (st->video_width > 0) {
+        header.meta.emplace_back("video_width", std::to_string(st->video_width));
+        header.meta.emplace_back("video_height", std::to_string(st->video_height));
+        header.meta.emplace_back("video_meta", st->meta_name);
+      }
+      st->layout = layout;
+      ret = push_text(self, mimic::marker_csv_header(header), pts, 0, true);
+      st->header_sent = true;
+      if (ret != GST_FLOW_OK) return ret;
+    } else if (!(layout == *st->layout)) {
+      GST_ELEMENT_ERROR(self, STREAM, FORMAT,
+                        ("markerenc: the layout changed mid-stream (one file holds one layout)"),
+                        ("was '%s', now '%s'", st->layout->names_string().c_str(),
+                         layout.names_string().c_str()));
+      return GST_FLOW_ERROR;
+    }
+    const std::string row = mimic::marker_csv_row(layout, frame);
+    st->last_time = frame.time;
+    st->have_time = true;
+    ++st->rows;
+    ret = push_text(self, row, pts, duration, false);
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(
+        self, STREAM, ENCODE,
+        ("markerenc: cannot write frame %" G_GUINT64_FORMAT ": %s", st->rows + 1, e.what()),
+        (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  return ret;
+}
+
+static GstStateChangeReturn gst_marker_enc_change_state(GstElement* element,
+                                                        GstStateChange transition) {
+  auto* self = GST_MARKER_ENC(element);
+  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
+    delete self->state;
+    self->state = new State();
+  }
+  return GST_ELEMENT_CLASS(gst_marker_enc_parent_class)->change_state(element, transition);
+}
+
+static void gst_marker_enc_finalize(GObject* object) {
+  auto* self = GST_MARKER_ENC(object);
+  delete self->state;
+  delete self->lock;
+  G_OBJECT_CLASS(gst_marker_enc_parent_class)->finalize(object);
+}
+
+static void gst_marker_enc_class_init(GstMarkerEncClass* klass) {
+  auto* gobject_class = G_OBJECT_CLASS(klass);
+  auto* element_class = GST_ELEMENT_CLASS(klass);
+  gobject_class->set_property = gst_marker_enc_set_property;
+  gobject_class->get_property = gst_marker_enc_get_property;
+  gobject_class->finalize = gst_marker_enc_finalize;
+  element_class->change_state = GST_DEBUG_FUNCPTR(gst_marker_enc_change_state);
+
+  g_object_class_install_property(
+      gobject_class, PROP_META,
+      g_param_spec_enum(
+          "meta", "Meta",
+          "Video input: which marker metadata to write (marker-stream input ignores "
+          "it)",
+          MIMIC_TYPE_MARKER_ENC_META, DEFAULT_META,
+          GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY)));
+  gst_type_mark_as_plugin_api(MIMIC_TYPE_MARKER_ENC_META, GstPluginAPIFlags(0));
+
+  gst_element_class_set_static_metadata(
+      element_class, "Marker CSV encoder", "Codec/Encoder/Metadata",
+      "Writes a marker stream (or the marker metadata of video) as mimic's marker CSV: the "
+      "header, then one row per frame with its time and label",
+      "mimic");
+  gst_element_class_add_static_pad_template(element_class, &sink_template);
+  gst_element_class_add_static_pad_template(element_class, &src_template);
+  GST_DEBUG_CATEGORY_INIT(markerenc_debug, "markerenc", 0, "mimic marker CSV encoder");
+}
+
+static void gst_marker_enc_init(GstMarkerEnc* self) {
+  self->lock = new std::mutex();
+  self->meta = DEFAULT_META;
+  self->state = new State();
+  self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
+  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_marker_enc_chain));
+  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_marker_enc_sink_event));
+  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
+  self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  gst_pad_use_fixed_caps(self->srcpad);
+  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+}
