@@ -200,3 +200,32 @@ TEST(StreamSkeletonRender, PropertiesAreDocumented) {
   }
   gst_object_unref(e);
 }
+
+TEST(StreamSkeletonRender, PlaysTheHumanoidThroughEncParse) {
+  init_gst();
+  GstHarness* h = gst_harness_new_parse(
+      "humanoidsrc num-buffers=10 behaviours=M3 rest-frames=0 ! "
+      "video/x-raw,width=320,height=240 ! markerenc meta=truth ! markerparse ! "
+      "skeletonrender fit=none background=0xff000000");
+  gst_harness_set_sink_caps_str(h, "video/x-raw,format=BGR,width=320,height=240");
+  gst_harness_play(h);
+  std::vector<GstBuffer*> bufs = pull_all(h);
+  ASSERT_EQ(bufs.size(), 10u);
+  for (std::size_t i = 0; i < bufs.size(); ++i) {
+    EXPECT_EQ(GST_BUFFER_PTS(bufs[i]), gst_util_uint64_scale(i, GST_SECOND, 30));
+    EXPECT_EQ(mimic::gst::get_label_meta(bufs[i]).value_or(""), "M3");
+    mimic::Layout l;
+    mimic::Frame drawn;
+    ASSERT_TRUE(mimic::gst::get_markers_meta(bufs[i], mimic::gst::kTruthMeta, l, drawn));
+    Bgr img(h, bufs[i]);
+    // fit=none: the virtual robot's hand is drawn where the performer's hand was.
+    const auto& hand = drawn.markers[hm::kLHand];
+    ASSERT_TRUE(hand.visible);
+    const guint8* px = img.at(int(hand.p[0]), int(hand.p[1]));
+    EXPECT_EQ(px[0], hm::kMarkers[hm::kLHand].bgr[0]);
+    EXPECT_EQ(px[1], hm::kMarkers[hm::kLHand].bgr[1]);
+    EXPECT_EQ(px[2], hm::kMarkers[hm::kLHand].bgr[2]);
+  }
+  unref_all(bufs);
+  gst_harness_teardown(h);
+}
