@@ -346,3 +346,32 @@ TEST(HumanoidPerformer, RefusesBadOptions) {
   EXPECT_THROW(Performer(o, b), Error);
   EXPECT_THROW(Renderer(SceneOptions{8, 8}), Error);
 }
+
+TEST(HumanoidRender, OnlyMarkersAreSaturated) {
+  // Before camera noise and without clutter, every pixel farther than the disc edge from a marker
+  // has chroma <= 12 (anti-aliased edges between grey parts included), so saturation alone
+  // separates the markers.
+  Renderer r(SceneOptions{320, 240, 0.0, 0.0, 0, 4});
+  const Body b = Body::standard(320, 240);
+  Pose pose;
+  pose.raise = {0.8, 0.3, 0.6, 1.0};
+  cv::Mat img;
+  const Frame t = r.render(b, pose, cv::Rect2d(200, 40, 20, 100), 0, img);
+  int saturated_away = 0, saturated_near = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b c = img.at<cv::Vec3b>(y, x);
+      const int chroma = std::max({c[0], c[1], c[2]}) - std::min({c[0], c[1], c[2]});
+      if (chroma <= 12) continue;
+      const cv::Point2d p(x + 0.5, y + 0.5);
+      bool near = false;
+      const Skeleton s = pose_skeleton(b, pose);
+      for (const auto& m : s.markers) near = near || cv::norm(p - m) <= b.marker_radius + 1.5;
+      if (!near)
+        ADD_FAILURE() << "saturated pixel at " << x << "," << y << " chroma " << chroma << " bgr "
+                      << int(c[0]) << "," << int(c[1]) << "," << int(c[2]);
+      (near ? saturated_near : saturated_away)++;
+    }
+  EXPECT_EQ(saturated_away, 0);
+  EXPECT_GT(saturated_near, int(t.markers.size()) * 20);
+}

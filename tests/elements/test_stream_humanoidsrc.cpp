@@ -226,6 +226,24 @@ TEST(StreamHumanoidSrc, MetasSurviveConvertScaleQueueTee) {
   gst_harness_teardown(h);
 }
 
+TEST(StreamHumanoidSrc, VideoflipDropsTheCoordinatesButKeepsTheLabel) {
+  init_gst();
+  GstHarness* h = gst_harness_new_parse(
+      "humanoidsrc num-buffers=2 ! video/x-raw,format=BGRx,width=160,height=120 ! "
+      "videoflip video-direction=horiz");
+  gst_harness_play(h);
+  std::vector<GstBuffer*> bufs = pull_all(h);
+  ASSERT_EQ(bufs.size(), 2u);
+  for (GstBuffer* b : bufs) {
+    mimic::Layout l;
+    mimic::Frame f;
+    EXPECT_FALSE(mimic::gst::get_markers_meta(b, mimic::gst::kTruthMeta, l, f));
+    EXPECT_EQ(mimic::gst::get_label_meta(b).value_or(""), "rest");
+  }
+  unref_all(bufs);
+  gst_harness_teardown(h);
+}
+
 TEST(StreamHumanoidSrc, BadBehaviourListIsAnElementError) {
   init_gst();
   const std::string err = run_until_error_or_eos("humanoidsrc behaviours=M1,M9 ! fakesink");
