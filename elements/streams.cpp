@@ -15,6 +15,10 @@ namespace {
 // Coordinates follow the continuous convention (pixel i covers [i, i+1)), so scaling is x * W'/W.
 gboolean markers_meta_transform(GstBuffer* dest, GstCustomMeta* meta, GstBuffer* /*src*/,
                                 GQuark type, gpointer data, gpointer /*user_data*/) {
+  // Only a copy or a scale is understood; any other transform (a flip, a crop) would leave the
+  // coordinates wrong, so the meta is not carried over.
+  if (!GST_META_TRANSFORM_IS_COPY(type) && type != gst_video_meta_transform_scale_get_quark())
+    return FALSE;
   GstStructure* s = gst_custom_meta_get_structure(meta);
   GstCustomMeta* out = gst_buffer_add_custom_meta(dest, gst_structure_get_name(s));
   if (!out) return FALSE;
