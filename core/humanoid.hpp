@@ -151,6 +151,8 @@ class Renderer {
  private:
   SceneOptions opt_;
   cv::Mat background_;
+  cv::Mat noise_bank_;  // see render()
+  double noise_bank_sigma_ = 0.0;
 };
 
 // The schedule of performances.
