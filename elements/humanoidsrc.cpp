@@ -248,8 +248,10 @@ static gboolean gst_humanoid_src_start(GstBaseSrc* src) {
                       ("behaviours='%s'", s.behaviours.c_str()));
     return FALSE;
   }
+  GST_OBJECT_LOCK(self);
   delete self->state;
   self->state = new State();
+  GST_OBJECT_UNLOCK(self);
   gst_base_src_set_live(src, s.is_live);
   GST_INFO_OBJECT(self, "started: behaviours '%s', repetitions %u, seed %" G_GUINT64_FORMAT,
                   s.behaviours.c_str(), s.repetitions, s.seed);
@@ -258,8 +260,10 @@ static gboolean gst_humanoid_src_start(GstBaseSrc* src) {
 
 static gboolean gst_humanoid_src_stop(GstBaseSrc* src) {
   auto* self = GST_HUMANOID_SRC(src);
+  GST_OBJECT_LOCK(self);
   delete self->state;
   self->state = nullptr;
+  GST_OBJECT_UNLOCK(self);
   return TRUE;
 }
 
@@ -296,8 +300,10 @@ static gboolean gst_humanoid_src_set_caps(GstBaseSrc* src, GstCaps* caps) {
   const bool same_scene = st->have_info && info.width == st->info.width &&
                           info.height == st->info.height && info.fps_n == st->info.fps_n &&
                           info.fps_d == st->info.fps_d;
+  GST_OBJECT_LOCK(self);
   st->info = info;
   st->have_info = true;
+  GST_OBJECT_UNLOCK(self);
   gst_base_src_set_blocksize(src, guint(GST_VIDEO_INFO_SIZE(&info)));
   if (same_scene && st->performer) return TRUE;
   const Settings s = settings_copy(self);
@@ -355,6 +361,26 @@ static gboolean gst_humanoid_src_decide_allocation(GstBaseSrc* src, GstQuery* qu
 }
 
 static gboolean gst_humanoid_src_is_seekable(GstBaseSrc*) { return FALSE; }
+
+// Live: one frame of latency (a frame exists only once its time has come).
+static gboolean gst_humanoid_src_query(GstBaseSrc* src, GstQuery* query) {
+  auto* self = GST_HUMANOID_SRC(src);
+  if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) {
+    gint n = 0, d = 1;
+    GST_OBJECT_LOCK(self);
+    if (self->state && self->state->have_info) {
+      n = self->state->info.fps_n;
+      d = self->state->info.fps_d;
+    }
+    GST_OBJECT_UNLOCK(self);
+    if (n <= 0) return FALSE;
+    const GstClockTime frame = gst_util_uint64_scale(GST_SECOND, GstClockTime(d), GstClockTime(n));
+    const bool live = gst_base_src_is_live(src);
+    gst_query_set_latency(query, live, live ? frame : 0, live ? frame : 0);
+    return TRUE;
+  }
+  return GST_BASE_SRC_CLASS(gst_humanoid_src_parent_class)->query(src, query);
+}
 
 static void gst_humanoid_src_get_times(GstBaseSrc* src, GstBuffer* buf, GstClockTime* start,
                                        GstClockTime* end) {
@@ -533,6 +559,7 @@ static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
   base_class->decide_allocation = GST_DEBUG_FUNCPTR(gst_humanoid_src_decide_allocation);
   base_class->is_seekable = GST_DEBUG_FUNCPTR(gst_humanoid_src_is_seekable);
   base_class->get_times = GST_DEBUG_FUNCPTR(gst_humanoid_src_get_times);
+  base_class->query = GST_DEBUG_FUNCPTR(gst_humanoid_src_query);
   push_class->fill = GST_DEBUG_FUNCPTR(gst_humanoid_src_fill);
 
   GST_DEBUG_CATEGORY_INIT(humanoidsrc_debug, "humanoidsrc", 0, "mimic humanoid performer");

@@ -210,9 +210,8 @@ static gboolean gst_marker_parse_sink_event(GstPad* pad, GstObject* parent, GstE
         gst_event_unref(event);
         return FALSE;
       }
-      const bool newline = true;
       try {
-        st->parser->finish(newline);
+        st->parser->finish(true);
       } catch (const mimic::Error& e) {
         post_parse_error(self, e);
         gst_event_unref(event);

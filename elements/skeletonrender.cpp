@@ -426,6 +426,10 @@ static GstFlowReturn gst_skeleton_render_chain(GstPad*, GstObject* parent, GstBu
                       (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
   }
+  if (gst_pad_check_reconfigure(self->srcpad) && !negotiate_output(self)) {
+    gst_buffer_unref(in);
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
   mimic::Frame frame;
   if (!mimic::gst::buffer_to_frame(in, *st->layout, frame)) {
     GST_ELEMENT_ERROR(self, STREAM, FORMAT,

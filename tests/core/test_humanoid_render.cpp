@@ -195,6 +195,18 @@ TEST(HumanoidRender, NoiseAndBlurHaveTheRequestedStrength) {
     EXPECT_NEAR(sd[c], 6.0, 0.6);  // a little less where 255 or 0 saturate
     EXPECT_NEAR(mean[c], 0.0, 0.3);
   }
+  // Another frame: other noise, same strength; the same frame again: the same noise.
+  Renderer cam(SceneOptions{320, 240, 6.0, 0.0, 0, 3});
+  cv::Mat f1, f1_again, f7;
+  cam.render(b, Pose{}, std::nullopt, 1, f1);
+  cam.render(b, Pose{}, std::nullopt, 7, f7);
+  cam.render(b, Pose{}, std::nullopt, 1, f1_again);
+  EXPECT_EQ(cv::norm(f1, f1_again, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(f1, noisy, cv::NORM_L1), 1e5);
+  cv::Mat f7_32;
+  f7.convertTo(f7_32, CV_32F);
+  cv::meanStdDev(f7_32 - d, mean, sd);
+  EXPECT_NEAR(sd[0], 6.0, 0.6);
   Renderer(SceneOptions{320, 240, 0.0, 2.0, 0, 3}).render(b, Pose{}, std::nullopt, 0, blurred);
   EXPECT_GT(cv::norm(clean, blurred, cv::NORM_L1), 1000.0);
   // The truth does not depend on the camera.

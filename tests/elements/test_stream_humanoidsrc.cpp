@@ -265,3 +265,23 @@ TEST(StreamHumanoidSrc, PropertiesAreDocumented) {
   }
   gst_object_unref(e);
 }
+
+TEST(StreamHumanoidSrc, LiveSourceReportsOneFrameOfLatency) {
+  init_gst();
+  GstHarness* h = gst_harness_new_parse("humanoidsrc is-live=true num-buffers=2");
+  gst_harness_use_systemclock(h);  // a live source waits for the clock
+  gst_harness_set_sink_caps_str(h, "video/x-raw,format=BGR,width=64,height=48,framerate=25/1");
+  gst_harness_play(h);
+  GstBuffer* b = gst_harness_pull(h);
+  ASSERT_NE(b, nullptr);
+  gst_buffer_unref(b);
+  GstQuery* q = gst_query_new_latency();
+  ASSERT_TRUE(gst_pad_peer_query(h->sinkpad, q));
+  gboolean live = FALSE;
+  GstClockTime min = 0, max = 0;
+  gst_query_parse_latency(q, &live, &min, &max);
+  EXPECT_TRUE(live);
+  EXPECT_EQ(min, GST_SECOND / 25);
+  gst_query_unref(q);
+  gst_harness_teardown(h);
+}
