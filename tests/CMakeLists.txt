@@ -16,9 +16,13 @@ function(mimic_test)
     MIMIC_BINARY_DIR="${CMAKE_BINARY_DIR}"
     MIMIC_PLUGIN_DIR="${MIMIC_PLUGIN_DIR}"
     MIMIC_CLI="$<TARGET_FILE:mimic>")
-  set(env "MIMIC_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp" ${T_ENV})
+  # The environment and the WRAPPER command go in front of the test command through `env`:
+  # gtest_discover_tests flattens a list-valued ENVIRONMENT property, so only its first variable
+  # would reach the test.
+  set_target_properties(${T_NAME} PROPERTIES CROSSCOMPILING_EMULATOR
+                        "env;MIMIC_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp;${T_ENV};${T_WRAPPER}")
   gtest_discover_tests(${T_NAME} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "${env}" LABELS "${T_LABELS}"
+                       PROPERTIES LABELS "${T_LABELS}"
                        TEST_PREFIX "${T_NAME}.")
 endfunction()
 
