@@ -84,7 +84,7 @@ TEST(StreamSkeletonRender, DrawsMarkersWhereTheyAreWithFitNone) {
       EXPECT_EQ(px[2], hm::kMarkers[k].bgr[2]) << hm::kMarkers[k].name;
     }
     // The missing foot (and its bone) is not drawn: its place stays background.
-    const auto& lf = standing_humanoid(320, 240).markers[hm::kLFoot];
+    const mimic::Marker lf = standing_humanoid(320, 240).markers[hm::kLFoot];
     const guint8* px = img.at(int(lf.p[0]), int(lf.p[1]) + 3);
     EXPECT_EQ(px[0] + px[1] + px[2], 0);
     // Bones: the middle of head-neck is bone-coloured (0xc8c8c8).
