@@ -9,6 +9,10 @@ static gboolean plugin_init(GstPlugin* plugin) {
   // One line per element, in the order of the pipeline; the plugin loads if any registers.
   gboolean ok = FALSE;
   ok |= GST_ELEMENT_REGISTER(seqbuffer, plugin);
+  ok |= GST_ELEMENT_REGISTER(humanoidsrc, plugin);
+  ok |= GST_ELEMENT_REGISTER(skeletonrender, plugin);
+  ok |= GST_ELEMENT_REGISTER(markerenc, plugin);
+  ok |= GST_ELEMENT_REGISTER(markerparse, plugin);
   ok |= GST_ELEMENT_REGISTER(servosink, plugin);
   return ok;
 }

@@ -15,6 +15,10 @@ namespace {
 // Coordinates follow the continuous convention (pixel i covers [i, i+1)), so scaling is x * W'/W.
 gboolean markers_meta_transform(GstBuffer* dest, GstCustomMeta* meta, GstBuffer* /*src*/,
                                 GQuark type, gpointer data, gpointer /*user_data*/) {
+  // Only a copy or a scale is understood; any other transform (a flip, a crop) would leave the
+  // coordinates wrong, so the meta is not carried over.
+  if (!GST_META_TRANSFORM_IS_COPY(type) && type != gst_video_meta_transform_scale_get_quark())
+    return FALSE;
   GstStructure* s = gst_custom_meta_get_structure(meta);
   GstCustomMeta* out = gst_buffer_add_custom_meta(dest, gst_structure_get_name(s));
   if (!out) return FALSE;
@@ -94,10 +98,15 @@ void register_metas() {
     // Another copy of this code (the plugin module, when a test binary links mimic_gst too) may
     // have registered them already; registering twice is a GLib critical.
     const gchar* tags[] = {nullptr};
+    // Marker coordinates depend on the frame size: tagged "video" and "size", videoscale (and
+    // videoconvert) call the transform with the scale quark; an element that changes the
+    // geometry in a way it cannot describe (videoflip, videocrop) drops them instead of passing
+    // wrong coordinates on. The label is geometry-free and untagged: everything copies it.
+    const gchar* size_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR, nullptr};
     if (!gst_meta_get_info(kMarkersMeta))
-      gst_meta_register_custom(kMarkersMeta, tags, markers_meta_transform, nullptr, nullptr);
+      gst_meta_register_custom(kMarkersMeta, size_tags, markers_meta_transform, nullptr, nullptr);
     if (!gst_meta_get_info(kTruthMeta))
-      gst_meta_register_custom(kTruthMeta, tags, markers_meta_transform, nullptr, nullptr);
+      gst_meta_register_custom(kTruthMeta, size_tags, markers_meta_transform, nullptr, nullptr);
     if (!gst_meta_get_info(kLabelMeta))
       gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
