@@ -1,0 +1,321 @@
+// On-line learning of eigen behaviours: incremental PCA of behaviour sequences (paper section 4.2),
+// the five methods of section 5, classification in the eigenspace, self-training, forgetting,
+// model files and exact merging. See docs/learning.md for how it works and what "exact" means.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/markers.hpp"
+
+namespace mimic {
+
+// How a sequence X_i ((dims*l) x q) is seen by the PCA.
+enum class SampleSpace {
+  spatial,         // the paper's form: X_i a matrix, scatter (dims*l) x (dims*l)
+  spatiotemporal,  // vec(X_i), dims*l*q values, scatter (dims*l*q) x (dims*l*q)
+};
+
+// The five methods compared in the paper's section 5.
+enum class Method {
+  new_training,            // eigenspace frozen after initial training; new data only placed in it
+  nonincremental_online,   // eqs. (1)-(3), (7) with k fixed
+  incremental_online,      // eqs. (1)-(3), (7) with k grown by criterion 1 or 2
+  nonincremental_offline,  // batch PCA over all raw samples (kept), k fixed
+  incremental_offline,     // batch PCA over all raw samples (kept), k grown by criterion 1 or 2
+};
+
+// How the scatter is held and decomposed.
+enum class Solver {
+  automatic,  // exact when d <= 512, truncated otherwise
+  exact,      // full d x d scatter in centred form; symmetric eigendecomposition when read
+  truncated,  // truncated incremental SVD (Brand 2002; Ross et al. 2008) of rank k_max + extra
+};
+
+// When the incremental methods grow k to k + 1.
+enum class Criterion {
+  none,
+  sample,  // criterion 1: the new sample's reconstruction error in the old subspace
+  total,   // criterion 2: the summed reconstruction error of all n + 1 samples
+  either,  // criterion 1 or criterion 2
+};
+
+enum class ClassifyBy {
+  class_mean,        // nearest class mean of the coefficients
+  nearest_neighbour  // nearest stored sample of a class (bounded store, store_per_class)
+};
+
+// A threshold in absolute form (squared Frobenius norm, the units of the data squared) or relative
+// form (a fraction of the corresponding total: the sample's own squared distance from the mean for
+// criterion 1, the trace of the scatter for criterion 2).
+struct Threshold {
+  double value = 0.05;
+  bool relative = true;
+};
+
+struct Config {
+  SampleSpace space = SampleSpace::spatial;
+  Method method = Method::nonincremental_online;
+  int k = 8;      // eigen behaviours used (the initial k for the incremental methods)
+  int k_max = 0;  // ceiling for growth; 0 means d (exact solver) or k (truncated solver)
+  Criterion criterion = Criterion::sample;
+  Threshold sample_threshold{0.05, true};  // criterion 1
+  Threshold total_threshold{0.05, true};   // criterion 2
+  double forgetting = 1.0;          // in (0, 1]: old statistics are multiplied by it at each update
+  std::size_t store_per_class = 0;  // samples kept per class for nearest-neighbour (0: none)
+  ClassifyBy classify_by = ClassifyBy::class_mean;
+  // "unknown" when the reconstruction error exceeds this: relative form = times the mean
+  // reconstruction error of the samples learned so far; absolute = squared norm. 0 disables.
+  Threshold unknown{10.0, true};
+  Solver solver = Solver::automatic;
+  int extra_rank = 8;  // truncated solver: rank kept beyond k_max
+  int block = 8;       // truncated solver: sequences folded into one low-rank update
+  int reorthonormalise_every =
+      256;  // truncated solver: low-rank updates between re-orthonormalisations
+  // Non-incremental on-line and new training: decompose only when the eigenspace is read
+  // (classify, basis, save, ...) instead of after every update. Incremental and off-line methods
+  // always decompose after every update (their growth criterion needs the old subspace).
+  bool lazy = true;
+  std::size_t initial =
+      0;  // new training: freeze the eigenspace after this many updates (0: freeze())
+  // Growth criteria are evaluated only once more than this many sequences were learned (0: more
+  // than k), so that the old subspace is one the data determined.
+  std::size_t grow_after = 0;
+  std::size_t lazy_buffer = 64;  // lazy mode: sequences learned between decompositions at most
+};
+
+struct GrowthEvent {
+  std::uint64_t update = 0;  // index of the update (0-based) that caused it
+  int k_before = 0;
+  int k_after = 0;
+  bool by_sample = false;   // criterion 1 held
+  bool by_total = false;    // criterion 2 held
+  double sample_error = 0;  // criterion 1's value (relative or absolute, as configured)
+  double total_error = 0;   // criterion 2's value
+};
+
+struct UpdateResult {
+  bool grew = false;
+  int k = 0;
+  double sample_error = 0;  // the new sample's squared reconstruction error in the old subspace
+  std::optional<GrowthEvent> growth;
+};
+
+struct Classification {
+  std::string label;      // nearest learned behaviour; empty when nothing is learned
+  std::string runner_up;  // second nearest; empty when fewer than two classes
+  double distance = std::numeric_limits<double>::infinity();  // in the eigenspace
+  double margin = 0;                // runner-up distance minus distance (infinity with one class)
+  double recon_error = 0;           // ||X - m - E a||_F^2
+  double recon_error_relative = 0;  // recon_error / mean reconstruction error of learned samples
+  bool unknown = true;  // unlike anything learned (by the unknown threshold) or nothing learned
+};
+
+// What a classified unlabelled sequence must show before it is learned as its class.
+struct Gate {
+  double min_margin = 0.0;           // absolute margin over the runner-up
+  double min_relative_margin = 0.0;  // margin / runner-up distance
+  double max_distance = std::numeric_limits<double>::infinity();
+};
+
+struct SelfTrainResult {
+  Classification classification;
+  bool accepted = false;
+  UpdateResult update;
+};
+
+struct ClassSummary {
+  std::string label;
+  double n = 0;            // (weighted) number of sequences
+  Eigen::MatrixXd mean;    // in the working shape (rows() x cols())
+  double trace = 0;        // trace of the class scatter, sum ||X - m_c||_F^2
+  std::size_t stored = 0;  // samples in the nearest-neighbour store
+};
+
+std::string to_string(SampleSpace);
+std::string to_string(Method);
+std::string to_string(Solver);
+std::string to_string(Criterion);
+std::string to_string(ClassifyBy);
+// Parse the names above; throw mimic::Error naming `what` and the accepted values.
+SampleSpace parse_sample_space(std::string_view s, std::string_view what = "space");
+Method parse_method(std::string_view s, std::string_view what = "method");
+Solver parse_solver(std::string_view s, std::string_view what = "solver");
+Criterion parse_criterion(std::string_view s, std::string_view what = "criterion");
+ClassifyBy parse_classify_by(std::string_view s, std::string_view what = "classify-by");
+
+// Version of the model file format written by save() (docs/formats.md, "Model files").
+inline constexpr std::uint32_t kModelFormatVersion = 1;
+
+class IncrementalPca {
+ public:
+  // Throws mimic::Error on an invalid configuration (k < 1, forgetting outside (0, 1], ...).
+  explicit IncrementalPca(Config config = {});
+
+  const Config& config() const { return cfg_; }
+  // The layout is optional (recorded in the model file); once the shape is known it must match.
+  void set_layout(const Layout& layout);
+  const Layout& layout() const { return layout_; }
+
+  // Learns one sequence (labelled when seq.label is not empty). The first sequence fixes the
+  // shape; later ones must match. Throws mimic::Error on a wrong shape or non-finite value.
+  UpdateResult update(const Sequence& seq);
+  // Nearest learned behaviour in the eigenspace.
+  Classification classify(const Sequence& seq);
+  // Classifies an unlabelled sequence and, when the gate passes and it is not unknown, learns it
+  // with the label found (the paper's on-line phase).
+  SelfTrainResult self_train(const Sequence& seq, const Gate& gate = {});
+  // New training: freezes the current eigenspace (basis and mean); later updates only add
+  // statistics. Throws for the other methods.
+  void freeze();
+  bool frozen() const { return frozen_; }
+  void on_growth(std::function<void(const GrowthEvent&)> callback) {
+    on_growth_ = std::move(callback);
+  }
+
+  int k() const { return k_; }
+  int k_max() const { return kmax_; }
+  bool exact() const { return !truncated_; }
+  std::size_t rows() const { return std::size_t(rows_); }       // working shape: spatial dims*l,
+  std::size_t cols() const { return std::size_t(cols_); }       // q; spatio-temporal dims*l*q, 1
+  std::size_t frames() const { return std::size_t(q_); }        // q
+  std::size_t dimension() const { return std::size_t(rows_); }  // d, the scatter's size
+  double samples() const { return w_; }                         // n (weighted with forgetting)
+  std::uint64_t updates() const { return updates_; }            // sequences learned
+  const std::vector<GrowthEvent>& growth_history() const { return growth_; }
+
+  const Eigen::MatrixXd& mean() const { return mean_; }  // rows() x cols()
+  // The eigenspace as used by the method (for new training the frozen one); decomposes if needed.
+  Eigen::MatrixXd basis();                       // rows() x k
+  const Eigen::MatrixXd& representation_mean();  // the mean the eigenspace is centred on
+  Eigen::VectorXd eigenvalues();    // of the current scatter, descending (all d when exact)
+  Eigen::MatrixXd scatter() const;  // exact: the scatter; truncated: its rank-r approximation
+  double scatter_trace() const { return trace_; }     // exact in both solvers
+  Eigen::MatrixXd coefficients(const Sequence& seq);  // k x cols(): E^T (X - m)
+  double reconstruction_error(const Sequence& seq);   // ||X - m - E E^T (X - m)||_F^2
+
+  // Batch optimum for k: sum of the eigenvalues beyond k of the current scatter (trace minus the
+  // top k), i.e. the total reconstruction error of all samples seen with the best k-dim subspace.
+  double optimal_reconstruction_error(int k);
+  // The total reconstruction error of all samples seen as this model's method represents them
+  // (paper Figure 4): on-line methods through their eq. (7) coefficients, off-line methods from the
+  // raw samples, new training in the frozen eigenspace.
+  double method_reconstruction_error();
+
+  std::vector<ClassSummary> classes() const;
+  // Stored coefficients of one class (k x cols each, in the current eigenspace).
+  std::vector<Eigen::MatrixXd> stored_coefficients(std::string_view label);
+  std::size_t raw_samples() const { return raw_.size(); }  // off-line methods only
+
+  // Model files (docs/formats.md, "Model files"). save() writes atomically; load() refuses a
+  // damaged, truncated or mismatched file with a mimic::Error naming it and never half-loads.
+  void save(const std::string& path);
+  static IncrementalPca load(const std::string& path);
+  std::string serialise();
+  static IncrementalPca deserialise(std::string_view bytes, const std::string& name = "model");
+
+  // Exact merge of two models learned on different streams: n, mean, scatter and class statistics
+  // combine exactly (Chan et al.). Throws mimic::Error when they cannot be merged.
+  static IncrementalPca merge(const IncrementalPca& a, const IncrementalPca& b);
+
+ private:
+  struct ClassStats {
+    std::string label;
+    double n = 0;
+    Eigen::MatrixXd mean;
+    double trace = 0;
+    std::uint64_t seen = 0;  // sequences ever seen (reservoir sampling)
+    std::vector<Eigen::MatrixXd> store;
+    std::uint64_t next = 0;  // ring position (forgetting < 1)
+  };
+  struct RawSample {
+    Eigen::MatrixXd X;
+    int cls = -1;
+    std::uint64_t step = 0;
+  };
+
+  void init_shape(Eigen::Index rows, Eigen::Index cols, Eigen::Index q);
+  Eigen::Map<const Eigen::MatrixXd> work(const Sequence& seq) const;
+  void check(const Sequence& seq) const;
+  bool eager() const;
+  bool offline() const;
+  void decompose();      // refresh evecs_/evals_ from the scatter if dirty
+  void flush_pending();  // truncated solver: fold pending columns into U, lam
+  void truncated_add(const Eigen::MatrixXd& G);
+  void reorthonormalise();
+  void align_signs(Eigen::MatrixXd& E, const Eigen::MatrixXd& previous) const;
+  void flush_store();
+  int class_index(const std::string& label, bool create);
+  void forget_classes();
+  double offline_total_error(const Eigen::MatrixXd& E, const Eigen::MatrixXd& mu) const;
+  void batch_scatter(Eigen::MatrixXd& mean, Eigen::MatrixXd& S, double& w) const;
+  std::uint64_t next_random();
+  void validate_loaded(const std::string& name) const;
+  friend struct ModelCodec;
+
+  Config cfg_;
+  Layout layout_;
+  bool truncated_ = false;
+  int kmax_ = 0;
+  int k_ = 0;
+  Eigen::Index rows_ = 0, cols_ = 0, q_ = 0;
+  // Global statistics (centred form).
+  double w_ = 0;
+  std::uint64_t updates_ = 0;
+  Eigen::MatrixXd mean_;     // rows x cols
+  Eigen::MatrixXd scatter_;  // exact: rows x rows, lower triangle valid
+  double trace_ = 0;
+  // Truncated solver: S ~ U diag(lam) U^T, plus pending columns G G^T scaled by pending_scale.
+  Eigen::MatrixXd U_;
+  Eigen::VectorXd lam_;
+  Eigen::MatrixXd pending_;
+  int npending_ = 0;
+  double pending_scale_ = 1;  // forgetting applied to U diag(lam) U^T since the last flush
+  std::uint64_t flushes_ = 0;
+  // Decomposition.
+  bool dirty_ = true;
+  Eigen::MatrixXd evecs_;  // rows x r (descending)
+  Eigen::VectorXd evals_;
+  // The eigenspace the method uses (chain basis) and its mean (mu).
+  Eigen::MatrixXd E_;   // rows x k
+  Eigen::MatrixXd mu_;  // rows x cols
+  bool have_basis_ = false;
+  bool frozen_ = false;
+  // Eq. (7) chain sufficient statistics of the coefficients a_i (k x cols each) of the samples
+  // folded in so far: A = sum a a^T (k x k), B = sum a (k x cols), C = sum (X - mu) a^T
+  // (rows x k), G = sum (X - mu) (rows x cols), wchain = their weight.
+  struct Chain {
+    Eigen::MatrixXd A, B, C, G;
+    double w = 0;
+  };
+  static void transform_chain(Chain& c, const Eigen::MatrixXd& R, const Eigen::MatrixXd& s,
+                              const Eigen::MatrixXd& shift);
+  static void add_to_chain(Chain& c, const Eigen::MatrixXd& a, const Eigen::MatrixXd& d, double w);
+  double chain_error(const Chain& c, const Eigen::MatrixXd& E, double q) const;
+  Chain chain_;
+  // Samples learned since the last decomposition (at most lazy_buffer; 1 when eager).
+  struct Buffered {
+    Eigen::MatrixXd X;
+    int cls = -1;
+    std::int64_t slot = -1;  // store slot to write, -1 none
+    double weight = 1;
+  };
+  std::vector<Buffered> buffer_;
+  void refresh();  // decompose, eq. (7) onto the new eigenspace, fold in the buffered samples
+  // Pending eq. (7) transform for the per-class stores: a_now = T a_stored + t.
+  Eigen::MatrixXd T_, t_;
+  bool store_identity_ = true;
+  std::vector<ClassStats> classes_;
+  std::vector<RawSample> raw_;
+  std::vector<GrowthEvent> growth_;
+  std::uint64_t rng_ = 0x9E3779B97F4A7C15ull;
+  std::function<void(const GrowthEvent&)> on_growth_;
+};
+
+}  // namespace mimic
