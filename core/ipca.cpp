@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/ipca_kernels.hpp"
 
 namespace mimic {
 
@@ -129,6 +130,13 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
   if (cfg_.lazy_buffer < 1) bad("lazy-buffer must be at least 1");
   if (cfg_.classify_by == ClassifyBy::nearest_neighbour && cfg_.store_per_class == 0 && !offline())
     bad("nearest-neighbour classification needs store-per-class > 0");
+  if (!cfg_.keep_coefficients && !offline()) {
+    if (cfg_.classify_by == ClassifyBy::nearest_neighbour || cfg_.store_per_class > 0)
+      bad("a per-class store and nearest-neighbour classification need keep-coefficients");
+    if (cfg_.method == Method::incremental_online &&
+        (cfg_.criterion == Criterion::total || cfg_.criterion == Criterion::either))
+      bad("criterion 2 (total) of the incremental on-line method needs keep-coefficients");
+  }
   if (cfg_.initial != 0 && cfg_.method != Method::new_training)
     bad("initial applies to the new-training method only");
   k_ = cfg_.k;
@@ -172,11 +180,11 @@ void IncrementalPca::init_shape(Index rows, Index cols, Index q) {
   if (truncated_) {
     U_.resize(rows_, 0);
     lam_.resize(0);
-    pending_.resize(rows_, Index(std::min<Index>(cfg_.block, rows_)) * cols_);
-    npending_ = 0;
   } else {
     scatter_ = MatrixXd::Zero(rows_, rows_);
   }
+  pending_.resize(rows_, Index(cfg_.block) * cols_);
+  npending_ = 0;
   E_.resize(rows_, 0);
   mu_ = MatrixXd::Zero(rows_, cols_);
   chain_.A.resize(0, 0);
@@ -316,8 +324,12 @@ void IncrementalPca::truncated_add(const MatrixXd& G) {
   P += P2;
   const Index b = std::min<Index>(G.cols(), rows_ - r0);
   MatrixXd J(rows_, b), K(b, G.cols());
-  if (b > 0) {
+  if (b > 0 && b == G.cols()) {
     Eigen::HouseholderQR<MatrixXd> qr(H);
+    J = qr.householderQ() * MatrixXd::Identity(rows_, b);
+    K = J.transpose() * H;
+  } else if (b > 0) {  // more new columns than free dimensions: pivot so J spans range(H)
+    Eigen::ColPivHouseholderQR<MatrixXd> qr(H);
     J = qr.householderQ() * MatrixXd::Identity(rows_, b);
     K = J.transpose() * H;
   }
@@ -354,14 +366,23 @@ void IncrementalPca::reorthonormalise() {
   lam_ = vals.cwiseMax(0.0);
 }
 
+// Folds the pending Welford columns g_j = sqrt(c_j) (x_j - m_{j-1}) into the scatter:
+// S <- scale S + sum g_j g_j^T, exactly the sequential eq. (3) updates (forgetting included).
 void IncrementalPca::flush_pending() {
-  if (!truncated_) return;
+  if (offline()) return;
   if (pending_scale_ != 1.0) {
-    lam_ *= pending_scale_;
+    if (truncated_)
+      lam_ *= pending_scale_;
+    else
+      scatter_.triangularView<Eigen::Lower>() *= pending_scale_;
     pending_scale_ = 1.0;
   }
   if (npending_ == 0) return;
-  truncated_add(pending_.leftCols(npending_));
+  if (truncated_)
+    truncated_add(pending_.leftCols(npending_));
+  else
+    detail::syrk_lower(scatter_.data(), long(scatter_.outerStride()), pending_.data(),
+                       long(pending_.outerStride()), long(rows_), long(npending_));
   npending_ = 0;
 }
 
@@ -397,6 +418,7 @@ void IncrementalPca::decompose() {
       evals_ = std::move(v);
     }
   } else {
+    flush_pending();
     symmetric_eigen(scatter_, evals_, evecs_);
   }
   stable_signs(evecs_, previous);
@@ -425,6 +447,15 @@ void IncrementalPca::refresh() {
     return;
   }
   if (!dirty_ && buffer_.empty() && (frozen_ || E_.cols() == k_)) return;
+  if (!cfg_.keep_coefficients) {
+    if (!frozen_) {
+      decompose();
+      E_ = evecs_.leftCols(k_);
+      mu_ = mean_;
+    }
+    have_basis_ = true;
+    return;
+  }
   MatrixXd E2, mu2;
   if (frozen_) {
     E2 = E_;
@@ -455,14 +486,28 @@ void IncrementalPca::refresh() {
   bool stores = false;
   for (const auto& b : buffer_) stores = stores || b.slot >= 0;
   if (stores) flush_store();
-  for (auto& b : buffer_) {
-    MatrixXd d = b.X - mu_;
-    MatrixXd a = E_.transpose() * d;
-    add_to_chain(chain_, a, d, b.weight);
+  if (buffer_.empty()) return;
+  // The buffered samples get eq. (7)'s second line, a = E'^T (X - m'), all in one product.
+  const Index nb = Index(buffer_.size());
+  MatrixXd D(rows_, nb * cols_), Dw(rows_, nb * cols_);
+  for (Index j = 0; j < nb; ++j) {
+    const auto& b = buffer_[std::size_t(j)];
+    D.middleCols(j * cols_, cols_) = b.X - mu_;
+    Dw.middleCols(j * cols_, cols_) = b.weight * D.middleCols(j * cols_, cols_);
+  }
+  const MatrixXd Aall = E_.transpose() * D;
+  const MatrixXd Aw = E_.transpose() * Dw;
+  chain_.A.noalias() += Aw * Aall.transpose();
+  chain_.C.noalias() += Dw * Aall.transpose();
+  for (Index j = 0; j < nb; ++j) {
+    auto& b = buffer_[std::size_t(j)];
+    chain_.B += Aw.middleCols(j * cols_, cols_);
+    chain_.G += Dw.middleCols(j * cols_, cols_);
+    chain_.w += b.weight;
     if (b.slot >= 0) {
       auto& st = classes_[std::size_t(b.cls)].store;
       if (std::size_t(b.slot) >= st.size()) st.resize(std::size_t(b.slot) + 1);
-      st[std::size_t(b.slot)] = std::move(a);
+      st[std::size_t(b.slot)] = Aall.middleCols(j * cols_, cols_);
     }
   }
   buffer_.clear();
@@ -489,7 +534,7 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
   UpdateResult res;
   // Criterion 1: the new sample in the old subspace (eager: E_ is the eigenbasis of the old S).
   double e1 = 0, e1rel = 0;
-  if (have_basis_) {
+  if (judge) {
     MatrixXd d = X - mu_;
     MatrixXd a = E_.transpose() * d;
     e1 = (d - E_ * a).squaredNorm();
@@ -499,25 +544,26 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
   res.sample_error = e1;
   // Global statistics, centred (Welford) form with forgetting.
   const double w_old = f * w_;
-  const MatrixXd mu_before = mu_;
-  {
+  const MatrixXd& mu_before = mu_;  // refresh() below is what moves it
+  if (!offline()) {
+    // Eq. (1) and (3) in Welford form; the rank-cols term joins the pending block.
+    if (f != 1.0) {
+      pending_.leftCols(npending_) *= std::sqrt(f);
+      pending_scale_ *= f;
+    }
+    if (npending_ + cols_ > pending_.cols()) flush_pending();
+    auto V = pending_.middleCols(npending_, cols_);
+    V = X - mean_;
+    const double c = w_old / (w_old + 1.0);
+    mean_ += V / (w_old + 1.0);
+    trace_ = f * trace_ + c * V.squaredNorm();
+    V *= std::sqrt(c);
+    npending_ += int(cols_);
+  } else {
     MatrixXd V = X - mean_;
     const double c = w_old / (w_old + 1.0);
     mean_ += V / (w_old + 1.0);
     trace_ = f * trace_ + c * V.squaredNorm();
-    if (truncated_) {
-      if (f != 1.0) {
-        pending_.leftCols(npending_) *= std::sqrt(f);
-        pending_scale_ *= f;
-      }
-      if (npending_ + cols_ > pending_.cols()) flush_pending();
-      pending_.middleCols(npending_, cols_) = std::sqrt(c) * V;
-      npending_ += int(cols_);
-      if (npending_ + cols_ > pending_.cols()) flush_pending();
-    } else {
-      if (f != 1.0) scatter_.triangularView<Eigen::Lower>() *= f;
-      scatter_.selfadjointView<Eigen::Lower>().rankUpdate(V, c);
-    }
   }
   w_ = w_old + 1.0;
   ++updates_;
@@ -536,7 +582,8 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
     c.seen += 1;
   }
   // Chain weights decay with everything else.
-  if (f != 1.0 && !offline()) {
+  const bool chain = !offline() && cfg_.keep_coefficients;
+  if (f != 1.0 && chain) {
     chain_.A *= f;
     chain_.B *= f;
     chain_.C *= f;
@@ -604,7 +651,7 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
     }
     (void)have;
   }
-  if (!offline()) {
+  if (chain) {
     buffer_.push_back(Buffered{MatrixXd(X), cls, slot, 1.0});
     if (eager() || buffer_.size() >= cfg_.lazy_buffer) refresh();
   } else if (eager()) {
@@ -653,8 +700,11 @@ MatrixXd IncrementalPca::scatter() const {
     batch_scatter(m, S, w);
     return S.selfadjointView<Eigen::Lower>();
   }
-  if (!truncated_) return scatter_.selfadjointView<Eigen::Lower>();
-  MatrixXd S = U_ * (pending_scale_ * lam_).asDiagonal() * U_.transpose();
+  MatrixXd S;
+  if (!truncated_)
+    S = pending_scale_ * MatrixXd(scatter_.selfadjointView<Eigen::Lower>());
+  else
+    S = U_ * (pending_scale_ * lam_).asDiagonal() * U_.transpose();
   if (npending_ > 0)
     S.noalias() += pending_.leftCols(npending_) * pending_.leftCols(npending_).transpose();
   return S;
@@ -693,7 +743,19 @@ double IncrementalPca::method_reconstruction_error() {
   refresh();
   if (offline()) return offline_total_error(E_, mu_);
   const double q = trace_ + w_ * (mean_ - mu_).squaredNorm();
-  return chain_error(chain_, E_, q);
+  if (cfg_.keep_coefficients) return chain_error(chain_, E_, q);
+  // Without coefficients every sample is its exact projection: tr(P S P) + n ||P (m - mu)||^2.
+  flush_pending();
+  double captured = 0;
+  if (!truncated_) {
+    captured = (E_.transpose() * scatter_.selfadjointView<Eigen::Lower>() * E_).trace();
+  } else {
+    const MatrixXd UE = U_.transpose() * E_;
+    captured = (UE.transpose() * lam_.asDiagonal() * UE).trace();
+  }
+  const MatrixXd dm = mean_ - mu_;
+  const MatrixXd pdm = dm - E_ * (E_.transpose() * dm);
+  return std::max(0.0, trace_ - captured + w_ * pdm.squaredNorm());
 }
 
 std::vector<ClassSummary> IncrementalPca::classes() const {

@@ -75,13 +75,18 @@ struct Config {
   Threshold unknown{10.0, true};
   Solver solver = Solver::automatic;
   int extra_rank = 8;  // truncated solver: rank kept beyond k_max
-  int block = 8;       // truncated solver: sequences folded into one low-rank update
+  int block = 8;       // sequences whose scatter updates are folded into one (rank-block) update
   int reorthonormalise_every =
       256;  // truncated solver: low-rank updates between re-orthonormalisations
   // Non-incremental on-line and new training: decompose only when the eigenspace is read
   // (classify, basis, save, ...) instead of after every update. Incremental and off-line methods
   // always decompose after every update (their growth criterion needs the old subspace).
   bool lazy = true;
+  // On-line methods: keep the eq. (7) coefficients of the old samples (as per-class stores and
+  // sufficient statistics), needed by method_reconstruction_error() (the paper's on-line error),
+  // the nearest-neighbour store and criterion 2. Without them an update is only the exact
+  // centred scatter update, and the eigenspace is decomposed when read.
+  bool keep_coefficients = true;
   std::size_t initial =
       0;  // new training: freeze the eigenspace after this many updates (0: freeze())
   // Growth criteria are evaluated only once more than this many sequences were learned (0: more

@@ -151,6 +151,7 @@ struct ModelCodec {
     w.u64(c.initial);
     w.u64(c.grow_after);
     w.u64(c.lazy_buffer);
+    w.u8(c.keep_coefficients);
   }
   static Config read_config(Reader& r) {
     Config c;
@@ -176,6 +177,7 @@ struct ModelCodec {
     c.initial = r.u64();
     c.grow_after = r.u64();
     c.lazy_buffer = r.u64();
+    c.keep_coefficients = r.flag();
     return c;
   }
 
@@ -388,14 +390,13 @@ struct ModelCodec {
         fail("mismatched model file: layout does not fit the shape");
     }
     want(m.mean_, R, C, "mean");
+    if (pending_cols != Index(cfg.block) * C) fail("mismatched model file: block size");
+    m.pending_ = MatrixXd::Zero(R, pending_cols);
     if (m.truncated_) {
       want(m.scatter_, 0, 0, "scatter");
       if (m.U_.rows() != R || m.U_.cols() != m.lam_.size() ||
           m.U_.cols() > std::min<Index>(R, m.kmax_ + cfg.extra_rank))
         fail("mismatched model file: truncated factors");
-      if (pending_cols != std::min<Index>(cfg.block, R) * C)
-        fail("mismatched model file: block size");
-      m.pending_ = MatrixXd::Zero(R, pending_cols);
     } else {
       want(m.scatter_, R, R, "scatter");
       want(m.U_, 0, 0, "truncated factors");

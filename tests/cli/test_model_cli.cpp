@@ -1,0 +1,163 @@
+// `mimic model show` and `mimic model merge`, run as a user would.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "core/atomic_file.hpp"
+#include "core/ipca.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+fs::path temp_dir(const std::string& name) {
+  const char* base = std::getenv("MIMIC_TEST_TMP");
+  fs::path d = fs::path(base ? base : fs::temp_directory_path().string()) /
+               ("model-cli-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+CliRun run(const std::vector<std::string>& args, const fs::path& dir) {
+  std::string cmd = quote(MIMIC_CLI);
+  for (const auto& a : args) cmd += " " + quote(a);
+  cmd += " >" + quote((dir / "stdout").string()) + " 2>" + quote((dir / "stderr").string());
+  CliRun r;
+  const int status = std::system(cmd.c_str());
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = mimic::read_file((dir / "stdout").string());
+  r.err = mimic::read_file((dir / "stderr").string());
+  return r;
+}
+
+mimic::Sequence sequence(std::mt19937_64& rng, int cls) {
+  std::normal_distribution<double> n01;
+  mimic::Sequence s;
+  s.X = Eigen::MatrixXd::Constant(6, 8, 200.0);
+  for (int i = 0; i < s.X.size(); ++i) s.X.data()[i] += 3.0 * n01(rng) + 10.0 * cls * (i % 5);
+  s.label = "M" + std::to_string(cls + 1);
+  return s;
+}
+
+mimic::Config config() {
+  mimic::Config c;
+  c.k = 3;
+  c.method = mimic::Method::incremental_online;
+  c.criterion = mimic::Criterion::sample;
+  c.sample_threshold = {0.3, true};
+  return c;
+}
+
+}  // namespace
+
+TEST(ModelCli, ShowPrintsWhatTheModelHolds) {
+  const fs::path dir = temp_dir("show");
+  std::mt19937_64 rng(1);
+  mimic::IncrementalPca m(config());
+  m.set_layout(mimic::Layout({"head", "lhand", "rhand"}, 2));
+  for (int i = 0; i < 40; ++i) m.update(sequence(rng, i % 2));
+  const std::string file = (dir / "m.mimic").string();
+  m.save(file);
+  const CliRun r = run({"model", "show", file, "--json", (dir / "m.json").string()}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("format version 1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("spatial: sample 6 x 8 (8 frames), scatter 6 x 6"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("incremental-online"), std::string::npos);
+  EXPECT_NE(r.out.find("head,lhand,rhand (2D)"), std::string::npos);
+  EXPECT_NE(r.out.find("learned     40 sequences"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("    M1  n 20"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(mimic::read_file((dir / "m.json").string()));
+  EXPECT_EQ(j["updates"].get<int>(), 40);
+  EXPECT_EQ(j["k"].get<int>(), m.k());
+  EXPECT_EQ(j["growth"].size(), m.growth_history().size());
+  EXPECT_EQ(j["eigenvalues"].size(), 6u);
+  EXPECT_EQ(j["classes"].size(), 2u);
+  fs::remove_all(dir);
+}
+
+TEST(ModelCli, MergeWritesTheExactMerge) {
+  const fs::path dir = temp_dir("merge");
+  std::mt19937_64 rng(2);
+  mimic::Config c = config();
+  c.method = mimic::Method::nonincremental_online;
+  mimic::IncrementalPca a(c), b(c), one(c);
+  for (int i = 0; i < 50; ++i) {
+    const auto s = sequence(rng, i % 3);
+    (i < 20 ? a : b).update(s);
+    one.update(s);
+  }
+  a.save((dir / "a.mimic").string());
+  b.save((dir / "b.mimic").string());
+  const std::string out = (dir / "c.mimic").string();
+  const CliRun r = run(
+      {"model", "merge", (dir / "a.mimic").string(), (dir / "b.mimic").string(), "-o", out}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("50 sequences"), std::string::npos) << r.out;
+  mimic::IncrementalPca m = mimic::IncrementalPca::load(out);
+  EXPECT_EQ(m.samples(), 50.0);
+  EXPECT_LE((m.scatter() - one.scatter()).norm(), 1e-12 * one.scatter().norm());
+  EXPECT_LE((m.mean() - one.mean()).norm(), 1e-13 * one.mean().norm());
+  fs::remove_all(dir);
+}
+
+TEST(ModelCli, RefusesDamagedAndIncompatibleModels) {
+  const fs::path dir = temp_dir("bad");
+  std::mt19937_64 rng(3);
+  mimic::IncrementalPca m(config());
+  for (int i = 0; i < 10; ++i) m.update(sequence(rng, 0));
+  const std::string file = (dir / "m.mimic").string();
+  m.save(file);
+  std::string bytes = mimic::read_file(file);
+  bytes[bytes.size() / 3] ^= 1;
+  mimic::write_file_atomically((dir / "bad.mimic").string(), bytes);
+  CliRun r = run({"model", "show", (dir / "bad.mimic").string()}, dir);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("mimic: error: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("bad.mimic: integrity check failed"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  mimic::write_file_atomically((dir / "cut.mimic").string(), bytes.substr(0, 40));
+  r = run({"model", "show", (dir / "cut.mimic").string()}, dir);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+
+  mimic::Config other = config();
+  other.space = mimic::SampleSpace::spatiotemporal;
+  mimic::IncrementalPca st(other);
+  for (int i = 0; i < 10; ++i) st.update(sequence(rng, 0));
+  st.save((dir / "st.mimic").string());
+  r = run({"model", "merge", file, (dir / "st.mimic").string(), "-o", (dir / "out.mimic").string()},
+          dir);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("sample spaces differ"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out.mimic"));
+
+  r = run({"model", "merge", file}, dir);
+  EXPECT_NE(r.code, 0);  // a usage error (CLI11's code, as main.cpp returns it), not a failure
+  EXPECT_NE(r.code, 1);
+  EXPECT_NE(r.err.find("required"), std::string::npos) << r.err;
+  r = run({"model", "show", (dir / "missing.mimic").string()}, dir);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("missing.mimic"), std::string::npos) << r.err;
+  r = run({"model", "show", "--help"}, dir);
+  EXPECT_EQ(r.code, 0);
+  fs::remove_all(dir);
+}
