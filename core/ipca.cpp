@@ -489,20 +489,28 @@ void IncrementalPca::refresh() {
   if (buffer_.empty()) return;
   // The buffered samples get eq. (7)'s second line, a = E'^T (X - m'), all in one product.
   const Index nb = Index(buffer_.size());
-  MatrixXd D(rows_, nb * cols_), Dw(rows_, nb * cols_);
-  for (Index j = 0; j < nb; ++j) {
-    const auto& b = buffer_[std::size_t(j)];
-    D.middleCols(j * cols_, cols_) = b.X - mu_;
-    Dw.middleCols(j * cols_, cols_) = b.weight * D.middleCols(j * cols_, cols_);
-  }
+  MatrixXd D(rows_, nb * cols_);
+  for (Index j = 0; j < nb; ++j) D.middleCols(j * cols_, cols_) = buffer_[std::size_t(j)].X - mu_;
   const MatrixXd Aall = E_.transpose() * D;
-  const MatrixXd Aw = E_.transpose() * Dw;
-  chain_.A.noalias() += Aw * Aall.transpose();
-  chain_.C.noalias() += Dw * Aall.transpose();
+  const bool unit = cfg_.forgetting == 1.0;  // all weights are 1
+  MatrixXd Dw, Aw;
+  if (!unit) {
+    Dw = D;
+    Aw = Aall;
+    for (Index j = 0; j < nb; ++j) {
+      const double w = buffer_[std::size_t(j)].weight;
+      Dw.middleCols(j * cols_, cols_) *= w;
+      Aw.middleCols(j * cols_, cols_) *= w;
+    }
+  }
+  const MatrixXd& Dr = unit ? D : Dw;
+  const MatrixXd& Ar = unit ? Aall : Aw;
+  chain_.A.noalias() += Ar * Aall.transpose();
+  chain_.C.noalias() += Dr * Aall.transpose();
   for (Index j = 0; j < nb; ++j) {
     auto& b = buffer_[std::size_t(j)];
-    chain_.B += Aw.middleCols(j * cols_, cols_);
-    chain_.G += Dw.middleCols(j * cols_, cols_);
+    chain_.B += Ar.middleCols(j * cols_, cols_);
+    chain_.G += Dr.middleCols(j * cols_, cols_);
     chain_.w += b.weight;
     if (b.slot >= 0) {
       auto& st = classes_[std::size_t(b.cls)].store;
@@ -938,8 +946,14 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
     return m;
   }
   m.decompose();
-  // Eq. (7) for both chains and stores onto the merged eigenspace.
   const MatrixXd E = m.evecs_.leftCols(m.k_);
+  if (!m.cfg_.keep_coefficients) {
+    m.E_ = E;
+    m.mu_ = m.mean_;
+    m.have_basis_ = true;
+    return m;
+  }
+  // Eq. (7) for both chains and stores onto the merged eigenspace.
   auto carry = [&](const IncrementalPca& src, Chain& ch, std::vector<ClassStats>& cls_out) {
     MatrixXd R = E.transpose() * src.E_;
     MatrixXd shift = src.mu_ - m.mean_;

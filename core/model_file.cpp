@@ -408,7 +408,7 @@ struct ModelCodec {
     want(m.E_, R, kc, "eigenspace");
     if (m.have_basis_ && kc != m.k_ && !m.frozen_) fail("mismatched model file: eigenspace width");
     want(m.mu_, R, C, "representation mean");
-    if (!m.offline()) {
+    if (!m.offline() && cfg.keep_coefficients) {
       want(m.chain_.A, kc, kc, "coefficient moments");
       want(m.chain_.B, kc, C, "coefficient sums");
       want(m.chain_.C, R, kc, "cross moments");

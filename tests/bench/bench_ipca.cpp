@@ -193,8 +193,11 @@ int main(int argc, char** argv) {
       double(n) / seconds, hwm, hwm_at_tenth, ru.ru_maxrss, err, optimum, err / optimum);
   std::fclose(out);
   std::printf(
-      "mimic  %-14s d=%-5ld k=%d %-9s block=%-3d %9.0f seq/s  peak %6ld kB  error/optimum %.8f\n",
-      a[6].c_str(), D, c.k, model.exact() ? "exact" : "truncated", c.block, double(n) / seconds,
-      hwm, err / optimum);
+      "mimic   %-14s d=%-5ld k=%d %-9s block=%-2d %-5s %-7s %9.0f seq/s  peak %6ld kB (%ld at "
+      "n/10)  "
+      "error/optimum %.8f\n",
+      a[6].c_str(), D, c.k, model.exact() ? "exact" : "truncated", c.block,
+      c.lazy ? "lazy" : "eager", c.keep_coefficients ? "+coeffs" : "", double(n) / seconds, hwm,
+      hwm_at_tenth, err / optimum);
   return 0;
 }

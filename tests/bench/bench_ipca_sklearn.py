@@ -37,12 +37,18 @@ def main():
         return 2
     path, n, rows, q, space, k, batch, out = sys.argv[1:]
     n, rows, q, k, batch = int(n), int(rows), int(q), int(k), int(batch)
-    data = np.memmap(path, dtype="<f8", mode="r", shape=(n, q, rows))  # column-major X_i
     spatial = space == "spatial"
     d = rows if spatial else rows * q
+    f = open(path, "rb")
+
+    def read(lo, hi):
+        # Sequences lo..hi as an array (hi - lo, q, rows): each X_i is column-major rows x q. Read
+        # in chunks (not memory-mapped) so that peak memory is the model's, not the file's.
+        f.seek(lo * rows * q * 8)
+        return np.fromfile(f, dtype="<f8", count=(hi - lo) * rows * q).reshape(hi - lo, q, rows)
 
     def samples(lo, hi):
-        block = np.asarray(data[lo:hi])
+        block = read(lo, hi)
         return block.reshape(-1, rows) if spatial else block.reshape(hi - lo, d)
 
     baseline_kb = status_kb("VmRSS:")
@@ -52,7 +58,7 @@ def main():
     chunk = max(batch, 256 // batch * batch)
     for lo in range(0, n, chunk):
         hi = min(n, lo + chunk)
-        block = np.asarray(data[lo:hi])
+        block = read(lo, hi)
         t0 = time.perf_counter()
         for s in range(0, hi - lo, batch):
             part = block[s:s + batch]
@@ -92,8 +98,8 @@ def main():
     with open(out, "w") as f:
         json.dump(result, f)
         f.write("\n")
-    print("sklearn %-14s d=%-5d k=%d batch=%-4d %9.0f seq/s  peak %6d kB  error/optimum %.8f"
-          % (space, d, k, batch, n / seconds, hwm, err / optimum))
+    print("sklearn %-14s d=%-5d k=%d %4d sequences/call %9.0f seq/s  peak %6d kB (%d at n/10)"
+          "  error/optimum %.8f" % (space, d, k, batch, n / seconds, hwm, hwm_tenth, err / optimum))
     return 0
 
 

@@ -190,3 +190,26 @@ TEST(IpcaBatch, RejectsBadInput) {
     EXPECT_NE(std::string(e.what()).find("4 x 5"), std::string::npos) << e.what();
   }
 }
+
+TEST(IpcaBatch, WithoutCoefficientsTheUpdateIsTheExactScatterOnly) {
+  for (auto space : {SampleSpace::spatial, SampleSpace::spatiotemporal}) {
+    Generator g(6, 8, 6, 7);
+    auto seqs = stream(g, 90);
+    Config c;
+    c.space = space;
+    c.solver = Solver::exact;
+    c.k = 4;
+    c.keep_coefficients = false;
+    c.block = 5;  // a block that does not divide the stream
+    IncrementalPca m(c);
+    for (const auto& s : seqs) m.update(s);
+    Batch b(seqs, space);
+    expect_matches_batch(m, b, 4);
+    // Every sample is its exact projection: the method's error is the batch optimum.
+    EXPECT_NEAR(m.method_reconstruction_error(), b.tail(4), 1e-9 * b.tail(0));
+  }
+  Config nn;
+  nn.keep_coefficients = false;
+  nn.store_per_class = 3;
+  EXPECT_THROW(IncrementalPca{nn}, mimic::Error);
+}

@@ -151,6 +151,26 @@ TEST(IpcaFile, SaveLoadRoundTripIsBitExactForEveryMethod) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(IpcaFile, RoundTripAndMergeWithoutCoefficients) {
+  Generator g(6, 4, 4, 17);
+  Config c;
+  c.k = 3;
+  c.keep_coefficients = false;
+  IncrementalPca a(c), b(c), one(c);
+  for (int i = 0; i < 30; ++i) {
+    auto s = g.next(i % 2 ? "u" : "v");
+    (i % 2 ? a : b).update(s);
+    one.update(s);
+  }
+  const std::string bytes = a.serialise();
+  IncrementalPca l = IncrementalPca::deserialise(bytes);
+  EXPECT_EQ(l.serialise(), bytes);
+  IncrementalPca m = IncrementalPca::merge(a, b);
+  EXPECT_LE((m.scatter() - one.scatter()).norm(), 1e-12 * one.scatter().norm());
+  EXPECT_LE(subspace_distance(m.basis(), one.basis()), 1e-9);
+  EXPECT_EQ(m.classify(g.next()).label.empty(), false);
+}
+
 TEST(IpcaFile, TruncatedSolverRoundTrip) {
   Generator g(8, 8, 4, 15);
   Config c;
