@@ -12,13 +12,14 @@ PY=/usr/bin/python3
 SK=tests/bench/bench_ipca_sklearn.py
 N=${MIMIC_BENCH_IPCA_N:-100000}
 N1280_SK=${MIMIC_BENCH_IPCA_SKLEARN_N1280:-20000}
+CORES=$(nproc)
 # Both sides single-threaded: mimic is, and numpy's BLAS is told to be.
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 mkdir -p "$OUT"
 rm -f "$OUT"/ipca_*.json
 D352="$OUT/ipca_data_11x2x16.f64"
 D1280="$OUT/ipca_data_20x2x32.f64"
-echo "ipca: machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), load $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "ipca: machine: $CORES cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), load $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "ipca: writing $N sequences of 11 markers x 2 x 16 frames to $D352"
 "$BIN" gen "$D352" "$N" 22 16 1
 
