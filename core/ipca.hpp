@@ -108,7 +108,9 @@ struct GrowthEvent {
 struct UpdateResult {
   bool grew = false;
   int k = 0;
-  double sample_error = 0;  // the new sample's squared reconstruction error in the old subspace
+  // The new sample's squared reconstruction error in the old subspace, when a growth criterion
+  // was evaluated on this update (0 otherwise).
+  double sample_error = 0;
   std::optional<GrowthEvent> growth;
 };
 
@@ -261,7 +263,6 @@ class IncrementalPca {
   double offline_total_error(const Eigen::MatrixXd& E, const Eigen::MatrixXd& mu) const;
   void batch_scatter(Eigen::MatrixXd& mean, Eigen::MatrixXd& S, double& w) const;
   std::uint64_t next_random();
-  void validate_loaded(const std::string& name) const;
   friend struct ModelCodec;
 
   Config cfg_;
