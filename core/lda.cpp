@@ -12,16 +12,6 @@
 
 namespace mimic {
 
-std::string_view to_string(SampleSpace space) {
-  return space == SampleSpace::kSpatial ? "spatial" : "spatiotemporal";
-}
-
-SampleSpace sample_space_from_string(std::string_view s) {
-  if (s == "spatial") return SampleSpace::kSpatial;
-  if (s == "spatiotemporal") return SampleSpace::kSpatiotemporal;
-  throw Error("sample space must be 'spatial' or 'spatiotemporal', not '" + std::string(s) + "'");
-}
-
 namespace {
 
 // Rank-one (spatio-temporal) or rank-q (spatial) outer product of an offset, added with weight w.
@@ -526,7 +516,7 @@ LdaModel LdaModel::from_text(std::string_view text, const std::string& source) {
   {
     std::string_view s = rd.expect("space");
     try {
-      opt.space = sample_space_from_string(s);
+      opt.space = parse_sample_space(s);
     } catch (const Error& e) {
       rd.fail(7, e.what());
     }

@@ -16,18 +16,9 @@
 #include <vector>
 
 #include "core/markers.hpp"
+#include "core/sample_space.hpp"
 
 namespace mimic {
-
-// Which sample space the scatter matrices live in (learning-notes.md, "Data").
-enum class SampleSpace {
-  // X_i as a (dims*l) x q matrix; scatters are (dims*l) x (dims*l), S = sum (X - m)(X - m)^T.
-  kSpatial,
-  // vec(X_i), dims*l*q values; scatters are (dims*l*q) x (dims*l*q).
-  kSpatiotemporal,
-};
-std::string_view to_string(SampleSpace space);           // "spatial" / "spatiotemporal"
-SampleSpace sample_space_from_string(std::string_view);  // throws mimic::Error on anything else
 
 // How eq. (11) anchors the synthesised behaviour X'_syn(i) = E_B a_i + anchor, a_i = E_B^T (m_i -
 // m).
