@@ -57,7 +57,8 @@ class Writer {
   void mat(const MatrixXd& m) {
     u64(std::uint64_t(m.rows()));
     u64(std::uint64_t(m.cols()));
-    out.append(reinterpret_cast<const char*>(m.data()), std::size_t(m.size()) * sizeof(double));
+    if (m.size() > 0)
+      out.append(reinterpret_cast<const char*>(m.data()), std::size_t(m.size()) * sizeof(double));
   }
   void vec(const VectorXd& v) { mat(MatrixXd(v)); }
   std::string out;
@@ -109,7 +110,7 @@ class Reader {
     const std::uint64_t n = r * c;
     if (n > (end - pos) / sizeof(double)) fail("matrix runs past the end of the data");
     MatrixXd m(static_cast<Index>(r), static_cast<Index>(c));
-    std::memcpy(m.data(), bytes.data() + pos, n * sizeof(double));
+    if (n > 0) std::memcpy(m.data(), bytes.data() + pos, n * sizeof(double));
     pos += n * sizeof(double);
     return m;
   }
