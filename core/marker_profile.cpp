@@ -1,0 +1,269 @@
+#include "core/marker_profile.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+
+#include "core/atomic_file.hpp"
+#include "core/error.hpp"
+#include "core/markers.hpp"
+
+namespace mimic {
+
+namespace {
+
+double wrap360(double h) {
+  h = std::fmod(h, 360.0);
+  return h < 0 ? h + 360.0 : h;
+}
+
+[[noreturn]] void fail(const std::string& file, const YAML::Node& n, const std::string& msg) {
+  const YAML::Mark m = n.Mark();
+  const bool known = m.line >= 0;
+  throw ParseError(file, known ? std::size_t(m.line + 1) : 0, known ? std::size_t(m.column + 1) : 0,
+                   msg);
+}
+
+double number(const std::string& file, const YAML::Node& n, const std::string& what) {
+  if (!n.IsScalar()) fail(file, n, what + ": expected a number");
+  try {
+    double v = n.as<double>();
+    if (!std::isfinite(v)) fail(file, n, what + ": expected a finite number");
+    return v;
+  } catch (const YAML::Exception&) {
+    fail(file, n, what + ": expected a number, got '" + n.Scalar() + "'");
+  }
+}
+
+std::array<double, 2> pair(const std::string& file, const YAML::Node& n, const std::string& what,
+                           double lo, double hi) {
+  if (!n.IsSequence() || n.size() != 2) fail(file, n, what + ": expected [lo, hi]");
+  std::array<double, 2> p{number(file, n[0], what), number(file, n[1], what)};
+  for (int i = 0; i < 2; ++i)
+    if (p[i] < lo || p[i] > hi) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, ": %g is outside [%g, %g]", p[i], lo, hi);
+      fail(file, n[i], what + buf);
+    }
+  return p;
+}
+
+void check_keys(const std::string& file, const YAML::Node& map,
+                std::initializer_list<const char*> allowed, const std::string& where) {
+  for (const auto& kv : map) {
+    const std::string key = kv.first.as<std::string>();
+    if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
+      std::string list;
+      for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
+      fail(file, kv.first, where + ": unknown key '" + key + "' (expected one of " + list + ")");
+    }
+  }
+}
+
+}  // namespace
+
+double HsvRange::h_width() const {
+  const double span = h_lo <= h_hi ? h_hi - h_lo : 360.0 - h_lo + h_hi;
+  return span / 2;
+}
+
+double HsvRange::h_centre() const { return wrap360(h_lo + h_width()); }
+
+bool HsvRange::contains(double h, double s, double v) const {
+  if (s < s_lo || s > s_hi || v < v_lo || v > v_hi) return false;
+  if (h_lo <= h_hi) return h >= h_lo && h <= h_hi;
+  return h >= h_lo || h <= h_hi;
+}
+
+void rgb_to_hsv(double r, double g, double b, double& h, double& s, double& v) {
+  const double mx = std::max({r, g, b}), mn = std::min({r, g, b});
+  v = mx / 255.0;
+  const double d = mx - mn;
+  s = mx > 0 ? d / mx : 0.0;
+  if (d <= 0) {
+    h = 0;
+    return;
+  }
+  if (mx == r)
+    h = 60.0 * (g - b) / d;
+  else if (mx == g)
+    h = 60.0 * (b - r) / d + 120.0;
+  else
+    h = 60.0 * (r - g) / d + 240.0;
+  h = wrap360(h);
+}
+
+void hsv_to_rgb(double h, double s, double v, double& r, double& g, double& b) {
+  h = wrap360(h) / 60.0;
+  const int i = int(std::floor(h)) % 6;
+  const double f = h - std::floor(h);
+  const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
+  double rr = 0, gg = 0, bb = 0;
+  switch (i) {
+    case 0:
+      rr = v, gg = t, bb = p;
+      break;
+    case 1:
+      rr = q, gg = v, bb = p;
+      break;
+    case 2:
+      rr = p, gg = v, bb = t;
+      break;
+    case 3:
+      rr = p, gg = q, bb = v;
+      break;
+    case 4:
+      rr = t, gg = p, bb = v;
+      break;
+    default:
+      rr = v, gg = p, bb = q;
+      break;
+  }
+  r = rr * 255, g = gg * 255, b = bb * 255;
+}
+
+HsvRange range_from_reference(double r, double g, double b, double t) {
+  double h, s, v;
+  rgb_to_hsv(r, g, b, h, s, v);
+  HsvRange out;
+  const double hw = std::min(179.0, 90.0 * t);
+  out.h_lo = wrap360(h - hw);
+  out.h_hi = wrap360(h + hw);
+  out.s_lo = std::clamp(s - 1.5 * t, 0.0, 1.0);
+  out.s_hi = std::clamp(s + 1.5 * t, 0.0, 1.0);
+  out.v_lo = std::clamp(v - 2.5 * t, 0.0, 1.0);
+  out.v_hi = std::clamp(v + 2.5 * t, 0.0, 1.0);
+  return out;
+}
+
+bool parse_hex_colour(std::string_view text, std::array<int, 3>& rgb) {
+  if (text.size() != 7 || text[0] != '#') return false;
+  for (int i = 0; i < 3; ++i) {
+    int v = 0;
+    for (int j = 0; j < 2; ++j) {
+      const char c = text[std::size_t(1 + 2 * i + j)];
+      int d;
+      if (c >= '0' && c <= '9')
+        d = c - '0';
+      else if (c >= 'a' && c <= 'f')
+        d = c - 'a' + 10;
+      else if (c >= 'A' && c <= 'F')
+        d = c - 'A' + 10;
+      else
+        return false;
+      v = v * 16 + d;
+    }
+    rgb[std::size_t(i)] = v;
+  }
+  return true;
+}
+
+std::vector<std::string> MarkerProfile::names() const {
+  std::vector<std::string> n;
+  for (const auto& m : markers) n.push_back(m.name);
+  return n;
+}
+
+MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& file) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(std::string(text));
+  } catch (const YAML::ParserException& e) {
+    throw ParseError(file, std::size_t(e.mark.line + 1), std::size_t(e.mark.column + 1), e.msg);
+  }
+  if (!root.IsMap()) fail(file, root, "a marker profile is a map with a 'markers' list");
+  check_keys(file, root, {"markers", "adapt"}, "profile");
+  MarkerProfile p;
+  if (root["adapt"]) {
+    p.adapt = number(file, root["adapt"], "adapt");
+    if (p.adapt < 0 || p.adapt > 1) fail(file, root["adapt"], "adapt: must be in [0, 1]");
+  }
+  const YAML::Node list = root["markers"];
+  if (!list) fail(file, root, "profile: missing 'markers'");
+  if (!list.IsSequence() || list.size() == 0)
+    fail(file, list, "markers: expected a non-empty list of markers");
+  std::set<std::string> seen;
+  for (const YAML::Node& n : list) {
+    if (!n.IsMap()) fail(file, n, "marker: expected a map with name, hsv or color, size");
+    check_keys(file, n, {"name", "hsv", "color", "tolerance", "size", "position"}, "marker");
+    MarkerSpec m;
+    if (!n["name"] || !n["name"].IsScalar()) fail(file, n, "marker: missing 'name'");
+    m.name = n["name"].Scalar();
+    if (!Layout::valid_name(m.name))
+      fail(file, n["name"], "marker name '" + m.name + "' is not made of [A-Za-z0-9_.]");
+    if (!seen.insert(m.name).second)
+      fail(file, n["name"], "marker name '" + m.name + "' appears twice");
+    const std::string where = "marker '" + m.name + "'";
+    if (n["hsv"] && n["color"]) fail(file, n, where + ": give either 'hsv' or 'color', not both");
+    if (n["hsv"]) {
+      const YAML::Node h = n["hsv"];
+      if (!h.IsMap()) fail(file, h, where + ": hsv: expected {h: [lo,hi], s: [lo,hi], v: [lo,hi]}");
+      check_keys(file, h, {"h", "s", "v"}, where + ": hsv");
+      for (const char* k : {"h", "s", "v"})
+        if (!h[k]) fail(file, h, where + ": hsv: missing '" + k + "'");
+      auto hh = pair(file, h["h"], where + ": hsv.h", 0, 360);
+      auto ss = pair(file, h["s"], where + ": hsv.s", 0, 1);
+      auto vv = pair(file, h["v"], where + ": hsv.v", 0, 1);
+      if (ss[0] > ss[1]) fail(file, h["s"], where + ": hsv.s: lo is above hi");
+      if (vv[0] > vv[1]) fail(file, h["v"], where + ": hsv.v: lo is above hi");
+      m.hsv = {wrap360(hh[0]), hh[1] >= 360 ? 360.0 : hh[1], ss[0], ss[1], vv[0], vv[1]};
+      if (n["tolerance"]) fail(file, n["tolerance"], where + ": 'tolerance' goes with 'color'");
+    } else if (n["color"]) {
+      const YAML::Node c = n["color"];
+      std::array<int, 3> rgb{};
+      if (!c.IsScalar() || !parse_hex_colour(c.Scalar(), rgb))
+        fail(file, c, where + ": color: expected \"#RRGGBB\"");
+      m.color = c.Scalar();
+      m.tolerance = 0.2;
+      if (n["tolerance"]) {
+        m.tolerance = number(file, n["tolerance"], where + ": tolerance");
+        if (m.tolerance <= 0 || m.tolerance > 1)
+          fail(file, n["tolerance"], where + ": tolerance: must be in (0, 1]");
+      }
+      m.hsv = range_from_reference(rgb[0], rgb[1], rgb[2], m.tolerance);
+    } else {
+      fail(file, n, where + ": needs 'hsv' or 'color'");
+    }
+    if (n["size"]) {
+      m.size = number(file, n["size"], where + ": size");
+      if (m.size < 1 || m.size > 200)
+        fail(file, n["size"], where + ": size: must be in [1, 200] px");
+    }
+    if (n["position"]) {
+      auto pos = pair(file, n["position"], where + ": position", 0, 1);
+      m.position = pos;
+    }
+    p.markers.push_back(std::move(m));
+  }
+  if (p.markers.size() > 250) fail(file, list, "markers: at most 250 markers");
+  return p;
+}
+
+MarkerProfile MarkerProfile::load(const std::string& path) { return parse(read_file(path), path); }
+
+std::string MarkerProfile::to_yaml() const {
+  std::ostringstream o;
+  o.precision(4);
+  o << "# mimic marker profile (docs/formats.md, \"Marker profiles\")\n";
+  o << "adapt: " << adapt << "\n";
+  o << "markers:\n";
+  for (const auto& m : markers) {
+    o << "  - name: " << m.name << "\n";
+    if (!m.color.empty()) {
+      o << "    color: \"" << m.color << "\"\n";
+      o << "    tolerance: " << m.tolerance << "\n";
+    } else {
+      o << "    hsv: {h: [" << m.hsv.h_lo << ", " << m.hsv.h_hi << "], s: [" << m.hsv.s_lo << ", "
+        << m.hsv.s_hi << "], v: [" << m.hsv.v_lo << ", " << m.hsv.v_hi << "]}\n";
+    }
+    o << "    size: " << m.size << "\n";
+    if (m.position) o << "    position: [" << (*m.position)[0] << ", " << (*m.position)[1] << "]\n";
+  }
+  return o.str();
+}
+
+}  // namespace mimic

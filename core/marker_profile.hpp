@@ -1,0 +1,61 @@
+// Marker profiles: which colours markertrack looks for (docs/formats.md, "Marker profiles").
+//
+//   markers:
+//     - {name: head, hsv: {h: [350, 10], s: [0.5, 1], v: [0.3, 1]}, size: 6}
+//     - {name: lhand, color: "#20C040", tolerance: 0.2, size: 5, position: [0.3, 0.6]}
+//   adapt: 0.05          # optional: rate of the lighting-drift adaptation, 0 turns it off
+//
+// Hue is in degrees [0, 360) (a range with lo > hi wraps through 0), saturation and value in [0,
+// 1].
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace mimic {
+
+struct HsvRange {
+  double h_lo = 0, h_hi = 360;  // degrees; h_lo > h_hi wraps through 0
+  double s_lo = 0, s_hi = 1;
+  double v_lo = 0, v_hi = 1;
+  bool operator==(const HsvRange&) const = default;
+  // Half-width of the hue window, degrees, and its centre (both respect the wrap).
+  double h_width() const;
+  double h_centre() const;
+  bool contains(double h, double s, double v) const;
+};
+
+struct MarkerSpec {
+  std::string name;
+  HsvRange hsv;          // what the detector uses (a reference colour is turned into a range)
+  std::string color;     // "#RRGGBB" when given as a reference colour, else empty
+  double tolerance = 0;  // scalar tolerance of a reference colour (0 when given as a range)
+  double size = 6;       // expected radius, pixels
+  std::optional<std::array<double, 2>> position;  // optional rest position, fraction of frame
+};
+
+struct MarkerProfile {
+  std::vector<MarkerSpec> markers;
+  double adapt = 0.05;  // lighting-drift adaptation rate; 0 = off
+
+  std::vector<std::string> names() const;
+  // Parses YAML text; `file` names the source in errors (ParseError file:line:column).
+  static MarkerProfile parse(std::string_view text, const std::string& file = "<profile>");
+  static MarkerProfile load(const std::string& path);
+  std::string to_yaml() const;
+};
+
+// Conversions shared by the detector and `mimic markers suggest`. r, g, b in [0, 255];
+// h in degrees [0, 360), s and v in [0, 1].
+void rgb_to_hsv(double r, double g, double b, double& h, double& s, double& v);
+void hsv_to_rgb(double h, double s, double v, double& r, double& g, double& b);
+// The HSV window a reference colour with a scalar tolerance t stands for: hue +-90t degrees,
+// saturation +-1.5t, value +-2.5t (clamped to [0, 1]).
+HsvRange range_from_reference(double r, double g, double b, double tolerance);
+// "#RRGGBB" -> r, g, b; false when malformed.
+bool parse_hex_colour(std::string_view text, std::array<int, 3>& rgb);
+
+}  // namespace mimic

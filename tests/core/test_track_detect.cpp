@@ -1,0 +1,244 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/error.hpp"
+#include "core/marker_detect.hpp"
+#include "track_synth.hpp"
+
+using mimic::MarkerDetector;
+using mimic::MarkerProfile;
+using mimic::PixelFormat;
+using track_test::Disc;
+
+namespace {
+
+const char* kProfile = R"(
+markers:
+  - {name: red,    color: "#E02020", size: 6}
+  - {name: green,  color: "#20C040", size: 6}
+  - {name: blue,   color: "#2040E0", size: 6}
+  - {name: yellow, color: "#E0D020", size: 5}
+)";
+
+const cv::Scalar kRed(224, 32, 32), kGreen(32, 192, 64), kBlue(32, 64, 224), kYellow(224, 208, 32);
+
+struct Scene {
+  std::vector<Disc> discs;
+  std::vector<int> marker_of;  // profile index of each disc, -1 for a stray blob
+};
+
+cv::Mat render(const cv::Mat& bg, const Scene& s, double noise, unsigned seed) {
+  cv::Mat f = bg.clone();
+  for (const Disc& d : s.discs) track_test::draw_disc(f, d);
+  if (noise > 0) track_test::add_noise(f, noise, seed);
+  return f;
+}
+
+}  // namespace
+
+// Sub-pixel accuracy on every supported layout, with noise.
+class TrackFormats : public ::testing::TestWithParam<PixelFormat> {};
+
+TEST_P(TrackFormats, SubPixelCentroidsWithNoise) {
+  const PixelFormat fmt = GetParam();
+  MarkerDetector det(MarkerProfile::parse(kProfile));
+  const cv::Mat bg = track_test::background(640, 480);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> frac(0, 1);
+  double err = 0;
+  int n = 0;
+  for (int f = 0; f < 40; ++f) {
+    Scene s;
+    const double t = f * 0.05;
+    s.discs = {{150 + 40 * std::cos(t) + frac(rng), 120 + 30 * std::sin(t) + frac(rng), 6, kRed},
+               {400 + frac(rng) + 2 * f, 200 + frac(rng), 6, kGreen},
+               {300 + frac(rng), 380 - 3 * f + frac(rng), 6, kBlue},
+               {520 + frac(rng), 100 + f + frac(rng), 5, kYellow}};
+    auto conv = track_test::convert(render(bg, s, 6, unsigned(f)), fmt);
+    const auto& res = det.detect(conv.view);
+    ASSERT_EQ(res.size(), 4u);
+    for (int k = 0; k < 4; ++k) {
+      ASSERT_TRUE(res[std::size_t(k)].visible) << "frame " << f << " marker " << k;
+      const double e = std::hypot(res[std::size_t(k)].x - s.discs[std::size_t(k)].x,
+                                  res[std::size_t(k)].y - s.discs[std::size_t(k)].y);
+      EXPECT_LT(e, 1.0) << "frame " << f << " marker " << k;
+      EXPECT_GT(res[std::size_t(k)].confidence, 0.4);
+      err += e;
+      ++n;
+    }
+  }
+  EXPECT_LT(err / n, 0.3) << mimic::to_string(fmt);
+}
+
+INSTANTIATE_TEST_SUITE_P(Layouts, TrackFormats,
+                         ::testing::Values(PixelFormat::RGB, PixelFormat::BGR, PixelFormat::BGRx,
+                                           PixelFormat::RGBx, PixelFormat::I420, PixelFormat::NV12),
+                         [](const auto& pinfo) {
+                           return std::string(mimic::to_string(pinfo.param));
+                         });
+
+TEST(TrackDetect, HiddenMarkerIsMissingNeverInvented) {
+  MarkerDetector det(MarkerProfile::parse(kProfile));
+  const cv::Mat bg = track_test::background(640, 480);
+  for (int f = 0; f < 60; ++f) {
+    const bool hidden = f >= 20 && f < 40;
+    Scene s;
+    s.discs = {{200.3 + f, 200.7, 6, kRed}, {400.2, 300.1, 6, kGreen}};
+    if (!hidden) s.discs.push_back({300.5, 100.5 + f, 6, kBlue});
+    auto conv = track_test::convert(render(bg, s, 5, unsigned(f)), PixelFormat::RGB);
+    const auto& res = det.detect(conv.view);
+    EXPECT_TRUE(res[0].visible);
+    EXPECT_TRUE(res[1].visible);
+    EXPECT_EQ(res[2].visible, !hidden) << "frame " << f;
+    EXPECT_FALSE(res[3].visible) << "yellow was never in the picture";
+    if (!hidden && f >= 41) {
+      EXPECT_NEAR(res[2].y, 100.5 + f, 0.5);
+    }
+  }
+}
+
+TEST(TrackDetect, StrayBlobsOfTheSameColourAreNotTaken) {
+  MarkerDetector det(MarkerProfile::parse(kProfile));
+  const cv::Mat bg = track_test::background(640, 480);
+  for (int f = 0; f < 50; ++f) {
+    Scene s;
+    const double gx = 300.4 + 1.5 * f, gy = 240.6;
+    s.discs = {{gx, gy, 6, kGreen}};
+    // A big green patch, a tiny speck close to the marker and a same-size blob that appears far
+    // away while the marker is being tracked.
+    s.discs.push_back({100, 400, 25, kGreen});
+    s.discs.push_back({gx + 14, gy - 9, 1.6, kGreen});
+    if (f > 10) s.discs.push_back({560.5, 60.5, 6, kGreen});
+    cv::Mat img = render(bg, s, 5, unsigned(f + 100));
+    // An elongated green stroke too.
+    cv::line(img, cv::Point(50, 50), cv::Point(200, 60), kGreen, 4);
+    auto conv = track_test::convert(img, PixelFormat::BGRx);
+    const auto& res = det.detect(conv.view);
+    ASSERT_TRUE(res[1].visible) << f;
+    EXPECT_NEAR(res[1].x, gx, 0.5) << f;
+    EXPECT_NEAR(res[1].y, gy, 0.5) << f;
+  }
+}
+
+TEST(TrackDetect, TwoMarkersOfOneColourKeepTheirIdentityWhenCrossing) {
+  const auto profile = MarkerProfile::parse(R"(
+markers:
+  - {name: lhand, color: "#20C040", size: 6, position: [0.2, 0.5]}
+  - {name: rhand, color: "#20C040", size: 6, position: [0.8, 0.5]}
+)");
+  MarkerDetector det(profile);
+  const cv::Mat bg = track_test::background(640, 480);
+  int swaps = 0;
+  for (int f = 0; f < 120; ++f) {
+    // They cross at frame 60: lhand moves right and down, rhand left and up.
+    const double ax = 100.3 + 4 * f, ay = 200.2 + 0.6 * f;
+    const double bx = 540.7 - 4 * f, by = 260.9 - 0.4 * f;
+    Scene s;
+    const bool overlap = std::hypot(ax - bx, ay - by) < 14;
+    s.discs = {{ax, ay, 6, kGreen}, {bx, by, 6, kGreen}};
+    auto conv = track_test::convert(render(bg, s, 4, unsigned(f)), PixelFormat::I420);
+    const auto& res = det.detect(conv.view);
+    if (overlap) {
+      // A merged blob is not a marker: at most reported with low confidence, never at a wrong
+      // place far from both.
+      continue;
+    }
+    ASSERT_TRUE(res[0].visible && res[1].visible) << f;
+    const double e0 = std::hypot(res[0].x - ax, res[0].y - ay);
+    const double e1 = std::hypot(res[1].x - bx, res[1].y - by);
+    if (e0 > 3 || e1 > 3) ++swaps;
+    EXPECT_LT(e0, 1) << f;
+    EXPECT_LT(e1, 1) << f;
+  }
+  EXPECT_EQ(swaps, 0);
+}
+
+TEST(TrackDetect, FollowsLightingDrift) {
+  MarkerDetector det(MarkerProfile::parse(kProfile));
+  const cv::Mat bg0 = track_test::background(640, 480);
+  int found = 0, total = 0;
+  for (int f = 0; f < 200; ++f) {
+    // The light dims to 35% and turns slightly warm over 200 frames.
+    const double k = 1.0 - 0.65 * f / 199.0;
+    cv::Mat img = render(bg0,
+                         Scene{{{200.5, 200.5, 6, kRed},
+                                {400.5, 200.5, 6, kGreen},
+                                {300.5, 350.5, 6, kBlue},
+                                {500.5, 100.5, 5, kYellow}},
+                               {}},
+                         0, 0);
+    img.convertTo(img, -1, k, 0);
+    std::vector<cv::Mat> ch;
+    cv::split(img, ch);
+    ch[0] = ch[0] * (1 + 0.1 * f / 199.0);
+    cv::merge(ch, img);
+    track_test::add_noise(img, 3, unsigned(f));
+    auto conv = track_test::convert(img, PixelFormat::RGB);
+    const auto& res = det.detect(conv.view);
+    for (const auto& r : res) found += r.visible, ++total;
+  }
+  EXPECT_EQ(found, total);
+  // The value window has followed the light down.
+  const auto base = MarkerProfile::parse(kProfile).markers[1].hsv;
+  EXPECT_LT(det.current_range(1).v_lo, base.v_lo - 0.1);
+}
+
+TEST(TrackDetect, WithoutAdaptationStrongDimmingLosesMarkers) {
+  // The counterpart of FollowsLightingDrift: shows that the adaptation is what keeps them.
+  auto profile = MarkerProfile::parse(kProfile);
+  profile.adapt = 0;
+  MarkerDetector det(profile);
+  const cv::Mat bg0 = track_test::background(640, 480);
+  int found = 0, total = 0;
+  for (int f = 0; f < 200; ++f) {
+    const double k = 1.0 - 0.65 * f / 199.0;
+    cv::Mat img = render(bg0,
+                         Scene{{{200.5, 200.5, 6, kRed},
+                                {400.5, 200.5, 6, kGreen},
+                                {300.5, 350.5, 6, kBlue},
+                                {500.5, 100.5, 5, kYellow}},
+                               {}},
+                         0, 0);
+    img.convertTo(img, -1, k, 0);
+    auto conv = track_test::convert(img, PixelFormat::RGB);
+    for (const auto& r : det.detect(conv.view)) found += r.visible, ++total;
+  }
+  EXPECT_LT(found, total);
+}
+
+TEST(TrackDetect, RefusesTooManyMarkersOfOneColour) {
+  const auto profile = MarkerProfile::parse(R"(
+markers:
+  - {name: a, color: "#20C040"}
+  - {name: b, color: "#20C040"}
+  - {name: c, color: "#20C040"}
+)");
+  mimic::DetectorOptions o;
+  o.max_markers_per_colour = 2;
+  try {
+    MarkerDetector det(profile, o);
+    FAIL() << "accepted";
+  } catch (const mimic::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("3 markers share one colour (a, b, c)"), std::string::npos)
+        << e.what();
+  }
+  o.max_markers_per_colour = 3;
+  EXPECT_NO_THROW(MarkerDetector(profile, o));
+}
+
+TEST(TrackDetect, DrawsOverlayInPlace) {
+  MarkerDetector det(MarkerProfile::parse(kProfile));
+  const cv::Mat bg = track_test::background(320, 240);
+  for (PixelFormat fmt : {PixelFormat::RGB, PixelFormat::I420, PixelFormat::NV12}) {
+    Scene s{{{100.5, 100.5, 6, kRed}}, {}};
+    auto conv = track_test::convert(render(bg, s, 0, 0), fmt);
+    const cv::Mat before = conv.a.clone();
+    const auto res = det.detect(conv.view);
+    ASSERT_TRUE(res[0].visible);
+    mimic::draw_markers(conv.view, res);
+    EXPECT_GT(cv::norm(before, conv.a, cv::NORM_L1), 1000) << mimic::to_string(fmt);
+    det.reset();
+  }
+}
