@@ -104,9 +104,40 @@ struct PackedReader {
     const std::uint8_t* p = row(y) + x * BPP;
     return ((p[RO] >> 3) << 10) | ((p[GO] >> 3) << 5) | (p[BO] >> 3);
   }
+  int fine_key(int x, int y) const { return key(x, y); }
   void channels(int x, int y, int& a, int& b, int& c) const {
     const std::uint8_t* p = row(y) + x * BPP;
     a = p[RO], b = p[GO], c = p[BO];
+  }
+};
+
+// Chroma at a luma pixel by bilinear interpolation of the 2x2-subsampled plane. A chroma sample
+// is either centred between two luma samples (taps 3/4, 1/4) or co-sited with the even one (taps
+// 1 on even pixels, 1/2, 1/2 on odd ones), per direction. `step` is 1 for planar, 2 for
+// interleaved planes.
+struct ChromaSampler {
+  int cw, ch;
+  bool hcos, vcos;
+  static void taps(int x, bool cosited, int n, int& i, int& i2, int& wa, int& wb) {
+    i = x >> 1;
+    if (cosited) {
+      i2 = std::min(i + 1, n - 1);
+      wa = (x & 1) ? 2 : 4;
+    } else {
+      i2 = (x & 1) ? std::min(i + 1, n - 1) : std::max(i - 1, 0);
+      wa = 3;
+    }
+    wb = 4 - wa;
+  }
+  int at(const std::uint8_t* p, int stride, int step, int x, int y) const {
+    int i, i2, wa, wb, j, j2, va, vb;
+    taps(x, hcos, cw, i, i2, wa, wb);
+    taps(y, vcos, ch, j, j2, va, vb);
+    const std::uint8_t* r1 = p + std::ptrdiff_t(j) * stride;
+    const std::uint8_t* r2 = p + std::ptrdiff_t(j2) * stride;
+    const int top = wa * r1[i * step] + wb * r1[i2 * step];
+    const int bot = wa * r2[i * step] + wb * r2[i2 * step];
+    return (va * top + vb * bot + 8) >> 4;
   }
 };
 
@@ -117,6 +148,7 @@ struct PlanarReader {
   const std::uint8_t* u_;
   const std::uint8_t* v_;
   int sy, su, sv;
+  ChromaSampler cs;
   static constexpr bool kYuv = true;
   explicit PlanarReader(const ImageView& im)
       : y_(im.data[0]),
@@ -124,7 +156,13 @@ struct PlanarReader {
         v_(im.data[VPLANE]),
         sy(im.stride[0]),
         su(im.stride[UPLANE]),
-        sv(im.stride[VPLANE]) {}
+        sv(im.stride[VPLANE]),
+        cs{(im.width + 1) / 2, (im.height + 1) / 2, im.chroma_h_cosited, im.chroma_v_cosited} {}
+  int fine_key(int x, int y) const {
+    const int Y = y_[std::ptrdiff_t(y) * sy + x];
+    const int U = cs.at(u_, su, 1, x, y), V = cs.at(v_, sv, 1, x, y);
+    return ((Y >> 3) << 10) | ((U >> 3) << 5) | (V >> 3);
+  }
   int key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const int U = u_[std::ptrdiff_t(y >> 1) * su + (x >> 1)];
@@ -144,9 +182,19 @@ struct SemiPlanarReader {
   const std::uint8_t* y_;
   const std::uint8_t* uv_;
   int sy, suv;
+  ChromaSampler cs;
   static constexpr bool kYuv = true;
   explicit SemiPlanarReader(const ImageView& im)
-      : y_(im.data[0]), uv_(im.data[1]), sy(im.stride[0]), suv(im.stride[1]) {}
+      : y_(im.data[0]),
+        uv_(im.data[1]),
+        sy(im.stride[0]),
+        suv(im.stride[1]),
+        cs{(im.width + 1) / 2, (im.height + 1) / 2, im.chroma_h_cosited, im.chroma_v_cosited} {}
+  int fine_key(int x, int y) const {
+    const int Y = y_[std::ptrdiff_t(y) * sy + x];
+    const int U = cs.at(uv_ + UO, suv, 2, x, y), V = cs.at(uv_ + VO, suv, 2, x, y);
+    return ((Y >> 3) << 10) | ((U >> 3) << 5) | (V >> 3);
+  }
   int key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const std::uint8_t* c = uv_ + std::ptrdiff_t(y >> 1) * suv + (x & ~1);
@@ -349,7 +397,7 @@ struct MarkerDetector::Impl {
     b.x0 = b.x1 = sx;
     b.y0 = b.y1 = sy;
     auto member = [&](int x, int y) -> int {
-      const std::uint16_t e = lut[rd.key(x, y)];
+      const std::uint16_t e = lut[rd.fine_key(x, y)];
       return (e >> 8) == cls ? (e & 0xFF) : 0;
     };
     while (!stack.empty()) {

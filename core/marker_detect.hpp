@@ -63,6 +63,11 @@ struct ImageView {
   int stride[3] = {0, 0, 0};
   YuvMatrix matrix = YuvMatrix::BT601;
   bool full_range = false;  // Y'CbCr full (JPEG) range instead of limited 16..235
+  // Chroma siting of 4:2:0 formats: a chroma sample is co-sited with the even luma sample, or
+  // centred between two (GStreamer's chroma-site "mpeg2" = h co-sited, v centred; "jpeg" =
+  // both centred; "dv" / "cosited" = both co-sited).
+  bool chroma_h_cosited = true;
+  bool chroma_v_cosited = false;
 
   bool planar_yuv() const;
 };

@@ -14,7 +14,8 @@ TEST(AtomicFile, WritesAndReplacesWithoutLeavingTemporaries) {
   mimic::write_file_atomically(path, "second");
   EXPECT_EQ(mimic::read_file(path), "second");
   EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
-  EXPECT_THROW(mimic::write_file_atomically((dir / "no" / "such" / "b").string(), "x"), mimic::Error);
+  EXPECT_THROW(mimic::write_file_atomically((dir / "no" / "such" / "b").string(), "x"),
+               mimic::Error);
   EXPECT_THROW(mimic::read_file((dir / "missing").string()), mimic::Error);
   fs::remove_all(dir);
 }

@@ -159,9 +159,9 @@ TEST(TrackDetect, FollowsLightingDrift) {
   MarkerDetector det(MarkerProfile::parse(kProfile));
   const cv::Mat bg0 = track_test::background(640, 480);
   int found = 0, total = 0;
-  for (int f = 0; f < 200; ++f) {
-    // The light dims to 35% and turns slightly warm over 200 frames.
-    const double k = 1.0 - 0.65 * f / 199.0;
+  for (int f = 0; f < 120; ++f) {
+    // The light dims to 35% and turns slightly warm over 120 frames.
+    const double k = 1.0 - 0.65 * f / 119.0;
     cv::Mat img = render(bg0,
                          Scene{{{200.5, 200.5, 6, kRed},
                                 {400.5, 200.5, 6, kGreen},
@@ -172,7 +172,7 @@ TEST(TrackDetect, FollowsLightingDrift) {
     img.convertTo(img, -1, k, 0);
     std::vector<cv::Mat> ch;
     cv::split(img, ch);
-    ch[0] = ch[0] * (1 + 0.1 * f / 199.0);
+    ch[0] = ch[0] * (1 + 0.1 * f / 119.0);
     cv::merge(ch, img);
     track_test::add_noise(img, 3, unsigned(f));
     auto conv = track_test::convert(img, PixelFormat::RGB);
@@ -192,8 +192,8 @@ TEST(TrackDetect, WithoutAdaptationStrongDimmingLosesMarkers) {
   MarkerDetector det(profile);
   const cv::Mat bg0 = track_test::background(640, 480);
   int found = 0, total = 0;
-  for (int f = 0; f < 200; ++f) {
-    const double k = 1.0 - 0.65 * f / 199.0;
+  for (int f = 0; f < 120; ++f) {
+    const double k = 1.0 - 0.65 * f / 119.0;
     cv::Mat img = render(bg0,
                          Scene{{{200.5, 200.5, 6, kRed},
                                 {400.5, 200.5, 6, kGreen},

@@ -91,6 +91,8 @@ inline Converted convert(const cv::Mat& rgb, mimic::PixelFormat f) {
       cv::Mat u = yuv.rowRange(h, h + h / 4).clone().reshape(1, h / 2);
       cv::Mat v = yuv.rowRange(h + h / 4, h + h / 2).clone().reshape(1, h / 2);
       out.view.format = f;
+      out.view.chroma_h_cosited = true;  // OpenCV takes the top-left sample of each 2x2 block
+      out.view.chroma_v_cosited = true;
       out.view.width = w;
       out.view.height = h;
       out.view.data[0] = out.a.data;
