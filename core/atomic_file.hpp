@@ -1,5 +1,5 @@
-// Writing files so that a crash never leaves a half-written one: temp file in the same folder, fsync,
-// rename over the target, fsync the folder.
+// Writing files so that a crash never leaves a half-written one: temp file in the same folder,
+// fsync, rename over the target, fsync the folder.
 #pragma once
 
 #include <string>

@@ -243,6 +243,14 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
   return p;
 }
 
+MarkerProfile default_marker_profile() {
+  // Replaced by the humanoid table once core/humanoid.hpp is merged.
+  return MarkerProfile::parse(R"(
+markers:
+  - {name: head, color: "#FF0000", size: 6}
+)");
+}
+
 MarkerProfile MarkerProfile::load(const std::string& path) { return parse(read_file(path), path); }
 
 std::string MarkerProfile::to_yaml() const {

@@ -48,6 +48,10 @@ struct MarkerProfile {
   std::string to_yaml() const;
 };
 
+// The markers of the humanoid figure (core/humanoid.hpp), the profile markertrack uses when
+// none is given; shipped as pipelines/profiles/humanoid-markers.yaml.
+MarkerProfile default_marker_profile();
+
 // Conversions shared by the detector and `mimic markers suggest`. r, g, b in [0, 255];
 // h in degrees [0, 360), s and v in [0, 1].
 void rgb_to_hsv(double r, double g, double b, double& h, double& s, double& v);

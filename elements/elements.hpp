@@ -4,4 +4,5 @@
 #include <gst/gst.h>
 
 G_BEGIN_DECLS
+GST_ELEMENT_REGISTER_DECLARE(markertrack);
 G_END_DECLS

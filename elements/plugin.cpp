@@ -8,6 +8,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   mimic::gst::register_metas();
   gboolean ok = TRUE;
   // One line per element, in the order of the pipeline.
+  ok |= GST_ELEMENT_REGISTER(markertrack, plugin);
   (void)plugin;
   return ok;
 }
