@@ -214,7 +214,8 @@ struct Blob {
   long long c0 = 0, c1 = 0, c2 = 0;
   bool oversize = false;
   // Derived.
-  double cx = 0, cy = 0, conf = 0, radius = 0;
+  double cx = 0, cy = 0, conf = 0, radius = 0, elong = 0, fill = 0;
+  bool taken = false;
 };
 
 struct Track {
@@ -223,10 +224,23 @@ struct Track {
   double x = 0, y = 0, vx = 0, vy = 0;
 };
 
+// A place where a blob of a class's colour was seen and not taken by any marker.
+struct Spot {
+  double x = 0, y = 0;
+  int hits = 0;
+  std::uint64_t last = 0;
+};
+
 struct ColourClass {
-  HsvRange base;     // from the profile
-  HsvRange current;  // after drift adaptation
-  double radius = 6;
+  HsvRange base;           // from the profile
+  HsvRange current;        // after drift adaptation
+  double base_radius = 6;  // profile size (at the profile's frame height)
+  double radius = 6;       // expected radius in this frame
+  double area_ref = 0;     // expected blob area (pixels) of a fully seen marker, learned
+  int area_samples = 0;
+  double warea_ref = 0;     // the same as a sum of membership weights (/255): the seen fraction
+                            // is measured with it, as weights fall on the blurred edges
+  std::vector<Spot> spots;  // stray blobs of this colour (clutter)
   std::vector<std::size_t> members;
   // Drift adaptation state.
   bool ref_set = false;
@@ -307,6 +321,12 @@ struct MarkerDetector::Impl {
   int vw = 0, vh = 0;
   std::vector<std::array<int, 2>> stack;
   std::vector<std::vector<Blob>> cands;
+  std::uint64_t frame_no = 0;
+
+  void reset_tracks() {
+    for (auto& t : tracks) t = Track{};
+    for (auto& r : results) r = MarkerResult{};
+  }
 
   Impl(MarkerProfile p, DetectorOptions o) : profile(std::move(p)), opt(o) { build_classes(); }
 
@@ -335,8 +355,10 @@ struct MarkerDetector::Impl {
       }
       double r = 0;
       for (auto k : c.members) r += profile.markers[k].size;
-      c.radius = r / double(c.members.size());
+      c.base_radius = c.radius = r / double(c.members.size());
+      c.area_ref = kPi * c.radius * c.radius;
     }
+    vw = vh = 0;
     tracks.assign(profile.markers.size(), Track{});
     results.assign(profile.markers.size(), MarkerResult{});
     cands.assign(classes.size(), {});
@@ -359,7 +381,9 @@ struct MarkerDetector::Impl {
         if (w > best) best = w, best_c = int(k);
       }
       if (best_c != kNone) {
-        const int w8 = std::clamp(int(std::lround(best * 255)), 1, 255);
+        // Weight ~ chroma (s * v): an anti-aliased edge pixel mixing the marker with an
+        // unsaturated surround weighs by how much of it the marker covers.
+        const int w8 = std::clamp(int(std::lround(best * s * v * 255)), 1, 255);
         lut[std::size_t(i)] = std::uint16_t((best_c << 8) | w8);
       }
     }
@@ -367,8 +391,21 @@ struct MarkerDetector::Impl {
   }
 
   void begin_frame(const ImageView& im) {
+    ++frame_no;
     if (im.width != vw || im.height != vh) {
+      const double old_h = vh;
       vw = im.width, vh = im.height;
+      // Sizes follow the frame height when the profile says at which height they were measured.
+      const double scale = profile.frame_height > 0 ? vh / profile.frame_height : 1.0;
+      for (auto& c : classes) {
+        c.radius = std::max(1.0, c.base_radius * scale);
+        if (old_h <= 0 || c.area_samples == 0)
+          c.area_ref = kPi * c.radius * c.radius;
+        else
+          c.area_ref *= (vh / old_h) * (vh / old_h);
+        c.spots.clear();
+      }
+      if (old_h > 0) reset_tracks();
       visited.assign(std::size_t(vw) * std::size_t(vh), 0);
       stamp = 0;
     }
@@ -443,7 +480,7 @@ struct MarkerDetector::Impl {
     }
   }
 
-  void score(Blob& b, double r) const {
+  void score(Blob& b, double r, double area_ref) const {
     b.conf = 0;
     if (b.oversize || b.n < 3 || b.sw <= 0) return;
     const double mx = b.sx / b.sw, my = b.sy / b.sw;
@@ -456,10 +493,12 @@ struct MarkerDetector::Impl {
     const double l1 = tr / 2 + disc, l2 = std::max(1e-9, tr / 2 - disc);
     const double elong = std::sqrt(l2 / l1);
     const double fill = double(b.n) / (4 * kPi * std::sqrt(det));
-    const double a0 = kPi * r * r;
-    const double q = std::log(double(b.n) / a0);
+    (void)r;
+    const double q = std::log(double(b.n) / area_ref);
     const double size_s = std::exp(-q * q / (2 * 0.55 * 0.55));
     const double shape_s = std::pow(elong, 0.7) * std::min(fill, 1.0 / fill);
+    b.elong = elong;
+    b.fill = fill;
     const double colour_s = b.sw / (255.0 * b.n);
     b.conf = std::clamp(size_s * shape_s * std::sqrt(colour_s), 0.0, 1.0);
     b.radius = std::sqrt(double(b.n) / kPi);
@@ -485,7 +524,7 @@ struct MarkerDetector::Impl {
         Blob b;
         const int max_n = int(30 * kPi * cc.radius * cc.radius) + 64;
         fill(rd, lut, x, y, c, max_n, b);
-        score(b, cc.radius);
+        score(b, cc.radius, cc.area_ref);
         if (b.n >= 3) cands[std::size_t(c)].push_back(b);
       }
     }
@@ -497,19 +536,20 @@ struct MarkerDetector::Impl {
   // class has at most max-markers-per-colour members and we keep at most 8 candidates).
   struct Want {
     std::size_t marker;
-    double px, py;  // prediction
-    double gate;    // max distance; infinity = anywhere
-    double dist_w;  // weight of the distance term
+    double px, py;       // prediction
+    double gate;         // max distance; infinity = anywhere
+    double dist_w;       // weight of the distance term
+    bool avoid_clutter;  // may not take a blob at a known stray-blob spot
   };
 
-  void assign(const std::vector<Want>& wants, const std::vector<const Blob*>& cs,
-              std::vector<int>& best) {
+  void assign(const std::vector<Want>& wants, const std::vector<Blob*>& cs,
+              const std::vector<char>& clutter, std::vector<int>& best) {
     const std::size_t n = wants.size(), m = cs.size();
     std::vector<double> cost(n * m, std::numeric_limits<double>::infinity());
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = 0; j < m; ++j) {
         const double d = std::hypot(cs[j]->cx - wants[i].px, cs[j]->cy - wants[i].py);
-        if (d > wants[i].gate) continue;
+        if (d > wants[i].gate || (wants[i].avoid_clutter && clutter[j])) continue;
         const double dn = std::isfinite(wants[i].gate) ? d / wants[i].gate : 0.0;
         cost[i * m + j] = wants[i].dist_w * dn * dn + (1 - cs[j]->conf);
       }
@@ -615,7 +655,8 @@ struct MarkerDetector::Impl {
     int full_step = 1 << 20;
     for (std::size_t c = 0; c < nc; ++c)
       for (std::size_t k : classes[c].members)
-        if (tracks[k].lost != 0) {
+        // Also every 8th frame for all, to keep the map of stray blobs current.
+        if (tracks[k].lost != 0 || frame_no % 8 == 0) {
           want[c] = 1;
           full_step = std::min(full_step, step_for(classes[c].radius));
         }
@@ -623,7 +664,7 @@ struct MarkerDetector::Impl {
 
     // 3. Assignment per class.
     std::vector<Want> wants;
-    std::vector<const Blob*> cs;
+    std::vector<Blob*> cs;
     std::vector<int> best;
     const double diag = std::hypot(double(vw), double(vh));
     bool rebuild = false;
@@ -631,27 +672,35 @@ struct MarkerDetector::Impl {
       ColourClass& cc = classes[c];
       auto& all = cands[c];
       cs.clear();
-      for (const Blob& b : all)
+      for (Blob& b : all)
         if (b.conf >= opt.min_confidence) cs.push_back(&b);
       std::sort(cs.begin(), cs.end(),
                 [](const Blob* a, const Blob* b) { return a->conf > b->conf; });
       if (cs.size() > 8) cs.resize(8);
+      std::vector<char> clutter(cs.size(), 0);
+      for (std::size_t j = 0; j < cs.size(); ++j)
+        for (const Spot& sp : cc.spots)
+          if (sp.hits >= 3 && std::hypot(sp.x - cs[j]->cx, sp.y - cs[j]->cy) < 2.0) clutter[j] = 1;
       wants.clear();
       for (std::size_t k : cc.members) {
         const Track& t = tracks[k];
         const MarkerSpec& spec = profile.markers[k];
-        Want w{k, 0, 0, std::numeric_limits<double>::infinity(), 1.0};
+        Want w{k, 0, 0, std::numeric_limits<double>::infinity(), 1.0, true};
         if (t.lost == 0) {
+          // Tracked: around the constant-velocity prediction.
           w.px = t.x + t.vx, w.py = t.y + t.vy;
           w.gate = opt.search_radius;
-        } else if (t.ever && t.lost < 60) {
-          // Coast on the last velocity for a few frames (markers crossing or briefly hidden).
+          w.avoid_clutter = false;
+        } else if (t.ever && t.lost < 90) {
+          // Lost: coast on the last velocity for a few frames; the gate grows with the time
+          // missing, so a blob far away (a stray of the same colour) is not taken.
           const double coast = std::min(t.lost, 8);
           w.px = t.x + t.vx * (coast + 1), w.py = t.y + t.vy * (coast + 1);
-          w.gate = opt.search_radius * (1.0 + 0.25 * t.lost);
+          w.gate = std::min(opt.search_radius + 6.0 * cc.radius * 0.25 * t.lost, 0.35 * diag);
         } else if (spec.position) {
+          // Never seen (or lost long ago): near the profile's rest position.
           w.px = (*spec.position)[0] * vw, w.py = (*spec.position)[1] * vh;
-          w.gate = diag;
+          w.gate = 0.25 * diag;
           w.dist_w = 0.5;
         } else {
           w.px = w.py = 0;
@@ -659,7 +708,7 @@ struct MarkerDetector::Impl {
         }
         wants.push_back(w);
       }
-      assign(wants, cs, best);
+      assign(wants, cs, clutter, best);
       // Markers acquired with no position to go by: keep profile order left to right.
       {
         std::vector<std::size_t> free_i;
@@ -680,7 +729,8 @@ struct MarkerDetector::Impl {
           if (t.lost < (1 << 20)) ++t.lost;
           continue;
         }
-        const Blob& b = *cs[std::size_t(best[i])];
+        Blob& b = *cs[std::size_t(best[i])];
+        b.taken = true;
         if (t.lost == 0) {
           t.vx = 0.5 * t.vx + 0.5 * (b.cx - t.x);
           t.vy = 0.5 * t.vy + 0.5 * (b.cy - t.y);
@@ -691,10 +741,38 @@ struct MarkerDetector::Impl {
           t.vx = t.vy = 0;
         }
         t.x = b.cx, t.y = b.cy, t.lost = 0, t.ever = true;
-        res.x = b.cx, res.y = b.cy, res.confidence = b.conf, res.visible = true;
-        res.radius = b.radius;
+        // Tracked either way; reported only when enough of the disc is seen.
+        const double seen_n = double(b.n) / cc.area_ref;
+        const double seen = cc.area_samples >= 3 ? b.sw / 255.0 / cc.warea_ref : seen_n;
+        res.x = b.cx, res.y = b.cy, res.confidence = b.conf, res.radius = b.radius;
+        res.visible = seen >= opt.min_seen_fraction;
+        if (!res.visible) res.confidence = 0;
+        // Learn the area of a fully seen marker from round, plausible blobs.
+        if (b.elong > 0.85 && b.fill > 0.85 && b.fill < 1.2 && seen_n > 0.7 && seen_n < 1.4) {
+          const double a = cc.area_samples < 10 ? 0.3 : 0.05;
+          cc.area_ref += a * (double(b.n) - cc.area_ref);
+          if (cc.area_samples == 0)
+            cc.warea_ref = b.sw / 255.0;
+          else
+            cc.warea_ref += a * (b.sw / 255.0 - cc.warea_ref);
+          ++cc.area_samples;
+        }
         adapt(cc, b, yuv);
       }
+      // Remember stray blobs that no marker took.
+      for (Blob& b : all) {
+        if (b.taken || b.conf < opt.min_confidence) continue;
+        bool matched = false;
+        for (Spot& sp : cc.spots)
+          if (std::hypot(sp.x - b.cx, sp.y - b.cy) < 2.0) {
+            sp.hits = std::min(sp.hits + 1, 1000);
+            sp.last = frame_no;
+            matched = true;
+            break;
+          }
+        if (!matched && cc.spots.size() < 64) cc.spots.push_back({b.cx, b.cy, 1, frame_no});
+      }
+      std::erase_if(cc.spots, [&](const Spot& sp) { return frame_no - sp.last > 600; });
       if (apply_drift(cc)) rebuild = true;
     }
     if (rebuild) rgb_valid = yuv_valid = false;
@@ -769,10 +847,7 @@ void MarkerDetector::set_options(const DetectorOptions& options) {
   }
 }
 
-void MarkerDetector::reset() {
-  for (auto& t : impl_->tracks) t = Track{};
-  for (auto& r : impl_->results) r = MarkerResult{};
-}
+void MarkerDetector::reset() { impl_->reset_tracks(); }
 
 const std::vector<MarkerResult>& MarkerDetector::detect(const ImageView& image) {
   impl_->detect(image);

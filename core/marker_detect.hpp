@@ -84,8 +84,11 @@ struct MarkerResult {
 };
 
 struct DetectorOptions {
-  double search_radius = 32;       // px around the prediction
-  double min_confidence = 0.25;    // blobs below are not markers
+  double search_radius = 32;     // px around the prediction
+  double min_confidence = 0.25;  // blobs below are not markers
+  // A marker is reported only when its blob has at least this fraction of the area of the
+  // marker fully seen (partly hidden markers are still tracked, to keep their identity).
+  double min_seen_fraction = 0.55;
   int max_markers_per_colour = 4;  // a profile with more markers of one colour is refused
 };
 

@@ -10,6 +10,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core/humanoid.hpp"
 #include "core/markers.hpp"
 
 namespace mimic {
@@ -176,8 +177,13 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
     throw ParseError(file, std::size_t(e.mark.line + 1), std::size_t(e.mark.column + 1), e.msg);
   }
   if (!root.IsMap()) fail(file, root, "a marker profile is a map with a 'markers' list");
-  check_keys(file, root, {"markers", "adapt"}, "profile");
   MarkerProfile p;
+  check_keys(file, root, {"markers", "adapt", "frame-height"}, "profile");
+  if (root["frame-height"]) {
+    p.frame_height = number(file, root["frame-height"], "frame-height");
+    if (p.frame_height < 16 || p.frame_height > 10000)
+      fail(file, root["frame-height"], "frame-height: must be in [16, 10000] px");
+  }
   if (root["adapt"]) {
     p.adapt = number(file, root["adapt"], "adapt");
     if (p.adapt < 0 || p.adapt > 1) fail(file, root["adapt"], "adapt: must be in [0, 1]");
@@ -244,11 +250,28 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
 }
 
 MarkerProfile default_marker_profile() {
-  // Replaced by the humanoid table once core/humanoid.hpp is merged.
-  return MarkerProfile::parse(R"(
-markers:
-  - {name: head, color: "#FF0000", size: 6}
-)");
+  // The humanoid figure's table is the one source of the colours; the sizes and rest positions
+  // are those of the standard body in a 640x480 frame (sizes scale with the frame height).
+  constexpr int kW = 640, kH = 480;
+  const humanoid::Body body = humanoid::Body::standard(kW, kH);
+  const humanoid::Skeleton rest = humanoid::pose_skeleton(body, humanoid::Pose{});
+  MarkerProfile p;
+  p.frame_height = kH;
+  for (std::size_t k = 0; k < humanoid::kMarkerCount; ++k) {
+    const auto& m = humanoid::kMarkers[k];
+    MarkerSpec s;
+    s.name = std::string(m.name);
+    double h, sat, v;
+    rgb_to_hsv(m.bgr[2], m.bgr[1], m.bgr[0], h, sat, v);
+    // The hues are 360/11 degrees apart: +-14 degrees keeps neighbours apart.
+    s.hsv = {wrap360(h - 14), wrap360(h + 14), 0.45, 1.0, 0.3, 1.0};
+    if (s.hsv.h_hi == 0) s.hsv.h_hi = 360;
+    s.size = body.marker_radius;
+    s.position = std::array<double, 2>{std::round(rest.markers[k].x / kW * 1000) / 1000,
+                                       std::round(rest.markers[k].y / kH * 1000) / 1000};
+    p.markers.push_back(std::move(s));
+  }
+  return p;
 }
 
 MarkerProfile MarkerProfile::load(const std::string& path) { return parse(read_file(path), path); }
@@ -258,6 +281,7 @@ std::string MarkerProfile::to_yaml() const {
   o.precision(4);
   o << "# mimic marker profile (docs/formats.md, \"Marker profiles\")\n";
   o << "adapt: " << adapt << "\n";
+  if (frame_height > 0) o << "frame-height: " << frame_height << "\n";
   o << "markers:\n";
   for (const auto& m : markers) {
     o << "  - name: " << m.name << "\n";

@@ -40,6 +40,9 @@ struct MarkerSpec {
 struct MarkerProfile {
   std::vector<MarkerSpec> markers;
   double adapt = 0.05;  // lighting-drift adaptation rate; 0 = off
+  // Frame height at which the sizes were measured; 0 = sizes are absolute pixels. When set,
+  // sizes scale with the height of the frames being tracked.
+  double frame_height = 0;
 
   std::vector<std::string> names() const;
   // Parses YAML text; `file` names the source in errors (ParseError file:line:column).
