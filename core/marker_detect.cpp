@@ -105,6 +105,7 @@ struct PackedReader {
     return ((p[RO] >> 3) << 10) | ((p[GO] >> 3) << 5) | (p[BO] >> 3);
   }
   int fine_key(int x, int y) const { return key(x, y); }
+  void prefetch(int x, int y) const { __builtin_prefetch(row(y) + x * BPP); }
   void channels(int x, int y, int& a, int& b, int& c) const {
     const std::uint8_t* p = row(y) + x * BPP;
     a = p[RO], b = p[GO], c = p[BO];
@@ -158,6 +159,11 @@ struct PlanarReader {
         su(im.stride[UPLANE]),
         sv(im.stride[VPLANE]),
         cs{(im.width + 1) / 2, (im.height + 1) / 2, im.chroma_h_cosited, im.chroma_v_cosited} {}
+  void prefetch(int x, int y) const {
+    __builtin_prefetch(y_ + std::ptrdiff_t(y) * sy + x);
+    __builtin_prefetch(u_ + std::ptrdiff_t(y >> 1) * su + (x >> 1));
+    __builtin_prefetch(v_ + std::ptrdiff_t(y >> 1) * sv + (x >> 1));
+  }
   int fine_key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const int U = cs.at(u_, su, 1, x, y), V = cs.at(v_, sv, 1, x, y);
@@ -190,6 +196,10 @@ struct SemiPlanarReader {
         sy(im.stride[0]),
         suv(im.stride[1]),
         cs{(im.width + 1) / 2, (im.height + 1) / 2, im.chroma_h_cosited, im.chroma_v_cosited} {}
+  void prefetch(int x, int y) const {
+    __builtin_prefetch(y_ + std::ptrdiff_t(y) * sy + x);
+    __builtin_prefetch(uv_ + std::ptrdiff_t(y >> 1) * suv + (x & ~1));
+  }
   int fine_key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const int U = cs.at(uv_ + UO, suv, 2, x, y), V = cs.at(uv_ + VO, suv, 2, x, y);
@@ -323,7 +333,10 @@ struct MarkerDetector::Impl {
   std::vector<std::vector<Blob>> cands;
   std::uint64_t frame_no = 0;
 
+  std::uint64_t reset_frame = 0;
+
   void reset_tracks() {
+    reset_frame = frame_no;
     for (auto& t : tracks) t = Track{};
     for (auto& r : results) r = MarkerResult{};
   }
@@ -516,6 +529,10 @@ struct MarkerDetector::Impl {
     const int gy0 = y0 + ((off - y0) % step + step) % step;
     for (int y = gy0; y <= y1; y += step) {
       const std::uint8_t* vrow = visited.data() + std::size_t(y) * std::size_t(vw);
+      // Ask for the next probed row while this one is read: the probes are memory bound.
+      const int yn = y + step;
+      if (yn <= y1)
+        for (int x = gx0; x <= x1; x += 16) rd.prefetch(x, yn);
       for (int x = gx0; x <= x1; x += step) {
         const std::uint16_t e = lut[rd.key(x, y)];
         const int c = e >> 8;
@@ -528,6 +545,13 @@ struct MarkerDetector::Impl {
         if (b.n >= 3) cands[std::size_t(c)].push_back(b);
       }
     }
+  }
+
+  static constexpr int kLostLong = 90;  // frames: after that a marker is searched for afresh
+
+  // How far from its coasted prediction a lost marker may be taken again.
+  double lost_gate(const ColourClass& cc, const Track& t, double diag) const {
+    return std::min(opt.search_radius + 1.0 * cc.radius * t.lost, 0.35 * diag);
   }
 
   static int step_for(double r) { return std::clamp(int(std::floor(r)), 1, 16); }
@@ -636,7 +660,14 @@ struct MarkerDetector::Impl {
     const std::uint16_t* lut = yuv ? lut_yuv.data() : lut_rgb.data();
     const std::size_t nc = classes.size();
     std::vector<char> want(nc, 0);
-    // 1. Windows around the predictions of markers seen in the previous frame.
+    // 1. Windows: around the prediction of a marker seen in the previous frame; around the
+    //    coasted prediction of one lost not long ago (as wide as its gate); around the rest
+    //    position of one never seen. Wide windows are searched every 4th frame only.
+    const double diag = std::hypot(double(vw), double(vh));
+    const bool sparse_frame = (frame_no - reset_frame) % 4 == 1;
+    // All colours every 16th frame, to keep the map of stray blobs current.
+    bool full = (frame_no - reset_frame) % 16 == 1;
+    std::vector<char> full_want(nc, full ? 1 : 0);
     for (std::size_t c = 0; c < nc; ++c) {
       const ColourClass& cc = classes[c];
       std::fill(want.begin(), want.end(), 0);
@@ -644,29 +675,40 @@ struct MarkerDetector::Impl {
       const int step = step_for(cc.radius);
       for (std::size_t k : cc.members) {
         const Track& t = tracks[k];
-        if (t.lost != 0) continue;
-        const double px = t.x + t.vx, py = t.y + t.vy;
-        const double half = opt.search_radius + 2 * cc.radius;
+        const MarkerSpec& spec = profile.markers[k];
+        double px, py, half;
+        if (t.lost == 0) {
+          px = t.x + t.vx, py = t.y + t.vy;
+          half = opt.search_radius + 2 * cc.radius;
+        } else if (t.ever && t.lost < kLostLong) {
+          const double coast = std::min(t.lost, 8);
+          px = t.x + t.vx * (coast + 1), py = t.y + t.vy * (coast + 1);
+          half = lost_gate(cc, t, diag) + 2 * cc.radius;
+          if (half > 0.25 * diag && !sparse_frame) continue;
+        } else if (spec.position) {
+          if (!sparse_frame) continue;
+          px = (*spec.position)[0] * vw, py = (*spec.position)[1] * vh;
+          half = 0.25 * diag + 2 * cc.radius;
+        } else {
+          if (sparse_frame) full_want[c] = 1, full = true;
+          continue;
+        }
+        if (full_want[c]) continue;  // the whole frame is searched anyway
         scan(rd, lut, int(px - half), int(py - half), int(px + half), int(py + half), step, want);
       }
     }
-    // 2. The whole frame for classes with a marker not seen in the previous frame.
-    std::fill(want.begin(), want.end(), 0);
-    int full_step = 1 << 20;
-    for (std::size_t c = 0; c < nc; ++c)
-      for (std::size_t k : classes[c].members)
-        // Also every 8th frame for all, to keep the map of stray blobs current.
-        if (tracks[k].lost != 0 || frame_no % 8 == 0) {
-          want[c] = 1;
-          full_step = std::min(full_step, step_for(classes[c].radius));
-        }
-    if (full_step < (1 << 20)) scan(rd, lut, 0, 0, vw - 1, vh - 1, full_step, want);
+    // 2. The whole frame, when needed.
+    if (full) {
+      int full_step = 1 << 20;
+      for (std::size_t c = 0; c < nc; ++c)
+        if (full_want[c]) full_step = std::min(full_step, step_for(classes[c].radius));
+      scan(rd, lut, 0, 0, vw - 1, vh - 1, full_step, full_want);
+    }
 
     // 3. Assignment per class.
     std::vector<Want> wants;
     std::vector<Blob*> cs;
     std::vector<int> best;
-    const double diag = std::hypot(double(vw), double(vh));
     bool rebuild = false;
     for (std::size_t c = 0; c < nc; ++c) {
       ColourClass& cc = classes[c];
@@ -691,12 +733,12 @@ struct MarkerDetector::Impl {
           w.px = t.x + t.vx, w.py = t.y + t.vy;
           w.gate = opt.search_radius;
           w.avoid_clutter = false;
-        } else if (t.ever && t.lost < 90) {
+        } else if (t.ever && t.lost < kLostLong) {
           // Lost: coast on the last velocity for a few frames; the gate grows with the time
           // missing, so a blob far away (a stray of the same colour) is not taken.
           const double coast = std::min(t.lost, 8);
           w.px = t.x + t.vx * (coast + 1), w.py = t.y + t.vy * (coast + 1);
-          w.gate = std::min(opt.search_radius + 6.0 * cc.radius * 0.25 * t.lost, 0.35 * diag);
+          w.gate = lost_gate(cc, t, diag);
         } else if (spec.position) {
           // Never seen (or lost long ago): near the profile's rest position.
           w.px = (*spec.position)[0] * vw, w.py = (*spec.position)[1] * vh;
