@@ -13,8 +13,19 @@ namespace mimic::gst {
 namespace {
 
 // Coordinates follow the continuous convention (pixel i covers [i, i+1)), so scaling is x * W'/W.
+// The metas carry the "video" and "size" tags: videoconvert copies them, videoscale calls this
+// with the scale transform (a meta without tags is only copied by videoscale, coordinates and
+// all). Any other transform (say a crop or a matrix) is refused, so the meta is dropped rather
+// than left wrong.
 gboolean markers_meta_transform(GstBuffer* dest, GstCustomMeta* meta, GstBuffer* /*src*/,
                                 GQuark type, gpointer data, gpointer /*user_data*/) {
+  const bool scale = type == gst_video_meta_transform_scale_get_quark() && data;
+  if (!scale && !GST_META_TRANSFORM_IS_COPY(type)) return FALSE;
+  if (GST_META_TRANSFORM_IS_COPY(type) && data) {
+    // A partial copy (a region of the buffer) would need the coordinates cut: drop instead.
+    const auto* c = static_cast<const GstMetaTransformCopy*>(data);
+    if (c->region) return FALSE;
+  }
   GstStructure* s = gst_custom_meta_get_structure(meta);
   GstCustomMeta* out = gst_buffer_add_custom_meta(dest, gst_structure_get_name(s));
   if (!out) return FALSE;
@@ -28,7 +39,7 @@ gboolean markers_meta_transform(GstBuffer* dest, GstCustomMeta* meta, GstBuffer*
         return TRUE;
       },
       o);
-  if (type == gst_video_meta_transform_scale_get_quark() && data) {
+  if (scale) {
     auto* t = static_cast<GstVideoMetaTransform*>(data);
     int w = 0, h = 0, dims = 2;
     gst_structure_get_int(o, "width", &w);
@@ -92,8 +103,10 @@ void register_metas() {
   static gsize once = 0;
   if (g_once_init_enter(&once)) {
     const gchar* tags[] = {nullptr};
-    gst_meta_register_custom(kMarkersMeta, tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kTruthMeta, tags, markers_meta_transform, nullptr, nullptr);
+    // Pixel coordinates: tagged "video" and "size" so that videoscale rescales them.
+    const gchar* video_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR, nullptr};
+    gst_meta_register_custom(kMarkersMeta, video_tags, markers_meta_transform, nullptr, nullptr);
+    gst_meta_register_custom(kTruthMeta, video_tags, markers_meta_transform, nullptr, nullptr);
     gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }

@@ -8,45 +8,13 @@
 
 #include "core/humanoid.hpp"
 #include "core/marker_detect.hpp"
+#include "track_score.hpp"
 
 using namespace mimic;
 
 namespace {
 
-struct Score {
-  long visible = 0, found = 0, hidden = 0, hidden_reported = 0, swaps = 0;
-  double err_sum = 0, err_max = 0;
-  double mean_error() const { return found ? err_sum / double(found) : 0; }
-  double found_rate() const { return visible ? double(found) / double(visible) : 1; }
-};
-
-void compare(const Frame& truth, const std::vector<MarkerResult>& res, Score& s, double swap_px) {
-  for (std::size_t k = 0; k < truth.markers.size(); ++k) {
-    const Marker& t = truth.markers[k];
-    const MarkerResult& r = res[k];
-    if (!t.visible) {
-      ++s.hidden;
-      if (r.visible) {
-        ++s.hidden_reported;
-        std::printf("hidden reported: marker %zu t=%.3f at %.2f,%.2f conf %.3f radius %.2f\n", k,
-                    truth.time, r.x, r.y, r.confidence, r.radius);
-      }
-      continue;
-    }
-    ++s.visible;
-    if (!r.visible) continue;
-    const double e = std::hypot(r.x - t.p[0], r.y - t.p[1]);
-    if (e > swap_px) {
-      ++s.swaps;  // reported far from its own marker: taken for another blob
-      continue;
-    }
-    ++s.found;
-    s.err_sum += e;
-    s.err_max = std::max(s.err_max, e);
-  }
-}
-
-enum class Channel { Raw, Jpeg };
+using track_test::Score;
 
 Score run(const humanoid::SceneOptions& scene, humanoid::PerformerOptions perf, PixelFormat fmt,
           std::size_t max_frames) {
@@ -76,18 +44,16 @@ Score run(const humanoid::SceneOptions& scene, humanoid::PerformerOptions perf, 
       v.stride[2] = w / 2;
       v.chroma_h_cosited = v.chroma_v_cosited = true;  // OpenCV's 4:2:0 sampling
     }
-    compare(truth, det.detect(v), s, 4.0);
+    const auto& res = det.detect(v);
+    Frame found(res.size());
+    for (std::size_t k = 0; k < res.size(); ++k)
+      if (res[k].visible) found.markers[k] = Marker::at(res[k].x, res[k].y);
+    track_test::compare(truth, found, s);
   }
   return s;
 }
 
-void report(const char* what, const Score& s) {
-  std::printf(
-      "%s: visible %ld found %.3f%% mean error %.3f px (max %.2f), hidden %ld reported %ld, "
-      "swaps %ld\n",
-      what, s.visible, 100 * s.found_rate(), s.mean_error(), s.err_max, s.hidden, s.hidden_reported,
-      s.swaps);
-}
+void report(const char* what, const Score& s) { std::printf("%s: %s\n", what, s.str().c_str()); }
 
 }  // namespace
 
