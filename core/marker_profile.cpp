@@ -278,7 +278,7 @@ MarkerProfile MarkerProfile::load(const std::string& path) { return parse(read_f
 
 std::string MarkerProfile::to_yaml() const {
   std::ostringstream o;
-  o.precision(4);
+  o.precision(6);
   o << "# mimic marker profile (docs/formats.md, \"Marker profiles\")\n";
   o << "adapt: " << adapt << "\n";
   if (frame_height > 0) o << "frame-height: " << frame_height << "\n";

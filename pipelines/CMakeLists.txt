@@ -1,7 +1,7 @@
 # The `mimic` command. Each subcommand lives in its own file under cli/ and registers itself.
 file(GLOB MIMIC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(mimic ${MIMIC_CLI_SOURCES})
-target_link_libraries(mimic PRIVATE mimic_gst mimic_core mimic_hw mimic_warnings)
+target_link_libraries(mimic PRIVATE mimic_gst mimic_core mimic_hw opencv_imgcodecs mimic_warnings)
 target_compile_definitions(mimic PRIVATE MIMIC_VERSION="${PROJECT_VERSION}"
                            MIMIC_BUILD_PLUGIN_DIR="${MIMIC_PLUGIN_DIR}")
 install(TARGETS mimic RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -82,3 +82,24 @@ TEST(TrackProfile, ColourConversionsRoundTrip) {
     EXPECT_NEAR(v2, 0.6, 1e-9);
   }
 }
+
+TEST(TrackProfile, ShippedHumanoidProfileIsTheDefault) {
+  const auto shipped =
+      MarkerProfile::load(MIMIC_SOURCE_DIR "/pipelines/profiles/humanoid-markers.yaml");
+  const auto def = mimic::default_marker_profile();
+  ASSERT_EQ(shipped.markers.size(), def.markers.size());
+  EXPECT_EQ(shipped.frame_height, def.frame_height);
+  for (std::size_t k = 0; k < def.markers.size(); ++k) {
+    const auto& a = shipped.markers[k];
+    const auto& b = def.markers[k];
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_NEAR(a.hsv.h_lo, b.hsv.h_lo, 0.01) << a.name;
+    EXPECT_NEAR(a.hsv.h_hi, b.hsv.h_hi, 0.01) << a.name;
+    EXPECT_NEAR(a.hsv.s_lo, b.hsv.s_lo, 1e-9) << a.name;
+    EXPECT_NEAR(a.hsv.v_lo, b.hsv.v_lo, 1e-9) << a.name;
+    EXPECT_NEAR(a.size, b.size, 0.01) << a.name;
+    ASSERT_TRUE(a.position && b.position);
+    EXPECT_NEAR((*a.position)[0], (*b.position)[0], 1e-3) << a.name;
+    EXPECT_NEAR((*a.position)[1], (*b.position)[1], 1e-3) << a.name;
+  }
+}
