@@ -8,6 +8,10 @@ static gboolean plugin_init(GstPlugin* plugin) {
   mimic::gst::register_metas();
   gboolean ok = TRUE;
   // One line per element, in the order of the pipeline.
+  ok |= GST_ELEMENT_REGISTER(humanoidsrc, plugin);
+  ok |= GST_ELEMENT_REGISTER(skeletonrender, plugin);
+  ok |= GST_ELEMENT_REGISTER(markerenc, plugin);
+  ok |= GST_ELEMENT_REGISTER(markerparse, plugin);
   ok |= GST_ELEMENT_REGISTER(markertrack, plugin);
   (void)plugin;
   return ok;

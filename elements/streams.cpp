@@ -13,19 +13,12 @@ namespace mimic::gst {
 namespace {
 
 // Coordinates follow the continuous convention (pixel i covers [i, i+1)), so scaling is x * W'/W.
-// The metas carry the "video" and "size" tags: videoconvert copies them, videoscale calls this
-// with the scale transform (a meta without tags is only copied by videoscale, coordinates and
-// all). Any other transform (say a crop or a matrix) is refused, so the meta is dropped rather
-// than left wrong.
 gboolean markers_meta_transform(GstBuffer* dest, GstCustomMeta* meta, GstBuffer* /*src*/,
                                 GQuark type, gpointer data, gpointer /*user_data*/) {
-  const bool scale = type == gst_video_meta_transform_scale_get_quark() && data;
-  if (!scale && !GST_META_TRANSFORM_IS_COPY(type)) return FALSE;
-  if (GST_META_TRANSFORM_IS_COPY(type) && data) {
-    // A partial copy (a region of the buffer) would need the coordinates cut: drop instead.
-    const auto* c = static_cast<const GstMetaTransformCopy*>(data);
-    if (c->region) return FALSE;
-  }
+  // Only a copy or a scale is understood; any other transform (a flip, a crop) would leave the
+  // coordinates wrong, so the meta is not carried over.
+  if (!GST_META_TRANSFORM_IS_COPY(type) && type != gst_video_meta_transform_scale_get_quark())
+    return FALSE;
   GstStructure* s = gst_custom_meta_get_structure(meta);
   GstCustomMeta* out = gst_buffer_add_custom_meta(dest, gst_structure_get_name(s));
   if (!out) return FALSE;
@@ -39,7 +32,7 @@ gboolean markers_meta_transform(GstBuffer* dest, GstCustomMeta* meta, GstBuffer*
         return TRUE;
       },
       o);
-  if (scale) {
+  if (type == gst_video_meta_transform_scale_get_quark() && data) {
     auto* t = static_cast<GstVideoMetaTransform*>(data);
     int w = 0, h = 0, dims = 2;
     gst_structure_get_int(o, "width", &w);
@@ -102,12 +95,20 @@ bool unpack(const double* v, std::size_t n, const Layout& layout, Frame& frame) 
 void register_metas() {
   static gsize once = 0;
   if (g_once_init_enter(&once)) {
+    // Another copy of this code (the plugin module, when a test binary links mimic_gst too) may
+    // have registered them already; registering twice is a GLib critical.
     const gchar* tags[] = {nullptr};
-    // Pixel coordinates: tagged "video" and "size" so that videoscale rescales them.
-    const gchar* video_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR, nullptr};
-    gst_meta_register_custom(kMarkersMeta, video_tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kTruthMeta, video_tags, markers_meta_transform, nullptr, nullptr);
-    gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
+    // Marker coordinates depend on the frame size: tagged "video" and "size", videoscale (and
+    // videoconvert) call the transform with the scale quark; an element that changes the
+    // geometry in a way it cannot describe (videoflip, videocrop) drops them instead of passing
+    // wrong coordinates on. The label is geometry-free and untagged: everything copies it.
+    const gchar* size_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR, nullptr};
+    if (!gst_meta_get_info(kMarkersMeta))
+      gst_meta_register_custom(kMarkersMeta, size_tags, markers_meta_transform, nullptr, nullptr);
+    if (!gst_meta_get_info(kTruthMeta))
+      gst_meta_register_custom(kTruthMeta, size_tags, markers_meta_transform, nullptr, nullptr);
+    if (!gst_meta_get_info(kLabelMeta))
+      gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }
 }
