@@ -787,6 +787,7 @@ struct MarkerDetector::Impl {
         const double seen_n = double(b.n) / cc.area_ref;
         const double seen = cc.area_samples >= 3 ? b.sw / 255.0 / cc.warea_ref : seen_n;
         res.x = b.cx, res.y = b.cy, res.confidence = b.conf, res.radius = b.radius;
+        res.seen = seen;
         res.visible = seen >= opt.min_seen_fraction;
         if (!res.visible) res.confidence = 0;
         // Learn the area of a fully seen marker from round, plausible blobs.

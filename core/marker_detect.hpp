@@ -81,6 +81,7 @@ struct MarkerResult {
   double confidence = 0;
   bool visible = false;
   double radius = 0;  // measured, pixels (from the blob's area)
+  double seen = 0;    // estimated fraction of the marker seen (blob against a fully seen one)
 };
 
 struct DetectorOptions {
