@@ -215,19 +215,22 @@ void set_property(GObject* object, guint id, const GValue* value, GParamSpec* ps
       const std::string path = p ? p : "";
       GST_INFO_OBJECT(self, "profile: '%s' -> '%s'", s.profile_path.c_str(), path.c_str());
       if (self->state) {
-        // Playing: load the new profile now; keep the old one if it is bad.
+        // Started: load the new profile now, outside the lock (the streaming thread goes on with
+        // the old one meanwhile), then swap it in under the lock; a bad file keeps the old one.
         Settings next = s;
         next.profile_path = path;
+        lk.unlock();
+        std::unique_ptr<State> st;
         try {
-          auto st = make_state(next);
-          *self->state = std::move(*st);
-          s.profile_path = path;
+          st = make_state(next);
         } catch (const mimic::Error& e) {
-          lk.unlock();
           GST_ELEMENT_WARNING(self, RESOURCE, READ, ("Cannot load marker profile: %s", e.what()),
                               ("keeping the previous profile"));
           return;
         }
+        lk.lock();
+        if (self->state) *self->state = std::move(*st);
+        s.profile_path = path;
       } else {
         s.profile_path = path;
       }
