@@ -493,7 +493,7 @@ struct MarkerDetector::Impl {
     }
   }
 
-  void score(Blob& b, double r, double area_ref) const {
+  void score(Blob& b, double area_ref) const {
     b.conf = 0;
     if (b.oversize || b.n < 3 || b.sw <= 0) return;
     const double mx = b.sx / b.sw, my = b.sy / b.sw;
@@ -506,7 +506,6 @@ struct MarkerDetector::Impl {
     const double l1 = tr / 2 + disc, l2 = std::max(1e-9, tr / 2 - disc);
     const double elong = std::sqrt(l2 / l1);
     const double fill = double(b.n) / (4 * kPi * std::sqrt(det));
-    (void)r;
     const double q = std::log(double(b.n) / area_ref);
     const double size_s = std::exp(-q * q / (2 * 0.55 * 0.55));
     const double shape_s = std::pow(elong, 0.7) * std::min(fill, 1.0 / fill);
@@ -541,7 +540,7 @@ struct MarkerDetector::Impl {
         Blob b;
         const int max_n = int(30 * kPi * cc.radius * cc.radius) + 64;
         fill(rd, lut, x, y, c, max_n, b);
-        score(b, cc.radius, cc.area_ref);
+        score(b, cc.area_ref);
         if (b.n >= 3) cands[std::size_t(c)].push_back(b);
       }
     }
