@@ -101,8 +101,11 @@ struct Sink {
   std::string log;
   Sink(const std::string& profile_path, const std::string& extra, const std::string& log_name) {
     log = tmp_dir() + "/" + log_name;
+    // The gap watchdog runs on wall-clock time: on a loaded machine the harness can stall past
+    // the default 500 ms between two pushes, so tests that are not about gaps switch it off.
+    const std::string gap = extra.find("gap-timeout") == std::string::npos ? " gap-timeout=0" : "";
     const std::string desc = "servosink name=servo device=log sync=false profile=\"" +
-                             profile_path + "\" log-location=\"" + log + "\" " + extra;
+                             profile_path + "\" log-location=\"" + log + "\" " + extra + gap;
     h = gst_harness_new_parse(desc.c_str());
     bus = gst_bus_new();
     gst_element_set_bus(h->element, bus);
