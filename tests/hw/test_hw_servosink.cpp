@@ -19,6 +19,14 @@ using namespace mimic;
 using namespace mimic::test;
 
 namespace {
+// The gap watchdog runs on wall-clock time: on a loaded machine the harness can stall past the
+// default 500 ms between two pushes, so tests that are not about gaps switch it off.
+std::string no_gap_unless_set(const std::string& extra) {
+  return extra.find("gap-timeout") == std::string::npos ? " gap-timeout=0" : "";
+}
+}  // namespace
+
+namespace {
 
 const char* kProfile = R"(robot: test3
 controller: maestro
@@ -72,7 +80,7 @@ struct Rig {
     }();
     (void)once;
     const std::string d = "servosink name=servo device=maestro sync=false timeout=40 profile=\"" +
-                          profile_path() + "\" " + extra;
+                          profile_path() + "\" " + extra + no_gap_unless_set(extra);
     h = gst_harness_new_parse(d.c_str());
     bus = gst_bus_new();
     gst_element_set_bus(h->element, bus);
@@ -261,7 +269,7 @@ struct BusRig {
     gst_init(nullptr, nullptr);
     GST_ELEMENT_REGISTER(servosink, nullptr);
     const std::string d = "servosink device=" + device + " sync=false timeout=40 profile=\"" +
-                          profile + "\" " + extra;
+                          profile + "\" " + extra + no_gap_unless_set(extra);
     h = gst_harness_new_parse(d.c_str());
     gbus = gst_bus_new();
     gst_element_set_bus(h->element, gbus);
