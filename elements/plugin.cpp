@@ -9,6 +9,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   // One line per element, in the order of the pipeline; the plugin loads if any registers.
   gboolean ok = FALSE;
   ok |= GST_ELEMENT_REGISTER(seqbuffer, plugin);
+  ok |= GST_ELEMENT_REGISTER(lda_synth, plugin);
   ok |= GST_ELEMENT_REGISTER(servosink, plugin);
   return ok;
 }

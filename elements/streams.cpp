@@ -100,6 +100,8 @@ void register_metas() {
       gst_meta_register_custom(kTruthMeta, tags, markers_meta_transform, nullptr, nullptr);
     if (!gst_meta_get_info(kLabelMeta))
       gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
+    if (!gst_meta_get_info(kClassificationMeta))
+      gst_meta_register_custom(kClassificationMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }
 }
@@ -245,6 +247,30 @@ std::optional<std::string> get_label_meta(GstBuffer* buf) {
   const gchar* l = gst_structure_get_string(gst_custom_meta_get_structure(meta), "label");
   if (!l) return std::nullopt;
   return std::string(l);
+}
+
+void set_classification_meta(GstBuffer* buf, const Classification& c) {
+  register_metas();
+  GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, kClassificationMeta);
+  if (!meta) meta = gst_buffer_add_custom_meta(buf, kClassificationMeta);
+  gst_structure_set(gst_custom_meta_get_structure(meta), "label", G_TYPE_STRING, c.label.c_str(),
+                    "distance", G_TYPE_DOUBLE, c.distance, "margin", G_TYPE_DOUBLE, c.margin,
+                    "unknown", G_TYPE_BOOLEAN, gboolean(c.unknown), nullptr);
+}
+
+std::optional<Classification> get_classification_meta(GstBuffer* buf) {
+  GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, kClassificationMeta);
+  if (!meta) return std::nullopt;
+  const GstStructure* s = gst_custom_meta_get_structure(meta);
+  const gchar* l = gst_structure_get_string(s, "label");
+  if (!l) return std::nullopt;
+  Classification c;
+  c.label = l;
+  gst_structure_get_double(s, "distance", &c.distance);
+  gst_structure_get_double(s, "margin", &c.margin);
+  gboolean unknown = FALSE;
+  if (gst_structure_get_boolean(s, "unknown", &unknown)) c.unknown = unknown;
+  return c;
 }
 
 }  // namespace mimic::gst

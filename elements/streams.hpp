@@ -13,6 +13,11 @@
 //   MimicMarkersMeta  markers found by markertrack, in pixels of the buffer's video frame
 //   MimicTruthMeta    ground truth from humanoidsrc, same form
 //   MimicLabelMeta    the behaviour label of a buffer (any stream)
+//   MimicClassificationMeta  what a classifier (ipca) decided about a sequence buffer: fields
+//                     label (string, the nearest class), distance (double, to that class),
+//                     margin (double, to the runner-up), unknown (boolean, rejected as no known
+//                     class). The label meta stays the ground truth (learning); this is the
+//                     decision (what lda-synth answers in imitate mode).
 #pragma once
 
 #include <gst/gst.h>
@@ -30,6 +35,7 @@ inline constexpr const char* kSequenceCapsName = "application/x-mimic-sequence";
 inline constexpr const char* kMarkersMeta = "MimicMarkersMeta";
 inline constexpr const char* kTruthMeta = "MimicTruthMeta";
 inline constexpr const char* kLabelMeta = "MimicLabelMeta";
+inline constexpr const char* kClassificationMeta = "MimicClassificationMeta";
 
 // Registers the custom metas; idempotent and thread-safe. plugin_init calls it.
 void register_metas();
@@ -55,5 +61,16 @@ bool get_markers_meta(GstBuffer* buf, const char* meta_name, Layout& layout, Fra
 
 void set_label_meta(GstBuffer* buf, std::string_view label);
 std::optional<std::string> get_label_meta(GstBuffer* buf);
+
+// MimicClassificationMeta (see above). set_ replaces an existing one; get_ returns nullopt when the
+// buffer has none or its label field is missing.
+struct Classification {
+  std::string label;
+  double distance = 0.0;
+  double margin = 0.0;
+  bool unknown = false;
+};
+void set_classification_meta(GstBuffer* buf, const Classification& c);
+std::optional<Classification> get_classification_meta(GstBuffer* buf);
 
 }  // namespace mimic::gst

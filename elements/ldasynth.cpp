@@ -1,0 +1,1002 @@
+// lda-synth: labelled behaviour sequences in, synthesised behaviours out as a marker stream
+// (docs/elements.md, "lda-synth"). The method is core/lda.hpp (class statistics, eq. (11)),
+// core/blend.hpp (blends), core/relative_trace.hpp (eq. (12)) and core/playback.hpp (resampling,
+// chains with transitions); this file only feeds them and timestamps their frames.
+//
+// A plain GstElement: output is produced at EOS, on an action signal or once per classified input
+// sequence, with no relation to the input rate, so none of GstBaseTransform applies.
+#include <gst/gst.h>
+
+#include <cmath>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/blend.hpp"
+#include "core/error.hpp"
+#include "core/lda.hpp"
+#include "core/playback.hpp"
+#include "core/relative_trace.hpp"
+#include "elements/elements.hpp"
+#include "elements/streams.hpp"
+
+GST_DEBUG_CATEGORY_STATIC(lda_synth_debug);
+#define GST_CAT_DEFAULT lda_synth_debug
+
+namespace {
+
+using mimic::Layout;
+using mimic::Sequence;
+
+enum class Select { none, automatic };
+enum class Trigger { eos, action, imitate };
+
+constexpr mimic::SampleSpace DEFAULT_SPACE = mimic::SampleSpace::kSpatial;
+constexpr mimic::SynthesisAnchor DEFAULT_ANCHOR = mimic::SynthesisAnchor::kGrandMean;
+constexpr Select DEFAULT_SELECT = Select::none;
+constexpr guint DEFAULT_SELECT_COUNT = 4;
+constexpr Trigger DEFAULT_TRIGGER = Trigger::eos;
+constexpr gint DEFAULT_FPS_N = 30;
+constexpr gint DEFAULT_FPS_D = 1;
+constexpr guint DEFAULT_FRAMES_PER_BEHAVIOUR = 0;
+constexpr double DEFAULT_BEHAVIOUR_DURATION = 0.0;
+constexpr double DEFAULT_MAX_SPEED = 0.0;
+constexpr double DEFAULT_REST_HOLD = 0.5;
+constexpr gboolean DEFAULT_KEEP_SCATTER = FALSE;
+constexpr gboolean DEFAULT_POST_MESSAGES = FALSE;
+constexpr guint CHOICE_TOP = 5;  // subsets listed in the choice message
+
+enum {
+  PROP_0,
+  PROP_SPACE,
+  PROP_ANCHOR,
+  PROP_BLEND,
+  PROP_SELECT,
+  PROP_SELECT_COUNT,
+  PROP_TRIGGER,
+  PROP_FRAMERATE,
+  PROP_FRAMES_PER_BEHAVIOUR,
+  PROP_BEHAVIOUR_DURATION,
+  PROP_MAX_SPEED,
+  PROP_REST_HOLD,
+  PROP_STATE_LOCATION,
+  PROP_KEEP_SCATTER,
+  PROP_POST_MESSAGES,
+  PROP_LEARNED,
+  PROP_IGNORED,
+  PROP_ANSWERED,
+  PROP_FRAMES_PUSHED,
+};
+
+enum { SIGNAL_SYNTHESISE, LAST_SIGNAL };
+guint signals[LAST_SIGNAL];
+
+// Properties, guarded by the object lock; copied into the State at READY -> PAUSED.
+struct Settings {
+  mimic::SampleSpace space = DEFAULT_SPACE;
+  mimic::SynthesisAnchor anchor = DEFAULT_ANCHOR;
+  std::string blend;
+  Select select = DEFAULT_SELECT;
+  guint select_count = DEFAULT_SELECT_COUNT;
+  Trigger trigger = DEFAULT_TRIGGER;
+  gint fps_n = DEFAULT_FPS_N, fps_d = DEFAULT_FPS_D;
+  guint frames_per_behaviour = DEFAULT_FRAMES_PER_BEHAVIOUR;
+  double behaviour_duration = DEFAULT_BEHAVIOUR_DURATION;
+  double max_speed = DEFAULT_MAX_SPEED;
+  double rest_hold = DEFAULT_REST_HOLD;
+  std::string state_location;
+  bool keep_scatter = DEFAULT_KEEP_SCATTER;
+  bool post_messages = DEFAULT_POST_MESSAGES;
+};
+
+// Run-time state, created at READY -> PAUSED. Touched by the streaming thread, and by the
+// "synthesise" action with the sink pad's stream lock held.
+struct State {
+  Settings cfg;
+  std::vector<mimic::BlendSpec> blends;  // parsed at start
+  mimic::LdaModel model;
+  GstSegment segment;            // the input's, for message times
+  std::optional<Layout> layout;  // from the input caps or the loaded state
+  int frames = 0;                // q of the input caps
+  double span_sum = 0.0;         // spans of the learned sequences (default behaviour duration)
+  std::size_t span_count = 0;
+  bool caps_sent = false, segment_sent = false, discont = true;
+  GstClockTime base = 0;  // PTS of output frame `out` = base + out / framerate
+  guint64 out = 0;
+  bool warned_unlearned = false, warned_unanswered = false;
+
+  State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
+  GstClockTime pts(guint64 k) const {
+    return base + gst_util_uint64_scale(k, GST_SECOND * guint64(cfg.fps_d), guint64(cfg.fps_n));
+  }
+  GstClockTime next_pts() const { return pts(out); }
+};
+
+}  // namespace
+
+struct GstLdaSynth {
+  GstElement parent;
+  GstPad* sinkpad;
+  GstPad* srcpad;
+  Settings* settings;                                 // object lock
+  State* state;                                       // streaming thread / stream lock
+  guint64 learned, ignored, answered, frames_pushed;  // object lock
+};
+
+struct GstLdaSynthClass {
+  GstElementClass parent_class;
+  gboolean (*synthesise)(GstLdaSynth* self);
+};
+
+G_DEFINE_TYPE(GstLdaSynth, gst_lda_synth, GST_TYPE_ELEMENT)
+GST_ELEMENT_REGISTER_DEFINE(lda_synth, "lda-synth", GST_RANK_NONE, gst_lda_synth_get_type())
+
+namespace {
+
+GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
+    "sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS("application/x-mimic-sequence"));
+GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
+    "src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS("application/x-mimic-markers"));
+
+GType space_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {int(mimic::SampleSpace::kSpatial), "X_i as (dims*l) x q: scatters of frames", "spatial"},
+      {int(mimic::SampleSpace::kSpatiotemporal), "vec(X_i): scatters of whole sequences",
+       "spatiotemporal"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type))
+    g_once_init_leave(&type, g_enum_register_static("GstLdaSynthSpace", values));
+  return type;
+}
+
+GType anchor_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {int(mimic::SynthesisAnchor::kGrandMean),
+       "X' = m + E_B a_i: the class mean seen through the between-class eigen behaviours",
+       "grand-mean"},
+      {int(mimic::SynthesisAnchor::kClassMean), "X' = m_i + E_B a_i: eq. (11) as printed",
+       "class-mean"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type))
+    g_once_init_leave(&type, g_enum_register_static("GstLdaSynthAnchor", values));
+  return type;
+}
+
+GType select_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {int(Select::none), "No relative-trace choice", "none"},
+      {int(Select::automatic),
+       "Choose the select-count most dissimilar behaviours (eq. 12), post them and play them",
+       "auto"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type))
+    g_once_init_leave(&type, g_enum_register_static("GstLdaSynthSelect", values));
+  return type;
+}
+
+GType trigger_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {int(Trigger::eos), "Synthesise at the end of training (EOS), then forward EOS", "eos"},
+      {int(Trigger::action), "Synthesise when the \"synthesise\" action signal is emitted",
+       "action"},
+      {int(Trigger::imitate),
+       "Answer each classified (or labelled) input sequence with its class's synthesis", "imitate"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type))
+    g_once_init_leave(&type, g_enum_register_static("GstLdaSynthTrigger", values));
+  return type;
+}
+
+GstLdaSynth* self_of(gpointer p) { return reinterpret_cast<GstLdaSynth*>(p); }
+
+void count(GstLdaSynth* self, guint64 GstLdaSynth::*field, guint64 n = 1) {
+  GST_OBJECT_LOCK(self);
+  self->*field += n;
+  GST_OBJECT_UNLOCK(self);
+}
+
+// Copies the settings, parses the blends and loads the state file (READY -> PAUSED).
+bool start(GstLdaSynth* self, State& st) {
+  GST_OBJECT_LOCK(self);
+  st.cfg = *self->settings;
+  GST_OBJECT_UNLOCK(self);
+  st.blends.clear();
+  const std::string& text = st.cfg.blend;
+  std::size_t from = 0;
+  while (from <= text.size()) {
+    std::size_t to = text.find(';', from);
+    if (to == std::string::npos) to = text.size();
+    const std::string one = text.substr(from, to - from);
+    if (one.find_first_not_of(" \t") != std::string::npos) {
+      try {
+        st.blends.push_back(mimic::BlendSpec::parse(one));
+      } catch (const mimic::Error& e) {
+        GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("blend: %s", e.what()),
+                          ("blend=\"%s\", part \"%s\"", text.c_str(), one.c_str()));
+        return false;
+      }
+    }
+    from = to + 1;
+  }
+  mimic::LdaOptions options;
+  options.space = st.cfg.space;
+  options.keep_scatter = st.cfg.keep_scatter;
+  st.model = mimic::LdaModel(options);
+  const std::string& path = st.cfg.state_location;
+  if (!path.empty() && std::filesystem::exists(path)) {
+    try {
+      mimic::LdaModel loaded = mimic::LdaModel::load(path);
+      if (loaded.options().space != options.space) {
+        GST_ELEMENT_ERROR(self, RESOURCE, READ,
+                          ("state-location %s holds a %s model, but space=%s", path.c_str(),
+                           std::string(to_string(loaded.options().space)).c_str(),
+                           std::string(to_string(options.space)).c_str()),
+                          (nullptr));
+        return false;
+      }
+      st.model = std::move(loaded);
+      if (st.model.layout()) st.layout = st.model.layout();
+      GST_INFO_OBJECT(self, "loaded %zu classes (%zu sequences) from %s", st.model.classes(),
+                      st.model.n(), path.c_str());
+    } catch (const mimic::Error& e) {
+      GST_ELEMENT_ERROR(self, RESOURCE, READ, ("state-location: %s", e.what()),
+                        ("file %s", path.c_str()));
+      return false;
+    }
+  }
+  return true;
+}
+
+bool save_state(GstLdaSynth* self, State& st) {
+  if (st.cfg.state_location.empty() || st.model.classes() == 0) return true;
+  try {
+    if (st.layout && !st.model.layout()) st.model.set_layout(*st.layout);
+    st.model.save(st.cfg.state_location);
+    return true;
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("state-location: %s", e.what()),
+                      ("file %s", st.cfg.state_location.c_str()));
+    return false;
+  }
+}
+
+double rate_of(const State& st) { return double(st.cfg.fps_n) / double(st.cfg.fps_d); }
+
+// Frames each played behaviour gets: frames-per-behaviour, else round(D * framerate) for D =
+// behaviour-duration, else the mean span of the learned sequences, else q.
+std::size_t frames_per_behaviour(const State& st) {
+  if (st.cfg.frames_per_behaviour > 0) return st.cfg.frames_per_behaviour;
+  double d = st.cfg.behaviour_duration;
+  if (d <= 0.0 && st.span_count > 0) d = st.span_sum / double(st.span_count);
+  if (d > 0.0) return std::max<std::size_t>(1, std::size_t(std::llround(d * rate_of(st))));
+  return std::max<std::size_t>(1, std::size_t(st.model.frames()));
+}
+
+// A behaviour at playback length: N frames 1/framerate apart.
+Sequence at_length(const Sequence& s, std::size_t n, double rate) {
+  Sequence r = mimic::resample(s, n, n > 1 ? double(n - 1) / rate : 0.0);
+  r.label = s.label;
+  r.t_begin = 0.0;
+  r.t_end = n > 1 ? double(n - 1) / rate : 0.0;
+  return r;
+}
+
+// What to play, as frames and a label per frame.
+struct Programme {
+  Eigen::MatrixXd X;
+  std::vector<std::string> labels;
+  std::vector<std::pair<std::string, std::size_t>> items;  // label, first frame
+};
+
+// Behaviours one after another: back to back (max-speed 0) or through core chain() with
+// transitions from and back to rest and rest-hold seconds at rest.
+Programme play(const State& st, const std::vector<Sequence>& behaviours) {
+  const double rate = rate_of(st);
+  const std::size_t n = frames_per_behaviour(st);
+  std::vector<Sequence> items;
+  for (const Sequence& b : behaviours) items.push_back(at_length(b, n, rate));
+  Programme p;
+  if (st.cfg.max_speed > 0.0) {
+    mimic::ChainOptions o;
+    o.rate = rate;
+    o.max_speed = st.cfg.max_speed;
+    o.dims = st.layout ? st.layout->dims() : 2;
+    o.hold_rest = st.cfg.rest_hold;
+    const mimic::ChainResult r = mimic::chain(st.model.rest_pose(), items, o);
+    p.X = r.sequence.X;
+    p.labels.assign(std::size_t(p.X.cols()), std::string());
+    for (const mimic::ChainSegment& seg : r.segments)
+      if (seg.kind == mimic::ChainSegment::Kind::kBehaviour) {
+        p.items.emplace_back(seg.label, seg.first);
+        for (std::size_t j = 0; j < seg.frames; ++j) p.labels[seg.first + j] = seg.label;
+      }
+    return p;
+  }
+  Eigen::Index cols = 0;
+  for (const Sequence& s : items) cols += s.X.cols();
+  p.X.resize(st.model.rows(), cols);
+  Eigen::Index at = 0;
+  for (const Sequence& s : items) {
+    p.X.middleCols(at, s.X.cols()) = s.X;
+    p.items.emplace_back(s.label, std::size_t(at));
+    for (Eigen::Index j = 0; j < s.X.cols(); ++j) p.labels.push_back(s.label);
+    at += s.X.cols();
+  }
+  return p;
+}
+
+void post_message(GstLdaSynth* self, GstStructure* s) {
+  gst_element_post_message(GST_ELEMENT(self), gst_message_new_element(GST_OBJECT(self), s));
+}
+
+void set_times(State& st, GstStructure* s) {
+  const GstClockTime pos = st.segment.position;
+  gst_structure_set(s, "timestamp", G_TYPE_UINT64, pos, "stream-time", G_TYPE_UINT64,
+                    gst_segment_to_stream_time(&st.segment, GST_FORMAT_TIME, pos), "running-time",
+                    G_TYPE_UINT64, gst_segment_to_running_time(&st.segment, GST_FORMAT_TIME, pos),
+                    nullptr);
+}
+
+// The relative-trace choice (eq. 12): posts "lda-synth-choice" and returns the chosen classes.
+std::vector<std::size_t> choose(GstLdaSynth* self, State& st) {
+  const mimic::ClassScalars sc = mimic::ClassScalars::from_model(st.model);
+  const std::size_t p = st.cfg.select_count;
+  if (p > sc.classes())
+    throw mimic::Error("select-count=" + std::to_string(p) + " but only " +
+                       std::to_string(sc.classes()) + " behaviours were learned");
+  mimic::RankOptions ro;
+  ro.top = CHOICE_TOP;
+  const std::vector<mimic::SubsetScore> ranking = mimic::rank_subsets(sc, p, ro);
+  const mimic::SubsetScore& best = ranking.front();
+  GValue labels = G_VALUE_INIT, top = G_VALUE_INIT, top_j = G_VALUE_INIT, v = G_VALUE_INIT;
+  gst_value_array_init(&labels, 0);
+  gst_value_array_init(&top, 0);
+  gst_value_array_init(&top_j, 0);
+  for (std::size_t i : best.members()) {
+    g_value_init(&v, G_TYPE_STRING);
+    g_value_set_string(&v, sc.labels[i].c_str());
+    gst_value_array_append_and_take_value(&labels, &v);
+  }
+  for (const mimic::SubsetScore& r : ranking) {
+    g_value_init(&v, G_TYPE_STRING);
+    g_value_set_string(&v, mimic::subset_name(sc, r.mask).c_str());
+    gst_value_array_append_and_take_value(&top, &v);
+    g_value_init(&v, G_TYPE_DOUBLE);
+    g_value_set_double(&v, r.relative_trace);
+    gst_value_array_append_and_take_value(&top_j, &v);
+  }
+  GstStructure* s = gst_structure_new(
+      "lda-synth-choice", "count", G_TYPE_UINT, guint(p), "classes", G_TYPE_UINT,
+      guint(sc.classes()), "chosen", G_TYPE_STRING, mimic::subset_name(sc, best.mask).c_str(),
+      "relative-trace", G_TYPE_DOUBLE, best.relative_trace, "between-trace", G_TYPE_DOUBLE,
+      best.between_trace, "total-trace", G_TYPE_DOUBLE, best.total_trace, nullptr);
+  gst_structure_take_value(s, "labels", &labels);
+  gst_structure_take_value(s, "top", &top);
+  gst_structure_take_value(s, "top-relative-trace", &top_j);
+  set_times(st, s);
+  GST_INFO_OBJECT(self, "relative-trace choice %" GST_PTR_FORMAT, s);
+  post_message(self, s);
+  return best.members();
+}
+
+// Caps (and, when upstream sent none, a stream-start) and our segment, before the first frame.
+bool ensure_output(GstLdaSynth* self, State& st) {
+  if (!st.layout) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No marker layout: no input caps and no state"),
+                      (nullptr));
+    return false;
+  }
+  if (!st.caps_sent) {
+    GstEvent* ss = gst_pad_get_sticky_event(self->srcpad, GST_EVENT_STREAM_START, 0);
+    if (ss)
+      gst_event_unref(ss);
+    else {
+      gchar* id = gst_pad_create_stream_id(self->srcpad, GST_ELEMENT(self), nullptr);
+      gst_pad_push_event(self->srcpad, gst_event_new_stream_start(id));
+      g_free(id);
+    }
+    GstCaps* caps = mimic::gst::markers_caps(*st.layout, st.cfg.fps_n, st.cfg.fps_d);
+    const bool ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(caps));
+    gst_caps_unref(caps);
+    if (!ok) GST_DEBUG_OBJECT(self, "downstream refused the caps (not linked yet?)");
+    st.caps_sent = true;
+  }
+  if (!st.segment_sent) {
+    GstSegment seg;
+    gst_segment_init(&seg, GST_FORMAT_TIME);
+    gst_pad_push_event(self->srcpad, gst_event_new_segment(&seg));
+    st.segment_sent = true;
+  }
+  return true;
+}
+
+GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
+  if (!ensure_output(self, st)) return GST_FLOW_NOT_NEGOTIATED;
+  const Layout& layout = *st.layout;
+  if (st.cfg.post_messages)
+    for (const auto& [label, first] : p.items) {
+      GstStructure* s = gst_structure_new("lda-synth", "label", G_TYPE_STRING, label.c_str(), "pts",
+                                          G_TYPE_UINT64, st.pts(st.out + first), "frames",
+                                          G_TYPE_UINT, guint(frames_per_behaviour(st)), nullptr);
+      set_times(st, s);
+      post_message(self, s);
+    }
+  Sequence seq;
+  seq.X = p.X;
+  GstFlowReturn ret = GST_FLOW_OK;
+  for (Eigen::Index j = 0; j < p.X.cols(); ++j) {
+    const GstClockTime t = st.next_pts();
+    mimic::Frame f = seq.frame(layout, std::size_t(j), double(t) / double(GST_SECOND));
+    f.label = p.labels[std::size_t(j)];
+    GstBuffer* buf = mimic::gst::frame_to_buffer(layout, f);
+    GST_BUFFER_PTS(buf) = t;
+    GST_BUFFER_DTS(buf) = GST_CLOCK_TIME_NONE;
+    GST_BUFFER_DURATION(buf) = st.pts(st.out + 1) - t;
+    GST_BUFFER_OFFSET(buf) = st.out;
+    if (st.discont) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_DISCONT);
+    st.discont = false;
+    ++st.out;
+    ret = gst_pad_push(self->srcpad, buf);
+    if (ret != GST_FLOW_OK) break;
+    count(self, &GstLdaSynth::frames_pushed);
+  }
+  return ret;
+}
+
+// The configured output (eos / action triggers): every blend, then the relative-trace choice;
+// with neither configured, every learned behaviour in label order.
+GstFlowReturn synthesise_configured(GstLdaSynth* self, State& st, bool* produced) {
+  *produced = false;
+  std::vector<Sequence> behaviours;
+  try {
+    mimic::BlendOptions bo;
+    bo.anchor = st.cfg.anchor;
+    for (const mimic::BlendSpec& b : st.blends)
+      behaviours.push_back(mimic::blend(st.model, b, bo).sequence);
+    if (st.cfg.select == Select::automatic) {
+      const std::vector<std::size_t> chosen = choose(self, st);
+      const auto eb = st.model.eigen_behaviours();
+      for (std::size_t i : chosen) behaviours.push_back(st.model.synthesise(i, eb, st.cfg.anchor));
+    }
+    if (st.blends.empty() && st.cfg.select == Select::none) {
+      const auto eb = st.model.eigen_behaviours();
+      for (std::size_t i = 0; i < st.model.classes(); ++i)
+        behaviours.push_back(st.model.synthesise(i, eb, st.cfg.anchor));
+    }
+    const Programme p = play(st, behaviours);
+    *produced = true;
+    return push_programme(self, st, p);
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(
+        self, STREAM, FAILED, ("%s", e.what()),
+        ("blend=\"%s\", %zu behaviours learned", st.cfg.blend.c_str(), st.model.classes()));
+    return GST_FLOW_ERROR;
+  }
+}
+
+bool have_training(GstLdaSynth* self, State& st, bool error) {
+  if (st.model.classes() > 0) return true;
+  if (error)
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("No training data: no labelled sequence was seen"),
+                      ("state-location=\"%s\"", st.cfg.state_location.c_str()));
+  else
+    GST_ELEMENT_WARNING(self, STREAM, FAILED,
+                        ("synthesise: no training data yet, nothing to synthesise"), (nullptr));
+  return false;
+}
+
+GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
+  GstLdaSynth* self = self_of(parent);
+  State& st = *self->state;
+  if (!st.layout || st.frames <= 0) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Data before caps"), (nullptr));
+    gst_buffer_unref(buf);
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  Sequence seq;
+  if (!mimic::gst::buffer_to_sequence(buf, *st.layout, st.frames, seq)) {
+    GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence buffer does not match its caps"),
+                      ("%" G_GSIZE_FORMAT " bytes, the caps need %zu", gst_buffer_get_size(buf),
+                       st.layout->rows() * std::size_t(st.frames) * 8));
+    gst_buffer_unref(buf);
+    return GST_FLOW_ERROR;
+  }
+  const std::optional<mimic::gst::Classification> cls = mimic::gst::get_classification_meta(buf);
+  GstClockTime end = GST_CLOCK_TIME_NONE;
+  if (GST_BUFFER_PTS_IS_VALID(buf)) {
+    end = GST_BUFFER_PTS(buf);
+    if (GST_BUFFER_DURATION_IS_VALID(buf)) end += GST_BUFFER_DURATION(buf);
+    st.segment.position = end;
+  }
+  gst_buffer_unref(buf);
+
+  if (!seq.label.empty()) {
+    try {
+      st.model.add(seq);
+    } catch (const mimic::Error& e) {
+      GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()),
+                        ("sequence labelled '%s' of %d frames", seq.label.c_str(), st.frames));
+      return GST_FLOW_ERROR;
+    }
+    if (seq.t_end > seq.t_begin) {
+      st.span_sum += seq.t_end - seq.t_begin;
+      ++st.span_count;
+    }
+    count(self, &GstLdaSynth::learned);
+  } else {
+    count(self, &GstLdaSynth::ignored);
+    if (!st.warned_unlearned && !cls) {
+      st.warned_unlearned = true;
+      GST_WARNING_OBJECT(self, "sequences without label or classification are ignored");
+    }
+  }
+
+  if (st.cfg.trigger != Trigger::imitate) return GST_FLOW_OK;
+  // Imitate: answer with the class the classifier chose, else the sequence's own label.
+  std::string answer;
+  if (cls && !cls->unknown)
+    answer = cls->label;
+  else if (!cls)
+    answer = seq.label;
+  const std::optional<std::size_t> i = answer.empty() ? std::nullopt : st.model.index_of(answer);
+  if (!i) {
+    if (!answer.empty() && !st.warned_unanswered) {
+      st.warned_unanswered = true;
+      GST_ELEMENT_WARNING(
+          self, STREAM, FAILED,
+          ("imitate: behaviour '%s' has not been learned, not answered", answer.c_str()),
+          ("%zu behaviours learned", st.model.classes()));
+    }
+    return GST_FLOW_OK;
+  }
+  // The answer starts when the input sequence ended (running time), or right after the previous
+  // answer if that is still playing; a hole in between is announced with a GAP event.
+  if (!ensure_output(self, st)) return GST_FLOW_NOT_NEGOTIATED;
+  if (GST_CLOCK_TIME_IS_VALID(end)) {
+    const GstClockTime rt = gst_segment_to_running_time(&st.segment, GST_FORMAT_TIME, end);
+    const GstClockTime next = st.next_pts();
+    if (GST_CLOCK_TIME_IS_VALID(rt) && rt > next) {
+      if (st.out > 0) gst_pad_push_event(self->srcpad, gst_event_new_gap(next, rt - next));
+      st.base = rt;
+      st.out = 0;
+    }
+  }
+  try {
+    const Sequence syn = st.model.synthesise(*i, st.cfg.anchor);
+    const GstFlowReturn ret = push_programme(self, st, play(st, {syn}));
+    if (ret == GST_FLOW_OK) count(self, &GstLdaSynth::answered);
+    return ret;
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()), ("imitating '%s'", answer.c_str()));
+    return GST_FLOW_ERROR;
+  }
+}
+
+gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+  GstLdaSynth* self = self_of(parent);
+  State& st = *self->state;
+  switch (GST_EVENT_TYPE(event)) {
+    case GST_EVENT_CAPS: {
+      GstCaps* caps = nullptr;
+      gst_event_parse_caps(event, &caps);
+      std::string why;
+      auto layout = mimic::gst::layout_from_caps(caps, &why);
+      int q = 0;
+      const bool has_q = gst_structure_get_int(gst_caps_get_structure(caps, 0), "frames", &q);
+      gst_event_unref(event);
+      if (!layout || !has_q || q <= 0) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Input caps carry no usable sequence layout"),
+                          ("%s", layout ? "no positive 'frames' field" : why.c_str()));
+        return FALSE;
+      }
+      if (st.model.classes() > 0 &&
+          (Eigen::Index(layout->rows()) != st.model.rows() || q != st.model.frames())) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT,
+                          ("Input sequences are %zu x %d but the learned statistics are %ld x %ld",
+                           layout->rows(), q, long(st.model.rows()), long(st.model.frames())),
+                          ("resample upstream (seqbuffer frames=%ld)", long(st.model.frames())));
+        return FALSE;
+      }
+      if (st.caps_sent && !(*st.layout == *layout)) st.caps_sent = false;  // new output caps
+      st.layout = *layout;
+      st.frames = q;
+      return ensure_output(self, st) ? TRUE : FALSE;
+    }
+    case GST_EVENT_SEGMENT:
+      gst_event_copy_segment(event, &st.segment);
+      gst_event_unref(event);
+      if (st.segment.format != GST_FORMAT_TIME) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Only TIME segments are supported"),
+                          ("got a %s segment", gst_format_get_name(st.segment.format)));
+        return FALSE;
+      }
+      return TRUE;  // our output has its own segment, from 0
+    case GST_EVENT_FLUSH_STOP:
+      // A seek: the output timeline starts again from 0; the learned statistics are kept.
+      st.base = 0;
+      st.out = 0;
+      st.segment_sent = false;
+      st.discont = true;
+      gst_segment_init(&st.segment, GST_FORMAT_TIME);
+      return gst_pad_event_default(pad, parent, event);
+    case GST_EVENT_EOS: {
+      bool ok = true;
+      if (st.cfg.trigger == Trigger::eos) {
+        if (!have_training(self, st, true)) {
+          gst_event_unref(event);
+          return FALSE;
+        }
+        bool produced = false;
+        const GstFlowReturn ret = synthesise_configured(self, st, &produced);
+        if (ret == GST_FLOW_ERROR || ret == GST_FLOW_NOT_NEGOTIATED) ok = false;
+      }
+      if (!save_state(self, st)) ok = false;
+      if (!ok) {
+        gst_event_unref(event);
+        return FALSE;
+      }
+      if (!st.segment_sent && st.layout) ensure_output(self, st);
+      return gst_pad_push_event(self->srcpad, event);
+    }
+    case GST_EVENT_GAP:
+      gst_event_unref(event);  // input time says nothing about the output's
+      return TRUE;
+    default:
+      return gst_pad_event_default(pad, parent, event);
+  }
+}
+
+gboolean sink_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  switch (GST_QUERY_TYPE(query)) {
+    case GST_QUERY_ALLOCATION:
+      return FALSE;
+    case GST_QUERY_CAPS: {
+      GstCaps* filter = nullptr;
+      gst_query_parse_caps(query, &filter);
+      GstCaps* caps = gst_pad_get_pad_template_caps(pad);
+      if (filter) {
+        GstCaps* i = gst_caps_intersect_full(filter, caps, GST_CAPS_INTERSECT_FIRST);
+        gst_caps_unref(caps);
+        caps = i;
+      }
+      gst_query_set_caps_result(query, caps);
+      gst_caps_unref(caps);
+      return TRUE;
+    }
+    case GST_QUERY_ACCEPT_CAPS: {
+      GstCaps* caps = nullptr;
+      gst_query_parse_accept_caps(query, &caps);
+      GstCaps* templ = gst_pad_get_pad_template_caps(pad);
+      gst_query_set_accept_caps_result(query, gst_caps_can_intersect(caps, templ));
+      gst_caps_unref(templ);
+      return TRUE;
+    }
+    default:
+      return gst_pad_query_default(pad, parent, query);
+  }
+}
+
+gboolean synthesise_action(GstLdaSynth* self) {
+  GST_PAD_STREAM_LOCK(self->sinkpad);
+  State& st = *self->state;
+  gboolean ok = FALSE;
+  if (GST_STATE(self) < GST_STATE_PAUSED)
+    GST_WARNING_OBJECT(self, "synthesise: not running");
+  else if (have_training(self, st, false)) {
+    bool produced = false;
+    ok = synthesise_configured(self, st, &produced) == GST_FLOW_OK && produced;
+  }
+  GST_PAD_STREAM_UNLOCK(self->sinkpad);
+  return ok;
+}
+
+}  // namespace
+
+static void gst_lda_synth_set_property(GObject* object, guint id, const GValue* value,
+                                       GParamSpec* pspec) {
+  GstLdaSynth* self = self_of(object);
+  GST_OBJECT_LOCK(self);
+  Settings& s = *self->settings;
+  switch (id) {
+    case PROP_SPACE:
+      s.space = mimic::SampleSpace(g_value_get_enum(value));
+      break;
+    case PROP_ANCHOR:
+      s.anchor = mimic::SynthesisAnchor(g_value_get_enum(value));
+      break;
+    case PROP_BLEND:
+      s.blend = g_value_get_string(value) ? g_value_get_string(value) : "";
+      break;
+    case PROP_SELECT:
+      s.select = Select(g_value_get_enum(value));
+      break;
+    case PROP_SELECT_COUNT:
+      s.select_count = g_value_get_uint(value);
+      break;
+    case PROP_TRIGGER:
+      s.trigger = Trigger(g_value_get_enum(value));
+      break;
+    case PROP_FRAMERATE:
+      s.fps_n = gst_value_get_fraction_numerator(value);
+      s.fps_d = gst_value_get_fraction_denominator(value);
+      break;
+    case PROP_FRAMES_PER_BEHAVIOUR:
+      s.frames_per_behaviour = g_value_get_uint(value);
+      break;
+    case PROP_BEHAVIOUR_DURATION:
+      s.behaviour_duration = g_value_get_double(value);
+      break;
+    case PROP_MAX_SPEED:
+      s.max_speed = g_value_get_double(value);
+      break;
+    case PROP_REST_HOLD:
+      s.rest_hold = g_value_get_double(value);
+      break;
+    case PROP_STATE_LOCATION:
+      s.state_location = g_value_get_string(value) ? g_value_get_string(value) : "";
+      break;
+    case PROP_KEEP_SCATTER:
+      s.keep_scatter = g_value_get_boolean(value);
+      break;
+    case PROP_POST_MESSAGES:
+      s.post_messages = g_value_get_boolean(value);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      break;
+  }
+  const bool running = GST_STATE(self) > GST_STATE_READY;
+  GST_OBJECT_UNLOCK(self);
+  if (running)
+    GST_WARNING_OBJECT(self, "%s changed while running: it takes effect at the next start",
+                       pspec->name);
+}
+
+static void gst_lda_synth_get_property(GObject* object, guint id, GValue* value,
+                                       GParamSpec* pspec) {
+  GstLdaSynth* self = self_of(object);
+  GST_OBJECT_LOCK(self);
+  const Settings& s = *self->settings;
+  switch (id) {
+    case PROP_SPACE:
+      g_value_set_enum(value, int(s.space));
+      break;
+    case PROP_ANCHOR:
+      g_value_set_enum(value, int(s.anchor));
+      break;
+    case PROP_BLEND:
+      g_value_set_string(value, s.blend.c_str());
+      break;
+    case PROP_SELECT:
+      g_value_set_enum(value, int(s.select));
+      break;
+    case PROP_SELECT_COUNT:
+      g_value_set_uint(value, s.select_count);
+      break;
+    case PROP_TRIGGER:
+      g_value_set_enum(value, int(s.trigger));
+      break;
+    case PROP_FRAMERATE:
+      gst_value_set_fraction(value, s.fps_n, s.fps_d);
+      break;
+    case PROP_FRAMES_PER_BEHAVIOUR:
+      g_value_set_uint(value, s.frames_per_behaviour);
+      break;
+    case PROP_BEHAVIOUR_DURATION:
+      g_value_set_double(value, s.behaviour_duration);
+      break;
+    case PROP_MAX_SPEED:
+      g_value_set_double(value, s.max_speed);
+      break;
+    case PROP_REST_HOLD:
+      g_value_set_double(value, s.rest_hold);
+      break;
+    case PROP_STATE_LOCATION:
+      g_value_set_string(value, s.state_location.c_str());
+      break;
+    case PROP_KEEP_SCATTER:
+      g_value_set_boolean(value, s.keep_scatter);
+      break;
+    case PROP_POST_MESSAGES:
+      g_value_set_boolean(value, s.post_messages);
+      break;
+    case PROP_LEARNED:
+      g_value_set_uint64(value, self->learned);
+      break;
+    case PROP_IGNORED:
+      g_value_set_uint64(value, self->ignored);
+      break;
+    case PROP_ANSWERED:
+      g_value_set_uint64(value, self->answered);
+      break;
+    case PROP_FRAMES_PUSHED:
+      g_value_set_uint64(value, self->frames_pushed);
+      break;
+    default:
+      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+      break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static GstStateChangeReturn gst_lda_synth_change_state(GstElement* element,
+                                                       GstStateChange transition) {
+  GstLdaSynth* self = self_of(element);
+  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
+    GST_PAD_STREAM_LOCK(self->sinkpad);
+    delete self->state;
+    self->state = new State();
+    GST_PAD_STREAM_UNLOCK(self->sinkpad);
+    GST_OBJECT_LOCK(self);
+    self->learned = self->ignored = self->answered = self->frames_pushed = 0;
+    GST_OBJECT_UNLOCK(self);
+    if (!start(self, *self->state)) return GST_STATE_CHANGE_FAILURE;
+  }
+  const GstStateChangeReturn ret =
+      GST_ELEMENT_CLASS(gst_lda_synth_parent_class)->change_state(element, transition);
+  if (transition == GST_STATE_CHANGE_PAUSED_TO_READY) {
+    GST_PAD_STREAM_LOCK(self->sinkpad);
+    delete self->state;
+    self->state = new State();
+    GST_PAD_STREAM_UNLOCK(self->sinkpad);
+  }
+  return ret;
+}
+
+static void gst_lda_synth_finalize(GObject* object) {
+  GstLdaSynth* self = self_of(object);
+  delete self->settings;
+  delete self->state;
+  G_OBJECT_CLASS(gst_lda_synth_parent_class)->finalize(object);
+}
+
+static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
+  GObjectClass* gobject_class = G_OBJECT_CLASS(klass);
+  GstElementClass* element_class = GST_ELEMENT_CLASS(klass);
+  GST_DEBUG_CATEGORY_INIT(lda_synth_debug, "lda-synth", 0,
+                          "mimic: class statistics and LDA behaviour synthesis");
+  mimic::gst::register_metas();
+
+  gobject_class->set_property = gst_lda_synth_set_property;
+  gobject_class->get_property = gst_lda_synth_get_property;
+  gobject_class->finalize = gst_lda_synth_finalize;
+  element_class->change_state = GST_DEBUG_FUNCPTR(gst_lda_synth_change_state);
+  klass->synthesise = synthesise_action;
+
+  const auto rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  const auto ro = GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS);
+
+  g_object_class_install_property(
+      gobject_class, PROP_SPACE,
+      g_param_spec_enum("space", "Sample space",
+                        "Space of the scatter matrices: spatial (frames) or spatiotemporal "
+                        "(whole sequences)",
+                        space_type(), int(DEFAULT_SPACE), rw));
+  g_object_class_install_property(
+      gobject_class, PROP_ANCHOR,
+      g_param_spec_enum("anchor", "Synthesis anchor",
+                        "What eq. (11) adds to E_B a_i: the grand mean (reconstruction form) or "
+                        "the class mean (as printed)",
+                        anchor_type(), int(DEFAULT_ANCHOR), rw));
+  g_object_class_install_property(
+      gobject_class, PROP_BLEND,
+      g_param_spec_string("blend", "Blends",
+                          "Blends to synthesise, e.g. \"M2+M5\" or \"M1:0.5+M4\"; several "
+                          "separated by ';' are played one after another (empty: none)",
+                          "", rw));
+  g_object_class_install_property(
+      gobject_class, PROP_SELECT,
+      g_param_spec_enum("select", "Select",
+                        "Relative-trace choice of the select-count most dissimilar behaviours "
+                        "(posted as \"lda-synth-choice\" and played after the blends)",
+                        select_type(), int(DEFAULT_SELECT), rw));
+  g_object_class_install_property(
+      gobject_class, PROP_SELECT_COUNT,
+      g_param_spec_uint("select-count", "Select count",
+                        "p, the number of behaviours the relative-trace choice picks", 2, 64,
+                        DEFAULT_SELECT_COUNT, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_TRIGGER,
+      g_param_spec_enum("trigger", "Trigger",
+                        "When to synthesise: at EOS, on the \"synthesise\" action signal, or "
+                        "answering each classified input sequence (imitate)",
+                        trigger_type(), int(DEFAULT_TRIGGER), rw));
+  g_object_class_install_property(
+      gobject_class, PROP_FRAMERATE,
+      gst_param_spec_fraction("framerate", "Frame rate", "Output frames per second", 1, 1, 1000, 1,
+                              DEFAULT_FPS_N, DEFAULT_FPS_D, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_FRAMES_PER_BEHAVIOUR,
+      g_param_spec_uint("frames-per-behaviour", "Frames per behaviour",
+                        "Output frames of each played behaviour (0: from behaviour-duration)", 0,
+                        1000000, DEFAULT_FRAMES_PER_BEHAVIOUR, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_BEHAVIOUR_DURATION,
+      g_param_spec_double("behaviour-duration", "Behaviour duration",
+                          "Seconds each played behaviour lasts, round(duration * framerate) "
+                          "frames (0: the mean span of the learned sequences, else q frames)",
+                          0.0, 3600.0, DEFAULT_BEHAVIOUR_DURATION, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_MAX_SPEED,
+      g_param_spec_double("max-speed", "Maximum marker speed",
+                          "Bound on any marker's speed in coordinate units (px) per second; > 0 "
+                          "plays behaviours from and back to rest with transitions within it "
+                          "(slowing too fast behaviours), 0 plays them back to back as they are",
+                          0.0, 1e9, DEFAULT_MAX_SPEED, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_REST_HOLD,
+      g_param_spec_double("rest-hold", "Rest hold",
+                          "Seconds held at rest before, between and after behaviours (only with "
+                          "max-speed > 0)",
+                          0.0, 60.0, DEFAULT_REST_HOLD, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_STATE_LOCATION,
+      g_param_spec_string("state-location", "State location",
+                          "LDA state file: loaded at start when it exists, saved atomically at "
+                          "EOS (empty: none)",
+                          "", rw));
+  g_object_class_install_property(
+      gobject_class, PROP_KEEP_SCATTER,
+      g_param_spec_boolean("keep-scatter", "Keep scatter",
+                           "Keep each class's full scatter matrix (synthesis and the relative "
+                           "trace need only its trace)",
+                           DEFAULT_KEEP_SCATTER, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_POST_MESSAGES,
+      g_param_spec_boolean("post-messages", "Post messages",
+                           "Post an element message \"lda-synth\" per played behaviour (label, "
+                           "pts, frames, timestamp, stream-time, running-time)",
+                           DEFAULT_POST_MESSAGES, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_LEARNED,
+      g_param_spec_uint64("learned", "Learned", "Labelled sequences learned since the last start",
+                          0, G_MAXUINT64, 0, ro));
+  g_object_class_install_property(
+      gobject_class, PROP_IGNORED,
+      g_param_spec_uint64("ignored", "Ignored",
+                          "Unlabelled sequences not learned since the last start", 0, G_MAXUINT64,
+                          0, ro));
+  g_object_class_install_property(
+      gobject_class, PROP_ANSWERED,
+      g_param_spec_uint64("answered", "Answered", "Input sequences answered (trigger=imitate)", 0,
+                          G_MAXUINT64, 0, ro));
+  g_object_class_install_property(
+      gobject_class, PROP_FRAMES_PUSHED,
+      g_param_spec_uint64("frames-pushed", "Frames pushed", "Output frames since the last start", 0,
+                          G_MAXUINT64, 0, ro));
+
+  signals[SIGNAL_SYNTHESISE] = g_signal_new(
+      "synthesise", G_TYPE_FROM_CLASS(klass), GSignalFlags(G_SIGNAL_RUN_LAST | G_SIGNAL_ACTION),
+      G_STRUCT_OFFSET(GstLdaSynthClass, synthesise), nullptr, nullptr, nullptr, G_TYPE_BOOLEAN, 0);
+
+  gst_element_class_add_static_pad_template(element_class, &sink_template);
+  gst_element_class_add_static_pad_template(element_class, &src_template);
+  gst_element_class_set_static_metadata(
+      element_class, "LDA behaviour synthesis", "Filter/Analyzer",
+      "Learns class statistics from labelled behaviour sequences and synthesises behaviours, "
+      "blends and the relative-trace choice as a marker stream",
+      "mimic");
+  gst_type_mark_as_plugin_api(space_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(anchor_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(select_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(trigger_type(), GstPluginAPIFlags(0));
+}
+
+static void gst_lda_synth_init(GstLdaSynth* self) {
+  self->settings = new Settings();
+  self->state = new State();
+  self->learned = self->ignored = self->answered = self->frames_pushed = 0;
+  self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
+  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(chain));
+  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(sink_event));
+  gst_pad_set_query_function(self->sinkpad, GST_DEBUG_FUNCPTR(sink_query));
+  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
+  self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  gst_pad_use_fixed_caps(self->srcpad);
+  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+}
