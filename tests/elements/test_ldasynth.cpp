@@ -1,0 +1,538 @@
+// lda-synth through GstHarness: labelled sequences of the test stick figure in, synthesised
+// behaviours out as a marker stream. Expected values come from the core (core/lda.hpp,
+// core/blend.hpp, core/relative_trace.hpp, core/playback.hpp) fed with the same sequences.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/blend.hpp"
+#include "core/error.hpp"
+#include "core/lda.hpp"
+#include "core/markers.hpp"
+#include "core/playback.hpp"
+#include "core/relative_trace.hpp"
+#include "elements/streams.hpp"
+#include "tests/core/synth_test_data.hpp"
+
+using namespace mimic;
+
+namespace {
+
+constexpr int kQ = 16;                          // frames per input sequence
+constexpr GstClockTime kSpan = 4 * GST_SECOND;  // every input sequence covers 4 s
+
+const Layout& figure_layout() {
+  static const Layout l(
+      {"head", "chest", "rhand", "relbow", "lelbow", "lhand", "waist", "rknee", "rfoot", "lknee",
+       "lfoot"},
+      2, {{0, 1}, {1, 3}, {3, 2}, {1, 4}, {4, 5}, {1, 6}, {6, 7}, {7, 8}, {6, 9}, {9, 10}});
+  return l;
+}
+
+std::string tmp_path(const std::string& name) {
+  const char* tmp = std::getenv("MIMIC_TEST_TMP");
+  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+// The training set: reps performances of M1..M6, one after another in time.
+std::vector<Sequence> training(int reps = 3, unsigned seed = 7) {
+  std::mt19937 rng(seed);
+  return synth_test::Figure().training(reps, kQ, rng);
+}
+
+LdaModel model_of(const std::vector<Sequence>& seqs, SampleSpace space = SampleSpace::kSpatial) {
+  LdaModel m(LdaOptions{space, false});
+  for (const Sequence& s : seqs) m.add(s);
+  return m;
+}
+
+// What the element plays for one behaviour: n frames 1/rate apart.
+Eigen::MatrixXd at_length(const Sequence& s, std::size_t n, double rate) {
+  return resample(s, n, n > 1 ? double(n - 1) / rate : 0.0).X;
+}
+
+class LdaSynth : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
+    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
+    gst_init(nullptr, nullptr);
+    element_ = gst_element_factory_make("lda-synth", nullptr);
+    ASSERT_NE(element_, nullptr) << "lda-synth not found; GST_PLUGIN_PATH=" << MIMIC_PLUGIN_DIR;
+    bus_ = gst_bus_new();
+    gst_element_set_bus(element_, bus_);
+  }
+  void TearDown() override {
+    if (h_) gst_harness_teardown(h_);
+    if (!h_ && element_) {
+      gst_element_set_state(element_, GST_STATE_NULL);
+      gst_object_unref(element_);
+    }
+    if (bus_) gst_object_unref(bus_);
+  }
+  void start(int q = kQ) {
+    h_ = gst_harness_new_with_element(element_, "sink", "src");
+    GstCaps* caps = gst::sequence_caps(figure_layout(), q);
+    gst_harness_set_src_caps(h_, caps);  // takes the caps
+  }
+  // Sequence k of the stream: PTS k * 4 s, duration 4 s (its span).
+  GstBuffer* buffer(const Sequence& s, std::size_t k, bool with_label = true) {
+    Sequence c = s;
+    if (!with_label) c.label.clear();
+    GstBuffer* b = gst::sequence_to_buffer(c);
+    GST_BUFFER_PTS(b) = GstClockTime(k) * kSpan;
+    GST_BUFFER_DURATION(b) = kSpan;
+    return b;
+  }
+  void push(GstBuffer* b) { ASSERT_EQ(gst_harness_push(h_, b), GST_FLOW_OK); }
+  void push_all(const std::vector<Sequence>& seqs) {
+    for (std::size_t k = 0; k < seqs.size(); ++k) push(buffer(seqs[k], k));
+  }
+  bool send_eos() { return gst_harness_push_event(h_, gst_event_new_eos()); }
+  std::vector<GstBuffer*> pull_all() {
+    std::vector<GstBuffer*> out;
+    while (GstBuffer* b = gst_harness_try_pull(h_)) out.push_back(b);
+    return out;
+  }
+  static void unref(std::vector<GstBuffer*>& v) {
+    for (GstBuffer* b : v) gst_buffer_unref(b);
+    v.clear();
+  }
+  // Frames back as a matrix (rows x frames).
+  static Eigen::MatrixXd matrix(const std::vector<GstBuffer*>& v, std::size_t from = 0,
+                                std::size_t n = std::size_t(-1)) {
+    const Layout& l = figure_layout();
+    n = std::min(n, v.size() - from);
+    Eigen::MatrixXd X(Eigen::Index(l.rows()), Eigen::Index(n));
+    for (std::size_t j = 0; j < n; ++j) {
+      Frame f;
+      EXPECT_TRUE(gst::buffer_to_frame(v[from + j], l, f));
+      for (std::size_t m = 0; m < l.size(); ++m)
+        for (int d = 0; d < 2; ++d)
+          X(Eigen::Index(2 * m + std::size_t(d)), Eigen::Index(j)) = f.markers[m].p[std::size_t(d)];
+    }
+    return X;
+  }
+  std::vector<std::string> errors() {
+    std::vector<std::string> out;
+    while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR)) {
+      GError* err = nullptr;
+      gst_message_parse_error(m, &err, nullptr);
+      out.push_back(err->message);
+      g_error_free(err);
+      gst_message_unref(m);
+    }
+    return out;
+  }
+  // Element messages of the given name (caller unrefs).
+  std::vector<GstMessage*> messages(const char* name) {
+    std::vector<GstMessage*> out;
+    while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ELEMENT)) {
+      if (gst_structure_has_name(gst_message_get_structure(m), name))
+        out.push_back(m);
+      else
+        gst_message_unref(m);
+    }
+    return out;
+  }
+  guint64 counter(const char* name) {
+    guint64 v = 0;
+    g_object_get(element_, name, &v, nullptr);
+    return v;
+  }
+  // True once an EOS event reached the harness's sink (after every buffer pushed before it).
+  bool saw_eos() {
+    bool eos = false;
+    while (GstEvent* e = gst_harness_try_pull_event(h_)) {
+      if (GST_EVENT_TYPE(e) == GST_EVENT_EOS) eos = true;
+      gst_event_unref(e);
+    }
+    return eos;
+  }
+  static void expect_continuous(const std::vector<GstBuffer*>& v, GstClockTime from, int fps_n,
+                                int fps_d) {
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      const GstClockTime t =
+          from + gst_util_uint64_scale(k, GST_SECOND * guint64(fps_d), guint64(fps_n));
+      const GstClockTime t1 =
+          from + gst_util_uint64_scale(k + 1, GST_SECOND * guint64(fps_d), guint64(fps_n));
+      ASSERT_EQ(GST_BUFFER_PTS(v[k]), t) << "frame " << k;
+      ASSERT_EQ(GST_BUFFER_DURATION(v[k]), t1 - t) << "frame " << k;
+    }
+  }
+
+  GstElement* element_ = nullptr;
+  GstBus* bus_ = nullptr;
+  GstHarness* h_ = nullptr;
+};
+
+}  // namespace
+
+TEST_F(LdaSynth, BlendAtEosHasCapsFrameCountPtsAndCoreValues) {
+  g_object_set(element_, "blend", "M2+M5", "behaviour-duration", 2.0, nullptr);
+  GValue fr = G_VALUE_INIT;
+  g_value_init(&fr, GST_TYPE_FRACTION);
+  gst_value_set_fraction(&fr, 25, 1);
+  g_object_set_property(G_OBJECT(element_), "framerate", &fr);
+  g_value_unset(&fr);
+  start();
+  const auto seqs = training();
+  push_all(seqs);
+  EXPECT_EQ(gst_harness_buffers_received(h_), 0u);  // nothing before EOS
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 50u);  // 2 s at 25/1
+  EXPECT_TRUE(saw_eos());
+
+  GstCaps* caps = gst_pad_get_current_caps(h_->sinkpad);
+  ASSERT_NE(caps, nullptr);
+  const GstStructure* s = gst_caps_get_structure(caps, 0);
+  EXPECT_STREQ(gst_structure_get_name(s), "application/x-mimic-markers");
+  EXPECT_EQ(gst_structure_get_string(s, "markers"), figure_layout().names_string());
+  int n = 0, d = 0;
+  ASSERT_TRUE(gst_structure_get_fraction(s, "framerate", &n, &d));
+  EXPECT_EQ(n, 25);
+  EXPECT_EQ(d, 1);
+  gst_caps_unref(caps);
+
+  expect_continuous(out, 0, 25, 1);
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(out[0], GST_BUFFER_FLAG_DISCONT));
+  EXPECT_FALSE(GST_BUFFER_FLAG_IS_SET(out[1], GST_BUFFER_FLAG_DISCONT));
+  EXPECT_EQ(gst::get_label_meta(out[0]).value_or("?"), "M2+M5");
+
+  const LdaModel model = model_of(seqs);
+  const Eigen::MatrixXd want = at_length(blend(model, "M2+M5").sequence, 50, 25.0);
+  EXPECT_LT((matrix(out) - want).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(counter("learned"), seqs.size());
+  EXPECT_EQ(counter("frames-pushed"), 50u);
+  unref(out);
+}
+
+TEST_F(LdaSynth, BlendM2M5MatchesTheCombinedPerformance) {
+  g_object_set(element_, "blend", "M2+M5", "frames-per-behaviour", guint(kQ), nullptr);
+  start();
+  push_all(training(4, 11));
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), std::size_t(kQ));
+  // The performer doing M2 and M5 at once, without noise.
+  synth_test::Figure fig;
+  double a2[4], a5[4], both[4];
+  synth_test::Figure::amplitudes_of(2, a2);
+  synth_test::Figure::amplitudes_of(5, a5);
+  for (int l = 0; l < 4; ++l) both[l] = a2[l] + a5[l];
+  std::mt19937 rng(3);
+  const Sequence actual = fig.perform(both, kQ, rng, 0.0, 0.0, 0.0);
+  const double acc = accuracy(actual.X, matrix(out));
+  EXPECT_GE(acc, 0.95);
+  EXPECT_GE(displacement_accuracy(actual.X, matrix(out), fig.rest), 0.8);
+  unref(out);
+}
+
+TEST_F(LdaSynth, SeveralBlendsPlayOneAfterAnother) {
+  g_object_set(element_, "blend", "M1 ; M2+M5;M1:0.5+M4", "frames-per-behaviour", 10u, nullptr);
+  start();
+  const auto seqs = training();
+  push_all(seqs);
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 30u);
+  expect_continuous(out, 0, 30, 1);
+  const LdaModel model = model_of(seqs);
+  const char* specs[] = {"M1", "M2+M5", "M1:0.5+M4"};
+  for (std::size_t b = 0; b < 3; ++b) {
+    const Eigen::MatrixXd want = at_length(blend(model, specs[b]).sequence, 10, 30.0);
+    EXPECT_LT((matrix(out, 10 * b, 10) - want).cwiseAbs().maxCoeff(), 1e-9) << specs[b];
+    EXPECT_EQ(gst::get_label_meta(out[10 * b]).value_or("?"), specs[b]);
+  }
+  unref(out);
+}
+
+TEST_F(LdaSynth, SelectAutoPostsTheCoreChoiceAndPlaysIt) {
+  g_object_set(element_, "select", 1 /* auto */, "select-count", 4u, "frames-per-behaviour", 8u,
+               nullptr);
+  start();
+  const auto seqs = training();
+  push_all(seqs);
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+
+  const LdaModel model = model_of(seqs);
+  const ClassScalars sc = ClassScalars::from_model(model);
+  const SubsetScore best = most_dissimilar(sc, 4);
+  const auto ranking = rank_subsets(sc, 4);
+
+  auto msgs = messages("lda-synth-choice");
+  ASSERT_EQ(msgs.size(), 1u);
+  const GstStructure* s = gst_message_get_structure(msgs[0]);
+  EXPECT_EQ(gst_structure_get_string(s, "chosen"), subset_name(sc, best.mask));
+  double j = 0;
+  ASSERT_TRUE(gst_structure_get_double(s, "relative-trace", &j));
+  EXPECT_NEAR(j, best.relative_trace, 1e-12);
+  guint p = 0, c = 0;
+  ASSERT_TRUE(gst_structure_get_uint(s, "count", &p));
+  ASSERT_TRUE(gst_structure_get_uint(s, "classes", &c));
+  EXPECT_EQ(p, 4u);
+  EXPECT_EQ(c, 6u);
+  const GValue* labels = gst_structure_get_value(s, "labels");
+  ASSERT_NE(labels, nullptr);
+  const auto members = best.members();
+  ASSERT_EQ(gst_value_array_get_size(labels), members.size());
+  for (guint i = 0; i < members.size(); ++i)
+    EXPECT_EQ(g_value_get_string(gst_value_array_get_value(labels, i)), sc.labels[members[i]]);
+  const GValue* top = gst_structure_get_value(s, "top");
+  const GValue* top_j = gst_structure_get_value(s, "top-relative-trace");
+  ASSERT_NE(top, nullptr);
+  ASSERT_NE(top_j, nullptr);
+  ASSERT_EQ(gst_value_array_get_size(top), 5u);
+  for (guint i = 0; i < 5; ++i) {
+    EXPECT_EQ(g_value_get_string(gst_value_array_get_value(top, i)),
+              subset_name(sc, ranking[i].mask));
+    EXPECT_NEAR(g_value_get_double(gst_value_array_get_value(top_j, i)), ranking[i].relative_trace,
+                1e-12);
+  }
+  EXPECT_TRUE(gst_structure_has_field(s, "running-time"));
+  EXPECT_TRUE(gst_structure_has_field(s, "stream-time"));
+  for (GstMessage* m : msgs) gst_message_unref(m);
+
+  // The chosen behaviours, one after another.
+  ASSERT_EQ(out.size(), 4u * 8u);
+  const auto eb = model.eigen_behaviours();
+  for (std::size_t b = 0; b < members.size(); ++b) {
+    const Eigen::MatrixXd want =
+        at_length(model.synthesise(members[b], eb, SynthesisAnchor::kGrandMean), 8, 30.0);
+    EXPECT_LT((matrix(out, 8 * b, 8) - want).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_EQ(gst::get_label_meta(out[8 * b]).value_or("?"), sc.labels[members[b]]);
+  }
+  unref(out);
+}
+
+TEST_F(LdaSynth, MaxSpeedPlaysThroughTheCoreChain) {
+  g_object_set(element_, "blend", "M1;M6", "frames-per-behaviour", 12u, "max-speed", 400.0,
+               "rest-hold", 0.2, nullptr);
+  start();
+  const auto seqs = training();
+  push_all(seqs);
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+  const LdaModel model = model_of(seqs);
+  std::vector<Sequence> items;
+  for (const char* spec : {"M1", "M6"}) {
+    Sequence s = resample(blend(model, spec).sequence, 12, 11.0 / 30.0);
+    s.t_begin = 0.0;
+    s.t_end = 11.0 / 30.0;
+    s.label = spec;
+    items.push_back(s);
+  }
+  ChainOptions o;
+  o.rate = 30.0;
+  o.max_speed = 400.0;
+  o.hold_rest = 0.2;
+  const ChainResult want = chain(model.rest_pose(), items, o);
+  ASSERT_EQ(out.size(), want.sequence.frames());
+  expect_continuous(out, 0, 30, 1);
+  const Eigen::MatrixXd got = matrix(out);
+  EXPECT_LT((got - want.sequence.X).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LE(max_marker_speed(got, 2, 30.0), 400.0 * (1 + 1e-9));
+  EXPECT_LT((got.col(0) - model.rest_pose()).cwiseAbs().maxCoeff(), 1e-9);
+  unref(out);
+}
+
+TEST_F(LdaSynth, UnknownBehaviourInBlendIsTheCoreError) {
+  g_object_set(element_, "blend", "M2+M9", nullptr);
+  start();
+  const auto seqs = training(2);
+  push_all(seqs);
+  EXPECT_FALSE(send_eos());
+  auto out = pull_all();
+  EXPECT_TRUE(out.empty());
+  std::string core_message;
+  try {
+    blend(model_of(seqs), "M2+M9");
+  } catch (const Error& e) {
+    core_message = e.what();
+  }
+  ASSERT_FALSE(core_message.empty());
+  EXPECT_NE(core_message.find("M9"), std::string::npos);
+  const auto errs = errors();
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_EQ(errs[0], core_message);
+}
+
+TEST_F(LdaSynth, BadBlendSyntaxFailsAtStart) {
+  g_object_set(element_, "blend", "M1;M2++M5", nullptr);
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  const auto errs = errors();
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_EQ(errs[0].rfind("blend: ", 0), 0u) << errs[0];
+}
+
+TEST_F(LdaSynth, NoTrainingDataAtEosIsAnError) {
+  start();
+  // Unlabelled sequences are not learned, only counted.
+  const auto seqs = training(1);
+  push(buffer(seqs[0], 0, false));
+  push(buffer(seqs[1], 1, false));
+  EXPECT_EQ(counter("ignored"), 2u);
+  EXPECT_EQ(counter("learned"), 0u);
+  EXPECT_FALSE(send_eos());
+  const auto errs = errors();
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_NE(errs[0].find("No training data"), std::string::npos) << errs[0];
+}
+
+TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
+  const std::string path = tmp_path("ldasynth_state.lda");
+  std::filesystem::remove(path);
+  const auto seqs = training();
+  g_object_set(element_, "state-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
+               nullptr);
+  start();
+  push_all(seqs);
+  ASSERT_TRUE(send_eos());
+  auto first = pull_all();
+  ASSERT_EQ(first.size(), 9u);
+  ASSERT_TRUE(std::filesystem::exists(path));
+  LdaModel saved = LdaModel::load(path);
+  LdaModel want = model_of(seqs);
+  want.set_layout(figure_layout());
+  EXPECT_EQ(saved.to_text(), want.to_text());
+
+  // A second element learns nothing new and plays the same from the file.
+  gst_harness_teardown(h_);
+  h_ = nullptr;
+  element_ = gst_element_factory_make("lda-synth", nullptr);
+  gst_element_set_bus(element_, bus_);
+  g_object_set(element_, "state-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
+               nullptr);
+  start();
+  ASSERT_TRUE(send_eos());
+  auto second = pull_all();
+  ASSERT_EQ(second.size(), 9u);
+  EXPECT_EQ((matrix(first) - matrix(second)).cwiseAbs().maxCoeff(), 0.0);
+  unref(first);
+  unref(second);
+
+  // Damaged: one digit changed breaks the checksum; refused at start, naming the file.
+  std::string text = saved.to_text();
+  const std::size_t at = text.find_first_of("123456789", text.find('\n') + 1);
+  text[at] = text[at] == '1' ? '2' : '1';
+  {
+    std::ofstream o(path, std::ios::binary | std::ios::trunc);
+    o << text;
+  }
+  gst_harness_teardown(h_);
+  h_ = nullptr;
+  element_ = gst_element_factory_make("lda-synth", nullptr);
+  gst_element_set_bus(element_, bus_);
+  g_object_set(element_, "state-location", path.c_str(), nullptr);
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  const auto errs = errors();
+  ASSERT_EQ(errs.size(), 1u);
+  EXPECT_EQ(errs[0].rfind("state-location: ", 0), 0u) << errs[0];
+  EXPECT_NE(errs[0].find(path), std::string::npos) << errs[0];
+  std::filesystem::remove(path);
+}
+
+TEST_F(LdaSynth, ImitateAnswersEachClassifiedSequence) {
+  g_object_set(element_, "trigger", 2 /* imitate */, "frames-per-behaviour", 6u, nullptr);
+  start();
+  const auto seqs = training(2);  // 12 labelled sequences, each answered with its own class
+  push_all(seqs);
+  EXPECT_EQ(counter("answered"), 12u);
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 12u * 6u);
+  // Answer k starts when input k ended (running time (k+1) * 4 s), frames 1/30 s apart.
+  for (std::size_t k = 0; k < 12; ++k) {
+    std::vector<GstBuffer*> part(out.begin() + std::ptrdiff_t(6 * k),
+                                 out.begin() + std::ptrdiff_t(6 * k + 6));
+    expect_continuous(part, (k + 1) * kSpan, 30, 1);
+  }
+  // The statistics learned so far (all 12): a classified, unlabelled M3 is answered with the
+  // synthesis of M3.
+  const LdaModel model = model_of(seqs);
+  std::mt19937 rng(99);
+  double a[4];
+  synth_test::Figure::amplitudes_of(3, a);
+  Sequence probe = synth_test::Figure().perform(a, kQ, rng);
+  GstBuffer* b = buffer(probe, 12, false);
+  gst::set_classification_meta(b, {"M3", 1.5, 0.7, false});
+  push(b);
+  auto answer = pull_all();
+  ASSERT_EQ(answer.size(), 6u);
+  expect_continuous(answer, 13 * kSpan, 30, 1);
+  const Eigen::MatrixXd want =
+      at_length(model.synthesise(*model.index_of("M3"), SynthesisAnchor::kGrandMean), 6, 30.0);
+  EXPECT_LT((matrix(answer) - want).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(gst::get_label_meta(answer[0]).value_or("?"), "M3");
+  // Rejected by the classifier: not answered, not learned.
+  GstBuffer* r = buffer(probe, 13, false);
+  gst::set_classification_meta(r, {"M3", 9.0, 0.1, true});
+  push(r);
+  EXPECT_EQ(gst_harness_buffers_in_queue(h_), 0u);
+  EXPECT_EQ(counter("answered"), 13u);
+  EXPECT_EQ(counter("learned"), 12u);
+  EXPECT_EQ(counter("ignored"), 2u);
+  // EOS with trigger=imitate only forwards EOS.
+  ASSERT_TRUE(send_eos());
+  EXPECT_EQ(gst_harness_buffers_in_queue(h_), 0u);
+  EXPECT_TRUE(saw_eos());
+  unref(out);
+  unref(answer);
+}
+
+TEST_F(LdaSynth, ActionSignalSynthesisesNowAndFlushResetsTheTimeline) {
+  g_object_set(element_, "trigger", 1 /* action */, "blend", "M4", "frames-per-behaviour", 5u,
+               nullptr);
+  start();
+  gboolean ok = TRUE;
+  g_signal_emit_by_name(element_, "synthesise", &ok);
+  EXPECT_FALSE(ok);  // nothing learned yet
+  push_all(training(2));
+  EXPECT_EQ(gst_harness_buffers_in_queue(h_), 0u);
+  g_signal_emit_by_name(element_, "synthesise", &ok);
+  EXPECT_TRUE(ok);
+  g_signal_emit_by_name(element_, "synthesise", &ok);
+  EXPECT_TRUE(ok);
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 10u);
+  expect_continuous(out, 0, 30, 1);  // the second run continues the first
+
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_start()));
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_stop(TRUE)));
+  g_signal_emit_by_name(element_, "synthesise", &ok);
+  EXPECT_TRUE(ok);
+  auto after = pull_all();
+  ASSERT_EQ(after.size(), 5u);
+  expect_continuous(after, 0, 30, 1);  // from 0 again
+  EXPECT_TRUE(GST_BUFFER_FLAG_IS_SET(after[0], GST_BUFFER_FLAG_DISCONT));
+  // Learning survived the flush (same values), and EOS with trigger=action plays nothing.
+  EXPECT_EQ((matrix(after) - matrix(out, 0, 5)).cwiseAbs().maxCoeff(), 0.0);
+  ASSERT_TRUE(send_eos());
+  EXPECT_EQ(gst_harness_buffers_in_queue(h_), 0u);
+  unref(out);
+  unref(after);
+}
+
+TEST_F(LdaSynth, CapsWithoutFramesAreRefused) {
+  h_ = gst_harness_new_with_element(element_, "sink", "src");
+  gst_harness_set_src_caps_str(h_,
+                               "application/x-mimic-sequence, markers=(string)\"a,b\", "
+                               "bones=(string)\"a-b\", dims=(int)2");
+  const auto errs = errors();
+  // The harness's pad re-sends the refused sticky caps with the segment that follows: one error
+  // per attempt, each the same.
+  ASSERT_GE(errs.size(), 1u);
+  for (const std::string& e : errs)
+    EXPECT_NE(e.find("usable sequence layout"), std::string::npos) << e;
+}
