@@ -290,7 +290,11 @@ Sequence at_length(const Sequence& s, std::size_t n, double rate) {
 struct Programme {
   Eigen::MatrixXd X;
   std::vector<std::string> labels;
-  std::vector<std::pair<std::string, std::size_t>> items;  // label, first frame
+  struct Item {
+    std::string label;
+    std::size_t first = 0, frames = 0;
+  };
+  std::vector<Item> items;
 };
 
 // Behaviours one after another: back to back (max-speed 0) or through core chain() with
@@ -312,7 +316,7 @@ Programme play(const State& st, const std::vector<Sequence>& behaviours) {
     p.labels.assign(std::size_t(p.X.cols()), std::string());
     for (const mimic::ChainSegment& seg : r.segments)
       if (seg.kind == mimic::ChainSegment::Kind::kBehaviour) {
-        p.items.emplace_back(seg.label, seg.first);
+        p.items.push_back({seg.label, seg.first, seg.frames});
         for (std::size_t j = 0; j < seg.frames; ++j) p.labels[seg.first + j] = seg.label;
       }
     return p;
@@ -323,7 +327,7 @@ Programme play(const State& st, const std::vector<Sequence>& behaviours) {
   Eigen::Index at = 0;
   for (const Sequence& s : items) {
     p.X.middleCols(at, s.X.cols()) = s.X;
-    p.items.emplace_back(s.label, std::size_t(at));
+    p.items.push_back({s.label, std::size_t(at), std::size_t(s.X.cols())});
     for (Eigen::Index j = 0; j < s.X.cols(); ++j) p.labels.push_back(s.label);
     at += s.X.cols();
   }
@@ -419,10 +423,10 @@ GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
   if (!ensure_output(self, st)) return GST_FLOW_NOT_NEGOTIATED;
   const Layout& layout = *st.layout;
   if (st.cfg.post_messages)
-    for (const auto& [label, first] : p.items) {
-      GstStructure* s = gst_structure_new("lda-synth", "label", G_TYPE_STRING, label.c_str(), "pts",
-                                          G_TYPE_UINT64, st.pts(st.out + first), "frames",
-                                          G_TYPE_UINT, guint(frames_per_behaviour(st)), nullptr);
+    for (const Programme::Item& item : p.items) {
+      GstStructure* s = gst_structure_new("lda-synth", "label", G_TYPE_STRING, item.label.c_str(),
+                                          "pts", G_TYPE_UINT64, st.pts(st.out + item.first),
+                                          "frames", G_TYPE_UINT, guint(item.frames), nullptr);
       set_times(st, s);
       post_message(self, s);
     }

@@ -240,7 +240,8 @@ TEST_F(LdaSynth, BlendM2M5MatchesTheCombinedPerformance) {
 }
 
 TEST_F(LdaSynth, SeveralBlendsPlayOneAfterAnother) {
-  g_object_set(element_, "blend", "M1 ; M2+M5;M1:0.5+M4", "frames-per-behaviour", 10u, nullptr);
+  g_object_set(element_, "blend", "M1 ; M2+M5;M1:0.5+M4", "frames-per-behaviour", 10u,
+               "post-messages", TRUE, nullptr);
   start();
   const auto seqs = training();
   push_all(seqs);
@@ -254,6 +255,19 @@ TEST_F(LdaSynth, SeveralBlendsPlayOneAfterAnother) {
     const Eigen::MatrixXd want = at_length(blend(model, specs[b]).sequence, 10, 30.0);
     EXPECT_LT((matrix(out, 10 * b, 10) - want).cwiseAbs().maxCoeff(), 1e-9) << specs[b];
     EXPECT_EQ(gst::get_label_meta(out[10 * b]).value_or("?"), specs[b]);
+  }
+  auto msgs = messages("lda-synth");
+  ASSERT_EQ(msgs.size(), 3u);
+  for (std::size_t b = 0; b < 3; ++b) {
+    const GstStructure* s = gst_message_get_structure(msgs[b]);
+    EXPECT_EQ(gst_structure_get_string(s, "label"), std::string(specs[b]));
+    guint64 pts = 0;
+    guint frames = 0;
+    ASSERT_TRUE(gst_structure_get_uint64(s, "pts", &pts));
+    ASSERT_TRUE(gst_structure_get_uint(s, "frames", &frames));
+    EXPECT_EQ(pts, GST_BUFFER_PTS(out[10 * b]));
+    EXPECT_EQ(frames, 10u);
+    gst_message_unref(msgs[b]);
   }
   unref(out);
 }
