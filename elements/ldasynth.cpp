@@ -207,7 +207,7 @@ bool start(GstLdaSynth* self, State& st) {
   GST_OBJECT_UNLOCK(self);
   st.blends.clear();
   const std::string& text = st.cfg.blend;
-  std::size_t from = 0;
+  std::size_t from = 0, part = 1;
   while (from <= text.size()) {
     std::size_t to = text.find(';', from);
     if (to == std::string::npos) to = text.size();
@@ -216,12 +216,15 @@ bool start(GstLdaSynth* self, State& st) {
       try {
         st.blends.push_back(mimic::BlendSpec::parse(one));
       } catch (const mimic::Error& e) {
-        GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("blend: %s", e.what()),
-                          ("blend=\"%s\", part \"%s\"", text.c_str(), one.c_str()));
+        // The core's column counts from the start of this ';'-separated part.
+        GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS,
+                          ("%s (blend part %zu, \"%s\")", e.what(), part, one.c_str()),
+                          ("blend=\"%s\"", text.c_str()));
         return false;
       }
     }
     from = to + 1;
+    ++part;
   }
   mimic::LdaOptions options;
   options.space = st.cfg.space;

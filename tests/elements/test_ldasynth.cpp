@@ -388,7 +388,14 @@ TEST_F(LdaSynth, BadBlendSyntaxFailsAtStart) {
   EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
   const auto errs = errors();
   ASSERT_EQ(errs.size(), 1u);
-  EXPECT_EQ(errs[0].rfind("blend: ", 0), 0u) << errs[0];
+  std::string core_message;
+  try {
+    BlendSpec::parse("M2++M5");
+  } catch (const Error& e) {
+    core_message = e.what();
+  }
+  ASSERT_FALSE(core_message.empty());
+  EXPECT_EQ(errs[0], core_message + " (blend part 2, \"M2++M5\")");
 }
 
 TEST_F(LdaSynth, NoTrainingDataAtEosIsAnError) {
