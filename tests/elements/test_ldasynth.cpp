@@ -472,6 +472,21 @@ TEST_F(LdaSynth, ImitateAnswersEachClassifiedSequence) {
   push_all(seqs);
   EXPECT_EQ(counter("answered"), 12u);
   auto out = pull_all();
+  // Answers are 0.2 s long and start every 4 s: each hole after the first answer is a GAP event.
+  std::vector<std::pair<GstClockTime, GstClockTime>> gaps;
+  while (GstEvent* e = gst_harness_try_pull_event(h_)) {
+    if (GST_EVENT_TYPE(e) == GST_EVENT_GAP) {
+      GstClockTime t = 0, d = 0;
+      gst_event_parse_gap(e, &t, &d);
+      gaps.emplace_back(t, d);
+    }
+    gst_event_unref(e);
+  }
+  ASSERT_EQ(gaps.size(), 11u);
+  for (std::size_t k = 0; k < gaps.size(); ++k) {
+    EXPECT_EQ(gaps[k].first, (k + 1) * kSpan + 200 * GST_MSECOND);
+    EXPECT_EQ(gaps[k].first + gaps[k].second, (k + 2) * kSpan);
+  }
   ASSERT_EQ(out.size(), 12u * 6u);
   // Answer k starts when input k ended (running time (k+1) * 4 s), frames 1/30 s apart.
   for (std::size_t k = 0; k < 12; ++k) {
@@ -556,4 +571,27 @@ TEST_F(LdaSynth, CapsWithoutFramesAreRefused) {
   ASSERT_GE(errs.size(), 1u);
   for (const std::string& e : errs)
     EXPECT_NE(e.find("usable sequence layout"), std::string::npos) << e;
+}
+
+TEST_F(LdaSynth, SpatiotemporalSpaceAndClassMeanAnchorFollowTheCore) {
+  g_object_set(element_, "space", 1 /* spatiotemporal */, "anchor", 0 /* class-mean */,
+               "frames-per-behaviour", guint(kQ), nullptr);
+  start();
+  const auto seqs = training(2);
+  push_all(seqs);
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 6u * kQ);  // no blend, no selection: every behaviour in label order
+  const LdaModel model = model_of(seqs, SampleSpace::kSpatiotemporal);
+  const auto eb = model.eigen_behaviours();
+  for (std::size_t i = 0; i < 6; ++i) {
+    const Sequence want = model.synthesise(i, eb, SynthesisAnchor::kClassMean);
+    EXPECT_LT((matrix(out, kQ * i, kQ) - at_length(want, kQ, 30.0)).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_EQ(gst::get_label_meta(out[kQ * i]).value_or("?"), model.labels()[i]);
+  }
+  // The setting matters: the spatial model synthesises something else.
+  const LdaModel spatial = model_of(seqs, SampleSpace::kSpatial);
+  const Sequence other = spatial.synthesise(0, SynthesisAnchor::kClassMean);
+  EXPECT_GT((matrix(out, 0, kQ) - at_length(other, kQ, 30.0)).cwiseAbs().maxCoeff(), 1e-3);
+  unref(out);
 }
