@@ -609,6 +609,15 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
                           ("resample upstream (seqbuffer frames=%ld)", long(st.model.frames())));
         return FALSE;
       }
+      if (st.model.classes() > 0 && st.model.layout() && !(*st.model.layout() == *layout)) {
+        GST_ELEMENT_ERROR(
+            self, STREAM, FORMAT,
+            ("Input markers %s differ from the learned statistics' %s",
+             layout->names_string().c_str(), st.model.layout()->names_string().c_str()),
+            ("state-location=\"%s\"", st.cfg.state_location.c_str()));
+        return FALSE;
+      }
+      if (!st.model.layout() || st.model.classes() == 0) st.model.set_layout(*layout);
       if (st.caps_sent && !(*st.layout == *layout)) st.caps_sent = false;  // new output caps
       st.layout = *layout;
       st.frames = q;

@@ -444,6 +444,22 @@ TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
   unref(first);
   unref(second);
 
+  // A state learned on another marker layout is refused when the caps arrive.
+  gst_harness_teardown(h_);
+  h_ = nullptr;
+  element_ = gst_element_factory_make("lda-synth", nullptr);
+  gst_element_set_bus(element_, bus_);
+  g_object_set(element_, "state-location", path.c_str(), nullptr);
+  {
+    std::vector<std::string> names = figure_layout().names();
+    names[0] = "nose";
+    h_ = gst_harness_new_with_element(element_, "sink", "src");
+    gst_harness_set_src_caps(h_, gst::sequence_caps(Layout(names, 2), kQ));
+    const auto errs = errors();
+    ASSERT_GE(errs.size(), 1u);
+    EXPECT_NE(errs[0].find("differ from the learned statistics"), std::string::npos) << errs[0];
+  }
+
   // Damaged: one digit changed breaks the checksum; refused at start, naming the file.
   std::string text = saved.to_text();
   const std::size_t at = text.find_first_of("123456789", text.find('\n') + 1);
