@@ -11,6 +11,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok |= GST_ELEMENT_REGISTER(humanoidsrc, plugin);
   ok |= GST_ELEMENT_REGISTER(markertrack, plugin);
   ok |= GST_ELEMENT_REGISTER(seqbuffer, plugin);
+  ok |= GST_ELEMENT_REGISTER(lda_synth, plugin);
   ok |= GST_ELEMENT_REGISTER(skeletonrender, plugin);
   ok |= GST_ELEMENT_REGISTER(markerenc, plugin);
   ok |= GST_ELEMENT_REGISTER(markerparse, plugin);
