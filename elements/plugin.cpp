@@ -14,6 +14,8 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok |= GST_ELEMENT_REGISTER(markerenc, plugin);
   ok |= GST_ELEMENT_REGISTER(markerparse, plugin);
   ok |= GST_ELEMENT_REGISTER(servosink, plugin);
+
+  ok |= GST_ELEMENT_REGISTER(markertrack, plugin);
   return ok;
 }
 
