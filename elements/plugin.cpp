@@ -14,6 +14,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok |= GST_ELEMENT_REGISTER(markerenc, plugin);
   ok |= GST_ELEMENT_REGISTER(markerparse, plugin);
   ok |= GST_ELEMENT_REGISTER(lda_synth, plugin);
+  ok |= GST_ELEMENT_REGISTER(ipca, plugin);
   ok |= GST_ELEMENT_REGISTER(servosink, plugin);
   ok |= GST_ELEMENT_REGISTER(markertrack, plugin);
   return ok;

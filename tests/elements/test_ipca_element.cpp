@@ -1,0 +1,350 @@
+// ipca through GstHarness: synthetic labelled sequences train it, unlabelled ones are classified;
+// messages, growth, model files (atomic save at EOS, load, damaged file) and caps checks.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/markers.hpp"
+#include "elements/streams.hpp"
+
+using namespace mimic;
+
+namespace {
+
+const Layout kLayout({"a", "b"}, 2, {{0, 1}});
+constexpr int kFrames = 6;
+const char* kLabels[] = {"wave", "kick", "bow"};
+
+std::string caps_string(int frames = kFrames) {
+  GstCaps* c = gst::sequence_caps(kLayout, frames);
+  gchar* s = gst_caps_to_string(c);
+  std::string out = s;
+  g_free(s);
+  gst_caps_unref(c);
+  return out;
+}
+
+// Class c: marker trajectories with a class-specific shape, plus noise.
+Sequence make_sequence(int c, std::mt19937& rng, bool labelled) {
+  std::normal_distribution<double> noise(0.0, 0.02);
+  Sequence s;
+  s.X.resize(4, kFrames);
+  for (int j = 0; j < kFrames; ++j) {
+    const double t = double(j) / (kFrames - 1);
+    const double a = c == 0 ? std::sin(6.28 * t) : c == 1 ? t : 1.0 - t * t;
+    const double b = c == 0 ? 0.2 : c == 1 ? -std::cos(3.14 * t) : 0.5 * t;
+    s.X(0, j) = a + noise(rng);
+    s.X(1, j) = b + noise(rng);
+    s.X(2, j) = -a + 0.3 * b + noise(rng);
+    s.X(3, j) = 1.0 + noise(rng);
+  }
+  if (labelled) s.label = kLabels[c];
+  return s;
+}
+
+GstBuffer* seq_buffer(const Sequence& s, int index) {
+  GstBuffer* b = gst::sequence_to_buffer(s);
+  GST_BUFFER_PTS(b) = GstClockTime(index) * GST_SECOND;
+  GST_BUFFER_DURATION(b) = GST_SECOND / 2;
+  return b;
+}
+
+std::string tmp_dir() {
+  const char* t = g_getenv("MIMIC_TEST_TMP");
+  std::filesystem::path p = t ? t : std::filesystem::temp_directory_path().string();
+  p /= "ipca_element_" + std::to_string(::getpid());
+  std::filesystem::create_directories(p);
+  return p.string();
+}
+
+class IpcaElement : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
+    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
+    gst_init(nullptr, nullptr);
+    gst::register_metas();
+    element_ = gst_element_factory_make("ipca", nullptr);
+    ASSERT_NE(element_, nullptr) << "ipca not found; GST_PLUGIN_PATH=" << MIMIC_PLUGIN_DIR;
+    bus_ = gst_bus_new();
+    gst_element_set_bus(element_, bus_);
+  }
+  void TearDown() override {
+    if (h_) gst_harness_teardown(h_);
+    if (!h_ && element_) {
+      gst_element_set_state(element_, GST_STATE_NULL);
+      gst_object_unref(element_);
+    }
+    if (bus_) gst_object_unref(bus_);
+  }
+  void start(const std::string& caps = caps_string()) {
+    h_ = gst_harness_new_with_element(element_, "sink", "src");
+    gst_harness_set_src_caps_str(h_, caps.c_str());
+  }
+  // Pushes a sequence and pulls it back (ipca passes every sequence through).
+  GstBuffer* roundtrip(const Sequence& s, int index) {
+    EXPECT_EQ(gst_harness_push(h_, seq_buffer(s, index)), GST_FLOW_OK);
+    return gst_harness_pull(h_);
+  }
+  std::vector<GstStructure*> element_messages(const char* name) {
+    std::vector<GstStructure*> out;
+    while (GstMessage* m = gst_bus_pop(bus_)) {
+      if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ELEMENT &&
+          gst_structure_has_name(gst_message_get_structure(m), name))
+        out.push_back(gst_structure_copy(gst_message_get_structure(m)));
+      gst_message_unref(m);
+    }
+    return out;
+  }
+  std::string error_text() {
+    std::string text;
+    while (GstMessage* m = gst_bus_pop(bus_)) {
+      if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR && text.empty()) {
+        GError* e = nullptr;
+        gchar* dbg = nullptr;
+        gst_message_parse_error(m, &e, &dbg);
+        text = std::string(e->message) + " | " + (dbg ? dbg : "");
+        g_error_free(e);
+        g_free(dbg);
+      }
+      gst_message_unref(m);
+    }
+    return text;
+  }
+  void train(int per_class, std::mt19937& rng, int& index) {
+    for (int r = 0; r < per_class; ++r)
+      for (int c = 0; c < 3; ++c) {
+        GstBuffer* out = roundtrip(make_sequence(c, rng, true), index++);
+        ASSERT_NE(out, nullptr);
+        gst_buffer_unref(out);
+      }
+  }
+  GstElement* element_ = nullptr;
+  GstBus* bus_ = nullptr;
+  GstHarness* h_ = nullptr;
+};
+
+TEST_F(IpcaElement, TrainThenClassifyGivesKnownLabels) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(7);
+  int index = 0;
+  train(5, rng, index);
+  (void)element_messages("ipca-classification");
+  guint64 learned = 0;
+  g_object_get(element_, "learned", &learned, nullptr);
+  EXPECT_EQ(learned, 15u);
+
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  int correct = 0;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 3; ++c) {
+      Sequence s = make_sequence(c, rng, false);
+      GstBuffer* out = roundtrip(s, index++);
+      ASSERT_NE(out, nullptr);
+      auto cls = gst::get_classification_meta(out);
+      ASSERT_TRUE(cls.has_value());
+      EXPECT_FALSE(gst::get_label_meta(out).has_value()) << "prediction leaked into label meta";
+      correct += cls->label == kLabels[c];
+      EXPECT_GT(cls->margin, 0.0);
+      gst_buffer_unref(out);
+    }
+  EXPECT_EQ(correct, 12);
+  guint64 classified = 0, sequences = 0;
+  g_object_get(element_, "classified", &classified, "sequences", &sequences, "learned", &learned,
+               nullptr);
+  EXPECT_EQ(classified, 12u);
+  EXPECT_EQ(sequences, 27u);
+  EXPECT_EQ(learned, 15u);
+}
+
+TEST_F(IpcaElement, ClassificationMessageHasFieldsAndKeepsTrueLabel) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(8);
+  int index = 0;
+  train(4, rng, index);
+  (void)element_messages("ipca-classification");
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  GstBuffer* out = roundtrip(make_sequence(1, rng, true), 40);
+  ASSERT_NE(out, nullptr);
+  EXPECT_EQ(gst::get_label_meta(out).value_or(""), "kick");  // the true label stays
+  EXPECT_EQ(gst::get_classification_meta(out)->label, "kick");
+  gst_buffer_unref(out);
+  auto msgs = element_messages("ipca-classification");
+  ASSERT_EQ(msgs.size(), 1u);
+  GstStructure* s = msgs[0];
+  EXPECT_STREQ(gst_structure_get_string(s, "label"), "kick");
+  EXPECT_STREQ(gst_structure_get_string(s, "true-label"), "kick");
+  const gchar* runner = gst_structure_get_string(s, "runner-up");
+  ASSERT_NE(runner, nullptr);
+  EXPECT_STRNE(runner, "kick");
+  double distance = -1, margin = -1, recon = -1;
+  EXPECT_TRUE(gst_structure_get_double(s, "distance", &distance));
+  EXPECT_TRUE(gst_structure_get_double(s, "margin", &margin));
+  EXPECT_TRUE(gst_structure_get_double(s, "recon-error", &recon));
+  EXPECT_GE(distance, 0.0);
+  EXPECT_GT(margin, 0.0);
+  EXPECT_GE(recon, 0.0);
+  gboolean unknown = TRUE;
+  EXPECT_TRUE(gst_structure_get_boolean(s, "unknown", &unknown));
+  EXPECT_FALSE(unknown);
+  guint64 ts = 0, running = 0, duration = 0, stream = 0;
+  EXPECT_TRUE(gst_structure_get_uint64(s, "timestamp", &ts));
+  EXPECT_TRUE(gst_structure_get_uint64(s, "running-time", &running));
+  EXPECT_TRUE(gst_structure_get_uint64(s, "stream-time", &stream));
+  EXPECT_TRUE(gst_structure_get_uint64(s, "duration", &duration));
+  EXPECT_EQ(ts, 40 * GST_SECOND);
+  EXPECT_EQ(running, 40 * GST_SECOND);
+  EXPECT_EQ(stream, 40 * GST_SECOND);
+  EXPECT_EQ(duration, GST_SECOND / 2);
+  for (auto* m : msgs) gst_structure_free(m);
+}
+
+TEST_F(IpcaElement, SelfTrainLearnsWithoutTrueLabels) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(9);
+  int index = 0;
+  train(3, rng, index);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "self-train");
+  int correct = 0;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) {
+      GstBuffer* out = roundtrip(make_sequence(c, rng, false), index++);
+      correct += gst::get_classification_meta(out)->label == kLabels[c];
+      gst_buffer_unref(out);
+    }
+  EXPECT_EQ(correct, 9);
+  guint64 learned = 0;
+  g_object_get(element_, "learned", &learned, nullptr);
+  EXPECT_EQ(learned, 18u);  // 9 labelled + 9 self-trained (default gate accepts all known ones)
+}
+
+TEST_F(IpcaElement, GrowthMessageWhenKGrows) {
+  gst_util_set_object_arg(G_OBJECT(element_), "method", "incremental-online");
+  g_object_set(element_, "k", 1u, "sample-threshold", 0.01, nullptr);
+  start();
+  std::mt19937 rng(10);
+  int index = 0;
+  train(4, rng, index);
+  auto msgs = element_messages("ipca-growth");
+  ASSERT_FALSE(msgs.empty());
+  int before = 0, after = 0;
+  EXPECT_TRUE(gst_structure_get_int(msgs[0], "k-before", &before));
+  EXPECT_TRUE(gst_structure_get_int(msgs[0], "k-after", &after));
+  EXPECT_EQ(before, 1);
+  EXPECT_EQ(after, 2);
+  EXPECT_STREQ(gst_structure_get_string(msgs[0], "criterion"), "sample");
+  double err = 0;
+  EXPECT_TRUE(gst_structure_get_double(msgs[0], "error", &err));
+  EXPECT_GT(err, 0.01);
+  gint k = 0;
+  g_object_get(element_, "current-k", &k, nullptr);
+  EXPECT_EQ(k, 1 + int(msgs.size()));
+  for (auto* m : msgs) gst_structure_free(m);
+}
+
+TEST_F(IpcaElement, ModelSavedAtEosAndLoadedBack) {
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/saved.mimicmodel";
+  std::filesystem::remove(path);
+  g_object_set(element_, "k", 3u, "model-location", path.c_str(), nullptr);
+  start();
+  std::mt19937 rng(11);
+  int index = 0;
+  train(4, rng, index);
+  EXPECT_FALSE(std::filesystem::exists(path)) << "saved before EOS with save-interval=0";
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  ASSERT_TRUE(std::filesystem::exists(path));
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos)
+        << "temporary file left: " << e.path();
+  gst_harness_teardown(h_);
+  h_ = nullptr;
+  element_ = nullptr;
+
+  // A fresh element loads it and classifies without any training.
+  element_ = gst_element_factory_make("ipca", nullptr);
+  gst_element_set_bus(element_, bus_);
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  start();
+  gint k = 0;
+  g_object_get(element_, "current-k", &k, nullptr);
+  EXPECT_EQ(k, 3);
+  for (int c = 0; c < 3; ++c) {
+    GstBuffer* out = roundtrip(make_sequence(c, rng, false), 100 + c);
+    ASSERT_NE(out, nullptr);
+    EXPECT_EQ(gst::get_classification_meta(out)->label, kLabels[c]);
+    gst_buffer_unref(out);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(IpcaElement, SaveIntervalSavesDuringTheStream) {
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/interval.mimicmodel";
+  std::filesystem::remove(path);
+  g_object_set(element_, "k", 2u, "model-location", path.c_str(), "save-interval", 3u, nullptr);
+  start();
+  std::mt19937 rng(12);
+  int index = 0;
+  train(1, rng, index);  // 3 updates
+  EXPECT_TRUE(std::filesystem::exists(path));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(IpcaElement, DamagedModelIsAnElementErrorNamingTheFile) {
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/damaged.mimicmodel";
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << "this is not a model file";
+  }
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  const std::string err = error_text();
+  EXPECT_NE(err.find(path), std::string::npos) << err;
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(IpcaElement, CapsMismatchWithLoadedModelIsNotNegotiated) {
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/caps.mimicmodel";
+  std::filesystem::remove(path);
+  {
+    GstElement* e = gst_element_factory_make("ipca", nullptr);
+    g_object_set(e, "k", 2u, "model-location", path.c_str(), nullptr);
+    GstHarness* h = gst_harness_new_with_element(e, "sink", "src");
+    gst_harness_set_src_caps_str(h, caps_string().c_str());
+    std::mt19937 rng(13);
+    for (int c = 0; c < 3; ++c) {
+      gst_harness_push(h, seq_buffer(make_sequence(c, rng, true), c));
+      gst_buffer_unref(gst_harness_pull(h));
+    }
+    gst_harness_push_event(h, gst_event_new_eos());
+    gst_harness_teardown(h);
+    gst_object_unref(e);
+  }
+  ASSERT_TRUE(std::filesystem::exists(path));
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  start(caps_string(kFrames + 2));
+  Sequence s;
+  s.X = Eigen::MatrixXd::Zero(4, kFrames + 2);
+  EXPECT_EQ(gst_harness_push(h_, seq_buffer(s, 0)), GST_FLOW_NOT_NEGOTIATED);
+  const std::string err = error_text();
+  EXPECT_NE(err.find(path), std::string::npos) << err;
+  EXPECT_NE(err.find("frames=" + std::to_string(kFrames + 2)), std::string::npos) << err;
+  EXPECT_NE(err.find("frames=" + std::to_string(kFrames)), std::string::npos) << err;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
