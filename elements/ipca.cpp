@@ -336,7 +336,7 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
       return FALSE;
     }
   }
-  if (m.layout().size() == 0) {
+  if (m.frames() == 0) {  // nothing learned yet: this stream's layout is the model's
     try {
       st.model->set_layout(*layout);
     } catch (const std::exception& e) {

@@ -331,8 +331,7 @@ TEST_F(IpcaElement, CapsMismatchWithLoadedModelIsNotNegotiated) {
       gst_buffer_unref(gst_harness_pull(h));
     }
     gst_harness_push_event(h, gst_event_new_eos());
-    gst_harness_teardown(h);
-    gst_object_unref(e);
+    gst_harness_teardown(h);  // owns e
   }
   ASSERT_TRUE(std::filesystem::exists(path));
   g_object_set(element_, "model-location", path.c_str(), nullptr);
