@@ -225,7 +225,6 @@ mimic::Config make_config(const Settings& s) {
 }
 
 double to_seconds(GstClockTime t) { return double(t) / double(GST_SECOND); }
-GstClockTime to_clock(double s) { return GstClockTime(std::llround(s * double(GST_SECOND))); }
 
 bool save_model(GstIpca* self, State& st) {
   if (st.location.empty() || !st.model || !st.changed) return true;
