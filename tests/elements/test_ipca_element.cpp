@@ -228,6 +228,43 @@ TEST_F(IpcaElement, SelfTrainLearnsWithoutTrueLabels) {
   EXPECT_EQ(learned, 18u);  // 9 labelled + 9 self-trained (default gate accepts all known ones)
 }
 
+TEST_F(IpcaElement, FlushKeepsWhatWasLearned) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(14);
+  int index = 0;
+  train(3, rng, index);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_start()));
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_stop(TRUE)));
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_segment(&seg)));
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  GstBuffer* out = roundtrip(make_sequence(2, rng, false), 0);
+  ASSERT_NE(out, nullptr);
+  EXPECT_EQ(gst::get_classification_meta(out)->label, "bow");
+  gst_buffer_unref(out);
+  guint64 learned = 0;
+  g_object_get(element_, "learned", &learned, nullptr);
+  EXPECT_EQ(learned, 9u);
+}
+
+TEST_F(IpcaElement, TrainModeClassifiesUnlabelledButDoesNotLearnThem) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(15);
+  int index = 0;
+  train(3, rng, index);
+  GstBuffer* out = roundtrip(make_sequence(0, rng, false), index++);
+  ASSERT_NE(out, nullptr);
+  EXPECT_EQ(gst::get_classification_meta(out)->label, "wave");
+  gst_buffer_unref(out);
+  guint64 learned = 0, classified = 0;
+  g_object_get(element_, "learned", &learned, "classified", &classified, nullptr);
+  EXPECT_EQ(learned, 9u);
+  EXPECT_EQ(classified, 1u);
+}
+
 TEST_F(IpcaElement, GrowthMessageWhenKGrows) {
   gst_util_set_object_arg(G_OBJECT(element_), "method", "incremental-online");
   g_object_set(element_, "k", 1u, "sample-threshold", 0.01, nullptr);
