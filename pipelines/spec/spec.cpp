@@ -185,6 +185,19 @@ bool value_fits(Param::Type t, const std::string& v) {
   }
 }
 
+std::string join_choices(const std::vector<std::string>& c) {
+  std::string s;
+  for (const std::string& v : c) s += (s.empty() ? "" : ", ") + v;
+  return s;
+}
+
+std::string trim_copy(const std::string& v) {
+  const std::size_t a = v.find_first_not_of(" \t");
+  if (a == std::string::npos) return "";
+  const std::size_t b = v.find_last_not_of(" \t");
+  return v.substr(a, b - a + 1);
+}
+
 class Loader {
  public:
   Loader(Spec& spec, Diagnostics& diag) : spec_(spec), diag_(diag) {}
@@ -340,7 +353,22 @@ void Loader::load_params(const YAML::Node& n, const std::vector<std::string>& se
       }
       YAML::Node def;
       if (v.IsMap()) {
-        auto ks = keys(v, {"default", "path", "type", "description"}, "parameter '" + p.name + "'");
+        auto ks = keys(v, {"default", "path", "type", "description", "choices"},
+                       "parameter '" + p.name + "'");
+        if (ks.count("choices")) {
+          const YAML::Node& cn = ks["choices"];
+          if (!cn.IsSequence() || cn.size() == 0) {
+            diag_.add(mark_pos(cn),
+                      "parameter '" + p.name + "': 'choices' must be a non-empty list of values");
+          } else {
+            for (const YAML::Node& c : cn) {
+              if (c.IsScalar())
+                p.choices.push_back(c.Scalar());
+              else
+                diag_.add(mark_pos(c), "parameter '" + p.name + "': a choice must be a value");
+            }
+          }
+        }
         if (ks.count("default")) def = ks["default"];
         if (ks.count("path")) {
           bool b = false;
@@ -399,10 +427,20 @@ void Loader::load_params(const YAML::Node& n, const std::vector<std::string>& se
         if (!value_fits(p.type, value)) {
           diag_.add_at("--set " + arg, "parameter '" + p.name + "' is " + type_word(p.type) +
                                            (p.value ? " (its default is " + *p.value + ")" : ""));
+        } else if (!p.choices.empty() &&
+                   std::find(p.choices.begin(), p.choices.end(), value) == p.choices.end()) {
+          diag_.add_at("--set " + arg, "parameter '" + p.name +
+                                           "' is one of: " + join_choices(p.choices) +
+                                           did_you_mean(value, p.choices));
         } else {
           p.value = p.path ? resolve_path(spec_.cwd, value) : value;
           p.from_cli = true;
         }
+      } else if (p.value && !p.choices.empty() &&
+                 std::find(p.choices.begin(), p.choices.end(), *p.value) == p.choices.end()) {
+        diag_.add(def ? mark_pos(def) : p.pos, "parameter '" + p.name + "': its default '" +
+                                                   *p.value +
+                                                   "' is not one of: " + join_choices(p.choices));
       } else if (!p.value) {
         diag_.add(p.pos, "parameter '" + p.name + "' has no default: give it with --set " + p.name +
                              "=VALUE");
@@ -735,7 +773,25 @@ void Loader::load(const YAML::Node& root, const std::vector<std::string>& sets) 
                                      std::string(kind(b)));
           continue;
         }
-        auto bk = keys(b, {"from", "chain", "to"}, "a branch");
+        auto bk = keys(b, {"from", "chain", "to", "when"}, "a branch");
+        if (bk.count("when")) {
+          // `when: "${sink} == robot"` (or !=): the branch exists only when the condition holds.
+          auto t = text(bk["when"], "'when'");
+          if (!t || t->broken) continue;
+          const std::size_t eq = t->value.find("==");
+          const std::size_t ne = t->value.find("!=");
+          const std::size_t op = eq != std::string::npos ? eq : ne;
+          if (op == std::string::npos || (eq != std::string::npos && ne != std::string::npos)) {
+            diag_.add(t->pos,
+                      "'when' must be 'A == B' or 'A != B' (e.g. \"${sink} == robot\"), "
+                      "not '" +
+                          t->value + "'");
+            continue;
+          }
+          const std::string lhs = trim_copy(t->value.substr(0, op));
+          const std::string rhs = trim_copy(t->value.substr(op + 2));
+          if ((lhs == rhs) != (op == eq)) continue;  // condition false: the branch is left out
+        }
         std::optional<Ref> from;
         if (bk.count("from")) {
           if (auto t = text(bk["from"], "'from'"))

@@ -63,6 +63,7 @@ struct Param {
   bool path = false;  // a path: default relative to the file, --set relative to the current dir
   bool from_cli = false;
   std::string description;
+  std::vector<std::string> choices;  // `choices:`: the only values allowed (empty: any)
 };
 
 struct Property {

@@ -222,3 +222,67 @@ TEST_F(Gst, FormatsMessages) {
             "");
   EXPECT_EQ(mp::clean_debug("plain words"), "plain words");
 }
+
+// `when:` on a branch selects it by a parameter; `choices:` limits a parameter's values.
+TEST(Spec, BranchesSelectedByAParameter) {
+  const std::string text = R"(params:
+  sink: {default: file, choices: [file, robot]}
+pipeline:
+  - element: fakesrc
+  - element: tee
+    name: t
+branches:
+  - from: t
+    when: "${sink} == file"
+    chain: [{element: queue, name: qf}, {element: filesink, name: f}]
+  - from: t
+    when: "${sink} != file"
+    chain: [{element: queue, name: qr}, {element: fakesink, name: r}]
+)";
+  auto names = [](const mp::Spec& s) {
+    std::string out;
+    for (const auto& e : s.elements) out += e.name + " ";
+    return out;
+  };
+  {
+    mp::Diagnostics d("/data/run/p.yaml");
+    const mp::Spec s = parse(text, {}, d);
+    EXPECT_EQ(problems(d), "");
+    EXPECT_EQ(names(s), "fakesrc0 t qf f ");
+  }
+  {
+    mp::Diagnostics d("/data/run/p.yaml");
+    const mp::Spec s = parse(text, {"sink=robot"}, d);
+    EXPECT_EQ(problems(d), "");
+    EXPECT_EQ(names(s), "fakesrc0 t qr r ");
+  }
+  {
+    mp::Diagnostics d("/data/run/p.yaml");
+    parse(text, {"sink=robto"}, d);
+    EXPECT_EQ(problems(d),
+              "--set sink=robto: parameter 'sink' is one of: file, robot (did you "
+              "mean 'robot'?)\n");
+  }
+}
+
+TEST(Spec, BadConditionsAndChoices) {
+  mp::Diagnostics d("/data/run/p.yaml");
+  parse(R"(params:
+  a: {default: x, choices: [y, z]}
+  b: {default: y, choices: []}
+pipeline:
+  - element: fakesrc
+  - element: tee
+    name: t
+branches:
+  - from: t
+    when: "${a} = y"
+    chain: [{element: queue}, {element: fakesink}]
+)",
+        {}, d);
+  EXPECT_EQ(problems(d),
+            "/data/run/p.yaml:2:16: parameter 'a': its default 'x' is not one of: y, z\n"
+            "/data/run/p.yaml:3:29: parameter 'b': 'choices' must be a non-empty list of values\n"
+            "/data/run/p.yaml:10:11: 'when' must be 'A == B' or 'A != B' (e.g. \"${sink} == "
+            "robot\"), not 'x = y'\n");
+}
