@@ -89,7 +89,7 @@ TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
 TEST_F(DemoPipelines, DemoRunsAndItsVideoDecodes) {
   const Result r =
       mimic({"run", (kPipelines / "demo.yaml").string(), "--set", "repetitions=1", "--set",
-             "width=160", "--set", "height=120", "--set", "frames-per-behaviour=6", "--set", "q=8",
+             "width=320", "--set", "height=240", "--set", "frames-per-behaviour=6", "--set", "q=8",
              "--set", "out=.", "--json", "run.json"},
             dir_);
   ASSERT_EQ(r.code, 0) << r.err;
