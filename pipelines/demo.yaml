@@ -73,3 +73,4 @@ branches:
           profile: "${profile}"
           log-location: "${out}/servo-log.csv"
           sync: false
+          gap-timeout: 0   # nothing arrives while lda-synth learns (it plays at end of stream)

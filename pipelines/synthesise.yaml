@@ -31,6 +31,11 @@ params:
   profile:
     default: profiles/khr1-rcb1.yaml
     path: true
+  gap-timeout:
+    default: 0
+    description: >
+      servosink gap-timeout (ms). 0 by default: lda-synth sends nothing while it learns (it plays
+      at end of stream), which a gap watch would take for a stalled stream.
   log:
     default: ../out/servo-log.csv
     path: true
@@ -74,4 +79,8 @@ branches:
     chain:
       - element: queue
       - element: servosink
-        properties: {device: "${device}", profile: "${profile}", log-location: "${log}"}
+        properties:
+          device: "${device}"
+          profile: "${profile}"
+          log-location: "${log}"
+          gap-timeout: "${gap-timeout}"
