@@ -57,7 +57,7 @@ played = re.findall(r"synth: lda-synth label=(\S+)", msgs)
 rows = sum(1 for l in open(os.path.join(out, "synth.csv")) if l.strip() and not l.startswith("#")) - 1
 servo = sum(1 for _ in open(os.path.join(out, "servo-log.csv"))) - 1
 print("demo: summary")
-print(f"  trained on     humanoidsrc M1..M6, {run['frames']} video frames tracked by markertrack")
+print("  trained on     humanoidsrc's M1..M6 (labelled performances tracked by markertrack)")
 if choice:
     c = choice.group(0)
     chosen = re.search(r"chosen=(\S+)", c)

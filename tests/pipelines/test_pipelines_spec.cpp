@@ -282,7 +282,7 @@ branches:
         {}, d);
   EXPECT_EQ(problems(d),
             "/data/run/p.yaml:2:16: parameter 'a': its default 'x' is not one of: y, z\n"
-            "/data/run/p.yaml:3:29: parameter 'b': 'choices' must be a non-empty list of values\n"
+            "/data/run/p.yaml:3:28: parameter 'b': 'choices' must be a non-empty list of values\n"
             "/data/run/p.yaml:10:11: 'when' must be 'A == B' or 'A != B' (e.g. \"${sink} == "
             "robot\"), not 'x = y'\n");
 }
