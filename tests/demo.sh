@@ -28,7 +28,7 @@ plots=""
 if command -v gnuplot >/dev/null; then
   mkdir -p "$OUT/plots"
   gnuplot <<GP
-set terminal png size 900,500
+set terminal png size 900,500 noenhanced
 set datafile separator ","
 set key outside
 set output "$OUT/plots/synth-markers.png"
