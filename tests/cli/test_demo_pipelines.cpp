@@ -60,10 +60,11 @@ long decoded_frames(const fs::path& mp4, const fs::path& dir) {
 
 TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
   std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(kPipelines))
-    if (e.path().extension() == ".yaml") files.push_back(e.path());
+  for (const fs::path& d : {kPipelines, kPipelines / "examples"})  // not profiles/: robot files
+    for (const auto& e : fs::directory_iterator(d))
+      if (e.path().extension() == ".yaml") files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  ASSERT_GE(files.size(), 5u);
+  ASSERT_GE(files.size(), 5u);  // demo, synthesise, train-camera, train-video, examples/testsrc
   for (const fs::path& f : files) {
     std::vector<std::string> args{"validate", f.string()};
     // Parameters without a default (the input files) are given placeholder names: validation
