@@ -2,12 +2,13 @@ name: demo
 description: >
   No camera, no robot. The built-in performer (humanoidsrc) performs the six behaviours M1-M6;
   markertrack finds its markers in the video, seqbuffer cuts the labelled performances into
-  behaviour sequences, lda-synth learns them and at the end of the stream synthesises the M2+M5
+  behaviour sequences, ipca learns the eigen behaviours (model saved at the end), lda-synth learns
+  the class statistics and at the end of the stream synthesises the M2+M5
   blend and the 4 most dissimilar behaviours (relative trace, eq. (12)). The synthesis goes to the
   virtual robot (MP4), a marker CSV and the KHR-1 servo log, all at once.
 params:
   repetitions:
-    default: 3
+    default: 5
     description: Rounds of M1..M6 performed (training data).
   seed: 1
   noise: 2.0
@@ -35,6 +36,8 @@ pipeline:
   - element: markertrack
   - element: seqbuffer
     properties: {mode: labels, frames: "${q}"}
+  - element: ipca
+    properties: {mode: train, model-location: "${out}/model.mimic", post-messages: true}
   - element: lda-synth
     name: synth
     properties:

@@ -447,6 +447,12 @@ class Runner {
         if (!s) break;
         const std::string name = gst_structure_get_name(s);
         ++element_counts_[name];
+        if (!o_.json_file.empty()) {
+          if (element_messages_.size() < kMaxJsonMessages)
+            element_messages_.push_back(structure_json(GST_MESSAGE_SRC(m), s));
+          else
+            ++element_messages_dropped_;
+        }
         if (o_.quiet) break;
         print_element(GST_MESSAGE_SRC(m), s, name);
         break;
@@ -537,6 +543,8 @@ class Runner {
     json msgs = counts_;
     msgs["element"] = element_counts_;
     j["messages"] = msgs;
+    j["element_messages"] = element_messages_;
+    j["element_messages_dropped"] = element_messages_dropped_;
     j["errors"] = errors_;
     j["dot_files"] = dot_.files();
     write_json(o_.json_file, j);
@@ -572,6 +580,64 @@ class Runner {
   bool progress_shown_ = false;
   std::map<std::string, std::uint64_t> counts_;
   std::map<std::string, std::uint64_t> element_counts_;
+  // Every element message, for --json (bounded: a per-frame message stream stays affordable).
+  static constexpr std::size_t kMaxJsonMessages = 100000;
+  json element_messages_ = json::array();
+  std::uint64_t element_messages_dropped_ = 0;
+
+  // An element message as JSON: {"name", "source", fields...}; numbers, booleans and strings keep
+  // their type, anything else is GStreamer's serialisation.
+  static json structure_json(GstObject* src, const GstStructure* s) {
+    json j;
+    j["name"] = gst_structure_get_name(s);
+    if (src) {
+      gchar* path = gst_object_get_path_string(src);
+      j["source"] = path ? path : "";
+      g_free(path);
+    }
+    gst_structure_foreach(
+        s,
+        [](GQuark field, const GValue* v, gpointer user) -> gboolean {
+          json& out = *static_cast<json*>(user);
+          const char* key = g_quark_to_string(field);
+          switch (G_TYPE_FUNDAMENTAL(G_VALUE_TYPE(v))) {
+            case G_TYPE_BOOLEAN:
+              out[key] = bool(g_value_get_boolean(v));
+              break;
+            case G_TYPE_INT:
+              out[key] = g_value_get_int(v);
+              break;
+            case G_TYPE_UINT:
+              out[key] = g_value_get_uint(v);
+              break;
+            case G_TYPE_INT64:
+              out[key] = g_value_get_int64(v);
+              break;
+            case G_TYPE_UINT64:
+              out[key] = g_value_get_uint64(v);
+              break;
+            case G_TYPE_DOUBLE:
+              out[key] = g_value_get_double(v);
+              break;
+            case G_TYPE_FLOAT:
+              out[key] = g_value_get_float(v);
+              break;
+            case G_TYPE_STRING: {
+              const char* str = g_value_get_string(v);
+              out[key] = str ? str : "";
+              break;
+            }
+            default: {
+              gchar* ser = gst_value_serialize(v);
+              out[key] = ser ? ser : "";
+              g_free(ser);
+            }
+          }
+          return TRUE;
+        },
+        &j);
+    return j;
+  }
   std::map<std::string, Rate> rate_;
   json errors_ = json::array();
 };

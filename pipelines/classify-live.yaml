@@ -1,0 +1,32 @@
+name: classify-live
+description: >
+  Classify what a camera sees, live: v4l2src, markertrack, seqbuffer cutting performances by motion
+  (a sequence starts when the figure leaves its rest pose and ends when it is back), and ipca
+  classifying each with a learned model (self-train keeps learning from the confident ones). The
+  results are ipca-classification messages on the bus, printed by `mimic run`. Stop with Ctrl-C.
+params:
+  device:
+    default: /dev/video0
+    description: The V4L2 camera.
+  markers-profile:
+    default: profiles/humanoid-markers.yaml
+    path: true
+  model:
+    default: ../out/model.mimic
+    path: true
+  mode:
+    default: classify
+    choices: [classify, self-train]
+  q: 32
+restart: {policy: on-error, max: 5, backoff: 1s}
+pipeline:
+  - element: v4l2src
+    properties: {device: "${device}"}
+  - element: videoconvert
+  - element: markertrack
+    properties: {profile: "${markers-profile}"}
+  - element: seqbuffer
+    properties: {mode: motion, frames: "${q}"}
+  - element: ipca
+    properties: {mode: "${mode}", model-location: "${model}", post-messages: true}
+  - element: fakesink
