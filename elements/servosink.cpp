@@ -520,6 +520,8 @@ void go_home(MimicServoSink* self, State& st, std::unique_lock<std::mutex>& l, g
     }
     t += dt;
     send(self, st, st.safety->step_home(t), t);
+    // Going home is the sink at work, not a stalled stream: keep the gap watch quiet.
+    self->last_activity_us->store(now_us());
     l.unlock();
     std::this_thread::sleep_for(std::chrono::duration<double>(dt));
     l.lock();

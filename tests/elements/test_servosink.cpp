@@ -234,7 +234,8 @@ TEST_F(ServoSink, RandomisedMarkerStreamsNeverBreakALimitOnTheWire) {
 TEST_F(ServoSink, EosGoesHomeSlowly) {
   const std::string prof = write_file("p3.yaml", kProfile);
   const RobotProfile p = RobotProfile::parse(kProfile, "p3.yaml");
-  Sink s(prof, "on-eos=home", "log3.csv");
+  // The gap watch stays on (500 ms): the slow ramp home after EOS is not a gap in the stream.
+  Sink s(prof, "on-eos=home gap-timeout=500", "log3.csv");
   s.caps();
   for (int k = 0; k < 60; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.6)), GST_FLOW_OK);
   gst_harness_push_event(s.h, gst_event_new_eos());
@@ -245,6 +246,7 @@ TEST_F(ServoSink, EosGoesHomeSlowly) {
     EXPECT_EQ(final_value[p.joints[j].channel], p.to_units(j, p.joints[j].limits.home))
         << p.joints[j].name;
   EXPECT_GT(rows.size(), 60u * 3 + 3 * 3);  // the ramp home took several steps
+  for (const Row& r : rows) EXPECT_NE(r.target, "hold") << "the gap watch fired while going home";
 }
 
 TEST_F(ServoSink, EosRelaxes) {
