@@ -1,0 +1,150 @@
+// `mimic eval classify` and `mimic eval msr-action3d`, run as a user would.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "core/atomic_file.hpp"
+#include "core/marker_csv.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+fs::path temp_dir(const std::string& name) {
+  const char* base = std::getenv("MIMIC_TEST_TMP");
+  fs::path d = fs::path(base ? base : fs::temp_directory_path().string()) /
+               ("eval-cli-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+CliRun run(const std::vector<std::string>& args, const fs::path& dir) {
+  std::string cmd = quote(MIMIC_CLI);
+  for (const auto& a : args) cmd += " " + quote(a);
+  cmd += " >" + quote((dir / "stdout").string()) + " 2>" + quote((dir / "stderr").string());
+  CliRun r;
+  const int status = std::system(cmd.c_str());
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = mimic::read_file((dir / "stdout").string());
+  r.err = mimic::read_file((dir / "stderr").string());
+  return r;
+}
+
+// A labelled recording: a hand on a class-specific path around a body at a random place and size.
+void write_recording(const fs::path& path, int cls, std::mt19937& rng) {
+  const mimic::Layout layout({"hip_c", "neck", "hand"}, 2);
+  std::uniform_real_distribution<double> shift(0, 200), scale(20, 60);
+  std::normal_distribution<double> noise(0, 0.02);
+  const double dx = shift(rng), dy = shift(rng), s = scale(rng);
+  const char* names[] = {"wave", "punch", "idle"};
+  mimic::MarkerFile f;
+  f.header.layout = layout;
+  f.header.fps = 15;
+  for (int i = 0; i < 25; ++i) {
+    const double t = i / 24.0;
+    mimic::Frame fr(3);
+    fr.time = i / 15.0;
+    fr.label = names[cls];
+    fr.markers[0] = mimic::Marker::at(dx, dy);
+    fr.markers[1] = mimic::Marker::at(dx, dy - s);
+    double x = 0, y = 0;
+    if (cls == 0) x = std::sin(12.0 * t), y = -1.2;
+    if (cls == 1) x = 1.5 * t, y = -0.8;
+    if (cls == 2) x = 0.2, y = 0.1;
+    fr.markers[2] = mimic::Marker::at(dx + s * (x + noise(rng)), dy + s * (y + noise(rng)));
+    f.frames.push_back(fr);
+  }
+  mimic::write_marker_file(path.string(), f);
+}
+
+const std::string kDataDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+
+}  // namespace
+
+TEST(EvalCli, Help) {
+  fs::path d = temp_dir("help");
+  for (auto args : std::vector<std::vector<std::string>>{{"eval", "--help"},
+                                                         {"eval", "classify", "--help"},
+                                                         {"eval", "msr-action3d", "--help"}}) {
+    CliRun r = run(args, d);
+    EXPECT_EQ(r.code, 0) << args.back();
+    EXPECT_NE(r.out.find("Usage"), std::string::npos);
+  }
+  CliRun r = run({"eval", "classify", "--train", d.string()}, d);
+  EXPECT_EQ(r.code, 2);  // --test missing
+}
+
+TEST(EvalCli, ClassifyGeneratedRecordings) {
+  fs::path d = temp_dir("classify");
+  std::mt19937 rng(3);
+  for (int rep = 0; rep < 5; ++rep)
+    for (int c = 0; c < 3; ++c)
+      write_recording(d / (rep < 3 ? "train" : "test") /
+                          ("r" + std::to_string(rep) + "_" + std::to_string(c) + ".csv"),
+                      c, rng);
+  const std::string json = (d / "out.json").string();
+  CliRun r = run({"eval", "classify", "--train", (d / "train").string(), "--test",
+                  (d / "test").string(), "--space", "both", "--k", "4", "--json", json},
+                 d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("spatial: accuracy 100.0%"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  EXPECT_EQ(j["train_files"], 9);
+  EXPECT_EQ(j["test_files"], 6);
+  for (const char* space : {"spatial", "spatiotemporal"}) {
+    const auto& s = j["spaces"][space];
+    EXPECT_EQ(s["train"], 9);
+    EXPECT_EQ(s["test"], 6);
+    EXPECT_DOUBLE_EQ(s["accuracy"].get<double>(), 1.0);
+    EXPECT_EQ(s["labels"].size(), 3u);
+    EXPECT_EQ(s["confusion"][0][0], 2);
+    EXPECT_DOUBLE_EQ(s["per_class"]["wave"].get<double>(), 1.0);
+  }
+  // A missing file is one clear error.
+  r = run({"eval", "classify", "--train", (d / "nope").string(), "--test", (d / "test").string()},
+          d);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("nope: no such file or folder"), std::string::npos) << r.err;
+}
+
+TEST(EvalCli, MsrAction3dOneSpace) {
+  if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
+  fs::path d = temp_dir("msr");
+  const std::string json = (d / "msr.json").string();
+  CliRun r = run({"eval", "msr-action3d", kDataDir, "--space", "spatial", "--json", json}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  const auto& s = j["spaces"]["spatial"];
+  double sum = 0;
+  for (const char* as : {"AS1", "AS2", "AS3"}) {
+    const double a = s[as]["accuracy"].get<double>();
+    EXPECT_GT(a, 0.5) << as;  // far above chance (1/8) whatever the exact defaults
+    EXPECT_GT(s[as]["test"].get<int>(), 100);
+    sum += a;
+  }
+  EXPECT_NEAR(s["mean"].get<double>(), sum / 3, 1e-12);
+  // The all-zero file a13_s09_e02 is dropped with a note.
+  bool all_zero = false;
+  for (const auto& x : s["dropped"]) all_zero |= x["sequence"] == "a13_s09_e02";
+  EXPECT_TRUE(all_zero);
+  EXPECT_NE(r.err.find("a13_s09_e02 dropped"), std::string::npos);
+}
