@@ -33,6 +33,7 @@ struct EvalOptions {
   std::string scale;
   std::string classify_by = "nearest-neighbour";
   bool velocity = false;
+  double max_gap = 0, max_missing = 0;
   std::string json;
 };
 
@@ -61,6 +62,15 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
   c->add_option("--classify-by", o.classify_by, "nearest-neighbour or class-mean")
       ->capture_default_str()
       ->check(CLI::IsMember({"nearest-neighbour", "class-mean"}));
+  o.max_gap = d.prepare.max_gap;
+  o.max_missing = d.prepare.max_missing;
+  c->add_option("--max-gap", o.max_gap, "Longest gap of a marker filled, seconds (as seqbuffer)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--max-missing", o.max_missing,
+                "Largest fraction of missing marker samples (as seqbuffer)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   c->add_flag("--velocity", o.velocity, "Append the temporal derivative of every coordinate");
   c->add_option("--json", o.json, "Write the results as JSON to FILE");
 }
@@ -69,6 +79,8 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
 EvalConfig make_config(const EvalOptions& o, const Layout& layout, SampleSpace space) {
   EvalConfig c = default_eval_config();
   c.prepare.frames = o.frames;
+  c.prepare.max_gap = o.max_gap;
+  c.prepare.max_missing = o.max_missing;
   c.model.k = o.k;
   c.model.space = space;
   c.model.classify_by = parse_classify_by(o.classify_by, "--classify-by");
@@ -313,7 +325,7 @@ void run_msr(const EvalOptions& o) {
         std::cerr << "mimic: note: " << d["sequence"].get<std::string>() << " dropped ("
                   << d["reason"].get<std::string>() << ")\n";
     nlohmann::json js;
-    double sum = 0;
+    double sum = 0, sum_all = 0;
     std::printf("%s (k %d, q %zu, %s%s):\n", to_string(space).c_str(), cfg.model.k,
                 cfg.prepare.frames, to_string(cfg.model.classify_by).c_str(),
                 cfg.velocity ? ", velocity" : "");
@@ -332,14 +344,27 @@ void run_msr(const EvalOptions& o) {
       std::printf("  AS%d  %6s  (%zu of %zu test sequences; %zu train; %zu + %zu in the subset)\n",
                   subset, pct(r.confusion.accuracy()).c_str(), r.confusion.correct(), r.test,
                   r.train, split.train.size(), split.test.size());
+      // Test sequences of the subset that could not be prepared counted as errors (the all-zero
+      // file excepted: it holds no data at all).
+      std::size_t usable = 0;
+      for (const auto& e : split.test) usable += items[index[e.id.stem()]].all_zero ? 0 : 1;
+      const double all = double(r.confusion.correct()) / double(usable);
+      std::printf("        %6s  counting the %zu dropped test sequences as errors\n",
+                  pct(all).c_str(), usable - r.test);
       sum += r.confusion.accuracy();
+      sum_all += all;
       nlohmann::json s = describe(r);
       s["subset_train"] = split.train.size();
       s["subset_test"] = split.test.size();
+      s["accuracy_dropped_as_errors"] = all;
       js["AS" + std::to_string(subset)] = s;
     }
-    std::printf("  mean %6s\n", pct(sum / 3).c_str());
+    std::printf("  mean %6s  (%s counting dropped test sequences as errors)\n",
+                pct(sum / 3).c_str(), pct(sum_all / 3).c_str());
     js["mean"] = sum / 3;
+    js["mean_dropped_as_errors"] = sum_all / 3;
+    js["max_gap"] = cfg.prepare.max_gap;
+    js["max_missing"] = cfg.prepare.max_missing;
     js["dropped"] = dropped;
     js["k"] = cfg.model.k;
     js["frames"] = cfg.prepare.frames;
