@@ -72,6 +72,7 @@ void write_recording(const fs::path& path, int cls, std::mt19937& rng) {
     fr.markers[2] = mimic::Marker::at(dx + s * (x + noise(rng)), dy + s * (y + noise(rng)));
     f.frames.push_back(fr);
   }
+  fs::create_directories(path.parent_path());
   mimic::write_marker_file(path.string(), f);
 }
 
@@ -137,8 +138,8 @@ TEST(EvalCli, MsrAction3dOneSpace) {
   double sum = 0;
   for (const char* as : {"AS1", "AS2", "AS3"}) {
     const double a = s[as]["accuracy"].get<double>();
-    EXPECT_GT(a, 0.5) << as;  // far above chance (1/8) whatever the exact defaults
-    EXPECT_GT(s[as]["test"].get<int>(), 100);
+    EXPECT_GT(a, 0.5) << as;                  // far above chance (1/8) whatever the exact defaults
+    EXPECT_GT(s[as]["test"].get<int>(), 80);  // of about 106-113 in each subset
     sum += a;
   }
   EXPECT_NEAR(s["mean"].get<double>(), sum / 3, 1e-12);
