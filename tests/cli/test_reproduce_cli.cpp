@@ -1,0 +1,116 @@
+// `mimic reproduce --quick`, run as a user would: files, CSVs, PNGs, report.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <sstream>
+
+#include "run_test_util.hpp"
+
+namespace fs = std::filesystem;
+using mimic_run_test::mimic;
+using mimic_run_test::slurp;
+
+namespace {
+
+// Rows of a CSV: header first; every data field after the first (or the label columns) numeric.
+std::vector<std::vector<std::string>> csv(const fs::path& p) {
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& line : mimic_run_test::lines(slurp(p))) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    rows.push_back(f);
+  }
+  return rows;
+}
+
+bool numeric(const std::string& s) {
+  char* end = nullptr;
+  std::strtod(s.c_str(), &end);
+  return !s.empty() && end == s.c_str() + s.size();
+}
+
+bool is_png(const fs::path& p) {
+  const std::string b = slurp(p);
+  return b.size() > 100 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
+}
+
+}  // namespace
+
+TEST(ReproduceCli, QuickHumanoidRunWritesEverything) {
+  if (std::system("gnuplot --version >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "gnuplot not installed (install gnuplot-nox)";
+  const fs::path dir = mimic_run_test::temp_dir("reproduce-quick");
+  const auto r = mimic({"reproduce", "--quick", "-o", "out", "--json", "r.json"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const fs::path out = dir / "out";
+  for (const char* f :
+       {"fig4.csv", "fig5.csv", "fig7.csv", "fig4.gp", "fig5.gp", "fig7.gp", "report.md"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  for (const char* f : {"fig4.png", "fig5.png", "fig7.png"}) EXPECT_TRUE(is_png(out / f)) << f;
+
+  const auto f4 = csv(out / "fig4.csv");
+  ASSERT_EQ(f4.size(), 9u);  // header + k = 1..8
+  EXPECT_EQ(f4[0][0], "k");
+  for (std::size_t i = 1; i < f4.size(); ++i) {
+    ASSERT_EQ(f4[i].size(), 9u);
+    EXPECT_EQ(f4[i][0], std::to_string(i));
+    for (const auto& x : f4[i]) EXPECT_TRUE(numeric(x)) << x;
+    // Off-line (column 4) never above on-line (column 2).
+    EXPECT_LE(std::stod(f4[i][4]), std::stod(f4[i][2]) * (1 + 1e-9));
+  }
+  const auto f5 = csv(out / "fig5.csv");
+  ASSERT_EQ(f5.size(), 6u);  // five combinations
+  EXPECT_EQ(f5[2][0], "M2+M5");
+  for (std::size_t i = 1; i < f5.size(); ++i)
+    for (std::size_t j = 1; j < f5[i].size(); ++j) EXPECT_TRUE(numeric(f5[i][j]));
+  const auto f7 = csv(out / "fig7.csv");
+  ASSERT_EQ(f7.size(), 16u);  // 15 choices of 4 of 6
+  EXPECT_EQ(f7[1][5], "1");
+  for (std::size_t i = 2; i < f7.size(); ++i) {
+    EXPECT_EQ(f7[i][5], "0");
+    EXPECT_GE(std::stod(f7[i - 1][4]), std::stod(f7[i][4]));
+  }
+
+  const std::string md = slurp(out / "report.md");
+  for (const char* claim :
+       {"on-line close to off-line for k = 8..22", "incremental better for small k",
+        "the largest relative trace for the most dissimilar behaviours", "![Figure 4](fig4.png)",
+        "![Figure 5](fig5.png)", "![Figure 7](fig7.png)", "Quick setting"})
+    EXPECT_NE(md.find(claim), std::string::npos) << claim;
+  EXPECT_NE(slurp(dir / "r.json").find("\"claims\""), std::string::npos);
+}
+
+TEST(ReproduceCli, BadDataIsAUsageError) {
+  const fs::path dir = mimic_run_test::temp_dir("reproduce-bad");
+  const auto r = mimic({"reproduce", "--data", "mocap", "-o", "out"}, dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("mocap"), std::string::npos) << r.err;
+}
+
+TEST(ReproduceCli, MissingMsrFolderIsNamed) {
+  const fs::path dir = mimic_run_test::temp_dir("reproduce-nomsr");
+  const auto r =
+      mimic({"reproduce", "--data", "msr-action3d", "--msr-dir", "nowhere", "-o", "out"}, dir);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
+}
+
+TEST(ReproduceCli, QuickMsrRun) {
+  const fs::path msr = fs::path(MIMIC_SHARED_DIR) / "data/msr-action3d-2d";
+  if (!fs::exists(msr / "README.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D data not found at " << msr.string();
+  if (std::system("gnuplot --version >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "gnuplot not installed (install gnuplot-nox)";
+  const fs::path dir = mimic_run_test::temp_dir("reproduce-msr");
+  const auto r = mimic(
+      {"reproduce", "--data", "msr-action3d", "--msr-dir", msr.string(), "--quick", "-o", "out"},
+      dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(is_png(dir / "out/fig4.png"));
+  EXPECT_TRUE(is_png(dir / "out/fig7.png"));
+  EXPECT_FALSE(fs::exists(dir / "out/fig5.csv"));
+  EXPECT_EQ(csv(dir / "out/fig7.csv").size(), 71u);  // 4 of AS1's 8 actions
+  EXPECT_NE(slurp(dir / "out/report.md").find("Not applicable"), std::string::npos);
+}
