@@ -33,9 +33,15 @@ struct Options {
   std::string out, json;
 };
 
-std::string num(double v, const char* fmt = "%.6g") {
+std::string num(double v, int precision = 6) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
+  std::snprintf(buf, sizeof buf, "%.*g", precision, v);
+  return buf;
+}
+
+std::string fixed(double v, int decimals) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
   return buf;
 }
 
@@ -60,7 +66,7 @@ void run_gnuplot(const fs::path& script) {
   char buf[256];
   while (std::fgets(buf, sizeof buf, p)) msg += buf;
   const int st = pclose(p);
-  if (st != 0 || !msg.empty() && msg.find("rror") != std::string::npos)
+  if (st != 0 || (!msg.empty() && msg.find("rror") != std::string::npos))
     throw Error("gnuplot failed on " + script.string() + ": " + msg.substr(0, msg.find('\n')));
 }
 
@@ -114,11 +120,10 @@ void run(const Options& o) {
     c << "k,new_training,nonincremental_online,incremental_online,nonincremental_offline,"
          "incremental_offline,optimal,incremental_online_k,incremental_offline_k\n";
     for (const auto& r : f4.rows)
-      c << r.k << ',' << num(r.new_training, "%.10g") << ','
-        << num(r.nonincremental_online, "%.10g") << ',' << num(r.incremental_online, "%.10g") << ','
-        << num(r.nonincremental_offline, "%.10g") << ',' << num(r.incremental_offline, "%.10g")
-        << ',' << num(r.optimal, "%.10g") << ',' << r.incremental_online_k << ','
-        << r.incremental_offline_k << '\n';
+      c << r.k << ',' << num(r.new_training, 10) << ',' << num(r.nonincremental_online, 10) << ','
+        << num(r.incremental_online, 10) << ',' << num(r.nonincremental_offline, 10) << ','
+        << num(r.incremental_offline, 10) << ',' << num(r.optimal, 10) << ','
+        << r.incremental_online_k << ',' << r.incremental_offline_k << '\n';
     write_file_atomically((dir / "fig4.csv").string(), c.str());
   }
   // Figure 5.
@@ -128,9 +133,9 @@ void run(const Options& o) {
     std::ostringstream c;
     c << "combination,performances,accuracy,accuracy_min,accuracy_max,displacement_accuracy\n";
     for (const auto& r : f5)
-      c << r.combination << ',' << r.performances << ',' << num(r.accuracy, "%.8f") << ','
-        << num(r.accuracy_min, "%.8f") << ',' << num(r.accuracy_max, "%.8f") << ','
-        << num(r.displacement_accuracy, "%.8f") << '\n';
+      c << r.combination << ',' << r.performances << ',' << fixed(r.accuracy, 8) << ','
+        << fixed(r.accuracy_min, 8) << ',' << fixed(r.accuracy_max, 8) << ','
+        << fixed(r.displacement_accuracy, 8) << '\n';
     write_file_atomically((dir / "fig5.csv").string(), c.str());
   }
   // Figure 7.
@@ -141,9 +146,9 @@ void run(const Options& o) {
     c << "rank,subset,between_trace,total_trace,relative_trace,chosen\n";
     for (std::size_t i = 0; i < f7.ranking.size(); ++i) {
       const auto& s = f7.ranking[i];
-      c << i + 1 << ',' << subset_name(f7.scalars, s.mask) << ',' << num(s.between_trace, "%.10g")
-        << ',' << num(s.total_trace, "%.10g") << ',' << num(s.relative_trace, "%.8f") << ','
-        << (i == 0 ? 1 : 0) << '\n';
+      c << i + 1 << ',' << subset_name(f7.scalars, s.mask) << ',' << num(s.between_trace, 10) << ','
+        << num(s.total_trace, 10) << ',' << fixed(s.relative_trace, 8) << ',' << (i == 0 ? 1 : 0)
+        << '\n';
     }
     write_file_atomically((dir / "fig7.csv").string(), c.str());
   }
@@ -263,10 +268,10 @@ void run(const Options& o) {
      << "| k | New Training | Non-inc On-line | Inc On-line (k reached) | Non-inc Off-line | Inc "
         "Off-line (k reached) |\n| --- | --- | --- | --- | --- | --- |\n";
   for (const auto& r : f4.rows)
-    md << "| " << r.k << " | " << num(r.new_training, "%.4g") << " | "
-       << num(r.nonincremental_online, "%.4g") << " | " << num(r.incremental_online, "%.4g") << " ("
-       << r.incremental_online_k << ") | " << num(r.nonincremental_offline, "%.4g") << " | "
-       << num(r.incremental_offline, "%.4g") << " (" << r.incremental_offline_k << ") |\n";
+    md << "| " << r.k << " | " << num(r.new_training, 4) << " | " << num(r.nonincremental_online, 4)
+       << " | " << num(r.incremental_online, 4) << " (" << r.incremental_online_k << ") | "
+       << num(r.nonincremental_offline, 4) << " | " << num(r.incremental_offline, 4) << " ("
+       << r.incremental_offline_k << ") |\n";
   md << "\n## Figure 5: synthesis accuracy of combinations\n\n";
   if (humanoid) {
     md << "![Figure 5](fig5.png)\n\nLDA model from all " << data.initial.size() + data.online.size()
@@ -276,9 +281,9 @@ void run(const Options& o) {
        << "| combination | accuracy (paper's measure, mean [min, max]) | accuracy on "
           "displacements |\n| --- | --- | --- |\n";
     for (const auto& r : f5)
-      md << "| " << r.combination << " | " << num(r.accuracy, "%.4f") << " ["
-         << num(r.accuracy_min, "%.4f") << ", " << num(r.accuracy_max, "%.4f") << "] | "
-         << num(r.displacement_accuracy, "%.4f") << " |\n";
+      md << "| " << r.combination << " | " << fixed(r.accuracy, 4) << " ["
+         << fixed(r.accuracy_min, 4) << ", " << fixed(r.accuracy_max, 4) << "] | "
+         << fixed(r.displacement_accuracy, 4) << " |\n";
   } else {
     md << "Not applicable: MSR Action3D has no recorded combinations of its actions, so there is "
           "no ground truth to compare a synthesised combination with.\n";
@@ -289,21 +294,21 @@ void run(const Options& o) {
   for (std::size_t i = 0; i < f7.ranking.size() && i < 20; ++i) {
     const auto& s = f7.ranking[i];
     md << "| " << i + 1 << " | " << subset_name(f7.scalars, s.mask) << (i == 0 ? " (chosen)" : "")
-       << " | " << num(s.between_trace, "%.4g") << " | " << num(s.total_trace, "%.4g") << " | "
-       << num(s.relative_trace, "%.4f") << " |\n";
+       << " | " << num(s.between_trace, 4) << " | " << num(s.total_trace, 4) << " | "
+       << fixed(s.relative_trace, 4) << " |\n";
   }
   if (f7.ranking.size() > 20) md << "\n(best 20 of " << f7.ranking.size() << "; all in fig7.csv)\n";
   md << "\nLargest between-class trace alone (spread of the class means): " << spread_name
      << ".\n\n## Claims\n\n| claim | measured evidence | holds |\n| --- | --- | --- |\n"
      << "| on-line close to off-line for k = 8..22 | max over k >= 8 of (non-incremental on-line "
         "- off-line error) / total trace = "
-     << num(100 * worst, "%.3f") << "% (at k = " << worst_k << "); criterion: <= 1% | "
+     << fixed(100 * worst, 3) << "% (at k = " << worst_k << "); criterion: <= 1% | "
      << (any8 ? (claim1 ? "yes" : "no") : "not measured (k < 8 only)") << " |\n"
      << "| incremental better for small k | incremental on-line error below non-incremental "
         "on-line at "
      << better << " of " << small << " k in 1..7 | " << (claim2 ? "yes" : "no") << " |\n"
      << "| the largest relative trace for the most dissimilar behaviours | chosen " << chosen
-     << " (J = " << num(f7.ranking.front().relative_trace, "%.4f") << ")"
+     << " (J = " << fixed(f7.ranking.front().relative_trace, 4) << ")"
      << (humanoid ? "; the paper's choice " + paper : std::string("; no paper choice to compare"))
      << "; largest spread of means " << spread_name << " | "
      << (humanoid ? (claim3 ? "yes" : "no") : "n/a") << " |\n";

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <map>
 
+#include "core/error.hpp"
 #include "core/reproduce.hpp"
 
 using namespace mimic;
@@ -78,8 +79,9 @@ TEST(ReproduceFigure4, OfflineIsTheSumOfTrailingEigenvaluesAndBoundsTheOthers) {
     EXPECT_LE(r.incremental_offline_k, r.k);
     EXPECT_GE(r.incremental_offline_k, 1);
     // When the incremental off-line method reached the cap it is the batch PCA with that k.
-    if (r.incremental_offline_k == r.k)
+    if (r.incremental_offline_k == r.k) {
       EXPECT_NEAR(r.incremental_offline, r.nonincremental_offline, tol) << "k " << r.k;
+    }
     EXPECT_LE(r.nonincremental_offline, previous + tol);
     previous = r.nonincremental_offline;
   }
