@@ -88,7 +88,9 @@ TEST(ReproduceFigure4, OfflineIsTheSumOfTrailingEigenvaluesAndBoundsTheOthers) {
   EXPECT_NEAR(f.rows.back().nonincremental_offline, 0.0, tol);
 }
 
-TEST(ReproduceFigure4, NewTrainingWithoutOnlineDataIsTheBatchOptimum) {
+// New training learns the initial set exactly like the non-incremental on-line method (eq. (7)
+// after every update) and then freezes: without on-line data the two must agree.
+TEST(ReproduceFigure4, NewTrainingWithoutOnlineDataIsTheOnlineMethod) {
   Dataset d = small_humanoid(0);
   ASSERT_TRUE(d.online.empty());
   Fig4Options o;
@@ -96,7 +98,7 @@ TEST(ReproduceFigure4, NewTrainingWithoutOnlineDataIsTheBatchOptimum) {
   const Fig4 f = figure4(d, o);
   ASSERT_EQ(f.rows.size(), 6u);
   for (const auto& r : f.rows)
-    EXPECT_NEAR(r.new_training, r.nonincremental_offline, 1e-9 * f.trace) << "k " << r.k;
+    EXPECT_NEAR(r.new_training, r.nonincremental_online, 1e-9 * f.trace) << "k " << r.k;
   // With on-line data the frozen eigenspace no longer fits all the samples as well.
   d = small_humanoid(2);
   const Fig4 g = figure4(d, o);
