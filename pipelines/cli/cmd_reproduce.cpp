@@ -162,7 +162,8 @@ void run(const Options& o) {
       << "set title 'Figure 4: total reconstruction error (" << data.name << ", d = " << d
       << ", n = " << f4.samples << ")'\n"
       << "set xlabel 'eigenspace dimension k (incremental methods: cap k_{max})'\n"
-      << "set ylabel 'total reconstruction error (log)'\nset logscale y\nset key top right\n"
+      << "set ylabel 'total reconstruction error (log; below 1e-6 of the trace not shown)'\n"
+      << "set logscale y\nset yrange [" << num(f4.trace * 1e-6, 3) << ":*]\nset key bottom left\n"
       << "set grid\nset xrange [" << f4.rows.front().k - 0.5 << ":" << f4.rows.back().k + 0.5
       << "]\n"
       << "plot 'fig4.csv' every ::1 using 1:($2>0?$2:NaN) with linespoints title 'New Training', "
@@ -196,9 +197,11 @@ void run(const Options& o) {
       << "set title 'Figure 7: relative trace of " << p << " of " << f7.scalars.classes()
       << " behaviours (" << data.name << (shown < f7.ranking.size() ? ", best 20" : "")
       << "; chosen in red)'\n"
-      << "set style fill solid 0.8 border -1\nset boxwidth 0.8\nset yrange [0:*]\n"
+      << "set style fill solid 0.8 border -1\nset boxwidth 0.8\n"
+      << "set yrange [" << num(std::max(0.0, f7.ranking[shown - 1].relative_trace - 0.01), 4) << ":"
+      << num(std::min(1.0, f7.ranking.front().relative_trace + 0.005), 4) << "]\n"
       << "set ylabel 'relative trace J'\nset xtics rotate by -45 font ',8'\nunset key\n"
-      << "set grid ytics\nset bmargin 8\n"
+      << "set grid ytics\nset bmargin 6\n"
       << "plot 'fig7.csv' every ::1::" << shown
       << " using ($1-1):5:($6==1?0xcc2222:0x4477aa):xtic(2) with boxes lc rgb variable\n";
     write_file_atomically((dir / "fig7.gp").string(), g.str());
