@@ -78,8 +78,6 @@ std::string default_msr_dir() {
 void run(const Options& o) {
   if (o.data != "humanoid" && o.data != "msr-action3d")
     throw Error("--data: unknown value '" + o.data + "' (expected humanoid or msr-action3d)");
-  if (!gnuplot_available())
-    throw Error("gnuplot not found: install gnuplot-nox (apt-get install gnuplot-nox)");
   const bool humanoid = o.data == "humanoid";
   fs::create_directories(o.out);
   const fs::path dir(o.out);
@@ -106,6 +104,8 @@ void run(const Options& o) {
     if (o.repetitions > 0) mo.max_per_action = o.repetitions;
     data = msr_dataset(mo, &dropped);
   }
+  if (!gnuplot_available())
+    throw Error("gnuplot not found: install gnuplot-nox (apt-get install gnuplot-nox)");
   const int d = int(data.dimension());
 
   // Figure 4.
@@ -183,8 +183,9 @@ void run(const Options& o) {
       << "set terminal " << term << "\nset output 'fig5.png'\nset datafile separator ','\n"
       << "set title 'Figure 5: synthesis accuracy of combinations (humanoid)'\n"
       << "set style data histogram\nset style histogram clustered gap 1\n"
-      << "set style fill solid 0.8 border -1\nset boxwidth 0.9\nset yrange [0:1.05]\n"
-      << "set ylabel 'accuracy'\nset key bottom right\nset grid ytics\n"
+      << "set style fill solid 0.8 border -1\nset boxwidth 0.9\nset yrange [0:1.2]\nset ytics "
+         "0,0.2,1\n"
+      << "set ylabel 'accuracy'\nset key top center horizontal\nset grid ytics\n"
       << "plot 'fig5.csv' every ::1 using 3:xtic(1) title '1 - ||A-S||/||A|| (paper)', \\\n"
       << "  '' every ::1 using 6 title 'on displacements from rest'\n";
     write_file_atomically((dir / "fig5.gp").string(), g.str());
