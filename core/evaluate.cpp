@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <map>
 
 #include "core/error.hpp"
@@ -12,6 +13,13 @@ namespace mimic {
 EvalConfig default_eval_config() {
   EvalConfig c;
   c.prepare.frames = 16;
+  // An evaluation scores every recording: one the classifier refuses is an error, not a sequence
+  // to leave out. Off-line, a whole recording is at hand, so every gap is filled (interpolated
+  // between sightings, held at the ends); only a marker never seen makes a recording unusable.
+  // seqbuffer's limits (0.2 s, 20%) are for cutting live streams, where a dropped segment means
+  // no decision rather than a wrong one; --max-gap 0.2 --max-missing 0.2 applies them here.
+  c.prepare.max_gap = std::numeric_limits<double>::infinity();
+  c.prepare.max_missing = 1.0;
   c.model.space = SampleSpace::kSpatial;
   c.model.method = Method::nonincremental_online;
   c.model.k = 8;

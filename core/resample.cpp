@@ -82,8 +82,8 @@ const char* to_string(DropReason reason) {
 
 void validate(const Layout& layout, const PrepareConfig& c) {
   if (c.frames < 2) throw Error("frames: q must be at least 2, not " + std::to_string(c.frames));
-  if (!(c.max_gap >= 0) || !std::isfinite(c.max_gap))
-    throw Error("max-gap: must be a finite number of seconds >= 0, not " + num(c.max_gap));
+  if (!(c.max_gap >= 0))  // +inf is allowed: no limit, every gap is filled
+    throw Error("max-gap: must be a number of seconds >= 0 (or inf), not " + num(c.max_gap));
   if (!(c.max_missing >= 0 && c.max_missing <= 1))
     throw Error("max-missing: must be a fraction in [0, 1], not " + num(c.max_missing));
   const NormaliseConfig& n = c.normalise;

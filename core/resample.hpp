@@ -35,8 +35,8 @@ struct NormaliseConfig {
 };
 
 struct PrepareConfig {
-  std::size_t frames = 16;   // q, at least 2
-  double max_gap = 0.2;      // seconds; longer gaps of a marker make the segment unusable
+  std::size_t frames = 16;  // q, at least 2
+  double max_gap = 0.2;  // seconds; longer gaps of a marker make the segment unusable (inf: none)
   double max_missing = 0.2;  // largest fraction of missing marker samples, 0..1
   NormaliseConfig normalise;
 };
@@ -63,8 +63,8 @@ struct Prepared {
   bool ok() const { return sequence.has_value(); }
 };
 
-// Checks a configuration against a layout: q >= 2, max_gap >= 0, max_missing in [0, 1], marker
-// names present for the chosen normalisation. Throws mimic::Error naming the field.
+// Checks a configuration against a layout: q >= 2, max_gap >= 0 (inf allowed), max_missing in [0,
+// 1], marker names present for the chosen normalisation. Throws mimic::Error naming the field.
 void validate(const Layout& layout, const PrepareConfig& config);
 
 // Fraction of marker samples (frame, marker) that are not visible.

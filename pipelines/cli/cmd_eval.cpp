@@ -64,11 +64,12 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
       ->check(CLI::IsMember({"nearest-neighbour", "class-mean"}));
   o.max_gap = d.prepare.max_gap;
   o.max_missing = d.prepare.max_missing;
-  c->add_option("--max-gap", o.max_gap, "Longest gap of a marker filled, seconds (as seqbuffer)")
+  c->add_option("--max-gap", o.max_gap,
+                "Longest gap of a marker filled, seconds; inf = every gap (seqbuffer: 0.2)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   c->add_option("--max-missing", o.max_missing,
-                "Largest fraction of missing marker samples (as seqbuffer)")
+                "Largest fraction of missing marker samples (seqbuffer: 0.2)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
   c->add_flag("--velocity", o.velocity, "Append the temporal derivative of every coordinate");
@@ -363,7 +364,8 @@ void run_msr(const EvalOptions& o) {
                 pct(sum / 3).c_str(), pct(sum_all / 3).c_str());
     js["mean"] = sum / 3;
     js["mean_dropped_as_errors"] = sum_all / 3;
-    js["max_gap"] = cfg.prepare.max_gap;
+    js["max_gap"] = std::isfinite(cfg.prepare.max_gap) ? nlohmann::json(cfg.prepare.max_gap)
+                                                       : nlohmann::json("inf");
     js["max_missing"] = cfg.prepare.max_missing;
     js["dropped"] = dropped;
     js["k"] = cfg.model.k;

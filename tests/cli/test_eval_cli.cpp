@@ -138,14 +138,19 @@ TEST(EvalCli, MsrAction3dOneSpace) {
   double sum = 0;
   for (const char* as : {"AS1", "AS2", "AS3"}) {
     const double a = s[as]["accuracy"].get<double>();
-    EXPECT_GT(a, 0.5) << as;                  // far above chance (1/8) whatever the exact defaults
-    EXPECT_GT(s[as]["test"].get<int>(), 80);  // of about 106-113 in each subset
+    EXPECT_GT(a, 0.5) << as;  // far above chance (1/8) whatever the exact defaults
+    // By default every test sequence of the subset is classified (gaps filled, none refused).
+    EXPECT_EQ(s[as]["test"], s[as]["subset_test"]) << as;
+    EXPECT_DOUBLE_EQ(s[as]["accuracy_dropped_as_errors"].get<double>(), a) << as;
     sum += a;
   }
   EXPECT_NEAR(s["mean"].get<double>(), sum / 3, 1e-12);
-  // The all-zero file a13_s09_e02 is dropped with a note.
-  bool all_zero = false;
-  for (const auto& x : s["dropped"]) all_zero |= x["sequence"] == "a13_s09_e02";
-  EXPECT_TRUE(all_zero);
+  // Issue 6's goal for the defaults: at least 80% mean cross-subject accuracy from 2D positions.
+  // A regression guard on the recorded data (measured 80.5%, docs/evaluation.md).
+  EXPECT_GE(s["mean"].get<double>(), 0.80);
+  // The all-zero file a13_s09_e02 is dropped with a note, and only it.
+  ASSERT_EQ(s["dropped"].size(), 1u) << s["dropped"].dump();
+  EXPECT_EQ(s["dropped"][0]["sequence"], "a13_s09_e02");
+  EXPECT_EQ(s["max_gap"], "inf");
   EXPECT_NE(r.err.find("a13_s09_e02 dropped"), std::string::npos);
 }
