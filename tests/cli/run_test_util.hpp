@@ -1,4 +1,4 @@
-// Helpers for the `mimic run` / `mimic validate` tests: run the built mimic as a user would.
+// Helpers for the command's tests: run the built mimic as a user would.
 #pragma once
 
 #include <fcntl.h>
@@ -71,6 +71,8 @@ class Child {
     }
     pid_ = fork();
     if (pid_ == 0) {
+      const int null_in = open("/dev/null", O_RDONLY);  // never waits for the test's stdin
+      if (null_in >= 0) dup2(null_in, 0);
       dup2(out[1], 1);
       dup2(err[1], 2);
       close(out[0]);
@@ -153,9 +155,11 @@ class Child {
   std::string out_, err_;
 };
 
-inline Result mimic(const std::vector<std::string>& args, const fs::path& cwd) {
+// Runs mimic in `cwd` to its end (killed after `seconds`).
+inline Result mimic(const std::vector<std::string>& args, const fs::path& cwd,
+                    double seconds = 120) {
   Child c(args, cwd);
-  return c.wait();
+  return c.wait(seconds);
 }
 
 }  // namespace mimic_run_test

@@ -10,44 +10,20 @@
 #include "core/atomic_file.hpp"
 #include "core/layout_file.hpp"
 #include "core/marker_csv.hpp"
+#include "run_test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace mimic;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
+using RunResult = mimic_run_test::Result;
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+fs::path temp_dir(const std::string& name) { return mimic_run_test::temp_dir("io-cli-" + name); }
 
-// A fresh folder for one test.
-fs::path temp_dir(const std::string& name) {
-  const char* base = std::getenv("MIMIC_TEST_TMP");
-  fs::path d = fs::path(base ? base : fs::temp_directory_path().string()) /
-               ("io-cli-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
+// Runs the built mimic in `dir` (its working directory), stdout and stderr captured.
 RunResult run(const std::vector<std::string>& args, const fs::path& dir) {
-  std::string cmd = quote(MIMIC_CLI);
-  for (const std::string& a : args) cmd += " " + quote(a);
-  const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-  cmd += " >" + quote(out.string()) + " 2>" + quote(err.string()) + " </dev/null";
-  RunResult r;
-  int status = std::system(cmd.c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = read_file(out.string());
-  r.err = read_file(err.string());
-  return r;
+  return mimic_run_test::mimic(args, dir);
 }
 
 const std::string kGood =

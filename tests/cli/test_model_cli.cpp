@@ -11,41 +11,19 @@
 
 #include "core/atomic_file.hpp"
 #include "core/ipca.hpp"
+#include "run_test_util.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
+using CliRun = mimic_run_test::Result;
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+fs::path temp_dir(const std::string& name) { return mimic_run_test::temp_dir("model-cli-" + name); }
 
-fs::path temp_dir(const std::string& name) {
-  const char* base = std::getenv("MIMIC_TEST_TMP");
-  fs::path d = fs::path(base ? base : fs::temp_directory_path().string()) /
-               ("model-cli-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
+// Runs the built mimic in `dir` (its working directory), stdout and stderr captured.
 CliRun run(const std::vector<std::string>& args, const fs::path& dir) {
-  std::string cmd = quote(MIMIC_CLI);
-  for (const auto& a : args) cmd += " " + quote(a);
-  cmd += " >" + quote((dir / "stdout").string()) + " 2>" + quote((dir / "stderr").string());
-  CliRun r;
-  const int status = std::system(cmd.c_str());
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = mimic::read_file((dir / "stdout").string());
-  r.err = mimic::read_file((dir / "stderr").string());
-  return r;
+  return mimic_run_test::mimic(args, dir);
 }
 
 mimic::Sequence sequence(std::mt19937_64& rng, int cls) {
