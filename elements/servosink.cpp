@@ -43,6 +43,7 @@ enum MimicServoDevice {
 };
 enum MimicServoEos { EOS_HOME, EOS_HOLD, EOS_RELAX };
 enum MimicServoOnError { ONERR_HOLD, ONERR_RELAX };
+enum MimicServoOnFlush { ONFLUSH_ERROR, ONFLUSH_HOLD };
 
 const char* device_name(int d) {
   static const char* n[] = {"auto", "log",  "maestro", "maestro-serial",
@@ -92,10 +93,26 @@ GType onerror_get_type() {
   return GType(id);
 }
 
+GType onflush_get_type() {
+  static gsize id = 0;
+  static const GEnumValue values[] = {
+      {ONFLUSH_ERROR,
+       "Stop: hold or relax as on-error says and post an element error (nothing more is sent)",
+       "error"},
+      {ONFLUSH_HOLD,
+       "Hold, post a warning, and resume slew limited from the held position after the flush",
+       "hold"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&id))
+    g_once_init_leave(&id, g_enum_register_static("MimicServoOnFlush", values));
+  return GType(id);
+}
+
 constexpr int DEFAULT_DEVICE = DEVICE_LOG;
 constexpr const char* DEFAULT_LOG_LOCATION = "servosink.csv";
 constexpr int DEFAULT_ON_EOS = EOS_HOME;
 constexpr int DEFAULT_ON_ERROR = ONERR_HOLD;
+constexpr int DEFAULT_ON_FLUSH = ONFLUSH_ERROR;
 constexpr guint DEFAULT_TIMEOUT = 100;         // ms per USB transfer
 constexpr guint DEFAULT_GAP_TIMEOUT = 500;     // ms without a buffer while PLAYING
 constexpr guint DEFAULT_WATCHDOG = 500;        // ms, device watchdog
@@ -110,6 +127,7 @@ enum {
   PROP_LOG_LOCATION,
   PROP_ON_EOS,
   PROP_ON_ERROR,
+  PROP_ON_FLUSH,
   PROP_TIMEOUT,
   PROP_GAP_TIMEOUT,
   PROP_WATCHDOG,
@@ -125,6 +143,7 @@ struct Settings {
   std::string log_location = DEFAULT_LOG_LOCATION;
   int on_eos = DEFAULT_ON_EOS;
   int on_error = DEFAULT_ON_ERROR;
+  int on_flush = DEFAULT_ON_FLUSH;
   guint timeout = DEFAULT_TIMEOUT;
   guint gap_timeout = DEFAULT_GAP_TIMEOUT;
   guint watchdog = DEFAULT_WATCHDOG;
@@ -154,7 +173,9 @@ struct State {
   bool failed = false;                       // after an error: nothing more is sent
   bool finished = false;                     // the EOS action ran
   bool watchdog_armed = false;               // the device's own watchdog is on
-  double last_t = -1e300;                    // last command time (max_rate)
+  bool relaxed = false;                      // the servos were freed: where they are is unknown
+  bool resync = false;     // after a flush (on-flush=hold): restart the limiter's clock, from rest
+  double last_t = -1e300;  // last command time (max_rate)
   Stats stats;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
 };
@@ -208,8 +229,11 @@ std::vector<mimic::hw::ServoTarget> to_targets(const State& st, std::span<const 
 std::string make_safe(MimicServoSink* self, State& st, int action, const char* why) {
   if (st.safety) st.safety->hold();
   if (!st.device) return "servos not commanded: no device";
+  // Holding relaxed servos would drive them back to the last command from wherever they sagged.
+  if (st.relaxed) return "servos left relaxed";
   try {
     if (action == ONERR_RELAX && st.device->relax(st.channels)) {
+      st.relaxed = true;
       GST_INFO_OBJECT(self, "%s: servos relaxed", why);
       return "servos relaxed";
     }
@@ -268,6 +292,47 @@ void note_latency(GstBaseSink* sink, State& st, GstClockTime pts) {
 bool render_frame(MimicServoSink* self, State& st, const mimic::Frame& f, double t,
                   double stream_time) {
   const Settings s = settings_copy(self);
+  if (st.resync && std::isfinite(t)) {
+    // The first frame after a flush (on-flush=hold): the running time restarted, so the limiter
+    // restarts its clock here, from rest at the held command (or, after the servos were freed,
+    // from positions read back now). The next command is slew limited from there.
+    st.resync = false;
+    st.last_t = -1e300;
+    if (st.safety->started() && !st.relaxed) {
+      const std::vector<double> held(st.safety->position().begin(), st.safety->position().end());
+      st.safety->start(held, t);
+    } else if (st.relaxed) {
+      std::optional<std::vector<int>> p;
+      try {
+        p = st.device->read_positions(st.channels);
+      } catch (const std::exception& e) {
+        fail(self, st, std::string("after the flush, reading the positions failed: ") + e.what(),
+             e.what());
+        return false;
+      }
+      if (!p) {
+        fail(self, st,
+             "cannot resume after the flush: the servos were freed and " + st.device->model() +
+                 " cannot report where they are",
+             "restart the pipeline with the robot at home");
+        return false;
+      }
+      std::vector<double> present(st.profile.joints.size(), mimic::kNaN);
+      for (std::size_t j = 0; j < p->size() && j < present.size(); ++j) {
+        const double u = (*p)[j];
+        if (u < st.profile.unit_min || u > st.profile.unit_max) {
+          fail(self, st,
+               "cannot resume after the flush: the freed servo on channel " +
+                   std::to_string(st.channels[j]) + " reports no valid position",
+               "restart the pipeline with the robot at home");
+          return false;
+        }
+        present[j] = st.profile.to_degrees(j, u);
+      }
+      st.safety->start(present, t);
+      st.relaxed = false;
+    }
+  }
   if (s.max_rate > 0 && std::isfinite(t) && t - st.last_t < 1.0 / s.max_rate) return true;
   if (!st.safety->started()) st.safety->start(st.readback, std::isfinite(t) ? t : 0.0);
   const std::vector<double> want = st.retarget->angles(f);
@@ -554,14 +619,39 @@ gboolean servo_event(GstBaseSink* sink, GstEvent* event) {
       break;
     }
     case GST_EVENT_FLUSH_START: {
-      // A seek: hold where we are (no error: flushing is part of normal operation).
+      // A flushing seek (or a flushing stop) interrupts the motion. on-flush=error: hold or
+      // relax as on-error says and post an element error; on-flush=hold: hold, warn, and resume
+      // slew limited from the held command after FLUSH_STOP. A flush before the first command
+      // moved nothing and passes quietly.
+      const Settings s = settings_copy(self);
       std::lock_guard<std::mutex> l(*self->mu);
-      if (self->state && !self->state->failed) make_safe(self, *self->state, ONERR_HOLD, "flush");
+      if (!self->state || self->state->failed || self->state->stats.commands == 0) break;
+      State& st = *self->state;
+      if (s.on_flush == ONFLUSH_ERROR) {
+        fail(self, st,
+             st.finished ? "flush after EOS while driving the robot (on-flush=error)"
+                         : "flush (a seek) while driving the robot (on-flush=error)",
+             "a FLUSH_START event interrupted the stream; set on-flush=hold to hold through "
+             "seeks and resume slew limited from the held position");
+      } else {
+        const std::string done = st.finished ? std::string("servos left as at EOS")
+                                             : make_safe(self, st, ONERR_HOLD, "flush");
+        GST_ELEMENT_WARNING(self, STREAM, FAILED,
+                            ("flush (a seek): %s; resuming slew limited from there", done.c_str()),
+                            ("on-flush=hold"));
+      }
       break;
     }
-    case GST_EVENT_FLUSH_STOP:
+    case GST_EVENT_FLUSH_STOP: {
+      const Settings s = settings_copy(self);
+      std::lock_guard<std::mutex> l(*self->mu);
+      if (self->state && !self->state->failed && s.on_flush == ONFLUSH_HOLD) {
+        if (self->state->safety && self->state->safety->started()) self->state->resync = true;
+        self->state->finished = false;  // a new stream: its EOS runs the EOS action again
+      }
       self->last_activity_us->store(now_us());
       break;
+    }
     default:
       break;
   }
@@ -616,6 +706,9 @@ void servo_set_property(GObject* object, guint id, const GValue* value, GParamSp
       break;
     case PROP_ON_ERROR:
       s.on_error = g_value_get_enum(value);
+      break;
+    case PROP_ON_FLUSH:
+      s.on_flush = g_value_get_enum(value);
       break;
     case PROP_TIMEOUT:
       s.timeout = g_value_get_uint(value);
@@ -680,6 +773,9 @@ void servo_get_property(GObject* object, guint id, GValue* value, GParamSpec* ps
       break;
     case PROP_ON_ERROR:
       g_value_set_enum(value, s.on_error);
+      break;
+    case PROP_ON_FLUSH:
+      g_value_set_enum(value, s.on_flush);
       break;
     case PROP_TIMEOUT:
       g_value_set_uint(value, s.timeout);
@@ -776,6 +872,14 @@ static void mimic_servo_sink_class_init(MimicServoSinkClass* klass) {
                         "stop without EOS",
                         onerror_get_type(), DEFAULT_ON_ERROR, playing));
   g_object_class_install_property(
+      oc, PROP_ON_FLUSH,
+      g_param_spec_enum("on-flush", "On flush",
+                        "What a flush (a flushing seek) does while the robot moves: error = hold "
+                        "or relax as on-error says and post an element error; hold = hold, post "
+                        "a warning and resume slew limited from the held position. Either way "
+                        "the robot never jumps",
+                        onflush_get_type(), DEFAULT_ON_FLUSH, playing));
+  g_object_class_install_property(
       oc, PROP_TIMEOUT,
       g_param_spec_uint("timeout", "Timeout", "Timeout of each USB transfer or reply (ms)", 1,
                         10000, DEFAULT_TIMEOUT, ready));
@@ -811,6 +915,7 @@ static void mimic_servo_sink_class_init(MimicServoSinkClass* klass) {
   gst_type_mark_as_plugin_api(device_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(eos_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(onerror_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(onflush_get_type(), GstPluginAPIFlags(0));
 
   GstCaps* caps = gst_caps_from_string(
       "application/x-mimic-markers, dims=(int)[2,3]; "

@@ -274,6 +274,97 @@ TEST_F(ServoSink, AGapInTheStreamHoldsAndPostsAnError) {
   EXPECT_EQ(rows[5].target, "hold");
 }
 
+// A flushing seek as a demuxer sends it: FLUSH_START, FLUSH_STOP (the running time restarts at 0)
+// and a new segment.
+void flush(Sink& s) {
+  gst_harness_push_event(s.h, gst_event_new_flush_start());
+  gst_harness_push_event(s.h, gst_event_new_flush_stop(TRUE));
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  gst_harness_push_event(s.h, gst_event_new_segment(&seg));
+}
+
+std::string warning(Sink& s, GstClockTime wait = GST_SECOND) {
+  GstMessage* m = gst_bus_timed_pop_filtered(s.bus, wait, GST_MESSAGE_WARNING);
+  if (!m) return "";
+  GError* e = nullptr;
+  gst_message_parse_warning(m, &e, nullptr);
+  std::string w = e->message;
+  g_error_free(e);
+  gst_message_unref(m);
+  return w;
+}
+
+TEST_F(ServoSink, FlushIsAnErrorByDefaultAndHoldsOrRelaxes) {
+  const std::string prof = write_file("p9.yaml", kProfile);
+  for (const std::string action : {"hold", "relax"}) {
+    const std::string name = "log9_" + action + ".csv";
+    {
+      Sink s(prof, "on-eos=hold on-error=" + action, name);
+      s.caps();
+      // A flush before the first command moved nothing: no error.
+      flush(s);
+      EXPECT_EQ(s.error(50 * GST_MSECOND), "");
+      for (int k = 0; k < 10; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.3)), GST_FLOW_OK);
+      flush(s);
+      const std::string e = s.error();
+      EXPECT_NE(e.find("flush (a seek) while driving the robot"), std::string::npos) << e;
+      EXPECT_NE(e.find(action == "hold" ? "servos held" : "servos relaxed"), std::string::npos)
+          << e;
+      EXPECT_EQ(s.push(standing(0.0, -0.3)), GST_FLOW_ERROR);  // nothing more is sent
+    }
+    const auto rows = read_log(tmp_dir() + "/" + name);
+    ASSERT_EQ(rows.size(), 10u * 3 + 3) << action;
+    EXPECT_EQ(rows.back().target, action);
+  }
+}
+
+TEST_F(ServoSink, FlushWithOnFlushHoldWarnsAndResumesSlewLimitedFromTheHeldPosition) {
+  const std::string prof = write_file("p10.yaml", kProfile);
+  const RobotProfile p = RobotProfile::parse(kProfile, "p10.yaml");
+  {
+    Sink s(prof, "on-eos=hold on-flush=hold", "log10.csv");
+    s.caps();
+    for (int k = 0; k < 30; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.6)), GST_FLOW_OK);
+    flush(s);
+    const std::string w = warning(s);
+    EXPECT_NE(w.find("flush (a seek): servos held; resuming slew limited"), std::string::npos) << w;
+    // The seek lands on the other side: the running time restarts at 0 and the arm is far away.
+    for (int k = 0; k < 30; ++k) ASSERT_EQ(s.push(standing(k / 30.0, -0.6)), GST_FLOW_OK);
+    EXPECT_EQ(s.error(50 * GST_MSECOND), "");
+    gst_harness_push_event(s.h, gst_event_new_eos());
+  }
+  const auto rows = read_log(tmp_dir() + "/log10.csv");
+  ASSERT_EQ(rows.size(), 30u * 3 + 3 + 30u * 3 + 3);
+  for (std::size_t i = 90; i < 93; ++i) EXPECT_EQ(rows[i].target, "hold");
+  // Per channel: the commands before the flush, then after it, each step within the slew limit
+  // of the previous command (the held one for the first step after the flush).
+  std::map<int, int> last;
+  std::map<int, int> held;
+  for (std::size_t i = 0; i < 183; ++i) {
+    const Row& r = rows[i];
+    if (r.target == "hold") {
+      held[r.channel] = last[r.channel];
+      continue;
+    }
+    const int v = std::stoi(r.target);
+    std::size_t j = 0;
+    while (p.joints[j].channel != r.channel) ++j;
+    const auto& jp = p.joints[j];
+    if (last.count(r.channel)) {
+      const double allowed = jp.limits.max_velocity * jp.calibration.scale / 30.0 + 1;
+      ASSERT_LE(std::abs(v - last[r.channel]), allowed) << "row " << i << " channel " << r.channel;
+    }
+    if (i >= 93 && i < 96) {
+      EXPECT_EQ(v, held[r.channel]) << "the first command after the flush";
+    }
+    last[r.channel] = v;
+  }
+  // And it did resume (no freeze while the new running time is behind the old one): the
+  // shoulder (channel 1) moved well over to the other side.
+  EXPECT_GT(std::abs(last[1] - held[1]), 2000) << "held " << held[1] << ", last " << last[1];
+}
+
 TEST_F(ServoSink, BadProfileNamesFileLineAndColumn) {
   std::string bad = kProfile;
   bad.replace(bad.find("velocity: 150"), 13, "velocity: -5");
