@@ -3,6 +3,8 @@
 #include <libusb.h>
 
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
 
 namespace mimic::hw {
@@ -21,6 +23,42 @@ std::string read_string(libusb_device_handle* h, std::uint8_t index) {
   return n > 0 ? std::string(reinterpret_cast<char*>(buf), std::size_t(n)) : std::string();
 }
 
+// The kernel's copy of the string descriptors: /sys/bus/usb/devices/<port>/{serial,
+// manufacturer,product}, found by bus number and address. It is world-readable, so it names a
+// device the user may not open (no udev rule yet), and it is what an emulated bus (umockdev-run
+// with a sysfs description and no ioctl handler) provides.
+std::string read_attribute(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::string s;
+  if (!in || !std::getline(in, s)) return {};
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
+  return s;
+}
+
+int read_int_attribute(const std::filesystem::path& p) {
+  const std::string s = read_attribute(p);
+  if (s.empty()) return -1;
+  try {
+    return std::stoi(s);
+  } catch (const std::exception&) {
+    return -1;
+  }
+}
+
+void fill_from_sysfs(UsbDeviceInfo& i) {
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it("/sys/bus/usb/devices", ec), end; !ec && it != end;
+       it.increment(ec)) {
+    const std::filesystem::path d = it->path();
+    if (read_int_attribute(d / "busnum") != i.bus || read_int_attribute(d / "devnum") != i.address)
+      continue;
+    if (i.serial.empty()) i.serial = read_attribute(d / "serial");
+    if (i.manufacturer.empty()) i.manufacturer = read_attribute(d / "manufacturer");
+    if (i.product.empty()) i.product = read_attribute(d / "product");
+    return;
+  }
+}
+
 UsbDeviceInfo describe(libusb_device* dev, libusb_device_handle* h,
                        const libusb_device_descriptor& d) {
   UsbDeviceInfo i;
@@ -33,6 +71,10 @@ UsbDeviceInfo describe(libusb_device* dev, libusb_device_handle* h,
     i.manufacturer = read_string(h, d.iManufacturer);
     i.product = read_string(h, d.iProduct);
   }
+  // Not opened, or the string requests failed: the kernel's copy, where the device has strings.
+  if ((d.iSerialNumber && i.serial.empty()) || (d.iManufacturer && i.manufacturer.empty()) ||
+      (d.iProduct && i.product.empty()))
+    fill_from_sysfs(i);
   return i;
 }
 

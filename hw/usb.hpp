@@ -36,7 +36,7 @@ struct UsbDeviceInfo {
   std::uint16_t product_id = 0;
   int bus = 0;
   int address = 0;
-  std::string serial;  // empty when the device has none or cannot be opened to read it
+  std::string serial;  // from the device, else the kernel's sysfs copy; empty when it has none
   std::string manufacturer;
   std::string product;
   std::string where() const;  // "1ffb:0089 serial 00123456 (bus 1 address 2)"

@@ -1,5 +1,6 @@
 // `mimic devices`: lists attached servo controllers. The USB bus is emulated by umockdev-run
-// with a sysfs description of a Micro Maestro (tests/cli/data/maestro-micro.umockdev).
+// with a sysfs description of a Micro Maestro (tests/cli/data/maestro-micro.umockdev), serial
+// number included as the kernel's `serial` attribute.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -41,11 +42,15 @@ TEST(CliDevices, ListsAnEmulatedMaestro) {
   ASSERT_EQ(r.status, 0) << r.out;
   EXPECT_NE(r.out.find("Pololu Micro Maestro 6"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("1ffb:0089"), std::string::npos) << r.out;
+  // umockdev-run has no ioctl handler for the node, so libusb's string descriptor requests
+  // fail (ENOTTY); the serial number comes from the sysfs attribute in the device file.
+  EXPECT_NE(r.out.find("00012345"), std::string::npos) << r.out;
   std::ifstream in(json);
   const nlohmann::json j = nlohmann::json::parse(in);
   ASSERT_EQ(j.size(), 1u);
   EXPECT_EQ(j[0]["device"], "maestro");
   EXPECT_EQ(j[0]["channels"], 6);
+  EXPECT_EQ(j[0]["serial"], "00012345");
 }
 
 TEST(CliDevices, HelpAndUsage) {

@@ -60,6 +60,20 @@ UsbError::Kind expect_usb_error(F f, const std::string& needle, int within_ms) {
 
 }  // namespace
 
+// When the device cannot be asked for its string descriptors (no permission to open it, or an
+// emulated bus without an ioctl handler, as under `umockdev-run -d`), the serial number, maker and
+// product come from the kernel's sysfs copy (the device's serial, manufacturer, product files).
+TEST(UsbMaestro, SerialFromSysfsWhenTheStringRequestsFail) {
+  MaestroRig rig(0x0089, 6, "00C0FFEE");
+  rig.emu.set_fault(Fault::Stall);  // every transfer, the GET_DESCRIPTOR(string) ones too
+  const auto devs = list_usb_devices(0x1FFB);
+  rig.emu.set_fault(Fault::None);
+  ASSERT_EQ(devs.size(), 1u);
+  EXPECT_EQ(devs[0].serial, "00C0FFEE");
+  EXPECT_EQ(devs[0].manufacturer, "Pololu Corporation");
+  EXPECT_EQ(devs[0].product, "Pololu Maestro");
+}
+
 TEST(UsbMaestro, EnumeratesAndDetects) {
   MaestroRig rig(0x008B, 18, "00ABCDEF");
   const auto devs = list_usb_devices(0x1FFB);

@@ -323,9 +323,13 @@ void UsbEmulator::add(std::shared_ptr<DeviceModel> model, int devnum) {
                   "DEVNUM=" +
                   num + "\nE: DEVNAME=" + node +
                   "\nA: busnum=1\\n\nA: devnum=" + std::to_string(devnum) +
-                  "\\n\nA: speed=12\\n\nA: bConfigurationValue=1\\n\nH: "
-                  "descriptors=" +
-                  hex(model->descriptors()) + "\n";
+                  "\\n\nA: speed=12\\n\nA: bConfigurationValue=1\\n\n";
+  // The kernel's copies of the string descriptors, as real sysfs has them.
+  const auto strs = model->strings();
+  const char* names[3] = {"manufacturer", "product", "serial"};
+  for (std::size_t i = 0; i < strs.size() && i < 3; ++i)
+    if (!strs[i].empty()) s += std::string("A: ") + names[i] + "=" + strs[i] + "\\n\n";
+  s += "H: descriptors=" + hex(model->descriptors()) + "\n";
   if (!umockdev_testbed_add_from_string(impl_->testbed, s.c_str(), &err)) {
     std::fprintf(stderr, "umockdev add: %s\n", err ? err->message : "?");
     std::abort();
@@ -559,9 +563,10 @@ Bytes Rcb1Bus::feed(std::span<const std::uint8_t> bytes) {
     if (ok && buf_[0] == 0xFD && buf_[1] < 2) {
       for (int i = 0; i < 12; ++i)
         if (buf_[std::size_t(3 + i)] != 255) pos[buf_[1]][i] = buf_[std::size_t(3 + i)];
+      reply.push_back(buf_[1]);  // "ID ACK"
       reply.push_back(0x06);
     } else if (ok && buf_[0] == 0xFC && buf_[1] < 2) {
-      Bytes r{0xFC};
+      Bytes r{buf_[1]};  // ID, 12 positions, checksum
       for (int i = 0; i < 12; ++i) r.push_back(pos[buf_[1]][i]);
       r.push_back(hw::kondo::rcb1::checksum(r));
       reply.insert(reply.end(), r.begin(), r.end());
