@@ -19,6 +19,8 @@ std::uint8_t checksum(std::span<const std::uint8_t> bytes) {
 
 Bytes set_positions(int id, std::uint8_t speed, std::span<const std::uint8_t, 12> degrees) {
   if (id != 0 && id != 1) throw Error("rcb1: board id " + std::to_string(id) + " is not 0 or 1");
+  if (speed > kSpeedSlowest)
+    throw Error("rcb1: speed " + std::to_string(speed) + " outside 0 (fastest)..7 (slowest)");
   Bytes b{0xFD, std::uint8_t(id), speed};
   for (std::uint8_t d : degrees) {
     if (d > 180 && d != kUnused)
@@ -29,6 +31,14 @@ Bytes set_positions(int id, std::uint8_t speed, std::span<const std::uint8_t, 12
   return b;
 }
 
+void check_ack(int id, std::span<const std::uint8_t> reply) {
+  if (reply.size() == kAckReplySize && reply[0] == id && reply[1] == kAck) return;
+  const Bytes want{std::uint8_t(id), kAck};
+  throw Error("rcb1: board " + std::to_string(id) + " replied " +
+              (reply.empty() ? std::string("nothing") : to_hex(reply)) + ", expected " +
+              to_hex(want));
+}
+
 Bytes read_positions(int id) {
   if (id != 0 && id != 1) throw Error("rcb1: board id " + std::to_string(id) + " is not 0 or 1");
   Bytes b{0xFC, std::uint8_t(id)};
@@ -36,11 +46,15 @@ Bytes read_positions(int id) {
   return b;
 }
 
-std::array<std::uint8_t, 12> parse_positions(std::span<const std::uint8_t> reply) {
+std::array<std::uint8_t, 12> parse_positions(int id, std::span<const std::uint8_t> reply) {
   if (reply.size() != kReadReplySize)
     throw Error("rcb1: position reply has " + std::to_string(reply.size()) + " bytes, expected " +
                 std::to_string(kReadReplySize));
-  if (reply[0] != 0xFC) throw Error("rcb1: position reply does not start with FC");
+  if (std::all_of(reply.begin(), reply.end(), [](std::uint8_t c) { return c == 0; }))
+    throw Error("rcb1: all-zero position reply (taken as no answer)");
+  if (reply[0] != id)
+    throw Error("rcb1: position reply from board " + std::to_string(reply[0]) + ", expected " +
+                std::to_string(id));
   if (checksum(reply.first(13)) != reply[13]) throw Error("rcb1: position reply checksum mismatch");
   std::array<std::uint8_t, 12> p{};
   std::copy(reply.begin() + 1, reply.begin() + 13, p.begin());

@@ -19,18 +19,27 @@ inline constexpr std::uint16_t kProductDualUsbHs = 0x0008;
 
 // RCB-1: 115200 8N1, 12 channels per board, IDs 0 and 1 give 24 channels. Positions in degrees
 // 0..180; 255 leaves a channel unchanged. checksum = sum of the preceding bytes & 0x7F.
+// Command and reply layouts from Kondo's "RCB-1 Command Ver1B" as translated by D. Albert
+// (2005.02 v1): set positions replies "ID ACK"; SPD is 0..7. The position read reply (ID, 12
+// positions, checksum) and the speed's direction (0 fastest, 7 slowest) agree in two
+// independent public KHR-1 clients; see docs/robots.md, "What is verified".
 namespace rcb1 {
 inline constexpr int kChannelsPerBoard = 12;
 inline constexpr std::uint8_t kUnused = 255;
 inline constexpr std::uint8_t kAck = 0x06;
+inline constexpr std::uint8_t kSpeedFastest = 0, kSpeedSlowest = 7;
 std::uint8_t checksum(std::span<const std::uint8_t> bytes);
-// FD id speed p1..p12 ck. Throws on an id other than 0/1 or a position over 180 (not 255).
+// FD id speed p1..p12 ck. Throws on an id other than 0/1, a speed over 7 or a position over 180
+// (not 255).
 Bytes set_positions(int id, std::uint8_t speed, std::span<const std::uint8_t, 12> degrees);
+// The 2-byte reply to set_positions: the board's id, then ACK. Throws saying what came instead.
+inline constexpr std::size_t kAckReplySize = 2;
+void check_ack(int id, std::span<const std::uint8_t> reply);
 Bytes read_positions(int id);  // FC id ck
 inline constexpr std::size_t kReadReplySize = 14;
-// The 14-byte reply, taken as: command echo FC, 12 positions, checksum of the 13 before it.
-// (servo-protocols.md gives only its length; the emulator follows the same reading.)
-std::array<std::uint8_t, 12> parse_positions(std::span<const std::uint8_t> reply);
+// The 14-byte reply: the board's id, 12 positions, checksum of the 13 before it. Throws on a
+// wrong length, id or checksum, a position over 180 and an all-zero reply (no answer).
+std::array<std::uint8_t, 12> parse_positions(int id, std::span<const std::uint8_t> reply);
 }  // namespace rcb1
 
 // RCB-4: 115200 8E1, [length incl. itself and the checksum] command ... [sum & 0xFF].

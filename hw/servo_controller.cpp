@@ -15,9 +15,13 @@ namespace mimic::hw {
 
 namespace {
 
-// RCB-1's speed byte and RCB-4's speed (frame count) for position commands: the host already
-// sends small slew-limited steps every frame, so the boards are asked to move at once.
-constexpr std::uint8_t kRcb1Speed = 0;
+// The boards' own speed bytes for position commands. The host already sends small slew-limited
+// steps every frame, so the boards should follow each step at once.
+// RCB-1: SPD 0..7 (Kondo's command reference, D. Albert's translation); 0 is the fastest in two
+// public KHR-1 clients. RCB-4: the meaning of the 0x10 command's speed byte is not fixed by
+// the protocol notes (one public client calls it a frame count, another a velocity clamped to
+// 1..255); 1 is safe either way: one frame per step, or the slowest the board moves.
+constexpr std::uint8_t kRcb1Speed = kondo::rcb1::kSpeedFastest;
 constexpr std::uint8_t kRcb4Speed = 1;
 
 std::uint16_t u16(int v, const char* what) {
@@ -253,8 +257,17 @@ class Rcb1 : public ServoController {
   int channels() const override { return 24; }
   void set_targets(std::span<const ServoTarget> t, double) override {
     for (const WirePacket& p : encode_rcb1(t)) {
-      port_->write(p.bytes);
-      port_->read_until(kondo::rcb1::kAck, 16, timeout_);
+      const int board = p.bytes[1];
+      purging(*port_, [&] {
+        port_->write(p.bytes);
+        const Bytes r = port_->read_exact(kondo::rcb1::kAckReplySize, timeout_);
+        try {
+          kondo::rcb1::check_ack(board, r);
+        } catch (const Error& e) {
+          throw UsbError(UsbError::Kind::Protocol,
+                         port_->info().where() + ": garbage reply: " + e.what());
+        }
+      });
     }
   }
   std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
@@ -265,8 +278,13 @@ class Rcb1 : public ServoController {
       if (!boards.count(b)) {
         boards[b] = purging(*port_, [&] {
           port_->write(kondo::rcb1::read_positions(b));
-          return kondo::rcb1::parse_positions(
-              port_->read_exact(kondo::rcb1::kReadReplySize, timeout_));
+          const Bytes r = port_->read_exact(kondo::rcb1::kReadReplySize, timeout_);
+          try {
+            return kondo::rcb1::parse_positions(b, r);
+          } catch (const Error& e) {
+            throw UsbError(UsbError::Kind::Protocol,
+                           port_->info().where() + ": garbage reply: " + e.what());
+          }
         });
       }
       out.push_back(boards[b][std::size_t(c % 12)]);

@@ -99,30 +99,58 @@ TEST(Rcb1, SetAndReadPositions) {
   p[11] = kondo::rcb1::kUnused;
   const Bytes b = kondo::rcb1::set_positions(0, 5, p);
   ASSERT_EQ(b.size(), 16u);
-  EXPECT_EQ(b[0], 0xFD);
-  EXPECT_EQ(b[1], 0);
-  EXPECT_EQ(b[2], 5);
-  unsigned sum = 0;
-  for (std::size_t i = 0; i < 15; ++i) sum += b[i];
-  EXPECT_EQ(b[15], sum & 0x7F);
   // FD + 0 + 5 + 11*90 + 255 = 253 + 5 + 990 + 255 = 1503 = 0x5DF -> 0x5F
-  EXPECT_EQ(b[15], 0x5F);
+  EXPECT_EQ(to_hex(b), "fd 00 05 5a 5a 5a 5a 5a 5a 5a 5a 5a 5a 5a ff 5f");
   EXPECT_EQ(kondo::rcb1::read_positions(1), from_hex("FC 01 7D"));
+  // The command reference's own checksum example (Set RCB-1 ID): (FF + 5A + 02) & 7F = 5B.
+  EXPECT_EQ(kondo::rcb1::checksum(from_hex("FF 5A 02")), 0x5B);
   p[0] = 181;
   EXPECT_THROW(kondo::rcb1::set_positions(0, 5, p), Error);
   p[0] = 90;
   EXPECT_THROW(kondo::rcb1::set_positions(2, 5, p), Error);
+  // SPD is 0 (fastest) .. 7 (slowest).
+  EXPECT_NO_THROW(kondo::rcb1::set_positions(1, 7, p));
+  EXPECT_THROW(kondo::rcb1::set_positions(1, 8, p), Error);
+}
 
-  Bytes reply{0xFC};
-  for (int i = 0; i < 12; ++i) reply.push_back(std::uint8_t(80 + i));
-  reply.push_back(kondo::rcb1::checksum(reply));
-  const auto pos = kondo::rcb1::parse_positions(reply);
+TEST(Rcb1, RepliesCarryTheBoardId) {
+  // Set positions: "ID ACK".
+  EXPECT_NO_THROW(kondo::rcb1::check_ack(0, from_hex("00 06")));
+  EXPECT_NO_THROW(kondo::rcb1::check_ack(1, from_hex("01 06")));
+  try {
+    kondo::rcb1::check_ack(1, from_hex("00 06"));
+    ADD_FAILURE() << "a reply from the other board was accepted";
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "rcb1: board 1 replied 00 06, expected 01 06");
+  }
+  EXPECT_THROW(kondo::rcb1::check_ack(0, from_hex("06")), Error);  // a bare ACK
+  EXPECT_THROW(kondo::rcb1::check_ack(0, from_hex("00 15")), Error);
+
+  // Read positions: ID, 12 positions, (sum of the 13) & 7F. Board 1 at 80..91 degrees:
+  // 1 + (80 + 91) * 6 = 1027 = 0x403 -> 0x03.
+  const Bytes reply = from_hex("01 50 51 52 53 54 55 56 57 58 59 5A 5B 03");
+  const auto pos = kondo::rcb1::parse_positions(1, reply);
   EXPECT_EQ(pos[0], 80);
   EXPECT_EQ(pos[11], 91);
-  reply[13] ^= 1;
-  EXPECT_THROW(kondo::rcb1::parse_positions(reply), Error);
-  reply.pop_back();
-  EXPECT_THROW(kondo::rcb1::parse_positions(reply), Error);
+  EXPECT_THROW(kondo::rcb1::parse_positions(0, reply), Error);  // from the other board
+  Bytes bad = reply;
+  bad[13] ^= 1;
+  EXPECT_THROW(kondo::rcb1::parse_positions(1, bad), Error);
+  bad = reply;
+  bad.pop_back();
+  EXPECT_THROW(kondo::rcb1::parse_positions(1, bad), Error);
+  // The old reading (a command echo FC first) is refused: FC is not a board id.
+  bad = reply;
+  bad[0] = 0xFC;
+  bad[13] = kondo::rcb1::checksum(std::span(bad).first(13));
+  EXPECT_THROW(kondo::rcb1::parse_positions(1, bad), Error);
+  // An all-zero reply passes the checksum but is no answer.
+  EXPECT_THROW(kondo::rcb1::parse_positions(0, Bytes(14, 0)), Error);
+  // A special (non-degree) value.
+  bad = reply;
+  bad[3] = 0xDD;
+  bad[13] = kondo::rcb1::checksum(std::span(bad).first(13));
+  EXPECT_THROW(kondo::rcb1::parse_positions(1, bad), Error);
 }
 
 TEST(Rcb4, DocumentedExamples) {
