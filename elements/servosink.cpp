@@ -2,8 +2,10 @@
 // timestamps. Between the two sit the robot profile (retargeting, calibration, limits) and the
 // safety limiter of core/servo_safety: whatever arrives, what leaves is inside the limits and
 // slew limited. EOS sends the robot home slowly (or holds or relaxes it); an error, a gap in the
-// stream, a USB timeout or unplugging holds or relaxes it and posts an element error; the
-// device's own watchdog is armed where it has one. See docs/elements.md, "servosink".
+// stream, a USB timeout or unplugging holds or relaxes it and posts an element error; a flush
+// does the same (on-flush=error) or holds, warns and resumes slew limited from the held command
+// (on-flush=hold); the device's own watchdog is armed where it has one. See docs/elements.md,
+// "servosink", and docs/robots.md, "Safety semantics".
 #include <gst/base/gstbasesink.h>
 #include <gst/gst.h>
 
