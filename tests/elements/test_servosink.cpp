@@ -365,6 +365,29 @@ TEST_F(ServoSink, FlushWithOnFlushHoldWarnsAndResumesSlewLimitedFromTheHeldPosit
   EXPECT_GT(std::abs(last[1] - held[1]), 2000) << "held " << held[1] << ", last " << last[1];
 }
 
+// After on-eos=relax the freed servos may have sagged anywhere: resuming after a flush needs a
+// read-back, which the log backend (like the RCB-4 and ICS) cannot give: an error, no command.
+TEST_F(ServoSink, FlushAfterARelaxedEosDoesNotResumeBlind) {
+  const std::string prof = write_file("p11.yaml", kProfile);
+  {
+    Sink s(prof, "on-eos=relax on-flush=hold", "log11.csv");
+    s.caps();
+    for (int k = 0; k < 5; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.3)), GST_FLOW_OK);
+    gst_harness_push_event(s.h, gst_event_new_eos());
+    flush(s);
+    const std::string w = warning(s);
+    EXPECT_NE(w.find("servos left as at EOS"), std::string::npos) << w;
+    EXPECT_EQ(s.push(standing(0.0, 0.3)), GST_FLOW_ERROR);
+    const std::string e = s.error();
+    EXPECT_NE(e.find("cannot resume after the flush: the servos were freed"), std::string::npos)
+        << e;
+    EXPECT_NE(e.find("servos left relaxed"), std::string::npos) << e;
+  }
+  const auto rows = read_log(tmp_dir() + "/log11.csv");
+  ASSERT_EQ(rows.size(), 5u * 3 + 3);  // the commands, the relax; nothing after the flush
+  EXPECT_EQ(rows.back().target, "relax");
+}
+
 TEST_F(ServoSink, BadProfileNamesFileLineAndColumn) {
   std::string bad = kProfile;
   bad.replace(bad.find("velocity: 150"), 13, "velocity: -5");
