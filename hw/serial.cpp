@@ -89,6 +89,44 @@ Bytes FtdiPort::read_exact(std::size_t n, int timeout_ms) {
   return out;
 }
 
+Cp210xPort::Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
+    : device_(std::move(device)), settings_(settings) {
+  for (const auto& i : device_->interfaces()) {
+    if (i.number == 0 && i.bulk_in && i.bulk_out) {
+      in_ = i.bulk_in;
+      out_ = i.bulk_out;
+      packet_size_ = std::size_t(std::max(8, i.max_packet));
+    }
+  }
+  device_->claim_interface(0);
+  const int t = settings_.timeout_ms;
+  device_->control(cp210x::ifc_enable(true), t);
+  device_->control(cp210x::set_baudrate(std::uint32_t(settings_.baud)), t);
+  device_->control(cp210x::set_line_ctl(settings_.format), t);
+  purge();
+}
+
+void Cp210xPort::write(std::span<const std::uint8_t> bytes) {
+  device_->bulk_write(out_, bytes, settings_.timeout_ms);
+}
+
+Bytes Cp210xPort::read_exact(std::size_t n, int timeout_ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (pending_.size() < n) {
+    if (Clock::now() >= deadline) timeout(info(), pending_.size(), n, timeout_ms);
+    const Bytes b = device_->bulk_read(in_, packet_size_ * 4, remaining_ms(deadline));
+    pending_.insert(pending_.end(), b.begin(), b.end());  // no status header on a CP210x
+  }
+  Bytes out(pending_.begin(), pending_.begin() + long(n));
+  pending_.erase(pending_.begin(), pending_.begin() + long(n));
+  return out;
+}
+
+void Cp210xPort::purge() {
+  device_->control(cp210x::purge(), settings_.timeout_ms);
+  pending_.clear();
+}
+
 CdcAcmPort::CdcAcmPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
     : device_(std::move(device)), settings_(settings) {
   int comm = -1, data = -1;

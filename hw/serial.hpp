@@ -1,5 +1,5 @@
-// Byte transports for the serial servo protocols: an FTDI USB-serial chip or a CDC-ACM virtual
-// COM port, both driven directly through libusb (no kernel tty, no libftdi).
+// Byte transports for the serial servo protocols: an FTDI or Silicon Labs CP210x USB-serial chip
+// or a CDC-ACM virtual COM port, all driven directly through libusb (no kernel tty, no libftdi).
 #pragma once
 
 #include <chrono>
@@ -9,6 +9,7 @@
 
 #include "hw/bytes.hpp"
 #include "hw/cdc_acm.hpp"
+#include "hw/cp210x.hpp"
 #include "hw/ftdi.hpp"
 #include "hw/usb.hpp"
 
@@ -53,6 +54,23 @@ class FtdiPort : public SerialPort {
   std::size_t packet_size_ = 64;
   Bytes pending_;
   int status_ = -1;
+};
+
+class Cp210xPort : public SerialPort {
+ public:
+  // Claims interface 0, enables it, sets baud and line control, purges both queues.
+  Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings);
+  void write(std::span<const std::uint8_t> bytes) override;
+  Bytes read_exact(std::size_t n, int timeout_ms) override;
+  void purge() override;
+  const UsbDeviceInfo& info() const override { return device_->info(); }
+
+ private:
+  std::unique_ptr<UsbDevice> device_;
+  SerialSettings settings_;
+  std::uint8_t in_ = 0x81, out_ = 0x01;
+  std::size_t packet_size_ = 64;
+  Bytes pending_;
 };
 
 class CdcAcmPort : public SerialPort {

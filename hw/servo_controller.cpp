@@ -520,22 +520,34 @@ constexpr std::uint16_t kFtdiPids[] = {ftdi::kProductFt232r, ftdi::kProductFt232
                                        0x6015};
 constexpr std::uint16_t kMaestroPids[] = {0x0089, 0x008A, 0x008B, 0x008C};
 
-std::unique_ptr<UsbDevice> open_ftdi(const OpenOptions& o, bool prefer_u2d2) {
-  std::string first_error;
+// The USB-serial adapter for a serial protocol: a Kondo (FTDI) adapter first unless a U2D2 is
+// preferred, then a plain FTDI chip, then a Silicon Labs CP210x. NotFound lists what was tried.
+std::unique_ptr<SerialPort> open_serial(const OpenOptions& o, bool prefer_u2d2,
+                                        const SerialSettings& s) {
+  std::string tried;
+  auto note = [&](const UsbError& e) {
+    if (e.kind() != UsbError::Kind::NotFound) throw;
+    tried += (tried.empty() ? "" : "; ") + std::string(e.what());
+  };
   if (!prefer_u2d2) {
     try {
-      return UsbDevice::open(kondo::kVendorId, {}, o.serial);
+      return std::make_unique<FtdiPort>(UsbDevice::open(kondo::kVendorId, {}, o.serial), s);
     } catch (const UsbError& e) {
-      if (e.kind() != UsbError::Kind::NotFound) throw;
-      first_error = e.what();
+      note(e);
     }
   }
   try {
-    return UsbDevice::open(ftdi::kVendorId, kFtdiPids, o.serial);
+    return std::make_unique<FtdiPort>(UsbDevice::open(ftdi::kVendorId, kFtdiPids, o.serial), s);
   } catch (const UsbError& e) {
-    if (e.kind() != UsbError::Kind::NotFound || first_error.empty()) throw;
-    throw UsbError(UsbError::Kind::NotFound, first_error + "; " + e.what());
+    note(e);
   }
+  const std::uint16_t cp[1] = {cp210x::kProductCp210x};
+  try {
+    return std::make_unique<Cp210xPort>(UsbDevice::open(cp210x::kVendorId, cp, o.serial), s);
+  } catch (const UsbError& e) {
+    note(e);
+  }
+  throw UsbError(UsbError::Kind::NotFound, tried);
 }
 
 }  // namespace
@@ -589,6 +601,9 @@ std::vector<DetectedController> detect_controllers() {
       d.device = u.product_id == ftdi::kProductFt232h ? "dynamixel" : "rcb1|rcb4|ics|dynamixel";
       d.model =
           u.product_id == ftdi::kProductFt232h ? "FTDI FT232H (Robotis U2D2?)" : "FTDI USB-serial";
+    } else if (u.vendor_id == cp210x::kVendorId && u.product_id == cp210x::kProductCp210x) {
+      d.device = "rcb1|rcb4|ics|dynamixel";
+      d.model = "Silicon Labs CP210x USB-serial";
     } else {
       continue;
     }
@@ -636,7 +651,7 @@ std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
   if (dev == "rcb1" || dev == "rcb4" || dev == "ics") {
     s.baud = o.baud ? o.baud : 115200;
     s.format = dev == "rcb1" ? ftdi::k8N1 : ftdi::k8E1;
-    auto port = std::make_unique<FtdiPort>(open_ftdi(o, false), s);
+    auto port = open_serial(o, false, s);
     if (dev == "rcb1") return std::make_unique<Rcb1>(std::move(port), o.timeout_ms);
     if (dev == "rcb4") return std::make_unique<Rcb4>(std::move(port), o.timeout_ms);
     return std::make_unique<Ics>(std::move(port), o.timeout_ms);
@@ -644,8 +659,7 @@ std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
   if (dev == "dynamixel") {
     s.baud = o.baud ? o.baud : 57600;
     s.format = ftdi::k8N1;
-    return std::make_unique<Dynamixel>(std::make_unique<FtdiPort>(open_ftdi(o, true), s),
-                                       o.timeout_ms);
+    return std::make_unique<Dynamixel>(open_serial(o, true, s), o.timeout_ms);
   }
   throw Error("unknown device '" + dev +
               "' (expected log, maestro, maestro-serial, rcb1, rcb4, ics, dynamixel or auto)");

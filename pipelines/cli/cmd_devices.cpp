@@ -39,7 +39,7 @@ void run_devices(const DevicesOptions& o) {
   if (!o.json.empty()) mimic::write_file_atomically(o.json, j.dump(2) + "\n");
   if (found.empty()) {
     std::cout << "no servo controllers found (Pololu Maestro 1ffb:0089-008c, Kondo 165c:*, FTDI "
-                 "0403:6001/6010/6011/6014/6015)\n";
+                 "0403:6001/6010/6011/6014/6015, Silicon Labs CP210x 10c4:ea60)\n";
     return;
   }
   std::printf("%-24s %-44s %-12s %-8s %s\n", "DEVICE", "MODEL", "SERIAL", "CHANNELS", "USB");

@@ -6,6 +6,7 @@
 
 #include "core/error.hpp"
 #include "hw/cdc_acm.hpp"
+#include "hw/cp210x.hpp"
 #include "hw/dynamixel.hpp"
 #include "hw/ftdi.hpp"
 #include "hw/kondo.hpp"
@@ -266,4 +267,21 @@ TEST(CdcAcm, LineCodingAndControlLines) {
   EXPECT_EQ(r.data, from_hex("00 C2 01 00 00 02 08"));
   expect_request(cdc_acm::set_control_line_state(true, true), 0x21, 0x22, 3, 0);
   expect_request(cdc_acm::set_control_line_state(true, false, 2), 0x21, 0x22, 1, 2);
+}
+
+// Silicon Labs AN571 requests; 8E1 = 0x0820 as in the protocol notes.
+TEST(Cp210x, VendorRequests) {
+  EXPECT_EQ(cp210x::ifc_enable(true), (ControlRequest{0x41, 0x00, 1, 0, 0, {}}));
+  EXPECT_EQ(cp210x::ifc_enable(false), (ControlRequest{0x41, 0x00, 0, 0, 0, {}}));
+  EXPECT_EQ(cp210x::set_baudrate(115200),
+            (ControlRequest{0x41, 0x1E, 0, 0, 4, {0x00, 0xC2, 0x01, 0x00}}));
+  EXPECT_EQ(to_hex(cp210x::set_baudrate(1250000).data), "d0 12 13 00");
+  EXPECT_EQ(cp210x::line_ctl_value(ftdi::k8E1), 0x0820);
+  EXPECT_EQ(cp210x::line_ctl_value(ftdi::k8N1), 0x0800);
+  EXPECT_EQ(cp210x::line_ctl_value({7, ftdi::Parity::Odd, ftdi::StopBits::Two}), 0x0712);
+  EXPECT_EQ(cp210x::set_line_ctl(ftdi::k8E1, 1), (ControlRequest{0x41, 0x03, 0x0820, 1, 0, {}}));
+  EXPECT_EQ(cp210x::purge(), (ControlRequest{0x41, 0x12, 0x000F, 0, 0, {}}));
+  EXPECT_THROW(cp210x::set_baudrate(0), Error);
+  EXPECT_THROW(cp210x::set_baudrate(4000000), Error);
+  EXPECT_THROW(cp210x::line_ctl_value({9, ftdi::Parity::None, ftdi::StopBits::One}), Error);
 }

@@ -458,6 +458,57 @@ TEST(UsbFtdiFaults, UnplugMidStreamAndHang) {
             UsbError::Kind::NoDevice);
 }
 
+// ---- Silicon Labs CP210x ------------------------------------------------------------------------
+
+TEST(UsbCp210x, SetsUpTheChipAndCarriesRcb4) {
+  UsbEmulator emu;
+  auto bus = std::make_shared<Rcb4Bus>();
+  auto model = std::make_shared<Cp210xModel>("CP000001", bus);
+  emu.add(model, 5);
+  const auto found = detect_controllers();
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].device, "rcb1|rcb4|ics|dynamixel");
+  EXPECT_NE(found[0].model.find("Silicon Labs CP210x"), std::string::npos) << found[0].model;
+  EXPECT_EQ(found[0].serial, "CP000001");
+
+  OpenOptions o;
+  o.device = "rcb4";
+  o.timeout_ms = 50;
+  auto c = open_controller(o);
+  EXPECT_EQ(c->serial(), "CP000001");
+  {
+    std::lock_guard<std::mutex> lock(emu.mutex());
+    // IFC_ENABLE 1, SET_BAUDRATE (115200 = 00 C2 01 00), SET_LINE_CTL 8E1 = 0x0820, PURGE 0x000F.
+    const auto& r = model->requests;
+    ASSERT_EQ(r.size(), 4u);
+    EXPECT_EQ(r[0].request, 0x00);
+    EXPECT_EQ(r[0].value, 1);
+    EXPECT_EQ(r[1].request, 0x1E);
+    EXPECT_EQ(to_hex(model->baud_data), "00 c2 01 00");
+    EXPECT_EQ(r[2].request, 0x03);
+    EXPECT_EQ(r[2].value, 0x0820);
+    EXPECT_EQ(r[3].request, 0x12);
+    EXPECT_EQ(r[3].value, 0x000F);
+    for (const auto& q : r) EXPECT_EQ(q.index, 0);
+    EXPECT_EQ(to_hex(bus->wire), "04 fe 06 08");  // the ACK check on open, no header
+    bus->wire.clear();
+  }
+  const ServoTarget t[2] = {{1, 7500}, {2, 8000}};
+  c->set_targets(t, 0);
+  {
+    std::lock_guard<std::mutex> lock(emu.mutex());
+    const kondo::rcb4::ServoPosition sp[2] = {{1, 7500}, {2, 8000}};
+    EXPECT_EQ(to_hex(bus->wire), to_hex(kondo::rcb4::multi_servo_same_speed(sp, 1)));
+    EXPECT_EQ(bus->pos[2], 8000);
+    bus->reply = SerialBus::Reply::Silent;
+  }
+  EXPECT_EQ(expect_usb_error([&] { c->set_targets(t, 0); }, "no complete reply within 50 ms", 1000),
+            UsbError::Kind::Timeout);
+  emu.set_fault(Fault::Unplugged);
+  EXPECT_EQ(expect_usb_error([&] { c->set_targets(t, 0); }, "unplugged", 1000),
+            UsbError::Kind::NoDevice);
+}
+
 // ---- Maestro virtual COM port (CDC-ACM) ------------------------------------------------------
 
 TEST(UsbMaestroSerial, CompactProtocolOverCdcAcm) {

@@ -472,6 +472,56 @@ std::optional<Bytes> FtdiModel::bulk_in(std::uint8_t ep, std::size_t max_len) {
   return out;
 }
 
+// ---- CP210x -------------------------------------------------------------------------------------
+
+Cp210xModel::Cp210xModel(std::string serial, std::shared_ptr<SerialBus> b)
+    : bus(std::move(b)), serial_(std::move(serial)) {}
+
+Bytes Cp210xModel::descriptors() const {
+  return mimic::test::descriptors(0x10C4, 0xEA60,
+                                  {{0xFF, 0x00, 0x00, {{0x81, 2, 64}, {0x01, 2, 64}}}});
+}
+std::vector<std::string> Cp210xModel::strings() const {
+  return {"Silicon Labs", "CP2102 USB to UART Bridge Controller", serial_};
+}
+
+std::optional<Bytes> Cp210xModel::control(const Setup& s, std::span<const std::uint8_t> out) {
+  if (s.request_type != 0x41 || s.index != 0) return std::nullopt;
+  switch (s.request) {
+    case 0x00:  // IFC_ENABLE
+      enabled = s.value == 1;
+      break;
+    case 0x03:  // SET_LINE_CTL
+      break;
+    case 0x12:  // PURGE
+      if (s.value & 0x0A) rx.clear();
+      break;
+    case 0x1E:  // SET_BAUDRATE
+      if (out.size() != 4) return std::nullopt;
+      baud_data.assign(out.begin(), out.end());
+      break;
+    default:
+      return std::nullopt;  // STALL
+  }
+  requests.push_back(s);
+  return Bytes{};
+}
+
+void Cp210xModel::bulk_out(std::uint8_t ep, std::span<const std::uint8_t> data) {
+  if (ep != 0x01 || !enabled) return;
+  bus->wire.insert(bus->wire.end(), data.begin(), data.end());
+  const Bytes r = bus->feed(data);
+  rx.insert(rx.end(), r.begin(), r.end());
+}
+
+std::optional<Bytes> Cp210xModel::bulk_in(std::uint8_t ep, std::size_t max_len) {
+  if (ep != 0x81 || rx.empty() || !enabled) return std::nullopt;
+  const std::size_t n = std::min(max_len, rx.size());
+  Bytes out(rx.begin(), rx.begin() + long(n));
+  rx.erase(rx.begin(), rx.begin() + long(n));
+  return out;
+}
+
 // ---- Maestro CDC ------------------------------------------------------------------------------
 
 MaestroCdcModel::MaestroCdcModel(std::uint16_t pid, int channels, std::string serial)

@@ -137,6 +137,28 @@ class FtdiModel : public DeviceModel {
   std::string serial_;
 };
 
+// A Silicon Labs CP210x (10c4:ea60) with a serial bus behind it: vendor requests 0x41 to
+// interface 0 (IFC_ENABLE, SET_BAUDRATE, SET_LINE_CTL, PURGE), bulk OUT 0x01, bulk IN 0x81
+// without a status header. Data is only passed while the interface is enabled.
+class Cp210xModel : public DeviceModel {
+ public:
+  Cp210xModel(std::string serial, std::shared_ptr<SerialBus> bus);
+  Bytes descriptors() const override;
+  std::vector<std::string> strings() const override;
+  std::optional<Bytes> control(const Setup& s, std::span<const std::uint8_t> out) override;
+  void bulk_out(std::uint8_t ep, std::span<const std::uint8_t> data) override;
+  std::optional<Bytes> bulk_in(std::uint8_t ep, std::size_t max_len) override;
+
+  std::vector<Setup> requests;  // the vendor requests, in order
+  Bytes baud_data;              // the last SET_BAUDRATE payload
+  bool enabled = false;
+  std::shared_ptr<SerialBus> bus;
+  Bytes rx;
+
+ private:
+  std::string serial_;
+};
+
 // A Maestro seen through its CDC-ACM virtual COM port, speaking the compact protocol.
 class MaestroCdcModel : public DeviceModel {
  public:
