@@ -175,6 +175,69 @@ TEST(ServoSinkMaestro, StallMidStreamIsAnElementError) {
   rig.expect_all_within_limits();
 }
 
+namespace {
+void flush(GstHarness* h) {
+  gst_harness_push_event(h, gst_event_new_flush_start());
+  gst_harness_push_event(h, gst_event_new_flush_stop(TRUE));
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  gst_harness_push_event(h, gst_event_new_segment(&seg));
+}
+}  // namespace
+
+// A seek across the motion with on-flush=hold, on the wire of the emulated Maestro: the first
+// target after the flush is the held one, every step after it within the slew limit.
+TEST(ServoSinkMaestro, FlushHoldResumesFromTheHeldTarget) {
+  Rig rig;
+  rig.start("on-flush=hold on-eos=hold");
+  for (int k = 0; k < 20; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 30.0)), GST_FLOW_OK);
+  const std::size_t before = rig.history().size();
+  flush(rig.h);
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, -30.0)), GST_FLOW_OK);
+  int errors = 0, warnings = 0;
+  while (GstMessage* m = gst_bus_pop_filtered(
+             rig.bus, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_WARNING))) {
+    (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR ? errors : warnings)++;
+    gst_message_unref(m);
+  }
+  EXPECT_EQ(errors, 0);
+  EXPECT_EQ(warnings, 1);  // the flush's
+  const auto h = rig.history();
+  int held = -1;
+  for (std::size_t i = 0; i < before; ++i)
+    if (h[i][0] == 1) held = h[i][1];
+  ASSERT_GT(std::abs(held - 6000), 500);  // the shoulder went some way towards 30 degrees
+  std::vector<int> after;
+  for (std::size_t i = before; i < h.size(); ++i)
+    if (h[i][0] == 1) after.push_back(h[i][1]);
+  ASSERT_GE(after.size(), 10u);
+  int prev = held;
+  const double step = 120 * 44.444 / 30.0 + 1;
+  for (int v : after) {
+    EXPECT_LE(std::abs(v - prev), step) << "from " << prev << " to " << v;
+    prev = v;
+  }
+  // ... and after the flush it went over to the other side.
+  EXPECT_GT(std::abs(after.back() - 6000), 500);
+  EXPECT_NE(after.back() > 6000, held > 6000) << "held " << held << ", last " << after.back();
+  rig.expect_all_within_limits();
+}
+
+// A flush that meets a hung device: on-flush=error still ends in an element error, quickly.
+TEST(ServoSinkMaestro, FlushOnAHungDeviceErrorsWithoutHanging) {
+  Rig rig;
+  rig.start("");
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 10.0)), GST_FLOW_OK);
+  rig.emu.set_fault(Fault::Hang);
+  const auto t0 = Clock::now();
+  flush(rig.h);
+  const std::string e = rig.error();
+  EXPECT_LT(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t0).count(), 1000);
+  EXPECT_NE(e.find("flush (a seek) while driving the robot"), std::string::npos) << e;
+  EXPECT_NE(e.find("its watchdog stops the servos"), std::string::npos) << e;
+  rig.emu.set_fault(Fault::None);
+}
+
 TEST(ServoSinkMaestro, HungDeviceErrorsWithinTheTimeout) {
   Rig rig;
   rig.start("");
