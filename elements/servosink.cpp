@@ -638,9 +638,17 @@ gboolean servo_event(GstBaseSink* sink, GstEvent* event) {
       } else {
         const std::string done = st.finished ? std::string("servos left as at EOS")
                                              : make_safe(self, st, ONERR_HOLD, "flush");
-        GST_ELEMENT_WARNING(self, STREAM, FAILED,
-                            ("flush (a seek): %s; resuming slew limited from there", done.c_str()),
-                            ("on-flush=hold"));
+        if (done.rfind("the device did not take", 0) == 0) {
+          // The hold itself failed: the device is gone or broken, so this is an error after all.
+          st.failed = true;
+          GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("flush (a seek): %s", done.c_str()),
+                            ("on-flush=hold, but the device refused the hold"));
+        } else {
+          GST_ELEMENT_WARNING(
+              self, STREAM, FAILED,
+              ("flush (a seek): %s; resuming slew limited from there", done.c_str()),
+              ("on-flush=hold"));
+        }
       }
       break;
     }

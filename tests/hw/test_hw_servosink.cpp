@@ -238,6 +238,22 @@ TEST(ServoSinkMaestro, FlushOnAHungDeviceErrorsWithoutHanging) {
   rig.emu.set_fault(Fault::None);
 }
 
+// With on-flush=hold a hold the device refuses is an error after all, and nothing more is sent.
+TEST(ServoSinkMaestro, FlushHoldThatTheDeviceRefusesIsAnError) {
+  Rig rig;
+  rig.start("on-flush=hold");
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 10.0)), GST_FLOW_OK);
+  rig.emu.set_fault(Fault::Unplugged);
+  flush(rig.h);
+  const std::string e = rig.error();
+  EXPECT_NE(e.find("flush (a seek): the device did not take the safe command"), std::string::npos)
+      << e;
+  rig.emu.set_fault(Fault::None);
+  const std::size_t n = rig.history().size();
+  EXPECT_EQ(rig.push(pose(0.0, 10.0)), GST_FLOW_ERROR);
+  EXPECT_EQ(rig.history().size(), n);
+}
+
 TEST(ServoSinkMaestro, HungDeviceErrorsWithinTheTimeout) {
   Rig rig;
   rig.start("");
