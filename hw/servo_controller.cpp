@@ -15,9 +15,13 @@ namespace mimic::hw {
 
 namespace {
 
-// RCB-1's speed byte and RCB-4's speed (frame count) for position commands: the host already
-// sends small slew-limited steps every frame, so the boards are asked to move at once.
-constexpr std::uint8_t kRcb1Speed = 0;
+// The boards' own speed bytes for position commands. The host already sends small slew-limited
+// steps every frame, so the boards should follow each step at once.
+// RCB-1: SPD 0..7 (Kondo's command reference, D. Albert's translation); 0 is the fastest in two
+// public KHR-1 clients. RCB-4: the meaning of the 0x10 command's speed byte is not fixed by
+// the protocol notes (one public client calls it a frame count, another a velocity clamped to
+// 1..255); 1 is safe either way: one frame per step, or the slowest the board moves.
+constexpr std::uint8_t kRcb1Speed = kondo::rcb1::kSpeedFastest;
 constexpr std::uint8_t kRcb4Speed = 1;
 
 std::uint16_t u16(int v, const char* what) {
@@ -253,8 +257,17 @@ class Rcb1 : public ServoController {
   int channels() const override { return 24; }
   void set_targets(std::span<const ServoTarget> t, double) override {
     for (const WirePacket& p : encode_rcb1(t)) {
-      port_->write(p.bytes);
-      port_->read_until(kondo::rcb1::kAck, 16, timeout_);
+      const int board = p.bytes[1];
+      purging(*port_, [&] {
+        port_->write(p.bytes);
+        const Bytes r = port_->read_exact(kondo::rcb1::kAckReplySize, timeout_);
+        try {
+          kondo::rcb1::check_ack(board, r);
+        } catch (const Error& e) {
+          throw UsbError(UsbError::Kind::Protocol,
+                         port_->info().where() + ": garbage reply: " + e.what());
+        }
+      });
     }
   }
   std::optional<std::vector<int>> read_positions(std::span<const int> ch) override {
@@ -265,8 +278,13 @@ class Rcb1 : public ServoController {
       if (!boards.count(b)) {
         boards[b] = purging(*port_, [&] {
           port_->write(kondo::rcb1::read_positions(b));
-          return kondo::rcb1::parse_positions(
-              port_->read_exact(kondo::rcb1::kReadReplySize, timeout_));
+          const Bytes r = port_->read_exact(kondo::rcb1::kReadReplySize, timeout_);
+          try {
+            return kondo::rcb1::parse_positions(b, r);
+          } catch (const Error& e) {
+            throw UsbError(UsbError::Kind::Protocol,
+                           port_->info().where() + ": garbage reply: " + e.what());
+          }
         });
       }
       out.push_back(boards[b][std::size_t(c % 12)]);
@@ -502,22 +520,34 @@ constexpr std::uint16_t kFtdiPids[] = {ftdi::kProductFt232r, ftdi::kProductFt232
                                        0x6015};
 constexpr std::uint16_t kMaestroPids[] = {0x0089, 0x008A, 0x008B, 0x008C};
 
-std::unique_ptr<UsbDevice> open_ftdi(const OpenOptions& o, bool prefer_u2d2) {
-  std::string first_error;
+// The USB-serial adapter for a serial protocol: a Kondo (FTDI) adapter first unless a U2D2 is
+// preferred, then a plain FTDI chip, then a Silicon Labs CP210x. NotFound lists what was tried.
+std::unique_ptr<SerialPort> open_serial(const OpenOptions& o, bool prefer_u2d2,
+                                        const SerialSettings& s) {
+  std::string tried;
+  auto note = [&](const UsbError& e) {
+    if (e.kind() != UsbError::Kind::NotFound) throw;
+    tried += (tried.empty() ? "" : "; ") + std::string(e.what());
+  };
   if (!prefer_u2d2) {
     try {
-      return UsbDevice::open(kondo::kVendorId, {}, o.serial);
+      return std::make_unique<FtdiPort>(UsbDevice::open(kondo::kVendorId, {}, o.serial), s);
     } catch (const UsbError& e) {
-      if (e.kind() != UsbError::Kind::NotFound) throw;
-      first_error = e.what();
+      note(e);
     }
   }
   try {
-    return UsbDevice::open(ftdi::kVendorId, kFtdiPids, o.serial);
+    return std::make_unique<FtdiPort>(UsbDevice::open(ftdi::kVendorId, kFtdiPids, o.serial), s);
   } catch (const UsbError& e) {
-    if (e.kind() != UsbError::Kind::NotFound || first_error.empty()) throw;
-    throw UsbError(UsbError::Kind::NotFound, first_error + "; " + e.what());
+    note(e);
   }
+  const std::uint16_t cp[1] = {cp210x::kProductCp210x};
+  try {
+    return std::make_unique<Cp210xPort>(UsbDevice::open(cp210x::kVendorId, cp, o.serial), s);
+  } catch (const UsbError& e) {
+    note(e);
+  }
+  throw UsbError(UsbError::Kind::NotFound, tried);
 }
 
 }  // namespace
@@ -571,6 +601,9 @@ std::vector<DetectedController> detect_controllers() {
       d.device = u.product_id == ftdi::kProductFt232h ? "dynamixel" : "rcb1|rcb4|ics|dynamixel";
       d.model =
           u.product_id == ftdi::kProductFt232h ? "FTDI FT232H (Robotis U2D2?)" : "FTDI USB-serial";
+    } else if (u.vendor_id == cp210x::kVendorId && u.product_id == cp210x::kProductCp210x) {
+      d.device = "rcb1|rcb4|ics|dynamixel";
+      d.model = "Silicon Labs CP210x USB-serial";
     } else {
       continue;
     }
@@ -618,7 +651,7 @@ std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
   if (dev == "rcb1" || dev == "rcb4" || dev == "ics") {
     s.baud = o.baud ? o.baud : 115200;
     s.format = dev == "rcb1" ? ftdi::k8N1 : ftdi::k8E1;
-    auto port = std::make_unique<FtdiPort>(open_ftdi(o, false), s);
+    auto port = open_serial(o, false, s);
     if (dev == "rcb1") return std::make_unique<Rcb1>(std::move(port), o.timeout_ms);
     if (dev == "rcb4") return std::make_unique<Rcb4>(std::move(port), o.timeout_ms);
     return std::make_unique<Ics>(std::move(port), o.timeout_ms);
@@ -626,8 +659,7 @@ std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
   if (dev == "dynamixel") {
     s.baud = o.baud ? o.baud : 57600;
     s.format = ftdi::k8N1;
-    return std::make_unique<Dynamixel>(std::make_unique<FtdiPort>(open_ftdi(o, true), s),
-                                       o.timeout_ms);
+    return std::make_unique<Dynamixel>(open_serial(o, true, s), o.timeout_ms);
   }
   throw Error("unknown device '" + dev +
               "' (expected log, maestro, maestro-serial, rcb1, rcb4, ics, dynamixel or auto)");

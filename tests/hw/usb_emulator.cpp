@@ -323,9 +323,13 @@ void UsbEmulator::add(std::shared_ptr<DeviceModel> model, int devnum) {
                   "DEVNUM=" +
                   num + "\nE: DEVNAME=" + node +
                   "\nA: busnum=1\\n\nA: devnum=" + std::to_string(devnum) +
-                  "\\n\nA: speed=12\\n\nA: bConfigurationValue=1\\n\nH: "
-                  "descriptors=" +
-                  hex(model->descriptors()) + "\n";
+                  "\\n\nA: speed=12\\n\nA: bConfigurationValue=1\\n\n";
+  // The kernel's copies of the string descriptors, as real sysfs has them.
+  const auto strs = model->strings();
+  const char* names[3] = {"manufacturer", "product", "serial"};
+  for (std::size_t i = 0; i < strs.size() && i < 3; ++i)
+    if (!strs[i].empty()) s += std::string("A: ") + names[i] + "=" + strs[i] + "\\n\n";
+  s += "H: descriptors=" + hex(model->descriptors()) + "\n";
   if (!umockdev_testbed_add_from_string(impl_->testbed, s.c_str(), &err)) {
     std::fprintf(stderr, "umockdev add: %s\n", err ? err->message : "?");
     std::abort();
@@ -468,6 +472,56 @@ std::optional<Bytes> FtdiModel::bulk_in(std::uint8_t ep, std::size_t max_len) {
   return out;
 }
 
+// ---- CP210x -------------------------------------------------------------------------------------
+
+Cp210xModel::Cp210xModel(std::string serial, std::shared_ptr<SerialBus> b)
+    : bus(std::move(b)), serial_(std::move(serial)) {}
+
+Bytes Cp210xModel::descriptors() const {
+  return mimic::test::descriptors(0x10C4, 0xEA60,
+                                  {{0xFF, 0x00, 0x00, {{0x81, 2, 64}, {0x01, 2, 64}}}});
+}
+std::vector<std::string> Cp210xModel::strings() const {
+  return {"Silicon Labs", "CP2102 USB to UART Bridge Controller", serial_};
+}
+
+std::optional<Bytes> Cp210xModel::control(const Setup& s, std::span<const std::uint8_t> out) {
+  if (s.request_type != 0x41 || s.index != 0) return std::nullopt;
+  switch (s.request) {
+    case 0x00:  // IFC_ENABLE
+      enabled = s.value == 1;
+      break;
+    case 0x03:  // SET_LINE_CTL
+      break;
+    case 0x12:  // PURGE
+      if (s.value & 0x0A) rx.clear();
+      break;
+    case 0x1E:  // SET_BAUDRATE
+      if (out.size() != 4) return std::nullopt;
+      baud_data.assign(out.begin(), out.end());
+      break;
+    default:
+      return std::nullopt;  // STALL
+  }
+  requests.push_back(s);
+  return Bytes{};
+}
+
+void Cp210xModel::bulk_out(std::uint8_t ep, std::span<const std::uint8_t> data) {
+  if (ep != 0x01 || !enabled) return;
+  bus->wire.insert(bus->wire.end(), data.begin(), data.end());
+  const Bytes r = bus->feed(data);
+  rx.insert(rx.end(), r.begin(), r.end());
+}
+
+std::optional<Bytes> Cp210xModel::bulk_in(std::uint8_t ep, std::size_t max_len) {
+  if (ep != 0x81 || rx.empty() || !enabled) return std::nullopt;
+  const std::size_t n = std::min(max_len, rx.size());
+  Bytes out(rx.begin(), rx.begin() + long(n));
+  rx.erase(rx.begin(), rx.begin() + long(n));
+  return out;
+}
+
 // ---- Maestro CDC ------------------------------------------------------------------------------
 
 MaestroCdcModel::MaestroCdcModel(std::uint16_t pid, int channels, std::string serial)
@@ -559,9 +613,10 @@ Bytes Rcb1Bus::feed(std::span<const std::uint8_t> bytes) {
     if (ok && buf_[0] == 0xFD && buf_[1] < 2) {
       for (int i = 0; i < 12; ++i)
         if (buf_[std::size_t(3 + i)] != 255) pos[buf_[1]][i] = buf_[std::size_t(3 + i)];
+      reply.push_back(buf_[1]);  // "ID ACK"
       reply.push_back(0x06);
     } else if (ok && buf_[0] == 0xFC && buf_[1] < 2) {
-      Bytes r{0xFC};
+      Bytes r{buf_[1]};  // ID, 12 positions, checksum
       for (int i = 0; i < 12; ++i) r.push_back(pos[buf_[1]][i]);
       r.push_back(hw::kondo::rcb1::checksum(r));
       reply.insert(reply.end(), r.begin(), r.end());
