@@ -465,6 +465,7 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
     meta.distance = cls->distance;
     meta.margin = cls->margin;
     meta.unknown = cls->unknown;
+    meta.learned = learned;
     mimic::gst::set_classification_meta(buf, meta);
     GST_LOG_OBJECT(self, "sequence %" GST_TIME_FORMAT ": '%s' (true '%s') distance %g margin %g%s",
                    GST_TIME_ARGS(GST_BUFFER_PTS(buf)), cls->label.c_str(), true_label.c_str(),

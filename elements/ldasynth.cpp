@@ -31,12 +31,14 @@ using mimic::Sequence;
 
 enum class Select { none, automatic };
 enum class Trigger { eos, action, imitate };
+enum class LearnFrom { labels, classification, both };
 
 constexpr mimic::SampleSpace DEFAULT_SPACE = mimic::SampleSpace::kSpatial;
 constexpr mimic::SynthesisAnchor DEFAULT_ANCHOR = mimic::SynthesisAnchor::kGrandMean;
 constexpr Select DEFAULT_SELECT = Select::none;
 constexpr guint DEFAULT_SELECT_COUNT = 4;
 constexpr Trigger DEFAULT_TRIGGER = Trigger::eos;
+constexpr LearnFrom DEFAULT_LEARN_FROM = LearnFrom::labels;
 constexpr gint DEFAULT_FPS_N = 30;
 constexpr gint DEFAULT_FPS_D = 1;
 constexpr guint DEFAULT_FRAMES_PER_BEHAVIOUR = 0;
@@ -55,6 +57,7 @@ enum {
   PROP_SELECT,
   PROP_SELECT_COUNT,
   PROP_TRIGGER,
+  PROP_LEARN_FROM,
   PROP_FRAMERATE,
   PROP_FRAMES_PER_BEHAVIOUR,
   PROP_BEHAVIOUR_DURATION,
@@ -80,6 +83,7 @@ struct Settings {
   Select select = DEFAULT_SELECT;
   guint select_count = DEFAULT_SELECT_COUNT;
   Trigger trigger = DEFAULT_TRIGGER;
+  LearnFrom learn_from = DEFAULT_LEARN_FROM;
   gint fps_n = DEFAULT_FPS_N, fps_d = DEFAULT_FPS_D;
   guint frames_per_behaviour = DEFAULT_FRAMES_PER_BEHAVIOUR;
   double behaviour_duration = DEFAULT_BEHAVIOUR_DURATION;
@@ -190,6 +194,57 @@ GType trigger_type() {
   if (g_once_init_enter(&type))
     g_once_init_leave(&type, g_enum_register_static("GstLdaSynthTrigger", values));
   return type;
+}
+
+GType learn_from_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {int(LearnFrom::labels),
+       "Learn each sequence as its label (MimicLabelMeta, the ground truth); a classification is "
+       "never learned",
+       "labels"},
+      {int(LearnFrom::classification),
+       "Learn only the sequences the classifier learned (MimicClassificationMeta learned=true, not "
+       "unknown), as the class it decided; the label meta is never read for learning "
+       "(self-training)",
+       "classification"},
+      {int(LearnFrom::both),
+       "A sequence with a classification meta is learned as with 'classification', one without as "
+       "with 'labels' (training, then self-training, in one stream)",
+       "both"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type))
+    g_once_init_leave(&type, g_enum_register_static("GstLdaSynthLearnFrom", values));
+  return type;
+}
+
+const char* learn_from_nick(LearnFrom l) {
+  switch (l) {
+    case LearnFrom::classification:
+      return "classification";
+    case LearnFrom::both:
+      return "both";
+    case LearnFrom::labels:
+      break;
+  }
+  return "labels";
+}
+
+// The class a sequence is learned as under learn-from (empty: not learned). `label` is its
+// MimicLabelMeta, `cls` its MimicClassificationMeta.
+std::string learn_as(LearnFrom from, const std::string& label,
+                     const std::optional<mimic::gst::Classification>& cls) {
+  const bool decided = cls && cls->learned && !cls->unknown && !cls->label.empty();
+  switch (from) {
+    case LearnFrom::labels:
+      return label;
+    case LearnFrom::classification:
+      return decided ? cls->label : std::string();
+    case LearnFrom::both:
+      if (cls) return decided ? cls->label : std::string();
+      return label;
+  }
+  return std::string();
 }
 
 GstLdaSynth* self_of(gpointer p) { return reinterpret_cast<GstLdaSynth*>(p); }
@@ -489,8 +544,13 @@ GstFlowReturn synthesise_configured(GstLdaSynth* self, State& st, bool* produced
 bool have_training(GstLdaSynth* self, State& st, bool error) {
   if (st.model.classes() > 0) return true;
   if (error)
-    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("No training data: no labelled sequence was seen"),
-                      ("state-location=\"%s\"", st.cfg.state_location.c_str()));
+    GST_ELEMENT_ERROR(
+        self, STREAM, FAILED,
+        ("No training data: no sequence was learned (learn-from=%s: %s)",
+         learn_from_nick(st.cfg.learn_from),
+         st.cfg.learn_from == LearnFrom::classification ? "none that the classifier learned"
+                                                        : "no labelled sequence was seen"),
+        ("state-location=\"%s\"", st.cfg.state_location.c_str()));
   else
     GST_ELEMENT_WARNING(self, STREAM, FAILED,
                         ("synthesise: no training data yet, nothing to synthesise"), (nullptr));
@@ -522,14 +582,20 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   }
   gst_buffer_unref(buf);
 
+  // What the sequence is learned as (learn-from); its own label stays the imitate answer of a
+  // sequence without classification.
+  const std::string label = seq.label;
+  seq.label = learn_as(st.cfg.learn_from, label, cls);
   if (!seq.label.empty()) {
     try {
       st.model.add(seq);
     } catch (const mimic::Error& e) {
       GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()),
-                        ("sequence labelled '%s' of %d frames", seq.label.c_str(), st.frames));
+                        ("sequence learned as '%s' of %d frames", seq.label.c_str(), st.frames));
       return GST_FLOW_ERROR;
     }
+    GST_LOG_OBJECT(self, "learned a sequence as '%s' (label '%s'%s%s)", seq.label.c_str(),
+                   label.c_str(), cls ? ", classified " : "", cls ? cls->label.c_str() : "");
     if (seq.t_end > seq.t_begin) {
       st.span_sum += seq.t_end - seq.t_begin;
       ++st.span_count;
@@ -537,9 +603,16 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     count(self, &GstLdaSynth::learned);
   } else {
     count(self, &GstLdaSynth::ignored);
-    if (!st.warned_unlearned && !cls) {
+    // Rejections by the classifier are normal; no meta at all to learn from is worth a warning.
+    const bool nothing =
+        st.cfg.learn_from == LearnFrom::classification ? !cls : (!cls && label.empty());
+    if (!st.warned_unlearned && nothing) {
       st.warned_unlearned = true;
-      GST_WARNING_OBJECT(self, "sequences without label or classification are ignored");
+      GST_WARNING_OBJECT(self, "learn-from=%s: sequences without %s are not learned",
+                         learn_from_nick(st.cfg.learn_from),
+                         st.cfg.learn_from == LearnFrom::classification
+                             ? "a classification (MimicClassificationMeta) from a classifier"
+                             : "a label or a classification");
     }
   }
 
@@ -549,7 +622,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   if (cls && !cls->unknown)
     answer = cls->label;
   else if (!cls)
-    answer = seq.label;
+    answer = label;
   const std::optional<std::size_t> i = answer.empty() ? std::nullopt : st.model.index_of(answer);
   if (!i) {
     if (!answer.empty() && !st.warned_unanswered) {
@@ -737,6 +810,9 @@ static void gst_lda_synth_set_property(GObject* object, guint id, const GValue* 
     case PROP_TRIGGER:
       s.trigger = Trigger(g_value_get_enum(value));
       break;
+    case PROP_LEARN_FROM:
+      s.learn_from = LearnFrom(g_value_get_enum(value));
+      break;
     case PROP_FRAMERATE:
       s.fps_n = gst_value_get_fraction_numerator(value);
       s.fps_d = gst_value_get_fraction_denominator(value);
@@ -796,6 +872,9 @@ static void gst_lda_synth_get_property(GObject* object, guint id, GValue* value,
       break;
     case PROP_TRIGGER:
       g_value_set_enum(value, int(s.trigger));
+      break;
+    case PROP_LEARN_FROM:
+      g_value_set_enum(value, int(s.learn_from));
       break;
     case PROP_FRAMERATE:
       gst_value_set_fraction(value, s.fps_n, s.fps_d);
@@ -923,6 +1002,15 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
                         "answering each classified input sequence (imitate)",
                         trigger_type(), int(DEFAULT_TRIGGER), rw));
   g_object_class_install_property(
+      gobject_class, PROP_LEARN_FROM,
+      g_param_spec_enum("learn-from", "Learn from",
+                        "What a sequence is learned as: its label (labels: the ground truth), "
+                        "the class a classifier such as ipca learned it as (classification: "
+                        "MimicClassificationMeta learned=true; the label is never read, as in "
+                        "self-training), or the classification when there is one, else the label "
+                        "(both)",
+                        learn_from_type(), int(DEFAULT_LEARN_FROM), rw));
+  g_object_class_install_property(
       gobject_class, PROP_FRAMERATE,
       gst_param_spec_fraction("framerate", "Frame rate", "Output frames per second", 1, 1, 1000, 1,
                               DEFAULT_FPS_N, DEFAULT_FPS_D, rw));
@@ -970,13 +1058,14 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
                            DEFAULT_POST_MESSAGES, rw));
   g_object_class_install_property(
       gobject_class, PROP_LEARNED,
-      g_param_spec_uint64("learned", "Learned", "Labelled sequences learned since the last start",
-                          0, G_MAXUINT64, 0, ro));
+      g_param_spec_uint64("learned", "Learned",
+                          "Sequences learned (see learn-from) since the last start", 0, G_MAXUINT64,
+                          0, ro));
   g_object_class_install_property(
       gobject_class, PROP_IGNORED,
       g_param_spec_uint64("ignored", "Ignored",
-                          "Unlabelled sequences not learned since the last start", 0, G_MAXUINT64,
-                          0, ro));
+                          "Sequences not learned (see learn-from) since the last start", 0,
+                          G_MAXUINT64, 0, ro));
   g_object_class_install_property(
       gobject_class, PROP_ANSWERED,
       g_param_spec_uint64("answered", "Answered", "Input sequences answered (trigger=imitate)", 0,
@@ -994,13 +1083,15 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
   gst_element_class_add_static_pad_template(element_class, &src_template);
   gst_element_class_set_static_metadata(
       element_class, "LDA behaviour synthesis", "Filter/Analyzer",
-      "Learns class statistics from labelled behaviour sequences and synthesises behaviours, "
+      "Learns class statistics from labelled (or classified) behaviour sequences and synthesises "
+      "behaviours, "
       "blends and the relative-trace choice as a marker stream",
       "mimic");
   gst_type_mark_as_plugin_api(space_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(anchor_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(select_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(trigger_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(learn_from_type(), GstPluginAPIFlags(0));
 }
 
 static void gst_lda_synth_init(GstLdaSynth* self) {

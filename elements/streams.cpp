@@ -264,7 +264,8 @@ void set_classification_meta(GstBuffer* buf, const Classification& c) {
   if (!meta) meta = gst_buffer_add_custom_meta(buf, kClassificationMeta);
   gst_structure_set(gst_custom_meta_get_structure(meta), "label", G_TYPE_STRING, c.label.c_str(),
                     "distance", G_TYPE_DOUBLE, c.distance, "margin", G_TYPE_DOUBLE, c.margin,
-                    "unknown", G_TYPE_BOOLEAN, gboolean(c.unknown), nullptr);
+                    "unknown", G_TYPE_BOOLEAN, gboolean(c.unknown), "learned", G_TYPE_BOOLEAN,
+                    gboolean(c.learned), nullptr);
 }
 
 std::optional<Classification> get_classification_meta(GstBuffer* buf) {
@@ -279,6 +280,8 @@ std::optional<Classification> get_classification_meta(GstBuffer* buf) {
   gst_structure_get_double(s, "margin", &c.margin);
   gboolean unknown = FALSE;
   if (gst_structure_get_boolean(s, "unknown", &unknown)) c.unknown = unknown;
+  gboolean learned = FALSE;
+  if (gst_structure_get_boolean(s, "learned", &learned)) c.learned = learned;
   return c;
 }
 

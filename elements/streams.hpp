@@ -16,8 +16,10 @@
 //   MimicClassificationMeta  what a classifier (ipca) decided about a sequence buffer: fields
 //                     label (string, the nearest class), distance (double, to that class),
 //                     margin (double, to the runner-up), unknown (boolean, rejected as no known
-//                     class). The label meta stays the ground truth (learning); this is the
-//                     decision (what lda-synth answers in imitate mode).
+//                     class), learned (boolean, the classifier learned the sequence as that class:
+//                     ipca's self-training gate passed). The label meta stays the ground truth;
+//                     this is the decision (what lda-synth answers in imitate mode, and what it
+//                     learns from with learn-from=classification|both).
 #pragma once
 
 #include <gst/gst.h>
@@ -69,6 +71,7 @@ struct Classification {
   double distance = 0.0;
   double margin = 0.0;
   bool unknown = false;
+  bool learned = false;  // absent in the meta: false
 };
 void set_classification_meta(GstBuffer* buf, const Classification& c);
 std::optional<Classification> get_classification_meta(GstBuffer* buf);

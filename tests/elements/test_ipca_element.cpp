@@ -228,6 +228,44 @@ TEST_F(IpcaElement, SelfTrainLearnsWithoutTrueLabels) {
   EXPECT_EQ(learned, 18u);  // 9 labelled + 9 self-trained (default gate accepts all known ones)
 }
 
+// The classification meta says whether the sequence was learned (lda-synth learn-from relies on
+// it): self-train under a passing gate yes, a failing gate or classify mode no.
+TEST_F(IpcaElement, ClassificationMetaSaysWhetherTheSequenceWasLearned) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(16);
+  int index = 0;
+  train(3, rng, index);
+  auto learned_now = [&] {
+    guint64 n = 0;
+    g_object_get(element_, "learned", &n, nullptr);
+    return n;
+  };
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "self-train");
+  GstBuffer* out = roundtrip(make_sequence(1, rng, true), index++);
+  ASSERT_NE(out, nullptr);
+  auto cls = gst::get_classification_meta(out);
+  ASSERT_TRUE(cls.has_value());
+  EXPECT_TRUE(cls->learned);
+  EXPECT_EQ(learned_now(), 10u);
+  gst_buffer_unref(out);
+  // A gate no sequence passes: classified, not learned, and the meta says so.
+  g_object_set(element_, "gate-max-distance", 1e-12, nullptr);
+  out = roundtrip(make_sequence(1, rng, true), index++);
+  ASSERT_NE(out, nullptr);
+  cls = gst::get_classification_meta(out);
+  ASSERT_TRUE(cls.has_value());
+  EXPECT_FALSE(cls->learned);
+  EXPECT_EQ(learned_now(), 10u);
+  gst_buffer_unref(out);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  g_object_set(element_, "gate-max-distance", G_MAXDOUBLE, nullptr);
+  out = roundtrip(make_sequence(1, rng, true), index++);
+  ASSERT_NE(out, nullptr);
+  EXPECT_FALSE(gst::get_classification_meta(out)->learned);
+  gst_buffer_unref(out);
+}
+
 TEST_F(IpcaElement, FlushKeepsWhatWasLearned) {
   g_object_set(element_, "k", 3u, nullptr);
   start();

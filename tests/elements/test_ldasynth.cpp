@@ -518,7 +518,7 @@ TEST_F(LdaSynth, ImitateAnswersEachClassifiedSequence) {
   synth_test::Figure::amplitudes_of(3, a);
   Sequence probe = synth_test::Figure().perform(a, kQ, rng);
   GstBuffer* b = buffer(probe, 12, false);
-  gst::set_classification_meta(b, {"M3", 1.5, 0.7, false});
+  gst::set_classification_meta(b, {"M3", 1.5, 0.7, false, false});
   push(b);
   auto answer = pull_all();
   ASSERT_EQ(answer.size(), 6u);
@@ -529,7 +529,7 @@ TEST_F(LdaSynth, ImitateAnswersEachClassifiedSequence) {
   EXPECT_EQ(gst::get_label_meta(answer[0]).value_or("?"), "M3");
   // Rejected by the classifier: not answered, not learned.
   GstBuffer* r = buffer(probe, 13, false);
-  gst::set_classification_meta(r, {"M3", 9.0, 0.1, true});
+  gst::set_classification_meta(r, {"M3", 9.0, 0.1, true, false});
   push(r);
   EXPECT_EQ(gst_harness_buffers_in_queue(h_), 0u);
   EXPECT_EQ(counter("answered"), 13u);
@@ -610,4 +610,100 @@ TEST_F(LdaSynth, SpatiotemporalSpaceAndClassMeanAnchorFollowTheCore) {
   const Sequence other = spatial.synthesise(0, SynthesisAnchor::kClassMean);
   EXPECT_GT((matrix(out, 0, kQ) - at_length(other, kQ, 30.0)).cwiseAbs().maxCoeff(), 1e-3);
   unref(out);
+}
+
+// learn-from=classification: only what the classifier learned (classification meta with
+// learned=true, not unknown) is learned, as the class it decided; the label meta is never read —
+// a sequence labelled M1 that the classifier learned as M2 goes into M2's statistics.
+TEST_F(LdaSynth, LearnFromClassificationLearnsOnlyTheClassifiersDecisions) {
+  const std::string path = tmp_path("ldasynth_learn_from_classification.lda");
+  std::filesystem::remove(path);
+  GParamSpec* spec = g_object_class_find_property(G_OBJECT_GET_CLASS(element_), "learn-from");
+  ASSERT_NE(spec, nullptr);
+  gint from = -1;
+  g_object_get(element_, "learn-from", &from, nullptr);
+  EXPECT_EQ(from, 0) << "the default is learn-from=labels";
+  gst_util_set_object_arg(G_OBJECT(element_), "learn-from", "classification");
+  g_object_set(element_, "state-location", path.c_str(), "frames-per-behaviour", 4u, nullptr);
+  start();
+  const auto seqs = training(2);  // 12 sequences labelled M1..M6
+  std::vector<Sequence> want;     // what must be learned, with the class it must be learned as
+  for (std::size_t k = 0; k < seqs.size(); ++k) {
+    ASSERT_EQ(seqs[k].label, "M" + std::to_string(k % 6 + 1));
+    GstBuffer* b = buffer(seqs[k], k);  // keeps the true label meta
+    gst::Classification c{seqs[k].label, 1.0, 0.5, false, k % 3 != 2};
+    if (k == 0) c.label = "M2";    // a wrong decision the classifier learned
+    if (k == 4) c.unknown = true;  // unknown is never learned, even flagged learned
+    if (k != 7) gst::set_classification_meta(b, c);  // k = 7: no classification at all
+    push(b);
+    if (c.learned && !c.unknown && k != 7) {
+      Sequence s = seqs[k];
+      s.label = c.label;
+      want.push_back(s);
+    }
+  }
+  ASSERT_EQ(want.size(), 6u);  // k = 0, 1, 3, 6, 9, 10
+  EXPECT_EQ(counter("learned"), 6u);
+  EXPECT_EQ(counter("ignored"), 6u);
+  ASSERT_TRUE(send_eos());  // every learned behaviour played (no blend, select=none)
+  auto out = pull_all();
+  LdaModel expected = model_of(want);
+  expected.set_layout(figure_layout());
+  EXPECT_EQ(out.size(), expected.classes() * 4u);
+  ASSERT_TRUE(std::filesystem::exists(path));
+  const LdaModel saved = LdaModel::load(path);
+  EXPECT_EQ(saved.to_text(), expected.to_text());
+  ASSERT_TRUE(saved.index_of("M2").has_value());
+  EXPECT_EQ(saved.class_statistics(*saved.index_of("M2")).n, 2u);  // k = 0 (M1 decided M2), 1
+  EXPECT_FALSE(saved.index_of("M3").has_value());  // k = 2, 8: not learned by the classifier
+  EXPECT_FALSE(saved.index_of("M6").has_value());  // k = 5, 11: likewise
+  EXPECT_EQ(saved.classes(), 4u);                  // M1 (k = 6), M2, M4 (k = 3, 9), M5 (k = 10)
+  unref(out);
+  std::filesystem::remove(path);
+}
+
+// learn-from=both: a sequence with a classification is learned as the classification rule says,
+// one without by its label — training then self-training in one stream. learn-from=labels (the
+// default) ignores the classification for learning.
+TEST_F(LdaSynth, LearnFromBothUsesTheLabelOnlyWithoutClassification) {
+  const auto seqs = training(2);
+  auto run = [&](const char* from, std::vector<Sequence>& want) {
+    if (h_) {
+      gst_harness_teardown(h_);
+      h_ = nullptr;
+      element_ = gst_element_factory_make("lda-synth", nullptr);
+      gst_element_set_bus(element_, bus_);
+    }
+    const std::string path = tmp_path(std::string("ldasynth_learn_from_") + from + ".lda");
+    std::filesystem::remove(path);
+    gst_util_set_object_arg(G_OBJECT(element_), "learn-from", from);
+    g_object_set(element_, "state-location", path.c_str(), "trigger", 1 /* action */, nullptr);
+    start();
+    for (std::size_t k = 0; k < seqs.size(); ++k) {
+      GstBuffer* b = buffer(seqs[k], k);
+      if (k >= 6) {  // the second round is classified: M(k-6+1) decided as M1, learned when odd
+        gst::set_classification_meta(b, {"M1", 1.0, 0.5, false, k % 2 == 1});
+      }
+      push(b);
+    }
+    EXPECT_TRUE(send_eos());
+    EXPECT_TRUE(saw_eos());
+    const LdaModel saved = LdaModel::load(path);
+    LdaModel expected = model_of(want);
+    expected.set_layout(figure_layout());
+    EXPECT_EQ(saved.to_text(), expected.to_text()) << "learn-from=" << from;
+    std::filesystem::remove(path);
+  };
+  std::vector<Sequence> both(seqs.begin(), seqs.begin() + 6);  // round 1 by label
+  for (std::size_t k = 7; k < 12; k += 2) {
+    Sequence s = seqs[k];
+    s.label = "M1";
+    both.push_back(s);
+  }
+  run("both", both);
+  EXPECT_EQ(counter("learned"), 9u);
+  EXPECT_EQ(counter("ignored"), 3u);
+  std::vector<Sequence> labels = seqs;  // every label, classifications ignored
+  run("labels", labels);
+  EXPECT_EQ(counter("learned"), 12u);
 }
