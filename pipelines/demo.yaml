@@ -1,22 +1,31 @@
 name: demo
 description: >
-  No camera, no robot. The built-in performer (humanoidsrc) performs the six behaviours M1-M6;
-  markertrack finds its markers in the video, seqbuffer cuts the labelled performances into
-  behaviour sequences, ipca learns the eigen behaviours (model saved at the end), lda-synth learns
-  the class statistics and at the end of the stream synthesises the M2+M5
-  blend and the 4 most dissimilar behaviours (relative trace, eq. (12)). The synthesis goes to the
-  virtual robot (MP4), a marker CSV and the KHR-1 servo log, all at once.
+  make demo, step 2 of 2 (no camera, no robot), after demo-train.yaml: classify a stream of new
+  performances while learning from them, then synthesise from what was learned. humanoidsrc
+  performs the six behaviours in random order; markertrack finds the markers; seqbuffer cuts one
+  sequence per performance (the performer's labels only cut and score: ipca never reads them in
+  self-train mode); ipca classifies each with the model of step 1 and learns the ones that pass
+  its gate as the class it found (model file updated at the end); lda-synth (learn-from=
+  classification) adds exactly those decisions to the class statistics of step 1, never the true
+  label. At the end of the stream lda-synth synthesises the M2+M5 blend and the 4 most dissimilar
+  behaviours (relative trace, eq. (12)) from the statistics after self-training, to the virtual
+  robot (MP4), a marker CSV and the KHR-1 servo log, all at once.
 params:
   repetitions:
-    default: 5
-    description: Rounds of M1..M6 performed (training data).
-  seed: 1
+    default: 10
+    description: Rounds of the six behaviours in random order (10 = 60 new performances).
+  seed: 2
   noise: 2.0
   width: 320
   height: 240
   q:
     default: 32
-    description: Frames per behaviour sequence (seqbuffer frames).
+    description: Frames per behaviour sequence (as in demo-train.yaml).
+  gate:
+    default: 0.5
+    description: >
+      Self-training gate (ipca gate-min-relative-margin): a decision is learned only when its
+      margin over the runner-up class is at least this fraction of the runner-up's distance.
   blend: M2+M5
   select-count: 4
   frames-per-behaviour:
@@ -25,22 +34,27 @@ params:
   out:
     default: ../out
     path: true
-    description: Folder of the outputs (must exist).
+    description: >
+      Folder of step 1's model.mimic and model.lda (both updated here) and of the outputs
+      demo.mp4, synth.csv, servo-log.csv.
   profile:
     default: profiles/khr1-rcb1.yaml
     path: true
 pipeline:
   - element: humanoidsrc
-    properties: {repetitions: "${repetitions}", seed: "${seed}", noise: "${noise}"}
+    properties: {behaviours: random, repetitions: "${repetitions}", seed: "${seed}",
+                 noise: "${noise}"}
   - caps: video/x-raw,format=BGR,width=${width},height=${height},framerate=30/1
   - element: markertrack
   - element: seqbuffer
-    properties: {mode: labels, frames: "${q}"}
+    properties: {mode: labels, frames: "${q}", post-messages: true}
   - element: ipca
-    properties: {mode: train, model-location: "${out}/model.mimic", post-messages: true}
+    properties: {mode: self-train, model-location: "${out}/model.mimic", post-messages: true,
+                 gate-min-relative-margin: "${gate}"}
   - element: lda-synth
     name: synth
     properties:
+      learn-from: classification
       blend: "${blend}"
       select: auto
       select-count: "${select-count}"

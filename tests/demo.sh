@@ -1,44 +1,171 @@
 #!/usr/bin/env bash
-# make demo: runs pipelines/demo.yaml (no camera, no robot) and prints a short summary.
+# make demo: no camera, no robot. Two shipped pipelines that share the model files in out/:
+#   1. pipelines/demo-train.yaml  learn from labelled performances (ipca model + lda-synth state)
+#   2. pipelines/demo.yaml        classify new performances while learning from them (ipca
+#                                 self-train; lda-synth learns ipca's decisions), then synthesise
+#                                 M2+M5 and the relative-trace choice from what was learned
+# then checks the outputs, draws plots and prints a short summary.
 # Usage: tests/demo.sh [BUILD_DIR]   (outputs in out/)
 set -euo pipefail
 BUILD=${1:-build}
 MIMIC="$BUILD/bin/mimic"
 export GST_PLUGIN_PATH="$PWD/$BUILD/lib/gstreamer-1.0${GST_PLUGIN_PATH:+:$GST_PLUGIN_PATH}"
 OUT=out
+PY=/usr/bin/python3  # Debian's python; a pyenv python3 on PATH is not always set up
 mkdir -p "$OUT"
-rm -f "$OUT/demo.mp4" "$OUT/synth.csv" "$OUT/servo-log.csv" "$OUT/model.lda" "$OUT/model.mimic"
+rm -rf "$OUT/demo.mp4" "$OUT/synth.csv" "$OUT/servo-log.csv" "$OUT/model.lda" "$OUT/model.mimic" \
+  "$OUT/model-train.lda" "$OUT/plots"
 echo "demo: mimic $("$MIMIC" --version)"
+now() { date +%s.%N; }
 
-t0=$(date +%s.%N)
-"$MIMIC" run pipelines/demo.yaml --set "out=$OUT" --json "$OUT/demo-run.json" \
+t0=$(now)
+echo "demo: step 1/2: training on humanoidsrc's labelled M1..M6 (pipelines/demo-train.yaml)"
+"$MIMIC" run pipelines/demo-train.yaml --set "out=$OUT" -q --json "$OUT/train-run.json" \
+  >"$OUT/train-messages.txt"
+"$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model-train.json" >/dev/null
+cp "$OUT/model.lda" "$OUT/model-train.lda"  # the class statistics before self-training
+t1=$(now)
+
+echo "demo: step 2/2: classifying new performances while learning, then synthesising (pipelines/demo.yaml)"
+"$MIMIC" run pipelines/demo.yaml --set "out=$OUT" -q --json "$OUT/demo-run.json" \
   >"$OUT/demo-messages.txt"
-t1=$(date +%s.%N)
-echo "demo: trained ipca and lda-synth on humanoidsrc's M1..M6, synthesised (${OUT}/demo.mp4)"
-
-# Then a stream of new, unlabelled performances in random order, classified while learning.
-"$MIMIC" run pipelines/classify.yaml --set "model=$OUT/model.mimic" -q \
-  --json "$OUT/classify-run.json" >/dev/null
-t2=$(date +%s.%N)
-echo "demo: classified a stream of new performances with self-training (${OUT}/classify-run.json)"
 "$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model.json" >/dev/null
+t2=$(now)
 
 # Frames of the video as decoded by GStreamer (not what the muxer was given).
 decode="$OUT/.decode.yaml"
 printf 'params: {in: {path: true}}\nlaunch: filesrc location=${in} ! qtdemux ! avdec_h264 ! fakesink name=frames\n' >"$decode"
 "$MIMIC" run "$decode" --set "in=$OUT/demo.mp4" -q --json "$OUT/.decode.json" >/dev/null
 rm -f "$decode"
-video_frames=$(/usr/bin/python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["sinks"]["frames"])' "$OUT/.decode.json")
+video_frames=$("$PY" -c 'import json,sys; print(json.load(open(sys.argv[1]))["sinks"]["frames"])' "$OUT/.decode.json")
 rm -f "$OUT/.decode.json"
+t3=$(now)
 
-# Plots from the demo's own CSVs (gnuplot).
-plots=""
+# Summary and checks; writes out/classification.csv for the plots.
+"$PY" - "$OUT" "$t0" "$t1" "$t2" "$t3" "$video_frames" <<'PY'
+import json, os, sys
+out = sys.argv[1]
+t0, t1, t2, t3 = (float(x) for x in sys.argv[2:6])
+video_frames = int(sys.argv[6])
+load = lambda name: json.load(open(os.path.join(out, name)))
+
+def lda_counts(path):
+    """Per-class sequence counts n_i of an LDA state file (docs/formats.md)."""
+    counts, label = {}, None
+    for line in open(path):
+        if line.startswith("class "):
+            label = line[6:].rstrip("\n")
+        elif line.startswith("n ") and label is not None:
+            counts[label] = int(line.split()[1])
+            label = None
+    return counts
+
+train_run, run = load("train-run.json"), load("demo-run.json")
+m_train, m_after = load("model-train.json"), load("model.json")
+msgs = run.get("element_messages", [])
+results = [m for m in msgs if m.get("name") == "ipca-classification"]
+choice = next((m for m in msgs if m.get("name") == "lda-synth-choice"), None)
+played = [m["label"] for m in msgs if m.get("name") == "lda-synth"]
+right = sum(1 for m in results if m.get("label") == m.get("true-label"))
+unknown = sum(1 for m in results if m.get("unknown"))
+learned = [m for m in results if m.get("learned")]
+learned_right = sum(1 for m in learned if m.get("label") == m.get("true-label"))
+lda_before = lda_counts(os.path.join(out, "model-train.lda"))
+lda_after = lda_counts(os.path.join(out, "model.lda"))
+added = {c: lda_after.get(c, 0) - lda_before.get(c, 0) for c in lda_after}
+ipca_added = {}
+for m in learned:
+    ipca_added[m["label"]] = ipca_added.get(m["label"], 0) + 1
+
+with open(os.path.join(out, "classification.csv"), "w") as f:
+    f.write("index,time_s,distance,margin,relative_margin,right,learned\n")
+    for i, m in enumerate(results):
+        d, g = m.get("distance", 0), m.get("margin", 0)
+        f.write(f"{i + 1},{m.get('running-time', 0) / 1e9:.3f},{d:.6g},{g:.6g},"
+                f"{g / (d + g) if d + g > 0 else 0:.4f},{int(m.get('label') == m.get('true-label'))},"
+                f"{int(bool(m.get('learned')))}\n")
+
+def stream(r):
+    """What seqbuffer cut (its messages): sequences kept, dropped, and the end of the last one (s),
+    which is about the length of the performer's video."""
+    segs = [m for m in r.get("element_messages", []) if m.get("name") == "seqbuffer"]
+    kept = sum(1 for m in segs if m.get("kept"))
+    end = max((m.get("running-time", 0) + m.get("duration", 0) for m in segs), default=0) / 1e9
+    return kept, len(segs) - kept, end
+
+def rows(path):
+    n = sum(1 for l in open(path) if l.strip() and not l.startswith("#"))
+    return n - 1  # the column header
+synth_rows = rows(os.path.join(out, "synth.csv"))
+servo = rows(os.path.join(out, "servo-log.csv"))
+n_train = m_train["updates"]
+kept1, dropped1, video1 = stream(train_run)
+kept2, dropped2, video2 = stream(run)
+print("demo: summary")
+print(f"  trained        {n_train} labelled performances of M1..M6, {video1:.0f} s of video "
+      f"(ipca: k = {m_train['k']} eigen behaviours of {m_train['dimension']} dimensions; "
+      f"lda-synth: {sum(lda_before.values())} sequences in {len(lda_before)} classes)")
+if results:
+    print(f"  classified     {len(results)} new performances ({video2:.0f} s of video) while learning: "
+          f"{right}/{len(results)} right ({100.0 * right / len(results):.1f}%), {unknown} unknown")
+    print(f"  self-trained   ipca learned {len(learned)} of them as the class it found "
+          f"({learned_right} right); lda-synth learned the same {sum(added.values())} "
+          f"(learn-from=classification, true labels never used)")
+else:
+    print("  classified     no ipca-classification messages: nothing was classified")
+print(f"  eigenspace     k = {m_after['k']} eigen behaviours of {m_after['dimension']} dimensions "
+      f"after {m_after['updates']} sequences ({out}/model.mimic)")
+if choice:
+    print(f"  relative trace chose {choice.get('chosen', '?')} of {choice.get('classes', '?')} "
+          f"(J = {choice.get('relative-trace', float('nan')):.4g}), from the statistics after self-training")
+print(f"  synthesised    {', '.join(played) if played else '(no lda-synth messages)'}")
+print(f"  video          {out}/demo.mp4: {video_frames} frames decoded ({synth_rows} synthesised frames)")
+print(f"  markers        {out}/synth.csv: {synth_rows} rows")
+print(f"  servo log      {out}/servo-log.csv: {servo} servo targets (KHR-1 profile, log backend)")
+print(f"  models         {out}/model.mimic (ipca), {out}/model.lda (lda-synth; before self-training: "
+      f"{out}/model-train.lda)")
+def rate(video, r):  # video frames (30 fps) per second of the run's wall time
+    w = r.get("wall_time_s") or 0
+    return f"~{video * 30 / w:.0f} video frames/s" if w > 0 else "?"
+print(f"  time           {t1 - t0:.1f} s training ({rate(video1, train_run)}), "
+      f"{t2 - t1:.1f} s classifying + self-training + synthesis ({rate(video2, run)}), "
+      f"{t3 - t2:.1f} s checking; {t3 - t0:.1f} s in all (wall, {os.cpu_count()} cores)")
+if dropped1 or dropped2:
+    print(f"  dropped        seqbuffer dropped {dropped1} + {dropped2} segments (see the messages files)")
+problems = []
+if train_run["status"] != "eos" or run["status"] != "eos":
+    problems.append(f"a pipeline did not finish: {train_run['status']}/{run['status']}")
+if not results or right < 0.9 * len(results):
+    problems.append("classification failed or was far below expectations")
+if added != {c: ipca_added.get(c, 0) for c in added} or sum(added.values()) != len(learned):
+    problems.append(f"lda-synth did not learn exactly ipca's decisions: {added} vs {ipca_added}")
+if m_after["updates"] != n_train + len(learned):
+    problems.append("the ipca model does not hold the self-trained sequences")
+if not choice or len(played) != 1 + int(choice.get("count", 0)):
+    problems.append("the synthesis did not play the blend and the chosen behaviours")
+if video_frames != synth_rows or synth_rows == 0:
+    problems.append("the video does not have one frame per synthesised frame")
+for p in problems:
+    print(f"demo: error: {p}", file=sys.stderr)
+sys.exit(1 if problems else 0)
+PY
+
+# Plots (gnuplot) from the demo's own outputs.
 if command -v gnuplot >/dev/null; then
   mkdir -p "$OUT/plots"
   gnuplot <<GP
 set terminal png size 900,500 noenhanced
 set datafile separator ","
 set key outside
+set output "$OUT/plots/self-training.png"
+set title "New performances, classified while learning: margin over the runner-up class"
+set xlabel "performance (in stream order)"; set ylabel "margin / runner-up distance"
+set yrange [0:1]
+plot "$OUT/classification.csv" every ::1 using 1:(\$6==1 && \$7==1 ? \$5 : 1/0) with points pt 7 title "right, learned", \
+     "" every ::1 using 1:(\$6==0 && \$7==1 ? \$5 : 1/0) with points pt 2 ps 2 title "wrong, learned", \
+     "" every ::1 using 1:(\$6==1 && \$7==0 ? \$5 : 1/0) with points pt 6 ps 1.5 title "right, not learned (gate)", \
+     "" every ::1 using 1:(\$6==0 && \$7==0 ? \$5 : 1/0) with points pt 4 ps 1.5 title "wrong, not learned (gate)"
+set yrange [*:*]
 set output "$OUT/plots/synth-markers.png"
 set title "Synthesised behaviours (M2+M5, then the 4 chosen): marker heights"
 set xlabel "time (s)"; set ylabel "image y (px, down)"
@@ -52,49 +179,7 @@ set title "KHR-1 servo targets (log backend)"
 set ylabel "target (degrees)"; set yrange [*:*] noreverse
 plot for [c in "1 2 4 5 13 18"] "$OUT/servo-log.csv" every ::1 using 1:(\$2==c ? \$3 : 1/0) with lines title "channel ".c
 GP
-  plots="$OUT/plots/synth-markers.png $OUT/plots/servo-targets.png"
+  echo "  plots          $OUT/plots/self-training.png $OUT/plots/synth-markers.png $OUT/plots/servo-targets.png"
+else
+  echo "  plots          none (gnuplot is not installed: make deps installs gnuplot-nox)"
 fi
-
-/usr/bin/python3 - "$OUT" "$t0" "$t1" "$video_frames" "$plots" "$t2" <<'PY'
-import json, os, re, sys
-out, t0, t1, video_frames, plots = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]), sys.argv[5]
-t2 = float(sys.argv[6])
-cls = json.load(open(os.path.join(out, "classify-run.json")))
-results = [m for m in cls.get("element_messages", []) if m.get("name") == "ipca-classification"]
-right = sum(1 for m in results if m.get("label") == m.get("true-label"))
-unknown = sum(1 for m in results if m.get("unknown"))
-model = json.load(open(os.path.join(out, "model.json")))
-run = json.load(open(os.path.join(out, "demo-run.json")))
-msgs = open(os.path.join(out, "demo-messages.txt")).read()
-choice = re.search(r"lda-synth-choice .*", msgs)
-played = re.findall(r"synth: lda-synth label=(\S+)", msgs)
-rows = sum(1 for l in open(os.path.join(out, "synth.csv")) if l.strip() and not l.startswith("#")) - 1
-servo = sum(1 for _ in open(os.path.join(out, "servo-log.csv"))) - 1
-print("demo: summary")
-print("  trained on     humanoidsrc's M1..M6 (labelled performances tracked by markertrack)")
-if choice:
-    c = choice.group(0)
-    chosen = re.search(r"chosen=(\S+)", c)
-    rt = re.search(r"relative-trace=(\S+)", c)
-    print(f"  relative trace chose {chosen.group(1) if chosen else '?'} (J = {rt.group(1) if rt else '?'})")
-print(f"  played         {', '.join(played) if played else '(no lda-synth messages)'}")
-if results:
-    print(f"  classified     {len(results)} new performances: {right}/{len(results)} right "
-          f"({100.0 * right / len(results):.1f}%), {unknown} unknown, self-training on")
-else:
-    print("  classified     no ipca-classification messages: nothing was classified")
-k = model.get("k", model.get("config", {}).get("k", "?"))
-print(f"  eigenspace     k = {k} eigen behaviours, {model.get('n', model.get('samples', '?'))} sequences learned ({out}/model.mimic)")
-print(f"  video          {out}/demo.mp4: {video_frames} frames decoded ({rows} synthesised marker frames)")
-print(f"  markers        {out}/synth.csv: {rows} rows")
-print(f"  servo log      {out}/servo-log.csv: {servo} servo targets (KHR-1 profile, log backend)")
-print(f"  LDA state      {out}/model.lda")
-if plots: print(f"  plots          {plots}")
-print(f"  time           {t1 - t0:.1f} s training + synthesis, {t2 - t1:.1f} s classification (wall), status {run['status']}/{cls['status']}")
-if not results or right < 0.9 * len(results):
-    print("demo: error: classification failed or was far below expectations", file=sys.stderr)
-    sys.exit(1)
-if video_frames != rows:
-    print("demo: error: the video does not have one frame per synthesised frame", file=sys.stderr)
-    sys.exit(1)
-PY
