@@ -8,6 +8,12 @@ params:
     default: ../out/train.csv
     path: true
     description: Labelled marker CSV to learn from.
+  ranges:
+    default: ""
+    path: true
+    description: >
+      Labelled time ranges of the input (docs/formats.md), for a CSV without labels (the tracked
+      markers recorded by train-video.yaml or train-camera.yaml); empty: the CSV's label column.
   q: 32
   blend: M2+M5
   select-count: 4
@@ -45,7 +51,7 @@ pipeline:
     properties: {location: "${input}"}
   - element: markerparse
   - element: seqbuffer
-    properties: {mode: labels, frames: "${q}"}
+    properties: {mode: labels, frames: "${q}", ranges-location: "${ranges}"}
   - element: lda-synth
     properties:
       blend: "${blend}"

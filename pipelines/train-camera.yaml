@@ -1,19 +1,31 @@
 name: train-camera
 description: >
-  Track the markers seen by a camera (v4l2src) and record the marker stream and the behaviour
-  sequences cut by motion (seqbuffer mode=motion). Stop with Ctrl-C: the file is finalised.
+  Train from a camera (v4l2src): markertrack tracks the markers, seqbuffer cuts labelled behaviour
+  sequences by the time ranges of a ranges file — the script you perform to, in seconds from the
+  start of the run (docs/formats.md, "Labelled time ranges") — and ipca learns the eigen
+  behaviours (mode=train) into a model file, saved at the end. A tee also records the tracked
+  markers as a marker CSV. Stop with Ctrl-C: the model is saved and the CSV finalised.
 params:
   device:
     default: /dev/video0
     description: The V4L2 camera.
+  ranges:
+    description: What is performed when, seconds from the start of the run (docs/formats.md).
+    path: true
   markers-profile:
     default: profiles/humanoid-markers.yaml
     path: true
   q: 32
+  model:
+    default: ../out/model.mimic
+    path: true
+    description: The ipca model (loaded first when it exists, so sessions add up; saved at the end).
   out:
     default: ../out/camera.csv
     path: true
-restart: {policy: on-error, max: 5, backoff: 1s}
+    description: The tracked marker CSV.
+# No restart policy (unlike classify-live.yaml): the ranges are times from the start of one run, so
+# a restarted run would no longer match the script.
 pipeline:
   - element: v4l2src
     properties: {device: "${device}"}
@@ -24,8 +36,13 @@ pipeline:
     name: t
   - element: queue
   - element: seqbuffer
-    properties: {mode: motion, frames: "${q}", post-messages: true}
+    properties: {mode: labels, frames: "${q}", ranges-location: "${ranges}", post-messages: true}
+  - element: ipca
+    properties: {mode: train, model-location: "${model}", post-messages: true}
   - element: fakesink
+    # No preroll wait: its first buffer is the first whole sequence, seconds into the video, while
+    # the CSV branch prerolls on the first frame; waiting for both would stall the tee.
+    properties: {async: false}
   - from: t
   - element: queue
   - element: markerenc

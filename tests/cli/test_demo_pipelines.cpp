@@ -1,11 +1,15 @@
 // The shipped pipelines (pipelines/*.yaml): every one validates (hardware ones too, where
-// validation needs no device), the hardware-free ones run with small settings, and the video the
-// demo writes decodes with as many frames as the synthesis produced.
+// validation needs no device), the hardware-free ones run with small settings (train-video.yaml on
+// a video rendered here), and the video the demo writes decodes with as many frames as the
+// synthesis produced.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "run_test_util.hpp"
 
@@ -64,13 +68,15 @@ TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
     for (const auto& e : fs::directory_iterator(d))
       if (e.path().extension() == ".yaml") files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  ASSERT_GE(files.size(), 5u);  // demo, synthesise, train-camera, train-video, examples/testsrc
+  ASSERT_GE(files.size(), 6u);  // demo(-train), synthesise, train-camera, train-video, testsrc
   for (const fs::path& f : files) {
     std::vector<std::string> args{"validate", f.string()};
     // Parameters without a default (the input files) are given placeholder names: validation
     // does not open files.
     if (f.filename() == "train-video.yaml")
       args.insert(args.end(), {"--set", "video=take.mp4", "--set", "ranges=take-ranges.csv"});
+    if (f.filename() == "train-camera.yaml")
+      args.insert(args.end(), {"--set", "ranges=script.csv"});
     const Result r = mimic(args, dir_);
     EXPECT_EQ(r.code, 0) << f << ":\n" << r.err;
     EXPECT_THAT(r.out, HasSubstr(": valid: pipeline '")) << f;
@@ -85,22 +91,136 @@ TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
                                  "(did you mean 'robot'?)"));
 }
 
-// demo.yaml with one round and short behaviours: the three outputs exist, the video decodes with
-// one frame per synthesised marker frame, the servo log has rows.
-TEST_F(DemoPipelines, DemoRunsAndItsVideoDecodes) {
+// Sequence counts n_i of an LDA state file (docs/formats.md, "LDA model state"), by class.
+std::map<std::string, long> lda_counts(const fs::path& file) {
+  std::map<std::string, long> n;
+  std::string label;
+  for (const std::string& l : lines(slurp(file))) {
+    if (l.rfind("class ", 0) == 0) label = l.substr(6);
+    if (l.rfind("n ", 0) == 0 && !label.empty()) n[label] = std::stol(l.substr(2));
+  }
+  return n;
+}
+
+// make demo's two steps with one round and short behaviours: demo-train.yaml learns from the
+// labelled performances; demo.yaml classifies new ones while learning (ipca self-train) and
+// lda-synth learns exactly ipca's accepted decisions (learn-from=classification) before it
+// synthesises; the three outputs exist and the video decodes with one frame per synthesised frame.
+TEST_F(DemoPipelines, DemoTrainsThenLearnsWhileClassifyingThenSynthesises) {
+  const Result train = mimic({"run", (kPipelines / "demo-train.yaml").string(), "--set",
+                              "repetitions=1", "--set", "q=8", "--set", "out=.", "-q"},
+                             dir_);
+  ASSERT_EQ(train.code, 0) << train.err;
+  ASSERT_TRUE(fs::exists(dir_ / "model.mimic"));
+  ASSERT_TRUE(fs::exists(dir_ / "model.lda"));
+  EXPECT_FALSE(fs::exists(dir_ / "demo.mp4")) << "step 1 only learns";
+  const std::map<std::string, long> before = lda_counts(dir_ / "model.lda");
+  EXPECT_EQ(before.size(), 6u);
+  // classify.yaml (not part of the demo) classifies with that model; on a copy, since
+  // demo.yaml goes on from the model of step 1.
+  fs::copy_file(dir_ / "model.mimic", dir_ / "classify.mimic");
+  const Result cls = mimic(
+      {"run", (kPipelines / "classify.yaml").string(), "--set", "model=classify.mimic", "--set",
+       "mode=classify", "--set", "repetitions=1", "--set", "q=8", "-q", "--json", "classify.json"},
+      dir_);
+  ASSERT_EQ(cls.code, 0) << cls.err;
+  EXPECT_GT(json::parse(slurp(dir_ / "classify.json"))["messages"]["element"].value(
+                "ipca-classification", 0),
+            0);
+
   const Result r =
       mimic({"run", (kPipelines / "demo.yaml").string(), "--set", "repetitions=1", "--set",
-             "width=320", "--set", "height=240", "--set", "frames-per-behaviour=6", "--set", "q=8",
-             "--set", "out=.", "--json", "run.json"},
+             "frames-per-behaviour=6", "--set", "q=8", "--set", "out=.", "--json", "run.json"},
             dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("lda-synth-choice"));
+  // What ipca learned (its decisions, not the true labels) is what lda-synth added.
+  const json run = json::parse(slurp(dir_ / "run.json"));
+  std::map<std::string, long> decided;
+  long classified = 0;
+  for (const json& m : run["element_messages"])
+    if (m["name"] == "ipca-classification") {
+      ++classified;
+      if (m["learned"].get<bool>()) ++decided[m["label"].get<std::string>()];
+    }
+  EXPECT_EQ(classified, 6);
+  long learned = 0;
+  for (const auto& [label, n] : decided) learned += n;
+  EXPECT_GT(learned, 0) << "self-training learned nothing: the check below would be empty";
+  const std::map<std::string, long> after = lda_counts(dir_ / "model.lda");
+  std::map<std::string, long> added;
+  for (const auto& [label, n] : after)
+    if (n != (before.count(label) ? before.at(label) : 0))
+      added[label] = n - (before.count(label) ? before.at(label) : 0);
+  EXPECT_EQ(added, decided);
   // M2+M5 then the 4 chosen behaviours, 6 frames each, back to back (max-speed 0).
   const std::size_t rows = data_rows(dir_ / "synth.csv");
   EXPECT_EQ(rows, 5u * 6u);
   EXPECT_EQ(decoded_frames(dir_ / "demo.mp4", dir_), static_cast<long>(rows));
   EXPECT_GT(data_rows(dir_ / "servo-log.csv"), 0u);  // servo rows (its header is one line)
-  EXPECT_TRUE(fs::exists(dir_ / "model.lda"));
+}
+
+// train-video.yaml on a video rendered here: humanoidsrc performs one round, encoded with x264
+// into an MP4; its ground truth gives a ranges file whose labels are renamed (V1..V6), so the
+// classes of the model can only come from the ranges file (the video carries no labels).
+TEST_F(DemoPipelines, TrainVideoLearnsFromAVideoAndARangesFile) {
+  write(dir_ / "render.yaml",
+        "launch: humanoidsrc repetitions=1 seed=5 duration=2.0 rest-frames=10 ! "
+        "video/x-raw,format=BGR,width=320,height=240,framerate=30/1 ! tee name=t "
+        "t. ! queue ! videoconvert ! x264enc speed-preset=ultrafast tune=zerolatency ! mp4mux ! "
+        "filesink location=take.mp4 "
+        "t. ! queue ! markerenc meta=truth ! filesink location=truth.csv\n");
+  const Result render = mimic({"run", "render.yaml", "-q"}, dir_);
+  ASSERT_EQ(render.code, 0) << render.err;
+  // Runs of the truth's labels (rest included: seqbuffer drops rest-label segments).
+  std::string ranges = "# rendered by the test: runs of humanoidsrc's labels, renamed\n";
+  std::string run_label;
+  double run_start = 0, last = 0;
+  bool header = false;
+  int behaviours = 0;
+  auto close_run = [&](double end) {
+    if (run_label.empty()) return;
+    const bool rest = run_label == "rest";
+    ranges += std::to_string(run_start) + "," + std::to_string(end) + "," +
+              (rest ? "rest" : "V" + run_label.substr(1)) + "\n";
+    behaviours += rest ? 0 : 1;
+  };
+  for (const std::string& l : lines(slurp(dir_ / "truth.csv"))) {
+    if (l.empty() || l[0] == '#') continue;
+    if (!header) {
+      header = true;
+      continue;
+    }
+    const std::size_t c1 = l.find(','), c2 = l.find(',', c1 + 1);
+    const double t = std::stod(l.substr(0, c1));
+    const std::string label = l.substr(c1 + 1, c2 - c1 - 1);
+    if (label != run_label) {
+      close_run(t);
+      run_label = label;
+      run_start = t;
+    }
+    last = t;
+  }
+  close_run(last + 1.0 / 30.0);
+  ASSERT_EQ(behaviours, 6) << ranges;
+  write(dir_ / "take-ranges.csv", ranges);
+
+  const Result r = mimic({"run", (kPipelines / "train-video.yaml").string(), "--set",
+                          "video=take.mp4", "--set", "ranges=take-ranges.csv", "--set",
+                          "model=model.mimic", "--set", "out=train.csv", "--set", "q=8", "-q"},
+                         dir_);
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(dir_ / "model.mimic"));
+  ASSERT_EQ(mimic({"model", "show", "model.mimic", "--json", "model.json"}, dir_).code, 0);
+  const json model = json::parse(slurp(dir_ / "model.json"));
+  std::vector<std::string> classes;
+  for (const json& c : model["classes"]) classes.push_back(c["label"].get<std::string>());
+  std::sort(classes.begin(), classes.end());
+  EXPECT_EQ(classes, (std::vector<std::string>{"V1", "V2", "V3", "V4", "V5", "V6"}));
+  EXPECT_EQ(model["updates"].get<long>(), 6);  // one sequence per performance
+  EXPECT_EQ(model["frames"].get<long>(), 8);
+  // The tracked markers are recorded too: one row per decoded frame.
+  EXPECT_EQ(data_rows(dir_ / "train.csv"), data_rows(dir_ / "truth.csv"));
 }
 
 // synthesise.yaml, both sinks, from the truth of a short humanoid take (recorded here).

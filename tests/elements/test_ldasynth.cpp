@@ -628,11 +628,11 @@ TEST_F(LdaSynth, LearnFromClassificationLearnsOnlyTheClassifiersDecisions) {
   start();
   const auto seqs = training(2);  // 12 sequences labelled M1..M6
   std::vector<Sequence> want;     // what must be learned, with the class it must be learned as
+  const std::string wrong = seqs[0].label == "M2" ? "M3" : "M2";
   for (std::size_t k = 0; k < seqs.size(); ++k) {
-    ASSERT_EQ(seqs[k].label, "M" + std::to_string(k % 6 + 1));
     GstBuffer* b = buffer(seqs[k], k);  // keeps the true label meta
     gst::Classification c{seqs[k].label, 1.0, 0.5, false, k % 3 != 2};
-    if (k == 0) c.label = "M2";    // a wrong decision the classifier learned
+    if (k == 0) c.label = wrong;   // a wrong decision the classifier learned
     if (k == 4) c.unknown = true;  // unknown is never learned, even flagged learned
     if (k != 7) gst::set_classification_meta(b, c);  // k = 7: no classification at all
     push(b);
@@ -643,6 +643,7 @@ TEST_F(LdaSynth, LearnFromClassificationLearnsOnlyTheClassifiersDecisions) {
     }
   }
   ASSERT_EQ(want.size(), 6u);  // k = 0, 1, 3, 6, 9, 10
+  EXPECT_EQ(want[0].label, wrong);
   EXPECT_EQ(counter("learned"), 6u);
   EXPECT_EQ(counter("ignored"), 6u);
   ASSERT_TRUE(send_eos());  // every learned behaviour played (no blend, select=none)
@@ -653,11 +654,16 @@ TEST_F(LdaSynth, LearnFromClassificationLearnsOnlyTheClassifiersDecisions) {
   ASSERT_TRUE(std::filesystem::exists(path));
   const LdaModel saved = LdaModel::load(path);
   EXPECT_EQ(saved.to_text(), expected.to_text());
-  ASSERT_TRUE(saved.index_of("M2").has_value());
-  EXPECT_EQ(saved.class_statistics(*saved.index_of("M2")).n, 2u);  // k = 0 (M1 decided M2), 1
-  EXPECT_FALSE(saved.index_of("M3").has_value());  // k = 2, 8: not learned by the classifier
-  EXPECT_FALSE(saved.index_of("M6").has_value());  // k = 5, 11: likewise
-  EXPECT_EQ(saved.classes(), 4u);                  // M1 (k = 6), M2, M4 (k = 3, 9), M5 (k = 10)
+  // Not what the true labels would have given (the sequence k = 0 counted in its own class).
+  std::vector<Sequence> by_label = want;
+  by_label[0].label = seqs[0].label;
+  LdaModel by_label_model = model_of(by_label);
+  by_label_model.set_layout(figure_layout());
+  EXPECT_NE(saved.to_text(), by_label_model.to_text());
+  ASSERT_TRUE(saved.index_of(wrong).has_value());
+  std::size_t n_wrong = 0;
+  for (const Sequence& w : want) n_wrong += w.label == wrong;
+  EXPECT_EQ(saved.class_statistics(*saved.index_of(wrong)).n, n_wrong);
   unref(out);
   std::filesystem::remove(path);
 }
