@@ -109,6 +109,7 @@ struct State {
   GstClockTime base = 0;  // PTS of output frame `out` = base + out / framerate
   guint64 out = 0;
   bool warned_unlearned = false, warned_unanswered = false;
+  bool state_loaded = false;  // state-location existed at start and was loaded
 
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
   GstClockTime pts(guint64 k) const {
@@ -298,6 +299,7 @@ bool start(GstLdaSynth* self, State& st) {
         return false;
       }
       st.model = std::move(loaded);
+      st.state_loaded = true;
       if (st.model.layout()) st.layout = st.model.layout();
       GST_INFO_OBJECT(self, "loaded %zu classes (%zu sequences) from %s", st.model.classes(),
                       st.model.n(), path.c_str());
@@ -550,7 +552,10 @@ bool have_training(GstLdaSynth* self, State& st, bool error) {
          learn_from_nick(st.cfg.learn_from),
          st.cfg.learn_from == LearnFrom::classification ? "none that the classifier learned"
                                                         : "no labelled sequence was seen"),
-        ("state-location=\"%s\"", st.cfg.state_location.c_str()));
+        ("state-location=\"%s\"%s", st.cfg.state_location.c_str(),
+         st.cfg.state_location.empty() || st.state_loaded
+             ? ""
+             : " did not exist at start: nothing was learned before this run"));
   else
     GST_ELEMENT_WARNING(self, STREAM, FAILED,
                         ("synthesise: no training data yet, nothing to synthesise"), (nullptr));

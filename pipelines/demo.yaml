@@ -5,11 +5,11 @@ description: >
   performs the six behaviours in random order; markertrack finds the markers; seqbuffer cuts one
   sequence per performance (the performer's labels only cut and score: ipca never reads them in
   self-train mode); ipca classifies each with the model of step 1 and learns the ones that pass
-  its gate as the class it found (model file updated at the end); lda-synth (learn-from=
-  classification) adds exactly those decisions to the class statistics of step 1, never the true
-  label. At the end of the stream lda-synth synthesises the M2+M5 blend and the 4 most dissimilar
-  behaviours (relative trace, eq. (12)) from the statistics after self-training, to the virtual
-  robot (MP4), a marker CSV and the KHR-1 servo log, all at once.
+  its gate as the class it found (model file updated at the end); lda-synth
+  (learn-from=classification) adds exactly those decisions to the class statistics of step 1,
+  never the true label. At the end of the stream lda-synth synthesises the M2+M5 blend and the
+  4 most dissimilar behaviours (relative trace, eq. (12)) from the statistics after
+  self-training, to the virtual robot (MP4), a marker CSV and the KHR-1 servo log, all at once.
 params:
   repetitions:
     default: 10

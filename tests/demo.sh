@@ -20,15 +20,13 @@ now() { date +%s.%N; }
 
 t0=$(now)
 echo "demo: step 1/2: training on humanoidsrc's labelled M1..M6 (pipelines/demo-train.yaml)"
-"$MIMIC" run pipelines/demo-train.yaml --set "out=$OUT" -q --json "$OUT/train-run.json" \
-  >"$OUT/train-messages.txt"
+"$MIMIC" run pipelines/demo-train.yaml --set "out=$OUT" -q --json "$OUT/train-run.json"
 "$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model-train.json" >/dev/null
 cp "$OUT/model.lda" "$OUT/model-train.lda"  # the class statistics before self-training
 t1=$(now)
 
 echo "demo: step 2/2: classifying new performances while learning, then synthesising (pipelines/demo.yaml)"
-"$MIMIC" run pipelines/demo.yaml --set "out=$OUT" -q --json "$OUT/demo-run.json" \
-  >"$OUT/demo-messages.txt"
+"$MIMIC" run pipelines/demo.yaml --set "out=$OUT" -q --json "$OUT/demo-run.json"
 "$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model.json" >/dev/null
 t2=$(now)
 
@@ -131,7 +129,7 @@ print(f"  time           {t1 - t0:.1f} s training ({rate(video1, train_run)}), "
       f"{t2 - t1:.1f} s classifying + self-training + synthesis ({rate(video2, run)}), "
       f"{t3 - t2:.1f} s checking; {t3 - t0:.1f} s in all (wall, {os.cpu_count()} cores)")
 if dropped1 or dropped2:
-    print(f"  dropped        seqbuffer dropped {dropped1} + {dropped2} segments (see the messages files)")
+    print(f"  dropped        seqbuffer dropped {dropped1} + {dropped2} segments (their messages: {out}/train-run.json, demo-run.json)")
 problems = []
 if train_run["status"] != "eos" or run["status"] != "eos":
     problems.append(f"a pipeline did not finish: {train_run['status']}/{run['status']}")
