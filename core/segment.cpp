@@ -52,11 +52,11 @@ double median(std::vector<double>& v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-// The most frequent non-empty label; ties go to the one seen first.
-std::string majority_label(std::span<const Frame> frames) {
+// The most frequent non-empty label other than `ignore`; ties go to the one seen first.
+std::string majority_label(std::span<const Frame> frames, std::string_view ignore = {}) {
   std::vector<std::pair<std::string, std::size_t>> counts;
   for (const Frame& f : frames) {
-    if (f.label.empty()) continue;
+    if (f.label.empty() || (!ignore.empty() && f.label == ignore)) continue;
     auto it = std::find_if(counts.begin(), counts.end(),
                            [&](const auto& c) { return c.first == f.label; });
     if (it == counts.end())
@@ -213,6 +213,10 @@ void validate(const Layout& layout, const SegmentConfig& c) {
         throw Error("hysteresis: must be in (0, 1], not " + num(m.hysteresis));
       positive(m.still_time, "still-time", "seconds");
       positive(m.still_threshold, "still-threshold", "body sizes");
+      positive(m.hold_time, "hold-time", "seconds");
+      if (m.hold_time < m.still_time)
+        throw Error("hold-time: " + num(m.hold_time) + " s is below still-time " +
+                    num(m.still_time) + " s");
       if (!m.root.empty() && !layout.index_of(m.root))
         throw Error("root-marker: marker '" + m.root + "' is not in the layout (" +
                     layout.names_string() + ")");
@@ -271,7 +275,11 @@ SegmentResult Segmenter::finish(std::vector<Frame> frames, bool partial, std::st
   SegmentResult r;
   r.frames = frames.size();
   r.partial = partial;
-  r.label = labelled_run ? std::move(label) : majority_label(frames);
+  // A motion segment is a behaviour by construction: the rest frames at its edges do not vote.
+  r.label = labelled_run ? std::move(label)
+                         : majority_label(frames, config_.mode == SegmentMode::motion
+                                                      ? std::string_view(config_.rest_label)
+                                                      : std::string_view());
   if (!frames.empty()) {
     r.t_begin = frames.front().time;
     r.t_end = frames.back().time;
@@ -423,21 +431,31 @@ double Segmenter::deviation(const Frame& f, bool* complete) const {
 
 void Segmenter::update_history(const Frame& f) {
   history_.push_back(f);
-  const double keep_from = f.time - config_.motion.still_time + kEps;
+  const double keep = std::max(config_.motion.still_time, config_.motion.hold_time);
+  const double keep_from = f.time - keep + kEps;
   while (history_.size() >= 2 && history_[1].time <= keep_from) history_.pop_front();
 }
 
-bool Segmenter::still(double size) const {
-  if (size <= 0 || history_.size() < 2) return false;
-  if (history_.back().time - history_.front().time < config_.motion.still_time - kEps) return false;
+std::optional<std::size_t> Segmenter::still_since(double duration, double size) const {
+  if (size <= 0 || history_.size() < 2) return std::nullopt;
+  // The window starts at the last frame at or before now - duration.
+  const double from = history_.back().time - duration + kEps;
+  if (history_.front().time > from) return std::nullopt;
+  std::size_t first = history_.size() - 1;
+  while (history_[first].time > from) --first;
   const std::size_t dims = std::size_t(layout_.dims());
   const double limit = config_.motion.still_threshold * size;
   std::size_t seen = 0;
   for (std::size_t k = 0; k < layout_.size(); ++k) {
+    // A marker of the rest pose must be seen at both ends of the window to be judged still: an
+    // unseen one may be the one moving.
+    if (rest_ && usable(rest_->markers[k], dims) &&
+        (!usable(history_[first].markers[k], dims) || !usable(history_.back().markers[k], dims)))
+      return std::nullopt;
     std::array<double, 3> lo{}, hi{};
     std::size_t n = 0;
-    for (const Frame& h : history_) {
-      const Marker& m = h.markers[k];
+    for (std::size_t i = first; i < history_.size(); ++i) {
+      const Marker& m = history_[i].markers[k];
       if (!usable(m, dims)) continue;
       for (std::size_t d = 0; d < dims; ++d) {
         lo[d] = n ? std::min(lo[d], m.p[d]) : m.p[d];
@@ -445,18 +463,38 @@ bool Segmenter::still(double size) const {
       }
       ++n;
     }
-    // A marker of the rest pose must be seen at both ends of the window to be judged still: an
-    // unseen one may be the one moving.
-    if (rest_ && usable(rest_->markers[k], dims) &&
-        (!usable(history_.front().markers[k], dims) || !usable(history_.back().markers[k], dims)))
-      return false;
     if (n == 0) continue;
     ++seen;
     double s = 0;
     for (std::size_t d = 0; d < dims; ++d) s += (hi[d] - lo[d]) * (hi[d] - lo[d]);
-    if (std::sqrt(s) > limit) return false;
+    if (std::sqrt(s) > limit) return std::nullopt;
   }
-  return seen > 0;
+  if (seen == 0) return std::nullopt;
+  return first;
+}
+
+bool Segmenter::take_rest_pose(std::size_t from) {
+  const std::size_t dims = std::size_t(layout_.dims());
+  Frame rest(layout_.size());
+  rest.time = history_[from].time;
+  for (std::size_t k = 0; k < layout_.size(); ++k) {
+    std::array<std::vector<double>, 3> v;
+    for (std::size_t i = from; i < history_.size(); ++i) {
+      const Marker& m = history_[i].markers[k];
+      if (usable(m, dims))
+        for (std::size_t d = 0; d < dims; ++d) v[d].push_back(m.p[d]);
+    }
+    if (v[0].empty()) continue;
+    Marker& m = rest.markers[k];
+    m.visible = true;
+    m.confidence = 1.0;
+    for (std::size_t d = 0; d < dims; ++d) m.p[d] = median(v[d]);
+  }
+  const double size = frame_size(rest, dims);
+  if (size <= 0) return false;
+  rest_ = std::move(rest);
+  body_size_ = size;
+  return true;
 }
 
 void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
@@ -476,24 +514,8 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
       last_seen_time_[k] = f.time;
     }
   if (state_ == MotionState::estimating) {
-    if (!still(frame_size(f, dims))) return;
-    Frame rest(layout_.size());
-    rest.time = history_.front().time;
-    for (std::size_t k = 0; k < layout_.size(); ++k) {
-      std::array<std::vector<double>, 3> v;
-      for (const Frame& h : history_)
-        if (usable(h.markers[k], dims))
-          for (std::size_t d = 0; d < dims; ++d) v[d].push_back(h.markers[k].p[d]);
-      if (v[0].empty()) continue;
-      Marker& m = rest.markers[k];
-      m.visible = true;
-      m.confidence = 1.0;
-      for (std::size_t d = 0; d < dims; ++d) m.p[d] = median(v[d]);
-    }
-    const double size = frame_size(rest, dims);
-    if (size <= 0) return;
-    rest_ = std::move(rest);
-    body_size_ = size;
+    const auto from = still_since(mc.still_time, frame_size(f, dims));
+    if (!from || !take_rest_pose(*from)) return;
     state_ = MotionState::rest;
     current_ = {f};
     return;
@@ -504,29 +526,43 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
   // missing must not make the figure look at rest.
   const bool at_rest = known && complete && dev <= lo;
   const double max_d = config_.max_duration;
+  // A pose held for hold-time is the figure's new rest pose: returns when the hold began.
+  auto settle = [&]() -> std::optional<double> {
+    const auto from = still_since(mc.hold_time, body_size_);
+    if (!from) return std::nullopt;
+    const double began = history_[*from].time;
+    if (!take_rest_pose(*from)) return std::nullopt;
+    return began;
+  };
   switch (state_) {
     case MotionState::estimating:
       break;
     case MotionState::wait_rest:
-      if (at_rest) {
+      if (at_rest || settle()) {
         state_ = MotionState::rest;
         current_ = {f};
       }
       break;
-    case MotionState::rest:
+    case MotionState::rest: {
       // current_ is the pre-roll: frames since the figure was last within the rest threshold.
-      if (at_rest) {
+      if (known && dev > hi) {
+        current_.push_back(f);
+        state_ = MotionState::moving;
+        break;
+      }
+      // Still near rest (it has not gone past the threshold): that is the rest pose now, so it
+      // follows a figure that shifts its stance or position between behaviours.
+      const auto from = still_since(mc.still_time, body_size_);
+      if ((from && take_rest_pose(*from)) || at_rest) {
         current_ = {f};
       } else {
         current_.push_back(f);
-        if (known && dev > hi) {
-          state_ = MotionState::moving;
-        } else if (max_d > 0) {
+        if (max_d > 0)
           while (current_.size() > 1 && f.time - current_.front().time > max_d + kEps)
             current_.erase(current_.begin());
-        }
       }
       break;
+    }
     case MotionState::moving:
       cut_before(f, out, false);
       current_.push_back(f);
@@ -534,29 +570,17 @@ void Segmenter::push_motion(const Frame& f, std::vector<SegmentResult>& out) {
         out.push_back(finish(std::move(current_), false));
         state_ = MotionState::rest;
         current_ = {f};
-      } else if (still(body_size_)) {
-        // Ended when the stillness began.
-        const double cut = history_.front().time;
+      } else if (const auto began = settle()) {
+        // Ended when the hold began.
         std::vector<Frame> seg;
         for (Frame& c : current_)
-          if (c.time <= cut + kEps) seg.push_back(std::move(c));
-        out.push_back(finish(std::move(seg), false));
-        state_ = MotionState::held;
-        current_.clear();
+          if (c.time <= *began + kEps) seg.push_back(std::move(c));
+        if (!seg.empty()) out.push_back(finish(std::move(seg), false));
+        state_ = MotionState::rest;
+        current_ = {f};
       } else if (max_d > 0 && f.time - current_.front().time >= max_d - kEps) {
         out.push_back(finish(std::move(current_), false));
         current_ = {f};  // still moving: the next segment starts here
-      }
-      break;
-    case MotionState::held:
-      if (at_rest) {
-        state_ = MotionState::rest;
-        current_ = {f};
-      } else if (!still(body_size_)) {
-        state_ = MotionState::moving;
-        current_.clear();
-        if (history_.size() >= 2) current_.push_back(history_[history_.size() - 2]);
-        current_.push_back(f);
       }
       break;
   }

@@ -5,7 +5,8 @@
 // Modes:
 //   window  fixed windows of `length` seconds (or frames), one every `hop`;
 //   motion  a segment starts when the figure leaves its rest pose and ends when it is back at
-//           rest, holds still, or reaches max-duration;
+//           rest, holds a pose for hold-time (that pose becomes the rest pose), or reaches
+//           max-duration;
 //   labels  a segment is a run of frames with the same label (frame labels, or a file of
 //           labelled time ranges); runs labelled with the rest label or unlabelled are skipped.
 #pragma once
@@ -40,10 +41,17 @@ struct MotionConfig {
   // position, and is back at rest when every marker is within threshold * hysteresis.
   double threshold = 0.1;
   double hysteresis = 0.5;  // in (0, 1]
-  // The figure is still when, over the last still_time seconds, every marker stayed within a box
-  // whose diagonal is at most still_threshold * body size.
-  double still_time = 0.5;
+  // The figure is still over a time T when every marker stayed within a box whose diagonal is at
+  // most still_threshold * body size during the last T seconds.
   double still_threshold = 0.02;
+  // Still for still_time at rest (never past threshold since the last segment): the rest pose is
+  // re-estimated there (the per-marker median of those frames), so it follows a figure that
+  // shifts its stance between behaviours.
+  double still_time = 0.5;
+  // Still for hold_time away from rest: the segment ends where the hold began and the held pose
+  // becomes the rest pose (the figure settled into a new posture). Shorter holds, such as the
+  // apex of a raise, are part of the behaviour. Must be >= still_time.
+  double hold_time = 2.0;
   // The rest pose. When absent it is estimated: the per-marker median of the first still_time
   // seconds during which the figure is still.
   std::optional<Frame> rest_pose;
@@ -80,9 +88,11 @@ struct SegmentConfig {
   // motion and labels segments never last longer: they are cut at the last frame within this
   // length, or at a frame exactly at it (0 = no limit).
   double max_duration = 10.0;
-  std::string rest_label = "rest";  // labels mode: runs with this label are not behaviours
-  bool drop_unlabelled = false;     // window/motion modes: drop segments without a label
-  bool emit_partial = true;         // emit the segment in progress at the end of the stream
+  // Frames with this label are not a behaviour: labels mode skips their runs, and a motion
+  // segment's label is the majority of its other labelled frames.
+  std::string rest_label = "rest";
+  bool drop_unlabelled = false;  // window/motion modes: drop segments without a label
+  bool emit_partial = true;      // emit the segment in progress at the end of the stream
   PrepareConfig prepare;
 };
 
@@ -136,7 +146,7 @@ class Segmenter {
   double body_size() const { return body_size_; }
 
  private:
-  enum class MotionState { estimating, wait_rest, rest, moving, held };
+  enum class MotionState { estimating, wait_rest, rest, moving };
 
   SegmentResult finish(std::vector<Frame> frames, bool partial, std::string label = {},
                        bool labelled_run = false);
@@ -149,7 +159,13 @@ class Segmenter {
   // Largest marker distance from the rest pose in body sizes (NaN when unknown); *complete is
   // false when some marker of the rest pose is neither seen nor recently seen.
   double deviation(const Frame& f, bool* complete) const;
-  bool still(double size) const;  // over history_
+  // Index in history_ of the first frame of the last `duration` seconds when every marker stayed
+  // still over them (see MotionConfig), relative to `size`; nullopt when not still or when the
+  // history is shorter.
+  std::optional<std::size_t> still_since(double duration, double size) const;
+  // Makes the per-marker median of history_[from..] the rest pose; false when it has fewer
+  // than two distinct visible markers.
+  bool take_rest_pose(std::size_t from);
   void update_history(const Frame& f);
 
   Layout layout_;
@@ -168,7 +184,7 @@ class Segmenter {
   MotionState state_ = MotionState::estimating;
   std::optional<Frame> rest_;
   double body_size_ = 0.0;
-  std::deque<Frame> history_;           // the last still_time seconds (and one frame before)
+  std::deque<Frame> history_;           // the last max(still_time, hold_time) s (and one before)
   std::vector<Frame> current_;          // segment in progress (moving) or pre-roll (rest)
   Frame last_seen_;                     // each marker's last sighting...
   std::vector<double> last_seen_time_;  // ...and its time

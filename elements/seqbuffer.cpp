@@ -43,6 +43,7 @@ constexpr double DEFAULT_MOTION_THRESHOLD = 0.1;
 constexpr double DEFAULT_HYSTERESIS = 0.5;
 constexpr double DEFAULT_STILL_TIME = 0.5;
 constexpr double DEFAULT_STILL_THRESHOLD = 0.02;
+constexpr double DEFAULT_HOLD_TIME = 2.0;
 constexpr double DEFAULT_MAX_GAP = 0.2;
 constexpr double DEFAULT_MAX_MISSING = 0.2;
 constexpr mimic::Normalisation DEFAULT_NORMALISE = mimic::Normalisation::none;
@@ -67,6 +68,7 @@ enum {
   PROP_HYSTERESIS,
   PROP_STILL_TIME,
   PROP_STILL_THRESHOLD,
+  PROP_HOLD_TIME,
   PROP_MAX_GAP,
   PROP_MAX_MISSING,
   PROP_NORMALISE,
@@ -97,6 +99,7 @@ struct Settings {
   double hysteresis = DEFAULT_HYSTERESIS;
   double still_time = DEFAULT_STILL_TIME;
   double still_threshold = DEFAULT_STILL_THRESHOLD;
+  double hold_time = DEFAULT_HOLD_TIME;
   double max_gap = DEFAULT_MAX_GAP;
   double max_missing = DEFAULT_MAX_MISSING;
   mimic::Normalisation normalise = DEFAULT_NORMALISE;
@@ -167,7 +170,8 @@ GType mode_type() {
       {int(SegmentMode::window), "Fixed windows of window seconds (or window-frames) every hop",
        "window"},
       {int(SegmentMode::motion),
-       "From leaving the rest pose to being back at rest or still (motion-threshold, still-time)",
+       "From leaving the rest pose to being back at rest or holding a pose (motion-threshold, "
+       "hold-time)",
        "motion"},
       {int(SegmentMode::labels),
        "Runs of the same label (label meta, marker file label column or ranges-location)",
@@ -243,6 +247,7 @@ bool make_config(GstSeqBuffer* self, State& st) {
   c.motion.hysteresis = s.hysteresis;
   c.motion.still_time = s.still_time;
   c.motion.still_threshold = s.still_threshold;
+  c.motion.hold_time = s.hold_time;
   c.motion.root = s.root_marker;
   c.rest_label = s.rest_label;
   c.drop_unlabelled = s.drop_unlabelled;
@@ -613,6 +618,9 @@ static void gst_seq_buffer_set_property(GObject* object, guint id, const GValue*
     case PROP_STILL_THRESHOLD:
       s.still_threshold = g_value_get_double(value);
       break;
+    case PROP_HOLD_TIME:
+      s.hold_time = g_value_get_double(value);
+      break;
     case PROP_MAX_GAP:
       s.max_gap = g_value_get_double(value);
       break;
@@ -704,6 +712,9 @@ static void gst_seq_buffer_get_property(GObject* object, guint id, GValue* value
       break;
     case PROP_STILL_THRESHOLD:
       g_value_set_double(value, s.still_threshold);
+      break;
+    case PROP_HOLD_TIME:
+      g_value_set_double(value, s.hold_time);
       break;
     case PROP_MAX_GAP:
       g_value_set_double(value, s.max_gap);
@@ -856,8 +867,9 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
   g_object_class_install_property(
       gobject_class, PROP_STILL_TIME,
       g_param_spec_double("still-time", "Still time (s)",
-                          "mode=motion: holding still this long ends a segment; the rest pose "
-                          "is the median of the first still-time seconds of stillness",
+                          "mode=motion: the rest pose is the median of the first still-time "
+                          "seconds of stillness, and is re-estimated whenever the figure holds "
+                          "still this long near it",
                           1e-3, 60.0, DEFAULT_STILL_TIME, rw));
   g_object_class_install_property(
       gobject_class, PROP_STILL_THRESHOLD,
@@ -865,6 +877,13 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
                           "mode=motion: still when every marker stays within a box whose "
                           "diagonal is this fraction of the body size",
                           1e-6, 10.0, DEFAULT_STILL_THRESHOLD, rw));
+  g_object_class_install_property(
+      gobject_class, PROP_HOLD_TIME,
+      g_param_spec_double("hold-time", "Hold time (s)",
+                          "mode=motion: holding a pose away from rest this long ends the segment "
+                          "where the hold began, and the held pose becomes the rest pose; "
+                          "shorter holds are part of the behaviour (>= still-time)",
+                          1e-3, 60.0, DEFAULT_HOLD_TIME, rw));
   g_object_class_install_property(
       gobject_class, PROP_MAX_GAP,
       g_param_spec_double("max-gap", "Maximum gap (s)",
