@@ -262,17 +262,77 @@ TEST(SeqMotion, BoundariesAreScaleAndTranslationFree) {
   EXPECT_EQ(a[0].t_end, b[0].t_end);
 }
 
-TEST(SeqMotion, HoldingStillEndsTheSegment) {
-  // Raise by 3 over 1 s, hold 1.5 s, lower over 1 s.
+TEST(SeqMotion, AShortHoldIsPartOfTheBehaviour) {
+  // Raise by 3 over 1 s, hold 1.5 s (below hold-time, 2 s), lower over 1 s: one behaviour.
   auto f = performance({{1, 0}, {2, 3}, {3.5, 3}, {4.5, 0}}, 5.5);
-  auto r = run(kBody, f, motion_config());
+  SegmentConfig c = motion_config();
+  ASSERT_EQ(c.motion.hold_time, 2.0);
+  auto r = run(kBody, f, c);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_NEAR(r[0].t_begin, 1.15, 1e-9);
+  EXPECT_NEAR(r[0].t_end, 4.35, 1e-9);
+  EXPECT_TRUE(r[0].ok()) << r[0].message;
+  // With a hold-time shorter than the hold, the hold ends it.
+  c.motion.hold_time = 1.0;
+  r = run(kBody, f, c);
+  ASSERT_GE(r.size(), 1u);
+  EXPECT_NEAR(r[0].t_end, 1.95, 1e-9);
+}
+
+TEST(SeqMotion, ALongHoldEndsTheSegmentAndBecomesTheRestPose) {
+  // Raise by 3 over 1 s, hold 3 s (> hold-time), lower over 1 s, stand 3 s.
+  auto f = performance({{1, 0}, {2, 3}, {5, 3}, {6, 0}}, 9.0);
+  Segmenter s(kBody, motion_config());
+  std::vector<SegmentResult> r;
+  for (const Frame& fr : f) {
+    for (SegmentResult& x : s.push(fr)) r.push_back(std::move(x));
+    // Once the hold has lasted hold-time (it began at 1.95, when every marker stayed within
+    // 0.2 = still-threshold * body size), the raised hand is the rest pose.
+    if (std::abs(fr.time - 4.5) < 1e-9) {
+      ASSERT_TRUE(s.rest_pose());
+      EXPECT_NEAR(s.rest_pose()->markers[3].p[1], 4 - 3, 1e-9);
+    }
+  }
   ASSERT_EQ(r.size(), 2u);
   EXPECT_NEAR(r[0].t_begin, 1.15, 1e-9);
-  // Still once every marker stayed within 0.2 for 0.5 s: from t = 1.95 (d = 2.85) on.
   EXPECT_NEAR(r[0].t_end, 1.95, 1e-9);
-  // Leaving the held pose starts the next one, which ends back at rest.
-  EXPECT_NEAR(r[1].t_begin, 3.55, 1e-9);
-  EXPECT_NEAR(r[1].t_end, 4.35, 1e-9);
+  // Lowering leaves that pose (last frame within 0.5 of it: d >= 2.5 until 5.15) and ends with
+  // the next hold, at the lowered hand (d <= 0.2 from 5.95 on), which is the rest pose again.
+  EXPECT_NEAR(r[1].t_begin, 5.15, 1e-9);
+  EXPECT_NEAR(r[1].t_end, 5.95, 1e-9);
+  EXPECT_NEAR(s.rest_pose()->markers[3].p[1], 4, 1e-9);
+}
+
+TEST(SeqMotion, RestPoseFollowsAShiftedStance) {
+  // The figure steps 0.7 to the right at t = 2 (0.07 body sizes: past the back-at-rest threshold,
+  // not past the leaving one), stands there, then raises and lowers the hand.
+  auto f = performance({{4, 0}, {5, 3}, {6, 0}}, 7.5);
+  for (Frame& fr : f)
+    if (fr.time >= 2.0 - 1e-9)
+      for (Marker& m : fr.markers) m.p[0] += 0.7;
+  auto r = run(kBody, f, motion_config());
+  // Held still for still-time near rest, the shifted stance is the rest pose: the segment starts
+  // just before the raise (not at the step) and ends back at the shifted rest.
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_NEAR(r[0].t_begin, 4.15, 1e-9);
+  EXPECT_NEAR(r[0].t_end, 5.85, 1e-9);
+  EXPECT_TRUE(r[0].ok()) << r[0].message;
+}
+
+TEST(SeqMotion, RestFramesDoNotVoteForTheLabel) {
+  auto f = performance({{1, 0}, {2, 3}, {3, 0}}, 4.0);
+  for (Frame& fr : f) fr.label = fr.time > 1.6 && fr.time < 1.95 ? "M1" : "rest";
+  auto r = run(kBody, f, motion_config());
+  ASSERT_EQ(r.size(), 1u);  // 1.15 .. 2.85: 7 frames M1, 28 rest
+  EXPECT_EQ(r[0].label, "M1");
+  ASSERT_TRUE(r[0].ok());
+  EXPECT_EQ(r[0].sequence->label, "M1");
+  for (Frame& fr : f) fr.label = "rest";  // only rest: unlabelled
+  SegmentConfig c = motion_config();
+  c.drop_unlabelled = true;
+  r = run(kBody, f, c);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].reason, DropReason::unlabelled);
 }
 
 TEST(SeqMotion, ShortBlipsAreDroppedAndLongMotionIsCut) {
@@ -457,6 +517,14 @@ TEST(SeqConfig, BadSettingsNameTheField) {
     FAIL();
   } catch (const Error& e) {
     EXPECT_STREQ(e.what(), "max-duration: 2 s is below min-duration 3 s");
+  }
+  c = motion_config();
+  c.motion.hold_time = 0.25;
+  try {
+    Segmenter s(kBody, c);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "hold-time: 0.25 s is below still-time 0.5 s");
   }
 }
 
