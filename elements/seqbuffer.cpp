@@ -130,6 +130,7 @@ struct State {
   std::array<bool, mimic::kDropReasons> warned{};
   bool warned_no_pts = false, warned_no_meta = false, warned_skipped = false;
   guint64 no_pts = 0, no_meta = 0;
+  GstClockTime interval = GST_CLOCK_TIME_NONE;  // input frame interval, once known
 
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
   ~State() {
@@ -147,6 +148,11 @@ struct GstSeqBuffer {
   State* state;        // streaming thread
   guint64 sequences;   // object lock
   guint64 dropped;     // object lock
+  // What the latency query needs (object lock): the segmentation settings in use (copied at
+  // READY -> PAUSED; the properties before that) and the input frame interval once known.
+  SegmentConfig* latency_config;
+  GstClockTime frame_interval;
+  GstClockTime latency;  // the last one reported (NONE before), to post a message on a change
 };
 
 struct GstSeqBufferClass {
@@ -227,15 +233,9 @@ GstClockTime to_clock(double seconds) {
   return GstClockTime(std::llround(seconds * double(GST_SECOND)));
 }
 
-// Builds the segmentation config from the properties; false (and an element error) when a
-// setting cannot be read or the ranges file is bad.
-bool make_config(GstSeqBuffer* self, State& st) {
-  Settings s;
-  GST_OBJECT_LOCK(self);
-  s = *self->settings;
-  GST_OBJECT_UNLOCK(self);
-  SegmentConfig& c = st.config;
-  c = SegmentConfig{};
+// The segmentation settings of the properties (without the ranges file).
+SegmentConfig config_of(const Settings& s) {
+  SegmentConfig c;
   c.mode = s.mode;
   c.window.length = s.window;
   c.window.hop = s.hop;
@@ -258,6 +258,56 @@ bool make_config(GstSeqBuffer* self, State& st) {
   c.prepare.normalise.mode = s.normalise;
   c.prepare.normalise.root = s.root_marker;
   c.prepare.normalise.reference = s.root_reference;
+  return c;
+}
+
+// The longest time from a sequence's first frame (its PTS) to the arrival of the frame that
+// completes it, or NONE when there is no bound (max-duration 0 in motion/labels modes).
+// `interval` is the input frame interval (NONE when not known: counted as 0).
+//   window (seconds): complete when a frame at or after its end comes: window + one frame;
+//   window (frames): complete with its last frame: window-frames - 1 frames;
+//   motion, labels: a segment spans at most max-duration, and is complete at the latest with
+//     the frame after it (the frame that is back at rest, has another label, or goes past
+//     max-duration; a segment ended by a hold begins at most max-duration before the frame
+//     that detects the hold): max-duration + one frame.
+GstClockTime own_latency(const SegmentConfig& c, GstClockTime interval) {
+  const GstClockTime fi = GST_CLOCK_TIME_IS_VALID(interval) ? interval : 0;
+  switch (c.mode) {
+    case SegmentMode::window:
+      if (c.window.length_frames > 0) return GstClockTime(c.window.length_frames - 1) * fi;
+      return to_clock(c.window.length) + fi;
+    case SegmentMode::motion:
+    case SegmentMode::labels:
+      if (c.max_duration <= 0) return GST_CLOCK_TIME_NONE;
+      return to_clock(c.max_duration) + fi;
+  }
+  return GST_CLOCK_TIME_NONE;
+}
+
+// Recomputes our latency and posts a latency message when it changed since the last answer.
+void update_latency(GstSeqBuffer* self, GstClockTime interval) {
+  GST_OBJECT_LOCK(self);
+  const bool changed_interval = interval != self->frame_interval;
+  self->frame_interval = interval;
+  const GstClockTime now = own_latency(*self->latency_config, interval);
+  const bool post =
+      changed_interval && self->latency != now && GST_CLOCK_TIME_IS_VALID(self->latency);
+  GST_OBJECT_UNLOCK(self);
+  if (post) {
+    GST_INFO_OBJECT(self, "latency is now %" GST_TIME_FORMAT, GST_TIME_ARGS(now));
+    gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  }
+}
+
+// Builds the segmentation config from the properties; false (and an element error) when a
+// setting cannot be read or the ranges file is bad.
+bool make_config(GstSeqBuffer* self, State& st) {
+  Settings s;
+  GST_OBJECT_LOCK(self);
+  s = *self->settings;
+  GST_OBJECT_UNLOCK(self);
+  SegmentConfig& c = st.config;
+  c = config_of(s);
   st.meta = s.meta;
   st.post_messages = s.post_messages;
   if (!s.scale_markers.empty()) {
@@ -286,6 +336,11 @@ bool make_config(GstSeqBuffer* self, State& st) {
     GST_INFO_OBJECT(self, "%zu labelled ranges from %s", c.ranges.size(),
                     s.ranges_location.c_str());
   }
+  GST_OBJECT_LOCK(self);
+  *self->latency_config = config_of(s);
+  self->frame_interval = GST_CLOCK_TIME_NONE;
+  self->latency = GST_CLOCK_TIME_NONE;
+  GST_OBJECT_UNLOCK(self);
   return true;
 }
 
@@ -388,6 +443,21 @@ void post_summary(GstSeqBuffer* self, State& st) {
       (nullptr));
 }
 
+// The input frame interval from the caps' framerate; NONE when absent or variable (0/1).
+GstClockTime interval_of(const GstCaps* caps) {
+  gint n = 0, d = 0;
+  const GstStructure* s = gst_caps_get_structure(caps, 0);
+  if (!gst_structure_get_fraction(s, "framerate", &n, &d) || n <= 0 || d <= 0)
+    return GST_CLOCK_TIME_NONE;
+  return gst_util_uint64_scale_int(GST_SECOND, d, n);
+}
+
+void note_interval(GstSeqBuffer* self, State& st, GstClockTime interval) {
+  if (!GST_CLOCK_TIME_IS_VALID(interval) || interval == st.interval) return;
+  st.interval = interval;
+  update_latency(self, interval);
+}
+
 GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   GstSeqBuffer* self = self_of(parent);
   State& st = *self->state;
@@ -458,6 +528,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     }
   }
   const bool discont = GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT);
+  if (!GST_CLOCK_TIME_IS_VALID(st.interval)) note_interval(self, st, GST_BUFFER_DURATION(buf));
   gst_buffer_unref(buf);
 
   mimic::Segmenter& seg = *st.seg;
@@ -492,6 +563,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       const GstStructure* s = gst_caps_get_structure(caps, 0);
       const bool video = gst_structure_has_name(s, "video/x-raw");
       GST_DEBUG_OBJECT(self, "input caps %" GST_PTR_FORMAT, caps);
+      note_interval(self, st, interval_of(caps));
       if (video) {
         st.video = true;
         gst_event_unref(event);
@@ -563,6 +635,40 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       }
       return gst_pad_event_default(pad, parent, event);
   }
+}
+
+// LATENCY: a sequence leaves when its segment is complete, up to own_latency() after its PTS;
+// that adds to upstream's minimum and maximum latency (like a decoder or an aggregator that holds
+// data). Without a bound (max-duration 0) the maximum is unlimited and nothing can be added to the
+// minimum: clock-synchronised sinks downstream then need sync=false.
+gboolean src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
+  GstSeqBuffer* self = self_of(parent);
+  if (GST_QUERY_TYPE(query) != GST_QUERY_LATENCY) return gst_pad_query_default(pad, parent, query);
+  if (!gst_pad_peer_query(self->sinkpad, query)) return FALSE;
+  gboolean live = FALSE;
+  GstClockTime min = 0, max = GST_CLOCK_TIME_NONE;
+  gst_query_parse_latency(query, &live, &min, &max);
+  GST_OBJECT_LOCK(self);
+  const SegmentConfig c =
+      GST_STATE(self) > GST_STATE_READY ? *self->latency_config : config_of(*self->settings);
+  const GstClockTime own = own_latency(c, self->frame_interval);
+  self->latency = own;
+  GST_OBJECT_UNLOCK(self);
+  if (GST_CLOCK_TIME_IS_VALID(own)) {
+    min += own;
+    if (GST_CLOCK_TIME_IS_VALID(max)) max += own;
+  } else {
+    GST_WARNING_OBJECT(self,
+                       "max-duration is 0: a sequence can be late by any time; sinks that "
+                       "synchronise to the clock downstream need sync=false");
+    max = GST_CLOCK_TIME_NONE;
+  }
+  GST_DEBUG_OBJECT(self,
+                   "latency: ours %" GST_TIME_FORMAT ", reporting live %d min %" GST_TIME_FORMAT
+                   " max %" GST_TIME_FORMAT,
+                   GST_TIME_ARGS(own), live, GST_TIME_ARGS(min), GST_TIME_ARGS(max));
+  gst_query_set_latency(query, live, min, max);
+  return TRUE;
 }
 
 gboolean sink_query(GstPad* pad, GstObject* parent, GstQuery* query) {
@@ -790,6 +896,7 @@ static void gst_seq_buffer_finalize(GObject* object) {
   GstSeqBuffer* self = self_of(object);
   delete self->settings;
   delete self->state;
+  delete self->latency_config;
   G_OBJECT_CLASS(gst_seq_buffer_parent_class)->finalize(object);
 }
 
@@ -979,6 +1086,9 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
 static void gst_seq_buffer_init(GstSeqBuffer* self) {
   self->settings = new Settings();
   self->state = new State();
+  self->latency_config = new SegmentConfig(config_of(*self->settings));
+  self->frame_interval = GST_CLOCK_TIME_NONE;
+  self->latency = GST_CLOCK_TIME_NONE;
   self->sequences = 0;
   self->dropped = 0;
   self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
@@ -988,5 +1098,6 @@ static void gst_seq_buffer_init(GstSeqBuffer* self) {
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
   self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
   gst_pad_use_fixed_caps(self->srcpad);
+  gst_pad_set_query_function(self->srcpad, GST_DEBUG_FUNCPTR(src_query));
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
 }

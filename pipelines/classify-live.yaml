@@ -1,9 +1,11 @@
 name: classify-live
 description: >
   Classify what a camera sees, live: v4l2src, markertrack, seqbuffer cutting performances by motion
-  (a sequence starts when the figure leaves its rest pose and ends when it is back), and ipca
-  classifying each with a learned model (self-train keeps learning from the confident ones). The
-  results are ipca-classification messages on the bus, printed by `mimic run`. Stop with Ctrl-C.
+  (a sequence starts when the figure leaves its rest pose and ends when it is back; a pose held
+  longer than hold-time ends it too and becomes the rest pose), and ipca classifying each with a
+  learned model (self-train keeps learning from the confident ones). segment=labels cuts at the
+  label meta instead, for a source that labels its frames. The results are ipca-classification
+  messages on the bus, printed by `mimic run`. Stop with Ctrl-C.
 params:
   device:
     default: /dev/video0
@@ -17,6 +19,10 @@ params:
   mode:
     default: classify
     choices: [classify, self-train]
+  segment:
+    default: motion
+    choices: [motion, labels]
+    description: How seqbuffer cuts the performances (labels needs labelled frames).
   q: 32
 restart: {policy: on-error, max: 5, backoff: 1s}
 pipeline:
@@ -26,7 +32,7 @@ pipeline:
   - element: markertrack
     properties: {profile: "${markers-profile}"}
   - element: seqbuffer
-    properties: {mode: motion, frames: "${q}"}
+    properties: {mode: "${segment}", frames: "${q}"}
   - element: ipca
     properties: {mode: "${mode}", model-location: "${model}", post-messages: true}
   - element: fakesink

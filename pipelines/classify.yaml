@@ -1,11 +1,14 @@
 name: classify
 description: >
   No camera, no robot. The built-in performer performs a stream of new performances of M1-M6 in
-  random order; markertrack finds the markers, seqbuffer cuts one sequence per performance, and
-  ipca classifies each with the model learned by demo.yaml (or any training run) and, in
-  self-train mode, keeps learning from the ones it is sure of (the gate). The performer's labels
-  only cut the performances and score the result (the "true-label" field of each
-  ipca-classification message): ipca never reads them in classify or self-train mode.
+  random order, with rest between them; markertrack finds the markers, seqbuffer cuts the stream
+  into behaviours and ipca classifies each with the model learned by demo.yaml (or any training
+  run) and, in self-train mode, keeps learning from the ones it is sure of (the gate). With
+  segment=motion (the default) a sequence starts when the figure leaves its rest pose and ends when
+  it is back, as for a camera; segment=labels cuts at the performer's label boundaries instead (an
+  oracle, to tell segmentation errors from classification errors). The performer's labels never
+  reach ipca's decisions: they only score the result (the "true-label" field of each
+  ipca-classification message, the majority label of the sequence's frames).
 params:
   model:
     default: ../out/model.mimic
@@ -14,6 +17,10 @@ params:
   mode:
     default: self-train
     choices: [classify, self-train]
+  segment:
+    default: motion
+    choices: [motion, labels]
+    description: How seqbuffer cuts the performances (motion = as from a camera; labels = oracle).
   repetitions:
     default: 10
     description: Rounds of the six behaviours in random order (10 = 60 performances).
@@ -29,7 +36,7 @@ pipeline:
   - caps: video/x-raw,format=BGR,width=${width},height=${height},framerate=30/1
   - element: markertrack
   - element: seqbuffer
-    properties: {mode: labels, frames: "${q}"}
+    properties: {mode: "${segment}", frames: "${q}"}
   - element: ipca
     properties: {mode: "${mode}", model-location: "${model}", post-messages: true}
   - element: fakesink

@@ -2,18 +2,23 @@
 // seqbuffer ! ipca (! lda-synth), built with gst_parse_launch, results collected from the bus and
 // from fakesink handoffs.
 //
-// "Unlabelled" performances: humanoidsrc always attaches the true label (MimicLabelMeta), and
-// seqbuffer mode=labels uses the label *boundaries* to cut one sequence per performance. In
-// classify and self-train mode ipca never reads the label for its decision or for learning
-// (elements/ipca.cpp); it only copies it into the message as true-label, which is what the test
-// scores against. So the segmentation is oracle (the extent of each performance is known), the
-// classification is blind. Everything runs in one test so that the 3600-frame training is done
-// once.
+// Training: 6 behaviours x 5 labelled repetitions, cut by seqbuffer mode=labels (the performer's
+// label boundaries), learned by ipca and lda-synth.
+//
+// Unlabelled performances: humanoidsrc attaches the true label (MimicLabelMeta) to every frame; a
+// pad probe on markertrack's source pad records it (the truth, for scoring only) and REMOVES it,
+// so nothing downstream can see it. seqbuffer mode=motion cuts the stream into behaviours by
+// motion alone (leaving the rest pose and coming back), ipca classifies each. Each classified
+// segment is scored against the performance it overlaps most; a performance with no segment, or
+// with more than one, and a segment overlapping no performance are errors. The oracle variant
+// (mode=labels, the performer's boundaries) is kept in a second test to tell segmentation errors
+// from classification errors. The training is done once for both.
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <string>
@@ -76,9 +81,10 @@ struct RunResult {
   }
 };
 
-// Runs `description` to EOS. A fakesink named "out" (if any) gets its buffers collected.
+// Runs `description` to EOS. A fakesink named "out" (if any) gets its buffers collected;
+// `setup` (if any) is called with the pipeline before it starts.
 void run(const std::string& description, RunResult& result, Collected* out = nullptr,
-         int timeout_s = 600) {
+         const std::function<void(GstElement*)>& setup = {}, int timeout_s = 600) {
   GError* err = nullptr;
   GstElement* p =
       gst_parse_launch_full(description.c_str(), nullptr, GST_PARSE_FLAG_FATAL_ERRORS, &err);
@@ -95,6 +101,7 @@ void run(const std::string& description, RunResult& result, Collected* out = nul
       gst_object_unref(sink);
     }
   }
+  if (setup) setup(p);
   GstBus* bus = gst_element_get_bus(p);
   gst_element_set_state(p, GST_STATE_PLAYING);
   for (;;) {
@@ -125,32 +132,147 @@ void run(const std::string& description, RunResult& result, Collected* out = nul
   gst_object_unref(p);
 }
 
-std::string source(const std::string& behaviours, int repetitions, int seed) {
+std::string source(const std::string& behaviours, int repetitions, int seed,
+                   const char* segment = "labels") {
   return "humanoidsrc behaviours=" + behaviours + " repetitions=" + std::to_string(repetitions) +
          " seed=" + std::to_string(seed) + " ! " + kVideoCaps +
-         " ! markertrack ! seqbuffer mode=labels meta=tracked";
+         " ! markertrack name=track ! seqbuffer mode=" + segment + " meta=tracked";
+}
+
+// The stream of 60 performances classified in steps 2 and 3: 10 rounds of M1..M6 in random order.
+std::string unlabelled_source(const char* segment) { return source("random", 10, 2, segment); }
+
+// The performer's truth, recorded on markertrack's source pad, and the label meta removed there.
+struct Performance {
+  double begin = 0, end = 0;  // first and last frame time, s
+  std::string label;
+};
+struct Truth {
+  std::mutex lock;
+  std::vector<std::pair<double, std::string>> frames;  // time, label ("rest" between)
+  int stripped = 0;
+  std::vector<Performance> performances() {
+    std::vector<Performance> out;
+    bool open = false;  // the last performance goes on
+    for (const auto& [t, label] : frames) {
+      const bool active = !label.empty() && label != "rest";
+      if (active && open && out.back().label == label) {
+        out.back().end = t;
+      } else if (active) {
+        out.push_back({t, t, label});
+        open = true;
+      } else {
+        open = false;
+      }
+    }
+    return out;
+  }
+};
+
+GstPadProbeReturn record_and_strip_label(GstPad*, GstPadProbeInfo* info, gpointer user) {
+  auto* truth = static_cast<Truth*>(user);
+  GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
+  const auto label = gst::get_label_meta(buf);
+  std::lock_guard<std::mutex> g(truth->lock);
+  truth->frames.emplace_back(double(GST_BUFFER_PTS(buf)) / GST_SECOND, label.value_or(""));
+  if (GstCustomMeta* m = gst_buffer_get_custom_meta(buf, gst::kLabelMeta)) {
+    (void)m;
+    buf = gst_buffer_make_writable(buf);
+    gst_buffer_remove_meta(
+        buf, reinterpret_cast<GstMeta*>(gst_buffer_get_custom_meta(buf, gst::kLabelMeta)));
+    GST_PAD_PROBE_INFO_DATA(info) = buf;
+    ++truth->stripped;
+  }
+  return GST_PAD_PROBE_OK;
+}
+
+std::function<void(GstElement*)> strip_labels(Truth& truth) {
+  return [&truth](GstElement* pipeline) {
+    GstElement* track = gst_bin_get_by_name(GST_BIN(pipeline), "track");
+    ASSERT_NE(track, nullptr);
+    GstPad* src = gst_element_get_static_pad(track, "src");
+    gst_pad_add_probe(src, GST_PAD_PROBE_TYPE_BUFFER, record_and_strip_label, &truth, nullptr);
+    gst_object_unref(src);
+    gst_object_unref(track);
+  };
 }
 
 struct Score {
-  int total = 0, correct = 0, unknown = 0, learned = 0;
-  double accuracy() const { return total ? double(correct) / total : 0.0; }
+  int performances = 0, segments = 0;  // true performances, classified segments
+  int correct = 0, unknown = 0, learned = 0, labelled = 0;
+  int unmatched = 0, missed = 0, split = 0;  // segments over no performance; performances with
+                                             // no segment, with more than one
+  double min_iou = 1.0, mean_iou = 0.0;
+  // Correct performances over performances plus segments that match none.
+  double accuracy() const {
+    return performances + unmatched ? double(correct) / (performances + unmatched) : 0.0;
+  }
 };
 
-Score score(const RunResult& r) {
+// Scores every ipca-classification against the performance its segment overlaps most.
+Score score(const RunResult& r, const std::vector<Performance>& truth) {
   Score s;
+  s.performances = int(truth.size());
+  std::vector<std::vector<std::pair<std::string, bool>>> got(truth.size());  // label, ok
   for (GstStructure* m : r.named("ipca-classification")) {
+    ++s.segments;
     const gchar* label = gst_structure_get_string(m, "label");
-    const gchar* truth = gst_structure_get_string(m, "true-label");
-    if (!truth) continue;
-    ++s.total;
     gboolean unknown = FALSE, learned = FALSE;
     gst_structure_get_boolean(m, "unknown", &unknown);
     gst_structure_get_boolean(m, "learned", &learned);
     s.unknown += unknown;
     s.learned += learned;
-    s.correct += !unknown && label && std::string(label) == truth;
+    s.labelled += gst_structure_has_field(m, "true-label");
+    guint64 ts = 0, dur = 0;
+    gst_structure_get_uint64(m, "timestamp", &ts);
+    gst_structure_get_uint64(m, "duration", &dur);
+    const double b = double(ts) / GST_SECOND, e = double(ts + dur) / GST_SECOND;
+    double best = 0;
+    std::size_t at = truth.size();
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      const double o = std::min(e, truth[i].end) - std::max(b, truth[i].begin);
+      if (o > best) {
+        best = o;
+        at = i;
+      }
+    }
+    if (at == truth.size()) {
+      ++s.unmatched;
+      std::printf("  segment %.2f-%.2f s overlaps no performance\n", b, e);
+      continue;
+    }
+    const double iou = best / (std::max(e, truth[at].end) - std::min(b, truth[at].begin));
+    s.min_iou = std::min(s.min_iou, iou);
+    s.mean_iou += iou;
+    got[at].emplace_back(label ? label : "", !unknown && label && truth[at].label == label);
+  }
+  const int matched = s.segments - s.unmatched;
+  if (matched) s.mean_iou /= matched;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (got[i].empty()) {
+      ++s.missed;
+      std::printf("  performance %s %.2f-%.2f s: no segment\n", truth[i].label.c_str(),
+                  truth[i].begin, truth[i].end);
+    } else if (got[i].size() > 1) {
+      ++s.split;
+      std::printf("  performance %s %.2f-%.2f s: %zu segments\n", truth[i].label.c_str(),
+                  truth[i].begin, truth[i].end, got[i].size());
+    } else if (got[i][0].second) {
+      ++s.correct;
+    } else {
+      std::printf("  performance %s %.2f-%.2f s: classified %s\n", truth[i].label.c_str(),
+                  truth[i].begin, truth[i].end, got[i][0].first.c_str());
+    }
   }
   return s;
+}
+
+void print(const char* what, const Score& s) {
+  std::printf(
+      "%s: %d performances, %d segments (IoU with the performance min %.2f mean %.2f); %d "
+      "correct (%.3f), %d unknown, %d missed, %d split, %d over no performance, %d learned\n",
+      what, s.performances, s.segments, s.min_iou, s.mean_iou, s.correct, s.accuracy(), s.unknown,
+      s.missed, s.split, s.unmatched, s.learned);
 }
 
 std::string tmp_dir() {
@@ -194,30 +316,67 @@ TEST(E2eImitation, TrainClassifySelfTrainAndBlend) {
   ASSERT_NE(chosen, nullptr);
   std::printf("relative-trace choice of 4 of 6: %s\n", chosen);
 
-  // 2. 60 performances classified blind (true label used only for scoring).
+  // 2. 60 unlabelled performances, cut by motion and classified; the truth is only used to score.
   RunResult cls;
-  run(source(kAll, 10, 2) + " ! ipca mode=classify model-location=" + model + " ! fakesink", cls);
+  Truth truth;
+  run(unlabelled_source("motion") + " ! ipca mode=classify model-location=" + model +
+          " post-messages=true ! fakesink",
+      cls, nullptr, strip_labels(truth));
   ASSERT_EQ(cls.error, "");
-  const Score c = score(cls);
-  std::printf("classify: %d/%d correct (%.3f), %d unknown\n", c.correct, c.total, c.accuracy(),
-              c.unknown);
-  EXPECT_EQ(c.total, 60);
+  const std::vector<Performance> performances = truth.performances();
+  ASSERT_EQ(performances.size(), 60u);
+  EXPECT_EQ(truth.stripped, int(truth.frames.size()));  // every frame came labelled: stripped
+  const Score c = score(cls, performances);
+  print("classify (motion segments)", c);
+  EXPECT_EQ(c.labelled, 0);  // nothing downstream of the probe saw a label
+  EXPECT_EQ(c.segments, 60);
   EXPECT_GE(c.accuracy(), 0.98);
 
   // 3. Self-training on the same 60 from a copy of the model: decisions stay >= 98% correct while
-  //    the model learns from its own decisions (never from the true labels).
+  //    the model learns from its own decisions (there are no labels to learn from).
   std::filesystem::copy_file(model, selfmodel, std::filesystem::copy_options::overwrite_existing);
   RunResult self;
-  run(source(kAll, 10, 2) + " ! ipca mode=self-train model-location=" + selfmodel + " ! fakesink",
-      self);
+  Truth self_truth;
+  run(unlabelled_source("motion") + " ! ipca mode=self-train model-location=" + selfmodel +
+          " post-messages=true ! fakesink",
+      self, nullptr, strip_labels(self_truth));
   ASSERT_EQ(self.error, "");
-  const Score st = score(self);
-  std::printf("self-train: %d/%d correct (%.3f), %d learned\n", st.correct, st.total, st.accuracy(),
-              st.learned);
-  EXPECT_EQ(st.total, 60);
+  const Score st = score(self, self_truth.performances());
+  print("self-train (motion segments)", st);
+  EXPECT_EQ(st.labelled, 0);
+  EXPECT_EQ(st.segments, 60);
   EXPECT_GE(st.accuracy(), 0.98);
   EXPECT_GT(st.learned, 0);
   EXPECT_NE(std::filesystem::file_size(selfmodel), 0u);
+
+  // 3b. Oracle variant: the same stream cut at the performer's label boundaries (seqbuffer
+  //     mode=labels), to tell segmentation errors from classification errors.
+  RunResult oracle;
+  Truth oracle_truth;
+  run(unlabelled_source("labels") + " ! ipca mode=classify model-location=" + model +
+          " post-messages=true ! fakesink",
+      oracle, nullptr, [&](GstElement* p) {
+        GstElement* track = gst_bin_get_by_name(GST_BIN(p), "track");
+        GstPad* src = gst_element_get_static_pad(track, "src");
+        gst_pad_add_probe(
+            src, GST_PAD_PROBE_TYPE_BUFFER,
+            [](GstPad*, GstPadProbeInfo* info, gpointer user) {
+              auto* t = static_cast<Truth*>(user);
+              GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
+              std::lock_guard<std::mutex> g(t->lock);
+              t->frames.emplace_back(double(GST_BUFFER_PTS(buf)) / GST_SECOND,
+                                     gst::get_label_meta(buf).value_or(""));
+              return GST_PAD_PROBE_OK;
+            },
+            &oracle_truth, nullptr);
+        gst_object_unref(src);
+        gst_object_unref(track);
+      });
+  ASSERT_EQ(oracle.error, "");
+  const Score o = score(oracle, oracle_truth.performances());
+  print("classify (oracle label segments)", o);
+  EXPECT_EQ(o.segments, 60);
+  EXPECT_GE(o.accuracy(), 0.98);
 
   // 4. The M2+M5 blend against humanoidsrc's actual combined performance (same seed as training).
   RunResult actual_run;

@@ -426,3 +426,110 @@ TEST_F(SeqBuffer, LabelsModeWithoutLabelsSaysSoAtEos) {
   ASSERT_EQ(w.size(), 1u);
   EXPECT_EQ(w[0], "mode=labels, but no frame had a behaviour label: no sequences");
 }
+
+// ---------------------------------------------------------------------------------------------
+// LATENCY: a sequence leaves when its segment is complete, so seqbuffer adds the longest
+// possible wait to upstream's minimum and maximum.
+
+namespace {
+
+// Answers the LATENCY query on the harness's source pad in place of the harness: live, min 10 ms,
+// max 500 ms.
+GstPadProbeReturn answer_latency(GstPad*, GstPadProbeInfo* info, gpointer) {
+  GstQuery* q = GST_PAD_PROBE_INFO_QUERY(info);
+  if (GST_QUERY_TYPE(q) != GST_QUERY_LATENCY) return GST_PAD_PROBE_OK;
+  gst_query_set_latency(q, TRUE, 10 * GST_MSECOND, 500 * GST_MSECOND);
+  return GST_PAD_PROBE_HANDLED;
+}
+
+struct Latency {
+  gboolean live = FALSE;
+  GstClockTime min = 0, max = 0;
+};
+
+}  // namespace
+
+class SeqBufferLatency : public SeqBuffer {
+ protected:
+  // Starts with markers caps at `fps`/1 and upstream's latency answered by answer_latency.
+  void start_at(int fps) {
+    GstCaps* caps = gst::markers_caps(kLayout, fps, 1);
+    gchar* s = gst_caps_to_string(caps);
+    start(s);
+    g_free(s);
+    gst_caps_unref(caps);
+    gst_pad_add_probe(h_->srcpad, GST_PAD_PROBE_TYPE_QUERY_UPSTREAM, answer_latency, nullptr,
+                      nullptr);
+  }
+  Latency query() {
+    Latency l;
+    GstQuery* q = gst_query_new_latency();
+    EXPECT_TRUE(gst_pad_peer_query(h_->sinkpad, q));
+    gst_query_parse_latency(q, &l.live, &l.min, &l.max);
+    gst_query_unref(q);
+    return l;
+  }
+  int latency_messages() {
+    int n = 0;
+    while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_LATENCY)) {
+      ++n;
+      gst_message_unref(m);
+    }
+    return n;
+  }
+};
+
+TEST_F(SeqBufferLatency, MotionAndLabelsAddMaxDurationAndOneFrame) {
+  g_object_set(element_, "mode", 1 /* motion */, "max-duration", 4.0, nullptr);
+  start_at(25);
+  push(line_frame(0, 0.0));  // the caps reach the element with the first buffer
+  const Latency l = query();
+  EXPECT_TRUE(l.live);
+  EXPECT_EQ(l.min, 10 * GST_MSECOND + 4 * GST_SECOND + 40 * GST_MSECOND);
+  EXPECT_EQ(l.max, 500 * GST_MSECOND + 4 * GST_SECOND + 40 * GST_MSECOND);
+}
+
+TEST_F(SeqBufferLatency, WindowsAddTheirLength) {
+  g_object_set(element_, "mode", 0 /* window */, "window", 2.0, nullptr);
+  start_at(10);
+  push(line_frame(0, 0.0));
+  Latency l = query();
+  // A time window is complete when the first frame at or after its end comes.
+  EXPECT_EQ(l.min, 10 * GST_MSECOND + 2 * GST_SECOND + 100 * GST_MSECOND);
+  EXPECT_EQ(l.max, 500 * GST_MSECOND + 2 * GST_SECOND + 100 * GST_MSECOND);
+}
+
+TEST_F(SeqBufferLatency, FrameWindowsAddAllButOneFrame) {
+  g_object_set(element_, "mode", 0 /* window */, "window-frames", 16u, nullptr);
+  start_at(10);
+  push(line_frame(0, 0.0));
+  const Latency l = query();
+  EXPECT_EQ(l.min, 10 * GST_MSECOND + 15 * 100 * GST_MSECOND);
+  EXPECT_EQ(l.max, 500 * GST_MSECOND + 15 * 100 * GST_MSECOND);
+}
+
+TEST_F(SeqBufferLatency, NoMaximumDurationMeansNoBound) {
+  g_object_set(element_, "mode", 2 /* labels */, "max-duration", 0.0, nullptr);
+  start_at(10);
+  push(line_frame(0, 0.0));
+  const Latency l = query();
+  EXPECT_EQ(l.min, 10 * GST_MSECOND);
+  EXPECT_EQ(l.max, GST_CLOCK_TIME_NONE);
+}
+
+TEST_F(SeqBufferLatency, AFramerateChangePostsALatencyMessage) {
+  g_object_set(element_, "mode", 1 /* motion */, "max-duration", 3.0, nullptr);
+  start_at(10);
+  push(line_frame(0, 0.0));
+  EXPECT_EQ(query().min, 10 * GST_MSECOND + 3 * GST_SECOND + 100 * GST_MSECOND);
+  EXPECT_EQ(latency_messages(), 0);
+  // New caps at 20 fps: one frame is now 50 ms, the element says its latency changed.
+  GstCaps* caps = gst::markers_caps(kLayout, 20, 1);
+  gst_harness_set_src_caps(h_, caps);  // takes the caps
+  push(line_frame(1, 0.05));
+  EXPECT_EQ(latency_messages(), 1);
+  EXPECT_EQ(query().min, 10 * GST_MSECOND + 3 * GST_SECOND + 50 * GST_MSECOND);
+  // The same caps again change nothing.
+  push(line_frame(2, 0.1));
+  EXPECT_EQ(latency_messages(), 0);
+}
