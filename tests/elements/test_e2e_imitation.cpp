@@ -6,13 +6,14 @@
 // label boundaries), learned by ipca and lda-synth.
 //
 // Unlabelled performances: humanoidsrc attaches the true label (MimicLabelMeta) to every frame; a
-// pad probe on markertrack's source pad records it (the truth, for scoring only) and REMOVES it,
-// so nothing downstream can see it. seqbuffer mode=motion cuts the stream into behaviours by
-// motion alone (leaving the rest pose and coming back), ipca classifies each. Each classified
-// segment is scored against the performance it overlaps most; a performance with no segment, or
-// with more than one, and a segment overlapping no performance are errors. The oracle variant
-// (mode=labels, the performer's boundaries) is kept in a second test to tell segmentation errors
-// from classification errors. The training is done once for both.
+// pad probe after markertrack records it (the truth, for scoring only) and REMOVES it, so nothing
+// downstream can see it. seqbuffer mode=motion cuts the stream into behaviours by motion alone
+// (leaving the rest pose and coming back), ipca classifies each (and, in a second branch,
+// self-trains). Each classified segment is scored against the performance it overlaps most; a
+// performance with no segment, or with more than one, and a segment overlapping no performance are
+// errors. An oracle branch (mode=labels, the performer's boundaries, labels kept) tells
+// segmentation errors from classification errors. Everything runs in one test so that training is
+// done once, and the three branches share one rendering and tracking of the stream.
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 
@@ -33,21 +34,10 @@ using namespace mimic;
 
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitizer = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr bool kSanitizer = true;
-#else
-constexpr bool kSanitizer = false;
-#endif
-#else
-constexpr bool kSanitizer = false;
-#endif
-
-// 640x480 in the normal build; a quarter of the pixels under a sanitizer (~3-5x slower).
-const char* kVideoCaps =
-    kSanitizer ? "video/x-raw,width=320,height=240" : "video/x-raw,width=640,height=480";
+// 320x240, as pipelines/classify.yaml and demo.yaml: the same results as 640x480 here (checked:
+// 60/60 in every branch, blend accuracy 0.9785 both) at a quarter of the pixels, so the test stays
+// a few seconds, also under a sanitizer.
+const char* kVideoCaps = "video/x-raw,width=320,height=240";
 const char* kAll = "M1,M2,M3,M4,M5,M6";
 
 struct Collected {
@@ -69,11 +59,14 @@ void on_handoff(GstElement*, GstBuffer* buf, GstPad* pad, gpointer user) {
 
 struct RunResult {
   std::string error;                    // empty when the pipeline reached EOS
-  std::vector<GstStructure*> messages;  // element messages, in order
-  std::vector<GstStructure*> named(const char* name) const {
+  std::vector<GstStructure*> messages;  // element messages, in order...
+  std::vector<std::string> sources;     // ...and the names of the elements that posted them
+  // The messages called `name`, from the element called `source` when given.
+  std::vector<GstStructure*> named(const char* name, const char* source = nullptr) const {
     std::vector<GstStructure*> out;
-    for (GstStructure* s : messages)
-      if (gst_structure_has_name(s, name)) out.push_back(s);
+    for (std::size_t i = 0; i < messages.size(); ++i)
+      if (gst_structure_has_name(messages[i], name) && (!source || sources[i] == source))
+        out.push_back(messages[i]);
     return out;
   }
   ~RunResult() {
@@ -114,8 +107,10 @@ void run(const std::string& description, RunResult& result, Collected* out = nul
     }
     const GstMessageType t = GST_MESSAGE_TYPE(m);
     if (t == GST_MESSAGE_ELEMENT) {
-      if (gst_message_get_structure(m))
+      if (gst_message_get_structure(m)) {
         result.messages.push_back(gst_structure_copy(gst_message_get_structure(m)));
+        result.sources.push_back(GST_MESSAGE_SRC_NAME(m) ? GST_MESSAGE_SRC_NAME(m) : "");
+      }
     } else if (t == GST_MESSAGE_ERROR) {
       GError* e = nullptr;
       gchar* dbg = nullptr;
@@ -132,15 +127,11 @@ void run(const std::string& description, RunResult& result, Collected* out = nul
   gst_object_unref(p);
 }
 
-std::string source(const std::string& behaviours, int repetitions, int seed,
-                   const char* segment = "labels") {
+std::string source(const std::string& behaviours, int repetitions, int seed) {
   return "humanoidsrc behaviours=" + behaviours + " repetitions=" + std::to_string(repetitions) +
          " seed=" + std::to_string(seed) + " ! " + kVideoCaps +
-         " ! markertrack name=track ! seqbuffer mode=" + segment + " meta=tracked";
+         " ! markertrack ! seqbuffer mode=labels meta=tracked";
 }
-
-// The stream of 60 performances classified in steps 2 and 3: 10 rounds of M1..M6 in random order.
-std::string unlabelled_source(const char* segment) { return source("random", 10, 2, segment); }
 
 // The performer's truth, recorded on markertrack's source pad, and the label meta removed there.
 struct Performance {
@@ -169,32 +160,34 @@ struct Truth {
   }
 };
 
-GstPadProbeReturn record_and_strip_label(GstPad*, GstPadProbeInfo* info, gpointer user) {
+// On the pad into a motion branch: records the truth (when `user` is a Truth) and removes the
+// label meta. The tee shares the buffer with the other branches, so it is copied first (the
+// oracle branch keeps its labels).
+GstPadProbeReturn strip_label(GstPad*, GstPadProbeInfo* info, gpointer user) {
   auto* truth = static_cast<Truth*>(user);
   GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
   const auto label = gst::get_label_meta(buf);
-  std::lock_guard<std::mutex> g(truth->lock);
-  truth->frames.emplace_back(double(GST_BUFFER_PTS(buf)) / GST_SECOND, label.value_or(""));
-  if (GstCustomMeta* m = gst_buffer_get_custom_meta(buf, gst::kLabelMeta)) {
-    (void)m;
+  if (truth) {
+    std::lock_guard<std::mutex> g(truth->lock);
+    truth->frames.emplace_back(double(GST_BUFFER_PTS(buf)) / GST_SECOND, label.value_or(""));
+    truth->stripped += label.has_value();
+  }
+  if (label) {
     buf = gst_buffer_make_writable(buf);
-    gst_buffer_remove_meta(
-        buf, reinterpret_cast<GstMeta*>(gst_buffer_get_custom_meta(buf, gst::kLabelMeta)));
+    GstCustomMeta* m = gst_buffer_get_custom_meta(buf, gst::kLabelMeta);
+    if (m) gst_buffer_remove_meta(buf, reinterpret_cast<GstMeta*>(m));
     GST_PAD_PROBE_INFO_DATA(info) = buf;
-    ++truth->stripped;
   }
   return GST_PAD_PROBE_OK;
 }
 
-std::function<void(GstElement*)> strip_labels(Truth& truth) {
-  return [&truth](GstElement* pipeline) {
-    GstElement* track = gst_bin_get_by_name(GST_BIN(pipeline), "track");
-    ASSERT_NE(track, nullptr);
-    GstPad* src = gst_element_get_static_pad(track, "src");
-    gst_pad_add_probe(src, GST_PAD_PROBE_TYPE_BUFFER, record_and_strip_label, &truth, nullptr);
-    gst_object_unref(src);
-    gst_object_unref(track);
-  };
+void add_probe(GstElement* pipeline, const char* element, GstPadProbeCallback cb, gpointer user) {
+  GstElement* e = gst_bin_get_by_name(GST_BIN(pipeline), element);
+  ASSERT_NE(e, nullptr) << element;
+  GstPad* sink = gst_element_get_static_pad(e, "sink");
+  gst_pad_add_probe(sink, GST_PAD_PROBE_TYPE_BUFFER, cb, user, nullptr);
+  gst_object_unref(sink);
+  gst_object_unref(e);
 }
 
 struct Score {
@@ -210,11 +203,11 @@ struct Score {
 };
 
 // Scores every ipca-classification against the performance its segment overlaps most.
-Score score(const RunResult& r, const std::vector<Performance>& truth) {
+Score score(const RunResult& r, const char* ipca, const std::vector<Performance>& truth) {
   Score s;
   s.performances = int(truth.size());
   std::vector<std::vector<std::pair<std::string, bool>>> got(truth.size());  // label, ok
-  for (GstStructure* m : r.named("ipca-classification")) {
+  for (GstStructure* m : r.named("ipca-classification", ipca)) {
     ++s.segments;
     const gchar* label = gst_structure_get_string(m, "label");
     gboolean unknown = FALSE, learned = FALSE;
@@ -316,32 +309,42 @@ TEST(E2eImitation, TrainClassifySelfTrainAndBlend) {
   ASSERT_NE(chosen, nullptr);
   std::printf("relative-trace choice of 4 of 6: %s\n", chosen);
 
-  // 2. 60 unlabelled performances, cut by motion and classified; the truth is only used to score.
+  // 2.-3. One pass over a new stream of 60 performances (10 rounds of M1..M6 in random order),
+  //    rendered and tracked once, teed to three branches:
+  //    cls    motion segments, unlabelled (the probe removes the labels), ipca classify;
+  //    self   the same, ipca self-train on a copy of the model: decisions must stay >= 98% correct
+  //           while the model learns from its own decisions (there are no labels to learn from);
+  //    oracle label segments (the performer's boundaries), ipca classify: tells segmentation
+  //           errors from classification errors.
+  std::filesystem::copy_file(model, selfmodel, std::filesystem::copy_options::overwrite_existing);
+  const std::string sink = " ! fakesink sync=false async=false";
+  const std::string cut = " ! seqbuffer mode=motion meta=tracked";
   RunResult cls;
   Truth truth;
-  run(unlabelled_source("motion") + " ! ipca mode=classify model-location=" + model +
-          " post-messages=true ! fakesink",
-      cls, nullptr, strip_labels(truth));
+  run("humanoidsrc behaviours=random repetitions=10 seed=2 ! " + std::string(kVideoCaps) +
+          " ! markertrack ! tee name=t" +  //
+          " t. ! queue name=to_cls" + cut +
+          " ! ipca name=cls mode=classify model-location=" + model + sink +  //
+          " t. ! queue name=to_self" + cut +
+          " ! ipca name=self mode=self-train model-location=" + selfmodel + sink +  //
+          " t. ! queue name=to_oracle ! seqbuffer mode=labels meta=tracked" +
+          " ! ipca name=oracle mode=classify model-location=" + model + sink,
+      cls, nullptr, [&](GstElement* p) {
+        add_probe(p, "to_cls", strip_label, &truth);
+        add_probe(p, "to_self", strip_label, nullptr);
+      });
   ASSERT_EQ(cls.error, "");
   const std::vector<Performance> performances = truth.performances();
   ASSERT_EQ(performances.size(), 60u);
   EXPECT_EQ(truth.stripped, int(truth.frames.size()));  // every frame came labelled: stripped
-  const Score c = score(cls, performances);
+
+  const Score c = score(cls, "cls", performances);
   print("classify (motion segments)", c);
   EXPECT_EQ(c.labelled, 0);  // nothing downstream of the probe saw a label
   EXPECT_EQ(c.segments, 60);
   EXPECT_GE(c.accuracy(), 0.98);
 
-  // 3. Self-training on the same 60 from a copy of the model: decisions stay >= 98% correct while
-  //    the model learns from its own decisions (there are no labels to learn from).
-  std::filesystem::copy_file(model, selfmodel, std::filesystem::copy_options::overwrite_existing);
-  RunResult self;
-  Truth self_truth;
-  run(unlabelled_source("motion") + " ! ipca mode=self-train model-location=" + selfmodel +
-          " post-messages=true ! fakesink",
-      self, nullptr, strip_labels(self_truth));
-  ASSERT_EQ(self.error, "");
-  const Score st = score(self, self_truth.performances());
+  const Score st = score(cls, "self", performances);
   print("self-train (motion segments)", st);
   EXPECT_EQ(st.labelled, 0);
   EXPECT_EQ(st.segments, 60);
@@ -349,32 +352,9 @@ TEST(E2eImitation, TrainClassifySelfTrainAndBlend) {
   EXPECT_GT(st.learned, 0);
   EXPECT_NE(std::filesystem::file_size(selfmodel), 0u);
 
-  // 3b. Oracle variant: the same stream cut at the performer's label boundaries (seqbuffer
-  //     mode=labels), to tell segmentation errors from classification errors.
-  RunResult oracle;
-  Truth oracle_truth;
-  run(unlabelled_source("labels") + " ! ipca mode=classify model-location=" + model +
-          " post-messages=true ! fakesink",
-      oracle, nullptr, [&](GstElement* p) {
-        GstElement* track = gst_bin_get_by_name(GST_BIN(p), "track");
-        GstPad* src = gst_element_get_static_pad(track, "src");
-        gst_pad_add_probe(
-            src, GST_PAD_PROBE_TYPE_BUFFER,
-            [](GstPad*, GstPadProbeInfo* info, gpointer user) {
-              auto* t = static_cast<Truth*>(user);
-              GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
-              std::lock_guard<std::mutex> g(t->lock);
-              t->frames.emplace_back(double(GST_BUFFER_PTS(buf)) / GST_SECOND,
-                                     gst::get_label_meta(buf).value_or(""));
-              return GST_PAD_PROBE_OK;
-            },
-            &oracle_truth, nullptr);
-        gst_object_unref(src);
-        gst_object_unref(track);
-      });
-  ASSERT_EQ(oracle.error, "");
-  const Score o = score(oracle, oracle_truth.performances());
+  const Score o = score(cls, "oracle", performances);
   print("classify (oracle label segments)", o);
+  EXPECT_EQ(o.labelled, 60);
   EXPECT_EQ(o.segments, 60);
   EXPECT_GE(o.accuracy(), 0.98);
 
