@@ -56,7 +56,9 @@ def main():
                                            s.get_value("reason")))
     p.set_state(Gst.State.NULL)
 
-    truth = [x for x in segs["labels"] if x[3]]
+    # Every label run is a performance, kept or not (an occluded one is dropped for missing data
+    # by the labels seqbuffer too, but it happened).
+    truth = segs["labels"]
     cut = segs["motion"]
     kept = [x for x in cut if x[3]]
     hits = [[] for _ in truth]
