@@ -22,7 +22,9 @@ params:
   segment:
     default: motion
     choices: [motion, labels]
-    description: How seqbuffer cuts the performances (labels needs labelled frames).
+    description: >
+      How seqbuffer cuts the performances; labels only cuts anything when the frames carry label
+      metadata, which a plain camera does not give.
   q: 32
 restart: {policy: on-error, max: 5, backoff: 1s}
 pipeline:
@@ -35,4 +37,8 @@ pipeline:
     properties: {mode: "${segment}", frames: "${q}"}
   - element: ipca
     properties: {mode: "${mode}", model-location: "${model}", post-messages: true}
+  # seqbuffer reports its latency (max-duration + a frame, ~10 s): a synchronising sink would hold
+  # each sequence that long in the streaming thread, stalling the camera. The results are the bus
+  # messages, so the sink need not wait.
   - element: fakesink
+    properties: {sync: false}
