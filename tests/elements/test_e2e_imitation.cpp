@@ -2,18 +2,24 @@
 // seqbuffer ! ipca (! lda-synth), built with gst_parse_launch, results collected from the bus and
 // from fakesink handoffs.
 //
-// "Unlabelled" performances: humanoidsrc always attaches the true label (MimicLabelMeta), and
-// seqbuffer mode=labels uses the label *boundaries* to cut one sequence per performance. In
-// classify and self-train mode ipca never reads the label for its decision or for learning
-// (elements/ipca.cpp); it only copies it into the message as true-label, which is what the test
-// scores against. So the segmentation is oracle (the extent of each performance is known), the
-// classification is blind. Everything runs in one test so that the 3600-frame training is done
-// once.
+// Training: 6 behaviours x 5 labelled repetitions, cut by seqbuffer mode=labels (the performer's
+// label boundaries), learned by ipca and lda-synth.
+//
+// Unlabelled performances: humanoidsrc attaches the true label (MimicLabelMeta) to every frame; a
+// pad probe after markertrack records it (the truth, for scoring only) and REMOVES it, so nothing
+// downstream can see it. seqbuffer mode=motion cuts the stream into behaviours by motion alone
+// (leaving the rest pose and coming back), ipca classifies each (and, in a second branch,
+// self-trains). Each classified segment is scored against the performance it overlaps most; a
+// performance with no segment, or with more than one, and a segment overlapping no performance are
+// errors. An oracle branch (mode=labels, the performer's boundaries, labels kept) tells
+// segmentation errors from classification errors. Everything runs in one test so that training is
+// done once, and the three branches share one rendering and tracking of the stream.
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <string>
@@ -28,21 +34,10 @@ using namespace mimic;
 
 namespace {
 
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
-constexpr bool kSanitizer = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
-constexpr bool kSanitizer = true;
-#else
-constexpr bool kSanitizer = false;
-#endif
-#else
-constexpr bool kSanitizer = false;
-#endif
-
-// 640x480 in the normal build; a quarter of the pixels under a sanitizer (~3-5x slower).
-const char* kVideoCaps =
-    kSanitizer ? "video/x-raw,width=320,height=240" : "video/x-raw,width=640,height=480";
+// 320x240, as pipelines/classify.yaml and demo.yaml: the same results as 640x480 here (checked:
+// 60/60 in every branch, blend accuracy 0.9785 both) at a quarter of the pixels, so the test stays
+// a few seconds, also under a sanitizer.
+const char* kVideoCaps = "video/x-raw,width=320,height=240";
 const char* kAll = "M1,M2,M3,M4,M5,M6";
 
 struct Collected {
@@ -64,11 +59,14 @@ void on_handoff(GstElement*, GstBuffer* buf, GstPad* pad, gpointer user) {
 
 struct RunResult {
   std::string error;                    // empty when the pipeline reached EOS
-  std::vector<GstStructure*> messages;  // element messages, in order
-  std::vector<GstStructure*> named(const char* name) const {
+  std::vector<GstStructure*> messages;  // element messages, in order...
+  std::vector<std::string> sources;     // ...and the names of the elements that posted them
+  // The messages called `name`, from the element called `source` when given.
+  std::vector<GstStructure*> named(const char* name, const char* source = nullptr) const {
     std::vector<GstStructure*> out;
-    for (GstStructure* s : messages)
-      if (gst_structure_has_name(s, name)) out.push_back(s);
+    for (std::size_t i = 0; i < messages.size(); ++i)
+      if (gst_structure_has_name(messages[i], name) && (!source || sources[i] == source))
+        out.push_back(messages[i]);
     return out;
   }
   ~RunResult() {
@@ -76,9 +74,10 @@ struct RunResult {
   }
 };
 
-// Runs `description` to EOS. A fakesink named "out" (if any) gets its buffers collected.
+// Runs `description` to EOS. A fakesink named "out" (if any) gets its buffers collected;
+// `setup` (if any) is called with the pipeline before it starts.
 void run(const std::string& description, RunResult& result, Collected* out = nullptr,
-         int timeout_s = 600) {
+         const std::function<void(GstElement*)>& setup = {}, int timeout_s = 600) {
   GError* err = nullptr;
   GstElement* p =
       gst_parse_launch_full(description.c_str(), nullptr, GST_PARSE_FLAG_FATAL_ERRORS, &err);
@@ -95,6 +94,7 @@ void run(const std::string& description, RunResult& result, Collected* out = nul
       gst_object_unref(sink);
     }
   }
+  if (setup) setup(p);
   GstBus* bus = gst_element_get_bus(p);
   gst_element_set_state(p, GST_STATE_PLAYING);
   for (;;) {
@@ -107,8 +107,10 @@ void run(const std::string& description, RunResult& result, Collected* out = nul
     }
     const GstMessageType t = GST_MESSAGE_TYPE(m);
     if (t == GST_MESSAGE_ELEMENT) {
-      if (gst_message_get_structure(m))
+      if (gst_message_get_structure(m)) {
         result.messages.push_back(gst_structure_copy(gst_message_get_structure(m)));
+        result.sources.push_back(GST_MESSAGE_SRC_NAME(m) ? GST_MESSAGE_SRC_NAME(m) : "");
+      }
     } else if (t == GST_MESSAGE_ERROR) {
       GError* e = nullptr;
       gchar* dbg = nullptr;
@@ -131,26 +133,139 @@ std::string source(const std::string& behaviours, int repetitions, int seed) {
          " ! markertrack ! seqbuffer mode=labels meta=tracked";
 }
 
-struct Score {
-  int total = 0, correct = 0, unknown = 0, learned = 0;
-  double accuracy() const { return total ? double(correct) / total : 0.0; }
+// The performer's truth, recorded on markertrack's source pad, and the label meta removed there.
+struct Performance {
+  double begin = 0, end = 0;  // first and last frame time, s
+  std::string label;
+};
+struct Truth {
+  std::mutex lock;
+  std::vector<std::pair<double, std::string>> frames;  // time, label ("rest" between)
+  int stripped = 0;
+  std::vector<Performance> performances() {
+    std::vector<Performance> out;
+    bool open = false;  // the last performance goes on
+    for (const auto& [t, label] : frames) {
+      const bool active = !label.empty() && label != "rest";
+      if (active && open && out.back().label == label) {
+        out.back().end = t;
+      } else if (active) {
+        out.push_back({t, t, label});
+        open = true;
+      } else {
+        open = false;
+      }
+    }
+    return out;
+  }
 };
 
-Score score(const RunResult& r) {
+// On the pad into a motion branch: records the truth (when `user` is a Truth) and removes the
+// label meta. The tee shares the buffer with the other branches, so it is copied first (the
+// oracle branch keeps its labels).
+GstPadProbeReturn strip_label(GstPad*, GstPadProbeInfo* info, gpointer user) {
+  auto* truth = static_cast<Truth*>(user);
+  GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
+  const auto label = gst::get_label_meta(buf);
+  if (truth) {
+    std::lock_guard<std::mutex> g(truth->lock);
+    truth->frames.emplace_back(double(GST_BUFFER_PTS(buf)) / GST_SECOND, label.value_or(""));
+    truth->stripped += label.has_value();
+  }
+  if (label) {
+    buf = gst_buffer_make_writable(buf);
+    GstCustomMeta* m = gst_buffer_get_custom_meta(buf, gst::kLabelMeta);
+    if (m) gst_buffer_remove_meta(buf, reinterpret_cast<GstMeta*>(m));
+    GST_PAD_PROBE_INFO_DATA(info) = buf;
+  }
+  return GST_PAD_PROBE_OK;
+}
+
+void add_probe(GstElement* pipeline, const char* element, GstPadProbeCallback cb, gpointer user) {
+  GstElement* e = gst_bin_get_by_name(GST_BIN(pipeline), element);
+  ASSERT_NE(e, nullptr) << element;
+  GstPad* sink = gst_element_get_static_pad(e, "sink");
+  gst_pad_add_probe(sink, GST_PAD_PROBE_TYPE_BUFFER, cb, user, nullptr);
+  gst_object_unref(sink);
+  gst_object_unref(e);
+}
+
+struct Score {
+  int performances = 0, segments = 0;  // true performances, classified segments
+  int correct = 0, unknown = 0, learned = 0, labelled = 0;
+  int unmatched = 0, missed = 0, split = 0;  // segments over no performance; performances with
+                                             // no segment, with more than one
+  double min_iou = 1.0, mean_iou = 0.0;
+  // Correct performances over performances plus segments that match none.
+  double accuracy() const {
+    return performances + unmatched ? double(correct) / (performances + unmatched) : 0.0;
+  }
+};
+
+// Scores every ipca-classification against the performance its segment overlaps most.
+Score score(const RunResult& r, const char* ipca, const std::vector<Performance>& truth) {
   Score s;
-  for (GstStructure* m : r.named("ipca-classification")) {
+  s.performances = int(truth.size());
+  std::vector<std::vector<std::pair<std::string, bool>>> got(truth.size());  // label, ok
+  for (GstStructure* m : r.named("ipca-classification", ipca)) {
+    ++s.segments;
     const gchar* label = gst_structure_get_string(m, "label");
-    const gchar* truth = gst_structure_get_string(m, "true-label");
-    if (!truth) continue;
-    ++s.total;
     gboolean unknown = FALSE, learned = FALSE;
     gst_structure_get_boolean(m, "unknown", &unknown);
     gst_structure_get_boolean(m, "learned", &learned);
     s.unknown += unknown;
     s.learned += learned;
-    s.correct += !unknown && label && std::string(label) == truth;
+    s.labelled += gst_structure_has_field(m, "true-label");
+    guint64 ts = 0, dur = 0;
+    gst_structure_get_uint64(m, "timestamp", &ts);
+    gst_structure_get_uint64(m, "duration", &dur);
+    const double b = double(ts) / GST_SECOND, e = double(ts + dur) / GST_SECOND;
+    double best = 0;
+    std::size_t at = truth.size();
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      const double o = std::min(e, truth[i].end) - std::max(b, truth[i].begin);
+      if (o > best) {
+        best = o;
+        at = i;
+      }
+    }
+    if (at == truth.size()) {
+      ++s.unmatched;
+      std::printf("  segment %.2f-%.2f s overlaps no performance\n", b, e);
+      continue;
+    }
+    const double iou = best / (std::max(e, truth[at].end) - std::min(b, truth[at].begin));
+    s.min_iou = std::min(s.min_iou, iou);
+    s.mean_iou += iou;
+    got[at].emplace_back(label ? label : "", !unknown && label && truth[at].label == label);
+  }
+  const int matched = s.segments - s.unmatched;
+  if (matched) s.mean_iou /= matched;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (got[i].empty()) {
+      ++s.missed;
+      std::printf("  performance %s %.2f-%.2f s: no segment\n", truth[i].label.c_str(),
+                  truth[i].begin, truth[i].end);
+    } else if (got[i].size() > 1) {
+      ++s.split;
+      std::printf("  performance %s %.2f-%.2f s: %zu segments\n", truth[i].label.c_str(),
+                  truth[i].begin, truth[i].end, got[i].size());
+    } else if (got[i][0].second) {
+      ++s.correct;
+    } else {
+      std::printf("  performance %s %.2f-%.2f s: classified %s\n", truth[i].label.c_str(),
+                  truth[i].begin, truth[i].end, got[i][0].first.c_str());
+    }
   }
   return s;
+}
+
+void print(const char* what, const Score& s) {
+  std::printf(
+      "%s: %d performances, %d segments (IoU with the performance min %.2f mean %.2f); %d "
+      "correct (%.3f), %d unknown, %d missed, %d split, %d over no performance, %d learned\n",
+      what, s.performances, s.segments, s.min_iou, s.mean_iou, s.correct, s.accuracy(), s.unknown,
+      s.missed, s.split, s.unmatched, s.learned);
 }
 
 std::string tmp_dir() {
@@ -194,30 +309,54 @@ TEST(E2eImitation, TrainClassifySelfTrainAndBlend) {
   ASSERT_NE(chosen, nullptr);
   std::printf("relative-trace choice of 4 of 6: %s\n", chosen);
 
-  // 2. 60 performances classified blind (true label used only for scoring).
+  // 2.-3. One pass over a new stream of 60 performances (10 rounds of M1..M6 in random order),
+  //    rendered and tracked once, teed to three branches:
+  //    cls    motion segments, unlabelled (the probe removes the labels), ipca classify;
+  //    self   the same, ipca self-train on a copy of the model: decisions must stay >= 98% correct
+  //           while the model learns from its own decisions (there are no labels to learn from);
+  //    oracle label segments (the performer's boundaries), ipca classify: tells segmentation
+  //           errors from classification errors.
+  std::filesystem::copy_file(model, selfmodel, std::filesystem::copy_options::overwrite_existing);
+  const std::string sink = " ! fakesink sync=false async=false";
+  const std::string cut = " ! seqbuffer mode=motion meta=tracked";
   RunResult cls;
-  run(source(kAll, 10, 2) + " ! ipca mode=classify model-location=" + model + " ! fakesink", cls);
+  Truth truth;
+  run("humanoidsrc behaviours=random repetitions=10 seed=2 ! " + std::string(kVideoCaps) +
+          " ! markertrack ! tee name=t" +  //
+          " t. ! queue name=to_cls" + cut +
+          " ! ipca name=cls mode=classify model-location=" + model + sink +  //
+          " t. ! queue name=to_self" + cut +
+          " ! ipca name=self mode=self-train model-location=" + selfmodel + sink +  //
+          " t. ! queue name=to_oracle ! seqbuffer mode=labels meta=tracked" +
+          " ! ipca name=oracle mode=classify model-location=" + model + sink,
+      cls, nullptr, [&](GstElement* p) {
+        add_probe(p, "to_cls", strip_label, &truth);
+        add_probe(p, "to_self", strip_label, nullptr);
+      });
   ASSERT_EQ(cls.error, "");
-  const Score c = score(cls);
-  std::printf("classify: %d/%d correct (%.3f), %d unknown\n", c.correct, c.total, c.accuracy(),
-              c.unknown);
-  EXPECT_EQ(c.total, 60);
+  const std::vector<Performance> performances = truth.performances();
+  ASSERT_EQ(performances.size(), 60u);
+  EXPECT_EQ(truth.stripped, int(truth.frames.size()));  // every frame came labelled: stripped
+
+  const Score c = score(cls, "cls", performances);
+  print("classify (motion segments)", c);
+  EXPECT_EQ(c.labelled, 0);  // nothing downstream of the probe saw a label
+  EXPECT_EQ(c.segments, 60);
   EXPECT_GE(c.accuracy(), 0.98);
 
-  // 3. Self-training on the same 60 from a copy of the model: decisions stay >= 98% correct while
-  //    the model learns from its own decisions (never from the true labels).
-  std::filesystem::copy_file(model, selfmodel, std::filesystem::copy_options::overwrite_existing);
-  RunResult self;
-  run(source(kAll, 10, 2) + " ! ipca mode=self-train model-location=" + selfmodel + " ! fakesink",
-      self);
-  ASSERT_EQ(self.error, "");
-  const Score st = score(self);
-  std::printf("self-train: %d/%d correct (%.3f), %d learned\n", st.correct, st.total, st.accuracy(),
-              st.learned);
-  EXPECT_EQ(st.total, 60);
+  const Score st = score(cls, "self", performances);
+  print("self-train (motion segments)", st);
+  EXPECT_EQ(st.labelled, 0);
+  EXPECT_EQ(st.segments, 60);
   EXPECT_GE(st.accuracy(), 0.98);
   EXPECT_GT(st.learned, 0);
   EXPECT_NE(std::filesystem::file_size(selfmodel), 0u);
+
+  const Score o = score(cls, "oracle", performances);
+  print("classify (oracle label segments)", o);
+  EXPECT_EQ(o.labelled, 60);
+  EXPECT_EQ(o.segments, 60);
+  EXPECT_GE(o.accuracy(), 0.98);
 
   // 4. The M2+M5 blend against humanoidsrc's actual combined performance (same seed as training).
   RunResult actual_run;
