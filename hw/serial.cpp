@@ -89,13 +89,32 @@ Bytes FtdiPort::read_exact(std::size_t n, int timeout_ms) {
   return out;
 }
 
+void BulkSerialPort::write(std::span<const std::uint8_t> bytes) {
+  device_->bulk_write(out_, bytes, settings_.timeout_ms);
+}
+
+Bytes BulkSerialPort::read_exact(std::size_t n, int timeout_ms) {
+  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (pending_.size() < n) {
+    if (Clock::now() >= deadline) timeout(info(), pending_.size(), n, timeout_ms);
+    const Bytes b = device_->bulk_read(in_, read_size_, remaining_ms(deadline));
+    pending_.insert(pending_.end(), b.begin(), b.end());
+  }
+  Bytes out(pending_.begin(), pending_.begin() + long(n));
+  pending_.erase(pending_.begin(), pending_.begin() + long(n));
+  return out;
+}
+
 Cp210xPort::Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
-    : device_(std::move(device)), settings_(settings) {
+    : BulkSerialPort(std::move(device), settings) {
+  in_ = 0x81;
+  out_ = 0x01;
+  read_size_ = 4 * 64;
   for (const auto& i : device_->interfaces()) {
     if (i.number == 0 && i.bulk_in && i.bulk_out) {
       in_ = i.bulk_in;
       out_ = i.bulk_out;
-      packet_size_ = std::size_t(std::max(8, i.max_packet));
+      read_size_ = 4 * std::size_t(std::max(8, i.max_packet));
     }
   }
   device_->claim_interface(0);
@@ -106,29 +125,13 @@ Cp210xPort::Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& 
   purge();
 }
 
-void Cp210xPort::write(std::span<const std::uint8_t> bytes) {
-  device_->bulk_write(out_, bytes, settings_.timeout_ms);
-}
-
-Bytes Cp210xPort::read_exact(std::size_t n, int timeout_ms) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (pending_.size() < n) {
-    if (Clock::now() >= deadline) timeout(info(), pending_.size(), n, timeout_ms);
-    const Bytes b = device_->bulk_read(in_, packet_size_ * 4, remaining_ms(deadline));
-    pending_.insert(pending_.end(), b.begin(), b.end());  // no status header on a CP210x
-  }
-  Bytes out(pending_.begin(), pending_.begin() + long(n));
-  pending_.erase(pending_.begin(), pending_.begin() + long(n));
-  return out;
-}
-
 void Cp210xPort::purge() {
   device_->control(cp210x::purge(), settings_.timeout_ms);
   pending_.clear();
 }
 
 CdcAcmPort::CdcAcmPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
-    : device_(std::move(device)), settings_(settings) {
+    : BulkSerialPort(std::move(device), settings) {
   int comm = -1, data = -1;
   for (const auto& i : device_->interfaces()) {
     if (i.cls == 0x02 && comm < 0) comm = i.number;
@@ -136,7 +139,7 @@ CdcAcmPort::CdcAcmPort(std::unique_ptr<UsbDevice> device, const SerialSettings& 
       data = i.number;
       in_ = i.bulk_in;
       out_ = i.bulk_out;
-      packet_size_ = std::size_t(std::max(8, i.max_packet));
+      read_size_ = std::size_t(std::max(8, i.max_packet));
     }
   }
   if (comm < 0 || data < 0)
@@ -153,22 +156,6 @@ CdcAcmPort::CdcAcmPort(std::unique_ptr<UsbDevice> device, const SerialSettings& 
                                             parity, stop, comm),
                    settings_.timeout_ms);
   device_->control(cdc_acm::set_control_line_state(true, true, comm), settings_.timeout_ms);
-}
-
-void CdcAcmPort::write(std::span<const std::uint8_t> bytes) {
-  device_->bulk_write(out_, bytes, settings_.timeout_ms);
-}
-
-Bytes CdcAcmPort::read_exact(std::size_t n, int timeout_ms) {
-  const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (pending_.size() < n) {
-    if (Clock::now() >= deadline) timeout(info(), pending_.size(), n, timeout_ms);
-    const Bytes b = device_->bulk_read(in_, packet_size_, remaining_ms(deadline));
-    pending_.insert(pending_.end(), b.begin(), b.end());
-  }
-  Bytes out(pending_.begin(), pending_.begin() + long(n));
-  pending_.erase(pending_.begin(), pending_.begin() + long(n));
-  return out;
 }
 
 void CdcAcmPort::purge() { pending_.clear(); }

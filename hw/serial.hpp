@@ -56,39 +56,36 @@ class FtdiPort : public SerialPort {
   int status_ = -1;
 };
 
-class Cp210xPort : public SerialPort {
+// A port whose bulk IN endpoint carries only data (no status header): CP210x and CDC-ACM.
+class BulkSerialPort : public SerialPort {
  public:
-  // Claims interface 0, enables it, sets baud and line control, purges both queues.
-  Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings);
   void write(std::span<const std::uint8_t> bytes) override;
   Bytes read_exact(std::size_t n, int timeout_ms) override;
-  void purge() override;
   const UsbDeviceInfo& info() const override { return device_->info(); }
 
- private:
+ protected:
+  BulkSerialPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings)
+      : device_(std::move(device)), settings_(settings) {}
   std::unique_ptr<UsbDevice> device_;
   SerialSettings settings_;
-  std::uint8_t in_ = 0x81, out_ = 0x01;
-  std::size_t packet_size_ = 64;
+  std::uint8_t in_ = 0, out_ = 0;
+  std::size_t read_size_ = 64;  // bytes asked of one bulk read
   Bytes pending_;
 };
 
-class CdcAcmPort : public SerialPort {
+class Cp210xPort : public BulkSerialPort {
+ public:
+  // Claims interface 0, enables it, sets baud and line control, purges both queues.
+  Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings);
+  void purge() override;
+};
+
+class CdcAcmPort : public BulkSerialPort {
  public:
   // Claims the first communication (class 2) and data (class 10) interfaces, sets the line
   // coding and raises DTR and RTS.
   CdcAcmPort(std::unique_ptr<UsbDevice> device, const SerialSettings& settings);
-  void write(std::span<const std::uint8_t> bytes) override;
-  Bytes read_exact(std::size_t n, int timeout_ms) override;
   void purge() override;
-  const UsbDeviceInfo& info() const override { return device_->info(); }
-
- private:
-  std::unique_ptr<UsbDevice> device_;
-  SerialSettings settings_;
-  std::uint8_t in_ = 0, out_ = 0;
-  std::size_t packet_size_ = 64;
-  Bytes pending_;
 };
 
 }  // namespace mimic::hw
