@@ -3,8 +3,9 @@ description: >
   make demo, step 2 of 2 (no camera, no robot), after demo-train.yaml: classify a stream of new
   performances while learning from them, then synthesise from what was learned. humanoidsrc
   performs the six behaviours in random order; markertrack finds the markers; seqbuffer cuts one
-  sequence per performance (the performer's labels only cut and score: ipca never reads them in
-  self-train mode); ipca classifies each with the model of step 1 and learns the ones that pass
+  sequence per performance by motion, as it would a camera's stream (a sequence starts when the
+  figure leaves its rest pose and ends when it is back; the performer's labels only score the
+  result: ipca never learns them in self-train mode); ipca classifies each with the model of step 1 and learns the ones that pass
   its gate as the class it found (model file updated at the end); lda-synth
   (learn-from=classification) adds exactly those decisions to the class statistics of step 1,
   never the true label. At the end of the stream lda-synth synthesises the M2+M5 blend and the
@@ -21,6 +22,10 @@ params:
   q:
     default: 32
     description: Frames per behaviour sequence (as in demo-train.yaml).
+  segment:
+    default: motion
+    choices: [motion, labels]
+    description: How seqbuffer cuts the performances (motion = as from a camera; labels = oracle).
   gate:
     default: 0.5
     description: >
@@ -47,7 +52,7 @@ pipeline:
   - caps: video/x-raw,format=BGR,width=${width},height=${height},framerate=30/1
   - element: markertrack
   - element: seqbuffer
-    properties: {mode: labels, frames: "${q}", post-messages: true}
+    properties: {mode: "${segment}", frames: "${q}", post-messages: true}
   - element: ipca
     properties: {mode: self-train, model-location: "${out}/model.mimic", post-messages: true,
                  gate-min-relative-margin: "${gate}"}
