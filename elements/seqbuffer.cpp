@@ -125,6 +125,8 @@ struct State {
   std::optional<mimic::Segmenter> seg;  // once the layout is known
   bool caps_sent = false;
   bool discont = true;             // next output buffer gets DISCONT
+  bool latency_announced = false;  // a LATENCY message was posted after the first sequence
+  bool need_gap = true;            // no output since the start or a flush: a GAP lets sinks preroll
   std::vector<GstEvent*> pending;  // sticky events held until our caps are out
   std::array<guint64, mimic::kDropReasons> dropped{};
   std::array<bool, mimic::kDropReasons> warned{};
@@ -424,6 +426,14 @@ GstFlowReturn emit(GstSeqBuffer* self, State& st, std::vector<mimic::SegmentResu
                    seq.label.c_str(), r.partial ? " (partial)" : "");
     const GstFlowReturn fr = gst_pad_push(self->srcpad, buf);
     if (fr != GST_FLOW_OK && ret == GST_FLOW_OK) ret = fr;
+    if (fr == GST_FLOW_OK && !st.latency_announced) {
+      // A sink answers the latency query only once it has data: before the first sequence the
+      // sinks after seqbuffer could not take part in the pipeline's latency (a live pipeline
+      // queries at PLAYING, seconds before a segment is complete). Now they can: ask for a new
+      // computation, so that what seqbuffer holds is accounted for (docs/elements.md, Latency).
+      st.latency_announced = true;
+      gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+    }
   }
   return ret;
 }
@@ -529,6 +539,15 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   }
   const bool discont = GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT);
   if (!GST_CLOCK_TIME_IS_VALID(st.interval)) note_interval(self, st, GST_BUFFER_DURATION(buf));
+  if (st.need_gap && st.caps_sent) {
+    // The output is sparse: the first sequence leaves seconds after the first frame. Like a
+    // subtitle parser, say where the stream is with a GAP, so that sinks downstream preroll now;
+    // otherwise a pipeline with a tee (the video shown, the sequences learned) waits for every
+    // sink's preroll and stalls the other branches until a segment is complete. Zero duration:
+    // it says nothing about where the sequences will lie.
+    st.need_gap = false;
+    gst_pad_push_event(self->srcpad, gst_event_new_gap(GST_BUFFER_PTS(buf), 0));
+  }
   gst_buffer_unref(buf);
 
   mimic::Segmenter& seg = *st.seg;
@@ -603,6 +622,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
     case GST_EVENT_FLUSH_STOP:
       if (st.seg) st.seg->reset();
       st.discont = true;
+      st.need_gap = true;  // the sinks lost their preroll
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_EOS: {
       if (st.seg) {

@@ -40,11 +40,10 @@ pipeline:
   - element: ipca
     properties: {mode: train, model-location: "${model}", post-messages: true}
   - element: fakesink
-    # No preroll wait: its first buffer is the first whole sequence, seconds into the video, while
-    # the CSV branch prerolls on the first frame; waiting for both would stall the tee. No clock
-    # wait either: seqbuffer reports its latency (max-duration + a frame, ~10 s) and the model is
-    # the result, not the timing of the sequences.
-    properties: {async: false, sync: false}
+    # No clock wait: seqbuffer reports its latency (max-duration + a frame, ~10 s); a synchronised
+    # sink here would give the whole pipeline that latency, and the model is the result, not the
+    # timing of the sequences.
+    properties: {sync: false}
   - from: t
   - element: queue
   - element: markerenc

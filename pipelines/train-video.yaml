@@ -40,9 +40,6 @@ pipeline:
   - element: ipca
     properties: {mode: train, model-location: "${model}", post-messages: true}
   - element: fakesink
-    # No preroll wait: its first buffer is the first whole sequence, seconds into the video, while
-    # the CSV branch prerolls on the first frame; waiting for both would stall the tee.
-    properties: {async: false}
   - from: t
   - element: queue
   - element: markerenc

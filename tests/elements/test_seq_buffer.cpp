@@ -533,3 +533,57 @@ TEST_F(SeqBufferLatency, AFramerateChangePostsALatencyMessage) {
   push(line_frame(2, 0.1));
   EXPECT_EQ(latency_messages(), 0);
 }
+
+TEST_F(SeqBufferLatency, TheFirstSequenceAsksForANewLatencyOnce) {
+  // Sinks after seqbuffer answer the latency query only once they have data, i.e. after the
+  // first sequence: then the pipeline must compute its latency again.
+  g_object_set(element_, "window", 1.0, "frames", 4u, nullptr);
+  start_at(10);
+  for (std::size_t j = 0; j < 10; ++j) push(line_frame(j, 0.1 * double(j)));
+  EXPECT_EQ(latency_messages(), 0);  // nothing has left yet
+  push(line_frame(10, 1.0));         // completes [0, 1)
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 1u);
+  unref(out);
+  EXPECT_EQ(latency_messages(), 1);
+  for (std::size_t j = 11; j < 25; ++j) push(line_frame(j, 0.1 * double(j)));
+  out = pull_all();
+  EXPECT_EQ(out.size(), 1u);
+  unref(out);
+  EXPECT_EQ(latency_messages(), 0);  // once is enough
+}
+
+namespace {
+// The GAP events seqbuffer sent downstream so far, as their timestamps.
+std::vector<GstClockTime> gaps(GstHarness* h) {
+  std::vector<GstClockTime> out;
+  while (GstEvent* e = gst_harness_try_pull_event(h)) {
+    if (GST_EVENT_TYPE(e) == GST_EVENT_GAP) {
+      GstClockTime ts = 0, duration = 0;
+      gst_event_parse_gap(e, &ts, &duration);
+      EXPECT_EQ(duration, 0u);  // says nothing about where sequences will lie
+      out.push_back(ts);
+    }
+    gst_event_unref(e);
+  }
+  return out;
+}
+}  // namespace
+
+TEST_F(SeqBuffer, AGapAtTheFirstFrameLetsSinksPrerollAndAgainAfterAFlush) {
+  // The output is sparse (a sequence seconds after its first frame): a GAP at the first frame
+  // lets the sinks preroll, so a live pipeline with a tee does not wait for the first sequence.
+  g_object_set(element_, "mode", 1 /* motion */, nullptr);
+  start_markers();
+  push(line_frame(0, 2.5));
+  EXPECT_EQ(gaps(h_), std::vector<GstClockTime>{2500 * GST_MSECOND});
+  push(line_frame(0, 2.6));
+  EXPECT_TRUE(gaps(h_).empty());  // only the first frame
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_start()));
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_flush_stop(TRUE)));
+  GstSegment segment;
+  gst_segment_init(&segment, GST_FORMAT_TIME);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_segment(&segment)));
+  push(line_frame(0, 7.0));
+  EXPECT_EQ(gaps(h_), std::vector<GstClockTime>{7 * GST_SECOND});  // the sinks lost their preroll
+}
