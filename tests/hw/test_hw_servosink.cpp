@@ -67,28 +67,29 @@ Frame pose(double t, double shoulder_deg) {
   return f;
 }
 
-struct Rig {
-  UsbEmulator emu;
-  std::shared_ptr<MaestroModel> model = std::make_shared<MaestroModel>(0x0089, 6, "00012345");
+// A servosink under GstHarness with a bus of its own, fed humanoid marker frames at 30 fps. The
+// rig that holds the emulated device calls close() in its destructor, before the emulator goes.
+struct SinkHarness {
   GstHarness* h = nullptr;
-  GstBus* bus = nullptr;
-  Rig() { emu.add(model, 2); }
-  void start(const std::string& extra) {
+  GstBus* gbus = nullptr;
+  // `options`: everything after "servosink " but the gap watch (off unless set).
+  void open(const std::string& options) {
     static bool once = [] {
       gst_init(nullptr, nullptr);
       return GST_ELEMENT_REGISTER(servosink, nullptr);
     }();
     (void)once;
-    const std::string d = "servosink name=servo device=maestro sync=false timeout=40 profile=\"" +
-                          profile_path() + "\" " + extra + no_gap_unless_set(extra);
+    const std::string d = "servosink " + options + no_gap_unless_set(options);
     h = gst_harness_new_parse(d.c_str());
-    bus = gst_bus_new();
-    gst_element_set_bus(h->element, bus);
+    gbus = gst_bus_new();
+    gst_element_set_bus(h->element, gbus);
     gst_harness_set_src_caps(h, gst::markers_caps(Layout(humanoid_marker_names(), 2), 30, 1));
   }
-  ~Rig() {
+  void close() {
     if (h) gst_harness_teardown(h);
-    if (bus) gst_object_unref(bus);
+    h = nullptr;
+    if (gbus) gst_object_unref(gbus);
+    gbus = nullptr;
   }
   GstFlowReturn push(const Frame& f) {
     GstBuffer* b = gst::frame_to_buffer(Layout(humanoid_marker_names(), 2), f);
@@ -96,14 +97,25 @@ struct Rig {
     return gst_harness_push(h, b);
   }
   std::string error() {
-    GstMessage* m = gst_bus_timed_pop_filtered(bus, 2 * GST_SECOND, GST_MESSAGE_ERROR);
+    GstMessage* m = gst_bus_timed_pop_filtered(gbus, 2 * GST_SECOND, GST_MESSAGE_ERROR);
     if (!m) return "";
     GError* e = nullptr;
     gst_message_parse_error(m, &e, nullptr);
-    std::string s = e->message;
+    std::string text = e->message;
     g_error_free(e);
     gst_message_unref(m);
-    return s;
+    return text;
+  }
+};
+
+struct Rig : SinkHarness {
+  UsbEmulator emu;
+  std::shared_ptr<MaestroModel> model = std::make_shared<MaestroModel>(0x0089, 6, "00012345");
+  Rig() { emu.add(model, 2); }
+  ~Rig() { close(); }
+  void start(const std::string& extra) {
+    open("name=servo device=maestro sync=false timeout=40 profile=\"" + profile_path() + "\" " +
+         extra);
   }
   std::vector<std::vector<int>> history() {
     std::lock_guard<std::mutex> l(emu.mutex());
@@ -196,7 +208,7 @@ TEST(ServoSinkMaestro, FlushHoldResumesFromTheHeldTarget) {
   for (int k = 0; k < 30; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, -30.0)), GST_FLOW_OK);
   int errors = 0, warnings = 0;
   while (GstMessage* m = gst_bus_pop_filtered(
-             rig.bus, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_WARNING))) {
+             rig.gbus, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_WARNING))) {
     (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR ? errors : warnings)++;
     gst_message_unref(m);
   }
@@ -336,42 +348,15 @@ TEST(ServoSinkMaestro, CannotOpenIsAClearError) {
 
 namespace {
 template <class Bus>
-struct BusRig {
+struct BusRig : SinkHarness {
   UsbEmulator emu;
   std::shared_ptr<Bus> bus = std::make_shared<Bus>();
-  GstHarness* h = nullptr;
-  GstBus* gbus = nullptr;
   BusRig(std::uint16_t vid, std::uint16_t pid) {
     emu.add(std::make_shared<FtdiModel>(vid, pid, "FT000001", bus), 3);
   }
+  ~BusRig() { close(); }
   void start(const std::string& device, const std::string& profile, const std::string& extra) {
-    gst_init(nullptr, nullptr);
-    GST_ELEMENT_REGISTER(servosink, nullptr);
-    const std::string d = "servosink device=" + device + " sync=false timeout=40 profile=\"" +
-                          profile + "\" " + extra + no_gap_unless_set(extra);
-    h = gst_harness_new_parse(d.c_str());
-    gbus = gst_bus_new();
-    gst_element_set_bus(h->element, gbus);
-    gst_harness_set_src_caps(h, gst::markers_caps(Layout(humanoid_marker_names(), 2), 30, 1));
-  }
-  ~BusRig() {
-    if (h) gst_harness_teardown(h);
-    if (gbus) gst_object_unref(gbus);
-  }
-  GstFlowReturn push(const Frame& f) {
-    GstBuffer* b = gst::frame_to_buffer(Layout(humanoid_marker_names(), 2), f);
-    GST_BUFFER_PTS(b) = GstClockTime(f.time * GST_SECOND);
-    return gst_harness_push(h, b);
-  }
-  std::string error() {
-    GstMessage* m = gst_bus_timed_pop_filtered(gbus, 2 * GST_SECOND, GST_MESSAGE_ERROR);
-    if (!m) return "";
-    GError* e = nullptr;
-    gst_message_parse_error(m, &e, nullptr);
-    std::string s = e->message;
-    g_error_free(e);
-    gst_message_unref(m);
-    return s;
+    open("device=" + device + " sync=false timeout=40 profile=\"" + profile + "\" " + extra);
   }
   void reply(SerialBus::Reply r) {
     std::lock_guard<std::mutex> l(emu.mutex());
