@@ -12,6 +12,8 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok |= GST_ELEMENT_REGISTER(markertrack, plugin);
   ok |= GST_ELEMENT_REGISTER(seqbuffer, plugin);
   ok |= GST_ELEMENT_REGISTER(ipca, plugin);
+  ok |= GST_ELEMENT_REGISTER(decisionenc, plugin);
+  ok |= GST_ELEMENT_REGISTER(behaviouroverlay, plugin);
   ok |= GST_ELEMENT_REGISTER(lda_synth, plugin);
   ok |= GST_ELEMENT_REGISTER(skeletonrender, plugin);
   ok |= GST_ELEMENT_REGISTER(markerenc, plugin);

@@ -2,8 +2,8 @@ name: classify
 description: >
   No camera, no robot. The built-in performer performs a stream of new performances of M1-M6 in
   random order, with rest between them; markertrack finds the markers, seqbuffer cuts the stream
-  into behaviours and ipca classifies each with the model learned by demo.yaml (or any training
-  run) and, in self-train mode, keeps learning from the ones it is sure of (the gate). With
+  into behaviours and ipca classifies each with the model learned by make demo (or any training
+  run) and, with mode=self-train, keeps learning from the ones it is sure of (the gate). With
   segment=motion (the default) a sequence starts when the figure leaves its rest pose and ends when
   it is back, as for a camera; segment=labels cuts at the performer's label boundaries instead (an
   oracle, to tell segmentation errors from classification errors). The performer's labels never
@@ -13,9 +13,11 @@ params:
   model:
     default: ../out/model.mimic
     path: true
-    description: The model to classify with (updated at the end in self-train mode).
+    description: >
+      The model to classify with (make demo's by default). In self-train mode it is updated at
+      the end: name your own copy to self-train without changing the demo's.
   mode:
-    default: self-train
+    default: classify
     choices: [classify, self-train]
   segment:
     default: motion
@@ -40,3 +42,4 @@ pipeline:
   - element: ipca
     properties: {mode: "${mode}", model-location: "${model}", post-messages: true}
   - element: fakesink
+    properties: {sync: false}

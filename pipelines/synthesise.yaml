@@ -26,11 +26,13 @@ params:
     choices: [file, robot]
     description: "file: MP4 + marker CSV; robot: servosink."
   video:
-    default: ../out/synth.mp4
+    default: ../out/synthesise.mp4
     path: true
+    description: sink=file, the virtual robot's video (not the demo's synth files).
   markers:
-    default: ../out/synth.csv
+    default: ../out/synthesise.csv
     path: true
+    description: sink=file, the synthesised marker CSV.
   device:
     default: auto
     description: servosink device (auto, log, maestro, rcb1, ...).
@@ -43,7 +45,7 @@ params:
       servosink gap-timeout (ms). 0 by default: lda-synth sends nothing while it learns (it plays
       at end of stream), which a gap watch would take for a stalled stream.
   log:
-    default: ../out/servo-log.csv
+    default: ../out/synthesise-servo.csv
     path: true
     description: servosink log-location (device=log).
 pipeline:

@@ -17,13 +17,14 @@ params:
     path: true
   q: 32
   model:
-    default: ../out/model.mimic
+    description: >
+      The ipca model to learn into (required: name it, so that no other run's model is added to
+      by mistake); loaded first when it exists, so sessions add up; saved at the end.
     path: true
-    description: The ipca model (loaded first when it exists, so sessions add up; saved at the end).
-  out:
+  markers:
     default: ../out/camera.csv
     path: true
-    description: The tracked marker CSV.
+    description: The tracked marker CSV (the take, kept).
 # No restart policy (unlike classify-live.yaml): the ranges are times from the start of one run, so
 # a restarted run would no longer match the script.
 pipeline:
@@ -48,4 +49,4 @@ pipeline:
   - element: queue
   - element: markerenc
   - element: filesink
-    properties: {location: "${out}"}
+    properties: {location: "${markers}"}

@@ -12,6 +12,7 @@ MIMIC="$BUILD/bin/mimic"
 export GST_PLUGIN_PATH="$PWD/$BUILD/lib/gstreamer-1.0${GST_PLUGIN_PATH:+:$GST_PLUGIN_PATH}"
 OUT=out
 PY=/usr/bin/python3  # Debian's python; a pyenv python3 on PATH is not always set up
+GATE=0.5             # demo.yaml's self-training gate (gate-min-relative-margin); drawn on the plot
 mkdir -p "$OUT"
 rm -rf "$OUT/demo.mp4" "$OUT/synth.csv" "$OUT/servo-log.csv" "$OUT/model.lda" "$OUT/model.mimic" \
   "$OUT/model-train.lda" "$OUT/plots"
@@ -26,7 +27,7 @@ cp "$OUT/model.lda" "$OUT/model-train.lda"  # the class statistics before self-t
 t1=$(now)
 
 echo "demo: step 2/2: classifying new performances while learning, then synthesising (pipelines/demo.yaml)"
-"$MIMIC" run pipelines/demo.yaml --set "out=$OUT" -q --json "$OUT/demo-run.json"
+"$MIMIC" run pipelines/demo.yaml --set "out=$OUT" --set "gate=$GATE" -q --json "$OUT/demo-run.json"
 "$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model.json" >/dev/null
 t2=$(now)
 
@@ -148,35 +149,141 @@ for p in problems:
 sys.exit(1 if problems else 0)
 PY
 
-# Plots (gnuplot) from the demo's own outputs.
+# Plots (gnuplot) from the demo's own outputs, drawn as a figure for a paper would be: every
+# category in the legend has points, the gate is drawn, behaviour boundaries are shaded and
+# named, colours are a colour-blind-safe palette (Okabe-Ito) with distinct dash patterns and
+# point shapes, servo channels carry their joint names, labels print as written (noenhanced).
 if command -v gnuplot >/dev/null; then
   mkdir -p "$OUT/plots"
-  gnuplot <<GP
-set terminal png size 900,500 noenhanced
-set datafile separator ","
-set key outside
-set output "$OUT/plots/self-training.png"
-set title "New performances, classified while learning: margin over the runner-up class"
-set xlabel "performance (in stream order)"; set ylabel "margin / runner-up distance"
-set yrange [0:1]
-plot "$OUT/classification.csv" every ::1 using 1:(\$6==1 && \$7==1 ? \$5 : 1/0) with points pt 7 title "right, learned", \
-     "" every ::1 using 1:(\$6==0 && \$7==1 ? \$5 : 1/0) with points pt 2 ps 2 title "wrong, learned", \
-     "" every ::1 using 1:(\$6==1 && \$7==0 ? \$5 : 1/0) with points pt 6 ps 1.5 title "right, not learned (gate)", \
-     "" every ::1 using 1:(\$6==0 && \$7==0 ? \$5 : 1/0) with points pt 4 ps 1.5 title "wrong, not learned (gate)"
-set yrange [*:*]
-set output "$OUT/plots/synth-markers.png"
-set title "Synthesised behaviours (M2+M5, then the 4 chosen): marker heights"
-set xlabel "time (s)"; set ylabel "image y (px, down)"
-set yrange [*:*] reverse
-plot "$OUT/synth.csv" every ::1 using 1:13 with lines title "r_hand.y", \
-     "" every ::1 using 1:19 with lines title "l_hand.y", \
-     "" every ::1 using 1:28 with lines title "r_foot.y", \
-     "" every ::1 using 1:34 with lines title "l_foot.y"
-set output "$OUT/plots/servo-targets.png"
-set title "KHR-1 servo targets (log backend)"
-set ylabel "target (degrees)"; set yrange [*:*] noreverse
-plot for [c in "1 2 4 5 13 18"] "$OUT/servo-log.csv" every ::1 using 1:(\$2==c ? \$3 : 1/0) with lines title "channel ".c
-GP
+  "$PY" - "$OUT" "$GATE" pipelines/profiles/khr1-rcb1.yaml >"$OUT/plots/plots.gp" <<'PY'
+import csv, os, re, sys
+out, gate, profile = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+plots = os.path.join(out, "plots")
+# Okabe & Ito (2008) colour-blind-safe colours.
+colours = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442"]
+print('set terminal pngcairo size 960,540 font "sans,11" noenhanced' if os.system(
+    'gnuplot -e "set terminal" 2>&1 | grep -q pngcairo') == 0 else
+    'set terminal png size 960,540 noenhanced')
+print('set datafile separator ","')
+print('set grid ytics lc rgb "#dddddd"')
+print('set border 3; set xtics nomirror; set ytics nomirror')
+print('set lmargin 12; set rmargin 4')
+
+def q(s):  # a gnuplot string literal
+    return '"' + s.replace('\\', '\\\\').replace('"', '\\"') + '"'
+
+# 1. Self-training: each decision's relative margin, the gate, learned or not, right or not.
+rows = list(csv.DictReader(open(os.path.join(out, "classification.csv"))))
+cats = [("right, learned", "1", "1", "pt 7 ps 1.2", colours[0]),
+        ("wrong, learned", "0", "1", "pt 2 ps 1.6 lw 2", colours[1]),
+        ("right, not learned (below the gate)", "1", "0", "pt 6 ps 1.4 lw 1.5", colours[2]),
+        ("wrong, not learned (below the gate)", "0", "0", "pt 4 ps 1.4 lw 1.5", colours[3])]
+print(f'set output {q(os.path.join(plots, "self-training.png"))}')
+print(f'set title {q(f"Classified while learning: {len(rows)} new performances")}')
+print('set xlabel "performance, in stream order"')
+print('set ylabel "relative margin (margin / runner-up distance)"')
+print(f'set xrange [0:{max(len(rows), 1) + 1}]; set yrange [0:1]')
+print('set key outside bottom center horizontal box')
+print(f'set arrow 1 from graph 0, first {gate} to graph 1, first {gate} nohead dt 2 lw 2 lc rgb "#555555"')
+print(f'set label 1 {q(f"gate {gate:g}: learned at or above")} at graph 0.01, first {gate} offset 0,0.6 tc rgb "#555555"')
+terms = []
+for name, right, learned, style, colour in cats:
+    n = sum(1 for r in rows if r["right"] == right and r["learned"] == learned)
+    if n == 0:
+        continue
+    terms.append(f'"{os.path.join(out, "classification.csv")}" every ::1 using 1:($6=={right} && $7=={learned} ? $5 : 1/0) '
+                 f'with points {style} lc rgb "{colour}" title {q(f"{name} ({n})")}')
+print("plot " + ", \\\n     ".join(terms) if terms else 'plot 2 notitle')
+print('unset arrow 1; unset label 1; set xrange [*:*]; set yrange [*:*]')
+
+# Behaviour spans of a marker CSV's label column: [(start, end, label)].
+def spans(path, time_col=0, label_col=1):
+    out_spans, lab, t0, last = [], None, 0.0, 0.0
+    with open(path) as f:
+        rd = csv.reader(l for l in f if not l.startswith("#"))
+        next(rd)
+        for row in rd:
+            t, l = float(row[time_col]), row[label_col]
+            if l != lab:
+                if lab:
+                    out_spans.append((t0, t, lab))
+                lab, t0 = l, t
+            last = t
+    if lab:
+        out_spans.append((t0, last, lab))
+    return out_spans
+
+def shade(sp):
+    # Alternate light greys under each behaviour, its name at the top; "rest" and transitions
+    # (unlabelled) are left white.
+    n = 0
+    for i, (a, b, l) in enumerate(sp):
+        if l in ("", "rest"):
+            continue
+        n += 1
+        grey = "#e8e8e8" if n % 2 else "#f4f4f4"
+        print(f'set object {i + 1} rect from first {a}, graph 0 to first {b}, graph 1 behind '
+              f'fc rgb "{grey}" fs solid noborder')
+        print(f'set label {i + 10} {q(l)} at first {(a + b) / 2}, graph 0.97 center front')
+
+def unshade(sp):
+    for i in range(len(sp)):
+        print(f'unset object {i + 1}; unset label {i + 10}')
+
+# 2. Synthesised markers: heights of the hands and feet, behaviours shaded.
+synth = os.path.join(out, "synth.csv")
+with open(synth) as f:
+    header = next(l for l in f if not l.startswith("#")).strip().split(",")
+sp = spans(synth)
+print(f'set output {q(os.path.join(plots, "synth-markers.png"))}')
+print('set title "Synthesised behaviours: M2+M5, then the relative trace\'s choice"')
+print('set xlabel "time (s)"; set ylabel "image y (px; up is smaller)"')
+print('set yrange [*:*] reverse')
+print('set key outside bottom center horizontal box')
+shade(sp)
+markers = ["r_hand", "l_hand", "r_foot", "l_foot"]
+terms = []
+for i, m in enumerate(markers):
+    if f"{m}.y" not in header:
+        continue
+    col = header.index(f"{m}.y") + 1
+    terms.append(f'"{synth}" every ::1 using 1:{col} with lines lw 2 dt {i + 1} lc rgb "{colours[i]}" title {q(f"{m}.y")}')
+print("plot " + ", \\\n     ".join(terms))
+unshade(sp)
+print('set yrange [*:*] noreverse')
+
+# 3. Servo targets: one line per joint that moves, named from the robot profile.
+names, chan = {}, None
+for line in open(profile):
+    m = re.match(r"\s*-\s*name:\s*(\S+)", line)
+    if m:
+        chan = m.group(1)
+        continue
+    m = re.match(r"\s*channel:\s*(\d+)", line)
+    if m and chan:
+        names[int(m.group(1))] = chan
+        chan = None
+servo = os.path.join(out, "servo-log.csv")
+targets = {}
+with open(servo) as f:
+    rd = csv.reader(l for l in f if not l.startswith("#"))
+    next(rd)
+    for row in rd:
+        targets.setdefault(int(row[1]), []).append(float(row[2]))
+moving = [c for c in sorted(targets) if max(targets[c]) - min(targets[c]) > 1.0]
+print(f'set output {q(os.path.join(plots, "servo-targets.png"))}')
+print('set title "KHR-1 servo targets of the synthesised behaviours (log backend)"')
+print('set xlabel "time (s)"; set ylabel "target (degrees)"')
+shade(sp)
+terms = []
+for i, c in enumerate(moving[:8]):
+    label = f"{names.get(c, 'channel ' + str(c))} (ch {c})"
+    terms.append(f'"{servo}" every ::1 using 1:($2=={c} ? $3 : 1/0) with lines lw 2 dt {i % 5 + 1} '
+                 f'lc rgb "{colours[i % len(colours)]}" title {q(label)}')
+print("plot " + ", \\\n     ".join(terms) if terms else 'plot 2 notitle')
+unshade(sp)
+PY
+  gnuplot "$OUT/plots/plots.gp"
   echo "  plots          $OUT/plots/self-training.png $OUT/plots/synth-markers.png $OUT/plots/servo-targets.png"
 else
   echo "  plots          none (gnuplot is not installed: make deps installs gnuplot-nox)"

@@ -396,6 +396,7 @@ MIMIC_COMMAND(60, [](CLI::App& root) {
   c->add_option("--space", o->space, "spatial, spatiotemporal or both (default spatial)")
       ->check(CLI::IsMember({"spatial", "spatiotemporal", "both"}));
   add_common(c, *o, d);
+  add_quiet_flag(c);
   c->callback([o] { run_classify(*o); });
 
   auto m = std::make_shared<EvalOptions>();
@@ -407,6 +408,7 @@ MIMIC_COMMAND(60, [](CLI::App& root) {
   s->add_option("--space", m->space, "spatial, spatiotemporal or both (default both)")
       ->check(CLI::IsMember({"spatial", "spatiotemporal", "both"}));
   add_common(s, *m, d);
+  add_quiet_flag(s);
   s->callback([m] { run_msr(*m); });
 });
 

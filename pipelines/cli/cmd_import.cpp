@@ -64,7 +64,7 @@ void run_import_msr(const ImportOptions& o) {
     try {
       s = msr::read_skeleton_file(e.path, dims);
     } catch (const Error& err) {
-      progress.finish();
+      progress.clear();
       std::cerr << "mimic: error: " << err.what() << "\n";
       errors.push_back(err.what());
       continue;
@@ -157,6 +157,7 @@ MIMIC_COMMAND(20, [](CLI::App& root) {
   msr_cmd->add_option("--json", o->json, "Also write the summary as JSON to this file");
   msr_cmd->add_flag("--depth", o->depth,
                     "Keep the depth column as a third coordinate (3D layout u, v, d)");
+  add_quiet_flag(msr_cmd);
   msr_cmd->callback([o] { run_import_msr(*o); });
 });
 

@@ -50,7 +50,7 @@ void run_check(const CheckOptions& o) {
     try {
       f = read_marker_file(path);
     } catch (const Error& e) {
-      progress.finish();
+      progress.clear();
       ++invalid;
       std::cerr << e.what() << "\n";
       std::cout << path << ": invalid\n";
@@ -91,7 +91,7 @@ void run_check(const CheckOptions& o) {
          << num(values ? 100.0 * double(missing) / double(values) : 0.0, 2) << "%)";
     if (frames_missing) line << " in " << count(frames_missing, "frame");
     if (auto g = f.header.get("glitch")) line << ", glitch: " << *g;
-    progress.finish();
+    progress.clear();
     std::cout << line.str() << "\n";
 
     j["valid"] = true;
@@ -134,6 +134,7 @@ MIMIC_COMMAND(30, [](CLI::App& root) {
   auto o = std::make_shared<CheckOptions>();
   check->add_option("FILE", o->files, "Marker CSV files")->required();
   check->add_option("--json", o->json, "Also write the report as JSON to this file");
+  add_quiet_flag(check);
   check->callback([o] { run_check(*o); });
 });
 

@@ -22,8 +22,10 @@
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "pipelines/cli/command.hpp"
+#include "pipelines/cli/decisions.hpp"
 #include "pipelines/spec/build.hpp"
 #include "pipelines/spec/messages.hpp"
+#include "pipelines/spec/preflight.hpp"
 #include "pipelines/spec/spec.hpp"
 
 namespace mimic::cli {
@@ -69,9 +71,11 @@ void write_json(const std::string& path, const json& j) {
   write_file_atomically(path, j.dump(2) + "\n");
 }
 
-// Loads and builds; prints every problem. nullptr when the pipeline is invalid.
+// Loads, builds and checks the files the pipeline reads and writes (preflight.hpp); prints every
+// problem. nullptr when the pipeline is invalid. `run`: create the missing output folders that are
+// safe to create (validate only says that run would).
 GstElement* load_and_build(const Options& o, mp::Spec& spec, mp::BuildInfo& info,
-                           std::vector<mp::Problem>& problems) {
+                           std::vector<mp::Problem>& problems, bool run) {
   mp::Diagnostics diag(o.file);
   spec = mp::load_spec(o.file, o.sets, diag);
   GstElement* pipe = nullptr;
@@ -79,6 +83,8 @@ GstElement* load_and_build(const Options& o, mp::Spec& spec, mp::BuildInfo& info
     mp::init_gstreamer(MIMIC_BUILD_PLUGIN_DIR);
     pipe = mp::build_pipeline(spec, diag, &info);
   }
+  mp::Preflight pre;
+  if (pipe && diag.empty()) pre = mp::preflight(spec, pipe, diag);
   problems = diag.sorted();
   if (!problems.empty()) {
     if (pipe) gst_object_unref(pipe);
@@ -87,6 +93,24 @@ GstElement* load_and_build(const Options& o, mp::Spec& spec, mp::BuildInfo& info
               << (problems.size() == 1 ? " problem" : " problems") << ", pipeline not valid\n";
     return nullptr;
   }
+  std::vector<std::string> notes;
+  if (run) {
+    try {
+      notes = mp::create_folders(pre, spec.cwd);
+    } catch (const Error& e) {
+      gst_object_unref(pipe);
+      problems.push_back({o.file, {}, e.what()});
+      std::cerr << "mimic: error: " << e.what() << "\n";
+      return nullptr;
+    }
+  } else {
+    for (const mp::Preflight::Folder& f : pre.folders)
+      notes.push_back("the folder '" + mp::display_path(f.path, spec.cwd) + "' (" + f.reason +
+                      ") does not exist: mimic run will create it");
+  }
+  notes.insert(notes.end(), pre.notes.begin(), pre.notes.end());
+  if (!o.quiet)
+    for (const std::string& n : notes) std::cerr << "mimic: " << spec.name << ": " << n << "\n";
   return pipe;
 }
 
@@ -120,17 +144,76 @@ class DotWriter {
 
 enum class Outcome { Running, Eos, Error, Aborted };
 
-struct SinkCount {
+// Buffers through a pad, and how far into the stream they reach: the stream time of the latest
+// buffer's end (PTS + duration), through the pad's segment. The probe runs in the pad's streaming
+// thread; the main loop reads the atomics.
+struct PadCount {
   std::string name;
   std::atomic<std::uint64_t> buffers{0};
+  std::atomic<std::int64_t> reach{-1};  // ns of stream time; -1: nothing timed yet
+  GstSegment segment;                   // streaming thread only
+  PadCount() { gst_segment_init(&segment, GST_FORMAT_UNDEFINED); }
+
+  void note(GstBuffer* b) {
+    buffers += 1;
+    if (segment.format != GST_FORMAT_TIME || !GST_BUFFER_PTS_IS_VALID(b)) return;
+    GstClockTime end = GST_BUFFER_PTS(b);
+    if (GST_BUFFER_DURATION_IS_VALID(b)) end += GST_BUFFER_DURATION(b);
+    const guint64 st = gst_segment_to_stream_time(&segment, GST_FORMAT_TIME, end);
+    if (!GST_CLOCK_TIME_IS_VALID(st)) return;
+    std::int64_t cur = reach.load();
+    while (std::int64_t(st) > cur && !reach.compare_exchange_weak(cur, std::int64_t(st))) {
+    }
+  }
+
+  static GstPadProbeReturn probe(GstPad*, GstPadProbeInfo* info, gpointer d) {
+    auto* c = static_cast<PadCount*>(d);
+    const GstPadProbeType t = GST_PAD_PROBE_INFO_TYPE(info);
+    if (t & GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM) {
+      GstEvent* ev = GST_PAD_PROBE_INFO_EVENT(info);
+      if (GST_EVENT_TYPE(ev) == GST_EVENT_SEGMENT) {
+        const GstSegment* seg = nullptr;
+        gst_event_parse_segment(ev, &seg);
+        gst_segment_copy_into(seg, &c->segment);
+      }
+    } else if (t & GST_PAD_PROBE_TYPE_BUFFER_LIST) {
+      GstBufferList* l = GST_PAD_PROBE_INFO_BUFFER_LIST(info);
+      for (guint i = 0; i < gst_buffer_list_length(l); ++i) c->note(gst_buffer_list_get(l, i));
+    } else if (t & GST_PAD_PROBE_TYPE_BUFFER) {
+      c->note(GST_PAD_PROBE_INFO_BUFFER(info));
+    }
+    return GST_PAD_PROBE_OK;
+  }
 };
+
+using PadCounts = std::vector<std::shared_ptr<PadCount>>;
+
+std::uint64_t most_buffers(const PadCounts& v) {
+  std::uint64_t f = 0;
+  for (const auto& c : v) f = std::max<std::uint64_t>(f, c->buffers.load());
+  return f;
+}
+
+std::uint64_t all_buffers(const PadCounts& v) {
+  std::uint64_t f = 0;
+  for (const auto& c : v) f += c->buffers.load();
+  return f;
+}
+
+std::int64_t furthest(const PadCounts& v) {
+  std::int64_t r = -1;
+  for (const auto& c : v) r = std::max(r, c->reach.load());
+  return r;
+}
+
+std::string plural(std::uint64_t n, const char* what) {
+  return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
+}
 
 class Runner {
  public:
   Runner(Options o, mp::Spec spec, mp::BuildInfo info)
-      : o_(std::move(o)), spec_(std::move(spec)), info_(std::move(info)), dot_(o_.dot_dir) {
-    tty_ = stderr_is_tty();
-  }
+      : o_(std::move(o)), spec_(std::move(spec)), info_(std::move(info)), dot_(o_.dot_dir) {}
 
   int run(GstElement* first) {
     loop_ = g_main_loop_new(nullptr, FALSE);
@@ -193,16 +276,16 @@ class Runner {
     outcome_ = Outcome::Running;
     playing_ = false;
     sinks_.clear();
+    frame_pads_.clear();
+    sequence_pads_.clear();
+    duration_ = -1;
+    decisions_at_start_ = decisions_.count();
     attach_counters();
     GstBus* bus = gst_element_get_bus(pipe_);
     const guint watch = gst_bus_add_watch(bus, &Runner::on_bus, this);
-    guint tick = 0;
-    if (tty_) tick = g_timeout_add(250, &Runner::on_tick, this);
+    progress_ = std::make_unique<Progress>(spec_.name, 0.0, "", /*time_unit=*/true);
+    const guint tick = g_timeout_add(250, &Runner::on_tick, this);
     dot_.dump(pipe_, "null");
-    started_ = Clock::now();
-    last_tick_ = started_;
-    last_frames_ = 0;
-    fps_ = 0;
     if (gst_element_set_state(pipe_, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) {
       // The reason is on the bus; handle what is there now.
       while (GstMessage* m = gst_bus_pop(bus)) {
@@ -216,8 +299,8 @@ class Runner {
     } else {
       g_main_loop_run(loop_);
     }
-    if (tick) g_source_remove(tick);
-    clear_progress();
+    g_source_remove(tick);
+    progress_->finish();
     running_time_ = gst_element_get_current_running_time(pipe_);
     if (!GST_CLOCK_TIME_IS_VALID(running_time_)) running_time_ = 0;
     if (outcome_ == Outcome::Aborted) {
@@ -231,9 +314,12 @@ class Runner {
     gst_element_set_state(pipe_, GST_STATE_NULL);
     g_source_remove(watch);
     gst_object_unref(bus);
-    // Summed over restarts.
+    // Summed over restarts (the stream time is the last run's).
     for (const auto& s : sinks_) frames_by_sink_[s->name] += s->buffers.load();
     frames_ += frames_now();
+    sequences_ += all_buffers(sequence_pads_);
+    stream_ = reach_now();
+    if (duration_ > 0) last_duration_ = duration_;
     gst_object_unref(pipe_);
     pipe_ = nullptr;
     return outcome_;
@@ -259,43 +345,81 @@ class Runner {
     return true;
   }
 
+  // Counters: every sink's sink pads (the buffers each sink got), and seqbuffer's pads: frames in,
+  // sequences out. Decisions are ipca's messages.
   void attach_counters() {
-    GstIterator* it = gst_bin_iterate_sinks(GST_BIN(pipe_));
-    GValue v = G_VALUE_INIT;
-    while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
-      GstElement* e = GST_ELEMENT(g_value_get_object(&v));
-      auto count = std::make_shared<SinkCount>();
-      count->name = mp::object_path(GST_OBJECT(e));
-      GstIterator* pads = gst_element_iterate_sink_pads(e);
+    const auto probe = [](GstElement* e, bool sink_pads, PadCounts& into) {
+      GstIterator* pads =
+          sink_pads ? gst_element_iterate_sink_pads(e) : gst_element_iterate_src_pads(e);
       GValue pv = G_VALUE_INIT;
       while (gst_iterator_next(pads, &pv) == GST_ITERATOR_OK) {
-        gst_pad_add_probe(
-            GST_PAD(g_value_get_object(&pv)),
-            GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_BUFFER_LIST),
-            [](GstPad*, GstPadProbeInfo* info, gpointer d) -> GstPadProbeReturn {
-              auto* c = static_cast<SinkCount*>(d);
-              if (GST_PAD_PROBE_INFO_TYPE(info) & GST_PAD_PROBE_TYPE_BUFFER_LIST)
-                c->buffers += gst_buffer_list_length(GST_PAD_PROBE_INFO_BUFFER_LIST(info));
-              else
-                c->buffers += 1;
-              return GST_PAD_PROBE_OK;
-            },
-            count.get(), nullptr);
+        auto count = std::make_shared<PadCount>();
+        count->name = mp::object_path(GST_OBJECT(e));
+        gst_pad_add_probe(GST_PAD(g_value_get_object(&pv)),
+                          GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER |
+                                          GST_PAD_PROBE_TYPE_BUFFER_LIST |
+                                          GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM),
+                          &PadCount::probe, count.get(), nullptr);
+        into.push_back(count);
         g_value_reset(&pv);
       }
       g_value_unset(&pv);
       gst_iterator_free(pads);
-      sinks_.push_back(count);
+    };
+    GstIterator* it = gst_bin_iterate_recurse(GST_BIN(pipe_));
+    GValue v = G_VALUE_INIT;
+    while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
+      GstElement* e = GST_ELEMENT(g_value_get_object(&v));
+      GstElementFactory* f = gst_element_get_factory(e);
+      const std::string factory = f ? GST_OBJECT_NAME(f) : "";
+      if (GST_OBJECT_FLAG_IS_SET(e, GST_ELEMENT_FLAG_SINK) && e->numsrcpads == 0)
+        probe(e, true, sinks_);
+      if (factory == "seqbuffer") {
+        has_seqbuffer_ = true;
+        probe(e, true, frame_pads_);
+        probe(e, false, sequence_pads_);
+      }
+      if (factory == "ipca") has_ipca_ = true;
       g_value_reset(&v);
     }
     g_value_unset(&v);
     gst_iterator_free(it);
   }
 
+  // Frames: what seqbuffer was given (the frames of the stream) when there is one, else the most
+  // buffers any sink got. The stream's time: how far those frames reach.
   std::uint64_t frames_now() const {
-    std::uint64_t f = 0;
-    for (const auto& s : sinks_) f = std::max<std::uint64_t>(f, s->buffers.load());
-    return f;
+    return frame_pads_.empty() ? most_buffers(sinks_) : most_buffers(frame_pads_);
+  }
+  std::int64_t reach_now() const {
+    return frame_pads_.empty() ? furthest(sinks_) : furthest(frame_pads_);
+  }
+
+  // The stream's length in ns when known: the pipeline's duration, else estimated from how far
+  // the sources have read their files (bytes) and how far the stream has got. -1 when unknown.
+  std::int64_t duration_now(std::int64_t reach) {
+    if (duration_ > 0) return duration_;
+    gint64 d = -1;
+    if (gst_element_query_duration(pipe_, GST_FORMAT_TIME, &d) && d > 0) {
+      duration_ = d;
+      return d;
+    }
+    if (reach <= 0) return -1;
+    double frac = -1;
+    GstIterator* it = gst_bin_iterate_sources(GST_BIN(pipe_));
+    GValue v = G_VALUE_INIT;
+    while (gst_iterator_next(it, &v) == GST_ITERATOR_OK) {
+      GstElement* e = GST_ELEMENT(g_value_get_object(&v));
+      gint64 pos = -1, size = -1;
+      if (gst_element_query_duration(e, GST_FORMAT_BYTES, &size) && size > 0 &&
+          gst_element_query_position(e, GST_FORMAT_BYTES, &pos) && pos > 0)
+        frac = std::max(frac, std::min(1.0, double(pos) / double(size)));
+      g_value_reset(&v);
+    }
+    g_value_unset(&v);
+    gst_iterator_free(it);
+    if (frac <= 0) return -1;
+    return std::int64_t(double(reach) / frac);
   }
 
   static gboolean on_tick(gpointer d) {
@@ -304,33 +428,28 @@ class Runner {
     return G_SOURCE_CONTINUE;
   }
 
+  // Where the stream is (its time), of how long, and what was counted so far.
   void draw_progress() {
-    if (!tty_ || !pipe_) return;
-    const auto now = Clock::now();
-    const std::uint64_t f = frames_now();
-    const double dt = std::chrono::duration<double>(now - last_tick_).count();
-    if (dt >= 1.0) {  // over the last second
-      fps_ = static_cast<double>(f - last_frames_) / dt;
-      last_frames_ = f;
-      last_tick_ = now;
-    } else if (last_frames_ == 0) {  // the first second: since the start
-      const double since = std::chrono::duration<double>(now - started_).count();
-      if (since > 0) fps_ = static_cast<double>(f) / since;
-    }
-    char line[200];
-    std::snprintf(line, sizeof line, "%s: %llu frames  %.1f fps  %s", spec_.name.c_str(),
-                  static_cast<unsigned long long>(f), fps_,
-                  mp::format_clock(gst_element_get_current_running_time(pipe_)).c_str());
-    std::fprintf(stderr, "\r\033[K%s", line);
-    std::fflush(stderr);
-    progress_shown_ = true;
+    if (!pipe_ || !progress_) return;
+    const std::int64_t reach = reach_now();
+    const std::int64_t total = duration_now(reach);
+    progress_->set_total(total > 0 ? double(total) / GST_SECOND : 0.0);
+    progress_->update(reach > 0 ? double(reach) / GST_SECOND : 0.0, counts_text(false));
+  }
+
+  // "735 frames, 6 sequences, 5 decisions" (sequences with a seqbuffer, decisions with an ipca).
+  std::string counts_text(bool totals) const {
+    const std::uint64_t f = totals ? frames_ : frames_now();
+    const std::uint64_t q = totals ? sequences_ : all_buffers(sequence_pads_);
+    const std::uint64_t d = totals ? decisions_.count() : decisions_.count() - decisions_at_start_;
+    std::string s = plural(f, "frame");
+    if (has_seqbuffer_) s += ", " + plural(q, "sequence");
+    if (has_ipca_) s += ", " + plural(d, "decision");
+    return s;
   }
 
   void clear_progress() {
-    if (!progress_shown_) return;
-    std::fprintf(stderr, "\r\033[K");
-    std::fflush(stderr);
-    progress_shown_ = false;
+    if (progress_) progress_->clear();
   }
 
   void status(const std::string& s) {
@@ -447,6 +566,7 @@ class Runner {
         if (!s) break;
         const std::string name = gst_structure_get_name(s);
         ++element_counts_[name];
+        decisions_.add(GST_MESSAGE_SRC(m), s);
         if (!o_.json_file.empty()) {
           if (element_messages_.size() < kMaxJsonMessages)
             element_messages_.push_back(structure_json(GST_MESSAGE_SRC(m), s));
@@ -519,11 +639,16 @@ class Runner {
     const char* what = outcome == Outcome::Eos       ? "done"
                        : outcome == Outcome::Aborted ? "aborted"
                                                      : "failed";
-    char line[256];
-    std::snprintf(line, sizeof line, "%s: %llu frames, running time %s, %.2f s", what,
-                  static_cast<unsigned long long>(frames_), mp::format_clock(running_time_).c_str(),
-                  wall_);
+    // The stream's time (how far its frames reach), not the pipeline clock's: a file played
+    // without clock sync runs many times faster than real time.
+    const GstClockTime stream = stream_ >= 0 ? GstClockTime(stream_) : 0;
+    char line[512];
+    std::snprintf(line, sizeof line, "%s: %s, %s of stream in %.2f s", what,
+                  counts_text(true).c_str(), mp::format_clock(stream).c_str(), wall_);
     if (!o_.quiet || outcome != Outcome::Eos) status(line);
+    if (!o_.quiet)
+      for (const std::string& l : decisions_.text()) std::cout << l << "\n";
+    std::cout.flush();
     if (o_.json_file.empty()) return;
     json j;
     j["pipeline"] = spec_.name;
@@ -534,7 +659,12 @@ class Runner {
     j["exit_code"] = code;
     j["interrupted"] = interrupts_ > 0;
     j["frames"] = frames_;
+    j["sequences"] = has_seqbuffer_ ? json(sequences_) : json(nullptr);
+    j["decisions"] = decisions_.json();
+    j["learned"] = decisions_.learned_json();
     j["sinks"] = frames_by_sink_;
+    j["stream_time_s"] = double(stream) / GST_SECOND;
+    j["duration_s"] = last_duration_ > 0 ? json(double(last_duration_) / GST_SECOND) : json(nullptr);
     j["running_time_s"] = GST_CLOCK_TIME_IS_VALID(running_time_)
                               ? static_cast<double>(running_time_) / GST_SECOND
                               : 0.0;
@@ -560,7 +690,6 @@ class Runner {
   mp::Spec spec_;
   mp::BuildInfo info_;
   DotWriter dot_;
-  bool tty_ = false;
   GMainLoop* loop_ = nullptr;
   GstElement* pipe_ = nullptr;
   Outcome outcome_ = Outcome::Running;
@@ -569,15 +698,18 @@ class Runner {
   bool wait_interrupted_ = false;
   int interrupts_ = 0;
   int total_restarts_ = 0;
-  std::vector<std::shared_ptr<SinkCount>> sinks_;
+  PadCounts sinks_, frame_pads_, sequence_pads_;
+  bool has_seqbuffer_ = false, has_ipca_ = false;
   std::map<std::string, std::uint64_t> frames_by_sink_;
-  std::uint64_t frames_ = 0;
+  std::uint64_t frames_ = 0, sequences_ = 0;
+  std::int64_t stream_ = -1;          // ns reached by the last run
+  std::int64_t duration_ = -1;        // ns, this run (-1: not known yet)
+  std::int64_t last_duration_ = -1;   // ns, the last run's
+  RunDecisions decisions_;
+  std::size_t decisions_at_start_ = 0;
+  std::unique_ptr<Progress> progress_;
   GstClockTime running_time_ = GST_CLOCK_TIME_NONE;
   double wall_ = 0;
-  Clock::time_point started_, last_tick_;
-  std::uint64_t last_frames_ = 0;
-  double fps_ = 0;
-  bool progress_shown_ = false;
   std::map<std::string, std::uint64_t> counts_;
   std::map<std::string, std::uint64_t> element_counts_;
   // Every element message, for --json (bounded: a per-frame message stream stays affordable).
@@ -672,10 +804,11 @@ MIMIC_COMMAND(80, [](CLI::App& root) {
   run->add_flag("-v,--verbose", opts->verbose,
                 "Print state changes and the full debug text of errors");
   run->callback([opts] {
+    set_progress_quiet(opts->quiet);
     mp::Spec spec;
     mp::BuildInfo info;
     std::vector<mp::Problem> problems;
-    GstElement* pipe = load_and_build(*opts, spec, info, problems);
+    GstElement* pipe = load_and_build(*opts, spec, info, problems, /*run=*/true);
     if (!pipe) {
       if (!opts->json_file.empty())
         write_json(opts->json_file, {{"file", opts->file},
@@ -702,7 +835,7 @@ MIMIC_COMMAND(80, [](CLI::App& root) {
     mp::Spec spec;
     mp::BuildInfo info;
     std::vector<mp::Problem> problems;
-    GstElement* pipe = load_and_build(*vopts, spec, info, problems);
+    GstElement* pipe = load_and_build(*vopts, spec, info, problems, /*run=*/false);
     json j{
         {"file", vopts->file}, {"valid", pipe != nullptr}, {"problems", problems_json(problems)}};
     if (pipe) {

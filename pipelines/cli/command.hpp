@@ -7,6 +7,8 @@
 #include <functional>
 #include <string>
 
+#include "pipelines/cli/progress.hpp"
+
 namespace mimic::cli {
 
 // Adds one or more subcommands to `root`. A subcommand's callback does the work and sets the exit
@@ -25,23 +27,12 @@ CLI::App& group(CLI::App& parent, const std::string& name, const std::string& de
 void set_exit(int code);
 int exit_code();
 
-// True when stderr is a terminal: progress is shown only there.
+// True when stderr is a terminal.
 bool stderr_is_tty();
 
-// A one-line progress display on stderr, redrawn in place, only on a TTY.
-class Progress {
- public:
-  Progress(std::string what, std::size_t total);
-  ~Progress();
-  void update(std::size_t done, const std::string& item = {});
-  void finish();
-
- private:
-  std::string what_;
-  std::size_t total_;
-  bool enabled_;
-  bool finished_ = false;
-};
+// Adds `-q,--quiet` to a subcommand whose work can take long: no progress display (progress.hpp).
+// Returns the option so a command can also use the flag for its own output.
+CLI::Option* add_quiet_flag(CLI::App* cmd, const std::string& help = "No progress display");
 
 }  // namespace mimic::cli
 

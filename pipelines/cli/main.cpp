@@ -34,21 +34,8 @@ int exit_code() { return g_exit; }
 
 bool stderr_is_tty() { return isatty(STDERR_FILENO) == 1; }
 
-Progress::Progress(std::string what, std::size_t total)
-    : what_(std::move(what)), total_(total), enabled_(stderr_is_tty()) {}
-Progress::~Progress() { finish(); }
-
-void Progress::update(std::size_t done, const std::string& item) {
-  if (!enabled_ || finished_) return;
-  std::fprintf(stderr, "\r\033[K%s %zu/%zu %s", what_.c_str(), done, total_, item.c_str());
-  std::fflush(stderr);
-}
-
-void Progress::finish() {
-  if (!enabled_ || finished_) return;
-  finished_ = true;
-  std::fprintf(stderr, "\r\033[K");
-  std::fflush(stderr);
+CLI::Option* add_quiet_flag(CLI::App* cmd, const std::string& help) {
+  return cmd->add_flag_callback("-q,--quiet", [] { set_progress_quiet(true); }, help);
 }
 
 }  // namespace mimic::cli

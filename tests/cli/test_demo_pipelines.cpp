@@ -11,11 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "model_test_util.hpp"
 #include "run_test_util.hpp"
 
 namespace {
 
 using namespace mimic_run_test;
+using mimic_run_test::mimic;  // not the namespace mimic of the core headers
 using ::testing::HasSubstr;
 using json = nlohmann::json;
 
@@ -60,6 +62,7 @@ long decoded_frames(const fs::path& mp4, const fs::path& dir) {
   return json::parse(slurp(dir / "decode.json"))["sinks"]["frames"].get<long>();
 }
 
+
 }  // namespace
 
 TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
@@ -68,15 +71,25 @@ TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
     for (const auto& e : fs::directory_iterator(d))
       if (e.path().extension() == ".yaml") files.push_back(e.path());
   std::sort(files.begin(), files.end());
-  ASSERT_GE(files.size(), 6u);  // demo(-train), synthesise, train-camera, train-video, testsrc
+  ASSERT_GE(files.size(), 9u);  // demo(-train), synthesise, train-*, classify*, testsrc
+  // Validation reads the models a pipeline starts from (it refuses a missing or mismatched one),
+  // so the classifying pipelines get one of the shape they cut: q = 32, the humanoid's markers.
+  make_model(dir_ / "model.mimic", 32);
   for (const fs::path& f : files) {
     std::vector<std::string> args{"validate", f.string()};
     // Parameters without a default (the input files) are given placeholder names: validation
-    // does not open files.
-    if (f.filename() == "train-video.yaml")
-      args.insert(args.end(), {"--set", "video=take.mp4", "--set", "ranges=take-ranges.csv"});
-    if (f.filename() == "train-camera.yaml")
-      args.insert(args.end(), {"--set", "ranges=script.csv"});
+    // does not open input files.
+    const std::string name = f.filename().string();
+    if (name == "train-video.yaml")
+      args.insert(args.end(), {"--set", "video=take.mp4", "--set", "ranges=take-ranges.csv",
+                               "--set", "model=new.mimic"});
+    if (name == "train-camera.yaml")
+      args.insert(args.end(), {"--set", "ranges=script.csv", "--set", "model=new.mimic"});
+    if (name == "classify-video.yaml")
+      args.insert(args.end(), {"--set", "video=take.mp4", "--set", "model=model.mimic"});
+    if (name == "classify.yaml" || name == "classify-live.yaml")
+      args.insert(args.end(), {"--set", "model=model.mimic"});
+    if (name == "demo.yaml") args.insert(args.end(), {"--set", "out=."});
     const Result r = mimic(args, dir_);
     EXPECT_EQ(r.code, 0) << f << ":\n" << r.err;
     EXPECT_THAT(r.out, HasSubstr(": valid: pipeline '")) << f;
@@ -207,7 +220,7 @@ TEST_F(DemoPipelines, TrainVideoLearnsFromAVideoAndARangesFile) {
 
   const Result r = mimic({"run", (kPipelines / "train-video.yaml").string(), "--set",
                           "video=take.mp4", "--set", "ranges=take-ranges.csv", "--set",
-                          "model=model.mimic", "--set", "out=train.csv", "--set", "q=8", "-q"},
+                          "model=model.mimic", "--set", "markers=train.csv", "--set", "q=8", "-q"},
                          dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   ASSERT_TRUE(fs::exists(dir_ / "model.mimic"));

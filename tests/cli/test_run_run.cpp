@@ -45,7 +45,8 @@ branches:
   const Result r = mimic({"run", "p.yaml", "--set", "frames=12", "--json", "s.json"}, dir_);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.err, HasSubstr("mimic: two: playing\n"));
-  EXPECT_THAT(r.err, HasSubstr("mimic: two: done: 12 frames, running time "));
+  // The stream's time (12 frames at videotestsrc's 30 fps reach 0.4 s), then the wall time.
+  EXPECT_THAT(r.err, HasSubstr("mimic: two: done: 12 frames, 0:00:00.400 of stream in "));
   EXPECT_THAT(r.err, Not(HasSubstr("\033[K")));  // no progress line when not on a terminal
   const json j = json::parse(slurp(dir_ / "s.json"));
   EXPECT_EQ(j["status"], "eos");
@@ -241,16 +242,19 @@ TEST_F(Run, ProgressLineOnTerminal) {
   write(dir_ / "p.yaml", R"(name: tty
 pipeline:
   - element: videotestsrc
-    properties: {num-buffers: 20}
+    properties: {num-buffers: 30}
   - element: fakesink
     properties: {sync: true}
 )");
   Child c({"run", "p.yaml"}, dir_, /*tty_stderr=*/true);
   const Result r = c.wait();
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("\r\033[Ktty: "));
-  EXPECT_THAT(r.err, HasSubstr(" frames  "));
-  EXPECT_THAT(r.err, HasSubstr(" fps  0:00:00."));
+  // The bar of pipelines/cli/progress.hpp: the stream's time of its length (videotestsrc knows
+  // it from num-buffers), the wall time and the ETA, the frame count.
+  EXPECT_THAT(r.err, HasSubstr("\r\033[Ktty  ["));
+  EXPECT_THAT(r.err, HasSubstr(" of 0:01.0  "));
+  EXPECT_THAT(r.err, HasSubstr(", ETA "));
+  EXPECT_THAT(r.err, HasSubstr(" frames"));
 }
 
 }  // namespace
