@@ -92,8 +92,9 @@ std::vector<DecisionRow> parse_decision_csv(std::string_view text, const std::st
       if (std::string(line) + "\n" == decision_csv_header(true))
         truth = true;
       else if (std::string(line) + "\n" != decision_csv_header(false))
-        throw ParseError(name, line_no, 1,
-                         "expected the header start,end,label,distance,margin,unknown[,true_label]");
+        throw ParseError(
+            name, line_no, 1,
+            "expected the header start,end,label,distance,margin,unknown[,true_label]");
       header = true;
       continue;
     }
@@ -105,8 +106,8 @@ std::vector<DecisionRow> parse_decision_csv(std::string_view text, const std::st
       char* end = nullptr;
       const double v = std::strtod(s.c_str(), &end);
       if (s.empty() || end != s.c_str() + s.size())
-        throw ParseError(name, line_no, 0, std::string(what) + ": expected a number, found '" + s +
-                                               "'");
+        throw ParseError(name, line_no, 0,
+                         std::string(what) + ": expected a number, found '" + s + "'");
       return v;
     };
     DecisionRow r;

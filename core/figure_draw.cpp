@@ -87,8 +87,7 @@ void draw_figure(cv::Mat& canvas, const Layout& layout, const Frame& frame,
     const int thick = int(std::lround(pass == 0 ? bt + 2 : bt));
     for (const Bone& b : layout.bones()) {
       if (!visible(b.a) || !visible(b.b)) continue;
-      cv::line(canvas, bone_end(b.b, b.a), bone_end(b.a, b.b), colour, thick, cv::LINE_AA,
-               kShift);
+      cv::line(canvas, bone_end(b.b, b.a), bone_end(b.a, b.b), colour, thick, cv::LINE_AA, kShift);
     }
   }
   const int r = int(std::lround(jr * kOne));

@@ -67,8 +67,8 @@ struct Decided {
 struct State {
   GstVideoInfo info{};
   bool have_info = false;
-  GstClockTime horizon = 0;        // the decisions stream has said everything before this
-  std::optional<Decided> last;     // the last decision passed
+  GstClockTime horizon = 0;     // the decisions stream has said everything before this
+  std::optional<Decided> last;  // the last decision passed
   std::optional<mimic::Layout> layout;
   std::vector<cv::Scalar> colours;
   guint64 frames = 0, drawn_decisions = 0;
@@ -94,11 +94,10 @@ GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(behaviouroverlay, "behaviouroverlay", GST_
 
 #define OVERLAY_CAPS "video/x-raw, format = (string) { BGR, BGRx, BGRA }"
 
-static GstStaticPadTemplate video_template = GST_STATIC_PAD_TEMPLATE(
-    "video", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(OVERLAY_CAPS));
-static GstStaticPadTemplate decisions_template =
-    GST_STATIC_PAD_TEMPLATE("decisions", GST_PAD_SINK, GST_PAD_REQUEST,
-                            GST_STATIC_CAPS("application/x-mimic-sequence"));
+static GstStaticPadTemplate video_template =
+    GST_STATIC_PAD_TEMPLATE("video", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(OVERLAY_CAPS));
+static GstStaticPadTemplate decisions_template = GST_STATIC_PAD_TEMPLATE(
+    "decisions", GST_PAD_SINK, GST_PAD_REQUEST, GST_STATIC_CAPS("application/x-mimic-sequence"));
 static GstStaticPadTemplate src_template =
     GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS(OVERLAY_CAPS));
 
@@ -215,8 +214,8 @@ static GstFlowReturn emit(GstBehaviourOverlay* self, GstBuffer* in, const Decide
     return GST_FLOW_ERROR;
   }
   GST_OBJECT_LOCK(self->video);
-  const GstClockTime stream_time = gst_segment_to_stream_time(
-      &self->video->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(out));
+  const GstClockTime stream_time =
+      gst_segment_to_stream_time(&self->video->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(out));
   GST_OBJECT_UNLOCK(self->video);
   draw(self, s, out, vf, stream_time, d);
   gst_video_frame_unmap(&vf);
@@ -232,8 +231,7 @@ static GstFlowReturn gst_behaviour_overlay_aggregate(GstAggregator* agg, gboolea
   if (!video) return gst_aggregator_pad_is_eos(self->video) ? GST_FLOW_EOS : GST_FLOW_OK;
   if (!st->have_info) {
     gst_buffer_unref(video);
-    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("behaviouroverlay: video before caps"),
-                      (nullptr));
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("behaviouroverlay: video before caps"), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
   }
   const GstClockTime t = GST_BUFFER_PTS(video);
@@ -254,8 +252,7 @@ static GstFlowReturn gst_behaviour_overlay_aggregate(GstAggregator* agg, gboolea
       // says what there is up to its end; move on.
       st->horizon = std::max(st->horizon, end);
       if (c) {
-        st->last = Decided{GST_BUFFER_PTS(d), end, *c,
-                           mimic::gst::get_label_meta(d).value_or("")};
+        st->last = Decided{GST_BUFFER_PTS(d), end, *c, mimic::gst::get_label_meta(d).value_or("")};
       }
       gst_buffer_unref(d);
       gst_aggregator_pad_drop_buffer(dpad);
@@ -289,8 +286,8 @@ static gboolean gst_behaviour_overlay_sink_event(GstAggregator* agg, GstAggregat
       GstVideoInfo info;
       const bool ok = gst_video_info_from_caps(&info, caps);
       const GstVideoFormat f = ok ? GST_VIDEO_INFO_FORMAT(&info) : GST_VIDEO_FORMAT_UNKNOWN;
-      if (!ok || (f != GST_VIDEO_FORMAT_BGR && f != GST_VIDEO_FORMAT_BGRx &&
-                  f != GST_VIDEO_FORMAT_BGRA)) {
+      if (!ok ||
+          (f != GST_VIDEO_FORMAT_BGR && f != GST_VIDEO_FORMAT_BGRx && f != GST_VIDEO_FORMAT_BGRA)) {
         GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
                           ("behaviouroverlay: video caps it cannot draw on (BGR, BGRx or BGRA: "
                            "put a videoconvert before it)"),
@@ -364,9 +361,9 @@ static GstAggregatorPad* gst_behaviour_overlay_create_new_pad(GstAggregator* agg
     GST_WARNING_OBJECT(self, "the decisions pad is already requested");
     return nullptr;
   }
-  auto* pad = GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "decisions",
-                                              "direction", GST_PAD_SINK, "template", templ,
-                                              nullptr));
+  auto* pad =
+      GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "decisions", "direction",
+                                      GST_PAD_SINK, "template", templ, nullptr));
   self->decisions = GST_AGGREGATOR_PAD(gst_object_ref(pad));
   GST_OBJECT_UNLOCK(self);
   return pad;
@@ -514,18 +511,16 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
       "Draws on a video the tracked stick figure, the stream time and, from ipca's decisions on a "
       "second pad, the behaviour decided over the frames it covers",
       "mimic");
-  GST_DEBUG_CATEGORY_INIT(behaviouroverlay_debug, "behaviouroverlay", 0,
-                          "mimic behaviour overlay");
+  GST_DEBUG_CATEGORY_INIT(behaviouroverlay_debug, "behaviouroverlay", 0, "mimic behaviour overlay");
 }
 
 static void gst_behaviour_overlay_init(GstBehaviourOverlay* self) {
   self->settings = new Settings();
   self->state = new State();
   self->decisions = nullptr;
-  GstPadTemplate* templ =
-      gst_element_class_get_pad_template(GST_ELEMENT_GET_CLASS(self), "video");
-  self->video = GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "video",
-                                                "direction", GST_PAD_SINK, "template", templ,
-                                                nullptr));
+  GstPadTemplate* templ = gst_element_class_get_pad_template(GST_ELEMENT_GET_CLASS(self), "video");
+  self->video =
+      GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "video", "direction",
+                                      GST_PAD_SINK, "template", templ, nullptr));
   gst_element_add_pad(GST_ELEMENT(self), GST_PAD(self->video));
 }

@@ -160,7 +160,8 @@ import csv, os, re, sys
 out, gate, profile = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 plots = os.path.join(out, "plots")
 # Okabe & Ito (2008) colour-blind-safe colours.
-colours = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442"]
+# Okabe-Ito's yellow is left out: too light for lines on white.
+colours = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000"]
 print('set terminal pngcairo size 960,540 font "sans,11" noenhanced' if os.system(
     'gnuplot -e "set terminal" 2>&1 | grep -q pngcairo') == 0 else
     'set terminal png size 960,540 noenhanced')
@@ -183,9 +184,9 @@ print(f'set title {q(f"Classified while learning: {len(rows)} new performances")
 print('set xlabel "performance, in stream order"')
 print('set ylabel "relative margin (margin / runner-up distance)"')
 print(f'set xrange [0:{max(len(rows), 1) + 1}]; set yrange [0:1]')
-print('set key outside bottom center horizontal box')
+print('set key below center horizontal Left reverse')
 print(f'set arrow 1 from graph 0, first {gate} to graph 1, first {gate} nohead dt 2 lw 2 lc rgb "#555555"')
-print(f'set label 1 {q(f"gate {gate:g}: learned at or above")} at graph 0.01, first {gate} offset 0,0.6 tc rgb "#555555"')
+print(f'set label 1 {q(f"gate {gate:g}: learned at or above")} at graph 0.99, first {gate} right offset 0,0.7 tc rgb "#555555" front')
 terms = []
 for name, right, learned, style, colour in cats:
     n = sum(1 for r in rows if r["right"] == right and r["learned"] == learned)
@@ -239,7 +240,7 @@ print(f'set output {q(os.path.join(plots, "synth-markers.png"))}')
 print('set title "Synthesised behaviours: M2+M5, then the relative trace\'s choice"')
 print('set xlabel "time (s)"; set ylabel "image y (px; up is smaller)"')
 print('set yrange [*:*] reverse')
-print('set key outside bottom center horizontal box')
+print('set key below center horizontal Left reverse')
 shade(sp)
 markers = ["r_hand", "l_hand", "r_foot", "l_foot"]
 terms = []
@@ -264,22 +265,31 @@ for line in open(profile):
         names[int(m.group(1))] = chan
         chan = None
 servo = os.path.join(out, "servo-log.csv")
-targets = {}
+targets, at = {}, {}
 with open(servo) as f:
     rd = csv.reader(l for l in f if not l.startswith("#"))
     next(rd)
     for row in rd:
-        targets.setdefault(int(row[1]), []).append(float(row[2]))
-moving = [c for c in sorted(targets) if max(targets[c]) - min(targets[c]) > 1.0]
+        t, c, v = float(row[0]), int(row[1]), float(row[2])
+        targets.setdefault(c, []).append(v)
+        at.setdefault(t, {})[c] = v
+moving = [c for c in sorted(targets) if max(targets[c]) - min(targets[c]) > 1.0][:7]
+# One row per time, one column per joint (the log has a row per channel and step).
+wide = os.path.join(plots, "servo-targets.csv")
+with open(wide, "w") as f:
+    f.write("time," + ",".join(str(c) for c in moving) + "\n")
+    for t in sorted(at):
+        f.write(f"{t}," + ",".join(str(at[t].get(c, "NaN")) for c in moving) + "\n")
 print(f'set output {q(os.path.join(plots, "servo-targets.png"))}')
 print('set title "KHR-1 servo targets of the synthesised behaviours (log backend)"')
 print('set xlabel "time (s)"; set ylabel "target (degrees)"')
+print('set key below center horizontal Left reverse')
 shade(sp)
 terms = []
-for i, c in enumerate(moving[:8]):
+for i, c in enumerate(moving):
     label = f"{names.get(c, 'channel ' + str(c))} (ch {c})"
-    terms.append(f'"{servo}" every ::1 using 1:($2=={c} ? $3 : 1/0) with lines lw 2 dt {i % 5 + 1} '
-                 f'lc rgb "{colours[i % len(colours)]}" title {q(label)}')
+    terms.append(f'"{wide}" every ::1 using 1:{i + 2} with lines lw 2 dt {i % 5 + 1} '
+                 f'lc rgb "{colours[i]}" title {q(label)}')
 print("plot " + ", \\\n     ".join(terms) if terms else 'plot 2 notitle')
 unshade(sp)
 PY

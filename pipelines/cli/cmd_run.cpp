@@ -355,11 +355,11 @@ class Runner {
       while (gst_iterator_next(pads, &pv) == GST_ITERATOR_OK) {
         auto count = std::make_shared<PadCount>();
         count->name = mp::object_path(GST_OBJECT(e));
-        gst_pad_add_probe(GST_PAD(g_value_get_object(&pv)),
-                          GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER |
-                                          GST_PAD_PROBE_TYPE_BUFFER_LIST |
-                                          GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM),
-                          &PadCount::probe, count.get(), nullptr);
+        gst_pad_add_probe(
+            GST_PAD(g_value_get_object(&pv)),
+            GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_BUFFER_LIST |
+                            GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM),
+            &PadCount::probe, count.get(), nullptr);
         into.push_back(count);
         g_value_reset(&pv);
       }
@@ -664,7 +664,8 @@ class Runner {
     j["learned"] = decisions_.learned_json();
     j["sinks"] = frames_by_sink_;
     j["stream_time_s"] = double(stream) / GST_SECOND;
-    j["duration_s"] = last_duration_ > 0 ? json(double(last_duration_) / GST_SECOND) : json(nullptr);
+    j["duration_s"] =
+        last_duration_ > 0 ? json(double(last_duration_) / GST_SECOND) : json(nullptr);
     j["running_time_s"] = GST_CLOCK_TIME_IS_VALID(running_time_)
                               ? static_cast<double>(running_time_) / GST_SECOND
                               : 0.0;
@@ -702,9 +703,9 @@ class Runner {
   bool has_seqbuffer_ = false, has_ipca_ = false;
   std::map<std::string, std::uint64_t> frames_by_sink_;
   std::uint64_t frames_ = 0, sequences_ = 0;
-  std::int64_t stream_ = -1;          // ns reached by the last run
-  std::int64_t duration_ = -1;        // ns, this run (-1: not known yet)
-  std::int64_t last_duration_ = -1;   // ns, the last run's
+  std::int64_t stream_ = -1;         // ns reached by the last run
+  std::int64_t duration_ = -1;       // ns, this run (-1: not known yet)
+  std::int64_t last_duration_ = -1;  // ns, the last run's
   RunDecisions decisions_;
   std::size_t decisions_at_start_ = 0;
   std::unique_ptr<Progress> progress_;

@@ -46,7 +46,7 @@ bool RunDecisions::add(GstObject* source, const GstStructure* s) {
     if (gst_structure_get_boolean(s, "learned", &b)) d.learned = b;
     // The sequence's place in the stream: stream-time, else the running time.
     d.start = gst_structure_has_field(s, "stream-time") ? seconds_field(s, "stream-time")
-                                                       : seconds_field(s, "running-time");
+                                                        : seconds_field(s, "running-time");
     d.end = d.start + seconds_field(s, "duration");
     if (d.learned && !has_summary_[src]) ++learned_[src][d.label];
     decisions_.push_back(std::move(d));
@@ -207,10 +207,9 @@ nlohmann::json RunDecisions::json() const {
   }
   nlohmann::json list = nlohmann::json::array();
   for (const Decision& d : decisions_) {
-    nlohmann::json e = {{"source", d.source},     {"start", d.start},   {"end", d.end},
-                        {"label", d.label},       {"distance", d.distance},
-                        {"margin", d.margin},     {"unknown", d.unknown},
-                        {"learned", d.learned}};
+    nlohmann::json e = {{"source", d.source},   {"start", d.start},       {"end", d.end},
+                        {"label", d.label},     {"distance", d.distance}, {"margin", d.margin},
+                        {"unknown", d.unknown}, {"learned", d.learned}};
     e["true_label"] = d.true_label.empty() ? nlohmann::json(nullptr) : nlohmann::json(d.true_label);
     list.push_back(e);
   }

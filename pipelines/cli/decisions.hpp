@@ -12,7 +12,6 @@
 #include <string>
 #include <vector>
 
-
 namespace mimic::cli {
 
 // Text of an "unknown" decision in the confusion matrix (a class label is never empty, so it
@@ -20,7 +19,7 @@ namespace mimic::cli {
 inline constexpr const char* kUnknownColumn = "(unknown)";
 
 struct Decision {
-  std::string source;  // the ipca element
+  std::string source;         // the ipca element
   double start = 0, end = 0;  // seconds, stream time of the sequence
   std::string label;
   std::string true_label;  // empty when the stream had no labels

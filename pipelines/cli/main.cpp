@@ -35,7 +35,8 @@ int exit_code() { return g_exit; }
 bool stderr_is_tty() { return isatty(STDERR_FILENO) == 1; }
 
 CLI::Option* add_quiet_flag(CLI::App* cmd, const std::string& help) {
-  return cmd->add_flag_callback("-q,--quiet", [] { set_progress_quiet(true); }, help);
+  return cmd->add_flag_callback(
+      "-q,--quiet", [] { set_progress_quiet(true); }, help);
 }
 
 }  // namespace mimic::cli

@@ -108,9 +108,7 @@ std::string Progress::line_locked(bool plain) const {
   const double t = std::chrono::duration<double>(Clock::now() - start_).count();
   // Stream times of a short stream with tenths of a second ("0:00.5 of 0:01.0").
   const bool tenths = time_unit_ && std::max(done_, total_) < 60;
-  const auto amount = [&](double v) {
-    return time_unit_ ? format_duration(v, tenths) : number(v);
-  };
+  const auto amount = [&](double v) { return time_unit_ ? format_duration(v, tenths) : number(v); };
   const bool known = total_ > 0;
   const double frac = known ? std::clamp(done_ / total_, 0.0, 1.0) : 0.0;
   std::string eta;

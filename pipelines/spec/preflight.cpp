@@ -59,9 +59,8 @@ struct Output {
   const char* property;
 };
 constexpr Output kOutputs[] = {
-    {"filesink", "location"},      {"multifilesink", "location"}, {"splitmuxsink", "location"},
-    {"ipca", "model-location"},    {"lda-synth", "state-location"},
-    {"servosink", "log-location"},
+    {"filesink", "location"},   {"multifilesink", "location"},   {"splitmuxsink", "location"},
+    {"ipca", "model-location"}, {"lda-synth", "state-location"}, {"servosink", "log-location"},
 };
 
 class Checker {
@@ -205,8 +204,8 @@ class Checker {
                         " starts from a learned model (train one with mode=train, e.g. "
                         "pipelines/train-video.yaml, or fix the path)");
       } else if (loc) {
-        result.notes.push_back(name + ": a new model " + quoted(show(*loc)) +
-                        " (mode=" + mode + ", saved at the end)");
+        result.notes.push_back(name + ": a new model " + quoted(show(*loc)) + " (mode=" + mode +
+                               ", saved at the end)");
       }
       return;
     }
@@ -244,10 +243,10 @@ class Checker {
     if (frames && model->frames() > 0 && *frames != model->frames()) {
       const std::string want = std::to_string(model->frames());
       diag_.add(where(sb, "frames"),
-                quoted(GST_ELEMENT_NAME(sb)) + " cuts sequences of frames=" +
-                    std::to_string(*frames) + ", but the model " + quoted(show(*loc)) + " (" +
-                    name + ") was trained with frames=" + want + ": set seqbuffer frames=" +
-                    want + param_hint(sb, "frames", want));
+                quoted(GST_ELEMENT_NAME(sb)) +
+                    " cuts sequences of frames=" + std::to_string(*frames) + ", but the model " +
+                    quoted(show(*loc)) + " (" + name + ") was trained with frames=" + want +
+                    ": set seqbuffer frames=" + want + param_hint(sb, "frames", want));
     }
     gst_object_unref(sb);
   }

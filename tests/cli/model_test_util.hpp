@@ -1,28 +1,15 @@
 // A model file of a given shape for the command's tests: `mimic run` and `mimic validate` read the
-// models a pipeline starts from before anything starts (pipelines/spec/preflight.cpp).
+// models a pipeline starts from before anything starts (pipelines/spec/preflight.cpp). Declared
+// here without the core headers, so that a test's `mimic(...)` (run_test_util.hpp) is not
+// confused with the namespace mimic.
 #pragma once
 
 #include <filesystem>
-
-#include "core/humanoid.hpp"
-#include "core/ipca.hpp"
 
 namespace mimic_run_test {
 
 // A model of the humanoid's layout with `frames` frames per sequence, learned from four made-up
 // sequences of two classes M1 and M2 (the checks read only its shape and what it holds).
-inline void make_model(const std::filesystem::path& path, int frames) {
-  mimic::Config cfg;
-  cfg.k = 2;
-  mimic::IncrementalPca m(cfg);
-  m.set_layout(mimic::humanoid::layout());
-  for (int i = 0; i < 4; ++i) {
-    mimic::Sequence s;
-    s.X = Eigen::MatrixXd::Random(Eigen::Index(mimic::humanoid::layout().rows()), frames) * 10.0;
-    s.label = i % 2 ? "M1" : "M2";
-    m.update(s);
-  }
-  m.save(path.string());
-}
+void make_model(const std::filesystem::path& path, int frames);
 
 }  // namespace mimic_run_test

@@ -17,7 +17,6 @@
 namespace {
 
 using namespace mimic_run_test;
-using mimic_run_test::mimic;  // not the namespace mimic of the core headers
 using ::testing::HasSubstr;
 using json = nlohmann::json;
 
@@ -61,7 +60,6 @@ long decoded_frames(const fs::path& mp4, const fs::path& dir) {
   }
   return json::parse(slurp(dir / "decode.json"))["sinks"]["frames"].get<long>();
 }
-
 
 }  // namespace
 

@@ -16,7 +16,6 @@
 namespace {
 
 using namespace mimic_run_test;
-using mimic_run_test::mimic;  // not the namespace mimic of the core headers
 using ::testing::HasSubstr;
 using ::testing::Not;
 using json = nlohmann::json;
@@ -52,9 +51,8 @@ const char* kLabelled =
 
 TEST_F(VideoCli, RangesFromMarkersWritesOneRangePerRunOfALabel) {
   write(dir_ / "take.csv", kLabelled);
-  const Result r = mimic({"ranges", "from-markers", "take.csv", "-o", "take.ranges", "--json",
-                          "r.json"},
-                         dir_);
+  const Result r =
+      mimic({"ranges", "from-markers", "take.csv", "-o", "take.ranges", "--json", "r.json"}, dir_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out,
             "take.csv: 3 ranges from 0.000 to 0.550 s: M1 x1, M2 x1, rest x1; 1 unlabelled "
@@ -86,7 +84,6 @@ TEST_F(VideoCli, RangesFromMarkersRefusesUnlabelledAndBrokenFiles) {
   EXPECT_THAT(b.err, HasSubstr("bad.csv:1:1:"));
   EXPECT_EQ(mimic({"ranges", "from-markers", "take.csv"}, dir_).code, 2);  // -o is required
 }
-
 
 const char* kClassify = R"(name: classify-test
 params:

@@ -1,11 +1,10 @@
 // Decisions CSV: the rows decisionenc writes read back; quoting of odd labels.
-#include "core/decision_csv.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
+#include "core/decision_csv.hpp"
 #include "core/error.hpp"
 
 using namespace mimic;

@@ -1,10 +1,11 @@
 // The stick figure (core/figure_draw.hpp): bones drawn between visible joints, joints as discs,
 // sizes that follow the picture so a 320x240 figure stays legible.
-#include "core/figure_draw.hpp"
-
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <opencv2/imgproc.hpp>
+
+#include "core/figure_draw.hpp"
 
 using namespace mimic;
 
@@ -32,8 +33,8 @@ TEST(FigureDraw, BoneBetweenTwoJointsAndDiscsAtThem) {
   FigureStyle s;
   s.joint = {cv::Scalar(0, 0, 255), cv::Scalar(255, 0, 0)};
   draw_figure(m, two_joints(), at({{60.5, 120.5}, {260.5, 120.5}}), s);
-  EXPECT_TRUE(is(pixel(m, 60, 120), 0, 0, 255)) << pixel(m, 60, 120);    // joint a, red
-  EXPECT_TRUE(is(pixel(m, 260, 120), 255, 0, 0)) << pixel(m, 260, 120);  // joint b, blue
+  EXPECT_TRUE(is(pixel(m, 60, 120), 0, 0, 255)) << pixel(m, 60, 120);     // joint a, red
+  EXPECT_TRUE(is(pixel(m, 260, 120), 255, 0, 0)) << pixel(m, 260, 120);   // joint b, blue
   EXPECT_TRUE(is(pixel(m, 160, 120), 40, 40, 40)) << pixel(m, 160, 120);  // the bone, dark
   // Bone thickness at 240 rows: 3 px; two rows off the line is background again.
   EXPECT_EQ(figure_bone_thickness(s, 240), 3.0);
@@ -54,17 +55,21 @@ TEST(FigureDraw, MissingJointDrawsNeitherItNorItsBones) {
 }
 
 TEST(FigureDraw, HeadIsAnOpenCircleTheBoneStopsAtItsRim) {
-  cv::Mat m(240, 320, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat m(480, 640, CV_8UC3, cv::Scalar(255, 255, 255));
   const Layout l({"head", "neck"}, 2, {{0, 1}});
   FigureStyle s;
   s.joint = {cv::Scalar(0, 0, 255), cv::Scalar(0, 0, 255)};
-  draw_figure(m, l, at({{160.5, 60.5}, {160.5, 160.5}}), s);
-  const double r = 2.2 * figure_joint_radius(s, 240);
-  // Inside the head circle, between the joint disc and the rim: background.
-  EXPECT_TRUE(is(pixel(m, 160, int(60 + r / 2 + 2)), 255, 255, 255, 10))
-      << pixel(m, 160, int(60 + r / 2 + 2));
-  // On the rim: the bone colour.
-  EXPECT_TRUE(is(pixel(m, 160 + int(std::lround(r)), 60), 40, 40, 40, 80));
+  draw_figure(m, l, at({{320.5, 120.5}, {320.5, 320.5}}), s);
+  const double jr = figure_joint_radius(s, 480), r = 2.2 * jr;  // 8.7 and 19.2 px
+  const int mid = int(std::lround((jr + r) / 2));
+  // Inside the head circle, between the joint's disc and the rim, beside and below the centre:
+  // background (the bone from the neck stops at the rim).
+  EXPECT_TRUE(is(pixel(m, 320 + mid, 120), 255, 255, 255, 10)) << pixel(m, 320 + mid, 120);
+  EXPECT_TRUE(is(pixel(m, 320, 120 + mid), 255, 255, 255, 10)) << pixel(m, 320, 120 + mid);
+  // On the rim, and on the bone below it: the bone colour.
+  EXPECT_TRUE(is(pixel(m, 320 + int(std::lround(r)), 120), 40, 40, 40, 60))
+      << pixel(m, 320 + int(std::lround(r)), 120);
+  EXPECT_TRUE(is(pixel(m, 320, 220), 40, 40, 40, 10)) << pixel(m, 320, 220);
 }
 
 TEST(FigureDraw, OutlineMakesBonesVisibleOnTheirOwnColour) {

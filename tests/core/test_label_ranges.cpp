@@ -1,10 +1,9 @@
 // Ranges made from a labelled frame stream (mimic ranges from-markers): one per run of a label,
 // boundaries halfway between frames, and a file that reads back as the same ranges.
-#include "core/label_ranges.hpp"
-
 #include <gtest/gtest.h>
 
 #include "core/error.hpp"
+#include "core/label_ranges.hpp"
 
 using namespace mimic;
 
