@@ -12,6 +12,9 @@ endif()
 
 option(MIMIC_WERROR "Treat warnings as errors" OFF)
 option(MIMIC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# ThreadSanitizer for the elements, the plugin and the element tests only (make test-tsan): the
+# rest (core, hw) is built as in the Release build, from the same compiler cache.
+option(MIMIC_TSAN "Build the elements and their tests with ThreadSanitizer" OFF)
 option(MIMIC_BUILD_TESTS "Build the tests" ON)
 option(MIMIC_BUILD_BENCH "Build the benchmarks" ON)
 
@@ -33,7 +36,8 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(MIMIC_PLUGIN_DIR ${CMAKE_BINARY_DIR}/lib/gstreamer-1.0)
 
 add_library(mimic_warnings INTERFACE)
-target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wshadow=local -Wnon-virtual-dtor
+target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wshadow=local
+                                                $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>
                                                 -Wcast-align -Wformat=2
                                                 # GCC 12 false positive on std::string (PR 105651)
                                                 -Wno-restrict)
