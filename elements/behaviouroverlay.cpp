@@ -23,7 +23,9 @@
 #include <string>
 
 #include "core/figure_draw.hpp"
+#include "elements/element.hpp"
 #include "elements/elements.hpp"
+#include "elements/enums.hpp"
 #include "elements/streams.hpp"
 
 GST_DEBUG_CATEGORY_STATIC(behaviouroverlay_debug);
@@ -31,31 +33,14 @@ GST_DEBUG_CATEGORY_STATIC(behaviouroverlay_debug);
 
 namespace {
 
-enum { PROP_0, PROP_SHOW_FIGURE, PROP_SHOW_TIME, PROP_SHOW_DECISION, PROP_META };
+using mimic::gst::MetaSource;
 
-typedef enum {
-  MIMIC_OVERLAY_META_TRACKED = 0,
-  MIMIC_OVERLAY_META_TRUTH = 1,
-} MimicOverlayMeta;
-
-GType overlay_meta_type() {
-  static gsize id = 0;
-  static const GEnumValue values[] = {
-      {MIMIC_OVERLAY_META_TRACKED, "Markers found by markertrack (MimicMarkersMeta)", "tracked"},
-      {MIMIC_OVERLAY_META_TRUTH, "Ground truth of humanoidsrc (MimicTruthMeta)", "truth"},
-      {0, nullptr, nullptr}};
-  if (g_once_init_enter(&id)) {
-    GType t = g_enum_register_static("MimicBehaviourOverlayMeta", values);
-    g_once_init_leave(&id, t);
-  }
-  return GType(id);
-}
-
+// Properties (the object lock).
 struct Settings {
   bool show_figure = true;
   bool show_time = true;
   bool show_decision = true;
-  MimicOverlayMeta meta = MIMIC_OVERLAY_META_TRACKED;
+  MetaSource meta = MetaSource::tracked;
 };
 
 struct Decided {
@@ -92,6 +77,7 @@ G_DEFINE_TYPE(GstBehaviourOverlay, gst_behaviour_overlay, GST_TYPE_AGGREGATOR)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(behaviouroverlay, "behaviouroverlay", GST_RANK_NONE,
                                       GST_TYPE_BEHAVIOUR_OVERLAY, mimic::gst::register_metas())
 
+// The formats it draws on (OpenCV BGR, with or without a fourth byte).
 #define OVERLAY_CAPS "video/x-raw, format = (string) { BGR, BGRx, BGRA }"
 
 static GstStaticPadTemplate video_template =
@@ -101,11 +87,31 @@ static GstStaticPadTemplate decisions_template = GST_STATIC_PAD_TEMPLATE(
 static GstStaticPadTemplate src_template =
     GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS(OVERLAY_CAPS));
 
+static const mimic::gst::Properties<Settings>& properties() {
+  using mimic::gst::Mutable;
+  static const auto p =
+      mimic::gst::Properties<Settings>()
+          .boolean("show-figure", "Show figure",
+                   "Draw the tracked stick figure (bones and joints of the frame's marker "
+                   "metadata)",
+                   &Settings::show_figure, Mutable::playing)
+          .live()
+          .boolean("show-time", "Show time", "Draw the frame's stream time (top right)",
+                   &Settings::show_time, Mutable::playing)
+          .live()
+          .boolean("show-decision", "Show decision",
+                   "Draw the decided behaviour over the frames of its sequence (top left; with "
+                   "the true label below it when the stream has one)",
+                   &Settings::show_decision, Mutable::playing)
+          .live()
+          .enumeration("meta", "Meta", "Which marker metadata to draw", &Settings::meta,
+                       mimic::gst::meta_source_type(), Mutable::playing)
+          .live();
+  return p;
+}
+
 static Settings settings_copy(GstBehaviourOverlay* self) {
-  GST_OBJECT_LOCK(self);
-  const Settings s = *self->settings;
-  GST_OBJECT_UNLOCK(self);
-  return s;
+  return mimic::gst::copy(self, *self->settings);
 }
 
 static GstAggregatorPad* decisions_pad(GstBehaviourOverlay* self) {
@@ -144,8 +150,7 @@ static void draw(GstBehaviourOverlay* self, const Settings& s, GstBuffer* buf,
     mimic::Layout layout;
     mimic::Frame markers;
     int mw = 0, mh = 0;
-    const char* meta =
-        s.meta == MIMIC_OVERLAY_META_TRUTH ? mimic::gst::kTruthMeta : mimic::gst::kMarkersMeta;
+    const char* meta = mimic::gst::meta_name(s.meta);
     if (mimic::gst::get_markers_meta(buf, meta, layout, markers, &mw, &mh)) {
       if (mw > 0 && mh > 0 && (mw != w || mh != h))
         for (auto& m : markers.markers) {
@@ -402,56 +407,6 @@ static GstFlowReturn gst_behaviour_overlay_flush(GstAggregator* agg) {
   return GST_FLOW_OK;
 }
 
-static void gst_behaviour_overlay_set_property(GObject* object, guint id, const GValue* value,
-                                               GParamSpec* pspec) {
-  auto* self = GST_BEHAVIOUR_OVERLAY(object);
-  GST_OBJECT_LOCK(self);
-  Settings& s = *self->settings;
-  switch (id) {
-    case PROP_SHOW_FIGURE:
-      s.show_figure = g_value_get_boolean(value);
-      break;
-    case PROP_SHOW_TIME:
-      s.show_time = g_value_get_boolean(value);
-      break;
-    case PROP_SHOW_DECISION:
-      s.show_decision = g_value_get_boolean(value);
-      break;
-    case PROP_META:
-      s.meta = MimicOverlayMeta(g_value_get_enum(value));
-      break;
-    default:
-      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
-      break;
-  }
-  GST_OBJECT_UNLOCK(self);
-}
-
-static void gst_behaviour_overlay_get_property(GObject* object, guint id, GValue* value,
-                                               GParamSpec* pspec) {
-  auto* self = GST_BEHAVIOUR_OVERLAY(object);
-  GST_OBJECT_LOCK(self);
-  const Settings& s = *self->settings;
-  switch (id) {
-    case PROP_SHOW_FIGURE:
-      g_value_set_boolean(value, s.show_figure);
-      break;
-    case PROP_SHOW_TIME:
-      g_value_set_boolean(value, s.show_time);
-      break;
-    case PROP_SHOW_DECISION:
-      g_value_set_boolean(value, s.show_decision);
-      break;
-    case PROP_META:
-      g_value_set_enum(value, s.meta);
-      break;
-    default:
-      G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
-      break;
-  }
-  GST_OBJECT_UNLOCK(self);
-}
-
 static void gst_behaviour_overlay_finalize(GObject* object) {
   auto* self = GST_BEHAVIOUR_OVERLAY(object);
   if (self->decisions) gst_object_unref(self->decisions);
@@ -464,42 +419,20 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   auto* agg_class = GST_AGGREGATOR_CLASS(klass);
-  gobject_class->set_property = gst_behaviour_overlay_set_property;
-  gobject_class->get_property = gst_behaviour_overlay_get_property;
+  GST_DEBUG_CATEGORY_INIT(behaviouroverlay_debug, "behaviouroverlay", 0, "mimic behaviour overlay");
   gobject_class->finalize = gst_behaviour_overlay_finalize;
-  element_class->release_pad = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_release_pad);
-  agg_class->aggregate = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_aggregate);
-  agg_class->sink_event = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_sink_event);
-  agg_class->sink_query = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_sink_query);
-  agg_class->update_src_caps = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_update_src_caps);
-  agg_class->create_new_pad = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_create_new_pad);
-  agg_class->start = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_start);
-  agg_class->stop = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_stop);
-  agg_class->flush = GST_DEBUG_FUNCPTR(gst_behaviour_overlay_flush);
-
-  const auto flags =
-      GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_PLAYING);
-  g_object_class_install_property(
-      gobject_class, PROP_SHOW_FIGURE,
-      g_param_spec_boolean("show-figure", "Show figure",
-                           "Draw the tracked stick figure (bones and joints of the frame's marker "
-                           "metadata)",
-                           TRUE, flags));
-  g_object_class_install_property(
-      gobject_class, PROP_SHOW_TIME,
-      g_param_spec_boolean("show-time", "Show time", "Draw the frame's stream time (top right)",
-                           TRUE, flags));
-  g_object_class_install_property(
-      gobject_class, PROP_SHOW_DECISION,
-      g_param_spec_boolean("show-decision", "Show decision",
-                           "Draw the decided behaviour over the frames of its sequence (top left; "
-                           "with the true label below it when the stream has one)",
-                           TRUE, flags));
-  g_object_class_install_property(
-      gobject_class, PROP_META,
-      g_param_spec_enum("meta", "Meta", "Which marker metadata to draw", overlay_meta_type(),
-                        MIMIC_OVERLAY_META_TRACKED, flags));
-  gst_type_mark_as_plugin_api(overlay_meta_type(), GstPluginAPIFlags(0));
+  properties().install(gobject_class, behaviouroverlay_debug,
+                       [](GObject* o) -> Settings& { return *GST_BEHAVIOUR_OVERLAY(o)->settings; });
+  using mimic::gst::guard;
+  element_class->release_pad = guard<gst_behaviour_overlay_release_pad, "release_pad">;
+  agg_class->aggregate = guard<gst_behaviour_overlay_aggregate, "aggregate">;
+  agg_class->sink_event = guard<gst_behaviour_overlay_sink_event, "sink_event">;
+  agg_class->sink_query = guard<gst_behaviour_overlay_sink_query, "sink_query">;
+  agg_class->update_src_caps = guard<gst_behaviour_overlay_update_src_caps, "update_src_caps">;
+  agg_class->create_new_pad = guard<gst_behaviour_overlay_create_new_pad, "create_new_pad">;
+  agg_class->start = guard<gst_behaviour_overlay_start, "start">;
+  agg_class->stop = guard<gst_behaviour_overlay_stop, "stop">;
+  agg_class->flush = guard<gst_behaviour_overlay_flush, "flush">;
 
   gst_element_class_add_static_pad_template_with_gtype(element_class, &video_template,
                                                        GST_TYPE_AGGREGATOR_PAD);
@@ -510,8 +443,7 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
       element_class, "Behaviour overlay", "Filter/Editor/Video",
       "Draws on a video the tracked stick figure, the stream time and, from ipca's decisions on a "
       "second pad, the behaviour decided over the frames it covers",
-      "mimic");
-  GST_DEBUG_CATEGORY_INIT(behaviouroverlay_debug, "behaviouroverlay", 0, "mimic behaviour overlay");
+      MIMIC_AUTHOR);
 }
 
 static void gst_behaviour_overlay_init(GstBehaviourOverlay* self) {

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "core/decision_csv.hpp"
+#include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/streams.hpp"
 
@@ -19,11 +20,12 @@ GST_DEBUG_CATEGORY_STATIC(decisionenc_debug);
 
 namespace {
 
+// The streaming thread's, between start() and stop().
 struct State {
   bool header_sent = false;
   bool with_true_label = false;
   bool caps_sent = false;
-  guint64 offset = 0;
+  guint64 offset = 0;  // bytes pushed
   guint64 rows = 0;
   GstSegment segment;
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
@@ -38,48 +40,37 @@ struct _GstDecisionEnc {
   GstElement parent;
   GstPad* sinkpad;
   GstPad* srcpad;
-  State* state;  // streaming thread
+  State* state;  // the streaming thread
 };
 
 G_DEFINE_TYPE(GstDecisionEnc, gst_decision_enc, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(decisionenc, "decisionenc", GST_RANK_NONE,
                                       GST_TYPE_DECISION_ENC, mimic::gst::register_metas())
 
-static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
-    "sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS("application/x-mimic-sequence"));
-static GstStaticPadTemplate src_template =
-    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS("text/x-csv"));
+namespace {
 
-static bool ensure_caps(GstDecisionEnc* self) {
+bool ensure_caps(GstDecisionEnc* self) {
   State* st = self->state;
   if (st->caps_sent) return true;
-  GstCaps* caps = gst_caps_new_empty_simple("text/x-csv");
+  GstCaps* caps = gst_caps_new_empty_simple(mimic::gst::kCsvCapsName);
   st->caps_sent = gst_pad_set_caps(self->srcpad, caps);
   gst_caps_unref(caps);
   return st->caps_sent;
 }
 
-static GstFlowReturn push_text(GstDecisionEnc* self, const std::string& text, GstClockTime pts,
-                               GstClockTime duration, bool header) {
-  State* st = self->state;
+GstFlowReturn push_text(GstDecisionEnc* self, const std::string& text, GstClockTime pts,
+                        GstClockTime duration, bool header) {
   if (!ensure_caps(self)) return GST_FLOW_NOT_NEGOTIATED;
-  GstBuffer* out = gst_buffer_new_allocate(nullptr, text.size(), nullptr);
-  gst_buffer_fill(out, 0, text.data(), text.size());
-  GST_BUFFER_PTS(out) = pts;
-  GST_BUFFER_DURATION(out) = duration;
-  GST_BUFFER_OFFSET(out) = st->offset;
-  st->offset += text.size();
-  GST_BUFFER_OFFSET_END(out) = st->offset;
-  if (header) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_HEADER);
-  return gst_pad_push(self->srcpad, out);
+  return gst_pad_push(self->srcpad,
+                      mimic::gst::text_buffer(text, pts, duration, self->state->offset, header));
 }
 
-static double stream_seconds(const GstSegment& seg, GstClockTime t) {
+double stream_seconds(const GstSegment& seg, GstClockTime t) {
   const guint64 st = gst_segment_to_stream_time(&seg, GST_FORMAT_TIME, t);
   return double(GST_CLOCK_TIME_IS_VALID(st) ? st : t) / double(GST_SECOND);
 }
 
-static GstFlowReturn gst_decision_enc_chain(GstPad*, GstObject* parent, GstBuffer* in) {
+GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   auto* self = GST_DECISION_ENC(parent);
   State* st = self->state;
   const std::optional<mimic::gst::Classification> c = mimic::gst::get_classification_meta(in);
@@ -100,11 +91,11 @@ static GstFlowReturn gst_decision_enc_chain(GstPad*, GstObject* parent, GstBuffe
   row.unknown = c->unknown;
   row.true_label = mimic::gst::get_label_meta(in).value_or("");
   gst_buffer_unref(in);
-  GstFlowReturn ret = GST_FLOW_OK;
   if (!st->header_sent) {
     st->with_true_label = !row.true_label.empty();
-    ret = push_text(self, mimic::decision_csv_header(st->with_true_label), pts, 0, true);
     st->header_sent = true;
+    const GstFlowReturn ret =
+        push_text(self, mimic::decision_csv_header(st->with_true_label), pts, 0, true);
     if (ret != GST_FLOW_OK) return ret;
   }
   ++st->rows;
@@ -112,9 +103,10 @@ static GstFlowReturn gst_decision_enc_chain(GstPad*, GstObject* parent, GstBuffe
   return push_text(self, mimic::decision_csv_row(row, st->with_true_label), pts, dur, false);
 }
 
-static gboolean gst_decision_enc_sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   auto* self = GST_DECISION_ENC(parent);
   State* st = self->state;
+  if (!st) return gst_pad_event_default(pad, parent, event);
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS:
       // The sequence caps say nothing the text needs; ours are fixed.
@@ -126,15 +118,11 @@ static gboolean gst_decision_enc_sink_event(GstPad* pad, GstObject* parent, GstE
       if (seg->format == GST_FORMAT_TIME) gst_segment_copy_into(seg, &st->segment);
       break;
     }
-    case GST_EVENT_GAP:
-      // Gaps let a sink preroll before the first decision (seqbuffer sends one at the start);
-      // the text stream has no use for them past that.
-      break;
     case GST_EVENT_EOS:
       if (!st->header_sent) {
         // A stream without a decision still gives a valid (empty) decisions CSV.
-        push_text(self, mimic::decision_csv_header(false), GST_CLOCK_TIME_NONE, 0, true);
         st->header_sent = true;
+        push_text(self, mimic::decision_csv_header(false), GST_CLOCK_TIME_NONE, 0, true);
       }
       GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " decisions written", st->rows);
       break;
@@ -142,49 +130,63 @@ static gboolean gst_decision_enc_sink_event(GstPad* pad, GstObject* parent, GstE
       gst_segment_init(&st->segment, GST_FORMAT_TIME);
       break;
     default:
+      // GAP included: it lets the sinks preroll before the first decision (seqbuffer sends one
+      // at the start).
       break;
   }
   return gst_pad_event_default(pad, parent, event);
 }
 
-static GstStateChangeReturn gst_decision_enc_change_state(GstElement* element,
-                                                          GstStateChange transition) {
+bool start(GstElement* element) {
   auto* self = GST_DECISION_ENC(element);
-  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
-    delete self->state;
-    self->state = new State();
-  }
-  return GST_ELEMENT_CLASS(gst_decision_enc_parent_class)->change_state(element, transition);
+  delete self->state;
+  self->state = new State();
+  return true;
 }
 
-static void gst_decision_enc_finalize(GObject* object) {
-  auto* self = GST_DECISION_ENC(object);
+void stop(GstElement* element) {
+  auto* self = GST_DECISION_ENC(element);
   delete self->state;
+  self->state = nullptr;
+}
+
+GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
+  return mimic::gst::change_state(element, transition,
+                                  GST_ELEMENT_CLASS(gst_decision_enc_parent_class), start, stop);
+}
+
+void finalize(GObject* object) {
+  delete GST_DECISION_ENC(object)->state;
   G_OBJECT_CLASS(gst_decision_enc_parent_class)->finalize(object);
 }
+
+}  // namespace
 
 static void gst_decision_enc_class_init(GstDecisionEncClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
-  gobject_class->finalize = gst_decision_enc_finalize;
-  element_class->change_state = GST_DEBUG_FUNCPTR(gst_decision_enc_change_state);
+  GST_DEBUG_CATEGORY_INIT(decisionenc_debug, "decisionenc", 0, "mimic decisions CSV encoder");
+  gobject_class->finalize = finalize;
+  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
   gst_element_class_set_static_metadata(
       element_class, "Decisions CSV encoder", "Codec/Encoder/Metadata",
       "Writes the decisions of a classifier (ipca) about a sequence stream as a CSV, one line per "
       "decision as it is made: start,end,label,distance,margin,unknown[,true_label]",
-      "mimic");
-  gst_element_class_add_static_pad_template(element_class, &sink_template);
-  gst_element_class_add_static_pad_template(element_class, &src_template);
-  GST_DEBUG_CATEGORY_INIT(decisionenc_debug, "decisionenc", 0, "mimic decisions CSV encoder");
+      MIMIC_AUTHOR);
+  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
+  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_CSV_CAPS);
 }
 
 static void gst_decision_enc_init(GstDecisionEnc* self) {
-  self->state = new State();
-  self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
-  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_decision_enc_chain));
-  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_decision_enc_sink_event));
+  using mimic::gst::pad_guard;
+  self->state = nullptr;
+  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
+  self->sinkpad =
+      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
+  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
+  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
   gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
-  self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
   gst_pad_use_fixed_caps(self->srcpad);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
 }

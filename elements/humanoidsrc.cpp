@@ -89,7 +89,11 @@ struct _GstHumanoidSrc {
   GstPushSrc parent;
   Settings* settings;           // the object lock
   GstClockTime frame_duration;  // the object lock: for the latency query (NONE before caps)
-  State* state;                 // the streaming thread
+  // The object lock: frames the schedule holds (0 when endless or before caps), for the duration
+  // query (a progress display's ETA).
+  guint64 total_frames;
+  gint fps_n, fps_d;  // the object lock: the frame rate of the caps (0/1 before)
+  State* state;       // the streaming thread
 };
 
 G_DEFINE_TYPE(GstHumanoidSrc, gst_humanoid_src, GST_TYPE_PUSH_SRC)
@@ -177,6 +181,9 @@ gboolean stop(GstBaseSrc* src) {
   self->state = nullptr;
   mimic::gst::ObjectLock lock(self);
   self->frame_duration = GST_CLOCK_TIME_NONE;
+  self->total_frames = 0;
+  self->fps_n = 0;
+  self->fps_d = 1;
   return TRUE;
 }
 
@@ -239,6 +246,17 @@ gboolean set_caps(GstBaseSrc* src, GstCaps* caps) {
       GST_WARNING_OBJECT(self, "scene renegotiated to %dx%d: the schedule starts again", info.width,
                          info.height);
     st->performer = std::make_unique<hm::Performer>(performer_options(s, fps), body);
+    // The length of a finite schedule: a copy played through (no rendering: microseconds a
+    // frame).
+    guint64 total = 0;
+    if (s.repetitions > 0) {
+      hm::Performer count = *st->performer;
+      while (count.next()) ++total;
+    }
+    mimic::gst::ObjectLock lock(self);
+    self->total_frames = total;
+    self->fps_n = info.fps_n;
+    self->fps_d = info.fps_d;
   } catch (const mimic::Error& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("Invalid humanoidsrc settings: %s", e.what()),
                       (nullptr));
@@ -287,6 +305,28 @@ gboolean query(GstBaseSrc* src, GstQuery* query) {
     const bool live = gst_base_src_is_live(src);
     gst_query_set_latency(query, live, live ? frame : 0, live ? frame : 0);
     return TRUE;
+  }
+  if (GST_QUERY_TYPE(query) == GST_QUERY_DURATION) {
+    // A finite schedule's length (repetitions > 0), or num-buffers when that is shorter.
+    GstFormat format;
+    gst_query_parse_duration(query, &format, nullptr);
+    guint64 frames;
+    gint n, d;
+    {
+      mimic::gst::ObjectLock lock(self);
+      frames = self->total_frames;
+      n = self->fps_n;
+      d = self->fps_d;
+    }
+    const gint limit = src->num_buffers;
+    if (limit > 0 && (frames == 0 || guint64(limit) < frames)) frames = guint64(limit);
+    if (format == GST_FORMAT_TIME && frames > 0 && n > 0 && d > 0) {
+      // The end of the last frame, as the buffers' timestamps are made.
+      gst_query_set_duration(
+          query, GST_FORMAT_TIME,
+          gint64(gst_util_uint64_scale(frames, GST_SECOND * guint64(d), guint64(n))));
+      return TRUE;
+    }
   }
   return GST_BASE_SRC_CLASS(gst_humanoid_src_parent_class)->query(src, query);
 }
@@ -400,6 +440,9 @@ static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
 static void gst_humanoid_src_init(GstHumanoidSrc* self) {
   self->settings = new Settings();
   self->frame_duration = GST_CLOCK_TIME_NONE;
+  self->total_frames = 0;
+  self->fps_n = 0;
+  self->fps_d = 1;
   self->state = nullptr;
   gst_base_src_set_format(GST_BASE_SRC(self), GST_FORMAT_TIME);
   gst_base_src_set_live(GST_BASE_SRC(self), self->settings->is_live);

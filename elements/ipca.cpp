@@ -19,6 +19,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -73,6 +74,9 @@ struct State {
   std::optional<mimic::Layout> layout;
   int frames = 0;
   std::uint64_t since_save = 0;
+  // Sequences learned in this run, per class (the ipca-summary message at EOS).
+  std::map<std::string, std::uint64_t> learned_per_class;
+  Mode mode = Mode::train;
   bool changed = false;  // learned anything since the load or the last save
   GstSegment segment;
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
@@ -209,6 +213,39 @@ gboolean ipca_start(GstBaseTransform* trans) {
       !s.model_location.empty() && mimic::gst::reading("model-location", s.model_location, [&] {
         return std::filesystem::exists(s.model_location);
       });
+  st->mode = s.mode;
+  // Fail before the first sequence, not after the stream (`mimic run` checks the same before
+  // start: pipelines/spec/preflight.cpp).
+  if (!exists && s.mode != Mode::train) {
+    const char* mode = s.mode == Mode::classify ? "classify" : "self-train";
+    if (s.model_location.empty())
+      GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND,
+                        ("ipca mode=%s needs a model: set model-location to a model learned with "
+                         "mode=train",
+                         mode),
+                        (nullptr));
+    else
+      GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND,
+                        ("ipca model-location \"%s\": the model does not exist; mode=%s starts "
+                         "from a learned model (train one with mode=train, or fix the path)",
+                         s.model_location.c_str(), mode),
+                        (nullptr));
+    return FALSE;
+  }
+  if (!s.model_location.empty() && s.mode != Mode::classify) {
+    // The model is written at the end: its folder must be there now.
+    std::filesystem::path folder = std::filesystem::path(s.model_location).parent_path();
+    if (folder.empty()) folder = ".";
+    std::error_code ec;
+    if (!std::filesystem::is_directory(folder, ec)) {
+      GST_ELEMENT_ERROR(self, RESOURCE, OPEN_WRITE,
+                        ("ipca model-location \"%s\": the folder \"%s\" does not exist, so the "
+                         "model could not be saved at the end (create it, or fix the path)",
+                         s.model_location.c_str(), folder.string().c_str()),
+                        (nullptr));
+      return FALSE;
+    }
+  }
   try {
     if (exists) {
       st->model.emplace(mimic::IncrementalPca::load(s.model_location));
@@ -269,12 +306,24 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
                                                ml.dims() == layout->dims());
     if (!same_layout || std::size_t(frames) != m.frames()) {
       const std::string src = st.loaded ? "the model \"" + st.location + "\"" : "the model";
-      GST_ELEMENT_ERROR(
-          self, CORE, NEGOTIATION, ("Input sequences do not match %s.", src.c_str()),
-          ("input: markers=%s dims=%d frames=%d; model: markers=%s dims=%d frames=%zu",
-           layout->names_string().c_str(), layout->dims(), frames,
-           layout_known ? ml.names_string().c_str() : "?", layout_known ? ml.dims() : 0,
-           m.frames()));
+      if (same_layout)
+        // The one a property fixes: say which ("mimic run" says it before start, with the place
+        // of the property in the file).
+        GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
+                          ("Input sequences of frames=%d, but %s was trained with frames=%zu: "
+                           "set seqbuffer frames=%zu.",
+                           frames, src.c_str(), m.frames(), m.frames()),
+                          ("input: markers=%s dims=%d frames=%d", layout->names_string().c_str(),
+                           layout->dims(), frames));
+      else
+        GST_ELEMENT_ERROR(
+            self, CORE, NEGOTIATION,
+            ("Input sequences do not match %s: other markers (the model's: %s, %d D).", src.c_str(),
+             layout_known ? ml.names_string().c_str() : "?", layout_known ? ml.dims() : 0),
+            ("input: markers=%s dims=%d frames=%d; model: markers=%s dims=%d frames=%zu",
+             layout->names_string().c_str(), layout->dims(), frames,
+             layout_known ? ml.names_string().c_str() : "?", layout_known ? ml.dims() : 0,
+             m.frames()));
       return FALSE;
     }
   }
@@ -292,6 +341,36 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
   return TRUE;
 }
 
+// "ipca-summary" at the end of the stream: what this run did, and the sequences it learned per
+// class (`mimic run` ends with them: docs/pipelines.md, "The closing summary").
+void post_summary(GstIpca* self, const State& st) {
+  guint64 sequences, classified, learned;
+  bool post;
+  {
+    mimic::gst::ObjectLock lock(self);
+    sequences = self->settings->sequences;
+    classified = self->settings->classified;
+    learned = self->settings->learned;
+    post = self->settings->post_messages;
+  }
+  if (!post) return;
+  GstStructure* per = gst_structure_new_empty("learned");
+  for (const auto& [label, n] : st.learned_per_class)
+    gst_structure_set(per, label.c_str(), G_TYPE_UINT64, guint64(n), nullptr);
+  const char* mode = st.mode == Mode::train      ? "train"
+                     : st.mode == Mode::classify ? "classify"
+                                                 : "self-train";
+  GstStructure* s = gst_structure_new(
+      "ipca-summary", "mode", G_TYPE_STRING, mode, "sequences", G_TYPE_UINT64, sequences,
+      "classified", G_TYPE_UINT64, classified, "learned", G_TYPE_UINT64, learned,
+      "learned-per-class", GST_TYPE_STRUCTURE, per, "model-sequences", G_TYPE_UINT64,
+      guint64(st.model ? st.model->updates() : 0), "model-classes", G_TYPE_UINT,
+      guint(st.model ? st.model->classes().size() : 0), "model-location", G_TYPE_STRING,
+      st.location.c_str(), nullptr);
+  gst_structure_free(per);
+  mimic::gst::post_element_message(GST_ELEMENT(self), s);
+}
+
 gboolean ipca_sink_event(GstBaseTransform* trans, GstEvent* event) {
   auto* self = GST_IPCA(trans);
   switch (GST_EVENT_TYPE(event)) {
@@ -303,8 +382,12 @@ gboolean ipca_sink_event(GstBaseTransform* trans, GstEvent* event) {
       }
       break;
     case GST_EVENT_EOS:
-      // Nothing is pending between sequences: the model is saved and EOS goes on.
-      if (self->state) save_model(self, *self->state);
+      // Nothing is pending between sequences: the model is saved, what this run learned is
+      // posted, and EOS goes on.
+      if (self->state) {
+        save_model(self, *self->state);
+        post_summary(self, *self->state);
+      }
       break;
     case GST_EVENT_FLUSH_STOP:
       // One buffer is one sequence: nothing is held, so a flush only resets the segment.
@@ -416,7 +499,10 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
                    cls->distance, cls->margin, cls->unknown ? " unknown" : "");
     if (post) post_classification(self, st, buf, *cls, true_label, learned);
   }
-  if (learned) st.changed = true;
+  if (learned) {
+    st.changed = true;
+    ++st.learned_per_class[mode == Mode::train ? true_label : cls->label];
+  }
   if (learned && st.save_interval > 0 && ++st.since_save >= st.save_interval &&
       !save_model(self, st))
     return GST_FLOW_ERROR;

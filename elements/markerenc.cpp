@@ -81,15 +81,8 @@ GstFlowReturn push_text(GstMarkerEnc* self, const std::string& text, GstClockTim
     gst_caps_unref(caps);
     st->caps_sent = true;
   }
-  GstBuffer* out = gst_buffer_new_allocate(nullptr, text.size(), nullptr);
-  gst_buffer_fill(out, 0, text.data(), text.size());
-  GST_BUFFER_PTS(out) = pts;
-  GST_BUFFER_DURATION(out) = duration;
-  GST_BUFFER_OFFSET(out) = st->offset;
-  st->offset += text.size();
-  GST_BUFFER_OFFSET_END(out) = st->offset;
-  if (header) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_HEADER);
-  return gst_pad_push(self->srcpad, out);
+  return gst_pad_push(self->srcpad,
+                      mimic::gst::text_buffer(text, pts, duration, st->offset, header));
 }
 
 gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {

@@ -11,7 +11,7 @@
 #include <optional>
 #include <string>
 
-#include "core/humanoid.hpp"
+#include "core/figure_draw.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/stream_video.hpp"
@@ -30,10 +30,10 @@ enum class Fit { automatic, none };
 struct Settings {
   gint width = 0;
   gint height = 0;
-  guint background = 0xff202428;
-  guint bone_colour = 0xffc8c8c8;
-  double marker_radius = 5.0;
-  gint bone_thickness = 3;
+  guint background = 0xfff4f4f0;  // paper white
+  guint bone_colour = 0xff303030;
+  double marker_radius = 0.0;  // 0: from the picture height (core/figure_draw.hpp)
+  gint bone_thickness = 0;     // 0: from the picture height
   bool show_labels = false;
   bool show_behaviour = true;
   Fit fit = Fit::automatic;
@@ -56,24 +56,6 @@ struct State {
 
 cv::Scalar argb_to_bgr(guint argb) {
   return cv::Scalar((argb >> 0) & 0xff, (argb >> 8) & 0xff, (argb >> 16) & 0xff);
-}
-
-// The humanoid's colour for its marker names, else evenly spread hues.
-std::vector<cv::Scalar> marker_colours(const mimic::Layout& layout) {
-  std::vector<cv::Scalar> out;
-  for (std::size_t k = 0; k < layout.size(); ++k) {
-    std::optional<cv::Scalar> c;
-    for (const auto& m : mimic::humanoid::kMarkers)
-      if (m.name == layout.names()[k]) c = cv::Scalar(m.bgr[0], m.bgr[1], m.bgr[2]);
-    if (!c) {
-      cv::Mat px(1, 1, CV_8UC3, cv::Scalar(int(std::fmod(k * 0.618034, 1.0) * 180), 230, 255));
-      cv::cvtColor(px, px, cv::COLOR_HSV2BGR);
-      const cv::Vec3b v = px.at<cv::Vec3b>(0, 0);
-      c = cv::Scalar(v[0], v[1], v[2]);
-    }
-    out.push_back(*c);
-  }
-  return out;
 }
 
 // A rectangle of the given aspect (w/h) containing r, centred on it.
@@ -131,12 +113,14 @@ const mimic::gst::Properties<Settings>& properties() {
           .number("bone-colour", "Bone colour", "Colour of the bones as 0xAARRGGBB",
                   &S::bone_colour, 0u, G_MAXUINT32, Mutable::playing)
           .number("marker-radius", "Marker radius",
-                  "Radius of the marker discs in output pixels (colours: the humanoid's for its "
-                  "marker names, evenly spread hues otherwise)",
-                  &S::marker_radius, 0.5, 200.0, Mutable::playing)
+                  "Radius of the joint discs in output pixels, 0 = from the picture (height/55, "
+                  "at least 3); colours: the humanoid's for its marker names, evenly spread hues "
+                  "otherwise; a marker named head is drawn as a circle 2.2 times as large",
+                  &S::marker_radius, 0.0, 200.0, Mutable::playing)
           .number("bone-thickness", "Bone thickness",
-                  "Thickness of the bones (from the layout in the caps) in pixels",
-                  &S::bone_thickness, 1, 100, Mutable::playing)
+                  "Thickness of the bones (from the layout in the caps) in pixels, 0 = from the "
+                  "picture (height/80, at least 2)",
+                  &S::bone_thickness, 0, 100, Mutable::playing)
           .boolean("show-labels", "Show labels", "Write each marker's name beside it",
                    &S::show_labels, Mutable::playing)
           .boolean("show-behaviour", "Show behaviour",
@@ -228,7 +212,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       gint n = 0, d = 1;
       if (!gst_structure_get_fraction(s, "framerate", &n, &d) || n < 0 || d <= 0) n = 0, d = 1;
       st->layout = *layout;
-      st->colours = marker_colours(*layout);
+      st->colours = mimic::figure_joint_colours(*layout);
       st->fps_n = n;
       st->fps_d = d;
       st->negotiated = false;
@@ -295,7 +279,6 @@ void draw(GstSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
       oy = -st->view.y * scale;
     }
   }
-  constexpr int kShift = 4;
   auto to_px = [&](const mimic::Marker& m) {
     return cv::Point2d(m.p[0] * scale + ox, m.p[1] * scale + oy);
   };
@@ -311,27 +294,20 @@ void draw(GstSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
       drawn.markers[k] = mimic::Marker::at(f.x / 16.0 + 0.5, f.y / 16.0 + 0.5, mimic::kNaN,
                                            frame.markers[k].confidence);
     }
-  const cv::Scalar bone = argb_to_bgr(s.bone_colour);
-  for (const auto& b : layout.bones()) {
-    const auto &ma = drawn.markers[b.a], &mb = drawn.markers[b.b];
-    if (!ma.visible || !mb.visible) continue;
-    cv::line(canvas, fixed({ma.p[0], ma.p[1]}), fixed({mb.p[0], mb.p[1]}), bone,
-             std::max(1, s.bone_thickness), cv::LINE_AA, kShift);
+  // The stick figure of the paper's Figure 6: bones, joints, the head as a circle
+  // (core/figure_draw.hpp; sizes from the picture unless the properties set them).
+  mimic::FigureStyle style;
+  style.bone = argb_to_bgr(s.bone_colour);
+  style.joint = st->colours;
+  style.joint_outline = cv::Scalar(30, 30, 30);
+  style.bone_thickness = s.bone_thickness;
+  style.joint_radius = s.marker_radius;
+  style.names = s.show_labels;
+  mimic::draw_figure(canvas, layout, drawn, style);
+  if (s.show_behaviour && !frame.label.empty()) {
+    const int pad = std::max(2, canvas.rows / 60);
+    mimic::draw_caption(canvas, frame.label, {pad, pad});
   }
-  const int rr = std::max(1, int(std::lround(s.marker_radius * 16)));
-  for (std::size_t k = 0; k < layout.size(); ++k) {
-    const auto& m = drawn.markers[k];
-    if (!m.visible) continue;
-    cv::circle(canvas, fixed({m.p[0], m.p[1]}), rr, st->colours[k], cv::FILLED, cv::LINE_AA,
-               kShift);
-    if (s.show_labels)
-      cv::putText(canvas, layout.names()[k],
-                  cv::Point(int(m.p[0] + s.marker_radius + 2), int(m.p[1])),
-                  cv::FONT_HERSHEY_SIMPLEX, 0.35, cv::Scalar(235, 235, 235), 1, cv::LINE_AA);
-  }
-  if (s.show_behaviour && !frame.label.empty())
-    cv::putText(canvas, frame.label, cv::Point(8, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6,
-                cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
 }
 
 GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {

@@ -183,6 +183,19 @@ bool buffer_to_frame(GstBuffer* buf, const Layout& layout, Frame& frame) {
   return ok;
 }
 
+GstBuffer* text_buffer(std::string_view text, GstClockTime pts, GstClockTime duration,
+                       guint64& offset, bool header) {
+  GstBuffer* out = gst_buffer_new_allocate(nullptr, text.size(), nullptr);
+  gst_buffer_fill(out, 0, text.data(), text.size());
+  GST_BUFFER_PTS(out) = pts;
+  GST_BUFFER_DURATION(out) = duration;
+  GST_BUFFER_OFFSET(out) = offset;
+  offset += text.size();
+  GST_BUFFER_OFFSET_END(out) = offset;
+  if (header) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_HEADER);
+  return out;
+}
+
 GstBuffer* sequence_to_buffer(const Sequence& seq) {
   const gsize n = gsize(seq.X.size()) * sizeof(double);
   GstBuffer* buf = gst_buffer_new_allocate(nullptr, n, nullptr);

@@ -78,6 +78,10 @@ GstBuffer* frame_to_buffer(const Layout& layout, const Frame& frame);
 // False when the buffer's size does not match the layout.
 bool buffer_to_frame(GstBuffer* buf, const Layout& layout, Frame& frame);
 GstBuffer* sequence_to_buffer(const Sequence& seq);
+// A text/x-csv buffer of `text` (markerenc, decisionenc): PTS and duration as given, offsets in
+// bytes from `offset` (advanced past it), flagged HEADER for a header.
+GstBuffer* text_buffer(std::string_view text, GstClockTime pts, GstClockTime duration,
+                       guint64& offset, bool header);
 bool buffer_to_sequence(GstBuffer* buf, const Layout& layout, int frames, Sequence& seq);
 
 // Marker metadata on video buffers. Coordinates are in pixels of a width x height frame; videoscale

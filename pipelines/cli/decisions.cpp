@@ -57,6 +57,9 @@ bool RunDecisions::add(GstObject* source, const GstStructure* s) {
     const GValue* v = gst_structure_get_value(s, "learned-per-class");
     if (!v || G_VALUE_TYPE(v) != GST_TYPE_STRUCTURE) return true;
     const GstStructure* per = gst_value_get_structure(v);
+    const gchar* mode = gst_structure_get_string(s, "mode");
+    if (mode && std::string(mode) == "classify" && !learned_.count(src))
+      return true;  // learns nothing
     auto& counts = learned_[src];
     counts.clear();
     has_summary_[src] = true;

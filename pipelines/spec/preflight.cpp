@@ -10,6 +10,7 @@
 
 #include "core/error.hpp"
 #include "core/ipca.hpp"
+#include "elements/path_mark.hpp"
 
 namespace mimic::pipelines {
 
@@ -53,14 +54,16 @@ std::optional<guint> uint_property(GstElement* e, const char* name) {
   return v;
 }
 
-// Elements whose property names a file they write (its folder must exist before they start).
+// GStreamer's elements whose property names a file they write (its folder must exist before
+// they start). mimic's elements say it themselves: path marks (elements/path_mark.hpp).
 struct Output {
   const char* factory;
   const char* property;
 };
 constexpr Output kOutputs[] = {
-    {"filesink", "location"},   {"multifilesink", "location"},   {"splitmuxsink", "location"},
-    {"ipca", "model-location"}, {"lda-synth", "state-location"}, {"servosink", "log-location"},
+    {"filesink", "location"},
+    {"multifilesink", "location"},
+    {"splitmuxsink", "location"},
 };
 
 class Checker {
@@ -71,6 +74,17 @@ class Checker {
     const std::string f = factory_of(e);
     for (const Output& out : kOutputs)
       if (f == out.factory) output_folder(e, out.property);
+    guint n = 0;
+    GParamSpec** specs = g_object_class_list_properties(G_OBJECT_GET_CLASS(e), &n);
+    for (guint i = 0; i < n; ++i) {
+      GParamSpec* ps = specs[i];
+      if (!mimic::gst::paths_declared(ps) || (ps->flags & G_PARAM_DEPRECATED)) continue;
+      const mimic::gst::PathKind kind = mimic::gst::path_kind(ps);
+      if (kind == mimic::gst::PathKind::output || kind == mimic::gst::PathKind::both)
+        output_folder(e, ps->name);
+      if (kind == mimic::gst::PathKind::input) input_file(e, ps->name);
+    }
+    g_free(specs);
     if (f == "ipca") ipca(e);
   }
 
@@ -130,6 +144,16 @@ class Checker {
 
   std::string who(GstElement* e, const std::string& property) const {
     return "property " + quoted(property) + " of " + quoted(GST_ELEMENT_NAME(e));
+  }
+
+  // A file an element reads must be there (a missing ranges file or marker profile would stop the
+  // element at start; here the place in the pipeline file is named).
+  void input_file(GstElement* e, const char* property) {
+    const std::optional<std::string> loc = string_property(e, property);
+    if (!loc || loc->find("://") != std::string::npos) return;
+    std::error_code ec;
+    if (fs::exists(*loc, ec)) return;
+    diag_.add(where(e, property), who(e, property) + ": " + quoted(show(*loc)) + " does not exist");
   }
 
   void output_folder(GstElement* e, const char* property) {

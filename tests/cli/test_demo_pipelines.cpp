@@ -73,10 +73,12 @@ TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
   // Validation reads the models a pipeline starts from (it refuses a missing or mismatched one),
   // so the classifying pipelines get one of the shape they cut: q = 32, the humanoid's markers.
   make_model(dir_ / "model.mimic", 32);
+  // The ranges files the training pipelines read (validation checks that what they read exists).
+  for (const char* r : {"take-ranges.csv", "script.csv"}) write(dir_ / r, "0,1,M1\n");
   for (const fs::path& f : files) {
     std::vector<std::string> args{"validate", f.string()};
-    // Parameters without a default (the input files) are given placeholder names: validation
-    // does not open input files.
+    // Parameters without a default (the input files) are given placeholders: validation does
+    // not read the video.
     const std::string name = f.filename().string();
     if (name == "train-video.yaml")
       args.insert(args.end(), {"--set", "video=take.mp4", "--set", "ranges=take-ranges.csv",

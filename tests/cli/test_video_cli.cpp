@@ -208,6 +208,26 @@ TEST_F(VideoCli, MissingModelFolderIsFoundBeforeTraining) {
   EXPECT_LT(seconds_, 2.0) << "start-up " << started_ << " s";
 }
 
+// A file a mimic element reads (marked an input path) must exist: found before start, at its place.
+TEST_F(VideoCli, MissingInputFileIsFoundBeforeStart) {
+  write(dir_ / "i.yaml", R"(name: input-test
+pipeline:
+  - element: videotestsrc
+    properties: {num-buffers: 2}
+  - element: markertrack
+    properties: {profile: nope.yaml}
+  - element: fakesink
+)");
+  for (const char* cmd : {"run", "validate"}) {
+    const Result r = timed({cmd, "i.yaml"});
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_THAT(r.err, HasSubstr("i.yaml:6:27: property 'profile' of 'markertrack0': 'nope.yaml' "
+                                 "does not exist"))
+        << r.err;
+    EXPECT_LT(seconds_, 2.0) << "start-up " << started_ << " s";
+  }
+}
+
 // Off a terminal the progress is a plain line every few seconds (here every 0.2 s); --quiet
 // turns it off.
 TEST_F(VideoCli, ProgressLinesOffATerminalAndQuiet) {

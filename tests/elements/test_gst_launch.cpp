@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "element_test_support.hpp"
@@ -156,4 +157,60 @@ TEST(GstLaunch, MarkerparseOnABadFileAlwaysExits) {
     if (::testing::Test::HasFailure()) break;
   }
   EXPECT_EQ(hung, 0) << "of 40 runs";
+}
+
+// Issue #14: ipca in classify or self-train mode without a model fails at start, naming the
+// property and the path, instead of classifying every sequence as label="" distance=inf.
+TEST(GstLaunch, IpcaClassifyWithoutAModelFailsAtStart) {
+  SKIP_UNDER_SANITIZER();
+  const Files f("ipca-no-model");
+  for (const char* mode : {"classify", "self-train"})
+    expect_error(
+        gst_launch("filesrc location=" + f.markers + " ! markerparse ! seqbuffer ! " +
+                   "ipca mode=" + mode + " model-location=" + f.dir + "/none.mimic ! fakesink"),
+        "GstIpca:ipca0",
+        "ipca model-location \"" + f.dir + "/none.mimic\": the model does not exist; mode=" + mode +
+            " starts from a learned model");
+  expect_error(gst_launch("filesrc location=" + f.markers +
+                          " ! markerparse ! seqbuffer ! ipca mode=classify ! fakesink"),
+               "GstIpca:ipca0", "ipca mode=classify needs a model: set model-location");
+}
+
+// Issue #14: a training run whose model cannot be saved at the end fails at start.
+TEST(GstLaunch, IpcaTrainIntoAMissingFolderFailsAtStart) {
+  SKIP_UNDER_SANITIZER();
+  const Files f("ipca-no-folder");
+  expect_error(
+      gst_launch("filesrc location=" + f.markers + " ! markerparse ! seqbuffer ! " +
+                 "ipca mode=train model-location=" + f.dir + "/nowhere/m.mimic ! fakesink"),
+      "GstIpca:ipca0",
+      "the folder \"" + f.dir + "/nowhere\" does not exist, so the model could not be saved");
+}
+
+TEST(GstLaunch, DecisionencWritesAHeaderForAStreamWithoutDecisions) {
+  SKIP_UNDER_SANITIZER();
+  const Files f("decisionenc");
+  const mimic_test::Launch r =
+      gst_launch("filesrc location=" + f.markers + " ! markerparse ! seqbuffer ! decisionenc ! " +
+                 "filesink location=" + f.dir + "/d.csv");
+  EXPECT_EQ(r.status, 0) << r.output;
+  std::ifstream in(f.dir + "/d.csv");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "start,end,label,distance,margin,unknown");
+}
+
+TEST(GstLaunch, BehaviouroverlayDrawsWithoutDecisionsAndRefusesOtherFormats) {
+  SKIP_UNDER_SANITIZER();
+  mimic_test::init_gst();
+  // With no decisions pad it draws the figure and the time on every frame: BGRx goes through;
+  // I420 cannot link (its pads take BGR, BGRx, BGRA: a videoconvert before it converts).
+  const mimic_test::Launch ok = gst_launch(
+      "videotestsrc num-buffers=3 ! video/x-raw,format=BGRx ! behaviouroverlay ! fakesink");
+  EXPECT_EQ(ok.status, 0) << ok.output;
+  const mimic_test::Launch bad = gst_launch(
+      "videotestsrc num-buffers=3 ! video/x-raw,format=I420 ! behaviouroverlay ! fakesink");
+  EXPECT_NE(bad.status, 0) << bad.output;
+  EXPECT_NE(bad.status, 124) << "hung: " << bad.output;
+  EXPECT_TRUE(has(bad.output, "could not link")) << bad.output;
 }

@@ -418,7 +418,57 @@ TEST_F(IpcaElement, CapsMismatchWithLoadedModelIsNotNegotiated) {
   EXPECT_NE(err.find(path), std::string::npos) << err;
   EXPECT_NE(err.find("frames=" + std::to_string(kFrames + 2)), std::string::npos) << err;
   EXPECT_NE(err.find("frames=" + std::to_string(kFrames)), std::string::npos) << err;
+  // The message names the property that fixes it (issue #14).
+  EXPECT_NE(
+      err.find("Input sequences of frames=" + std::to_string(kFrames + 2) + ", but the model \"" +
+               path + "\" was trained with frames=" + std::to_string(kFrames) +
+               ": set seqbuffer frames=" + std::to_string(kFrames) + "."),
+      std::string::npos)
+      << err;
   std::filesystem::remove_all(dir);
+}
+
+// At the end of the stream ipca says what this run learned, per class (issue #14: every
+// training run ends with the count of sequences learned per class; `mimic run` prints it).
+TEST_F(IpcaElement, SummaryAtEosCountsWhatWasLearnedPerClass) {
+  g_object_set(element_, "k", 3u, nullptr);
+  start();
+  std::mt19937 rng(21);
+  int index = 0;
+  train(2, rng, index);
+  GstBuffer* out = roundtrip(make_sequence(1, rng, false), index++);  // classified, not learned
+  gst_buffer_unref(out);
+  gst_harness_push_event(h_, gst_event_new_eos());
+  const std::vector<GstStructure*> m = element_messages("ipca-summary");
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_STREQ(gst_structure_get_string(m[0], "mode"), "train");
+  guint64 n = 0;
+  ASSERT_TRUE(gst_structure_get_uint64(m[0], "sequences", &n));
+  EXPECT_EQ(n, 7u);
+  ASSERT_TRUE(gst_structure_get_uint64(m[0], "learned", &n));
+  EXPECT_EQ(n, 6u);
+  ASSERT_TRUE(gst_structure_get_uint64(m[0], "classified", &n));
+  EXPECT_EQ(n, 1u);
+  const GValue* v = gst_structure_get_value(m[0], "learned-per-class");
+  ASSERT_NE(v, nullptr);
+  const GstStructure* per = gst_value_get_structure(v);
+  EXPECT_EQ(gst_structure_n_fields(per), 3);
+  for (const char* label : kLabels) {
+    ASSERT_TRUE(gst_structure_get_uint64(per, label, &n)) << label;
+    EXPECT_EQ(n, 2u) << label;
+  }
+  for (GstStructure* s : m) gst_structure_free(s);
+}
+
+// Classify or self-train without a model fails at start, before any sequence (issue #14).
+TEST_F(IpcaElement, ClassifyWithoutAModelFailsAtStart) {
+  g_object_set(element_, "model-location", (tmp_dir() + "/none.mimic").c_str(), nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  const std::string err = error_text();
+  EXPECT_NE(err.find("the model does not exist; mode=classify starts from a learned model"),
+            std::string::npos)
+      << err;
 }
 
 }  // namespace

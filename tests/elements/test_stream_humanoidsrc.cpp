@@ -285,3 +285,25 @@ TEST(StreamHumanoidSrc, LiveSourceReportsOneFrameOfLatency) {
   gst_query_unref(q);
   gst_harness_teardown(h);
 }
+
+// A finite schedule answers the duration query with its exact length (issue #14: `mimic run`
+// shows the ETA from it): the frames it then produces, whatever the speed variation drew.
+TEST(StreamHumanoidSrc, DurationIsTheScheduleLength) {
+  GstHarness* h = source("rest-frames=2 duration=0.5 behaviours=\"M2+M5, M1\" repetitions=2",
+                         "video/x-raw,format=BGR,width=64,height=48,framerate=30/1");
+  GstBuffer* first = gst_harness_pull(h);
+  ASSERT_NE(first, nullptr);
+  gint64 duration = -1;
+  ASSERT_TRUE(gst_element_query_duration(h->element, GST_FORMAT_TIME, &duration));
+  std::vector<GstBuffer*> bufs = pull_all(h);
+  bufs.push_back(first);
+  EXPECT_EQ(duration, gint64(gst_util_uint64_scale(bufs.size(), GST_SECOND, 30)))
+      << bufs.size() << " frames";
+  unref_all(bufs);
+  gst_harness_teardown(h);
+  // An endless schedule has no duration.
+  h = source("repetitions=0", "video/x-raw,format=BGR,width=64,height=48,framerate=30/1");
+  gst_buffer_unref(gst_harness_pull(h));
+  EXPECT_FALSE(gst_element_query_duration(h->element, GST_FORMAT_TIME, &duration));
+  gst_harness_teardown(h);
+}

@@ -87,10 +87,10 @@ TEST(StreamSkeletonRender, DrawsMarkersWhereTheyAreWithFitNone) {
     const mimic::Marker lf = standing_humanoid(320, 240).markers[hm::kLFoot];
     const guint8* px = img.at(int(lf.p[0]), int(lf.p[1]) + 3);
     EXPECT_EQ(px[0] + px[1] + px[2], 0);
-    // Bones: the middle of head-neck is bone-coloured (0xc8c8c8).
-    const auto &a = f.markers[hm::kHead], &b = f.markers[hm::kNeck];
+    // Bones: the middle of neck-waist is bone-coloured (0x303030, the default).
+    const auto &a = f.markers[hm::kNeck], &b = f.markers[hm::kWaist];
     const guint8* mid = img.at(int((a.p[0] + b.p[0]) / 2), int((a.p[1] + b.p[1]) / 2));
-    EXPECT_EQ(mid[0], 0xc8);
+    EXPECT_EQ(mid[0], 0x30);
     const guint8 bg[3] = {0, 0, 0};
     EXPECT_GT(img.non_background(bg), 400u);
     EXPECT_LT(img.non_background(bg), 4000u);
