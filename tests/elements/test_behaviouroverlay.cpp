@@ -88,19 +88,23 @@ TEST_F(BehaviourOverlay, WithoutDecisionsEveryFrameComesOutWithTheTime) {
     ASSERT_NE(out, nullptr);
     EXPECT_EQ(GST_BUFFER_PTS(out), GstClockTime(i) * GST_SECOND / 10);
     EXPECT_EQ(pixel(out, 2, 2), cv::Vec3b(128, 128, 128));  // no decision drawn
-    // The time's box, top right, in the caption colour.
-    EXPECT_EQ(pixel(out, kW - 6, 4), cv::Vec3b(32, 32, 32)) << pixel(out, kW - 6, 4);
+    // The time's box, top right, in the caption colour (its padding, clear of the text).
+    EXPECT_EQ(pixel(out, kW - 3, 3), cv::Vec3b(32, 32, 32)) << pixel(out, kW - 3, 3);
     gst_buffer_unref(out);
   }
 }
 
 TEST_F(BehaviourOverlay, FramesWaitForTheDecisionAndItIsDrawnOverItsSequence) {
   with_decisions();
-  for (int i = 0; i < 10; ++i) ASSERT_EQ(gst_harness_push(video_, grey_frame(i)), GST_FLOW_OK);
-  // Nothing is decided yet: frame 0 cannot go (a decision covering it may still come).
+  // An aggregator pad holds one frame (upstream, a queue holds the rest): a push returns when
+  // the frame before it was taken. Nothing is decided yet: frame 0 cannot go (a decision covering
+  // it may still come).
+  ASSERT_EQ(gst_harness_push(video_, grey_frame(0)), GST_FLOW_OK);
+  g_usleep(50 * 1000);
   EXPECT_EQ(gst_harness_try_pull(video_), nullptr);
   ASSERT_EQ(gst_harness_push(decisions_, decision(3, 3, "M1")), GST_FLOW_OK);
   ASSERT_TRUE(gst_harness_push_event(decisions_, gst_event_new_eos()));
+  for (int i = 1; i < 10; ++i) ASSERT_EQ(gst_harness_push(video_, grey_frame(i)), GST_FLOW_OK);
   for (int i = 0; i < 10; ++i) {
     GstBuffer* out = gst_harness_pull(video_);
     ASSERT_NE(out, nullptr) << i;
@@ -117,9 +121,9 @@ TEST_F(BehaviourOverlay, FramesWaitForTheDecisionAndItIsDrawnOverItsSequence) {
 
 TEST_F(BehaviourOverlay, AnUnknownDecisionIsGrey) {
   with_decisions();
-  for (int i = 0; i < 3; ++i) ASSERT_EQ(gst_harness_push(video_, grey_frame(i)), GST_FLOW_OK);
   ASSERT_EQ(gst_harness_push(decisions_, decision(0, 3, "M2", /*unknown=*/true)), GST_FLOW_OK);
   ASSERT_TRUE(gst_harness_push_event(decisions_, gst_event_new_eos()));
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(gst_harness_push(video_, grey_frame(i)), GST_FLOW_OK);
   GstBuffer* out = gst_harness_pull(video_);
   ASSERT_NE(out, nullptr);
   EXPECT_EQ(pixel(out, 3, 3), cv::Vec3b(90, 90, 90));

@@ -301,9 +301,12 @@ TEST(StreamHumanoidSrc, DurationIsTheScheduleLength) {
       << bufs.size() << " frames";
   unref_all(bufs);
   gst_harness_teardown(h);
-  // An endless schedule has no duration.
+  // An endless schedule has no duration: the query fails or answers -1 (GStreamer's unknown).
   h = source("repetitions=0", "video/x-raw,format=BGR,width=64,height=48,framerate=30/1");
   gst_buffer_unref(gst_harness_pull(h));
-  EXPECT_FALSE(gst_element_query_duration(h->element, GST_FORMAT_TIME, &duration));
+  duration = 0;
+  if (gst_element_query_duration(h->element, GST_FORMAT_TIME, &duration)) {
+    EXPECT_EQ(duration, -1);
+  }
   gst_harness_teardown(h);
 }

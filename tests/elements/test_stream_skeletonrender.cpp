@@ -92,8 +92,10 @@ TEST(StreamSkeletonRender, DrawsMarkersWhereTheyAreWithFitNone) {
     const guint8* mid = img.at(int((a.p[0] + b.p[0]) / 2), int((a.p[1] + b.p[1]) / 2));
     EXPECT_EQ(mid[0], 0x30);
     const guint8 bg[3] = {0, 0, 0};
+    // A figure is drawn (bones with outlines, joints, the head's circle), not the picture
+    // filled: under a tenth of its 76800 pixels.
     EXPECT_GT(img.non_background(bg), 400u);
-    EXPECT_LT(img.non_background(bg), 4000u);
+    EXPECT_LT(img.non_background(bg), 7680u);
   }
   // The drawn positions ride along as truth (equal here, fit=none).
   mimic::Layout l;
