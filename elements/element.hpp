@@ -286,7 +286,7 @@ class Properties {
   }
 
   // `old_name` is a deprecated name of `name` (already added): it reads and writes `name`, with a
-  // warning, for one release.
+  // warning when it is set, for one release (G_PARAM_DEPRECATED: pipelines/spec leaves it alone).
   Properties& alias(const char* old_name, const char* name) {
     for (std::size_t i = 0; i < entries_.size(); ++i) {
       const Entry& target = entries_[i];
@@ -443,11 +443,13 @@ class Properties {
     t->get(o, id, v);
   }
 
-  const Entry& resolve(GObject* o, guint id) const {
+  // The entry of `id`, or the one its alias stands for; setting through an alias warns (once per
+  // process), reading does not (gst-inspect-1.0 reads every property).
+  const Entry& resolve(GObject* o, guint id, bool setting) const {
     const Entry& e = entries_[id - 1];
     if (!e.target) return e;
     const Entry& t = entries_[e.target - 1];
-    if (!e.warned->exchange(true))
+    if (setting && !e.warned->exchange(true))
       g_warning("%s: property '%s' is deprecated, use '%s' (the old name goes in the next release)",
                 GST_OBJECT_NAME(o), e.pspec->name, t.pspec->name);
     return t;
@@ -455,7 +457,7 @@ class Properties {
 
   void get(GObject* o, guint id, GValue* v) const noexcept {
     try {
-      const Entry& e = resolve(o, id);
+      const Entry& e = resolve(o, id, false);
       if (e.read) {
         e.read(o, v);
         return;
@@ -470,7 +472,7 @@ class Properties {
 
   void set(GObject* o, guint id, const GValue* v, GParamSpec* asked) const noexcept {
     try {
-      const Entry& e = resolve(o, id);
+      const Entry& e = resolve(o, id, true);
       if (!e.set) return;
       const char* name = e.pspec->name;
       S& s = settings_of_(o);

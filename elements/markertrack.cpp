@@ -38,7 +38,7 @@ struct Settings {
   int max_per_colour = 4;
   bool draw = false;
   bool post_messages = false;
-  bool meta = true;
+  bool attach_meta = true;
   double search_radius = 32.0;
   double min_confidence = 0.25;
 };
@@ -233,9 +233,10 @@ const mimic::gst::Properties<Settings>& properties() {
                    "Post an element message \"markertrack\" per frame with timestamp, "
                    "stream-time, running-time, duration and the markers",
                    &Settings::post_messages, Mutable::playing)
-          .boolean("meta", "Metadata",
-                   "Attach the markers found to each buffer as MimicMarkersMeta", &Settings::meta,
-                   Mutable::playing)
+          .boolean("attach-meta", "Attach metadata",
+                   "Attach the markers found to each buffer as MimicMarkersMeta",
+                   &Settings::attach_meta, Mutable::playing)
+          .alias("meta", "attach-meta")
           .number("search-radius", "Search radius",
                   "How far (pixels) a tracked marker is looked for around its predicted position; "
                   "lost markers are searched for in the whole frame",
@@ -349,7 +350,7 @@ GstFlowReturn transform_frame_ip(GstVideoFilter* vf, GstVideoFrame* frame) {
   const mimic::Layout& layout = st->tracker.layout;
   GstBuffer* buf = frame->buffer;
   if (s.draw) mimic::draw_markers(view, res);
-  if (s.meta) {
+  if (s.attach_meta) {
     mimic::Frame f(res.size());
     for (std::size_t k = 0; k < res.size(); ++k)
       if (res[k].visible)

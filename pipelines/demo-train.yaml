@@ -34,5 +34,5 @@ pipeline:
     properties:
       learn-from: labels
       trigger: action          # learns only: no synthesis at end of stream, the state is saved
-      state-location: "${out}/model.lda"
+      model-location: "${out}/model.lda"
   - element: fakesink

@@ -64,7 +64,7 @@ pipeline:
       select: auto
       select-count: "${select-count}"
       frames-per-behaviour: "${frames-per-behaviour}"
-      state-location: "${out}/model.lda"
+      model-location: "${out}/model.lda"
       post-messages: true
   - element: tee
     name: t

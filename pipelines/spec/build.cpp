@@ -450,9 +450,10 @@ void resolve_launch_paths(GstElement* bin, const std::string& dir) {
     GParamSpec** specs = g_object_class_list_properties(G_OBJECT_GET_CLASS(o), &n);
     for (guint i = 0; i < n; ++i) {
       GParamSpec* ps = specs[i];
+      // A deprecated alias is the same value as its new property: resolved once, through that.
       if (G_PARAM_SPEC_VALUE_TYPE(ps) != G_TYPE_STRING || !is_path_property(ps) ||
           (ps->flags & G_PARAM_READWRITE) != G_PARAM_READWRITE ||
-          (ps->flags & G_PARAM_CONSTRUCT_ONLY))
+          (ps->flags & (G_PARAM_CONSTRUCT_ONLY | G_PARAM_DEPRECATED)))
         continue;
       gchar* val = nullptr;
       g_object_get(o, ps->name, &val, nullptr);

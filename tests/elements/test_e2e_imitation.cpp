@@ -28,6 +28,7 @@
 #include "core/blend.hpp"
 #include "core/markers.hpp"
 #include "core/resample.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
@@ -268,13 +269,7 @@ void print(const char* what, const Score& s) {
       s.missed, s.split, s.unmatched, s.learned);
 }
 
-std::string tmp_dir() {
-  const char* t = g_getenv("MIMIC_TEST_TMP");
-  std::filesystem::path p = t ? t : std::filesystem::temp_directory_path().string();
-  p /= "e2e_imitation_" + std::to_string(::getpid());
-  std::filesystem::create_directories(p);
-  return p.string();
-}
+std::string tmp_dir() { return mimic_test::temp_dir("e2e"); }
 
 TEST(E2eImitation, TrainClassifySelfTrainAndBlend) {
   g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);

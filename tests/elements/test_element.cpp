@@ -343,6 +343,7 @@ TEST(ElementProperties, AHookRefusesOrThrowsAndTheValueStays) {
 // GST_FLOW_ERROR), never an abort.
 TEST(ElementGuard, EveryExceptionBecomesAnElementError) {
   const std::string loop = mimic_test::temp_dir("guard") + "/loop";
+  std::filesystem::remove(loop);
   std::filesystem::create_symlink(loop, loop);
   const std::map<Throw, std::string> expected = {
       {Throw::bad_alloc, "chain: out of memory (std::bad_alloc)"},
@@ -453,7 +454,8 @@ TEST(ElementPaths, EveryPathPropertyOfThePluginIsMarked) {
       {"markertrack.profile", gst::PathKind::input},
       {"seqbuffer.ranges-location", gst::PathKind::input},
       {"ipca.model-location", gst::PathKind::both},
-      {"lda-synth.state-location", gst::PathKind::both},
+      {"lda-synth.model-location", gst::PathKind::both},
+      {"lda-synth.state-location", gst::PathKind::both},  // the deprecated alias
       {"servosink.profile", gst::PathKind::input},
       {"servosink.log-location", gst::PathKind::output},
   };
@@ -481,4 +483,28 @@ TEST(ElementPaths, EveryPathPropertyOfThePluginIsMarked) {
   ASSERT_NE(f, nullptr);
   EXPECT_FALSE(gst::paths_declared(spec(f, "location")));
   gst_object_unref(f);
+}
+
+// The renamed properties keep their old names for one release: markertrack's `meta` (whether to
+// attach MimicMarkersMeta; `meta` means which meta to read on seqbuffer and markerenc) and
+// lda-synth's `state-location` (its file is a model, as ipca's is).
+TEST(ElementPaths, OldPropertyNamesAreDeprecatedAliases) {
+  mimic_test::init_gst();
+  GstElement* track = gst_element_factory_make("markertrack", nullptr);
+  GstElement* synth = gst_element_factory_make("lda-synth", nullptr);
+  ASSERT_NE(track, nullptr);
+  ASSERT_NE(synth, nullptr);
+  EXPECT_NE(spec(track, "meta")->flags & G_PARAM_DEPRECATED, 0u);
+  EXPECT_NE(spec(synth, "state-location")->flags & G_PARAM_DEPRECATED, 0u);
+  g_object_set(track, "meta", FALSE, nullptr);
+  g_object_set(synth, "state-location", "/m/take.lda", nullptr);
+  gboolean attach = TRUE;
+  gchar* model = nullptr;
+  g_object_get(track, "attach-meta", &attach, nullptr);
+  g_object_get(synth, "model-location", &model, nullptr);
+  EXPECT_FALSE(attach);
+  EXPECT_STREQ(model, "/m/take.lda");
+  g_free(model);
+  gst_object_unref(track);
+  gst_object_unref(synth);
 }

@@ -32,6 +32,7 @@ struct Files {
   std::string dir, loop, markers, garbage;
   explicit Files(const std::string& name) : dir(mimic_test::temp_dir("launch-" + name)) {
     loop = dir + "/loop";
+    std::filesystem::remove(loop);
     std::filesystem::create_symlink(loop, loop);  // a symbolic-link loop: ELOOP on open or stat
     markers = mimic_test::write_file(dir + "/markers.csv", kMarkers);
     garbage = mimic_test::write_file(dir + "/garbage.csv", "garbage\n");
@@ -93,13 +94,13 @@ TEST(GstLaunch, IpcaNamesAModelLocationInASymlinkLoop) {
 }
 
 // Was SIGABRT, as for ipca.
-TEST(GstLaunch, LdaSynthNamesAStateLocationInASymlinkLoop) {
+TEST(GstLaunch, LdaSynthNamesAModelLocationInASymlinkLoop) {
   SKIP_UNDER_SANITIZER();
   const Files f("lda-synth");
   expect_error(gst_launch("filesrc location=" + f.markers + " ! markerparse ! seqbuffer ! " +
-                          "lda-synth state-location=" + f.loop + " ! fakesink"),
+                          "lda-synth model-location=" + f.loop + " ! fakesink"),
                "GstLdaSynth:ldasynth0",
-               "state-location: Too many levels of symbolic links (" + f.loop + ")");
+               "model-location: Too many levels of symbolic links (" + f.loop + ")");
 }
 
 TEST(GstLaunch, SkeletonrenderSaysWhenDownstreamTakesNoVideoItDraws) {

@@ -11,23 +11,17 @@
 #include <sstream>
 
 #include "core/retarget.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
 
 namespace {
 
-std::string tmp_dir() {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  std::string d = std::string(t ? t : "/tmp") + "/servosink";
-  g_mkdir_with_parents(d.c_str(), 0755);
-  return d;
-}
+std::string tmp_dir() { return mimic_test::temp_dir("servosink"); }
 
 std::string write_file(const std::string& name, const std::string& text) {
-  const std::string p = tmp_dir() + "/" + name;
-  std::ofstream(p) << text;
-  return p;
+  return mimic_test::write_file(tmp_dir() + "/" + name, text);
 }
 
 // Three joints of the built-in humanoid, fast home so tests stay short.

@@ -5,9 +5,9 @@
 #include <cstring>
 
 #include "core/humanoid.hpp"
-#include "stream_test_util.hpp"
+#include "element_test_support.hpp"
 
-using namespace mimic_stream_test;
+using namespace mimic_test;
 namespace hm = mimic::humanoid;
 
 namespace {
@@ -59,7 +59,7 @@ mimic::Frame standing_humanoid(int w, int h) {
 
 }  // namespace
 
-TEST(StreamSkeletonRender, DrawsMarkersWhereTheyAreWithFitNone) {
+TEST(SkeletonRender, DrawsMarkersWhereTheyAreWithFitNone) {
   GstHarness* h = renderer("fit=none marker-radius=4 background=0xff000000", hm::layout(),
                            "video/x-raw,format=BGR,width=320,height=240");
   mimic::Frame f = standing_humanoid(320, 240);
@@ -105,7 +105,7 @@ TEST(StreamSkeletonRender, DrawsMarkersWhereTheyAreWithFitNone) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamSkeletonRender, FitAutoKeepsAStableScale) {
+TEST(SkeletonRender, FitAutoKeepsAStableScale) {
   // Unit-square coordinates (like normalised data): fit=auto must blow them up to the picture.
   mimic::Layout l({"a", "b", "c"}, 2, {{0, 1}, {1, 2}});
   GstHarness* h = renderer("background=0xff000000 marker-radius=3", l,
@@ -145,7 +145,7 @@ TEST(StreamSkeletonRender, FitAutoKeepsAStableScale) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamSkeletonRender, OutputsOtherFormatsAndHonoursSizeProperties) {
+TEST(SkeletonRender, OutputsOtherFormatsAndHonoursSizeProperties) {
   for (const char* fmt : {"I420", "RGBx", "NV12"}) {
     GstHarness* h = renderer("width=128 height=96", hm::layout(),
                              (std::string("video/x-raw,format=") + fmt).c_str());
@@ -166,7 +166,7 @@ TEST(StreamSkeletonRender, OutputsOtherFormatsAndHonoursSizeProperties) {
   }
 }
 
-TEST(StreamSkeletonRender, WrongBufferSizeIsAnElementError) {
+TEST(SkeletonRender, WrongBufferSizeIsAnElementError) {
   GstHarness* h = renderer("", hm::layout(), "video/x-raw,format=BGR,width=64,height=48");
   GstBus* bus = gst_bus_new();
   gst_element_set_bus(h->element, bus);
@@ -188,7 +188,7 @@ TEST(StreamSkeletonRender, WrongBufferSizeIsAnElementError) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamSkeletonRender, PropertiesAreDocumented) {
+TEST(SkeletonRender, PropertiesAreDocumented) {
   init_gst();
   GstElement* e = gst_element_factory_make("skeletonrender", nullptr);
   ASSERT_NE(e, nullptr);
@@ -201,7 +201,7 @@ TEST(StreamSkeletonRender, PropertiesAreDocumented) {
   gst_object_unref(e);
 }
 
-TEST(StreamSkeletonRender, PlaysTheHumanoidThroughEncParse) {
+TEST(SkeletonRender, PlaysTheHumanoidThroughEncParse) {
   init_gst();
   GstHarness* h = gst_harness_new_parse(
       "humanoidsrc num-buffers=10 behaviours=M3 rest-frames=0 ! "

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/markers.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
@@ -34,30 +35,9 @@ GstBuffer* markers_buffer(const Frame& f) {
   return b;
 }
 
-class SeqBuffer : public ::testing::Test {
+class SeqBuffer : public mimic_test::ElementTest {
  protected:
-  void SetUp() override {
-    // ctest passes only the first variable of the ENVIRONMENT list set in tests/CMakeLists.txt
-    // (gtest_discover_tests drops the escaping), so point GStreamer at the built plugin here
-    // unless the caller already did.
-    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
-    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
-    gst_init(nullptr, nullptr);
-    element_ = gst_element_factory_make("seqbuffer", nullptr);
-    ASSERT_NE(element_, nullptr) << "seqbuffer not found; GST_PLUGIN_PATH=" << MIMIC_PLUGIN_DIR;
-    bus_ = gst_bus_new();
-    gst_element_set_bus(element_, bus_);
-  }
-  void TearDown() override {
-    if (h_) gst_harness_teardown(h_);
-    if (!h_ && element_) gst_object_unref(element_);
-    if (bus_) gst_object_unref(bus_);
-  }
-  // Creates the harness (which sets the element PLAYING) with caps on its source.
-  void start(const std::string& caps) {
-    h_ = gst_harness_new_with_element(element_, "sink", "src");
-    gst_harness_set_src_caps_str(h_, caps.c_str());
-  }
+  SeqBuffer() : ElementTest("seqbuffer") {}
   void start_markers() {
     GstCaps* caps = gst::markers_caps(kLayout, 10, 1);
     gchar* s = gst_caps_to_string(caps);
@@ -66,36 +46,7 @@ class SeqBuffer : public ::testing::Test {
     gst_caps_unref(caps);
   }
   void push(const Frame& f) { ASSERT_EQ(gst_harness_push(h_, markers_buffer(f)), GST_FLOW_OK); }
-  std::vector<GstBuffer*> pull_all() {
-    std::vector<GstBuffer*> out;
-    while (GstBuffer* b = gst_harness_try_pull(h_)) out.push_back(b);
-    return out;
-  }
-  static void unref(std::vector<GstBuffer*>& v) {
-    for (GstBuffer* b : v) gst_buffer_unref(b);
-    v.clear();
-  }
-  std::vector<std::string> warnings() {
-    std::vector<std::string> out;
-    while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_WARNING)) {
-      GError* err = nullptr;
-      gst_message_parse_warning(m, &err, nullptr);
-      out.push_back(err->message);
-      g_error_free(err);
-      gst_message_unref(m);
-    }
-    return out;
-  }
   void send_eos() { ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos())); }
-  guint64 counter(const char* name) {
-    guint64 v = 0;
-    g_object_get(element_, name, &v, nullptr);
-    return v;
-  }
-
-  GstElement* element_ = nullptr;
-  GstBus* bus_ = nullptr;
-  GstHarness* h_ = nullptr;
 };
 
 Sequence to_sequence(GstBuffer* b, const Layout& l, int q) {
@@ -237,14 +188,9 @@ TEST_F(SeqBuffer, MissingDataDropsWithOneWarningPerCauseAndASummary) {
 }
 
 TEST_F(SeqBuffer, LabelsModeWithRangesFile) {
-  const char* tmp = std::getenv("MIMIC_TEST_TMP");
-  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "seq_element_ranges.csv").string();
-  {
-    std::ofstream o(path);
-    o << "start,end,label\n0.5,1.5,M1\n1.5,2.0,rest\n2.0,3.0,M4\n";
-  }
+  const std::string path =
+      mimic_test::write_file(mimic_test::temp_dir("seqbuffer") + "/ranges.csv",
+                             "start,end,label\n0.5,1.5,M1\n1.5,2.0,rest\n2.0,3.0,M4\n");
   g_object_set(element_, "mode", 2 /* labels */, "frames", 5u, "ranges-location", path.c_str(),
                nullptr);
   start_markers();
@@ -261,23 +207,11 @@ TEST_F(SeqBuffer, LabelsModeWithRangesFile) {
 }
 
 TEST_F(SeqBuffer, BadRangesFileFailsTheStartNamingFileLineColumn) {
-  const char* tmp = std::getenv("MIMIC_TEST_TMP");
-  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "seq_element_bad_ranges.csv").string();
-  {
-    std::ofstream o(path);
-    o << "0,1,M1\n1,0.5,M2\n";
-  }
+  const std::string path = mimic_test::write_file(
+      mimic_test::temp_dir("seqbuffer") + "/bad_ranges.csv", "0,1,M1\n1,0.5,M2\n");
   g_object_set(element_, "mode", 2, "ranges-location", path.c_str(), nullptr);
   EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
-  GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR);
-  ASSERT_NE(m, nullptr);
-  GError* err = nullptr;
-  gst_message_parse_error(m, &err, nullptr);
-  EXPECT_EQ(std::string(err->message), path + ":2:3: end 0.5 is not after start 1");
-  g_error_free(err);
-  gst_message_unref(m);
+  EXPECT_EQ(errors(), std::vector<std::string>{path + ":2:3: end 0.5 is not after start 1"});
   gst_element_set_state(element_, GST_STATE_NULL);
   std::filesystem::remove(path);
 }
@@ -292,13 +226,7 @@ TEST_F(SeqBuffer, UnknownRootMarkerIsAnErrorAtCaps) {
   gst_segment_init(&segment, GST_FORMAT_TIME);
   gst_harness_push_event(h_, gst_event_new_segment(&segment));
   EXPECT_NE(gst_harness_push(h_, markers_buffer(line_frame(0, 0.0))), GST_FLOW_OK);
-  GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR);
-  ASSERT_NE(m, nullptr);
-  GError* err = nullptr;
-  gst_message_parse_error(m, &err, nullptr);
-  EXPECT_STREQ(err->message, "root-marker: marker 'hip' is not in the layout (a,b)");
-  g_error_free(err);
-  gst_message_unref(m);
+  EXPECT_EQ(mimic_test::first_error(bus_), "root-marker: marker 'hip' is not in the layout (a,b)");
 }
 
 TEST_F(SeqBuffer, VideoWithMarkerMetaBecomesSequences) {

@@ -5,9 +5,9 @@
 #include <cstring>
 
 #include "core/humanoid.hpp"
-#include "stream_test_util.hpp"
+#include "element_test_support.hpp"
 
-using namespace mimic_stream_test;
+using namespace mimic_test;
 namespace hm = mimic::humanoid;
 
 namespace {
@@ -35,7 +35,7 @@ GstHarness* source(const std::string& props, const std::string& caps) {
 
 }  // namespace
 
-TEST(StreamHumanoidSrc, ProducesBgrWithTruthAndLabelOnEveryBuffer) {
+TEST(HumanoidSrc, ProducesBgrWithTruthAndLabelOnEveryBuffer) {
   GstHarness* h = source("noise=0 variation=0 rest-frames=3 duration=1 behaviours=M1 repetitions=1",
                          "video/x-raw,format=BGR,width=320,height=240,framerate=30/1");
   std::vector<GstBuffer*> bufs = pull_all(h);
@@ -85,7 +85,7 @@ TEST(StreamHumanoidSrc, ProducesBgrWithTruthAndLabelOnEveryBuffer) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamHumanoidSrc, NegotiatesEveryAdvertisedFormat) {
+TEST(HumanoidSrc, NegotiatesEveryAdvertisedFormat) {
   for (const char* fmt : {"RGB", "BGRx", "RGBA", "I420", "NV12", "GRAY8"}) {
     GstHarness* h = source("noise=0 num-buffers=2", std::string("video/x-raw,format=") + fmt +
                                                         ",width=160,height=120,framerate=15/1");
@@ -116,7 +116,7 @@ TEST(StreamHumanoidSrc, NegotiatesEveryAdvertisedFormat) {
   }
 }
 
-TEST(StreamHumanoidSrc, FollowsTheOrderAndCombinations) {
+TEST(HumanoidSrc, FollowsTheOrderAndCombinations) {
   GstHarness* h = source("rest-frames=2 duration=0.5 behaviours=\"M2+M5, M1\" repetitions=2",
                          "video/x-raw,format=BGR,width=64,height=48,framerate=30/1");
   std::vector<GstBuffer*> bufs = pull_all(h);
@@ -136,7 +136,7 @@ TEST(StreamHumanoidSrc, FollowsTheOrderAndCombinations) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamHumanoidSrc, SameSeedSameBytesOtherSeedOtherBytes) {
+TEST(HumanoidSrc, SameSeedSameBytesOtherSeedOtherBytes) {
   auto run = [](int seed) {
     GstHarness* h = source("num-buffers=20 noise=4 clutter=6 occlusion=1 behaviours=random seed=" +
                                std::to_string(seed),
@@ -168,7 +168,7 @@ TEST(StreamHumanoidSrc, SameSeedSameBytesOtherSeedOtherBytes) {
   unref_all(c);
 }
 
-TEST(StreamHumanoidSrc, OcclusionHidesMarkersInTheTruth) {
+TEST(HumanoidSrc, OcclusionHidesMarkersInTheTruth) {
   GstHarness* h =
       source("noise=0 variation=0 occlusion=1 rest-frames=0 duration=1 behaviours=M3 repetitions=1",
              "video/x-raw,format=BGR,width=160,height=120,framerate=30/1");
@@ -192,7 +192,7 @@ TEST(StreamHumanoidSrc, OcclusionHidesMarkersInTheTruth) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamHumanoidSrc, MetasSurviveConvertScaleQueueTee) {
+TEST(HumanoidSrc, MetasSurviveConvertScaleQueueTee) {
   init_gst();
   GstHarness* h = gst_harness_new_parse(
       "humanoidsrc noise=0 num-buffers=5 ! video/x-raw,format=BGR,width=640,height=480 ! "
@@ -226,7 +226,7 @@ TEST(StreamHumanoidSrc, MetasSurviveConvertScaleQueueTee) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamHumanoidSrc, VideoflipDropsTheCoordinatesButKeepsTheLabel) {
+TEST(HumanoidSrc, VideoflipDropsTheCoordinatesButKeepsTheLabel) {
   init_gst();
   GstHarness* h = gst_harness_new_parse(
       "humanoidsrc num-buffers=2 ! video/x-raw,format=BGRx,width=160,height=120 ! "
@@ -244,7 +244,7 @@ TEST(StreamHumanoidSrc, VideoflipDropsTheCoordinatesButKeepsTheLabel) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamHumanoidSrc, BadBehaviourListIsAnElementError) {
+TEST(HumanoidSrc, BadBehaviourListIsAnElementError) {
   init_gst();
   const std::string err = run_until_error_or_eos("humanoidsrc behaviours=M1,M9 ! fakesink");
   EXPECT_NE(err.find("humanoidsrc"), std::string::npos) << err;
@@ -252,7 +252,7 @@ TEST(StreamHumanoidSrc, BadBehaviourListIsAnElementError) {
   EXPECT_NE(err.find("M9"), std::string::npos) << err;
 }
 
-TEST(StreamHumanoidSrc, PropertiesAreDocumented) {
+TEST(HumanoidSrc, PropertiesAreDocumented) {
   init_gst();
   GstElement* e = gst_element_factory_make("humanoidsrc", nullptr);
   ASSERT_NE(e, nullptr);
@@ -266,7 +266,7 @@ TEST(StreamHumanoidSrc, PropertiesAreDocumented) {
   gst_object_unref(e);
 }
 
-TEST(StreamHumanoidSrc, LiveSourceReportsOneFrameOfLatency) {
+TEST(HumanoidSrc, LiveSourceReportsOneFrameOfLatency) {
   init_gst();
   GstHarness* h = gst_harness_new_parse("humanoidsrc is-live=true num-buffers=2");
   gst_harness_use_systemclock(h);  // a live source waits for the clock

@@ -58,7 +58,7 @@ struct Settings {
   double behaviour_duration = 0.0;
   double max_speed = 0.0;
   double rest_hold = 0.5;
-  std::string state_location;
+  std::string model_location;
   bool keep_scatter = false;
   bool post_messages = false;
   guint64 learned = 0, ignored = 0, answered = 0, frames_pushed = 0;  // since the last start
@@ -71,7 +71,7 @@ struct State {
   std::vector<mimic::BlendSpec> blends;  // parsed at start
   mimic::LdaModel model;
   GstSegment segment;            // the input's, for message times
-  std::optional<Layout> layout;  // from the input caps or the loaded state
+  std::optional<Layout> layout;  // from the input caps or the loaded model
   int frames = 0;                // q of the input caps
   double span_sum = 0.0;         // spans of the learned sequences (default behaviour duration)
   std::size_t span_count = 0;
@@ -79,7 +79,7 @@ struct State {
   GstClockTime base = 0;  // PTS of output frame `out` = base + out / framerate
   guint64 out = 0;
   bool warned_unlearned = false, warned_unanswered = false;
-  bool state_loaded = false;  // state-location existed at start and was loaded
+  bool model_loaded = false;  // model-location existed at start and was loaded
 
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
   GstClockTime pts(guint64 k) const {
@@ -189,7 +189,7 @@ void count(GstLdaSynth* self, guint64 Settings::*field, guint64 n = 1) {
   self->settings->*field += n;
 }
 
-// Copies the settings, parses the blends and loads the state file (READY -> PAUSED).
+// Copies the settings, parses the blends and loads the model file (READY -> PAUSED).
 bool prepare(GstLdaSynth* self, State& st) {
   st.cfg = mimic::gst::copy(self, *self->settings);
   st.blends.clear();
@@ -217,47 +217,47 @@ bool prepare(GstLdaSynth* self, State& st) {
   options.space = st.cfg.space;
   options.keep_scatter = st.cfg.keep_scatter;
   st.model = mimic::LdaModel(options);
-  const std::string& path = st.cfg.state_location;
+  const std::string& path = st.cfg.model_location;
   if (!path.empty() &&
-      mimic::gst::reading("state-location", path, [&] { return std::filesystem::exists(path); })) {
+      mimic::gst::reading("model-location", path, [&] { return std::filesystem::exists(path); })) {
     try {
       mimic::LdaModel loaded = mimic::LdaModel::load(path);
       if (loaded.options().space != options.space) {
         GST_ELEMENT_ERROR(self, RESOURCE, READ,
-                          ("state-location %s holds a %s model, but space=%s", path.c_str(),
+                          ("model-location %s holds a %s model, but space=%s", path.c_str(),
                            std::string(to_string(loaded.options().space)).c_str(),
                            std::string(to_string(options.space)).c_str()),
                           (nullptr));
         return false;
       }
       st.model = std::move(loaded);
-      st.state_loaded = true;
+      st.model_loaded = true;
       if (st.model.layout()) st.layout = st.model.layout();
       GST_INFO_OBJECT(self, "loaded %zu classes (%zu sequences) from %s", st.model.classes(),
                       st.model.n(), path.c_str());
     } catch (const mimic::Error& e) {
-      GST_ELEMENT_ERROR(self, RESOURCE, READ, ("state-location: %s", e.what()),
+      GST_ELEMENT_ERROR(self, RESOURCE, READ, ("model-location: %s", e.what()),
                         ("file %s", path.c_str()));
       return false;
     } catch (...) {
-      mimic::gst::rethrow_for("state-location", path, mimic::gst::PropertyError::Doing::reading);
+      mimic::gst::rethrow_for("model-location", path, mimic::gst::PropertyError::Doing::reading);
     }
   }
   return true;
 }
 
-bool save_state(GstLdaSynth* self, State& st) {
-  if (st.cfg.state_location.empty() || st.model.classes() == 0) return true;
+bool save_model(GstLdaSynth* self, State& st) {
+  if (st.cfg.model_location.empty() || st.model.classes() == 0) return true;
   try {
     if (st.layout && !st.model.layout()) st.model.set_layout(*st.layout);
-    st.model.save(st.cfg.state_location);
+    st.model.save(st.cfg.model_location);
     return true;
   } catch (const mimic::Error& e) {
-    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("state-location: %s", e.what()),
-                      ("file %s", st.cfg.state_location.c_str()));
+    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.what()),
+                      ("file %s", st.cfg.model_location.c_str()));
     return false;
   } catch (...) {
-    mimic::gst::rethrow_for("state-location", st.cfg.state_location,
+    mimic::gst::rethrow_for("model-location", st.cfg.model_location,
                             mimic::gst::PropertyError::Doing::writing);
   }
 }
@@ -386,7 +386,7 @@ std::vector<std::size_t> choose(GstLdaSynth* self, State& st) {
 // Caps (and, when upstream sent none, a stream-start) and our segment, before the first frame.
 bool ensure_output(GstLdaSynth* self, State& st) {
   if (!st.layout) {
-    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No marker layout: no input caps and no state"),
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No marker layout: no input caps and no model"),
                       (nullptr));
     return false;
   }
@@ -488,8 +488,8 @@ bool have_training(GstLdaSynth* self, State& st, bool error) {
          learn_from_nick(st.cfg.learn_from),
          st.cfg.learn_from == LearnFrom::classification ? "none that the classifier learned"
                                                         : "no labelled sequence was seen"),
-        ("state-location=\"%s\"%s", st.cfg.state_location.c_str(),
-         st.cfg.state_location.empty() || st.state_loaded
+        ("model-location=\"%s\"%s", st.cfg.model_location.c_str(),
+         st.cfg.model_location.empty() || st.model_loaded
              ? ""
              : " did not exist at start: nothing was learned before this run"));
   else
@@ -638,7 +638,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
              names ? layout->names_string().c_str() : layout->bones_string().c_str(),
              names ? learned.names_string().c_str() : learned.bones_string().c_str(),
              names ? "" : " (the markers are the same)"),
-            ("state-location=\"%s\"", st.cfg.state_location.c_str()));
+            ("model-location=\"%s\"", st.cfg.model_location.c_str()));
         return FALSE;
       }
       if (!st.model.layout() || st.model.classes() == 0) st.model.set_layout(*layout);
@@ -675,7 +675,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         const GstFlowReturn ret = synthesise_configured(self, st, &produced);
         if (ret == GST_FLOW_ERROR || ret == GST_FLOW_NOT_NEGOTIATED) ok = false;
       }
-      if (!save_state(self, st)) ok = false;
+      if (!save_model(self, st)) ok = false;
       if (!ok) {
         gst_event_unref(event);
         return FALSE;
@@ -790,10 +790,11 @@ const mimic::gst::Properties<Settings>& properties() {
                   "Seconds held at rest before, between and after behaviours (only with max-speed "
                   "> 0)",
                   &S::rest_hold, 0.0, 60.0, when)
-          .path("state-location", "State location",
-                "LDA state file: loaded at start when it exists, saved atomically at EOS (empty: "
-                "none)",
-                &S::state_location, mimic::gst::PathKind::both, when)
+          .path("model-location", "Model location",
+                "LDA model file (the class statistics): loaded at start when it exists, saved "
+                "atomically at EOS (empty: none)",
+                &S::model_location, mimic::gst::PathKind::both, when)
+          .alias("state-location", "model-location")
           .boolean("keep-scatter", "Keep scatter",
                    "Keep each class's full scatter matrix (synthesis and the relative trace need "
                    "only its trace)",
@@ -868,7 +869,7 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
   mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
   mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_MARKERS_CAPS);
   gst_element_class_set_static_metadata(
-      element_class, "LDA behaviour synthesis", "Filter/Analyzer",
+      element_class, "LDA behaviour synthesis", "Filter/Generator",
       "Learns class statistics from labelled (or classified) behaviour sequences and synthesises "
       "behaviours, blends and the relative-trace choice as a marker stream",
       MIMIC_AUTHOR);

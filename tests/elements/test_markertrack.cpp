@@ -19,6 +19,7 @@
 
 #include "../core/track_score.hpp"
 #include "core/humanoid.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
@@ -26,26 +27,10 @@ using track_test::Score;
 
 namespace {
 
-struct GstInit {
-  GstInit() {
-    gst_init(nullptr, nullptr);
-    gst::register_metas();
-  }
-};
-const GstInit kInit;
-
-std::string tmp_dir() {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  std::string d = (t ? std::string(t) : std::filesystem::temp_directory_path().string()) +
-                  "/track-" + std::to_string(::getpid());
-  std::filesystem::create_directories(d);
-  return d;
-}
+const bool kInit = (mimic_test::init_gst(), true);
 
 std::string write_file(const std::string& name, const std::string& text) {
-  const std::string p = tmp_dir() + "/" + name;
-  std::ofstream(p) << text;
-  return p;
+  return mimic_test::write_file(mimic_test::temp_dir("markertrack") + "/" + name, text);
 }
 
 // Humanoid frames with their truth.
@@ -164,7 +149,7 @@ void expect_accurate(const RunResult& r, const Clip& clip, const char* what,
 
 }  // namespace
 
-TEST(TrackElement, PropertiesAreDocumented) {
+TEST(MarkerTrack, PropertiesAreDocumented) {
   GstElement* e = gst_element_factory_make("markertrack", nullptr);
   ASSERT_NE(e, nullptr) << "markertrack not found in " MIMIC_PLUGIN_DIR;
   GstElementFactory* f = gst_element_get_factory(e);
@@ -175,7 +160,7 @@ TEST(TrackElement, PropertiesAreDocumented) {
     bool playing;
   };
   for (P p : {P{"profile", true}, P{"max-markers-per-colour", false}, P{"draw", true},
-              P{"post-messages", true}, P{"meta", true}, P{"search-radius", true},
+              P{"post-messages", true}, P{"attach-meta", true}, P{"search-radius", true},
               P{"min-confidence", true}}) {
     GParamSpec* ps = g_object_class_find_property(G_OBJECT_GET_CLASS(e), p.name);
     ASSERT_NE(ps, nullptr) << p.name;
@@ -187,14 +172,14 @@ TEST(TrackElement, PropertiesAreDocumented) {
   }
   gboolean meta = FALSE, draw = TRUE;
   double radius = 0;
-  g_object_get(e, "meta", &meta, "draw", &draw, "search-radius", &radius, nullptr);
+  g_object_get(e, "attach-meta", &meta, "draw", &draw, "search-radius", &radius, nullptr);
   EXPECT_TRUE(meta);
   EXPECT_FALSE(draw);
   EXPECT_DOUBLE_EQ(radius, 32.0);
   gst_object_unref(e);
 }
 
-TEST(TrackElement, MetadataMatchesTruthAndPassthroughKeepsPixels) {
+TEST(MarkerTrack, MetadataMatchesTruthAndPassthroughKeepsPixels) {
   const Clip clip = humanoid_clip({"M1+M5"}, 60, 1.0, 4);
   GstHarness* h = gst_harness_new("markertrack");
   gst_harness_set_src_caps_str(h, bgr_caps(clip.w, clip.h).c_str());
@@ -231,7 +216,7 @@ TEST(TrackElement, MetadataMatchesTruthAndPassthroughKeepsPixels) {
   gst_harness_teardown(h);
 }
 
-TEST(TrackElement, WorksOnEveryCommonFormatWithoutConversion) {
+TEST(MarkerTrack, WorksOnEveryCommonFormatWithoutConversion) {
   const Clip clip = humanoid_clip({"M3"}, 30, 0.0, 7);
   for (const char* fmt : {"RGB", "BGR", "BGRx", "RGBA", "I420", "NV12", "YV12"}) {
     // videoconvert makes the format; markertrack must accept it as it is.
@@ -246,7 +231,7 @@ TEST(TrackElement, WorksOnEveryCommonFormatWithoutConversion) {
   }
 }
 
-TEST(TrackElement, MetadataSurvivesConvertScaleTeeAndQueueWithCoordinatesRescaled) {
+TEST(MarkerTrack, MetadataSurvivesConvertScaleTeeAndQueueWithCoordinatesRescaled) {
   const Clip clip = humanoid_clip({"M2+M4"}, 40, 0.0, 9);
   const RunResult r = run_clip("markertrack ! tee ! queue ! videoconvert ! videoscale ! queue",
                                clip, "video/x-raw,format=I420,width=320,height=240", 0.5, 0.5);
@@ -267,13 +252,13 @@ TEST(TrackElement, MetadataSurvivesConvertScaleTeeAndQueueWithCoordinatesRescale
   EXPECT_EQ(u.score.swaps, 0);
 }
 
-TEST(TrackElement, AccurateAfterJpegEncodeAndDecode) {
+TEST(MarkerTrack, AccurateAfterJpegEncodeAndDecode) {
   const Clip clip = humanoid_clip({"M3", "M1+M6"}, 120, 1.0, 12);
   expect_accurate(run_clip("videoconvert ! jpegenc quality=85 ! jpegdec ! markertrack", clip), clip,
                   "jpegenc ! jpegdec");
 }
 
-TEST(TrackElement, AccurateAfterH264EncodeAndDecode) {
+TEST(MarkerTrack, AccurateAfterH264EncodeAndDecode) {
   const Clip clip = humanoid_clip({"M2+M5", "M6"}, 120, 1.0, 13);
   expect_accurate(run_clip("videoconvert ! video/x-raw,format=I420 ! x264enc tune=zerolatency "
                            "speed-preset=ultrafast bitrate=2500 ! "
@@ -282,7 +267,7 @@ TEST(TrackElement, AccurateAfterH264EncodeAndDecode) {
                   clip, "x264enc ! avdec_h264");
 }
 
-TEST(TrackElement, PostsMessagesWithTimes) {
+TEST(MarkerTrack, PostsMessagesWithTimes) {
   const Clip clip = humanoid_clip({"M1"}, 5, 0.0, 2);
   GstHarness* h = gst_harness_new("markertrack");
   GstBus* bus = gst_bus_new();
@@ -335,10 +320,10 @@ TEST(TrackElement, PostsMessagesWithTimes) {
   gst_harness_teardown(h);
 }
 
-TEST(TrackElement, MetaAndDrawSwitches) {
+TEST(MarkerTrack, MetaAndDrawSwitches) {
   const Clip clip = humanoid_clip({"M1"}, 3, 0.0, 2);
   GstHarness* h = gst_harness_new("markertrack");
-  g_object_set(h->element, "meta", FALSE, "draw", TRUE, nullptr);
+  g_object_set(h->element, "attach-meta", FALSE, "draw", TRUE, nullptr);
   gst_harness_set_src_caps_str(h, bgr_caps(clip.w, clip.h).c_str());
   GstBuffer* out = gst_harness_push_and_pull(h, to_buffer(clip.bgr[0], 0));
   EXPECT_EQ(gst_buffer_get_custom_meta(out, gst::kMarkersMeta), nullptr);
@@ -352,7 +337,7 @@ TEST(TrackElement, MetaAndDrawSwitches) {
   gst_harness_teardown(h);
 }
 
-TEST(TrackElement, ProfileChangesWhilePlayingAndBadOnesAreRefused) {
+TEST(MarkerTrack, ProfileChangesWhilePlayingAndBadOnesAreRefused) {
   const Clip clip = humanoid_clip({"M1"}, 6, 0.0, 2);
   const std::string one = write_file("one.yaml", R"(
 frame-height: 480
@@ -400,7 +385,7 @@ markers:
   gst_harness_teardown(h);
 }
 
-TEST(TrackElement, BadProfileAtStartIsAnElementError) {
+TEST(MarkerTrack, BadProfileAtStartIsAnElementError) {
   GstElement* pipe = gst_parse_launch(
       "videotestsrc num-buffers=2 ! markertrack profile=/nonexistent/markers.yaml ! fakesink",
       nullptr);
@@ -432,7 +417,7 @@ TEST(TrackElement, BadProfileAtStartIsAnElementError) {
 // attached to, which no upstream element hands over through the pad (basetransform makes it
 // writable first), so the frame function is called here as basetransform calls it, on a frame
 // whose buffer another holder keeps a reference to.
-TEST(TrackElement, ProfileChangesFromAnotherThreadWhileTracking) {
+TEST(MarkerTrack, ProfileChangesFromAnotherThreadWhileTracking) {
   const std::string one = write_file("race-one.yaml", R"(
 frame-height: 480
 markers:

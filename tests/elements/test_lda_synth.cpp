@@ -19,6 +19,7 @@
 #include "core/markers.hpp"
 #include "core/playback.hpp"
 #include "core/relative_trace.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 #include "tests/core/synth_test_data.hpp"
 
@@ -38,10 +39,7 @@ const Layout& figure_layout() {
 }
 
 std::string tmp_path(const std::string& name) {
-  const char* tmp = std::getenv("MIMIC_TEST_TMP");
-  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  return mimic_test::temp_dir("lda-synth") + "/" + name;
 }
 
 // The training set: reps performances of M1..M6, one after another in time.
@@ -61,25 +59,9 @@ Eigen::MatrixXd at_length(const Sequence& s, std::size_t n, double rate) {
   return resample(s, n, n > 1 ? double(n - 1) / rate : 0.0).X;
 }
 
-class LdaSynth : public ::testing::Test {
+class LdaSynth : public mimic_test::ElementTest {
  protected:
-  void SetUp() override {
-    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
-    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
-    gst_init(nullptr, nullptr);
-    element_ = gst_element_factory_make("lda-synth", nullptr);
-    ASSERT_NE(element_, nullptr) << "lda-synth not found; GST_PLUGIN_PATH=" << MIMIC_PLUGIN_DIR;
-    bus_ = gst_bus_new();
-    gst_element_set_bus(element_, bus_);
-  }
-  void TearDown() override {
-    if (h_) gst_harness_teardown(h_);
-    if (!h_ && element_) {
-      gst_element_set_state(element_, GST_STATE_NULL);
-      gst_object_unref(element_);
-    }
-    if (bus_) gst_object_unref(bus_);
-  }
+  LdaSynth() : ElementTest("lda-synth") {}
   void start(int q = kQ) {
     h_ = gst_harness_new_with_element(element_, "sink", "src");
     GstCaps* caps = gst::sequence_caps(figure_layout(), q);
@@ -99,15 +81,6 @@ class LdaSynth : public ::testing::Test {
     for (std::size_t k = 0; k < seqs.size(); ++k) push(buffer(seqs[k], k));
   }
   bool send_eos() { return gst_harness_push_event(h_, gst_event_new_eos()); }
-  std::vector<GstBuffer*> pull_all() {
-    std::vector<GstBuffer*> out;
-    while (GstBuffer* b = gst_harness_try_pull(h_)) out.push_back(b);
-    return out;
-  }
-  static void unref(std::vector<GstBuffer*>& v) {
-    for (GstBuffer* b : v) gst_buffer_unref(b);
-    v.clear();
-  }
   // Frames back as a matrix (rows x frames).
   static Eigen::MatrixXd matrix(const std::vector<GstBuffer*>& v, std::size_t from = 0,
                                 std::size_t n = std::size_t(-1)) {
@@ -123,17 +96,6 @@ class LdaSynth : public ::testing::Test {
     }
     return X;
   }
-  std::vector<std::string> errors() {
-    std::vector<std::string> out;
-    while (GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR)) {
-      GError* err = nullptr;
-      gst_message_parse_error(m, &err, nullptr);
-      out.push_back(err->message);
-      g_error_free(err);
-      gst_message_unref(m);
-    }
-    return out;
-  }
   // Element messages of the given name (caller unrefs).
   std::vector<GstMessage*> messages(const char* name) {
     std::vector<GstMessage*> out;
@@ -144,11 +106,6 @@ class LdaSynth : public ::testing::Test {
         gst_message_unref(m);
     }
     return out;
-  }
-  guint64 counter(const char* name) {
-    guint64 v = 0;
-    g_object_get(element_, name, &v, nullptr);
-    return v;
   }
   // True once an EOS event reached the harness's sink (after every buffer pushed before it).
   bool saw_eos() {
@@ -170,10 +127,6 @@ class LdaSynth : public ::testing::Test {
       ASSERT_EQ(GST_BUFFER_DURATION(v[k]), t1 - t) << "frame " << k;
     }
   }
-
-  GstElement* element_ = nullptr;
-  GstBus* bus_ = nullptr;
-  GstHarness* h_ = nullptr;
 };
 
 }  // namespace
@@ -416,7 +369,7 @@ TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
   const std::string path = tmp_path("ldasynth_state.lda");
   std::filesystem::remove(path);
   const auto seqs = training();
-  g_object_set(element_, "state-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
+  g_object_set(element_, "model-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
                nullptr);
   start();
   push_all(seqs);
@@ -434,7 +387,7 @@ TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
   h_ = nullptr;
   element_ = gst_element_factory_make("lda-synth", nullptr);
   gst_element_set_bus(element_, bus_);
-  g_object_set(element_, "state-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
+  g_object_set(element_, "model-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
                nullptr);
   start();
   ASSERT_TRUE(send_eos());
@@ -449,7 +402,7 @@ TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
   h_ = nullptr;
   element_ = gst_element_factory_make("lda-synth", nullptr);
   gst_element_set_bus(element_, bus_);
-  g_object_set(element_, "state-location", path.c_str(), nullptr);
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
   {
     std::vector<std::string> names = figure_layout().names();
     names[0] = "nose";
@@ -472,11 +425,11 @@ TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
   h_ = nullptr;
   element_ = gst_element_factory_make("lda-synth", nullptr);
   gst_element_set_bus(element_, bus_);
-  g_object_set(element_, "state-location", path.c_str(), nullptr);
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
   EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
   const auto errs = errors();
   ASSERT_EQ(errs.size(), 1u);
-  EXPECT_EQ(errs[0].rfind("state-location: ", 0), 0u) << errs[0];
+  EXPECT_EQ(errs[0].rfind("model-location: ", 0), 0u) << errs[0];
   EXPECT_NE(errs[0].find(path), std::string::npos) << errs[0];
   std::filesystem::remove(path);
 }
@@ -624,7 +577,7 @@ TEST_F(LdaSynth, LearnFromClassificationLearnsOnlyTheClassifiersDecisions) {
   g_object_get(element_, "learn-from", &from, nullptr);
   EXPECT_EQ(from, 0) << "the default is learn-from=labels";
   gst_util_set_object_arg(G_OBJECT(element_), "learn-from", "classification");
-  g_object_set(element_, "state-location", path.c_str(), "frames-per-behaviour", 4u, nullptr);
+  g_object_set(element_, "model-location", path.c_str(), "frames-per-behaviour", 4u, nullptr);
   start();
   const auto seqs = training(2);  // 12 sequences labelled M1..M6
   std::vector<Sequence> want;     // what must be learned, with the class it must be learned as
@@ -683,7 +636,7 @@ TEST_F(LdaSynth, LearnFromBothUsesTheLabelOnlyWithoutClassification) {
     const std::string path = tmp_path(std::string("ldasynth_learn_from_") + from + ".lda");
     std::filesystem::remove(path);
     gst_util_set_object_arg(G_OBJECT(element_), "learn-from", from);
-    g_object_set(element_, "state-location", path.c_str(), "trigger", 1 /* action */, nullptr);
+    g_object_set(element_, "model-location", path.c_str(), "trigger", 1 /* action */, nullptr);
     start();
     for (std::size_t k = 0; k < seqs.size(); ++k) {
       GstBuffer* b = buffer(seqs[k], k);

@@ -94,18 +94,18 @@ void expect_accurate(const Result& r, int frames, const char* what, double max_e
 
 }  // namespace
 
-TEST(TrackPipeline, HumanoidsrcRaw) {
+TEST(MarkerTrackPipeline, HumanoidsrcRaw) {
   gst_init(nullptr, nullptr);
   expect_accurate(run("markertrack", 200, 21), 200, "humanoidsrc ! markertrack");
 }
 
-TEST(TrackPipeline, HumanoidsrcThroughJpeg) {
+TEST(MarkerTrackPipeline, HumanoidsrcThroughJpeg) {
   gst_init(nullptr, nullptr);
   expect_accurate(run("videoconvert ! jpegenc quality=85 ! jpegdec ! markertrack", 150, 22), 150,
                   "jpegenc ! jpegdec ! markertrack");
 }
 
-TEST(TrackPipeline, HumanoidsrcThroughH264) {
+TEST(MarkerTrackPipeline, HumanoidsrcThroughH264) {
   gst_init(nullptr, nullptr);
   expect_accurate(run("videoconvert ! video/x-raw,format=I420 ! x264enc tune=zerolatency "
                       "speed-preset=ultrafast bitrate=2500 ! avdec_h264 ! markertrack",
@@ -113,7 +113,7 @@ TEST(TrackPipeline, HumanoidsrcThroughH264) {
                   150, "x264enc ! avdec_h264 ! markertrack");
 }
 
-TEST(TrackPipeline, MetadataRightAfterConvertAndScale) {
+TEST(MarkerTrackPipeline, MetadataRightAfterConvertAndScale) {
   gst_init(nullptr, nullptr);
   // Both metas are rescaled by videoscale: compared in the 320x240 frame (half the budget).
   expect_accurate(run("markertrack ! queue ! videoconvert ! videoscale ! "

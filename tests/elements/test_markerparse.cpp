@@ -1,4 +1,5 @@
-// markerenc / markerparse: marker streams to CSV text and back.
+// markerparse through GstHarness and pipelines: marker CSV text in, marker streams out, and the
+// round trip from markerenc (whose own tests are in test_markerenc.cpp).
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -7,28 +8,15 @@
 #include "core/humanoid.hpp"
 #include "core/marker_csv.hpp"
 #include "core/msr_action3d.hpp"
-#include "stream_test_util.hpp"
+#include "element_test_support.hpp"
 
-using namespace mimic_stream_test;
+using namespace mimic_test;
 namespace hm = mimic::humanoid;
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string tmp_dir() {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  fs::path p = fs::path(t ? t : "/tmp") / "stream_markercsv";
-  fs::create_directories(p);
-  return p.string();
-}
-
-std::string buffer_text(GstBuffer* b) {
-  GstMapInfo m;
-  gst_buffer_map(b, &m, GST_MAP_READ);
-  std::string s(reinterpret_cast<const char*>(m.data), m.size);
-  gst_buffer_unmap(b, &m);
-  return s;
-}
+std::string tmp_dir() { return mimic_test::temp_dir("markerparse"); }
 
 // What the encoder writes for these frames (all buffers concatenated).
 std::string encode(const mimic::Layout& layout, const std::vector<mimic::Frame>& frames,
@@ -50,7 +38,8 @@ std::string encode(const mimic::Layout& layout, const std::vector<mimic::Frame>&
     gst_buffer_unref(b);
   }
   GstCaps* caps = gst_pad_get_current_caps(h->sinkpad);
-  EXPECT_TRUE(caps && gst_structure_has_name(gst_caps_get_structure(caps, 0), "text/x-csv"));
+  EXPECT_TRUE(caps &&
+              gst_structure_has_name(gst_caps_get_structure(caps, 0), mimic::gst::kCsvCapsName));
   if (caps) gst_caps_unref(caps);
   gst_harness_teardown(h);
   return text;
@@ -74,20 +63,11 @@ std::vector<GstBuffer*> parse(const std::string& text, std::size_t chunk, GstHar
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-std::string error_of(GstBus* bus) {
-  GstMessage* msg = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-  if (!msg) return "";
-  GError* e = nullptr;
-  gst_message_parse_error(msg, &e, nullptr);
-  std::string s = e->message;
-  g_error_free(e);
-  gst_message_unref(msg);
-  return s;
-}
+std::string error_of(GstBus* bus) { return mimic_test::first_error(bus); }
 
 }  // namespace
 
-TEST(StreamMarkerCsv, RoundTripIsExactForAnyChunking) {
+TEST(MarkerParse, RoundTripIsExactForAnyChunking) {
   init_gst();
   const mimic::Layout layout({"a", "b", "c"}, 2, {{0, 1}, {1, 2}});
   std::vector<mimic::Frame> frames;
@@ -138,7 +118,7 @@ TEST(StreamMarkerCsv, RoundTripIsExactForAnyChunking) {
   }
 }
 
-TEST(StreamMarkerCsv, HumanoidTruthRecordedWithFilesinkReplaysIdentically) {
+TEST(MarkerParse, HumanoidTruthRecordedWithFilesinkReplaysIdentically) {
   init_gst();
   const std::string path = tmp_dir() + "/humanoid_truth.csv";
   const std::string props =
@@ -190,7 +170,7 @@ TEST(StreamMarkerCsv, HumanoidTruthRecordedWithFilesinkReplaysIdentically) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamMarkerCsv, MalformedFileIsAnErrorNamingFileLineColumn) {
+TEST(MarkerParse, MalformedFileIsAnErrorNamingFileLineColumn) {
   init_gst();
   const std::string path = tmp_dir() + "/bad.csv";
   {
@@ -207,7 +187,7 @@ TEST(StreamMarkerCsv, MalformedFileIsAnErrorNamingFileLineColumn) {
   EXPECT_NE(err.find("markerparse"), std::string::npos) << err;
 }
 
-TEST(StreamMarkerCsv, TruncatedAndEmptyInputAreErrors) {
+TEST(MarkerParse, TruncatedAndEmptyInputAreErrors) {
   init_gst();
   const std::string good =
       "# mimic markers v1\n# dims: 2\n# markers: a\ntime,label,a.x,a.y,a.conf\n0,,1,2,1\n0.5,,1,2";
@@ -235,7 +215,7 @@ TEST(StreamMarkerCsv, TruncatedAndEmptyInputAreErrors) {
   }
 }
 
-TEST(StreamMarkerCsv, BinaryInputFailsFastWithoutBufferingForever) {
+TEST(MarkerParse, BinaryInputFailsFastWithoutBufferingForever) {
   init_gst();
   GstHarness* h = gst_harness_new("markerparse");
   GstBus* bus = gst_bus_new();
@@ -261,50 +241,7 @@ TEST(StreamMarkerCsv, BinaryInputFailsFastWithoutBufferingForever) {
   gst_harness_teardown(h);
 }
 
-TEST(StreamMarkerCsv, EncoderTakesTrackedOrTruthMetaFromVideo) {
-  init_gst();
-  GstHarness* h = gst_harness_new_parse("markerenc meta=tracked");
-  GstBus* bus = gst_bus_new();
-  gst_element_set_bus(h->element, bus);
-  gst_harness_set_src_caps_str(h, "video/x-raw,format=BGR,width=64,height=48,framerate=10/1");
-  const mimic::Layout layout({"p", "q"}, 2);
-  for (int i = 0; i < 3; ++i) {
-    GstBuffer* v = gst_buffer_new_allocate(nullptr, 64 * 48 * 3, nullptr);
-    GST_BUFFER_PTS(v) = GstClockTime(i) * GST_SECOND / 10;
-    mimic::Frame tracked(2), truth(2);
-    tracked.markers[0] = mimic::Marker::at(10.5, 20.25, mimic::kNaN, 0.75);
-    truth.markers[0] = mimic::Marker::at(10, 20);
-    truth.markers[1] = mimic::Marker::at(30, 40);
-    if (i != 1) mimic::gst::add_markers_meta(v, mimic::gst::kMarkersMeta, layout, tracked, 64, 48);
-    mimic::gst::add_markers_meta(v, mimic::gst::kTruthMeta, layout, truth, 64, 48);
-    mimic::gst::set_label_meta(v, "M3");
-    EXPECT_EQ(gst_harness_push(h, v), GST_FLOW_OK);
-  }
-  std::string text;
-  while (GstBuffer* b = gst_harness_try_pull(h)) {
-    text += buffer_text(b);
-    gst_buffer_unref(b);
-  }
-  const mimic::MarkerFile f = mimic::parse_marker_csv(text, "enc");
-  ASSERT_EQ(f.frames.size(), 3u);
-  EXPECT_EQ(f.header.layout, layout);
-  EXPECT_EQ(f.header.fps, 10.0);
-  EXPECT_EQ(f.frames[0].label, "M3");
-  EXPECT_EQ(f.frames[0].markers[0].p[0], 10.5);
-  EXPECT_EQ(f.frames[0].markers[0].confidence, 0.75);
-  EXPECT_FALSE(f.frames[0].markers[1].visible);
-  // Frame 1 had no tracked meta: every marker missing, and one warning.
-  EXPECT_EQ(f.frames[1].missing(), 2u);
-  EXPECT_DOUBLE_EQ(f.frames[2].time, 0.2);
-  GstMessage* w = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING);
-  EXPECT_NE(w, nullptr);
-  if (w) gst_message_unref(w);
-  gst_element_set_bus(h->element, nullptr);
-  gst_object_unref(bus);
-  gst_harness_teardown(h);
-}
-
-TEST(StreamMarkerCsv, ImportedMsrAction3DReplays) {
+TEST(MarkerParse, ImportedMsrAction3DReplays) {
   init_gst();
   const std::string skel =
       std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d/a01_s01_e01_skeleton.txt";
@@ -336,17 +273,4 @@ TEST(StreamMarkerCsv, ImportedMsrAction3DReplays) {
   }
   unref_all(bufs);
   gst_harness_teardown(h);
-}
-
-TEST(StreamMarkerCsv, EncoderPropertyIsDocumented) {
-  init_gst();
-  GstElement* e = gst_element_factory_make("markerenc", nullptr);
-  ASSERT_NE(e, nullptr);
-  GParamSpec* p = g_object_class_find_property(G_OBJECT_GET_CLASS(e), "meta");
-  ASSERT_NE(p, nullptr);
-  EXPECT_GT(std::strlen(g_param_spec_get_blurb(p)), 10u);
-  gst_object_unref(e);
-  GstElement* parse = gst_element_factory_make("markerparse", nullptr);
-  ASSERT_NE(parse, nullptr);
-  gst_object_unref(parse);
 }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/markers.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
@@ -56,67 +57,21 @@ GstBuffer* seq_buffer(const Sequence& s, int index) {
   return b;
 }
 
-std::string tmp_dir() {
-  const char* t = g_getenv("MIMIC_TEST_TMP");
-  std::filesystem::path p = t ? t : std::filesystem::temp_directory_path().string();
-  p /= "ipca_element_" + std::to_string(::getpid());
-  std::filesystem::create_directories(p);
-  return p.string();
-}
+std::string tmp_dir() { return mimic_test::temp_dir("ipca"); }
 
-class IpcaElement : public ::testing::Test {
+class Ipca : public mimic_test::ElementTest {
  protected:
-  void SetUp() override {
-    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
-    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
-    gst_init(nullptr, nullptr);
-    gst::register_metas();
-    element_ = gst_element_factory_make("ipca", nullptr);
-    ASSERT_NE(element_, nullptr) << "ipca not found; GST_PLUGIN_PATH=" << MIMIC_PLUGIN_DIR;
-    bus_ = gst_bus_new();
-    gst_element_set_bus(element_, bus_);
-  }
-  void TearDown() override {
-    if (h_) gst_harness_teardown(h_);
-    if (!h_ && element_) {
-      gst_element_set_state(element_, GST_STATE_NULL);
-      gst_object_unref(element_);
-    }
-    if (bus_) gst_object_unref(bus_);
-  }
-  void start(const std::string& caps = caps_string()) {
-    h_ = gst_harness_new_with_element(element_, "sink", "src");
-    gst_harness_set_src_caps_str(h_, caps.c_str());
-  }
+  Ipca() : ElementTest("ipca") {}
+  void start(const std::string& caps = caps_string()) { ElementTest::start(caps); }
   // Pushes a sequence and pulls it back (ipca passes every sequence through).
   GstBuffer* roundtrip(const Sequence& s, int index) {
     EXPECT_EQ(gst_harness_push(h_, seq_buffer(s, index)), GST_FLOW_OK);
     return gst_harness_pull(h_);
   }
-  std::vector<GstStructure*> element_messages(const char* name) {
-    std::vector<GstStructure*> out;
-    while (GstMessage* m = gst_bus_pop(bus_)) {
-      if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ELEMENT &&
-          gst_structure_has_name(gst_message_get_structure(m), name))
-        out.push_back(gst_structure_copy(gst_message_get_structure(m)));
-      gst_message_unref(m);
-    }
-    return out;
-  }
+  // The first error, "message | debug" (empty when none).
   std::string error_text() {
-    std::string text;
-    while (GstMessage* m = gst_bus_pop(bus_)) {
-      if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR && text.empty()) {
-        GError* e = nullptr;
-        gchar* dbg = nullptr;
-        gst_message_parse_error(m, &e, &dbg);
-        text = std::string(e->message) + " | " + (dbg ? dbg : "");
-        g_error_free(e);
-        g_free(dbg);
-      }
-      gst_message_unref(m);
-    }
-    return text;
+    const auto e = errors(true);
+    return e.empty() ? "" : e.front();
   }
   void train(int per_class, std::mt19937& rng, int& index) {
     for (int r = 0; r < per_class; ++r)
@@ -126,12 +81,9 @@ class IpcaElement : public ::testing::Test {
         gst_buffer_unref(out);
       }
   }
-  GstElement* element_ = nullptr;
-  GstBus* bus_ = nullptr;
-  GstHarness* h_ = nullptr;
 };
 
-TEST_F(IpcaElement, TrainThenClassifyGivesKnownLabels) {
+TEST_F(Ipca, TrainThenClassifyGivesKnownLabels) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(7);
@@ -165,7 +117,7 @@ TEST_F(IpcaElement, TrainThenClassifyGivesKnownLabels) {
   EXPECT_EQ(learned, 15u);
 }
 
-TEST_F(IpcaElement, ClassificationMessageHasFieldsAndKeepsTrueLabel) {
+TEST_F(Ipca, ClassificationMessageHasFieldsAndKeepsTrueLabel) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(8);
@@ -208,7 +160,7 @@ TEST_F(IpcaElement, ClassificationMessageHasFieldsAndKeepsTrueLabel) {
   for (auto* m : msgs) gst_structure_free(m);
 }
 
-TEST_F(IpcaElement, SelfTrainLearnsWithoutTrueLabels) {
+TEST_F(Ipca, SelfTrainLearnsWithoutTrueLabels) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(9);
@@ -230,7 +182,7 @@ TEST_F(IpcaElement, SelfTrainLearnsWithoutTrueLabels) {
 
 // The classification meta says whether the sequence was learned (lda-synth learn-from relies on
 // it): self-train under a passing gate yes, a failing gate or classify mode no.
-TEST_F(IpcaElement, ClassificationMetaSaysWhetherTheSequenceWasLearned) {
+TEST_F(Ipca, ClassificationMetaSaysWhetherTheSequenceWasLearned) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(16);
@@ -266,7 +218,7 @@ TEST_F(IpcaElement, ClassificationMetaSaysWhetherTheSequenceWasLearned) {
   gst_buffer_unref(out);
 }
 
-TEST_F(IpcaElement, FlushKeepsWhatWasLearned) {
+TEST_F(Ipca, FlushKeepsWhatWasLearned) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(14);
@@ -287,7 +239,7 @@ TEST_F(IpcaElement, FlushKeepsWhatWasLearned) {
   EXPECT_EQ(learned, 9u);
 }
 
-TEST_F(IpcaElement, TrainModeClassifiesUnlabelledButDoesNotLearnThem) {
+TEST_F(Ipca, TrainModeClassifiesUnlabelledButDoesNotLearnThem) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(15);
@@ -303,7 +255,7 @@ TEST_F(IpcaElement, TrainModeClassifiesUnlabelledButDoesNotLearnThem) {
   EXPECT_EQ(classified, 1u);
 }
 
-TEST_F(IpcaElement, GrowthMessageWhenKGrows) {
+TEST_F(Ipca, GrowthMessageWhenKGrows) {
   gst_util_set_object_arg(G_OBJECT(element_), "method", "incremental-online");
   g_object_set(element_, "k", 1u, "sample-threshold", 0.01, nullptr);
   start();
@@ -327,7 +279,7 @@ TEST_F(IpcaElement, GrowthMessageWhenKGrows) {
   for (auto* m : msgs) gst_structure_free(m);
 }
 
-TEST_F(IpcaElement, ModelSavedAtEosAndLoadedBack) {
+TEST_F(Ipca, ModelSavedAtEosAndLoadedBack) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/saved.mimicmodel";
   std::filesystem::remove(path);
@@ -364,7 +316,7 @@ TEST_F(IpcaElement, ModelSavedAtEosAndLoadedBack) {
   std::filesystem::remove_all(dir);
 }
 
-TEST_F(IpcaElement, SaveIntervalSavesDuringTheStream) {
+TEST_F(Ipca, SaveIntervalSavesDuringTheStream) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/interval.mimicmodel";
   std::filesystem::remove(path);
@@ -377,7 +329,7 @@ TEST_F(IpcaElement, SaveIntervalSavesDuringTheStream) {
   std::filesystem::remove_all(dir);
 }
 
-TEST_F(IpcaElement, DamagedModelIsAnElementErrorNamingTheFile) {
+TEST_F(Ipca, DamagedModelIsAnElementErrorNamingTheFile) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/damaged.mimicmodel";
   {
@@ -391,7 +343,7 @@ TEST_F(IpcaElement, DamagedModelIsAnElementErrorNamingTheFile) {
   std::filesystem::remove_all(dir);
 }
 
-TEST_F(IpcaElement, CapsMismatchWithLoadedModelIsNotNegotiated) {
+TEST_F(Ipca, CapsMismatchWithLoadedModelIsNotNegotiated) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/caps.mimicmodel";
   std::filesystem::remove(path);
