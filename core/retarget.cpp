@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "core/atomic_file.hpp"
@@ -53,6 +54,12 @@ double number(const std::string& file, const YAML::Node& n, const std::string& w
   }
 }
 
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 int integer(const std::string& file, const YAML::Node& n, const std::string& what) {
   const double v = number(file, n, what);
   if (v != std::floor(v) || std::abs(v) > 1e9) fail(file, n, what + " must be an integer");
@@ -79,9 +86,9 @@ struct DeviceRange {
 constexpr DeviceRange kDevices[] = {
     {"maestro", 24, 0, 16383},  // quarter-microseconds (the channel count is the model's)
     {"maestro-serial", 24, 0, 16383}, {"rcb1", 24, 0, 180},  // degrees, two boards
-    {"rcb4", 36, 3500, 11500},                               // servo units, 7500 centre
-    {"ics", 32, 3500, 11500},                                // ICS ids 0..31
-    {"dynamixel", 253, 0, 4095},                             // ids 0..252, 4096 per turn
+    {"rcb4", 35, 3500, 11500},    // servo units, 7500 centre; channel = ICS number 0..34
+    {"ics", 32, 3500, 11500},     // ICS ids 0..31
+    {"dynamixel", 253, 0, 4095},  // ids 0..252, 4096 per turn
     {"log", 256, -1e9, 1e9},
 };
 
@@ -134,17 +141,35 @@ RobotProfile RobotProfile::parse(const std::string& text_in, const std::string& 
                " <= min < max <= " + std::to_string(int(dev->max)) + " for " + dev->name);
   }
   if (const YAML::Node s = root["safety"]) {
-    only_keys(file, s, "safety",
-              {"max_step_interval", "jump_threshold", "jump_confirm", "home_velocity"});
-    p.safety.max_step_dt = opt_number(file, s, "max_step_interval", p.safety.max_step_dt, "safety");
-    p.safety.jump_threshold =
-        opt_number(file, s, "jump_threshold", p.safety.jump_threshold, "safety");
-    if (const YAML::Node jc = s["jump_confirm"])
+    only_keys(
+        file, s, "safety",
+        {"max_step_interval", "jump_threshold", "jump_confirm", "home_velocity", "max_time_jump"});
+    // Each timing field within its bounds (core/servo_safety.hpp): a value past them would
+    // switch a protection off (a 1e300 s step interval lets one command cover any gap).
+    auto bounded = [&](const char* key, double def, double lo_excl, double hi, const char* unit) {
+      const YAML::Node n = s[key];
+      if (!n) return def;
+      const double v = number(file, n, std::string("safety.") + key);
+      if (!(v > lo_excl) || !(v <= hi))
+        fail(file, n,
+             std::string("safety.") + key + " " + fmt(v) + " is outside (" + fmt(lo_excl) + ", " +
+                 fmt(hi) + "] " + unit);
+      return v;
+    };
+    p.safety.max_step_dt =
+        bounded("max_step_interval", p.safety.max_step_dt, 0, kMaxStepDtLimit, "s");
+    p.safety.jump_threshold = bounded("jump_threshold", p.safety.jump_threshold, 0, 360, "degrees");
+    p.safety.home_velocity =
+        bounded("home_velocity", p.safety.home_velocity, 0, kMaxVelocityLimit, "degrees/s");
+    p.safety.max_time_jump =
+        bounded("max_time_jump", p.safety.max_time_jump, 0, kMaxTimeJumpLimit, "s");
+    if (const YAML::Node jc = s["jump_confirm"]) {
       p.safety.jump_confirm = integer(file, jc, "jump_confirm");
-    p.safety.home_velocity = opt_number(file, s, "home_velocity", p.safety.home_velocity, "safety");
-    if (!(p.safety.max_step_dt > 0) || !(p.safety.home_velocity > 0) ||
-        !(p.safety.jump_threshold > 0) || p.safety.jump_confirm < 1)
-      fail(file, s, "safety values must be positive");
+      if (p.safety.jump_confirm < 1 || p.safety.jump_confirm > kMaxJumpConfirm)
+        fail(file, jc, "safety.jump_confirm must be 1.." + std::to_string(kMaxJumpConfirm));
+    }
+    if (p.safety.max_time_jump < p.safety.max_step_dt)
+      fail(file, s, "safety.max_time_jump must be at least max_step_interval");
   }
   const YAML::Node js = need(file, root, "joints", "the profile");
   if (!js.IsSequence() || js.size() == 0) fail(file, js, "joints must be a non-empty list");
@@ -209,6 +234,14 @@ RobotProfile RobotProfile::parse(const std::string& text_in, const std::string& 
       fail(file, lim["velocity"], w + " velocity must be positive");
     if (!(jp.limits.max_acceleration > 0))
       fail(file, lim["acceleration"], w + " acceleration must be positive");
+    if (jp.limits.max_velocity > kMaxVelocityLimit)
+      fail(file, lim["velocity"],
+           w + " velocity " + fmt(jp.limits.max_velocity) + " is over " + fmt(kMaxVelocityLimit) +
+               " degrees/s");
+    if (jp.limits.max_acceleration > kMaxAccelerationLimit)
+      fail(file, lim["acceleration"],
+           w + " acceleration " + fmt(jp.limits.max_acceleration) + " is over " +
+               fmt(kMaxAccelerationLimit) + " degrees/s^2");
     const YAML::Node hn = j["home"];
     jp.limits.home =
         hn ? number(file, hn, w + " home") : std::clamp(0.0, jp.limits.min, jp.limits.max);

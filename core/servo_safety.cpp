@@ -15,15 +15,23 @@ ServoSafety::ServoSafety(std::vector<JointLimits> limits, SafetyOptions options)
     const std::string j = "joint " + std::to_string(i) + ": ";
     if (!std::isfinite(l.min) || !std::isfinite(l.max) || l.min > l.max)
       throw Error(j + "position limits must be finite with min <= max");
-    if (!(l.max_velocity > 0) || !std::isfinite(l.max_velocity))
-      throw Error(j + "max velocity must be positive and finite");
-    if (!(l.max_acceleration > 0) || !std::isfinite(l.max_acceleration))
-      throw Error(j + "max acceleration must be positive and finite");
+    if (!(l.max_velocity > 0) || !(l.max_velocity <= kMaxVelocityLimit))
+      throw Error(j + "max velocity must be in (0, " + std::to_string(kMaxVelocityLimit) + "]");
+    if (!(l.max_acceleration > 0) || !(l.max_acceleration <= kMaxAccelerationLimit))
+      throw Error(j + "max acceleration must be in (0, " + std::to_string(kMaxAccelerationLimit) +
+                  "]");
     if (!(l.home >= l.min && l.home <= l.max)) throw Error(j + "home is outside the limits");
   }
-  if (!(options_.max_step_dt > 0) || !std::isfinite(options_.max_step_dt))
-    throw Error("safety: max step dt must be positive");
-  if (!(options_.home_velocity > 0)) throw Error("safety: home velocity must be positive");
+  if (!(options_.max_step_dt > 0) || !(options_.max_step_dt <= kMaxStepDtLimit))
+    throw Error("safety: max step interval must be in (0, " + std::to_string(kMaxStepDtLimit) +
+                "] s");
+  if (!(options_.home_velocity > 0) || !(options_.home_velocity <= kMaxVelocityLimit))
+    throw Error("safety: home velocity must be in (0, " + std::to_string(kMaxVelocityLimit) +
+                "] degrees/s");
+  if (!(options_.max_time_jump >= options_.max_step_dt) ||
+      !(options_.max_time_jump <= kMaxTimeJumpLimit))
+    throw Error("safety: max time jump must be in [max step interval, " +
+                std::to_string(kMaxTimeJumpLimit) + "] s");
   if (options_.jump_confirm < 1) options_.jump_confirm = 1;
   const std::size_t n = limits_.size();
   position_.assign(n, 0.0);
@@ -46,11 +54,46 @@ void ServoSafety::start(std::span<const double> present, double t) {
   }
   t_ = std::isfinite(t) ? t : 0.0;
   started_ = true;
+  candidate_count_ = 0;
+  event_ = TimeEvent::Normal;
 }
 
 double ServoSafety::advance(double t) {
   if (!started_) start({}, t);
-  if (!std::isfinite(t) || !(t > t_)) return 0.0;
+  auto rest = [&] { std::fill(velocity_.begin(), velocity_.end(), 0.0); };
+  if (!std::isfinite(t)) {
+    // No time: nothing moves, so the joints come to rest.
+    event_ = TimeEvent::NoTime;
+    ++timing_faults_;
+    rest();
+    return 0.0;
+  }
+  const bool on_line = t > t_ && t - t_ <= options_.max_time_jump;
+  if (!on_line && t <= t_ && t >= t_ - options_.max_step_dt) {
+    event_ = TimeEvent::Duplicate;  // the same time, or a little jitter back
+    return 0.0;
+  }
+  if (!on_line) {
+    // Off the time line (far back, or far ahead): hold, at rest. If the next frames agree on the
+    // new time, take it up; if they come back to the old one, this frame was an outlier.
+    if (candidate_count_ > 0 && t > candidate_t_ && t - candidate_t_ <= options_.max_time_jump)
+      ++candidate_count_;
+    else
+      candidate_count_ = 1;
+    candidate_t_ = t;
+    ++timing_faults_;
+    rest();
+    if (candidate_count_ >= kResumeFrames) {
+      t_ = t;
+      candidate_count_ = 0;
+      event_ = TimeEvent::Resumed;
+    } else {
+      event_ = t < t_ ? TimeEvent::Backwards : TimeEvent::FarAhead;
+    }
+    return 0.0;
+  }
+  event_ = TimeEvent::Normal;
+  candidate_count_ = 0;
   double dt = t - t_;
   t_ = t;
   if (dt > options_.max_step_dt) {

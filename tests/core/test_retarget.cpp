@@ -79,6 +79,42 @@ TEST(RobotProfile, ErrorsNameFileLineAndColumn) {
   EXPECT_NE(parse_error(u).find("reference must be"), std::string::npos);
 }
 
+// Issue 17: the timing fields had no upper bound (max_step_interval: 1e300 switched the gap
+// protection off). Each is now refused past its bound, naming file, line and column.
+TEST(RobotProfile, TimingFieldsHaveUpperBounds) {
+  const std::string t = kMinimal;
+  auto with_safety = [&](const std::string& s) {
+    std::string u = t;
+    u.insert(u.find("joints:"), "safety: {" + s + "}\n");
+    return u;
+  };
+  EXPECT_EQ(parse_error(with_safety("max_step_interval: 1e300")),
+            "bad.yaml:5:29: safety.max_step_interval 1e+300 is outside (0, 0.1] s");
+  EXPECT_EQ(parse_error(with_safety("max_step_interval: 0.5")),
+            "bad.yaml:5:29: safety.max_step_interval 0.5 is outside (0, 0.1] s");
+  EXPECT_EQ(parse_error(with_safety("home_velocity: 1e9")),
+            "bad.yaml:5:25: safety.home_velocity 1e+09 is outside (0, 1000] degrees/s");
+  EXPECT_EQ(parse_error(with_safety("max_time_jump: 3600")),
+            "bad.yaml:5:25: safety.max_time_jump 3600 is outside (0, 10] s");
+  EXPECT_EQ(parse_error(with_safety("jump_threshold: 1000")),
+            "bad.yaml:5:26: safety.jump_threshold 1000 is outside (0, 360] degrees");
+  EXPECT_EQ(parse_error(with_safety("jump_confirm: 1000")),
+            "bad.yaml:5:24: safety.jump_confirm must be 1..100");
+  EXPECT_EQ(parse_error(with_safety("max_step_interval: 0.1, max_time_jump: 0.05")),
+            "bad.yaml:5:9: safety.max_time_jump must be at least max_step_interval");
+  EXPECT_EQ(RobotProfile::parse(with_safety("max_step_interval: 0.1, max_time_jump: 2"), "ok.yaml")
+                .safety.max_time_jump,
+            2.0);
+  std::string u = t;
+  u.replace(u.find("velocity: 90, acc"), 12, "velocity: 1e300");
+  // "    limits: {min: -45, max: 0, velocity: 1e300, ...": the value is at column 42.
+  EXPECT_EQ(parse_error(u), "bad.yaml:11:42: joint 'elbow' velocity 1e+300 is over 1000 degrees/s");
+  u = t;
+  u.replace(u.find("acceleration: 300}"), 17, "acceleration: 1e7");
+  EXPECT_EQ(parse_error(u),
+            "bad.yaml:11:60: joint 'elbow' acceleration 1e+07 is over 100000 degrees/s^2");
+}
+
 TEST(Retargeter, AnglesFromMarkerGeometry) {
   const RobotProfile p = RobotProfile::parse(kMinimal, "min.yaml");
   const Layout layout({"a", "b", "c"}, 2);
