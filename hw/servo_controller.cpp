@@ -21,9 +21,9 @@ namespace {
 // The boards' own speed bytes for position commands. The host already sends small slew-limited
 // steps every frame, so the boards should follow each step at once.
 // RCB-1: SPD 0..7 (Kondo's command reference, D. Albert's translation); 0 is the fastest in two
-// public KHR-1 clients. RCB-4: the meaning of the 0x10 command's speed byte is not fixed by
-// the protocol notes (one public client calls it a frame count, another a velocity clamped to
-// 1..255); 1 is safe either way: one frame per step, or the slowest the board moves.
+// public KHR-1 clients. RCB-4: the 0x10 command's speed byte is a move time in frames (iory/rcb4
+// measured on an RCB-4mini: one unit is one output cycle, 15 ms by default; 1 the fastest,
+// librcb4 agrees that 1 is the fastest); 1: the board follows each step within one frame.
 constexpr std::uint8_t kRcb1Speed = kondo::rcb1::kSpeedFastest;
 constexpr std::uint8_t kRcb4Speed = 1;
 
