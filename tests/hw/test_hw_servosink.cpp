@@ -440,3 +440,39 @@ joints:
   EXPECT_NE(e.find("no complete reply within 40 ms"), std::string::npos) << e;
   EXPECT_NE(e.find("servos left at their last, in-limit command"), std::string::npos) << e;
 }
+
+// servosink on an RCB-4 (emulated from iory/rcb4's and librcb4's replies): the soft start reads
+// the records' measured pulses, servo ON goes out in its own packet before the first move, and
+// the first move starts from where the servo is, not from home.
+TEST(ServoSinkRcb4, SoftStartsFromTheRecordsAndSwitchesServosOnFirst) {
+  BusRig<Rcb4Bus> rig(0x165C, 0x0007);
+  const std::string prof =
+      std::string(std::getenv("MIMIC_TEST_TMP") ? std::getenv("MIMIC_TEST_TMP") : "/tmp") +
+      "/rcb4-1.yaml";
+  std::ofstream(prof) << R"(robot: rcb4-1
+controller: rcb4
+joints:
+  - name: r_shoulder
+    channel: 5
+    bone: {from: neck, to: r_elbow, reference: down}
+    calibration: {scale: 29.63, offset: 7500}
+    limits: {min: -40, max: 40, velocity: 90, acceleration: 900}
+)";
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    rig.bus->servo[5].measured = 8093;  // about +20 degrees
+  }
+  rig.start("rcb4", prof, "");
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  std::lock_guard<std::mutex> l(rig.emu.mutex());
+  std::vector<Bytes> moves;
+  for (const Bytes& p : rig.bus->packets)
+    if (p[1] == 0x10) moves.push_back(p);
+  ASSERT_GE(moves.size(), 3u);
+  // 0b 10 20 00 00 00 00 01 ff 7f sum: servo ON for ICS number 5, alone.
+  EXPECT_EQ(hw::to_hex(moves[0]), "0b 10 20 00 00 00 00 01 ff 7f ba");
+  const int first = moves[1][8] | moves[1][9] << 8;
+  EXPECT_NEAR(first, 8093, 90 * 29.63 / 30 + 2);  // one step from the read-back position
+  EXPECT_LT(rig.bus->servo[5].reference, first);  // on its way to 0 degrees (7500)
+  EXPECT_GT(rig.bus->servo[5].reference, 7500);
+}
