@@ -31,6 +31,7 @@
 #include "core/marker_suggest.hpp"
 #include "core/segment.hpp"
 #include "pipelines/spec/build.hpp"
+#include "pipelines/spec/spec.hpp"
 #include "pipelines/studio/assets.hpp"
 #include "pipelines/studio/camera.hpp"
 #include "pipelines/studio/child.hpp"
@@ -103,6 +104,50 @@ std::array<double, 2> pair_of(const json& j, const char* what) {
   return {j[0].get<double>(), j[1].get<double>()};
 }
 
+// Bones in a marker profile: session "tracking" (#12) adds MarkerProfile::bones; until that is in
+// the build the page's bones are drawn and kept on the page but not written (a profile with a
+// `bones` key would be refused by this build's markertrack).
+template <typename P>
+constexpr bool kProfileHasBones = requires(P p) {
+  p.bones;
+};
+
+template <typename P>
+void set_bones(P& p, const json& bones) {
+  if constexpr (kProfileHasBones<P>) {
+    if (!bones.is_array()) throw HttpError(400, "bones: expected a list of [name, name] pairs");
+    for (const json& b : bones) {
+      if (!b.is_array() || b.size() != 2 || !b[0].is_string() || !b[1].is_string())
+        throw HttpError(400, "bones: expected [name, name] pairs");
+      std::size_t end[2];
+      for (int k = 0; k < 2; ++k) {
+        const std::string name = b[k].get<std::string>();
+        auto it = std::find_if(p.markers.begin(), p.markers.end(),
+                               [&](const MarkerSpec& m) { return m.name == name; });
+        if (it == p.markers.end())
+          throw HttpError(422, "bone " + b[0].get<std::string>() + "-" + b[1].get<std::string>() +
+                                   ": '" + name + "' is not a named marker");
+        end[k] = std::size_t(it - p.markers.begin());
+      }
+      p.bones.push_back(Bone{end[0], end[1]});
+    }
+  } else {
+    (void)p;
+    (void)bones;
+  }
+}
+
+template <typename P>
+json bones_json(const P& p) {
+  json out = json::array();
+  if constexpr (kProfileHasBones<P>) {
+    for (const Bone& b : p.bones) out.push_back({p.markers[b.a].name, p.markers[b.b].name});
+  } else {
+    (void)p;
+  }
+  return out;
+}
+
 // The page's profile: {markers: [{name, h, s, v, size, position}], bones: [[a, b]],
 // frame_height}. Checked as markertrack will read it: the YAML text is parsed back and a detector
 // built from it.
@@ -131,7 +176,7 @@ MarkerProfile profile_from_json(const json& j) {
       s.position = pair_of(m["position"], "position");
     p.markers.push_back(s);
   }
-  (void)names;
+  if (j.contains("bones")) set_bones(p, j["bones"]);
   try {
     MarkerProfile back = MarkerProfile::parse(p.to_yaml(), "the page's profile");
     MarkerDetector check(back);
@@ -156,7 +201,7 @@ json profile_json(const MarkerProfile& p) {
   return {{"markers", markers},
           {"frame_height", p.frame_height},
           {"adapt", p.adapt},
-          {"bones", json::array()}};
+          {"bones", bones_json(p)}};
 }
 
 // The page's ranges [{start, end, label}] as a ranges file (docs/formats.md), checked by the
@@ -228,7 +273,7 @@ class Studio {
   using Handler = std::function<json(const httplib::Request&, httplib::Response&)>;
   void api(httplib::Server& s, const char* method, const std::string& path, Handler h);
 
-  json state();
+  json state(bool with_times);
   json suggest(std::size_t n);
   json preview(const json& body);
   json save(const json& body);
@@ -239,13 +284,17 @@ class Studio {
   json start_learn(const json& body);
 
   // Starts `work` in the job thread; refuses (409) while another job runs.
-  void start_job(const std::string& kind, std::function<std::string()> work);
+  // `under_lock` runs first, under the state's lock, once the job is sure to start.
+  void start_job(const std::string& kind, std::function<std::string()> work,
+                 const std::function<void()>& under_lock = {});
   std::shared_ptr<VideoInfo> need_video() const;
   fs::path pipeline(const std::string& name) const;
   fs::path write_work(const std::string& name, const std::string& text);
   std::vector<std::string> common_sets(const VideoInfo& v, const json& profile,
                                        const std::string& tag);
   void check_run(const RunOutcome& r, const std::string& what);
+  void add_train_sets(std::vector<std::string>& sets, const fs::path& yaml, const fs::path& ranges,
+                      const fs::path& model, const std::string& tag, int q);
   void read_tracks(const VideoInfo& v, const fs::path& csv, const json& summary);
   json read_decisions(const VideoInfo& v, const json& summary);
 
@@ -367,12 +416,14 @@ fs::path Studio::write_work(const std::string& name, const std::string& text) {
   return p;
 }
 
-void Studio::start_job(const std::string& kind, std::function<std::string()> work) {
+void Studio::start_job(const std::string& kind, std::function<std::string()> work,
+                       const std::function<void()>& under_lock) {
   std::lock_guard<std::mutex> lock(m_);
   if (stopping_) throw HttpError(503, "the studio is stopping");
   if (job_.state == "running")
     throw HttpError(409, "busy: " + job_.kind + " is running (wait for it, or stop it)",
                     {{"busy", job_.kind}});
+  if (under_lock) under_lock();
   if (job_thread_.joinable()) job_thread_.join();
   job_.kind = kind;
   job_.state = "running";
@@ -398,42 +449,46 @@ void Studio::start_job(const std::string& kind, std::function<std::string()> wor
 }
 
 void Studio::open_video(const fs::path& path) {
-  {
-    std::lock_guard<std::mutex> lock(m_);
+  auto gen = std::make_shared<int>(0);
+  // The state is reset under the same lock as the busy check (start_job), so a second open while
+  // one runs is refused before it touches the video the first is reading.
+  auto reset = [this, path, gen] {
     video_path_ = path.string();
     video_error_.clear();
     info_.reset();
     frames_.reset();
     tracks_ = nullptr;
     decisions_ = nullptr;
-    ++generation_;
-  }
-  const int gen = generation_;
-  std::cerr << "mimic studio: reading " << path.string() << " ...\n";
-  start_job("open", [this, path, gen]() -> std::string {
-    const fs::path dir = work_ / ("video-" + std::to_string(gen));
-    try {
-      auto info = std::make_shared<VideoInfo>(
-          index_video(path.string(), dir,
-                      o_.codec == "vp8" ? PreviewCodec::vp8 : PreviewCodec::h264, [this](double f) {
-                        std::lock_guard<std::mutex> lock(m_);
-                        job_.progress = f;
-                        return !stopping_;
-                      }));
-      auto frames = std::make_shared<FrameSource>(*info);
-      std::lock_guard<std::mutex> lock(m_);
-      info_ = info;
-      frames_ = frames;
-      char buf[160];
-      std::snprintf(buf, sizeof buf, "%zu frames, %dx%d, %.3g fps", info->times.size(), info->width,
-                    info->height, info->fps);
-      return path.string() + ": " + buf;
-    } catch (const Error& e) {
-      std::lock_guard<std::mutex> lock(m_);
-      video_error_ = e.what();
-      throw;
-    }
-  });
+    *gen = ++generation_;
+    std::cerr << "mimic studio: reading " << path.string() << " ...\n";
+  };
+  start_job(
+      "open",
+      [this, path, gen]() -> std::string {
+        const fs::path dir = work_ / ("video-" + std::to_string(*gen));
+        try {
+          auto info = std::make_shared<VideoInfo>(index_video(
+              path.string(), dir, o_.codec == "vp8" ? PreviewCodec::vp8 : PreviewCodec::h264,
+              [this](double f) {
+                std::lock_guard<std::mutex> lock(m_);
+                job_.progress = f;
+                return !stopping_;
+              }));
+          auto frames = std::make_shared<FrameSource>(*info);
+          std::lock_guard<std::mutex> lock(m_);
+          info_ = info;
+          frames_ = frames;
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "%zu frames, %dx%d, %.3g fps", info->times.size(),
+                        info->width, info->height, info->fps);
+          return path.string() + ": " + buf;
+        } catch (const Error& e) {
+          std::lock_guard<std::mutex> lock(m_);
+          video_error_ = e.what();
+          throw;
+        }
+      },
+      reset);
 }
 
 void Studio::check_run(const RunOutcome& r, const std::string& what) {
@@ -542,7 +597,7 @@ json model_classes(const fs::path& model) {
   return classes;
 }
 
-json Studio::state() {
+json Studio::state(bool with_times) {
   std::lock_guard<std::mutex> lock(m_);
   json v = {{"path", video_path_},
             {"display", video_path_.empty() ? "" : paths_.display(fs::path(video_path_))},
@@ -553,7 +608,7 @@ json Studio::state() {
     v["width"] = info_->width;
     v["height"] = info_->height;
     v["fps"] = info_->fps;
-    v["times"] = info_->times;
+    if (with_times) v["times"] = info_->times;
     v["frames"] = info_->times.size();
     v["type"] = info_->copy_type;
   }
@@ -719,6 +774,21 @@ json Studio::start_track(const json& body) {
   return {{"started", "track"}};
 }
 
+// train-video.yaml's settings: the ranges, the model, q, and its tracked-marker CSV (param `out`,
+// or `markers` in later versions of the file) into the studio's folder, whichever the file has.
+void Studio::add_train_sets(std::vector<std::string>& sets, const fs::path& yaml,
+                            const fs::path& ranges, const fs::path& model, const std::string& tag,
+                            int q) {
+  sets.insert(sets.end(),
+              {"ranges=" + ranges.string(), "model=" + model.string(), "q=" + std::to_string(q)});
+  mimic::pipelines::Diagnostics diag(yaml.string());
+  const mimic::pipelines::Spec spec = mimic::pipelines::load_spec(yaml.string(), {}, diag);
+  for (const char* name : {"out", "markers"})
+    for (const auto& p : spec.params)
+      if (p.name == name)
+        sets.push_back(std::string(name) + "=" + (work_ / (tag + "-tracks.csv")).string());
+}
+
 json Studio::start_train(const json& body) {
   auto v = need_video();
   const fs::path model = paths_.resolve(body.value("model", ""));
@@ -731,10 +801,8 @@ json Studio::start_train(const json& body) {
   const fs::path ranges = write_work("train-ranges.csv", ranges_csv(body.at("ranges")));
   const fs::path fresh = work_ / "train-model.mimic";
   fs::remove(fresh, ec);
-  sets.insert(sets.end(), {"ranges=" + ranges.string(), "model=" + fresh.string(),
-                           "out=" + (work_ / "train-tracks.csv").string(),
-                           "q=" + std::to_string(body.value("q", 32))});
   const fs::path yaml = pipeline("train-video.yaml");
+  add_train_sets(sets, yaml, ranges, fresh, "train", body.value("q", 32));
   start_job("train", [this, sets, fresh, model, yaml]() -> std::string {
     const RunOutcome r = runner_.run(yaml, sets, "train");
     check_run(r, "training");
@@ -784,12 +852,10 @@ json Studio::start_learn(const json& body) {
   std::vector<std::string> sets = common_sets(*v, body.at("profile"), "learn");
   const fs::path ranges = write_work("corrections.csv", ranges_csv(body.at("corrections")));
   std::vector<std::string> train = sets, classify = sets;
-  train.insert(train.end(),
-               {"ranges=" + ranges.string(), "model=" + model.string(),
-                "out=" + (work_ / "learn-tracks.csv").string(), "q=" + std::to_string(q)});
-  classify.insert(classify.end(), {"model=" + model.string(), "q=" + std::to_string(q)});
   const fs::path train_yaml = pipeline("train-video.yaml"),
                  classify_yaml = pipeline("studio/classify-video.yaml");
+  add_train_sets(train, train_yaml, ranges, model, "learn", q);
+  classify.insert(classify.end(), {"model=" + model.string(), "q=" + std::to_string(q)});
   const std::size_t count = body.at("corrections").size();
   start_job("learn", [=, this]() -> std::string {
     const RunOutcome r = runner_.run(train_yaml, train, "learn");
@@ -882,7 +948,8 @@ void Studio::routes(httplib::Server& s) {
   asset_route("/studio.js", "studio.js", "text/javascript; charset=utf-8");
   asset_route("/studio.css", "studio.css", "text/css; charset=utf-8");
 
-  api(s, "GET", "/api/state", [this](const auto&, auto&) { return state(); });
+  api(s, "GET", "/api/state",
+      [this](const httplib::Request& req, auto&) { return state(req.has_param("times")); });
   api(s, "GET", "/api/frame", [this](const httplib::Request& req, httplib::Response& res) -> json {
     auto v = need_video();
     const std::size_t n = frame_param(req);
@@ -930,10 +997,6 @@ void Studio::routes(httplib::Server& s) {
   });
   api(s, "POST", "/api/open", [this](const httplib::Request& req, auto&) {
     const fs::path p = paths_.resolve(body_json(req).value("path", ""));
-    {
-      std::lock_guard<std::mutex> lock(m_);
-      if (job_.state == "running") throw HttpError(409, "busy: " + job_.kind + " is running");
-    }
     open_video(p);
     return json{{"opening", paths_.display(p)}};
   });
@@ -1005,6 +1068,7 @@ int run_studio(const Options& options) {
 
   Studio studio(o);
   httplib::Server server;
+  server.set_payload_max_length(std::size_t(64) << 20);  // the page sends JSON, never this much
   studio.routes(server);
   int port = o.port;
   if (port == 0) {
