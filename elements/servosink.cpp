@@ -1,11 +1,13 @@
 // servosink: marker frames (or behaviour sequences) in, servo commands out, at the buffers'
-// timestamps. Between the two sit the robot profile (retargeting, calibration, limits) and the
-// safety limiter of core/servo_safety: whatever arrives, what leaves is inside the limits and
-// slew limited. EOS sends the robot home slowly (or holds or relaxes it); an error, a gap in the
-// stream, a USB timeout or unplugging holds or relaxes it and posts an element error; a flush
-// does the same (on-flush=error) or holds, warns and resumes slew limited from the held command
-// (on-flush=hold); the device's own watchdog is armed where it has one. See docs/elements.md,
-// "servosink", and docs/robots.md, "Safety semantics".
+// timestamps. Between the two sit the robot profile's retargeting and core/servo_session (the
+// calibration, the safety limiter, the soft start, the stream clock's faults, the resume after a
+// flush, the way home): whatever arrives, what leaves is inside the limits and slew limited.
+// This file keeps only the GStreamer side: events, messages, the device and wall-clock waits. EOS
+// sends the robot home slowly (or holds or relaxes it); an error, a gap in the stream, a USB
+// timeout or unplugging holds or relaxes it and posts an element error; a flush does the same
+// (on-flush=error) or holds, warns and resumes slew limited from the held command (on-flush=hold);
+// the device's own watchdog is armed where it has one. See docs/elements.md, "servosink", and
+// docs/robots.md, "Safety semantics".
 #include <gst/base/gstbasesink.h>
 #include <gst/gst.h>
 
@@ -23,7 +25,7 @@
 
 #include "core/error.hpp"
 #include "core/retarget.hpp"
-#include "core/servo_safety.hpp"
+#include "core/servo_session.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/streams.hpp"
@@ -106,38 +108,31 @@ struct Settings {
   MimicServoEos on_eos = EOS_HOME;
   MimicServoOnError on_error = ONERR_HOLD;
   MimicServoOnFlush on_flush = ONFLUSH_ERROR;
-  guint timeout = 100;         // ms per USB transfer
-  guint gap_timeout = 500;     // ms without a buffer while PLAYING
-  guint watchdog = 500;        // ms, device watchdog
-  gdouble max_rate = 0.0;      // Hz, 0 = every buffer
-  guint home_timeout = 10000;  // ms, the longest the EOS home ramp may take
+  guint timeout = 100;            // ms per USB transfer
+  guint gap_timeout = 500;        // ms without a buffer while PLAYING
+  guint watchdog = 500;           // ms, device watchdog
+  gdouble max_rate = 0.0;         // Hz, 0 = every buffer
+  guint home_timeout = 10000;     // ms, the longest the EOS home ramp may take
+  bool configure_device = false;  // maestro-serial: set the serial mode the Command Port needs
 };
 
 struct Stats {
-  guint64 commands = 0;  // frames turned into commands
-  guint64 targets = 0;   // single servo targets
   guint64 latency_n = 0;
   double latency_sum = 0, latency_max = 0;  // seconds, buffer time -> transfer done
 };
 
 // Run-time state, created in start() and dropped in stop().
 struct State {
-  mimic::RobotProfile profile;
+  std::optional<mimic::ServoSession> session;  // the profile and every servo policy
   std::unique_ptr<mimic::hw::ServoController> device;
   std::vector<int> channels;
-  std::vector<double> readback;  // degrees, NaN where unknown
-  std::optional<mimic::ServoSafety> safety;
   std::optional<mimic::Retargeter> retarget;
   mimic::Layout layout;
   bool is_sequence = false;
   int seq_frames = 0;
-  std::vector<mimic::hw::ServoTarget> last;  // the last commanded targets
-  bool failed = false;                       // after an error: nothing more is sent
-  bool finished = false;                     // the EOS action ran
-  bool watchdog_armed = false;               // the device's own watchdog is on
-  bool relaxed = false;                      // the servos were freed: where they are is unknown
-  bool resync = false;     // after a flush (on-flush=hold): restart the limiter's clock, from rest
-  double last_t = -1e300;  // last command time (max_rate)
+  bool failed = false;          // after an error: nothing more is sent
+  bool finished = false;        // the EOS action ran
+  bool watchdog_armed = false;  // the device's own watchdog is on
   Stats stats;
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
 };
@@ -178,26 +173,35 @@ gint64 now_us() {
 
 Settings settings_copy(GstServoSink* self) { return mimic::gst::copy(self, *self->settings); }
 
-std::vector<mimic::hw::ServoTarget> to_targets(const State& st, std::span<const double> deg) {
+std::vector<mimic::hw::ServoTarget> to_hw(const std::vector<mimic::ChannelUnits>& u) {
   std::vector<mimic::hw::ServoTarget> t;
-  for (std::size_t j = 0; j < st.profile.joints.size(); ++j)
-    t.push_back({st.profile.joints[j].channel, st.profile.to_units(j, deg[j])});
+  for (const mimic::ChannelUnits& c : u) t.push_back({c.channel, c.units});
   return t;
+}
+
+// What the session and the driver noticed (clock faults, a tripped watchdog cleared, a NAK
+// resent): one warning each.
+void post_notices(GstServoSink* self, State& st) {
+  for (const std::string& n : st.session->take_notices())
+    GST_ELEMENT_WARNING(self, STREAM, FAILED, ("%s", n.c_str()), ("servo timing"));
+  if (st.device)
+    for (const std::string& n : st.device->take_notices())
+      GST_ELEMENT_WARNING(self, RESOURCE, WRITE, ("%s", n.c_str()), ("recovered by the driver"));
 }
 
 // Holds or relaxes after a problem; never throws (the device may be gone). Says what was done.
 std::string make_safe(GstServoSink* self, State& st, int action, const char* why) {
-  if (st.safety) st.safety->hold();
-  if (!st.device) return "servos not commanded: no device";
+  if (st.session) st.session->hold();
+  if (!st.device || !st.session) return "servos not commanded: no device";
   // Holding relaxed servos would drive them back to the last command from wherever they sagged.
-  if (st.relaxed) return "servos left relaxed";
+  if (st.session->relaxed()) return "servos left relaxed";
   try {
     if (action == ONERR_RELAX && st.device->relax(st.channels)) {
-      st.relaxed = true;
+      st.session->set_relaxed(true);
       GST_INFO_OBJECT(self, "%s: servos relaxed", why);
       return "servos relaxed";
     }
-    if (!st.last.empty()) st.device->hold(st.last);
+    if (!st.session->last().empty()) st.device->hold(to_hw(st.session->last()));
     GST_INFO_OBJECT(self, "%s: servos held", why);
     return action == ONERR_RELAX ? "servos held: the device cannot free them" : "servos held";
   } catch (const std::exception& e) {
@@ -217,14 +221,6 @@ void fail(GstServoSink* self, State& st, const std::string& what, const std::str
   const std::string done = make_safe(self, st, s.on_error, what.c_str());
   GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("%s (%s)", what.c_str(), done.c_str()),
                     ("%s", detail.c_str()));
-}
-
-void send(GstServoSink* self, State& st, std::span<const double> deg, double stream_time) {
-  st.last = to_targets(st, deg);
-  st.device->set_targets(st.last, stream_time);
-  st.stats.commands++;
-  st.stats.targets += st.last.size();
-  (void)self;
 }
 
 double running_seconds(GstBaseSink* sink, GstClockTime pts) {
@@ -248,62 +244,35 @@ void note_latency(GstBaseSink* sink, State& st, GstClockTime pts) {
   st.stats.latency_max = std::max(st.stats.latency_max, lat);
 }
 
-// One frame's worth: retarget, limit, send. Called with mu held.
+// One frame's worth: retarget, limit (core/servo_session), send. Called with mu held.
 bool render_frame(GstServoSink* self, State& st, const mimic::Frame& f, double t,
                   double stream_time) {
   const Settings s = settings_copy(self);
-  if (st.resync && std::isfinite(t)) {
-    // The first frame after a flush (on-flush=hold): the running time restarted, so the limiter
-    // restarts its clock here, from rest at the held command (or, after the servos were freed,
-    // from positions read back now). The next command is slew limited from there.
-    st.resync = false;
-    st.last_t = -1e300;
-    if (st.safety->started() && !st.relaxed) {
-      const std::vector<double> held(st.safety->position().begin(), st.safety->position().end());
-      st.safety->start(held, t);
-    } else if (st.relaxed) {
-      std::optional<std::vector<int>> p;
-      try {
-        p = st.device->read_positions(st.channels);
-      } catch (const std::exception& e) {
-        fail(self, st, std::string("after the flush, reading the positions failed: ") + e.what(),
-             e.what());
-        return false;
-      }
-      if (!p) {
-        fail(self, st,
-             "cannot resume after the flush: the servos were freed and " + st.device->model() +
-                 " cannot report where they are",
-             "restart the pipeline with the robot at home");
-        return false;
-      }
-      std::vector<double> present(st.profile.joints.size(), mimic::kNaN);
-      for (std::size_t j = 0; j < p->size() && j < present.size(); ++j) {
-        const double u = (*p)[j];
-        if (u < st.profile.unit_min || u > st.profile.unit_max) {
-          fail(self, st,
-               "cannot resume after the flush: the freed servo on channel " +
-                   std::to_string(st.channels[j]) + " reports no valid position",
-               "restart the pipeline with the robot at home");
-          return false;
-        }
-        present[j] = st.profile.to_degrees(j, u);
-      }
-      st.safety->start(present, t);
-      st.relaxed = false;
+  if (st.session->needs_positions() && std::isfinite(t)) {
+    // The first frame after a flush that found the servos freed: they resume from where they
+    // are, read back now, or not at all.
+    std::optional<std::vector<int>> p;
+    try {
+      p = st.device->read_positions(st.channels);
+      st.session->resume(p, t);
+    } catch (const std::exception& e) {
+      fail(self, st, std::string("cannot resume after the flush: ") + e.what(),
+           "restart the pipeline with the robot at home (" + st.device->model() + ")");
+      return false;
     }
   }
-  if (s.max_rate > 0 && std::isfinite(t) && t - st.last_t < 1.0 / s.max_rate) return true;
-  if (!st.safety->started()) st.safety->start(st.readback, std::isfinite(t) ? t : 0.0);
-  const std::vector<double> want = st.retarget->angles(f);
-  const std::span<const double> out = st.safety->step(want, t);
+  st.session->set_max_rate(s.max_rate);
+  const std::optional<std::vector<mimic::ChannelUnits>> out =
+      st.session->frame(st.retarget->angles(f), t);
+  post_notices(self, st);
+  if (!out) return true;  // the rate cap
   try {
-    send(self, st, out, stream_time);
+    st.device->set_targets(to_hw(*out), stream_time);
   } catch (const std::exception& e) {
     fail(self, st, std::string("servo device failed: ") + e.what(), e.what());
     return false;
   }
-  if (std::isfinite(t)) st.last_t = std::max(st.last_t, t);
+  post_notices(self, st);
   self->last_activity_us->store(now_us());
   return true;
 }
@@ -354,28 +323,29 @@ gboolean servo_start(GstBaseSink* sink) {
     return FALSE;
   }
   try {
-    st->profile = mimic::RobotProfile::load(s.profile);
+    st->session.emplace(mimic::RobotProfile::load(s.profile));
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("robot profile: %s", e.what()),
                       ("profile=%s", s.profile.c_str()));
     return FALSE;
   }
-  for (const auto& j : st->profile.joints) st->channels.push_back(j.channel);
+  const mimic::RobotProfile& profile = st->session->profile();
+  st->channels = st->session->channels();
   mimic::hw::OpenOptions o;
   o.device = device_name(s.device);
   o.serial = s.serial;
   o.timeout_ms = int(s.timeout);
   o.log_location = s.log_location;
-  o.log_protocol = st->profile.controller == "log" ? "maestro" : st->profile.controller;
-  o.channels = st->profile.channels;
+  o.log_protocol = profile.controller == "log" ? "maestro" : profile.controller;
+  o.channels = profile.channels;
+  o.configure = s.configure_device;
   try {
     st->device = mimic::hw::open_controller(o);
     GST_INFO_OBJECT(self, "opened %s (serial '%s', %d channels)", st->device->model().c_str(),
                     st->device->serial().c_str(), st->device->channels());
-    if (!mimic::hw::same_units(st->profile.controller, st->device->protocol()))
+    if (!mimic::hw::same_units(profile.controller, st->device->protocol()))
       throw mimic::Error("profile " + s.profile + " is written for controller '" +
-                         st->profile.controller + "' but the device speaks '" +
-                         st->device->protocol() +
+                         profile.controller + "' but the device speaks '" + st->device->protocol() +
                          "': its units would be wrong (use a profile for this controller)");
     const int maxch = *std::max_element(st->channels.begin(), st->channels.end());
     if (maxch >= st->device->channels())
@@ -384,18 +354,12 @@ gboolean servo_start(GstBaseSink* sink) {
                          std::to_string(st->device->channels()));
     // Device-side rate limits a little above the host's, a second line of defence.
     std::vector<mimic::hw::ChannelRates> rates;
-    for (const auto& j : st->profile.joints)
-      rates.push_back({j.channel, 1.25 * j.limits.max_velocity * j.calibration.scale,
-                       1.25 * j.limits.max_acceleration * j.calibration.scale});
+    for (const mimic::ChannelRate& r : st->session->device_rates())
+      rates.push_back({r.channel, r.units_per_s, r.units_per_s2});
     st->device->configure(rates);
     // Soft start from what the device can tell.
-    st->readback.assign(st->profile.joints.size(), mimic::kNaN);
     if (auto p = st->device->read_positions(st->channels)) {
-      for (std::size_t j = 0; j < p->size(); ++j) {
-        const double u = (*p)[j];
-        if (u >= st->profile.unit_min && u <= st->profile.unit_max)
-          st->readback[j] = st->profile.to_degrees(j, u);
-      }
+      st->session->set_start_positions(*p);
       GST_INFO_OBJECT(self, "read back the present positions for a soft start");
     } else {
       GST_INFO_OBJECT(self, "%s cannot report positions: starting from home",
@@ -408,7 +372,6 @@ gboolean servo_start(GstBaseSink* sink) {
         GST_INFO_OBJECT(self, "%s has no watchdog: the host holds or frees the servos itself",
                         st->device->model().c_str());
     }
-    st->safety.emplace(st->profile.limits(), st->profile.safety);
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(
         self, RESOURCE, OPEN_READ_WRITE,
@@ -448,7 +411,7 @@ gboolean servo_stop(GstBaseSink* sink) {
     State& st = *self->state;
     // Stopped without EOS (READY, an application stop): hold or relax as on an error.
     if (!st.failed && !st.finished) make_safe(self, st, settings_copy(self).on_error, "stopped");
-    GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " commands sent", st.stats.commands);
+    GST_INFO_OBJECT(self, "%zu commands sent", st.session ? st.session->commands() : 0);
     delete self->state;
     self->state = nullptr;
   }
@@ -474,7 +437,7 @@ gboolean servo_set_caps(GstBaseSink* sink, GstCaps* caps) {
     return FALSE;
   }
   try {
-    st.retarget.emplace(st.profile, *layout);
+    st.retarget.emplace(st.session->profile(), *layout);
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("%s", e.what()), (nullptr));
     return FALSE;
@@ -538,12 +501,12 @@ GstFlowReturn servo_render(GstBaseSink* sink, GstBuffer* buf) {
   return GST_FLOW_OK;
 }
 
+// The way home at EOS: the session's ramp (home_velocity, see docs/robots.md), one step every
+// home_step_seconds() of wall time, for at most home-timeout.
 void go_home(GstServoSink* self, State& st, std::unique_lock<std::mutex>& l, guint timeout_ms) {
-  const double dt = std::min(0.02, st.profile.safety.max_step_dt);
+  const double dt = st.session->home_step_seconds();
   const auto t_start = std::chrono::steady_clock::now();
-  double t = std::isfinite(st.last_t) && st.last_t > -1e299 ? st.last_t : 0.0;
-  if (!st.safety->started()) st.safety->start(st.readback, t);
-  while (!st.safety->at_home(0.05)) {
+  while (!st.session->at_home()) {
     if (self->unlocked->load()) return;
     if (std::chrono::steady_clock::now() - t_start > std::chrono::milliseconds(timeout_ms)) {
       GST_ELEMENT_WARNING(self, RESOURCE, WRITE,
@@ -552,8 +515,9 @@ void go_home(GstServoSink* self, State& st, std::unique_lock<std::mutex>& l, gui
       make_safe(self, st, ONERR_HOLD, "home timeout");
       return;
     }
-    t += dt;
-    send(self, st, st.safety->step_home(t), t);
+    const std::vector<mimic::ChannelUnits> u = st.session->home_step();
+    st.device->set_targets(to_hw(u), st.session->safety().clock());
+    post_notices(self, st);
     // Going home is the sink at work, not a stalled stream: keep the gap watch quiet.
     self->last_activity_us->store(now_us());
     l.unlock();
@@ -594,7 +558,9 @@ gboolean servo_event(GstBaseSink* sink, GstEvent* event) {
       // moved nothing and passes quietly.
       const Settings s = settings_copy(self);
       std::lock_guard<std::mutex> l(*self->mu);
-      if (!self->state || self->state->failed || self->state->stats.commands == 0) break;
+      if (!self->state || self->state->failed || !self->state->session ||
+          self->state->session->commands() == 0)
+        break;
       State& st = *self->state;
       if (s.on_flush == ONFLUSH_ERROR) {
         fail(self, st,
@@ -623,7 +589,7 @@ gboolean servo_event(GstBaseSink* sink, GstEvent* event) {
       const Settings s = settings_copy(self);
       std::lock_guard<std::mutex> l(*self->mu);
       if (self->state && !self->state->failed && s.on_flush == ONFLUSH_HOLD) {
-        if (self->state->safety && self->state->safety->started()) self->state->resync = true;
+        if (self->state->session) self->state->session->flushed();
         self->state->finished = false;  // a new stream: its EOS runs the EOS action again
       }
       self->last_activity_us->store(now_us());
@@ -661,18 +627,22 @@ void read_stats(GObject* object, GValue* value) {
   auto* self = GST_SERVO_SINK(object);
   std::lock_guard<std::mutex> l(*self->mu);
   Stats s = self->state ? self->state->stats : Stats{};
-  guint64 invalid = 0, jumps = 0, stops = 0;
-  if (self->state && self->state->safety) {
-    invalid = self->state->safety->invalid_inputs();
-    jumps = self->state->safety->rejected_jumps();
-    stops = self->state->safety->limit_stops();
+  guint64 commands = 0, targets = 0, invalid = 0, jumps = 0, stops = 0, timing = 0;
+  if (self->state && self->state->session) {
+    const mimic::ServoSession& ss = *self->state->session;
+    commands = ss.commands();
+    targets = ss.targets_sent();
+    invalid = ss.safety().invalid_inputs();
+    jumps = ss.safety().rejected_jumps();
+    stops = ss.safety().limit_stops();
+    timing = ss.safety().timing_faults();
   }
   GstStructure* st = gst_structure_new(
-      "servosink-stats", "commands", G_TYPE_UINT64, s.commands, "targets", G_TYPE_UINT64, s.targets,
+      "servosink-stats", "commands", G_TYPE_UINT64, commands, "targets", G_TYPE_UINT64, targets,
       "latency-mean", G_TYPE_DOUBLE, s.latency_n ? s.latency_sum / double(s.latency_n) : 0.0,
       "latency-max", G_TYPE_DOUBLE, s.latency_max, "latency-samples", G_TYPE_UINT64, s.latency_n,
       "invalid-inputs", G_TYPE_UINT64, invalid, "rejected-jumps", G_TYPE_UINT64, jumps,
-      "limit-stops", G_TYPE_UINT64, stops, nullptr);
+      "limit-stops", G_TYPE_UINT64, stops, "timing-faults", G_TYPE_UINT64, timing, nullptr);
   g_value_take_boxed(value, st);
 }
 
@@ -723,10 +693,16 @@ const mimic::gst::Properties<Settings>& properties() {
           .number("home-timeout", "Home timeout",
                   "on-eos=home: the longest the way home may take before holding (ms)",
                   &S::home_timeout, 1u, 600000u, Mutable::playing)
+          .boolean("configure-device", "Configure device",
+                   "device=maestro-serial: when the Maestro's serial mode would make its Command "
+                   "Port ignore commands (the factory default, UART), set it to USB Dual Port "
+                   "and CRC off (stored in the Maestro) instead of refusing to start",
+                   &S::configure_device, Mutable::ready)
           .readonly(g_param_spec_boxed("stats", "Statistics",
                                        "commands, targets, latency-mean/-max (s, buffer time to "
                                        "transfer done), invalid-inputs, rejected-jumps, "
-                                       "limit-stops",
+                                       "limit-stops, timing-faults (frames without a time, "
+                                       "running backwards or far ahead)",
                                        GST_TYPE_STRUCTURE,
                                        GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)),
                     read_stats);

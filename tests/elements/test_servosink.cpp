@@ -8,6 +8,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 #include <sstream>
 
 #include "core/retarget.hpp"
@@ -488,4 +489,155 @@ TEST_F(ServoSink, ReplaysARecordedBehaviourThroughMarkerparse) {
   const auto rows = read_log(log);
   EXPECT_EQ(rows.size(), 45u * 3 + 3);  // three joints per frame, then the hold at EOS
   EXPECT_NEAR(rows[3 * 44].time, 44 / 30.0, 1e-6);
+}
+
+// ---- The stream clock (issue 17, "Servo safety holes"), on the wire --------------------------
+
+namespace {
+// Channel 1 (r_shoulder, 44.444 units a degree) in the log, one entry per command.
+std::vector<Row> shoulder(const std::vector<Row>& rows) {
+  std::vector<Row> out;
+  for (const Row& r : rows)
+    if (r.channel == 1 && r.target != "hold" && r.target != "relax") out.push_back(r);
+  return out;
+}
+GstFlowReturn push_pts(Sink& s, const Frame& f, GstClockTime pts) {
+  GstBuffer* b = gst::frame_to_buffer(humanoid(), f);
+  GST_BUFFER_PTS(b) = pts;
+  return gst_harness_push(s.h, b);
+}
+std::vector<std::string> warnings(Sink& s) {
+  std::vector<std::string> w;
+  for (std::string m = warning(s, 0); !m.empty(); m = warning(s, 0)) w.push_back(m);
+  return w;
+}
+guint64 stat(Sink& s, const char* name) {
+  GstStructure* st = nullptr;
+  g_object_get(s.element(), "stats", &st, nullptr);
+  guint64 v = 0;
+  gst_structure_get_uint64(st, name, &v);
+  gst_structure_free(st);
+  return v;
+}
+}  // namespace
+
+// One buffer stamped 10 h ahead used to freeze the robot for the rest of the stream, with no
+// warning and invalid-inputs=0. Now it is held off the time line, warned of, counted, and the
+// stream goes on moving.
+TEST_F(ServoSink, ABufferStampedFarAheadIsAWarnedOutlierNotAFreeze) {
+  const std::string prof = write_file("p20.yaml", kProfile);
+  Sink s(prof, "on-eos=hold", "log20.csv");
+  s.caps();
+  int k = 0;
+  for (; k < 30; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.5 * std::sin(k / 8.0))), GST_FLOW_OK);
+  ASSERT_EQ(s.push(standing(36000 + k / 30.0, 0.5)), GST_FLOW_OK);
+  const std::size_t before = shoulder(read_log(s.log)).size();
+  for (++k; k < 60; ++k)
+    ASSERT_EQ(s.push(standing(k / 30.0, 0.5 * std::sin(k / 8.0))), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto sh = shoulder(read_log(s.log));
+  std::set<std::string> after;
+  for (std::size_t i = before; i < sh.size(); ++i) after.insert(sh[i].target);
+  EXPECT_GT(after.size(), 10u);  // it kept moving
+  EXPECT_EQ(stat(s, "timing-faults"), 1u);
+  const auto w = warnings(s);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("jumped ahead from 0.967 s to 36001.000 s"), std::string::npos) << w[0];
+}
+
+// After 30 buffers whose time ran backwards the limiter used to resume at the speed it had
+// before (120 degrees/s) from a servo that had stood still for a second. Now the robot is held
+// and resumes from rest: its first step is within acceleration x dt^2.
+TEST_F(ServoSink, TimeRunningBackwardsHoldsThenResumesFromRest) {
+  const std::string prof = write_file("p21.yaml", kProfile);
+  Sink s(prof, "on-eos=hold", "log21.csv");
+  s.caps();
+  // Swing the shoulder hard toward -40 degrees: still at full speed after 8 frames (from 2 s, so
+  // that the 30 frames back stay at positive times).
+  double t = 0;
+  for (int k = 0; k < 8; ++k) ASSERT_EQ(s.push(standing(t = 2 + k / 30.0, -1.2)), GST_FLOW_OK);
+  double tb = t;
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(s.push(standing(tb -= 1 / 30.0, -1.2)), GST_FLOW_OK);
+  ASSERT_EQ(s.push(standing(t + 1 / 30.0, -1.2)), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto sh = shoulder(read_log(s.log));
+  ASSERT_EQ(sh.size(), 8u + 30 + 1);
+  const double v_before = (std::stod(sh[6].target) - std::stod(sh[7].target)) / 44.444 * 30;
+  EXPECT_GT(v_before, 100);                                                    // it was moving fast
+  for (std::size_t i = 8; i < 38; ++i) EXPECT_EQ(sh[i].target, sh[7].target);  // held
+  const double step = std::abs(std::stod(sh[38].target) - std::stod(sh[7].target)) / 44.444;
+  EXPECT_LE(step, 2000.0 / 900 + 0.05) << "resumed at " << step * 30 << " degrees/s";
+  const auto w = warnings(s);
+  ASSERT_GE(w.size(), 1u);
+  EXPECT_NE(w[0].find("went back"), std::string::npos) << w[0];
+}
+
+TEST_F(ServoSink, BuffersWithoutATimestampHoldAndWarn) {
+  const std::string prof = write_file("p22.yaml", kProfile);
+  Sink s(prof, "on-eos=hold", "log22.csv");
+  s.caps();
+  for (int k = 0; k < 5; ++k) ASSERT_EQ(s.push(standing(k / 30.0, 0.3)), GST_FLOW_OK);
+  for (int k = 0; k < 5; ++k)
+    ASSERT_EQ(push_pts(s, standing(0, -1.0), GST_CLOCK_TIME_NONE), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto sh = shoulder(read_log(s.log));
+  for (std::size_t i = 5; i < sh.size(); ++i) EXPECT_EQ(sh[i].target, sh[4].target);
+  EXPECT_EQ(stat(s, "timing-faults"), 5u);
+  const auto w = warnings(s);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("without a timestamp"), std::string::npos) << w[0];
+}
+
+// max_step_interval: 1e300 used to be accepted (and turned the gap protection off: after a 10 h
+// gap one command covered the whole way). Now the profile is refused before anything moves.
+TEST_F(ServoSink, AnUnboundedTimingFieldIsRefusedAtStart) {
+  std::string text = kProfile;
+  text.replace(text.find("max_step_interval: 0.05"), 23, "max_step_interval: 1e300");
+  const std::string prof = write_file("p23.yaml", text);
+  GstElement* e = gst_element_factory_make("servosink", nullptr);
+  ASSERT_TRUE(e);
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  g_object_set(e, "profile", prof.c_str(), "log-location", (tmp_dir() + "/log23.csv").c_str(),
+               nullptr);
+  EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  ASSERT_TRUE(m);
+  GError* err = nullptr;
+  gst_message_parse_error(m, &err, nullptr);
+  EXPECT_NE(std::string(err->message)
+                .find(prof + ":5:29: safety.max_step_interval 1e+300 is outside (0, 0.1] s"),
+            std::string::npos)
+      << err->message;
+  g_error_free(err);
+  gst_message_unref(m);
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_object_unref(e);
+  gst_object_unref(bus);
+}
+
+// The home ramp used to reach 2.9x home_velocity while braking, against the docs' promise. What
+// it obeys, now stated exactly in docs/robots.md: speed <= max(home_velocity, speed at EOS -
+// acceleration x time since EOS), and home_velocity once braked.
+TEST_F(ServoSink, HomeRampKeepsToItsStatedEnvelope) {
+  std::string text = kProfile;
+  text.replace(text.find("home_velocity: 400"), 18, "home_velocity: 30");
+  const std::string prof = write_file("p24.yaml", text);
+  Sink s(prof, "on-eos=home", "log24.csv");
+  s.caps();
+  for (int k = 0; k < 8; ++k) ASSERT_EQ(s.push(standing(k / 30.0, -1.2)), GST_FLOW_OK);
+  gst_harness_push_event(s.h, gst_event_new_eos());
+  const auto sh = shoulder(read_log(s.log));
+  ASSERT_GT(sh.size(), 20u);
+  const double v_eos = std::abs(std::stod(sh[7].target) - std::stod(sh[6].target)) / 44.444 * 30;
+  ASSERT_GT(v_eos, 100);
+  const double t_eos = sh[7].time;
+  for (std::size_t i = 8; i < sh.size(); ++i) {
+    const double dt = sh[i].time - sh[i - 1].time;
+    ASSERT_GT(dt, 0);
+    const double v = std::abs(std::stod(sh[i].target) - std::stod(sh[i - 1].target)) / 44.444 / dt;
+    const double envelope = std::max(30.0, v_eos - 2000 * (sh[i].time - t_eos));
+    EXPECT_LE(v, envelope + 1.0 / 44.444 / dt) << "step " << i;  // one unit of rounding
+  }
+  EXPECT_EQ(sh.back().target, std::to_string(6000 + int(std::lround(44.444 * 10))));  // home 10
 }
