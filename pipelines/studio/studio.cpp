@@ -293,8 +293,10 @@ class Studio {
   std::vector<std::string> common_sets(const VideoInfo& v, const json& profile,
                                        const std::string& tag);
   void check_run(const RunOutcome& r, const std::string& what);
-  void add_train_sets(std::vector<std::string>& sets, const fs::path& yaml, const fs::path& ranges,
+  void add_train_sets(std::vector<std::string>& sets, const fs::path& ranges,
                       const fs::path& model, const std::string& tag, int q);
+  void add_classify_sets(std::vector<std::string>& sets, const fs::path& model,
+                         const std::string& tag, int q);
   void read_tracks(const VideoInfo& v, const fs::path& csv, const json& summary);
   json read_decisions(const VideoInfo& v, const json& summary);
 
@@ -774,19 +776,22 @@ json Studio::start_track(const json& body) {
   return {{"started", "track"}};
 }
 
-// train-video.yaml's settings: the ranges, the model, q, and its tracked-marker CSV (param `out`,
-// or `markers` in later versions of the file) into the studio's folder, whichever the file has.
-void Studio::add_train_sets(std::vector<std::string>& sets, const fs::path& yaml,
-                            const fs::path& ranges, const fs::path& model, const std::string& tag,
-                            int q) {
+// train-video.yaml's settings: the ranges, the model, q, and its tracked-marker CSV (param
+// `markers`) into the studio's temporary folder.
+void Studio::add_train_sets(std::vector<std::string>& sets, const fs::path& ranges,
+                            const fs::path& model, const std::string& tag, int q) {
   sets.insert(sets.end(),
-              {"ranges=" + ranges.string(), "model=" + model.string(), "q=" + std::to_string(q)});
-  mimic::pipelines::Diagnostics diag(yaml.string());
-  const mimic::pipelines::Spec spec = mimic::pipelines::load_spec(yaml.string(), {}, diag);
-  for (const char* name : {"out", "markers"})
-    for (const auto& p : spec.params)
-      if (p.name == name)
-        sets.push_back(std::string(name) + "=" + (work_ / (tag + "-tracks.csv")).string());
+              {"ranges=" + ranges.string(), "model=" + model.string(), "q=" + std::to_string(q),
+               "markers=" + (work_ / (tag + "-tracks.csv")).string()});
+}
+
+// classify-video.yaml's settings: the model and q; its decisions CSV into the studio's temporary
+// folder, no overlay video (the page draws the decisions itself).
+void Studio::add_classify_sets(std::vector<std::string>& sets, const fs::path& model,
+                               const std::string& tag, int q) {
+  sets.insert(sets.end(),
+              {"model=" + model.string(), "q=" + std::to_string(q),
+               "decisions=" + (work_ / (tag + "-decisions.csv")).string(), "overlay="});
 }
 
 json Studio::start_train(const json& body) {
@@ -802,7 +807,7 @@ json Studio::start_train(const json& body) {
   const fs::path fresh = work_ / "train-model.mimic";
   fs::remove(fresh, ec);
   const fs::path yaml = pipeline("train-video.yaml");
-  add_train_sets(sets, yaml, ranges, fresh, "train", body.value("q", 32));
+  add_train_sets(sets, ranges, fresh, "train", body.value("q", 32));
   start_job("train", [this, sets, fresh, model, yaml]() -> std::string {
     const RunOutcome r = runner_.run(yaml, sets, "train");
     check_run(r, "training");
@@ -827,8 +832,8 @@ json Studio::start_classify(const json& body) {
   if (!fs::exists(model))
     throw HttpError(404, paths_.display(model) + ": no such model: train first");
   std::vector<std::string> sets = common_sets(*v, body.at("profile"), "classify");
-  sets.insert(sets.end(), {"model=" + model.string(), "q=" + std::to_string(body.value("q", 32))});
-  const fs::path yaml = pipeline("studio/classify-video.yaml");
+  add_classify_sets(sets, model, "classify", body.value("q", 32));
+  const fs::path yaml = pipeline("classify-video.yaml");
   start_job("classify", [this, v, sets, yaml]() -> std::string {
     const RunOutcome r = runner_.run(yaml, sets, "classify");
     check_run(r, "classification");
@@ -853,9 +858,9 @@ json Studio::start_learn(const json& body) {
   const fs::path ranges = write_work("corrections.csv", ranges_csv(body.at("corrections")));
   std::vector<std::string> train = sets, classify = sets;
   const fs::path train_yaml = pipeline("train-video.yaml"),
-                 classify_yaml = pipeline("studio/classify-video.yaml");
-  add_train_sets(train, train_yaml, ranges, model, "learn", q);
-  classify.insert(classify.end(), {"model=" + model.string(), "q=" + std::to_string(q)});
+                 classify_yaml = pipeline("classify-video.yaml");
+  add_train_sets(train, ranges, model, "learn", q);
+  add_classify_sets(classify, model, "learn", q);
   const std::size_t count = body.at("corrections").size();
   start_job("learn", [=, this]() -> std::string {
     const RunOutcome r = runner_.run(train_yaml, train, "learn");

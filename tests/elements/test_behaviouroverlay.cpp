@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/markers.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
@@ -56,10 +57,7 @@ cv::Vec3b pixel(GstBuffer* b, int x, int y) {
 class BehaviourOverlay : public ::testing::Test {
  protected:
   void SetUp() override {
-    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
-    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
-    gst_init(nullptr, nullptr);
-    gst::register_metas();
+    mimic_test::init_gst();
     element_ = gst_element_factory_make("behaviouroverlay", nullptr);
     ASSERT_NE(element_, nullptr);
     video_ = gst_harness_new_with_element(element_, "video", "src");

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/markers.hpp"
+#include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
 using namespace mimic;
@@ -33,10 +34,7 @@ GstBuffer* sequence(double start, double duration, const char* label, const char
 }
 
 std::string text(GstBuffer* b) {
-  GstMapInfo m;
-  gst_buffer_map(b, &m, GST_MAP_READ);
-  std::string t(reinterpret_cast<const char*>(m.data), m.size);
-  gst_buffer_unmap(b, &m);
+  const std::string t = mimic_test::buffer_text(b);
   gst_buffer_unref(b);
   return t;
 }
@@ -44,10 +42,7 @@ std::string text(GstBuffer* b) {
 class DecisionEnc : public ::testing::Test {
  protected:
   void SetUp() override {
-    g_setenv("GST_PLUGIN_PATH", MIMIC_PLUGIN_DIR, FALSE);
-    g_setenv("GST_REGISTRY", MIMIC_BINARY_DIR "/test-registry.bin", FALSE);
-    gst_init(nullptr, nullptr);
-    gst::register_metas();
+    mimic_test::init_gst();
     h_ = gst_harness_new("decisionenc");
     ASSERT_NE(h_, nullptr);
     gst_harness_set_src_caps(h_, gst::sequence_caps(kLayout, 4));

@@ -288,7 +288,7 @@ TEST(HumanoidSrc, LiveSourceReportsOneFrameOfLatency) {
 
 // A finite schedule answers the duration query with its exact length (issue #14: `mimic run`
 // shows the ETA from it): the frames it then produces, whatever the speed variation drew.
-TEST(StreamHumanoidSrc, DurationIsTheScheduleLength) {
+TEST(HumanoidSrc, DurationIsTheScheduleLength) {
   GstHarness* h = source("rest-frames=2 duration=0.5 behaviours=\"M2+M5, M1\" repetitions=2",
                          "video/x-raw,format=BGR,width=64,height=48,framerate=30/1");
   GstBuffer* first = gst_harness_pull(h);

@@ -382,7 +382,7 @@ TEST_F(Ipca, CapsMismatchWithLoadedModelIsNotNegotiated) {
 
 // At the end of the stream ipca says what this run learned, per class (issue #14: every
 // training run ends with the count of sequences learned per class; `mimic run` prints it).
-TEST_F(IpcaElement, SummaryAtEosCountsWhatWasLearnedPerClass) {
+TEST_F(Ipca, SummaryAtEosCountsWhatWasLearnedPerClass) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
   std::mt19937 rng(21);
@@ -413,7 +413,7 @@ TEST_F(IpcaElement, SummaryAtEosCountsWhatWasLearnedPerClass) {
 }
 
 // Classify or self-train without a model fails at start, before any sequence (issue #14).
-TEST_F(IpcaElement, ClassifyWithoutAModelFailsAtStart) {
+TEST_F(Ipca, ClassifyWithoutAModelFailsAtStart) {
   g_object_set(element_, "model-location", (tmp_dir() + "/none.mimic").c_str(), nullptr);
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
   EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
