@@ -293,8 +293,8 @@ class Studio {
   std::vector<std::string> common_sets(const VideoInfo& v, const json& profile,
                                        const std::string& tag);
   void check_run(const RunOutcome& r, const std::string& what);
-  void add_train_sets(std::vector<std::string>& sets, const fs::path& ranges,
-                      const fs::path& model, const std::string& tag, int q);
+  void add_train_sets(std::vector<std::string>& sets, const fs::path& ranges, const fs::path& model,
+                      const std::string& tag, int q);
   void add_classify_sets(std::vector<std::string>& sets, const fs::path& model,
                          const std::string& tag, int q);
   void read_tracks(const VideoInfo& v, const fs::path& csv, const json& summary);
@@ -789,9 +789,8 @@ void Studio::add_train_sets(std::vector<std::string>& sets, const fs::path& rang
 // folder, no overlay video (the page draws the decisions itself).
 void Studio::add_classify_sets(std::vector<std::string>& sets, const fs::path& model,
                                const std::string& tag, int q) {
-  sets.insert(sets.end(),
-              {"model=" + model.string(), "q=" + std::to_string(q),
-               "decisions=" + (work_ / (tag + "-decisions.csv")).string(), "overlay="});
+  sets.insert(sets.end(), {"model=" + model.string(), "q=" + std::to_string(q),
+                           "decisions=" + (work_ / (tag + "-decisions.csv")).string(), "overlay="});
 }
 
 json Studio::start_train(const json& body) {
