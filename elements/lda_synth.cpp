@@ -1,7 +1,8 @@
 // lda-synth: labelled behaviour sequences in, synthesised behaviours out as a marker stream
 // (docs/elements.md, "lda-synth"). The method is core/lda.hpp (class statistics, eq. (11)),
 // core/blend.hpp (blends), core/relative_trace.hpp (eq. (12)) and core/playback.hpp (resampling,
-// chains with transitions); this file only feeds them and timestamps their frames.
+// chains with transitions); what is learned and played, and when, is core/lda_synth_plan.hpp.
+// This file only feeds them and timestamps their frames.
 //
 // A plain GstElement: output is produced at EOS, on an action signal or once per classified input
 // sequence, with no relation to the input rate, so none of GstBaseTransform applies.
@@ -14,10 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "core/blend.hpp"
 #include "core/error.hpp"
 #include "core/lda.hpp"
-#include "core/playback.hpp"
+#include "core/lda_synth_plan.hpp"
 #include "core/relative_trace.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
@@ -34,7 +34,7 @@ using mimic::Sequence;
 
 enum class Select { none, automatic };
 enum class Trigger { eos, action, imitate };
-enum class LearnFrom { labels, classification, both };
+using mimic::LearnFrom;
 
 using mimic::gst::Mutable;
 
@@ -52,7 +52,7 @@ struct Settings {
   Select select = Select::none;
   guint select_count = 4;
   Trigger trigger = Trigger::eos;
-  LearnFrom learn_from = LearnFrom::labels;
+  LearnFrom learn_from = LearnFrom::kLabels;
   mimic::gst::Fraction framerate{30, 1};
   guint frames_per_behaviour = 0;
   double behaviour_duration = 0.0;
@@ -140,46 +140,23 @@ GType trigger_type() {
 GType learn_from_type() {
   static const GType t = mimic::gst::enum_type<LearnFrom>(
       "GstLdaSynthLearnFrom",
-      {{LearnFrom::labels, "labels",
+      {{LearnFrom::kLabels, "labels",
         "Learn each sequence as its label (MimicLabelMeta, the ground truth); a classification "
         "is never learned"},
-       {LearnFrom::classification, "classification",
+       {LearnFrom::kClassification, "classification",
         "Learn only the sequences the classifier learned (MimicClassificationMeta learned=true, "
         "not unknown), as the class it decided; the label meta is never read for learning "
         "(self-training)"},
-       {LearnFrom::both, "both",
+       {LearnFrom::kBoth, "both",
         "A sequence with a classification meta is learned as with 'classification', one "
         "without as with 'labels' (training, then self-training, in one stream)"}});
   return t;
 }
 
-const char* learn_from_nick(LearnFrom l) {
-  switch (l) {
-    case LearnFrom::classification:
-      return "classification";
-    case LearnFrom::both:
-      return "both";
-    case LearnFrom::labels:
-      break;
-  }
-  return "labels";
-}
-
-// The class a sequence is learned as under learn-from (empty: not learned). `label` is its
-// MimicLabelMeta, `cls` its MimicClassificationMeta.
-std::string learn_as(LearnFrom from, const std::string& label,
-                     const std::optional<mimic::gst::Classification>& cls) {
-  const bool decided = cls && cls->learned && !cls->unknown && !cls->label.empty();
-  switch (from) {
-    case LearnFrom::labels:
-      return label;
-    case LearnFrom::classification:
-      return decided ? cls->label : std::string();
-    case LearnFrom::both:
-      if (cls) return decided ? cls->label : std::string();
-      return label;
-  }
-  return std::string();
+// The classifier's decision on a buffer, as the core plan reads it.
+std::optional<mimic::Decision> decision_of(const std::optional<mimic::gst::Classification>& c) {
+  if (!c) return std::nullopt;
+  return mimic::Decision{c->label, c->learned, c->unknown};
 }
 
 GstLdaSynth* self_of(gpointer p) { return GST_LDA_SYNTH(p); }
@@ -192,26 +169,13 @@ void count(GstLdaSynth* self, guint64 Settings::*field, guint64 n = 1) {
 // Copies the settings, parses the blends and loads the model file (READY -> PAUSED).
 bool prepare(GstLdaSynth* self, State& st) {
   st.cfg = mimic::gst::copy(self, *self->settings);
-  st.blends.clear();
-  const std::string& text = st.cfg.blend;
-  std::size_t from = 0, part = 1;
-  while (from <= text.size()) {
-    std::size_t to = text.find(';', from);
-    if (to == std::string::npos) to = text.size();
-    const std::string one = text.substr(from, to - from);
-    if (one.find_first_not_of(" \t") != std::string::npos) {
-      try {
-        st.blends.push_back(mimic::BlendSpec::parse(one));
-      } catch (const mimic::Error& e) {
-        // The core's column counts from the start of this ';'-separated part.
-        GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS,
-                          ("%s (blend part %zu, \"%s\")", e.what(), part, one.c_str()),
-                          ("blend=\"%s\"", text.c_str()));
-        return false;
-      }
-    }
-    from = to + 1;
-    ++part;
+  try {
+    st.blends = mimic::parse_blends(st.cfg.blend);
+  } catch (const mimic::Error& e) {
+    // The core's column counts from the start of the ';'-separated part it names.
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("%s", e.what()),
+                      ("blend=\"%s\"", st.cfg.blend.c_str()));
+    return false;
   }
   mimic::LdaOptions options;
   options.space = st.cfg.space;
@@ -262,73 +226,21 @@ bool save_model(GstLdaSynth* self, State& st) {
   }
 }
 
-double rate_of(const State& st) { return double(st.cfg.framerate.n) / double(st.cfg.framerate.d); }
+using mimic::Programme;
 
-// Frames each played behaviour gets: frames-per-behaviour, else round(D * framerate) for D =
-// behaviour-duration, else the mean span of the learned sequences, else q.
-std::size_t frames_per_behaviour(const State& st) {
-  if (st.cfg.frames_per_behaviour > 0) return st.cfg.frames_per_behaviour;
-  double d = st.cfg.behaviour_duration;
-  if (d <= 0.0 && st.span_count > 0) d = st.span_sum / double(st.span_count);
-  if (d > 0.0) return std::max<std::size_t>(1, std::size_t(std::llround(d * rate_of(st))));
-  return std::max<std::size_t>(1, std::size_t(st.model.frames()));
-}
-
-// A behaviour at playback length: N frames 1/framerate apart.
-Sequence at_length(const Sequence& s, std::size_t n, double rate) {
-  Sequence r = mimic::resample(s, n, n > 1 ? double(n - 1) / rate : 0.0);
-  r.label = s.label;
-  r.t_begin = 0.0;
-  r.t_end = n > 1 ? double(n - 1) / rate : 0.0;
-  return r;
-}
-
-// What to play, as frames and a label per frame.
-struct Programme {
-  Eigen::MatrixXd X;
-  std::vector<std::string> labels;
-  struct Item {
-    std::string label;
-    std::size_t first = 0, frames = 0;
-  };
-  std::vector<Item> items;
-};
-
-// Behaviours one after another: back to back (max-speed 0) or through core chain() with
-// transitions from and back to rest and rest-hold seconds at rest.
+// Behaviours laid out as the properties say (core plan_playback).
 Programme play(const State& st, const std::vector<Sequence>& behaviours) {
-  const double rate = rate_of(st);
-  const std::size_t n = frames_per_behaviour(st);
-  std::vector<Sequence> items;
-  for (const Sequence& b : behaviours) items.push_back(at_length(b, n, rate));
-  Programme p;
-  if (st.cfg.max_speed > 0.0) {
-    mimic::ChainOptions o;
-    o.rate = rate;
-    o.max_speed = st.cfg.max_speed;
-    o.dims = st.layout ? st.layout->dims() : 2;
-    o.hold_rest = st.cfg.rest_hold;
-    const mimic::ChainResult r = mimic::chain(st.model.rest_pose(), items, o);
-    p.X = r.sequence.X;
-    p.labels.assign(std::size_t(p.X.cols()), std::string());
-    for (const mimic::ChainSegment& seg : r.segments)
-      if (seg.kind == mimic::ChainSegment::Kind::kBehaviour) {
-        p.items.push_back({seg.label, seg.first, seg.frames});
-        for (std::size_t j = 0; j < seg.frames; ++j) p.labels[seg.first + j] = seg.label;
-      }
-    return p;
-  }
-  Eigen::Index cols = 0;
-  for (const Sequence& s : items) cols += s.X.cols();
-  p.X.resize(st.model.rows(), cols);
-  Eigen::Index at = 0;
-  for (const Sequence& s : items) {
-    p.X.middleCols(at, s.X.cols()) = s.X;
-    p.items.push_back({s.label, std::size_t(at), std::size_t(s.X.cols())});
-    for (Eigen::Index j = 0; j < s.X.cols(); ++j) p.labels.push_back(s.label);
-    at += s.X.cols();
-  }
-  return p;
+  mimic::PlaybackOptions o;
+  o.rate = double(st.cfg.framerate.n) / double(st.cfg.framerate.d);
+  o.frames_per_behaviour = st.cfg.frames_per_behaviour;
+  o.behaviour_duration = st.cfg.behaviour_duration;
+  o.mean_span = st.span_count > 0 ? st.span_sum / double(st.span_count) : 0.0;
+  o.sequence_frames = std::size_t(std::max<Eigen::Index>(0, st.model.frames()));
+  o.max_speed = st.cfg.max_speed;
+  o.rest_hold = st.cfg.rest_hold;
+  o.dims = st.layout ? st.layout->dims() : 2;
+  const Eigen::VectorXd rest = o.max_speed > 0.0 ? st.model.rest_pose() : Eigen::VectorXd();
+  return mimic::plan_playback(behaviours, st.model.rows(), rest, o);
 }
 
 void post_message(GstLdaSynth* self, GstStructure* s) {
@@ -345,12 +257,7 @@ GstStructure* timed_structure(const State& st, const char* name,
 std::vector<std::size_t> choose(GstLdaSynth* self, State& st) {
   const mimic::ClassScalars sc = mimic::ClassScalars::from_model(st.model);
   const std::size_t p = st.cfg.select_count;
-  if (p > sc.classes())
-    throw mimic::Error("select-count=" + std::to_string(p) + " but only " +
-                       std::to_string(sc.classes()) + " behaviours were learned");
-  mimic::RankOptions ro;
-  ro.top = CHOICE_TOP;
-  const std::vector<mimic::SubsetScore> ranking = mimic::rank_subsets(sc, p, ro);
+  const std::vector<mimic::SubsetScore> ranking = mimic::choose_behaviours(sc, p, CHOICE_TOP);
   const mimic::SubsetScore& best = ranking.front();
   GValue labels = G_VALUE_INIT, top = G_VALUE_INIT, top_j = G_VALUE_INIT, v = G_VALUE_INIT;
   gst_value_array_init(&labels, 0);
@@ -452,23 +359,11 @@ GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
 // with neither configured, every learned behaviour in label order.
 GstFlowReturn synthesise_configured(GstLdaSynth* self, State& st, bool* produced) {
   *produced = false;
-  std::vector<Sequence> behaviours;
   try {
-    mimic::BlendOptions bo;
-    bo.anchor = st.cfg.anchor;
-    for (const mimic::BlendSpec& b : st.blends)
-      behaviours.push_back(mimic::blend(st.model, b, bo).sequence);
-    if (st.cfg.select == Select::automatic) {
-      const std::vector<std::size_t> chosen = choose(self, st);
-      const auto eb = st.model.eigen_behaviours();
-      for (std::size_t i : chosen) behaviours.push_back(st.model.synthesise(i, eb, st.cfg.anchor));
-    }
-    if (st.blends.empty() && st.cfg.select == Select::none) {
-      const auto eb = st.model.eigen_behaviours();
-      for (std::size_t i = 0; i < st.model.classes(); ++i)
-        behaviours.push_back(st.model.synthesise(i, eb, st.cfg.anchor));
-    }
-    const Programme p = play(st, behaviours);
+    std::optional<std::vector<std::size_t>> chosen;
+    if (st.cfg.select == Select::automatic) chosen = choose(self, st);
+    const Programme p =
+        play(st, mimic::configured_behaviours(st.model, st.blends, chosen, st.cfg.anchor));
     *produced = true;
     return push_programme(self, st, p);
   } catch (const mimic::Error& e) {
@@ -485,9 +380,9 @@ bool have_training(GstLdaSynth* self, State& st, bool error) {
     GST_ELEMENT_ERROR(
         self, STREAM, FAILED,
         ("No training data: no sequence was learned (learn-from=%s: %s)",
-         learn_from_nick(st.cfg.learn_from),
-         st.cfg.learn_from == LearnFrom::classification ? "none that the classifier learned"
-                                                        : "no labelled sequence was seen"),
+         mimic::to_string(st.cfg.learn_from),
+         st.cfg.learn_from == LearnFrom::kClassification ? "none that the classifier learned"
+                                                         : "no labelled sequence was seen"),
         ("model-location=\"%s\"%s", st.cfg.model_location.c_str(),
          st.cfg.model_location.empty() || st.model_loaded
              ? ""
@@ -530,7 +425,8 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   // What the sequence is learned as (learn-from); its own label stays the imitate answer of a
   // sequence without classification.
   const std::string label = seq.label;
-  seq.label = learn_as(st.cfg.learn_from, label, cls);
+  const std::optional<mimic::Decision> decision = decision_of(cls);
+  seq.label = mimic::learn_as(st.cfg.learn_from, label, decision);
   if (!seq.label.empty()) {
     try {
       st.model.add(seq);
@@ -549,13 +445,11 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   } else {
     count(self, &Settings::ignored);
     // Rejections by the classifier are normal; no meta at all to learn from is worth a warning.
-    const bool nothing =
-        st.cfg.learn_from == LearnFrom::classification ? !cls : (!cls && label.empty());
-    if (!st.warned_unlearned && nothing) {
+    if (!st.warned_unlearned && mimic::nothing_to_learn_from(st.cfg.learn_from, label, decision)) {
       st.warned_unlearned = true;
       GST_WARNING_OBJECT(self, "learn-from=%s: sequences without %s are not learned",
-                         learn_from_nick(st.cfg.learn_from),
-                         st.cfg.learn_from == LearnFrom::classification
+                         mimic::to_string(st.cfg.learn_from),
+                         st.cfg.learn_from == LearnFrom::kClassification
                              ? "a classification (MimicClassificationMeta) from a classifier"
                              : "a label or a classification");
     }
@@ -563,11 +457,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
 
   if (st.cfg.trigger != Trigger::imitate) return GST_FLOW_OK;
   // Imitate: answer with the class the classifier chose, else the sequence's own label.
-  std::string answer;
-  if (cls && !cls->unknown)
-    answer = cls->label;
-  else if (!cls)
-    answer = label;
+  const std::string answer = mimic::imitation_answer(label, decision);
   const std::optional<std::size_t> i = answer.empty() ? std::nullopt : st.model.index_of(answer);
   if (!i) {
     if (!answer.empty() && !st.warned_unanswered) {

@@ -365,8 +365,8 @@ TEST_F(LdaSynth, NoTrainingDataAtEosIsAnError) {
   EXPECT_NE(errs[0].find("No training data"), std::string::npos) << errs[0];
 }
 
-TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
-  const std::string path = tmp_path("ldasynth_state.lda");
+TEST_F(LdaSynth, ModelSavedAtEosAndLoadedAtStart) {
+  const std::string path = tmp_path("lda_synth_model.lda");
   std::filesystem::remove(path);
   const auto seqs = training();
   g_object_set(element_, "model-location", path.c_str(), "blend", "M3", "frames-per-behaviour", 9u,
@@ -397,7 +397,7 @@ TEST_F(LdaSynth, StateSavedAtEosAndLoadedAtStart) {
   unref(first);
   unref(second);
 
-  // A state learned on another marker layout is refused when the caps arrive.
+  // A model learned on another marker layout is refused when the caps arrive.
   gst_harness_teardown(h_);
   h_ = nullptr;
   element_ = gst_element_factory_make("lda-synth", nullptr);
