@@ -663,4 +663,19 @@ std::vector<Sequence> segment_all(const Layout& layout, std::span<const Frame> f
   return kept;
 }
 
+std::optional<std::uint64_t> completion_latency_ns(const SegmentConfig& c,
+                                                   std::uint64_t frame_interval_ns) {
+  const auto ns = [](double seconds) { return std::uint64_t(std::llround(seconds * 1e9)); };
+  switch (c.mode) {
+    case SegmentMode::window:
+      if (c.window.length_frames > 0) return (c.window.length_frames - 1) * frame_interval_ns;
+      return ns(c.window.length) + frame_interval_ns;
+    case SegmentMode::motion:
+    case SegmentMode::labels:
+      if (c.max_duration <= 0) return std::nullopt;
+      return ns(c.max_duration) + frame_interval_ns;
+  }
+  return std::nullopt;
+}
+
 }  // namespace mimic

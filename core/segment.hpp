@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <deque>
 #include <optional>
 #include <span>
@@ -198,5 +199,18 @@ class Segmenter {
 std::vector<Sequence> segment_all(const Layout& layout, std::span<const Frame> frames,
                                   const SegmentConfig& config,
                                   std::vector<SegmentResult>* dropped = nullptr);
+
+// The longest time, in nanoseconds, from a segment's first frame to the arrival of the frame that
+// completes it (what seqbuffer adds to a pipeline's latency), for input frames
+// `frame_interval_ns` apart (0 when not known); nullopt when there is no bound (max_duration 0 in
+// motion and labels modes).
+//   window (seconds): complete when a frame at or after its end comes: length + one frame;
+//   window (frames): complete with its last frame: length_frames - 1 frames;
+//   motion, labels: a segment spans at most max_duration and is complete at the latest with the
+//     frame after it (the frame that is back at rest, has another label, or goes past
+//     max_duration; a segment ended by a hold begins at most max_duration before the frame that
+//     detects the hold): max_duration + one frame.
+std::optional<std::uint64_t> completion_latency_ns(const SegmentConfig& config,
+                                                   std::uint64_t frame_interval_ns);
 
 }  // namespace mimic

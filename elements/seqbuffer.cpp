@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -183,26 +184,12 @@ SegmentConfig config_of(const Settings& s) {
 }
 
 // The longest time from a sequence's first frame (its PTS) to the arrival of the frame that
-// completes it, or NONE when there is no bound (max-duration 0 in motion/labels modes).
-// `interval` is the input frame interval (NONE when not known: counted as 0).
-//   window (seconds): complete when a frame at or after its end comes: window + one frame;
-//   window (frames): complete with its last frame: window-frames - 1 frames;
-//   motion, labels: a segment spans at most max-duration, and is complete at the latest with
-//     the frame after it (the frame that is back at rest, has another label, or goes past
-//     max-duration; a segment ended by a hold begins at most max-duration before the frame
-//     that detects the hold): max-duration + one frame.
+// completes it (core completion_latency_ns), or NONE when there is no bound. `interval` is the
+// input frame interval (NONE when not known: counted as 0).
 GstClockTime own_latency(const SegmentConfig& c, GstClockTime interval) {
-  const GstClockTime fi = GST_CLOCK_TIME_IS_VALID(interval) ? interval : 0;
-  switch (c.mode) {
-    case SegmentMode::window:
-      if (c.window.length_frames > 0) return GstClockTime(c.window.length_frames - 1) * fi;
-      return to_clock(c.window.length) + fi;
-    case SegmentMode::motion:
-    case SegmentMode::labels:
-      if (c.max_duration <= 0) return GST_CLOCK_TIME_NONE;
-      return to_clock(c.max_duration) + fi;
-  }
-  return GST_CLOCK_TIME_NONE;
+  const std::optional<std::uint64_t> ns =
+      mimic::completion_latency_ns(c, GST_CLOCK_TIME_IS_VALID(interval) ? interval : 0);
+  return ns ? GstClockTime(*ns) : GST_CLOCK_TIME_NONE;
 }
 
 // Recomputes our latency and posts a latency message when it changed since the last answer.
