@@ -6,52 +6,22 @@
 #include <limits>
 #include <map>
 
+#include "core/defaults.hpp"
 #include "core/error.hpp"
 
 namespace mimic {
 
 EvalConfig default_eval_config() {
   EvalConfig c;
-  c.prepare.frames = 16;
-  // An evaluation scores every recording: one the classifier refuses is an error, not a sequence
-  // to leave out. Off-line, a whole recording is at hand, so every gap is filled (interpolated
-  // between sightings, held at the ends); only a marker never seen makes a recording unusable.
-  // seqbuffer's limits (0.2 s, 20%) are for cutting live streams, where a dropped segment means
-  // no decision rather than a wrong one; --max-gap 0.2 --max-missing 0.2 applies them here.
-  c.prepare.max_gap = std::numeric_limits<double>::infinity();
-  c.prepare.max_missing = 1.0;
-  c.model.space = SampleSpace::kSpatial;
-  c.model.method = Method::nonincremental_online;
-  c.model.k = 8;
-  c.model.classify_by = ClassifyBy::nearest_neighbour;
-  c.model.store_per_class = 100000;        // every training sample
-  c.model.unknown = Threshold{0.0, true};  // an evaluation always picks a class
+  c.prepare = default_preparation(Layout());
+  c.model = default_model_config();
   return c;
 }
 
-NormaliseConfig auto_normalise(const Layout& layout) {
-  NormaliseConfig n;
-  static constexpr std::array<const char*, 7> kRoots{"hip_c", "hip_centre", "hip_center", "pelvis",
-                                                     "root",  "hips",       "hip"};
-  static constexpr std::array<const char*, 4> kUpper{"neck", "spine", "chest", "head"};
-  std::string root, upper;
-  for (const char* r : kRoots)
-    if (layout.index_of(r)) {
-      root = r;
-      break;
-    }
-  for (const char* u : kUpper)
-    if (layout.index_of(u)) {
-      upper = u;
-      break;
-    }
-  if (root.empty() || upper.empty()) return n;
-  n.mode = Normalisation::root_scale;
-  n.root = root;
-  n.reference = RootReference::frame;
-  n.scale_a = root;
-  n.scale_b = upper;
-  return n;
+EvalConfig default_eval_config(const Layout& layout) {
+  EvalConfig c = default_eval_config();
+  c.prepare = default_preparation(layout);
+  return c;
 }
 
 std::string recording_label(const MarkerFile& file) {
@@ -71,23 +41,9 @@ std::string recording_label(const MarkerFile& file) {
   return {};
 }
 
-void add_velocity(Sequence& seq) {
-  const Eigen::Index r = seq.X.rows(), q = seq.X.cols();
-  Eigen::MatrixXd out(2 * r, q);
-  out.topRows(r) = seq.X;
-  for (Eigen::Index j = 0; j < q; ++j) {
-    const Eigen::Index a = std::max<Eigen::Index>(j - 1, 0),
-                       b = std::min<Eigen::Index>(j + 1, q - 1);
-    out.block(r, j, r, 1) = (seq.X.col(b) - seq.X.col(a)) / double(b - a);
-  }
-  seq.X = std::move(out);
-}
-
 Prepared make_sequence(const Layout& layout, const std::vector<Frame>& frames,
                        const EvalConfig& config, const std::string& label) {
-  Prepared p = prepare(layout, frames, config.prepare, label);
-  if (p.ok() && config.velocity) add_velocity(*p.sequence);
-  return p;
+  return prepare(layout, frames, config.prepare, label);
 }
 
 int Confusion::index(const std::string& label) {
@@ -122,9 +78,21 @@ std::vector<double> Confusion::per_class() const {
   return out;
 }
 
-EvalResult evaluate(const std::vector<Sequence>& train, const std::vector<Sequence>& test,
-                    const Config& model,
-                    const std::function<void(std::size_t, std::size_t)>& progress) {
+void Confusion::add(const Confusion& other) {
+  for (std::size_t i = 0; i < other.labels_.size(); ++i) {
+    const int t = index(other.labels_[i]);
+    for (std::size_t j = 0; j < other.labels_.size(); ++j) {
+      const int p = index(other.labels_[j]);
+      counts_(t, p) += other.counts_(Eigen::Index(i), Eigen::Index(j));
+    }
+  }
+}
+
+namespace {
+
+EvalResult run_evaluation(const std::vector<Sequence>& train, const std::vector<Sequence>& test,
+                          const Config& model, const Layout* layout, const PrepareConfig* prepare,
+                          const std::function<void(std::size_t, std::size_t)>& progress) {
   if (train.empty()) throw Error("evaluate: no training sequence");
   if (test.empty()) throw Error("evaluate: no test sequence");
   Config cfg = model;
@@ -133,6 +101,8 @@ EvalResult evaluate(const std::vector<Sequence>& train, const std::vector<Sequen
       cfg.space == SampleSpace::kSpatial ? train.front().X.rows() : train.front().X.size();
   cfg.k = int(std::min<Eigen::Index>(cfg.k, d));
   IncrementalPca pca(cfg);
+  if (layout && Eigen::Index(layout->rows()) == train.front().X.rows()) pca.set_layout(*layout);
+  if (prepare) pca.set_preparation(*prepare);
   const std::size_t total = train.size() + test.size();
   EvalResult r;
   for (const Sequence& s : train) {
@@ -151,6 +121,79 @@ EvalResult evaluate(const std::vector<Sequence>& train, const std::vector<Sequen
   return r;
 }
 
+}  // namespace
+
+EvalResult evaluate(const std::vector<Sequence>& train, const std::vector<Sequence>& test,
+                    const Config& model,
+                    const std::function<void(std::size_t, std::size_t)>& progress) {
+  return run_evaluation(train, test, model, nullptr, nullptr, progress);
+}
+
+EvalResult evaluate(const std::vector<Sequence>& train, const std::vector<Sequence>& test,
+                    const EvalConfig& config, const Layout& layout,
+                    const std::function<void(std::size_t, std::size_t)>& progress) {
+  return run_evaluation(train, test, config.model, &layout, &config.prepare, progress);
+}
+
+SelfTrainEval evaluate_self_training(const std::vector<Sequence>& labelled,
+                                     const std::vector<Sequence>& stream,
+                                     const std::vector<Sequence>& test, const EvalConfig& config,
+                                     const Layout& layout, const Gate& gate) {
+  if (labelled.empty()) throw Error("evaluate: no labelled sequence to start from");
+  Config cfg = config.model;
+  cfg.k = int(std::min<Eigen::Index>(cfg.k, labelled.front().X.rows()));
+  IncrementalPca pca(cfg);
+  if (Eigen::Index(layout.rows()) == labelled.front().X.rows()) pca.set_layout(layout);
+  pca.set_preparation(config.prepare);
+  SelfTrainEval r;
+  for (const Sequence& s : labelled) {
+    if (s.label.empty()) throw Error("evaluate: a labelled sequence has no label");
+    pca.update(s);
+    ++r.labelled;
+  }
+  {
+    IncrementalPca initial = pca;
+    for (const Sequence& s : test) r.initial.add(s.label, initial.classify(s).label);
+  }
+  for (const Sequence& s : stream) {
+    Sequence unlabelled = s;
+    unlabelled.label.clear();
+    const SelfTrainResult st = pca.self_train(unlabelled, gate);
+    ++r.stream;
+    r.decisions.add(s.label, st.classification.label);
+    if (st.classification.unknown) ++r.unknown;
+    if (st.accepted) {
+      ++r.accepted;
+      if (st.classification.label != s.label) ++r.accepted_wrong;
+    }
+  }
+  for (const Sequence& s : test) r.test.add(s.label, pca.classify(s).label);
+  return r;
+}
+
+void collect_unknown_samples(const std::vector<Sequence>& train, const std::vector<Sequence>& test,
+                             const EvalConfig& config, const Layout& layout, UnknownSamples& out) {
+  std::vector<std::string> labels;
+  for (const Sequence& s : train)
+    if (std::find(labels.begin(), labels.end(), s.label) == labels.end()) labels.push_back(s.label);
+  for (const std::string& held : labels) {
+    Config cfg = config.model;
+    cfg.k = int(std::min<Eigen::Index>(cfg.k, train.front().X.rows()));
+    IncrementalPca pca(cfg);
+    if (Eigen::Index(layout.rows()) == train.front().X.rows()) pca.set_layout(layout);
+    pca.set_preparation(config.prepare);
+    for (const Sequence& s : train)
+      if (s.label != held) pca.update(s);
+    if (pca.updates() == 0) continue;
+    for (const Sequence& s : test) {
+      const Classification c = pca.classify(s);
+      const bool novel = s.label == held;
+      (novel ? out.novel_distance : out.known_distance).push_back(c.distance_relative);
+      (novel ? out.novel_recon : out.known_recon).push_back(c.recon_error_relative);
+    }
+  }
+}
+
 MsrSplit msr_cross_subject(const std::vector<msr::DatasetEntry>& entries, int subset) {
   const std::span<const int> actions = msr::action_subset(subset);
   MsrSplit s;
@@ -159,6 +202,19 @@ MsrSplit msr_cross_subject(const std::vector<msr::DatasetEntry>& entries, int su
     (msr::is_train_subject(e.id.subject) ? s.train : s.test).push_back(e);
   }
   return s;
+}
+
+std::vector<MsrSplit> msr_leave_one_subject_out(const std::vector<msr::DatasetEntry>& entries,
+                                                int subset) {
+  const MsrSplit all = msr_cross_subject(entries, subset);
+  std::vector<MsrSplit> folds;
+  for (int held : msr::kTrainSubjects) {
+    MsrSplit f;
+    for (const msr::DatasetEntry& e : all.train)
+      (e.id.subject == held ? f.test : f.train).push_back(e);
+    folds.push_back(std::move(f));
+  }
+  return folds;
 }
 
 }  // namespace mimic

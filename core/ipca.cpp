@@ -34,7 +34,8 @@ constexpr Names<Criterion> kCriteria[] = {{Criterion::none, "none"},
                                           {Criterion::total, "total"},
                                           {Criterion::either, "either"}};
 constexpr Names<ClassifyBy> kClassifyBy[] = {{ClassifyBy::class_mean, "class-mean"},
-                                             {ClassifyBy::nearest_neighbour, "nearest-neighbour"}};
+                                             {ClassifyBy::nearest_neighbour, "nearest-neighbour"},
+                                             {ClassifyBy::warped_neighbour, "warped-neighbour"}};
 
 template <typename E, std::size_t N>
 std::string name_of(const Names<E> (&table)[N], E v) {
@@ -118,14 +119,25 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
   check_threshold(cfg_.sample_threshold, "sample");
   check_threshold(cfg_.total_threshold, "total");
   check_threshold(cfg_.unknown, "unknown");
+  check_threshold(cfg_.unknown_distance, "unknown-distance");
   if (cfg_.extra_rank < 0) bad("extra-rank must be >= 0");
   if (cfg_.block < 1) bad("block must be at least 1");
   if (cfg_.reorthonormalise_every < 1) bad("reorthonormalise-every must be at least 1");
   if (cfg_.lazy_buffer < 1) bad("lazy-buffer must be at least 1");
-  if (cfg_.classify_by == ClassifyBy::nearest_neighbour && cfg_.store_per_class == 0 && !offline())
-    bad("nearest-neighbour classification needs store-per-class > 0");
+  const bool neighbours = cfg_.classify_by == ClassifyBy::nearest_neighbour ||
+                          cfg_.classify_by == ClassifyBy::warped_neighbour;
+  if (neighbours && cfg_.store_per_class == 0 && !offline())
+    bad(to_string(cfg_.classify_by) + " classification needs store-per-class > 0");
+  if (cfg_.classify_by == ClassifyBy::warped_neighbour) {
+    // (A spatio-temporal sample is one column: nothing to warp, the Frobenius nearest neighbour.)
+    warp_radius(16, cfg_.warp.window);  // throws on a bad window
+    if (!(cfg_.warp.velocity >= 0) || !std::isfinite(cfg_.warp.velocity))
+      bad("warp-velocity must be finite and >= 0");
+    if (!(cfg_.warp.mirror >= 0) || !std::isfinite(cfg_.warp.mirror))
+      bad("warp-mirror must be finite and >= 0");
+  }
   if (!cfg_.keep_coefficients && !offline()) {
-    if (cfg_.classify_by == ClassifyBy::nearest_neighbour || cfg_.store_per_class > 0)
+    if (neighbours || cfg_.store_per_class > 0)
       bad("a per-class store and nearest-neighbour classification need keep-coefficients");
     if (cfg_.method == Method::incremental_online &&
         (cfg_.criterion == Criterion::total || cfg_.criterion == Criterion::either))
@@ -801,9 +813,10 @@ Classification IncrementalPca::classify(const Sequence& seq) {
   out.recon_error_relative = out.recon_error / std::max(residual, floor);
   std::vector<std::pair<double, std::size_t>> dist;
   const bool nn = cfg_.classify_by == ClassifyBy::nearest_neighbour;
-  std::vector<std::vector<MatrixXd>> offline_coeffs;
+  const bool warped = cfg_.classify_by == ClassifyBy::warped_neighbour;
+  if (warped) dist = warped_distances(seq, &out.mirrored);
   if (nn && !offline()) flush_store();
-  for (std::size_t i = 0; i < classes_.size(); ++i) {
+  for (std::size_t i = 0; i < classes_.size() && !warped; ++i) {
     const auto& c = classes_[i];
     if (c.n <= 0) continue;
     double best = std::numeric_limits<double>::infinity();
@@ -836,10 +849,21 @@ Classification IncrementalPca::classify(const Sequence& seq) {
   } else {
     out.margin = std::numeric_limits<double>::infinity();
   }
+  double pooled_trace = 0, pooled_n = 0;
+  for (const auto& c : classes_) {
+    pooled_trace += c.trace;
+    pooled_n += c.n;
+  }
+  const double spread = pooled_n > 0 ? std::sqrt(2.0 * pooled_trace / pooled_n) : 0.0;
+  out.distance_relative = out.distance / std::max(spread, 1e-300);
   bool unknown = false;
   if (cfg_.unknown.value > 0) {
     const double v = cfg_.unknown.relative ? out.recon_error_relative : out.recon_error;
     unknown = v > cfg_.unknown.value;
+  }
+  if (cfg_.unknown_distance.value > 0) {
+    const double v = cfg_.unknown_distance.relative ? out.distance_relative : out.distance;
+    unknown = unknown || v > cfg_.unknown_distance.value;
   }
   out.unknown = unknown;
   return out;

@@ -12,7 +12,9 @@
 #include <string_view>
 #include <vector>
 
+#include "core/classifier.hpp"
 #include "core/markers.hpp"
+#include "core/resample.hpp"
 #include "core/sample_space.hpp"
 
 namespace mimic {
@@ -44,8 +46,9 @@ enum class Criterion {
 };
 
 enum class ClassifyBy {
-  class_mean,        // nearest class mean of the coefficients
-  nearest_neighbour  // nearest stored sample of a class (bounded store, store_per_class)
+  class_mean,         // nearest class mean of the coefficients
+  nearest_neighbour,  // nearest stored sample of a class (bounded store, store_per_class)
+  warped_neighbour,  // nearest stored sample under time warping (core/classifier.hpp, Config::warp)
 };
 
 // A threshold in absolute form (squared Frobenius norm, the units of the data squared) or relative
@@ -67,6 +70,11 @@ struct Config {
   double forgetting = 1.0;          // in (0, 1]: old statistics are multiplied by it at each update
   std::size_t store_per_class = 0;  // samples kept per class for nearest-neighbour (0: none)
   ClassifyBy classify_by = ClassifyBy::class_mean;
+  WarpConfig warp;  // warped_neighbour: band, velocity features, mirrored matches
+  // warped_neighbour also: "unknown" when the distance to the nearest class exceeds this many times
+  // the pooled within-class spread sqrt(2 sum_c trace_c / sum_c n_c) (relative form; absolute: in
+  // distance units). 0 disables.
+  Threshold unknown_distance{0.0, true};
   // "unknown" when the reconstruction error exceeds this: relative form = times the mean
   // reconstruction error of the samples learned so far; absolute = squared norm. 0 disables.
   Threshold unknown{10.0, true};
@@ -115,6 +123,8 @@ struct Classification {
   std::string label;      // nearest learned behaviour; empty when nothing is learned
   std::string runner_up;  // second nearest; empty when fewer than two classes
   double distance = std::numeric_limits<double>::infinity();  // in the eigenspace
+  double distance_relative = 0;     // distance / pooled within-class spread (see unknown_distance)
+  bool mirrored = false;            // warped_neighbour: decided on the mirrored sequence
   double margin = 0;                // runner-up distance minus distance (infinity with one class)
   double recon_error = 0;           // ||X - m - E a||_F^2
   double recon_error_relative = 0;  // recon_error / mean reconstruction error of learned samples
@@ -164,6 +174,11 @@ class IncrementalPca {
   // The layout is optional (recorded in the model file); once the shape is known it must match.
   void set_layout(const Layout& layout);
   const Layout& layout() const { return layout_; }
+  // How the sequences were prepared (core/preparation.hpp), recorded in the model file so that a
+  // stream prepared differently can be refused. Unset in a model that never learned from a
+  // recorded preparation (and in model files written before it was recorded).
+  void set_preparation(const PrepareConfig& preparation) { preparation_ = preparation; }
+  const std::optional<PrepareConfig>& preparation() const { return preparation_; }
 
   // Learns one sequence (labelled when seq.label is not empty). The first sequence fixes the
   // shape; later ones must match. Throws mimic::Error on a wrong shape or non-finite value.
@@ -258,10 +273,24 @@ class IncrementalPca {
   double offline_total_error(const Eigen::MatrixXd& E, const Eigen::MatrixXd& mu) const;
   void batch_scatter(Eigen::MatrixXd& mean, Eigen::MatrixXd& S, double& w) const;
   std::uint64_t next_random();
+  // warped_neighbour: (distance, class) of every class with a stored sample, nearest first
+  // (core/ipca_classify.cpp); sets *mirrored when the mirrored sequence decided.
+  std::vector<std::pair<double, std::size_t>> warped_distances(const Sequence& seq, bool* mirrored);
+  // The exemplars' frame features as warped_distances() compares them, rebuilt only when the
+  // store or the eigenspace changed (a copy of what it was built from tells).
+  struct WarpCache {
+    std::uint64_t updates = ~std::uint64_t(0);
+    Eigen::MatrixXd E, mu;
+    std::size_t classes = 0;
+    Eigen::MatrixXd exemplars;  // features x (q * exemplars)
+    std::vector<int> cls;
+  };
+  WarpCache warp_cache_;
   friend struct ModelCodec;
 
   Config cfg_;
   Layout layout_;
+  std::optional<PrepareConfig> preparation_;
   bool truncated_ = false;
   int kmax_ = 0;
   int k_ = 0;

@@ -80,6 +80,24 @@ const char* to_string(DropReason reason) {
   return "?";
 }
 
+const char* to_string(Normalisation mode) {
+  switch (mode) {
+    case Normalisation::none:
+      return "none";
+    case Normalisation::root:
+      return "root";
+    case Normalisation::root_scale:
+      return "root-scale";
+    case Normalisation::centroid_scale:
+      return "centroid-scale";
+  }
+  return "?";
+}
+
+const char* to_string(RootReference reference) {
+  return reference == RootReference::first ? "first" : "frame";
+}
+
 void validate(const Layout& layout, const PrepareConfig& c) {
   if (c.frames < 2) throw Error("frames: q must be at least 2, not " + std::to_string(c.frames));
   if (!(c.max_gap >= 0))  // +inf is allowed: no limit, every gap is filled
@@ -87,7 +105,7 @@ void validate(const Layout& layout, const PrepareConfig& c) {
   if (!(c.max_missing >= 0 && c.max_missing <= 1))
     throw Error("max-missing: must be a fraction in [0, 1], not " + num(c.max_missing));
   const NormaliseConfig& n = c.normalise;
-  if (n.mode != Normalisation::none) {
+  if (n.mode == Normalisation::root || n.mode == Normalisation::root_scale) {
     if (n.root.empty()) throw Error("root-marker: normalisation needs a root marker");
     marker_index(layout, n.root, "root-marker");
   }
@@ -213,6 +231,30 @@ Sequence resample(const Layout& layout, std::span<const Frame> frames, std::size
 bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& c, std::string* why) {
   if (c.mode == Normalisation::none) return true;
   const auto dims = Eigen::Index(layout.dims());
+  if (c.mode == Normalisation::centroid_scale) {
+    const Eigen::Index q = seq.X.cols(), l = Eigen::Index(layout.size());
+    if (seq.X.rows() != Eigen::Index(layout.rows()))
+      throw Error("normalise: sequence has " + std::to_string(seq.X.rows()) + " rows, the layout " +
+                  std::to_string(layout.rows()));
+    Eigen::MatrixXd centre(dims, q);
+    std::vector<double> spread(static_cast<std::size_t>(q));
+    for (Eigen::Index j = 0; j < q; ++j) {
+      centre.col(j) = seq.X.col(j).reshaped(dims, l).rowwise().mean();
+      spread[std::size_t(j)] = std::sqrt(
+          (seq.X.col(j).reshaped(dims, l).colwise() - centre.col(j)).squaredNorm() / double(l));
+    }
+    const double body = q > 0 ? median(spread) : 0.0;
+    if (!(body > 0) || !std::isfinite(body)) {
+      if (why) *why = "the markers' spread about their centroid is " + num(body);
+      return false;
+    }
+    for (Eigen::Index j = 0; j < q; ++j) {
+      const Eigen::VectorXd origin = centre.col(c.reference == RootReference::first ? 0 : j);
+      for (Eigen::Index k = 0; k < l; ++k)
+        seq.X.block(k * dims, j, dims, 1) = (seq.X.block(k * dims, j, dims, 1) - origin) / body;
+    }
+    return true;
+  }
   const auto root = Eigen::Index(marker_index(layout, c.root, "root-marker"));
   const Eigen::Index q = seq.X.cols();
   if (seq.X.rows() != Eigen::Index(layout.rows()))

@@ -15,23 +15,28 @@
 namespace mimic {
 
 enum class Normalisation {
-  none,        // coordinates as they come (pixels, metres)
-  root,        // translate so that the root marker is at the origin
-  root_scale,  // translate as `root`, then divide by the body length
+  none,            // coordinates as they come (pixels, metres)
+  root,            // translate so that the root marker is at the origin
+  root_scale,      // translate as `root`, then divide by the body length
+  centroid_scale,  // translate so that the centroid of all markers is at the origin, then divide
+                   // by their spread (median over the frames of the RMS distance to the centroid)
 };
+const char* to_string(Normalisation mode);  // "none", "root", "root-scale", "centroid-scale"
 
 enum class RootReference {
   frame,  // subtract each frame's own root position (removes all travel of the body)
   first,  // subtract the root position of the sequence's first frame (keeps travel)
 };
+const char* to_string(RootReference reference);  // "frame", "first"
 
 struct NormaliseConfig {
   Normalisation mode = Normalisation::none;
-  std::string root;  // root marker name (root, root_scale)
-  RootReference reference = RootReference::frame;
+  std::string root;                                // root marker name (root, root_scale)
+  RootReference reference = RootReference::frame;  // the root's (or centroid's) frame or the first
   // Body length = distance between these two markers, median over the q resampled frames
   // (root_scale).
   std::string scale_a, scale_b;
+  bool operator==(const NormaliseConfig&) const = default;
 };
 
 struct PrepareConfig {

@@ -42,24 +42,19 @@ TEST(EvalConfusion, PredictedOnlyClassHasNoRecall) {
   EXPECT_DOUBLE_EQ(empty.accuracy(), 0.0);
 }
 
-TEST(EvalSequence, VelocityRowsAreDifferences) {
-  Sequence s;
-  s.X.resize(1, 4);
-  s.X << 0, 1, 4, 9;
-  add_velocity(s);
-  ASSERT_EQ(s.X.rows(), 2);
-  EXPECT_DOUBLE_EQ(s.X(1, 0), 1.0);
-  EXPECT_DOUBLE_EQ(s.X(1, 1), 2.0);
-  EXPECT_DOUBLE_EQ(s.X(1, 2), 4.0);
-  EXPECT_DOUBLE_EQ(s.X(1, 3), 5.0);
-}
-
-TEST(EvalSequence, AutoNormaliseFindsHipAndNeck) {
+TEST(EvalSequence, AutoNormaliseFindsHipAndHead) {
   const NormaliseConfig n = auto_normalise(msr::layout(2));
   EXPECT_EQ(n.mode, Normalisation::root_scale);
   EXPECT_EQ(n.root, "hip_c");
-  EXPECT_EQ(n.scale_b, "neck");
-  EXPECT_EQ(auto_normalise(Layout({"a", "b"}, 2)).mode, Normalisation::none);
+  EXPECT_EQ(n.scale_a, "hip_c");
+  EXPECT_EQ(n.scale_b, "head");
+  EXPECT_EQ(n.reference, RootReference::first);
+  const NormaliseConfig h = auto_normalise(Layout({"neck", "waist", "r_hand"}, 2));
+  EXPECT_EQ(h.root, "waist");
+  EXPECT_EQ(h.scale_b, "neck");
+  // Markers without such names: the centroid and the spread of all of them.
+  EXPECT_EQ(auto_normalise(Layout({"a", "b"}, 2)).mode, Normalisation::centroid_scale);
+  EXPECT_EQ(auto_normalise(Layout({"a"}, 2)).mode, Normalisation::none);
 }
 
 TEST(EvalSequence, LabelFromFramesThenMetadata) {
@@ -106,7 +101,8 @@ TEST(EvalEvaluate, SeparableClassesAreAllRight) {
   const Layout layout({"hip_c", "neck", "hand"}, 2);
   std::mt19937 rng(7);
   for (SampleSpace space : {SampleSpace::kSpatial, SampleSpace::kSpatiotemporal}) {
-    for (ClassifyBy by : {ClassifyBy::nearest_neighbour, ClassifyBy::class_mean}) {
+    for (ClassifyBy by :
+         {ClassifyBy::warped_neighbour, ClassifyBy::nearest_neighbour, ClassifyBy::class_mean}) {
       EvalConfig cfg = default_eval_config();
       cfg.prepare.normalise = auto_normalise(layout);
       cfg.model.space = space;

@@ -41,7 +41,8 @@ TEST(IpcaClassify, NearestBehaviourInBothSpacesAndAllMethods) {
     for (auto method :
          {Method::new_training, Method::nonincremental_online, Method::incremental_online,
           Method::nonincremental_offline, Method::incremental_offline}) {
-      for (auto by : {mimic::ClassifyBy::class_mean, mimic::ClassifyBy::nearest_neighbour}) {
+      for (auto by : {mimic::ClassifyBy::class_mean, mimic::ClassifyBy::nearest_neighbour,
+                      mimic::ClassifyBy::warped_neighbour}) {
         Behaviours b(40);
         Config c;
         c.space = space;

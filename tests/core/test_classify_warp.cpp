@@ -1,0 +1,343 @@
+// core/classifier.hpp and ClassifyBy::warped_neighbour: DTW against a literal full-matrix
+// reference, LB_Keogh never above DTW, the pruned search equal to the exhaustive one, robustness to
+// speed and phase, mirrored matches for left-handed performers, distance-based unknowns.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include "core/classifier.hpp"
+#include "core/defaults.hpp"
+#include "core/error.hpp"
+#include "core/ipca.hpp"
+#include "core/msr_action3d.hpp"
+
+using namespace mimic;
+using Eigen::MatrixXd;
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The textbook DTW: the full (q+1) x (q+1) cost matrix, cells outside the band infinite.
+double reference_dtw(const MatrixXd& a, const MatrixXd& b, int radius) {
+  const int q = int(a.cols());
+  MatrixXd D = MatrixXd::Constant(q + 1, q + 1, kInf);
+  D(0, 0) = 0;
+  for (int i = 1; i <= q; ++i)
+    for (int j = 1; j <= q; ++j) {
+      if (std::abs(i - j) > radius) continue;
+      const double c = (a.col(i - 1) - b.col(j - 1)).squaredNorm();
+      D(i, j) = c + std::min({D(i - 1, j - 1), D(i - 1, j), D(i, j - 1)});
+    }
+  return std::sqrt(D(q, q));
+}
+
+MatrixXd random_matrix(int rows, int cols, std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  MatrixXd m(rows, cols);
+  for (int i = 0; i < m.size(); ++i) m.data()[i] = n(rng);
+  return m;
+}
+
+}  // namespace
+
+TEST(ClassifyWarp, DistanceEqualsTheFullMatrixReference) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int dim = 1 + trial % 5, q = 2 + trial % 19;
+    const MatrixXd a = random_matrix(dim, q, rng), b = random_matrix(dim, q, rng);
+    for (int r : {0, 1, 2, 5, q}) {
+      const double want = reference_dtw(a, b, r);
+      EXPECT_NEAR(warped_distance(a.data(), b.data(), dim, q, r), want, 1e-12 * (1 + want))
+          << "dim " << dim << " q " << q << " r " << r;
+    }
+  }
+}
+
+TEST(ClassifyWarp, NoWarpingIsTheFrobeniusDistance) {
+  std::mt19937 rng(4);
+  const MatrixXd a = random_matrix(3, 16, rng), b = random_matrix(3, 16, rng);
+  EXPECT_NEAR(warped_distance(a.data(), b.data(), 3, 16, 0), (a - b).norm(), 1e-12);
+  EXPECT_EQ(warp_radius(16, 0.0), 0);
+  EXPECT_EQ(warp_radius(32, 0.15), 5);  // round(0.15 * 31)
+  EXPECT_EQ(warp_radius(16, 2.0), 15);  // at most the whole sequence
+  EXPECT_THROW(warp_radius(16, -0.1), Error);
+}
+
+TEST(ClassifyWarp, AbandonsOnlyAboveTheLimit) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 100; ++trial) {
+    const MatrixXd a = random_matrix(4, 12, rng), b = random_matrix(4, 12, rng);
+    const double d = warped_distance(a.data(), b.data(), 4, 12, 3);
+    EXPECT_EQ(warped_distance(a.data(), b.data(), 4, 12, 3, d * 1.0000001), d);
+    EXPECT_EQ(warped_distance(a.data(), b.data(), 4, 12, 3, d * 0.999), kInf);
+  }
+}
+
+TEST(ClassifyWarp, LowerBoundNeverExceedsTheDistance) {
+  std::mt19937 rng(6);
+  for (int trial = 0; trial < 300; ++trial) {
+    const int dim = 1 + trial % 4, q = 3 + trial % 30, r = trial % 6;
+    const MatrixXd a = random_matrix(dim, q, rng), b = random_matrix(dim, q, rng);
+    const Envelope e = envelope(a, r);
+    const double lb = lb_keogh(e, b.data()), d = warped_distance(a.data(), b.data(), dim, q, r);
+    EXPECT_LE(lb, d * (1 + 1e-12)) << "dim " << dim << " q " << q << " r " << r;
+  }
+  // A sequence inside its own envelope has bound 0.
+  const MatrixXd a = random_matrix(2, 10, rng);
+  EXPECT_EQ(lb_keogh(envelope(a, 2), a.data()), 0.0);
+}
+
+TEST(ClassifyWarp, PrunedSearchFindsTheExhaustiveNearestTwo) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 60; ++trial) {
+    const int dim = 3, q = 16, classes = 2 + trial % 6, n = 5 + trial % 40, r = trial % 5;
+    std::uniform_int_distribution<int> pick(0, classes - 1);
+    MatrixXd ex(dim, q * n);
+    std::vector<int> cls(static_cast<std::size_t>(n));
+    for (int e = 0; e < n; ++e) {
+      cls[std::size_t(e)] = pick(rng);
+      ex.middleCols(e * q, q) =
+          random_matrix(dim, q, rng) + MatrixXd::Constant(dim, q, cls[std::size_t(e)]);
+    }
+    const MatrixXd query = random_matrix(dim, q, rng) + MatrixXd::Constant(dim, q, pick(rng));
+    std::vector<double> want(std::size_t(classes), kInf);
+    for (int e = 0; e < n; ++e)
+      want[std::size_t(cls[std::size_t(e)])] = std::min(
+          want[std::size_t(cls[std::size_t(e)])], reference_dtw(query, ex.middleCols(e * q, q), r));
+    std::vector<int> order(static_cast<std::size_t>(classes));
+    for (int c = 0; c < classes; ++c) order[std::size_t(c)] = c;
+    std::sort(order.begin(), order.end(),
+              [&](int x, int y) { return want[std::size_t(x)] < want[std::size_t(y)]; });
+    const NearestClasses got = nearest_classes(query, ex, cls, classes, r);
+    ASSERT_EQ(got.best, order[0]);
+    EXPECT_NEAR(got.distance[std::size_t(got.best)], want[std::size_t(order[0])], 1e-9);
+    if (std::isfinite(want[std::size_t(order[1])])) {
+      ASSERT_EQ(got.second, order[1]);
+      EXPECT_NEAR(got.distance[std::size_t(got.second)], want[std::size_t(order[1])], 1e-9);
+    }
+    for (int c = 0; c < classes; ++c) {  // the others: never below the runner-up
+      if (c != got.best && c != got.second && got.second >= 0) {
+        EXPECT_GE(got.distance[std::size_t(c)], got.distance[std::size_t(got.second)]);
+      }
+    }
+    EXPECT_EQ(got.compared + got.bounded, std::size_t(n));
+  }
+}
+
+TEST(ClassifyWarp, VelocityFeaturesAreScaledDifferences) {
+  MatrixXd a(1, 4);
+  a << 0, 1, 4, 9;
+  const MatrixXd f = frame_features(a, 0.5);
+  ASSERT_EQ(f.rows(), 2);
+  // dA/dt over unit sequence time = difference per frame times (q - 1) = 3; weighted by 0.5.
+  EXPECT_DOUBLE_EQ(f(1, 0), 0.5 * 3 * 1.0);
+  EXPECT_DOUBLE_EQ(f(1, 1), 0.5 * 3 * 2.0);
+  EXPECT_DOUBLE_EQ(f(1, 2), 0.5 * 3 * 4.0);
+  EXPECT_DOUBLE_EQ(f(1, 3), 0.5 * 3 * 5.0);
+  EXPECT_EQ(frame_features(a, 0.0), a);
+}
+
+TEST(ClassifyWarp, MirrorMapPairsTheSides) {
+  const Layout& msr = msr::layout(2);
+  const std::vector<std::size_t> map = mirror_map(msr);
+  ASSERT_EQ(map.size(), msr.size());
+  EXPECT_EQ(msr.names()[map[*msr.index_of("l_hand")]], "r_hand");
+  EXPECT_EQ(msr.names()[map[*msr.index_of("r_foot")]], "l_foot");
+  EXPECT_EQ(map[*msr.index_of("head")], *msr.index_of("head"));
+  EXPECT_EQ(mirror_map(Layout({"left_arm", "right_arm", "top"}, 2)),
+            (std::vector<std::size_t>{1, 0, 2}));
+  EXPECT_EQ(mirror_map(Layout({"arm_l", "arm_r"}, 2)), (std::vector<std::size_t>{1, 0}));
+  EXPECT_TRUE(mirror_map(Layout({"a", "b"}, 2)).empty());
+  // Mirroring twice gives the sequence back; the root stays where it is.
+  std::mt19937 rng(8);
+  const MatrixXd X = random_matrix(int(msr.rows()), 8, rng);
+  const int root = int(*msr.index_of("hip_c"));
+  const MatrixXd M = mirror_sequence(X, 2, map, root);
+  EXPECT_TRUE(M.row(2 * root).isApprox(X.row(2 * root)));
+  EXPECT_TRUE(M.row(2 * root + 1).isApprox(X.row(2 * root + 1)));
+  EXPECT_TRUE(mirror_sequence(M, 2, map, root).isApprox(X, 1e-12));
+  const int lh = int(*msr.index_of("l_hand")), rh = int(*msr.index_of("r_hand"));
+  EXPECT_NEAR(M(2 * lh, 0), 2 * X(2 * root, 0) - X(2 * rh, 0), 1e-12);
+  EXPECT_EQ(M(2 * lh + 1, 0), X(2 * rh + 1, 0));
+}
+
+namespace {
+
+// A two-armed figure (5 markers: root, head, each hand and elbow) performing "wave" (one arm up
+// and down twice), "raise" (one arm up and held) or "swing" (one arm out sideways and back), with
+// the arm chosen by `left`; `speed` < 1 ends the motion early and holds (a faster performer),
+// `phase` delays its start.
+const Layout& arms_layout() {
+  static const Layout l({"hip_c", "head", "l_hand", "r_hand", "l_elbow", "r_elbow"}, 2);
+  return l;
+}
+
+Sequence perform(int behaviour, bool left, double speed, double phase, std::mt19937& rng,
+                 std::size_t q = 32) {
+  std::normal_distribution<double> noise(0, 0.01);
+  Sequence s;
+  s.X.resize(12, Eigen::Index(q));
+  for (std::size_t j = 0; j < q; ++j) {
+    const double t = std::clamp((double(j) / double(q - 1) - phase) / speed, 0.0, 1.0);
+    double up = 0, out = 0;
+    if (behaviour == 0) up = 0.5 - 0.5 * std::cos(4 * std::numbers::pi * t);
+    if (behaviour == 1) up = std::min(1.0, 2 * t);
+    if (behaviour == 2) out = std::sin(std::numbers::pi * t);
+    const double side = left ? -1 : 1;
+    const double rest[6][2] = {{0, 0}, {0, -3}, {-1, 0}, {1, 0}, {-1, -1}, {1, -1}};
+    for (int m = 0; m < 6; ++m) {
+      double x = rest[m][0], y = rest[m][1];
+      const bool moving = left ? (m == 2 || m == 4) : (m == 3 || m == 5);
+      if (moving) {
+        const double reach = m >= 4 ? 0.5 : 1.0;
+        y -= reach * 3 * up;
+        x += side * reach * 2 * out;
+      }
+      s.X(2 * m, Eigen::Index(j)) = x + noise(rng);
+      s.X(2 * m + 1, Eigen::Index(j)) = y + noise(rng);
+    }
+  }
+  return s;
+}
+
+const char* kNames[] = {"wave", "raise", "swing"};
+
+IncrementalPca train_arms(const Config& c, std::mt19937& rng) {
+  IncrementalPca m(c);
+  m.set_layout(arms_layout());
+  PrepareConfig p;
+  p.normalise.mode = Normalisation::root;
+  p.normalise.root = "hip_c";
+  m.set_preparation(p);
+  for (int rep = 0; rep < 4; ++rep)
+    for (int b = 0; b < 3; ++b) {
+      Sequence s = perform(b, false, 1.0, 0.0, rng);
+      s.label = kNames[b];
+      m.update(s);
+    }
+  return m;
+}
+
+}  // namespace
+
+TEST(ClassifyWarp, FasterAndShiftedPerformancesStayInTheirClass) {
+  std::mt19937 rng(9);
+  Config c = default_model_config();
+  c.k = 4;
+  Config frobenius = c;
+  frobenius.classify_by = ClassifyBy::nearest_neighbour;
+  IncrementalPca warped = train_arms(c, rng);
+  std::mt19937 rng2(9);
+  IncrementalPca plain = train_arms(frobenius, rng2);
+  int warped_right = 0, plain_right = 0, n = 0;
+  double warped_distance_sum = 0, plain_distance_sum = 0;
+  for (double speed : {0.75, 0.85})
+    for (double phase : {0.05, 0.1})
+      for (int b = 0; b < 3; ++b) {
+        const Sequence s = perform(b, false, speed, phase, rng);
+        const Classification w = warped.classify(s), p = plain.classify(s);
+        warped_right += w.label == kNames[b];
+        plain_right += p.label == kNames[b];
+        warped_distance_sum += w.distance;
+        plain_distance_sum += p.distance;
+        ++n;
+      }
+  EXPECT_EQ(warped_right, n);
+  EXPECT_EQ(plain_right, n);  // these classes are far apart: both decide right, but
+  // the warped distance to the own class stays near the noise level while the frame-by-frame one
+  // grows with the change of timing.
+  EXPECT_LT(warped_distance_sum, 0.5 * plain_distance_sum)
+      << warped_distance_sum << " vs " << plain_distance_sum;
+  // A performance as timed as the training ones is as near under both.
+  const Sequence same = perform(0, false, 1.0, 0.0, rng);
+  EXPECT_NEAR(warped.classify(same).distance, plain.classify(same).distance,
+              0.3 * plain.classify(same).distance);
+}
+
+TEST(ClassifyWarp, LeftHandedPerformerIsRecognisedByTheMirroredMatch) {
+  std::mt19937 rng(10);
+  Config c = default_model_config();
+  c.k = 4;
+  Config no_mirror = c;
+  no_mirror.warp.mirror = 0;
+  IncrementalPca with = train_arms(c, rng);
+  std::mt19937 rng2(10);
+  IncrementalPca without = train_arms(no_mirror, rng2);
+  int right_with = 0, right_without = 0, mirrored = 0;
+  for (int rep = 0; rep < 3; ++rep)
+    for (int b = 0; b < 3; ++b) {
+      const Sequence s = perform(b, true, 1.0, 0.0, rng);  // left arm
+      const Classification r = with.classify(s);
+      right_with += r.label == kNames[b];
+      mirrored += r.mirrored;
+      right_without += without.classify(s).label == kNames[b];
+    }
+  EXPECT_EQ(right_with, 9);
+  EXPECT_EQ(mirrored, 9);
+  EXPECT_LT(right_without, 9);
+  // Right-handed performances are still decided directly.
+  const Classification r = with.classify(perform(0, false, 1.0, 0.0, rng));
+  EXPECT_EQ(r.label, "wave");
+  EXPECT_FALSE(r.mirrored);
+}
+
+TEST(ClassifyWarp, MirrorPairsAsClassesAreNotConfused) {
+  // When left and right versions are different classes (the paper's M1 raise right hand, M2 raise
+  // left hand), each is matched directly: a mirrored match is only taken when clearly better.
+  std::mt19937 rng(11);
+  Config c = default_model_config();
+  c.k = 4;
+  IncrementalPca m(c);
+  m.set_layout(arms_layout());
+  for (int rep = 0; rep < 5; ++rep)
+    for (bool left : {false, true}) {
+      Sequence s = perform(1, left, 1.0, 0.0, rng);
+      s.label = left ? "raise_left" : "raise_right";
+      m.update(s);
+    }
+  for (int rep = 0; rep < 10; ++rep)
+    for (bool left : {false, true})
+      EXPECT_EQ(m.classify(perform(1, left, 1.0, 0.0, rng)).label,
+                left ? "raise_left" : "raise_right");
+}
+
+TEST(ClassifyWarp, FarSequencesAreUnknownByDistance) {
+  std::mt19937 rng(12);
+  Config c = default_model_config();
+  c.k = 4;
+  IncrementalPca m = train_arms(c, rng);
+  const Classification known = m.classify(perform(0, false, 1.0, 0.0, rng));
+  EXPECT_FALSE(known.unknown);
+  EXPECT_LT(known.distance_relative, c.unknown_distance.value);
+  // Both arms swinging wildly: unlike every class.
+  Sequence odd = perform(2, false, 1.0, 0.0, rng);
+  for (Eigen::Index j = 0; j < odd.X.cols(); ++j) odd.X.col(j) *= 1.0 + 2.0 * double(j % 2);
+  const Classification far = m.classify(odd);
+  EXPECT_GT(far.distance_relative, c.unknown_distance.value);
+  EXPECT_TRUE(far.unknown);
+}
+
+TEST(ClassifyWarp, NoWarpingEqualsNearestNeighbour) {
+  // warped-neighbour with window 0 is the Frobenius nearest neighbour of the same store.
+  std::mt19937 rng(13);
+  Config c = default_model_config();
+  c.k = 4;
+  c.warp.window = 0;
+  c.warp.mirror = 0;
+  Config nn = c;
+  nn.classify_by = ClassifyBy::nearest_neighbour;
+  std::mt19937 rng2 = rng;
+  IncrementalPca a = train_arms(c, rng), b = train_arms(nn, rng2);
+  for (int i = 0; i < 12; ++i) {
+    const Sequence s = perform(i % 3, false, 0.8 + 0.02 * i, 0.01 * i, rng);
+    const Classification x = a.classify(s), y = b.classify(s);
+    EXPECT_EQ(x.label, y.label);
+    EXPECT_NEAR(x.distance, y.distance, 1e-9 * (1 + y.distance));
+    EXPECT_NEAR(x.margin, y.margin, 1e-9 * (1 + y.distance));
+  }
+}

@@ -1,0 +1,133 @@
+// core/preparation.hpp: the defaults, centroid normalisation, comparing two preparations (the
+// message a model gives for a stream prepared differently) and the seqbuffer properties both ways.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/error.hpp"
+#include "core/humanoid.hpp"
+#include "core/msr_action3d.hpp"
+#include "core/preparation.hpp"
+
+using namespace mimic;
+
+namespace {
+
+std::vector<Frame> moving(const Layout& layout, double dx, double dy, double s,
+                          std::size_t n = 20) {
+  std::vector<Frame> frames;
+  for (std::size_t i = 0; i < n; ++i) {
+    Frame f(layout.size());
+    f.time = double(i) / 10.0;
+    for (std::size_t k = 0; k < layout.size(); ++k)
+      f.markers[k] = Marker::at(dx + s * (double(k) + std::sin(0.3 * double(i + k))),
+                                dy + s * (double(k * k) * 0.1 + std::cos(0.2 * double(i))));
+    frames.push_back(f);
+  }
+  return frames;
+}
+
+}  // namespace
+
+TEST(SeqPreparation, DefaultsAreBodyNormalised) {
+  const PrepareConfig m = default_preparation(msr::layout(2));
+  EXPECT_EQ(m.frames, kDefaultFrames);
+  EXPECT_EQ(m.normalise.mode, Normalisation::root_scale);
+  EXPECT_EQ(m.normalise.root, "hip_c");
+  EXPECT_EQ(m.normalise.scale_b, "head");
+  EXPECT_TRUE(std::isinf(m.max_gap));
+  EXPECT_EQ(m.max_missing, kDefaultMaxMissing);
+  const PrepareConfig h = default_preparation(humanoid::layout());
+  EXPECT_EQ(h.normalise.mode, Normalisation::root_scale);
+  EXPECT_EQ(h.normalise.root, "waist");
+  EXPECT_EQ(h.normalise.scale_b, "head");
+}
+
+TEST(SeqPreparation, CentroidScaleRemovesPositionAndSize) {
+  const Layout layout({"a", "b", "c", "d"}, 2);
+  PrepareConfig p = default_preparation(layout);
+  ASSERT_EQ(p.normalise.mode, Normalisation::centroid_scale);
+  for (RootReference ref : {RootReference::first, RootReference::frame}) {
+    p.normalise.reference = ref;
+    const Prepared a = prepare(layout, moving(layout, 0, 0, 1), p);
+    const Prepared b = prepare(layout, moving(layout, 300, -40, 2.5), p);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_TRUE(a.sequence->X.isApprox(b.sequence->X, 1e-10));
+    // The first frame's centroid is at the origin.
+    EXPECT_NEAR(a.sequence->X.col(0).reshaped(2, 4).rowwise().mean().norm(), 0.0, 1e-12);
+  }
+  // Every marker at one point: no spread to divide by, refused with the reason.
+  std::vector<Frame> still = moving(layout, 0, 0, 0);
+  const Prepared d = prepare(layout, still, p);
+  EXPECT_FALSE(d.ok());
+  EXPECT_EQ(d.reason, DropReason::degenerate);
+  EXPECT_NE(d.message.find("spread"), std::string::npos) << d.message;
+}
+
+TEST(SeqPreparation, DifferencesNameTheSeqbufferPropertyThatFixesThem) {
+  const Layout& layout = humanoid::layout();
+  const PrepareConfig model = default_preparation(layout);
+  EXPECT_TRUE(preparation_differences(model, model).empty());
+  EXPECT_TRUE(same_preparation(model, model));
+  PrepareConfig stream = model;
+  stream.normalise = NormaliseConfig{};  // normalise=none
+  stream.frames = 16;
+  const std::vector<std::string> d = preparation_differences(model, stream);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0],
+            "frames: the model was trained with 32, the stream has 16: set seqbuffer frames=32");
+  EXPECT_EQ(d[1],
+            "normalise: the model was trained with root-scale, the stream has none: set "
+            "seqbuffer normalise=root-scale");
+  // Only what makes the sequences differ counts: not the gap limits.
+  stream = model;
+  stream.max_gap = 0.2;
+  stream.max_missing = 0.1;
+  EXPECT_TRUE(same_preparation(model, stream));
+  stream = model;
+  stream.normalise.scale_b = "neck";
+  ASSERT_EQ(preparation_differences(model, stream).size(), 1u);
+  EXPECT_NE(
+      preparation_differences(model, stream)[0].find("set seqbuffer scale-markers=waist,head"),
+      std::string::npos);
+  stream = model;
+  stream.normalise.reference = RootReference::frame;
+  ASSERT_EQ(preparation_differences(model, stream).size(), 1u);
+  EXPECT_NE(preparation_differences(model, stream)[0].find("root-reference=first"),
+            std::string::npos);
+}
+
+TEST(SeqPreparation, PropertiesBothWays) {
+  const Layout& layout = msr::layout(2);
+  const PrepareConfig p = default_preparation(layout);
+  const auto props = seqbuffer_properties(p);
+  ASSERT_EQ(props.size(), 7u);
+  EXPECT_EQ(props[0], (std::pair<std::string, std::string>{"frames", "32"}));
+  EXPECT_EQ(props[1].second, "root-scale");
+  EXPECT_EQ(props[4].second, "hip_c,head");
+  EXPECT_EQ(props[5].second, "inf");
+  const PrepareConfig back = preparation_from_properties(props, layout);
+  EXPECT_TRUE(same_preparation(p, back));
+  EXPECT_TRUE(std::isinf(back.max_gap));
+  // normalise=auto resolves with the layout, as seqbuffer does.
+  EXPECT_TRUE(same_preparation(preparation_from_properties({{"normalise", "auto"}}, layout), p));
+  const PrepareConfig none =
+      preparation_from_properties({{"normalise", "none"}, {"frames", "16"}}, layout);
+  EXPECT_EQ(none.normalise.mode, Normalisation::none);
+  EXPECT_EQ(none.frames, 16u);
+  EXPECT_THROW(preparation_from_properties({{"normalise", "sideways"}}, layout), Error);
+  EXPECT_THROW(preparation_from_properties({{"frames", "1"}}, layout), Error);
+  EXPECT_THROW(preparation_from_properties({{"colour", "red"}}, layout), Error);
+  try {
+    preparation_from_properties({{"normalise", "root"}, {"root-marker", "tail"}}, layout);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("root-marker: marker 'tail' is not in the layout"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(describe(p),
+            "q 32, root-scale (root hip_c, first frame; length hip_c-head), max-gap inf s, "
+            "max-missing 50%");
+}
