@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <numeric>
 
 #include "core/error.hpp"
@@ -235,9 +233,6 @@ NearestClasses nearest_classes(const MatrixXd& query, const MatrixXd& exemplars,
   }
   out.best = c1;
   out.second = c2;
-  if (std::getenv("MIMIC_DEBUG_NN"))
-    std::fprintf(stderr, "nn compared %zu bounded %zu d1 %g d2 %g\n", out.compared, out.bounded, d1,
-                 d2);
   return out;
 }
 

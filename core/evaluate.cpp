@@ -112,8 +112,9 @@ EvalResult run_evaluation(const std::vector<Sequence>& train, const std::vector<
     if (progress) progress(r.train, total);
   }
   for (const Sequence& s : test) {
-    const Classification c = pca.classify(s);
+    Classification c = pca.classify(s);
     r.confusion.add(s.label, c.label);
+    r.decisions.push_back(std::move(c));
     ++r.test;
     if (progress) progress(r.train + r.test, total);
   }

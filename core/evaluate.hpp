@@ -59,9 +59,10 @@ class Confusion {
 
 struct EvalResult {
   Confusion confusion;
-  std::size_t train = 0;  // training sequences learned
-  std::size_t test = 0;   // test sequences classified
-  int k = 0;              // eigen behaviours used
+  std::vector<Classification> decisions;  // one per test sequence, in order
+  std::size_t train = 0;                  // training sequences learned
+  std::size_t test = 0;                   // test sequences classified
+  int k = 0;                              // eigen behaviours used
 };
 
 // Trains on `train` (all labelled) and classifies `test` (all labelled, their labels are the

@@ -274,12 +274,14 @@ void run_classify(const EvalOptions& o) {
   for (SampleSpace space : spaces_of(o.space.empty() ? "spatial" : o.space)) {
     const EvalConfig cfg = make_config(o, *layout, space);
     nlohmann::json dropped = nlohmann::json::array();
-    auto make = [&](const std::vector<MarkerFile>& raw, const std::vector<std::string>& files) {
+    auto make = [&](const std::vector<MarkerFile>& raw, const std::vector<std::string>& files,
+                    std::vector<std::string>* kept) {
       std::vector<Sequence> out;
       for (std::size_t i = 0; i < raw.size(); ++i) {
         Prepared p = make_sequence(*layout, raw[i].frames, cfg, recording_label(raw[i]));
         if (p.ok()) {
           out.push_back(std::move(*p.sequence));
+          if (kept) kept->push_back(files[i]);
         } else {
           std::cerr << "mimic: note: " << files[i] << ": dropped (" << to_string(p.reason) << ": "
                     << p.message << ")\n";
@@ -289,18 +291,37 @@ void run_classify(const EvalOptions& o) {
       }
       return out;
     };
-    const std::vector<Sequence> train = make(train_raw, train_files);
-    const std::vector<Sequence> test = make(test_raw, test_files);
+    std::vector<std::string> test_kept;
+    const std::vector<Sequence> train = make(train_raw, train_files, nullptr);
+    const std::vector<Sequence> test = make(test_raw, test_files, &test_kept);
     Progress progress("evaluating " + to_string(space), train.size() + test.size());
-    const EvalResult r =
-        evaluate(train, test, cfg.model, [&](std::size_t d, std::size_t) { progress.update(d); });
+    const EvalResult r = evaluate(train, test, cfg, *layout,
+                                  [&](std::size_t d, std::size_t) { progress.update(d); });
     progress.finish();
-    std::printf("%s: accuracy %s (%zu of %zu; trained on %zu, k %d, q %zu)\n",
-                to_string(space).c_str(), pct(r.confusion.accuracy()).c_str(),
-                r.confusion.correct(), r.test, r.train, r.k, cfg.prepare.frames);
+    // A test recording that could not be prepared is no decision: an error.
+    const double all =
+        test_files.empty() ? 0.0 : double(r.confusion.correct()) / double(test_files.size());
+    std::size_t unknown = 0;
+    nlohmann::json decisions = nlohmann::json::array();
+    for (std::size_t i = 0; i < r.decisions.size(); ++i) {
+      const Classification& c = r.decisions[i];
+      unknown += c.unknown;
+      decisions.push_back({{"file", test_kept[i]},
+                           {"truth", test[i].label},
+                           {"label", c.label},
+                           {"unknown", c.unknown},
+                           {"mirrored", c.mirrored},
+                           {"distance", c.distance}});
+    }
+    std::printf("%s: accuracy %s (%zu of %zu; trained on %zu, k %d, %s; %zu found unknown)\n",
+                to_string(space).c_str(), pct(all).c_str(), r.confusion.correct(),
+                test_files.size(), r.train, r.k, describe(cfg.prepare).c_str(), unknown);
     print_result(r);
     nlohmann::json s = describe(r);
     s["dropped"] = dropped;
+    s["accuracy_dropped_as_errors"] = all;
+    s["unknown"] = unknown;
+    s["decisions"] = decisions;
     j["spaces"][to_string(space)] = s;
   }
   write_json(o.json, j);
@@ -573,6 +594,7 @@ void run_msr(const EvalOptions& o) {
       continue;
     }
     nlohmann::json js;
+    nlohmann::json decisions = nlohmann::json::array();
     double sum = 0, sum_all = 0;
     for (int subset = 1; subset <= 3; ++subset) {
       // The protocol's split, or (--loso) the five leave-one-subject-out folds of its training
@@ -583,7 +605,7 @@ void run_msr(const EvalOptions& o) {
       else
         splits.push_back(msr_cross_subject(entries, subset));
       EvalResult r;
-      std::size_t subset_train = 0, subset_test = 0, usable = 0;
+      std::size_t subset_train = 0, subset_test = 0, usable = 0, unknown = 0;
       for (const MsrSplit& split : splits) {
         std::vector<Sequence> train, test;
         for (const auto& e : split.train)
@@ -602,6 +624,21 @@ void run_msr(const EvalOptions& o) {
                                          [&](std::size_t d, std::size_t) { progress.update(d); });
         progress.finish();
         r.confusion.add(fold.confusion);
+        std::size_t t = 0;
+        for (const auto& e : split.test)
+          if (seqs[index[e.id.stem()]]) {
+            const Classification& c = fold.decisions[t++];
+            decisions.push_back({{"sequence", e.id.stem()},
+                                 {"subset", subset},
+                                 {"truth", std::string(msr::action_label(e.id.action))},
+                                 {"label", c.label},
+                                 {"unknown", c.unknown},
+                                 {"mirrored", c.mirrored},
+                                 {"distance", c.distance},
+                                 {"margin", std::isfinite(c.margin) ? nlohmann::json(c.margin)
+                                                                    : nlohmann::json("inf")}});
+            unknown += c.unknown;
+          }
         r.train += fold.train;
         r.test += fold.test;
         r.k = fold.k;
@@ -615,14 +652,17 @@ void run_msr(const EvalOptions& o) {
                   subset, pct(r.confusion.accuracy()).c_str(), r.confusion.correct(), r.test,
                   r.train, subset_train, subset_test);
       const double all = usable ? double(r.confusion.correct()) / double(usable) : 0.0;
-      std::printf("        %6s  counting the %zu dropped test sequences as errors\n",
-                  pct(all).c_str(), usable - r.test);
+      std::printf(
+          "        %6s  counting the %zu dropped test sequences as errors; %zu found "
+          "unknown\n",
+          pct(all).c_str(), usable - r.test, unknown);
       sum += r.confusion.accuracy();
       sum_all += all;
       nlohmann::json s = describe(r);
       s["subset_train"] = subset_train;
       s["subset_test"] = subset_test;
       s["accuracy_dropped_as_errors"] = all;
+      s["unknown"] = unknown;
       js["AS" + std::to_string(subset)] = s;
     }
     std::printf("  mean %6s  (%s counting dropped test sequences as errors)\n",
@@ -633,6 +673,7 @@ void run_msr(const EvalOptions& o) {
                                                        : nlohmann::json("inf");
     js["max_missing"] = cfg.prepare.max_missing;
     js["dropped"] = dropped;
+    js["decisions"] = decisions;
     js["k"] = cfg.model.k;
     js["frames"] = cfg.prepare.frames;
     js["classify_by"] = to_string(cfg.model.classify_by);

@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# MSR Action3D cross-subject accuracy (Li, Zhang & Liu, CVPR workshops 2010), both sample spaces,
-# default settings, plus the class-mean, velocity and live-stream-limits variants. Results: out/bench/eval-msr*.json
+# MSR Action3D (Li, Zhang & Liu, CVPR workshops 2010), 2D joints: the leave-one-subject-out run on
+# the training subjects the defaults were chosen by, and the cross-subject protocol with the
+# defaults (timed: the whole run, reading the 567 files included). Results: out/bench/eval-msr*.json
 # and out/bench/eval-msr.txt.
 set -euo pipefail
 BUILD=${1:-build}
-DATA=../shared/data/msr-action3d-2d
+DATA=${MIMIC_SHARED_DIR:-../shared}/data/msr-action3d-2d
 OUT=out/bench
 mkdir -p "$OUT"
 if [ ! -d "$DATA" ]; then
@@ -12,16 +13,15 @@ if [ ! -d "$DATA" ]; then
   exit 0
 fi
 {
-  echo "# mimic eval msr-action3d $DATA"
   TIMEFORMAT="%R s wall, %U s user"
-  time "$BUILD/bin/mimic" eval msr-action3d "$DATA" --json "$OUT/eval-msr.json" 2>/dev/null
-  echo "# --classify-by class-mean"
-  "$BUILD/bin/mimic" eval msr-action3d "$DATA" --classify-by class-mean \
-    --json "$OUT/eval-msr-class-mean.json" 2>/dev/null
-  echo "# --velocity"
-  "$BUILD/bin/mimic" eval msr-action3d "$DATA" --velocity --json "$OUT/eval-msr-velocity.json" \
+  echo "# mimic eval msr-action3d $DATA --loso (training subjects only)"
+  time "$BUILD/bin/mimic" eval msr-action3d "$DATA" --loso --json "$OUT/eval-msr-loso.json" 2>/dev/null
+  echo "# mimic eval msr-action3d $DATA (cross-subject), three runs"
+  for i in 1 2 3; do
+    time "$BUILD/bin/mimic" eval msr-action3d "$DATA" --json "$OUT/eval-msr.json" 2>/dev/null >/dev/null
+  done
+  "$BUILD/bin/mimic" eval msr-action3d "$DATA" 2>/dev/null
+  echo "# the paper's scenario: subject 1 labelled, 3 5 7 9 self-trained, then the test subjects"
+  "$BUILD/bin/mimic" eval msr-action3d "$DATA" --self-train --json "$OUT/eval-msr-self-train.json" \
     2>/dev/null
-  echo "# --max-gap 0.2 --max-missing 0.2 (seqbuffer's live-stream limits)"
-  "$BUILD/bin/mimic" eval msr-action3d "$DATA" --max-gap 0.2 --max-missing 0.2 \
-    --json "$OUT/eval-msr-live-limits.json" 2>/dev/null
 } 2>&1 | tee "$OUT/eval-msr.txt"

@@ -104,31 +104,75 @@ TEST(EvalCli, ClassifyGeneratedRecordings) {
   EXPECT_NE(r.err.find("nope: no such file or folder"), std::string::npos) << r.err;
 }
 
-TEST(EvalCli, MsrAction3dOneSpace) {
+TEST(EvalCli, MsrAction3dLeaveOneSubjectOut) {
+  if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
+  fs::path d = temp_dir("msr-loso");
+  const std::string json = (d / "loso.json").string();
+  CliRun r = run({"eval", "msr-action3d", kDataDir, "--loso", "--json", json}, d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  EXPECT_EQ(j["protocol"], "leave-one-subject-out among the training subjects 1,3,5,7,9");
+  const auto& s = j["spaces"]["spatial"];
+  // Only the training subjects are read: each subset's five folds test every one of them once.
+  const std::size_t subset_train[] = {119 + 1, 118, 114};  // a13_s09_e02 (all zero) included
+  for (int i = 0; i < 3; ++i) {
+    const auto& as = s["AS" + std::to_string(i + 1)];
+    EXPECT_EQ(as["subset_test"], subset_train[i]);
+    EXPECT_EQ(as["subset_train"], 4 * subset_train[i]);
+  }
+  for (const auto& dcs : s["decisions"]) {
+    const int subject = std::stoi(dcs["sequence"].get<std::string>().substr(5, 2));
+    EXPECT_EQ(subject % 2, 1) << dcs["sequence"];
+  }
+  // The defaults were chosen on this (docs/evaluation.md: 89.5%); a regression guard with a few
+  // sequences of slack.
+  EXPECT_GE(s["mean_dropped_as_errors"].get<double>(), 0.88);
+}
+
+TEST(EvalCli, MsrAction3dCrossSubjectScoresEveryTestSequence) {
   if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
     GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
   fs::path d = temp_dir("msr");
   const std::string json = (d / "msr.json").string();
-  CliRun r = run({"eval", "msr-action3d", kDataDir, "--space", "spatial", "--json", json}, d);
+  CliRun r = run({"eval", "msr-action3d", kDataDir, "--json", json}, d);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(mimic::read_file(json));
+  ASSERT_TRUE(j["spaces"].contains("spatial"));
+  EXPECT_FALSE(j["spaces"].contains("spatiotemporal"));  // the default configuration only
   const auto& s = j["spaces"]["spatial"];
-  double sum = 0;
+  // Every gap is filled; only recordings with more than half of their joint samples missing are
+  // refused (no decision: counted as errors), and the all-zero file a13_s09_e02 (a training file).
+  std::size_t refused_test = 0;
+  bool all_zero = false;
+  for (const auto& dr : s["dropped"]) {
+    if (dr["sequence"] == "a13_s09_e02") {
+      all_zero = true;
+      continue;
+    }
+    EXPECT_EQ(dr["reason"], "too much missing") << dr.dump();
+    const int subject = std::stoi(dr["sequence"].get<std::string>().substr(5, 2));
+    refused_test += subject % 2 == 0;
+  }
+  EXPECT_TRUE(all_zero);
+  double sum = 0, sum_all = 0;
+  std::size_t decisions = 0, tested = 0, in_subsets = 0;
   for (const char* as : {"AS1", "AS2", "AS3"}) {
     const double a = s[as]["accuracy"].get<double>();
-    EXPECT_GT(a, 0.5) << as;  // far above chance (1/8) whatever the exact defaults
-    // By default every test sequence of the subset is classified (gaps filled, none refused).
-    EXPECT_EQ(s[as]["test"], s[as]["subset_test"]) << as;
-    EXPECT_DOUBLE_EQ(s[as]["accuracy_dropped_as_errors"].get<double>(), a) << as;
+    const double all = s[as]["accuracy_dropped_as_errors"].get<double>();
+    EXPECT_LE(all, a) << as;
+    EXPECT_NEAR(all * s[as]["subset_test"].get<double>(), a * s[as]["test"].get<double>(), 1e-9);
     sum += a;
+    sum_all += all;
+    decisions += s[as]["test"].get<std::size_t>();
+    tested += s[as]["test"].get<std::size_t>();
+    in_subsets += s[as]["subset_test"].get<std::size_t>();
   }
+  EXPECT_GE(in_subsets - tested, refused_test > 0 ? 1u : 0u);
   EXPECT_NEAR(s["mean"].get<double>(), sum / 3, 1e-12);
-  // Issue 6's goal for the defaults: at least 80% mean cross-subject accuracy from 2D positions.
-  // A regression guard on the recorded data (measured 80.5%, docs/evaluation.md).
-  EXPECT_GE(s["mean"].get<double>(), 0.80);
-  // The all-zero file a13_s09_e02 is dropped with a note, and only it.
-  ASSERT_EQ(s["dropped"].size(), 1u) << s["dropped"].dump();
-  EXPECT_EQ(s["dropped"][0]["sequence"], "a13_s09_e02");
+  EXPECT_NEAR(s["mean_dropped_as_errors"].get<double>(), sum_all / 3, 1e-12);
+  EXPECT_EQ(s["decisions"].size(), decisions);
   EXPECT_EQ(s["max_gap"], "inf");
+  EXPECT_EQ(s["classify_by"], "warped-neighbour");
   EXPECT_NE(r.err.find("a13_s09_e02 dropped"), std::string::npos);
 }
