@@ -37,6 +37,20 @@ if(ELEMENT_TEST_SOURCES)
              ENV "GST_PLUGIN_PATH=${MIMIC_PLUGIN_DIR}" "GST_REGISTRY=${CMAKE_BINARY_DIR}/test-registry.bin"
              LABELS elements)
   add_dependencies(test_elements gstmimic)
+  if(MIMIC_TSAN)
+    # GLib's futex-based GMutex and GCond, annotated for ThreadSanitizer (tsan/glib_tsan.c): the
+    # program's definitions are exported, so that GStreamer and the plugins bind to them.
+    target_sources(test_elements PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tsan/glib_tsan.c)
+    target_link_libraries(test_elements PRIVATE ${CMAKE_DL_LIBS})
+    foreach(f g_mutex_lock g_mutex_unlock g_mutex_trylock g_cond_wait g_cond_wait_until
+              g_async_queue_push g_async_queue_push_front g_async_queue_pop
+              g_async_queue_try_pop g_async_queue_timeout_pop gst_mini_object_unref
+              g_bytes_unref g_rec_mutex_lock g_rec_mutex_unlock g_rec_mutex_trylock
+              g_rw_lock_writer_lock g_rw_lock_writer_unlock g_rw_lock_writer_trylock
+              g_rw_lock_reader_lock g_rw_lock_reader_unlock g_rw_lock_reader_trylock)
+      target_link_options(test_elements PRIVATE "LINKER:--export-dynamic-symbol=${f}")
+    endforeach()
+  endif()
 endif()
 
 # The command line: runs build/bin/mimic as a user would.
@@ -57,4 +71,28 @@ file(GLOB PIPELINES_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/p
 if(PIPELINES_TEST_SOURCES)
   mimic_test(NAME test_pipelines SOURCES ${PIPELINES_TEST_SOURCES} LIBS mimic_pipelines
              LABELS pipelines)
+endif()
+
+# mimic studio (pipelines/studio/): its server through Python's urllib, and the page in Debian's
+# Chromium driven by Selenium through chromedriver. Debian's python3 (/usr/bin), where
+# python3-selenium lives; exit 77 (no chromium, chromedriver or selenium) is reported as skipped.
+find_program(MIMIC_DEBIAN_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(MIMIC_DEBIAN_PYTHON)
+  foreach(t "server Server" "server BadInput" "server CameraTakes" "browser StudioInBrowser")
+    string(REPLACE " " ";" parts "${t}")
+    list(GET parts 0 file)
+    list(GET parts 1 case)
+    add_test(NAME studio.${case}
+             COMMAND ${MIMIC_DEBIAN_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/studio/test_studio_${file}.py
+                     -v ${case})
+    set_tests_properties(studio.${case} PROPERTIES
+      ENVIRONMENT "MIMIC_CLI=$<TARGET_FILE:mimic>;MIMIC_PLUGIN_DIR=${MIMIC_PLUGIN_DIR};MIMIC_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp;GST_PLUGIN_PATH=${MIMIC_PLUGIN_DIR};GST_REGISTRY=${CMAKE_BINARY_DIR}/test-registry.bin;PYTHONDONTWRITEBYTECODE=1"
+      SKIP_RETURN_CODE 77 LABELS studio TIMEOUT 300)
+    if(case STREQUAL "StudioInBrowser")
+      # Chromium, the studio and its pipeline runs keep both cores busy: run it alone.
+      set_tests_properties(studio.${case} PROPERTIES PROCESSORS 2)
+    endif()
+  endforeach()
+else()
+  message(STATUS "No /usr/bin/python3: the studio tests are not registered (make deps installs it)")
 endif()
