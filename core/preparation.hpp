@@ -56,7 +56,7 @@ PrepareConfig preparation_from_properties(
 std::vector<std::string> preparation_differences(const PrepareConfig& model,
                                                  const PrepareConfig& stream);
 
-// One line: "q 32, root-scale (root hip_c, first frame; length hip_c-head), max-gap 1 s,
+// One line: "q 16, root-scale (root hip_c, first frame; length hip_c-head), max-gap 1 s,
 // max-missing 50%".
 std::string describe(const PrepareConfig& p);
 

@@ -72,11 +72,11 @@ TEST(SeqPreparation, DifferencesNameTheSeqbufferPropertyThatFixesThem) {
   EXPECT_TRUE(same_preparation(model, model));
   PrepareConfig stream = model;
   stream.normalise = NormaliseConfig{};  // normalise=none
-  stream.frames = 16;
+  stream.frames = 32;
   const std::vector<std::string> d = preparation_differences(model, stream);
   ASSERT_EQ(d.size(), 2u);
   EXPECT_EQ(d[0],
-            "frames: the model was trained with 32, the stream has 16: set seqbuffer frames=32");
+            "frames: the model was trained with 16, the stream has 32: set seqbuffer frames=16");
   EXPECT_EQ(d[1],
             "normalise: the model was trained with root-scale, the stream has none: set "
             "seqbuffer normalise=root-scale");
@@ -103,7 +103,7 @@ TEST(SeqPreparation, PropertiesBothWays) {
   const PrepareConfig p = default_preparation(layout);
   const auto props = seqbuffer_properties(p);
   ASSERT_EQ(props.size(), 7u);
-  EXPECT_EQ(props[0], (std::pair<std::string, std::string>{"frames", "32"}));
+  EXPECT_EQ(props[0], (std::pair<std::string, std::string>{"frames", "16"}));
   EXPECT_EQ(props[1].second, "root-scale");
   EXPECT_EQ(props[4].second, "hip_c,head");
   EXPECT_EQ(props[5].second, "inf");
@@ -113,9 +113,9 @@ TEST(SeqPreparation, PropertiesBothWays) {
   // normalise=auto resolves with the layout, as seqbuffer does.
   EXPECT_TRUE(same_preparation(preparation_from_properties({{"normalise", "auto"}}, layout), p));
   const PrepareConfig none =
-      preparation_from_properties({{"normalise", "none"}, {"frames", "16"}}, layout);
+      preparation_from_properties({{"normalise", "none"}, {"frames", "24"}}, layout);
   EXPECT_EQ(none.normalise.mode, Normalisation::none);
-  EXPECT_EQ(none.frames, 16u);
+  EXPECT_EQ(none.frames, 24u);
   EXPECT_THROW(preparation_from_properties({{"normalise", "sideways"}}, layout), Error);
   EXPECT_THROW(preparation_from_properties({{"frames", "1"}}, layout), Error);
   EXPECT_THROW(preparation_from_properties({{"colour", "red"}}, layout), Error);
@@ -128,6 +128,6 @@ TEST(SeqPreparation, PropertiesBothWays) {
         << e.what();
   }
   EXPECT_EQ(describe(p),
-            "q 32, root-scale (root hip_c, first frame; length hip_c-head), max-gap inf s, "
+            "q 16, root-scale (root hip_c, first frame; length hip_c-head), max-gap inf s, "
             "max-missing 50%");
 }
