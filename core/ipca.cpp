@@ -35,6 +35,10 @@ constexpr Names<Criterion> kCriteria[] = {{Criterion::none, "none"},
                                           {Criterion::either, "either"}};
 constexpr Names<ClassifyBy> kClassifyBy[] = {{ClassifyBy::class_mean, "class-mean"},
                                              {ClassifyBy::nearest_neighbour, "nearest-neighbour"}};
+constexpr Names<OnlineUpdate> kOnlineUpdates[] = {{OnlineUpdate::exact, "exact"},
+                                                  {OnlineUpdate::reconstructed, "reconstructed"}};
+constexpr Names<TotalForm> kTotalForms[] = {{TotalForm::squared, "squared"},
+                                            {TotalForm::printed, "printed"}};
 
 template <typename E, std::size_t N>
 std::string name_of(const Names<E> (&table)[N], E v) {
@@ -90,6 +94,8 @@ std::string to_string(Method v) { return name_of(kMethods, v); }
 std::string to_string(Solver v) { return name_of(kSolvers, v); }
 std::string to_string(Criterion v) { return name_of(kCriteria, v); }
 std::string to_string(ClassifyBy v) { return name_of(kClassifyBy, v); }
+std::string to_string(OnlineUpdate v) { return name_of(kOnlineUpdates, v); }
+std::string to_string(TotalForm v) { return name_of(kTotalForms, v); }
 Method parse_method(std::string_view s, std::string_view what) {
   return parse_name(kMethods, s, what);
 }
@@ -101,6 +107,12 @@ Criterion parse_criterion(std::string_view s, std::string_view what) {
 }
 ClassifyBy parse_classify_by(std::string_view s, std::string_view what) {
   return parse_name(kClassifyBy, s, what);
+}
+OnlineUpdate parse_online_update(std::string_view s, std::string_view what) {
+  return parse_name(kOnlineUpdates, s, what);
+}
+TotalForm parse_total_form(std::string_view s, std::string_view what) {
+  return parse_name(kTotalForms, s, what);
 }
 
 IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
@@ -124,13 +136,18 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
   if (cfg_.lazy_buffer < 1) bad("lazy-buffer must be at least 1");
   if (cfg_.classify_by == ClassifyBy::nearest_neighbour && cfg_.store_per_class == 0 && !offline())
     bad("nearest-neighbour classification needs store-per-class > 0");
+  const bool uses_total = cfg_.criterion == Criterion::total || cfg_.criterion == Criterion::either;
   if (!cfg_.keep_coefficients && !offline()) {
     if (cfg_.classify_by == ClassifyBy::nearest_neighbour || cfg_.store_per_class > 0)
       bad("a per-class store and nearest-neighbour classification need keep-coefficients");
-    if (cfg_.method == Method::incremental_online &&
-        (cfg_.criterion == Criterion::total || cfg_.criterion == Criterion::either))
+    if (cfg_.method == Method::incremental_online && uses_total &&
+        cfg_.total_form == TotalForm::squared && !reconstructed())
       bad("criterion 2 (total) of the incremental on-line method needs keep-coefficients");
   }
+  if (cfg_.method == Method::incremental_online && uses_total &&
+      cfg_.total_form == TotalForm::printed && cfg_.total_threshold.relative)
+    bad("criterion 2 as printed (a sum of norms) has no relative form for the on-line methods, "
+        "which keep no per-sample norms: give an absolute total threshold");
   if (cfg_.initial != 0 && cfg_.method != Method::new_training)
     bad("initial applies to the new-training method only");
   k_ = cfg_.k;
@@ -144,7 +161,18 @@ bool IncrementalPca::offline() const {
 bool IncrementalPca::eager() const {
   if (cfg_.method == Method::incremental_online || cfg_.method == Method::incremental_offline)
     return true;
+  // The paper's update truncates to k eigenpairs after every sample; the coefficients follow it.
+  if (reconstructed()) return true;
   return !cfg_.lazy;
+}
+
+bool IncrementalPca::reconstructed() const {
+  return cfg_.online_update == OnlineUpdate::reconstructed && !offline();
+}
+
+Index IncrementalPca::rank_cap() const {
+  if (reconstructed()) return std::min<Index>(rows_, k_);
+  return std::min<Index>(rows_, kmax_ + cfg_.extra_rank);
 }
 
 void IncrementalPca::set_layout(const Layout& layout) {
@@ -164,8 +192,10 @@ void IncrementalPca::init_shape(Index rows, Index cols, Index q) {
   const Index d = rows_;
   Solver s = cfg_.solver;
   if (s == Solver::automatic) s = d <= 512 ? Solver::exact : Solver::truncated;
-  truncated_ = s == Solver::truncated && !offline();
-  kmax_ = cfg_.k_max != 0 ? cfg_.k_max : (truncated_ ? cfg_.k : int(d));
+  // The paper's on-line update holds exactly k eigenpairs: the truncated factorisation with no rank
+  // beyond k, updated one sample at a time.
+  truncated_ = (s == Solver::truncated && !offline()) || reconstructed();
+  kmax_ = cfg_.k_max != 0 ? cfg_.k_max : (truncated_ && !reconstructed() ? cfg_.k : int(d));
   if (cfg_.k > d)
     throw Error("ipca: k = " + std::to_string(cfg_.k) + " exceeds the dimension d = " +
                 std::to_string(d) + " of the " + to_string(cfg_.space) + " scatter");
@@ -177,7 +207,7 @@ void IncrementalPca::init_shape(Index rows, Index cols, Index q) {
   } else {
     scatter_ = MatrixXd::Zero(rows_, rows_);
   }
-  pending_.resize(rows_, Index(cfg_.block) * cols_);
+  pending_.resize(rows_, Index(reconstructed() ? 1 : cfg_.block) * cols_);
   npending_ = 0;
   E_.resize(rows_, 0);
   mu_ = MatrixXd::Zero(rows_, cols_);
@@ -310,7 +340,7 @@ double IncrementalPca::offline_total_error(const MatrixXd& E, const MatrixXd& mu
 
 void IncrementalPca::truncated_add(const MatrixXd& G) {
   const Index r0 = U_.cols();
-  const Index rmax = std::min<Index>(rows_, kmax_ + cfg_.extra_rank);
+  const Index rmax = rank_cap();
   MatrixXd P = U_.transpose() * G;
   MatrixXd H = G - U_ * P;
   MatrixXd P2 = U_.transpose() * H;  // second Gram-Schmidt pass keeps [U J] orthonormal
@@ -530,8 +560,9 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
   const bool incremental =
       cfg_.method == Method::incremental_online || cfg_.method == Method::incremental_offline;
   const std::size_t grow_after = cfg_.grow_after != 0 ? cfg_.grow_after : std::size_t(k_);
+  // The paper's rule: the criteria apply once more than k samples were learned.
   const bool judge = incremental && cfg_.criterion != Criterion::none && k_ < kmax_ &&
-                     updates_ >= grow_after && have_basis_;
+                     updates_ > grow_after && have_basis_;
   const std::uint64_t index = updates_;
   UpdateResult res;
   // Criterion 1: the new sample in the old subspace (eager: E_ is the eigenbasis of the old S).
@@ -594,25 +625,14 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
     for (auto& b : buffer_) b.weight *= f;
   }
   if (offline()) raw_.push_back(RawSample{MatrixXd(X), cls, index});
-  // Criterion 2: all n + 1 samples in the old subspace, about the new mean.
+  // Criterion 2: all n + 1 samples in the old subspace (core/ipca_criteria.cpp).
   double e2 = 0, e2rel = 0;
   if (judge && (cfg_.criterion == Criterion::total || cfg_.criterion == Criterion::either)) {
-    if (offline()) {
-      e2 = offline_total_error(E_, mean_);
-    } else {
-      Chain tmp = chain_;
-      for (const auto& b : buffer_) {  // buffer is empty when eager; kept for completeness
-        MatrixXd d = b.X - mu_before;
-        add_to_chain(tmp, E_.transpose() * d, d, b.weight);
-      }
-      MatrixXd shift = mu_before - mean_;
-      transform_chain(tmp, MatrixXd::Identity(E_.cols(), E_.cols()), E_.transpose() * shift, shift);
-      MatrixXd d = X - mean_;
-      add_to_chain(tmp, E_.transpose() * d, d, 1.0);
-      e2 = chain_error(tmp, E_, trace_);
-    }
-    e2rel = trace_ > 0 ? e2 / trace_ : 0.0;
+    const auto [value, denominator] = total_criterion(X, mu_before);
+    e2 = value;
+    e2rel = denominator > 0 ? value / denominator : 0.0;
   }
+  res.total_error = e2;
   if (judge) {
     const double v1 = cfg_.sample_threshold.relative ? e1rel : e1;
     const double v2 = cfg_.total_threshold.relative ? e2rel : e2;
@@ -637,22 +657,7 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
   }
   // Bounded per-class store: reservoir sampling (uniform over the class's sequences) without
   // forgetting, the most recent ones with forgetting.
-  std::int64_t slot = -1;
-  if (cls >= 0 && cfg_.store_per_class > 0 && !offline()) {
-    auto& c = classes_[std::size_t(cls)];
-    const std::size_t cap = cfg_.store_per_class;
-    const std::size_t have = c.store.size();
-    if (f != 1.0) {
-      slot = std::int64_t(c.next % cap);
-      c.next += 1;
-    } else if (c.seen <= cap) {
-      slot = std::int64_t(c.seen - 1);
-    } else {
-      const std::uint64_t j = next_random() % c.seen;
-      if (j < cap) slot = std::int64_t(j);
-    }
-    (void)have;
-  }
+  const std::int64_t slot = store_slot(cls);
   if (chain) {
     buffer_.push_back(Buffered{MatrixXd(X), cls, slot, 1.0});
     if (eager() || buffer_.size() >= cfg_.lazy_buffer) refresh();
@@ -665,6 +670,20 @@ UpdateResult IncrementalPca::update(const Sequence& seq) {
   res.k = k_;
   if (res.growth && on_growth_) on_growth_(*res.growth);
   return res;
+}
+
+std::int64_t IncrementalPca::store_slot(int cls) {
+  if (cls < 0 || cfg_.store_per_class == 0 || offline()) return -1;
+  auto& c = classes_[std::size_t(cls)];
+  const std::size_t cap = cfg_.store_per_class;
+  if (cfg_.forgetting != 1.0) {
+    const auto slot = std::int64_t(c.next % cap);
+    c.next += 1;
+    return slot;
+  }
+  if (c.seen <= cap) return std::int64_t(c.seen - 1);
+  const std::uint64_t j = next_random() % c.seen;
+  return j < cap ? std::int64_t(j) : -1;
 }
 
 void IncrementalPca::freeze() {
@@ -886,6 +905,9 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
   if (!a.layout_.empty() && !b.layout_.empty() && !(a.layout_ == b.layout_))
     refuse("layouts differ");
   if (a.cfg_.forgetting != b.cfg_.forgetting) refuse("forgetting factors differ");
+  if (a.reconstructed() != b.reconstructed())
+    refuse("on-line updates differ (" + to_string(a.cfg_.online_update) + " vs " +
+           to_string(b.cfg_.online_update) + ")");
   a.refresh();
   b.refresh();
   a.flush_store();
@@ -901,6 +923,8 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
   m.updates_ = a.updates_ + b.updates_;
   m.mean_ = w > 0 ? MatrixXd((wa * a.mean_ + wb * b.mean_) / w) : a.mean_;
   m.trace_ = a.trace_ + b.trace_ + c * delta.squaredNorm();
+  m.k_ = std::max(a.k_, b.k_);  // before the factors are combined: the paper's update keeps k
+  m.kmax_ = std::max(a.kmax_, b.kmax_);
   if (!m.truncated_) {
     m.scatter_ = a.scatter_ + b.scatter_;
     m.scatter_.selfadjointView<Eigen::Lower>().rankUpdate(delta, c);
@@ -909,8 +933,6 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
     G << b.U_ * b.lam_.cwiseMax(0.0).cwiseSqrt().asDiagonal(), std::sqrt(c) * delta;
     m.truncated_add(G);
   }
-  m.k_ = std::max(a.k_, b.k_);
-  m.kmax_ = std::max(a.kmax_, b.kmax_);
   m.growth_.insert(m.growth_.end(), b.growth_.begin(), b.growth_.end());
   // Class statistics.
   for (const auto& cb : b.classes_) {

@@ -10,6 +10,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "core/markers.hpp"
@@ -43,6 +44,30 @@ enum class Criterion {
   either,  // criterion 1 or criterion 2
 };
 
+// How the on-line methods (new training before its freeze, non-incremental and incremental on-line)
+// update their eigenspace. docs/learning.md, "Two on-line modes", says which is which and why.
+enum class OnlineUpdate {
+  // The exact d x d scatter in centred form (eqs. (1) and (3)): the eigenspace equals batch PCA of
+  // all samples seen, to rounding. The default: it is the better eigenspace.
+  exact,
+  // The paper's (section 5): the eigenspace is updated from the new sample and the reconstructions
+  // E a_i + m of the old ones (Hall, Marshall & Martin 1998): S' = E diag(lambda) E^T +
+  // n/(n+1) (X - m)(X - m)^T, of which the k leading eigenpairs are kept. Only the eigenspace
+  // (k eigenvectors and eigenvalues), the mean and the per-class statistics carry the past.
+  reconstructed,
+};
+
+// The form of criterion 2.
+enum class TotalForm {
+  // Sum of squared reconstruction errors of all n + 1 samples in the old subspace about the new
+  // mean; relative form divided by trace(S').
+  squared,
+  // As printed: sum of the norms ||X_i - X'_i(n)||, X'_i(n) = E a_i(n) + m with the old mean m
+  // (eq. (4)); relative form divided by sum ||X_i - m|| (off-line methods only: the on-line
+  // methods keep no per-sample norms, so they take an absolute threshold).
+  printed,
+};
+
 enum class ClassifyBy {
   class_mean,        // nearest class mean of the coefficients
   nearest_neighbour  // nearest stored sample of a class (bounded store, store_per_class)
@@ -64,6 +89,9 @@ struct Config {
   Criterion criterion = Criterion::sample;
   Threshold sample_threshold{0.05, true};  // criterion 1
   Threshold total_threshold{0.05, true};   // criterion 2
+  TotalForm total_form = TotalForm::squared;
+  // On-line methods: exact scatter (default) or the paper's update from reconstructions.
+  OnlineUpdate online_update = OnlineUpdate::exact;
   double forgetting = 1.0;          // in (0, 1]: old statistics are multiplied by it at each update
   std::size_t store_per_class = 0;  // samples kept per class for nearest-neighbour (0: none)
   ClassifyBy classify_by = ClassifyBy::class_mean;
@@ -86,8 +114,9 @@ struct Config {
   bool keep_coefficients = true;
   std::size_t initial =
       0;  // new training: freeze the eigenspace after this many updates (0: freeze())
-  // Growth criteria are evaluated only once more than this many sequences were learned (0: more
-  // than k), so that the old subspace is one the data determined.
+  // Growth criteria are evaluated only once more than this many sequences were learned before the
+  // new one (0: more than k, the paper's rule), so that the old subspace is one the data
+  // determined.
   std::size_t grow_after = 0;
   std::size_t lazy_buffer = 64;  // lazy mode: sequences learned between decompositions at most
 };
@@ -108,6 +137,8 @@ struct UpdateResult {
   // The new sample's squared reconstruction error in the old subspace, when a growth criterion
   // was evaluated on this update (0 otherwise).
   double sample_error = 0;
+  // Criterion 2's absolute value (its form as configured), when it was evaluated (0 otherwise).
+  double total_error = 0;
   std::optional<GrowthEvent> growth;
 };
 
@@ -146,11 +177,15 @@ std::string to_string(Method);
 std::string to_string(Solver);
 std::string to_string(Criterion);
 std::string to_string(ClassifyBy);
+std::string to_string(OnlineUpdate);
+std::string to_string(TotalForm);
 // Parse the names above; throw mimic::Error naming `what` and the accepted values.
 Method parse_method(std::string_view s, std::string_view what = "method");
 Solver parse_solver(std::string_view s, std::string_view what = "solver");
 Criterion parse_criterion(std::string_view s, std::string_view what = "criterion");
 ClassifyBy parse_classify_by(std::string_view s, std::string_view what = "classify-by");
+OnlineUpdate parse_online_update(std::string_view s, std::string_view what = "online-update");
+TotalForm parse_total_form(std::string_view s, std::string_view what = "total-form");
 
 // Version of the model file format written by save() (docs/formats.md, "Model files").
 inline constexpr std::uint32_t kModelFormatVersion = 1;
@@ -170,6 +205,14 @@ class IncrementalPca {
   UpdateResult update(const Sequence& seq);
   // Nearest learned behaviour in the eigenspace.
   Classification classify(const Sequence& seq);
+  // The off-line start of the paper (section 4.1): a standard batch PCA of the initial labelled
+  // set, after which update() goes on on-line. Only on a model that has learned nothing; the
+  // sequences are learned as one batch (no growth, equal weights under forgetting; the
+  // incremental methods keep the configured k as their start). On-line methods represent the
+  // initial samples by their exact projections a_i = E^T (X_i - m); new training freezes the
+  // batch eigenspace. Throws mimic::Error on an empty set, a non-empty model or a bad sequence.
+  // Defined in core/ipca_start.cpp.
+  void start_offline(const std::vector<Sequence>& initial);
   // Classifies an unlabelled sequence and, when the gate passes and it is not unknown, learns it
   // with the label found (the paper's on-line phase).
   SelfTrainResult self_train(const Sequence& seq, const Gate& gate = {});
@@ -243,6 +286,13 @@ class IncrementalPca {
   };
 
   void init_shape(Eigen::Index rows, Eigen::Index cols, Eigen::Index q);
+  bool reconstructed() const;     // the paper's on-line update (not for off-line methods)
+  Eigen::Index rank_cap() const;  // truncated factorisation: eigenpairs kept
+  // Criterion 2's value (absolute) and its denominator for the relative form
+  // (core/ipca_criteria.cpp). X the new sample, mu_old the mean before it (the representation
+  // mean), all statistics already updated with it (mean_, trace_, raw_).
+  std::pair<double, double> total_criterion(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                                            const Eigen::MatrixXd& mu_old) const;
   Eigen::Map<const Eigen::MatrixXd> work(const Sequence& seq) const;
   void check(const Sequence& seq) const;
   bool eager() const;
@@ -258,6 +308,9 @@ class IncrementalPca {
   double offline_total_error(const Eigen::MatrixXd& E, const Eigen::MatrixXd& mu) const;
   void batch_scatter(Eigen::MatrixXd& mean, Eigen::MatrixXd& S, double& w) const;
   std::uint64_t next_random();
+  // Where a labelled sample's coefficients go in its class's store (-1: not stored); called once
+  // per sample after the class's `seen` counted it.
+  std::int64_t store_slot(int cls);
   friend struct ModelCodec;
 
   Config cfg_;

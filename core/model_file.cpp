@@ -183,6 +183,12 @@ struct ModelCodec {
   }
 
   static std::string encode(IncrementalPca& m) {
+    // Format version 1 has no field for these two settings yet (they come with the next
+    // container version); refuse rather than write a file that would load as something else.
+    if (m.cfg_.online_update != OnlineUpdate::exact || m.cfg_.total_form != TotalForm::squared)
+      throw Error("model file: a model with online-update=" + to_string(m.cfg_.online_update) +
+                  " or total-form=" + to_string(m.cfg_.total_form) +
+                  " cannot be saved in format version 1 (only exact and squared)");
     m.refresh();
     m.flush_store();
     m.flush_pending();

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.hpp"
+#include "ipca_paper_reference.hpp"
 #include "ipca_test_util.hpp"
 
 using namespace ipca_test;
@@ -36,35 +37,108 @@ struct Behaviours {
 
 }  // namespace
 
-TEST(IpcaClassify, NearestBehaviourInBothSpacesAndAllMethods) {
+// Near-separable behaviours: the class offsets are about as large as the spread within a class, so
+// some test sequences lie nearer another class (76 of 90 right by class mean, 87 by nearest
+// neighbour) and every decision depends on the eigenspace, the mean and the class means being
+// right.
+// Each decision must equal an independent reference's (ipca_paper_reference.hpp: every sample
+// kept, the paper's equations; nearest class mean or nearest stored sample in its eigenspace).
+TEST(IpcaClassify, NearestBehaviourAgreesWithTheReferenceOnNearSeparableData) {
+  using paper_ref::Reference;
   for (auto space : {SampleSpace::kSpatial, SampleSpace::kSpatiotemporal}) {
     for (auto method :
          {Method::new_training, Method::nonincremental_online, Method::incremental_online,
           Method::nonincremental_offline, Method::incremental_offline}) {
-      for (auto by : {mimic::ClassifyBy::class_mean, mimic::ClassifyBy::nearest_neighbour}) {
-        Behaviours b(40);
-        Config c;
-        c.space = space;
-        c.method = method;
-        c.k = 4;
-        c.classify_by = by;
-        c.store_per_class = 6;
-        c.solver = mimic::Solver::exact;
-        IncrementalPca m(c);
-        for (int i = 0; i < 30; ++i) m.update(b.next(i % 3));
-        if (method == Method::new_training) m.freeze();
-        int right = 0;
-        for (int i = 0; i < 30; ++i) {
-          const auto r = m.classify(b.next(i % 3, false));
-          right += r.label == b.labels[std::size_t(i % 3)];
-          EXPECT_GT(r.margin, 0.0);
-          EXPECT_FALSE(r.unknown);
-          EXPECT_FALSE(r.runner_up.empty());
-          EXPECT_NE(r.runner_up, r.label);
-          EXPECT_GE(r.recon_error, 0.0);
+      for (auto u : {mimic::OnlineUpdate::exact, mimic::OnlineUpdate::reconstructed}) {
+        for (auto by : {mimic::ClassifyBy::class_mean, mimic::ClassifyBy::nearest_neighbour}) {
+          if (u == mimic::OnlineUpdate::reconstructed &&
+              (method == Method::nonincremental_offline || method == Method::incremental_offline))
+            continue;  // the off-line methods have one update only
+          Generator g(6, 4, 3, 40, 100.0, 0.5);
+          std::mt19937_64 rng(41);
+          std::normal_distribution<double> n01;
+          std::vector<MatrixXd> offsets;
+          for (int cl = 0; cl < 3; ++cl) {
+            MatrixXd d(6, 4);
+            for (Eigen::Index i = 0; i < d.size(); ++i) d(i) = n01(rng);
+            offsets.push_back(7.0 * d / d.norm());  // pattern amplitudes are 8, 4, 2.7
+          }
+          const std::vector<std::string> labels{"M1", "M2", "M3"};
+          Config c;
+          c.space = space;
+          c.method = method;
+          c.online_update = u;
+          c.k = 6;
+          c.classify_by = by;
+          c.store_per_class = 100;  // all of them: the reference keeps every sample
+          c.solver = mimic::Solver::exact;
+          c.lazy = false;
+          if (method == Method::incremental_online || method == Method::incremental_offline) {
+            c.criterion = mimic::Criterion::sample;
+            c.sample_threshold = {0.02, true};
+            c.k = 3;
+            c.k_max = 8;
+          }
+          IncrementalPca m(c);
+          Reference ref(c);
+          std::vector<int> cls;
+          for (int i = 0; i < 60; ++i) {
+            auto s = g.next(labels[std::size_t(i % 3)], &offsets[std::size_t(i % 3)]);
+            m.update(s);
+            if (method == Method::new_training && i == 29) m.freeze();
+            if (method != Method::new_training || i < 30) ref.add(as_sample(s, space));
+            cls.push_back(i % 3);
+          }
+          // The reference's class means and stored samples in its eigenspace.
+          const MatrixXd& E = ref.E;
+          const MatrixXd& mu = ref.m;
+          std::vector<MatrixXd> mean(3, MatrixXd::Zero(mu.rows(), mu.cols()));
+          std::vector<double> n(3, 0.0);
+          std::vector<std::vector<MatrixXd>> stored(3);
+          // New training: class means of all 60, the eigenspace of the first 30.
+          Generator g2(6, 4, 3, 40, 100.0, 0.5);
+          for (int i = 0; i < 60; ++i) {
+            const auto s = g2.next(labels[std::size_t(i % 3)], &offsets[std::size_t(i % 3)]);
+            const MatrixXd x = as_sample(s, space);
+            mean[std::size_t(i % 3)] += x;
+            n[std::size_t(i % 3)] += 1;
+            // Stored: the reference's representation of the sample (new training: after the
+            // freeze, the sample itself in the frozen eigenspace).
+            const bool off =
+                method == Method::nonincremental_offline || method == Method::incremental_offline;
+            const MatrixXd& rep = std::size_t(i) >= ref.X.size() ? x
+                                  : off                          ? ref.X[std::size_t(i)]
+                                                                 : ref.R[std::size_t(i)];
+            stored[std::size_t(i % 3)].push_back(E.transpose() * (rep - mu));
+          }
+          const bool nn = by == mimic::ClassifyBy::nearest_neighbour;
+          const std::string what =
+              to_string(space) + " " + to_string(method) + " " + to_string(u) + " " + to_string(by);
+          int right = 0, agree = 0;
+          const int tests = 90;
+          for (int i = 0; i < tests; ++i) {
+            const auto s = g.next({}, &offsets[std::size_t(i % 3)]);
+            const auto r = m.classify(s);
+            const MatrixXd a = E.transpose() * (as_sample(s, space) - mu);
+            double best = 1e300;
+            std::size_t want = 0;
+            for (std::size_t cl = 0; cl < 3; ++cl) {
+              double dist = (a - E.transpose() * (mean[cl] / n[cl] - mu)).norm();
+              if (nn) {
+                dist = 1e300;
+                for (const auto& st : stored[cl]) dist = std::min(dist, (a - st).norm());
+              }
+              if (dist < best) best = dist, want = cl;
+            }
+            agree += r.label == labels[want];
+            right += r.label == labels[std::size_t(i % 3)];
+            EXPECT_NEAR(r.distance, best, 1e-7 * best) << what;
+          }
+          EXPECT_EQ(agree, tests) << what;
+          // Near-separable: well above chance (1/3), below perfect.
+          EXPECT_GT(right, tests * 4 / 9) << what;
+          EXPECT_LT(right, tests) << what;
         }
-        EXPECT_EQ(right, 30) << to_string(space) << " " << to_string(method) << " "
-                             << to_string(by);
       }
     }
   }
