@@ -1,5 +1,7 @@
 #include "core/relative_trace.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -220,6 +222,91 @@ SubsetScore most_dissimilar(const ClassScalars& s, std::size_t p) {
   RankOptions o;
   o.top = 1;
   return rank_subsets(s, p, o).front();
+}
+
+std::vector<SubsetScore> rank_subsets_by_determinant(const LdaModel& model, std::size_t p,
+                                                     const DeterminantOptions& options) {
+  const ClassScalars scalars = ClassScalars::from_model(model);
+  scalars.validate();
+  const std::size_t c = scalars.classes();
+  if (c > 64)
+    throw Error("determinant criterion: at most 64 classes can be ranked, not " +
+                std::to_string(c));
+  if (p < 2 || p > c)
+    throw Error(
+        "determinant criterion: the subset size p must be between 2 and the number of classes (" +
+        std::to_string(c) + "), not " + std::to_string(p));
+  if (!model.options().keep_scatter)
+    throw Error("determinant criterion: the model keeps only scatter traces (keep_scatter)");
+  if (!(options.ridge >= 0) || !std::isfinite(options.ridge))
+    throw Error("determinant criterion: the ridge must be finite and >= 0");
+  const std::uint64_t count = binomial(c, p);
+  if (count > options.max_subsets)
+    throw Error("determinant criterion: C(" + std::to_string(c) + ", " + std::to_string(p) +
+                ") = " + std::to_string(count) + " subsets exceed the limit of " +
+                std::to_string(options.max_subsets));
+  // The range of the total scatter.
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(model.total_scatter());
+  if (es.info() != Eigen::Success)
+    throw Error("determinant criterion: eigendecomposition did not converge");
+  const Eigen::Index size = es.eigenvalues().size();
+  const double top = std::max(es.eigenvalues()(size - 1), 0.0);
+  Eigen::Index r = 0;
+  while (r < size && es.eigenvalues()(size - 1 - r) > 1e-10 * top) ++r;
+  if (r == 0) throw Error("determinant criterion: the samples do not vary");
+  const Eigen::MatrixXd Q = es.eigenvectors().rightCols(r);
+  // Per class, in that range: n_i, Q^T S_i Q and the projected mean.
+  const bool spatial = model.options().space == SampleSpace::kSpatial;
+  std::vector<Eigen::MatrixXd> within(c), means(c);
+  for (std::size_t i = 0; i < c; ++i) {
+    const ClassStatistics& cs = model.class_statistics(i);
+    within[i] = Q.transpose() * cs.scatter * Q;
+    const Eigen::MatrixXd& m = cs.mean;
+    means[i] = spatial ? Eigen::MatrixXd(Q.transpose() * m)
+                       : Eigen::MatrixXd(Q.transpose() *
+                                         Eigen::Map<const Eigen::VectorXd>(m.data(), m.size()));
+  }
+  auto logdet = [](const Eigen::MatrixXd& A) {
+    Eigen::LLT<Eigen::MatrixXd> llt(A);
+    if (llt.info() != Eigen::Success) return -std::numeric_limits<double>::infinity();
+    return 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  };
+  std::vector<SubsetScore> out;
+  out.reserve(std::size_t(count));
+  std::vector<std::size_t> pick(p);
+  for (std::size_t i = 0; i < p; ++i) pick[i] = i;
+  for (;;) {
+    double nP = 0;
+    Eigen::MatrixXd W = Eigen::MatrixXd::Zero(r, r), mP = Eigen::MatrixXd::Zero(r, means[0].cols());
+    for (std::size_t i : pick) {
+      const double n = scalars.n(Eigen::Index(i));
+      nP += n;
+      W += within[i];
+      mP += n * means[i];
+    }
+    mP /= nP;
+    Eigen::MatrixXd B = Eigen::MatrixXd::Zero(r, r);
+    for (std::size_t i : pick) {
+      const Eigen::MatrixXd dm = means[i] - mP;
+      B.noalias() += scalars.n(Eigen::Index(i)) * dm * dm.transpose();
+    }
+    W.diagonal().array() += options.ridge * W.trace() / double(r);
+    SubsetScore sc = relative_trace(scalars, pick);
+    sc.determinant = logdet(Eigen::MatrixXd(W + B)) - logdet(W);
+    out.push_back(sc);
+    // Next combination in lexicographic order.
+    std::size_t t = p;
+    while (t > 0 && pick[t - 1] == c - p + t - 1) --t;
+    if (t == 0) break;
+    ++pick[t - 1];
+    for (std::size_t j = t; j < p; ++j) pick[j] = pick[j - 1] + 1;
+  }
+  std::sort(out.begin(), out.end(), [](const SubsetScore& a, const SubsetScore& b) {
+    if (a.determinant != b.determinant) return a.determinant > b.determinant;
+    const std::uint64_t diff = a.mask ^ b.mask;
+    return diff != 0 && (a.mask & (diff & (~diff + 1))) != 0;
+  });
+  return out;
 }
 
 std::string subset_name(const ClassScalars& s, std::uint64_t mask, char sep) {

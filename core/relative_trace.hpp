@@ -43,6 +43,8 @@ struct SubsetScore {
   double between_trace = 0.0;   // tr S_B(P)
   double total_trace = 0.0;     // tr S_p(P) = tr S_wc(P) + tr S_B(P)
   double relative_trace = 0.0;  // J(P); 0 when tr S_p(P) is 0
+  // The determinant criterion ln |S_p(P)| - ln |S_wc(P)| when ranked by it (0 otherwise).
+  double determinant = 0.0;
 
   std::vector<std::size_t> members() const;  // ascending class indices
 };
@@ -71,6 +73,25 @@ std::vector<SubsetScore> rank_subsets(const ClassScalars& s, std::size_t p,
 
 // The most dissimilar p behaviours: the first entry of the ranking.
 SubsetScore most_dissimilar(const ClassScalars& s, std::size_t p);
+
+// The determinant criterion that section 7 names beside the relative trace (Fukunaga's
+// J = ln |S_p| - ln |S_wc| = sum_j ln(1 + mu_j), mu_j the eigenvalues of S_wc^-1 S_B: large when
+// the class means are far apart relative to the spread within the classes, in every direction
+// rather than on average as the trace ratio). It needs each class's scatter matrix
+// (LdaOptions::keep_scatter), and is computed in the range of the scatter of all the model's
+// samples (directions in which no sample varies carry no information and would make both
+// determinants 0), with ridge * tr(S_wc(P)) / r added to S_wc(P) (r the dimension of that range)
+// so that a subset whose classes do not vary in some direction gets a large finite value instead
+// of an infinite one. Every p-subset is scored (at most `max_subsets`); the result is sorted by
+// the criterion, best first (ties by the smaller index list), each entry also carrying its
+// relative trace. Throws mimic::Error unless 2 <= p <= c <= 64, or when the model keeps traces
+// only.
+struct DeterminantOptions {
+  double ridge = 1e-6;
+  std::uint64_t max_subsets = 100'000;
+};
+std::vector<SubsetScore> rank_subsets_by_determinant(const LdaModel& model, std::size_t p,
+                                                     const DeterminantOptions& options = {});
 
 // C(c, p) (saturating at UINT64_MAX).
 std::uint64_t binomial(std::size_t c, std::size_t p);

@@ -2,6 +2,7 @@
 // the ranking of all subsets against a brute-force computation.
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <map>
 
@@ -186,4 +187,101 @@ TEST(RelativeTrace, RefusesBadRequests) {
   EXPECT_EQ(binomial(20, 4), 4845u);
   EXPECT_EQ(binomial(6, 4), 15u);
   EXPECT_EQ(binomial(3, 4), 0u);
+}
+
+// The determinant criterion against its definition, formed from the raw samples:
+// ln |S_p(P)| - ln |S_wc(P)| (spatial scatters, full rank here, no ridge).
+TEST(DeterminantCriterion, EqualsTheLogDeterminantRatioOfTheFormedMatrices) {
+  // 6 classes of 4 x 3 samples, enough samples per class for a full-rank S_wc in every subset.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<Sequence> seqs;
+  for (int c = 0; c < 6; ++c) {
+    Eigen::MatrixXd centre(4, 3);
+    for (Eigen::Index i = 0; i < centre.size(); ++i) centre(i) = 300.0 + 15.0 * g(rng);
+    for (int k = 0; k < 5; ++k) {
+      Sequence s;
+      s.X = centre;
+      for (Eigen::Index i = 0; i < s.X.size(); ++i) s.X(i) += (1.0 + 0.5 * c) * g(rng);
+      s.label = "C" + std::to_string(c);
+      seqs.push_back(s);
+    }
+  }
+  LdaModel model;
+  for (const auto& s : seqs) model.add(s);
+  const ClassScalars sc = ClassScalars::from_model(model);
+  DeterminantOptions o;
+  o.ridge = 0.0;
+  for (std::size_t p : {2u, 3u, 4u}) {
+    const auto got = rank_subsets_by_determinant(model, p, o);
+    ASSERT_EQ(got.size(), binomial(6, p));
+    for (std::size_t r = 1; r < got.size(); ++r)
+      EXPECT_GE(got[r - 1].determinant, got[r].determinant);
+    for (const auto& s : got) {
+      Eigen::MatrixXd Sp = Eigen::MatrixXd::Zero(4, 4), Sw = Sp;
+      Eigen::MatrixXd mP = Eigen::MatrixXd::Zero(4, 3);
+      int n = 0;
+      for (const auto& x : seqs) {
+        const auto i = std::size_t(x.label[1] - '0');
+        if (!(s.mask & (1ull << i))) continue;
+        mP += x.X;
+        ++n;
+      }
+      mP /= n;
+      for (std::size_t c : s.members()) {
+        Eigen::MatrixXd mi = Eigen::MatrixXd::Zero(4, 3);
+        int nc = 0;
+        for (const auto& x : seqs)
+          if (x.label == sc.labels[c]) mi += x.X, ++nc;
+        mi /= nc;
+        for (const auto& x : seqs)
+          if (x.label == sc.labels[c]) {
+            Sw += (x.X - mi) * (x.X - mi).transpose();
+            Sp += (x.X - mP) * (x.X - mP).transpose();
+          }
+      }
+      const double want = std::log(Sp.determinant()) - std::log(Sw.determinant());
+      EXPECT_NEAR(s.determinant, want, 1e-9 * std::abs(want)) << subset_name(sc, s.mask);
+      EXPECT_NEAR(s.relative_trace, relative_trace(sc, s.members()).relative_trace, 1e-15);
+    }
+  }
+}
+
+// Where the two criteria disagree: a pair of classes whose means are far apart along a direction
+// in which both vary a lot (large trace ratio, little determinant gain) against a pair barely
+// apart along a direction in which neither varies (small trace ratio, large determinant gain).
+TEST(DeterminantCriterion, RewardsSeparationAgainstTheSpreadInEveryDirection) {
+  std::mt19937 rng(12);
+  std::normal_distribution<double> g(0.0, 1.0);
+  LdaModel model;
+  auto add = [&](const std::string& label, double x0, double x1) {
+    for (int k = 0; k < 40; ++k) {
+      Sequence s;
+      s.X.resize(2, 1);
+      s.X(0, 0) = 100.0 + x0 + 30.0 * g(rng);  // a noisy direction
+      s.X(1, 0) = 100.0 + x1 + 0.1 * g(rng);   // a quiet one
+      model.add(s, label);
+    }
+  };
+  add("far", -60.0, 0.0);
+  add("far2", 60.0, 0.0);
+  add("near", 0.0, -1.0);
+  add("near2", 0.0, 1.0);
+  const ClassScalars sc = ClassScalars::from_model(model);
+  EXPECT_EQ(subset_name(sc, most_dissimilar(sc, 2).mask), "far-far2");
+  EXPECT_EQ(subset_name(sc, rank_subsets_by_determinant(model, 2).front().mask), "near-near2");
+  // Refusals: traces-only model, bad p.
+  LdaOptions lo;
+  lo.keep_scatter = false;
+  LdaModel traces(lo);
+  for (const auto& cs : {"a", "b"}) {
+    Sequence s;
+    s.X = Eigen::MatrixXd::Constant(2, 1, 1.0);
+    traces.add(s, cs);
+    s.X(0, 0) = 2.0;
+    traces.add(s, cs);
+  }
+  EXPECT_THROW(rank_subsets_by_determinant(traces, 2), Error);
+  EXPECT_THROW(rank_subsets_by_determinant(model, 1), Error);
+  EXPECT_THROW(rank_subsets_by_determinant(model, 5), Error);
 }
