@@ -369,6 +369,17 @@ Frame Renderer::render(const Body& b, const Pose& pose, const Occluder& occluder
 // ---------------------------------------------------------------------------------------------
 // Performer
 
+std::string_view to_string(VariationModel m) {
+  return m == VariationModel::motion ? "motion" : "body";
+}
+
+VariationModel parse_variation_model(std::string_view s) {
+  if (s == "body") return VariationModel::body;
+  if (s == "motion") return VariationModel::motion;
+  throw Error("humanoid performer: variation model '" + std::string(s) +
+              "' is not one of body, motion");
+}
+
 Performer::Performer(PerformerOptions options, const Body& base)
     : opt_(std::move(options)), base_(base), rng_(opt_.seed * 0xD1B54A32D192ED03ull + 1) {
   if (opt_.behaviours.empty() && !opt_.combinations)
@@ -410,7 +421,8 @@ void Performer::plan_next_performance() {
   // leaves the rest of the stream as it was.
   amplitude_ = std::clamp(1.0 + v * rng_.uniform(-1.0, 1.0), 0.3, 1.2);
   speed_ = std::clamp(1.0 + v * rng_.uniform(-1.0, 1.0), 0.25, 4.0);
-  body_ = base_.varied(v, rng_);
+  body_ = base_.varied(v, rng_);  // drawn in both models so that the streams stay aligned
+  if (opt_.variation_model == VariationModel::motion) body_ = base_;
   const double occ_draw = rng_.uniform(0.0, 1.0);
   const double occ_dir = rng_.uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0;
   occluded_ = occ_draw < opt_.occlusion;

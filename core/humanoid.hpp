@@ -155,6 +155,19 @@ class Renderer {
   double noise_bank_sigma_ = 0.0;
 };
 
+// Where the performer's variation goes between performances of a behaviour.
+enum class VariationModel {
+  // Amplitude, speed and the body (proportions, size, position in the image): every behaviour
+  // varies by about the same amount in pixels, whatever it moves (the default).
+  body,
+  // Amplitude and speed only, on the fixed base body: a behaviour varies in proportion to its own
+  // motion (a small leg raise varies little, a large arm raise a lot).
+  motion,
+};
+std::string_view to_string(VariationModel);
+// "body" or "motion"; throws mimic::Error naming the accepted values.
+VariationModel parse_variation_model(std::string_view s);
+
 // The schedule of performances.
 struct PerformerOptions {
   std::vector<std::string> behaviours{"M1", "M2", "M3", "M4", "M5", "M6"};
@@ -162,7 +175,8 @@ struct PerformerOptions {
   bool combinations = false;  // append arm_leg_combinations() to the list
   int repetitions = 1;        // rounds through the list; 0 = forever
   double variation = 0.1;     // relative spread of amplitude, speed and body per performance
-  int rest_frames = 15;       // "rest" frames before every performance
+  VariationModel variation_model = VariationModel::body;  // what the spread applies to
+  int rest_frames = 15;                                   // "rest" frames before every performance
   double fps = 30.0;
   double duration = 4.0;   // seconds of one performance at speed 1
   double occlusion = 0.0;  // probability that an occluder crosses the figure in a performance
