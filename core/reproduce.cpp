@@ -1,6 +1,7 @@
 #include "core/reproduce.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -72,6 +73,7 @@ Dataset humanoid_dataset(const HumanoidOptions& o) {
   humanoid::PerformerOptions po;
   po.behaviours = d.classes;
   po.variation = o.variation;
+  po.variation_model = o.variation_model;
   po.repetitions = o.initial_per_class;
   po.seed = o.seed;
   d.initial = perform(po, o.frames);
@@ -86,8 +88,9 @@ Dataset humanoid_dataset(const HumanoidOptions& o) {
 
 std::vector<Sequence> humanoid_performances(const std::vector<std::string>& behaviours,
                                             int repetitions, std::size_t frames, double variation,
-                                            std::uint64_t seed) {
+                                            std::uint64_t seed, humanoid::VariationModel model) {
   humanoid::PerformerOptions po;
+  po.variation_model = model;
   po.behaviours = behaviours;
   po.repetitions = repetitions;
   po.variation = variation;
@@ -158,7 +161,16 @@ Dataset msr_dataset(const MsrOptions& o, std::size_t* dropped) {
   return d;
 }
 
-Fig4 figure4(const Dataset& data, const Fig4Options& o, const std::function<void(int)>& progress) {
+std::string to_string(Fig4Axis a) { return a == Fig4Axis::start ? "start" : "cap"; }
+
+Fig4Axis parse_fig4_axis(std::string_view s) {
+  if (s == "start") return Fig4Axis::start;
+  if (s == "cap") return Fig4Axis::cap;
+  throw Error("figure 4 axis: unknown value '" + std::string(s) + "' (expected start or cap)");
+}
+
+Fig4 figure4(const Dataset& data, const Fig4Options& o,
+             const std::function<void(std::size_t, std::size_t)>& progress) {
   if (data.initial.empty()) throw Error("figure 4: the initial training set is empty");
   const int d = int(data.dimension());
   const int kmax = o.k_max > 0 ? std::min(o.k_max, d) : d;
@@ -166,51 +178,106 @@ Fig4 figure4(const Dataset& data, const Fig4Options& o, const std::function<void
     throw Error("figure 4: k range " + std::to_string(o.k_min) + ".." + std::to_string(kmax) +
                 " is empty");
   if (o.incremental_start < 1) throw Error("figure 4: incremental start must be >= 1");
+  if (!(o.threshold >= 0) || !std::isfinite(o.threshold))
+    throw Error("figure 4: the threshold must be finite and >= 0");
+  // The models of one x: the on-line methods under both updates, then the off-line ones.
+  struct Run {
+    Method method;
+    OnlineUpdate update;
+  };
+  const std::vector<Run> runs = {
+      {Method::new_training, OnlineUpdate::reconstructed},
+      {Method::nonincremental_online, OnlineUpdate::reconstructed},
+      {Method::incremental_online, OnlineUpdate::reconstructed},
+      {Method::new_training, OnlineUpdate::exact},
+      {Method::nonincremental_online, OnlineUpdate::exact},
+      {Method::incremental_online, OnlineUpdate::exact},
+      {Method::nonincremental_offline, OnlineUpdate::exact},
+      {Method::incremental_offline, OnlineUpdate::exact},
+  };
+  const std::size_t total = std::size_t(kmax - o.k_min + 1) * runs.size();
+  std::size_t done = 0;
   Fig4 out;
   for (int k = o.k_min; k <= kmax; ++k) {
-    if (progress) progress(k);
-    auto make = [&](Method m) {
+    std::vector<IncrementalPca> models;
+    for (const Run& run : runs) {
+      if (progress) progress(done, total);
       Config c;
       c.space = SampleSpace::kSpatial;
-      c.method = m;
+      c.method = run.method;
+      c.online_update = run.update;
       c.solver = Solver::exact;
       c.lazy = false;  // the paper decomposes after every update
       c.keep_coefficients = true;
       c.k = k;
-      if (m == Method::new_training) c.initial = data.initial.size();
-      if (m == Method::incremental_online || m == Method::incremental_offline) {
-        c.k = std::min(o.incremental_start, k);
-        c.k_max = k;
+      if (run.method == Method::new_training && !o.offline_start) c.initial = data.initial.size();
+      if (run.method == Method::incremental_online || run.method == Method::incremental_offline) {
         c.criterion = Criterion::sample;
         c.sample_threshold = {o.threshold, true};
+        if (o.axis == Fig4Axis::cap) {
+          c.k = std::min(o.incremental_start, k);
+          c.k_max = k;
+        }
       }
-      return IncrementalPca(c);
-    };
-    std::vector<IncrementalPca> models;
-    for (Method m :
-         {Method::new_training, Method::nonincremental_online, Method::incremental_online,
-          Method::nonincremental_offline, Method::incremental_offline})
-      models.push_back(make(m));
-    for (auto& m : models) {
+      IncrementalPca m(c);
       m.set_layout(data.layout);
-      for (const auto& s : data.initial) m.update(s);
+      if (o.offline_start) {
+        m.start_offline(data.initial);
+      } else {
+        for (const auto& s : data.initial) m.update(s);
+      }
       for (const auto& s : data.online) m.update(s);
+      models.push_back(std::move(m));
+      ++done;
     }
     Fig4Row r;
     r.k = k;
-    r.new_training = models[0].method_reconstruction_error();
-    r.nonincremental_online = models[1].method_reconstruction_error();
-    r.incremental_online = models[2].method_reconstruction_error();
-    r.incremental_online_k = models[2].k();
-    r.nonincremental_offline = models[3].method_reconstruction_error();
-    r.incremental_offline = models[4].method_reconstruction_error();
-    r.incremental_offline_k = models[4].k();
-    r.optimal = models[3].optimal_reconstruction_error(k);
+    for (int u = 0; u < 2; ++u) {
+      Fig4Online& on = u == 0 ? r.paper : r.exact;
+      on.new_training = models[std::size_t(3 * u)].method_reconstruction_error();
+      on.nonincremental = models[std::size_t(3 * u + 1)].method_reconstruction_error();
+      on.incremental = models[std::size_t(3 * u + 2)].method_reconstruction_error();
+      on.incremental_k = models[std::size_t(3 * u + 2)].k();
+    }
+    r.nonincremental_offline = models[6].method_reconstruction_error();
+    r.incremental_offline = models[7].method_reconstruction_error();
+    r.incremental_offline_k = models[7].k();
+    r.optimal = models[6].optimal_reconstruction_error(k);
     out.rows.push_back(r);
-    out.trace = models[3].scatter_trace();
-    out.samples = std::size_t(models[3].updates());
+    out.trace = models[6].scatter_trace();
+    out.samples = std::size_t(models[6].updates());
   }
+  if (progress) progress(done, total);
   return out;
+}
+
+Fig4Claims figure4_claims(const Fig4& f, OnlineUpdate online, double close) {
+  Fig4Claims c;
+  const double floor = 1e-9 * f.trace;
+  auto ratio = [&](double on, double off) { return std::max(on, floor) / std::max(off, floor); };
+  // Strictly below, beyond rounding.
+  auto below = [&](double a, double b) { return a < b - 1e-9 * std::max(b, floor); };
+  for (const auto& r : f.rows) {
+    const Fig4Online& on = r.online(online);
+    if (r.k >= 8) {
+      c.measured_close = true;
+      const double a = ratio(on.nonincremental, r.nonincremental_offline);
+      const double b = ratio(on.incremental, r.incremental_offline);
+      if (a >= c.nonincremental_ratio) c.nonincremental_ratio = a, c.nonincremental_ratio_k = r.k;
+      if (b >= c.incremental_ratio) c.incremental_ratio = b, c.incremental_ratio_k = r.k;
+    } else {
+      ++c.small;
+      c.online_better += below(on.incremental, on.nonincremental);
+      c.offline_better += below(r.incremental_offline, r.nonincremental_offline);
+    }
+  }
+  c.nonincremental_close = c.measured_close && c.nonincremental_ratio <= 1.0 + close;
+  c.incremental_close = c.measured_close && c.incremental_ratio <= 1.0 + close;
+  c.close = c.nonincremental_close && c.incremental_close;
+  c.online_small = c.small > 0 && c.online_better == c.small;
+  c.offline_small = c.small > 0 && c.offline_better == c.small;
+  c.better_small = c.online_small && c.offline_small;
+  return c;
 }
 
 namespace {
@@ -256,12 +323,113 @@ std::vector<Fig5Row> figure5(const Dataset& data, const std::vector<Sequence>& a
   return out;
 }
 
-Fig7 figure7(const Dataset& data, std::size_t p) {
+Fig5Confusion figure5_confusion(const Dataset& data, const std::vector<Sequence>& actual) {
   const LdaModel model = learn_lda(data, false);
+  Fig5Confusion f;
+  std::vector<std::size_t> of(actual.size());
+  for (std::size_t a = 0; a < actual.size(); ++a) {
+    const auto it = std::find(f.combinations.begin(), f.combinations.end(), actual[a].label);
+    of[a] = std::size_t(it - f.combinations.begin());
+    if (it == f.combinations.end()) f.combinations.push_back(actual[a].label);
+  }
+  const auto c = Eigen::Index(f.combinations.size());
+  std::vector<Eigen::MatrixXd> synth;
+  for (const auto& label : f.combinations) synth.push_back(blend(model, label).sequence.X);
+  f.rms = Eigen::MatrixXd::Zero(c, c);
+  f.counts = Eigen::MatrixXi::Zero(c, c);
+  Eigen::VectorXd per = Eigen::VectorXd::Zero(c);
+  for (std::size_t a = 0; a < actual.size(); ++a) {
+    const Eigen::MatrixXd& A = actual[a].X;
+    const double cells = double(A.size()) / double(data.layout.dims());  // markers x frames
+    Eigen::Index best = 0;
+    double best_d = 0;
+    for (Eigen::Index i = 0; i < c; ++i) {
+      if (synth[std::size_t(i)].rows() != A.rows() || synth[std::size_t(i)].cols() != A.cols())
+        throw Error("figure 5: performance " + std::to_string(a + 1) + " (" + actual[a].label +
+                    ") does not have the shape of the synthesised behaviours");
+      const double dist = (A - synth[std::size_t(i)]).norm() / std::sqrt(cells);
+      f.rms(i, Eigen::Index(of[a])) += dist;
+      if (i == 0 || dist < best_d) best = i, best_d = dist;
+    }
+    f.counts(Eigen::Index(of[a]), best) += 1;
+    per(Eigen::Index(of[a])) += 1;
+  }
+  for (Eigen::Index j = 0; j < c; ++j) f.rms.col(j) /= per(j);
+  for (Eigen::Index i = 0; i < c; ++i) {
+    Eigen::Index j = 0;
+    f.rms.row(i).minCoeff(&j);
+    f.nearest.push_back(std::size_t(j));
+  }
+  return f;
+}
+
+Fig7 figure7(const Dataset& data, std::size_t p) {
+  const LdaModel model = learn_lda(data, true);
   Fig7 f;
   f.scalars = ClassScalars::from_model(model);
   f.ranking = rank_subsets(f.scalars, p);
+  f.determinant = rank_subsets_by_determinant(model, p);
   return f;
+}
+
+Fig7 figure7_motion_scaled(const Dataset& data, std::size_t p) {
+  const LdaModel model = learn_lda(data, true);
+  const Eigen::VectorXd rest = model.rest_pose();
+  std::vector<ClassStatistics> classes = model.class_statistics();
+  double within = 0, energy = 0;
+  std::vector<double> e;
+  for (const auto& c : classes) {
+    within += c.scatter_trace;
+    e.push_back((c.mean.colwise() - rest).squaredNorm());
+    energy += e.back();
+  }
+  if (!(energy > 0)) throw Error("figure 7: the class means do not move from the rest pose");
+  for (std::size_t i = 0; i < classes.size(); ++i) {
+    auto& c = classes[i];
+    const double target = within * e[i] / energy;
+    const double s = c.scatter_trace > 0 ? target / c.scatter_trace : 0.0;
+    c.scatter *= s;
+    c.scatter_trace = target;
+  }
+  const LdaModel scaled =
+      LdaModel::from_statistics(model.options(), model.rows(), model.frames(), std::move(classes));
+  Fig7 f;
+  f.scalars = ClassScalars::from_model(scaled);
+  f.ranking = rank_subsets(f.scalars, p);
+  f.determinant = rank_subsets_by_determinant(scaled, p);
+  return f;
+}
+
+std::vector<double> relative_traces_direct(const Dataset& data,
+                                           const std::vector<std::string>& labels,
+                                           const std::vector<std::uint64_t>& masks) {
+  std::vector<const Sequence*> all;
+  for (const auto& s : data.initial) all.push_back(&s);
+  for (const auto& s : data.online) all.push_back(&s);
+  auto trace_about_mean = [](const std::vector<const Sequence*>& v) {
+    if (v.empty()) return 0.0;
+    Eigen::MatrixXd m = Eigen::MatrixXd::Zero(v[0]->X.rows(), v[0]->X.cols());
+    for (auto* x : v) m += x->X;
+    m /= double(v.size());
+    double t = 0;
+    for (auto* x : v) t += (x->X - m).squaredNorm();
+    return t;
+  };
+  std::vector<double> out;
+  for (std::uint64_t mask : masks) {
+    std::vector<const Sequence*> in;
+    double within = 0;
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      if (!(mask & (std::uint64_t(1) << i))) continue;
+      std::vector<const Sequence*> cls;
+      for (auto* x : all)
+        if (x->label == labels[i]) cls.push_back(x), in.push_back(x);
+      within += trace_about_mean(cls);
+    }
+    const double total = trace_about_mean(in);
+    out.push_back(total > 0 ? 1.0 - within / total : 0.0);
+  }
+  return out;
 }
 
 }  // namespace mimic::reproduce

@@ -3,6 +3,8 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "run_test_util.hpp"
@@ -45,41 +47,87 @@ TEST(ReproduceCli, QuickHumanoidRunWritesEverything) {
   const auto r = mimic({"reproduce", "--quick", "-o", "out", "--json", "r.json"}, dir);
   ASSERT_EQ(r.code, 0) << r.err;
   const fs::path out = dir / "out";
-  for (const char* f :
-       {"fig4.csv", "fig5.csv", "fig7.csv", "fig4.gp", "fig5.gp", "fig7.gp", "report.md"})
+  for (const char* f : {"fig4.csv", "fig5.csv", "fig5-confusion.csv", "fig7.csv", "fig7-motion.csv",
+                        "fig4.gp", "fig4-exact.gp", "fig5.gp", "fig7.gp", "report.md"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
-  for (const char* f : {"fig4.png", "fig5.png", "fig7.png"}) EXPECT_TRUE(is_png(out / f)) << f;
+  for (const char* f : {"fig4.png", "fig4-exact.png", "fig5.png", "fig7.png"})
+    EXPECT_TRUE(is_png(out / f)) << f;
 
   const auto f4 = csv(out / "fig4.csv");
   ASSERT_EQ(f4.size(), 9u);  // header + k = 1..8
-  EXPECT_EQ(f4[0][0], "k");
+  ASSERT_EQ(f4[0].size(), 13u);
+  EXPECT_EQ(f4[0][2], "paper_nonincremental_online");
+  EXPECT_EQ(f4[0][6], "exact_nonincremental_online");
+  EXPECT_EQ(f4[0][9], "nonincremental_offline");
   for (std::size_t i = 1; i < f4.size(); ++i) {
-    ASSERT_EQ(f4[i].size(), 9u);
+    ASSERT_EQ(f4[i].size(), 13u);
     EXPECT_EQ(f4[i][0], std::to_string(i));
     for (const auto& x : f4[i]) EXPECT_TRUE(numeric(x)) << x;
-    // Off-line (column 4) never above on-line (column 2).
-    EXPECT_LE(std::stod(f4[i][4]), std::stod(f4[i][2]) * (1 + 1e-9));
+    // The batch optimum (column 9) is never above an on-line method with the same k.
+    EXPECT_LE(std::stod(f4[i][9]), std::stod(f4[i][2]) * (1 + 1e-9));
+    EXPECT_LE(std::stod(f4[i][9]), std::stod(f4[i][6]) * (1 + 1e-9));
+    // x is the start: the incremental methods reach at least x.
+    EXPECT_GE(std::stoi(f4[i][4]), int(i));
+    EXPECT_GE(std::stoi(f4[i][11]), int(i));
   }
   const auto f5 = csv(out / "fig5.csv");
   ASSERT_EQ(f5.size(), 6u);  // five combinations
   EXPECT_EQ(f5[2][0], "M2+M5");
   for (std::size_t i = 1; i < f5.size(); ++i)
-    for (std::size_t j = 1; j < f5[i].size(); ++j) EXPECT_TRUE(numeric(f5[i][j]));
+    for (std::size_t j = 1; j < f5[i].size() - 1; ++j) EXPECT_TRUE(numeric(f5[i][j]));
   const auto f7 = csv(out / "fig7.csv");
   ASSERT_EQ(f7.size(), 16u);  // 15 choices of 4 of 6
   EXPECT_EQ(f7[1][5], "1");
   for (std::size_t i = 2; i < f7.size(); ++i) {
     EXPECT_EQ(f7[i][5], "0");
     EXPECT_GE(std::stod(f7[i - 1][4]), std::stod(f7[i][4]));
+    // J recomputed from the raw sequences agrees.
+    EXPECT_NEAR(std::stod(f7[i][6]), std::stod(f7[i][4]), 1e-7);
   }
 
   const std::string md = slurp(out / "report.md");
   for (const char* claim :
-       {"on-line close to off-line for k = 8..22", "incremental better for small k",
+       {"on-line close to off-line for k = 8..d", "incremental better for small k",
         "the largest relative trace for the most dissimilar behaviours", "![Figure 4](fig4.png)",
-        "![Figure 5](fig5.png)", "![Figure 7](fig7.png)", "Quick setting"})
+        "![Figure 4, exact scatter](fig4-exact.png)", "![Figure 5](fig5.png)",
+        "![Figure 7](fig7.png)", "Quick setting", "Confusion", "Sensitivity to the within-class",
+        "the starting dimension"})
     EXPECT_NE(md.find(claim), std::string::npos) << claim;
-  EXPECT_NE(slurp(dir / "r.json").find("\"claims\""), std::string::npos);
+  std::ifstream in(dir / "r.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["reading"]["fig4_axis"], "start");
+  EXPECT_EQ(j["reading"]["online_update"], "reconstructed");
+  EXPECT_EQ(j["reading"]["start"], "offline");
+  EXPECT_DOUBLE_EQ(j["reading"]["threshold"].get<double>(), 0.01);
+  EXPECT_TRUE(j["claims"]["incremental_better_small_k"].is_boolean());
+  EXPECT_TRUE(j["claims_by_update"]["exact"]["incremental_better_small_k"].is_boolean());
+  EXPECT_TRUE(j["claims"]["chosen_is_most_dissimilar_by_eq12"].get<bool>());
+  EXPECT_EQ(j["figure5_confusion"].size(), 5u);
+}
+
+// The cap reading and the other settings are recorded; the incremental methods then never pass x.
+TEST(ReproduceCli, CapReadingAndSettingsAreRecorded) {
+  if (std::system("gnuplot --version >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "gnuplot not installed (install gnuplot-nox)";
+  const fs::path dir = mimic_run_test::temp_dir("reproduce-cap");
+  const auto r =
+      mimic({"reproduce", "--quick", "--fig4-axis", "cap", "--threshold", "0.05", "--online-update",
+             "exact", "--start", "online", "-q", "-o", "out", "--json", "r.json"},
+            dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(dir / "r.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["reading"]["fig4_axis"], "cap");
+  EXPECT_EQ(j["reading"]["online_update"], "exact");
+  EXPECT_EQ(j["reading"]["start"], "online");
+  EXPECT_EQ(j["claims"]["online_update"], "exact");
+  for (const auto& row : j["figure4"]) {
+    EXPECT_LE(row["exact"]["incremental_online_k"].get<int>(), row["k"].get<int>());
+    EXPECT_LE(row["incremental_offline_k"].get<int>(), row["k"].get<int>());
+  }
+  EXPECT_NE(slurp(dir / "out/report.md").find("a cap"), std::string::npos);
+  const auto bad = mimic({"reproduce", "--quick", "--threshold", "2", "-o", "out"}, dir);
+  EXPECT_EQ(bad.code, 2);
 }
 
 TEST(ReproduceCli, BadDataIsAUsageError) {
