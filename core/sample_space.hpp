@@ -1,5 +1,5 @@
-// The two sample spaces of the method (learning-notes.md, "Data"), shared by the incremental PCA
-// (core/ipca.hpp) and the LDA synthesis (core/lda.hpp): one name per idea.
+// The two sample spaces of the method (docs/learning.md, "Sample spaces"), shared by the
+// incremental PCA (core/ipca.hpp) and the LDA synthesis (core/lda.hpp): one name per idea.
 #pragma once
 
 #include <string>

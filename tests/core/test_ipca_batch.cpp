@@ -72,7 +72,8 @@ TEST(IpcaBatch, SpatiotemporalExactEqualsBatch) {
 
 TEST(IpcaBatch, SpatialAndSpatiotemporalScattersRelateAsDocumented) {
   // S_columns = S_paper + n * sum_j (m_j - mbar)(m_j - mbar)^T, with S_columns the scatter of all
-  // frames as points (learning-notes.md): checks that the spatial form is the paper's.
+  // frames as points (docs/learning.md, "Sample spaces"): checks that the spatial form is the
+  // paper's.
   Generator g(6, 5, 4, 3);
   auto seqs = stream(g, 40);
   Config c;
