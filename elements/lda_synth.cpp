@@ -1,7 +1,8 @@
 // lda-synth: labelled behaviour sequences in, synthesised behaviours out as a marker stream
 // (docs/elements.md, "lda-synth"). The method is core/lda.hpp (class statistics, eq. (11)),
 // core/blend.hpp (blends), core/relative_trace.hpp (eq. (12)) and core/playback.hpp (resampling,
-// chains with transitions); this file only feeds them and timestamps their frames.
+// chains with transitions); what is learned and played, and when, is core/lda_synth_plan.hpp.
+// This file only feeds them and timestamps their frames.
 //
 // A plain GstElement: output is produced at EOS, on an action signal or once per classified input
 // sequence, with no relation to the input rate, so none of GstBaseTransform applies.
@@ -14,10 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "core/blend.hpp"
 #include "core/error.hpp"
 #include "core/lda.hpp"
-#include "core/playback.hpp"
+#include "core/lda_synth_plan.hpp"
 #include "core/relative_trace.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
@@ -34,7 +34,7 @@ using mimic::Sequence;
 
 enum class Select { none, automatic };
 enum class Trigger { eos, action, imitate };
-enum class LearnFrom { labels, classification, both };
+using mimic::LearnFrom;
 
 using mimic::gst::Mutable;
 
@@ -52,13 +52,13 @@ struct Settings {
   Select select = Select::none;
   guint select_count = 4;
   Trigger trigger = Trigger::eos;
-  LearnFrom learn_from = LearnFrom::labels;
+  LearnFrom learn_from = LearnFrom::kLabels;
   mimic::gst::Fraction framerate{30, 1};
   guint frames_per_behaviour = 0;
   double behaviour_duration = 0.0;
   double max_speed = 0.0;
   double rest_hold = 0.5;
-  std::string state_location;
+  std::string model_location;
   bool keep_scatter = false;
   bool post_messages = false;
   guint64 learned = 0, ignored = 0, answered = 0, frames_pushed = 0;  // since the last start
@@ -71,7 +71,7 @@ struct State {
   std::vector<mimic::BlendSpec> blends;  // parsed at start
   mimic::LdaModel model;
   GstSegment segment;            // the input's, for message times
-  std::optional<Layout> layout;  // from the input caps or the loaded state
+  std::optional<Layout> layout;  // from the input caps or the loaded model
   int frames = 0;                // q of the input caps
   double span_sum = 0.0;         // spans of the learned sequences (default behaviour duration)
   std::size_t span_count = 0;
@@ -79,7 +79,7 @@ struct State {
   GstClockTime base = 0;  // PTS of output frame `out` = base + out / framerate
   guint64 out = 0;
   bool warned_unlearned = false, warned_unanswered = false;
-  bool state_loaded = false;  // state-location existed at start and was loaded
+  bool model_loaded = false;  // model-location existed at start and was loaded
 
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
   GstClockTime pts(guint64 k) const {
@@ -140,46 +140,23 @@ GType trigger_type() {
 GType learn_from_type() {
   static const GType t = mimic::gst::enum_type<LearnFrom>(
       "GstLdaSynthLearnFrom",
-      {{LearnFrom::labels, "labels",
+      {{LearnFrom::kLabels, "labels",
         "Learn each sequence as its label (MimicLabelMeta, the ground truth); a classification "
         "is never learned"},
-       {LearnFrom::classification, "classification",
+       {LearnFrom::kClassification, "classification",
         "Learn only the sequences the classifier learned (MimicClassificationMeta learned=true, "
         "not unknown), as the class it decided; the label meta is never read for learning "
         "(self-training)"},
-       {LearnFrom::both, "both",
+       {LearnFrom::kBoth, "both",
         "A sequence with a classification meta is learned as with 'classification', one "
         "without as with 'labels' (training, then self-training, in one stream)"}});
   return t;
 }
 
-const char* learn_from_nick(LearnFrom l) {
-  switch (l) {
-    case LearnFrom::classification:
-      return "classification";
-    case LearnFrom::both:
-      return "both";
-    case LearnFrom::labels:
-      break;
-  }
-  return "labels";
-}
-
-// The class a sequence is learned as under learn-from (empty: not learned). `label` is its
-// MimicLabelMeta, `cls` its MimicClassificationMeta.
-std::string learn_as(LearnFrom from, const std::string& label,
-                     const std::optional<mimic::gst::Classification>& cls) {
-  const bool decided = cls && cls->learned && !cls->unknown && !cls->label.empty();
-  switch (from) {
-    case LearnFrom::labels:
-      return label;
-    case LearnFrom::classification:
-      return decided ? cls->label : std::string();
-    case LearnFrom::both:
-      if (cls) return decided ? cls->label : std::string();
-      return label;
-  }
-  return std::string();
+// The classifier's decision on a buffer, as the core plan reads it.
+std::optional<mimic::Decision> decision_of(const std::optional<mimic::gst::Classification>& c) {
+  if (!c) return std::nullopt;
+  return mimic::Decision{c->label, c->learned, c->unknown};
 }
 
 GstLdaSynth* self_of(gpointer p) { return GST_LDA_SYNTH(p); }
@@ -189,146 +166,81 @@ void count(GstLdaSynth* self, guint64 Settings::*field, guint64 n = 1) {
   self->settings->*field += n;
 }
 
-// Copies the settings, parses the blends and loads the state file (READY -> PAUSED).
+// Copies the settings, parses the blends and loads the model file (READY -> PAUSED).
 bool prepare(GstLdaSynth* self, State& st) {
   st.cfg = mimic::gst::copy(self, *self->settings);
-  st.blends.clear();
-  const std::string& text = st.cfg.blend;
-  std::size_t from = 0, part = 1;
-  while (from <= text.size()) {
-    std::size_t to = text.find(';', from);
-    if (to == std::string::npos) to = text.size();
-    const std::string one = text.substr(from, to - from);
-    if (one.find_first_not_of(" \t") != std::string::npos) {
-      try {
-        st.blends.push_back(mimic::BlendSpec::parse(one));
-      } catch (const mimic::Error& e) {
-        // The core's column counts from the start of this ';'-separated part.
-        GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS,
-                          ("%s (blend part %zu, \"%s\")", e.what(), part, one.c_str()),
-                          ("blend=\"%s\"", text.c_str()));
-        return false;
-      }
-    }
-    from = to + 1;
-    ++part;
+  try {
+    st.blends = mimic::parse_blends(st.cfg.blend);
+  } catch (const mimic::Error& e) {
+    // The core's column counts from the start of the ';'-separated part it names.
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("%s", e.what()),
+                      ("blend=\"%s\"", st.cfg.blend.c_str()));
+    return false;
   }
   mimic::LdaOptions options;
   options.space = st.cfg.space;
   options.keep_scatter = st.cfg.keep_scatter;
   st.model = mimic::LdaModel(options);
-  const std::string& path = st.cfg.state_location;
+  const std::string& path = st.cfg.model_location;
   if (!path.empty() &&
-      mimic::gst::reading("state-location", path, [&] { return std::filesystem::exists(path); })) {
+      mimic::gst::reading("model-location", path, [&] { return std::filesystem::exists(path); })) {
     try {
       mimic::LdaModel loaded = mimic::LdaModel::load(path);
       if (loaded.options().space != options.space) {
         GST_ELEMENT_ERROR(self, RESOURCE, READ,
-                          ("state-location %s holds a %s model, but space=%s", path.c_str(),
+                          ("model-location %s holds a %s model, but space=%s", path.c_str(),
                            std::string(to_string(loaded.options().space)).c_str(),
                            std::string(to_string(options.space)).c_str()),
                           (nullptr));
         return false;
       }
       st.model = std::move(loaded);
-      st.state_loaded = true;
+      st.model_loaded = true;
       if (st.model.layout()) st.layout = st.model.layout();
       GST_INFO_OBJECT(self, "loaded %zu classes (%zu sequences) from %s", st.model.classes(),
                       st.model.n(), path.c_str());
     } catch (const mimic::Error& e) {
-      GST_ELEMENT_ERROR(self, RESOURCE, READ, ("state-location: %s", e.what()),
+      GST_ELEMENT_ERROR(self, RESOURCE, READ, ("model-location: %s", e.what()),
                         ("file %s", path.c_str()));
       return false;
     } catch (...) {
-      mimic::gst::rethrow_for("state-location", path, mimic::gst::PropertyError::Doing::reading);
+      mimic::gst::rethrow_for("model-location", path, mimic::gst::PropertyError::Doing::reading);
     }
   }
   return true;
 }
 
-bool save_state(GstLdaSynth* self, State& st) {
-  if (st.cfg.state_location.empty() || st.model.classes() == 0) return true;
+bool save_model(GstLdaSynth* self, State& st) {
+  if (st.cfg.model_location.empty() || st.model.classes() == 0) return true;
   try {
     if (st.layout && !st.model.layout()) st.model.set_layout(*st.layout);
-    st.model.save(st.cfg.state_location);
+    st.model.save(st.cfg.model_location);
     return true;
   } catch (const mimic::Error& e) {
-    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("state-location: %s", e.what()),
-                      ("file %s", st.cfg.state_location.c_str()));
+    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.what()),
+                      ("file %s", st.cfg.model_location.c_str()));
     return false;
   } catch (...) {
-    mimic::gst::rethrow_for("state-location", st.cfg.state_location,
+    mimic::gst::rethrow_for("model-location", st.cfg.model_location,
                             mimic::gst::PropertyError::Doing::writing);
   }
 }
 
-double rate_of(const State& st) { return double(st.cfg.framerate.n) / double(st.cfg.framerate.d); }
+using mimic::Programme;
 
-// Frames each played behaviour gets: frames-per-behaviour, else round(D * framerate) for D =
-// behaviour-duration, else the mean span of the learned sequences, else q.
-std::size_t frames_per_behaviour(const State& st) {
-  if (st.cfg.frames_per_behaviour > 0) return st.cfg.frames_per_behaviour;
-  double d = st.cfg.behaviour_duration;
-  if (d <= 0.0 && st.span_count > 0) d = st.span_sum / double(st.span_count);
-  if (d > 0.0) return std::max<std::size_t>(1, std::size_t(std::llround(d * rate_of(st))));
-  return std::max<std::size_t>(1, std::size_t(st.model.frames()));
-}
-
-// A behaviour at playback length: N frames 1/framerate apart.
-Sequence at_length(const Sequence& s, std::size_t n, double rate) {
-  Sequence r = mimic::resample(s, n, n > 1 ? double(n - 1) / rate : 0.0);
-  r.label = s.label;
-  r.t_begin = 0.0;
-  r.t_end = n > 1 ? double(n - 1) / rate : 0.0;
-  return r;
-}
-
-// What to play, as frames and a label per frame.
-struct Programme {
-  Eigen::MatrixXd X;
-  std::vector<std::string> labels;
-  struct Item {
-    std::string label;
-    std::size_t first = 0, frames = 0;
-  };
-  std::vector<Item> items;
-};
-
-// Behaviours one after another: back to back (max-speed 0) or through core chain() with
-// transitions from and back to rest and rest-hold seconds at rest.
+// Behaviours laid out as the properties say (core plan_playback).
 Programme play(const State& st, const std::vector<Sequence>& behaviours) {
-  const double rate = rate_of(st);
-  const std::size_t n = frames_per_behaviour(st);
-  std::vector<Sequence> items;
-  for (const Sequence& b : behaviours) items.push_back(at_length(b, n, rate));
-  Programme p;
-  if (st.cfg.max_speed > 0.0) {
-    mimic::ChainOptions o;
-    o.rate = rate;
-    o.max_speed = st.cfg.max_speed;
-    o.dims = st.layout ? st.layout->dims() : 2;
-    o.hold_rest = st.cfg.rest_hold;
-    const mimic::ChainResult r = mimic::chain(st.model.rest_pose(), items, o);
-    p.X = r.sequence.X;
-    p.labels.assign(std::size_t(p.X.cols()), std::string());
-    for (const mimic::ChainSegment& seg : r.segments)
-      if (seg.kind == mimic::ChainSegment::Kind::kBehaviour) {
-        p.items.push_back({seg.label, seg.first, seg.frames});
-        for (std::size_t j = 0; j < seg.frames; ++j) p.labels[seg.first + j] = seg.label;
-      }
-    return p;
-  }
-  Eigen::Index cols = 0;
-  for (const Sequence& s : items) cols += s.X.cols();
-  p.X.resize(st.model.rows(), cols);
-  Eigen::Index at = 0;
-  for (const Sequence& s : items) {
-    p.X.middleCols(at, s.X.cols()) = s.X;
-    p.items.push_back({s.label, std::size_t(at), std::size_t(s.X.cols())});
-    for (Eigen::Index j = 0; j < s.X.cols(); ++j) p.labels.push_back(s.label);
-    at += s.X.cols();
-  }
-  return p;
+  mimic::PlaybackOptions o;
+  o.rate = double(st.cfg.framerate.n) / double(st.cfg.framerate.d);
+  o.frames_per_behaviour = st.cfg.frames_per_behaviour;
+  o.behaviour_duration = st.cfg.behaviour_duration;
+  o.mean_span = st.span_count > 0 ? st.span_sum / double(st.span_count) : 0.0;
+  o.sequence_frames = std::size_t(std::max<Eigen::Index>(0, st.model.frames()));
+  o.max_speed = st.cfg.max_speed;
+  o.rest_hold = st.cfg.rest_hold;
+  o.dims = st.layout ? st.layout->dims() : 2;
+  const Eigen::VectorXd rest = o.max_speed > 0.0 ? st.model.rest_pose() : Eigen::VectorXd();
+  return mimic::plan_playback(behaviours, st.model.rows(), rest, o);
 }
 
 void post_message(GstLdaSynth* self, GstStructure* s) {
@@ -345,12 +257,7 @@ GstStructure* timed_structure(const State& st, const char* name,
 std::vector<std::size_t> choose(GstLdaSynth* self, State& st) {
   const mimic::ClassScalars sc = mimic::ClassScalars::from_model(st.model);
   const std::size_t p = st.cfg.select_count;
-  if (p > sc.classes())
-    throw mimic::Error("select-count=" + std::to_string(p) + " but only " +
-                       std::to_string(sc.classes()) + " behaviours were learned");
-  mimic::RankOptions ro;
-  ro.top = CHOICE_TOP;
-  const std::vector<mimic::SubsetScore> ranking = mimic::rank_subsets(sc, p, ro);
+  const std::vector<mimic::SubsetScore> ranking = mimic::choose_behaviours(sc, p, CHOICE_TOP);
   const mimic::SubsetScore& best = ranking.front();
   GValue labels = G_VALUE_INIT, top = G_VALUE_INIT, top_j = G_VALUE_INIT, v = G_VALUE_INIT;
   gst_value_array_init(&labels, 0);
@@ -386,7 +293,7 @@ std::vector<std::size_t> choose(GstLdaSynth* self, State& st) {
 // Caps (and, when upstream sent none, a stream-start) and our segment, before the first frame.
 bool ensure_output(GstLdaSynth* self, State& st) {
   if (!st.layout) {
-    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No marker layout: no input caps and no state"),
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No marker layout: no input caps and no model"),
                       (nullptr));
     return false;
   }
@@ -452,23 +359,11 @@ GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
 // with neither configured, every learned behaviour in label order.
 GstFlowReturn synthesise_configured(GstLdaSynth* self, State& st, bool* produced) {
   *produced = false;
-  std::vector<Sequence> behaviours;
   try {
-    mimic::BlendOptions bo;
-    bo.anchor = st.cfg.anchor;
-    for (const mimic::BlendSpec& b : st.blends)
-      behaviours.push_back(mimic::blend(st.model, b, bo).sequence);
-    if (st.cfg.select == Select::automatic) {
-      const std::vector<std::size_t> chosen = choose(self, st);
-      const auto eb = st.model.eigen_behaviours();
-      for (std::size_t i : chosen) behaviours.push_back(st.model.synthesise(i, eb, st.cfg.anchor));
-    }
-    if (st.blends.empty() && st.cfg.select == Select::none) {
-      const auto eb = st.model.eigen_behaviours();
-      for (std::size_t i = 0; i < st.model.classes(); ++i)
-        behaviours.push_back(st.model.synthesise(i, eb, st.cfg.anchor));
-    }
-    const Programme p = play(st, behaviours);
+    std::optional<std::vector<std::size_t>> chosen;
+    if (st.cfg.select == Select::automatic) chosen = choose(self, st);
+    const Programme p =
+        play(st, mimic::configured_behaviours(st.model, st.blends, chosen, st.cfg.anchor));
     *produced = true;
     return push_programme(self, st, p);
   } catch (const mimic::Error& e) {
@@ -485,11 +380,11 @@ bool have_training(GstLdaSynth* self, State& st, bool error) {
     GST_ELEMENT_ERROR(
         self, STREAM, FAILED,
         ("No training data: no sequence was learned (learn-from=%s: %s)",
-         learn_from_nick(st.cfg.learn_from),
-         st.cfg.learn_from == LearnFrom::classification ? "none that the classifier learned"
-                                                        : "no labelled sequence was seen"),
-        ("state-location=\"%s\"%s", st.cfg.state_location.c_str(),
-         st.cfg.state_location.empty() || st.state_loaded
+         mimic::to_string(st.cfg.learn_from),
+         st.cfg.learn_from == LearnFrom::kClassification ? "none that the classifier learned"
+                                                         : "no labelled sequence was seen"),
+        ("model-location=\"%s\"%s", st.cfg.model_location.c_str(),
+         st.cfg.model_location.empty() || st.model_loaded
              ? ""
              : " did not exist at start: nothing was learned before this run"));
   else
@@ -530,7 +425,8 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   // What the sequence is learned as (learn-from); its own label stays the imitate answer of a
   // sequence without classification.
   const std::string label = seq.label;
-  seq.label = learn_as(st.cfg.learn_from, label, cls);
+  const std::optional<mimic::Decision> decision = decision_of(cls);
+  seq.label = mimic::learn_as(st.cfg.learn_from, label, decision);
   if (!seq.label.empty()) {
     try {
       st.model.add(seq);
@@ -549,13 +445,11 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   } else {
     count(self, &Settings::ignored);
     // Rejections by the classifier are normal; no meta at all to learn from is worth a warning.
-    const bool nothing =
-        st.cfg.learn_from == LearnFrom::classification ? !cls : (!cls && label.empty());
-    if (!st.warned_unlearned && nothing) {
+    if (!st.warned_unlearned && mimic::nothing_to_learn_from(st.cfg.learn_from, label, decision)) {
       st.warned_unlearned = true;
       GST_WARNING_OBJECT(self, "learn-from=%s: sequences without %s are not learned",
-                         learn_from_nick(st.cfg.learn_from),
-                         st.cfg.learn_from == LearnFrom::classification
+                         mimic::to_string(st.cfg.learn_from),
+                         st.cfg.learn_from == LearnFrom::kClassification
                              ? "a classification (MimicClassificationMeta) from a classifier"
                              : "a label or a classification");
     }
@@ -563,11 +457,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
 
   if (st.cfg.trigger != Trigger::imitate) return GST_FLOW_OK;
   // Imitate: answer with the class the classifier chose, else the sequence's own label.
-  std::string answer;
-  if (cls && !cls->unknown)
-    answer = cls->label;
-  else if (!cls)
-    answer = label;
+  const std::string answer = mimic::imitation_answer(label, decision);
   const std::optional<std::size_t> i = answer.empty() ? std::nullopt : st.model.index_of(answer);
   if (!i) {
     if (!answer.empty() && !st.warned_unanswered) {
@@ -638,7 +528,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
              names ? layout->names_string().c_str() : layout->bones_string().c_str(),
              names ? learned.names_string().c_str() : learned.bones_string().c_str(),
              names ? "" : " (the markers are the same)"),
-            ("state-location=\"%s\"", st.cfg.state_location.c_str()));
+            ("model-location=\"%s\"", st.cfg.model_location.c_str()));
         return FALSE;
       }
       if (!st.model.layout() || st.model.classes() == 0) st.model.set_layout(*layout);
@@ -675,7 +565,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         const GstFlowReturn ret = synthesise_configured(self, st, &produced);
         if (ret == GST_FLOW_ERROR || ret == GST_FLOW_NOT_NEGOTIATED) ok = false;
       }
-      if (!save_state(self, st)) ok = false;
+      if (!save_model(self, st)) ok = false;
       if (!ok) {
         gst_event_unref(event);
         return FALSE;
@@ -790,10 +680,11 @@ const mimic::gst::Properties<Settings>& properties() {
                   "Seconds held at rest before, between and after behaviours (only with max-speed "
                   "> 0)",
                   &S::rest_hold, 0.0, 60.0, when)
-          .path("state-location", "State location",
-                "LDA state file: loaded at start when it exists, saved atomically at EOS (empty: "
-                "none)",
-                &S::state_location, mimic::gst::PathKind::both, when)
+          .path("model-location", "Model location",
+                "LDA model file (the class statistics): loaded at start when it exists, saved "
+                "atomically at EOS (empty: none)",
+                &S::model_location, mimic::gst::PathKind::both, when)
+          .alias("state-location", "model-location")
           .boolean("keep-scatter", "Keep scatter",
                    "Keep each class's full scatter matrix (synthesis and the relative trace need "
                    "only its trace)",
@@ -868,7 +759,7 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
   mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
   mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_MARKERS_CAPS);
   gst_element_class_set_static_metadata(
-      element_class, "LDA behaviour synthesis", "Filter/Analyzer",
+      element_class, "LDA behaviour synthesis", "Filter/Generator",
       "Learns class statistics from labelled (or classified) behaviour sequences and synthesises "
       "behaviours, blends and the relative-trace choice as a marker stream",
       MIMIC_AUTHOR);
