@@ -94,6 +94,11 @@ class Studio:
                 break
             time.sleep(0.05)
         if not self.url:
+            # It may have printed the URL and ended between two looks (a camera that fails at once).
+            self.out.seek(0)
+            m = re.search(r"open (http://\S+)", self.out.read())
+            self.url = m.group(1) if m else None
+        if not self.url:
             raise RuntimeError("mimic studio printed no URL: " + self.stderr())
         self.base = self.url.split("/?")[0]
         self.token = self.url.split("token=")[1]
