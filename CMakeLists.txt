@@ -47,6 +47,9 @@ endif()
 if(MIMIC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # GCC's -Wmaybe-uninitialized is unreliable under the sanitizers (its manual says so): with
+  # ASan it fires inside libstdc++'s std::regex (std::function moves), which -Werror turns fatal.
+  add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 endif()
 
 find_package(PkgConfig REQUIRED)
