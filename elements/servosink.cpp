@@ -179,14 +179,15 @@ std::vector<mimic::hw::ServoTarget> to_hw(const std::vector<mimic::ChannelUnits>
   return t;
 }
 
-// What the session and the driver noticed (clock faults, a tripped watchdog cleared, a NAK
-// resent): one warning each.
+// What the session and the driver noticed (clock faults; a tripped watchdog cleared, a NAK
+// resent, a Maestro's serial mode set): one warning each.
 void post_notices(GstServoSink* self, State& st) {
   for (const std::string& n : st.session->take_notices())
     GST_ELEMENT_WARNING(self, STREAM, FAILED, ("%s", n.c_str()), ("servo timing"));
   if (st.device)
     for (const std::string& n : st.device->take_notices())
-      GST_ELEMENT_WARNING(self, RESOURCE, WRITE, ("%s", n.c_str()), ("recovered by the driver"));
+      GST_ELEMENT_WARNING(self, RESOURCE, WRITE, ("%s", n.c_str()),
+                          ("the %s driver", st.device->model().c_str()));
 }
 
 // Holds or relaxes after a problem; never throws (the device may be gone). Says what was done.
@@ -372,11 +373,17 @@ gboolean servo_start(GstBaseSink* sink) {
         GST_INFO_OBJECT(self, "%s has no watchdog: the host holds or frees the servos itself",
                         st->device->model().c_str());
     }
+    // What opening did to the device (a Maestro's serial mode set by configure-device).
+    post_notices(self, *st);
   } catch (const std::exception& e) {
+    const char* hint = o.device == "maestro-serial" && !s.configure_device
+                           ? "; configure-device=true sets a Maestro's serial mode to USB Dual "
+                             "Port itself"
+                           : "";
     GST_ELEMENT_ERROR(
         self, RESOURCE, OPEN_READ_WRITE,
         ("cannot open the servo controller (device=%s): %s", o.device.c_str(), e.what()),
-        ("serial='%s' timeout=%u ms", s.serial.c_str(), s.timeout));
+        ("serial='%s' timeout=%u ms%s", s.serial.c_str(), s.timeout, hint));
     return FALSE;
   }
   {

@@ -201,8 +201,15 @@ class MaestroUsb : public ServoController {
 class MaestroSerial : public ServoController {
  public:
   std::string protocol() const override { return "maestro-serial"; }
-  MaestroSerial(std::unique_ptr<SerialPort> p, maestro::Model m, int timeout_ms)
-      : port_(std::move(p)), model_(m), timeout_(timeout_ms) {}
+  // `changed`: what open changed in the Maestro's stored settings ("" = nothing), told once.
+  MaestroSerial(std::unique_ptr<SerialPort> p, maestro::Model m, int timeout_ms,
+                const std::string& changed)
+      : port_(std::move(p)), model_(m), timeout_(timeout_ms) {
+    if (!changed.empty())
+      notices_.push_back("the Maestro " + port_->info().serial +
+                         "'s settings were changed and stored in it: " + changed);
+  }
+  std::vector<std::string> take_notices() override { return std::exchange(notices_, {}); }
   std::string model() const override { return std::string(model_.name) + " (virtual COM port)"; }
   std::string serial() const override { return port_->info().serial; }
   int channels() const override { return model_.channels; }
@@ -249,6 +256,7 @@ class MaestroSerial : public ServoController {
   std::unique_ptr<SerialPort> port_;
   maestro::Model model_;
   int timeout_;
+  std::vector<std::string> notices_;
 };
 
 class Rcb1 : public ServoController {
@@ -877,10 +885,12 @@ std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
   if (dev == "maestro-serial") {
     auto d = UsbDevice::open(maestro::kVendorId, kMaestroPids, o.serial);
     const auto m = *maestro::model_for(d->info().product_id);
-    ensure_maestro_command_port(*d, o.configure, o.timeout_ms);
+    const std::string found = ensure_maestro_command_port(*d, o.configure, o.timeout_ms);
+    const std::size_t set = found.find("; set to ");
     s.baud = o.baud ? o.baud : 115200;
     return std::make_unique<MaestroSerial>(std::make_unique<CdcAcmPort>(std::move(d), s), m,
-                                           o.timeout_ms);
+                                           o.timeout_ms,
+                                           set == std::string::npos ? "" : "was " + found);
   }
   if (dev == "rcb1" || dev == "rcb4" || dev == "ics") {
     s.baud = o.baud ? o.baud : 115200;

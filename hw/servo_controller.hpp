@@ -92,8 +92,8 @@ struct OpenOptions {
 // USB Chained serial modes, and without the CRC option. Reads both settings with native requests;
 // when they would make the Command Port drop commands, sets USB Dual Port and CRC off (with
 // `configure`, then REINITIALIZE and a read-back) or throws mimic::Error saying how to change
-// them. Returns what it found and did ("serial mode USB Dual Port", "serial mode was UART,
-// detect baud rate; set to USB Dual Port").
+// them. Returns what it found and did ("serial mode USB Dual Port", "serial mode UART, detect
+// baud rate; set to serial mode USB Dual Port, CRC off").
 std::string ensure_maestro_command_port(UsbDevice& maestro, bool configure, int timeout_ms);
 
 // `mimic devices --configure`: for each attached Maestro (or the one with `serial`), what

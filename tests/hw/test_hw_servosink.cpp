@@ -1,7 +1,9 @@
 // servosink driving an emulated Maestro (umockdev, unmodified libusb): soft start from the
 // read-back position, the serial-timeout watchdog armed, device-side speed/acceleration, and
 // faults mid-stream (STALL, a hung device, unplugging) each ending in an element error within
-// the set timeout, with every command that reached the device inside the limits.
+// the set timeout, with every command that reached the device inside the limits. Then the
+// element on the emulated RCB-1, ICS, RCB-4 and Dynamixel buses and the Maestro's Command Port,
+// each answering as its references say (emulated_boards.hpp).
 #include <gst/check/gstharness.h>
 #include <gst/gst.h>
 #include <gtest/gtest.h>
@@ -9,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <thread>
 
 #include "core/retarget.hpp"
 #include "elements/elements.hpp"
@@ -107,6 +110,19 @@ struct SinkHarness {
     GError* e = nullptr;
     gst_message_parse_error(m, &e, nullptr);
     std::string text = e->message;
+    g_error_free(e);
+    gst_message_unref(m);
+    return text;
+  }
+  // The next warning on the bus ("" when none within `wait`), with its domain and code.
+  std::string warning(GstClockTime wait = 0, GQuark* domain = nullptr, int* code = nullptr) {
+    GstMessage* m = gst_bus_timed_pop_filtered(gbus, wait, GST_MESSAGE_WARNING);
+    if (!m) return "";
+    GError* e = nullptr;
+    gst_message_parse_warning(m, &e, nullptr);
+    std::string text = e->message;
+    if (domain) *domain = e->domain;
+    if (code) *code = e->code;
     g_error_free(e);
     gst_message_unref(m);
     return text;
@@ -355,9 +371,13 @@ namespace {
 template <class Bus>
 struct BusRig : SinkHarness {
   UsbEmulator emu;
-  std::shared_ptr<Bus> bus = std::make_shared<Bus>();
-  BusRig(std::uint16_t vid, std::uint16_t pid) {
-    emu.add(std::make_shared<FtdiModel>(vid, pid, kBcdFt232r, "FT000001", bus), 3);
+  std::shared_ptr<Bus> bus;
+  // `bcd`: the chip's bcdDevice (FT232R in Kondo's adapters, as the emulator assumes); `args`:
+  // the bus's.
+  template <class... A>
+  BusRig(std::uint16_t vid, std::uint16_t pid, std::uint16_t bcd = kBcdFt232r, A&&... args)
+      : bus(std::make_shared<Bus>(std::forward<A>(args)...)) {
+    emu.add(std::make_shared<FtdiModel>(vid, pid, bcd, "FT000001", bus), 3);
   }
   ~BusRig() { close(); }
   void start(const std::string& device, const std::string& profile, const std::string& extra) {
@@ -475,4 +495,159 @@ joints:
   EXPECT_NEAR(first, 8093, 90 * 29.63 / 30 + 2);  // one step from the read-back position
   EXPECT_LT(rig.bus->servo[5].reference, first);  // on its way to 0 degrees (7500)
   EXPECT_GT(rig.bus->servo[5].reference, 7500);
+}
+
+namespace {
+std::string write_profile(const std::string& name, const std::string& text) {
+  const char* t = std::getenv("MIMIC_TEST_TMP");
+  const std::string d = std::string(t ? t : "/tmp") + "/hw_servosink";
+  g_mkdir_with_parents(d.c_str(), 0755);
+  const std::string p = d + "/" + name;
+  std::ofstream(p) << text;
+  return p;
+}
+}  // namespace
+
+// iory/rcb4 recorded the board refusing a request with 04 xx 15 sum (NAK). The driver resends it
+// once; servosink says so with a RESOURCE/WRITE warning and the stream goes on moving the servo.
+TEST(ServoSinkRcb4, ANakIsResentAndWarnedOfAndTheServoMovesOn) {
+  BusRig<Rcb4Bus> rig(0x165C, 0x0007);
+  const std::string prof = write_profile("rcb4-2.yaml", R"(robot: rcb4-2
+controller: rcb4
+joints:
+  - name: r_shoulder
+    channel: 5
+    bone: {from: neck, to: r_elbow, reference: down}
+    calibration: {scale: 29.63, offset: 7500}
+    limits: {min: -40, max: 40, velocity: 90, acceleration: 900}
+)");
+  rig.start("rcb4", prof, "on-eos=hold");
+  for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    rig.bus->nak_next = 1;
+  }
+  for (int k = 3; k < 30; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 20.0)), GST_FLOW_OK);
+  GQuark domain = 0;
+  int code = 0;
+  const std::string w = rig.warning(GST_SECOND, &domain, &code);
+  EXPECT_NE(w.find("the RCB-4 refused a request (NAK 04 01 15 1a); sent it again"),
+            std::string::npos)
+      << w;
+  EXPECT_EQ(domain, GST_RESOURCE_ERROR);
+  EXPECT_EQ(code, GST_RESOURCE_ERROR_WRITE);
+  EXPECT_EQ(rig.warning(), "");  // one NAK, one warning
+  std::lock_guard<std::mutex> l(rig.emu.mutex());
+  // r_shoulder down the body (0 degrees) is 7500; the pose now asks for +20 degrees (8093), which
+  // 27 frames at 90 degrees/s reach.
+  EXPECT_NEAR(rig.bus->servo[5].reference, 7500 + 20 * 29.63, 2);
+}
+
+// A Dynamixel X servo's bus watchdog (e-Manual, Bus Watchdog (98)) trips when no instruction
+// packet arrives for 98 x 20 ms: it stops, and its goal registers refuse writes until 98 is
+// written 0. Sync writes get no status, so a stalled upstream used to leave the robot deaf for
+// the rest of the run. servosink's driver notices the trip after the pause, clears and re-arms
+// it, servosink warns, and the next frames move the servo again.
+TEST(ServoSinkDynamixel, ABusWatchdogTripIsClearedWarnedOfAndTheServoMovesOn) {
+  BusRig<DynamixelBus> rig(0x0403, 0x6014, kBcdFt232h, std::vector<int>{1});  // a U2D2
+  const std::string prof = write_profile("dxl1.yaml", R"(robot: dxl1
+controller: dynamixel
+joints:
+  - name: r_shoulder
+    channel: 1
+    bone: {from: neck, to: r_elbow, reference: down}
+    calibration: {scale: 11.378, offset: 2048}
+    limits: {min: -40, max: 40, velocity: 90, acceleration: 900}
+)");
+  rig.start("dynamixel", prof, "watchdog=100 on-eos=hold");  // 98 = 5 (x 20 ms)
+  for (int k = 0; k < 10; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
+  EXPECT_EQ(rig.warning(), "");
+  {
+    std::lock_guard<std::mutex> l(rig.emu.mutex());
+    EXPECT_EQ(rig.bus->servo[1].table[98], 5);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // upstream stalls: it trips
+  for (int k = 10; k < 45; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 20.0)), GST_FLOW_OK);
+  GQuark domain = 0;
+  int code = 0;
+  const std::string w = rig.warning(GST_SECOND, &domain, &code);
+  EXPECT_NE(w.find("id 1: its bus watchdog had tripped"), std::string::npos) << w;
+  EXPECT_EQ(domain, GST_RESOURCE_ERROR);
+  EXPECT_EQ(code, GST_RESOURCE_ERROR_WRITE);
+  std::lock_guard<std::mutex> l(rig.emu.mutex());
+  EXPECT_FALSE(rig.bus->servo[1].tripped);
+  EXPECT_EQ(rig.bus->servo[1].table[98], 5);              // re-armed
+  const std::uint8_t* g = rig.bus->servo[1].table + 116;  // goal position, 4 bytes LE
+  const int goal = g[0] | g[1] << 8 | g[2] << 16 | g[3] << 24;
+  EXPECT_NEAR(goal, 2048 + 20 * 11.378, 2);  // the +20 degrees of the frames after the trip
+}
+
+// A factory-default Maestro (serial mode "UART, detect baud rate") ignores its Command Port
+// (Maestro User's Guide 5.a): device=maestro-serial refuses to start, naming the ways out, and
+// sends nothing; with configure-device=true it sets USB Dual Port, says so, and drives the servos.
+TEST(ServoSinkMaestroSerial, FactoryDefaultIsRefusedUnlessConfigureDevice) {
+  UsbEmulator emu;
+  auto m = std::make_shared<MaestroModel>(0x0089, 6, "00C0FFEE");
+  emu.add(m, 4);
+  gst_init(nullptr, nullptr);
+  GST_ELEMENT_REGISTER(servosink, nullptr);
+  // Starts a servosink (READY -> PAUSED) on the Maestro; returns whether it started and the
+  // first error or warning message (text and debug detail).
+  auto start = [&](bool configure, GstMessageType type, std::string* text, std::string* detail) {
+    GstElement* e = gst_element_factory_make("servosink", nullptr);
+    GstBus* bus = gst_bus_new();
+    gst_element_set_bus(e, bus);
+    g_object_set(e, "profile", profile_path().c_str(), "timeout", 200u, "configure-device",
+                 gboolean(configure), "gap-timeout", 0u, nullptr);
+    gst_util_set_object_arg(G_OBJECT(e), "device", "maestro-serial");
+    const bool ok = gst_element_set_state(e, GST_STATE_PAUSED) != GST_STATE_CHANGE_FAILURE;
+    if (GstMessage* msg = gst_bus_pop_filtered(bus, type)) {
+      GError* err = nullptr;
+      gchar* dbg = nullptr;
+      if (type == GST_MESSAGE_ERROR)
+        gst_message_parse_error(msg, &err, &dbg);
+      else
+        gst_message_parse_warning(msg, &err, &dbg);
+      *text = err->message;
+      *detail = dbg ? dbg : "";
+      g_error_free(err);
+      g_free(dbg);
+      gst_message_unref(msg);
+    }
+    gst_element_set_state(e, GST_STATE_NULL);
+    gst_object_unref(e);
+    gst_object_unref(bus);
+    return ok;
+  };
+  std::string text, detail;
+  EXPECT_FALSE(start(false, GST_MESSAGE_ERROR, &text, &detail));
+  EXPECT_NE(text.find("serial mode UART, detect baud rate"), std::string::npos) << text;
+  EXPECT_NE(text.find("mimic devices --configure"), std::string::npos) << text;
+  EXPECT_NE(detail.find("configure-device=true"), std::string::npos) << detail;
+  {
+    std::lock_guard<std::mutex> l(emu.mutex());
+    EXPECT_TRUE(m->command_port.empty());  // nothing was sent
+    EXPECT_EQ(m->serial_mode, 2);          // left as it was
+  }
+  text.clear();
+  EXPECT_TRUE(start(true, GST_MESSAGE_WARNING, &text, &detail));
+  EXPECT_NE(text.find("was serial mode UART, detect baud rate; set to serial mode USB Dual Port"),
+            std::string::npos)
+      << text;
+  {
+    std::lock_guard<std::mutex> l(emu.mutex());
+    EXPECT_EQ(m->serial_mode, 0);  // USB Dual Port, stored in the Maestro
+    EXPECT_EQ(m->reinitialized, 1);
+  }
+  // Now the Command Port drives the servos.
+  SinkHarness s;
+  s.open("device=maestro-serial sync=false timeout=200 on-eos=hold profile=\"" + profile_path() +
+         "\"");
+  for (int k = 0; k < 30; ++k) ASSERT_EQ(s.push(pose(k / 30.0, 10.0)), GST_FLOW_OK);
+  {
+    std::lock_guard<std::mutex> l(emu.mutex());
+    // r_shoulder (channel 1) at +10 degrees: 6000 + 444 quarter-microseconds.
+    EXPECT_NEAR(m->target[1], 6000 + 10 * 44.444, 2);
+  }
+  s.close();
 }
