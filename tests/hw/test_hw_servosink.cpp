@@ -11,7 +11,10 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "core/retarget.hpp"
 #include "elements/elements.hpp"
@@ -54,14 +57,16 @@ joints:
     limits: {min: -30, max: 30, velocity: 90, acceleration: 2000}
 )";
 
-std::string profile_path() {
+std::string write_profile(const std::string& name, const std::string& text) {
   const char* t = std::getenv("MIMIC_TEST_TMP");
   const std::string d = std::string(t ? t : "/tmp") + "/hw_servosink";
   g_mkdir_with_parents(d.c_str(), 0755);
-  const std::string p = d + "/maestro3.yaml";
-  std::ofstream(p) << kProfile;
+  const std::string p = d + "/" + name;
+  std::ofstream(p) << text;
   return p;
 }
+
+std::string profile_path() { return write_profile("maestro3.yaml", kProfile); }
 
 Frame pose(double t, double shoulder_deg) {
   const Layout l(humanoid_marker_names(), 2);
@@ -156,6 +161,42 @@ struct Rig : SinkHarness {
 };
 
 using Clock = std::chrono::steady_clock;
+
+// A servosink on its own with a bus, taken READY -> PAUSED (start: the device is opened):
+// whether that worked, and the first message of `type` (text, debug detail) it posted.
+struct Started {
+  bool ok = false;
+  std::string text, detail;
+};
+Started start_alone(const std::vector<std::pair<const char*, std::string>>& properties,
+                    GstMessageType type) {
+  gst_init(nullptr, nullptr);
+  GST_ELEMENT_REGISTER(servosink, nullptr);
+  GstElement* e = gst_element_factory_make("servosink", nullptr);
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  for (const auto& [name, value] : properties)
+    gst_util_set_object_arg(G_OBJECT(e), name, value.c_str());
+  Started r;
+  r.ok = gst_element_set_state(e, GST_STATE_PAUSED) != GST_STATE_CHANGE_FAILURE;
+  if (GstMessage* m = gst_bus_pop_filtered(bus, type)) {
+    GError* err = nullptr;
+    gchar* dbg = nullptr;
+    if (type == GST_MESSAGE_ERROR)
+      gst_message_parse_error(m, &err, &dbg);
+    else
+      gst_message_parse_warning(m, &err, &dbg);
+    r.text = err->message;
+    r.detail = dbg ? dbg : "";
+    g_error_free(err);
+    g_free(dbg);
+    gst_message_unref(m);
+  }
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_object_unref(e);
+  gst_object_unref(bus);
+  return r;
+}
 
 }  // namespace
 
@@ -315,27 +356,11 @@ TEST(ServoSinkMaestro, UnplugMidStream) {
 
 TEST(ServoSinkMaestro, RefusesAProfileForAnotherController) {
   Rig rig;
-  gst_init(nullptr, nullptr);
-  GST_ELEMENT_REGISTER(servosink, nullptr);
-  GstElement* e = gst_element_factory_make("servosink", nullptr);
-  GstBus* bus = gst_bus_new();
-  gst_element_set_bus(e, bus);
   const std::string prof =
       std::string(MIMIC_SOURCE_DIR) + "/pipelines/profiles/khr1-rcb1.yaml";  // degrees 0..180
-  g_object_set(e, "profile", prof.c_str(), nullptr);
-  gst_util_set_object_arg(G_OBJECT(e), "device", "maestro");
-  EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
-  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-  ASSERT_TRUE(m);
-  GError* err = nullptr;
-  gst_message_parse_error(m, &err, nullptr);
-  EXPECT_NE(std::string(err->message).find("written for controller 'rcb1'"), std::string::npos)
-      << err->message;
-  g_error_free(err);
-  gst_message_unref(m);
-  gst_element_set_state(e, GST_STATE_NULL);
-  gst_object_unref(e);
-  gst_object_unref(bus);
+  const Started r = start_alone({{"profile", prof}, {"device", "maestro"}}, GST_MESSAGE_ERROR);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.text.find("written for controller 'rcb1'"), std::string::npos) << r.text;
   std::lock_guard<std::mutex> l(rig.emu.mutex());
   EXPECT_TRUE(rig.model->history.empty());  // not a single target was sent
 }
@@ -343,26 +368,11 @@ TEST(ServoSinkMaestro, RefusesAProfileForAnotherController) {
 TEST(ServoSinkMaestro, CannotOpenIsAClearError) {
   Rig rig;
   rig.emu.set_fault(Fault::Stall);
-  gst_init(nullptr, nullptr);
-  GST_ELEMENT_REGISTER(servosink, nullptr);
-  GstElement* e = gst_element_factory_make("servosink", nullptr);
-  GstBus* bus = gst_bus_new();
-  gst_element_set_bus(e, bus);
-  g_object_set(e, "profile", profile_path().c_str(), nullptr);
-  gst_util_set_object_arg(G_OBJECT(e), "device", "maestro");
-  EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
-  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-  ASSERT_TRUE(m);
-  GError* err = nullptr;
-  gst_message_parse_error(m, &err, nullptr);
-  EXPECT_NE(std::string(err->message).find("cannot open the servo controller (device=maestro)"),
-            std::string::npos)
-      << err->message;
-  g_error_free(err);
-  gst_message_unref(m);
-  gst_element_set_state(e, GST_STATE_NULL);
-  gst_object_unref(e);
-  gst_object_unref(bus);
+  const Started r =
+      start_alone({{"profile", profile_path()}, {"device", "maestro"}}, GST_MESSAGE_ERROR);
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.text.find("cannot open the servo controller (device=maestro)"), std::string::npos)
+      << r.text;
 }
 
 // ---- servosink on FTDI buses --------------------------------------------------------------------
@@ -436,10 +446,7 @@ TEST(ServoSinkRcb1, RelaxFallsBackToHoldOnAGap) {
 
 TEST(ServoSinkIcs, SilentServoIsATimeoutError) {
   BusRig<IcsBus> rig(0x165C, 0x0008);
-  const std::string prof =
-      std::string(std::getenv("MIMIC_TEST_TMP") ? std::getenv("MIMIC_TEST_TMP") : "/tmp") +
-      "/ics1.yaml";
-  std::ofstream(prof) << R"(robot: ics1
+  const std::string prof = write_profile("ics1.yaml", R"(robot: ics1
 controller: ics
 joints:
   - name: head
@@ -447,7 +454,7 @@ joints:
     bone: {from: neck, to: head, reference: up}
     calibration: {scale: 29.63, offset: 7500}
     limits: {min: -30, max: 30, velocity: 90, acceleration: 900}
-)";
+)");
   rig.start("ics", prof, "timeout=40");
   for (int k = 0; k < 5; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
   {
@@ -461,15 +468,8 @@ joints:
   EXPECT_NE(e.find("servos left at their last, in-limit command"), std::string::npos) << e;
 }
 
-// servosink on an RCB-4 (emulated from iory/rcb4's and librcb4's replies): the soft start reads
-// the records' measured pulses, servo ON goes out in its own packet before the first move, and
-// the first move starts from where the servo is, not from home.
-TEST(ServoSinkRcb4, SoftStartsFromTheRecordsAndSwitchesServosOnFirst) {
-  BusRig<Rcb4Bus> rig(0x165C, 0x0007);
-  const std::string prof =
-      std::string(std::getenv("MIMIC_TEST_TMP") ? std::getenv("MIMIC_TEST_TMP") : "/tmp") +
-      "/rcb4-1.yaml";
-  std::ofstream(prof) << R"(robot: rcb4-1
+// r_shoulder on ICS number 5 (ID 2 on SIO5-8) of an RCB-4.
+const char* const kRcb4Profile = R"(robot: rcb4-1
 controller: rcb4
 joints:
   - name: r_shoulder
@@ -478,6 +478,13 @@ joints:
     calibration: {scale: 29.63, offset: 7500}
     limits: {min: -40, max: 40, velocity: 90, acceleration: 900}
 )";
+
+// servosink on an RCB-4 (emulated from iory/rcb4's and librcb4's replies): the soft start reads
+// the records' measured pulses, servo ON goes out in its own packet before the first move, and
+// the first move starts from where the servo is, not from home.
+TEST(ServoSinkRcb4, SoftStartsFromTheRecordsAndSwitchesServosOnFirst) {
+  BusRig<Rcb4Bus> rig(0x165C, 0x0007);
+  const std::string prof = write_profile("rcb4-1.yaml", kRcb4Profile);
   {
     std::lock_guard<std::mutex> l(rig.emu.mutex());
     rig.bus->servo[5].measured = 8093;  // about +20 degrees
@@ -497,30 +504,11 @@ joints:
   EXPECT_GT(rig.bus->servo[5].reference, 7500);
 }
 
-namespace {
-std::string write_profile(const std::string& name, const std::string& text) {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  const std::string d = std::string(t ? t : "/tmp") + "/hw_servosink";
-  g_mkdir_with_parents(d.c_str(), 0755);
-  const std::string p = d + "/" + name;
-  std::ofstream(p) << text;
-  return p;
-}
-}  // namespace
-
 // iory/rcb4 recorded the board refusing a request with 04 xx 15 sum (NAK). The driver resends it
 // once; servosink says so with a RESOURCE/WRITE warning and the stream goes on moving the servo.
 TEST(ServoSinkRcb4, ANakIsResentAndWarnedOfAndTheServoMovesOn) {
   BusRig<Rcb4Bus> rig(0x165C, 0x0007);
-  const std::string prof = write_profile("rcb4-2.yaml", R"(robot: rcb4-2
-controller: rcb4
-joints:
-  - name: r_shoulder
-    channel: 5
-    bone: {from: neck, to: r_elbow, reference: down}
-    calibration: {scale: 29.63, offset: 7500}
-    limits: {min: -40, max: 40, velocity: 90, acceleration: 900}
-)");
+  const std::string prof = write_profile("rcb4-1.yaml", kRcb4Profile);
   rig.start("rcb4", prof, "on-eos=hold");
   for (int k = 0; k < 3; ++k) ASSERT_EQ(rig.push(pose(k / 30.0, 0.0)), GST_FLOW_OK);
   {
@@ -589,51 +577,31 @@ TEST(ServoSinkMaestroSerial, FactoryDefaultIsRefusedUnlessConfigureDevice) {
   UsbEmulator emu;
   auto m = std::make_shared<MaestroModel>(0x0089, 6, "00C0FFEE");
   emu.add(m, 4);
-  gst_init(nullptr, nullptr);
-  GST_ELEMENT_REGISTER(servosink, nullptr);
-  // Starts a servosink (READY -> PAUSED) on the Maestro; returns whether it started and the
-  // first error or warning message (text and debug detail).
-  auto start = [&](bool configure, GstMessageType type, std::string* text, std::string* detail) {
-    GstElement* e = gst_element_factory_make("servosink", nullptr);
-    GstBus* bus = gst_bus_new();
-    gst_element_set_bus(e, bus);
-    g_object_set(e, "profile", profile_path().c_str(), "timeout", 200u, "configure-device",
-                 gboolean(configure), "gap-timeout", 0u, nullptr);
-    gst_util_set_object_arg(G_OBJECT(e), "device", "maestro-serial");
-    const bool ok = gst_element_set_state(e, GST_STATE_PAUSED) != GST_STATE_CHANGE_FAILURE;
-    if (GstMessage* msg = gst_bus_pop_filtered(bus, type)) {
-      GError* err = nullptr;
-      gchar* dbg = nullptr;
-      if (type == GST_MESSAGE_ERROR)
-        gst_message_parse_error(msg, &err, &dbg);
-      else
-        gst_message_parse_warning(msg, &err, &dbg);
-      *text = err->message;
-      *detail = dbg ? dbg : "";
-      g_error_free(err);
-      g_free(dbg);
-      gst_message_unref(msg);
-    }
-    gst_element_set_state(e, GST_STATE_NULL);
-    gst_object_unref(e);
-    gst_object_unref(bus);
-    return ok;
+  auto start = [&](const char* configure, GstMessageType type) {
+    return start_alone({{"profile", profile_path()},
+                        {"device", "maestro-serial"},
+                        {"timeout", "200"},
+                        {"gap-timeout", "0"},
+                        {"configure-device", configure}},
+                       type);
   };
-  std::string text, detail;
-  EXPECT_FALSE(start(false, GST_MESSAGE_ERROR, &text, &detail));
-  EXPECT_NE(text.find("serial mode UART, detect baud rate"), std::string::npos) << text;
-  EXPECT_NE(text.find("mimic devices --configure"), std::string::npos) << text;
-  EXPECT_NE(detail.find("configure-device=true"), std::string::npos) << detail;
+  const Started refused = start("false", GST_MESSAGE_ERROR);
+  EXPECT_FALSE(refused.ok);
+  EXPECT_NE(refused.text.find("serial mode UART, detect baud rate"), std::string::npos)
+      << refused.text;
+  EXPECT_NE(refused.text.find("mimic devices --configure"), std::string::npos) << refused.text;
+  EXPECT_NE(refused.detail.find("configure-device=true"), std::string::npos) << refused.detail;
   {
     std::lock_guard<std::mutex> l(emu.mutex());
     EXPECT_TRUE(m->command_port.empty());  // nothing was sent
     EXPECT_EQ(m->serial_mode, 2);          // left as it was
   }
-  text.clear();
-  EXPECT_TRUE(start(true, GST_MESSAGE_WARNING, &text, &detail));
-  EXPECT_NE(text.find("was serial mode UART, detect baud rate; set to serial mode USB Dual Port"),
-            std::string::npos)
-      << text;
+  const Started set = start("true", GST_MESSAGE_WARNING);
+  EXPECT_TRUE(set.ok);
+  EXPECT_NE(
+      set.text.find("was serial mode UART, detect baud rate; set to serial mode USB Dual Port"),
+      std::string::npos)
+      << set.text;
   {
     std::lock_guard<std::mutex> l(emu.mutex());
     EXPECT_EQ(m->serial_mode, 0);  // USB Dual Port, stored in the Maestro
