@@ -50,8 +50,13 @@ test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS) --timeout 600
 
 # A second build with AddressSanitizer and UndefinedBehaviorSanitizer; any report fails the test.
+# -O1 -g1: AddressSanitizer's own advice is -O1 for reasonable speed; -g1 (line tables) still gives
+# file:line in every report, and compiles much faster than -O2 -g (core/classifier.cpp under
+# ASan+UBSan: 8.3 s of CPU instead of 19.3 s; a test file 5.3 instead of 5.7), which is CI time.
+SAN_FLAGS := -O1 -g1 -DNDEBUG
 test-sanitize: deps
 	cmake -S . -B $(BUILD_SAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIMIC_SANITIZE=ON \
+	  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$(SAN_FLAGS)" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$(SAN_FLAGS)" \
 	  -DMIMIC_BUILD_BENCH=OFF -DMIMIC_WERROR=$(WERROR) $(CMAKE_FLAGS)
 	cmake --build $(BUILD_SAN) -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=0:abort_on_error=1:verify_asan_link_order=0 \
