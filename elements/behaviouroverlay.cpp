@@ -76,6 +76,7 @@ struct _GstBehaviourOverlay {
 G_DEFINE_TYPE(GstBehaviourOverlay, gst_behaviour_overlay, GST_TYPE_AGGREGATOR)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(behaviouroverlay, "behaviouroverlay", GST_RANK_NONE,
                                       GST_TYPE_BEHAVIOUR_OVERLAY, mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstBehaviourOverlay>;
 
 // The formats it draws on (OpenCV BGR, with or without a fourth byte).
 #define OVERLAY_CAPS "video/x-raw, format = (string) { BGR, BGRx, BGRA }"
@@ -385,34 +386,26 @@ static void gst_behaviour_overlay_release_pad(GstElement* element, GstPad* pad) 
   GST_ELEMENT_CLASS(gst_behaviour_overlay_parent_class)->release_pad(element, pad);
 }
 
-static gboolean gst_behaviour_overlay_start(GstAggregator* agg) {
-  auto* self = GST_BEHAVIOUR_OVERLAY(agg);
-  delete self->state;
-  self->state = new State();
-  return TRUE;
-}
-
 static gboolean gst_behaviour_overlay_stop(GstAggregator* agg) {
   auto* self = GST_BEHAVIOUR_OVERLAY(agg);
   if (self->state)
     GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames, %" G_GUINT64_FORMAT " with a decision",
                     self->state->frames, self->state->drawn_decisions);
+  Life::drop(self);
   return TRUE;
 }
 
 static GstFlowReturn gst_behaviour_overlay_flush(GstAggregator* agg) {
   auto* self = GST_BEHAVIOUR_OVERLAY(agg);
-  self->state->horizon = 0;
-  self->state->last.reset();
+  if (self->state) {
+    self->state->horizon = 0;
+    self->state->last.reset();
+  }
   return GST_FLOW_OK;
 }
 
-static void gst_behaviour_overlay_finalize(GObject* object) {
-  auto* self = GST_BEHAVIOUR_OVERLAY(object);
+static void gst_behaviour_overlay_finalize_also(GstBehaviourOverlay* self) {
   if (self->decisions) gst_object_unref(self->decisions);
-  delete self->state;
-  delete self->settings;
-  G_OBJECT_CLASS(gst_behaviour_overlay_parent_class)->finalize(object);
 }
 
 static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
@@ -420,9 +413,8 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
   auto* element_class = GST_ELEMENT_CLASS(klass);
   auto* agg_class = GST_AGGREGATOR_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(behaviouroverlay_debug, "behaviouroverlay", 0, "mimic behaviour overlay");
-  gobject_class->finalize = gst_behaviour_overlay_finalize;
-  properties().install(gobject_class, behaviouroverlay_debug,
-                       [](GObject* o) -> Settings& { return *GST_BEHAVIOUR_OVERLAY(o)->settings; });
+  Life::class_init(klass, gst_behaviour_overlay_finalize_also);
+  properties().install(gobject_class, behaviouroverlay_debug, Life::settings_of);
   using mimic::gst::guard;
   element_class->release_pad = guard<gst_behaviour_overlay_release_pad, "release_pad">;
   agg_class->aggregate = guard<gst_behaviour_overlay_aggregate, "aggregate">;
@@ -430,7 +422,7 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
   agg_class->sink_query = guard<gst_behaviour_overlay_sink_query, "sink_query">;
   agg_class->update_src_caps = guard<gst_behaviour_overlay_update_src_caps, "update_src_caps">;
   agg_class->create_new_pad = guard<gst_behaviour_overlay_create_new_pad, "create_new_pad">;
-  agg_class->start = guard<gst_behaviour_overlay_start, "start">;
+  agg_class->start = guard<Life::start<GstAggregator>, "start">;
   agg_class->stop = guard<gst_behaviour_overlay_stop, "stop">;
   agg_class->flush = guard<gst_behaviour_overlay_flush, "flush">;
 
@@ -447,8 +439,7 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
 }
 
 static void gst_behaviour_overlay_init(GstBehaviourOverlay* self) {
-  self->settings = new Settings();
-  self->state = new State();
+  Life::init(self);
   self->decisions = nullptr;
   GstPadTemplate* templ = gst_element_class_get_pad_template(GST_ELEMENT_GET_CLASS(self), "video");
   self->video =

@@ -46,6 +46,7 @@ struct _GstDecisionEnc {
 G_DEFINE_TYPE(GstDecisionEnc, gst_decision_enc, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(decisionenc, "decisionenc", GST_RANK_NONE,
                                       GST_TYPE_DECISION_ENC, mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstDecisionEnc>;
 
 namespace {
 
@@ -137,37 +138,13 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   return gst_pad_event_default(pad, parent, event);
 }
 
-bool start(GstElement* element) {
-  auto* self = GST_DECISION_ENC(element);
-  delete self->state;
-  self->state = new State();
-  return true;
-}
-
-void stop(GstElement* element) {
-  auto* self = GST_DECISION_ENC(element);
-  delete self->state;
-  self->state = nullptr;
-}
-
-GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
-  return mimic::gst::change_state(element, transition,
-                                  GST_ELEMENT_CLASS(gst_decision_enc_parent_class), start, stop);
-}
-
-void finalize(GObject* object) {
-  delete GST_DECISION_ENC(object)->state;
-  G_OBJECT_CLASS(gst_decision_enc_parent_class)->finalize(object);
-}
-
 }  // namespace
 
 static void gst_decision_enc_class_init(GstDecisionEncClass* klass) {
-  auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(decisionenc_debug, "decisionenc", 0, "mimic decisions CSV encoder");
-  gobject_class->finalize = finalize;
-  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
+  Life::class_init(klass);
+  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
   gst_element_class_set_static_metadata(
       element_class, "Decisions CSV encoder", "Codec/Encoder/Metadata",
       "Writes the decisions of a classifier (ipca) about a sequence stream as a CSV, one line per "
@@ -179,14 +156,9 @@ static void gst_decision_enc_class_init(GstDecisionEncClass* klass) {
 
 static void gst_decision_enc_init(GstDecisionEnc* self) {
   using mimic::gst::pad_guard;
-  self->state = nullptr;
-  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
-  self->sinkpad =
-      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
-  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
-  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
-  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
-  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
-  gst_pad_use_fixed_caps(self->srcpad);
-  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  Life::init(self);
+  self->sinkpad = mimic::gst::add_pad(
+      GST_ELEMENT(self), "sink",
+      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
+  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
 }

@@ -131,6 +131,18 @@ void add_pad_template(GstElementClass* klass, const char* name, GstPadDirection 
   gst_caps_unref(c);
 }
 
+GstPad* add_pad(GstElement* element, const char* name, const PadFunctions& f) {
+  GstPadTemplate* templ = gst_element_class_get_pad_template(GST_ELEMENT_GET_CLASS(element), name);
+  g_return_val_if_fail(templ != nullptr, nullptr);
+  GstPad* pad = gst_pad_new_from_template(templ, name);
+  if (f.chain) gst_pad_set_chain_function(pad, f.chain);
+  if (f.event) gst_pad_set_event_function(pad, f.event);
+  if (f.query) gst_pad_set_query_function(pad, f.query);
+  if (GST_PAD_TEMPLATE_DIRECTION(templ) == GST_PAD_SRC) gst_pad_use_fixed_caps(pad);
+  gst_element_add_pad(element, pad);
+  return pad;
+}
+
 GstStateChangeReturn change_state(GstElement* element, GstStateChange transition,
                                   GstElementClass* parent_class, bool (*start)(GstElement*),
                                   void (*stop)(GstElement*)) {

@@ -11,6 +11,8 @@
 //                         an element error naming the element, the property and the file.
 //   reading()/writing()   name the property and the file a piece of work concerns, for that error.
 //   change_state()        start()/stop() for elements that have no such vfuncs (plain GstElement).
+//   Lifecycle<GstFoo>     the instance's Settings* and State*: made, dropped, finalized; the
+//                         default start/stop vfuncs and change_state.
 //
 // The locking rule: Settings are guarded by the object lock (GST_OBJECT_LOCK; ObjectLock, copy());
 // State belongs to the streaming thread: made in start(), dropped in stop(), never touched by
@@ -70,6 +72,111 @@ T copy(gpointer object, const T& value) {
   ObjectLock lock(object);
   return value;
 }
+
+// ---- the lifecycle -----------------------------------------------------------------------------
+
+// What an element's instance owns, made and dropped in one place. The instance struct declares
+//   Settings* settings;  // the object lock (an element without properties may leave it out)
+//   State* state;        // the streaming thread: made in start(), dropped in stop()
+// and Lifecycle<GstFoo> does the rest:
+//   class_init(klass[, also])  finalize drops the State and the Settings (and calls `also` for
+//                              whatever else the element owns), then chains up;
+//   init(self)                 in instance_init: default Settings, no State;
+//   make(self), adopt(self, st), drop(self)
+//                              start's and stop's work: a default State, a prepared one, none
+//                              (an element whose State is shared with another thread takes its
+//                              lock around them: lda-synth the stream lock, servosink its mutex);
+//   start<Base>, stop<Base>    default vfuncs of a base class (GstBaseTransform, GstBaseSrc,
+//                              GstBaseSink, GstAggregator, ...): make(), drop();
+//   change_state<start, stop>  for a plain GstElement: mimic::gst::change_state() with
+//                              start_element/stop_element (make/drop) unless the element passes
+//                              its own;
+//   settings_of(object)        the Settings, for Properties<Settings>::install().
+template <class Instance>
+class Lifecycle {
+  template <class I>
+  struct SettingsOf {
+    using type = void;
+  };
+  template <class I>
+  requires requires(I* i) { i->settings; }
+  struct SettingsOf<I> {
+    using type = std::remove_pointer_t<decltype(I::settings)>;
+  };
+
+ public:
+  using State = std::remove_pointer_t<decltype(Instance::state)>;
+  using Settings = typename SettingsOf<Instance>::type;
+  static constexpr bool has_settings = !std::is_void_v<Settings>;
+
+  static Instance* self(gpointer object) { return reinterpret_cast<Instance*>(object); }
+
+  static void class_init(gpointer klass, void (*also)(Instance*) = nullptr) {
+    parent_ = g_type_class_peek_parent(klass);
+    also_ = also;
+    G_OBJECT_CLASS(klass)->finalize = finalize;
+  }
+  static void init(Instance* self) {
+    if constexpr (has_settings) self->settings = new Settings();
+    self->state = nullptr;
+  }
+
+  static State& make(Instance* self) {
+    drop(self);
+    self->state = new State();
+    return *self->state;
+  }
+  static void adopt(Instance* self, std::unique_ptr<State> state) {
+    drop(self);
+    self->state = state.release();
+  }
+  static void drop(Instance* self) {
+    delete self->state;
+    self->state = nullptr;
+  }
+
+  template <class Base>
+  static gboolean start(Base* base) {
+    make(self(base));
+    return TRUE;
+  }
+  template <class Base>
+  static gboolean stop(Base* base) {
+    drop(self(base));
+    return TRUE;
+  }
+  static bool start_element(GstElement* element) {
+    make(self(element));
+    return true;
+  }
+  static void stop_element(GstElement* element) { drop(self(element)); }
+
+  // Defined after this class (it needs mimic::gst::change_state).
+  template <bool (*Start)(GstElement*) = start_element, void (*Stop)(GstElement*) = stop_element>
+  static GstStateChangeReturn change_state(GstElement* element, GstStateChange transition);
+
+  static auto& settings_of(GObject* object) requires has_settings {
+    return *self(object)->settings;
+  }
+
+  // The parent class (G_DEFINE_TYPE's parent_class), for chaining up.
+  static gpointer parent_class() { return parent_; }
+
+ private:
+  static void finalize(GObject* object) {
+    Instance* s = self(object);
+    drop(s);
+    if (also_) also_(s);
+    if constexpr (has_settings) {
+      delete s->settings;
+      s->settings = nullptr;
+    }
+    G_OBJECT_CLASS(parent_)->finalize(object);
+  }
+
+  static inline gpointer parent_ = nullptr;
+  static inline void (*also_)(Instance*) = nullptr;
+};
 
 // ---- the exception boundary --------------------------------------------------------------------
 
@@ -566,12 +673,30 @@ void post_element_message(GstElement* element, GstStructure* s);
 void add_pad_template(GstElementClass* klass, const char* name, GstPadDirection direction,
                       const char* caps);
 
+// The pad functions of add_pad() (nullptr: GStreamer's default), each through pad_guard<>.
+struct PadFunctions {
+  GstPadChainFunction chain = nullptr;
+  GstPadEventFunction event = nullptr;
+  GstPadQueryFunction query = nullptr;
+};
+// The pad `name` of a plain GstElement, made from its class's pad template of that name, with
+// these functions, and added to it; a src pad has fixed caps (the element sets them).
+//   self->sinkpad = add_pad(GST_ELEMENT(self), "sink", {.chain = pad_guard<chain, "chain">});
+GstPad* add_pad(GstElement* element, const char* name, const PadFunctions& functions = {});
+
 // change_state for a plain GstElement: `start` before READY -> PAUSED activates the pads (false
 // after an element error fails the change), `stop` after PAUSED -> READY deactivated them (no
 // streaming thread runs any more), and after a failed READY -> PAUSED.
 GstStateChangeReturn change_state(GstElement* element, GstStateChange transition,
                                   GstElementClass* parent_class, bool (*start)(GstElement*),
                                   void (*stop)(GstElement*));
+
+template <class Instance>
+template <bool (*Start)(GstElement*), void (*Stop)(GstElement*)>
+GstStateChangeReturn Lifecycle<Instance>::change_state(GstElement* element,
+                                                       GstStateChange transition) {
+  return mimic::gst::change_state(element, transition, GST_ELEMENT_CLASS(parent_), Start, Stop);
+}
 
 // Lets the sinks downstream of `srcpad` preroll (a TIME segment when none was sent, then a GAP
 // at 0), for an element about to post an error before it has pushed anything. Without it an

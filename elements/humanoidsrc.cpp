@@ -99,6 +99,7 @@ struct _GstHumanoidSrc {
 G_DEFINE_TYPE(GstHumanoidSrc, gst_humanoid_src, GST_TYPE_PUSH_SRC)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(humanoidsrc, "humanoidsrc", GST_RANK_NONE,
                                       GST_TYPE_HUMANOID_SRC, mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstHumanoidSrc>;
 
 namespace {
 
@@ -167,8 +168,7 @@ gboolean start(GstBaseSrc* src) {
                       ("behaviours='%s'", s.behaviours.c_str()));
     return FALSE;
   }
-  delete self->state;
-  self->state = new State();
+  Life::make(self);
   gst_base_src_set_live(src, s.is_live);
   GST_INFO_OBJECT(self, "started: behaviours '%s', repetitions %u, seed %" G_GUINT64_FORMAT,
                   s.behaviours.c_str(), s.repetitions, s.seed);
@@ -177,8 +177,7 @@ gboolean start(GstBaseSrc* src) {
 
 gboolean stop(GstBaseSrc* src) {
   auto* self = GST_HUMANOID_SRC(src);
-  delete self->state;
-  self->state = nullptr;
+  Life::drop(self);
   mimic::gst::ObjectLock lock(self);
   self->frame_duration = GST_CLOCK_TIME_NONE;
   self->total_frames = 0;
@@ -398,13 +397,6 @@ GstFlowReturn fill(GstPushSrc* psrc, GstBuffer* buf) {
   return GST_FLOW_OK;
 }
 
-void finalize(GObject* object) {
-  auto* self = GST_HUMANOID_SRC(object);
-  delete self->state;
-  delete self->settings;
-  G_OBJECT_CLASS(gst_humanoid_src_parent_class)->finalize(object);
-}
-
 }  // namespace
 
 static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
@@ -414,10 +406,8 @@ static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
   auto* base_class = GST_BASE_SRC_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(humanoidsrc_debug, "humanoidsrc", 0, "mimic humanoid performer");
 
-  gobject_class->finalize = finalize;
-  properties().install(
-      gobject_class, humanoidsrc_debug,
-      [](GObject* o) -> Settings& { return *GST_HUMANOID_SRC(o)->settings; }, nullptr, changed);
+  Life::class_init(klass);
+  properties().install(gobject_class, humanoidsrc_debug, Life::settings_of, nullptr, changed);
 
   gst_element_class_set_static_metadata(
       element_class, "Humanoid performer", "Source/Video",
@@ -438,12 +428,11 @@ static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
 }
 
 static void gst_humanoid_src_init(GstHumanoidSrc* self) {
-  self->settings = new Settings();
+  Life::init(self);
   self->frame_duration = GST_CLOCK_TIME_NONE;
   self->total_frames = 0;
   self->fps_n = 0;
   self->fps_d = 1;
-  self->state = nullptr;
   gst_base_src_set_format(GST_BASE_SRC(self), GST_FORMAT_TIME);
   gst_base_src_set_live(GST_BASE_SRC(self), self->settings->is_live);
 }

@@ -96,6 +96,7 @@ struct _GstIpca {
 G_DEFINE_TYPE(GstIpca, gst_ipca, GST_TYPE_BASE_TRANSFORM)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(ipca, "ipca", GST_RANK_NONE, GST_TYPE_IPCA,
                                       mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstIpca>;
 
 namespace {
 
@@ -274,15 +275,7 @@ gboolean ipca_start(GstBaseTransform* trans) {
     mimic::gst::ObjectLock lock(self);
     self->settings->current_k = st->model->k();
   }
-  delete self->state;
-  self->state = st.release();
-  return TRUE;
-}
-
-gboolean ipca_stop(GstBaseTransform* trans) {
-  auto* self = GST_IPCA(trans);
-  delete self->state;
-  self->state = nullptr;
+  Life::adopt(self, std::move(st));
   return TRUE;
 }
 
@@ -578,13 +571,6 @@ const mimic::gst::Properties<Settings>& properties() {
   return p;
 }
 
-void ipca_finalize(GObject* object) {
-  auto* self = GST_IPCA(object);
-  delete self->state;
-  delete self->settings;
-  G_OBJECT_CLASS(gst_ipca_parent_class)->finalize(object);
-}
-
 }  // namespace
 
 static void gst_ipca_class_init(GstIpcaClass* klass) {
@@ -593,9 +579,8 @@ static void gst_ipca_class_init(GstIpcaClass* klass) {
   auto* gobject = G_OBJECT_CLASS(klass);
   auto* element = GST_ELEMENT_CLASS(klass);
   auto* trans = GST_BASE_TRANSFORM_CLASS(klass);
-  gobject->finalize = ipca_finalize;
-  properties().install(gobject, ipca_debug,
-                       [](GObject* o) -> Settings& { return *GST_IPCA(o)->settings; });
+  Life::class_init(klass);
+  properties().install(gobject, ipca_debug, Life::settings_of);
 
   mimic::gst::add_pad_template(element, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
   mimic::gst::add_pad_template(element, "src", GST_PAD_SRC, MIMIC_SEQUENCE_CAPS);
@@ -604,7 +589,7 @@ static void gst_ipca_class_init(GstIpcaClass* klass) {
       "Learns eigen behaviours on-line (incremental PCA), classifies sequences, self-trains",
       MIMIC_AUTHOR);
   trans->start = guard<ipca_start, "start">;
-  trans->stop = guard<ipca_stop, "stop">;
+  trans->stop = guard<Life::stop<GstBaseTransform>, "stop">;
   trans->set_caps = guard<ipca_set_caps, "set_caps">;
   trans->sink_event = guard<ipca_sink_event, "sink event">;
   trans->transform_ip = guard<ipca_transform_ip, "transform_ip">;
@@ -612,8 +597,7 @@ static void gst_ipca_class_init(GstIpcaClass* klass) {
 }
 
 static void gst_ipca_init(GstIpca* self) {
-  self->settings = new Settings();
-  self->state = nullptr;
+  Life::init(self);
   gst_base_transform_set_in_place(GST_BASE_TRANSFORM(self), TRUE);
   gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self), FALSE);
 }

@@ -105,6 +105,7 @@ struct _GstLdaSynth {
 G_DEFINE_TYPE(GstLdaSynth, gst_lda_synth, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(lda_synth, "lda-synth", GST_RANK_NONE, GST_TYPE_LDA_SYNTH,
                                       mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstLdaSynth>;
 
 namespace {
 
@@ -714,28 +715,15 @@ bool start(GstElement* element) {
   auto st = std::make_unique<State>();
   if (!prepare(self, *st)) return false;
   mimic::gst::StreamLock lock(self->sinkpad);
-  delete self->state;
-  self->state = st.release();
+  Life::adopt(self, std::move(st));
   return true;
 }
 
+// The action signal reads the State under the stream lock.
 void stop(GstElement* element) {
   GstLdaSynth* self = self_of(element);
   mimic::gst::StreamLock lock(self->sinkpad);
-  delete self->state;
-  self->state = nullptr;
-}
-
-GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
-  return mimic::gst::change_state(element, transition,
-                                  GST_ELEMENT_CLASS(gst_lda_synth_parent_class), start, stop);
-}
-
-void finalize(GObject* object) {
-  GstLdaSynth* self = self_of(object);
-  delete self->settings;
-  delete self->state;
-  G_OBJECT_CLASS(gst_lda_synth_parent_class)->finalize(object);
+  Life::drop(self);
 }
 
 }  // namespace
@@ -745,10 +733,9 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
   GstElementClass* element_class = GST_ELEMENT_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(lda_synth_debug, "lda-synth", 0,
                           "mimic: class statistics and LDA behaviour synthesis");
-  gobject_class->finalize = finalize;
-  properties().install(gobject_class, lda_synth_debug,
-                       [](GObject* o) -> Settings& { return *self_of(o)->settings; });
-  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
+  Life::class_init(klass);
+  properties().install(gobject_class, lda_synth_debug, Life::settings_of);
+  element_class->change_state = mimic::gst::guard<Life::change_state<start, stop>, "change_state">;
 
   // gboolean synthesise (void): an action signal, handled by synthesise_action.
   signals[SIGNAL_SYNTHESISE] = g_signal_new_class_handler(
@@ -767,16 +754,10 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
 
 static void gst_lda_synth_init(GstLdaSynth* self) {
   using mimic::gst::pad_guard;
-  self->settings = new Settings();
-  self->state = nullptr;
-  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
-  self->sinkpad =
-      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
-  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
-  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
-  gst_pad_set_query_function(self->sinkpad, (pad_guard<sink_query, "sink query">));
-  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
-  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
-  gst_pad_use_fixed_caps(self->srcpad);
-  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  Life::init(self);
+  self->sinkpad = mimic::gst::add_pad(GST_ELEMENT(self), "sink",
+                                      {.chain = pad_guard<chain, "chain">,
+                                       .event = pad_guard<sink_event, "sink event">,
+                                       .query = pad_guard<sink_query, "sink query">});
+  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
 }

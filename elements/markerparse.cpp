@@ -52,6 +52,7 @@ struct _GstMarkerParse {
 G_DEFINE_TYPE(GstMarkerParse, gst_marker_parse, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(markerparse, "markerparse", GST_RANK_NONE,
                                       GST_TYPE_MARKER_PARSE, mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstMarkerParse>;
 
 namespace {
 
@@ -256,42 +257,16 @@ gboolean src_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   return gst_pad_event_default(pad, parent, event);
 }
 
-bool start(GstElement* element) {
-  auto* self = GST_MARKER_PARSE(element);
-  delete self->state;
-  self->state = new State();
-  return true;
-}
-
-void stop(GstElement* element) {
-  auto* self = GST_MARKER_PARSE(element);
-  delete self->state;
-  self->state = nullptr;
-}
-
-GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
-  return mimic::gst::change_state(element, transition,
-                                  GST_ELEMENT_CLASS(gst_marker_parse_parent_class), start, stop);
-}
-
-void finalize(GObject* object) {
-  auto* self = GST_MARKER_PARSE(object);
-  delete self->state;
-  delete self->settings;
-  G_OBJECT_CLASS(gst_marker_parse_parent_class)->finalize(object);
-}
-
 }  // namespace
 
 static void gst_marker_parse_class_init(GstMarkerParseClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(markerparse_debug, "markerparse", 0, "mimic marker CSV parser");
-  gobject_class->finalize = finalize;
+  Life::class_init(klass);
   static const mimic::gst::Properties<Settings> none;
-  none.install(gobject_class, markerparse_debug,
-               [](GObject* o) -> Settings& { return *GST_MARKER_PARSE(o)->settings; });
-  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
+  none.install(gobject_class, markerparse_debug, Life::settings_of);
+  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
   gst_element_class_set_static_metadata(
       element_class, "Marker CSV parser", "Codec/Parser/Metadata",
       "Reads mimic's marker CSV (recorded by markerenc or imported by 'mimic import') as a marker "
@@ -304,17 +279,11 @@ static void gst_marker_parse_class_init(GstMarkerParseClass* klass) {
 
 static void gst_marker_parse_init(GstMarkerParse* self) {
   using mimic::gst::pad_guard;
-  self->settings = new Settings();
-  self->state = nullptr;
-  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
-  self->sinkpad =
-      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
-  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
-  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
-  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
-  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
-  gst_pad_use_fixed_caps(self->srcpad);
-  gst_pad_set_query_function(self->srcpad, (pad_guard<src_query, "src query">));
-  gst_pad_set_event_function(self->srcpad, (pad_guard<src_event, "src event">));
-  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  Life::init(self);
+  self->sinkpad = mimic::gst::add_pad(
+      GST_ELEMENT(self), "sink",
+      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
+  self->srcpad = mimic::gst::add_pad(
+      GST_ELEMENT(self), "src",
+      {.event = pad_guard<src_event, "src event">, .query = pad_guard<src_query, "src query">});
 }

@@ -72,6 +72,7 @@ struct _GstMarkerTrack {
 G_DEFINE_TYPE(GstMarkerTrack, gst_marker_track, GST_TYPE_VIDEO_FILTER)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(markertrack, "markertrack", GST_RANK_NONE,
                                       GST_TYPE_MARKER_TRACK, mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstMarkerTrack>;
 
 namespace {
 
@@ -264,8 +265,7 @@ gboolean start(GstBaseTransform* bt) {
   }
   st->options = options_of(s);
   GST_INFO_OBJECT(self, "started with %zu markers", st->tracker.layout.size());
-  delete self->state;
-  self->state = st.release();
+  Life::adopt(self, std::move(st));
   mimic::gst::ObjectLock lock(self);
   self->started = true;
   return TRUE;
@@ -279,8 +279,7 @@ gboolean stop(GstBaseTransform* bt) {
     delete self->pending;
     self->pending = nullptr;
   }
-  delete self->state;
-  self->state = nullptr;
+  Life::drop(self);
   return TRUE;
 }
 
@@ -368,13 +367,7 @@ GstFlowReturn transform_frame_ip(GstVideoFilter* vf, GstVideoFrame* frame) {
   return GST_FLOW_OK;
 }
 
-void finalize(GObject* object) {
-  GstMarkerTrack* self = GST_MARKER_TRACK(object);
-  delete self->state;
-  delete self->pending;
-  delete self->settings;
-  G_OBJECT_CLASS(gst_marker_track_parent_class)->finalize(object);
-}
+void finalize_also(GstMarkerTrack* self) { delete self->pending; }
 
 }  // namespace
 
@@ -385,10 +378,8 @@ static void gst_marker_track_class_init(GstMarkerTrackClass* klass) {
   GstBaseTransformClass* bc = GST_BASE_TRANSFORM_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(markertrack_debug, "markertrack", 0, "mimic colour-marker tracker");
 
-  oc->finalize = finalize;
-  properties().install(
-      oc, markertrack_debug, [](GObject* o) -> Settings& { return *GST_MARKER_TRACK(o)->settings; },
-      accept_setting, changed);
+  Life::class_init(klass, finalize_also);
+  properties().install(oc, markertrack_debug, Life::settings_of, accept_setting, changed);
 
   gst_element_class_set_static_metadata(
       ec, "Colour marker tracker", "Filter/Analyzer/Video",
@@ -408,10 +399,9 @@ static void gst_marker_track_class_init(GstMarkerTrackClass* klass) {
 }
 
 static void gst_marker_track_init(GstMarkerTrack* self) {
-  self->settings = new Settings;
+  Life::init(self);
   self->pending = nullptr;
   self->started = false;
-  self->state = nullptr;
   gst_base_transform_set_in_place(GST_BASE_TRANSFORM(self), TRUE);
   gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self), TRUE);
 }

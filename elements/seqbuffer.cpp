@@ -115,6 +115,7 @@ struct _GstSeqBuffer {
 G_DEFINE_TYPE(GstSeqBuffer, gst_seq_buffer, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(seqbuffer, "seqbuffer", GST_RANK_NONE, GST_TYPE_SEQ_BUFFER,
                                       mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstSeqBuffer>;
 
 namespace {
 
@@ -733,29 +734,11 @@ bool start(GstElement* element) {
   }
   auto st = std::make_unique<State>();
   if (!make_config(self, *st)) return false;
-  delete self->state;
-  self->state = st.release();
+  Life::adopt(self, std::move(st));
   return true;
 }
 
-void stop(GstElement* element) {
-  GstSeqBuffer* self = self_of(element);
-  delete self->state;
-  self->state = nullptr;
-}
-
-GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
-  return mimic::gst::change_state(element, transition,
-                                  GST_ELEMENT_CLASS(gst_seq_buffer_parent_class), start, stop);
-}
-
-void finalize(GObject* object) {
-  GstSeqBuffer* self = self_of(object);
-  delete self->settings;
-  delete self->state;
-  delete self->latency_config;
-  G_OBJECT_CLASS(gst_seq_buffer_parent_class)->finalize(object);
-}
+void finalize_also(GstSeqBuffer* self) { delete self->latency_config; }
 
 }  // namespace
 
@@ -764,10 +747,9 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
   GstElementClass* element_class = GST_ELEMENT_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(seqbuffer_debug, "seqbuffer", 0,
                           "mimic: per-frame markers to behaviour sequences");
-  gobject_class->finalize = finalize;
-  properties().install(gobject_class, seqbuffer_debug,
-                       [](GObject* o) -> Settings& { return *self_of(o)->settings; });
-  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
+  Life::class_init(klass, finalize_also);
+  properties().install(gobject_class, seqbuffer_debug, Life::settings_of);
+  element_class->change_state = mimic::gst::guard<Life::change_state<start>, "change_state">;
 
   mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_MARKERS_OR_VIDEO_CAPS);
   mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_SEQUENCE_CAPS);
@@ -780,20 +762,14 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
 
 static void gst_seq_buffer_init(GstSeqBuffer* self) {
   using mimic::gst::pad_guard;
-  self->settings = new Settings();
-  self->state = nullptr;
+  Life::init(self);
   self->latency_config = new SegmentConfig(config_of(*self->settings));
   self->frame_interval = GST_CLOCK_TIME_NONE;
   self->latency = GST_CLOCK_TIME_NONE;
-  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
-  self->sinkpad =
-      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
-  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
-  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
-  gst_pad_set_query_function(self->sinkpad, (pad_guard<sink_query, "sink query">));
-  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
-  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
-  gst_pad_use_fixed_caps(self->srcpad);
-  gst_pad_set_query_function(self->srcpad, (pad_guard<src_query, "src query">));
-  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  self->sinkpad = mimic::gst::add_pad(GST_ELEMENT(self), "sink",
+                                      {.chain = pad_guard<chain, "chain">,
+                                       .event = pad_guard<sink_event, "sink event">,
+                                       .query = pad_guard<sink_query, "sink query">});
+  self->srcpad =
+      mimic::gst::add_pad(GST_ELEMENT(self), "src", {.query = pad_guard<src_query, "src query">});
 }

@@ -85,6 +85,7 @@ struct _GstSkeletonRender {
 G_DEFINE_TYPE(GstSkeletonRender, gst_skeleton_render, GST_TYPE_ELEMENT)
 GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(skeletonrender, "skeletonrender", GST_RANK_NONE,
                                       GST_TYPE_SKELETON_RENDER, mimic::gst::register_metas())
+using Life = mimic::gst::Lifecycle<GstSkeletonRender>;
 
 namespace {
 
@@ -358,41 +359,15 @@ GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   return gst_pad_push(self->srcpad, out);
 }
 
-bool start(GstElement* element) {
-  auto* self = GST_SKELETON_RENDER(element);
-  delete self->state;
-  self->state = new State();
-  return true;
-}
-
-void stop(GstElement* element) {
-  auto* self = GST_SKELETON_RENDER(element);
-  delete self->state;
-  self->state = nullptr;
-}
-
-GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
-  return mimic::gst::change_state(element, transition,
-                                  GST_ELEMENT_CLASS(gst_skeleton_render_parent_class), start, stop);
-}
-
-void finalize(GObject* object) {
-  auto* self = GST_SKELETON_RENDER(object);
-  delete self->state;
-  delete self->settings;
-  G_OBJECT_CLASS(gst_skeleton_render_parent_class)->finalize(object);
-}
-
 }  // namespace
 
 static void gst_skeleton_render_class_init(GstSkeletonRenderClass* klass) {
   auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   GST_DEBUG_CATEGORY_INIT(skeletonrender_debug, "skeletonrender", 0, "mimic virtual robot");
-  gobject_class->finalize = finalize;
-  properties().install(gobject_class, skeletonrender_debug,
-                       [](GObject* o) -> Settings& { return *GST_SKELETON_RENDER(o)->settings; });
-  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
+  Life::class_init(klass);
+  properties().install(gobject_class, skeletonrender_debug, Life::settings_of);
+  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
 
   gst_element_class_set_static_metadata(
       element_class, "Virtual robot (skeleton renderer)", "Converter/Video",
@@ -405,15 +380,9 @@ static void gst_skeleton_render_class_init(GstSkeletonRenderClass* klass) {
 
 static void gst_skeleton_render_init(GstSkeletonRender* self) {
   using mimic::gst::pad_guard;
-  self->settings = new Settings();
-  self->state = nullptr;
-  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
-  self->sinkpad =
-      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
-  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
-  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
-  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
-  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
-  gst_pad_use_fixed_caps(self->srcpad);
-  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  Life::init(self);
+  self->sinkpad = mimic::gst::add_pad(
+      GST_ELEMENT(self), "sink",
+      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
+  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
 }
