@@ -1,6 +1,9 @@
+# The base library (core/base/): standard library only; core and hw both link it.
+add_subdirectory(base)
+
 # The method itself: no GStreamer, no USB. Every .cpp in this folder is part of it.
 file(GLOB MIMIC_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(mimic_core STATIC ${MIMIC_CORE_SOURCES})
 target_include_directories(mimic_core PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(mimic_core PUBLIC Eigen3::Eigen opencv_core opencv_imgproc yaml-cpp
+target_link_libraries(mimic_core PUBLIC mimic_base Eigen3::Eigen opencv_core opencv_imgproc yaml-cpp
                       PRIVATE mimic_warnings)

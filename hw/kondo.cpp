@@ -4,7 +4,7 @@
 #include <numeric>
 #include <string>
 
-#include "core/error.hpp"
+#include "core/base/error.hpp"
 
 namespace mimic::hw::kondo {
 

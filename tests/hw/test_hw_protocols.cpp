@@ -4,7 +4,7 @@
 
 #include <array>
 
-#include "core/error.hpp"
+#include "core/base/error.hpp"
 #include "hw/cdc_acm.hpp"
 #include "hw/cp210x.hpp"
 #include "hw/dynamixel.hpp"

@@ -1,4 +1,4 @@
-#include "core/atomic_batch.hpp"
+#include "core/base/atomic_batch.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,7 +9,8 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/error.hpp"
+#include "core/base/atomic_file.hpp"
+#include "core/base/error.hpp"
 
 namespace mimic {
 
@@ -24,10 +25,10 @@ AtomicFileBatch::~AtomicFileBatch() {
 }
 
 void AtomicFileBatch::add(const std::string& path, std::string_view contents) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir =
+      target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
+  std::string tmpl = temporary_pattern(path);
   int fd = ::mkstemp(tmpl.data());
   if (fd < 0) fail(path, "cannot create a temporary file beside it", errno);
   const char* p = contents.data();

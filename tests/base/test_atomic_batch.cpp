@@ -3,13 +3,15 @@
 
 #include <filesystem>
 
-#include "core/atomic_batch.hpp"
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "core/base/atomic_batch.hpp"
+#include "core/base/atomic_file.hpp"
+#include "core/base/error.hpp"
+#include "core/base/read_file.hpp"
 
 namespace fs = std::filesystem;
+constexpr mimic::FileKind kText{"a text file", 1u << 20};
 
-TEST(IoAtomicBatch, NothingChangesBeforeCommitAndNoTemporariesRemain) {
+TEST(AtomicBatch, NothingChangesBeforeCommitAndNoTemporariesRemain) {
   fs::path dir = fs::temp_directory_path() / ("mimic-io-batch-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "sub");
@@ -20,18 +22,18 @@ TEST(IoAtomicBatch, NothingChangesBeforeCommitAndNoTemporariesRemain) {
     batch.add(a, "new a");
     batch.add(b, "new b");
     EXPECT_EQ(batch.size(), 2u);
-    EXPECT_EQ(mimic::read_file(a), "old");
+    EXPECT_EQ(mimic::read_file(a, kText), "old");
     EXPECT_FALSE(fs::exists(b));
     batch.commit();
     EXPECT_EQ(batch.size(), 0u);
   }
-  EXPECT_EQ(mimic::read_file(a), "new a");
-  EXPECT_EQ(mimic::read_file(b), "new b");
+  EXPECT_EQ(mimic::read_file(a, kText), "new a");
+  EXPECT_EQ(mimic::read_file(b, kText), "new b");
   {
     mimic::AtomicFileBatch abandoned;
     abandoned.add(a, "never");
   }
-  EXPECT_EQ(mimic::read_file(a), "new a");
+  EXPECT_EQ(mimic::read_file(a, kText), "new a");
   std::size_t entries = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir)) entries += e.is_regular_file();
   EXPECT_EQ(entries, 2u);  // the temporaries are gone

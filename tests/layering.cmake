@@ -1,0 +1,91 @@
+# The layering test (ctest -R layering): the base library (core/base/) includes only the standard
+# library and the system's C headers, and hw/ includes only itself, core/base/ and libusb. Every
+# source's full include graph is taken from the compiler (-M), so an indirect include counts too;
+# the link libraries of mimic_base and mimic_hw are checked as well (passed in from CMake).
+#
+# cmake -DCXX=... -DSRC=... -DUSB_INCLUDE=... -DBASE_LINKS=... -DHW_LINKS=... -P layering.cmake
+set(problems "")
+get_filename_component(SRC "${SRC}" REALPATH)
+
+# Headers of the C++ standard library, the C library and the kernel: allowed everywhere.
+set(system_ok "^/usr/include/c\\+\\+/" "^/usr/include/x86_64-linux-gnu/" "^/usr/include/aarch64-linux-gnu/"
+              "^/usr/lib/gcc/" "^/usr/include/[^/]+\\.h$" "^/usr/include/(sys|bits|linux|asm|asm-generic|netinet|arpa|net|gnu)/")
+
+function(check_sources label glob allowed_src allowed_sys)
+  file(GLOB sources ${SRC}/${glob})
+  if(NOT sources)
+    set(problems "${problems}\n${label}: no sources matched ${glob}" PARENT_SCOPE)
+    return()
+  endif()
+  set(found "")
+  # One compiler run lists the include graphs of all sources (one make rule per source).
+  execute_process(COMMAND ${CXX} -std=c++20 -M -I${SRC} ${USB_INCLUDE_FLAGS} ${sources}
+                  OUTPUT_VARIABLE deps ERROR_VARIABLE err RESULT_VARIABLE rc)
+  if(NOT rc EQUAL 0)
+    set(problems "${problems}\n${label}: the compiler could not list the includes: ${err}"
+        PARENT_SCOPE)
+    return()
+  endif()
+  string(REPLACE "\\\n" " " deps "${deps}")
+  string(REPLACE "\n" ";" rules "${deps}")
+  foreach(rule ${rules})
+    if(NOT rule MATCHES ":")
+      continue()
+    endif()
+    string(REGEX REPLACE ":.*$" "" target "${rule}")
+    string(REGEX REPLACE "^[^:]*:" "" list "${rule}")
+    separate_arguments(list UNIX_COMMAND "${list}")
+    list(GET list 0 s)
+    foreach(d ${list})
+      get_filename_component(d "${d}" REALPATH)
+      string(FIND "${d}" "${SRC}/" in_src)
+      set(ok FALSE)
+      if(in_src EQUAL 0)
+        file(RELATIVE_PATH rel ${SRC} ${d})
+        foreach(a ${allowed_src})
+          if(rel MATCHES "^${a}")
+            set(ok TRUE)
+          endif()
+        endforeach()
+      else()
+        foreach(a ${system_ok} ${allowed_sys})
+          if(d MATCHES "${a}")
+            set(ok TRUE)
+          endif()
+        endforeach()
+      endif()
+      if(NOT ok)
+        set(found "${found}\n${label}: ${s} includes ${d}")
+      endif()
+    endforeach()
+  endforeach()
+  set(problems "${problems}${found}" PARENT_SCOPE)
+endfunction()
+
+set(USB_INCLUDE_FLAGS "")
+foreach(i ${USB_INCLUDE})
+  list(APPEND USB_INCLUDE_FLAGS "-I${i}")
+endforeach()
+set(usb_sys "")
+foreach(i ${USB_INCLUDE})
+  list(APPEND usb_sys "^${i}/")
+endforeach()
+
+check_sources("core/base (standard library only)" "core/base/*.[ch]pp" "core/base/" "")
+check_sources("hw (core/base and libusb only)" "hw/*.[ch]pp" "hw/;core/base/" "${usb_sys}")
+
+foreach(l ${BASE_LINKS})
+  if(NOT l MATCHES "^(mimic_warnings)$")
+    set(problems "${problems}\nmimic_base links ${l} (it may link only the standard library)")
+  endif()
+endforeach()
+foreach(l ${HW_LINKS})
+  if(NOT l MATCHES "^(mimic_base|mimic_warnings|PkgConfig::LIBUSB)$")
+    set(problems "${problems}\nmimic_hw links ${l} (it may link only mimic_base and libusb)")
+  endif()
+endforeach()
+
+if(problems)
+  message(FATAL_ERROR "layering broken:${problems}")
+endif()
+message(STATUS "layering: core/base includes only the standard library; hw only itself, core/base and libusb")
