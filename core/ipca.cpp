@@ -106,6 +106,7 @@ ClassifyBy parse_classify_by(std::string_view s, std::string_view what) {
 IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
   auto bad = [](const std::string& m) { throw Error("ipca: " + m); };
   if (cfg_.k < 1) bad("k must be at least 1 (got " + std::to_string(cfg_.k) + ")");
+  if (cfg_.k > kMaxK) bad("k must be at most " + std::to_string(kMaxK));
   if (cfg_.k_max != 0 && cfg_.k_max < cfg_.k)
     bad("k-max (" + std::to_string(cfg_.k_max) + ") must be 0 or at least k (" +
         std::to_string(cfg_.k) + ")");
@@ -118,10 +119,15 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
   check_threshold(cfg_.sample_threshold, "sample");
   check_threshold(cfg_.total_threshold, "total");
   check_threshold(cfg_.unknown, "unknown");
-  if (cfg_.extra_rank < 0) bad("extra-rank must be >= 0");
-  if (cfg_.block < 1) bad("block must be at least 1");
+  if (cfg_.extra_rank < 0 || cfg_.extra_rank > kMaxExtraRank)
+    bad("extra-rank must be in [0, " + std::to_string(kMaxExtraRank) + "]");
+  if (cfg_.block < 1 || cfg_.block > kMaxBlock)
+    bad("block must be in [1, " + std::to_string(kMaxBlock) + "]");
   if (cfg_.reorthonormalise_every < 1) bad("reorthonormalise-every must be at least 1");
-  if (cfg_.lazy_buffer < 1) bad("lazy-buffer must be at least 1");
+  if (cfg_.lazy_buffer < 1 || cfg_.lazy_buffer > kMaxLazyBuffer)
+    bad("lazy-buffer must be in [1, " + std::to_string(kMaxLazyBuffer) + "]");
+  if (cfg_.store_per_class > kMaxStorePerClass)
+    bad("store-per-class must be at most " + std::to_string(kMaxStorePerClass));
   if (cfg_.classify_by == ClassifyBy::nearest_neighbour && cfg_.store_per_class == 0 && !offline())
     bad("nearest-neighbour classification needs store-per-class > 0");
   if (!cfg_.keep_coefficients && !offline()) {

@@ -12,6 +12,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/base/container.hpp"
+#include "core/base/read_file.hpp"
 #include "core/markers.hpp"
 #include "core/sample_space.hpp"
 
@@ -152,8 +154,18 @@ Solver parse_solver(std::string_view s, std::string_view what = "solver");
 Criterion parse_criterion(std::string_view s, std::string_view what = "criterion");
 ClassifyBy parse_classify_by(std::string_view s, std::string_view what = "classify-by");
 
-// Version of the model file format written by save() (docs/formats.md, "Model files").
+// Version of the model record written by save() (docs/formats.md, "Model files").
 inline constexpr std::uint32_t kModelFormatVersion = 1;
+// Model files are read whole: at most 1 GiB.
+inline constexpr FileKind kModelFileKind{"a model file", std::uint64_t(1) << 30};
+// Upper bounds of the configuration (IncrementalPca refuses more; so does a model file). They keep
+// what a configuration makes the model allocate bounded: the pending block is block * cols columns,
+// the lazy buffer holds up to lazy_buffer sequences.
+inline constexpr int kMaxK = 1 << 16;
+inline constexpr int kMaxExtraRank = 1 << 12;
+inline constexpr int kMaxBlock = 1 << 10;
+inline constexpr std::size_t kMaxLazyBuffer = 1 << 12;
+inline constexpr std::size_t kMaxStorePerClass = 1 << 20;
 
 class IncrementalPca {
  public:
@@ -217,10 +229,14 @@ class IncrementalPca {
 
   // Model files (docs/formats.md, "Model files"). save() writes atomically; load() refuses a
   // damaged, truncated or mismatched file with a mimic::Error naming it and never half-loads.
-  void save(const std::string& path);
+  // `checkpoint` goes into the file's header (core/checkpoint.hpp); a plain save has none.
+  void save(const std::string& path, CheckpointId checkpoint = {});
   static IncrementalPca load(const std::string& path);
-  std::string serialise();
+  std::string serialise(CheckpointId checkpoint = {});
   static IncrementalPca deserialise(std::string_view bytes, const std::string& name = "model");
+  // The checkpoint a serialised model belongs to, read from its header only (nullopt: not a model
+  // file of the current container version).
+  static std::optional<CheckpointId> checkpoint_of(std::string_view bytes);
 
   // Exact merge of two models learned on different streams: n, mean, scatter and class statistics
   // combine exactly (Chan et al.). Throws mimic::Error when they cannot be merged.

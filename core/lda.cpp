@@ -7,8 +7,10 @@
 #include <cmath>
 #include <limits>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "core/base/atomic_file.hpp"
+#include "core/base/error.hpp"
+#include "core/base/text.hpp"
+#include "core/matrix_codec.hpp"
 
 namespace mimic {
 
@@ -22,6 +24,24 @@ void add_outer(Eigen::MatrixXd& S, const Eigen::MatrixXd& delta, SampleSpace spa
     Eigen::Map<const Eigen::VectorXd> v(delta.data(), delta.size());
     S.noalias() += w * v * v.transpose();
   }
+}
+
+// What is wrong with a declared shape, or "" (the caps in core/lda.hpp).
+std::string shape_problem(const LdaOptions& o, std::int64_t rows, std::int64_t frames) {
+  if (rows < 0 || rows > kLdaMaxRows)
+    return "rows " + std::to_string(rows) + " is outside [0, " + std::to_string(kLdaMaxRows) + "]";
+  if (frames < 0 || frames > kLdaMaxFrames)
+    return "frames " + std::to_string(frames) + " is outside [0, " + std::to_string(kLdaMaxFrames) +
+           "]";
+  if (rows * frames > kLdaMaxMeanValues)
+    return "rows x frames = " + std::to_string(rows * frames) + " values per class, more than " +
+           std::to_string(kLdaMaxMeanValues);
+  const std::int64_t side = o.space == SampleSpace::kSpatial ? rows : rows * frames;
+  if (o.keep_scatter && side > 0 && side > kLdaMaxScatterValues / side)
+    return "a full scatter matrix of " + std::to_string(side) + " x " + std::to_string(side) +
+           " is more than " + std::to_string(kLdaMaxScatterValues) +
+           " values (keep traces only, keep_scatter 0)";
+  return {};
 }
 
 }  // namespace
@@ -58,8 +78,7 @@ std::vector<std::string> LdaModel::labels() const {
 
 void LdaModel::check_shape(const Sequence& s, std::string_view label) {
   if (label.empty()) throw Error("lda: a sequence without a label cannot be added to a class");
-  if (label.find_first_of("\r\n") != std::string_view::npos)
-    throw Error("lda: a class label may not contain a line break");
+  if (std::string why = label_problem(label); !why.empty()) throw Error("lda: " + why);
   if (s.X.size() == 0)
     throw Error("lda: sequence '" + std::string(label) + "' is empty (no frames or no markers)");
   if (!s.X.allFinite())
@@ -76,8 +95,7 @@ void LdaModel::check_shape(const Sequence& s, std::string_view label) {
 
 std::size_t LdaModel::class_slot(std::string_view label) {
   if (auto i = index_of(label)) return *i;
-  if (label.find_first_of("\r\n") != std::string_view::npos)
-    throw Error("lda: a class label may not contain a line break");
+  if (std::string why = label_problem(label); !why.empty()) throw Error("lda: " + why);
   ClassStatistics c;
   c.label = std::string(label);
   c.mean = Eigen::MatrixXd::Zero(rows_, frames_);
@@ -269,9 +287,12 @@ LdaModel LdaModel::from_statistics(LdaOptions options, Eigen::Index rows, Eigen:
   m.rows_ = rows;
   m.frames_ = frames;
   const Eigen::Index s = m.scatter_size();
+  if (std::string why = shape_problem(options, rows, frames); !why.empty())
+    throw Error("lda: " + why);
   for (auto& c : classes) {
     const std::string name = "lda: class '" + c.label + "': ";
     if (c.label.empty()) throw Error("lda: a class has an empty label");
+    if (std::string why = label_problem(c.label); !why.empty()) throw Error("lda: " + why);
     if (m.index_of(c.label)) throw Error(name + "appears twice");
     if (c.n == 0) throw Error(name + "n must be at least 1");
     if (c.mean.rows() != rows || c.mean.cols() != frames)
@@ -297,21 +318,6 @@ LdaModel LdaModel::from_statistics(LdaOptions options, Eigen::Index rows, Eigen:
 
 // ---------------------------------------------------------------------------------------------
 // Serialisation.
-
-std::uint32_t crc32(std::string_view bytes) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int b = 0; b < 8; ++b) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (unsigned char ch : bytes) c = table[(c ^ ch) & 0xFFu] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
 
 namespace {
 
@@ -425,6 +431,13 @@ class Reader {
       fail(column_of(toks[0]), std::string(key) + " is " + std::to_string(r) + " x " +
                                    std::to_string(c) + ", expected " + std::to_string(rows) +
                                    " x " + std::to_string(cols));
+    // Every value takes at least two bytes ("0" and a separator): a matrix larger than the rest of
+    // the file could hold is refused before it is allocated.
+    if (std::uint64_t(rows) * std::uint64_t(cols) >
+        (body_.size() - std::min(pos_, body_.size())) / 2)
+      fail(column_of(toks[0]), std::string(key) + " of " + std::to_string(rows) + " x " +
+                                   std::to_string(cols) +
+                                   " values is larger than the rest of the file (truncated?)");
     Eigen::MatrixXd M(rows, cols);
     for (Eigen::Index i = 0; i < rows; ++i) {
       if (!next_line()) {
@@ -522,8 +535,8 @@ LdaModel LdaModel::from_text(std::string_view text, const std::string& source) {
     }
   }
   opt.keep_scatter = rd.single_integer("keep_scatter", 0, 1) == 1;
-  const Eigen::Index rows = Eigen::Index(rd.single_integer("rows", 0, 1 << 20));
-  const Eigen::Index frames = Eigen::Index(rd.single_integer("frames", 0, 1 << 20));
+  const Eigen::Index rows = Eigen::Index(rd.single_integer("rows", 0, kLdaMaxRows));
+  const Eigen::Index frames = Eigen::Index(rd.single_integer("frames", 0, kLdaMaxFrames));
   std::optional<Layout> layout;
   {
     std::string_view rest = rd.expect("layout");
@@ -541,7 +554,8 @@ LdaModel LdaModel::from_text(std::string_view text, const std::string& source) {
                                            " rows but the model says rows " + std::to_string(rows));
     }
   }
-  const long long count = rd.single_integer("classes", 0, 1 << 20);
+  if (std::string why = shape_problem(opt, rows, frames); !why.empty()) rd.fail(0, why);
+  const long long count = rd.single_integer("classes", 0, kLdaMaxClasses);
   if (count > 0 && (rows == 0 || frames == 0)) rd.fail(0, "classes present but rows/frames are 0");
   const Eigen::Index ssize = opt.space == SampleSpace::kSpatial ? rows : rows * frames;
   std::vector<ClassStatistics> classes;
@@ -549,6 +563,8 @@ LdaModel LdaModel::from_text(std::string_view text, const std::string& source) {
     ClassStatistics c;
     c.label = std::string(rd.expect("class"));
     if (c.label.empty()) rd.fail(7, "empty class label");
+    std::size_t at = 0;
+    if (std::string why = label_problem(c.label, &at); !why.empty()) rd.fail(7 + at, why);
     for (const auto& o : classes)
       if (o.label == c.label) rd.fail(7, "class '" + c.label + "' appears twice");
     c.n = std::size_t(rd.single_integer("n", 1, std::numeric_limits<long long>::max()));
@@ -580,8 +596,114 @@ LdaModel LdaModel::from_text(std::string_view text, const std::string& source) {
   return m;
 }
 
-void LdaModel::save(const std::string& path) const { write_file_atomically(path, to_text()); }
+namespace {
+constexpr char kLdaMagic[] = "MIMICLDA";
+constexpr char kLdaTag[] = "LDA ";
+constexpr std::uint16_t kLdaRecordVersion = 1;
+constexpr std::uint64_t kMaxLayoutText = 1u << 20;
+}  // namespace
 
-LdaModel LdaModel::load(const std::string& path) { return from_text(read_file(path), path); }
+std::string LdaModel::serialise(CheckpointId checkpoint) const {
+  ContainerWriter file(kLdaMagic, checkpoint);
+  FieldWriter& w = file.record(kLdaTag, kLdaRecordVersion);
+  w.u8(std::uint8_t(options_.space));
+  w.flag(options_.keep_scatter);
+  w.i64(rows_);
+  w.i64(frames_);
+  w.str(layout_ ? layout_->names_string() : std::string());
+  w.i64(layout_ ? layout_->dims() : 0);
+  w.str(layout_ ? layout_->bones_string() : std::string());
+  w.u64(classes_.size());
+  auto mat = [&](const Eigen::MatrixXd& m, const std::string& label) {
+    if (!m.allFinite())
+      throw Error("lda: class '" + label +
+                  "' holds values that are not finite (an overflow?); the state was not saved");
+    write_matrix(w, m);
+  };
+  for (const auto& c : classes_) {
+    w.str(c.label);
+    w.u64(c.n);
+    if (!std::isfinite(c.scatter_trace))
+      throw Error("lda: class '" + c.label + "' has a scatter trace that is not finite");
+    w.f64(c.scatter_trace);
+    mat(c.mean, c.label);
+    if (options_.keep_scatter) mat(c.scatter, c.label);
+  }
+  return file.finish();
+}
+
+std::optional<CheckpointId> LdaModel::checkpoint_of(std::string_view bytes) {
+  return Container::peek(bytes, kLdaMagic);
+}
+
+LdaModel LdaModel::deserialise(std::string_view bytes, const std::string& name) {
+  if (bytes.substr(0, 10) == "mimic-lda ") return from_text(bytes, name);
+  const Container file = Container::parse(bytes, kLdaMagic, "LDA state file", name, {kLdaTag});
+  const Container::Record* rec = file.find(kLdaTag);
+  if (!rec) file.fail("damaged LDA state file: it holds no state (record 'LDA ' missing)");
+  if (rec->version != kLdaRecordVersion)
+    file.fail("LDA record version " + std::to_string(rec->version) +
+              " is not supported (this mimic reads version " + std::to_string(kLdaRecordVersion) +
+              "; a newer mimic wrote it?)");
+  FieldReader r = file.reader(*rec);
+  LdaOptions opt;
+  opt.space = r.enumeration<SampleSpace>(2, "space");
+  opt.keep_scatter = r.flag("keep_scatter");
+  const auto rows = r.integer<Eigen::Index>(0, kLdaMaxRows, "rows");
+  const auto frames = r.integer<Eigen::Index>(0, kLdaMaxFrames, "frames");
+  if (std::string why = shape_problem(opt, rows, frames); !why.empty()) r.fail(why);
+  const std::string names = r.str(kMaxLayoutText, "marker names");
+  const int dims = r.integer<int>(0, 3, "dims");
+  const std::string bones = r.str(kMaxLayoutText, "bones");
+  std::optional<Layout> layout;
+  if (!names.empty()) {
+    try {
+      layout = Layout::from_strings(names, dims, bones);
+    } catch (const Error& e) {
+      r.fail(std::string("layout: ") + e.what());
+    }
+    if (rows != 0 && Eigen::Index(layout->rows()) != rows)
+      r.fail("the layout has " + std::to_string(layout->rows()) + " rows but the state says " +
+             std::to_string(rows));
+  }
+  // A class takes at least 8 (label) + 8 (n) + 8 (trace) + 16 (mean) bytes.
+  const std::size_t count = r.items(std::uint64_t(kLdaMaxClasses), 40, "class count");
+  if (count > 0 && (rows == 0 || frames == 0)) r.fail("classes present but rows/frames are 0");
+  std::vector<ClassStatistics> classes;
+  for (std::size_t i = 0; i < count; ++i) {
+    ClassStatistics c;
+    c.label = r.str(kMaxLabelBytes, "class label");
+    if (std::string why = label_problem(c.label); !why.empty())
+      r.fail("class " + std::to_string(i + 1) + ": " + why);
+    for (const auto& o : classes)
+      if (o.label == c.label) r.fail("class '" + c.label + "' appears twice");
+    c.n = r.count(std::numeric_limits<std::int64_t>::max(), "class count n");
+    if (c.n == 0) r.fail("class '" + c.label + "': n must be at least 1");
+    c.scatter_trace = r.finite("scatter trace");
+    if (c.scatter_trace < 0) r.fail("class '" + c.label + "': a scatter trace cannot be negative");
+    c.mean = read_matrix(r, "mean of class '" + c.label + "'");
+    if (opt.keep_scatter) c.scatter = read_matrix(r, "scatter of class '" + c.label + "'");
+    classes.push_back(std::move(c));
+  }
+  r.expect_end();
+  LdaModel m;
+  try {
+    m = from_statistics(opt, rows, frames, std::move(classes));
+  } catch (const Error& e) {
+    file.fail(std::string("mismatched LDA state file: ") + e.what());
+  }
+  m.rows_ = rows;
+  m.frames_ = frames;
+  m.layout_ = std::move(layout);
+  return m;
+}
+
+void LdaModel::save(const std::string& path, CheckpointId checkpoint) const {
+  write_file_atomically(path, serialise(checkpoint));
+}
+
+LdaModel LdaModel::load(const std::string& path) {
+  return deserialise(read_file(path, kLdaStateFileKind), path);
+}
 
 }  // namespace mimic

@@ -15,6 +15,9 @@
 #include <string_view>
 #include <vector>
 
+#include "core/base/container.hpp"
+#include "core/base/crc32.hpp"
+#include "core/base/read_file.hpp"
 #include "core/markers.hpp"
 #include "core/sample_space.hpp"
 
@@ -34,6 +37,17 @@ enum class SynthesisAnchor {
   // docs/synthesis.md for the measured difference.
   kGrandMean,
 };
+
+// LDA state files are read whole: at most 1 GiB.
+inline constexpr FileKind kLdaStateFileKind{"an LDA state file", std::uint64_t(1) << 30};
+// Shapes an LDA state may declare (a state that has learned nothing still fixes them, and the first
+// sequence then allocates a class of that shape): rows = dims * markers, frames per sequence, the
+// values of one class mean, and the values of one scatter matrix when full scatters are kept.
+inline constexpr std::int64_t kLdaMaxRows = 3 * 1000;
+inline constexpr std::int64_t kLdaMaxFrames = 1 << 16;
+inline constexpr std::int64_t kLdaMaxMeanValues = 1 << 22;
+inline constexpr std::int64_t kLdaMaxScatterValues = std::int64_t(1) << 26;
+inline constexpr std::int64_t kLdaMaxClasses = 1 << 20;
 
 // Statistics of one class (one behaviour label): n_i, m_i and S_i = sum_j (X_ij - m_i)(X_ij -
 // m_i)^T.
@@ -122,15 +136,24 @@ class LdaModel {
   // of every class mean, weighted by n_i (i.e. the mean over all samples of their first frames).
   Eigen::VectorXd rest_pose(std::size_t frames = 1) const;
 
-  // State as a versioned text blob with a CRC-32 over its body ("mimic-lda 1" ... "crc32
-  // XXXXXXXX"); doubles written in their shortest round-trip form, so save/load is exact. The
-  // format is in docs/formats.md ("LDA model state").
+  // The state file (docs/formats.md, "LDA state"): the checked container of every state file
+  // (core/base/container.hpp), magic MIMICLDA, one record "LDA " with the statistics in binary
+  // (exact). `checkpoint` goes into the header (core/checkpoint.hpp).
+  std::string serialise(CheckpointId checkpoint = {}) const;
+  // Accepts the container and the text form of mimic 0.1 (from_text). Throws mimic::Error (or
+  // mimic::ParseError for the text form) naming `name` on any damage; never half-loads.
+  static LdaModel deserialise(std::string_view bytes, const std::string& name = "<lda>");
+  static std::optional<CheckpointId> checkpoint_of(std::string_view bytes);
+  void save(const std::string& path, CheckpointId checkpoint = {}) const;  // atomically
+  static LdaModel load(const std::string& path);
+
+  // The text form mimic 0.1 saved ("mimic-lda 1" ... "crc32 XXXXXXXX", a CRC-32 over the body;
+  // doubles in their shortest round-trip form, so it is exact too). Still read by load(); written
+  // only by to_text(), which tests use to compare states.
   std::string to_text() const;
   // Throws mimic::ParseError naming source:line:column on any damage (bad checksum, truncation,
   // bad number, inconsistent shape); never returns a half-loaded model.
   static LdaModel from_text(std::string_view text, const std::string& source = "<lda>");
-  void save(const std::string& path) const;  // atomically (core/atomic_file.hpp)
-  static LdaModel load(const std::string& path);
 
   // Rebuilds a model from statistics (e.g. read by another format). Validates shapes and counts.
   static LdaModel from_statistics(LdaOptions options, Eigen::Index rows, Eigen::Index frames,
@@ -148,8 +171,5 @@ class LdaModel {
   std::vector<ClassStatistics> classes_;
   std::optional<Layout> layout_;
 };
-
-// CRC-32 (IEEE 802.3, reflected, as zlib's crc32) of a byte string; used by model state files.
-std::uint32_t crc32(std::string_view bytes);
 
 }  // namespace mimic

@@ -1,13 +1,18 @@
-// The model file: everything a restart of IncrementalPca needs, in a versioned binary format with a
-// length and a CRC-32, written atomically. Format: docs/formats.md, "Model files".
-#include <array>
-#include <bit>
+// The model file: everything a restart of IncrementalPca needs, in the checked container of every
+// state file (core/base/container.hpp): magic MIMICPCA, one record "PCA " with the model, a length
+// and a CRC-32, written atomically. Version 1 files (mimic 0.1: the same body without records) are
+// still read. Format: docs/formats.md, "Model files".
+#include <climits>
 #include <cmath>
 #include <cstring>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "core/base/atomic_file.hpp"
+#include "core/base/container.hpp"
+#include "core/base/error.hpp"
+#include "core/base/read_file.hpp"
+#include "core/base/text.hpp"
 #include "core/ipca.hpp"
+#include "core/matrix_codec.hpp"
 
 namespace mimic {
 
@@ -17,113 +22,34 @@ using Eigen::Index;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-constexpr char kMagic[8] = {'M', 'I', 'M', 'I', 'C', 'P', 'C', 'A'};
-constexpr std::size_t kHeader = 24;  // magic, version, reserved, length
-static_assert(std::endian::native == std::endian::little,
-              "model files are little-endian; this build assumes a little-endian machine");
+constexpr char kMagic[] = "MIMICPCA";
+constexpr char kPcaTag[] = "PCA ";
+constexpr std::uint16_t kPcaRecordVersion = 1;
+// Classes, raw samples and growth events a file may hold.
+constexpr std::uint64_t kMaxClasses = 1u << 20;
+constexpr std::uint64_t kMaxRawSamples = 1u << 24;
+constexpr std::uint64_t kMaxGrowthEvents = 1u << 24;
+constexpr std::uint64_t kMaxLayoutText = 1u << 20;
+// The pending block (block * cols columns of rows values) is allocated, not read: bounded apart.
+constexpr std::uint64_t kMaxPendingValues = 1u << 27;
 
-std::uint32_t crc32(std::string_view bytes) {
-  static const std::array<std::uint32_t, 256> table = [] {
-    std::array<std::uint32_t, 256> t{};
-    for (std::uint32_t i = 0; i < 256; ++i) {
-      std::uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      t[i] = c;
-    }
-    return t;
-  }();
-  std::uint32_t c = 0xFFFFFFFFu;
-  for (unsigned char b : bytes) c = table[(c ^ b) & 0xFF] ^ (c >> 8);
-  return c ^ 0xFFFFFFFFu;
-}
-
-class Writer {
- public:
-  template <typename T>
-  void pod(T v) {
-    char b[sizeof(T)];
-    std::memcpy(b, &v, sizeof(T));
-    out.append(b, sizeof(T));
-  }
-  void u8(std::uint8_t v) { pod(v); }
-  void u32(std::uint32_t v) { pod(v); }
-  void u64(std::uint64_t v) { pod(v); }
-  void i64(std::int64_t v) { pod(v); }
-  void f64(double v) { pod(v); }
-  void str(const std::string& s) {
-    u64(s.size());
-    out += s;
-  }
+// The model's fields on top of the container's field writer and reader, with the names the format
+// gives them.
+struct Writer {
+  FieldWriter& w;
+  void u8(std::uint8_t v) { w.u8(v); }
+  void u64(std::uint64_t v) { w.u64(v); }
+  void i64(std::int64_t v) { w.i64(v); }
+  void f64(double v) { w.f64(v); }
+  void str(const std::string& v) { w.str(v); }
+  // A model with a value that is not finite (an overflow while learning or merging) is never
+  // written: the reader would refuse the file.
   void mat(const MatrixXd& m) {
-    u64(std::uint64_t(m.rows()));
-    u64(std::uint64_t(m.cols()));
-    if (m.size() > 0)
-      out.append(reinterpret_cast<const char*>(m.data()), std::size_t(m.size()) * sizeof(double));
+    if (!m.allFinite())
+      throw Error("the model holds values that are not finite (an overflow?); it was not saved");
+    write_matrix(w, m);
   }
   void vec(const VectorXd& v) { mat(MatrixXd(v)); }
-  std::string out;
-};
-
-class Reader {
- public:
-  Reader(std::string_view b, std::string name) : bytes(b), pos(kHeader), name_(std::move(name)) {}
-  [[noreturn]] void fail(const std::string& what) const {
-    throw Error(name_ + ": damaged model file: " + what + " (at byte " + std::to_string(pos) + ")");
-  }
-  void need(std::size_t n) const {
-    if (n > end - pos) fail("field runs past the end of the data");
-  }
-  template <typename T>
-  T pod() {
-    need(sizeof(T));
-    T v;
-    std::memcpy(&v, bytes.data() + pos, sizeof(T));
-    pos += sizeof(T);
-    return v;
-  }
-  std::uint8_t u8() { return pod<std::uint8_t>(); }
-  std::uint32_t u32() { return pod<std::uint32_t>(); }
-  std::uint64_t u64() { return pod<std::uint64_t>(); }
-  std::int64_t i64() { return pod<std::int64_t>(); }
-  double f64() { return pod<double>(); }
-  bool flag() {
-    const auto v = u8();
-    if (v > 1) fail("flag is " + std::to_string(v) + ", not 0 or 1");
-    return v == 1;
-  }
-  template <typename E>
-  E enumeration(int count, const char* what) {
-    const auto v = u8();
-    if (v >= count) fail(std::string(what) + " has the unknown code " + std::to_string(v));
-    return E(v);
-  }
-  std::string str() {
-    const auto n = u64();
-    need(n);
-    std::string s(bytes.substr(pos, n));
-    pos += n;
-    return s;
-  }
-  MatrixXd mat() {
-    const auto r = u64(), c = u64();
-    if (r > (1u << 24) || c > (1u << 24)) fail("matrix size out of range");
-    const std::uint64_t n = r * c;
-    if (n > (end - pos) / sizeof(double)) fail("matrix runs past the end of the data");
-    MatrixXd m(static_cast<Index>(r), static_cast<Index>(c));
-    if (n > 0) std::memcpy(m.data(), bytes.data() + pos, n * sizeof(double));
-    pos += n * sizeof(double);
-    return m;
-  }
-  VectorXd vec() {
-    MatrixXd m = mat();
-    if (m.cols() != 1 && m.size() != 0)
-      fail("vector stored with " + std::to_string(m.cols()) + " columns");
-    return m.size() == 0 ? VectorXd() : VectorXd(m.col(0));
-  }
-  std::string_view bytes;
-  std::size_t pos;
-  std::size_t end = 0;
-  std::string name_;
 };
 
 }  // namespace
@@ -154,43 +80,40 @@ struct ModelCodec {
     w.u64(c.lazy_buffer);
     w.u8(c.keep_coefficients);
   }
-  static Config read_config(Reader& r) {
+  static Config read_config(FieldReader& r) {
     Config c;
     c.space = r.enumeration<SampleSpace>(2, "space");
     c.method = r.enumeration<Method>(5, "method");
-    c.k = int(r.i64());
-    c.k_max = int(r.i64());
+    c.k = r.integer<int>(1, kMaxK, "k");
+    c.k_max = r.integer<int>(0, INT_MAX, "k-max");
     c.criterion = r.enumeration<Criterion>(4, "criterion");
-    c.sample_threshold.value = r.f64();
-    c.sample_threshold.relative = r.flag();
-    c.total_threshold.value = r.f64();
-    c.total_threshold.relative = r.flag();
-    c.forgetting = r.f64();
-    c.store_per_class = r.u64();
+    c.sample_threshold.value = r.finite("sample threshold");
+    c.sample_threshold.relative = r.flag("sample threshold form");
+    c.total_threshold.value = r.finite("total threshold");
+    c.total_threshold.relative = r.flag("total threshold form");
+    c.forgetting = r.finite("forgetting");
+    c.store_per_class = r.count(kMaxStorePerClass, "store-per-class");
     c.classify_by = r.enumeration<ClassifyBy>(2, "classify-by");
-    c.unknown.value = r.f64();
-    c.unknown.relative = r.flag();
+    c.unknown.value = r.finite("unknown threshold");
+    c.unknown.relative = r.flag("unknown threshold form");
     c.solver = r.enumeration<Solver>(3, "solver");
-    c.extra_rank = int(r.i64());
-    c.block = int(r.i64());
-    c.reorthonormalise_every = int(r.i64());
-    c.lazy = r.flag();
+    c.extra_rank = r.integer<int>(0, kMaxExtraRank, "extra-rank");
+    c.block = r.integer<int>(1, kMaxBlock, "block");
+    c.reorthonormalise_every = r.integer<int>(1, INT_MAX, "reorthonormalise-every");
+    c.lazy = r.flag("lazy");
     c.initial = r.u64();
     c.grow_after = r.u64();
-    c.lazy_buffer = r.u64();
-    c.keep_coefficients = r.flag();
+    c.lazy_buffer = r.count(kMaxLazyBuffer, "lazy-buffer");
+    c.keep_coefficients = r.flag("keep-coefficients");
     return c;
   }
 
-  static std::string encode(IncrementalPca& m) {
+  static std::string encode(IncrementalPca& m, CheckpointId checkpoint) {
     m.refresh();
     m.flush_store();
     m.flush_pending();
-    Writer w;
-    w.out.append(kMagic, 8);
-    w.u32(kModelFormatVersion);
-    w.u32(0);
-    w.u64(0);  // total length, patched below
+    ContainerWriter file(kMagic, checkpoint);
+    Writer w{file.record(kPcaTag, kPcaRecordVersion)};
     write_config(w, m.cfg_);
     w.str(m.layout_.empty() ? std::string() : m.layout_.names_string());
     w.i64(m.layout_.empty() ? 0 : m.layout_.dims());
@@ -250,43 +173,19 @@ struct ModelCodec {
       w.f64(g.total_error);
     }
     w.u64(m.rng_);
-    const std::uint64_t total = w.out.size() + 4;
-    std::memcpy(w.out.data() + 16, &total, 8);
-    w.u32(crc32(w.out));
-    return w.out;
+    return file.finish();
   }
 
   static IncrementalPca decode(std::string_view b, const std::string& name) {
     auto fail = [&](const std::string& what) -> void { throw Error(name + ": " + what); };
-    if (b.size() < 8 || std::memcmp(b.data(), kMagic, 8) != 0)
-      fail("not a mimic model file (it does not start with MIMICPCA)");
-    if (b.size() < kHeader + 4)
-      fail("truncated model file (" + std::to_string(b.size()) + " bytes, shorter than a header)");
-    std::uint32_t version;
-    std::uint64_t total;
-    std::memcpy(&version, b.data() + 8, 4);
-    std::memcpy(&total, b.data() + 16, 8);
-    if (version == 0 || version > kModelFormatVersion)
-      fail("model file format version " + std::to_string(version) +
-           " is not supported (this mimic reads version " + std::to_string(kModelFormatVersion) +
-           ")");
-    if (total != b.size())
-      fail(total > b.size() ? "truncated model file (" + std::to_string(b.size()) + " of " +
-                                  std::to_string(total) + " bytes)"
-                            : "model file has " + std::to_string(b.size() - total) +
-                                  " unexpected bytes after its end");
-    std::uint32_t stored;
-    std::memcpy(&stored, b.data() + b.size() - 4, 4);
-    const std::uint32_t actual = crc32(b.substr(0, b.size() - 4));
-    if (stored != actual) {
-      char buf[96];
-      std::snprintf(buf, sizeof buf,
-                    "integrity check failed (CRC-32 %08x, file says %08x): damaged", actual,
-                    stored);
-      fail(buf);
-    }
-    Reader r(b, name);
-    r.end = b.size() - 4;
+    const Container file = Container::parse(b, kMagic, "model file", name, {kPcaTag}, kPcaTag);
+    const Container::Record* rec = file.find(kPcaTag);
+    if (!rec) file.fail("damaged model file: it holds no model (record 'PCA ' missing)");
+    if (rec->version != kPcaRecordVersion)
+      file.fail("model record version " + std::to_string(rec->version) +
+                " is not supported (this mimic reads version " + std::to_string(kPcaRecordVersion) +
+                "; a newer mimic wrote it?)");
+    FieldReader r = file.reader(*rec);
     Config cfg = read_config(r);
     IncrementalPca m;
     try {
@@ -294,80 +193,83 @@ struct ModelCodec {
     } catch (const Error& e) {
       fail(std::string("mismatched model file: ") + e.what());
     }
-    const std::string names = r.str();
-    const auto dims = r.i64();
-    const std::string bones = r.str();
+    const std::string names = r.str(kMaxLayoutText, "marker names");
+    const int dims = r.integer<int>(0, 3, "dims");
+    const std::string bones = r.str(kMaxLayoutText, "bones");
     if (!names.empty()) {
       try {
-        m.layout_ = Layout::from_strings(names, int(dims), bones);
+        m.layout_ = Layout::from_strings(names, dims, bones);
       } catch (const Error& e) {
         fail(std::string("layout: ") + e.what());
       }
     }
-    m.truncated_ = r.flag();
-    m.kmax_ = int(r.i64());
-    m.k_ = int(r.i64());
-    m.rows_ = r.i64();
-    m.cols_ = r.i64();
-    m.q_ = r.i64();
-    m.w_ = r.f64();
+    m.truncated_ = r.flag("truncated");
+    m.kmax_ = r.integer<int>(0, INT_MAX, "effective k-max");
+    m.k_ = r.integer<int>(0, INT_MAX, "k");
+    m.rows_ = r.integer<Index>(0, std::int64_t(kMaxMatrixSide), "rows");
+    m.cols_ = r.integer<Index>(0, std::int64_t(kMaxMatrixSide), "columns");
+    m.q_ = r.integer<Index>(0, std::int64_t(kMaxMatrixSide), "frames");
+    m.w_ = r.finite("sample weight");
     m.updates_ = r.u64();
-    m.mean_ = r.mat();
-    m.scatter_ = r.mat();
-    m.trace_ = r.f64();
-    m.U_ = r.mat();
-    m.lam_ = r.vec();
-    const auto pending_cols = r.i64();
+    m.mean_ = read_matrix(r, "mean");
+    m.scatter_ = read_matrix(r, "scatter");
+    m.trace_ = r.finite("scatter trace");
+    m.U_ = read_matrix(r, "truncated factors");
+    m.lam_ = read_vector(r, "truncated values");
+    const auto pending_cols = r.integer<Index>(0, std::int64_t(kMaxMatrixSide), "pending block");
     m.flushes_ = r.u64();
-    m.dirty_ = r.flag();
-    m.evecs_ = r.mat();
-    m.evals_ = r.vec();
-    m.E_ = r.mat();
-    m.mu_ = r.mat();
-    m.have_basis_ = r.flag();
-    m.frozen_ = r.flag();
-    m.chain_.A = r.mat();
-    m.chain_.B = r.mat();
-    m.chain_.C = r.mat();
-    m.chain_.G = r.mat();
-    m.chain_.w = r.f64();
-    const auto nclasses = r.u64();
-    if (nclasses > 1000000) r.fail("class count out of range");
-    for (std::uint64_t i = 0; i < nclasses; ++i) {
+    m.dirty_ = r.flag("dirty");
+    m.evecs_ = read_matrix(r, "eigenvectors");
+    m.evals_ = read_vector(r, "eigenvalues");
+    m.E_ = read_matrix(r, "eigenspace");
+    m.mu_ = read_matrix(r, "representation mean");
+    m.have_basis_ = r.flag("have-basis");
+    m.frozen_ = r.flag("frozen");
+    m.chain_.A = read_matrix(r, "coefficient moments");
+    m.chain_.B = read_matrix(r, "coefficient sums");
+    m.chain_.C = read_matrix(r, "cross moments");
+    m.chain_.G = read_matrix(r, "centred sums");
+    m.chain_.w = r.finite("coefficient weight");
+    // Each class takes at least 8 + 8 + 16 + 8 + 8 + 8 + 8 bytes; each raw sample 16 + 8 + 8; each
+    // growth event 8 + 8 + 8 + 1 + 1 + 8 + 8.
+    const auto nclasses = r.items(kMaxClasses, 64, "class count");
+    for (std::size_t i = 0; i < nclasses; ++i) {
       IncrementalPca::ClassStats c;
-      c.label = r.str();
-      c.n = r.f64();
-      c.mean = r.mat();
-      c.trace = r.f64();
+      c.label = r.str(kMaxLabelBytes, "class label");
+      if (std::string why = label_problem(c.label); !why.empty())
+        r.fail("class " + std::to_string(i + 1) + ": " + why);
+      c.n = r.finite("class weight");
+      c.mean = read_matrix(r, "mean of class " + c.label);
+      c.trace = r.finite("class scatter trace");
       c.seen = r.u64();
       c.next = r.u64();
-      const auto ns = r.u64();
-      if (ns > cfg.store_per_class) r.fail("class store larger than store-per-class");
-      for (std::uint64_t j = 0; j < ns; ++j) c.store.push_back(r.mat());
+      const auto ns = r.items(cfg.store_per_class, 16, "class store");
+      for (std::size_t j = 0; j < ns; ++j)
+        c.store.push_back(read_matrix(r, "stored sample of class " + c.label));
       m.classes_.push_back(std::move(c));
     }
-    const auto nraw = r.u64();
-    for (std::uint64_t i = 0; i < nraw; ++i) {
+    const auto nraw = r.items(kMaxRawSamples, 32, "raw sample count");
+    for (std::size_t i = 0; i < nraw; ++i) {
       IncrementalPca::RawSample s;
-      s.X = r.mat();
-      s.cls = int(r.i64());
+      s.X = read_matrix(r, "raw sample");
+      s.cls = r.integer<int>(-1, std::int64_t(kMaxClasses), "raw sample class");
       s.step = r.u64();
       m.raw_.push_back(std::move(s));
     }
-    const auto ngrowth = r.u64();
-    for (std::uint64_t i = 0; i < ngrowth; ++i) {
+    const auto ngrowth = r.items(kMaxGrowthEvents, 42, "growth event count");
+    for (std::size_t i = 0; i < ngrowth; ++i) {
       GrowthEvent g;
       g.update = r.u64();
-      g.k_before = int(r.i64());
-      g.k_after = int(r.i64());
-      g.by_sample = r.flag();
-      g.by_total = r.flag();
+      g.k_before = r.integer<int>(0, INT_MAX, "k before growth");
+      g.k_after = r.integer<int>(0, INT_MAX, "k after growth");
+      g.by_sample = r.flag("by-sample");
+      g.by_total = r.flag("by-total");
       g.sample_error = r.f64();
       g.total_error = r.f64();
       m.growth_.push_back(g);
     }
     m.rng_ = r.u64();
-    if (r.pos != r.end) r.fail("unexpected bytes after the last field");
+    r.expect_end();
     // Consistency: every size follows from rows, cols and k.
     auto want = [&](const MatrixXd& x, Index rr, Index cc, const char* what) {
       if (x.rows() != rr || x.cols() != cc)
@@ -392,6 +294,10 @@ struct ModelCodec {
     }
     want(m.mean_, R, C, "mean");
     if (pending_cols != Index(cfg.block) * C) fail("mismatched model file: block size");
+    if (std::uint64_t(R) * std::uint64_t(pending_cols) > kMaxPendingValues)
+      fail("mismatched model file: block " + std::to_string(cfg.block) + " x " + std::to_string(R) +
+           " x " + std::to_string(C) + " values are more than the limit " +
+           std::to_string(kMaxPendingValues));
     m.pending_ = MatrixXd::Zero(R, pending_cols);
     if (m.truncated_) {
       want(m.scatter_, 0, 0, "scatter");
@@ -424,10 +330,7 @@ struct ModelCodec {
       if (s.cls >= int(m.classes_.size()) || s.cls < -1 || s.step >= m.updates_)
         fail("mismatched model file: raw sample index");
     }
-    if (!std::isfinite(m.w_) || m.w_ < 0 || !std::isfinite(m.trace_))
-      fail("mismatched model file: non-finite statistics");
-    if (!m.mean_.allFinite() || !m.scatter_.allFinite() || !m.U_.allFinite())
-      fail("mismatched model file: non-finite statistics");
+    if (m.w_ < 0) fail("mismatched model file: negative sample weight");
     m.T_ = MatrixXd::Identity(kc, kc);
     m.t_ = MatrixXd::Zero(kc, C);
     m.store_identity_ = true;
@@ -435,16 +338,24 @@ struct ModelCodec {
   }
 };
 
-std::string IncrementalPca::serialise() { return ModelCodec::encode(*this); }
+std::string IncrementalPca::serialise(CheckpointId checkpoint) {
+  return ModelCodec::encode(*this, checkpoint);
+}
 
 IncrementalPca IncrementalPca::deserialise(std::string_view bytes, const std::string& name) {
   return ModelCodec::decode(bytes, name);
 }
 
-void IncrementalPca::save(const std::string& path) { write_file_atomically(path, serialise()); }
+void IncrementalPca::save(const std::string& path, CheckpointId checkpoint) {
+  write_file_atomically(path, serialise(checkpoint));
+}
 
 IncrementalPca IncrementalPca::load(const std::string& path) {
-  return deserialise(read_file(path), path);
+  return deserialise(read_file(path, kModelFileKind), path);
+}
+
+std::optional<CheckpointId> IncrementalPca::checkpoint_of(std::string_view bytes) {
+  return Container::peek(bytes, kMagic);
 }
 
 }  // namespace mimic

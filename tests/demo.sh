@@ -23,11 +23,13 @@ echo "demo: step 1/2: training on humanoidsrc's labelled M1..M6 (pipelines/demo-
 "$MIMIC" run pipelines/demo-train.yaml --set "out=$OUT" -q --json "$OUT/train-run.json"
 "$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model-train.json" >/dev/null
 cp "$OUT/model.lda" "$OUT/model-train.lda"  # the class statistics before self-training
+"$MIMIC" model show "$OUT/model-train.lda" --json "$OUT/model-train-lda.json" >/dev/null
 t1=$(now)
 
 echo "demo: step 2/2: classifying new performances while learning, then synthesising (pipelines/demo.yaml)"
 "$MIMIC" run pipelines/demo.yaml --set "out=$OUT" -q --json "$OUT/demo-run.json"
 "$MIMIC" model show "$OUT/model.mimic" --json "$OUT/model.json" >/dev/null
+"$MIMIC" model show "$OUT/model.lda" --json "$OUT/model-lda.json" >/dev/null
 t2=$(now)
 
 # Frames of the video as decoded by GStreamer (not what the muxer was given).
@@ -47,16 +49,9 @@ t0, t1, t2, t3 = (float(x) for x in sys.argv[2:6])
 video_frames = int(sys.argv[6])
 load = lambda name: json.load(open(os.path.join(out, name)))
 
-def lda_counts(path):
-    """Per-class sequence counts n_i of an LDA state file (docs/formats.md)."""
-    counts, label = {}, None
-    for line in open(path):
-        if line.startswith("class "):
-            label = line[6:].rstrip("\n")
-        elif line.startswith("n ") and label is not None:
-            counts[label] = int(line.split()[1])
-            label = None
-    return counts
+def lda_counts(name):
+    """Per-class sequence counts n_i of an LDA state, from `mimic model show FILE --json`."""
+    return {c["label"]: c["n"] for c in load(name)["classes"]}
 
 train_run, run = load("train-run.json"), load("demo-run.json")
 m_train, m_after = load("model-train.json"), load("model.json")
@@ -68,8 +63,8 @@ right = sum(1 for m in results if m.get("label") == m.get("true-label"))
 unknown = sum(1 for m in results if m.get("unknown"))
 learned = [m for m in results if m.get("learned")]
 learned_right = sum(1 for m in learned if m.get("label") == m.get("true-label"))
-lda_before = lda_counts(os.path.join(out, "model-train.lda"))
-lda_after = lda_counts(os.path.join(out, "model.lda"))
+lda_before = lda_counts("model-train-lda.json")
+lda_after = lda_counts("model-lda.json")
 added = {c: lda_after.get(c, 0) - lda_before.get(c, 0) for c in lda_after}
 ipca_added = {}
 for m in learned:

@@ -5,11 +5,13 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/ipca.hpp"
+#include "core/lda.hpp"
 #include "pipelines/cli/command.hpp"
 
 namespace mimic::cli {
@@ -26,6 +28,7 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   const Config& c = m.config();
   nlohmann::json j;
   j["file"] = path;
+  j["kind"] = "model";
   j["bytes"] = std::filesystem::file_size(path);
   j["format_version"] = kModelFormatVersion;
   j["space"] = to_string(c.space);
@@ -143,10 +146,65 @@ struct MergeOptions {
   std::string a, b, out, json;
 };
 
+// An LDA state (lda-synth's state-location): its shape and per-class statistics.
+nlohmann::json describe_lda(const LdaModel& m, const std::string& path, std::uint64_t bytes,
+                            const std::optional<CheckpointId>& cp) {
+  nlohmann::json j;
+  j["file"] = path;
+  j["kind"] = "lda";
+  j["bytes"] = bytes;
+  j["space"] = to_string(m.options().space);
+  j["keep_scatter"] = m.options().keep_scatter;
+  j["rows"] = m.rows();
+  j["frames"] = m.frames();
+  j["sequences"] = m.n();
+  if (cp && cp->generation > 0)
+    j["checkpoint"] = {{"generation", cp->generation}, {"lineage", cp->lineage}};
+  if (m.layout())
+    j["layout"] = {{"markers", m.layout()->names_string()},
+                   {"dims", m.layout()->dims()},
+                   {"bones", m.layout()->bones_string()}};
+  nlohmann::json classes = nlohmann::json::array();
+  for (const auto& c : m.class_statistics())
+    classes.push_back({{"label", c.label}, {"n", c.n}, {"trace", c.scatter_trace}});
+  j["classes"] = classes;
+  return j;
+}
+
+void print_lda(const nlohmann::json& j) {
+  std::ostringstream o;
+  o << "LDA state " << j["file"].get<std::string>() << " (" << j["bytes"].get<std::uint64_t>()
+    << " bytes)\n";
+  o << "  space       " << j["space"].get<std::string>() << ": sample "
+    << j["rows"].get<long long>() << " x " << j["frames"].get<long long>() << ", "
+    << (j["keep_scatter"].get<bool>() ? "full scatter matrices" : "scatter traces only") << "\n";
+  if (j.contains("layout"))
+    o << "  layout      " << j["layout"]["markers"].get<std::string>() << " ("
+      << j["layout"]["dims"].get<int>() << "D)\n";
+  if (j.contains("checkpoint"))
+    o << "  checkpoint  generation " << j["checkpoint"]["generation"].get<std::uint64_t>() << "\n";
+  o << "  learned     " << j["sequences"].get<std::size_t>() << " sequences\n";
+  o << "  classes     " << j["classes"].size() << "\n";
+  for (const auto& c : j["classes"])
+    o << "    " << c["label"].get<std::string>() << "  n " << c["n"].get<std::size_t>()
+      << "  trace " << num(c["trace"].get<double>()) << "\n";
+  std::cout << o.str();
+}
+
 void run_show(const ShowOptions& o) {
-  IncrementalPca m = IncrementalPca::load(o.file);
-  const nlohmann::json j = describe(m, o.file);
-  print(j);
+  // The kind of state file is told by its first bytes: an LDA state (container MIMICLDA or the
+  // text form of mimic 0.1) or a model.
+  const std::string bytes = read_file(o.file, kModelFileKind);
+  nlohmann::json j;
+  if (bytes.compare(0, 8, "MIMICLDA") == 0 || bytes.compare(0, 10, "mimic-lda ") == 0) {
+    j = describe_lda(LdaModel::deserialise(bytes, o.file), o.file, bytes.size(),
+                     LdaModel::checkpoint_of(bytes));
+    print_lda(j);
+  } else {
+    IncrementalPca m = IncrementalPca::deserialise(bytes, o.file);
+    j = describe(m, o.file);
+    print(j);
+  }
   if (!o.json.empty()) write_file_atomically(o.json, j.dump(2) + "\n");
 }
 
@@ -167,8 +225,9 @@ MIMIC_COMMAND(60, [](CLI::App& root) {
   CLI::App& model = group(root, "model", "Inspect and combine learned models (eigen behaviours)");
 
   auto show = std::make_shared<ShowOptions>();
-  CLI::App* s = model.add_subcommand("show", "Print what a model file holds");
-  s->add_option("file", show->file, "Model file")->required();
+  CLI::App* s = model.add_subcommand(
+      "show", "Print what a model file (ipca) or an LDA state file (lda-synth) holds");
+  s->add_option("file", show->file, "Model or LDA state file")->required();
   s->add_option("--json", show->json, "Also write the description as JSON to this file");
   s->callback([show] { run_show(*show); });
 

@@ -91,14 +91,18 @@ TEST_F(DemoPipelines, EveryShippedPipelineValidates) {
                                  "(did you mean 'robot'?)"));
 }
 
-// Sequence counts n_i of an LDA state file (docs/formats.md, "LDA model state"), by class.
+// Per-class sequence counts of an LDA state, as `mimic model show FILE --json` gives them.
 std::map<std::string, long> lda_counts(const fs::path& file) {
+  const fs::path j = file.parent_path() / (file.filename().string() + ".json");
+  const Result r =
+      mimic({"model", "show", file.string(), "--json", j.string()}, file.parent_path());
   std::map<std::string, long> n;
-  std::string label;
-  for (const std::string& l : lines(slurp(file))) {
-    if (l.rfind("class ", 0) == 0) label = l.substr(6);
-    if (l.rfind("n ", 0) == 0 && !label.empty()) n[label] = std::stol(l.substr(2));
+  if (r.code != 0) {
+    ADD_FAILURE() << r.err;
+    return n;
   }
+  const json shown = json::parse(slurp(j));
+  for (const json& c : shown["classes"]) n[c["label"]] = c["n"].get<long>();
   return n;
 }
 

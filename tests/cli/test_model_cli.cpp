@@ -63,7 +63,8 @@ TEST(ModelCli, ShowPrintsWhatTheModelHolds) {
   EXPECT_NE(r.out.find("head,lhand,rhand (2D)"), std::string::npos);
   EXPECT_NE(r.out.find("learned     40 sequences"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("    M1  n 20"), std::string::npos) << r.out;
-  const auto j = nlohmann::json::parse(mimic::read_file((dir / "m.json").string()));
+  const auto j =
+      nlohmann::json::parse(mimic::read_file((dir / "m.json").string(), {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["updates"].get<int>(), 40);
   EXPECT_EQ(j["k"].get<int>(), m.k());
   EXPECT_EQ(j["growth"].size(), m.growth_history().size());
@@ -104,7 +105,7 @@ TEST(ModelCli, RefusesDamagedAndIncompatibleModels) {
   for (int i = 0; i < 10; ++i) m.update(sequence(rng, 0));
   const std::string file = (dir / "m.mimic").string();
   m.save(file);
-  std::string bytes = mimic::read_file(file);
+  std::string bytes = mimic::read_file(file, mimic::kModelFileKind);
   bytes[bytes.size() / 3] ^= 1;
   mimic::write_file_atomically((dir / "bad.mimic").string(), bytes);
   CliRun r = run({"model", "show", (dir / "bad.mimic").string()}, dir);
@@ -138,4 +139,31 @@ TEST(ModelCli, RefusesDamagedAndIncompatibleModels) {
   r = run({"model", "show", "--help"}, dir);
   EXPECT_EQ(r.code, 0);
   fs::remove_all(dir);
+}
+
+// Files written by mimic 0.1 (tests/core/data/mimic-0.1/README.md has what that version printed),
+// and LDA states, which `model show` reads too.
+TEST(ModelCli, ShowsFilesOfMimic01AndLdaStates) {
+  const std::string dir = std::string(MIMIC_SOURCE_DIR) + "/tests/core/data/mimic-0.1";
+  const std::string cmd = std::string(MIMIC_CLI) + " model show ";
+  auto run = [](const std::string& c) {
+    FILE* p = popen((c + " 2>&1").c_str(), "r");
+    std::string out;
+    char buf[4096];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+    return std::make_pair(pclose(p), out);
+  };
+  auto [st, out] = run(cmd + dir + "/model.mimic");
+  EXPECT_EQ(st, 0) << out;
+  EXPECT_NE(out.find("spatial: sample 6 x 4 (4 frames), scatter 6 x 6"), std::string::npos) << out;
+  EXPECT_NE(out.find("learned     12 sequences"), std::string::npos) << out;
+  EXPECT_NE(out.find("eigenvalues 1591.36 945.817 34.6882"), std::string::npos) << out;
+  EXPECT_NE(out.find("    M1  n 6  trace 23.8  stored 2"), std::string::npos) << out;
+  std::tie(st, out) = run(cmd + dir + "/model.lda");
+  EXPECT_EQ(st, 0) << out;
+  EXPECT_NE(out.find("LDA state " + dir + "/model.lda (674 bytes)"), std::string::npos) << out;
+  EXPECT_NE(out.find("spatial: sample 6 x 4, scatter traces only"), std::string::npos) << out;
+  EXPECT_NE(out.find("learned     12 sequences"), std::string::npos) << out;
+  EXPECT_NE(out.find("    M1  n 6  trace 23.8"), std::string::npos) << out;
+  EXPECT_NE(out.find("    M2  n 6  trace 23.7999"), std::string::npos) << out;
 }

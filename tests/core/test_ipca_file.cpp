@@ -132,7 +132,7 @@ TEST(IpcaFile, SaveLoadRoundTripIsBitExactForEveryMethod) {
       const std::string path = dir + "/m.mimic";
       m.save(path);
       IncrementalPca l = IncrementalPca::load(path);
-      EXPECT_EQ(l.serialise(), mimic::read_file(path)) << to_string(method);
+      EXPECT_EQ(l.serialise(), mimic::read_file(path, mimic::kModelFileKind)) << to_string(method);
       EXPECT_EQ(l.layout().names_string(), "a,b,c");
       EXPECT_EQ(l.k(), m.k());
       // Continuing from the loaded model is the same as continuing from the saved one.
@@ -230,7 +230,9 @@ TEST(IpcaFile, DamagedTruncatedAndMismatchedFilesAreRefused) {
   // A well-formed file (valid CRC) whose contents do not fit together: k-max below k.
   std::string mismatched = good;
   const std::int64_t kmax = 1;
-  std::memcpy(mismatched.data() + 24 + 2 + 8, &kmax, 8);
+  // The configuration starts the model record: container header 40 bytes, record header 16;
+  // k-max follows space (u8), method (u8) and k (i64).
+  std::memcpy(mismatched.data() + 40 + 16 + 2 + 8, &kmax, 8);
   // The refusal names the CRC it computed: patch it in to get a file that passes the check.
   const std::string msg = error_of([&] { IncrementalPca::deserialise(mismatched, "m.mimic"); });
   const auto at = msg.find("CRC-32 ");
