@@ -7,15 +7,14 @@
 #include <filesystem>
 #include <optional>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "core/base/atomic_file.hpp"
+#include "core/base/error.hpp"
 #include "core/marker_csv.hpp"
+#include "core/yaml_file.hpp"
 
 namespace mimic {
 
 namespace {
-
-constexpr std::size_t kMaxLayoutFile = 1 << 20;
 
 [[noreturn]] void fail_at(const std::string& src, const YAML::Mark& m, const std::string& msg) {
   if (m.is_null()) throw ParseError(src, 1, 1, msg);
@@ -34,32 +33,11 @@ std::string kind(const YAML::Node& n) {
 }  // namespace
 
 Layout parse_layout_yaml(const std::string& text, const std::string& src) {
-  if (text.size() > kMaxLayoutFile)
-    throw ParseError(src, 0, 0,
-                     "layout file larger than " + std::to_string(kMaxLayoutFile) + " bytes");
-  // Control bytes (binary data) are refused before YAML sees them, with their place.
-  std::size_t line = 1, col = 1;
-  for (unsigned char c : text) {
-    if (c == '\n') {
-      ++line;
-      col = 1;
-      continue;
-    }
-    if ((c < 0x20 && c != '\t' && c != '\r') || c == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "0x%02x", unsigned(c));
-      throw ParseError(src, line, col,
-                       std::string("unexpected control byte ") + buf + " (binary data?)");
-    }
-    ++col;
-  }
-
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    fail_at(src, e.mark, "invalid YAML: " + e.msg);
-  }
+  if (text.size() > kLayoutFileKind.max_bytes)
+    throw ParseError(
+        src, 0, 0,
+        "layout file larger than " + std::to_string(kLayoutFileKind.max_bytes) + " bytes");
+  const YAML::Node root = load_yaml(text, src);
   const std::string shape = "expected a map with 'dims', 'markers' and 'bones'";
   if (!root.IsDefined() || root.IsNull())
     throw ParseError(src, 1, 1, "empty layout file, " + shape);
@@ -77,7 +55,6 @@ Layout parse_layout_yaml(const std::string& text, const std::string& src) {
     if (!slot)
       fail_at(src, k.Mark(),
               "unknown key '" + shown(key) + "', expected 'dims', 'markers' or 'bones'");
-    if (slot->has_value()) fail_at(src, k.Mark(), "key '" + key + "' given twice");
     slot->emplace(kv.second);
   }
   if (!dims_o) fail_at(src, root.Mark(), "missing 'dims: 2' or 'dims: 3'");
@@ -132,10 +109,7 @@ Layout parse_layout_yaml(const std::string& text, const std::string& src) {
 }
 
 Layout read_layout_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    throw Error(path + ": is a folder, not a layout file");
-  return parse_layout_yaml(read_file(path), path);
+  return parse_layout_yaml(read_file(path, kLayoutFileKind), path);
 }
 
 namespace {

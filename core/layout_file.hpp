@@ -8,11 +8,14 @@
 
 #include <string>
 
+#include "core/base/read_file.hpp"
 #include "core/markers.hpp"
 
 namespace mimic {
 
 // Throws mimic::ParseError naming file:line:column.
+inline constexpr FileKind kLayoutFileKind{"a layout file", 1u << 20};
+
 Layout read_layout_file(const std::string& path);
 Layout parse_layout_yaml(const std::string& text, const std::string& source_name);
 std::string layout_yaml(const Layout& layout);

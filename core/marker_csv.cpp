@@ -7,8 +7,9 @@
 #include <filesystem>
 #include <system_error>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "core/base/atomic_file.hpp"
+#include "core/base/error.hpp"
+#include "core/base/text.hpp"
 
 namespace mimic {
 
@@ -236,6 +237,9 @@ void MarkerCsvParser::header_line(std::string_view text) {
     frames_line_ = line_no_;
   } else {
     if (header_.get(key)) fail(key_col, "header field '" + key + "' given twice");
+    if (value.size() > kMarkerCsvMaxMetaValue)
+      fail(value_col, "header field '" + key + "' is longer than " +
+                          std::to_string(kMarkerCsvMaxMetaValue) + " bytes");
     header_.meta.emplace_back(key, std::string(value));
   }
 }
@@ -365,6 +369,10 @@ Frame MarkerCsvParser::row(std::string_view text) {
   if (!valid_marker_label(fields_[1]))
     fail(column_of(text, fields_[1]),
          "expected a label made of [A-Za-z0-9_.:+-], found '" + shown(fields_[1]) + "'");
+  if (fields_[1].size() > kMaxLabelBytes)
+    fail(column_of(text, fields_[1]), "a label has at most " + std::to_string(kMaxLabelBytes) +
+                                          " bytes, this one has " +
+                                          std::to_string(fields_[1].size()));
   f.label = std::string(fields_[1]);
 
   // Markers.
@@ -471,11 +479,28 @@ MarkerFile parse_marker_csv(std::string_view text, const std::string& source_nam
   return out;
 }
 
+MarkerFileHeader scan_marker_file(const std::string& path,
+                                  const std::function<void(Frame&&)>& on_frame) {
+  LineReader in(path, kMarkerFileKind, kMarkerCsvMaxLine + 1);  // + 1: a CR before the LF
+  MarkerCsvParser p(path);
+  std::string_view line;
+  while (in.next(line)) {
+    if (!in.ended_with_newline()) {
+      // An unterminated last line: report the truncation rather than whatever is cut off in it.
+      std::size_t len = line.size();
+      if (len && line.back() == '\r') --len;
+      throw ParseError(path, in.line_number(), len + 1, kTruncated);
+    }
+    if (auto f = p.line(line)) on_frame(std::move(*f));
+  }
+  p.finish(true);
+  return p.header();
+}
+
 MarkerFile read_marker_file(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec))
-    throw Error(path + ": is a folder, not a marker file");
-  return parse_marker_csv(read_file(path), path);
+  MarkerFile out;
+  out.header = scan_marker_file(path, [&](Frame&& f) { out.frames.push_back(std::move(f)); });
+  return out;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -505,7 +530,7 @@ std::string marker_csv_header(const MarkerFileHeader& h) {
     for (std::size_t j = 0; j < i; ++j)
       if (h.meta[j].first == k) throw Error("marker file: metadata key '" + k + "' given twice");
     if (std::any_of(v.begin(), v.end(), [](char c) { return is_control((unsigned char)c); }) ||
-        trim(v) != v || v.size() > 4096)
+        trim(v) != v || v.size() > kMarkerCsvMaxMetaValue)
       throw Error("marker file: metadata '" + k +
                   "' must be one line of at most 4096 bytes without leading or trailing blanks");
     s += "\n# " + k + ": " + v;
@@ -536,6 +561,8 @@ std::string marker_csv_row(const Layout& l, const Frame& f) {
   if (!valid_marker_label(f.label))
     throw Error("marker file: label '" + shown(f.label) +
                 "' has a character outside [A-Za-z0-9_.:+-]");
+  if (f.label.size() > kMaxLabelBytes)
+    throw Error("marker file: a label has at most " + std::to_string(kMaxLabelBytes) + " bytes");
   const auto dims = std::size_t(l.dims());
   std::string s;
   s.reserve(16 + l.size() * (dims + 1) * 12);

@@ -15,16 +15,19 @@
 // Limits (anything outside is refused with file:line:column): coordinates finite with
 // |value| <= kMarkerCsvMaxCoordinate, confidence in [0, 1], time finite in [0, kMarkerCsvMaxTime]
 // and non-decreasing, fps in (0, kMarkerCsvMaxFps], at most kMarkerCsvMaxMarkers markers, lines at
-// most kMarkerCsvMaxLine bytes.
+// most kMarkerCsvMaxLine bytes, labels at most kMaxLabelBytes (core/base/text.hpp), metadata values
+// at most kMarkerCsvMaxMetaValue.
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
 
+#include "core/base/read_file.hpp"
 #include "core/markers.hpp"
 
 namespace mimic {
@@ -35,6 +38,7 @@ inline constexpr double kMarkerCsvMaxFps = 1e6;
 inline constexpr std::size_t kMarkerCsvMaxMarkers = 1000;
 inline constexpr std::size_t kMarkerCsvMaxFrames = 1000000000;
 inline constexpr std::size_t kMarkerCsvMaxLine = 1 << 20;
+inline constexpr std::size_t kMarkerCsvMaxMetaValue = 4096;  // bytes of a "# key: value" value
 inline constexpr const char* kMarkerCsvMagic = "# mimic markers v1";
 
 // What the commented header of a marker file says.
@@ -104,7 +108,16 @@ class MarkerCsvParser {
   std::vector<std::string_view> fields_;  // scratch, reused per row
 };
 
-// Reads a whole file; throws mimic::ParseError (or mimic::Error when it cannot be opened).
+// Marker files are streamed line by line (scan_marker_file keeps nothing but the current line):
+// up to 16 GiB.
+inline constexpr FileKind kMarkerFileKind{"a marker file", std::uint64_t(16) << 30};
+
+// Reads a file line by line in constant memory, handing each frame to `on_frame`; returns the
+// header. Throws mimic::ParseError (or mimic::Error when the file cannot be opened or is not a
+// regular file) at the first problem.
+MarkerFileHeader scan_marker_file(const std::string& path,
+                                  const std::function<void(Frame&&)>& on_frame);
+// Reads a whole file; throws as scan_marker_file.
 MarkerFile read_marker_file(const std::string& path);
 // Parses the contents of a whole file, named `source_name` in errors.
 MarkerFile parse_marker_csv(std::string_view text, const std::string& source_name);

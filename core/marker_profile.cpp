@@ -12,8 +12,13 @@
 #include "core/error.hpp"
 #include "core/humanoid.hpp"
 #include "core/markers.hpp"
+#include "core/yaml_file.hpp"
 
 namespace mimic {
+
+namespace {
+constexpr FileKind kMarkerProfileFileKind{"a marker profile", 1u << 20};
+}  // namespace
 
 namespace {
 
@@ -170,12 +175,7 @@ std::vector<std::string> MarkerProfile::names() const {
 }
 
 MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& file) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string(text));
-  } catch (const YAML::ParserException& e) {
-    throw ParseError(file, std::size_t(e.mark.line + 1), std::size_t(e.mark.column + 1), e.msg);
-  }
+  const YAML::Node root = load_yaml(text, file);  // duplicate keys refused
   if (!root.IsMap()) fail(file, root, "a marker profile is a map with a 'markers' list");
   MarkerProfile p;
   check_keys(file, root, {"markers", "adapt", "frame-height"}, "profile");
@@ -274,7 +274,9 @@ MarkerProfile default_marker_profile() {
   return p;
 }
 
-MarkerProfile MarkerProfile::load(const std::string& path) { return parse(read_file(path), path); }
+MarkerProfile MarkerProfile::load(const std::string& path) {
+  return parse(read_file(path, kMarkerProfileFileKind), path);
+}
 
 std::string MarkerProfile::to_yaml() const {
   std::ostringstream o;

@@ -14,6 +14,9 @@ namespace mimic::msr {
 
 namespace {
 
+constexpr FileKind kMsrListFileKind{"an MSR Action3D file list", 1u << 20};
+constexpr FileKind kMsrSkeletonFileKind{"an MSR Action3D skeleton file", 64u << 20};
+
 constexpr std::array<std::string_view, kJoints> kJointNames{
     "l_shoulder", "r_shoulder", "neck",    "spine",   "l_hip",  "r_hip",  "hip_c",
     "l_elbow",    "r_elbow",    "l_wrist", "r_wrist", "l_hand", "r_hand", "l_knee",
@@ -157,7 +160,7 @@ std::vector<DatasetEntry> list_dataset(const std::string& dir) {
   const fs::path list = fs::path(dir) / "files_used_in_cvpr12_paper.txt";
   if (fs::exists(list, ec)) {
     std::set<std::string> stems;
-    const std::string text = read_file(list.string());
+    const std::string text = read_file(list.string(), kMsrListFileKind);
     std::size_t start = 0;
     while (start < text.size()) {
       std::size_t nl = text.find('\n', start);
@@ -266,7 +269,7 @@ SkeletonFile parse_skeleton(std::string_view text, const std::string& source,
 }
 
 SkeletonFile read_skeleton_file(const std::string& path, int dims) {
-  return parse_skeleton(read_file(path), path, parse_file_name(path), dims);
+  return parse_skeleton(read_file(path, kMsrSkeletonFileKind), path, parse_file_name(path), dims);
 }
 
 }  // namespace mimic::msr

@@ -6,10 +6,15 @@
 #include <cmath>
 #include <set>
 
-#include "core/atomic_file.hpp"
+#include "core/base/read_file.hpp"
 #include "core/error.hpp"
+#include "core/yaml_file.hpp"
 
 namespace mimic {
+
+namespace {
+constexpr FileKind kRobotProfileFileKind{"a robot profile", 1u << 20};
+}  // namespace
 
 namespace {
 
@@ -95,12 +100,8 @@ const std::vector<std::string>& humanoid_marker_names() {
 }
 
 RobotProfile RobotProfile::parse(const std::string& text_in, const std::string& file) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(text_in);
-  } catch (const YAML::Exception& e) {
-    throw ParseError(file, std::size_t(e.mark.line + 1), std::size_t(e.mark.column + 1), e.msg);
-  }
+  // Duplicate keys are refused: a permissive `limits:` line above the strict one must not win.
+  const YAML::Node root = load_yaml(text_in, file);
   if (!root || !root.IsMap()) throw ParseError(file, 1, 1, "a robot profile must be a mapping");
   only_keys(file, root, "the profile",
             {"robot", "controller", "channels", "units", "safety", "joints"});
@@ -229,7 +230,9 @@ RobotProfile RobotProfile::parse(const std::string& text_in, const std::string& 
   return p;
 }
 
-RobotProfile RobotProfile::load(const std::string& path) { return parse(read_file(path), path); }
+RobotProfile RobotProfile::load(const std::string& path) {
+  return parse(read_file(path, kRobotProfileFileKind), path);
+}
 
 std::vector<JointLimits> RobotProfile::limits() const {
   std::vector<JointLimits> l;

@@ -6,8 +6,9 @@
 #include <cstdio>
 #include <map>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "core/base/error.hpp"
+#include "core/base/read_file.hpp"
+#include "core/base/text.hpp"
 
 namespace mimic {
 
@@ -155,6 +156,9 @@ std::vector<LabelRange> parse_label_ranges(std::string_view text, const std::str
                            std::string(fields[0].text));
     if (fields[2].text.empty())
       throw ParseError(source, line_no, fields[2].column, "label: expected a label, found nothing");
+    std::size_t at = 0;
+    if (std::string why = label_problem(fields[2].text, &at); !why.empty())
+      throw ParseError(source, line_no, fields[2].column + at, "label: " + why);
     r.label = std::string(fields[2].text);
     if (!out.empty() && r.start < out.back().end - kEps)
       throw ParseError(source, line_no, fields[0].column,
@@ -169,7 +173,7 @@ std::vector<LabelRange> parse_label_ranges(std::string_view text, const std::str
 }
 
 std::vector<LabelRange> read_label_ranges(const std::string& path) {
-  return parse_label_ranges(read_file(path), path);
+  return parse_label_ranges(read_file(path, kRangesFileKind), path);
 }
 
 std::string_view label_at(std::span<const LabelRange> ranges, double t) {

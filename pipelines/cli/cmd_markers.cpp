@@ -46,9 +46,21 @@ void run_check(const CheckOptions& o) {
     const std::string& path = o.files[i];
     if (o.files.size() > 20) progress.update(i, path);
     nlohmann::json j = {{"path", path}};
-    MarkerFile f;
+    // Streamed: the file is never held in memory (a 65 MB CSV is checked in constant memory).
+    MarkerFileHeader header;
+    std::map<std::string, std::size_t> labels;
+    std::size_t frames = 0, missing = 0, frames_missing = 0;
+    double t0 = 0, t1 = 0;
     try {
-      f = read_marker_file(path);
+      header = scan_marker_file(path, [&](Frame&& fr) {
+        if (frames == 0) t0 = fr.time;
+        t1 = fr.time;
+        ++frames;
+        ++labels[fr.label];
+        const std::size_t m = fr.missing();
+        missing += m;
+        frames_missing += m > 0;
+      });
     } catch (const Error& e) {
       progress.finish();
       ++invalid;
@@ -65,22 +77,13 @@ void run_check(const CheckOptions& o) {
       continue;
     }
     ++valid;
-    const Layout& l = f.header.layout;
-    std::map<std::string, std::size_t> labels;
-    std::size_t missing = 0, frames_missing = 0;
-    for (const Frame& fr : f.frames) {
-      ++labels[fr.label];
-      const std::size_t m = fr.missing();
-      missing += m;
-      frames_missing += m > 0;
-    }
-    const std::size_t values = f.frames.size() * l.size();
-    const double t0 = f.frames.front().time, t1 = f.frames.back().time;
+    const Layout& l = header.layout;
+    const std::size_t values = frames * l.size();
     std::ostringstream line;
     line << path << ": valid, " << count(l.size(), "marker") << " (" << l.dims() << "D, "
-         << count(l.bones().size(), "bone") << "), " << count(f.frames.size(), "frame") << " over "
+         << count(l.bones().size(), "bone") << "), " << count(frames, "frame") << " over "
          << num(t1 - t0) << " s";
-    if (f.header.fps > 0) line << " at " << num(f.header.fps) << " fps";
+    if (header.fps > 0) line << " at " << num(header.fps) << " fps";
     line << ", labels ";
     bool first = true;
     for (const auto& [name, n] : labels) {
@@ -90,7 +93,7 @@ void run_check(const CheckOptions& o) {
     line << ", missing " << missing << " of " << values << " markers ("
          << num(values ? 100.0 * double(missing) / double(values) : 0.0, 2) << "%)";
     if (frames_missing) line << " in " << count(frames_missing, "frame");
-    if (auto g = f.header.get("glitch")) line << ", glitch: " << *g;
+    if (auto g = header.get("glitch")) line << ", glitch: " << *g;
     progress.finish();
     std::cout << line.str() << "\n";
 
@@ -99,8 +102,8 @@ void run_check(const CheckOptions& o) {
     j["dims"] = l.dims();
     j["names"] = l.names();
     j["bones"] = l.bones_string();
-    j["fps"] = f.header.fps;
-    j["frames"] = f.frames.size();
+    j["fps"] = header.fps;
+    j["frames"] = frames;
     j["t_begin"] = t0;
     j["t_end"] = t1;
     j["duration"] = t1 - t0;
@@ -109,7 +112,7 @@ void run_check(const CheckOptions& o) {
     j["marker_values"] = values;
     j["frames_with_missing"] = frames_missing;
     nlohmann::json meta = nlohmann::json::object();
-    for (const auto& [k, v] : f.header.meta) meta[k] = v;
+    for (const auto& [k, v] : header.meta) meta[k] = v;
     j["meta"] = meta;
     report["files"].push_back(j);
   }

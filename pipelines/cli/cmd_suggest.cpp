@@ -19,7 +19,10 @@ struct Args {
 };
 
 void run(const Args& a) {
-  const cv::Mat img = cv::imread(a.image, cv::IMREAD_COLOR);
+  // Through the bounded reader (a FIFO would block OpenCV's reader, a device be read without end).
+  const std::string bytes = mimic::read_file(a.image, {"an image", 256u << 20});
+  const cv::Mat img = cv::imdecode(
+      cv::Mat(1, int(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())), cv::IMREAD_COLOR);
   if (img.empty())
     throw mimic::Error(a.image +
                        ": cannot read the image (missing, or not an image OpenCV can decode)");

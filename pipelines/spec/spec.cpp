@@ -13,6 +13,9 @@
 #include <set>
 #include <sstream>
 
+#include "core/base/error.hpp"
+#include "core/base/read_file.hpp"
+#include "core/yaml_file.hpp"
 #include "pipelines/spec/suggest.hpp"
 
 namespace mimic::pipelines {
@@ -98,6 +101,13 @@ bool parse_duration(const std::string& text, double& seconds) {
 }
 
 namespace {
+
+// ${name} substitution can nest (a default may use an earlier parameter): each level can multiply
+// the length, so values and their total are capped.
+constexpr std::size_t kMaxExpandedValue = 1u << 20;
+constexpr std::size_t kMaxExpandedTotal = 16u << 20;
+// Pipeline files are read whole.
+constexpr FileKind kPipelineFileKind{"a pipeline file", 4u << 20};
 
 Pos mark_pos(const YAML::Node& n) {
   const YAML::Mark m = n.Mark();
@@ -237,6 +247,7 @@ class Loader {
   std::vector<PendingLink> pending_;
   // Elements whose name was generated: assigned in resolve() so they never clash with given ones.
   std::vector<std::size_t> unnamed_;
+  std::size_t expanded_ = 0;  // bytes of every value after substitution, against kMaxExpandedTotal
 };
 
 std::map<std::string, YAML::Node> Loader::keys(const YAML::Node& map,
@@ -251,12 +262,9 @@ std::map<std::string, YAML::Node> Loader::keys(const YAML::Node& map,
       continue;
     }
     const std::string key = k.Scalar();
-    if (auto s = seen.find(key); s != seen.end()) {
-      diag_.add(mark_pos(k), "duplicate key '" + key + "' (first at line " +
-                                 std::to_string(s->second.line) + ")");
-      continue;
-    }
-    seen[key] = mark_pos(k);
+    // A duplicate key was reported with the file's other duplicates (core/yaml_file.hpp); the
+    // first one counts.
+    if (!seen.emplace(key, mark_pos(k)).second) continue;
     if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
       diag_.add(mark_pos(k), "unknown key '" + key + "' in " + what + did_you_mean(key, allowed));
       continue;
@@ -273,6 +281,16 @@ Text Loader::substitute(const std::string& raw, const YAML::Node& where) {
   const std::size_t node_off = mark_offset(where);
   std::size_t i = 0;
   while (i < raw.size()) {
+    if (out.size() > kMaxExpandedValue || expanded_ + out.size() > kMaxExpandedTotal) {
+      diag_.add(t.pos, out.size() > kMaxExpandedValue
+                           ? "this value is longer than " + std::to_string(kMaxExpandedValue) +
+                                 " bytes after ${name} substitution"
+                           : "${name} substitution makes the file's values longer than " +
+                                 std::to_string(kMaxExpandedTotal) + " bytes in all");
+      t.broken = true;
+      out.clear();
+      return t;
+    }
     if (raw.compare(i, 3, "$${") == 0) {  // escaped: a literal ${
       out += "${";
       i += 3;
@@ -309,6 +327,7 @@ Text Loader::substitute(const std::string& raw, const YAML::Node& where) {
     }
     i = close + 1;
   }
+  expanded_ += out.size();
   return t;
 }
 
@@ -347,10 +366,7 @@ void Loader::load_params(const YAML::Node& n, const std::vector<std::string>& se
       Param p;
       p.name = k.Scalar();
       p.pos = mark_pos(k);
-      if (!seen.insert(p.name).second) {
-        diag_.add(p.pos, "duplicate parameter '" + p.name + "'");
-        continue;
-      }
+      if (!seen.insert(p.name).second) continue;  // reported as a duplicate key
       YAML::Node def;
       if (v.IsMap()) {
         auto ks = keys(v, {"default", "path", "type", "description", "choices"},
@@ -566,12 +582,7 @@ std::optional<std::size_t> Loader::load_element(const YAML::Node& item) {
           p.name = k.Scalar();
           p.name_pos = mark_pos(k);
           p.value_pos = mark_pos(v);
-          if (auto s = seen.find(p.name); s != seen.end()) {
-            diag_.add(p.name_pos, "property '" + p.name + "' is set twice (first at line " +
-                                      std::to_string(s->second) + ")");
-            continue;
-          }
-          seen[p.name] = p.name_pos.line;
+          if (!seen.emplace(p.name, p.name_pos.line).second) continue;  // a duplicate key
           if (v.IsScalar()) {
             p.items.push_back(substitute(v.Scalar(), v));
           } else if (v.IsSequence()) {
@@ -835,6 +846,10 @@ Spec parse_spec(const std::string& path, const std::string& text,
   spec.cwd = fs::current_path(ec).string();
   spec.dir = fs::absolute(fs::path(path), ec).parent_path().lexically_normal().string();
   spec.source = text;
+  if (auto bad = yaml_text_problems(text); !bad.empty()) {
+    for (const YamlProblem& p : bad) diag.add(Pos{p.line, p.column}, p.message);
+    return spec;
+  }
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -845,22 +860,25 @@ Spec parse_spec(const std::string& path, const std::string& text,
     diag.add(p, "YAML syntax error: " + e.msg);
     return spec;
   }
+  for (const YamlProblem& p : yaml_duplicate_keys(text)) diag.add(Pos{p.line, p.column}, p.message);
   Loader(spec, diag).load(root, sets);
   return spec;
 }
 
 Spec load_spec(const std::string& path, const std::vector<std::string>& sets, Diagnostics& diag) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    diag.add(Pos{}, std::string("cannot read the file: ") +
-                        (fs::exists(path) ? "permission denied" : "no such file"));
+  std::string text;
+  try {
+    text = read_file(path, kPipelineFileKind);
+  } catch (const Error& e) {
+    // "PATH: what": the problem is reported against the file, so only "what" is kept.
+    std::string what = e.what();
+    if (what.compare(0, path.size() + 2, path + ": ") == 0) what = what.substr(path.size() + 2);
+    diag.add(Pos{}, what);
     Spec spec;
     spec.file = path;
     return spec;
   }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_spec(path, ss.str(), sets, diag);
+  return parse_spec(path, text, sets, diag);
 }
 
 }  // namespace mimic::pipelines

@@ -73,7 +73,8 @@ int main(int argc, char** argv) {
   if (argc > 1) {
     // The real skeleton files, already in memory: parsing only.
     std::vector<std::pair<std::string, std::string>> files;
-    for (const auto& e : msr::list_dataset(argv[1])) files.emplace_back(e.path, read_file(e.path));
+    for (const auto& e : msr::list_dataset(argv[1]))
+      files.emplace_back(e.path, read_file(e.path, {"an MSR Action3D skeleton file", 64u << 20}));
     std::size_t frames = 0;
     const Timing ts = median_seconds(5, [&] {
       frames = 0;

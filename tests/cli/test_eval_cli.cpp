@@ -85,7 +85,7 @@ TEST(EvalCli, ClassifyGeneratedRecordings) {
                  d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("spatial: accuracy 100.0%"), std::string::npos) << r.out;
-  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  const auto j = nlohmann::json::parse(mimic::read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["train_files"], 9);
   EXPECT_EQ(j["test_files"], 6);
   for (const char* space : {"spatial", "spatiotemporal"}) {
@@ -111,7 +111,7 @@ TEST(EvalCli, MsrAction3dOneSpace) {
   const std::string json = (d / "msr.json").string();
   CliRun r = run({"eval", "msr-action3d", kDataDir, "--space", "spatial", "--json", json}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  const auto j = nlohmann::json::parse(mimic::read_file(json, {"a JSON file", 1u << 26}));
   const auto& s = j["spaces"]["spatial"];
   double sum = 0;
   for (const char* as : {"AS1", "AS2", "AS3"}) {

@@ -82,7 +82,7 @@ TEST(IoCli, MarkersCheckGoodAndBadFiles) {
   EXPECT_EQ(r.err, bad + ":9:10: expected a number for 'a.y', found 'abc'\n");
   EXPECT_NE(r.out.find(bad + ": invalid\n"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("2 files: 1 valid, 1 invalid\n"), std::string::npos) << r.out;
-  nlohmann::json j = nlohmann::json::parse(read_file(json));
+  nlohmann::json j = nlohmann::json::parse(read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["valid"], 1);
   EXPECT_EQ(j["invalid"], 1);
   EXPECT_EQ(j["files"][0]["frames"], 2);
@@ -147,7 +147,7 @@ TEST(IoCli, ImportWholeMsrAction3d) {
   EXPECT_NE(r.out.find("all-zero sequences (written, every marker missing): a13_s09_e02\n"),
             std::string::npos)
       << r.out;
-  nlohmann::json j = nlohmann::json::parse(read_file(json));
+  nlohmann::json j = nlohmann::json::parse(read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["input_files"], 567);
   EXPECT_EQ(j["frames"], 22797);
   EXPECT_EQ(j["missing"], 8725);

@@ -324,7 +324,7 @@ TEST_F(Validate, MissingFile) {
   const Result r = mimic({"validate", "absent.yaml"}, dir_);
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err,
-            "absent.yaml: cannot read the file: no such file\n"
+            "absent.yaml: cannot open: No such file or directory\n"
             "mimic: absent.yaml: 1 problem, pipeline not valid\n");
 }
 

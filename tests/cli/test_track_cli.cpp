@@ -93,9 +93,12 @@ TEST(TrackCli, SuggestReportsBadInput) {
   const std::string dir = tmp_dir();
   CliRun r = run("markers suggest " + dir + "/missing.png");
   EXPECT_EQ(r.status, 1);
-  EXPECT_NE(r.out.find("mimic: error: " + dir + "/missing.png: cannot read the image"),
+  EXPECT_NE(r.out.find("mimic: error: " + dir + "/missing.png: cannot open: No such file"),
             std::string::npos)
       << r.out;
+  // A directory, a FIFO: refused at once, not read (a FIFO would block OpenCV's reader).
+  r = run("markers suggest " + dir);
+  EXPECT_NE(r.out.find(dir + ": is a directory, not an image"), std::string::npos) << r.out;
   // A grey image has no marker colours.
   cv::Mat grey(120, 160, CV_8UC3, cv::Scalar(128, 128, 128));
   write_ppm(dir + "/grey.ppm", grey);

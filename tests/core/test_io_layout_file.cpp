@@ -71,7 +71,8 @@ TEST(IoLayoutFile, RefusesMalformedFiles) {
   EXPECT_EQ(error_of("dims: 2\nmarkers: [a, b, a]\n"), "l.yaml:2:17: marker 'a' appears twice");
   EXPECT_EQ(error_of("dims: 2\nmarkers: [a]\ncolour: red\n"),
             "l.yaml:3:1: unknown key 'colour', expected 'dims', 'markers' or 'bones'");
-  EXPECT_EQ(error_of("dims: 2\nmarkers: [a]\ndims: 3\n"), "l.yaml:3:1: key 'dims' given twice");
+  EXPECT_EQ(error_of("dims: 2\nmarkers: [a]\ndims: 3\n"),
+            "l.yaml:3:1: duplicate key 'dims' (first at line 1)");
   EXPECT_EQ(error_of("dims: 2\nmarkers: [a, b]\nbones: [[a, c]]\n"),
             "l.yaml:3:13: bone end 'c' is not one of the markers");
   EXPECT_EQ(error_of("dims: 2\nmarkers: [a, b]\nbones: [[a, b, a]]\n"),

@@ -410,7 +410,8 @@ TEST(IoMarkerCsv, WritesAndReadsFiles) {
     read_marker_file(dir.string());
     FAIL() << "no error";
   } catch (const Error& e) {
-    EXPECT_EQ(e.what(), dir.string() + ": is a folder, not a marker file");
+    EXPECT_EQ(e.what(), dir.string() +
+                            ": is a directory, not a marker file (mimic reads regular files only)");
   }
   write_file_atomically(path, kHead + "0,wave,1,abc,1,3,4,1\n");
   try {

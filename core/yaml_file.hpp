@@ -1,0 +1,38 @@
+// The one way mimic reads YAML (pipelines, marker and robot profiles, layout files): the bytes are
+// checked first (UTF-8, no control characters but tab and line ends), then parsed, and every
+// mapping is checked for duplicate keys, which yaml-cpp would silently resolve to the first one
+// (a permissive `limits:` line above the strict one would win). Every problem is a
+// mimic::ParseError "file:line:column: ...".
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/base/read_file.hpp"
+
+namespace mimic {
+
+struct YamlProblem {
+  std::size_t line = 0, column = 0;  // 1-based; 0 when unknown
+  std::string message;
+};
+
+// Bytes that are not text: a control character other than tab, CR and LF, or malformed UTF-8
+// (a leading byte order mark is fine). Empty when the text is fine.
+std::vector<YamlProblem> yaml_text_problems(std::string_view text);
+// Every key that appears twice in one mapping, in file order ("duplicate key 'k' (first at line
+// N)"), found on the parser's event stream (aliases are not expanded, so this is linear in the
+// text). A syntax error ends the search (load_yaml reports it).
+std::vector<YamlProblem> yaml_duplicate_keys(std::string_view text);
+
+// Parses the first document of `text`, named `source` in errors; throws mimic::ParseError at the
+// first problem (text, syntax, duplicate key).
+YAML::Node load_yaml(std::string_view text, const std::string& source);
+// read_file(path, kind) (core/base/read_file.hpp) then load_yaml.
+YAML::Node read_yaml_file(const std::string& path, const FileKind& kind);
+
+}  // namespace mimic
