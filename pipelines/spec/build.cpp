@@ -833,6 +833,51 @@ bool convert_value(GParamSpec* ps, const std::vector<std::string>& items, bool i
   return true;
 }
 
+namespace {
+
+// The order the spec's links are made in. Linking checks caps (GST_PAD_LINK_CHECK_CAPS), and a
+// caps query travels through every element already linked on either side that passes queries on
+// (identity, queue, capsfilter, ...): linking a chain of n elements front to back costs 1 + 2 +
+// ... + n queries, quadratic (2,000 elements took over a minute to validate). Joining small groups
+// first, in rounds that double the largest group a link may join, costs O(n log n): each element
+// takes part in O(log n) queries.
+std::vector<std::size_t> link_order(const Spec& spec) {
+  const std::size_t n = spec.elements.size();
+  std::vector<std::size_t> parent(n), size(n, 1);
+  for (std::size_t i = 0; i < n; ++i) parent[i] = i;
+  auto find = [&](std::size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  std::vector<std::size_t> order, pending;
+  for (std::size_t i = 0; i < spec.links.size(); ++i) pending.push_back(i);
+  for (std::size_t limit = 2; !pending.empty(); limit *= 2) {
+    std::vector<std::size_t> later;
+    for (std::size_t i : pending) {
+      const Link& l = spec.links[i];
+      if (l.src >= n || l.sink >= n) {
+        order.push_back(i);
+        continue;
+      }
+      const std::size_t a = find(l.src), b = find(l.sink);
+      const std::size_t joined = a == b ? size[a] : size[a] + size[b];
+      if (joined > limit && limit < 2 * n) {
+        later.push_back(i);
+        continue;
+      }
+      order.push_back(i);
+      if (a != b) {
+        parent[b] = a;
+        size[a] += size[b];
+      }
+    }
+    pending.swap(later);
+  }
+  return order;
+}
+
+}  // namespace
+
 GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info) {
   if (spec.launch) return build_launch(spec, diag, info);
   // Unlinked pads are mostly the echo of another problem: looked for only when all else is right.
@@ -935,7 +980,8 @@ GstElement* build_pipeline(const Spec& spec, Diagnostics& diag, BuildInfo* info)
   }
   std::vector<bool> dynamic(spec.elements.size(), false);
   std::size_t links = 0, delayed = 0;
-  for (const Link& l : spec.links) {
+  for (std::size_t li : link_order(spec)) {
+    const Link& l = spec.links[li];
     GstElement* a = els[l.src];
     GstElement* b = els[l.sink];
     if (!a || !b) continue;
