@@ -14,6 +14,7 @@ option(MIMIC_WERROR "Treat warnings as errors" OFF)
 option(MIMIC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MIMIC_BUILD_TESTS "Build the tests" ON)
 option(MIMIC_BUILD_BENCH "Build the benchmarks" ON)
+option(MIMIC_FUZZ "Build the libFuzzer targets (clang; make fuzz)" OFF)
 
 include(GNUInstallDirs)
 
@@ -33,12 +34,22 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(MIMIC_PLUGIN_DIR ${CMAKE_BINARY_DIR}/lib/gstreamer-1.0)
 
 add_library(mimic_warnings INTERFACE)
-target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wshadow=local -Wnon-virtual-dtor
-                                                -Wcast-align -Wformat=2
+target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wnon-virtual-dtor -Wcast-align
+                                                -Wformat=2 $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
                                                 # GCC 12 false positive on std::string (PR 105651)
-                                                -Wno-restrict)
+                                                $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 if(MIMIC_WERROR)
   target_compile_options(mimic_warnings INTERFACE -Werror)
+endif()
+if(MIMIC_FUZZ)
+  # Everything instrumented for libFuzzer's coverage and checked by ASan and UBSan; only the fuzz
+  # targets (tests/fuzz/) link the fuzzer's main.
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MIMIC_FUZZ needs clang (make fuzz sets CC=clang CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 if(MIMIC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)

@@ -2,6 +2,10 @@
 SHELL := /bin/bash
 BUILD ?= build
 BUILD_SAN ?= build-sanitize
+BUILD_FUZZ ?= build-fuzz
+# make fuzz: seconds per target (10 min each by default) and which targets (all by default).
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS ?=
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 WERROR ?= OFF
@@ -13,7 +17,8 @@ PACKAGES := build-essential cmake pkg-config clang-format \
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev \
   libeigen3-dev libyaml-cpp-dev libusb-1.0-0-dev libcli11-dev nlohmann-json3-dev \
   umockdev libumockdev-dev libgtest-dev libgmock-dev libbenchmark-dev \
-  python3-sklearn gnuplot-nox ccache
+  python3-sklearn gnuplot-nox ccache \
+  clang libclang-rt-14-dev
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
@@ -23,7 +28,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export CCACHE_BASEDIR ?= $(CURDIR)
 export CCACHE_MAXSIZE ?= 5G
 
-.PHONY: all deps build test test-sanitize demo bench format format-check clean install
+.PHONY: all deps build test test-sanitize fuzz demo bench format format-check clean install
 
 all: build
 
@@ -55,6 +60,14 @@ test-sanitize: deps
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --test-dir $(BUILD_SAN) --output-on-failure -j $(JOBS) --timeout 900
 
+# libFuzzer (Debian's clang) on every parser of outside input, FUZZ_SECONDS each; findings in
+# $(BUILD_FUZZ)/findings/, the figures in $(BUILD_FUZZ)/fuzz-report.json (tests/fuzz/README.md).
+fuzz: deps
+	CC=clang CXX=clang++ cmake -S . -B $(BUILD_FUZZ) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIMIC_FUZZ=ON \
+	  -DMIMIC_BUILD_BENCH=OFF -DMIMIC_WERROR=OFF $(CMAKE_FLAGS)
+	cmake --build $(BUILD_FUZZ) -j $(JOBS) --target fuzz_all
+	@bash tests/fuzz/run.sh $(BUILD_FUZZ) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
 demo: build
 	@bash tests/demo.sh $(BUILD)
 
@@ -71,4 +84,4 @@ install: build
 	cmake --install $(BUILD)
 
 clean:
-	rm -rf $(BUILD) $(BUILD_SAN)
+	rm -rf $(BUILD) $(BUILD_SAN) $(BUILD_FUZZ)

@@ -58,3 +58,23 @@ if(PIPELINES_TEST_SOURCES)
   mimic_test(NAME test_pipelines SOURCES ${PIPELINES_TEST_SOURCES} LIBS mimic_pipelines
              LABELS pipelines)
 endif()
+
+# Layering: core/base/ uses only the standard library, hw/ only core/base/ and libusb (include
+# graphs from the compiler, link libraries from CMake). tests/layering.cmake.
+get_target_property(MIMIC_BASE_LINKS mimic_base LINK_LIBRARIES)
+get_target_property(MIMIC_HW_LINKS mimic_hw LINK_LIBRARIES)
+string(REPLACE ";" "\\;" MIMIC_BASE_LINKS_ARG "${MIMIC_BASE_LINKS}")
+string(REPLACE ";" "\\;" MIMIC_HW_LINKS_ARG "${MIMIC_HW_LINKS}")
+string(REPLACE ";" "\\;" MIMIC_USB_INCLUDE_ARG "${LIBUSB_INCLUDE_DIRS}")
+add_test(NAME layering
+         COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DSRC=${CMAKE_SOURCE_DIR}
+                 -DUSB_INCLUDE=${MIMIC_USB_INCLUDE_ARG} -DBASE_LINKS=${MIMIC_BASE_LINKS_ARG}
+                 -DHW_LINKS=${MIMIC_HW_LINKS_ARG} -P ${CMAKE_CURRENT_SOURCE_DIR}/layering.cmake)
+set_tests_properties(layering PROPERTIES LABELS base)
+
+# The base library on its own: tests/base/*.cpp link mimic_base only.
+file(GLOB BASE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/base/*.cpp)
+mimic_test(NAME test_base SOURCES ${BASE_TEST_SOURCES} LIBS mimic_base LABELS base)
+
+# Fuzz targets: replayed over the kept corpus here; run with libFuzzer by `make fuzz`.
+add_subdirectory(fuzz)

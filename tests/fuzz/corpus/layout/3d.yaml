@@ -1,0 +1,5 @@
+dims: 3
+markers:
+  - a
+  - b
+bones: []
