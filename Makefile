@@ -6,6 +6,7 @@ BUILD_FUZZ ?= build-fuzz
 # make fuzz: seconds per target (10 min each by default) and which targets (all by default).
 FUZZ_SECONDS ?= 600
 FUZZ_TARGETS ?=
+BUILD_TSAN ?= build-tsan
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 WERROR ?= OFF
@@ -18,6 +19,8 @@ PACKAGES := build-essential cmake pkg-config clang-format \
   libeigen3-dev libyaml-cpp-dev libusb-1.0-0-dev libcli11-dev nlohmann-json3-dev \
   umockdev libumockdev-dev libgtest-dev libgmock-dev libbenchmark-dev \
   python3-sklearn gnuplot-nox ccache \
+  libcpp-httplib-dev chromium chromium-driver python3-selenium \
+  libftdi1-dev \
   clang libclang-rt-14-dev
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
@@ -28,7 +31,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export CCACHE_BASEDIR ?= $(CURDIR)
 export CCACHE_MAXSIZE ?= 5G
 
-.PHONY: all deps build test test-sanitize fuzz demo bench format format-check clean install
+.PHONY: all deps build test test-sanitize test-tsan fuzz demo bench format format-check clean install
 
 all: build
 
@@ -60,6 +63,20 @@ test-sanitize: deps
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --test-dir $(BUILD_SAN) --output-on-failure -j $(JOBS) --timeout 900
 
+# ThreadSanitizer on the elements and their tests (core and hw as in the Release build, from the
+# compiler cache). GLib's mutexes are annotated for TSan by tests/tsan/glib_tsan.c; the only
+# suppressions (tests/tsan/suppressions.txt) are for system libraries. Any report fails the test.
+# (The gst-launch-1.0 tests skip themselves: the system's gst-launch cannot load this plugin.)
+# G_SLICE=always-malloc: GLib's slice allocator hands memory between threads under locks internal
+# to GLib, which TSan cannot see; malloc it can.
+TSAN_OPTIONS_ALL = suppressions=$(CURDIR)/tests/tsan/suppressions.txt:halt_on_error=1:second_deadlock_stack=1
+test-tsan: deps
+	cmake -S . -B $(BUILD_TSAN) -DCMAKE_BUILD_TYPE=Release -DMIMIC_TSAN=ON \
+	  -DMIMIC_BUILD_BENCH=OFF -DMIMIC_WERROR=$(WERROR) $(CMAKE_FLAGS)
+	cmake --build $(BUILD_TSAN) -j $(JOBS) --target test_elements gstmimic
+	TSAN_OPTIONS=$(TSAN_OPTIONS_ALL) GST_REGISTRY_FORK=no G_SLICE=always-malloc \
+	  ctest --test-dir $(BUILD_TSAN) -L elements --output-on-failure -j $(JOBS) --timeout 900
+
 # libFuzzer (Debian's clang) on every parser of outside input, FUZZ_SECONDS each; findings in
 # $(BUILD_FUZZ)/findings/, the figures in $(BUILD_FUZZ)/fuzz-report.json (tests/fuzz/README.md).
 fuzz: deps
@@ -84,4 +101,4 @@ install: build
 	cmake --install $(BUILD)
 
 clean:
-	rm -rf $(BUILD) $(BUILD_SAN) $(BUILD_FUZZ)
+	rm -rf $(BUILD) $(BUILD_SAN) $(BUILD_TSAN) $(BUILD_FUZZ)

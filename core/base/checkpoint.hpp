@@ -80,7 +80,7 @@ class CheckpointFile {
 
 // After a crash between the two saves of a pair's checkpoint, the leader (the file saved first:
 // ipca's model) is at generation G and the follower (lda-synth's state, saved after it) still at
-XX: puts the leader's previous generation back
+// G-1. reconcile_pair then puts the leader's previous generation back
 // (under the leader's WriterLock, taken for the change; nothing happens when another process holds
 // it), or rolls the follower back when it is the one ahead. Returns what it did, in words for a
 // log line ("" when the pair was already consistent or unrelated).
