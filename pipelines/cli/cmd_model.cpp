@@ -146,7 +146,7 @@ struct MergeOptions {
   std::string a, b, out, json;
 };
 
-// An LDA state (lda-synth's state-location): its shape and per-class statistics.
+// An LDA state (lda-synth's model-location): its shape and per-class statistics.
 nlohmann::json describe_lda(const LdaModel& m, const std::string& path, std::uint64_t bytes,
                             const std::optional<CheckpointId>& cp) {
   nlohmann::json j;

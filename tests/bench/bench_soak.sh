@@ -18,12 +18,12 @@ src="humanoidsrc seed=3 repetitions=0 num-buffers=$N behaviours=random ! video/x
 # A model to self-train from: two labelled rounds of M1..M6.
 gst-launch-1.0 -q humanoidsrc seed=1 repetitions=2 ! video/x-raw,width=160,height=120 \
   ! markertrack ! seqbuffer mode=labels meta=tracked \
-  ! ipca mode=train model-location="$tmp/m.mimic" ! lda-synth state-location="$tmp/s.lda" \
+  ! ipca mode=train model-location="$tmp/m.mimic" ! lda-synth model-location="$tmp/s.lda" \
   ! fakesink
 start=$(date +%s.%N)
 gst-launch-1.0 -q $src ! markertrack ! seqbuffer mode=motion meta=tracked \
   ! ipca mode=self-train model-location="$tmp/m.mimic" save-interval=200 \
-  ! lda-synth learn-from=classification state-location="$tmp/s.lda" trigger=imitate \
+  ! lda-synth learn-from=classification model-location="$tmp/s.lda" trigger=imitate \
   ! skeletonrender width=64 height=48 ! fakesink &
 pid=$!
 : >"$tmp/rss"
