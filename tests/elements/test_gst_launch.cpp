@@ -71,7 +71,7 @@ TEST(GstLaunch, MarkertrackNamesAProfileItCannotOpen) {
       gst_launch("videotestsrc num-buffers=2 ! markertrack profile=" + f.loop + " ! fakesink"),
       "GstMarkerTrack:markertrack0",
       "Cannot load marker profile: profile: " + f.loop +
-          ": cannot open: Too many levels of symbolic links");
+          ": cannot open: too many levels of symbolic links (a symbolic link loop?)");
 }
 
 TEST(GstLaunch, SeqbufferNamesARangesFileItCannotOpen) {
@@ -80,7 +80,8 @@ TEST(GstLaunch, SeqbufferNamesARangesFileItCannotOpen) {
   expect_error(gst_launch("filesrc location=" + f.markers + " ! markerparse ! seqbuffer " +
                           "ranges-location=" + f.loop + " ! fakesink"),
                "GstSeqBuffer:seqbuffer0",
-               "ranges-location: " + f.loop + ": cannot open: Too many levels of symbolic links");
+               "ranges-location: " + f.loop +
+                   ": cannot open: too many levels of symbolic links (a symbolic link loop?)");
 }
 
 // Was SIGABRT: std::filesystem::exists threw filesystem_error inside the catch block of start().
@@ -134,7 +135,8 @@ TEST(GstLaunch, ServosinkNamesAProfileItCannotOpen) {
   expect_error(gst_launch("filesrc location=" + f.markers + " ! markerparse ! servosink " +
                           "device=log log-location=" + f.dir + "/log.csv profile=" + f.loop),
                "GstServoSink:servosink0",
-               "robot profile: " + f.loop + ": cannot open: Too many levels of symbolic links");
+               "robot profile: " + f.loop +
+                   ": cannot open: too many levels of symbolic links (a symbolic link loop?)");
 }
 
 // A bad file fails at markerparse's first line. gst-launch-1.0 (1.22) quits on an error from a
