@@ -19,8 +19,8 @@ std::string file(CheckpointId id, const std::string& body) {
   return w.finish();
 }
 
-std::string body_of(const std::string& bytes) {
-  const auto c = mimic::Container::parse(bytes, "MIMICTST", "test state", "t", {"BODY"});
+std::string body_of(const std::string& bytes, const char* magic = "MIMICTST") {
+  const auto c = mimic::Container::parse(bytes, magic, "test state", "t", {"BODY"});
   auto r = c.require("BODY");
   return r.str(1000, "body");
 }
@@ -113,7 +113,7 @@ TEST(CheckpointPair, TheLeaderGoesBackWhenARunStoppedBetweenTheTwoSaves) {
   const std::string said = mimic::reconcile_pair(state, "MIMICLDA", model, "MIMICPCA", kKind);
   EXPECT_NE(said.find("went back from checkpoint 4 to 3"), std::string::npos) << said;
   EXPECT_EQ(at(model, "MIMICPCA"), at(state, "MIMICLDA"));
-  EXPECT_EQ(body_of(mimic::read_file(model, kKind)), "model 3");
+  EXPECT_EQ(body_of(mimic::read_file(model, kKind), "MIMICPCA"), "model 3");
   // Consistent now: nothing more to do; and the series goes on from 3.
   EXPECT_EQ(mimic::reconcile_pair(state, "MIMICLDA", model, "MIMICPCA", kKind), "");
   mimic::CheckpointFile lead(model, "MIMICPCA", "ipca");
@@ -121,7 +121,8 @@ TEST(CheckpointPair, TheLeaderGoesBackWhenARunStoppedBetweenTheTwoSaves) {
   const CheckpointId id = lead.next();
   EXPECT_EQ(id.generation, 4u);
   lead.save(gen_file("MIMICPCA", id, "model 4 again"), id);
-  EXPECT_EQ(body_of(mimic::read_file(mimic::previous_generation_path(model), kKind)), "model 3");
+  EXPECT_EQ(body_of(mimic::read_file(mimic::previous_generation_path(model), kKind), "MIMICPCA"),
+            "model 3");
   fs::remove_all(d);
 }
 
@@ -160,7 +161,7 @@ TEST(CheckpointPair, TheFollowerGoesBackWhenItIsAhead) {
   EXPECT_NE(mimic::reconcile_pair(state, "MIMICLDA", model, "MIMICPCA", kKind)
                 .find(state + " went back from checkpoint 2 to 1"),
             std::string::npos);
-  EXPECT_EQ(body_of(mimic::read_file(state, kKind)), "s1");
+  EXPECT_EQ(body_of(mimic::read_file(state, kKind), "MIMICLDA"), "s1");
   fs::remove_all(d);
 }
 
