@@ -1,7 +1,10 @@
 // The model file: everything a restart of IncrementalPca needs, in the checked container of every
-// state file (core/base/container.hpp): magic MIMICPCA, one record "PCA " with the model, a length
-// and a CRC-32, written atomically. Version 1 files (mimic 0.1: the same body without records) are
-// still read. Format: docs/formats.md, "Model files".
+// state file (core/base/container.hpp): magic MIMICPCA, the records "PCA " (the model), "WARP" (the
+// warped-neighbour classifier's settings) and "PREP" (how the sequences were prepared, when the
+// model recorded it), a length and a CRC-32, written atomically. Older files still read: version 1
+// (mimic 0.1: the "PCA " v1 body without records) and containers without "WARP"/"PREP" or with
+// "PCA " v1 (= exact on-line update, squared criterion 2, class-mean-era classifier settings,
+// unknown preparation). Format: docs/formats.md, "Model files".
 #include <climits>
 #include <cmath>
 #include <cstring>
@@ -13,6 +16,7 @@
 #include "core/base/text.hpp"
 #include "core/ipca.hpp"
 #include "core/matrix_codec.hpp"
+#include "core/preparation.hpp"
 
 namespace mimic {
 
@@ -24,7 +28,14 @@ using Eigen::VectorXd;
 
 constexpr char kMagic[] = "MIMICPCA";
 constexpr char kPcaTag[] = "PCA ";
-constexpr std::uint16_t kPcaRecordVersion = 1;
+// Version 2 appends online-update and total-form to the configuration.
+constexpr std::uint16_t kPcaRecordVersion = 2;
+constexpr char kWarpTag[] = "WARP";
+constexpr std::uint16_t kWarpRecordVersion = 1;
+constexpr char kPrepTag[] = "PREP";
+constexpr std::uint16_t kPrepRecordVersion = 1;
+// A marker name in the preparation.
+constexpr std::size_t kMaxMarkerName = 4096;
 // Classes, raw samples and growth events a file may hold.
 constexpr std::uint64_t kMaxClasses = 1u << 20;
 constexpr std::uint64_t kMaxRawSamples = 1u << 24;
@@ -79,8 +90,13 @@ struct ModelCodec {
     w.u64(c.grow_after);
     w.u64(c.lazy_buffer);
     w.u8(c.keep_coefficients);
+    // "PCA " v2:
+    w.u8(std::uint8_t(c.online_update));
+    w.u8(std::uint8_t(c.total_form));
   }
-  static Config read_config(FieldReader& r) {
+  // The configuration as "PCA " record version `version` holds it (v1: the exact on-line update
+  // and the squared criterion 2, the only ones there were).
+  static Config read_config(FieldReader& r, std::uint16_t version) {
     Config c;
     c.space = r.enumeration<SampleSpace>(2, "space");
     c.method = r.enumeration<Method>(5, "method");
@@ -105,16 +121,73 @@ struct ModelCodec {
     c.grow_after = r.u64();
     c.lazy_buffer = r.count(kMaxLazyBuffer, "lazy-buffer");
     c.keep_coefficients = r.flag("keep-coefficients");
+    if (version >= 2) {
+      c.online_update = r.enumeration<OnlineUpdate>(2, "online-update");
+      c.total_form = r.enumeration<TotalForm>(2, "total-form");
+    }
     return c;
   }
 
+  // "WARP" v1: the warped-neighbour classifier (core/classifier.hpp's WarpConfig) and its
+  // distance-based unknowns.
+  static void write_warp(FieldWriter& w, const Config& c) {
+    w.f64(c.warp.window);
+    w.f64(c.warp.velocity);
+    w.f64(c.warp.mirror);
+    w.f64(c.unknown_distance.value);
+    w.flag(c.unknown_distance.relative);
+  }
+  static void read_warp(FieldReader& r, Config& c) {
+    auto non_negative = [&](const char* what) {
+      const double v = r.finite(what);
+      if (v < 0) r.fail(std::string(what) + " is negative (" + std::to_string(v) + ")");
+      return v;
+    };
+    c.warp.window = non_negative("warp-window");
+    c.warp.velocity = non_negative("warp-velocity");
+    c.warp.mirror = non_negative("warp-mirror");
+    c.unknown_distance.value = non_negative("unknown-distance");
+    c.unknown_distance.relative = r.flag("unknown-distance form");
+    r.expect_end();
+  }
+
+  // "PREP" v1: the preparation the model learned from (core/resample.hpp's PrepareConfig).
+  static void write_preparation(FieldWriter& w, const PrepareConfig& p) {
+    w.u64(p.frames);
+    w.f64(p.max_gap);
+    w.f64(p.max_missing);
+    w.u8(std::uint8_t(p.normalise.mode));
+    w.str(p.normalise.root);
+    w.u8(std::uint8_t(p.normalise.reference));
+    w.str(p.normalise.scale_a);
+    w.str(p.normalise.scale_b);
+  }
+  static PrepareConfig read_preparation(FieldReader& r, const Layout& layout) {
+    PrepareConfig p;
+    p.frames = r.count(kMaxMatrixSide, "frames");
+    if (p.frames < 2) r.fail("frames is " + std::to_string(p.frames) + " (at least 2)");
+    p.max_gap = r.f64();  // +inf: no limit
+    if (!(p.max_gap >= 0)) r.fail("max-gap is " + std::to_string(p.max_gap) + " (must be >= 0)");
+    p.max_missing = r.finite("max-missing");
+    if (p.max_missing < 0 || p.max_missing > 1)
+      r.fail("max-missing is " + std::to_string(p.max_missing) + " (must be in [0, 1])");
+    p.normalise.mode = r.enumeration<Normalisation>(4, "normalise");
+    p.normalise.root = r.str(kMaxMarkerName, "root-marker");
+    p.normalise.reference = r.enumeration<RootReference>(2, "root-reference");
+    p.normalise.scale_a = r.str(kMaxMarkerName, "scale-markers");
+    p.normalise.scale_b = r.str(kMaxMarkerName, "scale-markers");
+    r.expect_end();
+    if (!layout.empty()) {
+      try {
+        validate(layout, p);  // the markers it names are the model's
+      } catch (const Error& e) {
+        r.fail(std::string("preparation does not fit the model's layout: ") + e.what());
+      }
+    }
+    return p;
+  }
+
   static std::string encode(IncrementalPca& m, CheckpointId checkpoint) {
-    // The "PCA " record v1 has no field for these two settings yet; refuse rather than write a
-    // file that would load as something else.
-    if (m.cfg_.online_update != OnlineUpdate::exact || m.cfg_.total_form != TotalForm::squared)
-      throw Error("model file: a model with online-update=" + to_string(m.cfg_.online_update) +
-                  " or total-form=" + to_string(m.cfg_.total_form) +
-                  " cannot be saved in format version 1 (only exact and squared)");
     m.refresh();
     m.flush_store();
     m.flush_pending();
@@ -179,20 +252,36 @@ struct ModelCodec {
       w.f64(g.total_error);
     }
     w.u64(m.rng_);
+    write_warp(file.record(kWarpTag, kWarpRecordVersion), m.cfg_);
+    if (m.preparation_)
+      write_preparation(file.record(kPrepTag, kPrepRecordVersion), *m.preparation_);
     return file.finish();
   }
 
   static IncrementalPca decode(std::string_view b, const std::string& name) {
     auto fail = [&](const std::string& what) -> void { throw Error(name + ": " + what); };
-    const Container file = Container::parse(b, kMagic, "model file", name, {kPcaTag}, kPcaTag);
-    const Container::Record* rec = file.find(kPcaTag);
+    const Container file =
+        Container::parse(b, kMagic, "model file", name, {kPcaTag, kWarpTag, kPrepTag}, kPcaTag);
+    auto record = [&](const char* tag, std::uint16_t newest) -> const Container::Record* {
+      const Container::Record* rec = file.find(tag);
+      if (rec && (rec->version < 1 || rec->version > newest))
+        file.fail(std::string("record '") + tag + "' version " + std::to_string(rec->version) +
+                  " is not supported (this mimic reads versions 1 to " + std::to_string(newest) +
+                  "; a newer mimic wrote it?)");
+      return rec;
+    };
+    const Container::Record* rec = record(kPcaTag, kPcaRecordVersion);
     if (!rec) file.fail("damaged model file: it holds no model (record 'PCA ' missing)");
-    if (rec->version != kPcaRecordVersion)
-      file.fail("model record version " + std::to_string(rec->version) +
-                " is not supported (this mimic reads version " + std::to_string(kPcaRecordVersion) +
-                "; a newer mimic wrote it?)");
     FieldReader r = file.reader(*rec);
-    Config cfg = read_config(r);
+    Config cfg = read_config(r, rec->version);
+    if (const Container::Record* warp = record(kWarpTag, kWarpRecordVersion)) {
+      FieldReader wr = file.reader(*warp);
+      read_warp(wr, cfg);
+    } else if (cfg.classify_by == ClassifyBy::warped_neighbour) {
+      file.fail(
+          "damaged model file: classify-by is warped-neighbour but the record 'WARP' with "
+          "its settings is missing");
+    }
     IncrementalPca m;
     try {
       m = IncrementalPca(cfg);  // validates the configuration
@@ -276,6 +365,10 @@ struct ModelCodec {
     }
     m.rng_ = r.u64();
     r.expect_end();
+    if (const Container::Record* prep = record(kPrepTag, kPrepRecordVersion)) {
+      FieldReader pr = file.reader(*prep);
+      m.preparation_ = read_preparation(pr, m.layout_);
+    }
     // Consistency: every size follows from rows, cols and k.
     auto want = [&](const MatrixXd& x, Index rr, Index cc, const char* what) {
       if (x.rows() != rr || x.cols() != cc)
@@ -299,7 +392,9 @@ struct ModelCodec {
         fail("mismatched model file: layout does not fit the shape");
     }
     want(m.mean_, R, C, "mean");
-    if (pending_cols != Index(cfg.block) * C) fail("mismatched model file: block size");
+    // (The paper's on-line update folds one sample at a time: its pending block is one sample.)
+    if (pending_cols != Index(m.reconstructed() ? 1 : cfg.block) * C)
+      fail("mismatched model file: block size");
     if (std::uint64_t(R) * std::uint64_t(pending_cols) > kMaxPendingValues)
       fail("mismatched model file: block " + std::to_string(cfg.block) + " x " + std::to_string(R) +
            " x " + std::to_string(C) + " values are more than the limit " +

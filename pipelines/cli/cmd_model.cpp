@@ -9,9 +9,12 @@
 #include <sstream>
 
 #include "core/atomic_file.hpp"
+#include "core/base/container.hpp"
+#include "core/base/read_file.hpp"
 #include "core/error.hpp"
 #include "core/ipca.hpp"
 #include "core/lda.hpp"
+#include "core/preparation.hpp"
 #include "pipelines/cli/command.hpp"
 
 namespace mimic::cli {
@@ -30,7 +33,18 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   j["file"] = path;
   j["kind"] = "model";
   j["bytes"] = std::filesystem::file_size(path);
-  j["format_version"] = kModelFormatVersion;
+  // The file's container version and records as they are on disk (the model loaded, so they are
+  // ones this mimic reads).
+  {
+    const std::string bytes = read_file(path, kModelFileKind);
+    const Container file =
+        Container::parse(bytes, "MIMICPCA", "model file", path, {"PCA ", "WARP", "PREP"}, "PCA ");
+    j["container_version"] = file.version();
+    nlohmann::json records = nlohmann::json::object();
+    for (const auto& r : file.records()) records[r.tag] = r.version;
+    j["records"] = records;
+    j["format_version"] = records.value("PCA ", 0);  // the model record's version
+  }
   j["space"] = to_string(c.space);
   j["method"] = to_string(c.method);
   j["solver"] = m.rows() == 0 ? to_string(c.solver) : (m.exact() ? "exact" : "truncated");
@@ -52,6 +66,18 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   j["forgetting"] = c.forgetting;
   j["store_per_class"] = c.store_per_class;
   j["classify_by"] = to_string(c.classify_by);
+  j["warp"] = {{"window", c.warp.window}, {"velocity", c.warp.velocity}, {"mirror", c.warp.mirror}};
+  j["unknown_distance"] = {{"value", c.unknown_distance.value},
+                           {"relative", c.unknown_distance.relative}};
+  j["online_update"] = to_string(c.online_update);
+  j["total_form"] = to_string(c.total_form);
+  if (const auto& p = m.preparation()) {
+    nlohmann::json props = nlohmann::json::object();
+    for (const auto& [name, value] : seqbuffer_properties(*p)) props[name] = value;
+    j["preparation"] = {{"description", mimic::describe(*p)}, {"seqbuffer", props}};
+  } else {
+    j["preparation"] = nullptr;  // not recorded (a model of an older mimic, or none given)
+  }
   j["frozen"] = m.frozen();
   j["updates"] = m.updates();
   j["samples"] = m.samples();
@@ -89,7 +115,10 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
 void print(const nlohmann::json& j) {
   std::ostringstream o;
   o << "model " << j["file"].get<std::string>() << " (" << j["bytes"].get<std::uint64_t>()
-    << " bytes, format version " << j["format_version"].get<int>() << ")\n";
+    << " bytes, format version " << j["format_version"].get<int>() << ", records";
+  for (const auto& [tag, version] : j["records"].items())
+    o << " " << tag << (tag.back() == ' ' ? "" : " ") << "v" << version.get<int>();
+  o << ")\n";
   o << "  space       " << j["space"].get<std::string>();
   if (j["rows"].get<std::size_t>() > 0)
     o << ": sample " << j["rows"].get<std::size_t>() << " x " << j["cols"].get<std::size_t>()
@@ -100,6 +129,20 @@ void print(const nlohmann::json& j) {
     << j["solver"].get<std::string>() << (j["lazy"].get<bool>() ? ", lazy" : ", eager")
     << (j["keep_coefficients"].get<bool>() ? "" : ", without coefficients")
     << (j["frozen"].get<bool>() ? ", eigenspace frozen" : "") << "\n";
+  o << "  update      " << j["online_update"].get<std::string>() << ", criterion 2 "
+    << j["total_form"].get<std::string>() << "\n";
+  o << "  classify    " << j["classify_by"].get<std::string>();
+  if (j["classify_by"] == "warped-neighbour")
+    o << " (window " << num(j["warp"]["window"].get<double>()) << ", velocity "
+      << num(j["warp"]["velocity"].get<double>()) << ", mirror "
+      << num(j["warp"]["mirror"].get<double>()) << "; unknown beyond distance "
+      << num(j["unknown_distance"]["value"].get<double>())
+      << (j["unknown_distance"]["relative"].get<bool>() ? " x the within-class spread" : "") << ")";
+  o << "\n";
+  o << "  prepared    "
+    << (j["preparation"].is_null() ? std::string("not recorded")
+                                   : j["preparation"]["description"].get<std::string>())
+    << "\n";
   if (j.contains("layout"))
     o << "  layout      " << j["layout"]["markers"].get<std::string>() << " ("
       << j["layout"]["dims"].get<int>() << "D)\n";

@@ -56,7 +56,8 @@ TEST(ModelCli, ShowPrintsWhatTheModelHolds) {
   m.save(file);
   const CliRun r = run({"model", "show", file, "--json", (dir / "m.json").string()}, dir);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("format version 1"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("format version 2, records PCA v2 WARP v1)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("prepared    not recorded"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("spatial: sample 6 x 8 (8 frames), scatter 6 x 6"), std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("incremental-online"), std::string::npos);

@@ -2,6 +2,7 @@
 // format change: `build/bin/fuzz_make_seeds tests/fuzz/corpus`): valid model files and LDA states
 // of several kinds (each sample space, solver and method; classes, stores, raw samples, growth
 // history; the legacy formats too), marker CSVs, ranges and layouts. Deterministic output.
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -9,6 +10,7 @@
 #include "core/ipca.hpp"
 #include "core/lda.hpp"
 #include "core/marker_csv.hpp"
+#include "core/resample.hpp"
 
 namespace fs = std::filesystem;
 using namespace mimic;
@@ -30,16 +32,25 @@ Sequence seq(std::mt19937_64& rng, Eigen::Index rows, Eigen::Index q, const std:
   return s;
 }
 
-// mimic 0.1's model file: the same body as the "PCA " record under a 24-byte header.
-std::string as_version1(const std::string& v2) {
+// The "PCA " record (the first) of a container as version 1 had it: without online-update and
+// total-form, the two bytes after the 114-byte configuration (codes 0: exact, squared).
+std::string pca_v1_payload(const std::string& v2) {
   const std::size_t body = 40 + 16;
+  std::uint64_t length;
+  std::memcpy(&length, v2.data() + 40 + 8, 8);
+  return v2.substr(body, 114) + v2.substr(body + 116, length - 116);
+}
+
+// mimic 0.1's model file: the "PCA " v1 payload under a 24-byte header.
+std::string as_version1(const std::string& v2) {
+  const std::string payload = pca_v1_payload(v2);
   std::string s = v2.substr(0, 8);
   const std::uint32_t one = 1, zero = 0;
   s.append(reinterpret_cast<const char*>(&one), 4);
   s.append(reinterpret_cast<const char*>(&zero), 4);
-  const std::uint64_t total = 24 + (v2.size() - body - 4) + 4;
+  const std::uint64_t total = 24 + payload.size() + 4;
   s.append(reinterpret_cast<const char*>(&total), 8);
-  s += v2.substr(body, v2.size() - body - 4);
+  s += payload;
   const std::uint32_t crc = crc32(s);
   s.append(reinterpret_cast<const char*>(&crc), 4);
   return s;
@@ -86,15 +97,46 @@ int main(int argc, char** argv) {
     c.method = Method::new_training;
     c.initial = 3;
     kinds.push_back({"new-training", c, 6, 3});
+    // The records beyond "PCA " v1: the paper's update and criterion 2 as printed, the
+    // warped-neighbour settings, a preparation ("PREP", in the kinds marked below).
+    c = Config();
+    c.k = 2;
+    c.method = Method::incremental_online;
+    c.criterion = Criterion::either;
+    c.online_update = OnlineUpdate::reconstructed;
+    c.total_form = TotalForm::printed;
+    c.total_threshold = {40.0, false};
+    kinds.push_back({"reconstructed-printed", c, 6, 4});
+    c = Config();
+    c.k = 2;
+    c.store_per_class = 3;
+    c.classify_by = ClassifyBy::warped_neighbour;
+    c.warp = {0.25, 0.5, 1.1};
+    c.unknown_distance = {2.5, true};
+    kinds.push_back({"warped-prep", c, 6, 4});
   }
   for (const Kind& k : kinds) {
     IncrementalPca m(k.c);
     m.set_layout(layout);
+    const bool records = k.c.online_update != OnlineUpdate::exact ||
+                         k.c.total_form != TotalForm::squared ||
+                         k.c.classify_by == ClassifyBy::warped_neighbour;
+    if (k.c.classify_by == ClassifyBy::warped_neighbour) {
+      PrepareConfig p;
+      p.frames = std::size_t(k.q);
+      p.normalise.mode = Normalisation::root_scale;
+      p.normalise.root = "head";
+      p.normalise.reference = RootReference::first;
+      p.normalise.scale_a = "head";
+      p.normalise.scale_b = "foot";
+      m.set_preparation(p);
+    }
     for (int i = 0; i < 8; ++i)
       m.update(seq(rng, k.rows, k.q, i % 2 ? "wave" : "M2+M5", i % 2 ? 0 : 10));
     const std::string v2 = m.serialise(CheckpointId{3, 0x5eed});
     put(root / "model", std::string(k.name) + ".mimic", v2);
-    put(root / "model", std::string(k.name) + "-v1.mimic", as_version1(v2));
+    // (Version 1 had no field for the new settings.)
+    if (!records) put(root / "model", std::string(k.name) + "-v1.mimic", as_version1(v2));
   }
   put(root / "model", "empty.mimic", IncrementalPca().serialise());
 
