@@ -109,7 +109,7 @@ struct ModelCodec {
     c.total_threshold.relative = r.flag("total threshold form");
     c.forgetting = r.finite("forgetting");
     c.store_per_class = r.count(kMaxStorePerClass, "store-per-class");
-    c.classify_by = r.enumeration<ClassifyBy>(2, "classify-by");
+    c.classify_by = r.enumeration<ClassifyBy>(3, "classify-by");
     c.unknown.value = r.finite("unknown threshold");
     c.unknown.relative = r.flag("unknown threshold form");
     c.solver = r.enumeration<Solver>(3, "solver");

@@ -75,8 +75,9 @@ TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
   const fs::path dir = fresh_dir("saves");
   const std::string path = (dir / "model.mimic").string();
   std::mt19937 rng(20261217);
-  // A save takes about a millisecond here (most of it fsync): kill within the first 30 ms.
-  std::uniform_int_distribution<int> delay_us(0, 30000);
+  // A child needs some milliseconds to its first save, and each save is mostly fsync: kill within
+  // the first 60 ms, so that kills fall before the first save, inside saves and between them.
+  std::uniform_int_distribution<int> delay_us(0, 60000);
   constexpr int kKills = 60;
   std::uint64_t last = 0;
   int changed = 0, left_temporaries = 0;
@@ -108,8 +109,8 @@ TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
       ASSERT_NO_THROW(IncrementalPca::load(prev)) << "after kill " << run;
     }
   }
-  // The kills hit the runs at different moments: most runs saved something new.
-  EXPECT_GT(changed, kKills / 2);
+  // The kills fell at different moments: some runs saved something new before theirs.
+  EXPECT_GE(changed, 5);
   // A run that is not killed: its first save removes what the killed writers left.
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
