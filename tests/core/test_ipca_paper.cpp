@@ -397,11 +397,23 @@ TEST(IpcaForgetting, MergeKeepsEachSampleItsOwnAge) {
   }
 }
 
-// Until the model file has fields for them, models with the paper's update or the printed
-// criterion 2 are refused by save() instead of being written as something they are not.
-TEST(IpcaPaperUpdate, SaveRefusesWhatTheFileCannotHoldYet) {
+// The model file holds the paper's update and the printed criterion 2 ("PCA " record v2): a saved
+// model loads with them and learns on exactly as the saved one does (every mode:
+// tests/core/test_model_records.cpp).
+TEST(IpcaPaperUpdate, SaveKeepsThePapersUpdateAndCriterionForm) {
   Generator g(8, 4, 3, 220);
-  IncrementalPca m(base(Method::nonincremental_online, OnlineUpdate::reconstructed, 2));
+  Config c = base(Method::incremental_online, OnlineUpdate::reconstructed, 2);
+  c.criterion = Criterion::total;
+  c.total_form = TotalForm::printed;
+  c.total_threshold = {40.0, false};
+  IncrementalPca m(c);
   for (int i = 0; i < 5; ++i) m.update(g.next());
-  EXPECT_THROW(m.serialise(), mimic::Error);
+  IncrementalPca l = IncrementalPca::deserialise(m.serialise(), "paper.mimic");
+  EXPECT_EQ(l.config().online_update, OnlineUpdate::reconstructed);
+  EXPECT_EQ(l.config().total_form, TotalForm::printed);
+  for (int i = 0; i < 5; ++i) {
+    auto s = g.next();
+    EXPECT_EQ(m.update(s).total_error, l.update(s).total_error);
+  }
+  EXPECT_EQ(l.serialise(), m.serialise());
 }
