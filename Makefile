@@ -2,6 +2,10 @@
 SHELL := /bin/bash
 BUILD ?= build
 BUILD_SAN ?= build-sanitize
+BUILD_FUZZ ?= build-fuzz
+# make fuzz: seconds per target (10 min each by default) and which targets (all by default).
+FUZZ_SECONDS ?= 600
+FUZZ_TARGETS ?=
 BUILD_TSAN ?= build-tsan
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
@@ -16,7 +20,8 @@ PACKAGES := build-essential cmake pkg-config clang-format \
   umockdev libumockdev-dev libgtest-dev libgmock-dev libbenchmark-dev \
   python3-sklearn gnuplot-nox ccache \
   libcpp-httplib-dev chromium chromium-driver python3-selenium \
-  libftdi1-dev
+  libftdi1-dev \
+  clang libclang-rt-14-dev
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
@@ -26,7 +31,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 export CCACHE_BASEDIR ?= $(CURDIR)
 export CCACHE_MAXSIZE ?= 5G
 
-.PHONY: all deps build test test-sanitize test-tsan demo bench format format-check clean install
+.PHONY: all deps build test test-sanitize test-tsan fuzz demo bench format format-check clean install
 
 all: build
 
@@ -77,6 +82,14 @@ test-tsan: deps
 	TSAN_OPTIONS=$(TSAN_OPTIONS_ALL) GST_REGISTRY_FORK=no G_SLICE=always-malloc \
 	  ctest --test-dir $(BUILD_TSAN) -L elements --output-on-failure -j $(JOBS) --timeout 900
 
+# libFuzzer (Debian's clang) on every parser of outside input, FUZZ_SECONDS each; findings in
+# $(BUILD_FUZZ)/findings/, the figures in $(BUILD_FUZZ)/fuzz-report.json (tests/fuzz/README.md).
+fuzz: deps
+	CC=clang CXX=clang++ cmake -S . -B $(BUILD_FUZZ) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIMIC_FUZZ=ON \
+	  -DMIMIC_BUILD_BENCH=OFF -DMIMIC_WERROR=OFF $(CMAKE_FLAGS)
+	cmake --build $(BUILD_FUZZ) -j $(JOBS) --target fuzz_all
+	@bash tests/fuzz/run.sh $(BUILD_FUZZ) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
 demo: build
 	@bash tests/demo.sh $(BUILD)
 
@@ -93,4 +106,4 @@ install: build
 	cmake --install $(BUILD)
 
 clean:
-	rm -rf $(BUILD) $(BUILD_SAN) $(BUILD_TSAN)
+	rm -rf $(BUILD) $(BUILD_SAN) $(BUILD_TSAN) $(BUILD_FUZZ)

@@ -5,11 +5,16 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/atomic_file.hpp"
+#include "core/base/container.hpp"
+#include "core/base/read_file.hpp"
 #include "core/error.hpp"
 #include "core/ipca.hpp"
+#include "core/lda.hpp"
+#include "core/preparation.hpp"
 #include "pipelines/cli/command.hpp"
 
 namespace mimic::cli {
@@ -26,8 +31,20 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   const Config& c = m.config();
   nlohmann::json j;
   j["file"] = path;
+  j["kind"] = "model";
   j["bytes"] = std::filesystem::file_size(path);
-  j["format_version"] = kModelFormatVersion;
+  // The file's container version and records as they are on disk (the model loaded, so they are
+  // ones this mimic reads).
+  {
+    const std::string bytes = read_file(path, kModelFileKind);
+    const Container file =
+        Container::parse(bytes, "MIMICPCA", "model file", path, {"PCA ", "WARP", "PREP"}, "PCA ");
+    j["container_version"] = file.version();
+    nlohmann::json records = nlohmann::json::object();
+    for (const auto& r : file.records()) records[r.tag] = r.version;
+    j["records"] = records;
+    j["format_version"] = records.value("PCA ", 0);  // the model record's version
+  }
   j["space"] = to_string(c.space);
   j["method"] = to_string(c.method);
   j["solver"] = m.rows() == 0 ? to_string(c.solver) : (m.exact() ? "exact" : "truncated");
@@ -49,6 +66,18 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   j["forgetting"] = c.forgetting;
   j["store_per_class"] = c.store_per_class;
   j["classify_by"] = to_string(c.classify_by);
+  j["warp"] = {{"window", c.warp.window}, {"velocity", c.warp.velocity}, {"mirror", c.warp.mirror}};
+  j["unknown_distance"] = {{"value", c.unknown_distance.value},
+                           {"relative", c.unknown_distance.relative}};
+  j["online_update"] = to_string(c.online_update);
+  j["total_form"] = to_string(c.total_form);
+  if (const auto& p = m.preparation()) {
+    nlohmann::json props = nlohmann::json::object();
+    for (const auto& [name, value] : seqbuffer_properties(*p)) props[name] = value;
+    j["preparation"] = {{"description", mimic::describe(*p)}, {"seqbuffer", props}};
+  } else {
+    j["preparation"] = nullptr;  // not recorded (a model of an older mimic, or none given)
+  }
   j["frozen"] = m.frozen();
   j["updates"] = m.updates();
   j["samples"] = m.samples();
@@ -86,7 +115,10 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
 void print(const nlohmann::json& j) {
   std::ostringstream o;
   o << "model " << j["file"].get<std::string>() << " (" << j["bytes"].get<std::uint64_t>()
-    << " bytes, format version " << j["format_version"].get<int>() << ")\n";
+    << " bytes, format version " << j["format_version"].get<int>() << ", records";
+  for (const auto& [tag, version] : j["records"].items())
+    o << " " << tag << (tag.back() == ' ' ? "" : " ") << "v" << version.get<int>();
+  o << ")\n";
   o << "  space       " << j["space"].get<std::string>();
   if (j["rows"].get<std::size_t>() > 0)
     o << ": sample " << j["rows"].get<std::size_t>() << " x " << j["cols"].get<std::size_t>()
@@ -97,6 +129,20 @@ void print(const nlohmann::json& j) {
     << j["solver"].get<std::string>() << (j["lazy"].get<bool>() ? ", lazy" : ", eager")
     << (j["keep_coefficients"].get<bool>() ? "" : ", without coefficients")
     << (j["frozen"].get<bool>() ? ", eigenspace frozen" : "") << "\n";
+  o << "  update      " << j["online_update"].get<std::string>() << ", criterion 2 "
+    << j["total_form"].get<std::string>() << "\n";
+  o << "  classify    " << j["classify_by"].get<std::string>();
+  if (j["classify_by"] == "warped-neighbour")
+    o << " (window " << num(j["warp"]["window"].get<double>()) << ", velocity "
+      << num(j["warp"]["velocity"].get<double>()) << ", mirror "
+      << num(j["warp"]["mirror"].get<double>()) << "; unknown beyond distance "
+      << num(j["unknown_distance"]["value"].get<double>())
+      << (j["unknown_distance"]["relative"].get<bool>() ? " x the within-class spread" : "") << ")";
+  o << "\n";
+  o << "  prepared    "
+    << (j["preparation"].is_null() ? std::string("not recorded")
+                                   : j["preparation"]["description"].get<std::string>())
+    << "\n";
   if (j.contains("layout"))
     o << "  layout      " << j["layout"]["markers"].get<std::string>() << " ("
       << j["layout"]["dims"].get<int>() << "D)\n";
@@ -143,10 +189,65 @@ struct MergeOptions {
   std::string a, b, out, json;
 };
 
+// An LDA state (lda-synth's model-location): its shape and per-class statistics.
+nlohmann::json describe_lda(const LdaModel& m, const std::string& path, std::uint64_t bytes,
+                            const std::optional<CheckpointId>& cp) {
+  nlohmann::json j;
+  j["file"] = path;
+  j["kind"] = "lda";
+  j["bytes"] = bytes;
+  j["space"] = to_string(m.options().space);
+  j["keep_scatter"] = m.options().keep_scatter;
+  j["rows"] = m.rows();
+  j["frames"] = m.frames();
+  j["sequences"] = m.n();
+  if (cp && cp->generation > 0)
+    j["checkpoint"] = {{"generation", cp->generation}, {"lineage", cp->lineage}};
+  if (m.layout())
+    j["layout"] = {{"markers", m.layout()->names_string()},
+                   {"dims", m.layout()->dims()},
+                   {"bones", m.layout()->bones_string()}};
+  nlohmann::json classes = nlohmann::json::array();
+  for (const auto& c : m.class_statistics())
+    classes.push_back({{"label", c.label}, {"n", c.n}, {"trace", c.scatter_trace}});
+  j["classes"] = classes;
+  return j;
+}
+
+void print_lda(const nlohmann::json& j) {
+  std::ostringstream o;
+  o << "LDA state " << j["file"].get<std::string>() << " (" << j["bytes"].get<std::uint64_t>()
+    << " bytes)\n";
+  o << "  space       " << j["space"].get<std::string>() << ": sample "
+    << j["rows"].get<long long>() << " x " << j["frames"].get<long long>() << ", "
+    << (j["keep_scatter"].get<bool>() ? "full scatter matrices" : "scatter traces only") << "\n";
+  if (j.contains("layout"))
+    o << "  layout      " << j["layout"]["markers"].get<std::string>() << " ("
+      << j["layout"]["dims"].get<int>() << "D)\n";
+  if (j.contains("checkpoint"))
+    o << "  checkpoint  generation " << j["checkpoint"]["generation"].get<std::uint64_t>() << "\n";
+  o << "  learned     " << j["sequences"].get<std::size_t>() << " sequences\n";
+  o << "  classes     " << j["classes"].size() << "\n";
+  for (const auto& c : j["classes"])
+    o << "    " << c["label"].get<std::string>() << "  n " << c["n"].get<std::size_t>()
+      << "  trace " << num(c["trace"].get<double>()) << "\n";
+  std::cout << o.str();
+}
+
 void run_show(const ShowOptions& o) {
-  IncrementalPca m = IncrementalPca::load(o.file);
-  const nlohmann::json j = describe(m, o.file);
-  print(j);
+  // The kind of state file is told by its first bytes: an LDA state (container MIMICLDA or the
+  // text form of mimic 0.1) or a model.
+  const std::string bytes = read_file(o.file, kModelFileKind);
+  nlohmann::json j;
+  if (bytes.compare(0, 8, "MIMICLDA") == 0 || bytes.compare(0, 10, "mimic-lda ") == 0) {
+    j = describe_lda(LdaModel::deserialise(bytes, o.file), o.file, bytes.size(),
+                     LdaModel::checkpoint_of(bytes));
+    print_lda(j);
+  } else {
+    IncrementalPca m = IncrementalPca::deserialise(bytes, o.file);
+    j = describe(m, o.file);
+    print(j);
+  }
   if (!o.json.empty()) write_file_atomically(o.json, j.dump(2) + "\n");
 }
 
@@ -167,8 +268,9 @@ MIMIC_COMMAND(60, [](CLI::App& root) {
   CLI::App& model = group(root, "model", "Inspect and combine learned models (eigen behaviours)");
 
   auto show = std::make_shared<ShowOptions>();
-  CLI::App* s = model.add_subcommand("show", "Print what a model file holds");
-  s->add_option("file", show->file, "Model file")->required();
+  CLI::App* s = model.add_subcommand(
+      "show", "Print what a model file (ipca) or an LDA state file (lda-synth) holds");
+  s->add_option("file", show->file, "Model or LDA state file")->required();
   s->add_option("--json", show->json, "Also write the description as JSON to this file");
   s->callback([show] { run_show(*show); });
 
