@@ -23,6 +23,7 @@
 // centre of the top-left pixel is (0.5, 0.5).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -111,8 +112,10 @@ class MarkerDetector {
   // Finds every marker of the profile in the frame; one result per profile marker, in order.
   const std::vector<MarkerResult>& detect(const ImageView& image);
 
-  // The current (possibly drift-adapted) HSV window of marker k.
+  // Marker k's window as it applies to the camera's pixels now (value scaled by the lighting).
   HsvRange current_range(std::size_t k) const;
+  // The lighting against the profile's: gains of R, G and B (1 = as when the profile was made).
+  std::array<double, 3> lighting() const;
 
  private:
   struct Impl;

@@ -178,7 +178,7 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
   }
   if (!root.IsMap()) fail(file, root, "a marker profile is a map with a 'markers' list");
   MarkerProfile p;
-  check_keys(file, root, {"markers", "adapt", "frame-height"}, "profile");
+  check_keys(file, root, {"markers", "bones", "adapt", "frame-height"}, "profile");
   if (root["frame-height"]) {
     p.frame_height = number(file, root["frame-height"], "frame-height");
     if (p.frame_height < 16 || p.frame_height > 10000)
@@ -195,7 +195,8 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
   std::set<std::string> seen;
   for (const YAML::Node& n : list) {
     if (!n.IsMap()) fail(file, n, "marker: expected a map with name, hsv or color, size");
-    check_keys(file, n, {"name", "hsv", "color", "tolerance", "size", "position"}, "marker");
+    check_keys(file, n, {"name", "hsv", "colour", "color", "tolerance", "size", "position"},
+               "marker");
     MarkerSpec m;
     if (!n["name"] || !n["name"].IsScalar()) fail(file, n, "marker: missing 'name'");
     m.name = n["name"].Scalar();
@@ -204,7 +205,18 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
     if (!seen.insert(m.name).second)
       fail(file, n["name"], "marker name '" + m.name + "' appears twice");
     const std::string where = "marker '" + m.name + "'";
-    if (n["hsv"] && n["color"]) fail(file, n, where + ": give either 'hsv' or 'color', not both");
+    if (n["colour"] && n["color"])
+      fail(file, n["color"], where + ": 'color' and 'colour' are one key, give it once");
+    // `color` is accepted as a spelling of `colour`.
+    const char* colour_key = n["color"] ? "color" : "colour";
+    if (n["color"]) {
+      const YAML::Mark mk = n["color"].Mark();
+      p.warnings.push_back(file + ":" + std::to_string(mk.line + 1) + ":" +
+                           std::to_string(mk.column + 1) + ": " + where +
+                           ": 'color' read as 'colour' (the key mimic writes)");
+    }
+    if (n["hsv"] && n[colour_key])
+      fail(file, n, where + ": give either 'hsv' or 'colour', not both");
     if (n["hsv"]) {
       const YAML::Node h = n["hsv"];
       if (!h.IsMap()) fail(file, h, where + ": hsv: expected {h: [lo,hi], s: [lo,hi], v: [lo,hi]}");
@@ -217,13 +229,13 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
       if (ss[0] > ss[1]) fail(file, h["s"], where + ": hsv.s: lo is above hi");
       if (vv[0] > vv[1]) fail(file, h["v"], where + ": hsv.v: lo is above hi");
       m.hsv = {wrap360(hh[0]), hh[1] >= 360 ? 360.0 : hh[1], ss[0], ss[1], vv[0], vv[1]};
-      if (n["tolerance"]) fail(file, n["tolerance"], where + ": 'tolerance' goes with 'color'");
-    } else if (n["color"]) {
-      const YAML::Node c = n["color"];
+      if (n["tolerance"]) fail(file, n["tolerance"], where + ": 'tolerance' goes with 'colour'");
+    } else if (n[colour_key]) {
+      const YAML::Node c = n[colour_key];
       std::array<int, 3> rgb{};
       if (!c.IsScalar() || !parse_hex_colour(c.Scalar(), rgb))
-        fail(file, c, where + ": color: expected \"#RRGGBB\"");
-      m.color = c.Scalar();
+        fail(file, c, where + ": " + colour_key + ": expected \"#RRGGBB\"");
+      m.colour = c.Scalar();
       m.tolerance = 0.2;
       if (n["tolerance"]) {
         m.tolerance = number(file, n["tolerance"], where + ": tolerance");
@@ -232,7 +244,7 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
       }
       m.hsv = range_from_reference(rgb[0], rgb[1], rgb[2], m.tolerance);
     } else {
-      fail(file, n, where + ": needs 'hsv' or 'color'");
+      fail(file, n, where + ": needs 'hsv' or 'colour'");
     }
     if (n["size"]) {
       m.size = number(file, n["size"], where + ": size");
@@ -246,8 +258,85 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
     p.markers.push_back(std::move(m));
   }
   if (p.markers.size() > 250) fail(file, list, "markers: at most 250 markers");
+  if (const YAML::Node bones = root["bones"]) {
+    if (!bones.IsSequence()) fail(file, bones, "bones: expected a list of [name, name] pairs");
+    std::set<std::pair<std::size_t, std::size_t>> given;
+    for (const YAML::Node& b : bones) {
+      if (!b.IsSequence() || b.size() != 2 || !b[0].IsScalar() || !b[1].IsScalar())
+        fail(file, b, "bone: expected [name, name]");
+      std::size_t end[2];
+      for (int e = 0; e < 2; ++e) {
+        const std::string& nm = b[e].Scalar();
+        auto it = std::find_if(p.markers.begin(), p.markers.end(),
+                               [&](const MarkerSpec& m) { return m.name == nm; });
+        if (it == p.markers.end())
+          fail(file, b[e], "bone end '" + nm + "' is not one of the markers");
+        end[e] = std::size_t(it - p.markers.begin());
+      }
+      if (end[0] == end[1])
+        fail(file, b, "bone joins marker '" + p.markers[end[0]].name + "' to itself");
+      if (!given.insert({std::min(end[0], end[1]), std::max(end[0], end[1])}).second)
+        fail(file, b,
+             "bone " + p.markers[end[0]].name + "-" + p.markers[end[1]].name + " given twice");
+      p.bones.push_back(Bone{end[0], end[1]});
+    }
+  }
+  for (const WindowOverlap& o : window_overlaps(p.markers)) {
+    const YAML::Mark mk = list[o.b].Mark();
+    p.warnings.push_back(file + ":" + std::to_string(mk.line + 1) + ":" +
+                         std::to_string(mk.column + 1) + ": " + describe(o, p.markers));
+  }
   return p;
 }
+
+namespace {
+
+// A hue window as one or two intervals of [0, 360].
+std::vector<std::array<double, 2>> hue_intervals(const HsvRange& r) {
+  if (r.h_lo <= r.h_hi) return {{r.h_lo, r.h_hi}};
+  return {{r.h_lo, 360.0}, {0.0, r.h_hi}};
+}
+
+}  // namespace
+
+std::vector<WindowOverlap> window_overlaps(const std::vector<MarkerSpec>& markers) {
+  std::vector<WindowOverlap> out;
+  for (std::size_t a = 0; a < markers.size(); ++a)
+    for (std::size_t b = a + 1; b < markers.size(); ++b) {
+      const HsvRange& x = markers[a].hsv;
+      const HsvRange& y = markers[b].hsv;
+      if (x == y) continue;  // one colour shared on purpose
+      const double s0 = std::max(x.s_lo, y.s_lo), s1 = std::min(x.s_hi, y.s_hi);
+      const double v0 = std::max(x.v_lo, y.v_lo), v1 = std::min(x.v_hi, y.v_hi);
+      if (s0 >= s1 || v0 >= v1) continue;
+      // The widest common hue interval.
+      double h0 = 0, h1 = -1;
+      for (const auto& i : hue_intervals(x))
+        for (const auto& j : hue_intervals(y)) {
+          const double lo = std::max(i[0], j[0]), hi = std::min(i[1], j[1]);
+          if (hi > lo && hi - lo > h1 - h0) h0 = lo, h1 = hi;
+        }
+      if (h1 <= h0) continue;
+      WindowOverlap o;
+      o.a = a;
+      o.b = b;
+      o.common = {h0, h1, s0, s1, v0, v1};
+      out.push_back(o);
+    }
+  return out;
+}
+
+std::string describe(const WindowOverlap& o, const std::vector<MarkerSpec>& markers) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "hue %.4g..%.4g, saturation %.3g..%.3g, value %.3g..%.3g",
+                o.common.h_lo, o.common.h_hi, o.common.s_lo, o.common.s_hi, o.common.v_lo,
+                o.common.v_hi);
+  return "markers '" + markers[o.a].name + "' and '" + markers[o.b].name +
+         "' have overlapping colour windows (" + buf +
+         "): a pixel in both goes to the closer colour, and either marker may lose pixels";
+}
+
+Layout MarkerProfile::layout() const { return Layout(names(), 2, bones); }
 
 MarkerProfile default_marker_profile() {
   // The humanoid figure's table is the one source of the colours; the sizes and rest positions
@@ -283,10 +372,14 @@ std::string MarkerProfile::to_yaml() const {
   o << "adapt: " << adapt << "\n";
   if (frame_height > 0) o << "frame-height: " << frame_height << "\n";
   o << "markers:\n";
+  // A name YAML would read as null is quoted so that it reads back as a name.
+  auto name = [](const std::string& n) {
+    return n == "null" || n == "Null" || n == "NULL" ? "\"" + n + "\"" : n;
+  };
   for (const auto& m : markers) {
-    o << "  - name: " << m.name << "\n";
-    if (!m.color.empty()) {
-      o << "    color: \"" << m.color << "\"\n";
+    o << "  - name: " << name(m.name) << "\n";
+    if (!m.colour.empty()) {
+      o << "    colour: \"" << m.colour << "\"\n";
       o << "    tolerance: " << m.tolerance << "\n";
     } else {
       o << "    hsv: {h: [" << m.hsv.h_lo << ", " << m.hsv.h_hi << "], s: [" << m.hsv.s_lo << ", "
@@ -294,6 +387,13 @@ std::string MarkerProfile::to_yaml() const {
     }
     o << "    size: " << m.size << "\n";
     if (m.position) o << "    position: [" << (*m.position)[0] << ", " << (*m.position)[1] << "]\n";
+  }
+  if (!bones.empty()) {
+    o << "bones: [";
+    for (std::size_t i = 0; i < bones.size(); ++i)
+      o << (i ? ", " : "") << "[" << name(markers[bones[i].a].name) << ", "
+        << name(markers[bones[i].b].name) << "]";
+    o << "]\n";
   }
   return o.str();
 }

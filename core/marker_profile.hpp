@@ -2,11 +2,12 @@
 //
 //   markers:
 //     - {name: head, hsv: {h: [350, 10], s: [0.5, 1], v: [0.3, 1]}, size: 6}
-//     - {name: lhand, color: "#20C040", tolerance: 0.2, size: 5, position: [0.3, 0.6]}
-//   adapt: 0.05          # optional: rate of the lighting-drift adaptation, 0 turns it off
+//     - {name: lhand, colour: "#20C040", tolerance: 0.2, size: 5, position: [0.3, 0.6]}
+//   bones: [[head, lhand]]  # optional: the figure's bones (by marker name)
+//   adapt: 0.05          # optional: rate of the lighting adaptation, 0 turns it off
 //
 // Hue is in degrees [0, 360) (a range with lo > hi wraps through 0), saturation and value in [0,
-// 1].
+// 1]. `color` is read as a spelling of `colour`, with a warning.
 #pragma once
 
 #include <array>
@@ -14,6 +15,8 @@
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "core/markers.hpp"
 
 namespace mimic {
 
@@ -31,7 +34,7 @@ struct HsvRange {
 struct MarkerSpec {
   std::string name;
   HsvRange hsv;          // what the detector uses (a reference colour is turned into a range)
-  std::string color;     // "#RRGGBB" when given as a reference colour, else empty
+  std::string colour;    // "#RRGGBB" when given as a reference colour, else empty
   double tolerance = 0;  // scalar tolerance of a reference colour (0 when given as a range)
   double size = 6;       // expected radius, pixels
   std::optional<std::array<double, 2>> position;  // optional rest position, fraction of frame
@@ -39,17 +42,34 @@ struct MarkerSpec {
 
 struct MarkerProfile {
   std::vector<MarkerSpec> markers;
-  double adapt = 0.05;  // lighting-drift adaptation rate; 0 = off
+  std::vector<Bone> bones;  // the figure's bones, by index into markers
+  double adapt = 0.05;      // lighting adaptation rate; 0 = off
   // Frame height at which the sizes were measured; 0 = sizes are absolute pixels. When set,
   // sizes scale with the height of the frames being tracked.
   double frame_height = 0;
 
+  // What parsing found doubtful but accepted, one line each ("file:line:column: what"): the
+  // spelling `color`, colour windows of different markers that overlap. Not written back.
+  std::vector<std::string> warnings;
+
   std::vector<std::string> names() const;
+  // The profile's markers and bones as a 2D layout.
+  Layout layout() const;
   // Parses YAML text; `file` names the source in errors (ParseError file:line:column).
   static MarkerProfile parse(std::string_view text, const std::string& file = "<profile>");
   static MarkerProfile load(const std::string& path);
   std::string to_yaml() const;
 };
+
+// Pairs of markers whose HSV windows overlap without being identical (identical windows are one
+// colour shared on purpose): a pixel in both goes to the better fit, so either may lose pixels.
+struct WindowOverlap {
+  std::size_t a = 0, b = 0;  // marker indices, a < b
+  HsvRange common;           // the overlap (hue, saturation and value ranges)
+};
+std::vector<WindowOverlap> window_overlaps(const std::vector<MarkerSpec>& markers);
+// "markers 'a' and 'b' have overlapping colour windows (hue 20..25, s 0.5..1, v 0.3..1)".
+std::string describe(const WindowOverlap& o, const std::vector<MarkerSpec>& markers);
 
 // The markers of the humanoid figure (core/humanoid.hpp), the profile markertrack uses when
 // none is given; shipped as pipelines/profiles/humanoid-markers.yaml.

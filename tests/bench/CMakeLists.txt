@@ -13,3 +13,8 @@ if(TARGET bench_servo)
     target_compile_definitions(bench_servo PRIVATE MIMIC_HAVE_USB_EMULATOR)
   endif()
 endif()
+# bench_capture renders MSR Action3D takes (the data set beside the checkout) and writes PNGs.
+if(TARGET bench_capture)
+  target_compile_definitions(bench_capture PRIVATE MIMIC_SHARED_DIR="${MIMIC_SHARED_DIR}")
+  target_link_libraries(bench_capture PRIVATE opencv_imgcodecs)
+endif()

@@ -11,7 +11,7 @@ adapt: 0.1
 markers:
   - {name: head, hsv: {h: [350, 10], s: [0.5, 1], v: [0.3, 1]}, size: 6}
   - name: lhand
-    color: "#00FF00"
+    colour: "#00FF00"
     tolerance: 0.2
     size: 4.5
     position: [0.25, 0.5]
@@ -39,7 +39,8 @@ markers:
   ASSERT_EQ(q.markers.size(), 2u);
   EXPECT_NEAR(q.markers[0].hsv.h_lo, 350, 1e-3);
   EXPECT_NEAR(q.markers[1].hsv.h_lo, 102, 1e-3);
-  EXPECT_EQ(q.markers[1].color, "#00FF00");
+  EXPECT_EQ(q.markers[1].colour, "#00FF00");
+  EXPECT_TRUE(p.warnings.empty());
 }
 
 static std::string error_of(const std::string& text) {
@@ -54,12 +55,19 @@ static std::string error_of(const std::string& text) {
 TEST(TrackProfile, ErrorsNameFileLineAndColumn) {
   EXPECT_EQ(error_of("markers:\n  - {name: a, hsv: {h: [0, 10], s: [0.5, 2], v: [0, 1]}}\n"),
             "p.yaml:2:42: marker 'a': hsv.s: 2 is outside [0, 1]");
+  EXPECT_EQ(error_of("markers:\n  - {name: a, colour: \"#12345\"}\n"),
+            "p.yaml:2:23: marker 'a': colour: expected \"#RRGGBB\"");
   EXPECT_EQ(error_of("markers:\n  - {name: a, color: \"#12345\"}\n"),
             "p.yaml:2:22: marker 'a': color: expected \"#RRGGBB\"");
+  EXPECT_EQ(error_of("markers:\n  - {name: a, color: \"#ff0000\", colour: \"#ff0000\"}\n"),
+            "p.yaml:2:22: marker 'a': 'color' and 'colour' are one key, give it once");
+  EXPECT_EQ(error_of("markers:\n  - {name: a, colour: \"#ff0000\", hsv: {h: [0, 9], s: [0, 1], "
+                     "v: [0, 1]}}\n"),
+            "p.yaml:2:5: marker 'a': give either 'hsv' or 'colour', not both");
   EXPECT_EQ(error_of("markers:\n  - {name: a}\n"),
-            "p.yaml:2:5: marker 'a': needs 'hsv' or 'color'");
-  EXPECT_EQ(error_of("markers:\n  - {name: a, color: \"#ff0000\", colour: 1}\n"),
-            "p.yaml:2:33: marker: unknown key 'colour' (expected one of name, hsv, color, "
+            "p.yaml:2:5: marker 'a': needs 'hsv' or 'colour'");
+  EXPECT_EQ(error_of("markers:\n  - {name: a, colour: \"#ff0000\", colr: 1}\n"),
+            "p.yaml:2:34: marker: unknown key 'colr' (expected one of name, hsv, colour, color, "
             "tolerance, size, position)");
   EXPECT_EQ(
       error_of("markers:\n  - {name: a, color: \"#ff0000\"}\n  - {name: a, color: \"#00ff00\"}\n"),
@@ -102,4 +110,66 @@ TEST(TrackProfile, ShippedHumanoidProfileIsTheDefault) {
     EXPECT_NEAR((*a.position)[0], (*b.position)[0], 1e-3) << a.name;
     EXPECT_NEAR((*a.position)[1], (*b.position)[1], 1e-3) << a.name;
   }
+}
+
+TEST(TrackProfile, ColorIsReadAsColourWithAWarning) {
+  const auto p = MarkerProfile::parse(
+      "markers:\n  - {name: a, colour: \"#ff0000\"}\n  - {name: b, color: \"#00ff00\"}\n", "p.yaml");
+  ASSERT_EQ(p.markers.size(), 2u);
+  EXPECT_EQ(p.markers[1].colour, "#00ff00");
+  ASSERT_EQ(p.warnings.size(), 1u);
+  EXPECT_EQ(p.warnings[0], "p.yaml:3:22: marker 'b': 'color' read as 'colour' (the key mimic writes)");
+  // Written back with the one spelling.
+  const std::string y = p.to_yaml();
+  EXPECT_EQ(y.find("color:"), std::string::npos) << y;
+  EXPECT_TRUE(MarkerProfile::parse(y).warnings.empty());
+}
+
+TEST(TrackProfile, BonesAreReadCheckedAndWrittenBack) {
+  const auto p = MarkerProfile::parse(R"(
+markers:
+  - {name: head, colour: "#ff0000"}
+  - {name: neck, colour: "#00ff00"}
+  - {name: hand, colour: "#0000ff"}
+bones: [[head, neck], [neck, hand]]
+)");
+  ASSERT_EQ(p.bones.size(), 2u);
+  EXPECT_EQ(p.bones[1], (mimic::Bone{1, 2}));
+  EXPECT_EQ(p.layout().bones_string(), "head-neck,neck-hand");
+  EXPECT_EQ(p.layout().names_string(), "head,neck,hand");
+  const auto q = MarkerProfile::parse(p.to_yaml());
+  EXPECT_EQ(q.bones, p.bones);
+
+  const std::string m = "markers:\n  - {name: a, colour: \"#ff0000\"}\n  - {name: b, colour: "
+                        "\"#00ff00\"}\n";
+  EXPECT_EQ(error_of(m + "bones: [[a, c]]\n"), "p.yaml:4:13: bone end 'c' is not one of the markers");
+  EXPECT_EQ(error_of(m + "bones: [[a, a]]\n"), "p.yaml:4:9: bone joins marker 'a' to itself");
+  EXPECT_EQ(error_of(m + "bones: [[a, b], [b, a]]\n"), "p.yaml:4:17: bone b-a given twice");
+  EXPECT_EQ(error_of(m + "bones: [a, b]\n"), "p.yaml:4:9: bone: expected [name, name]");
+  EXPECT_EQ(error_of(m + "bones: a\n"), "p.yaml:4:8: bones: expected a list of [name, name] pairs");
+}
+
+TEST(TrackProfile, OverlappingWindowsAreWarnedAboutByName) {
+  const auto p = MarkerProfile::parse(R"(
+markers:
+  - {name: red,    hsv: {h: [350, 12], s: [0.5, 1], v: [0.3, 1]}}
+  - {name: orange, hsv: {h: [8, 30], s: [0.5, 1], v: [0.3, 1]}}
+  - {name: pale,   hsv: {h: [0, 30], s: [0.1, 0.4], v: [0.5, 1]}}
+  - {name: twin1,  colour: "#0000ff"}
+  - {name: twin2,  colour: "#0000ff"}
+)",
+                                      "p.yaml");
+  // red/orange overlap in hue 8..12; pale has other saturations; the twins share one colour on
+  // purpose.
+  ASSERT_EQ(p.warnings.size(), 1u) << p.warnings[0];
+  EXPECT_EQ(p.warnings[0],
+            "p.yaml:4:5: markers 'red' and 'orange' have overlapping colour windows (hue 8..12, "
+            "saturation 0.5..1, value 0.3..1): a pixel in both goes to the closer colour, and "
+            "either marker may lose pixels");
+  const auto o = mimic::window_overlaps(p.markers);
+  ASSERT_EQ(o.size(), 1u);
+  EXPECT_EQ(o[0].a, 0u);
+  EXPECT_EQ(o[0].b, 1u);
+  // The shipped humanoid profile has none.
+  EXPECT_TRUE(mimic::window_overlaps(mimic::default_marker_profile().markers).empty());
 }

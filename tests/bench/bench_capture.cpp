@@ -1,0 +1,501 @@
+// The capture benchmark (docs/benchmarks.md, "Capture benchmark"): markertrack on MSR Action3D
+// motion drawn as marker videos unlike humanoidsrc (core/capture_scene.hpp), per condition and
+// with every condition at once, raw and through MJPG and H.264 (GStreamer), with the profile
+// written from the suit's true colours or proposed by `markers suggest` from the take's first
+// seconds, and the plain OpenCV approach for comparison. Scored by core/capture_score.hpp.
+//
+//   bench_capture [--split dev|held-out] [--per-subject N] [--frames N] [--rows a,b,...]
+//                 [--msr DIR] [--json FILE] [--write DIR]
+//
+// Parameters are chosen on the development takes (MSR training subjects 1, 3, 5, 7, 9); the
+// figures reported in docs/ come from the held-out takes (test subjects 2, 4, 6, 8, 10), the
+// default here.
+#include <gst/gst.h>
+
+#include <chrono>
+#include <ctime>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "capture_codec.hpp"
+#include "core/capture_scene.hpp"
+#include "core/capture_score.hpp"
+#include "core/error.hpp"
+#include "core/marker_detect.hpp"
+#include "core/marker_suggest.hpp"
+
+using namespace mimic;
+using capture::Conditions;
+
+namespace {
+
+struct Row {
+  std::string name;
+  Conditions cond;
+  std::string codec;                  // "", "mjpg", "h264"
+  std::string profile = "suit";       // "suit" or "suggest"
+  std::string tracker = "markertrack";  // or "opencv"
+};
+
+std::vector<Row> all_rows() {
+  std::vector<Row> r;
+  const Conditions none = Conditions::none(), all = Conditions::all();
+  r.push_back({"none", none, ""});
+  for (const char* c : {"clutter", "distractors", "lighting", "noise", "blur", "occlusion", "jumps",
+                        "drops", "shake"})
+    r.push_back({c, Conditions::parse(c), ""});
+  r.push_back({"mjpg", none, "mjpg"});
+  r.push_back({"h264", none, "h264"});
+  r.push_back({"all", all, ""});
+  r.push_back({"all+mjpg", all, "mjpg"});
+  r.push_back({"all+h264", all, "h264"});
+  r.push_back({"all,suggest", all, "", "suggest"});
+  r.push_back({"all+mjpg,suggest", all, "mjpg", "suggest"});
+  r.push_back({"all+h264,suggest", all, "h264", "suggest"});
+  r.push_back({"all,opencv", all, "", "suit", "opencv"});
+  return r;
+}
+
+// OpenCV's H is 0..179, S and V 0..255; a wrapping hue window needs two ranges.
+struct CvWindow {
+  cv::Scalar lo1, hi1, lo2, hi2;
+  bool wraps;
+};
+
+std::vector<CvWindow> cv_windows(const MarkerProfile& p) {
+  std::vector<CvWindow> out;
+  for (const auto& m : p.markers) {
+    const HsvRange& r = m.hsv;
+    CvWindow c{};
+    const double s0 = r.s_lo * 255, s1 = r.s_hi * 255, v0 = r.v_lo * 255, v1 = r.v_hi * 255;
+    c.wraps = r.h_lo > r.h_hi;
+    c.lo1 = {r.h_lo / 2, s0, v0};
+    c.hi1 = {c.wraps ? 180 : r.h_hi / 2, s1, v1};
+    c.lo2 = {0, s0, v0};
+    c.hi2 = {r.h_hi / 2, s1, v1};
+    out.push_back(c);
+  }
+  return out;
+}
+
+// The plain approach: per marker, HSV conversion, inRange and the moments of the whole mask.
+Frame opencv_track(const cv::Mat& bgr, const std::vector<CvWindow>& ws) {
+  cv::Mat hsv, mask, mask2;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  Frame f(ws.size());
+  for (std::size_t k = 0; k < ws.size(); ++k) {
+    cv::inRange(hsv, ws[k].lo1, ws[k].hi1, mask);
+    if (ws[k].wraps) {
+      cv::inRange(hsv, ws[k].lo2, ws[k].hi2, mask2);
+      mask |= mask2;
+    }
+    const cv::Moments mo = cv::moments(mask, true);
+    if (mo.m00 > 0) f.markers[k] = Marker::at(mo.m10 / mo.m00 + 0.5, mo.m01 / mo.m00 + 0.5);
+  }
+  return f;
+}
+
+Frame to_frame(const std::vector<MarkerResult>& res) {
+  Frame f(res.size());
+  for (std::size_t k = 0; k < res.size(); ++k)
+    if (res[k].visible) f.markers[k] = Marker::at(res[k].x, res[k].y, kNaN, res[k].confidence);
+  return f;
+}
+
+struct TakeResult {
+  std::string take;
+  capture::Score score;
+  double kbit_s = 0;  // encoded bitrate, when a codec was used
+  std::string note;
+};
+
+// Proposes a profile from the take's first two seconds, as `mimic markers suggest CLIP
+// --layout` does, from the frames the tracker will see (through the codec when there is one).
+MarkerProfile suggested_profile(const capture::Take& take, const std::string& codec,
+                                std::string& note) {
+  const std::size_t n = std::min<std::size_t>(take.frames(), std::size_t(2 * take.spec().fps));
+  std::vector<cv::Mat> clip;
+  cv::Mat bgr;
+  if (codec.empty()) {
+    for (std::size_t i = 0; i < n; ++i) {
+      take.render(i, bgr);
+      clip.push_back(bgr.clone());
+    }
+  } else {
+    capture_test::CodecRoundTrip rt(codec, take.spec().width, take.spec().height,
+                                    take.spec().fps, [&](std::size_t, const ImageView& v) {
+                                      cv::Mat yuv(v.height * 3 / 2, v.width, CV_8U);
+                                      for (int y = 0; y < v.height; ++y)
+                                        std::memcpy(yuv.ptr(y), v.data[0] + y * v.stride[0],
+                                                    std::size_t(v.width));
+                                      for (int p = 1; p < 3; ++p)
+                                        for (int y = 0; y < v.height / 2; ++y)
+                                          std::memcpy(yuv.ptr(v.height + (p - 1) * v.height / 4) +
+                                                          y * (v.width / 2),
+                                                      v.data[p] + y * v.stride[p],
+                                                      std::size_t(v.width / 2));
+                                      cv::Mat out;
+                                      cv::cvtColor(yuv, out, cv::COLOR_YUV2BGR_I420);
+                                      clip.push_back(out);
+                                    });
+    for (std::size_t i = 0; i < n; ++i) {
+      take.render(i, bgr);
+      rt.push(bgr);
+    }
+    rt.finish();
+  }
+  SuggestOptions o;
+  o.layout = capture::layout();
+  const Suggestion s = suggest_profile(clip, o);
+  note = std::to_string(s.markers.size()) + " markers in " + std::to_string(s.hue_clusters) +
+         " colours";
+  return s.profile;
+}
+
+int g_diag = 0;  // --diag N: print up to N failures per take
+
+// Detector frames per CPU second on the takes' frames held in memory (all conditions, raw BGR).
+double cpu_now() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+void speed(const std::vector<capture::TakeSpec>& specs, const std::string& msr, std::size_t frames) {
+  double total_cpu = 0;
+  long total_n = 0;
+  for (capture::TakeSpec s : specs) {
+    s.conditions = Conditions::all();
+    s.max_frames = frames;
+    const capture::Take take(s, msr);
+    std::vector<cv::Mat> f(take.frames());
+    for (std::size_t i = 0; i < f.size(); ++i) take.render(i, f[i]);
+    MarkerDetector det(capture::take_profile(take));
+    volatile double sink = 0;
+    const int reps = std::getenv("SPEED_REPS") ? std::atoi(std::getenv("SPEED_REPS")) : 3;
+    for (int rep = 0; rep < reps; ++rep) {
+      det.reset();
+      const double c0 = cpu_now();
+      for (const cv::Mat& m : f)
+        sink = sink + det.detect(packed_view(PixelFormat::BGR, m.data, m.cols, m.rows,
+                                             int(m.step)))[0].x;
+      const double c = cpu_now() - c0;
+      if (rep > 0) total_cpu += c, total_n += long(f.size());
+    }
+    // Warm: each frame right after it was made (in the cache, as in a pipeline).
+    {
+      det.reset();
+      double warm = 0;
+      cv::Mat w;
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        f[i].copyTo(w);
+        const double c0 = cpu_now();
+        sink = sink + det.detect(packed_view(PixelFormat::BGR, w.data, w.cols, w.rows,
+                                             int(w.step)))[0].x;
+        warm += cpu_now() - c0;
+      }
+      std::printf("speed %s: %zu frames, warm %.1f us/frame\n", s.name().c_str(), f.size(),
+                  1e6 * warm / double(f.size()));
+    }
+  }
+  std::printf("markertrack on the capture frames (all conditions, 640x480 BGR): %.0f fps (%.1f us/frame)\n",
+              double(total_n) / total_cpu, 1e6 * total_cpu / double(total_n));
+}
+
+// One line per failure of a frame (what the truth says, what was reported).
+void diagnose(const capture::FrameTruth& t, const std::vector<MarkerResult>& res,
+              const std::vector<int>& to_layout, int& budget) {
+  const Layout& l = capture::layout();
+  for (std::size_t k = 0; k < res.size() && budget > 0; ++k) {
+    if (to_layout[k] < 0) continue;
+    const capture::MarkerTruth& m = t.markers[std::size_t(to_layout[k])];
+    const MarkerResult& r = res[k];
+    const double e = std::hypot(r.x - m.x, r.y - m.y);
+    const double gate = std::max(2.5, 0.75 * m.radius);
+    const char* what = nullptr;
+    if (!m.visible && r.visible)
+      what = "HIDDEN-REPORTED";
+    else if (m.visible && !r.visible)
+      what = "MISS";
+    else if (m.visible && r.visible && e > gate)
+      what = "WRONG";
+    else if (m.visible && r.visible && e > 1.5)
+      what = "BIG-ERROR";
+    if (!what) continue;
+    --budget;
+    std::fprintf(stderr,
+                 "    frame %zu %s %s: truth (%.1f, %.1f) r %.1f seen %.2f%s; result (%.1f, %.1f) "
+                 "seen %.2f conf %.2f r %.1f, %.1f px off\n",
+                 t.index, l.names()[std::size_t(to_layout[k])].c_str(), what, m.x, m.y, m.radius,
+                 m.seen, t.bump ? " BUMP" : (t.dropped_before ? " DROP" : ""), r.x, r.y, r.seen,
+                 r.confidence, r.radius, e);
+  }
+}
+
+TakeResult run_take(const capture::Take& take, const Row& row) {
+  TakeResult r;
+  r.take = take.spec().name();
+  capture::Scorer scorer;
+  MarkerProfile profile;
+  if (row.profile == "suggest") {
+    try {
+      profile = suggested_profile(take, row.codec, r.note);
+    } catch (const Error& e) {
+      // A failed registration tracks nothing: every visible marker is missed.
+      r.note = std::string("suggest failed: ") + e.what();
+      for (std::size_t i = 0; i < take.frames(); ++i) scorer.frame(take.truth(i), Frame());
+      r.score = scorer.score();
+      return r;
+    }
+  } else {
+    profile = capture::take_profile(take);
+  }
+  // The profile's names in the layout's order (a suggested profile names the layout's markers).
+  const Layout& layout = capture::layout();
+  std::vector<int> to_layout(profile.markers.size(), -1);
+  for (std::size_t k = 0; k < profile.markers.size(); ++k)
+    if (auto i = layout.index_of(profile.markers[k].name)) to_layout[k] = int(*i);
+  auto in_layout = [&](const Frame& f) {
+    Frame out(layout.size());
+    for (std::size_t k = 0; k < f.markers.size(); ++k)
+      if (to_layout[k] >= 0) out.markers[std::size_t(to_layout[k])] = f.markers[k];
+    return out;
+  };
+  cv::Mat bgr;
+  int budget = g_diag;
+  if (row.tracker == "opencv") {
+    const auto ws = cv_windows(profile);
+    for (std::size_t i = 0; i < take.frames(); ++i) {
+      const capture::FrameTruth t = take.render(i, bgr);
+      scorer.frame(t, in_layout(opencv_track(bgr, ws)));
+    }
+  } else if (row.codec.empty()) {
+    MarkerDetector det(profile);
+    for (std::size_t i = 0; i < take.frames(); ++i) {
+      const capture::FrameTruth t = take.render(i, bgr);
+      const auto& res = det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows,
+                                               int(bgr.step)));
+      scorer.frame(t, in_layout(to_frame(res)));
+      if (budget > 0) diagnose(t, res, to_layout, budget);
+    }
+  } else {
+    MarkerDetector det(profile);
+    std::vector<capture::FrameTruth> truths;
+    capture_test::CodecRoundTrip rt(row.codec, take.spec().width, take.spec().height,
+                                    take.spec().fps, [&](std::size_t i, const ImageView& v) {
+                                      const auto& res = det.detect(v);
+                                      scorer.frame(truths.at(i), in_layout(to_frame(res)));
+                                      if (budget > 0) diagnose(truths.at(i), res, to_layout, budget);
+                                    });
+    for (std::size_t i = 0; i < take.frames(); ++i) {
+      truths.push_back(take.render(i, bgr));
+      rt.push(bgr);
+    }
+    rt.finish();
+    r.kbit_s = double(rt.encoded_bytes()) * 8 / 1000 / (double(take.frames()) / take.spec().fps);
+  }
+  r.score = scorer.score();
+  return r;
+}
+
+void write_take(const capture::Take& take, const std::string& dir) {
+  std::filesystem::create_directories(dir);
+  cv::Mat bgr;
+  std::ofstream truth(dir + "/truth.csv");
+  truth << "frame,time,bump,dropped";
+  for (const auto& m : capture::suit()) truth << "," << m.name << ".x," << m.name << ".y,"
+                                             << m.name << ".r," << m.name << ".seen";
+  truth << "\n";
+  for (std::size_t i = 0; i < take.frames(); ++i) {
+    const capture::FrameTruth t = take.render(i, bgr);
+    char name[64];
+    std::snprintf(name, sizeof name, "/frame%04zu.png", i);
+    cv::imwrite(dir + name, bgr);
+    truth << i << "," << t.time << "," << t.bump << "," << t.dropped_before;
+    for (const auto& m : t.markers) truth << "," << m.x << "," << m.y << "," << m.radius << "," << m.seen;
+    truth << "\n";
+  }
+  std::ofstream(dir + "/profile.yaml") << capture::take_profile(take).to_yaml();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gst_init(&argc, &argv);
+  cv::setNumThreads(1);
+  std::string split = "held-out", json, write_dir, rows_arg;
+  std::string msr = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+  int per_subject = 2;
+  std::size_t frames = 0;
+  bool speed_only = false;
+  for (int i = 1; i < argc; ++i) {
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "bench_capture: %s needs a value\n", argv[i]);
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (!std::strcmp(argv[i], "--split"))
+      split = next();
+    else if (!std::strcmp(argv[i], "--per-subject"))
+      per_subject = std::atoi(next().c_str());
+    else if (!std::strcmp(argv[i], "--frames"))
+      frames = std::size_t(std::atol(next().c_str()));
+    else if (!std::strcmp(argv[i], "--rows"))
+      rows_arg = next();
+    else if (!std::strcmp(argv[i], "--msr"))
+      msr = next();
+    else if (!std::strcmp(argv[i], "--json"))
+      json = next();
+    else if (!std::strcmp(argv[i], "--write"))
+      write_dir = next();
+    else if (!std::strcmp(argv[i], "--diag"))
+      g_diag = std::atoi(next().c_str());
+    else if (!std::strcmp(argv[i], "--speed"))
+      speed_only = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
+                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR]\n");
+      return 2;
+    }
+  }
+  if (split != "dev" && split != "held-out") {
+    std::fprintf(stderr, "bench_capture: --split is dev or held-out\n");
+    return 2;
+  }
+  std::vector<Row> rows = all_rows();
+  if (!rows_arg.empty()) {
+    std::vector<Row> pick;
+    std::size_t a = 0;
+    while (a <= rows_arg.size()) {
+      std::size_t b = rows_arg.find(';', a);
+      if (b == std::string::npos) b = rows_arg.size();
+      const std::string want = rows_arg.substr(a, b - a);
+      bool ok = false;
+      for (const Row& r : rows)
+        if (r.name == want) pick.push_back(r), ok = true;
+      if (!ok) {
+        std::fprintf(stderr, "bench_capture: unknown row '%s'; rows:", want.c_str());
+        for (const Row& r : rows) std::fprintf(stderr, " %s", r.name.c_str());
+        std::fprintf(stderr, " (separate with ';')\n");
+        return 2;
+      }
+      a = b + 1;
+    }
+    rows = pick;
+  }
+  std::vector<capture::TakeSpec> specs;
+  try {
+    specs = capture::benchmark_takes(
+        msr, split == "dev" ? capture::Split::Development : capture::Split::HeldOut, per_subject,
+        Conditions::none());
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_capture: %s\n", e.what());
+    return 1;
+  }
+  for (auto& s : specs) s.max_frames = frames;
+  if (speed_only) {
+    speed(specs, msr, frames ? frames : 240);
+    return 0;
+  }
+  if (!write_dir.empty()) {
+    capture::TakeSpec s = specs.front();
+    s.conditions = rows.front().cond;
+    write_take(capture::Take(s, msr), write_dir);
+    std::printf("bench_capture: wrote %s (%s, %s)\n", write_dir.c_str(), s.name().c_str(),
+                s.conditions.name().c_str());
+    return 0;
+  }
+  const capture::Targets targets;
+  nlohmann::json out;
+  out["split"] = split;
+  out["takes"] = nlohmann::json::array();
+  for (const auto& s : specs) out["takes"].push_back(s.name());
+  std::printf("capture benchmark, %s takes (%zu): ", split.c_str(), specs.size());
+  for (const auto& s : specs) std::printf("%s ", s.name().c_str());
+  std::printf("\n\n| condition | frames | found | mean error | p99 error | swaps | invented | "
+              "hidden reported | reappearances met | kbit/s | targets |\n"
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+  std::fflush(stdout);
+  for (const Row& row : rows) {
+    const auto t0 = std::chrono::steady_clock::now();
+    capture::Score total;
+    double kbit = 0;
+    nlohmann::json jt = nlohmann::json::array();
+    for (capture::TakeSpec s : specs) {
+      s.conditions = row.cond;
+      const capture::Take take(s, msr);
+      const TakeResult r = run_take(take, row);
+      total.add(r.score);
+      kbit += r.kbit_s / double(specs.size());
+      jt.push_back({{"take", r.take},
+                    {"summary", r.score.summary()},
+                    {"found", r.score.found_rate()},
+                    {"mean_error", r.score.mean_error()},
+                    {"p99_error", r.score.percentile(0.99)},
+                    {"swaps", r.score.swaps},
+                    {"invented", r.score.invented()},
+                    {"hidden_reported", r.score.hidden_reported},
+                    {"hidden", r.score.hidden},
+                    {"reappear", r.score.reappear},
+                    {"reappear_found", r.score.reappear_found},
+                    {"kbit_s", r.kbit_s},
+                    {"note", r.note}});
+      std::fprintf(stderr, "  %s %s: %s%s%s\n", row.name.c_str(), r.take.c_str(),
+                   r.score.summary().c_str(), r.note.empty() ? "" : "; ", r.note.c_str());
+    }
+    const std::string missed = targets.missed(total);
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    char kb[32] = "";
+    if (!row.codec.empty()) std::snprintf(kb, sizeof kb, "%.0f", kbit);
+    std::printf("| %s | %ld | %.2f %% | %.3f px | %.3f px | %ld | %ld | %ld of %ld (%.3f %%) | %ld "
+                "of %ld | %s | %s |\n",
+                row.name.c_str(), total.frames, 100 * total.found_rate(), total.mean_error(),
+                total.percentile(0.99), total.swaps, total.invented(), total.hidden_reported,
+                total.hidden, 100 * total.hidden_rate(), total.reappear_found, total.reappear, kb,
+                missed.empty() ? "met" : missed.c_str());
+    std::fflush(stdout);
+    out["rows"].push_back({{"condition", row.name},
+                           {"conditions", row.cond.name()},
+                           {"codec", row.codec},
+                           {"profile", row.profile},
+                           {"tracker", row.tracker},
+                           {"frames", total.frames},
+                           {"visible", total.visible},
+                           {"found", total.found_rate()},
+                           {"mean_error", total.mean_error()},
+                           {"p99_error", total.percentile(0.99)},
+                           {"swaps", total.swaps},
+                           {"wrong", total.wrong},
+                           {"invented", total.invented()},
+                           {"hidden", total.hidden},
+                           {"hidden_reported", total.hidden_reported},
+                           {"reappear", total.reappear},
+                           {"reappear_found", total.reappear_found},
+                           {"kbit_s", kbit},
+                           {"targets_missed", missed},
+                           {"seconds", secs},
+                           {"takes", jt}});
+  }
+  if (!json.empty()) {
+    std::ofstream f(json);
+    f << out.dump(2) << "\n";
+    if (!f) {
+      std::fprintf(stderr, "bench_capture: cannot write %s\n", json.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
