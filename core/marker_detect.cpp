@@ -3,11 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
-#include <x86intrin.h>
 #include <limits>
 #include <map>
 
@@ -577,7 +574,6 @@ struct MarkerDetector::Impl {
     auto entry = [&](int x, int y) -> int {
       std::uint16_t& v = cell(x, y);
       if (v == 0xFFFF) {
-        ++prof_entries;
         const std::uint16_t e = lut[rd.fine_key(x, y)];
         v = (e >> 8) == cls ? std::uint16_t(e & 0xFF) : 0;
       }
@@ -630,7 +626,7 @@ struct MarkerDetector::Impl {
         bool prev = false;
         for (int i = std::max(ox, xl - 1); i <= std::min(ex, xr + 1); ++i) {
           const bool m = !seen(i, ny) && entry(i, ny);
-          if (m && !prev) stack.push_back({i, ny}), ++prof_push;
+          if (m && !prev) stack.push_back({i, ny});
           prev = m;
         }
       }
@@ -804,7 +800,6 @@ struct MarkerDetector::Impl {
         for (int x = gx0; x <= x1; x += 16) rd.prefetch(x, yn);
       int run_c = kNone, run = 0;
       for (int x = gx0, col = 0; x <= x1; x += step, ++col) {
-        ++prof_probes;
         const int c = co[rd.key(x, y)];
         run = c == run_c ? run + 1 : 1;
         run_c = c;
@@ -813,12 +808,10 @@ struct MarkerDetector::Impl {
         vr = c == vc ? vr + 1 : 1;
         vc = std::uint8_t(c);
         if (c == kNone || !want[std::size_t(c)] || filled(std::size_t(c), x, y)) continue;
-        ++prof_hits;
         const ColourClass& cc = classes[std::size_t(c)];
         const double r = cc.base_radius * scale;
         const int lim = int(std::ceil(2.4 * r / step)) + 1;
         if (run > lim || vr > lim) {
-          ++prof_ring;
           continue;
         }
         // The blob's rows, asked for at once (the fill reads them one after another).
@@ -830,8 +823,6 @@ struct MarkerDetector::Impl {
         Blob b;
         const int max_n = int(8 * kPi * r * r) + 64;
         fill(rd, lut, x, y, c, max_n, std::max(2, int(0.6 * r)), int(3 * class_radius(c)) + 4, b);
-        ++prof_fills;
-        prof_px += b.n;
         derive(b);
         if (b.oversize)
           big[std::size_t(c)].push_back({b.x0, b.y0, b.x1, b.y1});
@@ -869,29 +860,6 @@ struct MarkerDetector::Impl {
   double track_gate(std::size_t k) const {
     const Track& t = tracks[k];
     return std::clamp(8 + 1.5 * dist(t.vx, t.vy) + radius_of(k), 10.0, opt.search_radius);
-  }
-
-  // Profiling counters (MIMIC_TRACK_PROFILE=1 prints them at the end; temporary).
-  double prof_t[6] = {0, 0, 0, 0, 0, 0};
-  long prof_entries = 0, prof_push = 0;
-  long prof_probes = 0, prof_hits = 0, prof_ring = 0, prof_fills = 0, prof_px = 0, prof_full = 0,
-       prof_win = 0, prof_frames = 0;
-  ~Impl() {
-    if (std::getenv("MIMIC_TRACK_PROFILE") && prof_frames)
-      std::fprintf(stderr,
-                   "profile: %ld frames, per frame: probes %.0f hits %.0f ring-skips %.0f fills "
-                   "%.0f fill-px %.0f full-scans %.2f windows %.1f\n",
-                   prof_frames, double(prof_probes) / prof_frames, double(prof_hits) / prof_frames,
-                   double(prof_ring) / prof_frames, double(prof_fills) / prof_frames,
-                   double(prof_px) / prof_frames, double(prof_full) / prof_frames,
-                   double(prof_win) / prof_frames);
-    if (std::getenv("MIMIC_TRACK_PROFILE") && prof_frames)
-      std::fprintf(stderr, "  us/frame: windows %.1f assign %.1f missing-scan %.1f reacquire %.1f rest %.1f fills %.1f\n",
-                   prof_t[0] / prof_frames, prof_t[1] / prof_frames, prof_t[2] / prof_frames,
-                   prof_t[3] / prof_frames, prof_t[4] / prof_frames, prof_t[5] / prof_frames);
-    if (std::getenv("MIMIC_TRACK_PROFILE") && prof_frames)
-      std::fprintf(stderr, "  entries %.0f pushes %.0f\n", double(prof_entries) / prof_frames,
-                   double(prof_push) / prof_frames);
   }
 
   static int step_for(double r) { return std::clamp(int(std::floor(0.85 * r)), 2, 16); }
@@ -1066,8 +1034,6 @@ struct MarkerDetector::Impl {
     const double diag = dist(double(vw), double(vh));
     std::vector<char> want(nc, 0);
 
-    auto tick = [] { return double(__rdtsc()) / 2000.0; };  // ~us at 2 GHz (temporary)
-    double t0 = tick();
     // 1. Markers found in the previous frame: a window around their prediction.
     for (std::size_t k = 0; k < nm; ++k) {
       const Track& t = tracks[k];
@@ -1081,12 +1047,7 @@ struct MarkerDetector::Impl {
       scan(rd, lut, co, int(px - half), int(py - half), int(px + half), int(py + half), step_for(r),
            want);
     }
-    double tm = tick();
-    prof_t[5] += tm - t0;
     for (std::size_t c = 0; c < nc; ++c) mark_strays(c);
-    double t1 = tick();
-    prof_t[0] += t1 - t0;
-    t0 = t1;
 
     // 2. Per colour: the tracked markers take the best blobs near their predictions.
     std::vector<Want> wants;
@@ -1148,9 +1109,6 @@ struct MarkerDetector::Impl {
       take(c);
     }
 
-    t1 = tick();
-    prof_t[1] += t1 - t0;
-    t0 = t1;
     // 3. The markers still missing: the whole frame is searched for their colours, now.
     std::vector<std::size_t> missing;
     for (std::size_t k = 0; k < nm; ++k)
@@ -1180,8 +1138,7 @@ struct MarkerDetector::Impl {
         want[class_of[k]] = 1;
         step = std::min(step, step_for(radius_of(k)));
       }
-      if (step < (1 << 20)) scan(rd, lut, co, 0, 0, vw - 1, vh - 1, step, want), ++prof_full;
-      prof_win += long(windows.size());
+      if (step < (1 << 20)) scan(rd, lut, co, 0, 0, vw - 1, vh - 1, step, want);
       for (std::size_t c = 0; c < nc; ++c)
         if (want[c]) scanned_full[c] = 1;
       std::vector<char> one(nc, 0);
@@ -1195,9 +1152,6 @@ struct MarkerDetector::Impl {
         scan(rd, lut, co, w[0], w[1], w[2], w[3], st, one);
       }
       for (std::size_t c = 0; c < nc; ++c) mark_strays(c);
-      t1 = tick();
-      prof_t[2] += t1 - t0;
-      t0 = t1;
 
       // A jump (camera bump, dropped frames): markers tracked until the previous frame all
       // missing at once, their blobs displaced by one offset.
@@ -1331,23 +1285,6 @@ struct MarkerDetector::Impl {
       }
     }
 
-    if (const char* dbg = std::getenv("MIMIC_TRACK_DEBUG")) {
-      const std::size_t k = std::size_t(std::atoi(dbg));
-      if (k < nm) {
-        const std::size_t c = class_of[k];
-        std::fprintf(stderr, "f%llu k%zu lost %d at (%.1f,%.1f) v(%.1f,%.1f) aref %.1f assigned %d cands:",
-                     (unsigned long long)frame_no, k, tracks[k].lost, tracks[k].x, tracks[k].y,
-                     tracks[k].vx, tracks[k].vy, area_of(k), assigned[k]);
-        for (const Blob& b : cands[c])
-          std::fprintf(stderr, " [(%.1f,%.1f) a%.1f n%d e%.2f f%.2f conf%.2f geo%d t%d s%d]", b.cx, b.cy,
-                       b.area, b.n, b.elong, b.fill, conf(b, k), int(geometry_ok(k, b)), int(b.taken),
-                       b.stray);
-        std::fprintf(stderr, "\n");
-      }
-    }
-    t1 = tick();
-    prof_t[3] += t1 - t0;
-    t0 = t1;
     // 4. Tracks, results, what was learned.
     std::array<std::vector<double>, 3> ratios;
     for (std::size_t k = 0; k < nm; ++k) {
@@ -1473,7 +1410,6 @@ struct MarkerDetector::Impl {
       // every change (cheap).
       if (changed) yuv_valid = false;
     }
-    prof_t[4] += tick() - t0;
   }
 
   void detect(const ImageView& im) {
@@ -1483,7 +1419,6 @@ struct MarkerDetector::Impl {
                                                             im.format == PixelFormat::YV12))))
       throw Error(std::string("marker detection: missing planes for ") + to_string(im.format));
     begin_frame(im);
-    ++prof_frames;
     switch (im.format) {
       case PixelFormat::RGB:
         run<PackedReader<3, 0, 1, 2>>(im);

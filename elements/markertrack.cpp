@@ -17,6 +17,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/error.hpp"
 #include "core/marker_detect.hpp"
@@ -46,7 +47,8 @@ struct Settings {
 // A detector for a profile: made from the Settings, used by the streaming thread.
 struct Tracker {
   std::unique_ptr<mimic::MarkerDetector> detector;
-  mimic::Layout layout;
+  mimic::Layout layout;               // the profile's markers and bones
+  std::vector<std::string> warnings;  // what the profile's reader found doubtful
 };
 
 // The streaming thread's, between start() and stop().
@@ -90,7 +92,8 @@ Tracker make_tracker(const Settings& s) {
                                                  return mimic::MarkerProfile::load(s.profile);
                                                });
   Tracker t;
-  t.layout = mimic::Layout(p.names(), 2);
+  t.layout = p.layout();
+  t.warnings = p.warnings;
   t.detector = std::make_unique<mimic::MarkerDetector>(std::move(p), options_of(s));
   return t;
 }
@@ -261,6 +264,9 @@ gboolean start(GstBaseTransform* bt) {
                       ("profile=%s", s.profile.empty() ? "(built-in)" : s.profile.c_str()));
     return FALSE;
   }
+  for (const std::string& w : st->tracker.warnings)
+    GST_ELEMENT_WARNING(self, RESOURCE, SETTINGS, ("Marker profile: %s", w.c_str()),
+                        ("profile=%s", s.profile.c_str()));
   st->options = options_of(s);
   GST_INFO_OBJECT(self, "started with %zu markers", st->tracker.layout.size());
   delete self->state;

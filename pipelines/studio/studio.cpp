@@ -104,47 +104,29 @@ std::array<double, 2> pair_of(const json& j, const char* what) {
   return {j[0].get<double>(), j[1].get<double>()};
 }
 
-// Bones in a marker profile: session "tracking" (#12) adds MarkerProfile::bones; until that is in
-// the build the page's bones are drawn and kept on the page but not written (a profile with a
-// `bones` key would be refused by this build's markertrack).
-template <typename P>
-constexpr bool kProfileHasBones = requires(P p) {
-  p.bones;
-};
-
-template <typename P>
-void set_bones(P& p, const json& bones) {
-  if constexpr (kProfileHasBones<P>) {
-    if (!bones.is_array()) throw HttpError(400, "bones: expected a list of [name, name] pairs");
-    for (const json& b : bones) {
-      if (!b.is_array() || b.size() != 2 || !b[0].is_string() || !b[1].is_string())
-        throw HttpError(400, "bones: expected [name, name] pairs");
-      std::size_t end[2];
-      for (int k = 0; k < 2; ++k) {
-        const std::string name = b[k].get<std::string>();
-        auto it = std::find_if(p.markers.begin(), p.markers.end(),
-                               [&](const MarkerSpec& m) { return m.name == name; });
-        if (it == p.markers.end())
-          throw HttpError(422, "bone " + b[0].get<std::string>() + "-" + b[1].get<std::string>() +
-                                   ": '" + name + "' is not a named marker");
-        end[k] = std::size_t(it - p.markers.begin());
-      }
-      p.bones.push_back(Bone{end[0], end[1]});
+// The page's bones ([[name, name], ...]) into the profile (MarkerProfile::bones, by index).
+void set_bones(MarkerProfile& p, const json& bones) {
+  if (!bones.is_array()) throw HttpError(400, "bones: expected a list of [name, name] pairs");
+  for (const json& b : bones) {
+    if (!b.is_array() || b.size() != 2 || !b[0].is_string() || !b[1].is_string())
+      throw HttpError(400, "bones: expected [name, name] pairs");
+    std::size_t end[2];
+    for (int k = 0; k < 2; ++k) {
+      const std::string name = b[k].get<std::string>();
+      auto it = std::find_if(p.markers.begin(), p.markers.end(),
+                             [&](const MarkerSpec& m) { return m.name == name; });
+      if (it == p.markers.end())
+        throw HttpError(422, "bone " + b[0].get<std::string>() + "-" + b[1].get<std::string>() +
+                                 ": '" + name + "' is not a named marker");
+      end[k] = std::size_t(it - p.markers.begin());
     }
-  } else {
-    (void)p;
-    (void)bones;
+    p.bones.push_back(Bone{end[0], end[1]});
   }
 }
 
-template <typename P>
-json bones_json(const P& p) {
+json bones_json(const MarkerProfile& p) {
   json out = json::array();
-  if constexpr (kProfileHasBones<P>) {
-    for (const Bone& b : p.bones) out.push_back({p.markers[b.a].name, p.markers[b.b].name});
-  } else {
-    (void)p;
-  }
+  for (const Bone& b : p.bones) out.push_back({p.markers[b.a].name, p.markers[b.b].name});
   return out;
 }
 

@@ -1,8 +1,9 @@
 // The capture benchmark (docs/benchmarks.md, "Capture benchmark"): markertrack on MSR Action3D
 // motion drawn as marker videos unlike humanoidsrc (core/capture_scene.hpp), per condition and
-// with every condition at once, raw and through MJPG and H.264 (GStreamer), with the profile
-// written from the suit's true colours or proposed by `markers suggest` from the take's first
-// seconds, and the plain OpenCV approach for comparison. Scored by core/capture_score.hpp.
+// with every condition at once, raw and through MJPG and H.264 (GStreamer), with the profile a
+// careful user writes from the suit's true colours and the take's first frame
+// (capture::take_profile), and the plain OpenCV approach for comparison. Scored by
+// core/capture_score.hpp. (Registration by `markers suggest` is not benchmarked yet.)
 //
 //   bench_capture [--split dev|held-out] [--per-subject N] [--frames N] [--rows a,b,...]
 //                 [--msr DIR] [--json FILE] [--write DIR]
@@ -31,7 +32,6 @@
 #include "core/capture_score.hpp"
 #include "core/error.hpp"
 #include "core/marker_detect.hpp"
-#include "core/marker_suggest.hpp"
 
 using namespace mimic;
 using capture::Conditions;
@@ -42,7 +42,7 @@ struct Row {
   std::string name;
   Conditions cond;
   std::string codec;                  // "", "mjpg", "h264"
-  std::string profile = "suit";       // "suit" or "suggest"
+  std::string profile = "suit";       // the profile: "suit" (capture::take_profile)
   std::string tracker = "markertrack";  // or "opencv"
 };
 
@@ -58,9 +58,6 @@ std::vector<Row> all_rows() {
   r.push_back({"all", all, ""});
   r.push_back({"all+mjpg", all, "mjpg"});
   r.push_back({"all+h264", all, "h264"});
-  r.push_back({"all,suggest", all, "", "suggest"});
-  r.push_back({"all+mjpg,suggest", all, "mjpg", "suggest"});
-  r.push_back({"all+h264,suggest", all, "h264", "suggest"});
   r.push_back({"all,opencv", all, "", "suit", "opencv"});
   return r;
 }
@@ -117,49 +114,6 @@ struct TakeResult {
   double kbit_s = 0;  // encoded bitrate, when a codec was used
   std::string note;
 };
-
-// Proposes a profile from the take's first two seconds, as `mimic markers suggest CLIP
-// --layout` does, from the frames the tracker will see (through the codec when there is one).
-MarkerProfile suggested_profile(const capture::Take& take, const std::string& codec,
-                                std::string& note) {
-  const std::size_t n = std::min<std::size_t>(take.frames(), std::size_t(2 * take.spec().fps));
-  std::vector<cv::Mat> clip;
-  cv::Mat bgr;
-  if (codec.empty()) {
-    for (std::size_t i = 0; i < n; ++i) {
-      take.render(i, bgr);
-      clip.push_back(bgr.clone());
-    }
-  } else {
-    capture_test::CodecRoundTrip rt(codec, take.spec().width, take.spec().height,
-                                    take.spec().fps, [&](std::size_t, const ImageView& v) {
-                                      cv::Mat yuv(v.height * 3 / 2, v.width, CV_8U);
-                                      for (int y = 0; y < v.height; ++y)
-                                        std::memcpy(yuv.ptr(y), v.data[0] + y * v.stride[0],
-                                                    std::size_t(v.width));
-                                      for (int p = 1; p < 3; ++p)
-                                        for (int y = 0; y < v.height / 2; ++y)
-                                          std::memcpy(yuv.ptr(v.height + (p - 1) * v.height / 4) +
-                                                          y * (v.width / 2),
-                                                      v.data[p] + y * v.stride[p],
-                                                      std::size_t(v.width / 2));
-                                      cv::Mat out;
-                                      cv::cvtColor(yuv, out, cv::COLOR_YUV2BGR_I420);
-                                      clip.push_back(out);
-                                    });
-    for (std::size_t i = 0; i < n; ++i) {
-      take.render(i, bgr);
-      rt.push(bgr);
-    }
-    rt.finish();
-  }
-  SuggestOptions o;
-  o.layout = capture::layout();
-  const Suggestion s = suggest_profile(clip, o);
-  note = std::to_string(s.markers.size()) + " markers in " + std::to_string(s.hue_clusters) +
-         " colours";
-  return s.profile;
-}
 
 int g_diag = 0;  // --diag N: print up to N failures per take
 
@@ -245,21 +199,8 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
   TakeResult r;
   r.take = take.spec().name();
   capture::Scorer scorer;
-  MarkerProfile profile;
-  if (row.profile == "suggest") {
-    try {
-      profile = suggested_profile(take, row.codec, r.note);
-    } catch (const Error& e) {
-      // A failed registration tracks nothing: every visible marker is missed.
-      r.note = std::string("suggest failed: ") + e.what();
-      for (std::size_t i = 0; i < take.frames(); ++i) scorer.frame(take.truth(i), Frame());
-      r.score = scorer.score();
-      return r;
-    }
-  } else {
-    profile = capture::take_profile(take);
-  }
-  // The profile's names in the layout's order (a suggested profile names the layout's markers).
+  const MarkerProfile profile = capture::take_profile(take);
+  // The profile's names in the layout's order.
   const Layout& layout = capture::layout();
   std::vector<int> to_layout(profile.markers.size(), -1);
   for (std::size_t k = 0; k < profile.markers.size(); ++k)

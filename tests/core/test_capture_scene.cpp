@@ -25,7 +25,7 @@ bool have_data() { return std::filesystem::exists(kDir + "/a10_s01_e01_skeleton.
 TakeSpec spec(const Conditions& c, std::size_t frames = 90) {
   TakeSpec s;
   s.subject = 1;
-  s.actions = {10, 2};
+  s.actions = {12, 10};  // side boxing (a forearm crosses the body), hand clap
   s.seed = 77;
   s.conditions = c;
   s.max_frames = frames;

@@ -162,12 +162,11 @@ class StudioInBrowser(unittest.TestCase):
         self.wait(lambda d: os.path.exists(profile), 10, "the profile saved")
         d.save_screenshot(os.path.join(self.shots, "register.png"))
         text = open(profile).read()
-        if "bones:" in text:  # marker profiles with bones (#12) in this build
-            self.assertEqual(text.count("["), text.count("]"))
-            self.assertEqual(len(self.js("return window.studio.bones")), 10)
-            self.assertIn("[head, neck]", text.replace('"', ""))
-        else:
-            print("  note: this build's marker profiles have no bones yet (#12); not saved")
+        # The profile carries the accepted bones (MarkerProfile::bones, #12).
+        self.assertIn("bones:", text)
+        self.assertEqual(text.count("["), text.count("]"))
+        self.assertEqual(len(self.js("return window.studio.bones")), 10)
+        self.assertIn("[head, neck]", text.replace('"', ""))
 
         phase("registered")
         # Saving again asks first; refusing keeps the file as it was.

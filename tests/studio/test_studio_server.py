@@ -174,8 +174,8 @@ class Server(unittest.TestCase):
         status, j = s.request("POST", "/api/save", {"kind": "profile", "path": "bones.yaml",
                                                     "data": profile, "overwrite": True})
         self.assertEqual(status, 200, j)
-        if "bones:" not in open(os.path.join(self.dir, "bones.yaml")).read():
-            self.skipTest("this build's marker profiles have no bones yet (session tracking, #12)")
+        self.assertIn("bones: [[head, neck], [neck, waist]]",
+                      open(os.path.join(self.dir, "bones.yaml")).read().replace('"', ""))
         status, j = s.request("GET", "/api/load?kind=profile&path=bones.yaml")
         self.assertEqual(j["profile"]["bones"], [["head", "neck"], ["neck", "waist"]])
         status, j = s.request("POST", "/api/save", {
