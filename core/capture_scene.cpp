@@ -111,17 +111,17 @@ enum class Shade { Flat, Cylinder, Dome, Ball, Sticker };
 
 struct Shape {
   enum Kind { Capsule, Ellipse, Hull, Disc } kind = Disc;
-  double key = 0;  // depth: larger is farther (drawn first)
-  P2 a, b;         // capsule axis; ellipse / disc centre in a
+  double key = 0;         // depth: larger is farther (drawn first)
+  P2 a, b;                // capsule axis; ellipse / disc centre in a
   double ra = 0, rb = 0;  // capsule radii at a and b; ellipse radii; disc radius in ra
   double ang = 0;         // ellipse angle
   std::vector<P2> hull;   // convex polygon (counter-clockwise in image coordinates)
   double round = 0;       // hull rounding
   cv::Vec3d rgb;          // base colour, 0..1
   Shade shade = Shade::Flat;
-  int marker = -1;    // suit marker index, -1 for anything else
-  std::vector<int> joints;  // the MSR joints this body part touches
-  double gloss = 0;   // specular strength of a ball
+  int marker = -1;                       // suit marker index, -1 for anything else
+  std::vector<int> joints;               // the MSR joints this body part touches
+  double gloss = 0;                      // specular strength of a ball
   int x0 = 0, y0 = 0, x1 = -1, y1 = -1;  // pixel bounding box (inclusive)
 
   void bound(int W, int H) {
@@ -215,9 +215,10 @@ struct Shape {
         }
         const double u = std::min(1.0, rel);
         const double k = 0.72 + 0.22 * std::sqrt(std::max(0.0, 1 - u * u)) + 0.12 * side;
-        const double grain = 1 + 0.035 * (hash01(std::uint64_t(int(x) * 73856093) ^
-                                                 std::uint64_t(int(y) * 19349663)) -
-                                          0.5);
+        const double grain =
+            1 +
+            0.035 *
+                (hash01(std::uint64_t(int(x) * 73856093) ^ std::uint64_t(int(y) * 19349663)) - 0.5);
         return rgb * (k * grain);
       }
       case Shade::Dome: {
@@ -226,7 +227,8 @@ struct Shape {
         const double dx = (x - a.x) / ra, dy = (y - a.y) / rb;
         (void)c, (void)s;
         const double nz = std::sqrt(1 - u * u);
-        const double k = 0.62 + 0.38 * std::max(0.0, (dx * light.x + dy * light.y) * 0.6 + nz * 0.8);
+        const double k =
+            0.62 + 0.38 * std::max(0.0, (dx * light.x + dy * light.y) * 0.6 + nz * 0.8);
         return rgb * k;
       }
       case Shade::Ball: {
@@ -376,9 +378,9 @@ MarkerProfile suit_profile() {
 
 std::string Conditions::name() const {
   const std::pair<bool, const char*> parts[] = {
-      {clutter, "clutter"}, {distractors, "distractors"}, {lighting, "lighting"},
-      {noise, "noise"},     {blur, "blur"},               {occlusion, "occlusion"},
-      {jumps, "jumps"},     {drops, "drops"},             {shake, "shake"}};
+      {clutter, "clutter"}, {distractors, "distractors"}, {lighting, "lighting"}, {noise, "noise"},
+      {blur, "blur"},       {occlusion, "occlusion"},     {jumps, "jumps"},       {drops, "drops"},
+      {shake, "shake"}};
   std::string s;
   bool every = true;
   for (const auto& [on, n] : parts) {
@@ -442,9 +444,9 @@ struct Take::Impl {
   int W = 640, H = 480;
   std::vector<Pose> track;  // 15 fps
   // Per video frame.
-  std::vector<double> t;    // seconds (real time, dropped frames included)
-  std::vector<int> dropped; // dropped just before
-  std::vector<P2> cam;      // image = world + cam
+  std::vector<double> t;     // seconds (real time, dropped frames included)
+  std::vector<int> dropped;  // dropped just before
+  std::vector<P2> cam;       // image = world + cam
   std::vector<char> bump;
   // The take's constants.
   double s0 = 2, zoom_amp = 0.12, zoom_period = 9, zoom_phase = 0;
@@ -526,9 +528,8 @@ struct Take::Impl {
           Pose p{};
           for (int j = 0; j < kJoints; ++j)
             for (int c = 0; c < 3; ++c)
-              p[std::size_t(j)][std::size_t(c)] =
-                  a0[std::size_t(j)][std::size_t(c)] * (1 - w) +
-                  b0[std::size_t(j)][std::size_t(c)] * w;
+              p[std::size_t(j)][std::size_t(c)] = a0[std::size_t(j)][std::size_t(c)] * (1 - w) +
+                                                  b0[std::size_t(j)][std::size_t(c)] * w;
           track.push_back(p);
         }
       }
@@ -617,7 +618,8 @@ struct Take::Impl {
     // Shake: a few sinusoids of 1.5-7 Hz, 1.2-3 px, plus the bumps above.
     shake_amp = U(1.2, 3.0);
     if (!c.shake) shake_amp = 0;
-    for (int k = 0; k < 4; ++k) shake_f[std::size_t(k)] = U(1.5, 7), shake_p[std::size_t(k)] = U(0, 2 * kPi);
+    for (int k = 0; k < 4; ++k)
+      shake_f[std::size_t(k)] = U(1.5, 7), shake_p[std::size_t(k)] = U(0, 2 * kPi);
     for (std::size_t i = 0; i < t.size(); ++i) {
       if (!c.shake) continue;
       const double tt = t[i];
@@ -681,8 +683,7 @@ struct Take::Impl {
           const double board = std::fmod(x + 0.3 * (y - floor_y), 70.0) < 1.5 ? 0.8 : 1.0;
           col = floor_c * (board * (0.95 + 0.08 * a[x] + 0.05 * b[x]));
         }
-        for (int ch = 0; ch < 3; ++ch)
-          o[x][2 - ch] = cv::saturate_cast<uchar>(col[ch] * 255);
+        for (int ch = 0; ch < 3; ++ch) o[x][2 - ch] = cv::saturate_cast<uchar>(col[ch] * 255);
       }
     }
     std::vector<Shape> items;
@@ -846,7 +847,7 @@ struct Take::Impl {
 
   // ---- the figure at one instant ----
   struct Figure {
-    std::vector<Shape> shapes;     // drawing order (far first)
+    std::vector<Shape> shapes;  // drawing order (far first)
     std::array<int, kMarkerCount> marker_shape{};
     std::array<P2, kMarkerCount> centre{};
     std::array<double, kMarkerCount> radius{};

@@ -95,9 +95,9 @@ struct TakeSpec {
 };
 
 struct MarkerTruth {
-  double x = 0, y = 0;  // where the marker is, also when hidden (may be outside the frame)
-  double radius = 0;    // px
-  double seen = 0;      // fraction of the disc seen
+  double x = 0, y = 0;   // where the marker is, also when hidden (may be outside the frame)
+  double radius = 0;     // px
+  double seen = 0;       // fraction of the disc seen
   bool visible = false;  // seen > 0.5
 };
 

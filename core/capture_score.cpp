@@ -16,9 +16,9 @@ double Score::mean_error() const {
 double Score::percentile(double q) const {
   if (errors.empty()) return 0;
   std::vector<float> v = errors;
-  const std::size_t k =
-      std::min(v.size() - 1, std::size_t(std::ceil(std::clamp(q, 0.0, 1.0) * double(v.size())) -
-                                         (q > 0 ? 1 : 0)));
+  const std::size_t k = std::min(
+      v.size() - 1,
+      std::size_t(std::ceil(std::clamp(q, 0.0, 1.0) * double(v.size())) - (q > 0 ? 1 : 0)));
   std::nth_element(v.begin(), v.begin() + long(k), v.end());
   return v[k];
 }
@@ -39,8 +39,7 @@ std::string Score::summary() const {
                 "%ld, invented %ld (hidden reported %ld of %ld = %.3f%%), reappearances met %ld "
                 "of %ld",
                 frames, 100 * found_rate(), visible, mean_error(), percentile(0.99), swaps,
-                invented(), hidden_reported, hidden, 100 * hidden_rate(), reappear_found,
-                reappear);
+                invented(), hidden_reported, hidden, 100 * hidden_rate(), reappear_found, reappear);
   return b;
 }
 

@@ -30,7 +30,9 @@ struct Score {
 
   double found_rate() const { return visible ? double(found) / double(visible) : 1.0; }
   double hidden_rate() const { return hidden ? double(hidden_reported) / double(hidden) : 0.0; }
-  double reappear_rate() const { return reappear ? double(reappear_found) / double(reappear) : 1.0; }
+  double reappear_rate() const {
+    return reappear ? double(reappear_found) / double(reappear) : 1.0;
+  }
   long invented() const { return wrong + hidden_reported; }
   double mean_error() const;
   double percentile(double q) const;  // of the errors, q in [0, 1]

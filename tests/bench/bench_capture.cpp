@@ -14,10 +14,10 @@
 #include <gst/gst.h>
 
 #include <chrono>
-#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -41,8 +41,8 @@ namespace {
 struct Row {
   std::string name;
   Conditions cond;
-  std::string codec;                  // "", "mjpg", "h264"
-  std::string profile = "suit";       // the profile: "suit" (capture::take_profile)
+  std::string codec;                    // "", "mjpg", "h264"
+  std::string profile = "suit";         // the profile: "suit" (capture::take_profile)
   std::string tracker = "markertrack";  // or "opencv"
 };
 
@@ -124,7 +124,8 @@ double cpu_now() {
   return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
-void speed(const std::vector<capture::TakeSpec>& specs, const std::string& msr, std::size_t frames) {
+void speed(const std::vector<capture::TakeSpec>& specs, const std::string& msr,
+           std::size_t frames) {
   double total_cpu = 0;
   long total_n = 0;
   for (capture::TakeSpec s : specs) {
@@ -140,8 +141,8 @@ void speed(const std::vector<capture::TakeSpec>& specs, const std::string& msr, 
       det.reset();
       const double c0 = cpu_now();
       for (const cv::Mat& m : f)
-        sink = sink + det.detect(packed_view(PixelFormat::BGR, m.data, m.cols, m.rows,
-                                             int(m.step)))[0].x;
+        sink = sink +
+               det.detect(packed_view(PixelFormat::BGR, m.data, m.cols, m.rows, int(m.step)))[0].x;
       const double c = cpu_now() - c0;
       if (rep > 0) total_cpu += c, total_n += long(f.size());
     }
@@ -153,16 +154,17 @@ void speed(const std::vector<capture::TakeSpec>& specs, const std::string& msr, 
       for (std::size_t i = 0; i < f.size(); ++i) {
         f[i].copyTo(w);
         const double c0 = cpu_now();
-        sink = sink + det.detect(packed_view(PixelFormat::BGR, w.data, w.cols, w.rows,
-                                             int(w.step)))[0].x;
+        sink = sink +
+               det.detect(packed_view(PixelFormat::BGR, w.data, w.cols, w.rows, int(w.step)))[0].x;
         warm += cpu_now() - c0;
       }
       std::printf("speed %s: %zu frames, warm %.1f us/frame\n", s.name().c_str(), f.size(),
                   1e6 * warm / double(f.size()));
     }
   }
-  std::printf("markertrack on the capture frames (all conditions, 640x480 BGR): %.0f fps (%.1f us/frame)\n",
-              double(total_n) / total_cpu, 1e6 * total_cpu / double(total_n));
+  std::printf(
+      "markertrack on the capture frames (all conditions, 640x480 BGR): %.0f fps (%.1f us/frame)\n",
+      double(total_n) / total_cpu, 1e6 * total_cpu / double(total_n));
 }
 
 // One line per failure of a frame (what the truth says, what was reported).
@@ -223,8 +225,8 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
     MarkerDetector det(profile);
     for (std::size_t i = 0; i < take.frames(); ++i) {
       const capture::FrameTruth t = take.render(i, bgr);
-      const auto& res = det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows,
-                                               int(bgr.step)));
+      const auto& res =
+          det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)));
       scorer.frame(t, in_layout(to_frame(res)));
       if (budget > 0) diagnose(t, res, to_layout, budget);
     }
@@ -235,7 +237,8 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
                                     take.spec().fps, [&](std::size_t i, const ImageView& v) {
                                       const auto& res = det.detect(v);
                                       scorer.frame(truths.at(i), in_layout(to_frame(res)));
-                                      if (budget > 0) diagnose(truths.at(i), res, to_layout, budget);
+                                      if (budget > 0)
+                                        diagnose(truths.at(i), res, to_layout, budget);
                                     });
     for (std::size_t i = 0; i < take.frames(); ++i) {
       truths.push_back(take.render(i, bgr));
@@ -253,8 +256,8 @@ void write_take(const capture::Take& take, const std::string& dir) {
   cv::Mat bgr;
   std::ofstream truth(dir + "/truth.csv");
   truth << "frame,time,bump,dropped";
-  for (const auto& m : capture::suit()) truth << "," << m.name << ".x," << m.name << ".y,"
-                                             << m.name << ".r," << m.name << ".seen";
+  for (const auto& m : capture::suit())
+    truth << "," << m.name << ".x," << m.name << ".y," << m.name << ".r," << m.name << ".seen";
   truth << "\n";
   for (std::size_t i = 0; i < take.frames(); ++i) {
     const capture::FrameTruth t = take.render(i, bgr);
@@ -262,7 +265,8 @@ void write_take(const capture::Take& take, const std::string& dir) {
     std::snprintf(name, sizeof name, "/frame%04zu.png", i);
     cv::imwrite(dir + name, bgr);
     truth << i << "," << t.time << "," << t.bump << "," << t.dropped_before;
-    for (const auto& m : t.markers) truth << "," << m.x << "," << m.y << "," << m.radius << "," << m.seen;
+    for (const auto& m : t.markers)
+      truth << "," << m.x << "," << m.y << "," << m.radius << "," << m.seen;
     truth << "\n";
   }
   std::ofstream(dir + "/profile.yaml") << capture::take_profile(take).to_yaml();
@@ -365,9 +369,10 @@ int main(int argc, char** argv) {
   for (const auto& s : specs) out["takes"].push_back(s.name());
   std::printf("capture benchmark, %s takes (%zu): ", split.c_str(), specs.size());
   for (const auto& s : specs) std::printf("%s ", s.name().c_str());
-  std::printf("\n\n| condition | frames | found | mean error | p99 error | swaps | invented | "
-              "hidden reported | reappearances met | kbit/s | targets |\n"
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
+  std::printf(
+      "\n\n| condition | frames | found | mean error | p99 error | swaps | invented | "
+      "hidden reported | reappearances met | kbit/s | targets |\n"
+      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n");
   std::fflush(stdout);
   for (const Row& row : rows) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -401,12 +406,13 @@ int main(int argc, char** argv) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char kb[32] = "";
     if (!row.codec.empty()) std::snprintf(kb, sizeof kb, "%.0f", kbit);
-    std::printf("| %s | %ld | %.2f %% | %.3f px | %.3f px | %ld | %ld | %ld of %ld (%.3f %%) | %ld "
-                "of %ld | %s | %s |\n",
-                row.name.c_str(), total.frames, 100 * total.found_rate(), total.mean_error(),
-                total.percentile(0.99), total.swaps, total.invented(), total.hidden_reported,
-                total.hidden, 100 * total.hidden_rate(), total.reappear_found, total.reappear, kb,
-                missed.empty() ? "met" : missed.c_str());
+    std::printf(
+        "| %s | %ld | %.2f %% | %.3f px | %.3f px | %ld | %ld | %ld of %ld (%.3f %%) | %ld "
+        "of %ld | %s | %s |\n",
+        row.name.c_str(), total.frames, 100 * total.found_rate(), total.mean_error(),
+        total.percentile(0.99), total.swaps, total.invented(), total.hidden_reported, total.hidden,
+        100 * total.hidden_rate(), total.reappear_found, total.reappear, kb,
+        missed.empty() ? "met" : missed.c_str());
     std::fflush(stdout);
     out["rows"].push_back({{"condition", row.name},
                            {"conditions", row.cond.name()},

@@ -37,11 +37,12 @@ class CodecRoundTrip {
 
   CodecRoundTrip(const std::string& codec, int w, int h, double fps, Sink sink)
       : sink_(std::move(sink)), fps_(fps) {
-    const std::string desc = "appsrc name=src format=time is-live=false ! videoconvert ! "
-                             "video/x-raw,format=I420 ! " +
-                             codec_encoder(codec) +
-                             " ! videoconvert ! video/x-raw,format=I420 ! appsink name=sink "
-                             "sync=false";
+    const std::string desc =
+        "appsrc name=src format=time is-live=false ! videoconvert ! "
+        "video/x-raw,format=I420 ! " +
+        codec_encoder(codec) +
+        " ! videoconvert ! video/x-raw,format=I420 ! appsink name=sink "
+        "sync=false";
     GError* err = nullptr;
     pipe_ = gst_parse_launch(desc.c_str(), &err);
     if (!pipe_ || err) {
@@ -51,10 +52,9 @@ class CodecRoundTrip {
     }
     src_ = gst_bin_get_by_name(GST_BIN(pipe_), "src");
     appsink_ = gst_bin_get_by_name(GST_BIN(pipe_), "sink");
-    GstCaps* caps =
-        gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, "BGR", "width", G_TYPE_INT, w,
-                            "height", G_TYPE_INT, h, "framerate", GST_TYPE_FRACTION,
-                            int(std::lround(fps)), 1, nullptr);
+    GstCaps* caps = gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, "BGR", "width",
+                                        G_TYPE_INT, w, "height", G_TYPE_INT, h, "framerate",
+                                        GST_TYPE_FRACTION, int(std::lround(fps)), 1, nullptr);
     g_object_set(src_, "caps", caps, nullptr);
     gst_caps_unref(caps);
     GstElement* enc = gst_bin_get_by_name(GST_BIN(pipe_), "enc");

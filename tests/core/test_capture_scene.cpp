@@ -18,9 +18,10 @@ const std::string kDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d"
 
 bool have_data() { return std::filesystem::exists(kDir + "/a10_s01_e01_skeleton.txt"); }
 
-#define NEED_DATA()                                                                   \
-  if (!have_data()) GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << kDir \
-                                 << " (the capture benchmark draws their motion)"
+#define NEED_DATA()                                                 \
+  if (!have_data())                                                 \
+  GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << kDir \
+               << " (the capture benchmark draws their motion)"
 
 TakeSpec spec(const Conditions& c, std::size_t frames = 90) {
   TakeSpec s;
@@ -145,7 +146,8 @@ TEST(CaptureScene, ConditionsAreThere) {
     }
     big_moves += t.max_move >= 60;
     distractor_frames += !t.distractors.empty();
-    for (const auto& m : t.markers) min_r = std::min(min_r, m.radius), max_r = std::max(max_r, m.radius);
+    for (const auto& m : t.markers)
+      min_r = std::min(min_r, m.radius), max_r = std::max(max_r, m.radius);
   }
   EXPECT_GE(bumps, 1);
   EXPECT_GE(big_moves, 1);

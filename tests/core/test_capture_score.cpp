@@ -30,9 +30,9 @@ Frame report(std::optional<std::array<double, 2>> a, std::optional<std::array<do
 
 TEST(CaptureScore, FoundSwappedInventedAndHidden) {
   Scorer s;
-  s.frame(two(true, true), report({{101, 100}}, {{140, 103}}));  // both found (1 px, 3 px)
-  s.frame(two(true, true), report({{140, 101}}, {{100, 100}}));  // both at the other: 2 swaps
-  s.frame(two(true, true), report({{110, 100}}, std::nullopt));  // a at nothing, b missed
+  s.frame(two(true, true), report({{101, 100}}, {{140, 103}}));   // both found (1 px, 3 px)
+  s.frame(two(true, true), report({{140, 101}}, {{100, 100}}));   // both at the other: 2 swaps
+  s.frame(two(true, true), report({{110, 100}}, std::nullopt));   // a at nothing, b missed
   s.frame(two(false, true), report({{100, 100}}, {{140, 100}}));  // a hidden yet reported
   const Score& r = s.score();
   EXPECT_EQ(r.frames, 4);

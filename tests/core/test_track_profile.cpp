@@ -114,11 +114,13 @@ TEST(TrackProfile, ShippedHumanoidProfileIsTheDefault) {
 
 TEST(TrackProfile, ColorIsReadAsColourWithAWarning) {
   const auto p = MarkerProfile::parse(
-      "markers:\n  - {name: a, colour: \"#ff0000\"}\n  - {name: b, color: \"#00ff00\"}\n", "p.yaml");
+      "markers:\n  - {name: a, colour: \"#ff0000\"}\n  - {name: b, color: \"#00ff00\"}\n",
+      "p.yaml");
   ASSERT_EQ(p.markers.size(), 2u);
   EXPECT_EQ(p.markers[1].colour, "#00ff00");
   ASSERT_EQ(p.warnings.size(), 1u);
-  EXPECT_EQ(p.warnings[0], "p.yaml:3:22: marker 'b': 'color' read as 'colour' (the key mimic writes)");
+  EXPECT_EQ(p.warnings[0],
+            "p.yaml:3:22: marker 'b': 'color' read as 'colour' (the key mimic writes)");
   // Written back with the one spelling.
   const std::string y = p.to_yaml();
   EXPECT_EQ(y.find("color:"), std::string::npos) << y;
@@ -140,9 +142,11 @@ bones: [[head, neck], [neck, hand]]
   const auto q = MarkerProfile::parse(p.to_yaml());
   EXPECT_EQ(q.bones, p.bones);
 
-  const std::string m = "markers:\n  - {name: a, colour: \"#ff0000\"}\n  - {name: b, colour: "
-                        "\"#00ff00\"}\n";
-  EXPECT_EQ(error_of(m + "bones: [[a, c]]\n"), "p.yaml:4:13: bone end 'c' is not one of the markers");
+  const std::string m =
+      "markers:\n  - {name: a, colour: \"#ff0000\"}\n  - {name: b, colour: "
+      "\"#00ff00\"}\n";
+  EXPECT_EQ(error_of(m + "bones: [[a, c]]\n"),
+            "p.yaml:4:13: bone end 'c' is not one of the markers");
   EXPECT_EQ(error_of(m + "bones: [[a, a]]\n"), "p.yaml:4:9: bone joins marker 'a' to itself");
   EXPECT_EQ(error_of(m + "bones: [[a, b], [b, a]]\n"), "p.yaml:4:17: bone b-a given twice");
   EXPECT_EQ(error_of(m + "bones: [a, b]\n"), "p.yaml:4:9: bone: expected [name, name]");
