@@ -10,9 +10,12 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
+#include "core/classifier.hpp"
 #include "core/markers.hpp"
+#include "core/resample.hpp"
 #include "core/sample_space.hpp"
 
 namespace mimic {
@@ -43,9 +46,34 @@ enum class Criterion {
   either,  // criterion 1 or criterion 2
 };
 
+// How the on-line methods (new training before its freeze, non-incremental and incremental on-line)
+// update their eigenspace. docs/learning.md, "Two on-line modes", says which is which and why.
+enum class OnlineUpdate {
+  // The exact d x d scatter in centred form (eqs. (1) and (3)): the eigenspace equals batch PCA of
+  // all samples seen, to rounding. The default: it is the better eigenspace.
+  exact,
+  // The paper's (section 5): the eigenspace is updated from the new sample and the reconstructions
+  // E a_i + m of the old ones (Hall, Marshall & Martin 1998): S' = E diag(lambda) E^T +
+  // n/(n+1) (X - m)(X - m)^T, of which the k leading eigenpairs are kept. Only the eigenspace
+  // (k eigenvectors and eigenvalues), the mean and the per-class statistics carry the past.
+  reconstructed,
+};
+
+// The form of criterion 2.
+enum class TotalForm {
+  // Sum of squared reconstruction errors of all n + 1 samples in the old subspace about the new
+  // mean; relative form divided by trace(S').
+  squared,
+  // As printed: sum of the norms ||X_i - X'_i(n)||, X'_i(n) = E a_i(n) + m with the old mean m
+  // (eq. (4)); relative form divided by sum ||X_i - m|| (off-line methods only: the on-line
+  // methods keep no per-sample norms, so they take an absolute threshold).
+  printed,
+};
+
 enum class ClassifyBy {
-  class_mean,        // nearest class mean of the coefficients
-  nearest_neighbour  // nearest stored sample of a class (bounded store, store_per_class)
+  class_mean,         // nearest class mean of the coefficients
+  nearest_neighbour,  // nearest stored sample of a class (bounded store, store_per_class)
+  warped_neighbour,  // nearest stored sample under time warping (core/classifier.hpp, Config::warp)
 };
 
 // A threshold in absolute form (squared Frobenius norm, the units of the data squared) or relative
@@ -64,9 +92,17 @@ struct Config {
   Criterion criterion = Criterion::sample;
   Threshold sample_threshold{0.05, true};  // criterion 1
   Threshold total_threshold{0.05, true};   // criterion 2
+  TotalForm total_form = TotalForm::squared;
+  // On-line methods: exact scatter (default) or the paper's update from reconstructions.
+  OnlineUpdate online_update = OnlineUpdate::exact;
   double forgetting = 1.0;          // in (0, 1]: old statistics are multiplied by it at each update
   std::size_t store_per_class = 0;  // samples kept per class for nearest-neighbour (0: none)
   ClassifyBy classify_by = ClassifyBy::class_mean;
+  WarpConfig warp;  // warped_neighbour: band, velocity features, mirrored matches
+  // warped_neighbour also: "unknown" when the distance to the nearest class exceeds this many times
+  // the pooled within-class spread sqrt(2 sum_c trace_c / sum_c n_c) (relative form; absolute: in
+  // distance units). 0 disables.
+  Threshold unknown_distance{0.0, true};
   // "unknown" when the reconstruction error exceeds this: relative form = times the mean
   // reconstruction error of the samples learned so far; absolute = squared norm. 0 disables.
   Threshold unknown{10.0, true};
@@ -86,8 +122,9 @@ struct Config {
   bool keep_coefficients = true;
   std::size_t initial =
       0;  // new training: freeze the eigenspace after this many updates (0: freeze())
-  // Growth criteria are evaluated only once more than this many sequences were learned (0: more
-  // than k), so that the old subspace is one the data determined.
+  // Growth criteria are evaluated only once more than this many sequences were learned before the
+  // new one (0: more than k, the paper's rule), so that the old subspace is one the data
+  // determined.
   std::size_t grow_after = 0;
   std::size_t lazy_buffer = 64;  // lazy mode: sequences learned between decompositions at most
 };
@@ -108,6 +145,8 @@ struct UpdateResult {
   // The new sample's squared reconstruction error in the old subspace, when a growth criterion
   // was evaluated on this update (0 otherwise).
   double sample_error = 0;
+  // Criterion 2's absolute value (its form as configured), when it was evaluated (0 otherwise).
+  double total_error = 0;
   std::optional<GrowthEvent> growth;
 };
 
@@ -115,6 +154,8 @@ struct Classification {
   std::string label;      // nearest learned behaviour; empty when nothing is learned
   std::string runner_up;  // second nearest; empty when fewer than two classes
   double distance = std::numeric_limits<double>::infinity();  // in the eigenspace
+  double distance_relative = 0;     // distance / pooled within-class spread (see unknown_distance)
+  bool mirrored = false;            // warped_neighbour: decided on the mirrored sequence
   double margin = 0;                // runner-up distance minus distance (infinity with one class)
   double recon_error = 0;           // ||X - m - E a||_F^2
   double recon_error_relative = 0;  // recon_error / mean reconstruction error of learned samples
@@ -146,11 +187,15 @@ std::string to_string(Method);
 std::string to_string(Solver);
 std::string to_string(Criterion);
 std::string to_string(ClassifyBy);
+std::string to_string(OnlineUpdate);
+std::string to_string(TotalForm);
 // Parse the names above; throw mimic::Error naming `what` and the accepted values.
 Method parse_method(std::string_view s, std::string_view what = "method");
 Solver parse_solver(std::string_view s, std::string_view what = "solver");
 Criterion parse_criterion(std::string_view s, std::string_view what = "criterion");
 ClassifyBy parse_classify_by(std::string_view s, std::string_view what = "classify-by");
+OnlineUpdate parse_online_update(std::string_view s, std::string_view what = "online-update");
+TotalForm parse_total_form(std::string_view s, std::string_view what = "total-form");
 
 // Version of the model file format written by save() (docs/formats.md, "Model files").
 inline constexpr std::uint32_t kModelFormatVersion = 1;
@@ -164,12 +209,25 @@ class IncrementalPca {
   // The layout is optional (recorded in the model file); once the shape is known it must match.
   void set_layout(const Layout& layout);
   const Layout& layout() const { return layout_; }
+  // How the sequences were prepared (core/preparation.hpp), recorded in the model file so that a
+  // stream prepared differently can be refused. Unset in a model that never learned from a
+  // recorded preparation (and in model files written before it was recorded).
+  void set_preparation(const PrepareConfig& preparation) { preparation_ = preparation; }
+  const std::optional<PrepareConfig>& preparation() const { return preparation_; }
 
   // Learns one sequence (labelled when seq.label is not empty). The first sequence fixes the
   // shape; later ones must match. Throws mimic::Error on a wrong shape or non-finite value.
   UpdateResult update(const Sequence& seq);
   // Nearest learned behaviour in the eigenspace.
   Classification classify(const Sequence& seq);
+  // The off-line start of the paper (section 4.1): a standard batch PCA of the initial labelled
+  // set, after which update() goes on on-line. Only on a model that has learned nothing; the
+  // sequences are learned as one batch (no growth, equal weights under forgetting; the
+  // incremental methods keep the configured k as their start). On-line methods represent the
+  // initial samples by their exact projections a_i = E^T (X_i - m); new training freezes the
+  // batch eigenspace. Throws mimic::Error on an empty set, a non-empty model or a bad sequence.
+  // Defined in core/ipca_start.cpp.
+  void start_offline(const std::vector<Sequence>& initial);
   // Classifies an unlabelled sequence and, when the gate passes and it is not unknown, learns it
   // with the label found (the paper's on-line phase).
   SelfTrainResult self_train(const Sequence& seq, const Gate& gate = {});
@@ -243,6 +301,13 @@ class IncrementalPca {
   };
 
   void init_shape(Eigen::Index rows, Eigen::Index cols, Eigen::Index q);
+  bool reconstructed() const;     // the paper's on-line update (not for off-line methods)
+  Eigen::Index rank_cap() const;  // truncated factorisation: eigenpairs kept
+  // Criterion 2's value (absolute) and its denominator for the relative form
+  // (core/ipca_criteria.cpp). X the new sample, mu_old the mean before it (the representation
+  // mean), all statistics already updated with it (mean_, trace_, raw_).
+  std::pair<double, double> total_criterion(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                                            const Eigen::MatrixXd& mu_old) const;
   Eigen::Map<const Eigen::MatrixXd> work(const Sequence& seq) const;
   void check(const Sequence& seq) const;
   bool eager() const;
@@ -258,10 +323,27 @@ class IncrementalPca {
   double offline_total_error(const Eigen::MatrixXd& E, const Eigen::MatrixXd& mu) const;
   void batch_scatter(Eigen::MatrixXd& mean, Eigen::MatrixXd& S, double& w) const;
   std::uint64_t next_random();
+  // Where a labelled sample's coefficients go in its class's store (-1: not stored); called once
+  // per sample after the class's `seen` counted it.
+  std::int64_t store_slot(int cls);
+  // warped_neighbour: (distance, class) of every class with a stored sample, nearest first
+  // (core/ipca_classify.cpp); sets *mirrored when the mirrored sequence decided.
+  std::vector<std::pair<double, std::size_t>> warped_distances(const Sequence& seq, bool* mirrored);
+  // The exemplars' frame features as warped_distances() compares them, rebuilt only when the
+  // store or the eigenspace changed (a copy of what it was built from tells).
+  struct WarpCache {
+    std::uint64_t updates = ~std::uint64_t(0);
+    Eigen::MatrixXd E, mu;
+    std::size_t classes = 0;
+    Eigen::MatrixXd exemplars;  // features x (q * exemplars)
+    std::vector<int> cls;
+  };
+  WarpCache warp_cache_;
   friend struct ModelCodec;
 
   Config cfg_;
   Layout layout_;
+  std::optional<PrepareConfig> preparation_;
   bool truncated_ = false;
   int kmax_ = 0;
   int k_ = 0;

@@ -1,0 +1,192 @@
+// decisionenc: the decisions a classifier made about a sequence stream, as the decisions CSV of
+// docs/formats.md (core/decision_csv.hpp): application/x-mimic-sequence buffers carrying a
+// MimicClassificationMeta (ipca's) in, text/x-csv out, one line per decision pushed as it comes,
+// so `ipca ! decisionenc ! filesink location=decisions.csv` has every decision on disk as soon as
+// it is made. Sequences without a decision (ipca mode=train learning a labelled one) are not
+// written. The true label (the sequence's MimicLabelMeta) becomes a true_label column when the
+// first decision has one.
+#include <gst/gst.h>
+
+#include <optional>
+#include <string>
+
+#include "core/decision_csv.hpp"
+#include "elements/element.hpp"
+#include "elements/elements.hpp"
+#include "elements/streams.hpp"
+
+GST_DEBUG_CATEGORY_STATIC(decisionenc_debug);
+#define GST_CAT_DEFAULT decisionenc_debug
+
+namespace {
+
+// The streaming thread's, between start() and stop().
+struct State {
+  bool header_sent = false;
+  bool with_true_label = false;
+  bool caps_sent = false;
+  guint64 offset = 0;  // bytes pushed
+  guint64 rows = 0;
+  GstSegment segment;
+  State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
+};
+
+}  // namespace
+
+#define GST_TYPE_DECISION_ENC (gst_decision_enc_get_type())
+G_DECLARE_FINAL_TYPE(GstDecisionEnc, gst_decision_enc, GST, DECISION_ENC, GstElement)
+
+struct _GstDecisionEnc {
+  GstElement parent;
+  GstPad* sinkpad;
+  GstPad* srcpad;
+  State* state;  // the streaming thread
+};
+
+G_DEFINE_TYPE(GstDecisionEnc, gst_decision_enc, GST_TYPE_ELEMENT)
+GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(decisionenc, "decisionenc", GST_RANK_NONE,
+                                      GST_TYPE_DECISION_ENC, mimic::gst::register_metas())
+
+namespace {
+
+bool ensure_caps(GstDecisionEnc* self) {
+  State* st = self->state;
+  if (st->caps_sent) return true;
+  GstCaps* caps = gst_caps_new_empty_simple(mimic::gst::kCsvCapsName);
+  st->caps_sent = gst_pad_set_caps(self->srcpad, caps);
+  gst_caps_unref(caps);
+  return st->caps_sent;
+}
+
+GstFlowReturn push_text(GstDecisionEnc* self, const std::string& text, GstClockTime pts,
+                        GstClockTime duration, bool header) {
+  if (!ensure_caps(self)) return GST_FLOW_NOT_NEGOTIATED;
+  return gst_pad_push(self->srcpad,
+                      mimic::gst::text_buffer(text, pts, duration, self->state->offset, header));
+}
+
+double stream_seconds(const GstSegment& seg, GstClockTime t) {
+  const guint64 st = gst_segment_to_stream_time(&seg, GST_FORMAT_TIME, t);
+  return double(GST_CLOCK_TIME_IS_VALID(st) ? st : t) / double(GST_SECOND);
+}
+
+GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
+  auto* self = GST_DECISION_ENC(parent);
+  State* st = self->state;
+  const std::optional<mimic::gst::Classification> c = mimic::gst::get_classification_meta(in);
+  if (!c) {  // not decided (learned as labelled, or a gap): nothing to write
+    gst_buffer_unref(in);
+    return GST_FLOW_OK;
+  }
+  const GstClockTime pts = GST_BUFFER_PTS(in);
+  const GstClockTime dur = GST_BUFFER_DURATION(in);
+  mimic::DecisionRow row;
+  if (GST_CLOCK_TIME_IS_VALID(pts)) {
+    row.start = stream_seconds(st->segment, pts);
+    row.end = GST_CLOCK_TIME_IS_VALID(dur) ? stream_seconds(st->segment, pts + dur) : row.start;
+  }
+  row.label = c->label;
+  row.distance = c->distance;
+  row.margin = c->margin;
+  row.unknown = c->unknown;
+  row.true_label = mimic::gst::get_label_meta(in).value_or("");
+  gst_buffer_unref(in);
+  if (!st->header_sent) {
+    st->with_true_label = !row.true_label.empty();
+    st->header_sent = true;
+    const GstFlowReturn ret =
+        push_text(self, mimic::decision_csv_header(st->with_true_label), pts, 0, true);
+    if (ret != GST_FLOW_OK) return ret;
+  }
+  ++st->rows;
+  GST_LOG_OBJECT(self, "decision %" G_GUINT64_FORMAT ": %s", st->rows, row.label.c_str());
+  return push_text(self, mimic::decision_csv_row(row, st->with_true_label), pts, dur, false);
+}
+
+gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
+  auto* self = GST_DECISION_ENC(parent);
+  State* st = self->state;
+  if (!st) return gst_pad_event_default(pad, parent, event);
+  switch (GST_EVENT_TYPE(event)) {
+    case GST_EVENT_CAPS:
+      // The sequence caps say nothing the text needs; ours are fixed.
+      gst_event_unref(event);
+      return ensure_caps(self);
+    case GST_EVENT_SEGMENT: {
+      const GstSegment* seg = nullptr;
+      gst_event_parse_segment(event, &seg);
+      if (seg->format == GST_FORMAT_TIME) gst_segment_copy_into(seg, &st->segment);
+      break;
+    }
+    case GST_EVENT_EOS:
+      if (!st->header_sent) {
+        // A stream without a decision still gives a valid (empty) decisions CSV.
+        st->header_sent = true;
+        push_text(self, mimic::decision_csv_header(false), GST_CLOCK_TIME_NONE, 0, true);
+      }
+      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " decisions written", st->rows);
+      break;
+    case GST_EVENT_FLUSH_STOP:
+      gst_segment_init(&st->segment, GST_FORMAT_TIME);
+      break;
+    default:
+      // GAP included: it lets the sinks preroll before the first decision (seqbuffer sends one
+      // at the start).
+      break;
+  }
+  return gst_pad_event_default(pad, parent, event);
+}
+
+bool start(GstElement* element) {
+  auto* self = GST_DECISION_ENC(element);
+  delete self->state;
+  self->state = new State();
+  return true;
+}
+
+void stop(GstElement* element) {
+  auto* self = GST_DECISION_ENC(element);
+  delete self->state;
+  self->state = nullptr;
+}
+
+GstStateChangeReturn change_state(GstElement* element, GstStateChange transition) {
+  return mimic::gst::change_state(element, transition,
+                                  GST_ELEMENT_CLASS(gst_decision_enc_parent_class), start, stop);
+}
+
+void finalize(GObject* object) {
+  delete GST_DECISION_ENC(object)->state;
+  G_OBJECT_CLASS(gst_decision_enc_parent_class)->finalize(object);
+}
+
+}  // namespace
+
+static void gst_decision_enc_class_init(GstDecisionEncClass* klass) {
+  auto* gobject_class = G_OBJECT_CLASS(klass);
+  auto* element_class = GST_ELEMENT_CLASS(klass);
+  GST_DEBUG_CATEGORY_INIT(decisionenc_debug, "decisionenc", 0, "mimic decisions CSV encoder");
+  gobject_class->finalize = finalize;
+  element_class->change_state = mimic::gst::guard<change_state, "change_state">;
+  gst_element_class_set_static_metadata(
+      element_class, "Decisions CSV encoder", "Codec/Encoder/Metadata",
+      "Writes the decisions of a classifier (ipca) about a sequence stream as a CSV, one line per "
+      "decision as it is made: start,end,label,distance,margin,unknown[,true_label]",
+      MIMIC_AUTHOR);
+  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
+  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_CSV_CAPS);
+}
+
+static void gst_decision_enc_init(GstDecisionEnc* self) {
+  using mimic::gst::pad_guard;
+  self->state = nullptr;
+  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
+  self->sinkpad =
+      gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "sink"), "sink");
+  gst_pad_set_chain_function(self->sinkpad, (pad_guard<chain, "chain">));
+  gst_pad_set_event_function(self->sinkpad, (pad_guard<sink_event, "sink event">));
+  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
+  self->srcpad = gst_pad_new_from_template(gst_element_class_get_pad_template(klass, "src"), "src");
+  gst_pad_use_fixed_caps(self->srcpad);
+  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+}
