@@ -1,6 +1,5 @@
 #include "core/preparation.hpp"
 
-#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -25,30 +24,11 @@ bool uses_markers(Normalisation m) {
 }  // namespace
 
 NormaliseConfig auto_normalise(const Layout& layout) {
+  // Chosen by leave-one-subject-out on MSR Action3D's training subjects over root-scale (hip
+  // centre, hip-head length): 90.9% against 89.5% (docs/evaluation.md). It needs no marker names.
   NormaliseConfig n;
-  static constexpr std::array<const char*, 8> kRoots{"hip_c", "hip_centre", "hip_center", "pelvis",
-                                                     "root",  "hips",       "hip",        "waist"};
-  static constexpr std::array<const char*, 4> kUpper{"head", "neck", "spine", "chest"};
-  std::string root, upper;
-  for (const char* r : kRoots)
-    if (layout.index_of(r)) {
-      root = r;
-      break;
-    }
-  for (const char* u : kUpper)
-    if (layout.index_of(u)) {
-      upper = u;
-      break;
-    }
   n.reference = RootReference::first;
-  if (root.empty() || upper.empty()) {
-    n.mode = layout.size() >= 2 ? Normalisation::centroid_scale : Normalisation::none;
-    return n;
-  }
-  n.mode = Normalisation::root_scale;
-  n.root = root;
-  n.scale_a = root;
-  n.scale_b = upper;
+  n.mode = layout.size() >= 2 ? Normalisation::centroid_scale : Normalisation::none;
   return n;
 }
 

@@ -24,11 +24,10 @@ inline constexpr std::size_t kDefaultFrames = 16;
 inline constexpr double kDefaultMaxGap = std::numeric_limits<double>::infinity();
 inline constexpr double kDefaultMaxMissing = 0.5;
 
-// Body-centred, length-normalised coordinates for a layout whose marker names say where the body
-// is: root = the first of hip_c, hip_centre, hip_center, pelvis, root, hips, hip, waist; body
-// length = the distance from it to the first of head, neck, spine, chest. The root reference is the
-// first frame's root (the body's travel within a sequence is kept). Without such names: the
-// centroid of all markers, scaled by their spread (Normalisation::centroid_scale).
+// Body-centred, size-normalised coordinates for any layout of two markers or more: the centroid of
+// all markers is moved to the origin (the first frame's centroid: the body's travel within a
+// sequence is kept) and the coordinates are divided by the markers' spread about their centroid
+// (its median over the frames), Normalisation::centroid_scale. None for a single marker.
 NormaliseConfig auto_normalise(const Layout& layout);
 
 // The default preparation for a layout: q = kDefaultFrames, the gap limits above, auto_normalise.

@@ -63,17 +63,16 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
       ->capture_default_str()
       ->check(CLI::Range(2, 100000));
   c->add_option("--normalise", o.normalise,
-                "auto (body-centred at the hip centre, divided by the hip-head length, when the "
-                "layout names such markers; centroid-scale otherwise), none, root, root-scale, "
-                "centroid-scale")
+                "auto (= centroid-scale: centred on the markers' centroid, divided by their "
+                "spread; none for one marker), none, root, root-scale, centroid-scale")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "none", "root", "root-scale", "centroid-scale"}));
   c->add_option("--root", o.root, "Root marker for --normalise root|root-scale");
   c->add_option("--scale", o.scale, "\"a,b\": body length markers for --normalise root-scale");
   o.root_reference = to_string(auto_normalise(msr::layout(2)).reference);
   c->add_option("--root-reference", o.root_reference,
-                "first (the first frame's root position: the body's travel is kept) or frame "
-                "(each frame's own)")
+                "first (the first frame's root or centroid: the body's travel is kept) or "
+                "frame (each frame's own)")
       ->capture_default_str()
       ->check(CLI::IsMember({"frame", "first"}));
   o.classify_by = to_string(d.model.classify_by);

@@ -42,18 +42,16 @@ TEST(EvalConfusion, PredictedOnlyClassHasNoRecall) {
   EXPECT_DOUBLE_EQ(empty.accuracy(), 0.0);
 }
 
-TEST(EvalSequence, AutoNormaliseFindsHipAndHead) {
-  const NormaliseConfig n = auto_normalise(msr::layout(2));
-  EXPECT_EQ(n.mode, Normalisation::root_scale);
-  EXPECT_EQ(n.root, "hip_c");
-  EXPECT_EQ(n.scale_a, "hip_c");
-  EXPECT_EQ(n.scale_b, "head");
-  EXPECT_EQ(n.reference, RootReference::first);
-  const NormaliseConfig h = auto_normalise(Layout({"neck", "waist", "r_hand"}, 2));
-  EXPECT_EQ(h.root, "waist");
-  EXPECT_EQ(h.scale_b, "neck");
-  // Markers without such names: the centroid and the spread of all of them.
-  EXPECT_EQ(auto_normalise(Layout({"a", "b"}, 2)).mode, Normalisation::centroid_scale);
+TEST(EvalSequence, AutoNormaliseIsCentroidScale) {
+  // Every layout of two markers or more, whatever its names: the centroid and the spread of all
+  // markers, from the first frame.
+  for (const Layout& layout : {msr::layout(2), Layout({"neck", "waist", "r_hand"}, 2),
+                               Layout({"a", "b"}, 2)}) {
+    const NormaliseConfig n = auto_normalise(layout);
+    EXPECT_EQ(n.mode, Normalisation::centroid_scale);
+    EXPECT_EQ(n.reference, RootReference::first);
+    EXPECT_TRUE(n.root.empty());
+  }
   EXPECT_EQ(auto_normalise(Layout({"a"}, 2)).mode, Normalisation::none);
 }
 
@@ -73,7 +71,7 @@ TEST(EvalSequence, LabelFromFramesThenMetadata) {
 namespace {
 
 // Two markers moving on class-specific trajectories (circle / line / still) with noise, shifted
-// and scaled per recording so that only root_scale normalisation makes them comparable.
+// and scaled per recording so that only body normalisation makes them comparable.
 std::vector<Frame> recording(int cls, std::mt19937& rng, std::size_t n = 30) {
   std::normal_distribution<double> noise(0.0, 0.01);
   std::uniform_real_distribution<double> shift(-50, 50), scale(0.5, 3.0);

@@ -33,15 +33,14 @@ std::vector<Frame> moving(const Layout& layout, double dx, double dy, double s,
 TEST(SeqPreparation, DefaultsAreBodyNormalised) {
   const PrepareConfig m = default_preparation(msr::layout(2));
   EXPECT_EQ(m.frames, kDefaultFrames);
-  EXPECT_EQ(m.normalise.mode, Normalisation::root_scale);
-  EXPECT_EQ(m.normalise.root, "hip_c");
-  EXPECT_EQ(m.normalise.scale_b, "head");
+  EXPECT_EQ(m.normalise.mode, Normalisation::centroid_scale);
+  EXPECT_EQ(m.normalise.reference, RootReference::first);
   EXPECT_TRUE(std::isinf(m.max_gap));
   EXPECT_EQ(m.max_missing, kDefaultMaxMissing);
   const PrepareConfig h = default_preparation(humanoid::layout());
-  EXPECT_EQ(h.normalise.mode, Normalisation::root_scale);
-  EXPECT_EQ(h.normalise.root, "waist");
-  EXPECT_EQ(h.normalise.scale_b, "head");
+  EXPECT_EQ(h.normalise.mode, Normalisation::centroid_scale);
+  // One marker has no spread to divide by: not normalised.
+  EXPECT_EQ(default_preparation(Layout({"a"}, 2)).normalise.mode, Normalisation::none);
 }
 
 TEST(SeqPreparation, CentroidScaleRemovesPositionAndSize) {
@@ -67,7 +66,7 @@ TEST(SeqPreparation, CentroidScaleRemovesPositionAndSize) {
 
 TEST(SeqPreparation, DifferencesNameTheSeqbufferPropertyThatFixesThem) {
   const Layout& layout = humanoid::layout();
-  const PrepareConfig model = default_preparation(layout);
+  PrepareConfig model = default_preparation(layout);
   EXPECT_TRUE(preparation_differences(model, model).empty());
   EXPECT_TRUE(same_preparation(model, model));
   PrepareConfig stream = model;
@@ -78,13 +77,15 @@ TEST(SeqPreparation, DifferencesNameTheSeqbufferPropertyThatFixesThem) {
   EXPECT_EQ(d[0],
             "frames: the model was trained with 16, the stream has 32: set seqbuffer frames=16");
   EXPECT_EQ(d[1],
-            "normalise: the model was trained with root-scale, the stream has none: set "
-            "seqbuffer normalise=root-scale");
+            "normalise: the model was trained with centroid-scale, the stream has none: set "
+            "seqbuffer normalise=centroid-scale");
   // Only what makes the sequences differ counts: not the gap limits.
   stream = model;
   stream.max_gap = 0.2;
   stream.max_missing = 0.1;
   EXPECT_TRUE(same_preparation(model, stream));
+  // A model trained on root-scale sequences: its markers count too.
+  model.normalise = {Normalisation::root_scale, "waist", RootReference::first, "waist", "head"};
   stream = model;
   stream.normalise.scale_b = "neck";
   ASSERT_EQ(preparation_differences(model, stream).size(), 1u);
@@ -104,8 +105,10 @@ TEST(SeqPreparation, PropertiesBothWays) {
   const auto props = seqbuffer_properties(p);
   ASSERT_EQ(props.size(), 7u);
   EXPECT_EQ(props[0], (std::pair<std::string, std::string>{"frames", "16"}));
-  EXPECT_EQ(props[1].second, "root-scale");
-  EXPECT_EQ(props[4].second, "hip_c,head");
+  EXPECT_EQ(props[1].second, "centroid-scale");
+  EXPECT_EQ(props[2].second, "");
+  EXPECT_EQ(props[3].second, "first");
+  EXPECT_EQ(props[4].second, "");
   EXPECT_EQ(props[5].second, "inf");
   const PrepareConfig back = preparation_from_properties(props, layout);
   EXPECT_TRUE(same_preparation(p, back));
@@ -128,6 +131,13 @@ TEST(SeqPreparation, PropertiesBothWays) {
         << e.what();
   }
   EXPECT_EQ(describe(p),
+            "q 16, centroid-scale (first frame), max-gap inf s, max-missing 50%");
+  PrepareConfig r = p;
+  r.normalise = {Normalisation::root_scale, "hip_c", RootReference::first, "hip_c", "head"};
+  const auto rp = seqbuffer_properties(r);
+  EXPECT_EQ(rp[4].second, "hip_c,head");
+  EXPECT_TRUE(same_preparation(preparation_from_properties(rp, layout), r));
+  EXPECT_EQ(describe(r),
             "q 16, root-scale (root hip_c, first frame; length hip_c-head), max-gap inf s, "
             "max-missing 50%");
 }
