@@ -88,19 +88,22 @@ MatrixXd frame_features(const MatrixXd& A, double velocity) {
   return F;
 }
 
-double warped_distance(const double* a, const double* b, int dim, int q, int radius, double abandon,
-                       const double* remaining) {
-  if (q <= 0) return 0.0;
-  const double limit = abandon == kInf ? kInf : abandon * abandon;
-  if (radius <= 0) {  // no warping: the diagonal path
-    double s = 0;
-    for (int j = 0; j < q; ++j) {
-      s += squared(a + std::size_t(j) * dim, b + std::size_t(j) * dim, dim);
-      if (s + (remaining ? remaining[j + 1] : 0.0) > limit) return kInf;
-    }
-    return std::sqrt(s);
-  }
-  radius = std::min(radius, q - 1);
+namespace {
+
+// The local cost of frames of D values (D = 0: `dim` values).
+template <int D>
+double frame_cost(const double* a, const double* b, int dim) {
+  if constexpr (D > 0)
+    return squared_fixed<D>(a, b);
+  else
+    return squared(a, b, dim);
+}
+
+// warped_distance's band (radius >= 1), its frame size a template parameter for the usual k.
+template <int D>
+double warp_band(const double* a, const double* b, int dim, int q, int radius, double limit,
+                 const double* remaining) {
+  const std::size_t step = D > 0 ? std::size_t(D) : std::size_t(dim);
   // Two rows of the cost matrix, D[i][j] for |i - j| <= radius, indexed by j + 1 (index 0 is the
   // border column j = -1). Only the band is written; the cells a row reads outside its band are
   // infinite (index lo, reset per row; beyond hi + 1, never written by the rows that use it).
@@ -113,10 +116,10 @@ double warped_distance(const double* a, const double* b, int dim, int q, int rad
     const int lo = std::max(0, i - radius), hi = std::min(q - 1, i + radius);
     cur[lo] = kInf;
     double row_min = kInf;
-    const double* ai = a + std::size_t(i) * dim;
+    const double* ai = a + std::size_t(i) * step;
     double left = kInf;  // D[i][j - 1]
     for (int j = lo; j <= hi; ++j) {
-      const double c = squared(ai, b + std::size_t(j) * dim, dim);
+      const double c = frame_cost<D>(ai, b + std::size_t(j) * step, dim);
       const double v = c + std::min(std::min(prev[j], prev[j + 1]), left);
       cur[j + 1] = v;
       left = v;
@@ -130,6 +133,33 @@ double warped_distance(const double* a, const double* b, int dim, int q, int rad
   return total > limit ? kInf : std::sqrt(total);
 }
 
+}  // namespace
+
+double warped_distance(const double* a, const double* b, int dim, int q, int radius, double abandon,
+                       const double* remaining) {
+  if (q <= 0) return 0.0;
+  const double limit = abandon == kInf ? kInf : abandon * abandon;
+  if (radius <= 0) {  // no warping: the diagonal path
+    double s = 0;
+    for (int j = 0; j < q; ++j) {
+      s += squared(a + std::size_t(j) * dim, b + std::size_t(j) * dim, dim);
+      if (s + (remaining ? remaining[j + 1] : 0.0) > limit) return kInf;
+    }
+    return std::sqrt(s);
+  }
+  radius = std::min(radius, q - 1);
+  switch (dim) {
+    case 4:
+      return warp_band<4>(a, b, dim, q, radius, limit, remaining);
+    case 8:
+      return warp_band<8>(a, b, dim, q, radius, limit, remaining);
+    case 16:
+      return warp_band<16>(a, b, dim, q, radius, limit, remaining);
+    default:
+      return warp_band<0>(a, b, dim, q, radius, limit, remaining);
+  }
+}
+
 Envelope envelope(const MatrixXd& F, int radius) {
   const Index dim = F.rows(), q = F.cols();
   Envelope e{MatrixXd(dim, q), MatrixXd(dim, q)};
@@ -141,26 +171,141 @@ Envelope envelope(const MatrixXd& F, int radius) {
   return e;
 }
 
+namespace {
+
+// The squared LB_Keogh of frame b (dim values) against an envelope frame: the part of each value
+// above the upper envelope or below the lower one (branch-free: at most one of the two is
+// positive).
+template <int D>
+double outside_fixed(const double* b, const double* up, const double* lo) {
+  double f = 0;
+  for (int d = 0; d < D; ++d) {
+    const double t = std::max(b[d] - up[d], 0.0) + std::max(lo[d] - b[d], 0.0);
+    f += t * t;
+  }
+  return f;
+}
+
+double outside(const double* b, const double* up, const double* lo, int dim) {
+  switch (dim) {  // the usual k (and 2k with velocity): unrolled
+    case 4:
+      return outside_fixed<4>(b, up, lo);
+    case 8:
+      return outside_fixed<8>(b, up, lo);
+    case 16:
+      return outside_fixed<16>(b, up, lo);
+    default:
+      break;
+  }
+  double f = 0;
+  for (int d = 0; d < dim; ++d) {
+    const double t = std::max(b[d] - up[d], 0.0) + std::max(lo[d] - b[d], 0.0);
+    f += t * t;
+  }
+  return f;
+}
+
+}  // namespace
+
 double lb_keogh(const Envelope& query, const double* b, double abandon, double* remaining) {
-  const Index dim = query.upper.rows(), q = query.upper.cols();
+  const int dim = int(query.upper.rows()), q = int(query.upper.cols());
   const double limit = abandon == kInf ? kInf : abandon * abandon;
-  const Eigen::Map<const Eigen::ArrayXXd> B(b, dim, q);
+  const double* up = query.upper.data();
+  const double* lo = query.lower.data();
   double s = 0;
-  for (Index j = 0; j < q; ++j) {
-    // Branch-free: the part of each value above the upper envelope or below the lower one.
-    const double f = ((B.col(j) - query.upper.array().col(j)).max(0.0) +
-                      (query.lower.array().col(j) - B.col(j)).max(0.0))
-                         .square()
-                         .sum();
+  for (int j = 0; j < q; ++j) {
+    const std::size_t at = std::size_t(j) * std::size_t(dim);
+    const double f = outside(b + at, up + at, lo + at, dim);
     s += f;
     if (remaining) remaining[j] = f;
     if (s > limit && !remaining) return kInf;
   }
   if (remaining) {  // per frame -> suffix sums, remaining[q] = 0
     remaining[q] = 0;
-    for (Index j = q - 1; j >= 0; --j) remaining[j] += remaining[j + 1];
+    for (int j = q - 1; j >= 0; --j) remaining[j] += remaining[j + 1];
   }
   return s > limit ? kInf : std::sqrt(s);
+}
+
+namespace {
+
+// The squared LB_Keogh term of frame b against an envelope frame, D values (D = 0: `dim`).
+template <int D>
+double outside_of(const double* b, const double* up, const double* lo, int dim) {
+  if constexpr (D > 0)
+    return outside_fixed<D>(b, up, lo);
+  else
+    return outside(b, up, lo, dim);
+}
+
+template <int D>
+double lb_ends(const double* query, const double* up, const double* lo, const double* b, int dim,
+               int q, double limit, double* remaining) {
+  const std::size_t step = D > 0 ? std::size_t(D) : std::size_t(dim);
+  const std::size_t last = std::size_t(q - 1) * step;
+  // Every path starts at (0, 0) and ends at (q - 1, q - 1): those two cells exactly, first (they
+  // decide most abandons), then the frames between against the envelope.
+  const double first = frame_cost<D>(query, b, dim);
+  const double end = frame_cost<D>(query + last, b + last, dim);
+  double s = first + end;
+  if (s > limit) return kInf;
+  if (remaining) {
+    remaining[0] = first;
+    remaining[q - 1] = end;
+  }
+  for (int j = 1; j < q - 1; ++j) {
+    const std::size_t at = std::size_t(j) * step;
+    const double f = outside_of<D>(b + at, up + at, lo + at, dim);
+    s += f;
+    if (remaining) remaining[j] = f;
+    if (s > limit) return kInf;
+  }
+  if (remaining) {
+    remaining[q] = 0;
+    for (int j = q - 1; j >= 0; --j) remaining[j] += remaining[j + 1];
+  }
+  return std::sqrt(s);
+}
+
+// The squared distance of the first frames plus that of the last frames (every path's two end
+// cells): the first bound of the cascade.
+template <int D>
+double ends_of(const double* query, const double* b, int dim, std::size_t last) {
+  return frame_cost<D>(query, b, dim) + frame_cost<D>(query + last, b + last, dim);
+}
+
+double ends(const double* query, const double* b, int dim, std::size_t last) {
+  switch (dim) {
+    case 4:
+      return ends_of<4>(query, b, dim, last);
+    case 8:
+      return ends_of<8>(query, b, dim, last);
+    case 16:
+      return ends_of<16>(query, b, dim, last);
+    default:
+      return ends_of<0>(query, b, dim, last);
+  }
+}
+
+}  // namespace
+
+double lb_keogh_ends(const double* query, const Envelope& envelope, const double* b, double abandon,
+                     double* remaining) {
+  const int dim = int(envelope.upper.rows()), q = int(envelope.upper.cols());
+  if (q < 2) return lb_keogh(envelope, b, abandon, remaining);
+  const double limit = abandon == kInf ? kInf : abandon * abandon;
+  const double* up = envelope.upper.data();
+  const double* lo = envelope.lower.data();
+  switch (dim) {
+    case 4:
+      return lb_ends<4>(query, up, lo, b, dim, q, limit, remaining);
+    case 8:
+      return lb_ends<8>(query, up, lo, b, dim, q, limit, remaining);
+    case 16:
+      return lb_ends<16>(query, up, lo, b, dim, q, limit, remaining);
+    default:
+      return lb_ends<0>(query, up, lo, b, dim, q, limit, remaining);
+  }
 }
 
 NearestClasses nearest_classes(const MatrixXd& query, const MatrixXd& exemplars,
@@ -176,26 +321,41 @@ NearestClasses nearest_classes(const MatrixXd& query, const MatrixXd& exemplars,
   if (n == 0) return out;
   radius = std::clamp(radius, 0, std::max(q - 1, 0));
   const Envelope env = envelope(query, radius);
-  // Lower bounds first (per frame, kept as suffix sums for abandoning inside the warping), then
-  // the exemplars in increasing bound: the two nearest classes are usually settled by the first
-  // few, and the rest are skipped by their bound.
-  thread_local std::vector<double> suffix;
+  const std::size_t size = std::size_t(q) * std::size_t(dim);
+  auto exemplar = [&](std::size_t e) { return exemplars.data() + e * size; };
+  // A cascade of lower bounds. First the cheapest, every path's two end cells (the frames farthest
+  // apart), for all exemplars; then the exemplars in increasing end bound, taken from a heap (the
+  // two nearest classes are usually settled by the first ones, and the rest are never sorted):
+  // each gets the full bound (lb_keogh_ends) abandoned at what it must beat, and only then the
+  // warping, abandoned with the bound's suffix sums.
   const std::size_t stride = std::size_t(q) + 1;
-  suffix.resize(n * stride);
-  std::vector<std::pair<double, std::size_t>> order(n);
-  for (std::size_t e = 0; e < n; ++e)
-    order[e] = {lb_keogh(env, exemplars.data() + e * std::size_t(q) * std::size_t(dim), kInf,
-                         suffix.data() + e * stride),
-                e};
-  std::sort(order.begin(), order.end());
+  const std::size_t last = std::size_t(std::max(q - 1, 0)) * std::size_t(dim);
+  const double cap2 = ceiling < kInf ? ceiling * ceiling : kInf;
+  thread_local std::vector<std::pair<double, std::size_t>> order;
+  order.clear();
+  for (std::size_t e = 0; e < n; ++e) {
+    const double* b = exemplar(e);
+    const double bound = q >= 2 ? ends(query.data(), b, dim, last) : 0.0;
+    if (bound < cap2)
+      order.emplace_back(std::sqrt(bound), e);
+    else
+      out.bounded += 1;
+  }
+  const auto later = [](const auto& x, const auto& y) { return x > y; };  // min-heap
+  std::make_heap(order.begin(), order.end(), later);
+  thread_local std::vector<double> suffix;
+  suffix.resize(stride);
   // d1 <= d2: the two smallest class distances so far, and their classes.
   double d1 = kInf, d2 = kInf;
   int c1 = -1, c2 = -1;
-  for (std::size_t o = 0; o < n; ++o) {
-    const auto [bound, e] = order[o];
-    // The bounds are sorted: once one cannot enter the nearest two, none after it can.
+  while (!order.empty()) {
+    std::pop_heap(order.begin(), order.end(), later);
+    const auto [bound, e] = order.back();
+    order.pop_back();
+    // The bounds come in increasing order: once one cannot enter the nearest two, none after it
+    // can.
     if (bound >= std::min(d2, ceiling)) {
-      out.bounded += n - o;
+      out.bounded += order.size() + 1;
       break;
     }
     const int c = cls[e];
@@ -207,10 +367,13 @@ NearestClasses nearest_classes(const MatrixXd& query, const MatrixXd& exemplars,
       out.bounded += 1;
       continue;
     }
+    if (!(lb_keogh_ends(query.data(), env, exemplar(e), threshold, suffix.data()) < threshold)) {
+      out.bounded += 1;
+      continue;
+    }
     out.compared += 1;
     const double d =
-        warped_distance(query.data(), exemplars.data() + e * std::size_t(q) * std::size_t(dim), dim,
-                        q, radius, threshold, suffix.data() + e * stride);
+        warped_distance(query.data(), exemplar(e), dim, q, radius, threshold, suffix.data());
     if (!(d < out.distance[std::size_t(c)])) continue;
     out.distance[std::size_t(c)] = d;
     if (c == c1) {

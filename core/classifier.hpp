@@ -72,6 +72,15 @@ double lb_keogh(const Envelope& query, const double* b,
                 double abandon = std::numeric_limits<double>::infinity(),
                 double* remaining = nullptr);
 
+// A tighter bound of the same cost: every warping path starts at (0, 0) and ends at (q - 1, q - 1),
+// so b's first and last frames count their exact squared distance to the query's (`query`,
+// dim x q values), the frames between their LB_Keogh term. At least lb_keogh(envelope, b), at most
+// warped_distance(query, b). Returns +inf once it exceeds `abandon`; `remaining` as for lb_keogh
+// (filled only when the result is finite).
+double lb_keogh_ends(const double* query, const Envelope& envelope, const double* b,
+                     double abandon = std::numeric_limits<double>::infinity(),
+                     double* remaining = nullptr);
+
 // The nearest classes of a query among exemplars. Exemplar e is columns [e*q, (e+1)*q) of
 // `exemplars` (dim x q*n) and belongs to class cls[e] (0 <= cls[e] < classes).
 struct NearestClasses {

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <numbers>
 #include <random>
 #include <string>
@@ -69,8 +70,17 @@ struct Generator {
 
 struct Timing {
   double mean = 0, median = 0, p99 = 0;
+  double cpu_mean = 0, cpu_median = 0;  // this thread's CPU time: not inflated by preemption
   int right = 0;
 };
+
+// This thread's CPU time in ms (on a shared machine the wall time also counts the other
+// sessions' turns on the core).
+double thread_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
+}
 
 Timing run(mimic::ClassifyBy by, int classes, int per_class, int q, int queries) {
   mimic::Config c = mimic::default_model_config();
@@ -91,16 +101,21 @@ Timing run(mimic::ClassifyBy by, int classes, int per_class, int q, int queries)
     qs.push_back(g.next(i % classes, {}));
   }
   m.classify(qs[0]);  // the eigenspace is decomposed once, outside the timing
-  std::vector<double> t;
+  std::vector<double> t, cpu;
   Timing out;
   for (int i = 0; i < queries; ++i) {
+    const double c0 = thread_cpu_ms();
     const auto a = std::chrono::steady_clock::now();
     const mimic::Classification r = m.classify(qs[std::size_t(i)]);
     const auto b = std::chrono::steady_clock::now();
+    cpu.push_back(thread_cpu_ms() - c0);
     t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
     out.right += r.label == "c" + std::to_string(truth[std::size_t(i)]);
   }
   std::sort(t.begin(), t.end());
+  std::sort(cpu.begin(), cpu.end());
+  for (double x : cpu) out.cpu_mean += x / double(cpu.size());
+  out.cpu_median = cpu[cpu.size() / 2];
   for (double x : t) out.mean += x / double(t.size());
   out.median = t[t.size() / 2];
   out.p99 = t[std::min(t.size() - 1, std::size_t(0.99 * double(t.size())))];
@@ -122,17 +137,23 @@ int main(int argc, char** argv) {
       "classify one sequence: %d classes x %d stored exemplars, d 40, q %d, k 8, %d "
       "queries\n\n",
       classes, per_class, q, queries);
-  std::printf("| classify-by | mean ms | median ms | p99 ms | right |\n|---|---|---|---|---|\n");
+  std::printf(
+      "| classify-by | mean ms | median ms | p99 ms | CPU mean ms | CPU median ms | right |\n"
+      "|---|---|---|---|---|---|---|\n");
   const mimic::ClassifyBy by[] = {mimic::ClassifyBy::warped_neighbour,
                                   mimic::ClassifyBy::nearest_neighbour,
                                   mimic::ClassifyBy::class_mean};
   std::vector<Timing> r;
   for (auto b : by) {
     r.push_back(run(b, classes, per_class, q, queries));
-    std::printf("| %s | %.3f | %.3f | %.3f | %d/%d |\n", mimic::to_string(b).c_str(), r.back().mean,
-                r.back().median, r.back().p99, r.back().right, queries);
+    std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.3f | %d/%d |\n", mimic::to_string(b).c_str(),
+                r.back().mean, r.back().median, r.back().p99, r.back().cpu_mean,
+                r.back().cpu_median, r.back().right, queries);
   }
-  std::printf("\nwarped-neighbour / nearest-neighbour: %.1fx; / class-mean: %.1fx (mean times)\n",
-              r[0].mean / r[1].mean, r[0].mean / r[2].mean);
+  std::printf(
+      "\nwarped-neighbour / nearest-neighbour: %.1fx; / class-mean: %.1fx (mean times); CPU: "
+      "%.1fx, %.1fx\n",
+      r[0].mean / r[1].mean, r[0].mean / r[2].mean, r[0].cpu_mean / r[1].cpu_mean,
+      r[0].cpu_mean / r[2].cpu_mean);
   return 0;
 }

@@ -8,6 +8,7 @@
 #include <limits>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include "core/classifier.hpp"
 #include "core/defaults.hpp"
@@ -86,6 +87,16 @@ TEST(ClassifyWarp, LowerBoundNeverExceedsTheDistance) {
     const Envelope e = envelope(a, r);
     const double lb = lb_keogh(e, b.data()), d = warped_distance(a.data(), b.data(), dim, q, r);
     EXPECT_LE(lb, d * (1 + 1e-12)) << "dim " << dim << " q " << q << " r " << r;
+    // With the end cells exact: tighter, still below the distance.
+    const double ends = lb_keogh_ends(a.data(), e, b.data());
+    EXPECT_GE(ends, lb * (1 - 1e-12));
+    EXPECT_LE(ends, d * (1 + 1e-12)) << "dim " << dim << " q " << q << " r " << r;
+    // Abandoned only above the limit; the suffix sums add up to the bound.
+    std::vector<double> rem(std::size_t(q) + 1);
+    EXPECT_EQ(lb_keogh_ends(a.data(), e, b.data(), ends * 1.0000001, rem.data()), ends);
+    EXPECT_NEAR(std::sqrt(rem[0]), ends, 1e-9);
+    EXPECT_EQ(rem[std::size_t(q)], 0.0);
+    if (ends > 0) EXPECT_EQ(lb_keogh_ends(a.data(), e, b.data(), ends * 0.999), kInf);
   }
   // A sequence inside its own envelope has bound 0.
   const MatrixXd a = random_matrix(2, 10, rng);
@@ -126,6 +137,19 @@ TEST(ClassifyWarp, PrunedSearchFindsTheExhaustiveNearestTwo) {
       }
     }
     EXPECT_EQ(got.compared + got.bounded, std::size_t(n));
+    // Below a ceiling between the nearest two only the nearest is found; below the nearest,
+    // nothing.
+    if (std::isfinite(want[std::size_t(order[1])])) {
+      const double mid = 0.5 * (want[std::size_t(order[0])] + want[std::size_t(order[1])]);
+      const NearestClasses capped = nearest_classes(query, ex, cls, classes, r, mid);
+      ASSERT_EQ(capped.best, order[0]);
+      EXPECT_NEAR(capped.distance[std::size_t(capped.best)], want[std::size_t(order[0])], 1e-9);
+      EXPECT_EQ(capped.second, -1);
+      EXPECT_EQ(capped.compared + capped.bounded, std::size_t(n));
+      const NearestClasses none =
+          nearest_classes(query, ex, cls, classes, r, 0.999 * want[std::size_t(order[0])]);
+      EXPECT_EQ(none.best, -1);
+    }
   }
 }
 

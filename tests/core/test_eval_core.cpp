@@ -45,8 +45,8 @@ TEST(EvalConfusion, PredictedOnlyClassHasNoRecall) {
 TEST(EvalSequence, AutoNormaliseIsCentroidScale) {
   // Every layout of two markers or more, whatever its names: the centroid and the spread of all
   // markers, from the first frame.
-  for (const Layout& layout : {msr::layout(2), Layout({"neck", "waist", "r_hand"}, 2),
-                               Layout({"a", "b"}, 2)}) {
+  for (const Layout& layout :
+       {msr::layout(2), Layout({"neck", "waist", "r_hand"}, 2), Layout({"a", "b"}, 2)}) {
     const NormaliseConfig n = auto_normalise(layout);
     EXPECT_EQ(n.mode, Normalisation::centroid_scale);
     EXPECT_EQ(n.reference, RootReference::first);

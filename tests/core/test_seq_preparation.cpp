@@ -130,8 +130,7 @@ TEST(SeqPreparation, PropertiesBothWays) {
               std::string::npos)
         << e.what();
   }
-  EXPECT_EQ(describe(p),
-            "q 16, centroid-scale (first frame), max-gap inf s, max-missing 50%");
+  EXPECT_EQ(describe(p), "q 16, centroid-scale (first frame), max-gap inf s, max-missing 50%");
   PrepareConfig r = p;
   r.normalise = {Normalisation::root_scale, "hip_c", RootReference::first, "hip_c", "head"};
   const auto rp = seqbuffer_properties(r);
