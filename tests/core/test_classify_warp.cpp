@@ -96,7 +96,9 @@ TEST(ClassifyWarp, LowerBoundNeverExceedsTheDistance) {
     EXPECT_EQ(lb_keogh_ends(a.data(), e, b.data(), ends * 1.0000001, rem.data()), ends);
     EXPECT_NEAR(std::sqrt(rem[0]), ends, 1e-9);
     EXPECT_EQ(rem[std::size_t(q)], 0.0);
-    if (ends > 0) EXPECT_EQ(lb_keogh_ends(a.data(), e, b.data(), ends * 0.999), kInf);
+    if (ends > 0) {
+      EXPECT_EQ(lb_keogh_ends(a.data(), e, b.data(), ends * 0.999), kInf);
+    }
   }
   // A sequence inside its own envelope has bound 0.
   const MatrixXd a = random_matrix(2, 10, rng);
