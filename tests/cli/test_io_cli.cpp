@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
 
 #include "core/atomic_file.hpp"
 #include "core/layout_file.hpp"
@@ -138,7 +140,12 @@ TEST(IoCli, ImportWholeMsrAction3d) {
   const std::string json = (d / "summary.json").string();
   RunResult r = run({"import", "msr-action3d", kDataDir, "-o", out.string(), "--json", json}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err, "");  // no progress display when stderr is not a terminal
+  // Not a terminal: no bar; a slow import (a loaded machine) may print plain progress lines, and
+  // nothing else may be on stderr.
+  std::istringstream err_lines(r.err);
+  for (std::string line; std::getline(err_lines, line);)
+    EXPECT_EQ(line.rfind("importing: ", 0), 0u) << "not a progress line: " << line;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos) << "a terminal's bar on a pipe";
   EXPECT_NE(r.out.find("msr-action3d: 567 input files, 567 marker files written"),
             std::string::npos)
       << r.out;
