@@ -75,17 +75,30 @@ TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
   const fs::path dir = fresh_dir("saves");
   const std::string path = (dir / "model.mimic").string();
   std::mt19937 rng(20261217);
-  // A child needs some milliseconds to its first save, and each save is mostly fsync: kill within
-  // the first 60 ms, so that kills fall before the first save, inside saves and between them.
-  std::uniform_int_distribution<int> delay_us(0, 60000);
+  // Odd runs are killed 0-60 ms after the fork (before their first save or in it, or later); even
+  // runs once their first save is on disk, 0-20 ms later (inside a save or between two: a save is
+  // mostly fsync). Waiting for the first save makes the test independent of the machine's load.
+  std::uniform_int_distribution<int> early_us(0, 60000), late_us(0, 20000);
   constexpr int kKills = 60;
   std::uint64_t last = 0;
-  int changed = 0, left_temporaries = 0;
+  int left_temporaries = 0;
+  auto generation_on_disk = [&]() -> std::uint64_t {
+    if (!fs::exists(path)) return 0;
+    const auto id = IncrementalPca::checkpoint_of(mimic::read_file(path, mimic::kModelFileKind));
+    return id ? id->generation : 0;
+  };
   for (int run = 1; run <= kKills; ++run) {
+    const std::uint64_t first = std::uint64_t(run) * kPerRun + 1;
     const pid_t pid = ::fork();
     ASSERT_GE(pid, 0);
     if (pid == 0) learn_and_save(path, std::uint64_t(run), 0);
-    std::this_thread::sleep_for(std::chrono::microseconds(delay_us(rng)));
+    const bool late = run % 2 == 0;
+    if (late) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (generation_on_disk() < first && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(late ? late_us(rng) : early_us(rng)));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -93,7 +106,7 @@ TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
     if (temporaries(dir) > 0) ++left_temporaries;
     if (!fs::exists(path)) {
       ASSERT_EQ(last, 0u) << "the model disappeared after kill " << run;
-      continue;  // killed before its first save
+      continue;  // killed before any save
     }
     // Whatever the moment of the kill, the file is one whole generation.
     IncrementalPca m;
@@ -101,16 +114,16 @@ TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
     const auto id = IncrementalPca::checkpoint_of(mimic::read_file(path, mimic::kModelFileKind));
     ASSERT_TRUE(id);
     EXPECT_GE(id->generation, last) << "after kill " << run;
+    if (late) {
+      EXPECT_GE(id->generation, first) << "after kill " << run;
+    }
     EXPECT_EQ(m.updates(), id->generation % kPerRun) << "after kill " << run;
-    if (id->generation != last) ++changed;
     last = id->generation;
     const std::string prev = mimic::previous_generation_path(path);
     if (fs::exists(prev)) {
       ASSERT_NO_THROW(IncrementalPca::load(prev)) << "after kill " << run;
     }
   }
-  // The kills fell at different moments: some runs saved something new before theirs.
-  EXPECT_GE(changed, 5);
   // A run that is not killed: its first save removes what the killed writers left.
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
@@ -120,7 +133,7 @@ TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   EXPECT_EQ(temporaries(dir), 0u);
   EXPECT_EQ(IncrementalPca::load(path).updates(), 3u);
-  std::printf("%d kills, %d left a newer model, %d left a temporary (removed by the next save)\n",
-              kKills, changed, left_temporaries);
+  std::printf("%d kills, %d left a temporary (removed by the next save)\n", kKills,
+              left_temporaries);
   fs::remove_all(dir);
 }
