@@ -85,6 +85,14 @@ double smoothstep(double x) {
   return x * x * (3 - 2 * x);
 }
 
+// The grain's hash key of a pixel coordinate: int(v) * m in 32-bit two's complement (the product
+// wraps; as a signed int it overflowed, which is undefined), sign-extended to 64 bits as before, so
+// the scenes stay what they were.
+inline std::uint64_t grain_key(double v, std::uint32_t m) {
+  const std::uint32_t wrapped = static_cast<std::uint32_t>(static_cast<int>(v)) * m;
+  return static_cast<std::uint64_t>(static_cast<std::int64_t>(static_cast<std::int32_t>(wrapped)));
+}
+
 // Integer hash -> [0, 1).
 inline double hash01(std::uint64_t x) {
   x ^= x >> 33;
@@ -216,9 +224,7 @@ struct Shape {
         const double u = std::min(1.0, rel);
         const double k = 0.72 + 0.22 * std::sqrt(std::max(0.0, 1 - u * u)) + 0.12 * side;
         const double grain =
-            1 +
-            0.035 *
-                (hash01(std::uint64_t(int(x) * 73856093) ^ std::uint64_t(int(y) * 19349663)) - 0.5);
+            1 + 0.035 * (hash01(grain_key(x, 73856093u) ^ grain_key(y, 19349663u)) - 0.5);
         return rgb * (k * grain);
       }
       case Shade::Dome: {

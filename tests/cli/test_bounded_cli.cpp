@@ -138,6 +138,11 @@ TEST(BoundedCli, ParameterExpansionIsCapped) {
 
 // `markers check` held a whole file in memory: 266 MB for a 65 MB CSV.
 TEST(BoundedCli, MarkersCheckStreamsInConstantMemory) {
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer keeps freed memory in quarantine and adds shadow memory: the peak RSS then
+  // measures the sanitizer, not mimic. The Release build (make test) checks it.
+  GTEST_SKIP() << "peak RSS is not mimic's under AddressSanitizer; checked in the Release build";
+#endif
   const fs::path d = temp_dir("bounded-big");
   {
     std::ofstream f(d / "big.csv");
