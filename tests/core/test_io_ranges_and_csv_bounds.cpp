@@ -10,22 +10,13 @@
 #include "core/base/error.hpp"
 #include "core/marker_csv.hpp"
 #include "core/segment.hpp"
+#include "core_test_support.hpp"
 
 namespace fs = std::filesystem;
 
-namespace {
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const mimic::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a mimic::Error: ") + e.what();
-  }
-  return "(no error)";
-}
-}  // namespace
+using core_test::error_of;
+
+namespace {}  // namespace
 
 // A 10 MB label in a ranges file cost 3.2 GB (a copy in every frame).
 TEST(IoBounds, RangeLabelsAreShortUtf8TextWithoutControlCharacters) {

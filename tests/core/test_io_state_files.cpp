@@ -14,6 +14,7 @@
 #include "core/base/error.hpp"
 #include "core/ipca.hpp"
 #include "core/lda.hpp"
+#include "core_test_support.hpp"
 #include "ipca_test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -22,30 +23,12 @@ using mimic::Config;
 using mimic::IncrementalPca;
 using mimic::LdaModel;
 
+using core_test::error_of;
+using core_test::fresh_dir;
+
 namespace {
 
 const fs::path kOld = fs::path(MIMIC_SOURCE_DIR) / "tests/core/data/mimic-0.1";
-
-fs::path fresh_dir(const std::string& name) {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  fs::path d = fs::path(t ? t : fs::temp_directory_path().string()) /
-               ("state-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-template <typename F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const mimic::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a mimic::Error: ") + e.what();
-  }
-  return "(no error)";
-}
 
 std::string bytes_of(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -232,7 +215,7 @@ TEST(StateFiles, ValuesThatAreNotFiniteAreRefused) {
   IncrementalPca a(c), b(c);
   for (int i = 0; i < 4; ++i) a.update(g.next("x"));
   for (int i = 0; i < 4; ++i) b.update(g.next("x"));
-  const fs::path d = fresh_dir("overflow");
+  const fs::path d = fresh_dir("state", "overflow");
   const std::string out = (d / "merged.mimic").string();
   const std::string e = error_of([&] { IncrementalPca::merge(a, b).save(out); });
   EXPECT_TRUE(e.find("not finite") != std::string::npos ||
@@ -339,7 +322,7 @@ TEST(StateFiles, LdaContainerRoundTripIsExact) {
 // Symlink loops threw std::filesystem::filesystem_error; /dev/zero was read to about 2 GB; a FIFO
 // blocked forever; a directory said "the file is empty".
 TEST(StateFiles, LoadersRefuseWhatIsNotARegularFile) {
-  const fs::path d = fresh_dir("irregular");
+  const fs::path d = fresh_dir("state", "irregular");
   fs::create_symlink(d / "b", d / "a");
   fs::create_symlink(d / "a", d / "b");
   const std::string loop = (d / "a").string();

@@ -6,6 +6,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
+#include "core_test_support.hpp"
 #include "ipca_test_util.hpp"
 
 using namespace ipca_test;
@@ -15,6 +16,8 @@ using mimic::Method;
 using mimic::SampleSpace;
 using mimic::Solver;
 
+using core_test::error_of;
+
 namespace {
 
 std::string tmp_dir() {
@@ -23,15 +26,6 @@ std::string tmp_dir() {
   p /= "ipca-" + std::to_string(::getpid());
   std::filesystem::create_directories(p);
   return p.string();
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const mimic::Error& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 Config labelled_config(SampleSpace space, Method method) {

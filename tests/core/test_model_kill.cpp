@@ -17,26 +17,20 @@
 #include "core/base/checkpoint.hpp"
 #include "core/base/error.hpp"
 #include "core/ipca.hpp"
+#include "core_test_support.hpp"
 #include "ipca_test_util.hpp"
 
 namespace fs = std::filesystem;
 using mimic::CheckpointId;
 using mimic::IncrementalPca;
 
+using core_test::fresh_dir;
+
 namespace {
 
 constexpr char kMagic[] = "MIMICPCA";
 // Generations of run r are r * kPerRun + j, j = the sequences learned so far (from 1).
 constexpr std::uint64_t kPerRun = 1000000;
-
-fs::path fresh_dir(const std::string& name) {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  fs::path d = fs::path(t ? t : fs::temp_directory_path().string()) /
-               ("kill-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
 
 std::size_t temporaries(const fs::path& dir) {
   std::size_t n = 0;
@@ -72,7 +66,7 @@ std::size_t temporaries(const fs::path& dir) {
 }  // namespace
 
 TEST(ModelKill, ASaveKilledAtAnyMomentLeavesTheOldOrTheNewModelWhole) {
-  const fs::path dir = fresh_dir("saves");
+  const fs::path dir = fresh_dir("kill", "saves");
   const std::string path = (dir / "model.mimic").string();
   std::mt19937 rng(20261217);
   // Odd runs are killed 0-60 ms after the fork (before their first save or in it, or later); even

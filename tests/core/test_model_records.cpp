@@ -16,6 +16,7 @@
 #include "core/base/read_file.hpp"
 #include "core/ipca.hpp"
 #include "core/preparation.hpp"
+#include "core_test_support.hpp"
 #include "ipca_test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -29,29 +30,12 @@ using mimic::PrepareConfig;
 using mimic::SampleSpace;
 using mimic::TotalForm;
 
+using core_test::error_of;
+using core_test::fresh_dir;
+
 namespace {
 
 const fs::path kData = fs::path(MIMIC_SOURCE_DIR) / "tests/core/data";
-
-fs::path fresh_dir(const std::string& name) {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  fs::path d = fs::path(t ? t : fs::temp_directory_path().string()) /
-               ("records-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const mimic::Error& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    return std::string("not a mimic::Error: ") + e.what();
-  }
-  return "(no error)";
-}
 
 const mimic::Layout& body() {
   static const mimic::Layout l({"hip_c", "head", "l_hand", "r_hand"}, 2, {{0, 1}, {1, 2}, {1, 3}});
@@ -157,7 +141,7 @@ constexpr std::size_t kOnlineUpdate = 114, kTotalForm = 115;
 }  // namespace
 
 TEST(ModelRecords, EveryModeIsStoredAndRestoredExactly) {
-  const fs::path dir = fresh_dir("modes");
+  const fs::path dir = fresh_dir("records", "modes");
   int cases = 0;
   for (auto space : {SampleSpace::kSpatial, SampleSpace::kSpatiotemporal})
     for (auto method : {Method::new_training, Method::nonincremental_online,
