@@ -7,6 +7,7 @@
 
 #include "core/error.hpp"
 #include "core/ipca_kernels.hpp"
+#include "core/preparation.hpp"
 
 namespace mimic {
 
@@ -201,6 +202,13 @@ void IncrementalPca::set_layout(const Layout& layout) {
                   " rows (dims x markers) but the model has " + std::to_string(want));
   }
   layout_ = layout;
+}
+
+void IncrementalPca::set_preparation(const PrepareConfig& preparation) {
+  if (q_ != 0 && Index(preparation.frames) != q_)
+    throw Error("ipca: the preparation makes sequences of " + std::to_string(preparation.frames) +
+                " frames but the model has learned sequences of " + std::to_string(q_));
+  preparation_ = preparation;
 }
 
 void IncrementalPca::init_shape(Index rows, Index cols, Index q) {
@@ -935,6 +943,13 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
   if (!a.layout_.empty() && !b.layout_.empty() && !(a.layout_ == b.layout_))
     refuse("layouts differ");
   if (a.cfg_.forgetting != b.cfg_.forgetting) refuse("forgetting factors differ");
+  if (a.preparation_ && b.preparation_ && !same_preparation(*a.preparation_, *b.preparation_)) {
+    std::string why;
+    for (const std::string& d : preparation_differences(*a.preparation_, *b.preparation_))
+      why += "; " + d;
+    refuse("the models were trained on sequences prepared differently (" +
+           describe(*a.preparation_) + " vs " + describe(*b.preparation_) + ")" + why);
+  }
   if (a.reconstructed() != b.reconstructed())
     refuse("on-line updates differ (" + to_string(a.cfg_.online_update) + " vs " +
            to_string(b.cfg_.online_update) + ")");
@@ -946,6 +961,7 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
   b.flush_pending();
   IncrementalPca m = a;
   if (m.layout_.empty()) m.layout_ = b.layout_;
+  if (!m.preparation_) m.preparation_ = b.preparation_;
   const double wa = a.w_, wb = b.w_, w = wa + wb;
   const MatrixXd delta = a.mean_ - b.mean_;
   const double c = w > 0 ? wa * wb / w : 0.0;

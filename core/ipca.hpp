@@ -199,8 +199,6 @@ ClassifyBy parse_classify_by(std::string_view s, std::string_view what = "classi
 OnlineUpdate parse_online_update(std::string_view s, std::string_view what = "online-update");
 TotalForm parse_total_form(std::string_view s, std::string_view what = "total-form");
 
-// Version of the model record written by save() (docs/formats.md, "Model files").
-inline constexpr std::uint32_t kModelFormatVersion = 1;
 // Model files are read whole: at most 1 GiB.
 inline constexpr FileKind kModelFileKind{"a model file", std::uint64_t(1) << 30};
 // Upper bounds of the configuration (IncrementalPca refuses more; so does a model file). They keep
@@ -223,8 +221,9 @@ class IncrementalPca {
   const Layout& layout() const { return layout_; }
   // How the sequences were prepared (core/preparation.hpp), recorded in the model file so that a
   // stream prepared differently can be refused. Unset in a model that never learned from a
-  // recorded preparation (and in model files written before it was recorded).
-  void set_preparation(const PrepareConfig& preparation) { preparation_ = preparation; }
+  // recorded preparation (and in model files written before it was recorded). Throws
+  // mimic::Error when the model has learned sequences of another q than preparation.frames.
+  void set_preparation(const PrepareConfig& preparation);
   const std::optional<PrepareConfig>& preparation() const { return preparation_; }
 
   // Learns one sequence (labelled when seq.label is not empty). The first sequence fixes the
@@ -297,7 +296,8 @@ class IncrementalPca {
   static std::optional<CheckpointId> checkpoint_of(std::string_view bytes);
 
   // Exact merge of two models learned on different streams: n, mean, scatter and class statistics
-  // combine exactly (Chan et al.). Throws mimic::Error when they cannot be merged.
+  // combine exactly (Chan et al.); the recorded preparation is kept (either model's; both must
+  // agree, same_preparation). Throws mimic::Error when they cannot be merged.
   static IncrementalPca merge(const IncrementalPca& a, const IncrementalPca& b);
 
  private:

@@ -64,7 +64,9 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
         cls.push_back(int(i));
       }
     }
-    const Index dim = v > 0 ? 2 * E_.cols() : E_.cols();
+    // frame_features doubles the rows only for trajectories of 2+ frames: in the spatio-temporal
+    // space a sequence is one column and has no velocity.
+    const Index dim = v > 0 && q >= 2 ? 2 * E_.cols() : E_.cols();
     cache.exemplars.resize(dim, q * Index(stored.size()));
     for (std::size_t e = 0; e < stored.size(); ++e)
       cache.exemplars.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v);

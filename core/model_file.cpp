@@ -386,6 +386,10 @@ struct ModelCodec {
     if (m.k_ < 1 || m.k_ > m.kmax_ || m.kmax_ > R)
       fail("mismatched model file: k = " + std::to_string(m.k_) +
            ", k-max = " + std::to_string(m.kmax_) + ", d = " + std::to_string(R));
+    if (m.preparation_ && Index(m.preparation_->frames) != m.q_)
+      fail("mismatched model file: the recorded preparation makes sequences of " +
+           std::to_string(m.preparation_->frames) + " frames, the model's are " +
+           std::to_string(m.q_));
     if (!m.layout_.empty()) {
       const Index lr = cfg.space == SampleSpace::kSpatial ? R : R / m.q_;
       if (Index(m.layout_.rows()) != lr)

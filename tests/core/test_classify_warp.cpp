@@ -367,3 +367,25 @@ TEST(ClassifyWarp, NoWarpingEqualsNearestNeighbour) {
     EXPECT_NEAR(x.margin, y.margin, 1e-9 * (1 + y.distance));
   }
 }
+
+TEST(ClassifyWarp, SpatioTemporalSamplesHaveNoVelocityFeatures) {
+  // In the spatio-temporal space a sequence is one column (the whole behaviour): there is no
+  // frame-to-frame velocity, and the velocity weight changes nothing (it threw "exemplars of 2 x 1
+  // expected, got 4 x 8" when the exemplar cache doubled the rows anyway).
+  Config c = default_model_config();
+  c.space = SampleSpace::kSpatiotemporal;
+  c.k = 4;
+  c.warp.mirror = 0;
+  c.warp.velocity = 0.75;
+  Config still = c;
+  still.warp.velocity = 0;
+  std::mt19937 rng(14), rng2(14);
+  IncrementalPca a = train_arms(c, rng), b = train_arms(still, rng2);
+  for (int i = 0; i < 9; ++i) {
+    const Sequence s = perform(i % 3, false, 0.85 + 0.03 * (i % 4), 0.02 * (i % 3), rng);
+    const Classification x = a.classify(s), y = b.classify(s);
+    EXPECT_EQ(x.label, kNames[i % 3]);
+    EXPECT_EQ(x.label, y.label);
+    EXPECT_EQ(x.distance, y.distance);
+  }
+}

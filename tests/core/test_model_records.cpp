@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <optional>
 
 #include "core/base/crc32.hpp"
 #include "core/base/error.hpp"
@@ -169,10 +170,7 @@ TEST(ModelRecords, EveryModeIsStoredAndRestoredExactly) {
               c.total_form = form;
               c.store_per_class = 4;
               c.classify_by = by;
-              // (Velocity features of a one-column spatio-temporal sample are refused by the
-              // classifier itself, "exemplars of 2 x 1 expected, got 4 x 8": reported on the
-              // board; that space is tested without them.)
-              c.warp = {0.25, space == SampleSpace::kSpatial ? 0.75 : 0.0, 1.1};
+              c.warp = {0.25, 0.75, 1.1};
               c.unknown_distance = {3.0, true};
               if (method == Method::new_training) c.initial = 8;
               IncrementalPca m(c);
@@ -288,6 +286,9 @@ TEST(ModelRecords, ADamagedRecordIsRefusedNamingTheFileAndField) {
   // "PREP": frames, max-gap, max-missing, normalise, root-reference, the markers it names.
   expect_refused(patched(good, prep.at, std::uint64_t(1)), "PREP", "frames");
   expect_refused(patched(good, prep.at, std::uint64_t(1) << 40), "PREP", "frames");
+  // A well-formed preparation of another q than the model's sequences (5).
+  expect_refused(patched(good, prep.at, std::uint64_t(6)), "",
+                 "the recorded preparation makes sequences of 6 frames, the model's are 5");
   expect_refused(patched(good, prep.at + 8, nan), "PREP", "max-gap");
   expect_refused(patched(good, prep.at + 8, -1.0), "PREP", "max-gap");
   expect_refused(patched(good, prep.at + 16, 1.5), "PREP", "max-missing");
@@ -334,4 +335,48 @@ TEST(ModelRecords, ADamagedRecordIsRefusedNamingTheFileAndField) {
     EXPECT_FALSE(l.preparation());
     EXPECT_EQ(l.config().classify_by, ClassifyBy::warped_neighbour);
   }
+}
+
+TEST(ModelRecords, APreparationOfAnotherQIsRefused) {
+  IncrementalPca m = full_model();  // learned sequences of 5 frames
+  const std::string msg = error_of([&] { m.set_preparation(root_scale(6)); });
+  EXPECT_NE(msg.find("sequences of 6 frames but the model has learned sequences of 5"),
+            std::string::npos)
+      << msg;
+  EXPECT_EQ(m.preparation()->frames, 5u);  // unchanged
+  // Before anything is learned any q is taken (the first sequence must then have it).
+  IncrementalPca empty(m.config());
+  empty.set_preparation(root_scale(6));
+  EXPECT_EQ(empty.preparation()->frames, 6u);
+}
+
+TEST(ModelRecords, MergeKeepsThePreparationAndRefusesADifferentOne) {
+  auto learn = [](std::optional<PrepareConfig> p, std::uint32_t seed) {
+    ipca_test::Generator g(8, 5, 4, seed);
+    Config c;
+    c.k = 3;
+    IncrementalPca m(c);
+    m.set_layout(body());
+    if (p) m.set_preparation(*p);
+    for (int i = 0; i < 8; ++i) m.update(g.next(i % 2 ? "wave" : "raise"));
+    return m;
+  };
+  const PrepareConfig prep = root_scale(5);
+  const IncrementalPca with = learn(prep, 41), without = learn(std::nullopt, 42);
+  // Either side's recorded preparation is the merged model's (it used to be the first's only).
+  for (const IncrementalPca& merged :
+       {IncrementalPca::merge(with, without), IncrementalPca::merge(without, with)}) {
+    ASSERT_TRUE(merged.preparation().has_value());
+    EXPECT_TRUE(mimic::same_preparation(*merged.preparation(), prep));
+  }
+  EXPECT_FALSE(IncrementalPca::merge(without, learn(std::nullopt, 43)).preparation().has_value());
+  // Two models prepared differently are not one model.
+  PrepareConfig centroid = prep;
+  centroid.normalise = {};
+  centroid.normalise.mode = Normalisation::centroid_scale;
+  const std::string msg = error_of([&] { IncrementalPca::merge(with, learn(centroid, 44)); });
+  EXPECT_NE(msg.find("model merge: the models were trained on sequences prepared differently"),
+            std::string::npos)
+      << msg;
+  EXPECT_NE(msg.find("normalise"), std::string::npos) << msg;
 }
