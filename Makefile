@@ -30,6 +30,13 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # work tree, reuses what an earlier build compiled. CMakeLists.txt uses ccache when it is installed.
 export CCACHE_BASEDIR ?= $(CURDIR)
 export CCACHE_MAXSIZE ?= 5G
+# With -g (the sanitizer builds) ccache also hashes the working directory, so every clean clone
+# missed the cache there and recompiled the whole ASan build. hash_dir off shares those objects
+# across clones; DEBUG_PREFIX_MAP keeps their debug info right for any clone: it records paths
+# relative to the checkout (./build-sanitize/core, not /tmp/clone-1/build-sanitize/core), and
+# ccache does not hash that option. It changes no code, only the paths in the debug info.
+export CCACHE_NOHASHDIR ?= 1
+DEBUG_PREFIX_MAP := -fdebug-prefix-map=$(CURDIR)=.
 
 .PHONY: all deps build test test-sanitize test-tsan fuzz demo bench format format-check clean install
 
@@ -58,7 +65,7 @@ test: build
 # -O1 -g1: AddressSanitizer's own advice is -O1 for reasonable speed; -g1 (line tables) still gives
 # file:line in every report, and compiles much faster than -O2 -g (core/classifier.cpp under
 # ASan+UBSan: 8.3 s of CPU instead of 19.3 s; a test file 5.3 instead of 5.7), which is CI time.
-SAN_FLAGS := -O1 -g1 -DNDEBUG
+SAN_FLAGS := -O1 -g1 -DNDEBUG $(DEBUG_PREFIX_MAP)
 test-sanitize: deps
 	cmake -S . -B $(BUILD_SAN) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMIMIC_SANITIZE=ON \
 	  -DCMAKE_C_FLAGS_RELWITHDEBINFO="$(SAN_FLAGS)" -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="$(SAN_FLAGS)" \
@@ -77,6 +84,7 @@ test-sanitize: deps
 TSAN_OPTIONS_ALL = suppressions=$(CURDIR)/tests/tsan/suppressions.txt:halt_on_error=1:second_deadlock_stack=1
 test-tsan: deps
 	cmake -S . -B $(BUILD_TSAN) -DCMAKE_BUILD_TYPE=Release -DMIMIC_TSAN=ON \
+	  -DCMAKE_C_FLAGS="$(DEBUG_PREFIX_MAP)" -DCMAKE_CXX_FLAGS="$(DEBUG_PREFIX_MAP)" \
 	  -DMIMIC_BUILD_BENCH=OFF -DMIMIC_WERROR=$(WERROR) $(CMAKE_FLAGS)
 	cmake --build $(BUILD_TSAN) -j $(JOBS) --target test_elements gstmimic
 	TSAN_OPTIONS=$(TSAN_OPTIONS_ALL) GST_REGISTRY_FORK=no G_SLICE=always-malloc \
