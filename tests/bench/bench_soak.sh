@@ -1,30 +1,76 @@
 #!/usr/bin/env bash
-# Soak: SOAK_FRAMES (default 10^6) frames through the whole chain, small frames:
-#   humanoidsrc (160x120) ! markertrack ! seqbuffer ! ipca (self-training on a model trained first,
-#   saving every 200 sequences) ! lda-synth (learning ipca's decisions, answering each sequence)
-#   ! skeletonrender (64x48) ! fakesink
-# with the resident memory (VmRSS) of the process sampled every second. The claim (#17): after a
-# warm-up (the first 10% of the run) RSS stays within 5 MB. Results: out/bench/soak.json (every
-# sample) and out/bench/soak.txt.
+# Soak (#17): SOAK_FRAMES (default 10^6) frames of real motion through the learning chain
+#   filesrc ! markerparse ! seqbuffer mode=labels
+#     ! ipca mode=self-train save-interval=200 (on a model trained first, saving every 200 learned)
+#     ! lda-synth learn-from=classification trigger=imitate (learning ipca's decisions and answering
+#       each sequence with a synthesised one) ! fakesink
+# with the resident memory (VmRSS) of gst-launch-1.0 sampled every second. The claim: after a
+# warm-up (the first 10% of the run) RSS stays within 5 MB; exit status 1 when it does not.
+#
+# The motion: MSR Action3D's 2D skeletons (Li, Zhang & Liu, CVPR workshops 2010; 567 sequences,
+# 20 joints, 15 fps; `mimic import msr-action3d`), every sequence of every subject in the order
+# subject, repetition, action (so that neighbours have different actions and seqbuffer cuts
+# each at its label), replayed end to end with the time running on until SOAK_FRAMES rows. The
+# starting model: one labelled pass over the training subjects 1 3 5 7 9 (mode=train). Skipped
+# with a message when the data set is absent (MIMIC_SHARED_DIR, default ../shared).
+# Results: out/bench/soak.json (every sample) and out/bench/soak.txt.
 set -euo pipefail
 BUILD=${1:-build}
 OUT=out/bench
 mkdir -p "$OUT"
+DATA=${MIMIC_SHARED_DIR:-../shared}/data/msr-action3d-2d
+if [ ! -d "$DATA" ]; then
+  echo "bench_soak: $DATA not found (MSR Action3D 2D skeletons), skipped"
+  exit 0
+fi
 export GST_PLUGIN_PATH="$PWD/$BUILD/lib/gstreamer-1.0${GST_PLUGIN_PATH:+:$GST_PLUGIN_PATH}"
 N=${SOAK_FRAMES:-1000000}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-src="humanoidsrc seed=3 repetitions=0 num-buffers=$N behaviours=random ! video/x-raw,width=160,height=120"
-# A model to self-train from: two labelled rounds of M1..M6.
-gst-launch-1.0 -q humanoidsrc seed=1 repetitions=2 ! video/x-raw,width=160,height=120 \
-  ! markertrack ! seqbuffer mode=labels meta=tracked \
-  ! ipca mode=train model-location="$tmp/m.mimic" ! lda-synth model-location="$tmp/s.lda" \
-  ! fakesink
+"$BUILD/bin/mimic" import msr-action3d "$DATA" -o "$tmp/msr" -q >/dev/null
+
+# One marker CSV of the sequences of SUBJECTS (all when empty), repeated until FRAMES rows (one
+# pass when 0), frame j at j/15 s.
+concat() {
+  python3 - "$tmp/msr" "$1" "$2" "$3" <<'PY'
+import glob, os, re, sys
+folder, out, frames, subjects = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4].split()
+seqs = []
+for f in glob.glob(os.path.join(folder, "a*_s*_e*.csv")):
+    a, s, e = map(int, re.match(r"a(\d+)_s(\d+)_e(\d+)\.csv", os.path.basename(f)).groups())
+    if not subjects or str(s) in subjects:
+        seqs.append(((s, e, a), f))
+seqs.sort()
+header, rows = None, []
+for _, f in seqs:
+    lines = open(f).read().splitlines()
+    head = [l for l in lines if l.startswith("#") and l.split(":")[0] in
+            ("# mimic markers v1", "# dims", "# markers", "# bones", "# fps")]
+    cols = next(l for l in lines if l.startswith("time,"))
+    header = header or head + [cols]
+    rows.append([l.split(",", 1)[1] for l in lines if l and not l.startswith("#") and l != cols])
+with open(out, "w") as o:
+    o.write("\n".join(header) + "\n")
+    j, total = 0, frames or sum(map(len, rows))
+    while j < total:
+        for r in rows:
+            for line in r:
+                if j == total:
+                    break
+                o.write("%.6f,%s\n" % (j / 15.0, line))
+                j += 1
+PY
+}
+concat "$tmp/train.csv" 0 "1 3 5 7 9"
+concat "$tmp/soak.csv" "$N" ""
+gst-launch-1.0 -q filesrc location="$tmp/train.csv" ! markerparse ! seqbuffer mode=labels \
+  ! ipca mode=train model-location="$tmp/m.mimic" \
+  ! lda-synth learn-from=labels model-location="$tmp/s.lda" ! fakesink
 start=$(date +%s.%N)
-gst-launch-1.0 -q $src ! markertrack ! seqbuffer mode=motion meta=tracked \
+gst-launch-1.0 -q filesrc location="$tmp/soak.csv" ! markerparse ! seqbuffer mode=labels \
   ! ipca mode=self-train model-location="$tmp/m.mimic" save-interval=200 \
   ! lda-synth learn-from=classification model-location="$tmp/s.lda" trigger=imitate \
-  ! skeletonrender width=64 height=48 ! fakesink &
+  ! fakesink &
 pid=$!
 : >"$tmp/rss"
 while kill -0 "$pid" 2>/dev/null; do
@@ -35,25 +81,32 @@ while kill -0 "$pid" 2>/dev/null; do
 done
 wait "$pid"
 end=$(date +%s.%N)
-python3 - "$tmp/rss" "$N" "$start" "$end" "$OUT" <<'PY'
+"$BUILD/bin/mimic" model show "$tmp/m.mimic" >"$tmp/model.txt" 2>&1 || true
+python3 - "$tmp/rss" "$N" "$start" "$end" "$OUT" "$tmp/model.txt" "$(nproc)" \
+  "$(cut -d' ' -f1-3 /proc/loadavg)" <<'PY'
 import json, sys
-path, n, start, end, out = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
+path, n, start, end, out, model, cores, load = sys.argv[1:9]
+n, start, end = int(n), float(start), float(end)
 samples = [tuple(map(float, l.split())) for l in open(path) if l.strip()]
 wall = end - start
 warm = [s for s in samples if s[0] >= 0.1 * wall]
 kb = [s[1] for s in warm]
 r = {"frames": n, "seconds": round(wall, 1), "frames_per_second": round(n / wall),
+     "machine": "%s cores, load average at the end %s" % (cores, load),
      "samples": len(samples), "warmup_seconds": round(0.1 * wall, 1),
+     "rss_mb_peak_during_warmup": round(max(s[1] for s in samples) / 1024, 1),
      "rss_mb_after_warmup": {"first": round(kb[0] / 1024, 1), "min": round(min(kb) / 1024, 1),
                              "max": round(max(kb) / 1024, 1), "last": round(kb[-1] / 1024, 1)},
      "spread_mb": round((max(kb) - min(kb)) / 1024, 2),
      "flat_within_5_mb": (max(kb) - min(kb)) / 1024 <= 5.0,
+     "model_after": open(model).read().splitlines()[:12],
      "rss_kb": [[round(t, 1), int(v)] for t, v in samples]}
 json.dump(r, open(out + "/soak.json", "w"), indent=1)
-line = ("soak: %d frames in %.0f s (%d frames/s); RSS after %.0f s of warm-up: first %.1f MB, "
+line = ("soak: %d frames in %.0f s (%d frames/s; %s); RSS after %.0f s of warm-up: first %.1f MB, "
         "min %.1f, max %.1f, last %.1f: spread %.2f MB (%s 5 MB)") % (
-    n, wall, n / wall, 0.1 * wall, kb[0] / 1024, min(kb) / 1024, max(kb) / 1024, kb[-1] / 1024,
-    r["spread_mb"], "within" if r["flat_within_5_mb"] else "NOT within")
+    n, wall, n / wall, r["machine"], 0.1 * wall, kb[0] / 1024, min(kb) / 1024, max(kb) / 1024,
+    kb[-1] / 1024, r["spread_mb"], "within" if r["flat_within_5_mb"] else "NOT within")
 print(line)
 open(out + "/soak.txt", "w").write(line + "\n")
+sys.exit(0 if r["flat_within_5_mb"] else 1)
 PY
