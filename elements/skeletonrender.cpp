@@ -6,12 +6,12 @@
 #include <gst/video/video.h>
 
 #include <algorithm>
-#include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
 
 #include "core/figure_draw.hpp"
+#include "core/render_view.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/stream_video.hpp"
@@ -24,7 +24,7 @@ namespace {
 
 using mimic::gst::Mutable;
 
-enum class Fit { automatic, none };
+using Fit = mimic::RenderView::Fit;
 
 // Properties (the object lock).
 struct Settings {
@@ -49,24 +49,11 @@ struct State {
   GstVideoInfo info{};
   mimic::gst::BgrVideoWriter writer;
   std::vector<cv::Scalar> colours;
-  // fit=auto: the view (data coordinates) shown in the picture.
-  bool have_view = false;
-  cv::Rect2d view;
+  mimic::RenderView view;  // marker coordinates -> pixels (core/render_view.hpp)
 };
 
 cv::Scalar argb_to_bgr(guint argb) {
   return cv::Scalar((argb >> 0) & 0xff, (argb >> 8) & 0xff, (argb >> 16) & 0xff);
-}
-
-// A rectangle of the given aspect (w/h) containing r, centred on it.
-cv::Rect2d with_aspect(const cv::Rect2d& r, double aspect) {
-  double w = r.width, h = r.height;
-  if (w < h * aspect)
-    w = h * aspect;
-  else
-    h = w / aspect;
-  const double cx = r.x + 0.5 * r.width, cy = r.y + 0.5 * r.height;
-  return {cx - 0.5 * w, cy - 0.5 * h, w, h};
 }
 
 }  // namespace
@@ -188,7 +175,7 @@ bool negotiate_output(GstSkeletonRender* self) {
   }
   st->info = info;
   st->negotiated = true;
-  st->have_view = false;
+  st->view = mimic::RenderView(s.fit, s.margin);
   return true;
 }
 
@@ -236,65 +223,11 @@ void draw(GstSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
   const mimic::Layout& layout = *st->layout;
   const double W = canvas.cols, H = canvas.rows;
 
-  // Data -> picture transform.
-  double scale = 1.0, ox = 0.0, oy = 0.0;
-  if (s.fit == Fit::automatic) {
-    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    bool any = false;
-    for (const auto& m : frame.markers) {
-      if (!m.visible) continue;
-      x0 = std::min(x0, m.p[0]);
-      y0 = std::min(y0, m.p[1]);
-      x1 = std::max(x1, m.p[0]);
-      y1 = std::max(y1, m.p[1]);
-      any = true;
-    }
-    if (any) {
-      const cv::Rect2d box(x0, y0, x1 - x0, y1 - y0);
-      const double extent = std::max({box.width, box.height, 1e-6});
-      if (!st->have_view) {
-        // The first frame's figure, padded by `margin` of its size on every side (room for the
-        // limbs to move), at the picture's aspect.
-        const double pad = s.margin * extent;
-        st->view = with_aspect(
-            cv::Rect2d(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad), W / H);
-        st->have_view = true;
-        GST_DEBUG_OBJECT(self, "view %.3f,%.3f %.3fx%.3f", st->view.x, st->view.y, st->view.width,
-                         st->view.height);
-      } else if (box.x < st->view.x || box.y < st->view.y ||
-                 box.x + box.width > st->view.x + st->view.width ||
-                 box.y + box.height > st->view.y + st->view.height) {
-        const double pad = 0.05 * extent;
-        const double nx0 = std::min(st->view.x, box.x - pad),
-                     ny0 = std::min(st->view.y, box.y - pad);
-        const double nx1 = std::max(st->view.x + st->view.width, box.x + box.width + pad);
-        const double ny1 = std::max(st->view.y + st->view.height, box.y + box.height + pad);
-        st->view = with_aspect(cv::Rect2d(nx0, ny0, nx1 - nx0, ny1 - ny0), W / H);
-        GST_DEBUG_OBJECT(self, "view grown to %.3f,%.3f %.3fx%.3f", st->view.x, st->view.y,
-                         st->view.width, st->view.height);
-      }
-    }
-    if (st->have_view) {
-      scale = W / st->view.width;
-      ox = -st->view.x * scale;
-      oy = -st->view.y * scale;
-    }
+  if (st->view.update(frame, W, H)) {
+    const mimic::ViewBox& v = *st->view.view();
+    GST_DEBUG_OBJECT(self, "view %.3f,%.3f %.3fx%.3f", v.x, v.y, v.width, v.height);
   }
-  auto to_px = [&](const mimic::Marker& m) {
-    return cv::Point2d(m.p[0] * scale + ox, m.p[1] * scale + oy);
-  };
-  auto fixed = [&](cv::Point2d p) {
-    return cv::Point(int(std::lround((p.x - 0.5) * 16)), int(std::lround((p.y - 0.5) * 16)));
-  };
-  drawn = mimic::Frame(layout.size());
-  drawn.time = frame.time;
-  drawn.label = frame.label;
-  for (std::size_t k = 0; k < layout.size() && k < frame.markers.size(); ++k)
-    if (frame.markers[k].visible) {
-      const cv::Point f = fixed(to_px(frame.markers[k]));
-      drawn.markers[k] = mimic::Marker::at(f.x / 16.0 + 0.5, f.y / 16.0 + 0.5, mimic::kNaN,
-                                           frame.markers[k].confidence);
-    }
+  drawn = st->view.project(frame, W);
   // The stick figure of the paper's Figure 6: bones, joints, the head as a circle
   // (core/figure_draw.hpp; sizes from the picture unless the properties set them).
   mimic::FigureStyle style;
