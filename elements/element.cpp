@@ -1,6 +1,7 @@
 #include "elements/element.hpp"
 
 #include <filesystem>
+#include <limits>
 #include <mutex>
 #include <new>
 #include <system_error>
@@ -121,6 +122,25 @@ GstStructure* timed_structure(const char* name, const GstSegment& segment, GstCl
 
 void post_element_message(GstElement* element, GstStructure* s) {
   gst_element_post_message(element, gst_message_new_element(GST_OBJECT(element), s));
+}
+
+double running_seconds(const GstSegment& segment, GstClockTime ts) {
+  if (!GST_CLOCK_TIME_IS_VALID(ts)) return std::numeric_limits<double>::quiet_NaN();
+  const GstClockTime rt = gst_segment_to_running_time(&segment, GST_FORMAT_TIME, ts);
+  return GST_CLOCK_TIME_IS_VALID(rt) ? double(rt) / GST_SECOND
+                                     : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::optional<double> lateness_seconds(GstElement* element, const GstSegment& segment,
+                                       GstClockTime ts) {
+  GstClock* clock = gst_element_get_clock(element);
+  if (!clock) return std::nullopt;
+  const GstClockTime now = gst_clock_get_time(clock);
+  gst_object_unref(clock);
+  const GstClockTime base = gst_element_get_base_time(element);
+  const GstClockTime rt = gst_segment_to_running_time(&segment, GST_FORMAT_TIME, ts);
+  if (!GST_CLOCK_TIME_IS_VALID(rt) || now < base) return std::nullopt;
+  return (double(now - base) - double(rt)) / GST_SECOND;
 }
 
 void add_pad_template(GstElementClass* klass, const char* name, GstPadDirection direction,

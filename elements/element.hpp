@@ -648,8 +648,8 @@ GType register_enum(const char* name, const GEnumValue* values);
 
 // The GType of enum E under `name`; call it from one function per enum (its static keeps it):
 //   GType mode_type() { static const GType t = enum_type<Mode>("GstIpcaMode", {...}); return t; }
-template <class E>
-GType enum_type(const char* name, std::initializer_list<EnumValue<E>> values) {
+template <class E, class List = std::initializer_list<EnumValue<E>>>
+GType enum_type(const char* name, const List& values) {
   // GLib keeps the array: it lives as long as the process.
   auto* v = new GEnumValue[values.size() + 1];
   std::size_t i = 0;
@@ -666,6 +666,13 @@ GType enum_type(const char* name, std::initializer_list<EnumValue<E>> values) {
 GstStructure* timed_structure(const char* name, const GstSegment& segment, GstClockTime ts,
                               GstClockTime duration);
 void post_element_message(GstElement* element, GstStructure* s);
+
+// The running time of `ts` in `segment`, in seconds (NaN when it has none).
+double running_seconds(const GstSegment& segment, GstClockTime ts);
+// How late `element` is with `ts` now: its clock's running time minus the running time of `ts`,
+// in seconds; nullopt without a clock or a running time.
+std::optional<double> lateness_seconds(GstElement* element, const GstSegment& segment,
+                                       GstClockTime ts);
 
 // ---- pads, caps and states ---------------------------------------------------------------------
 

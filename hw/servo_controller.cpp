@@ -854,6 +854,17 @@ std::vector<DetectedController> detect_controllers() {
   return out;
 }
 
+std::unique_ptr<ServoController> open_for_profile(OpenOptions o, const std::string& controller,
+                                                  const std::string& file) {
+  o.log_protocol = controller == "log" ? "maestro" : controller;
+  auto device = open_controller(o);
+  if (!same_units(controller, device->protocol()))
+    throw Error("profile " + file + " is written for controller '" + controller +
+                "' but the device speaks '" + device->protocol() +
+                "': its units would be wrong (use a profile for this controller)");
+  return device;
+}
+
 std::unique_ptr<ServoController> open_controller(const OpenOptions& o) {
   std::string dev = o.device;
   if (dev == "log") return make_log_backend(o.log_location, o.log_protocol, o.channels);

@@ -4,12 +4,15 @@
 // docs/robots.md); the safety limiting happens before, in core/servo_safety.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hw/bytes.hpp"
@@ -107,6 +110,37 @@ bool same_units(const std::string& profile_controller, const std::string& protoc
 
 // Opens a controller; throws UsbError / mimic::Error with a readable message.
 std::unique_ptr<ServoController> open_controller(const OpenOptions& options);
+
+// Opens a controller for a robot profile written for `controller` (its `controller` key; `file`
+// names it in the message): the log backend records that protocol's bytes (a Maestro's for
+// controller: log), and a device whose units differ from the profile's (same_units) is refused
+// with a mimic::Error.
+std::unique_ptr<ServoController> open_for_profile(OpenOptions options,
+                                                  const std::string& controller,
+                                                  const std::string& file);
+
+// The devices open_controller() takes (OpenOptions::device), with what each is (servosink's
+// `device` property lists them in this order).
+struct DeviceKind {
+  const char* name;
+  const char* description;
+};
+inline constexpr std::array<DeviceKind, 8> kDeviceKinds{{
+    {"auto", "The first Maestro, RCB-4 cable or U2D2 found"},
+    {"log", "No hardware: write every command to log-location (CSV)"},
+    {"maestro", "Pololu Maestro, native USB"},
+    {"maestro-serial", "Pololu Maestro, virtual COM port (compact protocol)"},
+    {"rcb1", "Kondo RCB-1 (KHR-1) behind an FTDI adapter"},
+    {"rcb4", "Kondo RCB-4 behind an FTDI adapter"},
+    {"ics", "Kondo ICS 3.5 servo bus behind an FTDI adapter"},
+    {"dynamixel", "Robotis Dynamixel 2.0 (X series) behind an FTDI adapter (U2D2)"},
+}};
+// The index of device `name` in kDeviceKinds (its size when there is none).
+constexpr std::size_t device_index(std::string_view name) {
+  std::size_t i = 0;
+  while (i < kDeviceKinds.size() && kDeviceKinds[i].name != name) ++i;
+  return i;
+}
 
 // A servo controller seen on the USB bus.
 struct DetectedController {
