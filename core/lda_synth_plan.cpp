@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <utility>
 
 #include "core/error.hpp"
 #include "core/playback.hpp"
@@ -158,6 +160,155 @@ Programme plan_playback(const std::vector<Sequence>& behaviours, Eigen::Index ro
     at += s.X.cols();
   }
   return p;
+}
+
+std::uint64_t PlaybackClock::pts(std::uint64_t k) const {
+  return base_ + std::uint64_t((unsigned __int128)k * 1000000000u * d_ / n_);
+}
+
+std::optional<PlaybackClock::Hole> PlaybackClock::start_at(std::uint64_t end) {
+  const std::uint64_t at = next();
+  if (end <= at) return std::nullopt;
+  std::optional<Hole> hole;
+  if (out_ > 0) hole = Hole{at, end - at};
+  base_ = end;
+  out_ = 0;
+  return hole;
+}
+
+SynthSession::SynthSession(SynthOptions options)
+    : o_(std::move(options)), blends_(parse_blends(o_.blend)), model_(o_.lda) {}
+
+bool SynthSession::load() {
+  const std::string& path = o_.model_location;
+  if (path.empty() || !std::filesystem::exists(path)) return false;
+  LdaModel loaded = LdaModel::load(path);
+  if (loaded.options().space != o_.lda.space)
+    throw Error(path + " holds a " + std::string(to_string(loaded.options().space)) +
+                " model, but space=" + std::string(to_string(o_.lda.space)));
+  model_ = std::move(loaded);
+  loaded_ = true;
+  if (model_.layout()) layout_ = model_.layout();
+  return true;
+}
+
+void SynthSession::save() {
+  if (o_.model_location.empty() || model_.classes() == 0) return;
+  if (layout_ && !model_.layout()) model_.set_layout(*layout_);
+  model_.save(o_.model_location);
+}
+
+std::optional<SynthProblem> SynthSession::set_stream(const Layout& layout, int frames) {
+  if (model_.classes() > 0 &&
+      (Eigen::Index(layout.rows()) != model_.rows() || frames != model_.frames()))
+    return SynthProblem{
+        "Input sequences are " + std::to_string(layout.rows()) + " x " + std::to_string(frames) +
+            " but the learned statistics are " + std::to_string(model_.rows()) + " x " +
+            std::to_string(model_.frames()),
+        "resample upstream (seqbuffer frames=" + std::to_string(model_.frames()) + ")"};
+  if (model_.classes() > 0 && model_.layout() && !(*model_.layout() == layout)) {
+    // Say what differs: the marker names, else the bones (the same markers, linked otherwise).
+    const Layout& learned = *model_.layout();
+    const bool names = layout.names_string() != learned.names_string();
+    return SynthProblem{"Input " + std::string(names ? "markers " : "bones ") +
+                            (names ? layout.names_string() : layout.bones_string()) +
+                            " differ from the learned statistics' " +
+                            (names ? learned.names_string()
+                                   : learned.bones_string() + " (the markers are the same)"),
+                        "model-location=\"" + o_.model_location + "\""};
+  }
+  if (!model_.layout() || model_.classes() == 0) model_.set_layout(layout);
+  layout_ = layout;
+  frames_ = frames;
+  return std::nullopt;
+}
+
+SynthSession::Learned SynthSession::learn(Sequence seq, const std::optional<Decision>& decision) {
+  Learned r;
+  const std::string label = seq.label;
+  r.as = learn_as(o_.learn_from, label, decision);
+  if (!r.as.empty()) {
+    seq.label = r.as;
+    model_.add(seq);
+    if (seq.t_end > seq.t_begin) {
+      span_sum_ += seq.t_end - seq.t_begin;
+      ++span_count_;
+    }
+  } else if (!warned_unlearned_ && nothing_to_learn_from(o_.learn_from, label, decision)) {
+    warned_unlearned_ = r.warn = true;
+  }
+  return r;
+}
+
+PlaybackOptions SynthSession::playback() const {
+  PlaybackOptions p = o_.playback;
+  p.mean_span = span_count_ > 0 ? span_sum_ / double(span_count_) : 0.0;
+  p.sequence_frames = std::size_t(std::max<Eigen::Index>(0, model_.frames()));
+  p.dims = layout_ ? layout_->dims() : 2;
+  return p;
+}
+
+namespace {
+Programme play(const LdaModel& model, const std::vector<Sequence>& behaviours,
+               const PlaybackOptions& p) {
+  const Eigen::VectorXd rest = p.max_speed > 0.0 ? model.rest_pose() : Eigen::VectorXd();
+  return plan_playback(behaviours, model.rows(), rest, p);
+}
+}  // namespace
+
+std::optional<Programme> SynthSession::answer(const std::string& label,
+                                              const std::optional<Decision>& decision,
+                                              std::string* not_learned) {
+  const std::string wanted = imitation_answer(label, decision);
+  const std::optional<std::size_t> i = wanted.empty() ? std::nullopt : model_.index_of(wanted);
+  if (!i) {
+    if (!wanted.empty() && !warned_unanswered_) {
+      warned_unanswered_ = true;
+      *not_learned = wanted;
+    }
+    return std::nullopt;
+  }
+  return play(model_, {model_.synthesise(*i, o_.anchor)}, playback());
+}
+
+Programme SynthSession::configured(std::optional<SynthChoice>* choice) {
+  std::optional<std::vector<std::size_t>> chosen;
+  choice->reset();
+  if (o_.select_count > 0) {
+    const ClassScalars sc = ClassScalars::from_model(model_);
+    const std::vector<SubsetScore> ranking = choose_behaviours(sc, o_.select_count, o_.choice_top);
+    const SubsetScore& best = ranking.front();
+    SynthChoice c;
+    c.count = o_.select_count;
+    c.classes = sc.classes();
+    c.chosen = subset_name(sc, best.mask);
+    c.members = best.members();
+    for (std::size_t i : c.members) c.labels.push_back(sc.labels[i]);
+    c.relative_trace = best.relative_trace;
+    c.between_trace = best.between_trace;
+    c.total_trace = best.total_trace;
+    for (const SubsetScore& r : ranking) {
+      c.top.push_back(subset_name(sc, r.mask));
+      c.top_relative_trace.push_back(r.relative_trace);
+    }
+    chosen = c.members;
+    *choice = std::move(c);
+  }
+  return play(model_, configured_behaviours(model_, blends_, chosen, o_.anchor), playback());
+}
+
+std::optional<SynthProblem> SynthSession::no_training() const {
+  if (model_.classes() > 0) return std::nullopt;
+  return SynthProblem{
+      std::string("No training data: no sequence was learned (learn-from=") +
+          to_string(o_.learn_from) + ": " +
+          (o_.learn_from == LearnFrom::kClassification ? "none that the classifier learned"
+                                                       : "no labelled sequence was seen") +
+          ")",
+      "model-location=\"" + o_.model_location + "\"" +
+          (o_.model_location.empty() || loaded_
+               ? ""
+               : " did not exist at start: nothing was learned before this run")};
 }
 
 }  // namespace mimic

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -93,5 +94,118 @@ struct Programme {
 // at rest. Every behaviour must have `rows` rows. Throws mimic::Error from resample/chain.
 Programme plan_playback(const std::vector<Sequence>& behaviours, Eigen::Index rows,
                         const Eigen::VectorXd& rest, const PlaybackOptions& o);
+
+// The output's time line, in nanoseconds: frame k of a run at base + k / rate (rounded down). An
+// imitate answer starts when the input it answers ended, or right after the answer before it
+// while that still plays; a flush starts the time line again from 0.
+class PlaybackClock {
+ public:
+  PlaybackClock(int rate_n, int rate_d) : n_(std::uint64_t(rate_n)), d_(std::uint64_t(rate_d)) {}
+  std::uint64_t pts(std::uint64_t k) const;  // frame k of the run
+  std::uint64_t next() const { return pts(out_); }
+  std::uint64_t frames() const { return out_; }  // played in this run
+  void advance() { ++out_; }
+  // The hole (start, duration) to announce before an answer to input that ended at `end`; the
+  // answer then starts at `end`. nullopt when it starts right after what was played.
+  struct Hole {
+    std::uint64_t start = 0, duration = 0;
+  };
+  std::optional<Hole> start_at(std::uint64_t end);
+  void restart() { base_ = out_ = 0; }
+
+ private:
+  std::uint64_t n_, d_, base_ = 0, out_ = 0;
+};
+
+// A message and its detail (an element error's two parts).
+struct SynthProblem {
+  std::string message, detail;
+};
+
+// What the relative-trace choice picked, as lda-synth posts it ("lda-synth-choice").
+struct SynthChoice {
+  std::size_t count = 0, classes = 0;
+  std::string chosen;               // the subset's name, "M1-M2-M4-M5"
+  std::vector<std::string> labels;  // its members
+  double relative_trace = 0, between_trace = 0, total_trace = 0;
+  std::vector<std::string> top;  // the best subsets, best first
+  std::vector<double> top_relative_trace;
+  std::vector<std::size_t> members;  // class indices of the chosen
+};
+
+struct SynthOptions {
+  LdaOptions lda;
+  LearnFrom learn_from = LearnFrom::kLabels;
+  SynthesisAnchor anchor = SynthesisAnchor::kGrandMean;
+  std::string blend;             // ';'-separated blends (parse_blends)
+  std::size_t select_count = 0;  // > 0: the relative-trace choice of this many, after the blends
+  std::size_t choice_top = 5;    // subsets listed in the choice
+  PlaybackOptions playback;      // rate, frame counts, duration, max_speed, rest_hold
+  std::string model_location;    // the model file: loaded at start, saved at EOS ("": none)
+};
+
+// One run of the lda-synth stage without GStreamer: the statistics (loaded from the model file,
+// learned from the stream), the stream they must fit, what each sequence is learned as, the
+// imitate answers, and the programme the eos / action triggers play.
+class SynthSession {
+ public:
+  // Throws mimic::Error from parse_blends (the blend part named).
+  explicit SynthSession(SynthOptions options);
+
+  const SynthOptions& options() const { return o_; }
+  const LdaModel& model() const { return model_; }
+  const std::vector<BlendSpec>& blends() const { return blends_; }
+  // The stream's layout, else the loaded model's; nullopt before either.
+  const std::optional<Layout>& layout() const { return layout_; }
+  int frames() const { return frames_; }  // q of the stream (0 before its caps)
+
+  // Loads model_location when it names a file that exists (false otherwise). Throws mimic::Error:
+  // a damaged file, or "F holds a spatial model, but space=spatiotemporal".
+  bool load();
+  bool loaded() const { return loaded_; }
+  // Saves model_location (atomically, with the layout) when it is set and a class was learned.
+  void save();
+
+  // The stream's sequences: `layout`, `frames` each. What does not fit the learned statistics
+  // (their shape, the marker names, or the bones), else nullopt and the stream is taken.
+  std::optional<SynthProblem> set_stream(const Layout& layout, int frames);
+
+  // Learns `seq` as learn_as() says. `as` empty: not learned; `warn`: the first sequence with
+  // nothing at all to learn from (a classifier's rejection is normal). Throws mimic::Error from
+  // LdaModel::add.
+  struct Learned {
+    std::string as;
+    bool warn = false;
+  };
+  Learned learn(Sequence seq, const std::optional<Decision>& decision);
+
+  // The imitate answer to a sequence: the programme of the class imitation_answer() names.
+  // nullopt when there is none; `not_learned` is then set, the first time only, to a behaviour
+  // that was asked for but never learned. Throws mimic::Error from synthesis and playback.
+  std::optional<Programme> answer(const std::string& label, const std::optional<Decision>& decision,
+                                  std::string* not_learned);
+
+  // What the eos / action triggers play (configured_behaviours(), laid out by plan_playback()),
+  // and the relative-trace choice when select_count > 0. Throws mimic::Error.
+  Programme configured(std::optional<SynthChoice>* choice);
+
+  // Nothing learned: the error to report (error = true: the end of training, so it is an error),
+  // or nullopt when there is training data.
+  std::optional<SynthProblem> no_training() const;
+
+  // The layout of programmes in time: the mean span of the learned sequences, their q, dims.
+  PlaybackOptions playback() const;
+
+ private:
+  SynthOptions o_;
+  std::vector<BlendSpec> blends_;
+  LdaModel model_;
+  std::optional<Layout> layout_;
+  int frames_ = 0;
+  bool loaded_ = false;
+  double span_sum_ = 0;
+  std::size_t span_count_ = 0;
+  bool warned_unlearned_ = false, warned_unanswered_ = false;
+};
 
 }  // namespace mimic

@@ -119,7 +119,8 @@ ServoDrive::EosResult ServoDrive::end_of_stream(EosAction action, double home_ti
           r.home_timed_out = true;
           break;
         }
-        port_->set_targets(session_.home_step(), session_.safety().clock());
+        const std::vector<ChannelUnits> step = session_.home_step();  // moves the clock on
+        port_->set_targets(step, session_.safety().clock());
         pull_notices();
         if (!pacing.pause(dt)) break;
       }

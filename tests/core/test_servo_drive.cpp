@@ -42,6 +42,7 @@ struct Wire {
   int channels = 6;
   std::vector<ChannelRate> rates;
   std::vector<std::vector<ChannelUnits>> sent;
+  std::vector<double> times;  // the stream time of each
   std::vector<std::vector<ChannelUnits>> holds;
   int relaxes = 0;
   std::optional<std::vector<int>> positions;
@@ -56,9 +57,10 @@ class FakePort final : public ServoPort {
   std::string model() const override { return "fake"; }
   int channels() const override { return w_.channels; }
   void configure(const std::vector<ChannelRate>& r) override { w_.rates = r; }
-  void set_targets(const std::vector<ChannelUnits>& t, double) override {
+  void set_targets(const std::vector<ChannelUnits>& t, double stream_time) override {
     if (w_.fail_send) throw std::runtime_error("unplugged");
     w_.sent.push_back(t);
+    w_.times.push_back(stream_time);
   }
   std::optional<std::vector<int>> read_positions(const std::vector<int>&) override {
     return w_.positions;
@@ -295,6 +297,9 @@ TEST(ServoDrive, GoesHomePacedAndHoldsWhenItTakesTooLong) {
   EXPECT_EQ(w.sent.back(), (std::vector<ChannelUnits>{{3, 6000}}));
   EXPECT_EQ(c.pauses + 1, int(w.sent.size()));
   EXPECT_NEAR(c.now, 30 / 20.0, 0.15);  // 30 degrees at home_velocity 20 degrees/s
+  // Each step is home_step_seconds() of stream time after the one before (the log's times).
+  for (std::size_t i = 1; i < w.times.size(); ++i)
+    EXPECT_NEAR(w.times[i] - w.times[i - 1], d.session().home_step_seconds(), 1e-9) << i;
   // Once is enough: a second EOS (no flush between) does nothing.
   EXPECT_FALSE(d.end_of_stream(EosAction::home, 10, c.pacing(), SafeAction::hold).failure);
   EXPECT_EQ(c.pauses + 1, int(w.sent.size()));
