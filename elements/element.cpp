@@ -124,6 +124,28 @@ void post_element_message(GstElement* element, GstStructure* s) {
   gst_element_post_message(element, gst_message_new_element(GST_OBJECT(element), s));
 }
 
+void set_array(GstStructure* s, const char* name, const std::vector<std::string>& values) {
+  GValue array = G_VALUE_INIT, v = G_VALUE_INIT;
+  gst_value_array_init(&array, guint(values.size()));
+  for (const std::string& x : values) {
+    g_value_init(&v, G_TYPE_STRING);
+    g_value_set_string(&v, x.c_str());
+    gst_value_array_append_and_take_value(&array, &v);
+  }
+  gst_structure_take_value(s, name, &array);
+}
+
+void set_array(GstStructure* s, const char* name, const std::vector<double>& values) {
+  GValue array = G_VALUE_INIT, v = G_VALUE_INIT;
+  gst_value_array_init(&array, guint(values.size()));
+  for (double x : values) {
+    g_value_init(&v, G_TYPE_DOUBLE);
+    g_value_set_double(&v, x);
+    gst_value_array_append_and_take_value(&array, &v);
+  }
+  gst_structure_take_value(s, name, &array);
+}
+
 double running_seconds(const GstSegment& segment, GstClockTime ts) {
   if (!GST_CLOCK_TIME_IS_VALID(ts)) return std::numeric_limits<double>::quiet_NaN();
   const GstClockTime rt = gst_segment_to_running_time(&segment, GST_FORMAT_TIME, ts);
@@ -177,7 +199,8 @@ GstStateChangeReturn change_state(GstElement* element, GstStateChange transition
   return ret;
 }
 
-void preroll_downstream(GstPad* srcpad) {
+namespace {
+void push_stream_start(GstPad* srcpad) {
   if (GstEvent* ss = gst_pad_get_sticky_event(srcpad, GST_EVENT_STREAM_START, 0)) {
     gst_event_unref(ss);
   } else {
@@ -185,6 +208,16 @@ void preroll_downstream(GstPad* srcpad) {
     gst_pad_push_event(srcpad, gst_event_new_stream_start(id));
     g_free(id);
   }
+}
+}  // namespace
+
+bool push_stream_start_and_caps(GstPad* srcpad, GstCaps* caps) {
+  push_stream_start(srcpad);
+  return gst_pad_push_event(srcpad, gst_event_new_caps(caps));
+}
+
+void preroll_downstream(GstPad* srcpad) {
+  push_stream_start(srcpad);
   GstEvent* seg = gst_pad_get_sticky_event(srcpad, GST_EVENT_SEGMENT, 0);
   if (seg) {
     gst_event_unref(seg);

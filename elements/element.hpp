@@ -667,6 +667,10 @@ GstStructure* timed_structure(const char* name, const GstSegment& segment, GstCl
                               GstClockTime duration);
 void post_element_message(GstElement* element, GstStructure* s);
 
+// A field `name` of `s` holding an array (GstValueArray) of strings or doubles.
+void set_array(GstStructure* s, const char* name, const std::vector<std::string>& values);
+void set_array(GstStructure* s, const char* name, const std::vector<double>& values);
+
 // The running time of `ts` in `segment`, in seconds (NaN when it has none).
 double running_seconds(const GstSegment& segment, GstClockTime ts);
 // How late `element` is with `ts` now: its clock's running time minus the running time of `ts`,
@@ -704,6 +708,10 @@ GstStateChangeReturn Lifecycle<Instance>::change_state(GstElement* element,
                                                        GstStateChange transition) {
   return mimic::gst::change_state(element, transition, GST_ELEMENT_CLASS(parent_), Start, Stop);
 }
+
+// Pushes a stream-start on `srcpad` when none was sent (the element's own stream id), then
+// `caps`; false when downstream refused the caps.
+bool push_stream_start_and_caps(GstPad* srcpad, GstCaps* caps);
 
 // Lets the sinks downstream of `srcpad` preroll (a TIME segment when none was sent, then a GAP
 // at 0), for an element about to post an error before it has pushed anything. Without it an

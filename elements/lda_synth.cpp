@@ -8,17 +8,13 @@
 // sequence, with no relation to the input rate, so none of GstBaseTransform applies.
 #include <gst/gst.h>
 
-#include <cmath>
-#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "core/error.hpp"
-#include "core/lda.hpp"
 #include "core/lda_synth_plan.hpp"
-#include "core/relative_trace.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/enums.hpp"
@@ -30,6 +26,7 @@ GST_DEBUG_CATEGORY_STATIC(lda_synth_debug);
 namespace {
 
 using mimic::Layout;
+using mimic::Programme;
 using mimic::Sequence;
 
 enum class Select { none, automatic };
@@ -67,26 +64,15 @@ struct Settings {
 // Made in start() and dropped in stop(). Touched by the streaming thread, and by the
 // "synthesise" action with the sink pad's stream lock held.
 struct State {
-  Settings cfg;
-  std::vector<mimic::BlendSpec> blends;  // parsed at start
-  mimic::LdaModel model;
-  GstSegment segment;            // the input's, for message times
-  std::optional<Layout> layout;  // from the input caps or the loaded model
-  int frames = 0;                // q of the input caps
-  double span_sum = 0.0;         // spans of the learned sequences (default behaviour duration)
-  std::size_t span_count = 0;
-  bool caps_sent = false, segment_sent = false, discont = true;
-  GstClockTime base = 0;  // PTS of output frame `out` = base + out / framerate
-  guint64 out = 0;
-  bool warned_unlearned = false, warned_unanswered = false;
-  bool model_loaded = false;  // model-location existed at start and was loaded
-
-  State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
-  GstClockTime pts(guint64 k) const {
-    return base + gst_util_uint64_scale(k, GST_SECOND * guint64(cfg.framerate.d),
-                                        guint64(cfg.framerate.n));
+  explicit State(const Settings& s, mimic::SynthSession ss)
+      : cfg(s), session(std::move(ss)), clock(s.framerate.n, s.framerate.d) {
+    gst_segment_init(&segment, GST_FORMAT_TIME);
   }
-  GstClockTime next_pts() const { return pts(out); }
+  Settings cfg;
+  mimic::SynthSession session;  // the statistics and every rule (core/lda_synth_plan.hpp)
+  mimic::PlaybackClock clock;   // the output's PTS
+  GstSegment segment;           // the input's, for message times
+  bool caps_sent = false, segment_sent = false, discont = true;
 };
 
 }  // namespace
@@ -167,85 +153,15 @@ void count(GstLdaSynth* self, guint64 Settings::*field, guint64 n = 1) {
   self->settings->*field += n;
 }
 
-// Copies the settings, parses the blends and loads the model file (READY -> PAUSED).
-bool prepare(GstLdaSynth* self, State& st) {
-  st.cfg = mimic::gst::copy(self, *self->settings);
-  try {
-    st.blends = mimic::parse_blends(st.cfg.blend);
-  } catch (const mimic::Error& e) {
-    // The core's column counts from the start of the ';'-separated part it names.
-    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("%s", e.what()),
-                      ("blend=\"%s\"", st.cfg.blend.c_str()));
-    return false;
-  }
-  mimic::LdaOptions options;
-  options.space = st.cfg.space;
-  options.keep_scatter = st.cfg.keep_scatter;
-  st.model = mimic::LdaModel(options);
-  const std::string& path = st.cfg.model_location;
-  if (!path.empty() &&
-      mimic::gst::reading("model-location", path, [&] { return std::filesystem::exists(path); })) {
-    try {
-      mimic::LdaModel loaded = mimic::LdaModel::load(path);
-      if (loaded.options().space != options.space) {
-        GST_ELEMENT_ERROR(self, RESOURCE, READ,
-                          ("model-location %s holds a %s model, but space=%s", path.c_str(),
-                           std::string(to_string(loaded.options().space)).c_str(),
-                           std::string(to_string(options.space)).c_str()),
-                          (nullptr));
-        return false;
-      }
-      st.model = std::move(loaded);
-      st.model_loaded = true;
-      if (st.model.layout()) st.layout = st.model.layout();
-      GST_INFO_OBJECT(self, "loaded %zu classes (%zu sequences) from %s", st.model.classes(),
-                      st.model.n(), path.c_str());
-    } catch (const mimic::Error& e) {
-      GST_ELEMENT_ERROR(self, RESOURCE, READ, ("model-location: %s", e.what()),
-                        ("file %s", path.c_str()));
-      return false;
-    } catch (...) {
-      mimic::gst::rethrow_for("model-location", path, mimic::gst::PropertyError::Doing::reading);
-    }
-  }
-  return true;
-}
-
 bool save_model(GstLdaSynth* self, State& st) {
-  if (st.cfg.model_location.empty() || st.model.classes() == 0) return true;
   try {
-    if (st.layout && !st.model.layout()) st.model.set_layout(*st.layout);
-    st.model.save(st.cfg.model_location);
+    mimic::gst::writing("model-location", st.cfg.model_location, [&] { st.session.save(); });
     return true;
-  } catch (const mimic::Error& e) {
-    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.what()),
+  } catch (const mimic::gst::PropertyError& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.message().c_str()),
                       ("file %s", st.cfg.model_location.c_str()));
     return false;
-  } catch (...) {
-    mimic::gst::rethrow_for("model-location", st.cfg.model_location,
-                            mimic::gst::PropertyError::Doing::writing);
   }
-}
-
-using mimic::Programme;
-
-// Behaviours laid out as the properties say (core plan_playback).
-Programme play(const State& st, const std::vector<Sequence>& behaviours) {
-  mimic::PlaybackOptions o;
-  o.rate = double(st.cfg.framerate.n) / double(st.cfg.framerate.d);
-  o.frames_per_behaviour = st.cfg.frames_per_behaviour;
-  o.behaviour_duration = st.cfg.behaviour_duration;
-  o.mean_span = st.span_count > 0 ? st.span_sum / double(st.span_count) : 0.0;
-  o.sequence_frames = std::size_t(std::max<Eigen::Index>(0, st.model.frames()));
-  o.max_speed = st.cfg.max_speed;
-  o.rest_hold = st.cfg.rest_hold;
-  o.dims = st.layout ? st.layout->dims() : 2;
-  const Eigen::VectorXd rest = o.max_speed > 0.0 ? st.model.rest_pose() : Eigen::VectorXd();
-  return mimic::plan_playback(behaviours, st.model.rows(), rest, o);
-}
-
-void post_message(GstLdaSynth* self, GstStructure* s) {
-  mimic::gst::post_element_message(GST_ELEMENT(self), s);
 }
 
 // A message at the input's position (the end of the last sequence).
@@ -254,63 +170,33 @@ GstStructure* timed_structure(const State& st, const char* name,
   return mimic::gst::timed_structure(name, st.segment, st.segment.position, duration);
 }
 
-// The relative-trace choice (eq. 12): posts "lda-synth-choice" and returns the chosen classes.
-std::vector<std::size_t> choose(GstLdaSynth* self, State& st) {
-  const mimic::ClassScalars sc = mimic::ClassScalars::from_model(st.model);
-  const std::size_t p = st.cfg.select_count;
-  const std::vector<mimic::SubsetScore> ranking = mimic::choose_behaviours(sc, p, CHOICE_TOP);
-  const mimic::SubsetScore& best = ranking.front();
-  GValue labels = G_VALUE_INIT, top = G_VALUE_INIT, top_j = G_VALUE_INIT, v = G_VALUE_INIT;
-  gst_value_array_init(&labels, 0);
-  gst_value_array_init(&top, 0);
-  gst_value_array_init(&top_j, 0);
-  for (std::size_t i : best.members()) {
-    g_value_init(&v, G_TYPE_STRING);
-    g_value_set_string(&v, sc.labels[i].c_str());
-    gst_value_array_append_and_take_value(&labels, &v);
-  }
-  for (const mimic::SubsetScore& r : ranking) {
-    g_value_init(&v, G_TYPE_STRING);
-    g_value_set_string(&v, mimic::subset_name(sc, r.mask).c_str());
-    gst_value_array_append_and_take_value(&top, &v);
-    g_value_init(&v, G_TYPE_DOUBLE);
-    g_value_set_double(&v, r.relative_trace);
-    gst_value_array_append_and_take_value(&top_j, &v);
-  }
+// The relative-trace choice (eq. 12) as the "lda-synth-choice" message.
+void post_choice(GstLdaSynth* self, const State& st, const mimic::SynthChoice& c) {
   GstStructure* s = timed_structure(st, "lda-synth-choice");
-  gst_structure_set(s, "count", G_TYPE_UINT, guint(p), "classes", G_TYPE_UINT, guint(sc.classes()),
-                    "chosen", G_TYPE_STRING, mimic::subset_name(sc, best.mask).c_str(),
-                    "relative-trace", G_TYPE_DOUBLE, best.relative_trace, "between-trace",
-                    G_TYPE_DOUBLE, best.between_trace, "total-trace", G_TYPE_DOUBLE,
-                    best.total_trace, nullptr);
-  gst_structure_take_value(s, "labels", &labels);
-  gst_structure_take_value(s, "top", &top);
-  gst_structure_take_value(s, "top-relative-trace", &top_j);
+  gst_structure_set(s, "count", G_TYPE_UINT, guint(c.count), "classes", G_TYPE_UINT,
+                    guint(c.classes), "chosen", G_TYPE_STRING, c.chosen.c_str(), "relative-trace",
+                    G_TYPE_DOUBLE, c.relative_trace, "between-trace", G_TYPE_DOUBLE,
+                    c.between_trace, "total-trace", G_TYPE_DOUBLE, c.total_trace, nullptr);
+  mimic::gst::set_array(s, "labels", c.labels);
+  mimic::gst::set_array(s, "top", c.top);
+  mimic::gst::set_array(s, "top-relative-trace", c.top_relative_trace);
   GST_INFO_OBJECT(self, "relative-trace choice %" GST_PTR_FORMAT, s);
-  post_message(self, s);
-  return best.members();
+  mimic::gst::post_element_message(GST_ELEMENT(self), s);
 }
 
 // Caps (and, when upstream sent none, a stream-start) and our segment, before the first frame.
 bool ensure_output(GstLdaSynth* self, State& st) {
-  if (!st.layout) {
+  const std::optional<mimic::Layout>& layout = st.session.layout();
+  if (!layout) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No marker layout: no input caps and no model"),
                       (nullptr));
     return false;
   }
   if (!st.caps_sent) {
-    GstEvent* ss = gst_pad_get_sticky_event(self->srcpad, GST_EVENT_STREAM_START, 0);
-    if (ss)
-      gst_event_unref(ss);
-    else {
-      gchar* id = gst_pad_create_stream_id(self->srcpad, GST_ELEMENT(self), nullptr);
-      gst_pad_push_event(self->srcpad, gst_event_new_stream_start(id));
-      g_free(id);
-    }
-    GstCaps* caps = mimic::gst::markers_caps(*st.layout, st.cfg.framerate.n, st.cfg.framerate.d);
-    const bool ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(caps));
+    GstCaps* caps = mimic::gst::markers_caps(*layout, st.cfg.framerate.n, st.cfg.framerate.d);
+    if (!mimic::gst::push_stream_start_and_caps(self->srcpad, caps))
+      GST_DEBUG_OBJECT(self, "downstream refused the caps (not linked yet?)");
     gst_caps_unref(caps);
-    if (!ok) GST_DEBUG_OBJECT(self, "downstream refused the caps (not linked yet?)");
     st.caps_sent = true;
   }
   if (!st.segment_sent) {
@@ -324,31 +210,31 @@ bool ensure_output(GstLdaSynth* self, State& st) {
 
 GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
   if (!ensure_output(self, st)) return GST_FLOW_NOT_NEGOTIATED;
-  const Layout& layout = *st.layout;
+  const Layout& layout = *st.session.layout();
   if (st.cfg.post_messages)
     for (const Programme::Item& item : p.items) {
-      const GstClockTime pts = st.pts(st.out + item.first);
-      GstStructure* s =
-          timed_structure(st, "lda-synth", st.pts(st.out + item.first + item.frames) - pts);
+      const GstClockTime pts = st.clock.pts(st.clock.frames() + item.first);
+      GstStructure* s = timed_structure(
+          st, "lda-synth", st.clock.pts(st.clock.frames() + item.first + item.frames) - pts);
       gst_structure_set(s, "label", G_TYPE_STRING, item.label.c_str(), "pts", G_TYPE_UINT64, pts,
                         "frames", G_TYPE_UINT, guint(item.frames), nullptr);
-      post_message(self, s);
+      mimic::gst::post_element_message(GST_ELEMENT(self), s);
     }
   Sequence seq;
   seq.X = p.X;
   GstFlowReturn ret = GST_FLOW_OK;
   for (Eigen::Index j = 0; j < p.X.cols(); ++j) {
-    const GstClockTime t = st.next_pts();
+    const GstClockTime t = st.clock.next();
     mimic::Frame f = seq.frame(layout, std::size_t(j), double(t) / double(GST_SECOND));
     f.label = p.labels[std::size_t(j)];
     GstBuffer* buf = mimic::gst::frame_to_buffer(layout, f);
     GST_BUFFER_PTS(buf) = t;
     GST_BUFFER_DTS(buf) = GST_CLOCK_TIME_NONE;
-    GST_BUFFER_DURATION(buf) = st.pts(st.out + 1) - t;
-    GST_BUFFER_OFFSET(buf) = st.out;
+    GST_BUFFER_DURATION(buf) = st.clock.pts(st.clock.frames() + 1) - t;
+    GST_BUFFER_OFFSET(buf) = st.clock.frames();
     if (st.discont) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_DISCONT);
     st.discont = false;
-    ++st.out;
+    st.clock.advance();
     ret = gst_pad_push(self->srcpad, buf);
     if (ret != GST_FLOW_OK) break;
     count(self, &Settings::frames_pushed);
@@ -361,33 +247,25 @@ GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
 GstFlowReturn synthesise_configured(GstLdaSynth* self, State& st, bool* produced) {
   *produced = false;
   try {
-    std::optional<std::vector<std::size_t>> chosen;
-    if (st.cfg.select == Select::automatic) chosen = choose(self, st);
-    const Programme p =
-        play(st, mimic::configured_behaviours(st.model, st.blends, chosen, st.cfg.anchor));
+    std::optional<mimic::SynthChoice> choice;
+    const Programme p = st.session.configured(&choice);
+    if (choice) post_choice(self, st, *choice);
     *produced = true;
     return push_programme(self, st, p);
   } catch (const mimic::Error& e) {
-    GST_ELEMENT_ERROR(
-        self, STREAM, FAILED, ("%s", e.what()),
-        ("blend=\"%s\", %zu behaviours learned", st.cfg.blend.c_str(), st.model.classes()));
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()),
+                      ("blend=\"%s\", %zu behaviours learned", st.cfg.blend.c_str(),
+                       st.session.model().classes()));
     return GST_FLOW_ERROR;
   }
 }
 
 bool have_training(GstLdaSynth* self, State& st, bool error) {
-  if (st.model.classes() > 0) return true;
+  const std::optional<mimic::SynthProblem> none = st.session.no_training();
+  if (!none) return true;
   if (error)
-    GST_ELEMENT_ERROR(
-        self, STREAM, FAILED,
-        ("No training data: no sequence was learned (learn-from=%s: %s)",
-         mimic::to_string(st.cfg.learn_from),
-         st.cfg.learn_from == LearnFrom::kClassification ? "none that the classifier learned"
-                                                         : "no labelled sequence was seen"),
-        ("model-location=\"%s\"%s", st.cfg.model_location.c_str(),
-         st.cfg.model_location.empty() || st.model_loaded
-             ? ""
-             : " did not exist at start: nothing was learned before this run"));
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", none->message.c_str()),
+                      ("%s", none->detail.c_str()));
   else
     GST_ELEMENT_WARNING(self, STREAM, FAILED,
                         ("synthesise: no training data yet, nothing to synthesise"), (nullptr));
@@ -401,16 +279,17 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     return GST_FLOW_FLUSHING;
   }
   State& st = *self->state;
-  if (!st.layout || st.frames <= 0) {
+  const std::optional<Layout>& layout = st.session.layout();
+  if (!layout || st.session.frames() <= 0) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Data before caps"), (nullptr));
     gst_buffer_unref(buf);
     return GST_FLOW_NOT_NEGOTIATED;
   }
   Sequence seq;
-  if (!mimic::gst::buffer_to_sequence(buf, *st.layout, st.frames, seq)) {
+  if (!mimic::gst::buffer_to_sequence(buf, *layout, st.session.frames(), seq)) {
     GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence buffer does not match its caps"),
                       ("%" G_GSIZE_FORMAT " bytes, the caps need %zu", gst_buffer_get_size(buf),
-                       st.layout->rows() * std::size_t(st.frames) * 8));
+                       layout->rows() * std::size_t(st.session.frames()) * 8));
     gst_buffer_unref(buf);
     return GST_FLOW_ERROR;
   }
@@ -427,68 +306,51 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   // sequence without classification.
   const std::string label = seq.label;
   const std::optional<mimic::Decision> decision = decision_of(cls);
-  seq.label = mimic::learn_as(st.cfg.learn_from, label, decision);
-  if (!seq.label.empty()) {
-    try {
-      st.model.add(seq);
-    } catch (const mimic::Error& e) {
-      GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()),
-                        ("sequence learned as '%s' of %d frames", seq.label.c_str(), st.frames));
-      return GST_FLOW_ERROR;
-    }
-    GST_LOG_OBJECT(self, "learned a sequence as '%s' (label '%s'%s%s)", seq.label.c_str(),
-                   label.c_str(), cls ? ", classified " : "", cls ? cls->label.c_str() : "");
-    if (seq.t_end > seq.t_begin) {
-      st.span_sum += seq.t_end - seq.t_begin;
-      ++st.span_count;
-    }
-    count(self, &Settings::learned);
-  } else {
-    count(self, &Settings::ignored);
-    // Rejections by the classifier are normal; no meta at all to learn from is worth a warning.
-    if (!st.warned_unlearned && mimic::nothing_to_learn_from(st.cfg.learn_from, label, decision)) {
-      st.warned_unlearned = true;
+  try {
+    const mimic::SynthSession::Learned l = st.session.learn(std::move(seq), decision);
+    count(self, l.as.empty() ? &Settings::ignored : &Settings::learned);
+    if (!l.as.empty())
+      GST_LOG_OBJECT(self, "learned a sequence as '%s' (label '%s'%s%s)", l.as.c_str(),
+                     label.c_str(), cls ? ", classified " : "", cls ? cls->label.c_str() : "");
+    if (l.warn)
       GST_WARNING_OBJECT(self, "learn-from=%s: sequences without %s are not learned",
                          mimic::to_string(st.cfg.learn_from),
                          st.cfg.learn_from == LearnFrom::kClassification
                              ? "a classification (MimicClassificationMeta) from a classifier"
                              : "a label or a classification");
-    }
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()),
+                      ("a sequence of %d frames, label '%s'", st.session.frames(), label.c_str()));
+    return GST_FLOW_ERROR;
   }
 
   if (st.cfg.trigger != Trigger::imitate) return GST_FLOW_OK;
-  // Imitate: answer with the class the classifier chose, else the sequence's own label.
-  const std::string answer = mimic::imitation_answer(label, decision);
-  const std::optional<std::size_t> i = answer.empty() ? std::nullopt : st.model.index_of(answer);
-  if (!i) {
-    if (!answer.empty() && !st.warned_unanswered) {
-      st.warned_unanswered = true;
-      GST_ELEMENT_WARNING(
-          self, STREAM, FAILED,
-          ("imitate: behaviour '%s' has not been learned, not answered", answer.c_str()),
-          ("%zu behaviours learned", st.model.classes()));
-    }
-    return GST_FLOW_OK;
-  }
-  // The answer starts when the input sequence ended (running time), or right after the previous
+  // Imitate: answer with the class the classifier chose, else the sequence's own label. The
+  // answer starts when the input sequence ended (running time), or right after the previous
   // answer if that is still playing; a hole in between is announced with a GAP event.
-  if (!ensure_output(self, st)) return GST_FLOW_NOT_NEGOTIATED;
-  if (GST_CLOCK_TIME_IS_VALID(end)) {
-    const GstClockTime rt = gst_segment_to_running_time(&st.segment, GST_FORMAT_TIME, end);
-    const GstClockTime next = st.next_pts();
-    if (GST_CLOCK_TIME_IS_VALID(rt) && rt > next) {
-      if (st.out > 0) gst_pad_push_event(self->srcpad, gst_event_new_gap(next, rt - next));
-      st.base = rt;
-      st.out = 0;
-    }
-  }
   try {
-    const Sequence syn = st.model.synthesise(*i, st.cfg.anchor);
-    const GstFlowReturn ret = push_programme(self, st, play(st, {syn}));
+    std::string not_learned;
+    const std::optional<Programme> p = st.session.answer(label, decision, &not_learned);
+    if (!p) {
+      if (!not_learned.empty())
+        GST_ELEMENT_WARNING(
+            self, STREAM, FAILED,
+            ("imitate: behaviour '%s' has not been learned, not answered", not_learned.c_str()),
+            ("%zu behaviours learned", st.session.model().classes()));
+      return GST_FLOW_OK;
+    }
+    if (!ensure_output(self, st)) return GST_FLOW_NOT_NEGOTIATED;
+    const GstClockTime rt = GST_CLOCK_TIME_IS_VALID(end)
+                                ? gst_segment_to_running_time(&st.segment, GST_FORMAT_TIME, end)
+                                : GST_CLOCK_TIME_NONE;
+    if (GST_CLOCK_TIME_IS_VALID(rt))
+      if (const auto hole = st.clock.start_at(rt))
+        gst_pad_push_event(self->srcpad, gst_event_new_gap(hole->start, hole->duration));
+    const GstFlowReturn ret = push_programme(self, st, *p);
     if (ret == GST_FLOW_OK) count(self, &Settings::answered);
     return ret;
   } catch (const mimic::Error& e) {
-    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()), ("imitating '%s'", answer.c_str()));
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()), ("imitating '%s'", label.c_str()));
     return GST_FLOW_ERROR;
   }
 }
@@ -511,31 +373,13 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
                           ("%s", layout ? "no positive 'frames' field" : why.c_str()));
         return FALSE;
       }
-      if (st.model.classes() > 0 &&
-          (Eigen::Index(layout->rows()) != st.model.rows() || q != st.model.frames())) {
-        GST_ELEMENT_ERROR(self, STREAM, FORMAT,
-                          ("Input sequences are %zu x %d but the learned statistics are %ld x %ld",
-                           layout->rows(), q, long(st.model.rows()), long(st.model.frames())),
-                          ("resample upstream (seqbuffer frames=%ld)", long(st.model.frames())));
+      const bool new_layout = !st.session.layout() || !(*st.session.layout() == *layout);
+      if (const auto problem = st.session.set_stream(*layout, q)) {
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("%s", problem->message.c_str()),
+                          ("%s", problem->detail.c_str()));
         return FALSE;
       }
-      if (st.model.classes() > 0 && st.model.layout() && !(*st.model.layout() == *layout)) {
-        // Say what differs: the marker names, else the bones (the same markers, linked otherwise).
-        const Layout& learned = *st.model.layout();
-        const bool names = layout->names_string() != learned.names_string();
-        GST_ELEMENT_ERROR(
-            self, STREAM, FORMAT,
-            ("Input %s %s differ from the learned statistics' %s%s", names ? "markers" : "bones",
-             names ? layout->names_string().c_str() : layout->bones_string().c_str(),
-             names ? learned.names_string().c_str() : learned.bones_string().c_str(),
-             names ? "" : " (the markers are the same)"),
-            ("model-location=\"%s\"", st.cfg.model_location.c_str()));
-        return FALSE;
-      }
-      if (!st.model.layout() || st.model.classes() == 0) st.model.set_layout(*layout);
-      if (st.caps_sent && !(*st.layout == *layout)) st.caps_sent = false;  // new output caps
-      st.layout = *layout;
-      st.frames = q;
+      if (new_layout) st.caps_sent = false;  // new output caps
       return ensure_output(self, st) ? TRUE : FALSE;
     }
     case GST_EVENT_SEGMENT:
@@ -549,8 +393,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       return TRUE;  // our output has its own segment, from 0
     case GST_EVENT_FLUSH_STOP:
       // A seek: the output timeline starts again from 0; the learned statistics are kept.
-      st.base = 0;
-      st.out = 0;
+      st.clock.restart();
       st.segment_sent = false;
       st.discont = true;
       gst_segment_init(&st.segment, GST_FORMAT_TIME);
@@ -571,7 +414,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         gst_event_unref(event);
         return FALSE;
       }
-      if (!st.segment_sent && st.layout) ensure_output(self, st);
+      if (!st.segment_sent && st.session.layout()) ensure_output(self, st);
       return gst_pad_push_event(self->srcpad, event);
     }
     case GST_EVENT_GAP:
@@ -582,34 +425,10 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   }
 }
 
+// Caps and accept-caps come from the pad template (the pad's flags); allocation stops here.
 gboolean sink_query(GstPad* pad, GstObject* parent, GstQuery* query) {
-  switch (GST_QUERY_TYPE(query)) {
-    case GST_QUERY_ALLOCATION:
-      return FALSE;
-    case GST_QUERY_CAPS: {
-      GstCaps* filter = nullptr;
-      gst_query_parse_caps(query, &filter);
-      GstCaps* caps = gst_pad_get_pad_template_caps(pad);
-      if (filter) {
-        GstCaps* i = gst_caps_intersect_full(filter, caps, GST_CAPS_INTERSECT_FIRST);
-        gst_caps_unref(caps);
-        caps = i;
-      }
-      gst_query_set_caps_result(query, caps);
-      gst_caps_unref(caps);
-      return TRUE;
-    }
-    case GST_QUERY_ACCEPT_CAPS: {
-      GstCaps* caps = nullptr;
-      gst_query_parse_accept_caps(query, &caps);
-      GstCaps* templ = gst_pad_get_pad_template_caps(pad);
-      gst_query_set_accept_caps_result(query, gst_caps_can_intersect(caps, templ));
-      gst_caps_unref(templ);
-      return TRUE;
-    }
-    default:
-      return gst_pad_query_default(pad, parent, query);
-  }
+  if (GST_QUERY_TYPE(query) == GST_QUERY_ALLOCATION) return FALSE;
+  return gst_pad_query_default(pad, parent, query);
 }
 
 gboolean synthesise_action(GstLdaSynth* self) {
@@ -707,13 +526,47 @@ const mimic::gst::Properties<Settings>& properties() {
 
 bool start(GstElement* element) {
   GstLdaSynth* self = self_of(element);
+  Settings cfg;
   {
     mimic::gst::ObjectLock lock(self);
     Settings& s = *self->settings;
     s.learned = s.ignored = s.answered = s.frames_pushed = 0;
+    cfg = s;
   }
-  auto st = std::make_unique<State>();
-  if (!prepare(self, *st)) return false;
+  mimic::SynthOptions o;
+  o.lda.space = cfg.space;
+  o.lda.keep_scatter = cfg.keep_scatter;
+  o.learn_from = cfg.learn_from;
+  o.anchor = cfg.anchor;
+  o.blend = cfg.blend;
+  o.select_count = cfg.select == Select::automatic ? cfg.select_count : 0;
+  o.choice_top = CHOICE_TOP;
+  o.playback.rate = double(cfg.framerate.n) / double(cfg.framerate.d);
+  o.playback.frames_per_behaviour = cfg.frames_per_behaviour;
+  o.playback.behaviour_duration = cfg.behaviour_duration;
+  o.playback.max_speed = cfg.max_speed;
+  o.playback.rest_hold = cfg.rest_hold;
+  o.model_location = cfg.model_location;
+  std::optional<mimic::SynthSession> session;
+  try {
+    session.emplace(o);
+  } catch (const mimic::Error& e) {
+    // The core's column counts from the start of the ';'-separated part it names.
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("%s", e.what()),
+                      ("blend=\"%s\"", cfg.blend.c_str()));
+    return false;
+  }
+  const std::string& path = cfg.model_location;
+  try {
+    if (mimic::gst::reading("model-location", path, [&] { return session->load(); }))
+      GST_INFO_OBJECT(self, "loaded %zu classes (%zu sequences) from %s",
+                      session->model().classes(), session->model().n(), path.c_str());
+  } catch (const mimic::gst::PropertyError& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, READ, ("model-location: %s", e.message().c_str()),
+                      ("file %s", path.c_str()));
+    return false;
+  }
+  auto st = std::make_unique<State>(cfg, std::move(*session));
   mimic::gst::StreamLock lock(self->sinkpad);
   Life::adopt(self, std::move(st));
   return true;
@@ -759,5 +612,8 @@ static void gst_lda_synth_init(GstLdaSynth* self) {
                                       {.chain = pad_guard<chain, "chain">,
                                        .event = pad_guard<sink_event, "sink event">,
                                        .query = pad_guard<sink_query, "sink query">});
+  // The default caps and accept-caps queries answer from the template, by intersection.
+  GST_PAD_SET_ACCEPT_TEMPLATE(self->sinkpad);
+  GST_PAD_SET_ACCEPT_INTERSECT(self->sinkpad);
   self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
 }
