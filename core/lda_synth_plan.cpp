@@ -122,6 +122,14 @@ Sequence at_length(const Sequence& s, std::size_t n, double rate) {
 }
 }  // namespace
 
+Frame Programme::frame(const Layout& layout, std::size_t j, double t) const {
+  Sequence one;
+  one.X = X.col(Eigen::Index(j));
+  Frame f = one.frame(layout, 0, t);
+  f.label = labels[j];
+  return f;
+}
+
 Programme plan_playback(const std::vector<Sequence>& behaviours, Eigen::Index rows,
                         const Eigen::VectorXd& rest, const PlaybackOptions& o) {
   const std::size_t n = behaviour_frames(o);
@@ -235,7 +243,12 @@ SynthSession::Learned SynthSession::learn(Sequence seq, const std::optional<Deci
       ++span_count_;
     }
   } else if (!warned_unlearned_ && nothing_to_learn_from(o_.learn_from, label, decision)) {
-    warned_unlearned_ = r.warn = true;
+    warned_unlearned_ = true;
+    r.warning = std::string("learn-from=") + to_string(o_.learn_from) + ": sequences without " +
+                (o_.learn_from == LearnFrom::kClassification
+                     ? "a classification (MimicClassificationMeta) from a classifier"
+                     : "a label or a classification") +
+                " are not learned";
   }
   return r;
 }

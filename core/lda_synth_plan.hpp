@@ -87,6 +87,8 @@ struct Programme {
     std::size_t first = 0, frames = 0;
   };
   std::vector<Item> items;
+  // Frame j in `layout`, at time t (seconds), with its label.
+  Frame frame(const Layout& layout, std::size_t j, double t) const;
 };
 
 // `behaviours`, each resampled to behaviour_frames(o) frames 1/rate apart, one after another:
@@ -170,12 +172,12 @@ class SynthSession {
   // (their shape, the marker names, or the bones), else nullopt and the stream is taken.
   std::optional<SynthProblem> set_stream(const Layout& layout, int frames);
 
-  // Learns `seq` as learn_as() says. `as` empty: not learned; `warn`: the first sequence with
-  // nothing at all to learn from (a classifier's rejection is normal). Throws mimic::Error from
-  // LdaModel::add.
+  // Learns `seq` as learn_as() says. `as` empty: not learned; `warning`: for the first sequence
+  // with nothing at all to learn from (a classifier's rejection is normal), what such sequences
+  // lack. Throws mimic::Error from LdaModel::add.
   struct Learned {
     std::string as;
-    bool warn = false;
+    std::string warning;
   };
   Learned learn(Sequence seq, const std::optional<Decision>& decision);
 

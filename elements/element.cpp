@@ -216,16 +216,19 @@ bool push_stream_start_and_caps(GstPad* srcpad, GstCaps* caps) {
   return gst_pad_push_event(srcpad, gst_event_new_caps(caps));
 }
 
+bool push_time_segment(GstPad* srcpad) {
+  GstSegment s;
+  gst_segment_init(&s, GST_FORMAT_TIME);
+  gst_pad_push_event(srcpad, gst_event_new_segment(&s));
+  return true;
+}
+
 void preroll_downstream(GstPad* srcpad) {
   push_stream_start(srcpad);
-  GstEvent* seg = gst_pad_get_sticky_event(srcpad, GST_EVENT_SEGMENT, 0);
-  if (seg) {
+  if (GstEvent* seg = gst_pad_get_sticky_event(srcpad, GST_EVENT_SEGMENT, 0))
     gst_event_unref(seg);
-  } else {
-    GstSegment s;
-    gst_segment_init(&s, GST_FORMAT_TIME);
-    gst_pad_push_event(srcpad, gst_event_new_segment(&s));
-  }
+  else
+    push_time_segment(srcpad);
   gst_pad_push_event(srcpad, gst_event_new_gap(0, 0));
 }
 

@@ -712,6 +712,8 @@ GstStateChangeReturn Lifecycle<Instance>::change_state(GstElement* element,
 // Pushes a stream-start on `srcpad` when none was sent (the element's own stream id), then
 // `caps`; false when downstream refused the caps.
 bool push_stream_start_and_caps(GstPad* srcpad, GstCaps* caps);
+// Pushes a TIME segment from 0 on `srcpad`; true (the segment is sent, whatever downstream said).
+bool push_time_segment(GstPad* srcpad);
 
 // Lets the sinks downstream of `srcpad` preroll (a TIME segment when none was sent, then a GAP
 // at 0), for an element about to post an error before it has pushed anything. Without it an

@@ -199,12 +199,7 @@ bool ensure_output(GstLdaSynth* self, State& st) {
     gst_caps_unref(caps);
     st.caps_sent = true;
   }
-  if (!st.segment_sent) {
-    GstSegment seg;
-    gst_segment_init(&seg, GST_FORMAT_TIME);
-    gst_pad_push_event(self->srcpad, gst_event_new_segment(&seg));
-    st.segment_sent = true;
-  }
+  if (!st.segment_sent) st.segment_sent = mimic::gst::push_time_segment(self->srcpad);
   return true;
 }
 
@@ -220,14 +215,11 @@ GstFlowReturn push_programme(GstLdaSynth* self, State& st, const Programme& p) {
                         "frames", G_TYPE_UINT, guint(item.frames), nullptr);
       mimic::gst::post_element_message(GST_ELEMENT(self), s);
     }
-  Sequence seq;
-  seq.X = p.X;
   GstFlowReturn ret = GST_FLOW_OK;
-  for (Eigen::Index j = 0; j < p.X.cols(); ++j) {
+  for (std::size_t j = 0; j < std::size_t(p.X.cols()); ++j) {
     const GstClockTime t = st.clock.next();
-    mimic::Frame f = seq.frame(layout, std::size_t(j), double(t) / double(GST_SECOND));
-    f.label = p.labels[std::size_t(j)];
-    GstBuffer* buf = mimic::gst::frame_to_buffer(layout, f);
+    GstBuffer* buf =
+        mimic::gst::frame_to_buffer(layout, p.frame(layout, j, double(t) / double(GST_SECOND)));
     GST_BUFFER_PTS(buf) = t;
     GST_BUFFER_DTS(buf) = GST_CLOCK_TIME_NONE;
     GST_BUFFER_DURATION(buf) = st.clock.pts(st.clock.frames() + 1) - t;
@@ -312,12 +304,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     if (!l.as.empty())
       GST_LOG_OBJECT(self, "learned a sequence as '%s' (label '%s'%s%s)", l.as.c_str(),
                      label.c_str(), cls ? ", classified " : "", cls ? cls->label.c_str() : "");
-    if (l.warn)
-      GST_WARNING_OBJECT(self, "learn-from=%s: sequences without %s are not learned",
-                         mimic::to_string(st.cfg.learn_from),
-                         st.cfg.learn_from == LearnFrom::kClassification
-                             ? "a classification (MimicClassificationMeta) from a classifier"
-                             : "a label or a classification");
+    if (!l.warning.empty()) GST_WARNING_OBJECT(self, "%s", l.warning.c_str());
   } catch (const mimic::Error& e) {
     GST_ELEMENT_ERROR(self, STREAM, FAILED, ("%s", e.what()),
                       ("a sequence of %d frames, label '%s'", st.session.frames(), label.c_str()));

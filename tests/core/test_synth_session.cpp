@@ -53,19 +53,22 @@ TEST(SynthSession, LearnsAsLearnFromSaysAndWarnsOnceAboutNothingToLearnFrom) {
   unlabelled.label.clear();
   const auto first = s.learn(unlabelled, {});
   EXPECT_TRUE(first.as.empty());
-  EXPECT_TRUE(first.warn);
-  EXPECT_FALSE(s.learn(unlabelled, {}).warn);  // once
+  EXPECT_EQ(first.warning,
+            "learn-from=labels: sequences without a label or a classification are not learned");
+  EXPECT_TRUE(s.learn(unlabelled, {}).warning.empty());  // once
   EXPECT_EQ(s.model().n(), 12u);
 
   SynthSession c(options(LearnFrom::kClassification));
   ASSERT_FALSE(c.set_stream(figure_layout(), 16));
   unlabelled.label = "M1";
   // A classifier's rejection is normal: no warning; a decided, learned one is learned as decided.
-  EXPECT_FALSE(c.learn(unlabelled, Decision{"M3", false, false}).warn);
-  EXPECT_FALSE(c.learn(unlabelled, Decision{"", true, true}).warn);
+  EXPECT_TRUE(c.learn(unlabelled, Decision{"M3", false, false}).warning.empty());
+  EXPECT_TRUE(c.learn(unlabelled, Decision{"", true, true}).warning.empty());
   EXPECT_EQ(c.learn(unlabelled, Decision{"M3", true, false}).as, "M3");
   EXPECT_EQ(c.model().labels(), std::vector<std::string>{"M3"});
-  EXPECT_TRUE(c.learn(unlabelled, std::nullopt).warn);  // no classification at all
+  EXPECT_EQ(c.learn(unlabelled, std::nullopt).warning,  // no classification at all
+            "learn-from=classification: sequences without a classification "
+            "(MimicClassificationMeta) from a classifier are not learned");
 }
 
 TEST(SynthSession, TheStreamMustFitTheLearnedStatistics) {
@@ -99,6 +102,12 @@ TEST(SynthSession, ImitateAnswersTheDecidedClassOrSaysOnceWhatWasNeverLearned) {
   EXPECT_EQ(p->items[0].label, "M2");
   EXPECT_EQ(p->X.cols(), 120);
   EXPECT_EQ(p->labels, std::vector<std::string>(120, "M2"));
+  const Frame f = p->frame(figure_layout(), 7, 1.25);
+  EXPECT_EQ(f.label, "M2");
+  EXPECT_DOUBLE_EQ(f.time, 1.25);
+  ASSERT_EQ(f.markers.size(), 11u);
+  EXPECT_DOUBLE_EQ(f.markers[3].p[0], p->X(6, 7));  // marker 3's x is row 6
+  EXPECT_DOUBLE_EQ(f.markers[3].p[1], p->X(7, 7));
   EXPECT_FALSE(s.answer("M1", Decision{"M2", false, true}, &not_learned));  // unknown: no answer
   EXPECT_TRUE(not_learned.empty());
   EXPECT_FALSE(s.answer("M9", std::nullopt, &not_learned));
