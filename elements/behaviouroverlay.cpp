@@ -78,15 +78,12 @@ GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(behaviouroverlay, "behaviouroverlay", GST_
                                       GST_TYPE_BEHAVIOUR_OVERLAY, mimic::gst::register_metas())
 using Life = mimic::gst::Lifecycle<GstBehaviourOverlay>;
 
-// The formats it draws on (OpenCV BGR, with or without a fourth byte).
-#define OVERLAY_CAPS "video/x-raw, format = (string) { BGR, BGRx, BGRA }"
-
-static GstStaticPadTemplate video_template =
-    GST_STATIC_PAD_TEMPLATE("video", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(OVERLAY_CAPS));
+static GstStaticPadTemplate video_template = GST_STATIC_PAD_TEMPLATE(
+    "video", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(MIMIC_OVERLAY_VIDEO_CAPS));
 static GstStaticPadTemplate decisions_template = GST_STATIC_PAD_TEMPLATE(
-    "decisions", GST_PAD_SINK, GST_PAD_REQUEST, GST_STATIC_CAPS("application/x-mimic-sequence"));
-static GstStaticPadTemplate src_template =
-    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS(OVERLAY_CAPS));
+    "decisions", GST_PAD_SINK, GST_PAD_REQUEST, GST_STATIC_CAPS(MIMIC_SEQUENCE_CAPS));
+static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
+    "src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS(MIMIC_OVERLAY_VIDEO_CAPS));
 
 static const mimic::gst::Properties<Settings>& properties() {
   using mimic::gst::Mutable;

@@ -48,6 +48,8 @@
   "video/x-raw, format = (string) { RGB, BGR, RGBx, BGRx, xRGB, xBGR, RGBA, BGRA, " \
   "ARGB, ABGR, I420, YV12, NV12, NV21 }, width = (int) [ 1, max ], "                \
   "height = (int) [ 1, max ], framerate = (fraction) [ 0/1, max ]"
+// Video behaviouroverlay draws on in place (OpenCV BGR, with or without a fourth byte).
+#define MIMIC_OVERLAY_VIDEO_CAPS "video/x-raw, format = (string) { BGR, BGRx, BGRA }"
 // Raw video the drawing elements (humanoidsrc, skeletonrender; elements/stream_video.hpp) write,
 // with framerates from FPS_MIN up to 1000/1.
 #define MIMIC_DRAW_VIDEO_CAPS(FPS_MIN)                                                          \

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/ipca.hpp"
 #include "core/markers.hpp"
 #include "element_test_support.hpp"
 #include "elements/streams.hpp"
@@ -324,8 +325,14 @@ TEST_F(Ipca, SaveIntervalSavesDuringTheStream) {
   start();
   std::mt19937 rng(12);
   int index = 0;
-  train(1, rng, index);  // 3 updates
-  EXPECT_TRUE(std::filesystem::exists(path));
+  train(1, rng, index);  // 3 updates: saved, before any EOS
+  ASSERT_TRUE(std::filesystem::exists(path));
+  EXPECT_EQ(mimic::IncrementalPca::load(path).updates(), 3u);
+  train(1, rng, index);  // 3 more: saved again
+  const mimic::IncrementalPca saved = mimic::IncrementalPca::load(path);
+  EXPECT_EQ(saved.updates(), 6u);
+  EXPECT_EQ(saved.k(), 2);
+  EXPECT_EQ(saved.classes().size(), 3u);
   std::filesystem::remove_all(dir);
 }
 
