@@ -19,12 +19,15 @@
 
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
 
+#include "core/defaults.hpp"
 #include "core/error.hpp"
+#include "core/preparation.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/enums.hpp"
@@ -40,26 +43,42 @@ enum class ThresholdForm { relative, absolute };
 
 using mimic::gst::Mutable;
 
+// The defaults of recognition (core/defaults.hpp), the ones `mimic eval` and `mimic reproduce` use:
+// the properties' defaults, and the model's configuration beyond its properties.
+const mimic::Config& defaults() {
+  static const mimic::Config c = mimic::default_model_config();
+  return c;
+}
+const mimic::Gate& default_gate() {
+  static const mimic::Gate g = mimic::default_gate();
+  return g;
+}
+
 // Properties (the object lock); the counters at the end are written by the streaming thread.
 struct Settings {
-  mimic::SampleSpace space = mimic::SampleSpace::kSpatial;
-  mimic::Method method = mimic::Method::nonincremental_online;
-  guint k = 8;
-  guint k_max = 0;
-  mimic::Criterion criterion = mimic::Criterion::sample;
-  double sample_threshold = 0.05;
-  double total_threshold = 0.05;
-  ThresholdForm form = ThresholdForm::relative;
+  mimic::SampleSpace space = defaults().space;
+  mimic::Method method = defaults().method;
+  guint k = guint(defaults().k);
+  guint k_max = guint(defaults().k_max);
+  mimic::Criterion criterion = defaults().criterion;
+  double sample_threshold = defaults().sample_threshold.value;
+  double total_threshold = defaults().total_threshold.value;
+  ThresholdForm form =
+      defaults().sample_threshold.relative ? ThresholdForm::relative : ThresholdForm::absolute;
   Mode mode = Mode::train;
   std::string model_location;
   guint save_interval = 0;
-  mimic::ClassifyBy classify_by = mimic::ClassifyBy::class_mean;
-  guint store_per_class = 0;
-  double unknown = 10.0;
-  double gate_min_margin = 0.0;
-  double gate_min_relative_margin = 0.0;
-  double gate_max_distance = G_MAXDOUBLE;
-  double forgetting = 1.0;
+  mimic::ClassifyBy classify_by = defaults().classify_by;
+  guint store_per_class = guint(defaults().store_per_class);
+  double warp_window = defaults().warp.window;
+  double warp_velocity = defaults().warp.velocity;
+  double mirror = defaults().warp.mirror;
+  double unknown = defaults().unknown.value;
+  double unknown_distance = defaults().unknown_distance.value;
+  double gate_min_margin = default_gate().min_margin;
+  double gate_min_relative_margin = default_gate().min_relative_margin;
+  double gate_max_distance = default_gate().max_distance;
+  double forgetting = defaults().forgetting;
   bool post_messages = true;
   guint64 sequences = 0, classified = 0, learned = 0;  // since the last start
   gint current_k = 0;
@@ -144,14 +163,19 @@ GType mode_type() {
 GType classify_by_type() {
   using B = mimic::ClassifyBy;
   static const GType t = mimic::gst::enum_type<B>(
-      "GstIpcaClassifyBy", {{B::class_mean, "class-mean", "Nearest class mean in the eigenspace"},
-                            {B::nearest_neighbour, "nearest-neighbour",
-                             "Nearest stored sample of a class (needs store-per-class)"}});
+      "GstIpcaClassifyBy",
+      {{B::class_mean, "class-mean", "Nearest class mean in the eigenspace"},
+       {B::nearest_neighbour, "nearest-neighbour",
+        "Nearest stored sample of a class (needs store-per-class)"},
+       {B::warped_neighbour, "warped-neighbour",
+        "Nearest stored sample under time warping of the per-frame eigenspace coefficients "
+        "(warp-window, warp-velocity, mirror; needs store-per-class), as `mimic eval`"}});
   return t;
 }
 
+// The model's configuration: core/defaults' with the properties in it.
 mimic::Config make_config(const Settings& s) {
-  mimic::Config c;
+  mimic::Config c = defaults();
   c.space = s.space;
   c.method = s.method;
   c.k = int(s.k);
@@ -163,7 +187,11 @@ mimic::Config make_config(const Settings& s) {
   c.forgetting = s.forgetting;
   c.store_per_class = s.store_per_class;
   c.classify_by = s.classify_by;
+  c.warp.window = s.warp_window;
+  c.warp.velocity = s.warp_velocity;
+  c.warp.mirror = s.mirror;
   c.unknown = {s.unknown, true};
+  c.unknown_distance = {s.unknown_distance, true};
   return c;
 }
 
@@ -329,6 +357,30 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
       return FALSE;
     }
   }
+  // The preparation seqbuffer made the sequences with: recorded in a model that has none (the
+  // mirrored matches of warped-neighbour need its root), and a model that has one refuses a
+  // stream prepared otherwise, saying which seqbuffer property fixes it.
+  std::optional<mimic::PrepareConfig> prep;
+  try {
+    prep = mimic::gst::preparation_from_caps(incaps, *layout);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Unusable sequence caps."),
+                      ("preparation: %s", e.what()));
+    return FALSE;
+  }
+  if (prep && m.preparation() && !mimic::same_preparation(*m.preparation(), *prep)) {
+    std::string differs;
+    for (const std::string& d : mimic::preparation_differences(*m.preparation(), *prep))
+      differs += (differs.empty() ? "" : "; ") + d;
+    const std::string src = st.loaded ? "the model \"" + st.location + "\"" : "the model";
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
+                      ("Input sequences are prepared otherwise than %s was trained with: %s.",
+                       src.c_str(), differs.c_str()),
+                      ("stream: %s; model: %s", mimic::describe(*prep).c_str(),
+                       mimic::describe(*m.preparation()).c_str()));
+    return FALSE;
+  }
+  if (prep && !m.preparation()) st.model->set_preparation(*prep);
   st.layout = *layout;
   st.frames = frames;
   return TRUE;
@@ -544,10 +596,27 @@ const mimic::gst::Properties<Settings>& properties() {
           .number("store-per-class", "Store per class",
                   "Samples kept per class for nearest-neighbour classification",
                   &S::store_per_class, 0u, 1u << 20, Mutable::ready)
+          .number("warp-window", "Warping window",
+                  "classify-by=warped-neighbour: the band of the time warping, a fraction of the "
+                  "sequence (frame i meets frames i +- round(window (q - 1)); 0: frame by frame)",
+                  &S::warp_window, 0.0, 1.0, Mutable::ready)
+          .number("warp-velocity", "Warping velocity weight",
+                  "classify-by=warped-neighbour: weight of the coefficients' velocity appended to "
+                  "each frame's (0: positions only)",
+                  &S::warp_velocity, 0.0, 1000.0, Mutable::ready)
+          .number("mirror", "Mirrored matches",
+                  "classify-by=warped-neighbour: also match the sequence mirrored left to right "
+                  "(left-handed performers; needs l_/r_-style marker names) and take it when its "
+                  "distance is below this many times the direct one (0: off)",
+                  &S::mirror, 0.0, 10.0, Mutable::ready)
           .number("unknown-threshold", "Unknown threshold",
                   "A sequence is unknown when its reconstruction error exceeds this many times the "
                   "mean of the learned samples (0: never)",
                   &S::unknown, 0.0, G_MAXDOUBLE, Mutable::ready)
+          .number("unknown-distance", "Unknown distance",
+                  "classify-by=warped-neighbour: a sequence is unknown when its distance to the "
+                  "nearest class exceeds this many times the pooled within-class spread (0: never)",
+                  &S::unknown_distance, 0.0, G_MAXDOUBLE, Mutable::ready)
           .number("gate-min-margin", "Gate: minimum margin",
                   "Self-training learns a sequence only when its margin over the runner-up is at "
                   "least this",
@@ -557,7 +626,8 @@ const mimic::gst::Properties<Settings>& properties() {
                   &S::gate_min_relative_margin, 0.0, 1.0, Mutable::playing)
           .number("gate-max-distance", "Gate: maximum distance",
                   "Self-training: maximum eigenspace distance to the class found",
-                  &S::gate_max_distance, 0.0, G_MAXDOUBLE, Mutable::playing)
+                  &S::gate_max_distance, 0.0, std::numeric_limits<double>::infinity(),
+                  Mutable::playing)
           .number("forgetting", "Forgetting",
                   "Old statistics are multiplied by this at each update (1: none)", &S::forgetting,
                   1e-6, 1.0, Mutable::ready)

@@ -10,12 +10,15 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/error.hpp"
+#include "core/preparation.hpp"
 #include "core/segment.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
@@ -36,11 +39,20 @@ using mimic::SegmentMode;
 using mimic::gst::MetaSource;
 using mimic::gst::Mutable;
 
+// normalise: core's Normalisation, or auto = what the preparation of the defaults chooses for the
+// layout (mimic::auto_normalise, core/preparation.hpp), known when the layout is.
+enum class Normalise { none, root, root_scale, centroid_scale, automatic };
+// root-reference: core's RootReference, or auto = the preparation's choice for the normalisation.
+enum class Reference { frame, first, automatic };
+
 // Properties (the object lock); copied into a SegmentConfig at start. The counters are written by
 // the streaming thread, under the object lock too.
+//
+// The preparation's defaults (frames, max-gap, max-missing, normalise, root-reference) are
+// core/preparation.hpp's, the ones `mimic eval` and `mimic reproduce` use.
 struct Settings {
   SegmentMode mode = SegmentMode::window;
-  guint frames = 16;
+  guint frames = guint(mimic::kDefaultFrames);
   double window = 4.0;
   double hop = 0.0;
   guint window_frames = 0;
@@ -52,11 +64,11 @@ struct Settings {
   double still_time = 0.5;
   double still_threshold = 0.02;
   double hold_time = 2.0;
-  double max_gap = 0.2;
-  double max_missing = 0.2;
-  mimic::Normalisation normalise = mimic::Normalisation::none;
+  double max_gap = mimic::kDefaultMaxGap;
+  double max_missing = mimic::kDefaultMaxMissing;
+  Normalise normalise = Normalise::automatic;
   std::string root_marker;
-  mimic::RootReference root_reference = mimic::RootReference::frame;
+  Reference root_reference = Reference::automatic;
   std::string scale_markers;
   std::string ranges_location;
   std::string rest_label = "rest";
@@ -70,7 +82,8 @@ struct Settings {
 
 // The streaming thread's, between start() and stop().
 struct State {
-  SegmentConfig config;
+  SegmentConfig config;  // its preparation is made for the layout (prepare_for())
+  std::vector<std::pair<std::string, std::string>> preparation;  // the properties that make it
   MetaSource meta = MetaSource::tracked;
   bool post_messages = false;
   GstSegment segment;                   // the input's, for stream and running time
@@ -133,20 +146,26 @@ GType mode_type() {
 }
 
 GType normalise_type() {
-  static const GType t = mimic::gst::enum_type<mimic::Normalisation>(
+  static const GType t = mimic::gst::enum_type<Normalise>(
       "GstSeqBufferNormalise",
-      {{mimic::Normalisation::none, "none", "Coordinates as they come"},
-       {mimic::Normalisation::root, "root", "Translate the root marker to the origin"},
-       {mimic::Normalisation::root_scale, "root-scale",
-        "Translate the root marker to the origin and divide by the body length (scale-markers)"}});
+      {{Normalise::none, "none", "Coordinates as they come"},
+       {Normalise::root, "root", "Translate the root marker to the origin"},
+       {Normalise::root_scale, "root-scale",
+        "Translate the root marker to the origin and divide by the body length (scale-markers)"},
+       {Normalise::centroid_scale, "centroid-scale",
+        "Translate the centroid of all markers to the origin and divide by their spread"},
+       {Normalise::automatic, "auto",
+        "What `mimic eval` does by default, chosen from the layout's marker names (docs/"
+        "evaluation.md)"}});
   return t;
 }
 
 GType root_reference_type() {
-  static const GType t = mimic::gst::enum_type<mimic::RootReference>(
+  static const GType t = mimic::gst::enum_type<Reference>(
       "GstSeqBufferRootReference",
-      {{mimic::RootReference::frame, "frame", "Each frame's own root position (removes travel)"},
-       {mimic::RootReference::first, "first", "The root position of the sequence's first frame"}});
+      {{Reference::frame, "frame", "Each frame's own root position (removes travel)"},
+       {Reference::first, "first", "The root position of the sequence's first frame"},
+       {Reference::automatic, "auto", "The default preparation's choice (as `mimic eval`)"}});
   return t;
 }
 
@@ -178,10 +197,27 @@ SegmentConfig config_of(const Settings& s) {
   c.prepare.frames = s.frames;
   c.prepare.max_gap = s.max_gap;
   c.prepare.max_missing = s.max_missing;
-  c.prepare.normalise.mode = s.normalise;
-  c.prepare.normalise.root = s.root_marker;
-  c.prepare.normalise.reference = s.root_reference;
   return c;
+}
+
+// The preparation properties as core/preparation.hpp reads them (preparation_from_properties):
+// the "auto" ones and unset marker names are left out, so the core's defaults decide them.
+std::vector<std::pair<std::string, std::string>> preparation_properties(const Settings& s) {
+  auto number = [](double v) {
+    if (std::isinf(v)) return std::string("inf");
+    char b[G_ASCII_DTOSTR_BUF_SIZE];
+    return std::string(g_ascii_dtostr(b, sizeof b, v));
+  };
+  std::vector<std::pair<std::string, std::string>> p{{"frames", std::to_string(s.frames)},
+                                                     {"max-gap", number(s.max_gap)},
+                                                     {"max-missing", number(s.max_missing)}};
+  static constexpr const char* kModes[] = {"none", "root", "root-scale", "centroid-scale", "auto"};
+  p.emplace_back("normalise", kModes[int(s.normalise)]);
+  if (!s.root_marker.empty()) p.emplace_back("root-marker", s.root_marker);
+  if (s.root_reference != Reference::automatic)
+    p.emplace_back("root-reference", s.root_reference == Reference::first ? "first" : "frame");
+  if (!s.scale_markers.empty()) p.emplace_back("scale-markers", s.scale_markers);
+  return p;
 }
 
 // The longest time from a sequence's first frame (its PTS) to the arrival of the frame that
@@ -218,6 +254,7 @@ bool make_config(GstSeqBuffer* self, State& st) {
   c = config_of(s);
   st.meta = s.meta;
   st.post_messages = s.post_messages;
+  st.preparation = preparation_properties(s);
   if (!s.scale_markers.empty()) {
     const auto comma = s.scale_markers.find(',');
     if (comma == std::string::npos || s.scale_markers.find(',', comma + 1) != std::string::npos) {
@@ -227,8 +264,6 @@ bool make_config(GstSeqBuffer* self, State& st) {
           (nullptr));
       return false;
     }
-    c.prepare.normalise.scale_a = s.scale_markers.substr(0, comma);
-    c.prepare.normalise.scale_b = s.scale_markers.substr(comma + 1);
   }
   if (!s.ranges_location.empty()) {
     try {
@@ -258,6 +293,9 @@ bool make_config(GstSeqBuffer* self, State& st) {
 // Layout known: create the segmenter and send our caps, then the held sticky events.
 bool start_stream(GstSeqBuffer* self, State& st, const Layout& layout) {
   try {
+    // The same preparation `mimic eval` makes of these properties for this layout.
+    st.config.prepare = mimic::preparation_from_properties(st.preparation, layout);
+    GST_INFO_OBJECT(self, "preparation: %s", mimic::describe(st.config.prepare).c_str());
     st.seg.emplace(layout, st.config);
   } catch (const mimic::Error& e) {
     GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("%s", e.what()),
@@ -265,7 +303,7 @@ bool start_stream(GstSeqBuffer* self, State& st, const Layout& layout) {
     return false;
   }
   st.layout = layout;
-  GstCaps* caps = mimic::gst::sequence_caps(layout, int(st.config.prepare.frames));
+  GstCaps* caps = mimic::gst::sequence_caps(layout, st.config.prepare);
   GST_INFO_OBJECT(self, "output caps %" GST_PTR_FORMAT, caps);
   const bool ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(caps));
   gst_caps_unref(caps);
@@ -675,22 +713,23 @@ const mimic::gst::Properties<Settings>& properties() {
                   &S::hold_time, 1e-3, 60.0, when)
           .number("max-gap", "Maximum gap (s)",
                   "A marker missing for up to this long is filled by interpolation in time; a "
-                  "longer gap drops the segment",
-                  &S::max_gap, 0.0, 3600.0, when)
+                  "longer gap drops the segment (inf = every gap is filled, as `mimic eval`)",
+                  &S::max_gap, 0.0, std::numeric_limits<double>::infinity(), when)
           .number("max-missing", "Maximum missing fraction",
-                  "A segment with a larger fraction of missing marker samples is dropped with a "
-                  "warning",
+                  "A segment with a larger fraction of missing marker samples (or a marker never "
+                  "seen) is dropped with a warning",
                   &S::max_missing, 0.0, 1.0, when)
           .enumeration("normalise", "Normalise",
-                       "Normalisation of each sequence, for data from different bodies",
+                       "Normalisation of each sequence, for data from different bodies (auto: "
+                       "as `mimic eval`, from the layout's marker names)",
                        &S::normalise, normalise_type(), when)
           .string("root-marker", "Root marker",
                   "Marker moved to the origin by normalise=root|root-scale; in mode=motion, poses "
                   "are also compared relative to it",
                   &S::root_marker, when)
           .enumeration("root-reference", "Root reference",
-                       "Which root position normalisation subtracts", &S::root_reference,
-                       root_reference_type(), when)
+                       "Which root (or centroid) position normalisation subtracts",
+                       &S::root_reference, root_reference_type(), when)
           .string("scale-markers", "Scale markers",
                   "\"a,b\": normalise=root-scale divides by the distance between these markers "
                   "(median over the sequence)",

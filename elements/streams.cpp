@@ -4,9 +4,11 @@
 
 #include <cmath>
 #include <cstring>
+#include <utility>
 #include <vector>
 
 #include "core/error.hpp"
+#include "core/preparation.hpp"
 
 namespace mimic::gst {
 
@@ -137,6 +139,34 @@ GstCaps* sequence_caps(const Layout& layout, int frames) {
                              layout.names_string().c_str(), "bones", G_TYPE_STRING,
                              layout.bones_string().c_str(), "dims", G_TYPE_INT, layout.dims(),
                              "frames", G_TYPE_INT, frames, nullptr);
+}
+
+namespace {
+constexpr const char* kPreparationFields[] = {"normalise", "root-marker", "root-reference",
+                                              "scale-markers"};
+}  // namespace
+
+GstCaps* sequence_caps(const Layout& layout, const PrepareConfig& preparation) {
+  GstCaps* caps = sequence_caps(layout, int(preparation.frames));
+  GstStructure* s = gst_caps_get_structure(caps, 0);
+  for (const auto& [name, value] : seqbuffer_properties(preparation))
+    for (const char* field : kPreparationFields)
+      if (name == field && !value.empty())
+        gst_structure_set(s, field, G_TYPE_STRING, value.c_str(), nullptr);
+  return caps;
+}
+
+std::optional<PrepareConfig> preparation_from_caps(const GstCaps* caps, const Layout& layout) {
+  if (!caps || gst_caps_get_size(caps) < 1) return std::nullopt;
+  const GstStructure* s = gst_caps_get_structure(caps, 0);
+  if (!gst_structure_has_field(s, "normalise")) return std::nullopt;
+  std::vector<std::pair<std::string, std::string>> props;
+  int frames = 0;
+  if (gst_structure_get_int(s, "frames", &frames))
+    props.emplace_back("frames", std::to_string(frames));
+  for (const char* field : kPreparationFields)
+    if (const gchar* v = gst_structure_get_string(s, field)) props.emplace_back(field, v);
+  return preparation_from_properties(props, layout);
 }
 
 std::optional<Layout> layout_from_caps(const GstCaps* caps, std::string* error) {

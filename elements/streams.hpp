@@ -29,6 +29,7 @@
 #include <string_view>
 
 #include "core/markers.hpp"
+#include "core/resample.hpp"
 
 // Caps strings: every pad template and caps event of the elements uses these (one place).
 #define MIMIC_MARKERS_CAPS "application/x-mimic-markers"
@@ -72,6 +73,15 @@ void register_metas();
 GstCaps* markers_caps(const Layout& layout, int fps_n, int fps_d);
 GstCaps* sequence_caps(const Layout& layout, int frames);
 std::optional<Layout> layout_from_caps(const GstCaps* caps, std::string* error = nullptr);
+// How the sequences were prepared (seqbuffer's): sequence caps with the fields normalise,
+// root-marker, root-reference and scale-markers beside frames (core/preparation.hpp's
+// seqbuffer_properties; marker fields only when the normalisation uses them), so that ipca
+// records the stream's preparation in its model and refuses a stream prepared otherwise.
+GstCaps* sequence_caps(const Layout& layout, const PrepareConfig& preparation);
+// The preparation of sequence caps (the gap limits are the defaults': they do not change the
+// sequences), nullopt when the caps do not say (no normalise field). Throws mimic::Error when
+// the fields are invalid for the layout.
+std::optional<PrepareConfig> preparation_from_caps(const GstCaps* caps, const Layout& layout);
 
 // Payloads.
 GstBuffer* frame_to_buffer(const Layout& layout, const Frame& frame);

@@ -3,6 +3,7 @@
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "core/markers.hpp"
+#include "core/preparation.hpp"
 #include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
@@ -58,7 +60,7 @@ Sequence to_sequence(GstBuffer* b, const Layout& l, int q) {
 }  // namespace
 
 TEST_F(SeqBuffer, MarkerBuffersWithLabelsBecomeSequences) {
-  g_object_set(element_, "window", 1.0, "frames", 4u, nullptr);
+  g_object_set(element_, "window", 1.0, "frames", 4u, "normalise", 0 /* none */, nullptr);
   start_markers();
   for (std::size_t j = 0; j < 27; ++j) push(line_frame(j, 0.1 * double(j), j < 10 ? "M1" : "M2"));
   auto out = pull_all();
@@ -157,7 +159,8 @@ TEST_F(SeqBuffer, DiscontDiscardsTheSegmentInProgress) {
 }
 
 TEST_F(SeqBuffer, MissingDataDropsWithOneWarningPerCauseAndASummary) {
-  g_object_set(element_, "window", 1.0, "frames", 4u, "max-gap", 0.25, "max-missing", 0.5, nullptr);
+  g_object_set(element_, "window", 1.0, "frames", 4u, "max-gap", 0.25, "max-missing", 0.5,
+               "normalise", 0 /* none */, nullptr);
   start_markers();
   for (std::size_t j = 0; j < 41; ++j) {
     Frame f = line_frame(j, 0.1 * double(j));
@@ -286,7 +289,8 @@ TEST_F(SeqBuffer, VideoWithoutMetaWarnsOnce) {
 }
 
 TEST_F(SeqBuffer, PostsOneMessagePerSegmentWhenAsked) {
-  g_object_set(element_, "window", 1.0, "frames", 4u, "post-messages", TRUE, nullptr);
+  g_object_set(element_, "window", 1.0, "frames", 4u, "post-messages", TRUE, "max-gap", 0.2,
+               "max-missing", 0.2, nullptr);
   start_markers();
   for (std::size_t j = 0; j < 21; ++j) {
     Frame f = line_frame(j, 0.1 * double(j), "M5");
@@ -514,4 +518,52 @@ TEST_F(SeqBuffer, AGapAtTheFirstFrameLetsSinksPrerollAndAgainAfterAFlush) {
   ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_segment(&segment)));
   push(line_frame(0, 7.0));
   EXPECT_EQ(gaps(h_), std::vector<GstClockTime>{7 * GST_SECOND});  // the sinks lost their preroll
+}
+
+// The defaults are the core's (core/preparation.hpp), the ones `mimic eval` prepares with: the
+// properties read them, the caps say the normalisation auto chose for the layout, and a window
+// is the sequence prepare() makes of the same frames with default_preparation(layout).
+TEST_F(SeqBuffer, DefaultsAreTheCorePreparation) {
+  const PrepareConfig want = default_preparation(kLayout);
+  guint frames = 0;
+  double max_gap = 0, max_missing = 0;
+  gint normalise = -1, reference = -1;
+  g_object_get(element_, "frames", &frames, "max-gap", &max_gap, "max-missing", &max_missing,
+               "normalise", &normalise, "root-reference", &reference, nullptr);
+  EXPECT_EQ(frames, want.frames);
+  EXPECT_EQ(max_gap, want.max_gap);
+  EXPECT_EQ(max_missing, want.max_missing);
+  EXPECT_EQ(normalise, 4);  // auto
+  EXPECT_EQ(reference, 2);  // auto
+  g_object_set(element_, "window", 1.6, nullptr);
+  start_markers();
+  std::vector<Frame> frames_in;
+  for (std::size_t j = 0; j < 20; ++j) {
+    Frame f = line_frame(j, 0.1 * double(j));
+    f.markers[1].p[0] = std::sin(0.3 * double(j));  // not a straight line: normalisation shows
+    if (j == 5) f.markers[0] = Marker{};            // a gap the defaults fill
+    frames_in.push_back(f);
+    push(f);
+  }
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), 1u);  // [0, 1.6) complete at 1.6
+  GstCaps* caps = gst_pad_get_current_caps(h_->sinkpad);
+  ASSERT_NE(caps, nullptr);
+  const GstStructure* st = gst_caps_get_structure(caps, 0);
+  EXPECT_STREQ(gst_structure_get_string(st, "normalise"), to_string(want.normalise.mode));
+  EXPECT_STREQ(gst_structure_get_string(st, "root-reference"), to_string(want.normalise.reference));
+  const std::optional<PrepareConfig> carried = gst::preparation_from_caps(caps, kLayout);
+  gst_caps_unref(caps);
+  ASSERT_TRUE(carried);
+  EXPECT_TRUE(same_preparation(*carried, want));
+
+  const std::vector<Frame> window(frames_in.begin(), frames_in.begin() + 16);
+  const Prepared p = prepare(kLayout, window, want, "");
+  ASSERT_TRUE(p.ok()) << p.message;
+  const Sequence got = to_sequence(out[0], kLayout, int(want.frames));
+  ASSERT_EQ(got.X.rows(), p.sequence->X.rows());
+  ASSERT_EQ(got.X.cols(), p.sequence->X.cols());
+  EXPECT_LT((got.X - p.sequence->X).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_GT(got.X.cwiseAbs().maxCoeff(), 0.1);
+  unref(out);
 }
