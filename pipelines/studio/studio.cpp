@@ -47,6 +47,9 @@ using json = nlohmann::json;
 
 namespace {
 
+// One decoded-and-re-encoded frame of the opened video (the studio writes these itself).
+constexpr FileKind kFrameFileKind{"a video frame", std::uint64_t(64) << 20};
+
 // ---- small helpers -------------------------------------------------------------------------
 
 std::string random_token() {
@@ -815,7 +818,7 @@ json Studio::start_train(const json& body) {
           "training learned nothing (no model written): are the labelled ranges at least 0.5 s "
           "long, with every marker tracked?");
     const json classes = model_classes(fresh);
-    write_file_atomically(model.string(), read_file(fresh.string()));
+    write_file_atomically(model.string(), read_file(fresh.string(), kModelFileKind));
     std::string what;
     for (const json& c : classes)
       what += (what.empty() ? "" : ", ") + c["label"].get<std::string>() + " (" +
@@ -959,7 +962,8 @@ void Studio::routes(httplib::Server& s) {
     const std::size_t n = frame_param(req);
     if (n >= v->times.size())
       throw HttpError(404, "frame " + std::to_string(n) + " is past the last frame");
-    res.set_content(read_file((v->frames_dir / VideoInfo::frame_name(n)).string()), "image/jpeg");
+    res.set_content(read_file((v->frames_dir / VideoInfo::frame_name(n)).string(), kFrameFileKind),
+                    "image/jpeg");
     res.set_header("Cache-Control", "private, max-age=3600");
     return nullptr;
   });
