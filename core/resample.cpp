@@ -228,9 +228,18 @@ Sequence resample(const Layout& layout, std::span<const Frame> frames, std::size
   return s;
 }
 
-bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& c, std::string* why) {
+bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& c, std::string* why,
+               NormaliseTransform* transform) {
+  if (transform) *transform = {};
   if (c.mode == Normalisation::none) return true;
   const auto dims = Eigen::Index(layout.dims());
+  // Records the origin of frame j (and, once, the scale) when the caller wants the transform.
+  auto record = [&](Eigen::Index j, const Eigen::VectorXd& origin, double scale) {
+    if (!transform) return;
+    if (transform->origin.size() == 0) transform->origin.resize(dims, seq.X.cols());
+    transform->origin.col(j) = origin;
+    transform->scale = scale;
+  };
   if (c.mode == Normalisation::centroid_scale) {
     const Eigen::Index q = seq.X.cols(), l = Eigen::Index(layout.size());
     if (seq.X.rows() != Eigen::Index(layout.rows()))
@@ -250,6 +259,7 @@ bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& c, st
     }
     for (Eigen::Index j = 0; j < q; ++j) {
       const Eigen::VectorXd origin = centre.col(c.reference == RootReference::first ? 0 : j);
+      record(j, origin, body);
       for (Eigen::Index k = 0; k < l; ++k)
         seq.X.block(k * dims, j, dims, 1) = (seq.X.block(k * dims, j, dims, 1) - origin) / body;
     }
@@ -278,6 +288,7 @@ bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& c, st
     Eigen::VectorXd origin = seq.X.block(root * dims, 0, dims, 1);
     for (Eigen::Index j = 0; j < q; ++j) {
       if (c.reference == RootReference::frame) origin = seq.X.block(root * dims, j, dims, 1);
+      record(j, origin, body);
       for (Eigen::Index k = 0; k < Eigen::Index(layout.size()); ++k)
         seq.X.block(k * dims, j, dims, 1) = (seq.X.block(k * dims, j, dims, 1) - origin) / body;
     }
@@ -286,10 +297,28 @@ bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& c, st
   Eigen::VectorXd origin = seq.X.block(root * dims, 0, dims, 1);
   for (Eigen::Index j = 0; j < q; ++j) {
     if (c.reference == RootReference::frame) origin = seq.X.block(root * dims, j, dims, 1);
+    record(j, origin, 1.0);
     for (Eigen::Index k = 0; k < Eigen::Index(layout.size()); ++k)
       seq.X.block(k * dims, j, dims, 1) -= origin;
   }
   return true;
+}
+
+void denormalise(const Layout& layout, Eigen::MatrixXd& X, const NormaliseTransform& t) {
+  const auto dims = Eigen::Index(layout.dims()), l = Eigen::Index(layout.size());
+  if (X.rows() != Eigen::Index(layout.rows()))
+    throw Error("denormalise: sequence has " + std::to_string(X.rows()) + " rows, the layout " +
+                std::to_string(layout.rows()));
+  if (t.origin.size() != 0 && (t.origin.rows() != dims || t.origin.cols() != X.cols()))
+    throw Error("denormalise: the origin is " + std::to_string(t.origin.rows()) + " x " +
+                std::to_string(t.origin.cols()) + ", the sequence needs " + std::to_string(dims) +
+                " x " + std::to_string(X.cols()));
+  if (!(t.scale > 0) || !std::isfinite(t.scale))
+    throw Error("denormalise: scale " + num(t.scale) + " is not a positive number");
+  X *= t.scale;
+  if (t.origin.size() == 0) return;
+  for (Eigen::Index j = 0; j < X.cols(); ++j)
+    for (Eigen::Index k = 0; k < l; ++k) X.block(k * dims, j, dims, 1) += t.origin.col(j);
 }
 
 Prepared prepare(const Layout& layout, std::span<const Frame> frames, const PrepareConfig& config,
@@ -320,7 +349,8 @@ Prepared prepare(const Layout& layout, std::span<const Frame> frames, const Prep
   }
   Sequence s = resample(layout, filled ? std::span<const Frame>(*filled) : frames, config.frames,
                         std::move(label));
-  if (!normalise(layout, s, config.normalise, &why)) return drop(DropReason::degenerate, why);
+  if (!normalise(layout, s, config.normalise, &why, &p.transform))
+    return drop(DropReason::degenerate, why);
   p.sequence = std::move(s);
   return p;
 }

@@ -60,8 +60,19 @@ enum class DropReason {
 inline constexpr std::size_t kDropReasons = 8;
 const char* to_string(DropReason reason);
 
+// How normalise() moved and scaled a sequence, so that it can be undone (denormalise()): frame j's
+// coordinates became (x - origin.col(j)) / scale. Identity (scale 1, no origin) for
+// Normalisation::none. lda-synth uses it to learn and play in the stream's coordinates (pixels)
+// while ipca compares prepared sequences (docs/architecture.md, "Coordinates").
+struct NormaliseTransform {
+  double scale = 1.0;
+  Eigen::MatrixXd origin;  // dims x q, one origin per frame; empty: no translation
+  bool identity() const { return scale == 1.0 && origin.size() == 0; }
+};
+
 struct Prepared {
   std::optional<Sequence> sequence;
+  NormaliseTransform transform;  // how the sequence was normalised
   DropReason reason = DropReason::none;
   std::string message;            // why it was dropped; empty when kept
   double missing_fraction = 0.0;  // missing marker samples / (frames * markers), before filling
@@ -92,8 +103,13 @@ Sequence resample(const Layout& layout, std::span<const Frame> frames, std::size
 
 // Normalises X in place. Returns false, with *why set, when the body length is zero or not finite.
 // Throws mimic::Error when a named marker is not in the layout.
+// When `transform` is given it receives how to undo the normalisation.
 bool normalise(const Layout& layout, Sequence& seq, const NormaliseConfig& config,
-               std::string* why = nullptr);
+               std::string* why = nullptr, NormaliseTransform* transform = nullptr);
+
+// Undoes a normalisation: X's coordinates of frame j become x * scale + origin.col(j). Throws
+// mimic::Error when the shapes do not fit (rows of the layout, origin dims x X's columns).
+void denormalise(const Layout& layout, Eigen::MatrixXd& X, const NormaliseTransform& transform);
 
 // The whole recipe: missing fraction check, gap filling, resampling, normalisation. Data problems
 // come back as a reason (never thrown); a bad configuration throws mimic::Error.

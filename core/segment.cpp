@@ -306,6 +306,7 @@ SegmentResult Segmenter::finish(std::vector<Frame> frames, bool partial, std::st
   Prepared p = prepare(layout_, frames, config_.prepare, r.label);
   if (!p.ok()) return drop(p.reason, std::move(p.message));
   r.sequence = std::move(p.sequence);
+  r.transform = std::move(p.transform);
   ++stats_.kept;
   return r;
 }

@@ -107,6 +107,7 @@ void validate(const Layout& layout, const SegmentConfig& config);
 // What became of one segment.
 struct SegmentResult {
   std::optional<Sequence> sequence;  // set when kept
+  NormaliseTransform transform;      // how it was normalised (prepare()), to undo it
   DropReason reason = DropReason::none;
   std::string message;  // why dropped
   std::string label;

@@ -19,6 +19,7 @@
 #include "core/lda.hpp"
 #include "core/lda_synth_plan.hpp"
 #include "core/relative_trace.hpp"
+#include "core/resample.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/enums.hpp"
@@ -411,6 +412,18 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence buffer does not match its caps"),
                       ("%" G_GSIZE_FORMAT " bytes, the caps need %zu", gst_buffer_get_size(buf),
                        st.layout->rows() * std::size_t(st.frames) * 8));
+    gst_buffer_unref(buf);
+    return GST_FLOW_ERROR;
+  }
+  // A normalised sequence (seqbuffer's normalise) is mapped back to the stream's coordinates:
+  // lda-synth learns and plays what the camera saw (pixels), so its marker output, max-speed and
+  // skeletonrender fit=none keep their units (docs/architecture.md, "Coordinates").
+  try {
+    if (const auto t = mimic::gst::get_normalise_meta(buf))
+      mimic::denormalise(*st.layout, seq.X, *t);
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence's normalisation cannot be undone"),
+                      ("%s", e.what()));
     gst_buffer_unref(buf);
     return GST_FLOW_ERROR;
   }

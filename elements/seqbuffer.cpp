@@ -359,6 +359,7 @@ GstFlowReturn emit(GstSeqBuffer* self, State& st, std::vector<mimic::SegmentResu
     }
     const mimic::Sequence& seq = *r.sequence;
     GstBuffer* buf = mimic::gst::sequence_to_buffer(seq);
+    mimic::gst::set_normalise_meta(buf, r.transform);  // so that lda-synth can undo it
     GST_BUFFER_PTS(buf) = to_clock(seq.t_begin);
     GST_BUFFER_DURATION(buf) = to_clock(seq.t_end) - to_clock(seq.t_begin);
     if (st.discont) {

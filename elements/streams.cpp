@@ -123,6 +123,8 @@ void register_metas() {
       gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     if (!gst_meta_get_info(kClassificationMeta))
       gst_meta_register_custom(kClassificationMeta, tags, nullptr, nullptr, nullptr);
+    if (!gst_meta_get_info(kNormaliseMeta))
+      gst_meta_register_custom(kNormaliseMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }
 }
@@ -336,6 +338,46 @@ std::optional<Classification> get_classification_meta(GstBuffer* buf) {
   gboolean learned = FALSE;
   if (gst_structure_get_boolean(s, "learned", &learned)) c.learned = learned;
   return c;
+}
+
+void set_normalise_meta(GstBuffer* buf, const NormaliseTransform& t) {
+  if (t.identity()) return;
+  register_metas();
+  GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, kNormaliseMeta);
+  if (!meta) meta = gst_buffer_add_custom_meta(buf, kNormaliseMeta);
+  GstStructure* s = gst_custom_meta_get_structure(meta);
+  gst_structure_set(s, "scale", G_TYPE_DOUBLE, t.scale, nullptr);
+  if (t.origin.size() == 0) {
+    gst_structure_remove_field(s, "origin");
+    return;
+  }
+  GBytes* bytes = g_bytes_new(t.origin.data(), std::size_t(t.origin.size()) * sizeof(double));
+  gst_structure_set(s, "dims", G_TYPE_INT, int(t.origin.rows()), "origin", G_TYPE_BYTES, bytes,
+                    nullptr);
+  g_bytes_unref(bytes);
+}
+
+std::optional<NormaliseTransform> get_normalise_meta(GstBuffer* buf) {
+  GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, kNormaliseMeta);
+  if (!meta) return std::nullopt;
+  const GstStructure* s = gst_custom_meta_get_structure(meta);
+  NormaliseTransform t;
+  if (!gst_structure_get_double(s, "scale", &t.scale))
+    throw Error(std::string(kNormaliseMeta) + ": no scale field");
+  const GValue* v = gst_structure_get_value(s, "origin");
+  if (!v) return t;
+  int dims = 0;
+  if (!G_VALUE_HOLDS(v, G_TYPE_BYTES) || !gst_structure_get_int(s, "dims", &dims) || dims < 1)
+    throw Error(std::string(kNormaliseMeta) + ": origin without dims, or not bytes");
+  gsize size = 0;
+  const auto* data = static_cast<const double*>(
+      g_bytes_get_data(static_cast<GBytes*>(g_value_get_boxed(v)), &size));
+  const gsize per_frame = gsize(dims) * sizeof(double);
+  if (size == 0 || size % per_frame != 0)
+    throw Error(std::string(kNormaliseMeta) + ": origin of " + std::to_string(size) +
+                " bytes is not a whole number of " + std::to_string(dims) + "-d points");
+  t.origin = Eigen::Map<const Eigen::MatrixXd>(data, dims, Eigen::Index(size / per_frame));
+  return t;
 }
 
 }  // namespace mimic::gst

@@ -20,6 +20,10 @@
 //                     ipca's self-training gate passed). The label meta stays the ground truth;
 //                     this is the decision (what lda-synth answers in imitate mode, and what it
 //                     learns from with learn-from=classification|both).
+//   MimicNormaliseMeta  how seqbuffer normalised a sequence buffer (core NormaliseTransform):
+//                     fields scale (double) and origin (bytes: dims x q float64, column-major;
+//                     absent: no translation). Frame j's coordinates were (x - origin_j) / scale;
+//                     lda-synth undoes it to learn and play in the stream's coordinates.
 #pragma once
 
 #include <gst/gst.h>
@@ -65,6 +69,7 @@ inline constexpr const char* kMarkersMeta = "MimicMarkersMeta";
 inline constexpr const char* kTruthMeta = "MimicTruthMeta";
 inline constexpr const char* kLabelMeta = "MimicLabelMeta";
 inline constexpr const char* kClassificationMeta = "MimicClassificationMeta";
+inline constexpr const char* kNormaliseMeta = "MimicNormaliseMeta";
 
 // Registers the custom metas; idempotent and thread-safe. plugin_init calls it.
 void register_metas();
@@ -115,5 +120,10 @@ struct Classification {
 };
 void set_classification_meta(GstBuffer* buf, const Classification& c);
 std::optional<Classification> get_classification_meta(GstBuffer* buf);
+
+// MimicNormaliseMeta (see above). set_ adds nothing for an identity transform; get_ returns nullopt
+// when the buffer has none, and throws mimic::Error when its fields are malformed.
+void set_normalise_meta(GstBuffer* buf, const NormaliseTransform& t);
+std::optional<NormaliseTransform> get_normalise_meta(GstBuffer* buf);
 
 }  // namespace mimic::gst

@@ -216,3 +216,44 @@ TEST(SeqNormalise, ZeroBodyLengthIsDroppedAndConfigErrorsNameTheField) {
   c.frames = 1;
   EXPECT_EQ(error_of([&] { prepare(l, f, c); }), "frames: q must be at least 2, not 1");
 }
+
+TEST(SeqNormalise, DenormaliseGivesBackTheStreamsCoordinates) {
+  // What lda-synth relies on: prepare()'s transform undoes the normalisation, for every mode and
+  // reference, to rounding; the same frames prepared without normalisation are the reference.
+  Layout l({"hip", "neck", "lhand", "rhand", "head"}, 2);
+  const auto frames = wobbly_motion(37.5, 412.0, -96.25);
+  PrepareConfig raw;
+  raw.frames = 16;
+  raw.max_gap = 0.5;
+  const Sequence want = prepare_or_throw(l, frames, raw);
+  for (const NormaliseConfig& n : std::vector<NormaliseConfig>{
+           {Normalisation::root, "hip", RootReference::frame, "", ""},
+           {Normalisation::root, "hip", RootReference::first, "", ""},
+           {Normalisation::root_scale, "hip", RootReference::frame, "hip", "head"},
+           {Normalisation::root_scale, "hip", RootReference::first, "hip", "head"},
+           {Normalisation::centroid_scale, "", RootReference::frame, "", ""},
+           {Normalisation::centroid_scale, "", RootReference::first, "", ""}}) {
+    PrepareConfig c = raw;
+    c.normalise = n;
+    Prepared p = prepare(l, frames, c);
+    ASSERT_TRUE(p.ok()) << p.message;
+    const std::string what =
+        std::string(to_string(n.mode)) + " reference " + to_string(n.reference);
+    EXPECT_GT((p.sequence->X - want.X).cwiseAbs().maxCoeff(), 1.0) << what;  // really normalised
+    EXPECT_FALSE(p.transform.identity()) << what;
+    EXPECT_EQ(p.transform.origin.cols(), 16) << what;
+    Eigen::MatrixXd X = p.sequence->X;
+    denormalise(l, X, p.transform);
+    EXPECT_LT((X - want.X).cwiseAbs().maxCoeff(), 1e-9) << what;
+  }
+  // none: the identity, nothing to undo.
+  Prepared p = prepare(l, frames, raw);
+  EXPECT_TRUE(p.transform.identity());
+  // Shapes that do not fit are refused, naming them.
+  PrepareConfig c = raw;
+  c.normalise = {Normalisation::centroid_scale, "", RootReference::first, "", ""};
+  p = prepare(l, frames, c);
+  Eigen::MatrixXd short_X = p.sequence->X.leftCols(8);
+  EXPECT_EQ(error_of([&] { denormalise(l, short_X, p.transform); }),
+            "denormalise: the origin is 2 x 16, the sequence needs 2 x 8");
+}

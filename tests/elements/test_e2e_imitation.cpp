@@ -366,6 +366,12 @@ TEST(E2eImitation, TrainClassifySelfTrainAndBlend) {
   gst_structure_get_int(gst_caps_get_structure(actual.caps, 0), "frames", &q);
   Sequence act;
   ASSERT_TRUE(gst::buffer_to_sequence(actual.buffers[0], *layout, q, act));
+  // seqbuffer normalised the performance for ipca (normalise=auto); lda-synth learns and plays in
+  // the stream's coordinates (it undoes the same MimicNormaliseMeta), so the actual performance is
+  // compared there too: both sides in pixels of the tracked video.
+  const auto undo = gst::get_normalise_meta(actual.buffers[0]);
+  ASSERT_TRUE(undo.has_value());
+  denormalise(*layout, act.X, *undo);
 
   ASSERT_NE(synth.caps, nullptr);
   auto slayout = gst::layout_from_caps(synth.caps, &why);

@@ -192,6 +192,43 @@ TEST_F(LdaSynth, BlendM2M5MatchesTheCombinedPerformance) {
   unref(out);
 }
 
+TEST_F(LdaSynth, NormalisedSequencesAreLearnedInTheStreamsCoordinates) {
+  // seqbuffer normalises for ipca and attaches how (MimicNormaliseMeta); lda-synth undoes it, so
+  // the blend it plays is the one learned from the raw sequences, in the stream's units.
+  g_object_set(element_, "blend", "M2+M5", "frames-per-behaviour", guint(kQ), nullptr);
+  start();
+  const auto seqs = training();
+  const NormaliseConfig n{Normalisation::centroid_scale, "", RootReference::first, "", ""};
+  for (std::size_t k = 0; k < seqs.size(); ++k) {
+    Sequence c = seqs[k];
+    NormaliseTransform t;
+    ASSERT_TRUE(normalise(figure_layout(), c, n, nullptr, &t));
+    ASSERT_GT((c.X - seqs[k].X).cwiseAbs().maxCoeff(), 1.0);  // really another space
+    GstBuffer* b = buffer(c, k);
+    gst::set_normalise_meta(b, t);
+    push(b);
+  }
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+  ASSERT_EQ(out.size(), std::size_t(kQ));
+  const Eigen::MatrixXd want = at_length(blend(model_of(seqs), "M2+M5").sequence, kQ, 30.0);
+  EXPECT_LT((matrix(out) - want).cwiseAbs().maxCoeff(), 1e-6);
+  unref(out);
+}
+
+TEST_F(LdaSynth, MalformedNormaliseMetaIsAnError) {
+  start();
+  GstBuffer* b = buffer(training(1)[0], 0);
+  NormaliseTransform t;
+  t.scale = 2.0;
+  t.origin = Eigen::MatrixXd::Zero(2, 3);  // 3 origins for 16 frames
+  gst::set_normalise_meta(b, t);
+  EXPECT_EQ(gst_harness_push(h_, b), GST_FLOW_ERROR);
+  const auto e = errors();
+  ASSERT_FALSE(e.empty());
+  EXPECT_NE(e[0].find("normalisation cannot be undone"), std::string::npos) << e[0];
+}
+
 TEST_F(LdaSynth, SeveralBlendsPlayOneAfterAnother) {
   g_object_set(element_, "blend", "M1 ; M2+M5;M1:0.5+M4", "frames-per-behaviour", 10u,
                "post-messages", TRUE, nullptr);
