@@ -879,7 +879,25 @@ Classification IncrementalPca::classify(const Sequence& seq) {
     pooled_trace += c.trace;
     pooled_n += c.n;
   }
-  const double spread = pooled_n > 0 ? std::sqrt(2.0 * pooled_trace / pooled_n) : 0.0;
+  // The reference of unknown_distance (relative form): the pooled within-class spread
+  // sqrt(2 sum_c trace_c / sum_c n_c), never below the between-class spread
+  // sqrt(2 sum_c n_c |m_c - m|^2 / sum_c n_c) (m: the mean of all learned samples' class means).
+  // A training set of few performers (one subject's repetitions, rendered takes of one figure)
+  // has a small within-class spread that says little about another performance, and flagged
+  // known behaviours unknown (MSR Action3D, one training subject: 13% of the other subjects'
+  // sequences, against 2.6% with four); the floor was chosen on the training subjects only
+  // (docs/evaluation.md, "Unknowns and the reference spread").
+  double spread = pooled_n > 0 ? std::sqrt(2.0 * pooled_trace / pooled_n) : 0.0;
+  if (pooled_n > 0) {
+    MatrixXd grand = MatrixXd::Zero(mean_.rows(), mean_.cols());
+    for (const auto& c : classes_)
+      if (c.n > 0) grand += c.n * c.mean;
+    grand /= pooled_n;
+    double between = 0;
+    for (const auto& c : classes_)
+      if (c.n > 0) between += c.n * (c.mean - grand).squaredNorm();
+    spread = std::max(spread, std::sqrt(2.0 * between / pooled_n));
+  }
   out.distance_relative = out.distance / std::max(spread, 1e-300);
   bool unknown = false;
   if (cfg_.unknown.value > 0) {
