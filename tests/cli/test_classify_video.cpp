@@ -43,13 +43,12 @@ long decoded_frames(const fs::path& video, const fs::path& dir) {
 void render(const fs::path& dir, const std::string& name, int w, int h,
             const std::string& humanoid) {
   write(dir / (name + ".yaml"),
-        "launch: humanoidsrc " + humanoid + " ! video/x-raw,format=BGR,width=" +
-            std::to_string(w) + ",height=" + std::to_string(h) +
+        "launch: humanoidsrc " + humanoid + " ! video/x-raw,format=BGR,width=" + std::to_string(w) +
+            ",height=" + std::to_string(h) +
             ",framerate=30/1 ! tee name=t "
             "t. ! queue ! videoconvert ! x264enc speed-preset=ultrafast tune=zerolatency ! "
             "mp4mux ! filesink location=" +
-            name + ".mp4 t. ! queue ! markerenc meta=truth ! filesink location=" + name +
-            ".csv\n");
+            name + ".mp4 t. ! queue ! markerenc meta=truth ! filesink location=" + name + ".csv\n");
   const Result r = mimic({"run", name + ".yaml", "-q"}, dir);
   ASSERT_EQ(r.code, 0) << r.err;
 }
@@ -62,15 +61,14 @@ TEST(ClassifyVideo, TrainOnOneVideoClassifyAnotherOfAnotherSize) {
   render(dir, "test", 320, 240,
          "behaviours=random repetitions=1 seed=11 duration=2.5 rest-frames=20 noise=2");
   for (const char* n : {"train", "test"}) {
-    const Result r = mimic({"ranges", "from-markers", std::string(n) + ".csv", "-o",
-                            std::string(n) + ".ranges"},
-                           dir);
+    const Result r = mimic(
+        {"ranges", "from-markers", std::string(n) + ".csv", "-o", std::string(n) + ".ranges"}, dir);
     ASSERT_EQ(r.code, 0) << r.err;
   }
 
   const Result train =
-      mimic({"run", (kPipelines / "train-video.yaml").string(), "--set", "video=train.mp4",
-             "--set", "ranges=train.ranges", "--set", "model=mine.mimic", "--json", "train.json"},
+      mimic({"run", (kPipelines / "train-video.yaml").string(), "--set", "video=train.mp4", "--set",
+             "ranges=train.ranges", "--set", "model=mine.mimic", "--json", "train.json"},
             dir);
   ASSERT_EQ(train.code, 0) << train.err;
   EXPECT_THAT(train.err, HasSubstr("ipca0: a new model 'mine.mimic'"));
@@ -80,18 +78,18 @@ TEST(ClassifyVideo, TrainOnOneVideoClassifyAnotherOfAnotherSize) {
   const json tj = json::parse(slurp(dir / "train.json"));
   EXPECT_EQ(tj["learned"]["ipca0"]["M3"], 2);
 
-  const Result cls = mimic(
-      {"run", (kPipelines / "classify-video.yaml").string(), "--set", "video=test.mp4", "--set",
-       "model=mine.mimic", "--set", "ranges=test.ranges", "--set", "decisions=decisions.csv",
-       "--set", "overlay=overlay.mp4", "--json", "classify.json"},
-      dir);
+  const Result cls =
+      mimic({"run", (kPipelines / "classify-video.yaml").string(), "--set", "video=test.mp4",
+             "--set", "model=mine.mimic", "--set", "ranges=test.ranges", "--set",
+             "decisions=decisions.csv", "--set", "overlay=overlay.mp4", "--json", "classify.json"},
+            dir);
   ASSERT_EQ(cls.code, 0) << cls.err;
 
   // The decisions CSV, scored per performance: the decision that overlaps the performance's
   // range most must name it.
   bool truth = false;
-  const auto decisions = mimic::parse_decision_csv(slurp(dir / "decisions.csv"), "decisions.csv",
-                                                   &truth);
+  const auto decisions =
+      mimic::parse_decision_csv(slurp(dir / "decisions.csv"), "decisions.csv", &truth);
   EXPECT_TRUE(truth) << "the ranges file gives true labels: a true_label column";
   const auto ranges = mimic::read_label_ranges((dir / "test.ranges").string());
   int performances = 0, right = 0;
