@@ -340,12 +340,45 @@ TEST(ClassifyWarp, FarSequencesAreUnknownByDistance) {
   const Classification known = m.classify(perform(0, false, 1.0, 0.0, rng));
   EXPECT_FALSE(known.unknown);
   EXPECT_LT(known.distance_relative, c.unknown_distance.value);
-  // Both arms swinging wildly: unlike every class.
+  // Both arms swinging wildly: unlike every class. The reference spread is at least the
+  // between-class spread (docs/evaluation.md, session 6), so "far" is far from every class, not
+  // only from the classes' tight repetitions: every other frame five times as large.
   Sequence odd = perform(2, false, 1.0, 0.0, rng);
-  for (Eigen::Index j = 0; j < odd.X.cols(); ++j) odd.X.col(j) *= 1.0 + 2.0 * double(j % 2);
+  for (Eigen::Index j = 0; j < odd.X.cols(); ++j) odd.X.col(j) *= 1.0 + 4.0 * double(j % 2);
   const Classification far = m.classify(odd);
   EXPECT_GT(far.distance_relative, c.unknown_distance.value);
   EXPECT_TRUE(far.unknown);
+}
+
+TEST(ClassifyWarp, ReferenceSpreadIsAtLeastTheBetweenClassSpread) {
+  // Repetitions of one performer (noise 0.01) give a within-class spread far below the distance
+  // between classes; distance_relative is then measured against the between-class spread, so a
+  // slower, later performance of a known behaviour is not unknown (docs/evaluation.md, session
+  // 6). The reference is recomputed here from the class statistics.
+  std::mt19937 rng(21);
+  Config c = default_model_config();
+  c.k = 4;
+  IncrementalPca m = train_arms(c, rng);
+  double n = 0, trace = 0;
+  Eigen::MatrixXd grand = Eigen::MatrixXd::Zero(m.mean().rows(), m.mean().cols());
+  for (const ClassSummary& k : m.classes()) {
+    n += k.n;
+    trace += k.trace;
+    grand += k.n * k.mean;
+  }
+  grand /= n;
+  double between = 0;
+  for (const ClassSummary& k : m.classes()) between += k.n * (k.mean - grand).squaredNorm();
+  const double within_spread = std::sqrt(2 * trace / n),
+               between_spread = std::sqrt(2 * between / n);
+  ASSERT_LT(within_spread, 0.2 * between_spread);  // the degenerate case
+  for (int b = 0; b < 3; ++b) {
+    const Classification x = m.classify(perform(b, false, 0.8, 0.1, rng));
+    EXPECT_EQ(x.label, kNames[b]);
+    EXPECT_NEAR(x.distance_relative, x.distance / between_spread, 1e-9 * x.distance_relative);
+    EXPECT_GT(x.distance / within_spread, c.unknown_distance.value);  // unknown without the floor
+    EXPECT_FALSE(x.unknown);
+  }
 }
 
 TEST(ClassifyWarp, NoWarpingEqualsNearestNeighbour) {
