@@ -15,6 +15,7 @@
 
 #include "core/error.hpp"
 #include "core/lda_synth_plan.hpp"
+#include "core/resample.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/enums.hpp"
@@ -282,6 +283,18 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence buffer does not match its caps"),
                       ("%" G_GSIZE_FORMAT " bytes, the caps need %zu", gst_buffer_get_size(buf),
                        layout->rows() * std::size_t(st.session.frames()) * 8));
+    gst_buffer_unref(buf);
+    return GST_FLOW_ERROR;
+  }
+  // A normalised sequence (seqbuffer's normalise) is mapped back to the stream's coordinates:
+  // lda-synth learns and plays what the camera saw (pixels), so its marker output, max-speed and
+  // skeletonrender fit=none keep their units (docs/architecture.md, "Coordinates").
+  try {
+    if (const auto t = mimic::gst::get_normalise_meta(buf))
+      mimic::denormalise(*layout, seq.X, *t);
+  } catch (const mimic::Error& e) {
+    GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence's normalisation cannot be undone"),
+                      ("%s", e.what()));
     gst_buffer_unref(buf);
     return GST_FLOW_ERROR;
   }

@@ -4,9 +4,11 @@
 
 #include <cmath>
 #include <cstring>
+#include <utility>
 #include <vector>
 
 #include "core/error.hpp"
+#include "core/preparation.hpp"
 
 namespace mimic::gst {
 
@@ -121,6 +123,8 @@ void register_metas() {
       gst_meta_register_custom(kLabelMeta, tags, nullptr, nullptr, nullptr);
     if (!gst_meta_get_info(kClassificationMeta))
       gst_meta_register_custom(kClassificationMeta, tags, nullptr, nullptr, nullptr);
+    if (!gst_meta_get_info(kNormaliseMeta))
+      gst_meta_register_custom(kNormaliseMeta, tags, nullptr, nullptr, nullptr);
     g_once_init_leave(&once, 1);
   }
 }
@@ -137,6 +141,34 @@ GstCaps* sequence_caps(const Layout& layout, int frames) {
                              layout.names_string().c_str(), "bones", G_TYPE_STRING,
                              layout.bones_string().c_str(), "dims", G_TYPE_INT, layout.dims(),
                              "frames", G_TYPE_INT, frames, nullptr);
+}
+
+namespace {
+constexpr const char* kPreparationFields[] = {"normalise", "root-marker", "root-reference",
+                                              "scale-markers"};
+}  // namespace
+
+GstCaps* sequence_caps(const Layout& layout, const PrepareConfig& preparation) {
+  GstCaps* caps = sequence_caps(layout, int(preparation.frames));
+  GstStructure* s = gst_caps_get_structure(caps, 0);
+  for (const auto& [name, value] : seqbuffer_properties(preparation))
+    for (const char* field : kPreparationFields)
+      if (name == field && !value.empty())
+        gst_structure_set(s, field, G_TYPE_STRING, value.c_str(), nullptr);
+  return caps;
+}
+
+std::optional<PrepareConfig> preparation_from_caps(const GstCaps* caps, const Layout& layout) {
+  if (!caps || gst_caps_get_size(caps) < 1) return std::nullopt;
+  const GstStructure* s = gst_caps_get_structure(caps, 0);
+  if (!gst_structure_has_field(s, "normalise")) return std::nullopt;
+  std::vector<std::pair<std::string, std::string>> props;
+  int frames = 0;
+  if (gst_structure_get_int(s, "frames", &frames))
+    props.emplace_back("frames", std::to_string(frames));
+  for (const char* field : kPreparationFields)
+    if (const gchar* v = gst_structure_get_string(s, field)) props.emplace_back(field, v);
+  return preparation_from_properties(props, layout);
 }
 
 std::optional<Layout> layout_from_caps(const GstCaps* caps, std::string* error) {
@@ -306,6 +338,46 @@ std::optional<Classification> get_classification_meta(GstBuffer* buf) {
   gboolean learned = FALSE;
   if (gst_structure_get_boolean(s, "learned", &learned)) c.learned = learned;
   return c;
+}
+
+void set_normalise_meta(GstBuffer* buf, const NormaliseTransform& t) {
+  if (t.identity()) return;
+  register_metas();
+  GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, kNormaliseMeta);
+  if (!meta) meta = gst_buffer_add_custom_meta(buf, kNormaliseMeta);
+  GstStructure* s = gst_custom_meta_get_structure(meta);
+  gst_structure_set(s, "scale", G_TYPE_DOUBLE, t.scale, nullptr);
+  if (t.origin.size() == 0) {
+    gst_structure_remove_field(s, "origin");
+    return;
+  }
+  GBytes* bytes = g_bytes_new(t.origin.data(), std::size_t(t.origin.size()) * sizeof(double));
+  gst_structure_set(s, "dims", G_TYPE_INT, int(t.origin.rows()), "origin", G_TYPE_BYTES, bytes,
+                    nullptr);
+  g_bytes_unref(bytes);
+}
+
+std::optional<NormaliseTransform> get_normalise_meta(GstBuffer* buf) {
+  GstCustomMeta* meta = gst_buffer_get_custom_meta(buf, kNormaliseMeta);
+  if (!meta) return std::nullopt;
+  const GstStructure* s = gst_custom_meta_get_structure(meta);
+  NormaliseTransform t;
+  if (!gst_structure_get_double(s, "scale", &t.scale))
+    throw Error(std::string(kNormaliseMeta) + ": no scale field");
+  const GValue* v = gst_structure_get_value(s, "origin");
+  if (!v) return t;
+  int dims = 0;
+  if (!G_VALUE_HOLDS(v, G_TYPE_BYTES) || !gst_structure_get_int(s, "dims", &dims) || dims < 1)
+    throw Error(std::string(kNormaliseMeta) + ": origin without dims, or not bytes");
+  gsize size = 0;
+  const auto* data = static_cast<const double*>(
+      g_bytes_get_data(static_cast<GBytes*>(g_value_get_boxed(v)), &size));
+  const gsize per_frame = gsize(dims) * sizeof(double);
+  if (size == 0 || size % per_frame != 0)
+    throw Error(std::string(kNormaliseMeta) + ": origin of " + std::to_string(size) +
+                " bytes is not a whole number of " + std::to_string(dims) + "-d points");
+  t.origin = Eigen::Map<const Eigen::MatrixXd>(data, dims, Eigen::Index(size / per_frame));
+  return t;
 }
 
 }  // namespace mimic::gst

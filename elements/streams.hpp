@@ -20,6 +20,10 @@
 //                     ipca's self-training gate passed). The label meta stays the ground truth;
 //                     this is the decision (what lda-synth answers in imitate mode, and what it
 //                     learns from with learn-from=classification|both).
+//   MimicNormaliseMeta  how seqbuffer normalised a sequence buffer (core NormaliseTransform):
+//                     fields scale (double) and origin (bytes: dims x q float64, column-major;
+//                     absent: no translation). Frame j's coordinates were (x - origin_j) / scale;
+//                     lda-synth undoes it to learn and play in the stream's coordinates.
 #pragma once
 
 #include <gst/gst.h>
@@ -29,6 +33,7 @@
 #include <string_view>
 
 #include "core/markers.hpp"
+#include "core/resample.hpp"
 
 // Caps strings: every pad template and caps event of the elements uses these (one place).
 #define MIMIC_MARKERS_CAPS "application/x-mimic-markers"
@@ -66,6 +71,7 @@ inline constexpr const char* kMarkersMeta = "MimicMarkersMeta";
 inline constexpr const char* kTruthMeta = "MimicTruthMeta";
 inline constexpr const char* kLabelMeta = "MimicLabelMeta";
 inline constexpr const char* kClassificationMeta = "MimicClassificationMeta";
+inline constexpr const char* kNormaliseMeta = "MimicNormaliseMeta";
 
 // Registers the custom metas; idempotent and thread-safe. plugin_init calls it.
 void register_metas();
@@ -74,6 +80,15 @@ void register_metas();
 GstCaps* markers_caps(const Layout& layout, int fps_n, int fps_d);
 GstCaps* sequence_caps(const Layout& layout, int frames);
 std::optional<Layout> layout_from_caps(const GstCaps* caps, std::string* error = nullptr);
+// How the sequences were prepared (seqbuffer's): sequence caps with the fields normalise,
+// root-marker, root-reference and scale-markers beside frames (core/preparation.hpp's
+// seqbuffer_properties; marker fields only when the normalisation uses them), so that ipca
+// records the stream's preparation in its model and refuses a stream prepared otherwise.
+GstCaps* sequence_caps(const Layout& layout, const PrepareConfig& preparation);
+// The preparation of sequence caps (the gap limits are the defaults': they do not change the
+// sequences), nullopt when the caps do not say (no normalise field). Throws mimic::Error when
+// the fields are invalid for the layout.
+std::optional<PrepareConfig> preparation_from_caps(const GstCaps* caps, const Layout& layout);
 
 // Payloads.
 GstBuffer* frame_to_buffer(const Layout& layout, const Frame& frame);
@@ -107,5 +122,10 @@ struct Classification {
 };
 void set_classification_meta(GstBuffer* buf, const Classification& c);
 std::optional<Classification> get_classification_meta(GstBuffer* buf);
+
+// MimicNormaliseMeta (see above). set_ adds nothing for an identity transform; get_ returns nullopt
+// when the buffer has none, and throws mimic::Error when its fields are malformed.
+void set_normalise_meta(GstBuffer* buf, const NormaliseTransform& t);
+std::optional<NormaliseTransform> get_normalise_meta(GstBuffer* buf);
 
 }  // namespace mimic::gst
