@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -13,20 +14,28 @@ namespace mimic {
 
 namespace {
 
-constexpr int kLutSize = 1 << 15;  // 5 bits per channel
+constexpr int kBits = 6;  // bits per channel of the colour table
+constexpr int kShift = 8 - kBits;
+constexpr int kLutSize = 1 << (3 * kBits);
+constexpr int kMask = (1 << kBits) - 1;
+inline int lut_key(int a, int b, int c) {
+  return ((a >> kShift) << (2 * kBits)) | ((b >> kShift) << kBits) | (c >> kShift);
+}
+// The grid probes use a coarser table (5 bits per channel, 32 KB: it stays in the cache while the
+// frame streams through); the fills the fine one.
+constexpr int kCoarseSize = 1 << 15;
+inline int coarse_key(int a, int b, int c) { return ((a >> 3) << 10) | ((b >> 3) << 5) | (c >> 3); }
 constexpr std::uint8_t kNone = 0xFF;
 constexpr double kPi = 3.14159265358979323846;
+
+// Euclidean length; std::hypot is exact but slow, and this is called for every blob pair.
+inline double dist(double x, double y) { return std::sqrt(x * x + y * y); }
 
 // Hue distance, degrees, in [0, 180].
 double hue_dist(double a, double b) {
   double d = std::fabs(a - b);
   d = std::fmod(d, 360.0);
   return d > 180 ? 360 - d : d;
-}
-
-double wrap_hue(double h) {
-  h = std::fmod(h, 360.0);
-  return h < 0 ? h + 360 : h;
 }
 
 void yuv_to_rgb(double y, double u, double v, YuvMatrix m, bool full, double& r, double& g,
@@ -73,38 +82,25 @@ void rgb_to_yuv(double r, double g, double b, YuvMatrix m, bool full, double& y,
   y = std::clamp(y, 0.0, 255.0), u = std::clamp(u, 0.0, 255.0), v = std::clamp(v, 0.0, 255.0);
 }
 
-// Membership weight of (h, s, v) in a range: 0 outside, rising to 1 within a margin inside it.
-double membership(const HsvRange& r, double h, double s, double v) {
-  if (!r.contains(h, s, v)) return 0;
-  const double hw = r.h_width();
-  double w = 1;
-  if (hw < 179.5) {
-    const double mh = std::max(0.5, std::min(6.0, hw / 2));
-    w = std::min(w, (hw - hue_dist(h, r.h_centre())) / mh);
-  }
-  auto side = [&](double x, double lo, double hi) {
-    const double m = std::max(0.01, std::min(0.08, (hi - lo) / 4));
-    if (lo > 0.0005) w = std::min(w, (x - lo) / m);
-    if (hi < 0.9995) w = std::min(w, (hi - x) / m);
-  };
-  side(s, r.s_lo, r.s_hi);
-  side(v, r.v_lo, r.v_hi);
-  return std::clamp(w, 1.0 / 255, 1.0);
-}
-
 // Packed RGB family: bytes per pixel and offsets of R, G, B.
 template <int BPP, int RO, int GO, int BO>
+// `map` corrects the lighting channel by channel (R, G, B, 256 entries each) before the table.
 struct PackedReader {
   const std::uint8_t* base;
   int stride;
+  const std::uint8_t* map;
   static constexpr bool kYuv = false;
-  explicit PackedReader(const ImageView& im) : base(im.data[0]), stride(im.stride[0]) {}
+  PackedReader(const ImageView& im, const std::uint8_t* m)
+      : base(im.data[0]), stride(im.stride[0]), map(m) {}
   const std::uint8_t* row(int y) const { return base + std::ptrdiff_t(y) * stride; }
   int key(int x, int y) const {
     const std::uint8_t* p = row(y) + x * BPP;
-    return ((p[RO] >> 3) << 10) | ((p[GO] >> 3) << 5) | (p[BO] >> 3);
+    return coarse_key(map[p[RO]], map[256 + p[GO]], map[512 + p[BO]]);
   }
-  int fine_key(int x, int y) const { return key(x, y); }
+  int fine_key(int x, int y) const {
+    const std::uint8_t* p = row(y) + x * BPP;
+    return lut_key(map[p[RO]], map[256 + p[GO]], map[512 + p[BO]]);
+  }
   void prefetch(int x, int y) const { __builtin_prefetch(row(y) + x * BPP); }
   void channels(int x, int y, int& a, int& b, int& c) const {
     const std::uint8_t* p = row(y) + x * BPP;
@@ -151,7 +147,7 @@ struct PlanarReader {
   int sy, su, sv;
   ChromaSampler cs;
   static constexpr bool kYuv = true;
-  explicit PlanarReader(const ImageView& im)
+  PlanarReader(const ImageView& im, const std::uint8_t*)
       : y_(im.data[0]),
         u_(im.data[UPLANE]),
         v_(im.data[VPLANE]),
@@ -167,13 +163,13 @@ struct PlanarReader {
   int fine_key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const int U = cs.at(u_, su, 1, x, y), V = cs.at(v_, sv, 1, x, y);
-    return ((Y >> 3) << 10) | ((U >> 3) << 5) | (V >> 3);
+    return lut_key(Y, U, V);
   }
   int key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const int U = u_[std::ptrdiff_t(y >> 1) * su + (x >> 1)];
     const int V = v_[std::ptrdiff_t(y >> 1) * sv + (x >> 1)];
-    return ((Y >> 3) << 10) | ((U >> 3) << 5) | (V >> 3);
+    return coarse_key(Y, U, V);
   }
   void channels(int x, int y, int& a, int& b, int& c) const {
     a = y_[std::ptrdiff_t(y) * sy + x];
@@ -190,7 +186,7 @@ struct SemiPlanarReader {
   int sy, suv;
   ChromaSampler cs;
   static constexpr bool kYuv = true;
-  explicit SemiPlanarReader(const ImageView& im)
+  SemiPlanarReader(const ImageView& im, const std::uint8_t*)
       : y_(im.data[0]),
         uv_(im.data[1]),
         sy(im.stride[0]),
@@ -203,12 +199,12 @@ struct SemiPlanarReader {
   int fine_key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const int U = cs.at(uv_ + UO, suv, 2, x, y), V = cs.at(uv_ + VO, suv, 2, x, y);
-    return ((Y >> 3) << 10) | ((U >> 3) << 5) | (V >> 3);
+    return lut_key(Y, U, V);
   }
   int key(int x, int y) const {
     const int Y = y_[std::ptrdiff_t(y) * sy + x];
     const std::uint8_t* c = uv_ + std::ptrdiff_t(y >> 1) * suv + (x & ~1);
-    return ((Y >> 3) << 10) | ((c[UO] >> 3) << 5) | (c[VO] >> 3);
+    return coarse_key(Y, c[UO], c[VO]);
   }
   void channels(int x, int y, int& a, int& b, int& c) const {
     a = y_[std::ptrdiff_t(y) * sy + x];
@@ -217,47 +213,78 @@ struct SemiPlanarReader {
   }
 };
 
+// A connected blob of one colour class, from a bounded scan-line flood fill.
 struct Blob {
-  double sw = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
-  int n = 0;
+  double sw = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;  // weighted moments (weights 0..255)
+  int n = 0;                                                 // pixels of the class (holes too)
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-  long long c0 = 0, c1 = 0, c2 = 0;
+  long long c0 = 0, c1 = 0, c2 = 0;  // channel sums of the core (full-weight) pixels
+  int ncore = 0;
+  long long csum = 0;  // chroma sum of the core pixels
   bool oversize = false;
+  int cls = 0;
   // Derived.
-  double cx = 0, cy = 0, conf = 0, radius = 0, elong = 0, fill = 0;
+  double cx = 0, cy = 0, area = 0, radius = 0, elong = 0, fill = 0, colour = 0;
+  double conf = 0;                   // > 0 when the blob is usable (not oversize, not a speck)
+  std::size_t span0 = 0, span1 = 0;  // its row spans in the frame's span buffer
   bool taken = false;
+  int stray = -1;  // index of the stray blob it continues, or -1
+};
+
+struct Span {
+  int y, xl, xr;
 };
 
 struct Track {
   bool ever = false;
-  int lost = 1 << 20;  // frames since last seen (0 = seen in the previous frame)
+  int lost = 1 << 20;  // frames since last found (0 = found in the previous frame)
   double x = 0, y = 0, vx = 0, vy = 0;
+  double area_ref = 0;  // weighted area of the marker fully seen, px (learned)
+  int area_n = 0;
+  int streak = 0;                // frames found in a row
+  std::uint64_t seen_frame = 0;  // frame number it was last found in
+  bool ref_set = false;
+  std::array<double, 3> ref{};  // its colour (RGB) under the lighting of the profile
 };
 
-// A place where a blob of a class's colour was seen and not taken by any marker.
-struct Spot {
-  double x = 0, y = 0;
+// A bone's length and direction as last seen.
+struct BoneStat {
+  double len = 0, len_max = 0;
+  double ox = 0, oy = 0;  // b - a
+  int n = 0;
+  std::uint64_t when = 0;  // frame number of the last observation
+};
+
+// A blob of a marker colour that no marker takes (clutter, a distractor), followed so that a
+// lost marker is not reacquired on it.
+struct Stray {
+  double x = 0, y = 0, vx = 0, vy = 0;
   int hits = 0;
   std::uint64_t last = 0;
 };
 
 struct ColourClass {
-  HsvRange base;           // from the profile
-  HsvRange current;        // after drift adaptation
-  double base_radius = 6;  // profile size (at the profile's frame height)
-  double radius = 6;       // expected radius in this frame
-  double area_ref = 0;     // expected blob area (pixels) of a fully seen marker, learned
-  int area_samples = 0;
-  double warea_ref = 0;     // the same as a sum of membership weights (/255): the seen fraction
-                            // is measured with it, as weights fall on the blurred edges
-  std::vector<Spot> spots;  // stray blobs of this colour (clutter)
+  HsvRange range;
   std::vector<std::size_t> members;
-  // Drift adaptation state.
-  bool ref_set = false;
-  double ref_h = 0, ref_s = 0, ref_v = 0;
-  double ema_h = 0, ema_s = 0, ema_v = 0;
-  double applied_dh = 0, applied_ds = 0, applied_dv = 0;
-  int since_rebuild = 0;
+  double base_radius = 6;  // mean profile size of its members (at the profile's frame height)
+  double cref = 0;         // typical chroma (0..255) of its markers' pixels, learned
+  float knee = 1;          // weight = min(255, chroma * knee)
+  std::vector<Stray> strays;
+};
+
+// One wanted marker in an assignment.
+struct Want {
+  std::size_t marker;
+  double px = 0, py = 0;  // prediction
+  double gate = 0;        // max distance; infinity = anywhere
+  double dist_w = 1;      // weight of the distance term
+  double stray_cost = 0;  // added for a blob that continues a stray
+  // A lost marker the figure's geometry does not place may not take a blob that continues a
+  // stray followed for a while (clutter, a distractor): nothing tells the two apart.
+  bool avoid_strays = false;
+  // Where the figure's geometry puts it (markers of a shared colour: identity by geometry).
+  bool geo = false;
+  double gx = 0, gy = 0, ggate = 1;
 };
 
 }  // namespace
@@ -315,48 +342,70 @@ struct MarkerDetector::Impl {
   MarkerProfile profile;
   DetectorOptions opt;
   std::vector<ColourClass> classes;
-  std::vector<std::uint8_t> class_of_marker;
+  std::vector<std::uint8_t> class_of;
   std::vector<Track> tracks;
   std::vector<MarkerResult> results;
+  std::vector<BoneStat> bones;
+  // Per marker: (neighbour, bone index, +1 when the marker is the bone's end a).
+  std::vector<std::vector<std::array<int, 3>>> nbrs;
 
-  // Lookup tables: entry = class << 8 | weight; class kNone = no marker colour.
+  // Lookup tables: entry = class << 8 | chroma (0..255 of the corrected colour); class kNone =
+  // no marker colour.
   std::vector<std::uint16_t> lut_rgb, lut_yuv;
+  std::vector<std::uint8_t> coarse_rgb, coarse_yuv;  // class per 5-bit cell (any of its cells')
   bool rgb_valid = false, yuv_valid = false;
   YuvMatrix yuv_matrix = YuvMatrix::BT601;
   bool yuv_full = false;
+  // Lighting: per-channel gains (R, G, B) of the scene against the profile's lighting.
+  std::array<double, 3> gain{1, 1, 1}, lut_gain{1, 1, 1}, map_gain{0, 0, 0};
+  // Packed RGB: the lighting is undone by per-channel maps in front of the table (built once);
+  // planar Y'CbCr: the table itself is rebuilt for the lighting.
+  std::array<std::uint8_t, 768> remap{};
+  std::vector<std::vector<std::uint8_t>> hue_classes;  // 360 bins -> classes whose window covers
 
   // Per-frame scratch.
-  std::vector<std::uint8_t> visited;
-  std::uint8_t stamp = 0;
   int vw = 0, vh = 0;
+  double scale = 1;  // frame height / profile frame height
   std::vector<std::array<int, 2>> stack;
+  std::vector<Span> spans;  // row spans of every blob filled this frame
+  std::vector<std::array<double, 2>> pts;
+  std::vector<int> colmin, colmax;
+  std::vector<double> angles;
+  std::vector<std::uint16_t> local;                  // fill's cache of table entries
+  std::vector<std::vector<std::array<int, 4>>> big;  // per class: boxes of oversize regions
+  std::vector<std::array<int, 2>> specks;            // probes that found only a speck
+  std::vector<std::uint8_t> col_class;
+  std::vector<int> col_run;
   std::vector<std::vector<Blob>> cands;
+  std::vector<int> assigned;  // per marker: index into cands[class], or -1
+  std::vector<char> scanned_full;
   std::uint64_t frame_no = 0;
 
-  std::uint64_t reset_frame = 0;
+  Impl(MarkerProfile p, DetectorOptions o) : profile(std::move(p)), opt(o) { build(); }
 
   void reset_tracks() {
-    reset_frame = frame_no;
     for (auto& t : tracks) t = Track{};
     for (auto& r : results) r = MarkerResult{};
+    for (auto& b : bones) b = BoneStat{};
+    for (auto& c : classes) c.strays.clear();
   }
 
-  Impl(MarkerProfile p, DetectorOptions o) : profile(std::move(p)), opt(o) { build_classes(); }
-
-  void build_classes() {
+  void build() {
     classes.clear();
-    class_of_marker.assign(profile.markers.size(), 0);
+    class_of.assign(profile.markers.size(), 0);
     for (std::size_t k = 0; k < profile.markers.size(); ++k) {
       const MarkerSpec& m = profile.markers[k];
       std::size_t c = 0;
-      while (c < classes.size() && !(classes[c].base == m.hsv)) ++c;
+      while (c < classes.size() && !(classes[c].range == m.hsv)) ++c;
       if (c == classes.size()) {
+        if (classes.size() >= kNone)
+          throw Error("marker profile: more than " + std::to_string(int(kNone)) + " colours");
         ColourClass cc;
-        cc.base = cc.current = m.hsv;
+        cc.range = m.hsv;
         classes.push_back(cc);
       }
       classes[c].members.push_back(k);
-      class_of_marker[k] = std::uint8_t(c);
+      class_of[k] = std::uint8_t(c);
     }
     for (auto& c : classes) {
       if (int(c.members.size()) > opt.max_markers_per_colour) {
@@ -368,8 +417,28 @@ struct MarkerDetector::Impl {
       }
       double r = 0;
       for (auto k : c.members) r += profile.markers[k].size;
-      c.base_radius = c.radius = r / double(c.members.size());
-      c.area_ref = kPi * c.radius * c.radius;
+      c.base_radius = r / double(c.members.size());
+      // Until markers are seen: the chroma of the window's middle.
+      const double s = 0.5 * (c.range.s_lo + c.range.s_hi), v = 0.5 * (c.range.v_lo + c.range.v_hi);
+      c.cref = std::max(20.0, s * v * 255);
+      c.knee = float(255.0 / (0.5 * c.cref));
+    }
+    hue_classes.assign(360, {});
+    for (std::size_t c = 0; c < classes.size(); ++c)
+      for (int h = 0; h < 360; ++h) {
+        const HsvRange& r = classes[c].range;
+        // A bin is covered when any hue in [h, h+1) is inside the window.
+        const bool in = r.contains(h + 0.5, 0.5 * (r.s_lo + r.s_hi), 0.5 * (r.v_lo + r.v_hi)) ||
+                        r.contains(h, 0.5 * (r.s_lo + r.s_hi), 0.5 * (r.v_lo + r.v_hi)) ||
+                        r.contains(h + 1 - 1e-9, 0.5 * (r.s_lo + r.s_hi), 0.5 * (r.v_lo + r.v_hi));
+        if (in) hue_classes[std::size_t(h)].push_back(std::uint8_t(c));
+      }
+    bones.assign(profile.bones.size(), BoneStat{});
+    nbrs.assign(profile.markers.size(), {});
+    for (std::size_t b = 0; b < profile.bones.size(); ++b) {
+      const Bone& bn = profile.bones[b];
+      nbrs[bn.a].push_back({int(bn.b), int(b), 1});
+      nbrs[bn.b].push_back({int(bn.a), int(b), -1});
     }
     vw = vh = 0;
     tracks.assign(profile.markers.size(), Track{});
@@ -378,53 +447,90 @@ struct MarkerDetector::Impl {
     rgb_valid = yuv_valid = false;
   }
 
+  void build_remap() {
+    for (int c = 0; c < 3; ++c)
+      for (int v = 0; v < 256; ++v)
+        remap[std::size_t(256 * c + v)] =
+            std::uint8_t(std::clamp(int(std::lround(v / gain[std::size_t(c)])), 0, 255));
+    map_gain = gain;
+  }
+
   void build_lut(bool yuv) {
     std::vector<std::uint16_t>& lut = yuv ? lut_yuv : lut_rgb;
     lut.assign(kLutSize, std::uint16_t(kNone << 8));
+    const std::array<double, 3> lg = yuv ? gain : std::array<double, 3>{1, 1, 1};
+    const double gr = 1 / lg[0], gg = 1 / lg[1], gb = 1 / lg[2];
+    double smin = 1;
+    for (const auto& c : classes) smin = std::min(smin, c.range.s_lo);
     for (int i = 0; i < kLutSize; ++i) {
-      const double a = ((i >> 10) & 31) * 8 + 4, b = ((i >> 5) & 31) * 8 + 4, c = (i & 31) * 8 + 4;
+      const double q = 1 << kShift;
+      const double a = ((i >> (2 * kBits)) & kMask) * q + q / 2,
+                   b = ((i >> kBits) & kMask) * q + q / 2, c = (i & kMask) * q + q / 2;
       double r = a, g = b, bl = c;
       if (yuv) yuv_to_rgb(a, b, c, yuv_matrix, yuv_full, r, g, bl);
+      r = std::min(255.0, r * gr), g = std::min(255.0, g * gg), bl = std::min(255.0, bl * gb);
+      const double mx = std::max({r, g, bl}), mn = std::min({r, g, bl});
+      if (mx <= 0 || (mx - mn) / mx < smin) continue;
       double h, s, v;
       rgb_to_hsv(r, g, bl, h, s, v);
-      double best = 0;
       int best_c = kNone;
-      for (std::size_t k = 0; k < classes.size(); ++k) {
-        const double w = membership(classes[k].current, h, s, v);
-        if (w > best) best = w, best_c = int(k);
+      double best = 1e9;
+      for (std::uint8_t k : hue_classes[std::size_t(std::min(359, int(h)))]) {
+        const HsvRange& w = classes[k].range;
+        if (!w.contains(h, s, v)) continue;
+        const double d = hue_dist(h, w.h_centre()) / std::max(0.5, w.h_width());
+        if (d < best) best = d, best_c = k;
       }
-      if (best_c != kNone) {
-        // Weight ~ chroma (s * v): an anti-aliased edge pixel mixing the marker with an
-        // unsaturated surround weighs by how much of it the marker covers.
-        const int w8 = std::clamp(int(std::lround(best * s * v * 255)), 1, 255);
-        lut[std::size_t(i)] = std::uint16_t((best_c << 8) | w8);
+      if (best_c != kNone)
+        lut[std::size_t(i)] =
+            std::uint16_t((best_c << 8) | std::clamp(int(std::lround(mx - mn)), 1, 255));
+    }
+    // The coarse table: a cell takes the class most of its fine cells have (any class at all
+    // beats none: the fill decides on the fine table).
+    std::vector<std::uint8_t>& co = yuv ? coarse_yuv : coarse_rgb;
+    co.assign(kCoarseSize, kNone);
+    constexpr int d = kBits - 5;
+    for (int i = 0; i < kCoarseSize; ++i) {
+      const int a = (i >> 10) & 31, b = (i >> 5) & 31, c = i & 31;
+      int best = kNone, best_n = 0;
+      std::uint8_t seen_c[8];
+      int seen_n[8], ns = 0;
+      for (int q = 0; q < (1 << (3 * d)); ++q) {
+        const int fa = (a << d) | (q >> (2 * d)), fb = (b << d) | ((q >> d) & ((1 << d) - 1)),
+                  fc = (c << d) | (q & ((1 << d) - 1));
+        const int cls = lut[std::size_t((fa << (2 * kBits)) | (fb << kBits) | fc)] >> 8;
+        if (cls == kNone) continue;
+        int k = 0;
+        while (k < ns && seen_c[k] != cls) ++k;
+        if (k == ns) seen_c[ns] = std::uint8_t(cls), seen_n[ns++] = 0;
+        if (++seen_n[k] > best_n) best_n = seen_n[k], best = cls;
       }
+      co[std::size_t(i)] = std::uint8_t(best);
     }
     (yuv ? yuv_valid : rgb_valid) = true;
+    if (yuv) lut_gain = gain;
+  }
+
+  double radius_of(std::size_t k) const {
+    const Track& t = tracks[k];
+    if (t.area_n > 0) return std::sqrt(t.area_ref / kPi);
+    return std::max(1.0, profile.markers[k].size * scale);
+  }
+  double area_of(std::size_t k) const {
+    const Track& t = tracks[k];
+    if (t.area_n > 0) return t.area_ref;
+    const double r = radius_of(k);
+    return kPi * r * r;
   }
 
   void begin_frame(const ImageView& im) {
     ++frame_no;
     if (im.width != vw || im.height != vh) {
-      const double old_h = vh;
+      const bool had = vh > 0;
       vw = im.width, vh = im.height;
       // Sizes follow the frame height when the profile says at which height they were measured.
-      const double scale = profile.frame_height > 0 ? vh / profile.frame_height : 1.0;
-      for (auto& c : classes) {
-        c.radius = std::max(1.0, c.base_radius * scale);
-        if (old_h <= 0 || c.area_samples == 0)
-          c.area_ref = kPi * c.radius * c.radius;
-        else
-          c.area_ref *= (vh / old_h) * (vh / old_h);
-        c.spots.clear();
-      }
-      if (old_h > 0) reset_tracks();
-      visited.assign(std::size_t(vw) * std::size_t(vh), 0);
-      stamp = 0;
-    }
-    if (++stamp == 0) {
-      std::fill(visited.begin(), visited.end(), 0);
-      stamp = 1;
+      scale = profile.frame_height > 0 ? vh / profile.frame_height : 1.0;
+      if (had) reset_tracks();
     }
     if (im.planar_yuv()) {
       if (!yuv_valid || im.matrix != yuv_matrix || im.full_range != yuv_full) {
@@ -432,36 +538,67 @@ struct MarkerDetector::Impl {
         yuv_full = im.full_range;
         build_lut(true);
       }
-    } else if (!rgb_valid) {
-      build_lut(false);
+    } else {
+      if (!rgb_valid) build_lut(false);
+      if (map_gain != gain) build_remap();
     }
     for (auto& c : cands) c.clear();
+    big.assign(classes.size(), {});
+    specks.clear();
+    spans.clear();
+    assigned.assign(profile.markers.size(), -1);
+    scanned_full.assign(classes.size(), 0);
   }
 
-  // Flood fill of class `cls` from (sx, sy), bounded to max_n pixels.
+  // Flood fill of class `cls` from (sx, sy) within +-half pixels of it, bounded to max_n pixels;
+  // a blob reaching the edge of that window (not the frame's) or more than max_n pixels is
+  // oversize. The table is looked up once per pixel (a local cache): the fill is bound by
+  // memory latency. Holes inside a row (a highlight, noise) up to `max_gap` pixels are counted as
+  // the marker's.
   template <class R>
-  void fill(const R& rd, const std::uint16_t* lut, int sx, int sy, int cls, int max_n, Blob& b) {
-    const int W = vw, H = vh;
+  void fill(const R& rd, const std::uint16_t* lut, int sx, int sy, int cls, int max_n, int max_gap,
+            int half, Blob& b) {
+    const float knee = classes[std::size_t(cls)].knee;
+    const int ox = std::max(0, sx - half), oy = std::max(0, sy - half);
+    const int ex = std::min(vw - 1, sx + half), ey = std::min(vh - 1, sy + half);
+    const int lw = ex - ox + 1, lh = ey - oy + 1;
+    local.assign(std::size_t(lw) * std::size_t(lh), 0xFFFF);  // unknown
+    constexpr std::uint16_t kSeen = 0x4000;
     stack.clear();
+    b.span0 = spans.size();
     stack.push_back({sx, sy});
     b.x0 = b.x1 = sx;
     b.y0 = b.y1 = sy;
-    auto member = [&](int x, int y) -> int {
-      const std::uint16_t e = lut[rd.fine_key(x, y)];
-      return (e >> 8) == cls ? (e & 0xFF) : 0;
+    b.cls = cls;
+    auto cell = [&](int x, int y) -> std::uint16_t& {
+      return local[std::size_t(y - oy) * std::size_t(lw) + std::size_t(x - ox)];
     };
+    // The pixel's chroma when it is of the class, else 0.
+    auto entry = [&](int x, int y) -> int {
+      std::uint16_t& v = cell(x, y);
+      if (v == 0xFFFF) {
+        const std::uint16_t e = lut[rd.fine_key(x, y)];
+        v = (e >> 8) == cls ? std::uint16_t(e & 0xFF) : 0;
+      }
+      return v & 0xFF;
+    };
+    auto seen = [&](int x, int y) { return (cell(x, y) & kSeen) != 0 && cell(x, y) != 0xFFFF; };
+    bool edge = false;
     while (!stack.empty()) {
       const auto [x, y] = stack.back();
       stack.pop_back();
-      std::uint8_t* vrow = visited.data() + std::size_t(y) * std::size_t(W);
-      if (vrow[x] == stamp || !member(x, y)) continue;
+      if (seen(x, y) || !entry(x, y)) continue;
       int xl = x, xr = x;
-      while (xl > 0 && vrow[xl - 1] != stamp && member(xl - 1, y)) --xl;
-      while (xr < W - 1 && vrow[xr + 1] != stamp && member(xr + 1, y)) ++xr;
+      while (xl > ox && !seen(xl - 1, y) && entry(xl - 1, y)) --xl;
+      while (xr < ex && !seen(xr + 1, y) && entry(xr + 1, y)) ++xr;
+      if ((xl == ox && ox > 0) || (xr == ex && ex < vw - 1) || (y == oy && oy > 0) ||
+          (y == ey && ey < vh - 1))
+        edge = true;
       const double fy = y;
       for (int i = xl; i <= xr; ++i) {
-        vrow[i] = stamp;
-        const double w = member(i, y);
+        const int c = entry(i, y);
+        cell(i, y) |= kSeen;
+        const double w = std::min(255.0f, float(c) * knee);
         const double fx = i;
         b.sw += w;
         b.sx += w * fx;
@@ -469,33 +606,156 @@ struct MarkerDetector::Impl {
         b.sxx += w * fx * fx;
         b.syy += w * fy * fy;
         b.sxy += w * fx * fy;
-        int c0, c1, c2;
-        rd.channels(i, y, c0, c1, c2);
-        b.c0 += c0, b.c1 += c1, b.c2 += c2;
+        if (w >= 255) {
+          int c0, c1, c2;
+          rd.channels(i, y, c0, c1, c2);
+          b.c0 += c0, b.c1 += c1, b.c2 += c2;
+          b.csum += c;
+          ++b.ncore;
+        }
       }
+      spans.push_back({y, xl, xr});
       b.n += xr - xl + 1;
       b.x0 = std::min(b.x0, xl), b.x1 = std::max(b.x1, xr);
       b.y0 = std::min(b.y0, y), b.y1 = std::max(b.y1, y);
-      if (b.n > max_n) {
+      if (b.n > max_n || edge) {
         b.oversize = true;
+        b.span1 = spans.size();
         return;
       }
       for (int ny : {y - 1, y + 1}) {
-        if (ny < 0 || ny >= H) continue;
-        const std::uint8_t* nrow = visited.data() + std::size_t(ny) * std::size_t(W);
+        if (ny < oy || ny > ey) continue;
+        // 8-connected: the rows above and below are looked at one pixel beyond the span.
         bool prev = false;
-        for (int i = xl; i <= xr; ++i) {
-          const bool m = nrow[i] != stamp && member(i, ny);
+        for (int i = std::max(ox, xl - 1); i <= std::min(ex, xr + 1); ++i) {
+          const bool m = !seen(i, ny) && entry(i, ny);
           if (m && !prev) stack.push_back({i, ny});
           prev = m;
         }
       }
     }
+    b.span1 = spans.size();
+    std::sort(spans.begin() + long(b.span0), spans.end(),
+              [](const Span& a, const Span& c) { return a.y != c.y ? a.y < c.y : a.xl < c.xl; });
+    // Holes: gaps between two spans of one row.
+    if (b.span1 - b.span0 > 1 && max_gap > 0) {
+      for (std::size_t i = b.span0 + 1; i < b.span1; ++i) {
+        const Span& p = spans[i - 1];
+        const Span& q = spans[i];
+        if (p.y != q.y) continue;
+        const int a = p.xr + 1, z = q.xl - 1, g = z - a + 1;
+        if (g <= 0 || g > max_gap) continue;
+        const double sum = 0.5 * g * (a + z);
+        const double sum2 =
+            (double(z) * (z + 1) * (2 * z + 1) - double(a - 1) * a * (2 * a - 1)) / 6;
+        b.sw += 255.0 * g;
+        b.sx += 255.0 * sum;
+        b.sy += 255.0 * g * q.y;
+        b.sxx += 255.0 * sum2;
+        b.syy += 255.0 * g * double(q.y) * q.y;
+        b.sxy += 255.0 * sum * q.y;
+        b.n += g;
+      }
+    }
   }
 
-  void score(Blob& b, double area_ref) const {
-    b.conf = 0;
-    if (b.oversize || b.n < 3 || b.sw <= 0) return;
+  // The centre and radius of the disc a partly covered blob is part of: a circle fitted to the
+  // blob's outline where it is the disc's own edge (points on or outside the circle count, points
+  // well inside it are the edge of whatever covers the marker). False when the outline is not a
+  // circle's (a streak, a merger) or too little of it is left.
+  template <class R>
+  bool fit_disc(const R& rd, const std::uint16_t* lut, const Blob& b, double r_prior, double& cx,
+                double& cy, double& rad) {
+    const int cls = b.cls;
+    const float knee = classes[std::size_t(cls)].knee;
+    auto cover = [&](int x, int y) -> double {
+      const std::uint16_t e = lut[rd.fine_key(x, y)];
+      if ((e >> 8) != cls) return 0;
+      return std::min(1.0f, float(e & 0xFF) * knee / 255.0f);
+    };
+    pts.clear();
+    const int bw = b.x1 - b.x0 + 1;
+    colmin.assign(std::size_t(bw), 1 << 30);
+    colmax.assign(std::size_t(bw), -1);
+    for (std::size_t i = b.span0; i < b.span1; ++i) {
+      const Span& sp = spans[i];
+      const bool inner_l = i > b.span0 && spans[i - 1].y == sp.y;
+      const bool inner_r = i + 1 < b.span1 && spans[i + 1].y == sp.y;
+      if (!inner_l) pts.push_back({sp.xl + 1 - cover(sp.xl, sp.y), sp.y + 0.5});
+      if (!inner_r) pts.push_back({sp.xr + cover(sp.xr, sp.y), sp.y + 0.5});
+      for (int x = sp.xl; x <= sp.xr; ++x) {
+        int& lo = colmin[std::size_t(x - b.x0)];
+        int& hi = colmax[std::size_t(x - b.x0)];
+        lo = std::min(lo, sp.y), hi = std::max(hi, sp.y);
+      }
+    }
+    for (int i = 0; i < bw; ++i) {
+      if (colmax[std::size_t(i)] < 0) continue;
+      const int x = b.x0 + i;
+      pts.push_back({x + 0.5, colmin[std::size_t(i)] + 1 - cover(x, colmin[std::size_t(i)])});
+      pts.push_back({x + 0.5, colmax[std::size_t(i)] + cover(x, colmax[std::size_t(i)])});
+    }
+    if (pts.size() < 10) return false;
+    double x = b.cx, y = b.cy, r = r_prior;
+    const double tau = std::max(0.8, 0.12 * r_prior);
+    const double lam = 0.05 * double(pts.size());
+    std::size_t narc = 0;
+    double rms = 0;
+    for (int it = 0; it < 10; ++it) {
+      double a11 = 0, a12 = 0, a13 = 0, a22 = 0, a23 = 0, a33 = lam, g1 = 0, g2 = 0,
+             g3 = lam * (r - r_prior);
+      narc = 0;
+      rms = 0;
+      for (const auto& p : pts) {
+        const double dx = p[0] - x, dy = p[1] - y, d = std::max(1e-6, dist(dx, dy));
+        const double e = d - r;
+        if (e < -tau) continue;
+        const double jx = -dx / d, jy = -dy / d, jr = -1;
+        a11 += jx * jx, a12 += jx * jy, a13 += jx * jr, a22 += jy * jy, a23 += jy * jr;
+        a33 += jr * jr;
+        g1 += jx * e, g2 += jy * e, g3 += jr * e;
+        rms += e * e;
+        ++narc;
+      }
+      if (narc < 8) return false;
+      // Solve the 3x3 system A d = -g (Cramer's rule).
+      const double det = a11 * (a22 * a33 - a23 * a23) - a12 * (a12 * a33 - a23 * a13) +
+                         a13 * (a12 * a23 - a22 * a13);
+      if (std::fabs(det) < 1e-9) return false;
+      const double d1 = (-g1 * (a22 * a33 - a23 * a23) - a12 * (-g2 * a33 + a23 * g3) +
+                         a13 * (-g2 * a23 + a22 * g3)) /
+                        det;
+      const double d2 = (a11 * (-g2 * a33 + a23 * g3) + g1 * (a12 * a33 - a23 * a13) +
+                         a13 * (-a12 * g3 + g2 * a13)) /
+                        det;
+      const double d3 = (a11 * (-a22 * g3 + g2 * a23) - a12 * (-a12 * g3 + g2 * a13) -
+                         g1 * (a12 * a23 - a22 * a13)) /
+                        det;
+      x += d1, y += d2, r += d3;
+      if (std::fabs(d1) + std::fabs(d2) + std::fabs(d3) < 1e-3) break;
+    }
+    rms = std::sqrt(rms / double(narc));
+    if (rms > 0.45 + 0.05 * r_prior || r < 0.7 * r_prior || r > 1.4 * r_prior) return false;
+    // The edge left must go round more than half the circle.
+    std::vector<double>& ang = angles;
+    ang.clear();
+    for (const auto& p : pts) {
+      const double dx = p[0] - x, dy = p[1] - y;
+      if (dist(dx, dy) - r >= -tau) ang.push_back(std::atan2(dy, dx));
+    }
+    std::sort(ang.begin(), ang.end());
+    double gap = ang.front() + 2 * kPi - ang.back();
+    for (std::size_t i = 1; i < ang.size(); ++i) gap = std::max(gap, ang[i] - ang[i - 1]);
+    if (gap > 0.9 * kPi) return false;
+    cx = x, cy = y, rad = r;
+    return true;
+  }
+
+  void derive(Blob& b) const {
+    if (b.oversize || b.n < 3 || b.sw <= 0) {
+      b.conf = 0;
+      return;
+    }
     const double mx = b.sx / b.sw, my = b.sy / b.sw;
     b.cx = mx + 0.5;
     b.cy = my + 0.5;
@@ -504,83 +764,171 @@ struct MarkerDetector::Impl {
     const double tr = vxx + vyy, det = std::max(1e-9, vxx * vyy - vxy * vxy);
     const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
     const double l1 = tr / 2 + disc, l2 = std::max(1e-9, tr / 2 - disc);
-    const double elong = std::sqrt(l2 / l1);
-    const double fill = double(b.n) / (4 * kPi * std::sqrt(det));
-    const double q = std::log(double(b.n) / area_ref);
-    const double size_s = std::exp(-q * q / (2 * 0.55 * 0.55));
-    const double shape_s = std::pow(elong, 0.7) * std::min(fill, 1.0 / fill);
-    b.elong = elong;
-    b.fill = fill;
-    const double colour_s = b.sw / (255.0 * b.n);
-    b.conf = std::clamp(size_s * shape_s * std::sqrt(colour_s), 0.0, 1.0);
-    b.radius = std::sqrt(double(b.n) / kPi);
+    b.elong = std::sqrt(l2 / l1);
+    b.area = b.sw / 255.0;
+    b.fill = b.area / (4 * kPi * std::sqrt(det));
+    b.colour = b.sw / (255.0 * b.n);
+    b.radius = std::sqrt(b.area / kPi);
+    b.conf = 1;
+  }
+
+  // How well blob b fits marker k: size (against its learned area) x shape x colour.
+  double conf(const Blob& b, std::size_t k) const {
+    if (b.conf <= 0) return 0;
+    const double q = std::log(b.area / area_of(k));
+    const double size_s = std::exp(-q * q / (2 * 0.5 * 0.5));
+    const double shape_s = std::pow(b.elong, 0.7) * std::min(b.fill, 1.0 / b.fill);
+    return std::clamp(size_s * shape_s * std::sqrt(b.colour), 0.0, 1.0);
   }
 
   // Grid scan of a rectangle; seeds fills for classes whose bit is set in `want`.
   template <class R>
-  void scan(const R& rd, const std::uint16_t* lut, int x0, int y0, int x1, int y1, int step,
-            const std::vector<char>& want) {
+  void scan(const R& rd, const std::uint16_t* lut, const std::uint8_t* co, int x0, int y0, int x1,
+            int y1, int step, const std::vector<char>& want) {
     x0 = std::max(0, x0), y0 = std::max(0, y0);
     x1 = std::min(vw - 1, x1), y1 = std::min(vh - 1, y1);
+    if (x0 > x1 || y0 > y1) return;
     const int off = step / 2;
     // Align the grid to the frame so overlapping windows probe the same pixels.
     const int gx0 = x0 + ((off - x0) % step + step) % step;
     const int gy0 = y0 + ((off - y0) % step + step) % step;
+    // Runs of probes of one colour, along the row and down the column: longer than a marker is
+    // wide means a big region of that colour (a poster, a curtain), where no marker is.
+    const int ncol = (x1 - gx0) / step + 1;
+    col_class.assign(std::size_t(ncol), kNone);
+    col_run.assign(std::size_t(ncol), 0);
     for (int y = gy0; y <= y1; y += step) {
-      const std::uint8_t* vrow = visited.data() + std::size_t(y) * std::size_t(vw);
       // Ask for the next probed row while this one is read: the probes are memory bound.
       const int yn = y + step;
       if (yn <= y1)
         for (int x = gx0; x <= x1; x += 16) rd.prefetch(x, yn);
-      for (int x = gx0; x <= x1; x += step) {
-        const std::uint16_t e = lut[rd.key(x, y)];
-        const int c = e >> 8;
-        if (c == kNone || !want[std::size_t(c)] || vrow[x] == stamp) continue;
+      int run_c = kNone, run = 0;
+      for (int x = gx0, col = 0; x <= x1; x += step, ++col) {
+        const int c = co[rd.key(x, y)];
+        run = c == run_c ? run + 1 : 1;
+        run_c = c;
+        int& vr = col_run[std::size_t(col)];
+        std::uint8_t& vc = col_class[std::size_t(col)];
+        vr = c == vc ? vr + 1 : 1;
+        vc = std::uint8_t(c);
+        if (c == kNone || !want[std::size_t(c)] || filled(std::size_t(c), x, y)) continue;
         const ColourClass& cc = classes[std::size_t(c)];
+        const double r = cc.base_radius * scale;
+        const int lim = int(std::ceil(2.4 * r / step)) + 1;
+        if (run > lim || vr > lim) {
+          continue;
+        }
+        // The blob's rows, asked for at once (the fill reads them one after another).
+        const int pr = int(1.4 * r) + 2;
+        for (int py = std::max(0, y - pr); py <= std::min(vh - 1, y + pr); ++py) {
+          rd.prefetch(std::max(0, x - pr), py);
+          rd.prefetch(std::min(vw - 1, x + pr), py);
+        }
         Blob b;
-        const int max_n = int(30 * kPi * cc.radius * cc.radius) + 64;
-        fill(rd, lut, x, y, c, max_n, b);
-        score(b, cc.area_ref);
-        if (b.n >= 3) cands[std::size_t(c)].push_back(b);
+        const int max_n = int(8 * kPi * r * r) + 64;
+        fill(rd, lut, x, y, c, max_n, std::max(2, int(0.6 * r)), int(3 * class_radius(c)) + 4, b);
+        derive(b);
+        if (b.oversize)
+          big[std::size_t(c)].push_back({b.x0, b.y0, b.x1, b.y1});
+        else if (b.n >= 3)
+          cands[std::size_t(c)].push_back(b);
+        else
+          specks.push_back({x, y});
       }
     }
   }
 
-  static constexpr int kLostLong = 90;  // frames: after that a marker is searched for afresh
-
-  // How far from its coasted prediction a lost marker may be taken again.
-  double lost_gate(const ColourClass& cc, const Track& t, double diag) const {
-    return std::min(opt.search_radius + 1.0 * cc.radius * t.lost, 0.35 * diag);
+  // Whether (x, y) was part of a blob of class c filled this frame (or of a big region of it).
+  bool filled(std::size_t c, int x, int y) const {
+    for (const auto& r : big[c])
+      if (x >= r[0] && x <= r[2] && y >= r[1] && y <= r[3]) return true;
+    for (const Blob& b : cands[c]) {
+      if (x < b.x0 || x > b.x1 || y < b.y0 || y > b.y1) continue;
+      for (std::size_t i = b.span0; i < b.span1; ++i)
+        if (spans[i].y == y && x >= spans[i].xl && x <= spans[i].xr) return true;
+    }
+    for (const auto& p : specks)
+      if (p[0] == x && p[1] == y) return true;
+    return false;
   }
 
-  static int step_for(double r) { return std::clamp(int(std::floor(r)), 1, 16); }
+  // The largest expected radius of the class's markers.
+  double class_radius(std::size_t c) const {
+    double r = 1;
+    for (std::size_t k : classes[c].members) r = std::max(r, radius_of(k));
+    return r;
+  }
 
-  // Assignment of candidates to the members of one class (minimum total cost, exhaustive: a
-  // class has at most max-markers-per-colour members and we keep at most 8 candidates).
-  struct Want {
-    std::size_t marker;
-    double px, py;       // prediction
-    double gate;         // max distance; infinity = anywhere
-    double dist_w;       // weight of the distance term
-    bool avoid_clutter;  // may not take a blob at a known stray-blob spot
-  };
+  // How far from its prediction a marker found in the previous frame is looked for: more when it
+  // moves fast; beyond that it counts as lost and is looked for everywhere.
+  double track_gate(std::size_t k) const {
+    const Track& t = tracks[k];
+    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) + radius_of(k), 10.0, opt.search_radius);
+  }
 
-  void assign(const std::vector<Want>& wants, const std::vector<Blob*>& cs,
-              const std::vector<char>& clutter, std::vector<int>& best) {
+  static constexpr int kStrayHits = 3;
+  static constexpr std::uint64_t kStrayScan =
+      16;  // frames between whole-frame stray scans  // frames a stray is followed before it is
+           // avoided
+  static int step_for(double r) { return std::clamp(int(std::floor(0.85 * r)), 2, 16); }
+
+  // Exhaustive minimum-cost assignment of candidates to wanted markers (a class has at most
+  // max-markers-per-colour members; at most 8 candidates are kept).
+  void assign(const std::vector<Want>& wants, const std::vector<int>& cs, double miss,
+              std::vector<int>& best, std::size_t cls) {
     const std::size_t n = wants.size(), m = cs.size();
+    const auto& all = cands[cls];
     std::vector<double> cost(n * m, std::numeric_limits<double>::infinity());
     for (std::size_t i = 0; i < n; ++i)
       for (std::size_t j = 0; j < m; ++j) {
-        const double d = std::hypot(cs[j]->cx - wants[i].px, cs[j]->cy - wants[i].py);
-        if (d > wants[i].gate || (wants[i].avoid_clutter && clutter[j])) continue;
+        const Blob& b = all[std::size_t(cs[j])];
+        const double cf = conf(b, wants[i].marker);
+        if (cf < opt.min_confidence) continue;
+        const double d = dist(b.cx - wants[i].px, b.cy - wants[i].py);
+        if (d > wants[i].gate) continue;
+        if (!geometry_ok(wants[i].marker, b)) continue;
+        if (wants[i].avoid_strays && b.stray >= 0 &&
+            classes[cls].strays[std::size_t(b.stray)].hits >= kStrayHits)
+          continue;
         const double dn = std::isfinite(wants[i].gate) ? d / wants[i].gate : 0.0;
-        cost[i * m + j] = wants[i].dist_w * dn * dn + (1 - cs[j]->conf);
+        double geo = 0;
+        if (wants[i].geo) {
+          const double dg = dist(b.cx - wants[i].gx, b.cy - wants[i].gy) / wants[i].ggate;
+          geo = 0.5 * std::min(4.0, dg * dg);
+        }
+        cost[i * m + j] = wants[i].dist_w * dn * dn + geo + (1 - cf) +
+                          (b.stray >= 0 && classes[cls].strays[std::size_t(b.stray)].hits >= 2
+                               ? wants[i].stray_cost
+                               : 0.0);
       }
-    const double miss = 1.5;
     best.assign(n, -1);
     std::vector<int> cur(n, -1);
     std::vector<char> used(m, 0);
     double best_cost = std::numeric_limits<double>::infinity();
+    // Markers of one colour keep their arrangement: the offset between two of them should stay
+    // what it was when both were last seen together (recently).
+    std::vector<double> pair_dx(n * n, 0), pair_dy(n * n, 0), pair_s(n * n, 0);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::size_t q = 0; q < i; ++q) {
+        const Track& a = tracks[wants[i].marker];
+        const Track& b = tracks[wants[q].marker];
+        if (!a.ever || !b.ever || a.seen_frame != b.seen_frame || frame_no - a.seen_frame > 30)
+          continue;
+        pair_dx[i * n + q] = a.x - b.x, pair_dy[i * n + q] = a.y - b.y;
+        pair_s[i * n + q] = std::max(dist(a.x - b.x, a.y - b.y), 4 * radius_of(wants[i].marker));
+      }
+    auto pair_cost = [&](std::size_t i, std::size_t j) {
+      double c = 0;
+      const Blob& bi = all[std::size_t(cs[j])];
+      for (std::size_t q = 0; q < i; ++q) {
+        if (cur[q] < 0 || pair_s[i * n + q] <= 0) continue;
+        const Blob& bq = all[std::size_t(cs[std::size_t(cur[q])])];
+        const double ex = (bi.cx - bq.cx) - pair_dx[i * n + q];
+        const double ey = (bi.cy - bq.cy) - pair_dy[i * n + q];
+        c += std::min(2.0, (ex * ex + ey * ey) / (pair_s[i * n + q] * pair_s[i * n + q]));
+      }
+      return c;
+    };
     auto rec = [&](auto&& self, std::size_t i, double acc) -> void {
       if (acc >= best_cost) return;
       if (i == n) {
@@ -592,232 +940,509 @@ struct MarkerDetector::Impl {
         if (used[j] || !std::isfinite(cost[i * m + j])) continue;
         used[j] = 1;
         cur[i] = int(j);
-        self(self, i + 1, acc + cost[i * m + j]);
+        self(self, i + 1, acc + cost[i * m + j] + (n > 1 ? pair_cost(i, j) : 0.0));
         used[j] = 0;
       }
       cur[i] = -1;
       self(self, i + 1, acc + miss);
     };
     rec(rec, 0, 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+      if (best[i] >= 0) best[i] = cs[std::size_t(best[i])];
   }
 
-  void adapt(ColourClass& cc, const Blob& b, bool yuv) {
-    if (profile.adapt <= 0 || b.n <= 0) return;
-    double r = double(b.c0) / b.n, g = double(b.c1) / b.n, bl = double(b.c2) / b.n;
-    if (yuv) yuv_to_rgb(r, g, bl, yuv_matrix, yuv_full, r, g, bl);
-    double h, s, v;
-    rgb_to_hsv(r, g, bl, h, s, v);
-    if (!cc.ref_set) {
-      cc.ref_set = true;
-      cc.ref_h = cc.ema_h = h, cc.ref_s = cc.ema_s = s, cc.ref_v = cc.ema_v = v;
-      return;
+  // Where a marker is now, by the figure's geometry: its found bone neighbours plus the bone as
+  // last seen. False when no neighbour tells.
+  bool geometric_prediction(std::size_t k, double& px, double& py, double& gate) const {
+    double sx = 0, sy = 0, g = 0;
+    int n = 0;
+    for (const auto& [j, bi, sign] : nbrs[k]) {
+      const int ai = assigned[std::size_t(j)];
+      const BoneStat& bs = bones[std::size_t(bi)];
+      if (ai < 0 || bs.n < 3) continue;
+      const Blob& nb = cands[class_of[std::size_t(j)]][std::size_t(ai)];
+      // Offset from j to k: the bone runs a -> b; sign +1 means k is a.
+      const double ox = sign > 0 ? -bs.ox : bs.ox, oy = sign > 0 ? -bs.oy : bs.oy;
+      sx += nb.cx + ox, sy += nb.cy + oy;
+      const double age = double(frame_no - bs.when);
+      g = std::max(g,
+                   std::max(3 * radius_of(k), 0.35 * bs.len) + 0.15 * bs.len * std::min(age, 10.0));
+      ++n;
     }
-    const double a = profile.adapt;
-    double dh = h - cc.ema_h;
-    if (dh > 180) dh -= 360;
-    if (dh < -180) dh += 360;
-    cc.ema_h = wrap_hue(cc.ema_h + a * dh);
-    cc.ema_s += a * (s - cc.ema_s);
-    cc.ema_v += a * (v - cc.ema_v);
-  }
-
-  // Applies the accumulated drift to the class windows; true when a table must be rebuilt.
-  bool apply_drift(ColourClass& cc) {
-    if (!cc.ref_set || profile.adapt <= 0) return false;
-    if (++cc.since_rebuild < 10) return false;
-    double dh = cc.ema_h - cc.ref_h;
-    if (dh > 180) dh -= 360;
-    if (dh < -180) dh += 360;
-    dh = std::clamp(dh, -10.0, 10.0);
-    const double ds = std::clamp(cc.ema_s - cc.ref_s, -0.2, 0.2);
-    const double dv = std::clamp(cc.ema_v - cc.ref_v, -0.3, 0.3);
-    if (std::fabs(dh - cc.applied_dh) < 2 && std::fabs(ds - cc.applied_ds) < 0.03 &&
-        std::fabs(dv - cc.applied_dv) < 0.03)
-      return false;
-    cc.applied_dh = dh, cc.applied_ds = ds, cc.applied_dv = dv;
-    cc.since_rebuild = 0;
-    HsvRange r = cc.base;
-    if (r.h_width() < 179.5) {
-      r.h_lo = wrap_hue(r.h_lo + dh);
-      r.h_hi = wrap_hue(r.h_hi + dh);
-      if (r.h_hi == 0) r.h_hi = 360;
-    }
-    auto shift = [](double& lo, double& hi, double d) {
-      if (lo > 0.0005) lo = std::clamp(lo + d, 0.0, 1.0);
-      if (hi < 0.9995) hi = std::clamp(hi + d, 0.0, 1.0);
-    };
-    shift(r.s_lo, r.s_hi, ds);
-    shift(r.v_lo, r.v_hi, dv);
-    cc.current = r;
+    if (!n) return false;
+    px = sx / n, py = sy / n, gate = g;
     return true;
+  }
+
+  // Bones with a found neighbour: the blob may not be farther from it than the bone ever was.
+  // The figure's reach: a blob may not be farther from a found marker than the bones between
+  // them ever reached (their longest lengths along the shortest chain of bones, with a margin).
+  bool geometry_ok(std::size_t k, const Blob& b) const {
+    const std::size_t nm = profile.markers.size();
+    if (bones.empty()) return true;
+    const double rk = radius_of(k);
+    for (std::size_t j = 0; j < nm; ++j) {
+      const int ai = assigned[j];
+      const double reach = reach_[k * nm + j];
+      if (ai < 0 || j == k || !std::isfinite(reach)) continue;
+      const Blob& nb = cands[class_of[j]][std::size_t(ai)];
+      const double d = dist(b.cx - nb.cx, b.cy - nb.cy);
+      if (d > reach + 2 * rk + 2) return false;
+    }
+    return true;
+  }
+
+  // Reach between every two markers: 1.35 x the sum of the bones' longest lengths along the
+  // chain joining them (only bones seen at least 5 times); infinity when not known.
+  std::vector<double> reach_;
+  void update_reach() {
+    const std::size_t nm = profile.markers.size();
+    const double inf = std::numeric_limits<double>::infinity();
+    reach_.assign(nm * nm, inf);
+    if (bones.empty()) return;
+    for (std::size_t i = 0; i < nm; ++i) reach_[i * nm + i] = 0;
+    for (std::size_t b = 0; b < bones.size(); ++b) {
+      if (bones[b].n < 5) continue;
+      const Bone& bn = profile.bones[b];
+      const double l = 1.35 * bones[b].len_max;
+      reach_[bn.a * nm + bn.b] = std::min(reach_[bn.a * nm + bn.b], l);
+      reach_[bn.b * nm + bn.a] = std::min(reach_[bn.b * nm + bn.a], l);
+    }
+    for (std::size_t m = 0; m < nm; ++m)
+      for (std::size_t i = 0; i < nm; ++i) {
+        const double im = reach_[i * nm + m];
+        if (!std::isfinite(im)) continue;
+        for (std::size_t j = 0; j < nm; ++j) {
+          const double v = im + reach_[m * nm + j];
+          if (v < reach_[i * nm + j]) reach_[i * nm + j] = v;
+        }
+      }
+  }
+
+  // Marks candidates that continue a stray blob of their colour.
+  void mark_strays(std::size_t c) {
+    ColourClass& cc = classes[c];
+    for (Blob& b : cands[c]) {
+      b.stray = -1;
+      double best = 1e18;
+      for (std::size_t s = 0; s < cc.strays.size(); ++s) {
+        const Stray& st = cc.strays[s];
+        const double dt = double(frame_no - st.last);
+        const double px = st.x + st.vx * dt, py = st.y + st.vy * dt;
+        const double d = dist(b.cx - px, b.cy - py);
+        const double gate = 2.0 + 2 * b.radius + 2 * std::min(dt, 10.0);
+        if (d < gate && d < best) best = d, b.stray = int(s);
+      }
+    }
   }
 
   template <class R>
   void run(const ImageView& im) {
-    const R rd(im);
+    const R rd(im, remap.data());
     const bool yuv = R::kYuv;
     const std::uint16_t* lut = yuv ? lut_yuv.data() : lut_rgb.data();
-    const std::size_t nc = classes.size();
+    const std::uint8_t* co = yuv ? coarse_yuv.data() : coarse_rgb.data();
+    const std::size_t nc = classes.size(), nm = profile.markers.size();
+    const double diag = dist(double(vw), double(vh));
     std::vector<char> want(nc, 0);
-    // 1. Windows: around the prediction of a marker seen in the previous frame; around the
-    //    coasted prediction of one lost not long ago (as wide as its gate); around the rest
-    //    position of one never seen. Wide windows are searched every 4th frame only.
-    const double diag = std::hypot(double(vw), double(vh));
-    const bool sparse_frame = (frame_no - reset_frame) % 4 == 1;
-    // All colours every 16th frame, to keep the map of stray blobs current.
-    bool full = (frame_no - reset_frame) % 16 == 1;
-    std::vector<char> full_want(nc, full ? 1 : 0);
-    for (std::size_t c = 0; c < nc; ++c) {
-      const ColourClass& cc = classes[c];
+
+    // 1. Markers found in the previous frame: a window around their prediction.
+    for (std::size_t k = 0; k < nm; ++k) {
+      const Track& t = tracks[k];
+      if (t.lost != 0) continue;
+      const std::size_t c = class_of[k];
       std::fill(want.begin(), want.end(), 0);
       want[c] = 1;
-      const int step = step_for(cc.radius);
-      for (std::size_t k : cc.members) {
-        const Track& t = tracks[k];
-        const MarkerSpec& spec = profile.markers[k];
-        double px, py, half;
-        if (t.lost == 0) {
-          px = t.x + t.vx, py = t.y + t.vy;
-          half = opt.search_radius + 2 * cc.radius;
-        } else if (t.ever && t.lost < kLostLong) {
-          const double coast = std::min(t.lost, 8);
-          px = t.x + t.vx * (coast + 1), py = t.y + t.vy * (coast + 1);
-          half = lost_gate(cc, t, diag) + 2 * cc.radius;
-          if (half > 0.25 * diag && !sparse_frame) continue;
-        } else if (spec.position) {
-          if (!sparse_frame) continue;
-          px = (*spec.position)[0] * vw, py = (*spec.position)[1] * vh;
-          half = 0.25 * diag + 2 * cc.radius;
-        } else {
-          if (sparse_frame) full_want[c] = 1, full = true;
-          continue;
-        }
-        if (full_want[c]) continue;  // the whole frame is searched anyway
-        scan(rd, lut, int(px - half), int(py - half), int(px + half), int(py + half), step, want);
-      }
+      const double r = radius_of(k);
+      const double half = track_gate(k) + 2 * r;
+      const double px = t.x + t.vx, py = t.y + t.vy;
+      scan(rd, lut, co, int(px - half), int(py - half), int(px + half), int(py + half), step_for(r),
+           want);
     }
-    // 2. The whole frame, when needed.
-    if (full) {
-      int full_step = 1 << 20;
-      for (std::size_t c = 0; c < nc; ++c)
-        if (full_want[c]) full_step = std::min(full_step, step_for(classes[c].radius));
-      scan(rd, lut, 0, 0, vw - 1, vh - 1, full_step, full_want);
+    // Every 16th frame the whole frame, all colours: the blobs no marker takes are followed as
+    // strays before a lost marker could take one of them for itself.
+    if (frame_no % kStrayScan == 1) {
+      std::fill(want.begin(), want.end(), 1);
+      int step = 1 << 20;
+      for (std::size_t k = 0; k < nm; ++k) step = std::min(step, step_for(radius_of(k)));
+      scan(rd, lut, co, 0, 0, vw - 1, vh - 1, step, want);
     }
+    for (std::size_t c = 0; c < nc; ++c) mark_strays(c);
 
-    // 3. Assignment per class.
+    // 2. Per colour: the tracked markers take the best blobs near their predictions.
     std::vector<Want> wants;
-    std::vector<Blob*> cs;
-    std::vector<int> best;
-    bool rebuild = false;
-    for (std::size_t c = 0; c < nc; ++c) {
-      ColourClass& cc = classes[c];
-      auto& all = cands[c];
+    std::vector<int> cs, best;
+    // The (at most 8) blobs of colour c that fit the wanted markers best.
+    std::vector<std::pair<double, int>> ranked;
+    auto candidates = [&](std::size_t c) {
       cs.clear();
-      for (Blob& b : all)
-        if (b.conf >= opt.min_confidence) cs.push_back(&b);
-      std::sort(cs.begin(), cs.end(),
-                [](const Blob* a, const Blob* b) { return a->conf > b->conf; });
-      if (cs.size() > 8) cs.resize(8);
-      std::vector<char> clutter(cs.size(), 0);
-      for (std::size_t j = 0; j < cs.size(); ++j)
-        for (const Spot& sp : cc.spots)
-          if (sp.hits >= 3 && std::hypot(sp.x - cs[j]->cx, sp.y - cs[j]->cy) < 2.0) clutter[j] = 1;
-      wants.clear();
-      for (std::size_t k : cc.members) {
-        const Track& t = tracks[k];
-        const MarkerSpec& spec = profile.markers[k];
-        Want w{k, 0, 0, std::numeric_limits<double>::infinity(), 1.0, true};
-        if (t.lost == 0) {
-          // Tracked: around the constant-velocity prediction.
-          w.px = t.x + t.vx, w.py = t.y + t.vy;
-          w.gate = opt.search_radius;
-          w.avoid_clutter = false;
-        } else if (t.ever && t.lost < kLostLong) {
-          // Lost: coast on the last velocity for a few frames; the gate grows with the time
-          // missing, so a blob far away (a stray of the same colour) is not taken.
-          const double coast = std::min(t.lost, 8);
-          w.px = t.x + t.vx * (coast + 1), w.py = t.y + t.vy * (coast + 1);
-          w.gate = lost_gate(cc, t, diag);
-        } else if (spec.position) {
-          // Never seen (or lost long ago): near the profile's rest position.
-          w.px = (*spec.position)[0] * vw, w.py = (*spec.position)[1] * vh;
-          w.gate = 0.25 * diag;
-          w.dist_w = 0.5;
-        } else {
-          w.px = w.py = 0;
-          w.dist_w = 0;
+      ranked.clear();
+      auto& all = cands[c];
+      for (std::size_t i = 0; i < all.size(); ++i) {
+        const Blob& b = all[i];
+        if (b.taken || b.conf <= 0) continue;
+        double best_s = -1e18;
+        for (const Want& w : wants) {
+          const double cf = conf(b, w.marker);
+          if (cf < opt.min_confidence) continue;
+          const double d = dist(b.cx - w.px, b.cy - w.py);
+          if (d > w.gate) continue;
+          const double dn = std::isfinite(w.gate) ? d / w.gate : 0.0;
+          best_s = std::max(best_s, cf - w.dist_w * dn * dn);
         }
+        if (best_s > -1e17) ranked.push_back({-best_s, int(i)});
+      }
+      std::sort(ranked.begin(), ranked.end());
+      for (std::size_t i = 0; i < ranked.size() && i < 8; ++i) cs.push_back(ranked[i].second);
+    };
+    auto take = [&](std::size_t c) {
+      for (std::size_t i = 0; i < wants.size(); ++i)
+        if (best[i] >= 0) {
+          assigned[wants[i].marker] = best[i];
+          cands[c][std::size_t(best[i])].taken = true;
+        }
+    };
+    // Colours of one marker first: markers sharing a colour are then told apart by where the
+    // figure's geometry puts them, from the markers already found.
+    update_reach();
+    std::vector<std::size_t> order(nc);
+    for (std::size_t c = 0; c < nc; ++c) order[c] = c;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return classes[a].members.size() < classes[b].members.size();
+    });
+    for (std::size_t c : order) {
+      wants.clear();
+      const bool shared = classes[c].members.size() > 1;
+      for (std::size_t k : classes[c].members) {
+        const Track& t = tracks[k];
+        if (t.lost != 0) continue;
+        Want w{k};
+        w.px = t.x + t.vx, w.py = t.y + t.vy;
+        w.gate = track_gate(k);
+        w.stray_cost = 0.6;
+        if (shared) w.geo = geometric_prediction(k, w.gx, w.gy, w.ggate);
         wants.push_back(w);
       }
-      assign(wants, cs, clutter, best);
-      // Markers acquired with no position to go by: keep profile order left to right.
-      {
-        std::vector<std::size_t> free_i;
-        for (std::size_t i = 0; i < wants.size(); ++i)
-          if (wants[i].dist_w == 0 && best[i] >= 0) free_i.push_back(i);
-        std::vector<int> js;
-        for (auto i : free_i) js.push_back(best[i]);
-        std::sort(js.begin(), js.end(),
-                  [&](int a, int b) { return cs[std::size_t(a)]->cx < cs[std::size_t(b)]->cx; });
-        for (std::size_t q = 0; q < free_i.size(); ++q) best[free_i[q]] = js[q];
-      }
-      for (std::size_t i = 0; i < wants.size(); ++i) {
-        const std::size_t k = wants[i].marker;
-        Track& t = tracks[k];
-        MarkerResult& res = results[k];
-        if (best[i] < 0) {
-          res = MarkerResult{};
-          if (t.lost < (1 << 20)) ++t.lost;
+      if (wants.empty()) continue;
+      candidates(c);
+      assign(wants, cs, 1.5, best, c);
+      take(c);
+    }
+
+    // 3. The markers still missing: the whole frame is searched for their colours, now.
+    std::vector<std::size_t> missing;
+    for (std::size_t k = 0; k < nm; ++k)
+      if (assigned[k] < 0) missing.push_back(k);
+    if (!missing.empty()) {
+      // A marker just lost, never seen, or hidden with no known reach: the whole frame. One
+      // hidden for a while: within the figure's reach of the nearest marker found (where it can
+      // reappear), and the whole frame every 8th frame.
+      std::fill(want.begin(), want.end(), 0);
+      int step = 1 << 20;
+      std::vector<std::array<int, 5>> windows;  // x0, y0, x1, y1, class
+      for (std::size_t k : missing) {
+        const Track& t = tracks[k];
+        double best_reach = std::numeric_limits<double>::infinity();
+        std::size_t near = nm;
+        if (!reach_.empty())
+          for (std::size_t j = 0; j < nm; ++j)
+            if (assigned[j] >= 0 && j != k && reach_[k * nm + j] < best_reach)
+              best_reach = reach_[k * nm + j], near = j;
+        if (t.ever && t.lost > 0 && t.lost % 8 != 0 && near < nm) {
+          const Blob& nb = cands[class_of[near]][std::size_t(assigned[near])];
+          const double half = best_reach + 3 * radius_of(k) + 4;
+          windows.push_back({int(nb.cx - half), int(nb.cy - half), int(nb.cx + half),
+                             int(nb.cy + half), int(class_of[k])});
           continue;
         }
-        Blob& b = *cs[std::size_t(best[i])];
-        b.taken = true;
-        if (t.lost == 0) {
-          t.vx = 0.5 * t.vx + 0.5 * (b.cx - t.x);
-          t.vy = 0.5 * t.vy + 0.5 * (b.cy - t.y);
-        } else if (t.ever && t.lost < 8) {
-          t.vx = (b.cx - t.x) / (t.lost + 1);
-          t.vy = (b.cy - t.y) / (t.lost + 1);
-        } else {
-          t.vx = t.vy = 0;
-        }
-        t.x = b.cx, t.y = b.cy, t.lost = 0, t.ever = true;
-        // Tracked either way; reported only when enough of the disc is seen.
-        const double seen_n = double(b.n) / cc.area_ref;
-        const double seen = cc.area_samples >= 3 ? b.sw / 255.0 / cc.warea_ref : seen_n;
-        res.x = b.cx, res.y = b.cy, res.confidence = b.conf, res.radius = b.radius;
-        res.seen = seen;
-        res.visible = seen >= opt.min_seen_fraction;
-        if (!res.visible) res.confidence = 0;
-        // Learn the area of a fully seen marker from round, plausible blobs.
-        if (b.elong > 0.85 && b.fill > 0.85 && b.fill < 1.2 && seen_n > 0.7 && seen_n < 1.4) {
-          const double a = cc.area_samples < 10 ? 0.3 : 0.05;
-          cc.area_ref += a * (double(b.n) - cc.area_ref);
-          if (cc.area_samples == 0)
-            cc.warea_ref = b.sw / 255.0;
-          else
-            cc.warea_ref += a * (b.sw / 255.0 - cc.warea_ref);
-          ++cc.area_samples;
-        }
-        adapt(cc, b, yuv);
+        want[class_of[k]] = 1;
+        step = std::min(step, step_for(radius_of(k)));
       }
-      // Remember stray blobs that no marker took.
-      for (Blob& b : all) {
-        if (b.taken || b.conf < opt.min_confidence) continue;
-        bool matched = false;
-        for (Spot& sp : cc.spots)
-          if (std::hypot(sp.x - b.cx, sp.y - b.cy) < 2.0) {
-            sp.hits = std::min(sp.hits + 1, 1000);
-            sp.last = frame_no;
-            matched = true;
-            break;
+      if (step < (1 << 20)) scan(rd, lut, co, 0, 0, vw - 1, vh - 1, step, want);
+      for (std::size_t c = 0; c < nc; ++c)
+        if (want[c]) scanned_full[c] = 1;
+      std::vector<char> one(nc, 0);
+      for (const auto& w : windows) {
+        const std::size_t c = std::size_t(w[4]);
+        if (want[c]) continue;  // the whole frame was searched for it anyway
+        std::fill(one.begin(), one.end(), 0);
+        one[c] = 1;
+        int st = 1 << 20;
+        for (std::size_t k : classes[c].members) st = std::min(st, step_for(radius_of(k)));
+        scan(rd, lut, co, w[0], w[1], w[2], w[3], st, one);
+      }
+      for (std::size_t c = 0; c < nc; ++c) mark_strays(c);
+
+      // A jump (camera bump, dropped frames): markers tracked until the previous frame all
+      // missing at once, their blobs displaced by one offset.
+      std::vector<std::size_t> jumped;
+      int tracked_before = 0;
+      for (std::size_t k = 0; k < nm; ++k) tracked_before += tracks[k].lost == 0;
+      for (std::size_t k : missing)
+        if (tracks[k].lost == 0) jumped.push_back(k);
+      double sx = 0, sy = 0;
+      bool shift = false;
+      if (jumped.size() >= 2 && double(jumped.size()) >= 0.3 * tracked_before) {
+        std::vector<std::array<double, 3>> offs;  // dx, dy, marker
+        for (std::size_t k : jumped) {
+          const Track& t = tracks[k];
+          for (const Blob& b : cands[class_of[k]]) {
+            if (b.taken || conf(b, k) < opt.min_confidence) continue;
+            offs.push_back({b.cx - (t.x + t.vx), b.cy - (t.y + t.vy), double(k)});
           }
-        if (!matched && cc.spots.size() < 64) cc.spots.push_back({b.cx, b.cy, 1, frame_no});
+        }
+        std::size_t best_n = 0;
+        for (const auto& o : offs) {
+          std::vector<char> by(nm, 0);
+          double ax = 0, ay = 0;
+          std::size_t n = 0;
+          for (const auto& p : offs)
+            if (!by[std::size_t(p[2])] && dist(p[0] - o[0], p[1] - o[1]) < 6) {
+              by[std::size_t(p[2])] = 1;
+              ax += p[0], ay += p[1], ++n;
+            }
+          if (n > best_n) best_n = n, sx = ax / double(n), sy = ay / double(n);
+        }
+        shift = best_n >= 2 && dist(sx, sy) > 0.5 * opt.search_radius;
       }
-      std::erase_if(cc.spots, [&](const Spot& sp) { return frame_no - sp.last > 600; });
-      if (apply_drift(cc)) rebuild = true;
+      if (shift) {
+        for (std::size_t c = 0; c < nc; ++c) {
+          wants.clear();
+          for (std::size_t k : classes[c].members) {
+            const Track& t = tracks[k];
+            if (assigned[k] >= 0 || t.lost != 0) continue;
+            Want w{k};
+            w.px = t.x + t.vx + sx, w.py = t.y + t.vy + sy;
+            w.gate = opt.search_radius;
+            w.stray_cost = 0.6;
+            wants.push_back(w);
+          }
+          if (wants.empty()) continue;
+          candidates(c);
+          assign(wants, cs, 1.5, best, c);
+          take(c);
+        }
+      }
+      // Reacquire the rest, in rounds: first the markers whose found bone neighbours say where
+      // they are (tight, near that); when that places none, the markers of a colour of their own
+      // (near where they were, their rest position, or anywhere within the figure's reach);
+      // only then markers sharing a colour, so that geometry can tell them apart.
+      enum Mode { kGeometry, kSolo, kShared };
+      auto round = [&](Mode mode) {
+        bool any = false;
+        for (std::size_t c = 0; c < nc; ++c) {
+          const bool shared = classes[c].members.size() > 1;
+          if ((mode == kSolo && shared) || (mode == kShared && !shared)) continue;
+          // Markers of a shared colour missing together are placed together (their arrangement
+          // tells them apart), not one by one.
+          int missing_here = 0;
+          for (std::size_t k : classes[c].members) missing_here += assigned[k] < 0;
+          if (mode == kGeometry && missing_here > 1) continue;
+          wants.clear();
+          for (std::size_t k : classes[c].members) {
+            if (assigned[k] >= 0) continue;
+            const Track& t = tracks[k];
+            const MarkerSpec& spec = profile.markers[k];
+            Want w{k};
+            w.stray_cost = 0.8;
+            double gx, gy, gg;
+            const bool geo = geometric_prediction(k, gx, gy, gg);
+            if (mode == kGeometry) {
+              if (!geo) continue;
+              w.px = gx, w.py = gy, w.gate = gg;
+            } else if (geo) {
+              w.px = gx, w.py = gy;
+              w.gate = 0.5 * diag;  // geometry_ok() keeps it within reach of the figure
+              w.dist_w = 0.3;
+            } else if (t.ever && t.lost < 8) {
+              w.avoid_strays = true;
+              // Coast on the last velocity; the gate grows with the time missing.
+              const double coast = std::min(t.lost, 4) + 1;
+              w.px = t.x + t.vx * coast, w.py = t.y + t.vy * coast;
+              w.gate =
+                  std::min(2 * opt.search_radius + 3 * dist(t.vx, t.vy) + 2 * radius_of(k) * t.lost,
+                           0.3 * diag);
+            } else if (spec.position) {
+              w.px = (*spec.position)[0] * vw, w.py = (*spec.position)[1] * vh;
+              // The profile's positions are where the markers are when tracking starts (a
+              // suggested profile's) or a rest pose: near them first, wider later.
+              const double wide = (t.ever ? 0.5 : 0.25) * diag;
+              w.gate = wide;
+              if (!t.ever && frame_no <= 15) {
+                // Near them first; a rest position is only approximate, so farther when no
+                // blob of the colour is near.
+                w.gate = std::max(8 * radius_of(k), 0.06 * diag);
+                bool near = false;
+                for (const Blob& b : cands[c])
+                  near = near || (!b.taken && conf(b, k) >= opt.min_confidence &&
+                                  dist(b.cx - w.px, b.cy - w.py) <= w.gate);
+                if (!near) w.gate = wide;
+              }
+              w.avoid_strays = !geo;
+              w.dist_w = 0.5;
+            } else {
+              w.px = w.py = 0;
+              w.gate = std::numeric_limits<double>::infinity();
+              w.dist_w = 0;
+              w.avoid_strays = true;
+            }
+            wants.push_back(w);
+          }
+          if (wants.empty()) continue;
+          candidates(c);
+          assign(wants, cs, 1.0, best, c);
+          // Markers acquired with no position to go by: keep profile order left to right.
+          {
+            std::vector<std::size_t> free_i;
+            for (std::size_t i = 0; i < wants.size(); ++i)
+              if (wants[i].dist_w == 0 && best[i] >= 0) free_i.push_back(i);
+            std::vector<int> js;
+            for (auto i : free_i) js.push_back(best[i]);
+            std::sort(js.begin(), js.end(), [&](int a, int b) {
+              return cands[c][std::size_t(a)].cx < cands[c][std::size_t(b)].cx;
+            });
+            for (std::size_t q = 0; q < free_i.size(); ++q) best[free_i[q]] = js[q];
+          }
+          for (std::size_t i = 0; i < wants.size(); ++i) any = any || best[i] >= 0;
+          take(c);
+          // One marker of a shared colour at a time: the next is then placed by geometry.
+          if (mode == kShared && any) return true;
+        }
+        return any;
+      };
+      for (std::size_t guard = 0; guard < 2 * nm + 2; ++guard) {
+        if (round(kGeometry)) continue;
+        if (round(kSolo)) continue;
+        if (round(kShared)) continue;
+        break;
+      }
     }
-    if (rebuild) rgb_valid = yuv_valid = false;
+
+    // 4. Tracks, results, what was learned.
+    std::array<std::vector<double>, 3> ratios;
+    for (std::size_t k = 0; k < nm; ++k) {
+      Track& t = tracks[k];
+      MarkerResult& res = results[k];
+      const int ai = assigned[k];
+      if (ai < 0) {
+        res = MarkerResult{};
+        if (t.lost < (1 << 20)) ++t.lost;
+        t.streak = 0;
+        continue;
+      }
+      const std::size_t c = class_of[k];
+      ColourClass& cc = classes[c];
+      Blob& b = cands[c][std::size_t(ai)];
+      // A partly covered marker: its centre and the fraction seen from the disc its outline is
+      // part of, not from the centroid of what is left.
+      double cx = b.cx, cy = b.cy, seen = b.area / area_of(k), rad = b.radius;
+      const bool round = b.elong > 0.85 && b.fill > 0.85 && b.fill < 1.2;
+      if (seen < 0.9 || b.elong < 0.9 || b.fill < 0.9 || b.fill > 1.12) {
+        double fx, fy, fr;
+        if (fit_disc(rd, lut, b, radius_of(k), fx, fy, fr)) {
+          cx = fx, cy = fy, rad = fr;
+          seen = b.area / (kPi * fr * fr);
+        }
+      }
+      if (t.lost == 0) {
+        t.vx = 0.5 * t.vx + 0.5 * (cx - t.x);
+        t.vy = 0.5 * t.vy + 0.5 * (cy - t.y);
+      } else if (t.ever && t.lost < 4) {
+        t.vx = (cx - t.x) / (t.lost + 1);
+        t.vy = (cy - t.y) / (t.lost + 1);
+      } else {
+        t.vx = t.vy = 0;
+      }
+      // A jump is not a velocity.
+      if (dist(t.vx, t.vy) > opt.search_radius) t.vx = t.vy = 0;
+      t.x = cx, t.y = cy, t.lost = 0, t.ever = true;
+      t.seen_frame = frame_no;
+      ++t.streak;
+      const double cf = conf(b, k);
+      res.x = cx, res.y = cy, res.radius = rad, res.seen = seen;
+      res.confidence = cf;
+      res.visible = seen >= opt.min_seen_fraction && cf >= opt.min_confidence;
+      if (!res.visible) res.confidence = 0;
+      // Learn the marker's area from round, plausible blobs.
+      if (round && (t.area_n == 0 || (seen > 0.75 && seen < 1.33))) {
+        const double a = t.area_n < 5 ? 0.5 : 0.25;
+        t.area_ref = t.area_n == 0 ? b.area : t.area_ref + a * (b.area - t.area_ref);
+        ++t.area_n;
+      }
+      // Colour: chroma of the class, the marker's colour for the lighting.
+      if (round && res.visible && b.ncore > 4) {
+        const double mc = double(b.csum) / b.ncore;
+        cc.cref += 0.1 * (mc - cc.cref);
+        double rgb[3] = {double(b.c0) / b.ncore, double(b.c1) / b.ncore, double(b.c2) / b.ncore};
+        if (yuv) yuv_to_rgb(rgb[0], rgb[1], rgb[2], yuv_matrix, yuv_full, rgb[0], rgb[1], rgb[2]);
+        if (!t.ref_set && t.streak >= 3) {
+          for (int i = 0; i < 3; ++i) t.ref[std::size_t(i)] = rgb[i] / gain[std::size_t(i)];
+          t.ref_set = true;
+        } else if (t.ref_set && t.streak >= 3) {
+          for (int i = 0; i < 3; ++i)
+            if (t.ref[std::size_t(i)] > 8 && rgb[i] < 250)
+              ratios[std::size_t(i)].push_back(rgb[i] / t.ref[std::size_t(i)]);
+        }
+      }
+    }
+    for (auto& c : classes) c.knee = float(255.0 / (0.5 * std::max(20.0, c.cref)));
+    // Bones as seen now.
+    for (std::size_t bi = 0; bi < bones.size(); ++bi) {
+      const Bone& bn = profile.bones[bi];
+      const MarkerResult& a = results[bn.a];
+      const MarkerResult& b = results[bn.b];
+      if (!a.visible || !b.visible) continue;
+      BoneStat& s = bones[bi];
+      const double ox = b.x - a.x, oy = b.y - a.y, l = dist(ox, oy);
+      s.len = s.n == 0 ? l : s.len + 0.2 * (l - s.len);
+      s.len_max = std::max(s.len_max * 0.998, l);
+      s.ox = ox, s.oy = oy;
+      s.when = frame_no;
+      ++s.n;
+    }
+    // Strays: blobs of a marker colour that no marker took.
+    for (std::size_t c = 0; c < nc; ++c) {
+      ColourClass& cc = classes[c];
+      std::vector<char> updated(cc.strays.size(), 0);
+      for (Blob& b : cands[c]) {
+        if (b.taken || b.conf <= 0) continue;
+        // Only blobs that could be taken for one of the colour's markers are worth following.
+        double cf = 0;
+        for (std::size_t k : cc.members) cf = std::max(cf, conf(b, k));
+        if (cf < opt.min_confidence) continue;
+        if (b.stray >= 0 && !updated[std::size_t(b.stray)]) {
+          Stray& s = cc.strays[std::size_t(b.stray)];
+          const double dt = std::max(1.0, double(frame_no - s.last));
+          s.vx = 0.5 * s.vx + 0.5 * (b.cx - s.x) / dt;
+          s.vy = 0.5 * s.vy + 0.5 * (b.cy - s.y) / dt;
+          s.x = b.cx, s.y = b.cy;
+          s.hits = std::min(s.hits + 1, 1000);
+          s.last = frame_no;
+          updated[std::size_t(b.stray)] = 1;
+        } else if (cc.strays.size() < 16) {
+          cc.strays.push_back({b.cx, b.cy, 0, 0, 1, frame_no});
+          updated.push_back(1);
+        }
+      }
+      // Forget strays not seen for a while where the class was looked for.
+      std::erase_if(cc.strays, [&](const Stray& s) {
+        return frame_no - s.last > (scanned_full[c] ? 30u : 300u);
+      });
+    }
+    // Lighting: the median ratio of the markers' colours to their references, per channel.
+    if (profile.adapt > 0 && ratios[0].size() >= 3) {
+      bool changed = false;
+      for (int i = 0; i < 3; ++i) {
+        auto& v = ratios[std::size_t(i)];
+        std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+        const double m = std::clamp(v[v.size() / 2], 0.5, 2.0);
+        gain[std::size_t(i)] += profile.adapt * (m - gain[std::size_t(i)]);
+        if (std::fabs(gain[std::size_t(i)] / lut_gain[std::size_t(i)] - 1) > 0.03) changed = true;
+      }
+      // The Y'CbCr table is rebuilt when the light moved by more than 3 %; the RGB maps follow
+      // every change (cheap).
+      if (changed) yuv_valid = false;
+    }
   }
 
   void detect(const ImageView& im) {
@@ -897,8 +1522,16 @@ const std::vector<MarkerResult>& MarkerDetector::detect(const ImageView& image) 
 }
 
 HsvRange MarkerDetector::current_range(std::size_t k) const {
-  return impl_->classes.at(impl_->class_of_marker.at(k)).current;
+  // The profile's window as it applies to the camera's pixels: value scaled by the lighting.
+  HsvRange r = impl_->classes.at(impl_->class_of.at(k)).range;
+  const auto& g = impl_->gain;
+  const double lum = 0.299 * g[0] + 0.587 * g[1] + 0.114 * g[2];
+  if (r.v_lo > 0.0005) r.v_lo = std::clamp(r.v_lo * lum, 0.0, 1.0);
+  if (r.v_hi < 0.9995) r.v_hi = std::clamp(r.v_hi * lum, 0.0, 1.0);
+  return r;
 }
+
+std::array<double, 3> MarkerDetector::lighting() const { return impl_->gain; }
 
 // ---- drawing ----
 

@@ -1,28 +1,39 @@
 // Colour-marker detection and tracking on raw video planes (no conversion of the frame).
 //
 // How it works (docs/elements.md, "markertrack"):
-//  - a colour lookup table maps a pixel, quantised to 5 bits per channel (RGB for packed formats,
-//    Y'CbCr for planar ones, so I420 and NV12 are read on their Y and UV planes), to a colour class
-//    (markers of identical colour share a class) and a membership weight 1..255;
-//  - a tracked marker is searched for in a window of +-(search radius + size) around its
-//    constant-velocity prediction; markers not found in the previous frame are searched for on a
-//    grid over the whole frame (grid step about the marker radius, so every marker is hit);
-//  - every grid hit seeds a bounded scan-line flood fill at full resolution: the connected blob
-//    gives a sub-pixel centroid weighted by colour membership, its area and second moments;
-//  - confidence = size score (area against the expected pi r^2) x shape score (elongation and
-//    fill of the second-moment ellipse) x sqrt(colour score) (mean membership weight);
-//  - per colour class, tracked markers get blobs by a minimum-cost assignment on distance to the
-//    prediction (gated by the search radius) and confidence; a marker with no acceptable blob is
-//    reported missing, never invented; markers that were lost are reacquired within a gate that
-//    grows with the time they have been missing;
-//  - lighting drift: the mean colour of accepted blobs is followed slowly (rate `adapt` of the
-//    profile) and the class's HSV window is shifted by the drift from the first observation,
-//    bounded (hue +-10 degrees, saturation +-0.2, value +-0.3), the table rebuilt when it moved.
+//  - a colour lookup table maps a pixel (RGB for packed formats, Y'CbCr for planar ones, so I420
+//    and NV12 are read on their Y and UV planes; a coarse 5-bit table for the probes, a 6-bit one
+//    for the fills) to a colour class (markers of identical colour share a class) and a
+//    membership weight;
+//  - a marker found in the previous frame is looked for in a window around its constant-velocity
+//    prediction (wider when it moves fast); markers still missing are looked for in the same
+//    frame on a grid over the whole frame (step about the marker radius), or, when hidden for a
+//    while, within the figure's reach of the markers found (and the whole frame every 8th frame);
+//    every 16th frame the whole frame for all colours, so clutter is known before it is needed;
+//  - every probe hit seeds a bounded scan-line flood fill at full resolution: the connected blob
+//    gives a sub-pixel centroid weighted by colour membership, its area and second moments; a
+//    partly covered blob's centre comes from a circle fitted to the part of its outline that is
+//    the disc's own edge;
+//  - confidence = size score (area against the marker's learned area) x shape score x colour
+//    score; per colour class, blobs are assigned to markers at minimum cost (distance to the
+//    prediction, confidence); a marker with no acceptable blob is reported missing, never
+//    invented;
+//  - the figure's geometry (the profile's bones): a blob may not be farther from a found bone
+//    neighbour than that bone ever was, nor farther from any found marker than the figure's reach;
+//    markers of a shared colour are told apart by where their found neighbours put them;
+//  - blobs of a marker colour that no marker takes (clutter, distractors) are followed as
+//    strays, so that a lost marker is not reacquired on one;
+//  - lighting: per-channel gains (R, G, B) of the scene against the profile are followed slowly
+//    (rate `adapt` of the profile) from the median ratio of the found markers' colours to their
+//    references, bounded to [0.5, 2]; packed pixels are corrected channel by channel before the
+//    table, the Y'CbCr table is rebuilt for the gains; the windows themselves never move towards
+//    whatever colour they happen to take.
 //
 // Coordinates follow the continuous convention: pixel (i, j) covers [i, i+1) x [j, j+1), so the
 // centre of the top-left pixel is (0.5, 0.5).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -111,8 +122,10 @@ class MarkerDetector {
   // Finds every marker of the profile in the frame; one result per profile marker, in order.
   const std::vector<MarkerResult>& detect(const ImageView& image);
 
-  // The current (possibly drift-adapted) HSV window of marker k.
+  // Marker k's window as it applies to the camera's pixels now (value scaled by the lighting).
   HsvRange current_range(std::size_t k) const;
+  // The lighting against the profile's: gains of R, G and B (1 = as when the profile was made).
+  std::array<double, 3> lighting() const;
 
  private:
   struct Impl;
