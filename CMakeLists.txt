@@ -17,6 +17,7 @@ option(MIMIC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 option(MIMIC_TSAN "Build the elements and their tests with ThreadSanitizer" OFF)
 option(MIMIC_BUILD_TESTS "Build the tests" ON)
 option(MIMIC_BUILD_BENCH "Build the benchmarks" ON)
+option(MIMIC_FUZZ "Build the libFuzzer targets (clang; make fuzz)" OFF)
 
 include(GNUInstallDirs)
 
@@ -36,13 +37,23 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(MIMIC_PLUGIN_DIR ${CMAKE_BINARY_DIR}/lib/gstreamer-1.0)
 
 add_library(mimic_warnings INTERFACE)
-target_compile_options(mimic_warnings INTERFACE -Wall -Wextra -Wshadow=local
+target_compile_options(mimic_warnings INTERFACE -Wall -Wextra $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>
                                                 $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>
                                                 -Wcast-align -Wformat=2
                                                 # GCC 12 false positive on std::string (PR 105651)
-                                                -Wno-restrict)
+                                                $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
 if(MIMIC_WERROR)
   target_compile_options(mimic_warnings INTERFACE -Werror)
+endif()
+if(MIMIC_FUZZ)
+  # Everything instrumented for libFuzzer's coverage and checked by ASan and UBSan; only the fuzz
+  # targets (tests/fuzz/) link the fuzzer's main.
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MIMIC_FUZZ needs clang (make fuzz sets CC=clang CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 if(MIMIC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)

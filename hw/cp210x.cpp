@@ -4,7 +4,7 @@
 #include <iterator>
 #include <string>
 
-#include "core/error.hpp"
+#include "core/base/error.hpp"
 
 namespace mimic::hw::cp210x {
 

@@ -85,7 +85,7 @@ TEST(EvalCli, ClassifyGeneratedRecordings) {
                  d);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("spatial: accuracy 100.0%"), std::string::npos) << r.out;
-  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  const auto j = nlohmann::json::parse(mimic::read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["train_files"], 9);
   EXPECT_EQ(j["test_files"], 6);
   for (const char* space : {"spatial", "spatiotemporal"}) {
@@ -111,7 +111,7 @@ TEST(EvalCli, MsrAction3dLeaveOneSubjectOut) {
   const std::string json = (d / "loso.json").string();
   CliRun r = run({"eval", "msr-action3d", kDataDir, "--loso", "--json", json}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  const auto j = nlohmann::json::parse(mimic::read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["protocol"], "leave-one-subject-out among the training subjects 1,3,5,7,9");
   const auto& s = j["spaces"]["spatial"];
   // Only the training subjects are read: each subset's five folds test every one of them once.
@@ -137,7 +137,7 @@ TEST(EvalCli, MsrAction3dCrossSubjectScoresEveryTestSequence) {
   const std::string json = (d / "msr.json").string();
   CliRun r = run({"eval", "msr-action3d", kDataDir, "--json", json}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto j = nlohmann::json::parse(mimic::read_file(json));
+  const auto j = nlohmann::json::parse(mimic::read_file(json, {"a JSON file", 1u << 26}));
   ASSERT_TRUE(j["spaces"].contains("spatial"));
   EXPECT_FALSE(j["spaces"].contains("spatiotemporal"));  // the default configuration only
   const auto& s = j["spaces"]["spatial"];

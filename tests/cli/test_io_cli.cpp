@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
 
 #include "core/atomic_file.hpp"
 #include "core/layout_file.hpp"
@@ -82,7 +84,7 @@ TEST(IoCli, MarkersCheckGoodAndBadFiles) {
   EXPECT_EQ(r.err, bad + ":9:10: expected a number for 'a.y', found 'abc'\n");
   EXPECT_NE(r.out.find(bad + ": invalid\n"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("2 files: 1 valid, 1 invalid\n"), std::string::npos) << r.out;
-  nlohmann::json j = nlohmann::json::parse(read_file(json));
+  nlohmann::json j = nlohmann::json::parse(read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["valid"], 1);
   EXPECT_EQ(j["invalid"], 1);
   EXPECT_EQ(j["files"][0]["frames"], 2);
@@ -138,7 +140,12 @@ TEST(IoCli, ImportWholeMsrAction3d) {
   const std::string json = (d / "summary.json").string();
   RunResult r = run({"import", "msr-action3d", kDataDir, "-o", out.string(), "--json", json}, d);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err, "");  // no progress display when stderr is not a terminal
+  // Not a terminal: no bar; a slow import (a loaded machine) may print plain progress lines, and
+  // nothing else may be on stderr.
+  std::istringstream err_lines(r.err);
+  for (std::string line; std::getline(err_lines, line);)
+    EXPECT_EQ(line.rfind("importing: ", 0), 0u) << "not a progress line: " << line;
+  EXPECT_EQ(r.err.find('\r'), std::string::npos) << "a terminal's bar on a pipe";
   EXPECT_NE(r.out.find("msr-action3d: 567 input files, 567 marker files written"),
             std::string::npos)
       << r.out;
@@ -147,7 +154,7 @@ TEST(IoCli, ImportWholeMsrAction3d) {
   EXPECT_NE(r.out.find("all-zero sequences (written, every marker missing): a13_s09_e02\n"),
             std::string::npos)
       << r.out;
-  nlohmann::json j = nlohmann::json::parse(read_file(json));
+  nlohmann::json j = nlohmann::json::parse(read_file(json, {"a JSON file", 1u << 26}));
   EXPECT_EQ(j["input_files"], 567);
   EXPECT_EQ(j["frames"], 22797);
   EXPECT_EQ(j["missing"], 8725);
