@@ -241,6 +241,10 @@ struct Track {
   double x = 0, y = 0, vx = 0, vy = 0;
   double area_ref = 0;  // weighted area of the marker fully seen, px (learned)
   int area_n = 0;
+  // Fraction of that area in pixels of at least half the colour's chroma (the blob's core),
+  // learned with it: a blurred or compressed edge (chroma bleeding into whatever covers the
+  // marker) adds weight outside the core, the core stays where the edge is.
+  double core_ref = 0;
   int streak = 0;                // frames found in a row
   std::uint64_t seen_frame = 0;  // frame number it was last found in
   bool ref_set = false;
@@ -1359,6 +1363,11 @@ struct MarkerDetector::Impl {
       t.seen_frame = frame_no;
       ++t.streak;
       const double cf = conf(b, k);
+      // The edge of a partly covered marker is blurred (motion, a codec's chroma): the weight
+      // spilling over the cover makes it look more seen than it is. The core's share of the
+      // blob against the share a fully seen one has corrects for that.
+      if (t.core_ref > 0 && b.area > 0 && seen < 0.9)
+        seen *= std::clamp(double(b.ncore) / b.area / t.core_ref, 0.6, 1.15);
       res.x = cx, res.y = cy, res.radius = rad, res.seen = seen;
       res.confidence = cf;
       res.visible = seen >= opt.min_seen_fraction && cf >= opt.min_confidence;
@@ -1367,6 +1376,8 @@ struct MarkerDetector::Impl {
       if (round && (t.area_n == 0 || (seen > 0.75 && seen < 1.33))) {
         const double a = t.area_n < 5 ? 0.5 : 0.25;
         t.area_ref = t.area_n == 0 ? b.area : t.area_ref + a * (b.area - t.area_ref);
+        const double core = double(b.ncore) / std::max(1.0, b.area);
+        t.core_ref = t.area_n == 0 ? core : t.core_ref + a * (core - t.core_ref);
         ++t.area_n;
       }
       // Colour: chroma of the class, the marker's colour for the lighting.

@@ -99,8 +99,11 @@ struct DetectorOptions {
   double search_radius = 32;     // px around the prediction
   double min_confidence = 0.25;  // blobs below are not markers
   // A marker is reported only when its blob has at least this fraction of the area of the
-  // marker fully seen (partly hidden markers are still tracked, to keep their identity).
-  double min_seen_fraction = 0.55;
+  // marker fully seen (partly hidden markers are still tracked, to keep their identity). A
+  // marker more than half covered counts as hidden; the margin above 0.5 absorbs the error of
+  // the seen fraction on blurred and compressed edges (chosen on the capture benchmark's
+  // development takes: 0.55 reported 1 of 143 hidden markers, 0.6 none, at 0.1 point of found).
+  double min_seen_fraction = 0.6;
   int max_markers_per_colour = 4;  // a profile with more markers of one colour is refused
 };
 

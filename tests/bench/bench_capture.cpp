@@ -116,6 +116,8 @@ struct TakeResult {
 };
 
 int g_diag = 0;  // --diag N: print up to N failures per take
+// --min-seen F: the detector's min_seen_fraction (chosen on the development takes).
+DetectorOptions g_options;
 
 // Detector frames per CPU second on the takes' frames held in memory (all conditions, raw BGR).
 double cpu_now() {
@@ -134,7 +136,7 @@ void speed(const std::vector<capture::TakeSpec>& specs, const std::string& msr,
     const capture::Take take(s, msr);
     std::vector<cv::Mat> f(take.frames());
     for (std::size_t i = 0; i < f.size(); ++i) take.render(i, f[i]);
-    MarkerDetector det(capture::take_profile(take));
+    MarkerDetector det(capture::take_profile(take), g_options);
     volatile double sink = 0;
     const int reps = std::getenv("SPEED_REPS") ? std::atoi(std::getenv("SPEED_REPS")) : 3;
     for (int rep = 0; rep < reps; ++rep) {
@@ -222,7 +224,7 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
       scorer.frame(t, in_layout(opencv_track(bgr, ws)));
     }
   } else if (row.codec.empty()) {
-    MarkerDetector det(profile);
+    MarkerDetector det(profile, g_options);
     for (std::size_t i = 0; i < take.frames(); ++i) {
       const capture::FrameTruth t = take.render(i, bgr);
       const auto& res =
@@ -231,7 +233,7 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
       if (budget > 0) diagnose(t, res, to_layout, budget);
     }
   } else {
-    MarkerDetector det(profile);
+    MarkerDetector det(profile, g_options);
     std::vector<capture::FrameTruth> truths;
     capture_test::CodecRoundTrip rt(row.codec, take.spec().width, take.spec().height,
                                     take.spec().fps, [&](std::size_t i, const ImageView& v) {
@@ -306,12 +308,14 @@ int main(int argc, char** argv) {
       write_dir = next();
     else if (!std::strcmp(argv[i], "--diag"))
       g_diag = std::atoi(next().c_str());
+    else if (!std::strcmp(argv[i], "--min-seen"))
+      g_options.min_seen_fraction = std::atof(next().c_str());
     else if (!std::strcmp(argv[i], "--speed"))
       speed_only = true;
     else {
       std::fprintf(stderr,
                    "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
-                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR]\n");
+                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F]\n");
       return 2;
     }
   }
