@@ -290,8 +290,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   // lda-synth learns and plays what the camera saw (pixels), so its marker output, max-speed and
   // skeletonrender fit=none keep their units (docs/architecture.md, "Coordinates").
   try {
-    if (const auto t = mimic::gst::get_normalise_meta(buf))
-      mimic::denormalise(*layout, seq.X, *t);
+    if (const auto t = mimic::gst::get_normalise_meta(buf)) mimic::denormalise(*layout, seq.X, *t);
   } catch (const mimic::Error& e) {
     GST_ELEMENT_ERROR(self, STREAM, DECODE, ("A sequence's normalisation cannot be undone"),
                       ("%s", e.what()));
