@@ -962,11 +962,14 @@ IncrementalPca IncrementalPca::merge(const IncrementalPca& a_in, const Increment
     refuse("layouts differ");
   if (a.cfg_.forgetting != b.cfg_.forgetting) refuse("forgetting factors differ");
   if (a.preparation_ && b.preparation_ && !same_preparation(*a.preparation_, *b.preparation_)) {
-    std::string why;
+    // preparation_differences' lines start with the seqbuffer property ("normalise: the model was
+    // trained with ..., the stream has ..."); two models have no stream, so only the names are
+    // used.
+    std::string which;
     for (const std::string& d : preparation_differences(*a.preparation_, *b.preparation_))
-      why += "; " + d;
-    refuse("the models were trained on sequences prepared differently (" +
-           describe(*a.preparation_) + " vs " + describe(*b.preparation_) + ")" + why);
+      which += (which.empty() ? "" : ", ") + d.substr(0, d.find(':'));
+    refuse("the models were trained on sequences prepared differently (" + which + ": " +
+           describe(*a.preparation_) + " vs " + describe(*b.preparation_) + ")");
   }
   if (a.reconstructed() != b.reconstructed())
     refuse("on-line updates differ (" + to_string(a.cfg_.online_update) + " vs " +
