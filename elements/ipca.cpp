@@ -27,6 +27,7 @@
 
 #include "core/defaults.hpp"
 #include "core/error.hpp"
+#include "core/initial_set.hpp"
 #include "core/preparation.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
@@ -67,6 +68,8 @@ struct Settings {
       defaults().sample_threshold.relative ? ThresholdForm::relative : ThresholdForm::absolute;
   Mode mode = Mode::train;
   std::string model_location;
+  std::string initial_location;  // the off-line start's labelled recordings
+  std::string initial_ranges;    // their labels, when the frames carry none
   guint save_interval = 0;
   mimic::ClassifyBy classify_by = defaults().classify_by;
   guint store_per_class = guint(defaults().store_per_class);
@@ -97,6 +100,11 @@ struct State {
   std::map<std::string, std::uint64_t> learned_per_class;
   Mode mode = Mode::train;
   bool changed = false;  // learned anything since the load or the last save
+  // initial-location, read at start; learned by the off-line start once the caps say how the
+  // stream's sequences are prepared.
+  std::vector<mimic::MarkerFile> initial;
+  std::vector<mimic::LabelRange> initial_ranges;
+  std::string initial_location;
   GstSegment segment;
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
 };
@@ -245,12 +253,12 @@ gboolean ipca_start(GstBaseTransform* trans) {
   st->mode = s.mode;
   // Fail before the first sequence, not after the stream (`mimic run` checks the same before
   // start: pipelines/spec/preflight.cpp).
-  if (!exists && s.mode != Mode::train) {
+  if (!exists && s.mode != Mode::train && s.initial_location.empty()) {
     const char* mode = s.mode == Mode::classify ? "classify" : "self-train";
     if (s.model_location.empty())
       GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND,
                         ("ipca mode=%s needs a model: set model-location to a model learned with "
-                         "mode=train",
+                         "mode=train (or initial-location to labelled recordings)",
                          mode),
                         (nullptr));
     else
@@ -294,6 +302,30 @@ gboolean ipca_start(GstBaseTransform* trans) {
                         (nullptr));
     return FALSE;
   }
+  if (!s.initial_location.empty()) {
+    // The off-line start is the beginning of a model: a model that has learned is refused
+    // (before any frame), and the recordings are read now so that a bad file fails at start.
+    if (st->model->updates() > 0) {
+      GST_ELEMENT_ERROR(
+          self, LIBRARY, SETTINGS,
+          ("ipca initial-location \"%s\": the model \"%s\" has already learned %" G_GUINT64_FORMAT
+           " sequences; the off-line start begins a new model (unset "
+           "initial-location, or name a new model-location)",
+           s.initial_location.c_str(), s.model_location.c_str(), guint64(st->model->updates())),
+          (nullptr));
+      return FALSE;
+    }
+    st->initial = mimic::gst::reading("initial-location", s.initial_location, [&] {
+      return mimic::read_initial_recordings(s.initial_location);
+    });
+    if (!s.initial_ranges.empty())
+      st->initial_ranges = mimic::gst::reading("initial-ranges-location", s.initial_ranges, [&] {
+        return mimic::read_label_ranges(s.initial_ranges);
+      });
+    st->initial_location = s.initial_location;
+    GST_INFO_OBJECT(self, "initial-location %s: %zu recordings for the off-line start",
+                    s.initial_location.c_str(), st->initial.size());
+  }
   const mimic::Config cfg = st->model->config();
   st->model->on_growth([self, cfg](const mimic::GrowthEvent& g) {
     GST_INFO_OBJECT(self, "eigenspace grew: k %d -> %d", g.k_before, g.k_after);
@@ -305,6 +337,54 @@ gboolean ipca_start(GstBaseTransform* trans) {
   }
   Life::adopt(self, std::move(st));
   return TRUE;
+}
+
+// The paper's off-line start (section 4.1): the initial recordings, cut at their labels and
+// prepared as this stream's sequences are (the caps' preparation; caps without one: q frames, not
+// normalised), learned by one batch PCA before the first sequence of the stream.
+bool offline_start(GstIpca* self, State& st, const std::optional<mimic::PrepareConfig>& prep) {
+  mimic::PrepareConfig p;
+  if (prep) {
+    p = *prep;
+  } else {
+    p = mimic::default_preparation(*st.layout);
+    p.normalise = {};
+  }
+  p.frames = std::size_t(st.frames);
+  mimic::InitialSet set;
+  try {
+    set = mimic::initial_set(st.initial, *st.layout, p, st.initial_ranges);
+    st.model->start_offline(set.sequences);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS,
+                      ("ipca initial-location \"%s\": %s", st.initial_location.c_str(), e.what()),
+                      (nullptr));
+    return false;
+  }
+  std::map<std::string, std::uint64_t> per_class;
+  for (const mimic::Sequence& q : set.sequences) ++per_class[q.label];
+  st.initial.clear();
+  st.initial.shrink_to_fit();
+  st.changed = st.mode != Mode::classify;  // classify only reads: nothing is written
+  {
+    mimic::gst::ObjectLock lock(self);
+    self->settings->current_k = st.model->k();
+  }
+  GST_INFO_OBJECT(self, "off-line start from %s: %zu sequences of %zu classes (%zu runs refused)",
+                  st.initial_location.c_str(), set.sequences.size(), per_class.size(), set.dropped);
+  if (mimic::gst::copy(self, self->settings->post_messages)) {
+    GstStructure* classes = gst_structure_new_empty("classes");
+    for (const auto& [label, n] : per_class)
+      gst_structure_set(classes, label.c_str(), G_TYPE_UINT64, guint64(n), nullptr);
+    GstStructure* s = gst_structure_new("ipca-offline-start", "initial-location", G_TYPE_STRING,
+                                        st.initial_location.c_str(), "sequences", G_TYPE_UINT64,
+                                        guint64(set.sequences.size()), "refused", G_TYPE_UINT64,
+                                        guint64(set.dropped), "per-class", GST_TYPE_STRUCTURE,
+                                        classes, "k", G_TYPE_INT, st.model->k(), nullptr);
+    gst_structure_free(classes);
+    mimic::gst::post_element_message(GST_ELEMENT(self), s);
+  }
+  return true;
 }
 
 gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outcaps*/) {
@@ -383,6 +463,7 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
   if (prep && !m.preparation()) st.model->set_preparation(*prep);
   st.layout = *layout;
   st.frames = frames;
+  if (!st.initial.empty() && !offline_start(self, st, prep)) return FALSE;
   return TRUE;
 }
 
@@ -588,6 +669,19 @@ const mimic::gst::Properties<Settings>& properties() {
                 "properties), saved atomically at EOS and every save-interval updates; none when "
                 "unset",
                 &S::model_location, mimic::gst::PathKind::both, Mutable::ready)
+          .path("initial-location", "Initial labelled set",
+                "The paper's off-line start (section 4.1): labelled marker recordings (a marker "
+                "file with a label column, or a folder of .csv marker files), read at start, cut "
+                "at their label boundaries and prepared as the stream's sequences (the caps' "
+                "frames and normalise), learned by one batch PCA before the first sequence; the "
+                "stream is then learned on-line. Only for a new model (refused when model-location "
+                "holds one); in classify mode it stands in for the model. Empty: on-line from the "
+                "first sequence",
+                &S::initial_location, mimic::gst::PathKind::input, Mutable::ready)
+          .path("initial-ranges-location", "Initial labels",
+                "initial-location's labels as labelled time ranges (docs/formats.md), for "
+                "recordings whose frames carry none (empty: the recordings' own labels)",
+                &S::initial_ranges, mimic::gst::PathKind::input, Mutable::ready)
           .number("save-interval", "Save interval",
                   "Also save the model after every this many learned sequences (0: only at EOS)",
                   &S::save_interval, 0u, G_MAXUINT, Mutable::ready)
@@ -613,10 +707,12 @@ const mimic::gst::Properties<Settings>& properties() {
                   "A sequence is unknown when its reconstruction error exceeds this many times the "
                   "mean of the learned samples (0: never)",
                   &S::unknown, 0.0, G_MAXDOUBLE, Mutable::ready)
-          .number("unknown-distance", "Unknown distance",
-                  "classify-by=warped-neighbour: a sequence is unknown when its distance to the "
-                  "nearest class exceeds this many times the pooled within-class spread (0: never)",
-                  &S::unknown_distance, 0.0, G_MAXDOUBLE, Mutable::ready)
+          .number(
+              "unknown-distance", "Unknown distance",
+              "classify-by=warped-neighbour: a sequence is unknown when its distance to the "
+              "nearest class exceeds this many times the reference spread: the pooled within-class "
+              "spread, at least the between-class spread (0: never)",
+              &S::unknown_distance, 0.0, G_MAXDOUBLE, Mutable::ready)
           .number("gate-min-margin", "Gate: minimum margin",
                   "Self-training learns a sequence only when its margin over the runner-up is at "
                   "least this",

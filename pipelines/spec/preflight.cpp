@@ -215,6 +215,12 @@ class Checker {
     std::error_code ec;
     const bool exists = loc && fs::is_regular_file(*loc, ec);
     const std::string name = GST_ELEMENT_NAME(e);
+    const std::optional<std::string> initial = string_property(e, "initial-location");
+    if (!exists && initial) {  // the off-line start begins the model (docs/elements.md)
+      result.notes.push_back(name + ": the off-line start from " + quoted(show(*initial)) +
+                             (loc ? ", a new model " + quoted(show(*loc)) : std::string()));
+      return;
+    }
     if (!exists) {
       if (mode == "classify" || mode == "self-train") {
         if (!loc)

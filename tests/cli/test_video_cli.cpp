@@ -102,6 +102,23 @@ pipeline:
   - element: fakesink
 )";
 
+TEST_F(VideoCli, InitialLocationStandsInForTheModel) {
+  // ipca initial-location (the paper's off-line start): classify runs without a model file, from
+  // a labelled marker recording of the same figure; preflight notes it instead of refusing.
+  write(dir_ / "rec.yaml",
+        "launch: humanoidsrc repetitions=1 ! video/x-raw,format=BGR,width=160,height=120,"
+        "framerate=30/1 ! markerenc meta=truth ! filesink location=initial.csv\n");
+  ASSERT_EQ(mimic({"run", "rec.yaml", "-q"}, dir_).code, 0);
+  std::string yaml = kClassify;
+  const std::string model = "model-location: \"${model}\"";
+  yaml.replace(yaml.find(model), model.size(), model + ", initial-location: initial.csv");
+  write(dir_ / "i.yaml", yaml);
+  const Result r = timed({"run", "i.yaml", "--set", "model=none.mimic"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("ipca0: the off-line start from 'initial.csv'"));
+  EXPECT_FALSE(fs::exists(dir_ / "none.mimic"));  // classify: nothing written
+}
+
 TEST_F(VideoCli, MissingModelInClassifyOrSelfTrainModeFailsBeforeStart) {
   write(dir_ / "c.yaml", kClassify);
   for (const char* mode : {"classify", "self-train"}) {

@@ -11,7 +11,12 @@
 #include <string>
 #include <vector>
 
+#include "core/defaults.hpp"
+#include "core/initial_set.hpp"
+#include "core/ipca.hpp"
+#include "core/marker_csv.hpp"
 #include "core/markers.hpp"
+#include "core/preparation.hpp"
 #include "element_test_support.hpp"
 #include "elements/streams.hpp"
 
@@ -421,6 +426,153 @@ TEST_F(Ipca, ClassifyWithoutAModelFailsAtStart) {
   EXPECT_NE(err.find("the model does not exist; mode=classify starts from a learned model"),
             std::string::npos)
       << err;
+}
+
+// The off-line start's recordings: `rounds` rounds of the three classes, one after another, each
+// performance kFrames frames 0.2 s apart with its label on every frame.
+MarkerFile recording(int rounds, std::mt19937& rng) {
+  MarkerFile f;
+  f.header.layout = kLayout;
+  f.header.fps = 5.0;
+  double t = 0.0;
+  for (int r = 0; r < rounds; ++r)
+    for (int c = 0; c < 3; ++c) {
+      const Sequence s = make_sequence(c, rng, true);
+      for (int j = 0; j < kFrames; ++j, t += 0.2) {
+        Frame fr;
+        fr.time = t;
+        fr.label = s.label;
+        for (int m = 0; m < 2; ++m)
+          fr.markers.push_back(Marker::at(s.X(2 * m, j), s.X(2 * m + 1, j)));
+        f.frames.push_back(fr);
+      }
+    }
+  return f;
+}
+
+PrepareConfig stream_preparation() {
+  PrepareConfig p = default_preparation(kLayout);
+  p.frames = kFrames;
+  return p;
+}
+
+std::string prepared_caps() {
+  GstCaps* c = gst::sequence_caps(kLayout, stream_preparation());
+  gchar* s = gst_caps_to_string(c);
+  std::string out = s;
+  g_free(s);
+  gst_caps_unref(c);
+  return out;
+}
+
+TEST_F(Ipca, OfflineStartGivesCoresModel) {
+  // initial-location: the stream's model is core's start_offline() of the same recordings (cut
+  // and prepared as the caps say) followed by the same on-line updates, to rounding.
+  const std::string dir = tmp_dir();
+  const std::string csv = dir + "/initial.csv", path = dir + "/started.mimic";
+  std::filesystem::remove(path);
+  std::mt19937 rng(5);
+  write_marker_file(csv, recording(3, rng));
+  std::vector<Sequence> stream;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+
+  g_object_set(element_, "initial-location", csv.c_str(), "model-location", path.c_str(), "k", 3u,
+               nullptr);
+  start(prepared_caps());
+  for (std::size_t i = 0; i < stream.size(); ++i) {
+    GstBuffer* out = roundtrip(stream[i], int(i));
+    ASSERT_NE(out, nullptr);
+    gst_buffer_unref(out);
+  }
+  auto started = element_messages("ipca-offline-start");
+  ASSERT_EQ(started.size(), 1u);
+  guint64 n = 0;
+  EXPECT_TRUE(gst_structure_get_uint64(started[0], "sequences", &n));
+  EXPECT_EQ(n, 9u);  // 3 rounds of 3 classes
+  for (GstStructure* m : started) gst_structure_free(m);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  ASSERT_TRUE(std::filesystem::exists(path));
+
+  Config config = default_model_config();
+  config.k = 3;  // d = 4 here
+  IncrementalPca want(config);
+  want.set_layout(kLayout);
+  want.set_preparation(stream_preparation());
+  const InitialSet set = initial_set(read_initial_recordings(csv), kLayout, stream_preparation());
+  ASSERT_EQ(set.sequences.size(), 9u);
+  want.start_offline(set.sequences);
+  for (const Sequence& q : stream) want.update(q);
+
+  IncrementalPca got = IncrementalPca::load(path);
+  EXPECT_EQ(got.updates(), 21u);
+  ASSERT_EQ(got.updates(), want.updates());
+  EXPECT_LT((got.mean() - want.mean()).cwiseAbs().maxCoeff(), 1e-12);
+  const Eigen::VectorXd ge = got.eigenvalues(), we = want.eigenvalues();
+  ASSERT_EQ(ge.size(), we.size());
+  EXPECT_LT((ge - we).cwiseAbs().maxCoeff(), 1e-9 * we(0));
+  const Eigen::MatrixXd gb = got.basis(), wb = want.basis();
+  ASSERT_EQ(gb.cols(), wb.cols());
+  for (Eigen::Index j = 0; j < gb.cols(); ++j)  // eigenvectors up to their sign
+    EXPECT_GT(std::abs(gb.col(j).dot(wb.col(j))), 1.0 - 1e-9) << "eigen behaviour " << j;
+  // The eq. (7) bookkeeping is the off-line start's (every initial sample projected exactly into
+  // the batch eigenspace): the paper's on-line error matches, where the same sequences learned
+  // on-line from the first give another one (so the check tells the two starts apart).
+  const double err = want.method_reconstruction_error();
+  EXPECT_NEAR(got.method_reconstruction_error(), err, 1e-9 * (1 + err));
+  IncrementalPca online(config);
+  for (const Sequence& q : set.sequences) online.update(q);
+  for (const Sequence& q : stream) online.update(q);
+  EXPECT_GT(std::abs(online.method_reconstruction_error() - err), 1e-6 * (1 + err));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(Ipca, OfflineStartClassifiesWithoutAModelFile) {
+  // mode=classify with only initial-location: the initial set is the model.
+  const std::string dir = tmp_dir();
+  const std::string csv = dir + "/initial.csv";
+  std::mt19937 rng(9);
+  write_marker_file(csv, recording(4, rng));
+  g_object_set(element_, "initial-location", csv.c_str(), "k", 3u, nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  start(prepared_caps());
+  for (int c = 0; c < 3; ++c) {
+    GstBuffer* out = roundtrip(make_sequence(c, rng, false), c);
+    ASSERT_NE(out, nullptr) << error_text();
+    const auto cls = gst::get_classification_meta(out);
+    ASSERT_TRUE(cls.has_value());
+    EXPECT_EQ(cls->label, kLabels[c]);
+    gst_buffer_unref(out);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(Ipca, OfflineStartRefusesALearnedModelAndAMissingFileAtStart) {
+  const std::string dir = tmp_dir();
+  g_object_set(element_, "initial-location", (dir + "/none.csv").c_str(), nullptr);
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  std::string err = error_text();
+  EXPECT_NE(err.find("initial-location"), std::string::npos) << err;
+  EXPECT_NE(err.find("none.csv"), std::string::npos) << err;
+  gst_element_set_state(element_, GST_STATE_NULL);
+
+  // A model that has learned: the off-line start would be lost in it, so it is refused.
+  const std::string path = dir + "/learned.mimic", csv = dir + "/initial.csv";
+  std::mt19937 rng(3);
+  write_marker_file(csv, recording(2, rng));
+  Config config = default_model_config();
+  config.k = 3;
+  IncrementalPca m(config);
+  for (int c = 0; c < 3; ++c) m.update(make_sequence(c, rng, true));
+  m.save(path);
+  g_object_set(element_, "initial-location", csv.c_str(), "model-location", path.c_str(), nullptr);
+  EXPECT_EQ(gst_element_set_state(element_, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  err = error_text();
+  EXPECT_NE(err.find("has already learned 3 sequences; the off-line start begins a new model"),
+            std::string::npos)
+      << err;
+  gst_element_set_state(element_, GST_STATE_NULL);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
