@@ -102,8 +102,10 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
                 "Training sequences kept per class as exemplars (reservoir sample beyond)")
       ->capture_default_str()
       ->check(CLI::Range(std::size_t(1), std::size_t(1) << 20));
-  c->add_option("--unknown-distance", o.unknown_distance,
-                "Unknown when the distance exceeds this times the within-class spread (0: never)")
+  c->add_option(
+       "--unknown-distance", o.unknown_distance,
+       "Unknown when the distance exceeds this times the reference spread: the within-class "
+       "spread, at least the between-class spread (0: never)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   c->add_option("--unknown-recon", o.unknown_recon,

@@ -137,7 +137,7 @@ void print(const nlohmann::json& j) {
       << num(j["warp"]["velocity"].get<double>()) << ", mirror "
       << num(j["warp"]["mirror"].get<double>()) << "; unknown beyond distance "
       << num(j["unknown_distance"]["value"].get<double>())
-      << (j["unknown_distance"]["relative"].get<bool>() ? " x the within-class spread" : "") << ")";
+      << (j["unknown_distance"]["relative"].get<bool>() ? " x the reference spread" : "") << ")";
   o << "\n";
   o << "  prepared    "
     << (j["preparation"].is_null() ? std::string("not recorded")
