@@ -454,6 +454,8 @@ TEST(ElementPaths, EveryPathPropertyOfThePluginIsMarked) {
       {"markertrack.profile", gst::PathKind::input},
       {"seqbuffer.ranges-location", gst::PathKind::input},
       {"ipca.model-location", gst::PathKind::both},
+      {"ipca.initial-location", gst::PathKind::input},
+      {"ipca.initial-ranges-location", gst::PathKind::input},
       {"lda-synth.model-location", gst::PathKind::both},
       {"lda-synth.state-location", gst::PathKind::both},  // the deprecated alias
       {"servosink.profile", gst::PathKind::input},
