@@ -102,8 +102,9 @@ struct Config {
   ClassifyBy classify_by = ClassifyBy::class_mean;
   WarpConfig warp;  // warped_neighbour: band, velocity features, mirrored matches
   // warped_neighbour also: "unknown" when the distance to the nearest class exceeds this many times
-  // the pooled within-class spread sqrt(2 sum_c trace_c / sum_c n_c) (relative form; absolute: in
-  // distance units). 0 disables.
+  // the reference spread (relative form; absolute: in distance units): the pooled within-class
+  // spread sqrt(2 sum_c trace_c / sum_c n_c), at least the between-class spread
+  // sqrt(2 sum_c n_c |m_c - m|^2 / sum_c n_c) (docs/evaluation.md, session 6). 0 disables.
   Threshold unknown_distance{0.0, true};
   // "unknown" when the reconstruction error exceeds this: relative form = times the mean
   // reconstruction error of the samples learned so far; absolute = squared norm. 0 disables.
@@ -156,7 +157,7 @@ struct Classification {
   std::string label;      // nearest learned behaviour; empty when nothing is learned
   std::string runner_up;  // second nearest; empty when fewer than two classes
   double distance = std::numeric_limits<double>::infinity();  // in the eigenspace
-  double distance_relative = 0;     // distance / pooled within-class spread (see unknown_distance)
+  double distance_relative = 0;     // distance / the reference spread (see unknown_distance)
   bool mirrored = false;            // warped_neighbour: decided on the mirrored sequence
   double margin = 0;                // runner-up distance minus distance (infinity with one class)
   double recon_error = 0;           // ||X - m - E a||_F^2
