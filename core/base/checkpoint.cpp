@@ -7,7 +7,9 @@
 #include <cerrno>
 #include <cstring>
 #include <random>
+#include <vector>
 
+#include "core/base/crc32.hpp"
 #include "core/base/error.hpp"
 
 namespace mimic {
@@ -43,17 +45,22 @@ void save_generation(const WriterLock& lock, std::string_view bytes, std::string
   if (!next) throw Error(path + ": save_generation: not a container");
   remove_stale_temporaries(path);
   remove_stale_temporaries(previous_generation_path(path));
-  // Keep the current file as the previous generation when it is the one just before.
+  // Keep the current file (whatever it holds) as the previous generation, unless it already is
+  // this checkpoint (saved again after going back to it); with no current file, keep none.
   const FileKind any{"a state file", ~std::uint64_t(0)};
   std::optional<CheckpointId> current;
   try {
     current = peek_generation(path, any, magic);
   } catch (const Error&) {
-    current.reset();  // unreadable: not kept
+    current.reset();  // not a container of this magic (an old file, a damaged one): kept as is
   }
-  if (current && next->generation > 0 && current->lineage == next->lineage &&
-      current->generation + 1 == next->generation) {
-    const std::string prev = previous_generation_path(path);
+  struct stat st {};
+  const bool exists = ::stat(path.c_str(), &st) == 0;
+  const std::string prev = previous_generation_path(path);
+  if (!exists && ::unlink(prev.c_str()) != 0 && errno != ENOENT)
+    throw Error(prev + ": cannot remove the previous generation of a file that is gone: " +
+                std::strerror(errno));
+  if (exists && !(current && *current == *next)) {
     // A hidden temporary name beside it (removed first: a writer killed here left it).
     std::string tmp = temporary_pattern(prev);
     tmp.replace(tmp.size() - 6, 6, "link00");
@@ -110,6 +117,41 @@ std::string pair_of(const Container& c) {
   return p;
 }
 
+std::string with_pair_record(std::string_view bytes, std::string_view magic,
+                             std::string_view partner) {
+  if (!Container::peek(bytes, magic) || bytes.size() < kContainerHeader + 4)
+    throw Error("with_pair_record: not a container");
+  FieldWriter payload;
+  payload.str(partner);
+  FieldWriter w;
+  w.out.assign(bytes.substr(0, bytes.size() - 4));  // without the CRC
+  w.out.append(kPairTag, 4);
+  w.u16(1);
+  w.u16(1);  // optional: a reader that does not know it skips it
+  w.u64(payload.out.size());
+  w.out += payload.out;
+  const std::uint64_t total = w.out.size() + 4;
+  std::memcpy(w.out.data() + 16, &total, 8);
+  w.u32(crc32(w.out));
+  return std::move(w.out);
+}
+
+std::string partner_in(std::string_view bytes, std::string_view magic, const std::string& name) {
+  if (!Container::peek(bytes, magic) || bytes.size() < kContainerHeader + 4) return {};
+  // The tags it holds (a record is tag, u16 version, u16 flags, u64 length, then the length's
+  // bytes), so that the check below takes every record as known; parse() checks the rest.
+  std::vector<std::string> tags;
+  for (std::size_t pos = kContainerHeader; pos + 16 <= bytes.size() - 4;) {
+    std::uint64_t n = 0;
+    std::memcpy(&n, bytes.data() + pos + 8, 8);
+    tags.emplace_back(bytes.substr(pos, 4));
+    if (n > bytes.size() - 4 - pos - 16) break;
+    pos += 16 + n;
+  }
+  const std::vector<std::string_view> known(tags.begin(), tags.end());
+  return pair_of(Container::parse(bytes, magic, "state file", name, known));
+}
+
 CheckpointFile::CheckpointFile(std::string path, std::string_view magic, std::string_view who)
     : lock_(WriterLock::acquire(path, who)), magic_(magic) {}
 
@@ -143,6 +185,55 @@ void restore_previous(const WriterLock& lock) {
 }
 
 }  // namespace
+
+std::string rewind_leader(const WriterLock& leader, std::string_view leader_magic,
+                          const std::string& follower, std::string_view follower_magic,
+                          const FileKind& kind,
+                          const std::function<bool(std::string_view)>& names_follower) {
+  if (!leader.held()) throw Error("rewind_leader: the lock is not held");
+  const std::string& path = leader.path();
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return {};
+  std::optional<CheckpointId> l, f, p;
+  std::string bytes;
+  try {
+    bytes = read_file(path, kind);
+    l = Container::peek(bytes, leader_magic);
+  } catch (const Error&) {
+    return {};  // the loader reports what is wrong with it
+  }
+  if (!l || l->lineage == 0 || !names_follower(bytes)) return {};
+  try {
+    f = peek_generation(follower, kind, follower_magic);
+  } catch (const Error&) {
+    f.reset();
+  }
+  if (f && *f == *l) return {};
+  const std::string prev = previous_generation_path(path);
+  const bool has_prev = ::stat(prev.c_str(), &st) == 0;
+  if (has_prev) {
+    bool paired_before = false;
+    try {
+      const std::string pb = read_file(prev, kind);
+      p = Container::peek(pb, leader_magic);
+      paired_before = names_follower(pb);
+    } catch (const Error&) {
+      p.reset();
+    }
+    if (paired_before && !(p && f && *p == *f))
+      return path + " (checkpoint " + std::to_string(l->generation) + ") and " + follower + " (" +
+             (f ? "checkpoint " + std::to_string(f->generation) : std::string("none")) +
+             ") were saved apart (one learned without the other): left as they are";
+    restore_previous(leader);
+    return path + " went back from checkpoint " + std::to_string(l->generation) +
+           " to the file it replaced, the checkpoint " + follower +
+           " holds (the run before stopped between their two saves)";
+  }
+  if (::unlink(path.c_str()) != 0)
+    throw Error(path + ": cannot remove an unfinished first checkpoint: " + std::strerror(errno));
+  return path + " was removed: its first checkpoint " + std::to_string(l->generation) +
+         " never reached " + follower + " (the run before stopped between their two saves)";
+}
 
 std::string reconcile_pair(const std::string& follower, std::string_view follower_magic,
                            const std::string& leader, std::string_view leader_magic,

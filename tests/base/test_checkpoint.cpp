@@ -177,3 +177,116 @@ TEST(CheckpointPair, ThePartnerPathRidesInAnOptionalRecord) {
   EXPECT_EQ(mimic::pair_of(mimic::Container::parse(s, "MIMICLDA", "a test state", "t", {"BODY"})),
             "");
 }
+
+namespace {
+// A leader file of checkpoint `id`; naming `follower` in its PAIR record when not empty.
+std::string leader_file(CheckpointId id, const std::string& body, const std::string& follower) {
+  mimic::ContainerWriter w("MIMICPCA", id);
+  if (!follower.empty()) mimic::write_pair_record(w, follower);
+  w.record("BODY", 1).str(body);
+  return w.finish();
+}
+std::string leader_body(const std::string& path) {
+  const std::string bytes = mimic::read_file(path, kKind);  // the container refers to it
+  const auto c = mimic::Container::parse(bytes, "MIMICPCA", "t", path, {"BODY", mimic::kPairTag});
+  return c.require("BODY").str(1000, "body");
+}
+struct LeaderPair {
+  fs::path d;
+  std::string model, state;
+  explicit LeaderPair(const char* name)
+      : d(mimic::test::fresh_dir(name)),
+        model((d / "m.mimic").string()),
+        state((d / "s.lda").string()) {}
+  ~LeaderPair() { fs::remove_all(d); }
+  void save_model(CheckpointId id, const std::string& body, bool names) {
+    auto l = mimic::WriterLock::acquire(model, "t");
+    mimic::save_generation(l, leader_file(id, body, names ? state : ""), "MIMICPCA");
+  }
+  void save_state(CheckpointId id) {
+    auto l = mimic::WriterLock::acquire(state, "t");
+    mimic::save_generation(l, gen_file("MIMICLDA", id, "s"), "MIMICLDA");
+  }
+  std::string rewind() {
+    auto l = mimic::WriterLock::acquire(model, "ipca");
+    return mimic::rewind_leader(l, "MIMICPCA", state, "MIMICLDA", kKind, [&](std::string_view b) {
+      return mimic::pair_of(mimic::Container::parse(b, "MIMICPCA", "t", "t",
+                                                    {"BODY", mimic::kPairTag})) == state;
+    });
+  }
+};
+}  // namespace
+
+// ipca saves its model (the leader, naming lda-synth's state) first, then lda-synth its state as
+// the same checkpoint. A run killed between the two leaves the model one checkpoint ahead: at the
+// next start ipca goes back to the file that save replaced.
+TEST(CheckpointLeader, ACheckpointTheFollowerNeverReachedIsTakenBack) {
+  LeaderPair p("leader-ahead");
+  const std::uint64_t L = mimic::new_lineage();
+  for (std::uint64_t g = 1; g <= 3; ++g) {
+    p.save_model({g, L}, "model " + std::to_string(g), true);
+    p.save_state({g, L});
+  }
+  EXPECT_EQ(p.rewind(), "");  // consistent
+  p.save_model({4, L}, "model 4", true);
+  const std::string said = p.rewind();
+  EXPECT_NE(said.find("went back from checkpoint 4"), std::string::npos) << said;
+  EXPECT_EQ(leader_body(p.model), "model 3");
+  EXPECT_EQ(at(p.model, "MIMICPCA"), at(p.state, "MIMICLDA"));
+  EXPECT_EQ(p.rewind(), "");
+}
+
+TEST(CheckpointLeader, AnUnfinishedFirstCheckpointGoesBackToTheFileBeforeThePair) {
+  {
+    // The very first save of the model was the checkpoint: the model goes (nothing before it).
+    LeaderPair p("leader-first");
+    p.save_model({1, 9}, "model 1", true);
+    const std::string said = p.rewind();
+    EXPECT_NE(said.find("was removed"), std::string::npos) << said;
+    EXPECT_FALSE(fs::exists(p.model));
+    EXPECT_FALSE(fs::exists(mimic::previous_generation_path(p.model)));
+  }
+  {
+    // A model learned without a follower (ipca alone, or mimic 0.1's plain save) was continued as
+    // the first checkpoint of a pair: back to that model.
+    LeaderPair p("leader-first-pair");
+    p.save_model({0, 0}, "plain", false);
+    p.save_model({1, 9}, "paired 1", true);
+    EXPECT_NE(p.rewind().find("went back"), std::string::npos);
+    EXPECT_EQ(leader_body(p.model), "plain");
+    p.save_model({5, 3}, "alone 5", false);
+    p.save_model({6, 3}, "paired 6", true);
+    p.save_state({2, 7});  // a state of its own, saved apart before
+    EXPECT_NE(p.rewind().find("went back"), std::string::npos);
+    EXPECT_EQ(leader_body(p.model), "alone 5");
+  }
+}
+
+TEST(CheckpointLeader, FilesSavedApartOrNotPairedAreLeftAlone) {
+  LeaderPair p("leader-apart");
+  p.save_model({4, 2}, "model 4", true);
+  p.save_model({5, 2}, "model 5", true);
+  p.save_state({2, 2});  // far behind: the model learned on without the state
+  const std::string said = p.rewind();
+  EXPECT_NE(said.find("saved apart"), std::string::npos) << said;
+  EXPECT_EQ(leader_body(p.model), "model 5");
+  p.save_model({6, 2}, "model 6", false);  // names no follower: not a pair's leader
+  EXPECT_EQ(p.rewind(), "");
+  EXPECT_EQ(leader_body(p.model), "model 6");
+}
+
+TEST(Checkpoint, ThePreviousFileIsAlwaysTheOneTheLastSaveReplaced) {
+  const fs::path d = mimic::test::fresh_dir("prev");
+  const std::string path = (d / "s.bin").string(), prev = mimic::previous_generation_path(path);
+  {
+    auto lock = mimic::WriterLock::acquire(path, "test");
+    mimic::save_generation(lock, file({3, 1}, "a"), "MIMICTST");
+    mimic::save_generation(lock, file({1, 2}, "b"),
+                           "MIMICTST");  // another lineage: kept all the same
+    EXPECT_EQ(body_of(mimic::read_file(prev, kKind)), "a");
+    fs::remove(path);
+    mimic::save_generation(lock, file({2, 2}, "c"), "MIMICTST");  // created: no previous file
+    EXPECT_FALSE(fs::exists(prev));
+  }
+  fs::remove_all(d);
+}
