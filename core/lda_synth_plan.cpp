@@ -181,21 +181,36 @@ SynthSession::SynthSession(SynthOptions options)
 
 bool SynthSession::load() {
   const std::string& path = o_.model_location;
-  if (path.empty() || !std::filesystem::exists(path)) return false;
-  LdaModel loaded = LdaModel::load(path);
+  if (path.empty()) return false;
+  file_.emplace(path, "MIMICLDA", "lda-synth");
+  if (!std::filesystem::exists(path)) return false;
+  const std::string bytes = read_file(path, kLdaStateFileKind);
+  LdaModel loaded = LdaModel::deserialise(bytes, path);
   if (loaded.options().space != o_.lda.space)
     throw Error(path + " holds a " + std::string(to_string(loaded.options().space)) +
                 " model, but space=" + std::string(to_string(o_.lda.space)));
   model_ = std::move(loaded);
   loaded_ = true;
+  if (partner_in(bytes, "MIMICLDA", path).empty())
+    if (auto id = LdaModel::checkpoint_of(bytes)) file_->continue_from(*id);
   if (model_.layout()) layout_ = model_.layout();
   return true;
 }
 
 void SynthSession::save() {
-  if (o_.model_location.empty() || model_.classes() == 0) return;
+  if (!file_ || model_.classes() == 0 || (paired_ && !changed_)) return;
   if (layout_ && !model_.layout()) model_.set_layout(*layout_);
-  model_.save(o_.model_location);
+  const CheckpointId id = file_->next();
+  file_->save(model_.serialise(id), id);
+  changed_ = false;
+}
+
+void SynthSession::save_checkpoint(const std::string& leader, CheckpointId id) {
+  if (!file_) return;
+  if (layout_ && !model_.layout()) model_.set_layout(*layout_);
+  file_->save(with_pair_record(model_.serialise(id), "MIMICLDA", leader), id);
+  paired_ = true;
+  changed_ = false;
 }
 
 std::optional<SynthProblem> SynthSession::set_stream(const Layout& layout, int frames) {
@@ -230,6 +245,7 @@ SynthSession::Learned SynthSession::learn(Sequence seq, const std::optional<Deci
   if (!r.as.empty()) {
     seq.label = r.as;
     model_.add(seq);
+    changed_ = true;
     if (seq.t_end > seq.t_begin) {
       span_sum_ += seq.t_end - seq.t_begin;
       ++span_count_;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/base/checkpoint.hpp"
 #include "core/blend.hpp"
 #include "core/lda.hpp"
 #include "core/markers.hpp"
@@ -159,12 +160,18 @@ class SynthSession {
   const std::optional<Layout>& layout() const { return layout_; }
   int frames() const { return frames_; }  // q of the stream (0 before its caps)
 
-  // Loads model_location when it names a file that exists (false otherwise). Throws mimic::Error:
-  // a damaged file, or "F holds a spatial model, but space=spatiotemporal".
+  // Takes model_location's writer lock (held until the session ends: a second writer is refused)
+  // and loads the file when it exists (false otherwise). Throws mimic::Error: another process
+  // writes it, a damaged file, or "F holds a spatial model, but space=spatiotemporal".
   bool load();
   bool loaded() const { return loaded_; }
-  // Saves model_location (atomically, with the layout) when it is set and a class was learned.
+  // The state is saved as checkpoints (core/base/checkpoint.hpp). Following ipca's model (a pair:
+  // save_checkpoint at each of the model's checkpoints, naming it in the PAIR record), or else as
+  // a series of its own. save(), at the end: when model_location is set and a class was learned
+  // (after save_checkpoint: only when something was learned since). A state loaded from a pair's
+  // checkpoint starts a series of its own, so that its own saves never pass for the model's.
   void save();
+  void save_checkpoint(const std::string& leader, CheckpointId id);
 
   // The stream's sequences: `layout`, `frames` each. What does not fit the learned statistics
   // (their shape, the marker names, or the bones), else nullopt and the stream is taken.
@@ -203,6 +210,9 @@ class SynthSession {
   std::optional<Layout> layout_;
   int frames_ = 0;
   bool loaded_ = false;
+  std::optional<CheckpointFile> file_;
+  bool paired_ = false;   // saved as a checkpoint of the leader in this session
+  bool changed_ = false;  // learned since the load or the last save
   double span_sum_ = 0;
   std::size_t span_count_ = 0;
   bool warned_unlearned_ = false, warned_unanswered_ = false;

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.hpp"
+#include "core/marker_csv.hpp"
 
 namespace mimic {
 
@@ -22,7 +23,8 @@ Layout::Layout(std::vector<std::string> names, int dims, std::vector<Bone> bones
   if (names_.empty()) throw Error("layout: no markers");
   for (std::size_t i = 0; i < names_.size(); ++i) {
     if (!valid_name(names_[i]))
-      throw Error("layout: marker name '" + names_[i] + "' is not made of [A-Za-z0-9_.]");
+      throw Error("layout: marker name '" + printable_excerpt(names_[i]) +
+                  "' is not made of [A-Za-z0-9_.]");
     for (std::size_t j = 0; j < i; ++j)
       if (names_[j] == names_[i])
         throw Error("layout: marker name '" + names_[i] + "' appears twice");
@@ -81,10 +83,11 @@ Layout Layout::from_strings(std::string_view names, int dims, std::string_view b
   for (const std::string& tok : split(bones, ',')) {
     std::size_t dash = tok.find('-');
     if (dash == std::string::npos)
-      throw Error("layout: bone '" + tok + "' is not of the form name-name");
+      throw Error("layout: bone '" + printable_excerpt(tok) + "' is not of the form name-name");
     auto a = tmp.index_of(std::string_view(tok).substr(0, dash));
     auto c = tmp.index_of(std::string_view(tok).substr(dash + 1));
-    if (!a || !c) throw Error("layout: bone '" + tok + "' names a marker not in the layout");
+    if (!a || !c)
+      throw Error("layout: bone '" + printable_excerpt(tok) + "' names a marker not in the layout");
     b.push_back({*a, *c});
   }
   return Layout(std::move(n), dims, std::move(b));

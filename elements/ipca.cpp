@@ -24,7 +24,9 @@
 #include <optional>
 #include <string>
 
+#include "core/base/checkpoint.hpp"
 #include "core/error.hpp"
+#include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/enums.hpp"
@@ -63,6 +65,9 @@ struct Settings {
   bool post_messages = true;
   guint64 sequences = 0, classified = 0, learned = 0;  // since the last start
   gint current_k = 0;
+  // lda-synth's state file, when one downstream follows the model's checkpoints (its query
+  // before this element starts); taken by the next start.
+  std::string follower;
 };
 
 // The streaming thread's, between start() and stop().
@@ -78,6 +83,14 @@ struct State {
   std::map<std::string, std::uint64_t> learned_per_class;
   Mode mode = Mode::train;
   bool changed = false;  // learned anything since the load or the last save
+  // model-location's writer lock (from start to stop: a second writer is refused) and the
+  // numbering of its checkpoints. With a follower (lda-synth's state), each checkpoint names it
+  // and is announced downstream after the sequences it holds, so that the follower saves the same
+  // checkpoint (elements/checkpoint_pair.hpp).
+  std::optional<mimic::CheckpointFile> file;
+  std::string leader;                         // model-location, absolute
+  std::string follower;                       // "" when none follows
+  std::optional<mimic::CheckpointId> unsent;  // saved, not yet announced
   GstSegment segment;
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
 };
@@ -169,14 +182,21 @@ mimic::Config make_config(const Settings& s) {
 
 double to_seconds(GstClockTime t) { return double(t) / double(GST_SECOND); }
 
+// Saves the model as the next checkpoint (announced to the follower by announce_checkpoint).
 bool save_model(GstIpca* self, State& st) {
-  if (st.location.empty() || !st.model || !st.changed) return true;
+  if (!st.file || !st.model || !st.changed) return true;
   try {
-    st.model->save(st.location);
+    const mimic::CheckpointId id = st.file->next();
+    std::string bytes = st.model->serialise(id);
+    if (!st.follower.empty()) bytes = mimic::with_pair_record(bytes, "MIMICPCA", st.follower);
+    st.file->save(bytes, id);
     st.since_save = 0;
     st.changed = false;
-    GST_INFO_OBJECT(self, "saved the model (%" G_GUINT64_FORMAT " updates) to %s",
-                    guint64(st.model->updates()), st.location.c_str());
+    if (!st.follower.empty()) st.unsent = id;
+    GST_INFO_OBJECT(self,
+                    "saved the model (%" G_GUINT64_FORMAT
+                    " updates) to %s as checkpoint %" G_GUINT64_FORMAT,
+                    guint64(st.model->updates()), st.location.c_str(), guint64(id.generation));
     return true;
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, WRITE,
@@ -184,6 +204,41 @@ bool save_model(GstIpca* self, State& st) {
                       ("%s", e.what()));
     return false;
   }
+}
+
+// After the buffers a checkpoint holds have gone downstream: tells the follower to save its state
+// as the same checkpoint (a serialized event, so it comes after those buffers through a queue).
+void announce_checkpoint(GstIpca* self, State& st) {
+  if (!st.unsent) return;
+  const mimic::gst::CheckpointNotice c{st.leader, *st.unsent};
+  st.unsent.reset();
+  gst_pad_push_event(GST_BASE_TRANSFORM_SRC_PAD(self), mimic::gst::checkpoint_event(c));
+}
+
+// lda-synth's query (elements/checkpoint_pair.hpp): when this element saves its
+// model, it answers with the model's path and leads the pair from its next start.
+gboolean ipca_query(GstBaseTransform* trans, GstPadDirection direction, GstQuery* query) {
+  auto* self = GST_IPCA(trans);
+  const GstStructure* q = GST_QUERY_TYPE(query) == GST_QUERY_CUSTOM && direction == GST_PAD_SRC
+                              ? gst_query_get_structure(query)
+                              : nullptr;
+  if (q && gst_structure_has_name(q, mimic::gst::kCheckpointFollowerQuery)) {
+    const char* follower = gst_structure_get_string(q, "follower");
+    std::string location;
+    {
+      mimic::gst::ObjectLock lock(self);
+      if (self->settings->mode != Mode::classify) location = self->settings->model_location;
+      if (follower && !location.empty()) self->settings->follower = follower;
+    }
+    if (follower && !location.empty()) {
+      std::error_code ec;
+      const auto abs = std::filesystem::absolute(location, ec).lexically_normal();
+      gst_structure_set(gst_query_writable_structure(query), "leader", G_TYPE_STRING,
+                        (ec ? location : abs.string()).c_str(), nullptr);
+      return TRUE;
+    }
+  }
+  return GST_BASE_TRANSFORM_CLASS(gst_ipca_parent_class)->query(trans, direction, query);
 }
 
 void post_growth(GstIpca* self, const mimic::GrowthEvent& g, const mimic::Config& cfg) {
@@ -205,6 +260,7 @@ gboolean ipca_start(GstBaseTransform* trans) {
     mimic::gst::ObjectLock lock(self);
     self->settings->sequences = self->settings->classified = self->settings->learned = 0;
     s = *self->settings;
+    self->settings->follower.clear();
   }
   auto st = std::make_unique<State>();
   st->location = s.model_location;
@@ -247,9 +303,45 @@ gboolean ipca_start(GstBaseTransform* trans) {
       return FALSE;
     }
   }
+  bool present = exists;
+  if (!s.model_location.empty() && s.mode != Mode::classify) {
+    const std::string& path = s.model_location;
+    try {
+      st->file.emplace(path, "MIMICPCA", "ipca");
+    } catch (const mimic::Error& e) {
+      GST_ELEMENT_ERROR(self, RESOURCE, OPEN_WRITE,
+                        ("ipca model-location \"%s\": %s", path.c_str(), e.what()), (nullptr));
+      return FALSE;
+    }
+    std::error_code ec;
+    const auto abs = std::filesystem::absolute(path, ec).lexically_normal();
+    st->leader = ec ? path : abs.string();
+    st->follower = s.follower;
+    if (exists && !st->follower.empty()) {
+      // A checkpoint the follower never reached (the run before stopped between the two saves)
+      // is taken back before loading.
+      const std::string said = mimic::rewind_leader(
+          st->file->lock(), "MIMICPCA", st->follower, "MIMICLDA", mimic::kModelFileKind,
+          [&](std::string_view bytes) {
+            try {
+              return mimic::partner_in(bytes, "MIMICPCA", path) == st->follower;
+            } catch (const mimic::Error&) {
+              return false;
+            }
+          });
+      if (!said.empty()) {
+        GST_ELEMENT_WARNING(self, RESOURCE, READ, ("%s", said.c_str()), (nullptr));
+        present = mimic::gst::reading("model-location", path,
+                                      [&] { return std::filesystem::exists(path); });
+      }
+    }
+  }
   try {
-    if (exists) {
-      st->model.emplace(mimic::IncrementalPca::load(s.model_location));
+    if (present) {
+      const std::string bytes = mimic::read_file(s.model_location, mimic::kModelFileKind);
+      st->model.emplace(mimic::IncrementalPca::deserialise(bytes, s.model_location));
+      if (st->file)
+        if (auto id = mimic::IncrementalPca::checkpoint_of(bytes)) st->file->continue_from(*id);
       st->loaded = true;
       GST_INFO_OBJECT(self, "loaded %s: k %d, %" G_GUINT64_FORMAT " updates",
                       s.model_location.c_str(), st->model->k(), guint64(st->model->updates()));
@@ -257,7 +349,7 @@ gboolean ipca_start(GstBaseTransform* trans) {
       st->model.emplace(make_config(s));
     }
   } catch (const std::exception& e) {
-    if (exists)
+    if (present)
       GST_ELEMENT_ERROR(self, RESOURCE, READ,
                         ("Could not load the model \"%s\".", s.model_location.c_str()),
                         ("%s", e.what()));
@@ -379,6 +471,7 @@ gboolean ipca_sink_event(GstBaseTransform* trans, GstEvent* event) {
       // posted, and EOS goes on.
       if (self->state) {
         save_model(self, *self->state);
+        announce_checkpoint(self, *self->state);
         post_summary(self, *self->state);
       }
       break;
@@ -411,6 +504,7 @@ void post_classification(GstIpca* self, const State& st, GstBuffer* buf,
 GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
   auto* self = GST_IPCA(trans);
   State& st = *self->state;
+  announce_checkpoint(self, st);  // the sequences before this one are downstream
   if (!st.layout) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No caps before the first sequence."), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
@@ -592,6 +686,7 @@ static void gst_ipca_class_init(GstIpcaClass* klass) {
   trans->stop = guard<Life::stop<GstBaseTransform>, "stop">;
   trans->set_caps = guard<ipca_set_caps, "set_caps">;
   trans->sink_event = guard<ipca_sink_event, "sink event">;
+  trans->query = guard<ipca_query, "query">;
   trans->transform_ip = guard<ipca_transform_ip, "transform_ip">;
   trans->passthrough_on_same_caps = FALSE;
 }

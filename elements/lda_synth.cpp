@@ -8,6 +8,7 @@
 // sequence, with no relation to the input rate, so none of GstBaseTransform applies.
 #include <gst/gst.h>
 
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -15,6 +16,7 @@
 
 #include "core/error.hpp"
 #include "core/lda_synth_plan.hpp"
+#include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
 #include "elements/enums.hpp"
@@ -162,6 +164,39 @@ bool save_model(GstLdaSynth* self, State& st) {
                       ("file %s", st.cfg.model_location.c_str()));
     return false;
   }
+}
+
+// The state saved as checkpoint `at` of ipca's model (the pair's follower).
+bool save_checkpoint(GstLdaSynth* self, State& st, const mimic::gst::CheckpointNotice& at) {
+  try {
+    mimic::gst::writing("model-location", st.cfg.model_location,
+                        [&] { st.session.save_checkpoint(at.leader, at.id); });
+    GST_INFO_OBJECT(self, "saved the state as checkpoint %" G_GUINT64_FORMAT " of %s",
+                    guint64(at.id.generation), at.leader.c_str());
+    return true;
+  } catch (const mimic::gst::PropertyError& e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.message().c_str()),
+                      ("file %s", st.cfg.model_location.c_str()));
+    return false;
+  }
+}
+
+// Tells an ipca upstream that saves its model that this state follows its checkpoints
+// (elements/checkpoint_pair.hpp): ipca then names it in its model, announces each checkpoint,
+// and at start takes back a checkpoint this state never reached. Sent from start(), before ipca
+// starts (a bin starts its sinks first).
+void tell_the_leader(GstLdaSynth* self, const std::string& path) {
+  const std::string abs = mimic::gst::reading("model-location", path, [&] {
+    return std::filesystem::absolute(path).lexically_normal().string();
+  });
+  GstQuery* q = gst_query_new_custom(
+      GST_QUERY_CUSTOM, gst_structure_new(mimic::gst::kCheckpointFollowerQuery, "follower",
+                                          G_TYPE_STRING, abs.c_str(), nullptr));
+  if (gst_pad_peer_query(self->sinkpad, q)) {
+    const char* leader = gst_structure_get_string(gst_query_get_structure(q), "leader");
+    GST_INFO_OBJECT(self, "the state follows the checkpoints of %s", leader ? leader : "?");
+  }
+  gst_query_unref(q);
 }
 
 // A message at the input's position (the end of the last sequence).
@@ -420,6 +455,14 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
     case GST_EVENT_GAP:
       gst_event_unref(event);  // input time says nothing about the output's
       return TRUE;
+    case GST_EVENT_CUSTOM_DOWNSTREAM:
+      if (const auto at = mimic::gst::parse_checkpoint_event(event)) {
+        // ipca saved its model as checkpoint `at`, holding the sequences before this event: the
+        // state is saved as the same checkpoint. Not forwarded.
+        gst_event_unref(event);
+        return save_checkpoint(self, st, *at) ? TRUE : FALSE;
+      }
+      return gst_pad_event_default(pad, parent, event);
     default:
       return gst_pad_event_default(pad, parent, event);
   }
@@ -566,6 +609,7 @@ bool start(GstElement* element) {
                       ("file %s", path.c_str()));
     return false;
   }
+  if (!path.empty()) tell_the_leader(self, path);
   auto st = std::make_unique<State>(cfg, std::move(*session));
   mimic::gst::StreamLock lock(self->sinkpad);
   Life::adopt(self, std::move(st));

@@ -42,3 +42,21 @@ TEST(Sequence, FromFramesIsDimsByFramesMatrix) {
   frames[1].markers[1] = Marker{};
   EXPECT_THROW(Sequence::from_frames(l, frames), Error);
 }
+
+// make fuzz (lda_state) found it: a layout read from a state file quoted a bone holding a newline
+// as it was, so the error was two lines (corpus/lda_state/layout-bone-with-a-newline-...).
+TEST(Layout, ErrorsQuoteNamesAndBonesAsOnePrintableLine) {
+  for (auto [names, bones] : {std::pair<const char*, const char*>{"a,b", "a-x\nframes 3"},
+                              {"a,b", "a\x1b[2Jb"},
+                              {"a,b\nc", ""}}) {
+    try {
+      Layout::from_strings(names, 2, bones);
+      ADD_FAILURE() << "accepted " << names << " / " << bones;
+    } catch (const Error& e) {
+      const std::string m = e.what();
+      EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+      EXPECT_EQ(m.find('\x1b'), std::string::npos) << m;
+      EXPECT_NE(m.find("\\x"), std::string::npos) << m;
+    }
+  }
+}
