@@ -172,7 +172,9 @@ bool buffer_to_frame(GstBuffer* buf, const Layout& layout, Frame& frame) {
   bool ok = map.size % sizeof(double) == 0;
   if (ok) {
     std::vector<double> v(map.size / sizeof(double));
-    std::memcpy(v.data(), map.data, map.size);
+    // An empty buffer maps to no memory at all: memcpy from a null pointer is undefined even for
+    // 0 bytes (UBSan under make fuzz: payloads).
+    if (map.size > 0) std::memcpy(v.data(), map.data, map.size);
     ok = unpack(v.data(), v.size(), layout, frame);
   }
   gst_buffer_unmap(buf, &map);

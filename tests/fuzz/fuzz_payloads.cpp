@@ -18,6 +18,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string meta_text(fuzz::take_field(in));
   const std::string_view payload = in;
 
+  // An empty payload is an empty buffer (gst_buffer_new_memdup wants at least one byte): no
+  // memory, so it maps to a null pointer of size 0.
+  auto payload_buffer = [&] {
+    return payload.empty() ? gst_buffer_new()
+                           : gst_buffer_new_memdup(payload.data(), payload.size());
+  };
   GstCaps* caps = gst_caps_from_string(caps_text.c_str());
   std::optional<Layout> layout;
   std::string why;
@@ -27,14 +33,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (gst_caps_get_size(caps) > 0)
       gst_structure_get_int(gst_caps_get_structure(caps, 0), "frames", &frames);
     if (layout && frames > 0 && layout->rows() * std::size_t(frames) <= (1u << 20)) {
-      GstBuffer* b = gst_buffer_new_memdup(payload.data(), payload.size());
+      GstBuffer* b = payload_buffer();
       Sequence seq;
       fuzz::accepts([&] { gst::buffer_to_sequence(b, *layout, frames, seq); });
       gst_buffer_unref(b);
     }
     gst_caps_unref(caps);
   }
-  GstBuffer* buf = gst_buffer_new_memdup(payload.data(), payload.size());
+  GstBuffer* buf = payload_buffer();
   GST_BUFFER_PTS(buf) = 40 * GST_MSECOND;
   if (layout) {
     Frame f;
