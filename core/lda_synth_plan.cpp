@@ -198,7 +198,8 @@ bool SynthSession::load() {
 }
 
 void SynthSession::save() {
-  if (!file_ || model_.classes() == 0 || (paired_ && !changed_)) return;
+  if (o_.model_location.empty() || model_.classes() == 0 || (paired_ && !changed_)) return;
+  if (!file_) file_.emplace(o_.model_location, "MIMICLDA", "lda-synth");  // never loaded
   if (layout_ && !model_.layout()) model_.set_layout(*layout_);
   const CheckpointId id = file_->next();
   file_->save(model_.serialise(id), id);

@@ -160,9 +160,10 @@ class SynthSession {
   const std::optional<Layout>& layout() const { return layout_; }
   int frames() const { return frames_; }  // q of the stream (0 before its caps)
 
-  // Takes model_location's writer lock (held until the session ends: a second writer is refused)
-  // and loads the file when it exists (false otherwise). Throws mimic::Error: another process
-  // writes it, a damaged file, or "F holds a spatial model, but space=spatiotemporal".
+  // Takes model_location's writer lock (held until the session ends: a second writer is refused;
+  // save() takes it when load() did not) and loads the file when it exists (false otherwise).
+  // Throws mimic::Error: another process writes it, a damaged file, or "F holds a spatial model,
+  // but space=spatiotemporal".
   bool load();
   bool loaded() const { return loaded_; }
   // The state is saved as checkpoints (core/base/checkpoint.hpp). Following ipca's model (a pair:

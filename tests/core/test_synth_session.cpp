@@ -165,21 +165,35 @@ TEST(SynthSession, TheModelFileIsSavedWithItsLayoutLoadedAndItsSpaceChecked) {
   const auto dir = core_test::fresh_dir("synth-session", "file");
   SynthOptions o = options();
   o.model_location = (dir / "m.lda").string();
-  SynthSession fresh(o);
-  EXPECT_FALSE(fresh.load());  // not there yet
-  fresh.save();                // nothing learned: nothing written
-  EXPECT_FALSE(std::filesystem::exists(o.model_location));
-  SynthSession s = trained(o);
-  s.save();
-  SynthSession again(o);
-  ASSERT_TRUE(again.load());
-  EXPECT_TRUE(again.loaded());
-  EXPECT_EQ(again.model().labels(), s.model().labels());
-  EXPECT_EQ(again.model().n(), 12u);
-  ASSERT_TRUE(again.layout());
-  EXPECT_EQ(*again.layout(), figure_layout());
-  EXPECT_EQ(again.model().synthesise(3, SynthesisAnchor::kGrandMean).X,
-            s.model().synthesise(3, SynthesisAnchor::kGrandMean).X);
+  {
+    SynthSession fresh(o);
+    EXPECT_FALSE(fresh.load());  // not there yet
+    fresh.save();                // nothing learned: nothing written
+    EXPECT_FALSE(std::filesystem::exists(o.model_location));
+    // A session holds the file's writer lock from load() on: a second writer is refused (#17).
+    SynthSession second(o);
+    EXPECT_NE(
+        core_test::error_of([&] { second.load(); }).find("is being written by another process"),
+        std::string::npos);
+  }
+  std::vector<std::string> labels;
+  Eigen::MatrixXd third;
+  {
+    SynthSession s = trained(o);
+    s.save();
+    labels = s.model().labels();
+    third = s.model().synthesise(3, SynthesisAnchor::kGrandMean).X;
+  }
+  {
+    SynthSession again(o);
+    ASSERT_TRUE(again.load());
+    EXPECT_TRUE(again.loaded());
+    EXPECT_EQ(again.model().labels(), labels);
+    EXPECT_EQ(again.model().n(), 12u);
+    ASSERT_TRUE(again.layout());
+    EXPECT_EQ(*again.layout(), figure_layout());
+    EXPECT_EQ(again.model().synthesise(3, SynthesisAnchor::kGrandMean).X, third);
+  }
   o.lda.space = SampleSpace::kSpatial;
   SynthSession other(o);
   EXPECT_EQ(core_test::error_of([&] { other.load(); }),
