@@ -377,7 +377,37 @@ struct MarkerDetector::Impl {
   std::vector<double> angles;
   std::vector<std::uint16_t> local;                  // fill's cache of table entries
   std::vector<std::vector<std::array<int, 4>>> big;  // per class: boxes of oversize regions
-  std::vector<std::array<int, 2>> specks;            // probes that found only a speck
+  // Probes that found only a speck: an open-addressing set of y * width + x + 1 (0 = empty);
+  // clutter texture leaves thousands of them in a frame, looked up at every probe.
+  std::vector<std::uint32_t> specks;
+  std::size_t nspecks = 0;
+  static std::size_t speck_slot(std::uint32_t key, std::size_t mask) {
+    return std::size_t((key * 2654435761u) >> 7) & mask;
+  }
+  bool is_speck(int x, int y) const {
+    const std::uint32_t key = std::uint32_t(y) * std::uint32_t(vw) + std::uint32_t(x) + 1;
+    const std::size_t mask = specks.size() - 1;
+    for (std::size_t i = speck_slot(key, mask);; i = (i + 1) & mask) {
+      if (specks[i] == key) return true;
+      if (specks[i] == 0) return false;
+    }
+  }
+  void add_speck(int x, int y) {
+    if (2 * (nspecks + 1) > specks.size()) {
+      std::vector<std::uint32_t> old(specks.size() * 2, 0);
+      old.swap(specks);
+      nspecks = 0;
+      for (std::uint32_t k : old)
+        if (k) insert_speck(k);
+    }
+    insert_speck(std::uint32_t(y) * std::uint32_t(vw) + std::uint32_t(x) + 1);
+  }
+  void insert_speck(std::uint32_t key) {
+    const std::size_t mask = specks.size() - 1;
+    std::size_t i = speck_slot(key, mask);
+    while (specks[i] != 0 && specks[i] != key) i = (i + 1) & mask;
+    if (specks[i] == 0) specks[i] = key, ++nspecks;
+  }
   std::vector<std::uint8_t> col_class;
   std::vector<int> col_run;
   std::vector<std::vector<Blob>> cands;
@@ -548,7 +578,8 @@ struct MarkerDetector::Impl {
     }
     for (auto& c : cands) c.clear();
     big.assign(classes.size(), {});
-    specks.clear();
+    if (nspecks > 0 || specks.empty()) specks.assign(std::max<std::size_t>(specks.size(), 1024), 0);
+    nspecks = 0;
     spans.clear();
     assigned.assign(profile.markers.size(), -1);
     scanned_full.assign(classes.size(), 0);
@@ -837,7 +868,7 @@ struct MarkerDetector::Impl {
         else if (b.n >= 3)
           cands[std::size_t(c)].push_back(b);
         else
-          specks.push_back({x, y});
+          add_speck(x, y);
       }
     }
   }
@@ -851,9 +882,7 @@ struct MarkerDetector::Impl {
       for (std::size_t i = b.span0; i < b.span1; ++i)
         if (spans[i].y == y && x >= spans[i].xl && x <= spans[i].xr) return true;
     }
-    for (const auto& p : specks)
-      if (p[0] == x && p[1] == y) return true;
-    return false;
+    return is_speck(x, y);
   }
 
   // The largest expected radius of the class's markers.
