@@ -25,11 +25,11 @@
 #include <optional>
 #include <string>
 
+#include "core/base/checkpoint.hpp"
 #include "core/defaults.hpp"
 #include "core/error.hpp"
 #include "core/initial_set.hpp"
 #include "core/preparation.hpp"
-#include "core/base/checkpoint.hpp"
 #include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
