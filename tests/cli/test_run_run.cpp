@@ -4,9 +4,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "run_test_util.hpp"
 
@@ -158,18 +160,21 @@ pipeline:
 }
 
 TEST_F(Run, SecondSigintAborts) {
-  // identity sleeps 1 s per buffer in the streaming thread, so EOS cannot get through quickly.
+  // identity sleeps 5 s per buffer in the streaming thread, so EOS cannot get through quickly once
+  // the first buffer is in it. "playing" can come before that buffer (a loaded machine: the EOS
+  // then went straight through and the run ended cleanly, 0 frames), so the first Ctrl-C waits 1 s.
   write(dir_ / "p.yaml", R"(name: stuck
 pipeline:
   - element: videotestsrc
     properties: {is-live: true}
   - element: identity
-    properties: {sleep-time: 1000000}
+    properties: {sleep-time: 5000000}
   - element: fakesink
     properties: {async: false}
 )");
   Child c({"run", "p.yaml"}, dir_);
   ASSERT_TRUE(c.wait_for_stderr("mimic: stuck: playing\n"));
+  std::this_thread::sleep_for(std::chrono::seconds(1));
   c.signal(SIGINT);
   ASSERT_TRUE(c.wait_for_stderr("interrupted: sending end-of-stream"));
   c.signal(SIGINT);
