@@ -5,8 +5,14 @@
 #include <utility>
 
 #include "core/error.hpp"
+#include "core/initial_set.hpp"
 
 namespace mimic {
+
+namespace {
+constexpr char kModelMagic[] = "MIMICPCA";
+constexpr char kFollowerMagic[] = "MIMICLDA";
+}  // namespace
 
 const char* to_string(IpcaMode mode) {
   switch (mode) {
@@ -20,26 +26,35 @@ const char* to_string(IpcaMode mode) {
   return "train";
 }
 
-IpcaStream::IpcaStream(IncrementalPca model, bool loaded, IpcaMode mode, std::string location,
-                       unsigned save_interval)
-    : model_(std::move(model)),
-      loaded_(loaded),
-      mode_(mode),
-      location_(std::move(location)),
-      save_interval_(save_interval) {}
+std::string leader_path(const std::string& location) {
+  std::error_code ec;
+  const auto abs = std::filesystem::absolute(location, ec).lexically_normal();
+  return ec ? location : abs.string();
+}
 
-std::optional<IpcaStream> IpcaStream::open(IpcaMode mode, const std::string& location, bool exists,
-                                           const Config& config, unsigned save_interval,
-                                           IpcaProblem* problem) {
+IpcaStream::IpcaStream(IncrementalPca model, const IpcaStart& start)
+    : model_(std::move(model)),
+      mode_(start.mode),
+      location_(start.model_location),
+      save_interval_(start.save_interval),
+      initial_location_(start.initial_location) {}
+
+std::optional<IpcaStream> IpcaStream::open(const IpcaStart& start,
+                                           const std::function<bool(const std::string&)>& exists,
+                                           IpcaProblem* problem, std::string* warning) {
   using K = IpcaProblem::Kind;
+  const IpcaMode mode = start.mode;
+  const std::string& location = start.model_location;
+  bool present = !location.empty() && exists(location);
   // Fail before the first sequence, not after the stream (`mimic run` checks the same before
   // start: pipelines/spec/preflight.cpp).
-  if (!exists && mode != IpcaMode::train) {
+  if (!present && mode != IpcaMode::train && start.initial_location.empty()) {
     const std::string m = to_string(mode);
     *problem = {K::no_model,
                 location.empty()
                     ? "ipca mode=" + m +
-                          " needs a model: set model-location to a model learned with mode=train"
+                          " needs a model: set model-location to a model learned with mode=train "
+                          "(or initial-location to labelled recordings)"
                     : "ipca model-location \"" + location +
                           "\": the model does not exist; mode=" + m +
                           " starts from a learned model (train one with mode=train, or fix the "
@@ -47,6 +62,8 @@ std::optional<IpcaStream> IpcaStream::open(IpcaMode mode, const std::string& loc
                 ""};
     return std::nullopt;
   }
+  std::optional<CheckpointFile> file;
+  std::string leader, follower;
   if (!location.empty() && mode != IpcaMode::classify) {
     // The model is written at the end: its folder must be there now.
     std::filesystem::path folder = std::filesystem::path(location).parent_path();
@@ -60,25 +77,76 @@ std::optional<IpcaStream> IpcaStream::open(IpcaMode mode, const std::string& loc
                   ""};
       return std::nullopt;
     }
-  }
-  if (exists) {
+    // Held from start to stop: a second writer is refused at once.
     try {
-      return IpcaStream(IncrementalPca::load(location), true, mode, location, save_interval);
+      file.emplace(location, kModelMagic, "ipca");
+    } catch (const Error& e) {
+      *problem = {K::locked, "ipca model-location \"" + location + "\": " + e.what(), ""};
+      return std::nullopt;
+    }
+    leader = leader_path(location);
+    follower = start.follower;
+    if (present && !follower.empty()) {
+      // A checkpoint the follower never reached (the run before stopped between the two saves)
+      // is taken back before loading.
+      const std::string said = rewind_leader(
+          file->lock(), kModelMagic, follower, kFollowerMagic, kModelFileKind,
+          [&](std::string_view bytes) {
+            try {
+              return partner_in(bytes, kModelMagic, location) == follower;
+            } catch (const Error&) {
+              return false;
+            }
+          });
+      if (!said.empty()) {
+        if (warning) *warning = said;
+        present = exists(location);
+      }
+    }
+  }
+  std::optional<IpcaStream> s;
+  if (present) {
+    try {
+      const std::string bytes = read_file(location, kModelFileKind);
+      s.emplace(IpcaStream(IncrementalPca::deserialise(bytes, location), start));
+      if (file)
+        if (auto id = IncrementalPca::checkpoint_of(bytes)) file->continue_from(*id);
+      s->loaded_ = true;
     } catch (const std::exception& e) {
       *problem = {K::unreadable, "Could not load the model \"" + location + "\".", e.what()};
       return std::nullopt;
     }
+  } else {
+    try {
+      s.emplace(IpcaStream(IncrementalPca(start.config), start));
+    } catch (const std::exception& e) {
+      *problem = {K::bad_settings, std::string("Invalid ipca settings: ") + e.what(), ""};
+      return std::nullopt;
+    }
   }
-  try {
-    return IpcaStream(IncrementalPca(config), false, mode, location, save_interval);
-  } catch (const std::exception& e) {
-    *problem = {K::bad_settings, std::string("Invalid ipca settings: ") + e.what(), ""};
+  // The off-line start is the beginning of a model: a model that has learned is refused, before
+  // any frame.
+  if (!start.initial_location.empty() && s->model_.updates() > 0) {
+    *problem = {K::bad_settings,
+                "ipca initial-location \"" + start.initial_location + "\": the model \"" +
+                    location + "\" has already learned " + std::to_string(s->model_.updates()) +
+                    " sequences; the off-line start begins a new model (unset initial-location, "
+                    "or name a new model-location)",
+                ""};
     return std::nullopt;
   }
+  s->file_ = std::move(file);
+  s->leader_ = std::move(leader);
+  s->follower_ = std::move(follower);
+  return s;
 }
 
-std::optional<IpcaProblem> IpcaStream::set_stream(const Layout& layout, int frames,
-                                                  const std::optional<PrepareConfig>& prep) {
+void IpcaStream::set_initial(std::vector<MarkerFile> recordings, std::vector<LabelRange> ranges) {
+  initial_ = std::move(recordings);
+  initial_ranges_ = std::move(ranges);
+}
+
+std::optional<IpcaProblem> IpcaStream::check_stream(const Layout& layout, int frames) {
   using K = IpcaProblem::Kind;
   const std::string src = loaded_ ? "the model \"" + location_ + "\"" : "the model";
   const std::string input = "input: markers=" + layout.names_string() +
@@ -113,9 +181,18 @@ std::optional<IpcaProblem> IpcaStream::set_stream(const Layout& layout, int fram
       return IpcaProblem{K::stream, "Input sequences do not match the model.", e.what()};
     }
   }
-  // The preparation seqbuffer made the sequences with: recorded in a model that has none, and a
-  // model that has one refuses a stream prepared otherwise, saying which property fixes it.
+  layout_ = layout;
+  frames_ = frames;
+  return std::nullopt;
+}
+
+std::optional<IpcaProblem> IpcaStream::set_preparation(const std::optional<PrepareConfig>& prep) {
+  using K = IpcaProblem::Kind;
+  // The preparation seqbuffer made the sequences with: recorded in a model that has none (the
+  // mirrored matches of warped-neighbour need its root), and a model that has one refuses a
+  // stream prepared otherwise, saying which seqbuffer property fixes it.
   if (prep && model_.preparation() && !same_preparation(*model_.preparation(), *prep)) {
+    const std::string src = loaded_ ? "the model \"" + location_ + "\"" : "the model";
     std::string differs;
     for (const std::string& d : preparation_differences(*model_.preparation(), *prep))
       differs += (differs.empty() ? "" : "; ") + d;
@@ -126,7 +203,44 @@ std::optional<IpcaProblem> IpcaStream::set_stream(const Layout& layout, int fram
         "stream: " + describe(*prep) + "; model: " + describe(*model_.preparation())};
   }
   if (prep && !model_.preparation()) model_.set_preparation(*prep);
+  if (initial_.empty() || !layout_) return std::nullopt;
+  // The paper's off-line start (section 4.1): the initial recordings, cut at their labels and
+  // prepared as this stream's sequences are, learned by one batch PCA before the first sequence.
+  PrepareConfig p;
+  if (prep) {
+    p = *prep;
+  } else {
+    p = default_preparation(*layout_);
+    p.normalise = {};
+  }
+  p.frames = std::size_t(frames_);
+  InitialSet set;
+  try {
+    set = initial_set(initial_, *layout_, p, initial_ranges_);
+    model_.start_offline(set.sequences);
+  } catch (const std::exception& e) {
+    return IpcaProblem{K::bad_settings,
+                       "ipca initial-location \"" + initial_location_ + "\": " + e.what(), ""};
+  }
+  OfflineStart o;
+  o.sequences = set.sequences.size();
+  o.refused = set.dropped;
+  for (const Sequence& q : set.sequences) ++o.per_class[q.label];
+  offline_ = std::move(o);
+  initial_.clear();
+  initial_.shrink_to_fit();
+  changed_ = mode_ != IpcaMode::classify;  // classify only reads: nothing is written
   return std::nullopt;
+}
+
+std::optional<IpcaProblem> IpcaStream::set_stream(const Layout& layout, int frames,
+                                                  const std::optional<PrepareConfig>& prep) {
+  if (auto p = check_stream(layout, frames)) return p;
+  return set_preparation(prep);
+}
+
+std::optional<IpcaStream::OfflineStart> IpcaStream::take_offline_start() {
+  return std::exchange(offline_, std::nullopt);
 }
 
 IpcaStream::Outcome IpcaStream::take(Sequence seq, IpcaMode mode, const Gate& gate) {
@@ -163,12 +277,20 @@ IpcaStream::Outcome IpcaStream::take(Sequence seq, IpcaMode mode, const Gate& ga
   return o;
 }
 
-bool IpcaStream::save() {
-  if (location_.empty() || !changed_) return false;
-  model_.save(location_);
+std::optional<CheckpointId> IpcaStream::save() {
+  if (!file_ || !changed_) return std::nullopt;
+  const CheckpointId id = file_->next();
+  std::string bytes = model_.serialise(id);
+  if (!follower_.empty()) bytes = with_pair_record(bytes, kModelMagic, follower_);
+  file_->save(bytes, id);
   since_save_ = 0;
   changed_ = false;
-  return true;
+  if (!follower_.empty()) unannounced_ = id;
+  return id;
+}
+
+std::optional<CheckpointId> IpcaStream::take_unannounced() {
+  return std::exchange(unannounced_, std::nullopt);
 }
 
 }  // namespace mimic

@@ -1,53 +1,105 @@
 // ipca's stream policy without GStreamer: which model a run starts from (loaded, or new from the
-// properties) and what refuses to start; whether a stream's sequences fit the model (frames,
-// markers, preparation); what each sequence does in each mode (train: learn a labelled one,
-// classify an unlabelled one; classify; self-train: classify, learn through the gate); new
-// training's freeze before anything but training; what was learned per class; when the model is
-// saved (every save-interval learned sequences, and at the end). The element reads buffers and
-// properties, calls these, and attaches and posts what they return.
+// properties) and what refuses to start; the model file's writer lock and checkpoints (a pair led
+// by the model when lda-synth's state follows it: core/base/checkpoint.hpp); whether a stream's
+// sequences fit the model (frames, markers, preparation); the paper's off-line start from
+// labelled recordings once the stream says how its sequences are prepared; what each sequence
+// does in each mode (train: learn a labelled one, classify an unlabelled one; classify;
+// self-train: classify, learn through the gate); new training's freeze before anything but
+// training; what was learned per class; when the model is saved (every save-interval learned
+// sequences, and at the end). The element reads buffers, files and properties, calls these, and
+// attaches, posts and announces what they return.
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
+#include "core/base/checkpoint.hpp"
 #include "core/ipca.hpp"
+#include "core/marker_csv.hpp"
 #include "core/markers.hpp"
 #include "core/preparation.hpp"
+#include "core/segment.hpp"
 
 namespace mimic {
 
 enum class IpcaMode { train, classify, self_train };
 const char* to_string(IpcaMode mode);  // train, classify, self-train
 
-// A message and its detail (an element error's two parts).
+// A message and its detail (an element error's two parts; detail may be empty).
 struct IpcaProblem {
-  enum class Kind { no_model, no_folder, unreadable, bad_settings, stream } kind;
+  enum class Kind {
+    no_model,      // classify/self-train without a model (or initial-location)
+    no_folder,     // the model's folder is missing, so it could not be saved
+    locked,        // another writer holds the model file
+    unreadable,    // the model does not load
+    bad_settings,  // the properties make no model, or refuse the off-line start
+    stream,        // the stream does not fit the model
+  } kind;
   std::string message, detail;
 };
 
+// What a run starts from (the element's properties at start).
+struct IpcaStart {
+  IpcaMode mode = IpcaMode::train;
+  std::string model_location;  // "" for none
+  Config config;               // a new model's
+  unsigned save_interval = 0;
+  std::string initial_location;  // the off-line start's recordings ("" for none)
+  std::string follower;          // the file saved as the same checkpoints ("" for none)
+};
+
+// `location` absolute and normalised (as given when that fails): how the model names itself to
+// its follower.
+std::string leader_path(const std::string& location);
+
 class IpcaStream {
  public:
-  // The run's model: model_location loaded when `exists` (the caller asks the file system, so
-  // its own error names the property), else a new one of `config`. nullopt with `problem` set
-  // when the run must not start: classify and self-train need a model; train and self-train
-  // write one at the end, so its folder must exist; a model that does not load; bad settings.
-  static std::optional<IpcaStream> open(IpcaMode mode, const std::string& model_location,
-                                        bool exists, const Config& config, unsigned save_interval,
-                                        IpcaProblem* problem);
+  // The run's model. `exists(path)` says whether the model file is there (the caller asks the
+  // file system, so that its own error names the property). nullopt with `problem` set when the
+  // run must not start: classify and self-train need a model (or initial-location); train and
+  // self-train write one, so its folder must exist and no other writer may hold it (the lock is
+  // kept until this is dropped); a model that does not load; bad settings; initial-location with
+  // a model that has learned. With a follower, a checkpoint of the model the follower never
+  // reached is taken back before loading (rewind_leader), said in `warning`.
+  static std::optional<IpcaStream> open(const IpcaStart& start,
+                                        const std::function<bool(const std::string&)>& exists,
+                                        IpcaProblem* problem, std::string* warning);
 
   IncrementalPca& model() { return model_; }
   const IncrementalPca& model() const { return model_; }
   bool loaded() const { return loaded_; }
   const std::string& location() const { return location_; }
   IpcaMode mode() const { return mode_; }  // at start (the summary's)
+  const std::string& initial_location() const { return initial_location_; }
 
-  // The stream's sequences: `layout`, `frames` each, prepared as `preparation` says (nullopt:
-  // not said). What does not fit the model, else nullopt: a model that learned nothing takes the
-  // stream's layout, and one without a preparation records the stream's.
+  // The off-line start's labelled recordings (initial-location, read by the caller at start) and
+  // their labels (initial-ranges-location; empty: the recordings' own), learned by
+  // set_preparation.
+  void set_initial(std::vector<MarkerFile> recordings, std::vector<LabelRange> ranges);
+
+  // The stream's sequences: `layout`, `frames` each. What does not fit the model, else nullopt:
+  // a model that learned nothing takes the stream's layout.
+  std::optional<IpcaProblem> check_stream(const Layout& layout, int frames);
+  // After check_stream: how they are prepared (nullopt: not said). A model without a preparation
+  // records the stream's; one with another refuses it, naming the differences. Then the off-line
+  // start, when there is one: the recordings cut at their labels and prepared as the stream's
+  // sequences (not said: `frames` frames, not normalised), learned by one batch PCA. Throws
+  // mimic::Error from the model.
+  std::optional<IpcaProblem> set_preparation(const std::optional<PrepareConfig>& preparation);
+  // Both.
   std::optional<IpcaProblem> set_stream(const Layout& layout, int frames,
                                         const std::optional<PrepareConfig>& preparation);
+
+  // The off-line start set_preparation made (taken once; nullopt when none).
+  struct OfflineStart {
+    std::size_t sequences = 0, refused = 0;
+    std::map<std::string, std::uint64_t> per_class;
+  };
+  std::optional<OfflineStart> take_offline_start();
 
   // What one sequence did.
   struct Outcome {
@@ -61,24 +113,37 @@ class IpcaStream {
   // before the first sequence of another mode. Throws mimic::Error from the model.
   Outcome take(Sequence seq, IpcaMode mode, const Gate& gate);
 
-  // Saves the model to model_location when there is one and something was learned since the
-  // load or the last save; false when nothing was to be saved. Throws mimic::Error.
-  bool save();
+  // Saves the model as its next checkpoint (naming the follower) when this run writes it and
+  // something was learned since the load or the last save; nullopt when nothing was to be saved.
+  // Throws mimic::Error.
+  std::optional<CheckpointId> save();
+  // With a follower: the checkpoint saved last that it has not been told of (taken once), to
+  // announce after the sequences it holds. leader() is the model's path as the follower knows it.
+  std::optional<CheckpointId> take_unannounced();
+  const std::string& leader() const { return leader_; }
 
   const std::map<std::string, std::uint64_t>& learned_per_class() const { return per_class_; }
 
  private:
-  IpcaStream(IncrementalPca model, bool loaded, IpcaMode mode, std::string location,
-             unsigned save_interval);
+  IpcaStream(IncrementalPca model, const IpcaStart& start);
 
   IncrementalPca model_;
-  bool loaded_;
+  bool loaded_ = false;
   IpcaMode mode_;
   std::string location_;
   unsigned save_interval_;
   std::uint64_t since_save_ = 0;
   bool changed_ = false;
   std::map<std::string, std::uint64_t> per_class_;
+  std::optional<CheckpointFile> file_;  // when this run writes the model
+  std::string leader_, follower_;
+  std::optional<CheckpointId> unannounced_;
+  std::optional<Layout> layout_;
+  int frames_ = 0;
+  std::string initial_location_;
+  std::vector<MarkerFile> initial_;
+  std::vector<LabelRange> initial_ranges_;
+  std::optional<OfflineStart> offline_;
 };
 
 }  // namespace mimic

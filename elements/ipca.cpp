@@ -25,10 +25,10 @@
 #include <optional>
 #include <string>
 
-#include "core/base/checkpoint.hpp"
 #include "core/defaults.hpp"
 #include "core/error.hpp"
 #include "core/initial_set.hpp"
+#include "core/ipca_stream.hpp"
 #include "core/preparation.hpp"
 #include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
@@ -41,7 +41,7 @@ GST_DEBUG_CATEGORY_STATIC(ipca_debug);
 
 namespace {
 
-enum class Mode { train, classify, self_train };
+using Mode = mimic::IpcaMode;
 enum class ThresholdForm { relative, absolute };
 
 using mimic::gst::Mutable;
@@ -92,32 +92,12 @@ struct Settings {
   std::string follower;
 };
 
-// The streaming thread's, between start() and stop().
+// The streaming thread's, between start() and stop(): the policy (core/ipca_stream.hpp) and what
+// the caps said.
 struct State {
-  std::optional<mimic::IncrementalPca> model;
-  bool loaded = false;  // from model-location
-  std::string location;
-  guint save_interval = 0;
+  std::optional<mimic::IpcaStream> stream;
   std::optional<mimic::Layout> layout;
   int frames = 0;
-  std::uint64_t since_save = 0;
-  // Sequences learned in this run, per class (the ipca-summary message at EOS).
-  std::map<std::string, std::uint64_t> learned_per_class;
-  Mode mode = Mode::train;
-  bool changed = false;  // learned anything since the load or the last save
-  // initial-location, read at start; learned by the off-line start once the caps say how the
-  // stream's sequences are prepared.
-  std::vector<mimic::MarkerFile> initial;
-  std::vector<mimic::LabelRange> initial_ranges;
-  std::string initial_location;
-  // model-location's writer lock (from start to stop: a second writer is refused) and the
-  // numbering of its checkpoints. With a follower (lda-synth's state), each checkpoint names it
-  // and is announced downstream after the sequences it holds, so that the follower saves the same
-  // checkpoint (elements/checkpoint_pair.hpp).
-  std::optional<mimic::CheckpointFile> file;
-  std::string leader;                         // model-location, absolute
-  std::string follower;                       // "" when none follows
-  std::optional<mimic::CheckpointId> unsent;  // saved, not yet announced
   GstSegment segment;
   State() { gst_segment_init(&segment, GST_FORMAT_TIME); }
 };
@@ -218,25 +198,35 @@ mimic::Config make_config(const Settings& s) {
 
 double to_seconds(GstClockTime t) { return double(t) / double(GST_SECOND); }
 
+// A refusal of core's IpcaStream as an element error; its kind says the domain and the code.
+void post_problem(GstIpca* self, const mimic::IpcaProblem& p) {
+  using K = mimic::IpcaProblem::Kind;
+  GQuark domain = GST_RESOURCE_ERROR;
+  gint code = GST_RESOURCE_ERROR_OPEN_WRITE;  // no_folder, locked
+  if (p.kind == K::no_model) code = GST_RESOURCE_ERROR_NOT_FOUND;
+  if (p.kind == K::unreadable) code = GST_RESOURCE_ERROR_READ;
+  if (p.kind == K::bad_settings) domain = GST_LIBRARY_ERROR, code = GST_LIBRARY_ERROR_SETTINGS;
+  if (p.kind == K::stream) domain = GST_CORE_ERROR, code = GST_CORE_ERROR_NEGOTIATION;
+  GST_WARNING_OBJECT(self, "error: %s", p.message.c_str());
+  gst_element_message_full(GST_ELEMENT(self), GST_MESSAGE_ERROR, domain, code,
+                           g_strdup(p.message.c_str()),
+                           p.detail.empty() ? nullptr : g_strdup(p.detail.c_str()), __FILE__,
+                           GST_FUNCTION, __LINE__);
+}
+
 // Saves the model as the next checkpoint (announced to the follower by announce_checkpoint).
-bool save_model(GstIpca* self, State& st) {
-  if (!st.file || !st.model || !st.changed) return true;
+bool save_model(GstIpca* self, mimic::IpcaStream& stream) {
   try {
-    const mimic::CheckpointId id = st.file->next();
-    std::string bytes = st.model->serialise(id);
-    if (!st.follower.empty()) bytes = mimic::with_pair_record(bytes, "MIMICPCA", st.follower);
-    st.file->save(bytes, id);
-    st.since_save = 0;
-    st.changed = false;
-    if (!st.follower.empty()) st.unsent = id;
-    GST_INFO_OBJECT(self,
-                    "saved the model (%" G_GUINT64_FORMAT
-                    " updates) to %s as checkpoint %" G_GUINT64_FORMAT,
-                    guint64(st.model->updates()), st.location.c_str(), guint64(id.generation));
+    if (auto id = stream.save())
+      GST_INFO_OBJECT(self,
+                      "saved the model (%" G_GUINT64_FORMAT
+                      " updates) to %s as checkpoint %" G_GUINT64_FORMAT,
+                      guint64(stream.model().updates()), stream.location().c_str(),
+                      guint64(id->generation));
     return true;
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, WRITE,
-                      ("Could not save the model to \"%s\".", st.location.c_str()),
+                      ("Could not save the model to \"%s\".", stream.location().c_str()),
                       ("%s", e.what()));
     return false;
   }
@@ -244,11 +234,10 @@ bool save_model(GstIpca* self, State& st) {
 
 // After the buffers a checkpoint holds have gone downstream: tells the follower to save its state
 // as the same checkpoint (a serialized event, so it comes after those buffers through a queue).
-void announce_checkpoint(GstIpca* self, State& st) {
-  if (!st.unsent) return;
-  const mimic::gst::CheckpointNotice c{st.leader, *st.unsent};
-  st.unsent.reset();
-  gst_pad_push_event(GST_BASE_TRANSFORM_SRC_PAD(self), mimic::gst::checkpoint_event(c));
+void announce_checkpoint(GstIpca* self, mimic::IpcaStream& stream) {
+  if (auto id = stream.take_unannounced())
+    gst_pad_push_event(GST_BASE_TRANSFORM_SRC_PAD(self),
+                       mimic::gst::checkpoint_event({stream.leader(), *id}));
 }
 
 // lda-synth's query (elements/checkpoint_pair.hpp): when this element saves its
@@ -267,10 +256,8 @@ gboolean ipca_query(GstBaseTransform* trans, GstPadDirection direction, GstQuery
       if (follower && !location.empty()) self->settings->follower = follower;
     }
     if (follower && !location.empty()) {
-      std::error_code ec;
-      const auto abs = std::filesystem::absolute(location, ec).lexically_normal();
       gst_structure_set(gst_query_writable_structure(query), "leader", G_TYPE_STRING,
-                        (ec ? location : abs.string()).c_str(), nullptr);
+                        mimic::leader_path(location).c_str(), nullptr);
       return TRUE;
     }
   }
@@ -289,6 +276,11 @@ void post_growth(GstIpca* self, const mimic::GrowthEvent& g, const mimic::Config
   mimic::gst::post_element_message(GST_ELEMENT(self), s);
 }
 
+void set_current_k(GstIpca* self, const mimic::IpcaStream& stream) {
+  mimic::gst::ObjectLock lock(self);
+  self->settings->current_k = stream.model().k();
+}
+
 gboolean ipca_start(GstBaseTransform* trans) {
   auto* self = GST_IPCA(trans);
   Settings s;
@@ -298,185 +290,68 @@ gboolean ipca_start(GstBaseTransform* trans) {
     s = *self->settings;
     self->settings->follower.clear();
   }
-  auto st = std::make_unique<State>();
-  st->location = s.model_location;
-  st->save_interval = s.save_interval;
+  const mimic::IpcaStart start{s.mode, s.model_location, make_config(s), s.save_interval,
+                               s.initial_location, s.follower};
   // Whether the model exists: a symbolic-link loop or an unreadable folder is an error naming it.
-  const bool exists =
-      !s.model_location.empty() && mimic::gst::reading("model-location", s.model_location, [&] {
-        return std::filesystem::exists(s.model_location);
-      });
-  st->mode = s.mode;
-  // Fail before the first sequence, not after the stream (`mimic run` checks the same before
-  // start: pipelines/spec/preflight.cpp).
-  if (!exists && s.mode != Mode::train && s.initial_location.empty()) {
-    const char* mode = s.mode == Mode::classify ? "classify" : "self-train";
-    if (s.model_location.empty())
-      GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND,
-                        ("ipca mode=%s needs a model: set model-location to a model learned with "
-                         "mode=train (or initial-location to labelled recordings)",
-                         mode),
-                        (nullptr));
-    else
-      GST_ELEMENT_ERROR(self, RESOURCE, NOT_FOUND,
-                        ("ipca model-location \"%s\": the model does not exist; mode=%s starts "
-                         "from a learned model (train one with mode=train, or fix the path)",
-                         s.model_location.c_str(), mode),
-                        (nullptr));
+  const auto exists = [](const std::string& path) {
+    return mimic::gst::reading("model-location", path,
+                               [&] { return std::filesystem::exists(path); });
+  };
+  mimic::IpcaProblem problem{};
+  std::string rewound;
+  auto stream = mimic::IpcaStream::open(start, exists, &problem, &rewound);
+  if (!rewound.empty()) GST_ELEMENT_WARNING(self, RESOURCE, READ, ("%s", rewound.c_str()), (nullptr));
+  if (!stream) {
+    post_problem(self, problem);
     return FALSE;
   }
-  if (!s.model_location.empty() && s.mode != Mode::classify) {
-    // The model is written at the end: its folder must be there now.
-    std::filesystem::path folder = std::filesystem::path(s.model_location).parent_path();
-    if (folder.empty()) folder = ".";
-    std::error_code ec;
-    if (!std::filesystem::is_directory(folder, ec)) {
-      GST_ELEMENT_ERROR(self, RESOURCE, OPEN_WRITE,
-                        ("ipca model-location \"%s\": the folder \"%s\" does not exist, so the "
-                         "model could not be saved at the end (create it, or fix the path)",
-                         s.model_location.c_str(), folder.string().c_str()),
-                        (nullptr));
-      return FALSE;
-    }
-  }
-  bool present = exists;
-  if (!s.model_location.empty() && s.mode != Mode::classify) {
-    const std::string& path = s.model_location;
-    try {
-      st->file.emplace(path, "MIMICPCA", "ipca");
-    } catch (const mimic::Error& e) {
-      GST_ELEMENT_ERROR(self, RESOURCE, OPEN_WRITE,
-                        ("ipca model-location \"%s\": %s", path.c_str(), e.what()), (nullptr));
-      return FALSE;
-    }
-    std::error_code ec;
-    const auto abs = std::filesystem::absolute(path, ec).lexically_normal();
-    st->leader = ec ? path : abs.string();
-    st->follower = s.follower;
-    if (exists && !st->follower.empty()) {
-      // A checkpoint the follower never reached (the run before stopped between the two saves)
-      // is taken back before loading.
-      const std::string said = mimic::rewind_leader(
-          st->file->lock(), "MIMICPCA", st->follower, "MIMICLDA", mimic::kModelFileKind,
-          [&](std::string_view bytes) {
-            try {
-              return mimic::partner_in(bytes, "MIMICPCA", path) == st->follower;
-            } catch (const mimic::Error&) {
-              return false;
-            }
-          });
-      if (!said.empty()) {
-        GST_ELEMENT_WARNING(self, RESOURCE, READ, ("%s", said.c_str()), (nullptr));
-        present = mimic::gst::reading("model-location", path,
-                                      [&] { return std::filesystem::exists(path); });
-      }
-    }
-  }
-  try {
-    if (present) {
-      const std::string bytes = mimic::read_file(s.model_location, mimic::kModelFileKind);
-      st->model.emplace(mimic::IncrementalPca::deserialise(bytes, s.model_location));
-      if (st->file)
-        if (auto id = mimic::IncrementalPca::checkpoint_of(bytes)) st->file->continue_from(*id);
-      st->loaded = true;
-      GST_INFO_OBJECT(self, "loaded %s: k %d, %" G_GUINT64_FORMAT " updates",
-                      s.model_location.c_str(), st->model->k(), guint64(st->model->updates()));
-    } else {
-      st->model.emplace(make_config(s));
-    }
-  } catch (const std::exception& e) {
-    if (present)
-      GST_ELEMENT_ERROR(self, RESOURCE, READ,
-                        ("Could not load the model \"%s\".", s.model_location.c_str()),
-                        ("%s", e.what()));
-    else
-      GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Invalid ipca settings: %s", e.what()),
-                        (nullptr));
-    return FALSE;
-  }
+  if (stream->loaded())
+    GST_INFO_OBJECT(self, "loaded %s: k %d, %" G_GUINT64_FORMAT " updates",
+                    s.model_location.c_str(), stream->model().k(),
+                    guint64(stream->model().updates()));
   if (!s.initial_location.empty()) {
-    // The off-line start is the beginning of a model: a model that has learned is refused
-    // (before any frame), and the recordings are read now so that a bad file fails at start.
-    if (st->model->updates() > 0) {
-      GST_ELEMENT_ERROR(
-          self, LIBRARY, SETTINGS,
-          ("ipca initial-location \"%s\": the model \"%s\" has already learned %" G_GUINT64_FORMAT
-           " sequences; the off-line start begins a new model (unset "
-           "initial-location, or name a new model-location)",
-           s.initial_location.c_str(), s.model_location.c_str(), guint64(st->model->updates())),
-          (nullptr));
-      return FALSE;
-    }
-    st->initial = mimic::gst::reading("initial-location", s.initial_location, [&] {
+    // Read now, so that a bad file fails at start; learned once the caps say how the stream's
+    // sequences are prepared.
+    auto recordings = mimic::gst::reading("initial-location", s.initial_location, [&] {
       return mimic::read_initial_recordings(s.initial_location);
     });
+    std::vector<mimic::LabelRange> ranges;
     if (!s.initial_ranges.empty())
-      st->initial_ranges = mimic::gst::reading("initial-ranges-location", s.initial_ranges, [&] {
-        return mimic::read_label_ranges(s.initial_ranges);
-      });
-    st->initial_location = s.initial_location;
+      ranges = mimic::gst::reading("initial-ranges-location", s.initial_ranges,
+                                   [&] { return mimic::read_label_ranges(s.initial_ranges); });
     GST_INFO_OBJECT(self, "initial-location %s: %zu recordings for the off-line start",
-                    s.initial_location.c_str(), st->initial.size());
+                    s.initial_location.c_str(), recordings.size());
+    stream->set_initial(std::move(recordings), std::move(ranges));
   }
-  const mimic::Config cfg = st->model->config();
-  st->model->on_growth([self, cfg](const mimic::GrowthEvent& g) {
+  const mimic::Config cfg = stream->model().config();
+  stream->model().on_growth([self, cfg](const mimic::GrowthEvent& g) {
     GST_INFO_OBJECT(self, "eigenspace grew: k %d -> %d", g.k_before, g.k_after);
     if (mimic::gst::copy(self, self->settings->post_messages)) post_growth(self, g, cfg);
   });
-  {
-    mimic::gst::ObjectLock lock(self);
-    self->settings->current_k = st->model->k();
-  }
+  set_current_k(self, *stream);
+  auto st = std::make_unique<State>();
+  st->stream.emplace(std::move(*stream));
   Life::adopt(self, std::move(st));
   return TRUE;
 }
 
-// The paper's off-line start (section 4.1): the initial recordings, cut at their labels and
-// prepared as this stream's sequences are (the caps' preparation; caps without one: q frames, not
-// normalised), learned by one batch PCA before the first sequence of the stream.
-bool offline_start(GstIpca* self, State& st, const std::optional<mimic::PrepareConfig>& prep) {
-  mimic::PrepareConfig p;
-  if (prep) {
-    p = *prep;
-  } else {
-    p = mimic::default_preparation(*st.layout);
-    p.normalise = {};
-  }
-  p.frames = std::size_t(st.frames);
-  mimic::InitialSet set;
-  try {
-    set = mimic::initial_set(st.initial, *st.layout, p, st.initial_ranges);
-    st.model->start_offline(set.sequences);
-  } catch (const std::exception& e) {
-    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS,
-                      ("ipca initial-location \"%s\": %s", st.initial_location.c_str(), e.what()),
-                      (nullptr));
-    return false;
-  }
-  std::map<std::string, std::uint64_t> per_class;
-  for (const mimic::Sequence& q : set.sequences) ++per_class[q.label];
-  st.initial.clear();
-  st.initial.shrink_to_fit();
-  st.changed = st.mode != Mode::classify;  // classify only reads: nothing is written
-  {
-    mimic::gst::ObjectLock lock(self);
-    self->settings->current_k = st.model->k();
-  }
+// The paper's off-line start, made by IpcaStream::set_preparation: logged and posted.
+void post_offline_start(GstIpca* self, const mimic::IpcaStream& stream,
+                        const mimic::IpcaStream::OfflineStart& o) {
+  const std::string& location = stream.initial_location();
+  set_current_k(self, stream);
   GST_INFO_OBJECT(self, "off-line start from %s: %zu sequences of %zu classes (%zu runs refused)",
-                  st.initial_location.c_str(), set.sequences.size(), per_class.size(), set.dropped);
-  if (mimic::gst::copy(self, self->settings->post_messages)) {
-    GstStructure* classes = gst_structure_new_empty("classes");
-    for (const auto& [label, n] : per_class)
-      gst_structure_set(classes, label.c_str(), G_TYPE_UINT64, guint64(n), nullptr);
-    GstStructure* s = gst_structure_new("ipca-offline-start", "initial-location", G_TYPE_STRING,
-                                        st.initial_location.c_str(), "sequences", G_TYPE_UINT64,
-                                        guint64(set.sequences.size()), "refused", G_TYPE_UINT64,
-                                        guint64(set.dropped), "per-class", GST_TYPE_STRUCTURE,
-                                        classes, "k", G_TYPE_INT, st.model->k(), nullptr);
-    gst_structure_free(classes);
-    mimic::gst::post_element_message(GST_ELEMENT(self), s);
-  }
-  return true;
+                  location.c_str(), o.sequences, o.per_class.size(), o.refused);
+  if (!mimic::gst::copy(self, self->settings->post_messages)) return;
+  GstStructure* classes = gst_structure_new_empty("classes");
+  for (const auto& [label, n] : o.per_class)
+    gst_structure_set(classes, label.c_str(), G_TYPE_UINT64, guint64(n), nullptr);
+  GstStructure* s = gst_structure_new(
+      "ipca-offline-start", "initial-location", G_TYPE_STRING, location.c_str(), "sequences",
+      G_TYPE_UINT64, guint64(o.sequences), "refused", G_TYPE_UINT64, guint64(o.refused),
+      "per-class", GST_TYPE_STRUCTURE, classes, "k", G_TYPE_INT, stream.model().k(), nullptr);
+  gst_structure_free(classes);
+  mimic::gst::post_element_message(GST_ELEMENT(self), s);
 }
 
 gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outcaps*/) {
@@ -491,77 +366,32 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
                       ("%s", layout ? "caps have no positive 'frames' field" : why.c_str()));
     return FALSE;
   }
-  const mimic::IncrementalPca& m = *st.model;
-  if (m.frames() > 0) {
-    const mimic::Layout& ml = m.layout();
-    const bool layout_known = ml.size() > 0;
-    const bool same_layout = !layout_known || (ml.names_string() == layout->names_string() &&
-                                               ml.dims() == layout->dims());
-    if (!same_layout || std::size_t(frames) != m.frames()) {
-      const std::string src = st.loaded ? "the model \"" + st.location + "\"" : "the model";
-      if (same_layout)
-        // The one a property fixes: say which ("mimic run" says it before start, with the place
-        // of the property in the file).
-        GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
-                          ("Input sequences of frames=%d, but %s was trained with frames=%zu: "
-                           "set seqbuffer frames=%zu.",
-                           frames, src.c_str(), m.frames(), m.frames()),
-                          ("input: markers=%s dims=%d frames=%d", layout->names_string().c_str(),
-                           layout->dims(), frames));
-      else
-        GST_ELEMENT_ERROR(
-            self, CORE, NEGOTIATION,
-            ("Input sequences do not match %s: other markers (the model's: %s, %d D).", src.c_str(),
-             layout_known ? ml.names_string().c_str() : "?", layout_known ? ml.dims() : 0),
-            ("input: markers=%s dims=%d frames=%d; model: markers=%s dims=%d frames=%zu",
-             layout->names_string().c_str(), layout->dims(), frames,
-             layout_known ? ml.names_string().c_str() : "?", layout_known ? ml.dims() : 0,
-             m.frames()));
-      return FALSE;
-    }
-  }
-  if (m.frames() == 0) {  // nothing learned yet: this stream's layout is the model's
-    try {
-      st.model->set_layout(*layout);
-    } catch (const std::exception& e) {
-      GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Input sequences do not match the model."),
-                        ("%s", e.what()));
-      return FALSE;
-    }
-  }
-  // The preparation seqbuffer made the sequences with: recorded in a model that has none (the
-  // mirrored matches of warped-neighbour need its root), and a model that has one refuses a
-  // stream prepared otherwise, saying which seqbuffer property fixes it.
+  auto problem = st.stream->check_stream(*layout, frames);
   std::optional<mimic::PrepareConfig> prep;
-  try {
-    prep = mimic::gst::preparation_from_caps(incaps, *layout);
-  } catch (const std::exception& e) {
-    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Unusable sequence caps."),
-                      ("preparation: %s", e.what()));
+  if (!problem) {
+    try {
+      prep = mimic::gst::preparation_from_caps(incaps, *layout);
+    } catch (const std::exception& e) {
+      GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Unusable sequence caps."),
+                        ("preparation: %s", e.what()));
+      return FALSE;
+    }
+    problem = st.stream->set_preparation(prep);
+  }
+  if (problem) {
+    post_problem(self, *problem);
     return FALSE;
   }
-  if (prep && m.preparation() && !mimic::same_preparation(*m.preparation(), *prep)) {
-    std::string differs;
-    for (const std::string& d : mimic::preparation_differences(*m.preparation(), *prep))
-      differs += (differs.empty() ? "" : "; ") + d;
-    const std::string src = st.loaded ? "the model \"" + st.location + "\"" : "the model";
-    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION,
-                      ("Input sequences are prepared otherwise than %s was trained with: %s.",
-                       src.c_str(), differs.c_str()),
-                      ("stream: %s; model: %s", mimic::describe(*prep).c_str(),
-                       mimic::describe(*m.preparation()).c_str()));
-    return FALSE;
-  }
-  if (prep && !m.preparation()) st.model->set_preparation(*prep);
   st.layout = *layout;
   st.frames = frames;
-  if (!st.initial.empty() && !offline_start(self, st, prep)) return FALSE;
+  if (auto o = st.stream->take_offline_start())
+    post_offline_start(self, *st.stream, *o);
   return TRUE;
 }
 
 // "ipca-summary" at the end of the stream: what this run did, and the sequences it learned per
 // class (`mimic run` ends with them: docs/pipelines.md, "The closing summary").
-void post_summary(GstIpca* self, const State& st) {
+void post_summary(GstIpca* self, const mimic::IpcaStream& stream) {
   guint64 sequences, classified, learned;
   bool post;
   {
@@ -573,18 +403,15 @@ void post_summary(GstIpca* self, const State& st) {
   }
   if (!post) return;
   GstStructure* per = gst_structure_new_empty("learned");
-  for (const auto& [label, n] : st.learned_per_class)
+  for (const auto& [label, n] : stream.learned_per_class())
     gst_structure_set(per, label.c_str(), G_TYPE_UINT64, guint64(n), nullptr);
-  const char* mode = st.mode == Mode::train      ? "train"
-                     : st.mode == Mode::classify ? "classify"
-                                                 : "self-train";
+  const mimic::IncrementalPca& m = stream.model();
   GstStructure* s = gst_structure_new(
-      "ipca-summary", "mode", G_TYPE_STRING, mode, "sequences", G_TYPE_UINT64, sequences,
-      "classified", G_TYPE_UINT64, classified, "learned", G_TYPE_UINT64, learned,
-      "learned-per-class", GST_TYPE_STRUCTURE, per, "model-sequences", G_TYPE_UINT64,
-      guint64(st.model ? st.model->updates() : 0), "model-classes", G_TYPE_UINT,
-      guint(st.model ? st.model->classes().size() : 0), "model-location", G_TYPE_STRING,
-      st.location.c_str(), nullptr);
+      "ipca-summary", "mode", G_TYPE_STRING, mimic::to_string(stream.mode()), "sequences",
+      G_TYPE_UINT64, sequences, "classified", G_TYPE_UINT64, classified, "learned", G_TYPE_UINT64,
+      learned, "learned-per-class", GST_TYPE_STRUCTURE, per, "model-sequences", G_TYPE_UINT64,
+      guint64(m.updates()), "model-classes", G_TYPE_UINT, guint(m.classes().size()),
+      "model-location", G_TYPE_STRING, stream.location().c_str(), nullptr);
   gst_structure_free(per);
   mimic::gst::post_element_message(GST_ELEMENT(self), s);
 }
@@ -603,9 +430,10 @@ gboolean ipca_sink_event(GstBaseTransform* trans, GstEvent* event) {
       // Nothing is pending between sequences: the model is saved, what this run learned is
       // posted, and EOS goes on.
       if (self->state) {
-        save_model(self, *self->state);
-        announce_checkpoint(self, *self->state);
-        post_summary(self, *self->state);
+        mimic::IpcaStream& stream = *self->state->stream;
+        save_model(self, stream);
+        announce_checkpoint(self, stream);
+        post_summary(self, stream);
       }
       break;
     case GST_EVENT_FLUSH_STOP:
@@ -637,7 +465,7 @@ void post_classification(GstIpca* self, const State& st, GstBuffer* buf,
 GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
   auto* self = GST_IPCA(trans);
   State& st = *self->state;
-  announce_checkpoint(self, st);  // the sequences before this one are downstream
+  announce_checkpoint(self, *st.stream);  // the sequences before this one are downstream
   if (!st.layout) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No caps before the first sequence."), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
@@ -665,46 +493,22 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
     post = s.post_messages;
     ++self->settings->sequences;
   }
-
-  mimic::IncrementalPca& m = *st.model;
   const std::string true_label = seq.label;
-  std::optional<mimic::Classification> cls;
-  bool learned = false;
+  mimic::IpcaStream::Outcome o;
   try {
-    if (mode != Mode::train && m.config().method == mimic::Method::new_training && !m.frozen() &&
-        m.updates() > 0)
-      m.freeze();
-    if (mode == Mode::train) {
-      if (!seq.label.empty()) {
-        m.update(seq);
-        learned = true;
-      } else if (!m.classes().empty()) {
-        cls = m.classify(seq);
-      }
-    } else if (mode == Mode::classify) {
-      seq.label.clear();
-      cls = m.classify(seq);
-    } else {
-      seq.label.clear();  // the true label is never learned from in self-training
-      if (m.updates() == 0) {
-        cls = m.classify(seq);
-      } else {
-        mimic::SelfTrainResult r = m.self_train(seq, gate);
-        cls = r.classification;
-        learned = r.accepted;
-      }
-    }
+    o = st.stream->take(std::move(seq), mode, gate);
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(
         self, STREAM, FAILED, ("Could not learn or classify a sequence."),
         ("sequence at %" GST_TIME_FORMAT ": %s", GST_TIME_ARGS(GST_BUFFER_PTS(buf)), e.what()));
     return GST_FLOW_ERROR;
   }
+  const std::optional<mimic::Classification>& cls = o.classification;
   {
     mimic::gst::ObjectLock lock(self);
     if (cls) ++self->settings->classified;
-    if (learned) ++self->settings->learned;
-    self->settings->current_k = m.k();
+    if (o.learned) ++self->settings->learned;
+    self->settings->current_k = st.stream->model().k();
   }
   if (cls) {
     mimic::gst::Classification meta;
@@ -712,20 +516,14 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
     meta.distance = cls->distance;
     meta.margin = cls->margin;
     meta.unknown = cls->unknown;
-    meta.learned = learned;
+    meta.learned = o.learned;
     mimic::gst::set_classification_meta(buf, meta);
     GST_LOG_OBJECT(self, "sequence %" GST_TIME_FORMAT ": '%s' (true '%s') distance %g margin %g%s",
                    GST_TIME_ARGS(GST_BUFFER_PTS(buf)), cls->label.c_str(), true_label.c_str(),
                    cls->distance, cls->margin, cls->unknown ? " unknown" : "");
-    if (post) post_classification(self, st, buf, *cls, true_label, learned);
+    if (post) post_classification(self, st, buf, *cls, true_label, o.learned);
   }
-  if (learned) {
-    st.changed = true;
-    ++st.learned_per_class[mode == Mode::train ? true_label : cls->label];
-  }
-  if (learned && st.save_interval > 0 && ++st.since_save >= st.save_interval &&
-      !save_model(self, st))
-    return GST_FLOW_ERROR;
+  if (o.save_now && !save_model(self, *st.stream)) return GST_FLOW_ERROR;
   return GST_FLOW_OK;
 }
 

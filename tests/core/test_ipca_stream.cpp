@@ -1,5 +1,6 @@
 // ipca's stream policy without GStreamer (core/ipca_stream.hpp): what refuses a run before it
-// starts, whether a stream fits the model, what a sequence does in each mode (train, classify,
+// starts, the model file's writer lock and checkpoints (with and without a follower), whether a
+// stream fits the model, the off-line start, what a sequence does in each mode (train, classify,
 // self-train through the gate), new training's freeze, the per-class count, and the saves.
 // tests/elements/test_ipca.cpp checks the same through the element.
 #include <gtest/gtest.h>
@@ -9,6 +10,7 @@
 #include <random>
 
 #include "core/error.hpp"
+#include "core/initial_set.hpp"
 #include "core/ipca_stream.hpp"
 #include "core_test_support.hpp"
 #include "synth_test_data.hpp"
@@ -27,12 +29,32 @@ Config small(Method method = Method::nonincremental_online) {
   return c;
 }
 
-IpcaStream open_ok(IpcaMode mode, const std::string& location, bool exists, const Config& c,
+bool on_disk(const std::string& path) { return std::filesystem::exists(path); }
+
+IpcaStart start_of(IpcaMode mode, const std::string& location, const Config& c,
                    unsigned save_interval = 0) {
+  IpcaStart s;
+  s.mode = mode;
+  s.model_location = location;
+  s.config = c;
+  s.save_interval = save_interval;
+  return s;
+}
+
+std::optional<IpcaStream> open(const IpcaStart& start, IpcaProblem* p,
+                               std::string* warning = nullptr) {
+  return IpcaStream::open(start, on_disk, p, warning);
+}
+
+IpcaStream open_ok(const IpcaStart& start, std::string* warning = nullptr) {
   IpcaProblem p{};
-  auto s = IpcaStream::open(mode, location, exists, c, save_interval, &p);
+  auto s = open(start, &p, warning);
   EXPECT_TRUE(s) << p.message;
   return std::move(*s);
+}
+IpcaStream open_ok(IpcaMode mode, const std::string& location, const Config& c,
+                   unsigned save_interval = 0) {
+  return open_ok(start_of(mode, location, c, save_interval));
 }
 
 std::vector<Sequence> performances(int reps, unsigned seed) {
@@ -45,18 +67,18 @@ std::vector<Sequence> performances(int reps, unsigned seed) {
 TEST(IpcaStream, RefusesToStartWithoutAModelOrAFolderToSaveIn) {
   const auto dir = core_test::fresh_dir("ipca-stream", "refusals");
   IpcaProblem p{};
-  EXPECT_FALSE(IpcaStream::open(IpcaMode::classify, "", false, small(), 0, &p));
+  EXPECT_FALSE(open(start_of(IpcaMode::classify, "", small()), &p));
   EXPECT_EQ(p.kind, IpcaProblem::Kind::no_model);
   EXPECT_EQ(p.message,
             "ipca mode=classify needs a model: set model-location to a model learned with "
-            "mode=train");
+            "mode=train (or initial-location to labelled recordings)");
   const std::string missing = (dir / "none.mimic").string();
-  EXPECT_FALSE(IpcaStream::open(IpcaMode::self_train, missing, false, small(), 0, &p));
+  EXPECT_FALSE(open(start_of(IpcaMode::self_train, missing, small()), &p));
   EXPECT_EQ(p.message, "ipca model-location \"" + missing +
                            "\": the model does not exist; mode=self-train starts from a learned "
                            "model (train one with mode=train, or fix the path)");
   const std::string nofolder = (dir / "no" / "m.mimic").string();
-  EXPECT_FALSE(IpcaStream::open(IpcaMode::train, nofolder, false, small(), 0, &p));
+  EXPECT_FALSE(open(start_of(IpcaMode::train, nofolder, small()), &p));
   EXPECT_EQ(p.kind, IpcaProblem::Kind::no_folder);
   EXPECT_EQ(p.message, "ipca model-location \"" + nofolder + "\": the folder \"" +
                            (dir / "no").string() +
@@ -64,19 +86,19 @@ TEST(IpcaStream, RefusesToStartWithoutAModelOrAFolderToSaveIn) {
                            "(create it, or fix the path)");
   const std::string junk = (dir / "junk.mimic").string();
   std::ofstream(junk) << "not a model";
-  EXPECT_FALSE(IpcaStream::open(IpcaMode::classify, junk, true, small(), 0, &p));
+  EXPECT_FALSE(open(start_of(IpcaMode::classify, junk, small()), &p));
   EXPECT_EQ(p.kind, IpcaProblem::Kind::unreadable);
   EXPECT_EQ(p.message, "Could not load the model \"" + junk + "\".");
   EXPECT_FALSE(p.detail.empty());
   Config bad = small();
   bad.k = 0;
-  EXPECT_FALSE(IpcaStream::open(IpcaMode::train, "", false, bad, 0, &p));
+  EXPECT_FALSE(open(start_of(IpcaMode::train, "", bad), &p));
   EXPECT_EQ(p.kind, IpcaProblem::Kind::bad_settings);
   EXPECT_EQ(p.message, "Invalid ipca settings: ipca: k must be at least 1 (got 0)");
 }
 
 TEST(IpcaStream, TheStreamMustFitTheModel) {
-  IpcaStream s = open_ok(IpcaMode::train, "", false, small());
+  IpcaStream s = open_ok(IpcaMode::train, "", small());
   EXPECT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
   for (const Sequence& q : performances(1, 3)) s.take(q, IpcaMode::train, {});
   auto p = s.set_stream(figure_layout(), 8, std::nullopt);
@@ -112,7 +134,7 @@ TEST(IpcaStream, TheStreamMustFitTheModel) {
 // classify never learns and never shows the true label; self-train learns what the gate lets
 // through, as the class it decided.
 TEST(IpcaStream, WhatASequenceDoesInEachMode) {
-  IpcaStream s = open_ok(IpcaMode::train, "", false, small());
+  IpcaStream s = open_ok(IpcaMode::train, "", small());
   ASSERT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
   Sequence unlabelled = performances(1, 4)[0];
   unlabelled.label.clear();
@@ -154,7 +176,7 @@ TEST(IpcaStream, WhatASequenceDoesInEachMode) {
 }
 
 TEST(IpcaStream, NewTrainingFreezesBeforeAnythingButTraining) {
-  IpcaStream s = open_ok(IpcaMode::train, "", false, small(Method::new_training));
+  IpcaStream s = open_ok(IpcaMode::train, "", small(Method::new_training));
   ASSERT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
   Sequence first = performances(1, 8)[0];
   s.take(first, IpcaMode::classify, {});  // nothing learned yet: nothing to freeze
@@ -168,7 +190,7 @@ TEST(IpcaStream, NewTrainingFreezesBeforeAnythingButTraining) {
 TEST(IpcaStream, SavesEverySaveIntervalAndAtTheEndOnlyWhatChanged) {
   const auto dir = core_test::fresh_dir("ipca-stream", "saves");
   const std::string path = (dir / "m.mimic").string();
-  IpcaStream s = open_ok(IpcaMode::train, path, false, small(), 4);
+  IpcaStream s = open_ok(IpcaMode::train, path, small(), 4);
   ASSERT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
   EXPECT_FALSE(s.save());  // nothing learned
   const std::vector<Sequence> seqs = performances(1, 10);
@@ -181,11 +203,165 @@ TEST(IpcaStream, SavesEverySaveIntervalAndAtTheEndOnlyWhatChanged) {
   }
   EXPECT_TRUE(s.save());   // the two learned since
   EXPECT_FALSE(s.save());  // nothing new
-  IpcaStream again = open_ok(IpcaMode::classify, path, true, small());
+  IpcaStream again = open_ok(IpcaMode::classify, path, small());
   EXPECT_TRUE(again.loaded());
   EXPECT_EQ(again.model().updates(), 6u);
   EXPECT_FALSE(again.set_stream(figure_layout(), 16, std::nullopt));
   // Loaded and classified only: nothing to save.
   again.take(seqs[0], IpcaMode::classify, {});
   EXPECT_FALSE(again.save());
+}
+
+// The model file is held from open to the stream's end: a second writer is refused at once, a
+// reader (classify) is not. Each save is the next checkpoint of the file's series.
+TEST(IpcaStream, HoldsTheModelFileAndNumbersItsCheckpoints) {
+  const auto dir = core_test::fresh_dir("ipca-stream", "lock");
+  const std::string path = (dir / "m.mimic").string();
+  IpcaStream s = open_ok(IpcaMode::train, path, small());
+  IpcaProblem p{};
+  EXPECT_FALSE(open(start_of(IpcaMode::self_train, path, small()), &p));
+  EXPECT_EQ(p.kind, IpcaProblem::Kind::locked);
+  EXPECT_EQ(p.message.rfind("ipca model-location \"" + path + "\": ", 0), 0u) << p.message;
+  EXPECT_NE(p.message.find("being written by another process"), std::string::npos) << p.message;
+  ASSERT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
+  const std::vector<Sequence> seqs = performances(1, 11);
+  s.take(seqs[0], IpcaMode::train, {});
+  const auto first = s.save();
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->generation, 1u);
+  EXPECT_FALSE(s.take_unannounced());  // no follower: nothing to announce
+  s.take(seqs[1], IpcaMode::train, {});
+  const auto second = s.save();
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->generation, 2u);
+  EXPECT_EQ(second->lineage, first->lineage);
+  EXPECT_EQ(IncrementalPca::checkpoint_of(read_file(path, kModelFileKind)), *second);
+  // A classify run only reads: it takes no lock while the writer holds it, and saves nothing.
+  IpcaStream reader = open_ok(IpcaMode::classify, path, small());
+  EXPECT_EQ(reader.model().updates(), 2u);
+  EXPECT_FALSE(reader.save());
+}
+
+// With a follower (lda-synth's state saved as the same checkpoints), each checkpoint names it in
+// a PAIR record and is to be announced once; at the next start, a checkpoint the follower never
+// reached is taken back before loading.
+TEST(IpcaStream, LeadsAPairOfCheckpointsAndTakesBackOneTheFollowerMissed) {
+  const auto dir = core_test::fresh_dir("ipca-stream", "pair");
+  const std::string path = (dir / "m.mimic").string();
+  const std::string follower = (dir / "s.lda").string();
+  IpcaStart start = start_of(IpcaMode::train, path, small());
+  start.follower = follower;
+  {
+    IpcaStream s = open_ok(start);
+    EXPECT_EQ(s.leader(), leader_path(path));
+    EXPECT_EQ(leader_path(path), std::filesystem::absolute(path).lexically_normal().string());
+    ASSERT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
+    for (const Sequence& q : performances(1, 12)) s.take(q, IpcaMode::train, {});
+    const auto id = s.save();
+    ASSERT_TRUE(id);
+    EXPECT_EQ(s.take_unannounced(), *id);
+    EXPECT_FALSE(s.take_unannounced());  // once
+    EXPECT_EQ(partner_in(read_file(path, kModelFileKind), "MIMICPCA", path), follower);
+  }
+  // The follower never saved checkpoint 1 (no state file): the model that save created goes.
+  std::string said;
+  IpcaStream again = open_ok(start, &said);
+  EXPECT_FALSE(said.empty());
+  EXPECT_FALSE(again.loaded());
+  EXPECT_EQ(again.model().updates(), 0u);
+  EXPECT_FALSE(std::filesystem::exists(path));
+}
+
+namespace {
+
+// `seqs` as one labelled marker recording at 10 frames per second.
+MarkerFile recording_of(const std::vector<Sequence>& seqs) {
+  MarkerFile f;
+  f.header.layout = figure_layout();
+  f.header.fps = 10.0;
+  double t = 0.0;
+  for (const Sequence& s : seqs)
+    for (Eigen::Index j = 0; j < s.X.cols(); ++j, t += 0.1) {
+      Frame fr;
+      fr.time = t;
+      fr.label = s.label;
+      for (int m = 0; m < Figure::kMarkers; ++m)
+        fr.markers.push_back(Marker::at(s.X(2 * m, j), s.X(2 * m + 1, j)));
+      f.frames.push_back(fr);
+    }
+  return f;
+}
+
+}  // namespace
+
+// The off-line start: the recordings cut at their labels and prepared as the stream's sequences,
+// learned by core's start_offline once the stream says how they are prepared; refused for a model
+// that has learned; a classify run may start from it alone.
+TEST(IpcaStream, OfflineStartLearnsTheRecordingsOnceTheStreamIsKnown) {
+  const auto dir = core_test::fresh_dir("ipca-stream", "offline");
+  const std::string path = (dir / "m.mimic").string();
+  const MarkerFile rec = recording_of(performances(2, 13));
+  IpcaStart start = start_of(IpcaMode::train, path, small());
+  start.initial_location = "initial.csv";
+  IpcaStream s = open_ok(start);
+  EXPECT_EQ(s.initial_location(), "initial.csv");
+  s.set_initial({rec}, {});
+  ASSERT_FALSE(s.check_stream(figure_layout(), 16));
+  EXPECT_EQ(s.model().updates(), 0u);  // not before the preparation is known
+  const PrepareConfig prep = default_preparation(figure_layout());
+  ASSERT_FALSE(s.set_preparation(prep));
+  const auto o = s.take_offline_start();
+  ASSERT_TRUE(o);
+  EXPECT_FALSE(s.take_offline_start());  // once
+
+  PrepareConfig p = prep;
+  p.frames = 16;
+  const InitialSet set = initial_set({rec}, figure_layout(), p);
+  IncrementalPca want(small());
+  want.set_layout(figure_layout());
+  want.start_offline(set.sequences);
+  EXPECT_EQ(o->sequences, set.sequences.size());
+  EXPECT_EQ(o->refused, set.dropped);
+  EXPECT_EQ(o->per_class.size(), 6u);
+  ASSERT_EQ(s.model().updates(), want.updates());
+  EXPECT_LT((s.model().mean() - want.mean()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_TRUE(s.learned_per_class().empty());  // the summary counts the stream's only
+  EXPECT_TRUE(s.save());                         // the started model is written
+
+  // Now the model has learned: another off-line start into it is refused at open.
+  IpcaProblem problem{};
+  start.model_location = (dir / "other.mimic").string();
+  s.model().save(start.model_location);
+  EXPECT_FALSE(open(start, &problem));
+  EXPECT_EQ(problem.kind, IpcaProblem::Kind::bad_settings);
+  EXPECT_EQ(problem.message, "ipca initial-location \"initial.csv\": the model \"" +
+                                 start.model_location + "\" has already learned " +
+                                 std::to_string(want.updates()) +
+                                 " sequences; the off-line start begins a new model (unset "
+                                 "initial-location, or name a new model-location)");
+
+  // classify without a model file: the recordings stand in for it; nothing is written.
+  IpcaStart classify = start_of(IpcaMode::classify, "", small());
+  classify.initial_location = "initial.csv";
+  IpcaStream c = open_ok(classify);
+  c.set_initial({rec}, {});
+  ASSERT_FALSE(c.set_stream(figure_layout(), 16, std::nullopt));  // not said: raw, 16 frames
+  ASSERT_TRUE(c.take_offline_start());
+  EXPECT_EQ(c.model().updates(), want.updates());
+  const Sequence probe = performances(1, 14)[2];
+  const auto r = c.take(probe, IpcaMode::classify, {});
+  ASSERT_TRUE(r.classification);
+  EXPECT_EQ(r.classification->label, probe.label);
+  EXPECT_FALSE(c.save());
+
+  // Recordings of other markers: the stream does not start, naming initial-location.
+  IpcaStream bad = open_ok(classify);
+  MarkerFile other = rec;
+  other.header.layout = Layout::from_strings("a,m1,m2,m3,m4,m5,m6,m7,m8,m9,m10", 2, "");
+  bad.set_initial({other}, {});
+  const auto refused = bad.set_stream(figure_layout(), 16, std::nullopt);
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->kind, IpcaProblem::Kind::bad_settings);
+  EXPECT_EQ(refused->message.rfind("ipca initial-location \"initial.csv\": ", 0), 0u)
+      << refused->message;
 }
