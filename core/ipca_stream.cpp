@@ -89,15 +89,15 @@ std::optional<IpcaStream> IpcaStream::open(const IpcaStart& start,
     if (present && !follower.empty()) {
       // A checkpoint the follower never reached (the run before stopped between the two saves)
       // is taken back before loading.
-      const std::string said = rewind_leader(
-          file->lock(), kModelMagic, follower, kFollowerMagic, kModelFileKind,
-          [&](std::string_view bytes) {
-            try {
-              return partner_in(bytes, kModelMagic, location) == follower;
-            } catch (const Error&) {
-              return false;
-            }
-          });
+      const std::string said =
+          rewind_leader(file->lock(), kModelMagic, follower, kFollowerMagic, kModelFileKind,
+                        [&](std::string_view bytes) {
+                          try {
+                            return partner_in(bytes, kModelMagic, location) == follower;
+                          } catch (const Error&) {
+                            return false;
+                          }
+                        });
       if (!said.empty()) {
         if (warning) *warning = said;
         present = exists(location);

@@ -208,21 +208,19 @@ void post_problem(GstIpca* self, const mimic::IpcaProblem& p) {
   if (p.kind == K::bad_settings) domain = GST_LIBRARY_ERROR, code = GST_LIBRARY_ERROR_SETTINGS;
   if (p.kind == K::stream) domain = GST_CORE_ERROR, code = GST_CORE_ERROR_NEGOTIATION;
   GST_WARNING_OBJECT(self, "error: %s", p.message.c_str());
-  gst_element_message_full(GST_ELEMENT(self), GST_MESSAGE_ERROR, domain, code,
-                           g_strdup(p.message.c_str()),
-                           p.detail.empty() ? nullptr : g_strdup(p.detail.c_str()), __FILE__,
-                           GST_FUNCTION, __LINE__);
+  gst_element_message_full(
+      GST_ELEMENT(self), GST_MESSAGE_ERROR, domain, code, g_strdup(p.message.c_str()),
+      p.detail.empty() ? nullptr : g_strdup(p.detail.c_str()), __FILE__, GST_FUNCTION, __LINE__);
 }
 
 // Saves the model as the next checkpoint (announced to the follower by announce_checkpoint).
 bool save_model(GstIpca* self, mimic::IpcaStream& stream) {
   try {
     if (auto id = stream.save())
-      GST_INFO_OBJECT(self,
-                      "saved the model (%" G_GUINT64_FORMAT
-                      " updates) to %s as checkpoint %" G_GUINT64_FORMAT,
-                      guint64(stream.model().updates()), stream.location().c_str(),
-                      guint64(id->generation));
+      GST_INFO_OBJECT(
+          self,
+          "saved the model (%" G_GUINT64_FORMAT " updates) to %s as checkpoint %" G_GUINT64_FORMAT,
+          guint64(stream.model().updates()), stream.location().c_str(), guint64(id->generation));
     return true;
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, WRITE,
@@ -290,8 +288,8 @@ gboolean ipca_start(GstBaseTransform* trans) {
     s = *self->settings;
     self->settings->follower.clear();
   }
-  const mimic::IpcaStart start{s.mode, s.model_location, make_config(s), s.save_interval,
-                               s.initial_location, s.follower};
+  const mimic::IpcaStart start{s.mode,          s.model_location,   make_config(s),
+                               s.save_interval, s.initial_location, s.follower};
   // Whether the model exists: a symbolic-link loop or an unreadable folder is an error naming it.
   const auto exists = [](const std::string& path) {
     return mimic::gst::reading("model-location", path,
@@ -300,7 +298,8 @@ gboolean ipca_start(GstBaseTransform* trans) {
   mimic::IpcaProblem problem{};
   std::string rewound;
   auto stream = mimic::IpcaStream::open(start, exists, &problem, &rewound);
-  if (!rewound.empty()) GST_ELEMENT_WARNING(self, RESOURCE, READ, ("%s", rewound.c_str()), (nullptr));
+  if (!rewound.empty())
+    GST_ELEMENT_WARNING(self, RESOURCE, READ, ("%s", rewound.c_str()), (nullptr));
   if (!stream) {
     post_problem(self, problem);
     return FALSE;
@@ -384,8 +383,7 @@ gboolean ipca_set_caps(GstBaseTransform* trans, GstCaps* incaps, GstCaps* /*outc
   }
   st.layout = *layout;
   st.frames = frames;
-  if (auto o = st.stream->take_offline_start())
-    post_offline_start(self, *st.stream, *o);
+  if (auto o = st.stream->take_offline_start()) post_offline_start(self, *st.stream, *o);
   return TRUE;
 }
 

@@ -219,7 +219,7 @@ TEST(IpcaStream, HoldsTheModelFileAndNumbersItsCheckpoints) {
   const std::string path = (dir / "m.mimic").string();
   IpcaStream s = open_ok(IpcaMode::train, path, small());
   IpcaProblem p{};
-  EXPECT_FALSE(open(start_of(IpcaMode::self_train, path, small()), &p));
+  EXPECT_FALSE(open(start_of(IpcaMode::train, path, small()), &p));
   EXPECT_EQ(p.kind, IpcaProblem::Kind::locked);
   EXPECT_EQ(p.message.rfind("ipca model-location \"" + path + "\": ", 0), 0u) << p.message;
   EXPECT_NE(p.message.find("being written by another process"), std::string::npos) << p.message;
@@ -326,7 +326,7 @@ TEST(IpcaStream, OfflineStartLearnsTheRecordingsOnceTheStreamIsKnown) {
   ASSERT_EQ(s.model().updates(), want.updates());
   EXPECT_LT((s.model().mean() - want.mean()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_TRUE(s.learned_per_class().empty());  // the summary counts the stream's only
-  EXPECT_TRUE(s.save());                         // the started model is written
+  EXPECT_TRUE(s.save());                       // the started model is written
 
   // Now the model has learned: another off-line start into it is refused at open.
   IpcaProblem problem{};
