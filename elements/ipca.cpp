@@ -17,23 +17,18 @@
 #include <gst/base/gstbasetransform.h>
 #include <gst/gst.h>
 
-#include <cmath>
 #include <filesystem>
-#include <limits>
-#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 
-#include "core/defaults.hpp"
-#include "core/error.hpp"
 #include "core/initial_set.hpp"
 #include "core/ipca_stream.hpp"
 #include "core/preparation.hpp"
 #include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
-#include "elements/enums.hpp"
+#include "elements/ipca_properties.hpp"
 #include "elements/streams.hpp"
 
 GST_DEBUG_CATEGORY_STATIC(ipca_debug);
@@ -42,55 +37,9 @@ GST_DEBUG_CATEGORY_STATIC(ipca_debug);
 namespace {
 
 using Mode = mimic::IpcaMode;
-enum class ThresholdForm { relative, absolute };
-
-using mimic::gst::Mutable;
-
-// The defaults of recognition (core/defaults.hpp), the ones `mimic eval` and `mimic reproduce` use:
-// the properties' defaults, and the model's configuration beyond its properties.
-const mimic::Config& defaults() {
-  static const mimic::Config c = mimic::default_model_config();
-  return c;
-}
-const mimic::Gate& default_gate() {
-  static const mimic::Gate g = mimic::default_gate();
-  return g;
-}
-
-// Properties (the object lock); the counters at the end are written by the streaming thread.
-struct Settings {
-  mimic::SampleSpace space = defaults().space;
-  mimic::Method method = defaults().method;
-  guint k = guint(defaults().k);
-  guint k_max = guint(defaults().k_max);
-  mimic::Criterion criterion = defaults().criterion;
-  double sample_threshold = defaults().sample_threshold.value;
-  double total_threshold = defaults().total_threshold.value;
-  ThresholdForm form =
-      defaults().sample_threshold.relative ? ThresholdForm::relative : ThresholdForm::absolute;
-  Mode mode = Mode::train;
-  std::string model_location;
-  std::string initial_location;  // the off-line start's labelled recordings
-  std::string initial_ranges;    // their labels, when the frames carry none
-  guint save_interval = 0;
-  mimic::ClassifyBy classify_by = defaults().classify_by;
-  guint store_per_class = guint(defaults().store_per_class);
-  double warp_window = defaults().warp.window;
-  double warp_velocity = defaults().warp.velocity;
-  double mirror = defaults().warp.mirror;
-  double unknown = defaults().unknown.value;
-  double unknown_distance = defaults().unknown_distance.value;
-  double gate_min_margin = default_gate().min_margin;
-  double gate_min_relative_margin = default_gate().min_relative_margin;
-  double gate_max_distance = default_gate().max_distance;
-  double forgetting = defaults().forgetting;
-  bool post_messages = true;
-  guint64 sequences = 0, classified = 0, learned = 0;  // since the last start
-  gint current_k = 0;
-  // lda-synth's state file, when one downstream follows the model's checkpoints (its query
-  // before this element starts); taken by the next start.
-  std::string follower;
-};
+using mimic::gst::ipca::make_config;
+using mimic::gst::ipca::properties;
+using mimic::gst::ipca::Settings;
 
 // The streaming thread's, between start() and stop(): the policy (core/ipca_stream.hpp) and what
 // the caps said.
@@ -119,82 +68,6 @@ GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(ipca, "ipca", GST_RANK_NONE, GST_TYPE_IPCA
 using Life = mimic::gst::Lifecycle<GstIpca>;
 
 namespace {
-
-GType method_type() {
-  using M = mimic::Method;
-  static const GType t = mimic::gst::enum_type<M>(
-      "GstIpcaMethod",
-      {{M::new_training, "new-training", "Eigenspace frozen after the initial training"},
-       {M::nonincremental_online, "nonincremental-online", "On-line, k fixed"},
-       {M::incremental_online, "incremental-online", "On-line, k grown by the criterion"},
-       {M::nonincremental_offline, "nonincremental-offline", "Batch PCA over all samples, k fixed"},
-       {M::incremental_offline, "incremental-offline", "Batch PCA over all samples, k grown"}});
-  return t;
-}
-
-GType criterion_type() {
-  using C = mimic::Criterion;
-  static const GType t = mimic::gst::enum_type<C>(
-      "GstIpcaCriterion",
-      {{C::none, "none", "Never grow k"},
-       {C::sample, "sample", "Criterion 1: the new sample's reconstruction error"},
-       {C::total, "total", "Criterion 2: the total reconstruction error"},
-       {C::either, "either", "Criterion 1 or criterion 2"}});
-  return t;
-}
-
-GType form_type() {
-  static const GType t = mimic::gst::enum_type<ThresholdForm>(
-      "GstIpcaThresholdForm",
-      {{ThresholdForm::relative, "relative", "Fractions of the corresponding totals"},
-       {ThresholdForm::absolute, "absolute", "Squared Frobenius norms (data units squared)"}});
-  return t;
-}
-
-GType mode_type() {
-  static const GType t = mimic::gst::enum_type<Mode>(
-      "GstIpcaMode",
-      {{Mode::train, "train", "Learn labelled sequences (unlabelled ones are only classified)"},
-       {Mode::classify, "classify", "Classify every sequence, learn nothing"},
-       {Mode::self_train, "self-train",
-        "Classify, and learn as the class found when the gate passes"}});
-  return t;
-}
-
-GType classify_by_type() {
-  using B = mimic::ClassifyBy;
-  static const GType t = mimic::gst::enum_type<B>(
-      "GstIpcaClassifyBy",
-      {{B::class_mean, "class-mean", "Nearest class mean in the eigenspace"},
-       {B::nearest_neighbour, "nearest-neighbour",
-        "Nearest stored sample of a class (needs store-per-class)"},
-       {B::warped_neighbour, "warped-neighbour",
-        "Nearest stored sample under time warping of the per-frame eigenspace coefficients "
-        "(warp-window, warp-velocity, mirror; needs store-per-class), as `mimic eval`"}});
-  return t;
-}
-
-// The model's configuration: core/defaults' with the properties in it.
-mimic::Config make_config(const Settings& s) {
-  mimic::Config c = defaults();
-  c.space = s.space;
-  c.method = s.method;
-  c.k = int(s.k);
-  c.k_max = int(s.k_max);
-  c.criterion = s.criterion;
-  const bool rel = s.form == ThresholdForm::relative;
-  c.sample_threshold = {s.sample_threshold, rel};
-  c.total_threshold = {s.total_threshold, rel};
-  c.forgetting = s.forgetting;
-  c.store_per_class = s.store_per_class;
-  c.classify_by = s.classify_by;
-  c.warp.window = s.warp_window;
-  c.warp.velocity = s.warp_velocity;
-  c.warp.mirror = s.mirror;
-  c.unknown = {s.unknown, true};
-  c.unknown_distance = {s.unknown_distance, true};
-  return c;
-}
 
 double to_seconds(GstClockTime t) { return double(t) / double(GST_SECOND); }
 
@@ -523,108 +396,6 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
   }
   if (o.save_now && !save_model(self, *st.stream)) return GST_FLOW_ERROR;
   return GST_FLOW_OK;
-}
-
-const mimic::gst::Properties<Settings>& properties() {
-  using S = Settings;
-  static const auto p =
-      mimic::gst::Properties<Settings>()
-          .enumeration("space", "Sample space", "How a sequence X_i is seen", &S::space,
-                       mimic::gst::sample_space_type(), Mutable::ready)
-          .enumeration("method", "Method", "Which of the paper's five methods learns", &S::method,
-                       method_type(), Mutable::ready)
-          .number("k", "k", "Eigen behaviours used (the initial k for the incremental methods)",
-                  &S::k, 1u, 4096u, Mutable::ready)
-          .number("k-max", "Maximum k",
-                  "Ceiling for growth (0: the dimension, or k for the truncated solver)", &S::k_max,
-                  0u, 1u << 20, Mutable::ready)
-          .enumeration("criterion", "Growth criterion",
-                       "When the incremental methods grow k to k + 1", &S::criterion,
-                       criterion_type(), Mutable::ready)
-          .number("sample-threshold", "Criterion 1 threshold",
-                  "Grow when the new sample's reconstruction error exceeds this",
-                  &S::sample_threshold, 0.0, G_MAXDOUBLE, Mutable::ready)
-          .number("total-threshold", "Criterion 2 threshold",
-                  "Grow when the total reconstruction error exceeds this", &S::total_threshold, 0.0,
-                  G_MAXDOUBLE, Mutable::ready)
-          .enumeration("threshold-form", "Threshold form",
-                       "relative: fractions of the sample's squared distance from the mean "
-                       "(criterion 1) or of the scatter's trace (criterion 2); absolute: squared "
-                       "norms",
-                       &S::form, form_type(), Mutable::ready)
-          .enumeration("mode", "Mode", "What is done with each sequence", &S::mode, mode_type(),
-                       Mutable::playing)
-          .path("model-location", "Model location",
-                "Model file: loaded at start when it exists (its configuration then wins over the "
-                "properties), saved atomically at EOS and every save-interval updates; none when "
-                "unset",
-                &S::model_location, mimic::gst::PathKind::both, Mutable::ready)
-          .path("initial-location", "Initial labelled set",
-                "The paper's off-line start (section 4.1): labelled marker recordings (a marker "
-                "file with a label column, or a folder of .csv marker files), read at start, cut "
-                "at their label boundaries and prepared as the stream's sequences (the caps' "
-                "frames and normalise), learned by one batch PCA before the first sequence; the "
-                "stream is then learned on-line. Only for a new model (refused when model-location "
-                "holds one); in classify mode it stands in for the model. Empty: on-line from the "
-                "first sequence",
-                &S::initial_location, mimic::gst::PathKind::input, Mutable::ready)
-          .path("initial-ranges-location", "Initial labels",
-                "initial-location's labels as labelled time ranges (docs/formats.md), for "
-                "recordings whose frames carry none (empty: the recordings' own labels)",
-                &S::initial_ranges, mimic::gst::PathKind::input, Mutable::ready)
-          .number("save-interval", "Save interval",
-                  "Also save the model after every this many learned sequences (0: only at EOS)",
-                  &S::save_interval, 0u, G_MAXUINT, Mutable::ready)
-          .enumeration("classify-by", "Classify by", "How the nearest behaviour is found",
-                       &S::classify_by, classify_by_type(), Mutable::ready)
-          .number("store-per-class", "Store per class",
-                  "Samples kept per class for nearest-neighbour classification",
-                  &S::store_per_class, 0u, 1u << 20, Mutable::ready)
-          .number("warp-window", "Warping window",
-                  "classify-by=warped-neighbour: the band of the time warping, a fraction of the "
-                  "sequence (frame i meets frames i +- round(window (q - 1)); 0: frame by frame)",
-                  &S::warp_window, 0.0, 1.0, Mutable::ready)
-          .number("warp-velocity", "Warping velocity weight",
-                  "classify-by=warped-neighbour: weight of the coefficients' velocity appended to "
-                  "each frame's (0: positions only)",
-                  &S::warp_velocity, 0.0, 1000.0, Mutable::ready)
-          .number("mirror", "Mirrored matches",
-                  "classify-by=warped-neighbour: also match the sequence mirrored left to right "
-                  "(left-handed performers; needs l_/r_-style marker names) and take it when its "
-                  "distance is below this many times the direct one (0: off)",
-                  &S::mirror, 0.0, 10.0, Mutable::ready)
-          .number("unknown-threshold", "Unknown threshold",
-                  "A sequence is unknown when its reconstruction error exceeds this many times the "
-                  "mean of the learned samples (0: never)",
-                  &S::unknown, 0.0, G_MAXDOUBLE, Mutable::ready)
-          .number(
-              "unknown-distance", "Unknown distance",
-              "classify-by=warped-neighbour: a sequence is unknown when its distance to the "
-              "nearest class exceeds this many times the reference spread: the pooled within-class "
-              "spread, at least the between-class spread (0: never)",
-              &S::unknown_distance, 0.0, G_MAXDOUBLE, Mutable::ready)
-          .number("gate-min-margin", "Gate: minimum margin",
-                  "Self-training learns a sequence only when its margin over the runner-up is at "
-                  "least this",
-                  &S::gate_min_margin, 0.0, G_MAXDOUBLE, Mutable::playing)
-          .number("gate-min-relative-margin", "Gate: minimum relative margin",
-                  "Self-training: minimum margin / runner-up distance",
-                  &S::gate_min_relative_margin, 0.0, 1.0, Mutable::playing)
-          .number("gate-max-distance", "Gate: maximum distance",
-                  "Self-training: maximum eigenspace distance to the class found",
-                  &S::gate_max_distance, 0.0, std::numeric_limits<double>::infinity(),
-                  Mutable::playing)
-          .number("forgetting", "Forgetting",
-                  "Old statistics are multiplied by this at each update (1: none)", &S::forgetting,
-                  1e-6, 1.0, Mutable::ready)
-          .boolean("post-messages", "Post messages",
-                   "Post ipca-classification and ipca-growth element messages", &S::post_messages,
-                   Mutable::playing)
-          .readonly("sequences", "Sequences", "Sequences received", &S::sequences)
-          .readonly("classified", "Classified", "Sequences classified", &S::classified)
-          .readonly("learned", "Learned", "Sequences learned", &S::learned)
-          .readonly("current-k", "Current k", "Eigen behaviours in use now", &S::current_k);
-  return p;
 }
 
 }  // namespace
