@@ -184,6 +184,24 @@ std::optional<PlaybackClock::Hole> PlaybackClock::start_at(std::uint64_t end) {
   return hole;
 }
 
+SynthOptions synth_options(const SynthSettings& s, double rate) {
+  SynthOptions o;
+  o.lda.space = s.space;
+  o.lda.keep_scatter = s.keep_scatter;
+  o.learn_from = s.learn_from;
+  o.anchor = s.anchor;
+  o.blend = s.blend;
+  o.select_count = s.select == SynthSelect::kAuto ? s.select_count : 0;
+  o.choice_top = kChoiceTop;
+  o.playback.rate = rate;
+  o.playback.frames_per_behaviour = s.frames_per_behaviour;
+  o.playback.behaviour_duration = s.behaviour_duration;
+  o.playback.max_speed = s.max_speed;
+  o.playback.rest_hold = s.rest_hold;
+  o.model_location = s.model_location;
+  return o;
+}
+
 SynthSession::SynthSession(SynthOptions options)
     : o_(std::move(options)), blends_(parse_blends(o_.blend)), model_(o_.lda) {}
 

@@ -147,6 +147,39 @@ struct SynthOptions {
   std::string model_location;    // the model file: loaded at start, saved at EOS ("": none)
 };
 
+// When the stage plays (lda-synth's trigger).
+enum class SynthTrigger {
+  kEos,      // the configured programme at the end of training (EOS)
+  kAction,   // the configured programme when asked (the "synthesise" action)
+  kImitate,  // each classified (or labelled) input sequence answered with its class's synthesis
+};
+// Whether the configured programme ends with the relative-trace choice (lda-synth's select).
+enum class SynthSelect { kNone, kAuto };
+
+// lda-synth's properties in core terms (docs/elements.md, "lda-synth"), one field each; the
+// initialisers are the properties' defaults. The output frame rate is the element's.
+struct SynthSettings {
+  SampleSpace space = SampleSpace::kSpatial;
+  SynthesisAnchor anchor = SynthesisAnchor::kGrandMean;
+  std::string blend;
+  SynthSelect select = SynthSelect::kNone;
+  unsigned select_count = 4;
+  SynthTrigger trigger = SynthTrigger::kEos;
+  LearnFrom learn_from = LearnFrom::kLabels;
+  unsigned frames_per_behaviour = 0;
+  double behaviour_duration = 0.0;
+  double max_speed = 0.0;
+  double rest_hold = 0.5;
+  std::string model_location;
+  bool keep_scatter = false;
+};
+
+// The relative-trace subsets the choice lists (lda-synth-choice's "top").
+inline constexpr std::size_t kChoiceTop = 5;
+
+// A session's options for these settings, at `rate` output frames per second.
+SynthOptions synth_options(const SynthSettings& s, double rate);
+
 // One run of the lda-synth stage without GStreamer: the statistics (loaded from the model file,
 // learned from the stream), the stream they must fit, what each sequence is learned as, the
 // imitate answers, and the programme the eos / action triggers play.

@@ -1,4 +1,5 @@
-# The GStreamer plugin "mimic": one element per file, each a thin adapter over core/ and hw/.
+# The GStreamer plugin "mimic": one element per file (a large one keeps its property table in
+# NAME_settings.cpp), each a thin adapter over core/ and hw/.
 # Every .cpp here except plugin.cpp goes into mimic_gst, which the plugin module and the GstHarness
 # tests both link.
 file(GLOB MIMIC_ELEMENT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)

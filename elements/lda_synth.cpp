@@ -2,7 +2,8 @@
 // (docs/elements.md, "lda-synth"). The method is core/lda.hpp (class statistics, eq. (11)),
 // core/blend.hpp (blends), core/relative_trace.hpp (eq. (12)) and core/playback.hpp (resampling,
 // chains with transitions); what is learned and played, and when, is core/lda_synth_plan.hpp.
-// This file only feeds them and timestamps their frames.
+// This file only feeds them and timestamps their frames; the properties are declared in
+// elements/lda_synth_settings.cpp.
 //
 // A plain GstElement: output is produced at EOS, on an action signal or once per classified input
 // sequence, with no relation to the input rate, so none of GstBaseTransform applies.
@@ -20,7 +21,7 @@
 #include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
-#include "elements/enums.hpp"
+#include "elements/lda_synth_settings.hpp"
 #include "elements/streams.hpp"
 
 GST_DEBUG_CATEGORY_STATIC(lda_synth_debug);
@@ -32,37 +33,11 @@ using mimic::Layout;
 using mimic::Programme;
 using mimic::Sequence;
 
-enum class Select { none, automatic };
-enum class Trigger { eos, action, imitate };
-using mimic::LearnFrom;
-
-using mimic::gst::Mutable;
-
-constexpr guint CHOICE_TOP = 5;  // subsets listed in the choice message
+using Settings = mimic::gst::LdaSynthSettings;
+using Trigger = mimic::SynthTrigger;
 
 enum { SIGNAL_SYNTHESISE, LAST_SIGNAL };
 guint signals[LAST_SIGNAL];
-
-// Properties (the object lock); copied into the State at start. The counters at the end are
-// written by the streaming thread.
-struct Settings {
-  mimic::SampleSpace space = mimic::SampleSpace::kSpatial;
-  mimic::SynthesisAnchor anchor = mimic::SynthesisAnchor::kGrandMean;
-  std::string blend;
-  Select select = Select::none;
-  guint select_count = 4;
-  Trigger trigger = Trigger::eos;
-  LearnFrom learn_from = LearnFrom::kLabels;
-  mimic::gst::Fraction framerate{30, 1};
-  guint frames_per_behaviour = 0;
-  double behaviour_duration = 0.0;
-  double max_speed = 0.0;
-  double rest_hold = 0.5;
-  std::string model_location;
-  bool keep_scatter = false;
-  bool post_messages = false;
-  guint64 learned = 0, ignored = 0, answered = 0, frames_pushed = 0;  // since the last start
-};
 
 // Made in start() and dropped in stop(). Touched by the streaming thread, and by the
 // "synthesise" action with the sink pad's stream lock held.
@@ -98,51 +73,6 @@ using Life = mimic::gst::Lifecycle<GstLdaSynth>;
 
 namespace {
 
-GType anchor_type() {
-  using A = mimic::SynthesisAnchor;
-  static const GType t = mimic::gst::enum_type<A>(
-      "GstLdaSynthAnchor",
-      {{A::kGrandMean, "grand-mean",
-        "X' = m + E_B a_i: the class mean seen through the between-class eigen behaviours"},
-       {A::kClassMean, "class-mean", "X' = m_i + E_B a_i: eq. (11) as printed"}});
-  return t;
-}
-
-GType select_type() {
-  static const GType t = mimic::gst::enum_type<Select>(
-      "GstLdaSynthSelect",
-      {{Select::none, "none", "No relative-trace choice"},
-       {Select::automatic, "auto",
-        "Choose the select-count most dissimilar behaviours (eq. 12), post them and play them"}});
-  return t;
-}
-
-GType trigger_type() {
-  static const GType t = mimic::gst::enum_type<Trigger>(
-      "GstLdaSynthTrigger",
-      {{Trigger::eos, "eos", "Synthesise at the end of training (EOS), then forward EOS"},
-       {Trigger::action, "action", "Synthesise when the \"synthesise\" action signal is emitted"},
-       {Trigger::imitate, "imitate",
-        "Answer each classified (or labelled) input sequence with its class's synthesis"}});
-  return t;
-}
-
-GType learn_from_type() {
-  static const GType t = mimic::gst::enum_type<LearnFrom>(
-      "GstLdaSynthLearnFrom",
-      {{LearnFrom::kLabels, "labels",
-        "Learn each sequence as its label (MimicLabelMeta, the ground truth); a classification "
-        "is never learned"},
-       {LearnFrom::kClassification, "classification",
-        "Learn only the sequences the classifier learned (MimicClassificationMeta learned=true, "
-        "not unknown), as the class it decided; the label meta is never read for learning "
-        "(self-training)"},
-       {LearnFrom::kBoth, "both",
-        "A sequence with a classification meta is learned as with 'classification', one "
-        "without as with 'labels' (training, then self-training, in one stream)"}});
-  return t;
-}
-
 // The classifier's decision on a buffer, as the core plan reads it.
 std::optional<mimic::Decision> decision_of(const std::optional<mimic::gst::Classification>& c) {
   if (!c) return std::nullopt;
@@ -156,24 +86,18 @@ void count(GstLdaSynth* self, guint64 Settings::*field, guint64 n = 1) {
   self->settings->*field += n;
 }
 
-bool save_model(GstLdaSynth* self, State& st) {
+// Saves the state: at the end, or as checkpoint `*at` of ipca's model (the pair's follower).
+bool save_model(GstLdaSynth* self, State& st, const mimic::gst::CheckpointNotice* at = nullptr) {
   try {
-    mimic::gst::writing("model-location", st.cfg.model_location, [&] { st.session.save(); });
-    return true;
-  } catch (const mimic::gst::PropertyError& e) {
-    GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.message().c_str()),
-                      ("file %s", st.cfg.model_location.c_str()));
-    return false;
-  }
-}
-
-// The state saved as checkpoint `at` of ipca's model (the pair's follower).
-bool save_checkpoint(GstLdaSynth* self, State& st, const mimic::gst::CheckpointNotice& at) {
-  try {
-    mimic::gst::writing("model-location", st.cfg.model_location,
-                        [&] { st.session.save_checkpoint(at.leader, at.id); });
-    GST_INFO_OBJECT(self, "saved the state as checkpoint %" G_GUINT64_FORMAT " of %s",
-                    guint64(at.id.generation), at.leader.c_str());
+    mimic::gst::writing("model-location", st.cfg.model_location, [&] {
+      if (at)
+        st.session.save_checkpoint(at->leader, at->id);
+      else
+        st.session.save();
+    });
+    if (at)
+      GST_INFO_OBJECT(self, "saved the state as checkpoint %" G_GUINT64_FORMAT " of %s",
+                      guint64(at->id.generation), at->leader.c_str());
     return true;
   } catch (const mimic::gst::PropertyError& e) {
     GST_ELEMENT_ERROR(self, RESOURCE, WRITE, ("model-location: %s", e.message().c_str()),
@@ -358,7 +282,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
     return GST_FLOW_ERROR;
   }
 
-  if (st.cfg.trigger != Trigger::imitate) return GST_FLOW_OK;
+  if (st.cfg.trigger != Trigger::kImitate) return GST_FLOW_OK;
   // Imitate: answer with the class the classifier chose, else the sequence's own label. The
   // answer starts when the input sequence ended (running time), or right after the previous
   // answer if that is still playing; a hole in between is announced with a GAP event.
@@ -434,7 +358,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       return gst_pad_event_default(pad, parent, event);
     case GST_EVENT_EOS: {
       bool ok = true;
-      if (st.cfg.trigger == Trigger::eos) {
+      if (st.cfg.trigger == Trigger::kEos) {
         if (!have_training(self, st, true)) {
           gst_event_unref(event);
           return FALSE;
@@ -459,7 +383,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         // ipca saved its model as checkpoint `at`, holding the sequences before this event: the
         // state is saved as the same checkpoint. Not forwarded.
         gst_event_unref(event);
-        return save_checkpoint(self, st, *at) ? TRUE : FALSE;
+        return save_model(self, st, &*at) ? TRUE : FALSE;
       }
       return gst_pad_event_default(pad, parent, event);
     default:
@@ -485,87 +409,6 @@ gboolean synthesise_action(GstLdaSynth* self) {
   return synthesise_configured(self, st, &produced) == GST_FLOW_OK && produced;
 }
 
-}  // namespace
-
-namespace {
-
-const mimic::gst::Properties<Settings>& properties() {
-  using S = Settings;
-  const auto when = Mutable::ready;
-  static const auto p =
-      mimic::gst::Properties<Settings>()
-          .enumeration("space", "Sample space",
-                       "Space of the scatter matrices: spatial (frames) or spatiotemporal (whole "
-                       "sequences)",
-                       &S::space, mimic::gst::sample_space_type(), when)
-          .enumeration("anchor", "Synthesis anchor",
-                       "What eq. (11) adds to E_B a_i: the grand mean (reconstruction form) or the "
-                       "class mean (as printed)",
-                       &S::anchor, anchor_type(), when)
-          .string("blend", "Blends",
-                  "Blends to synthesise, e.g. \"M2+M5\" or \"M1:0.5+M4\"; several separated by "
-                  "';' are played one after another (empty: none)",
-                  &S::blend, when)
-          .enumeration("select", "Select",
-                       "Relative-trace choice of the select-count most dissimilar behaviours "
-                       "(posted as \"lda-synth-choice\" and played after the blends)",
-                       &S::select, select_type(), when)
-          .number("select-count", "Select count",
-                  "p, the number of behaviours the relative-trace choice picks", &S::select_count,
-                  2u, 64u, when)
-          .enumeration("trigger", "Trigger",
-                       "When to synthesise: at EOS, on the \"synthesise\" action signal, or "
-                       "answering each classified input sequence (imitate)",
-                       &S::trigger, trigger_type(), when)
-          .enumeration("learn-from", "Learn from",
-                       "What a sequence is learned as: its label (labels: the ground truth), the "
-                       "class a classifier such as ipca learned it as (classification: "
-                       "MimicClassificationMeta learned=true; the label is never read, as in "
-                       "self-training), or the classification when there is one, else the label "
-                       "(both)",
-                       &S::learn_from, learn_from_type(), when)
-          .fraction("framerate", "Frame rate", "Output frames per second", &S::framerate, {1, 1},
-                    {1000, 1}, when)
-          .number("frames-per-behaviour", "Frames per behaviour",
-                  "Output frames of each played behaviour (0: from behaviour-duration)",
-                  &S::frames_per_behaviour, 0u, 1000000u, when)
-          .number("behaviour-duration", "Behaviour duration",
-                  "Seconds each played behaviour lasts, round(duration * framerate) frames (0: the "
-                  "mean span of the learned sequences, else q frames)",
-                  &S::behaviour_duration, 0.0, 3600.0, when)
-          .number("max-speed", "Maximum marker speed",
-                  "Bound on any marker's speed in coordinate units (px) per second; > 0 plays "
-                  "behaviours from and back to rest with transitions within it (slowing too fast "
-                  "behaviours), 0 plays them back to back as they are",
-                  &S::max_speed, 0.0, 1e9, when)
-          .number("rest-hold", "Rest hold",
-                  "Seconds held at rest before, between and after behaviours (only with max-speed "
-                  "> 0)",
-                  &S::rest_hold, 0.0, 60.0, when)
-          .path("model-location", "Model location",
-                "LDA model file (the class statistics): loaded at start when it exists, saved "
-                "atomically at EOS (empty: none)",
-                &S::model_location, mimic::gst::PathKind::both, when)
-          .alias("state-location", "model-location")
-          .boolean("keep-scatter", "Keep scatter",
-                   "Keep each class's full scatter matrix (synthesis and the relative trace need "
-                   "only its trace)",
-                   &S::keep_scatter, when)
-          .boolean("post-messages", "Post messages",
-                   "Post an element message \"lda-synth\" per played behaviour (label, pts, "
-                   "frames, timestamp, stream-time, running-time, duration)",
-                   &S::post_messages, when)
-          .readonly("learned", "Learned", "Sequences learned (see learn-from) since the last start",
-                    &S::learned)
-          .readonly("ignored", "Ignored",
-                    "Sequences not learned (see learn-from) since the last start", &S::ignored)
-          .readonly("answered", "Answered", "Input sequences answered (trigger=imitate)",
-                    &S::answered)
-          .readonly("frames-pushed", "Frames pushed", "Output frames since the last start",
-                    &S::frames_pushed);
-  return p;
-}
-
 bool start(GstElement* element) {
   GstLdaSynth* self = self_of(element);
   Settings cfg;
@@ -575,23 +418,9 @@ bool start(GstElement* element) {
     s.learned = s.ignored = s.answered = s.frames_pushed = 0;
     cfg = s;
   }
-  mimic::SynthOptions o;
-  o.lda.space = cfg.space;
-  o.lda.keep_scatter = cfg.keep_scatter;
-  o.learn_from = cfg.learn_from;
-  o.anchor = cfg.anchor;
-  o.blend = cfg.blend;
-  o.select_count = cfg.select == Select::automatic ? cfg.select_count : 0;
-  o.choice_top = CHOICE_TOP;
-  o.playback.rate = double(cfg.framerate.n) / double(cfg.framerate.d);
-  o.playback.frames_per_behaviour = cfg.frames_per_behaviour;
-  o.playback.behaviour_duration = cfg.behaviour_duration;
-  o.playback.max_speed = cfg.max_speed;
-  o.playback.rest_hold = cfg.rest_hold;
-  o.model_location = cfg.model_location;
   std::optional<mimic::SynthSession> session;
   try {
-    session.emplace(o);
+    session.emplace(mimic::synth_options(cfg, double(cfg.framerate.n) / double(cfg.framerate.d)));
   } catch (const mimic::Error& e) {
     // The core's column counts from the start of the ';'-separated part it names.
     GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("%s", e.what()),
@@ -630,7 +459,7 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
   GST_DEBUG_CATEGORY_INIT(lda_synth_debug, "lda-synth", 0,
                           "mimic: class statistics and LDA behaviour synthesis");
   Life::class_init(klass);
-  properties().install(gobject_class, lda_synth_debug, Life::settings_of);
+  mimic::gst::lda_synth_properties().install(gobject_class, lda_synth_debug, Life::settings_of);
   element_class->change_state = mimic::gst::guard<Life::change_state<start, stop>, "change_state">;
 
   // gboolean synthesise (void): an action signal, handled by synthesise_action.

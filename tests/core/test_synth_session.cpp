@@ -155,6 +155,41 @@ TEST(SynthSession, TheConfiguredProgrammeIsTheBlendsThenTheChoice) {
   }
 }
 
+TEST(SynthSession, TheElementsSettingsMakeItsOptions) {
+  SynthSettings s;  // lda-synth's defaults
+  SynthOptions o = synth_options(s, 25.0);
+  EXPECT_EQ(o.lda.space, SampleSpace::kSpatial);
+  EXPECT_FALSE(o.lda.keep_scatter);  // the element keeps only the traces unless asked
+  EXPECT_EQ(o.learn_from, LearnFrom::kLabels);
+  EXPECT_EQ(o.anchor, SynthesisAnchor::kGrandMean);
+  EXPECT_EQ(o.select_count, 0u);  // select=none: select-count 4 is not used
+  EXPECT_EQ(o.choice_top, kChoiceTop);
+  EXPECT_EQ(o.playback.rate, 25.0);
+  EXPECT_EQ(o.playback.rest_hold, 0.5);
+  EXPECT_TRUE(o.blend.empty() && o.model_location.empty());
+  // The settings of the configured-programme test above play what its options play.
+  s.space = SampleSpace::kSpatiotemporal;
+  s.blend = "M2+M5";
+  s.select = SynthSelect::kAuto;
+  s.select_count = 3;
+  s.frames_per_behaviour = 10;
+  o = synth_options(s, 30.0);
+  EXPECT_EQ(o.select_count, 3u);
+  SynthOptions by_hand = options();
+  by_hand.blend = "M2+M5";
+  by_hand.select_count = 3;
+  by_hand.choice_top = kChoiceTop;
+  by_hand.playback.frames_per_behaviour = 10;
+  std::optional<SynthChoice> c1, c2;
+  SynthSession a = trained(o), b = trained(by_hand);
+  const Programme pa = a.configured(&c1), pb = b.configured(&c2);
+  ASSERT_TRUE(c1 && c2);
+  EXPECT_EQ(c1->chosen, c2->chosen);
+  EXPECT_EQ(c1->top, c2->top);
+  EXPECT_EQ(pa.X, pb.X);
+  EXPECT_EQ(pa.labels, pb.labels);
+}
+
 TEST(SynthSession, NoTrainingDataSaysWhy) {
   SynthOptions o = options(LearnFrom::kClassification);
   o.model_location = "never.lda";
