@@ -170,9 +170,10 @@ TEST(SegmentStream, MissingDataIsWarnedOncePerReasonThenSummed) {
   SegmentStream stream(s, {});
   stream.start(kLine);
   std::vector<Frame> fs;
-  // Three segments with marker c missing in half of their frames (over max-missing), one good.
+  // Three segments with marker c missing from their third frame on (8 of 30 samples, over
+  // max-missing), one good.
   for (int k = 0; k < 3; ++k)
-    for (const Frame& f : frames(10, "m" + std::to_string(k), 1.0 * k, 5)) fs.push_back(f);
+    for (const Frame& f : frames(10, "m" + std::to_string(k), 1.0 * k, 2)) fs.push_back(f);
   for (const Frame& f : frames(10, "ok", 3.0)) fs.push_back(f);
   std::vector<std::string> warnings;
   std::size_t kept = 0;
@@ -187,7 +188,7 @@ TEST(SegmentStream, MissingDataIsWarnedOncePerReasonThenSummed) {
   EXPECT_EQ(kept, 1u);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_EQ(warnings[0].rfind("Dropped the segment 0.000-0.900 s: ", 0), 0u) << warnings[0];
-  EXPECT_NE(warnings[0].find("| reason: missing"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("| reason: too much missing"), std::string::npos) << warnings[0];
   EXPECT_EQ(stream.dropped(DropReason::missing), 3u);
   const std::vector<SegmentNotice> end = stream.end_notices();
   ASSERT_EQ(end.size(), 1u);
@@ -240,7 +241,8 @@ TEST(SegmentStream, VideoTakesItsLayoutFromTheFirstMeta) {
   v = stream.video_frame(&kLine, f, 0.08, "wave", source);
   ASSERT_TRUE(v.frame);
   EXPECT_EQ(v.frame->label, "wave");
-  EXPECT_EQ(v.frame->markers[0].p, f.markers[0].p);
+  EXPECT_EQ(v.frame->markers[0].p[0], f.markers[0].p[0]);
+  EXPECT_EQ(v.frame->markers[0].p[1], f.markers[0].p[1]);
   f.label = "own";
   EXPECT_EQ(stream.video_frame(&kLine, f, 0.08, "wave", source).frame->label, "own");
   // A buffer without meta: every marker missing, at the buffer's time.
