@@ -845,7 +845,7 @@ static void gst_ipca_class_init(GstIpcaClass* klass) {
   mimic::gst::add_pad_template(element, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
   mimic::gst::add_pad_template(element, "src", GST_PAD_SRC, MIMIC_SEQUENCE_CAPS);
   gst_element_class_set_static_metadata(
-      element, "Incremental PCA behaviour learner", "Filter/Analyzer",
+      element, "Incremental PCA behaviour learner", "Filter/Analyzer/Metadata",
       "Learns eigen behaviours on-line (incremental PCA), classifies sequences, self-trains",
       MIMIC_AUTHOR);
   trans->start = guard<ipca_start, "start">;

@@ -642,7 +642,7 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
   mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
   mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_MARKERS_CAPS);
   gst_element_class_set_static_metadata(
-      element_class, "LDA behaviour synthesis", "Filter/Generator",
+      element_class, "LDA behaviour synthesis", "Filter/Generator/Metadata",
       "Learns class statistics from labelled (or classified) behaviour sequences and synthesises "
       "behaviours, blends and the relative-trace choice as a marker stream",
       MIMIC_AUTHOR);

@@ -794,7 +794,7 @@ static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
   mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_MARKERS_OR_VIDEO_CAPS);
   mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_SEQUENCE_CAPS);
   gst_element_class_set_static_metadata(
-      element_class, "Behaviour sequence buffer", "Filter/Analyzer",
+      element_class, "Behaviour sequence buffer", "Filter/Analyzer/Metadata",
       "Cuts per-frame marker positions into behaviour sequences (window, motion or labels), "
       "fills short gaps, resamples each to q frames by time and optionally normalises it",
       MIMIC_AUTHOR);

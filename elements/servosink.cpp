@@ -484,7 +484,7 @@ static void gst_servo_sink_class_init(GstServoSinkClass* klass) {
 
   mimic::gst::add_pad_template(ec, "sink", GST_PAD_SINK, MIMIC_ROBOT_CAPS);
   gst_element_class_set_static_metadata(
-      ec, "Servo controller sink", "Sink/Device",
+      ec, "Servo controller sink", "Sink/Hardware/Metadata",
       "Drives a robot's servos from a marker stream through a robot profile, within its limits "
       "(Pololu Maestro, Kondo RCB-1/RCB-4/ICS, Dynamixel, or a CSV log)",
       MIMIC_AUTHOR);

@@ -165,6 +165,9 @@ print('set grid ytics lc rgb "#dddddd"')
 print('set border 3; set xtics nomirror; set ytics nomirror')
 print('set lmargin 12; set rmargin 4')
 
+# The legend below the plot, a line of space between it and the x label.
+KEY = 'set key below center horizontal Left reverse height 1'
+
 def q(s):  # a gnuplot string literal
     return '"' + s.replace('\\', '\\\\').replace('"', '\\"') + '"'
 
@@ -179,7 +182,7 @@ print(f'set title {q(f"Classified while learning: {len(rows)} new performances")
 print('set xlabel "performance, in stream order"')
 print('set ylabel "relative margin (margin / runner-up distance)"')
 print(f'set xrange [0:{max(len(rows), 1) + 1}]; set yrange [0:1]')
-print('set key below center horizontal Left reverse')
+print(KEY)
 print(f'set arrow 1 from graph 0, first {gate} to graph 1, first {gate} nohead dt 2 lw 2 lc rgb "#555555"')
 print(f'set label 1 {q(f"gate {gate:g}: learned at or above")} at graph 0.99, first {gate} right offset 0,0.7 tc rgb "#555555" front')
 terms = []
@@ -235,7 +238,7 @@ print(f'set output {q(os.path.join(plots, "synth-markers.png"))}')
 print('set title "Synthesised behaviours: M2+M5, then the relative trace\'s choice"')
 print('set xlabel "time (s)"; set ylabel "image y (px; up is smaller)"')
 print('set yrange [*:*] reverse')
-print('set key below center horizontal Left reverse')
+print(KEY)
 shade(sp)
 markers = ["r_hand", "l_hand", "r_foot", "l_foot"]
 terms = []
@@ -278,8 +281,12 @@ with open(wide, "w") as f:
 print(f'set output {q(os.path.join(plots, "servo-targets.png"))}')
 print('set title "KHR-1 servo targets of the synthesised behaviours (log backend)"')
 print('set xlabel "time (s)"; set ylabel "target (degrees)"')
-print('set key below center horizontal Left reverse')
+print(KEY)
 shade(sp)
+# After the last behaviour servosink takes the robot home at the end of the stream (on-eos=home).
+end, last = max((b for _, b, _ in sp), default=0.0), max(at, default=0.0)
+if last > end + 0.2:
+    print(f'set label 9 "home" at first {(end + last) / 2}, graph 0.97 center front')
 terms = []
 for i, c in enumerate(moving):
     label = f"{names.get(c, 'channel ' + str(c))} (ch {c})"
@@ -287,6 +294,7 @@ for i, c in enumerate(moving):
                  f'lc rgb "{colours[i]}" title {q(label)}')
 print("plot " + ", \\\n     ".join(terms) if terms else 'plot 2 notitle')
 unshade(sp)
+print('unset label 9')
 PY
   gnuplot "$OUT/plots/plots.gp"
   echo "  plots          $OUT/plots/self-training.png $OUT/plots/synth-markers.png $OUT/plots/servo-targets.png"

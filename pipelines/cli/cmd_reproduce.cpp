@@ -101,20 +101,21 @@ std::string fig4_script(const std::string& term, const std::string& png, const s
     << "set datafile separator ','\nset title \"" << title << "\"\n"
     << "set xlabel \"" << xlabel << "\"\n"
     << "set ylabel 'total reconstruction error (log scale; below 1e-6 of the trace not shown)'\n"
-    << "set logscale y\nset yrange [" << num(trace * 1e-6, 3) << ":*]\n"
+    << "set logscale y\nset yrange [" << num(trace * 1e-6, 6) << ":*]\n"
     << "set key top right box opaque\nset grid\nset xrange [" << k0 - 0.5 << ":" << k1 + 0.5
     << "]\nset xtics " << (k1 - k0 > 25 ? 5 : 1) << "\nset mxtics " << (k1 - k0 > 25 ? 5 : 1)
     << "\n"
-    << "plot 'fig4.csv' every ::1 using 1:($" << nt << ">0?$" << nt
+    << "floor = " << num(trace * 1e-6, 6) << "\n"
+    << "plot 'fig4.csv' every ::1 using 1:($" << nt << ">=floor?$" << nt
     << ":NaN) with linespoints lw 2 pt 4 lc rgb '#7f7f7f' title 'New Training', \\\n"
-    << "  '' every ::1 using 1:($" << ni << ">0?$" << ni
+    << "  '' every ::1 using 1:($" << ni << ">=floor?$" << ni
     << ":NaN) with linespoints lw 2 pt 6 lc rgb '#1f77b4' title 'Non-incremental On-line', \\\n"
-    << "  '' every ::1 using 1:($" << inc << ">0?$" << inc
+    << "  '' every ::1 using 1:($" << inc << ">=floor?$" << inc
     << ":NaN) with linespoints lw 2 pt 7 lc rgb '#d62728' title 'Incremental On-line', \\\n"
-    << "  '' every ::1 using 1:($10>0?$10:NaN) with linespoints lw 2 dt 2 pt 8 lc rgb '#2ca02c' "
-       "title 'Non-incremental Off-line', \\\n"
-    << "  '' every ::1 using 1:($11>0?$11:NaN) with linespoints lw 2 dt 2 pt 9 lc rgb '#ff7f0e' "
-       "title 'Incremental Off-line'\n";
+    << "  '' every ::1 using 1:($10>=floor?$10:NaN) with linespoints lw 2 dt 2 pt 8 lc rgb "
+       "'#2ca02c' title 'Non-incremental Off-line', \\\n"
+    << "  '' every ::1 using 1:($11>=floor?$11:NaN) with linespoints lw 2 dt 2 pt 9 lc rgb "
+       "'#ff7f0e' title 'Incremental Off-line'\n";
   return g.str();
 }
 
@@ -344,7 +345,11 @@ void run(const Options& o) {
     write_file_atomically((dir / "fig5.gp").string(), g.str());
   }
   {
-    // Horizontal bars, best at the top, so that long subset names stay readable; J from 0.
+    // Horizontal bars, best at the top, so that long subset names stay readable; J from 0, so
+    // that bar lengths compare as the values do, and each bar's value written at its end (the
+    // differences are small: the numbers, not the lengths, tell them apart). The chosen subset
+    // and the paper's are named beside their values, not told by colour alone (Okabe-Ito
+    // vermillion and blue on grey, readable with any colour vision).
     std::ostringstream g;
     const std::size_t shown = std::min<std::size_t>(f7.ranking.size(), 20);
     std::size_t longest = 0;
@@ -356,15 +361,19 @@ void run(const Options& o) {
       << "set datafile separator ','\n"
       << "set title \"Figure 7: relative trace J of " << p << " of " << f7.scalars.classes()
       << " behaviours\\n(" << data.name << (shown < f7.ranking.size() ? ", best 20" : "")
-      << "; chosen in red" << (humanoid ? ", the paper's choice in green" : "") << ")\"\n"
-      << "set style fill solid 0.8 border -1\nset xrange [0:1]\nset yrange [" << shown + 0.5
+      << "; the chosen subset in vermillion" << (humanoid ? ", the paper's choice in blue" : "")
+      << ")\"\n"
+      << "set style fill solid 0.85 border -1\nset xrange [0:1.25]\nset yrange [" << shown + 0.5
       << ":0.5]\n"
       << "set xlabel 'relative trace J = tr S_B / tr S_p (eq. 12)'\nset ytics font ',8' nomirror\n"
-      << "set xtics 0,0.1,1\nunset key\nset grid xtics\nset lmargin at screen " << fixed(left, 3)
-      << "\n"
+      << "set xtics 0,0.1,1 nomirror\nunset key\nset grid xtics\nset lmargin at screen "
+      << fixed(left, 3) << "\n"
       << "plot 'fig7.csv' every ::1::" << shown
-      << " using (0.5*$5):1:(0.5*$5):(0.4):($6==1?0xcc2222:($10==1?0x2ca02c:0x4477aa)):ytic(2) "
-         "with boxxyerror lc rgb variable\n";
+      << " using (0.5*$5):1:(0.5*$5):(0.4):($6==1?0xd55e00:($10==1?0x0072b2:0xbbbbbb)):ytic(2) "
+         "with boxxyerror lc rgb variable, \\\n"
+      << "  '' every ::1::" << shown
+      << " using 5:1:(sprintf(\"%.4f%s\", $5, $6==1?\", chosen\":($10==1?\", the paper's\":\"\"))) "
+         "with labels left offset 0.5,0 font ',8'\n";
     write_file_atomically((dir / "fig7.gp").string(), g.str());
   }
   {

@@ -1,6 +1,7 @@
 // `mimic reproduce --quick`, run as a user would: files, CSVs, PNGs, report.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -36,6 +37,55 @@ bool numeric(const std::string& s) {
 bool is_png(const fs::path& p) {
   const std::string b = slurp(p);
   return b.size() > 100 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
+}
+
+// The Figure 4 claims recomputed here from the JSON's own rows (x = 1..7: strictly below; x >= 8:
+// the largest on-line / off-line ratio, errors floored at 1e-9 of the trace), to be compared
+// with what the command decided.
+struct Recomputed {
+  int online_better = 0, offline_better = 0, small = 0;
+  double nonincremental_ratio = 0, incremental_ratio = 0;
+};
+
+Recomputed recompute(const nlohmann::json& j, const std::string& update) {
+  Recomputed r;
+  const double floor = 1e-9 * j["trace"].get<double>();
+  auto below = [&](double a, double b) { return a < b - 1e-9 * std::max(b, floor); };
+  for (const auto& row : j["figure4"]) {
+    const auto& on = row[update];
+    const double ni = on["nonincremental_online"], inc = on["incremental_online"];
+    const double nio = row["nonincremental_offline"], inco = row["incremental_offline"];
+    if (row["k"].get<int>() >= 8) {
+      r.nonincremental_ratio =
+          std::max(r.nonincremental_ratio, std::max(ni, floor) / std::max(nio, floor));
+      r.incremental_ratio = std::max(r.incremental_ratio, std::max(inc, floor) / std::max(inco, floor));
+    } else {
+      ++r.small;
+      r.online_better += below(inc, ni);
+      r.offline_better += below(inco, nio);
+    }
+  }
+  return r;
+}
+
+void expect_claims_follow_the_rows(const nlohmann::json& j) {
+  for (const std::string u : {"reconstructed", "exact"}) {
+    SCOPED_TRACE(u);
+    const Recomputed r = recompute(j, u);
+    const auto& c = j["claims_by_update"][u];
+    EXPECT_EQ(c["small_k_values"].get<int>(), r.small);
+    EXPECT_EQ(c["online_better_at"].get<int>(), r.online_better);
+    EXPECT_EQ(c["offline_better_at"].get<int>(), r.offline_better);
+    EXPECT_EQ(c["incremental_better_small_k"].get<bool>(),
+              r.small > 0 && r.online_better == r.small && r.offline_better == r.small);
+    if (r.nonincremental_ratio > 0) {
+      EXPECT_NEAR(c["nonincremental_max_ratio"].get<double>(), r.nonincremental_ratio, 1e-9);
+      EXPECT_NEAR(c["incremental_max_ratio"].get<double>(), r.incremental_ratio, 1e-9);
+      const double close = j["reading"]["close"];
+      EXPECT_EQ(c["online_close_to_offline"].get<bool>(),
+                r.nonincremental_ratio <= 1 + close && r.incremental_ratio <= 1 + close);
+    }
+  }
 }
 
 }  // namespace
@@ -103,6 +153,42 @@ TEST(ReproduceCli, QuickHumanoidRunWritesEverything) {
   EXPECT_TRUE(j["claims_by_update"]["exact"]["incremental_better_small_k"].is_boolean());
   EXPECT_TRUE(j["claims"]["chosen_is_most_dissimilar_by_eq12"].get<bool>());
   EXPECT_EQ(j["figure5_confusion"].size(), 5u);
+  expect_claims_follow_the_rows(j);
+}
+
+// #16's "done when": on the humanoid data under the default reading (x = the starting dimension,
+// the paper's on-line update, the off-line start, threshold 0.01) the paper's Figure 4 claim
+// holds: incremental below non-incremental at every x = 1..7, for the on-line pair and for the
+// off-line pair, and the JSON says under which reading and on-line update. The full default run
+// (30 + 120 sequences, x = 1..22; about 2.5 s of CPU), not the quick setting (too few sequences
+// for growth to reach 8: 6 of 7 there).
+TEST(ReproduceCli, DefaultHumanoidRunHoldsThePapersFigure4Claim) {
+  if (std::system("gnuplot --version >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "gnuplot not installed (install gnuplot-nox)";
+  const fs::path dir = mimic_run_test::temp_dir("reproduce-default");
+  const auto r = mimic({"reproduce", "-q", "-o", "out", "--json", "r.json"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(dir / "r.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["reading"]["fig4_axis"], "start");
+  EXPECT_EQ(j["reading"]["online_update"], "reconstructed");
+  EXPECT_EQ(j["claims"]["online_update"], "reconstructed");
+  EXPECT_EQ(j["reading"]["start"], "offline");
+  EXPECT_EQ(j["initial"].get<int>(), 30);
+  EXPECT_EQ(j["online"].get<int>(), 120);
+  ASSERT_EQ(j["figure4"].size(), 22u);
+  EXPECT_TRUE(j["claims"]["incremental_better_small_k"].get<bool>());
+  EXPECT_EQ(j["claims"]["online_better_at"].get<int>(), 7);
+  EXPECT_EQ(j["claims"]["offline_better_at"].get<int>(), 7);
+  EXPECT_TRUE(j["claims_by_update"]["exact"]["incremental_better_small_k"].get<bool>());
+  // Started at x = 1 the incremental methods grow to where the paper's curves meet (8).
+  EXPECT_GE(j["figure4"][0]["reconstructed"]["incremental_online_k"].get<int>(), 8);
+  EXPECT_GE(j["figure4"][0]["incremental_offline_k"].get<int>(), 8);
+  expect_claims_follow_the_rows(j);
+  EXPECT_NE(slurp(dir / "out/report.md").find("| incremental better for small k | error below "
+                                                "the non-incremental method's at 7 of 7 x in "
+                                                "1..7 on-line, 7 of 7 off-line | yes |"),
+            std::string::npos);
 }
 
 // The cap reading and the other settings are recorded; the incremental methods then never pass x.
@@ -125,6 +211,11 @@ TEST(ReproduceCli, CapReadingAndSettingsAreRecorded) {
     EXPECT_LE(row["exact"]["incremental_online_k"].get<int>(), row["k"].get<int>());
     EXPECT_LE(row["incremental_offline_k"].get<int>(), row["k"].get<int>());
   }
+  // Capped at x, the incremental off-line method is batch PCA with at most x eigen behaviours:
+  // never below the non-incremental off-line one (batch PCA with x), so the claim cannot hold.
+  EXPECT_EQ(j["claims"]["offline_better_at"].get<int>(), 0);
+  EXPECT_FALSE(j["claims"]["incremental_better_small_k"].get<bool>());
+  expect_claims_follow_the_rows(j);
   EXPECT_NE(slurp(dir / "out/report.md").find("a cap"), std::string::npos);
   const auto bad = mimic({"reproduce", "--quick", "--threshold", "2", "-o", "out"}, dir);
   EXPECT_EQ(bad.code, 2);
