@@ -95,8 +95,7 @@ TEST(DocsLinks, EveryLinkNamesAFileOfTheRepositoryAndEveryAnchorAHeading) {
       const std::string file = target.substr(0, hash);
       const fs::path to = file.empty() ? page : fs::weakly_canonical(page.parent_path() / file);
       const std::string rel = to.lexically_relative(src).string();
-      EXPECT_FALSE(rel.empty() || rel.rfind("..", 0) == 0)
-          << target << ": outside the repository";
+      EXPECT_FALSE(rel.empty() || rel.rfind("..", 0) == 0) << target << ": outside the repository";
       EXPECT_TRUE(fs::exists(to)) << target << ": no such file";
       if (hash != std::string::npos && fs::exists(to) && to.extension() == ".md") {
         const std::string anchor = target.substr(hash + 1);

@@ -58,7 +58,8 @@ Recomputed recompute(const nlohmann::json& j, const std::string& update) {
     if (row["k"].get<int>() >= 8) {
       r.nonincremental_ratio =
           std::max(r.nonincremental_ratio, std::max(ni, floor) / std::max(nio, floor));
-      r.incremental_ratio = std::max(r.incremental_ratio, std::max(inc, floor) / std::max(inco, floor));
+      r.incremental_ratio =
+          std::max(r.incremental_ratio, std::max(inc, floor) / std::max(inco, floor));
     } else {
       ++r.small;
       r.online_better += below(inc, ni);
@@ -185,9 +186,10 @@ TEST(ReproduceCli, DefaultHumanoidRunHoldsThePapersFigure4Claim) {
   EXPECT_GE(j["figure4"][0]["reconstructed"]["incremental_online_k"].get<int>(), 8);
   EXPECT_GE(j["figure4"][0]["incremental_offline_k"].get<int>(), 8);
   expect_claims_follow_the_rows(j);
-  EXPECT_NE(slurp(dir / "out/report.md").find("| incremental better for small k | error below "
-                                                "the non-incremental method's at 7 of 7 x in "
-                                                "1..7 on-line, 7 of 7 off-line | yes |"),
+  EXPECT_NE(slurp(dir / "out/report.md")
+                .find("| incremental better for small k | error below "
+                      "the non-incremental method's at 7 of 7 x in "
+                      "1..7 on-line, 7 of 7 off-line | yes |"),
             std::string::npos);
 }
 

@@ -72,19 +72,22 @@ std::string slurp(const std::filesystem::path& p) {
 TEST(ElementMetadata, EveryElementFollowsTheSameConventions) {
   mimic_test::init_gst();
   // factory name -> its GType.
-  const std::map<std::string, std::string> types = {
-      {"humanoidsrc", "GstHumanoidSrc"},     {"markertrack", "GstMarkerTrack"},
-      {"seqbuffer", "GstSeqBuffer"},         {"ipca", "GstIpca"},
-      {"lda-synth", "GstLdaSynth"},          {"skeletonrender", "GstSkeletonRender"},
-      {"markerenc", "GstMarkerEnc"},         {"markerparse", "GstMarkerParse"},
-      {"servosink", "GstServoSink"},         {"decisionenc", "GstDecisionEnc"},
-      {"behaviouroverlay", "GstBehaviourOverlay"}};
+  const std::map<std::string, std::string> types = {{"humanoidsrc", "GstHumanoidSrc"},
+                                                    {"markertrack", "GstMarkerTrack"},
+                                                    {"seqbuffer", "GstSeqBuffer"},
+                                                    {"ipca", "GstIpca"},
+                                                    {"lda-synth", "GstLdaSynth"},
+                                                    {"skeletonrender", "GstSkeletonRender"},
+                                                    {"markerenc", "GstMarkerEnc"},
+                                                    {"markerparse", "GstMarkerParse"},
+                                                    {"servosink", "GstServoSink"},
+                                                    {"decisionenc", "GstDecisionEnc"},
+                                                    {"behaviouroverlay", "GstBehaviourOverlay"}};
   // GStreamer's klass keywords (draft-klass.md and the GST_ELEMENT_FACTORY_KLASS_* constants).
   const std::set<std::string> functions = {"Source", "Sink", "Filter", "Codec", "Converter"};
-  const std::set<std::string> hows = {"Analyzer", "Encoder",    "Decoder", "Parser",
-                                      "Muxer",    "Demuxer",    "Effect",  "Generator",
-                                      "Editor",   "Formatter",  "Mixer",   "Hardware",
-                                      "Payloader", "Depayloader"};
+  const std::set<std::string> hows = {
+      "Analyzer",  "Encoder", "Decoder",   "Parser", "Muxer",    "Demuxer",   "Effect",
+      "Generator", "Editor",  "Formatter", "Mixer",  "Hardware", "Payloader", "Depayloader"};
   const std::set<std::string> media = {"Video", "Audio", "Image", "Text", "Metadata", "Subtitle"};
 
   const std::string docs = slurp(std::filesystem::path(MIMIC_SOURCE_DIR) / "docs/elements.md");
@@ -138,8 +141,8 @@ TEST(ElementMetadata, EveryElementFollowsTheSameConventions) {
     ASSERT_NE(at, std::string::npos) << "no section in docs/elements.md";
     const std::size_t text = docs.find_first_not_of('\n', at + 4 + name.size() + 1);
     EXPECT_EQ(docs.compare(text, klass.size() + 2, "`" + klass + "`"), 0)
-        << "docs/elements.md's section does not open with `" << klass << "`: "
-        << docs.substr(text, 60);
+        << "docs/elements.md's section does not open with `" << klass
+        << "`: " << docs.substr(text, 60);
     gst_object_unref(f);
   }
   gst_plugin_feature_list_free(features);
