@@ -28,7 +28,7 @@
 #include "elements/checkpoint_pair.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"
-#include "elements/ipca_properties.hpp"
+#include "elements/ipca_settings.hpp"
 #include "elements/streams.hpp"
 
 GST_DEBUG_CATEGORY_STATIC(ipca_debug);

@@ -1,4 +1,4 @@
-#include "elements/ipca_properties.hpp"
+#include "elements/ipca_settings.hpp"
 
 #include <limits>
 
