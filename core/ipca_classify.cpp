@@ -7,6 +7,7 @@
 
 #include "core/classifier.hpp"
 #include "core/ipca.hpp"
+#include "core/warp_search.hpp"
 
 namespace mimic {
 
@@ -67,9 +68,11 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
     // frame_features doubles the rows only for trajectories of 2+ frames: in the spatio-temporal
     // space a sequence is one column and has no velocity.
     const Index dim = v > 0 && q >= 2 ? 2 * E_.cols() : E_.cols();
-    cache.exemplars.resize(dim, q * Index(stored.size()));
+    MatrixXd features(dim, q * Index(stored.size()));
     for (std::size_t e = 0; e < stored.size(); ++e)
-      cache.exemplars.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v);
+      features.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v);
+    // Packed with their envelopes for the pruned search (core/warp_search.hpp): 3 * dim rows.
+    cache.exemplars = pack_exemplars(features, int(q), radius);
     cache.cls = std::move(cls);
     cache.updates = updates_;
     cache.classes = classes_.size();
@@ -81,8 +84,8 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
   const MatrixXd& exemplars = cache.exemplars;
   const std::vector<int>& cls = cache.cls;
   auto search = [&](const MatrixXd& X, double ceiling) {
-    return nearest_classes(frame_features(E_.transpose() * X, v), exemplars, cls,
-                           int(classes_.size()), radius, ceiling);
+    return nearest_classes_packed(frame_features(E_.transpose() * X, v), exemplars, cls,
+                                  int(classes_.size()), radius, ceiling);
   };
   NearestClasses direct = search(work(seq), std::numeric_limits<double>::infinity());
   const std::vector<std::size_t> map =

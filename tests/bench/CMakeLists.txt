@@ -18,3 +18,10 @@ if(TARGET bench_capture)
   target_compile_definitions(bench_capture PRIVATE MIMIC_SHARED_DIR="${MIMIC_SHARED_DIR}")
   target_link_libraries(bench_capture PRIVATE opencv_imgcodecs)
 endif()
+# bench_warp uses Google Benchmark (Debian libbenchmark-dev, in the Makefile's PACKAGES) and reads
+# MSR Action3D beside the checkout.
+if(TARGET bench_warp)
+  find_package(benchmark REQUIRED)
+  target_link_libraries(bench_warp PRIVATE benchmark::benchmark)
+  target_compile_definitions(bench_warp PRIVATE MIMIC_SHARED_DIR="${MIMIC_SHARED_DIR}")
+endif()

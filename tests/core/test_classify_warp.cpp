@@ -1,20 +1,26 @@
-// core/classifier.hpp and ClassifyBy::warped_neighbour: DTW against a literal full-matrix
-// reference, LB_Keogh never above DTW, the pruned search equal to the exhaustive one, robustness to
+// core/classifier.hpp, core/warp_search.hpp and ClassifyBy::warped_neighbour: DTW against a
+// literal full-matrix reference, LB_Keogh never above DTW, the pruned search equal to the brute
+// force bit for bit (random stores, and MSR Action3D: W. Li, Z. Zhang, Z. Liu, CVPR workshops 2010,
+// ../shared/data/msr-action3d-2d, skipped when absent) and classify() equal to it, robustness to
 // speed and phase, mirrored matches for left-handed performers, distance-based unknowns.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <numbers>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "core/classifier.hpp"
 #include "core/defaults.hpp"
 #include "core/error.hpp"
+#include "core/evaluate.hpp"
 #include "core/ipca.hpp"
 #include "core/msr_action3d.hpp"
+#include "core/warp_search.hpp"
 
 using namespace mimic;
 using Eigen::MatrixXd;
@@ -420,5 +426,240 @@ TEST(ClassifyWarp, SpatioTemporalSamplesHaveNoVelocityFeatures) {
     EXPECT_EQ(x.label, kNames[i % 3]);
     EXPECT_EQ(x.label, y.label);
     EXPECT_EQ(x.distance, y.distance);
+  }
+}
+
+// ---- core/warp_search.hpp: the pruned search is the brute force's, bit for bit ----------------
+
+namespace {
+
+// The pruned search's result equals the brute force's: the same two classes, the same distances
+// (exactly), and every other class at least the runner-up's distance.
+void expect_same(const NearestClasses& pruned, const NearestClasses& brute,
+                 const std::string& what) {
+  ASSERT_EQ(pruned.best, brute.best) << what;
+  ASSERT_EQ(pruned.second, brute.second) << what;
+  if (brute.best >= 0) {
+    EXPECT_EQ(pruned.distance[std::size_t(brute.best)], brute.distance[std::size_t(brute.best)])
+        << what;
+  }
+  if (brute.second >= 0) {
+    EXPECT_EQ(pruned.distance[std::size_t(brute.second)], brute.distance[std::size_t(brute.second)])
+        << what;
+    for (std::size_t c = 0; c < pruned.distance.size(); ++c)
+      if (int(c) != brute.best && int(c) != brute.second) {
+        EXPECT_GE(pruned.distance[c], brute.distance[std::size_t(brute.second)]) << what;
+      }
+  }
+}
+
+// A class's exemplars around a random centre trajectory; queries near one class or far from all.
+struct RandomStore {
+  MatrixXd exemplars;
+  std::vector<int> cls;
+  int classes = 0;
+};
+
+RandomStore random_store(int dim, int q, int classes, int per_class, double spread,
+                         std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  RandomStore s;
+  s.classes = classes;
+  std::vector<MatrixXd> centres;
+  for (int c = 0; c < classes; ++c) {
+    MatrixXd m(dim, q);
+    for (int i = 0; i < m.size(); ++i) m.data()[i] = 2 * n(rng);
+    centres.push_back(m);
+  }
+  s.exemplars.resize(dim, q * classes * per_class);
+  for (int e = 0; e < classes * per_class; ++e) {
+    const int c = e % classes;
+    MatrixXd x = centres[std::size_t(c)];
+    for (int i = 0; i < x.size(); ++i) x.data()[i] += spread * n(rng);
+    s.exemplars.middleCols(e * q, q) = x;
+    s.cls.push_back(c);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(WarpSearch, ExhaustiveIsTheTextbookDtwPerClass) {
+  std::mt19937 rng(21);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int dim = 1 + trial % 9, q = 2 + trial % 17, r = trial % 5;
+    const RandomStore s = random_store(dim, q, 3, 4, 1.0, rng);
+    const MatrixXd query = s.exemplars.middleCols(0, q) + MatrixXd::Constant(dim, q, 0.3);
+    const NearestClasses x = nearest_classes_exhaustive(query, s.exemplars, s.cls, 3, r);
+    std::vector<double> want(3, kInf);
+    for (std::size_t e = 0; e < s.cls.size(); ++e)
+      want[std::size_t(s.cls[e])] =
+          std::min(want[std::size_t(s.cls[e])],
+                   reference_dtw(query, s.exemplars.middleCols(Eigen::Index(e) * q, q), r));
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(x.distance[std::size_t(c)], want[std::size_t(c)], 1e-12 * (1 + want[0]));
+    EXPECT_EQ(x.compared, s.cls.size());
+  }
+}
+
+TEST(WarpSearch, PrunedEqualsBruteForceOnRandomStores) {
+  std::mt19937 rng(22);
+  std::normal_distribution<double> n(0, 1);
+  std::size_t compared = 0, total = 0;
+  // Every unrolled frame size (4, 8, 16) and others, short and long sequences, no warping to
+  // warping over the whole sequence, tight and loose classes, queries near a class and far.
+  for (int trial = 0; trial < 240; ++trial) {
+    const int dims[] = {4, 8, 16, 3, 5, 1};
+    const int dim = dims[trial % 6], q = 1 + (trial * 7) % 24;
+    const int radius = std::vector<int>{0, 1, 2, 3, 5, q}[std::size_t(trial % 6)];
+    const int classes = 2 + trial % 9, per_class = 1 + trial % 13;
+    const double spread = trial % 3 == 0 ? 0.1 : trial % 3 == 1 ? 1.0 : 3.0;
+    const RandomStore s = random_store(dim, q, classes, per_class, spread, rng);
+    MatrixXd query = s.exemplars.middleCols((trial % int(s.cls.size())) * q, q);
+    for (int i = 0; i < query.size(); ++i) query.data()[i] += (trial % 4 == 3 ? 5.0 : 0.5) * n(rng);
+    const std::string what = "trial " + std::to_string(trial);
+    const MatrixXd packed = pack_exemplars(s.exemplars, q, radius);
+    const NearestClasses brute =
+        nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius);
+    const NearestClasses pruned = nearest_classes_packed(query, packed, s.cls, classes, radius);
+    expect_same(pruned, brute, what);
+    EXPECT_EQ(pruned.compared + pruned.bounded, s.cls.size()) << what;
+    compared += pruned.compared;
+    total += s.cls.size();
+    // The old entry point (packs on the fly) is the same search.
+    expect_same(nearest_classes(query, s.exemplars, s.cls, classes, radius), brute, what);
+    // With a ceiling (the mirrored search's): only distances below it, still exact.
+    if (brute.second >= 0) {
+      const double d1 = brute.distance[std::size_t(brute.best)],
+                   d2 = brute.distance[std::size_t(brute.second)];
+      for (double ceiling : {0.5 * (d1 + d2), 0.999 * d1, 1.5 * d2}) {
+        const NearestClasses a =
+            nearest_classes_packed(query, packed, s.cls, classes, radius, ceiling);
+        const NearestClasses b =
+            nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius, ceiling);
+        expect_same(a, b, what + " ceiling " + std::to_string(ceiling));
+      }
+    }
+  }
+  // The bounds do prune: on these stores most exemplars never get the full warping.
+  EXPECT_LT(double(compared), 0.8 * double(total));
+}
+
+TEST(WarpSearch, PackedFramesHoldTheExemplarAndItsEnvelope) {
+  std::mt19937 rng(23);
+  const RandomStore s = random_store(3, 10, 2, 2, 1.0, rng);
+  const MatrixXd packed = pack_exemplars(s.exemplars, 10, 2);
+  ASSERT_EQ(packed.rows(), 10);  // q
+  // 3 blocks of dim 3 x 4 exemplars, then the end frames (2 x 3 values each) in columns of 10.
+  ASSERT_EQ(packed.cols(), 3 * 3 * 4 + 3);
+  for (int e = 0; e < 4; ++e) {
+    const MatrixXd x = s.exemplars.middleCols(e * 10, 10);
+    const Envelope env = envelope(x, 2);
+    EXPECT_EQ(packed.middleCols(e * 3, 3), x.transpose());
+    EXPECT_EQ(packed.middleCols(12 + e * 3, 3), env.upper.transpose());
+    EXPECT_EQ(packed.middleCols(24 + e * 3, 3), env.lower.transpose());
+    const double* ends = packed.data() + 36 * 10 + 6 * e;
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_EQ(ends[d], x(d, 0));
+      EXPECT_EQ(ends[3 + d], x(d, 9));
+    }
+  }
+  EXPECT_THROW(pack_exemplars(s.exemplars, 7, 2), Error);  // 40 columns: not whole exemplars
+  EXPECT_THROW(nearest_classes_packed(s.exemplars.middleCols(0, 10), s.exemplars, s.cls, 2, 2),
+               Error);  // not packed: 10 x 12 where 10 x 39 is expected
+}
+
+namespace {
+
+const std::string kMsrDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+
+// MSR Action3D, the 20 actions: training subjects' recordings (labelled) and the test subjects'.
+struct Msr {
+  std::vector<Sequence> train, test;
+};
+
+Msr read_msr() {
+  Msr out;
+  const Layout& layout = msr::layout(2);
+  const EvalConfig config = default_eval_config(layout);
+  for (const auto& e : msr::list_dataset(kMsrDir)) {
+    const msr::SkeletonFile f = msr::read_skeleton_file(e.path, 2);
+    if (f.stats.all_zero) continue;
+    Prepared p =
+        make_sequence(layout, f.file.frames, config, std::string(msr::action_label(e.id.action)));
+    if (!p.ok()) continue;
+    (msr::is_train_subject(e.id.subject) ? out.train : out.test).push_back(std::move(*p.sequence));
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
+  if (!std::filesystem::is_directory(kMsrDir))
+    GTEST_SKIP() << kMsrDir << " absent: MSR Action3D test";
+  const Msr data = read_msr();
+  ASSERT_GT(data.train.size(), 250u);
+  ASSERT_GT(data.test.size(), 250u);
+  const Layout& layout = msr::layout(2);
+  for (double velocity : {0.0, 0.5}) {
+    Config c = default_model_config();
+    c.warp.velocity = velocity;
+    IncrementalPca m(c);
+    m.set_layout(layout);
+    m.set_preparation(default_eval_config(layout).prepare);
+    for (const auto& s : data.train) m.update(s);
+    // The exemplars as classify() compares them (core/ipca_classify.cpp), from the public model.
+    const MatrixXd E = m.basis();
+    const MatrixXd offset = E.transpose() * m.representation_mean();
+    const int q = int(m.frames()), radius = warp_radius(std::size_t(q), c.warp.window);
+    const auto classes = m.classes();
+    std::vector<MatrixXd> all;
+    std::vector<int> cls;
+    for (std::size_t k = 0; k < classes.size(); ++k)
+      for (const MatrixXd& a : m.stored_coefficients(classes[k].label)) {
+        all.push_back(frame_features(a + offset, velocity));
+        cls.push_back(int(k));
+      }
+    MatrixXd ex(all.front().rows(), q * Eigen::Index(all.size()));
+    for (std::size_t e = 0; e < all.size(); ++e) ex.middleCols(Eigen::Index(e) * q, q) = all[e];
+    const MatrixXd packed = pack_exemplars(ex, q, radius);
+    const std::vector<std::size_t> map = mirror_map(layout);
+    std::size_t right = 0, mirrored = 0;
+    for (std::size_t i = 0; i < data.test.size(); ++i) {
+      const Sequence& s = data.test[i];
+      const std::string what =
+          "test sequence " + std::to_string(i) + " velocity " + std::to_string(velocity);
+      const MatrixXd direct = frame_features(E.transpose() * s.X, velocity);
+      const MatrixXd flipped =
+          frame_features(E.transpose() * mirror_sequence(s.X, 2, map), velocity);
+      const NearestClasses brute =
+          nearest_classes_exhaustive(direct, ex, cls, int(classes.size()), radius);
+      const NearestClasses brute_mirror =
+          nearest_classes_exhaustive(flipped, ex, cls, int(classes.size()), radius);
+      expect_same(nearest_classes_packed(direct, packed, cls, int(classes.size()), radius), brute,
+                  what);
+      expect_same(nearest_classes_packed(flipped, packed, cls, int(classes.size()), radius),
+                  brute_mirror, what + " mirrored");
+      // classify(): its decision, distance and margin are the brute force's, on the direct
+      // sequence or (when it decided so) on the mirrored one.
+      const Classification got = m.classify(s);
+      const NearestClasses& want = got.mirrored ? brute_mirror : brute;
+      mirrored += got.mirrored;
+      ASSERT_GE(want.second, 0);
+      EXPECT_EQ(got.label, classes[std::size_t(want.best)].label) << what;
+      EXPECT_EQ(got.runner_up, classes[std::size_t(want.second)].label) << what;
+      EXPECT_EQ(got.distance, want.distance[std::size_t(want.best)]) << what;
+      EXPECT_EQ(got.margin,
+                want.distance[std::size_t(want.second)] - want.distance[std::size_t(want.best)])
+          << what;
+      if (got.mirrored) {  // taken only below `mirror` times the direct distance
+        EXPECT_LT(got.distance, c.warp.mirror * brute.distance[std::size_t(brute.best)]) << what;
+      }
+      right += got.label == s.label;
+    }
+    // A sanity check of the data, not a target: most of the 20 actions are recognised.
+    EXPECT_GT(double(right), 0.6 * double(data.test.size())) << "velocity " << velocity;
+    (void)mirrored;
   }
 }

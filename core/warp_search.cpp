@@ -1,0 +1,628 @@
+// The warping kernels of core/classifier.hpp (DTW in a band, LB_Keogh envelopes and bounds) and
+// the nearest-class searches of core/warp_search.hpp.
+#include "core/warp_search.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstring>
+#include <string>
+#include <utility>
+#include <vector>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+#include "core/error.hpp"
+
+namespace mimic {
+
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// ---- per-frame kernels, the frame size D a template parameter for the usual k (4, 8, 16: k and
+// 2k with velocity); D = 0: `dim` values.
+
+template <int D>
+double frame_cost(const double* a, const double* b, int dim) {
+  const int n = D > 0 ? D : dim;
+  double s = 0;
+  for (int d = 0; d < n; ++d) {
+    const double t = a[d] - b[d];
+    s += t * t;
+  }
+  return s;
+}
+
+// The squared LB_Keogh term of frame x against an envelope frame: the part of each value above
+// the upper envelope or below the lower one (at most one of the two is positive). Branch-free:
+// with branches (what std::max compiles to here) the mispredictions cost more than the sums.
+template <int D>
+double outside(const double* x, const double* up, const double* lo, int dim) {
+#if defined(__SSE2__)
+  if constexpr (D > 0 && D % 2 == 0) {
+    const __m128d zero = _mm_setzero_pd();
+    __m128d acc = zero;
+    for (int d = 0; d < D; d += 2) {
+      const __m128d v = _mm_loadu_pd(x + d);
+      const __m128d t = _mm_add_pd(_mm_max_pd(_mm_sub_pd(v, _mm_loadu_pd(up + d)), zero),
+                                   _mm_max_pd(_mm_sub_pd(_mm_loadu_pd(lo + d), v), zero));
+      acc = _mm_add_pd(acc, _mm_mul_pd(t, t));
+    }
+    return _mm_cvtsd_f64(acc) + _mm_cvtsd_f64(_mm_unpackhi_pd(acc, acc));
+  }
+#endif
+  const int n = D > 0 ? D : dim;
+  double f = 0;
+  for (int d = 0; d < n; ++d) {
+    const double t = std::max(x[d] - up[d], 0.0) + std::max(lo[d] - x[d], 0.0);
+    f += t * t;
+  }
+  return f;
+}
+
+// Calls f.template operator()<D>() with D the unrolled size for dim, else 0.
+template <class F>
+decltype(auto) by_dim(int dim, F&& f) {
+  switch (dim) {
+    case 4:
+      return f.template operator()<4>();
+    case 8:
+      return f.template operator()<8>();
+    case 16:
+      return f.template operator()<16>();
+    default:
+      return f.template operator()<0>();
+  }
+}
+
+// Two rows of the cost matrix for q frames (index 0: the border column j = -1): on the stack for
+// the usual lengths.
+struct Rows {
+  explicit Rows(int q) {
+    const std::size_t n = 2 * std::size_t(q + 1);
+    if (n > small.size()) {
+      big.assign(n, kInf);
+      data = big.data();
+    } else {
+      std::fill_n(small.data(), n, kInf);
+      data = small.data();
+    }
+  }
+  std::array<double, 2 * 129> small;
+  std::vector<double> big;
+  double* data = nullptr;
+};
+
+// The DTW recurrence in the band |i - j| <= radius (radius >= 1) of q x q frames: fill(i, lo,
+// hi, cost) writes the local costs cost[lo..hi] of row i (frame i of the query against the
+// candidate's frames lo..hi). The squared cost is abandoned (+inf) as soon as every cell of a row,
+// its cost so far plus what a path through it must still pay, exceeds `limit`: at least
+// rest_a[i + 1] (the query's frames after i, each matched at least once) and at least
+// rest_b[j + 1] (the candidate's frames after j); either may be null (nothing known). `cost` holds
+// q values. Returns the squared cost.
+template <class Fill>
+double dtw_rows(int q, int radius, double limit, const double* rest_a, const double* rest_b,
+                double* cost, Fill&& fill) {
+  // D[i][j] for |i - j| <= radius, indexed by j + 1 (index 0: the border column j = -1). Only the
+  // band is written; the cells a row reads outside its band are infinite (index lo, reset per
+  // row; beyond hi + 1, never written by the rows that use it).
+  Rows rows(q);
+  double* prev = rows.data;
+  double* cur = rows.data + q + 1;
+  prev[0] = 0.0;  // D[-1][-1]
+  for (int i = 0; i < q; ++i) {
+    const int lo = std::max(0, i - radius), hi = std::min(q - 1, i + radius);
+    fill(i, lo, hi, cost);
+    cur[lo] = kInf;
+    const double after_a = rest_a ? rest_a[i + 1] : 0.0;
+    double left = kInf;  // D[i][j - 1]
+    double row_min = kInf;
+    for (int j = lo; j <= hi; ++j) {
+      const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
+      cur[j + 1] = v;
+      left = v;
+      row_min = std::min(row_min, v + (rest_b ? std::max(after_a, rest_b[j + 1]) : after_a));
+    }
+    if (row_min > limit) return kInf;
+    std::swap(prev, cur);
+  }
+  return prev[q] > limit ? kInf : prev[q];
+}
+
+// Scratch for one row's costs: on the stack for the usual lengths.
+struct RowCosts {
+  explicit RowCosts(int q) {
+    if (std::size_t(q) > small.size()) {
+      big.resize(std::size_t(q));
+      data = big.data();
+    } else {
+      data = small.data();
+    }
+  }
+  std::array<double, 128> small;
+  std::vector<double> big;
+  double* data = nullptr;
+};
+
+// DTW of query a (frames of `dim` values, frame i at a + i*dim) and candidate b (frame j at
+// b + j*bstride), as dtw_rows.
+template <int D>
+double band(const double* a, const double* b, std::size_t bstride, int dim, int q, int radius,
+            double limit, const double* rest_a, const double* rest_b) {
+  const std::size_t astep = D > 0 ? std::size_t(D) : std::size_t(dim);
+  RowCosts cost(q);
+  return dtw_rows(q, radius, limit, rest_a, rest_b, cost.data,
+                  [&](int i, int lo, int hi, double* c) {
+                    const double* ai = a + std::size_t(i) * astep;
+                    for (int j = lo; j <= hi; ++j)
+                      c[j] = frame_cost<D>(ai, b + std::size_t(j) * bstride, dim);
+                  });
+}
+
+// The squared warped distance (see band()), any radius.
+double warp_squared(const double* a, const double* b, std::size_t bstride, int dim, int q,
+                    int radius, double limit, const double* rest_a, const double* rest_b) {
+  if (q <= 0) return 0.0;
+  if (radius <= 0) {  // no warping: the diagonal path
+    return by_dim(dim, [&]<int D>() {
+      double s = 0;
+      for (int j = 0; j < q; ++j) {
+        s +=
+            frame_cost<D>(a + std::size_t(j) * std::size_t(dim), b + std::size_t(j) * bstride, dim);
+        const double after = std::max(rest_a ? rest_a[j + 1] : 0.0, rest_b ? rest_b[j + 1] : 0.0);
+        if (s + after > limit) return kInf;
+      }
+      return s;
+    });
+  }
+  radius = std::min(radius, q - 1);
+  return by_dim(
+      dim, [&]<int D>() { return band<D>(a, b, bstride, dim, q, radius, limit, rest_a, rest_b); });
+}
+
+// Suffix sums in place: per-frame terms t[0..q-1] -> t[j] = sum of t[j..q-1], t[q] = 0.
+void suffix_sums(double* t, int q) {
+  t[q] = 0;
+  for (int j = q - 1; j >= 0; --j) t[j] += t[j + 1];
+}
+
+// LB_Keogh of x's frames (stride xstride) against an envelope (frame j's upper values at
+// up + j*estride, lower at lo + j*estride), the first and last frames replaced by their exact
+// cost to y's (every path starts at (0, 0) and ends at (q - 1, q - 1)): `ends` is that exact part,
+// already computed. Per-frame terms into t (q + 1 values, then suffix sums). Returns the squared
+// bound, +inf once it exceeds `limit`.
+template <int D>
+double bound_ends(const double* x, std::size_t xstride, const double* up, const double* lo,
+                  std::size_t estride, int dim, int q, double first, double last, double limit,
+                  double* t) {
+  double s = first + last;
+  if (s > limit) return kInf;
+  if (t) {
+    t[0] = first;
+    t[q - 1] = last;
+  }
+  for (int j = 1; j < q - 1; ++j) {
+    const std::size_t xe = std::size_t(j) * xstride, ee = std::size_t(j) * estride;
+    const double f = outside<D>(x + xe, up + ee, lo + ee, dim);
+    s += f;
+    if (t) t[j] = f;
+    if (s > limit) return kInf;
+  }
+  if (t) suffix_sums(t, q);
+  return s;
+}
+
+// exemplars: dim x (q * n * parts) for n exemplars of the query's shape.
+void check_shape(const MatrixXd& query, const MatrixXd& exemplars, Index parts, std::size_t n) {
+  const Index q = query.cols();
+  if (exemplars.rows() != query.rows() || exemplars.cols() != Index(n) * q * parts)
+    throw Error("classifier: " + std::to_string(n) + " exemplars of " +
+                std::to_string(query.rows()) + " x " + std::to_string(q) +
+                (parts > 1 ? " packed with their envelopes" : "") + " expected, got " +
+                std::to_string(exemplars.rows()) + " x " + std::to_string(exemplars.cols()));
+}
+
+int check_class(int c, int classes) {
+  if (c < 0 || c >= classes) throw Error("classifier: exemplar of class " + std::to_string(c));
+  return c;
+}
+
+// A result with every class at +inf.
+NearestClasses no_classes(int classes) {
+  NearestClasses out;
+  out.distance.assign(std::size_t(std::max(classes, 0)), kInf);
+  return out;
+}
+
+// best and second of per-class distances: the two smallest finite ones (ties: lower index).
+void nearest_two(NearestClasses& out) {
+  for (std::size_t c = 0; c < out.distance.size(); ++c) {
+    const double d = out.distance[c];
+    if (!std::isfinite(d)) continue;
+    if (out.best < 0 || d < out.distance[std::size_t(out.best)]) {
+      out.second = out.best;
+      out.best = int(c);
+    } else if (out.second < 0 || d < out.distance[std::size_t(out.second)]) {
+      out.second = int(c);
+    }
+  }
+}
+
+}  // namespace
+
+// ---- core/classifier.hpp ------------------------------------------------------------------------
+
+double warped_distance(const double* a, const double* b, int dim, int q, int radius, double abandon,
+                       const double* remaining) {
+  const double limit = abandon == kInf ? kInf : abandon * abandon;
+  const double s = warp_squared(a, b, std::size_t(dim), dim, q, radius, limit, nullptr, remaining);
+  return s == kInf ? kInf : std::sqrt(s);
+}
+
+Envelope envelope(const MatrixXd& F, int radius) {
+  const Index dim = F.rows(), q = F.cols();
+  Envelope e{MatrixXd(dim, q), MatrixXd(dim, q)};
+  for (Index j = 0; j < q; ++j) {
+    const Index lo = std::max<Index>(0, j - radius), hi = std::min<Index>(q - 1, j + radius);
+    e.upper.col(j) = F.middleCols(lo, hi - lo + 1).rowwise().maxCoeff();
+    e.lower.col(j) = F.middleCols(lo, hi - lo + 1).rowwise().minCoeff();
+  }
+  return e;
+}
+
+double lb_keogh(const Envelope& query, const double* b, double abandon, double* remaining) {
+  const int dim = int(query.upper.rows()), q = int(query.upper.cols());
+  const double limit = abandon == kInf ? kInf : abandon * abandon;
+  const double* up = query.upper.data();
+  const double* lo = query.lower.data();
+  double s = 0;
+  for (int j = 0; j < q; ++j) {
+    const std::size_t at = std::size_t(j) * std::size_t(dim);
+    const double f = outside<0>(b + at, up + at, lo + at, dim);
+    s += f;
+    if (remaining) remaining[j] = f;
+    if (s > limit && !remaining) return kInf;
+  }
+  if (remaining) suffix_sums(remaining, q);
+  return s > limit ? kInf : std::sqrt(s);
+}
+
+double lb_keogh_ends(const double* query, const Envelope& envelope, const double* b, double abandon,
+                     double* remaining) {
+  const int dim = int(envelope.upper.rows()), q = int(envelope.upper.cols());
+  if (q < 2) return lb_keogh(envelope, b, abandon, remaining);
+  const double limit = abandon == kInf ? kInf : abandon * abandon;
+  const std::size_t last = std::size_t(q - 1) * std::size_t(dim);
+  const double s = by_dim(dim, [&]<int D>() {
+    return bound_ends<D>(b, std::size_t(dim), envelope.upper.data(), envelope.lower.data(),
+                         std::size_t(dim), dim, q, frame_cost<D>(query, b, dim),
+                         frame_cost<D>(query + last, b + last, dim), limit, remaining);
+  });
+  return s == kInf ? kInf : std::sqrt(s);
+}
+
+NearestClasses nearest_classes(const MatrixXd& query, const MatrixXd& exemplars,
+                               std::span<const int> cls, int classes, int radius, double ceiling) {
+  check_shape(query, exemplars, 1, cls.size());
+  const int q = int(query.cols());
+  radius = std::clamp(radius, 0, std::max(q - 1, 0));
+  return nearest_classes_packed(query, pack_exemplars(exemplars, q, radius), cls, classes, radius,
+                                ceiling);
+}
+
+// ---- core/warp_search.hpp -----------------------------------------------------------------------
+
+namespace {
+
+// ---- the pruned search's kernels, on trajectories stored dimension by dimension ("dim-major":
+// value d of frame j at [d * q + j]), so that neighbouring frames lie side by side and two cells of
+// a row, or two frames of a bound, are computed at once in the two lanes of a vector. Each lane
+// sums its dimensions in order, as frame_cost() does: the costs are bit for bit those of the
+// frame-major kernels (and of the brute force).
+
+using v2 = double __attribute__((vector_size(16)));
+
+inline v2 load2(const double* p) {
+  v2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+inline v2 zero_floor(v2 x) {
+#if defined(__SSE2__)
+  return _mm_max_pd(x, _mm_setzero_pd());
+#else
+  const v2 z = {0.0, 0.0};
+  return x > z ? x : z;
+#endif
+}
+
+// The cost of frame i of dim-major a against frame j of dim-major b (q frames each).
+template <int D>
+double cost_t(const double* a, int i, const double* b, int j, int q, int dim) {
+  const int n = D > 0 ? D : dim;
+  double s = 0;
+  for (int d = 0; d < n; ++d) {
+    const double t = a[std::size_t(d) * std::size_t(q) + std::size_t(i)] -
+                     b[std::size_t(d) * std::size_t(q) + std::size_t(j)];
+    s += t * t;
+  }
+  return s;
+}
+
+// cost[j] for j = lo..hi: frame i of a against the frames of b.
+template <int D>
+void row_costs(const double* a, int i, const double* b, int q, int dim, int lo, int hi,
+               double* cost) {
+  const int n = D > 0 ? D : dim;
+  const std::size_t sq = std::size_t(q);
+  int j = lo;
+  for (; j + 1 <= hi; j += 2) {
+    v2 acc = {0.0, 0.0};
+    for (int d = 0; d < n; ++d) {
+      const double x = a[std::size_t(d) * sq + std::size_t(i)];
+      const v2 t = v2{x, x} - load2(b + std::size_t(d) * sq + std::size_t(j));
+      acc = acc + t * t;
+    }
+    cost[j] = acc[0];
+    cost[j + 1] = acc[1];
+  }
+  if (j == hi) cost[j] = cost_t<D>(a, i, b, j, q, dim);
+}
+
+// The LB_Keogh terms of x's frames 1 .. q-2 against an envelope (all dim-major) into t[1 .. q-2].
+template <int D>
+void outside_terms(const double* x, const double* up, const double* lo, int q, int dim, double* t) {
+  const int n = D > 0 ? D : dim;
+  const std::size_t sq = std::size_t(q);
+  int j = 1;
+  for (; j + 1 <= q - 2; j += 2) {
+    v2 acc = {0.0, 0.0};
+    for (int d = 0; d < n; ++d) {
+      const std::size_t at = std::size_t(d) * sq + std::size_t(j);
+      const v2 v = load2(x + at);
+      const v2 o = zero_floor(v - load2(up + at)) + zero_floor(load2(lo + at) - v);
+      acc = acc + o * o;
+    }
+    t[j] = acc[0];
+    t[j + 1] = acc[1];
+  }
+  if (j == q - 2) {
+    double f = 0;
+    for (int d = 0; d < n; ++d) {
+      const std::size_t at = std::size_t(d) * sq + std::size_t(j);
+      const double o = std::max(x[at] - up[at], 0.0) + std::max(lo[at] - x[at], 0.0);
+      f += o * o;
+    }
+    t[j] = f;
+  }
+}
+
+// A bound from its per-frame terms (t[0] and t[q-1] the exact end cells): the squared total, and
+// t turned into its suffix sums.
+double total_of(double* t, int q) {
+  suffix_sums(t, q);
+  return t[0];
+}
+
+// DTW of dim-major a and b in the band (radius >= 1), as dtw_rows; `cost` holds q values.
+template <int D>
+double band_t(const double* a, const double* b, int dim, int q, int radius, double limit,
+              const double* rest_a, const double* rest_b, double* cost) {
+  return dtw_rows(q, radius, limit, rest_a, rest_b, cost, [&](int i, int lo, int hi, double* c) {
+    row_costs<D>(a, i, b, q, dim, lo, hi, c);
+  });
+}
+
+// The no-warping distance of dim-major a and b, abandoned likewise.
+template <int D>
+double diagonal_t(const double* a, const double* b, int dim, int q, double limit,
+                  const double* rest_a, const double* rest_b) {
+  double s = 0;
+  for (int j = 0; j < q; ++j) {
+    s += cost_t<D>(a, j, b, j, q, dim);
+    if (s + std::max(rest_a[j + 1], rest_b[j + 1]) > limit) return kInf;
+  }
+  return s;
+}
+
+// A dim x q block (frame-major) into q x dim (dim-major) at out.
+void transpose_into(const Eigen::Ref<const MatrixXd>& frames, double* out) {
+  Eigen::Map<MatrixXd>(out, frames.cols(), frames.rows()) = frames.transpose();
+}
+
+}  // namespace
+
+namespace {
+// Columns of the block of end frames: 2 * dim values per exemplar, in columns of q.
+Index end_columns(Index dim, Index q, Index n) { return (2 * dim * n + q - 1) / q; }
+}  // namespace
+
+MatrixXd pack_exemplars(const MatrixXd& exemplars, int q, int radius) {
+  const Index dim = exemplars.rows();
+  if (q <= 0 || exemplars.cols() % q != 0)
+    throw Error("classifier: " + std::to_string(exemplars.cols()) +
+                " columns are not whole exemplars of " + std::to_string(q) + " frames");
+  const Index n = exemplars.cols() / q;
+  MatrixXd packed = MatrixXd::Zero(q, 3 * dim * n + end_columns(dim, q, n));
+  double* ends = packed.data() + 3 * dim * n * q;
+  for (Index e = 0; e < n; ++e) {
+    const auto x = exemplars.middleCols(e * q, q);
+    const Envelope env = envelope(x, radius);
+    transpose_into(x, packed.col(e * dim).data());
+    transpose_into(env.upper, packed.col((n + e) * dim).data());
+    transpose_into(env.lower, packed.col((2 * n + e) * dim).data());
+    Eigen::Map<Eigen::VectorXd>(ends + 2 * dim * e, dim) = x.col(0);
+    Eigen::Map<Eigen::VectorXd>(ends + 2 * dim * e + dim, dim) = x.col(q - 1);
+  }
+  return packed;
+}
+
+NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& packed,
+                                      std::span<const int> cls, int classes, int radius,
+                                      double ceiling) {
+  NearestClasses out = no_classes(classes);
+  const int dim = int(query.rows()), q = int(query.cols());
+  const std::size_t n = cls.size();
+  const Index columns = 3 * dim * Index(n) + end_columns(dim, q, Index(n));
+  if (packed.rows() != query.cols() || packed.cols() != columns)
+    throw Error("classifier: " + std::to_string(n) + " exemplars of " + std::to_string(dim) +
+                " x " + std::to_string(q) + " packed with their envelopes (" + std::to_string(q) +
+                " x " + std::to_string(columns) + ") expected, got " +
+                std::to_string(packed.rows()) + " x " + std::to_string(packed.cols()));
+  if (n == 0 || q == 0) return out;
+  for (const int c : cls) check_class(c, classes);
+  radius = std::clamp(radius, 0, std::max(q - 1, 0));
+  // The query and its envelope, dim-major.
+  const Envelope env = envelope(query, radius);
+  thread_local std::vector<double> qbuf;
+  const std::size_t size = std::size_t(q) * std::size_t(dim);  // one exemplar
+  qbuf.resize(3 * size);
+  transpose_into(query, qbuf.data());
+  transpose_into(env.upper, qbuf.data() + size);
+  transpose_into(env.lower, qbuf.data() + 2 * size);
+  const double* Q = qbuf.data();
+  const double* QU = Q + size;
+  const double* QL = Q + 2 * size;
+  const double* features = packed.data();
+  const double* uppers = features + n * size;
+  const double* lowers = uppers + n * size;
+  const double* end_frames = lowers + n * size;  // per exemplar: frame 0, then frame q - 1
+  const double* Qlast = query.data() + std::size_t(q - 1) * std::size_t(dim);
+  const double cap2 = ceiling < kInf ? ceiling * ceiling : kInf;
+  return by_dim(dim, [&]<int D>() {
+    // The cheapest bound first, for every exemplar in memory order (the store is megabytes: read
+    // in order, it streams): every path's two end cells. Then, per class, the exemplar of the
+    // smallest end bound, nearest first: their distances give the nearest two classes' distances
+    // a first value. Then every other exemplar in memory order again, skipped as soon as a bound
+    // reaches what it must beat (its own class's best and the runner-up's distance so far; both
+    // only decrease, so a skip stays right): the end bound, then LB_Keogh of its frames against
+    // the query's envelope, then of the query's frames against its cached envelope (both with
+    // the end cells exact), and only then the warping, abandoned with both bounds' suffix sums.
+    thread_local std::vector<double> ends;  // squared, per exemplar; -1 once visited
+    thread_local std::vector<std::size_t> lead;
+    thread_local std::vector<double> scratch;
+    ends.resize(n);
+    scratch.resize(3 * (std::size_t(q) + 1));
+    double* rest_b = scratch.data();
+    double* rest_a = rest_b + q + 1;
+    double* cost = rest_a + q + 1;
+    lead.assign(std::size_t(classes), n);
+    for (std::size_t e = 0; e < n; ++e) {
+      // The same sums as cost_t's (dimensions in order), from the compact copy of the end frames.
+      const double* b = end_frames + 2 * std::size_t(dim) * e;
+      const double bound =
+          frame_cost<D>(query.data(), b, dim) + (q >= 2 ? frame_cost<D>(Qlast, b + dim, dim) : 0.0);
+      ends[e] = bound;
+      std::size_t& l = lead[std::size_t(cls[e])];
+      if (bound < cap2 && (l == n || bound < ends[l])) l = e;
+    }
+    lead.erase(std::remove(lead.begin(), lead.end(), n), lead.end());
+    std::sort(lead.begin(), lead.end(), [&](std::size_t x, std::size_t y) {
+      return ends[x] < ends[y] || (ends[x] == ends[y] && x < y);
+    });
+    // d1 <= d2: the two smallest class distances so far (squared), and their classes.
+    thread_local std::vector<double> dist2;
+    dist2.assign(out.distance.size(), kInf);
+    double d1 = kInf, d2 = kInf;
+    int c1 = -1, c2 = -1;
+    std::size_t tried = 0, pruned = 0;  // by the second bound
+    auto visit = [&](std::size_t e) {
+      const int c = cls[e];
+      // An exemplar matters only when it can lower its class's distance and bring that class
+      // into the nearest two.
+      const double limit = std::min({dist2[std::size_t(c)], d2, cap2});
+      if (ends[e] >= limit) {
+        out.bounded += 1;
+        return;
+      }
+      const double* b = features + e * size;
+      if (q >= 2) {
+        rest_b[0] = rest_a[0] = cost_t<D>(Q, 0, b, 0, q, dim);
+        rest_b[q - 1] = rest_a[q - 1] = cost_t<D>(Q, q - 1, b, q - 1, q, dim);
+        outside_terms<D>(b, QU, QL, q, dim, rest_b);
+        if (!(total_of(rest_b, q) < limit)) {
+          out.bounded += 1;
+          return;
+        }
+        // The second bound reads the exemplar's envelopes (twice its size): tried on the first
+        // exemplars, and kept only where it prunes one in eight at least.
+        if (tried < 64 || 8 * pruned >= tried) {
+          ++tried;
+          outside_terms<D>(Q, uppers + e * size, lowers + e * size, q, dim, rest_a);
+          if (!(total_of(rest_a, q) < limit)) {
+            ++pruned;
+            out.bounded += 1;
+            return;
+          }
+        } else {
+          std::fill_n(rest_a, q + 1, 0.0);
+        }
+      } else {
+        rest_a[0] = rest_b[0] = rest_a[1] = rest_b[1] = 0.0;
+      }
+      out.compared += 1;
+      const double d = radius > 0 ? band_t<D>(Q, b, dim, q, radius, limit, rest_a, rest_b, cost)
+                                  : diagonal_t<D>(Q, b, dim, q, limit, rest_a, rest_b);
+      if (!(d < limit)) return;
+      dist2[std::size_t(c)] = d;
+      if (c == c1) {
+        d1 = d;
+      } else if (c == c2) {
+        d2 = d;
+        if (d2 < d1) {
+          std::swap(d1, d2);
+          std::swap(c1, c2);
+        }
+      } else if (d < d1) {
+        d2 = d1;
+        c2 = c1;
+        d1 = d;
+        c1 = c;
+      } else {
+        d2 = d;
+        c2 = c;
+      }
+    };
+    for (const std::size_t e : lead) {
+      visit(e);
+      ends[e] = -1;  // visited (a bound is never negative)
+    }
+    for (std::size_t e = 0; e < n; ++e)
+      if (ends[e] >= 0) visit(e);
+    for (std::size_t c = 0; c < dist2.size(); ++c)
+      out.distance[c] = dist2[c] == kInf ? kInf : std::sqrt(dist2[c]);
+    out.best = c1;
+    out.second = c2;
+    return out;
+  });
+}
+
+NearestClasses nearest_classes_exhaustive(const MatrixXd& query, const MatrixXd& exemplars,
+                                          std::span<const int> cls, int classes, int radius,
+                                          double ceiling) {
+  NearestClasses out = no_classes(classes);
+  check_shape(query, exemplars, 1, cls.size());
+  const int dim = int(query.rows()), q = int(query.cols());
+  radius = std::clamp(radius, 0, std::max(q - 1, 0));
+  const std::size_t size = std::size_t(q) * std::size_t(dim);
+  for (std::size_t e = 0; e < cls.size(); ++e) {
+    const int c = check_class(cls[e], classes);
+    const double d =
+        std::sqrt(warp_squared(query.data(), exemplars.data() + e * size, std::size_t(dim), dim, q,
+                               radius, kInf, nullptr, nullptr));
+    out.compared += 1;
+    if (d < ceiling) out.distance[std::size_t(c)] = std::min(out.distance[std::size_t(c)], d);
+  }
+  nearest_two(out);
+  return out;
+}
+
+}  // namespace mimic

@@ -1,0 +1,317 @@
+// Time-warped nearest-neighbour classification against 100 stored exemplars per class (#13: at
+// most 1 ms per sequence in the stream), with Google Benchmark. In the same run, on the same
+// exemplars and queries:
+//   classify/...    IncrementalPca::classify() with the defaults (core/defaults.hpp: k 8, window
+//                   0.2, mirrored matches): what the ipca element does per sequence;
+//   pruned/...      the nearest-class search it runs (nearest_classes_packed, direct query only);
+//   exhaustive/...  its peer, the brute force (every exemplar's full warping).
+// Two stores: "synthetic" (CLASSES classes of smooth random trajectories of a 20-marker 2D body,
+// each sequence with a random time warp, phase shift, amplitude and noise) and "msr" (MSR Action3D
+// 2D skeletons, W. Li, Z. Zhang, Z. Liu, CVPR workshops 2010: the 20 actions of training
+// subjects 1, 3, 5, 7, 9, each recording cut at random start and end points, up to 10% of its
+// frames at either end, until every class has 100; queries: the test subjects' recordings; skipped
+// when the data set is absent). Before timing, every query's pruned result is checked against the
+// exhaustive one (classes and distances); a difference fails the run.
+//
+//   bench_warp [--data DIR] [--classes N] [Google Benchmark options]
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/classifier.hpp"
+#include "core/defaults.hpp"
+#include "core/evaluate.hpp"
+#include "core/ipca.hpp"
+#include "core/msr_action3d.hpp"
+#include "core/preparation.hpp"
+#include "core/warp_search.hpp"
+
+namespace {
+
+using Eigen::MatrixXd;
+
+constexpr int kPerClass = 100;
+
+// One store and its queries, as the model and as the search sees them.
+struct Setup {
+  std::string name;
+  std::unique_ptr<mimic::IncrementalPca> model;
+  std::vector<mimic::Sequence> queries;
+  MatrixXd exemplars, packed;  // features x (q * n), and packed with envelopes
+  std::vector<int> cls;
+  int classes = 0, radius = 0;
+  std::vector<MatrixXd> query_features;
+};
+
+// The exemplars and queries as IncrementalPca::classify compares them (core/ipca_classify.cpp):
+// stored coefficients plus E^T mu, queries E^T X, velocity features per the configuration.
+void derive_search(Setup& s) {
+  mimic::IncrementalPca& m = *s.model;
+  const MatrixXd E = m.basis();
+  const MatrixXd offset = E.transpose() * m.representation_mean();
+  const double v = m.config().warp.velocity;
+  const int q = int(m.frames());
+  s.radius = mimic::warp_radius(std::size_t(q), m.config().warp.window);
+  std::vector<MatrixXd> all;
+  const auto classes = m.classes();
+  s.classes = int(classes.size());
+  for (std::size_t c = 0; c < classes.size(); ++c)
+    for (const MatrixXd& a : m.stored_coefficients(classes[c].label)) {
+      all.push_back(mimic::frame_features(a + offset, v));
+      s.cls.push_back(int(c));
+    }
+  s.exemplars.resize(all.front().rows(), q * Eigen::Index(all.size()));
+  for (std::size_t e = 0; e < all.size(); ++e)
+    s.exemplars.middleCols(Eigen::Index(e) * q, q) = all[e];
+  s.packed = mimic::pack_exemplars(s.exemplars, q, s.radius);
+  for (const auto& x : s.queries)
+    s.query_features.push_back(mimic::frame_features(E.transpose() * x.X, v));
+}
+
+mimic::Config model_config() {
+  mimic::Config c = mimic::default_model_config();
+  c.store_per_class = kPerClass;
+  return c;
+}
+
+// ---- synthetic --------------------------------------------------------------------------------
+
+struct Generator {
+  Generator(int classes, int q, unsigned seed) : q(q), rng(seed) {
+    std::normal_distribution<double> n01;
+    for (int c = 0; c < classes; ++c) {
+      // Per class: 40 coordinates, each a sum of 3 slow sines of random phase and amplitude.
+      MatrixXd a(40, 3), p(40, 3);
+      for (int i = 0; i < a.size(); ++i) {
+        a.data()[i] = 0.3 * n01(rng);
+        p.data()[i] = std::uniform_real_distribution<double>(0, 2 * std::numbers::pi)(rng);
+      }
+      amp.push_back(a);
+      phase.push_back(p);
+    }
+  }
+  mimic::Sequence next(int c, const std::string& label) {
+    std::uniform_real_distribution<double> warp(-0.15, 0.15), shift(-0.08, 0.08), gain(0.8, 1.2);
+    std::normal_distribution<double> noise(0, 0.02);
+    const double w = warp(rng), s = shift(rng), g = gain(rng);
+    mimic::Sequence seq;
+    seq.label = label;
+    seq.X.resize(40, q);
+    for (int j = 0; j < q; ++j) {
+      double t = double(j) / double(q - 1);
+      t = std::clamp(t + w * t * (1 - t) * 4 + s, 0.0, 1.0);
+      for (int i = 0; i < 40; ++i) {
+        double x = (i % 2 ? -1.0 : 0.0) * double(i / 2) * 0.05;  // a rest pose
+        for (int h = 0; h < 3; ++h)
+          x += g * amp[std::size_t(c)](i, h) *
+               std::sin(2 * std::numbers::pi * (h + 1) * t + phase[std::size_t(c)](i, h));
+        seq.X(i, j) = x + noise(rng);
+      }
+    }
+    return seq;
+  }
+  int q;
+  std::mt19937 rng;
+  std::vector<MatrixXd> amp, phase;
+};
+
+Setup synthetic(int classes) {
+  Setup s;
+  s.name = "synthetic" + std::to_string(classes);
+  s.model = std::make_unique<mimic::IncrementalPca>(model_config());
+  s.model->set_layout(mimic::msr::layout(2));
+  s.model->set_preparation(mimic::default_preparation(mimic::msr::layout(2)));
+  const int q = int(mimic::default_preparation(mimic::msr::layout(2)).frames);
+  Generator g(classes, q, 7);
+  for (int r = 0; r < kPerClass; ++r)
+    for (int k = 0; k < classes; ++k) s.model->update(g.next(k, "c" + std::to_string(k)));
+  for (int i = 0; i < 200; ++i) s.queries.push_back(g.next(i % classes, {}));
+  derive_search(s);
+  return s;
+}
+
+// ---- MSR Action3D -----------------------------------------------------------------------------
+
+std::unique_ptr<Setup> msr(const std::string& dir) {
+  if (!std::filesystem::is_directory(dir)) return nullptr;
+  const mimic::Layout& layout = mimic::msr::layout(2);
+  const mimic::EvalConfig config = mimic::default_eval_config(layout);
+  std::map<int, std::vector<std::vector<mimic::Frame>>> train;  // action -> recordings
+  auto s = std::make_unique<Setup>();
+  s->name = "msr";
+  for (const auto& e : mimic::msr::list_dataset(dir)) {
+    const mimic::msr::SkeletonFile f = mimic::msr::read_skeleton_file(e.path, 2);
+    if (f.stats.all_zero) continue;
+    if (mimic::msr::is_train_subject(e.id.subject)) {
+      train[e.id.action].push_back(f.file.frames);
+    } else {
+      mimic::Prepared p = mimic::make_sequence(layout, f.file.frames, config, {});
+      if (p.ok()) s->queries.push_back(std::move(*p.sequence));
+    }
+  }
+  s->model = std::make_unique<mimic::IncrementalPca>(model_config());
+  s->model->set_layout(layout);
+  s->model->set_preparation(config.prepare);
+  std::mt19937 rng(11);
+  std::map<int, int> stored;
+  // Round robin over the actions and their recordings, so that the eigenspace grows from all.
+  for (int round = 0; round < 40 * kPerClass; ++round)
+    for (auto& [action, recordings] : train) {
+      if (stored[action] >= kPerClass) continue;
+      const auto& frames = recordings[std::size_t(round) % recordings.size()];
+      const std::size_t n = frames.size(), cut = n / 10;
+      std::uniform_int_distribution<std::size_t> pick(0, cut);
+      const std::size_t a = pick(rng), b = n - pick(rng);
+      const std::vector<mimic::Frame> part(frames.begin() + long(a), frames.begin() + long(b));
+      mimic::Prepared p =
+          mimic::make_sequence(layout, part, config, std::string(mimic::msr::action_label(action)));
+      if (!p.ok()) continue;
+      s->model->update(*p.sequence);
+      stored[action] += 1;
+    }
+  derive_search(*s);
+  return s;
+}
+
+// ---- checks and benchmarks ----------------------------------------------------------------------
+
+bool same(const mimic::NearestClasses& a, const mimic::NearestClasses& b) {
+  auto d = [](const mimic::NearestClasses& r, int c) {
+    return c < 0 ? 0.0 : r.distance[std::size_t(c)];
+  };
+  return a.best == b.best && a.second == b.second && d(a, a.best) == d(b, b.best) &&
+         d(a, a.second) == d(b, b.second);
+}
+
+// Every query: the pruned search against the brute force. Returns the mismatches.
+int check(const Setup& s) {
+  int bad = 0;
+  for (const auto& f : s.query_features) {
+    const auto p = mimic::nearest_classes_packed(f, s.packed, s.cls, s.classes, s.radius);
+    const auto x = mimic::nearest_classes_exhaustive(f, s.exemplars, s.cls, s.classes, s.radius);
+    bad += !same(p, x);
+  }
+  return bad;
+}
+
+void register_setup(const Setup* s) {
+  benchmark::RegisterBenchmark(("classify/" + s->name).c_str(), [s](benchmark::State& st) {
+    std::size_t i = 0;
+    for (auto _ : st) {
+      const mimic::Classification c = s->model->classify(s->queries[i++ % s->queries.size()]);
+      benchmark::DoNotOptimize(c.distance);
+    }
+  });
+  benchmark::RegisterBenchmark(("pruned/" + s->name).c_str(), [s](benchmark::State& st) {
+    std::size_t i = 0, compared = 0, n = 0;
+    for (auto _ : st) {
+      const auto r = mimic::nearest_classes_packed(s->query_features[i++ % s->queries.size()],
+                                                   s->packed, s->cls, s->classes, s->radius);
+      benchmark::DoNotOptimize(r.best);
+      compared += r.compared;
+      ++n;
+    }
+    st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
+  });
+  benchmark::RegisterBenchmark(("exhaustive/" + s->name).c_str(), [s](benchmark::State& st) {
+    std::size_t i = 0;
+    for (auto _ : st) {
+      const auto r = mimic::nearest_classes_exhaustive(s->query_features[i++ % s->queries.size()],
+                                                       s->exemplars, s->cls, s->classes, s->radius);
+      benchmark::DoNotOptimize(r.best);
+    }
+    st.counters["warped_per_query"] = double(s->cls.size());
+  });
+}
+
+// Console output, and the times kept for the ratios.
+class Reporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const auto& r : runs)
+      if (r.run_type == Run::RT_Iteration) {
+        wall[r.benchmark_name()] = r.GetAdjustedRealTime();
+        cpu[r.benchmark_name()] = r.GetAdjustedCPUTime();
+        unit = benchmark::GetTimeUnitString(r.time_unit);
+      }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  std::map<std::string, double> wall, cpu;
+  std::string unit;
+};
+
+std::string loadavg() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string data = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+  int classes = 20;
+  std::vector<char*> rest{argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--data" && i + 1 < argc)
+      data = argv[++i];
+    else if (a == "--classes" && i + 1 < argc)
+      classes = std::atoi(argv[++i]);
+    else
+      rest.push_back(argv[i]);
+  }
+  int n = int(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  std::printf("bench_warp: load average %s\n", loadavg().c_str());
+  std::vector<std::unique_ptr<Setup>> setups;
+  setups.push_back(std::make_unique<Setup>(synthetic(classes)));
+  if (auto m = msr(data))
+    setups.push_back(std::move(m));
+  else
+    std::printf("bench_warp: %s absent, the MSR Action3D rows are skipped\n", data.c_str());
+  int bad = 0;
+  for (const auto& s : setups) {
+    const int b = check(*s);
+    std::printf(
+        "bench_warp: %s: %d classes, %zu exemplars (d %td, q %zu, radius %d), %zu queries; "
+        "pruned = exhaustive on %zu of %zu\n",
+        s->name.c_str(), s->classes, s->cls.size(), s->exemplars.rows(), s->model->frames(),
+        s->radius, s->queries.size(), s->queries.size() - std::size_t(b), s->queries.size());
+    bad += b;
+    register_setup(s.get());
+  }
+  Reporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  std::printf(
+      "\n| store | classify ms | pruned search ms | exhaustive ms | exhaustive / pruned |\n"
+      "|---|---|---|---|---|\n");
+  const double to_ms = reporter.unit == "ns" ? 1e-6 : reporter.unit == "us" ? 1e-3 : 1.0;
+  for (const auto& s : setups) {
+    const double c = reporter.cpu["classify/" + s->name], p = reporter.cpu["pruned/" + s->name],
+                 x = reporter.cpu["exhaustive/" + s->name];
+    if (p > 0)
+      std::printf("| %s | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c * to_ms, p * to_ms,
+                  x * to_ms, x / p);
+  }
+  std::printf("(CPU time per sequence; load average %s at the end)\n", loadavg().c_str());
+  benchmark::Shutdown();
+  if (bad) {
+    std::fprintf(stderr,
+                 "bench_warp: the pruned search differed from the exhaustive one %d times\n", bad);
+    return 1;
+  }
+  return 0;
+}
