@@ -397,6 +397,64 @@ TEST(IpcaForgetting, MergeKeepsEachSampleItsOwnAge) {
   }
 }
 
+// Forgetting through a merge, for every method and both on-line updates: each sample keeps its own
+// age (its weight f^age in its own model), and after the merge every weight decays once more per
+// new sample. Checked against sums computed here from the raw samples and their weights: n, the
+// mean, the scatter's trace and, per class, n, mean and within-class trace; the scatter itself
+// where the model keeps the exact one (the paper's update keeps only its eigenspace).
+TEST(IpcaForgetting, MergeOfEveryMethodAndUpdateKeepsEachSampleItsOwnAge) {
+  const double f = 0.85;
+  for (auto method : {Method::nonincremental_online, Method::incremental_online,
+                      Method::nonincremental_offline, Method::incremental_offline}) {
+    for (auto u : {OnlineUpdate::exact, OnlineUpdate::reconstructed}) {
+      const bool offline =
+          method == Method::nonincremental_offline || method == Method::incremental_offline;
+      if (offline && u == OnlineUpdate::reconstructed) continue;  // raw samples: one update only
+      SCOPED_TRACE(to_string(method) + " " + to_string(u));
+      Config c = base(method, u, 2);
+      c.forgetting = f;
+      Generator ga(8, 4, 6, 230), gb(8, 4, 6, 231), gc(8, 4, 6, 232);
+      IncrementalPca a(c), b(c);
+      std::vector<mimic::Sequence> all;
+      std::vector<double> w;
+      for (int i = 0; i < 12; ++i)
+        all.push_back(ga.next(i % 2 ? "M1" : "M2")), a.update(all.back());
+      for (int i = 0; i < 12; ++i) w.push_back(std::pow(f, 11 - i));
+      for (int i = 0; i < 7; ++i) all.push_back(gb.next("M3")), b.update(all.back());
+      for (int i = 0; i < 7; ++i) w.push_back(std::pow(f, 6 - i));
+      IncrementalPca m = IncrementalPca::merge(a, b);
+      for (int step = 0; step < 2; ++step) {
+        Batch ref(all, SampleSpace::kSpatial, w);
+        EXPECT_NEAR(m.samples(), ref.w, 1e-12 * ref.w) << "step " << step;
+        EXPECT_LE((m.mean() - ref.mean).norm(), 1e-10 * ref.mean.norm()) << "step " << step;
+        EXPECT_NEAR(m.scatter_trace(), ref.scatter.trace(), 1e-9 * ref.scatter.trace());
+        if (u == OnlineUpdate::exact) {
+          EXPECT_LE((m.scatter() - ref.scatter).norm(), 1e-9 * ref.scatter.norm());
+        }
+        const auto classes = m.classes();
+        ASSERT_EQ(classes.size(), 3u);
+        for (const auto& cl : classes) {
+          std::vector<mimic::Sequence> in;
+          std::vector<double> wi;
+          for (std::size_t i = 0; i < all.size(); ++i)
+            if (all[i].label == cl.label) in.push_back(all[i]), wi.push_back(w[i]);
+          Batch rc(in, SampleSpace::kSpatial, wi);
+          EXPECT_NEAR(cl.n, rc.w, 1e-12 * rc.w) << cl.label;
+          EXPECT_LE((cl.mean - rc.mean).norm(), 1e-10 * rc.mean.norm()) << cl.label;
+          EXPECT_NEAR(cl.trace, rc.scatter.trace(), 1e-9 * rc.scatter.trace()) << cl.label;
+        }
+        // Learning on: every old weight decays once more per sample.
+        for (int i = 0; i < 5; ++i) {
+          all.push_back(gc.next("M1"));
+          m.update(all.back());
+          for (auto& x : w) x *= f;
+          w.push_back(1.0);
+        }
+      }
+    }
+  }
+}
+
 // The model file holds the paper's update and the printed criterion 2 ("PCA " record v2): a saved
 // model loads with them and learns on exactly as the saved one does (every mode:
 // tests/core/test_model_records.cpp).
