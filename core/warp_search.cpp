@@ -108,8 +108,9 @@ struct Rows {
 // rest_b[j + 1] (the candidate's frames after j); either may be null (nothing known). `cost` holds
 // q values. Returns the squared cost.
 template <class Fill>
-double dtw_rows(int q, int radius, double limit, const double* rest_a, const double* rest_b,
-                double* cost, Fill&& fill) {
+[[gnu::always_inline]] inline double dtw_rows(int q, int radius, double limit, const double* rest_a,
+                                              const double* rest_b, double* cost,
+                                              const Fill& fill) {
   // D[i][j] for |i - j| <= radius, indexed by j + 1 (index 0: the border column j = -1). Only the
   // band is written; the cells a row reads outside its band are infinite (index lo, reset per
   // row; beyond hi + 1, never written by the rows that use it).
@@ -188,7 +189,7 @@ double warp_squared(const double* a, const double* b, std::size_t bstride, int d
 }
 
 // Suffix sums in place: per-frame terms t[0..q-1] -> t[j] = sum of t[j..q-1], t[q] = 0.
-void suffix_sums(double* t, int q) {
+[[gnu::always_inline]] inline void suffix_sums(double* t, int q) {
   t[q] = 0;
   for (int j = q - 1; j >= 0; --j) t[j] += t[j + 1];
 }
@@ -322,31 +323,29 @@ NearestClasses nearest_classes(const MatrixXd& query, const MatrixXd& exemplars,
 namespace {
 
 // ---- the pruned search's kernels, on trajectories stored dimension by dimension ("dim-major":
-// value d of frame j at [d * q + j]), so that neighbouring frames lie side by side and two cells of
-// a row, or two frames of a bound, are computed at once in the two lanes of a vector. Each lane
-// sums its dimensions in order, as frame_cost() does: the costs are bit for bit those of the
-// frame-major kernels (and of the brute force).
+// value d of frame j at [d * q + j]), so that neighbouring frames lie side by side and W cells of
+// a row, or W frames of a bound, are computed at once in the lanes of a vector (W = 2 with the
+// baseline's SSE2, 4 in the AVX2 build of the search, chosen at run time). Each lane sums its
+// dimensions in order, as frame_cost() does, and no multiply-add is fused (AVX2 without FMA): the
+// costs are bit for bit those of the frame-major kernels (and of the brute force). The kernels are
+// always inlined so that they are compiled for the search that calls them, and pass no vector by
+// value (the AVX2 one would change the calling convention of the baseline's copies).
 
-using v2 = double __attribute__((vector_size(16)));
-
-inline v2 load2(const double* p) {
-  v2 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-
-inline v2 zero_floor(v2 x) {
-#if defined(__SSE2__)
-  return _mm_max_pd(x, _mm_setzero_pd());
-#else
-  const v2 z = {0.0, 0.0};
-  return x > z ? x : z;
-#endif
-}
+template <int W>
+struct Lanes;
+template <>
+struct Lanes<2> {
+  using type = double __attribute__((vector_size(16)));
+};
+template <>
+struct Lanes<4> {
+  using type = double __attribute__((vector_size(32)));
+};
 
 // The cost of frame i of dim-major a against frame j of dim-major b (q frames each).
 template <int D>
-double cost_t(const double* a, int i, const double* b, int j, int q, int dim) {
+[[gnu::always_inline]] inline double cost_t(const double* a, int i, const double* b, int j, int q,
+                                            int dim) {
   const int n = D > 0 ? D : dim;
   double s = 0;
   for (int d = 0; d < n; ++d) {
@@ -358,43 +357,50 @@ double cost_t(const double* a, int i, const double* b, int j, int q, int dim) {
 }
 
 // cost[j] for j = lo..hi: frame i of a against the frames of b.
-template <int D>
-void row_costs(const double* a, int i, const double* b, int q, int dim, int lo, int hi,
-               double* cost) {
+template <int D, int W>
+[[gnu::always_inline]] inline void row_costs(const double* a, int i, const double* b, int q,
+                                             int dim, int lo, int hi, double* cost) {
+  using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
   int j = lo;
-  for (; j + 1 <= hi; j += 2) {
-    v2 acc = {0.0, 0.0};
+  for (; j + W - 1 <= hi; j += W) {
+    V acc = {};
     for (int d = 0; d < n; ++d) {
-      const double x = a[std::size_t(d) * sq + std::size_t(i)];
-      const v2 t = v2{x, x} - load2(b + std::size_t(d) * sq + std::size_t(j));
+      V x;
+      std::memcpy(&x, b + std::size_t(d) * sq + std::size_t(j), sizeof x);
+      const V t = a[std::size_t(d) * sq + std::size_t(i)] - x;
       acc = acc + t * t;
     }
-    cost[j] = acc[0];
-    cost[j + 1] = acc[1];
+    std::memcpy(cost + j, &acc, sizeof acc);
   }
-  if (j == hi) cost[j] = cost_t<D>(a, i, b, j, q, dim);
+  for (; j <= hi; ++j) cost[j] = cost_t<D>(a, i, b, j, q, dim);
 }
 
 // The LB_Keogh terms of x's frames 1 .. q-2 against an envelope (all dim-major) into t[1 .. q-2].
-template <int D>
-void outside_terms(const double* x, const double* up, const double* lo, int q, int dim, double* t) {
+template <int D, int W>
+[[gnu::always_inline]] inline void outside_terms(const double* x, const double* up,
+                                                 const double* lo, int q, int dim, double* t) {
+  using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
   int j = 1;
-  for (; j + 1 <= q - 2; j += 2) {
-    v2 acc = {0.0, 0.0};
+  for (; j + W - 1 <= q - 2; j += W) {
+    V acc = {};
+    const V zero = {};
     for (int d = 0; d < n; ++d) {
       const std::size_t at = std::size_t(d) * sq + std::size_t(j);
-      const v2 v = load2(x + at);
-      const v2 o = zero_floor(v - load2(up + at)) + zero_floor(load2(lo + at) - v);
+      V v, u, l;
+      std::memcpy(&v, x + at, sizeof v);
+      std::memcpy(&u, up + at, sizeof u);
+      std::memcpy(&l, lo + at, sizeof l);
+      const V above = v - u, below = l - v;
+      const V o = (above > zero ? above : zero) + (below > zero ? below : zero);
       acc = acc + o * o;
     }
-    t[j] = acc[0];
-    t[j + 1] = acc[1];
+    std::memcpy(t + j, &acc, sizeof acc);
   }
-  if (j == q - 2) {
+  for (; j <= q - 2; ++j) {
     double f = 0;
     for (int d = 0; d < n; ++d) {
       const std::size_t at = std::size_t(d) * sq + std::size_t(j);
@@ -407,24 +413,27 @@ void outside_terms(const double* x, const double* up, const double* lo, int q, i
 
 // A bound from its per-frame terms (t[0] and t[q-1] the exact end cells): the squared total, and
 // t turned into its suffix sums.
-double total_of(double* t, int q) {
+[[gnu::always_inline]] inline double total_of(double* t, int q) {
   suffix_sums(t, q);
   return t[0];
 }
 
-// DTW of dim-major a and b in the band (radius >= 1), as dtw_rows; `cost` holds q values.
-template <int D>
-double band_t(const double* a, const double* b, int dim, int q, int radius, double limit,
-              const double* rest_a, const double* rest_b, double* cost) {
-  return dtw_rows(q, radius, limit, rest_a, rest_b, cost, [&](int i, int lo, int hi, double* c) {
-    row_costs<D>(a, i, b, q, dim, lo, hi, c);
-  });
-}
+// One row's costs for dtw_rows: dim-major a against dim-major b.
+template <int D, int W>
+struct DimMajorRow {
+  const double* a;
+  const double* b;
+  int q, dim;
+  [[gnu::always_inline]] void operator()(int i, int lo, int hi, double* c) const {
+    row_costs<D, W>(a, i, b, q, dim, lo, hi, c);
+  }
+};
 
 // The no-warping distance of dim-major a and b, abandoned likewise.
 template <int D>
-double diagonal_t(const double* a, const double* b, int dim, int q, double limit,
-                  const double* rest_a, const double* rest_b) {
+[[gnu::always_inline]] inline double diagonal_t(const double* a, const double* b, int dim, int q,
+                                                double limit, const double* rest_a,
+                                                const double* rest_b) {
   double s = 0;
   for (int j = 0; j < q; ++j) {
     s += cost_t<D>(a, j, b, j, q, dim);
@@ -465,9 +474,179 @@ MatrixXd pack_exemplars(const MatrixXd& exemplars, int q, int radius) {
   return packed;
 }
 
+namespace {
+
+// What one pruned search reads.
+struct SearchInput {
+  const double* query;  // frame-major (for the end bound, as frame_cost sums)
+  const double* Q;      // the query dim-major, then its upper and lower envelopes
+  const double* QU;
+  const double* QL;
+  const double* features;  // the packed store's blocks (pack_exemplars)
+  const double* uppers;
+  const double* lowers;
+  const double* end_frames;
+  std::span<const int> cls;
+  int classes = 0, dim = 0, q = 0, radius = 0;
+  std::size_t n = 0, size = 0;  // exemplars, values per exemplar
+  double cap2 = kInf;           // the ceiling, squared
+};
+
+// The search's running state: d1 <= d2 the two smallest class distances so far (squared), their
+// classes, and the second bound's record.
+struct SearchState {
+  std::vector<double>* dist2;
+  double* rest_a;
+  double* rest_b;
+  double* cost;
+  double d1 = kInf, d2 = kInf;
+  int c1 = -1, c2 = -1;
+  std::size_t tried = 0, pruned = 0;
+};
+
+// One exemplar: skipped by its bounds, or warped; its class's distance and the nearest two
+// updated.
+template <int D, int W>
+[[gnu::always_inline]] inline void visit(const SearchInput& in, SearchState& st,
+                                         NearestClasses& out, double ends, std::size_t e) {
+  const int q = in.q, dim = in.dim;
+  std::vector<double>& dist2 = *st.dist2;
+  double* rest_a = st.rest_a;
+  double* rest_b = st.rest_b;
+  const int c = in.cls[e];
+  // An exemplar matters only when it can lower its class's distance and bring that class into
+  // the nearest two.
+  const double limit = std::min({dist2[std::size_t(c)], st.d2, in.cap2});
+  if (ends >= limit) {
+    out.bounded += 1;
+    return;
+  }
+  const double* b = in.features + e * in.size;
+  if (q >= 2) {
+    rest_b[0] = rest_a[0] = cost_t<D>(in.Q, 0, b, 0, q, dim);
+    rest_b[q - 1] = rest_a[q - 1] = cost_t<D>(in.Q, q - 1, b, q - 1, q, dim);
+    outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b);
+    if (!(total_of(rest_b, q) < limit)) {
+      out.bounded += 1;
+      return;
+    }
+    // The second bound reads the exemplar's envelopes (twice its size): tried on the first
+    // exemplars, and kept only where it prunes one in eight at least.
+    if (st.tried < 64 || 8 * st.pruned >= st.tried) {
+      ++st.tried;
+      outside_terms<D, W>(in.Q, in.uppers + e * in.size, in.lowers + e * in.size, q, dim, rest_a);
+      if (!(total_of(rest_a, q) < limit)) {
+        ++st.pruned;
+        out.bounded += 1;
+        return;
+      }
+    } else {
+      std::fill_n(rest_a, q + 1, 0.0);
+    }
+  } else {
+    rest_a[0] = rest_b[0] = rest_a[1] = rest_b[1] = 0.0;
+  }
+  out.compared += 1;
+  const double d = in.radius > 0 ? dtw_rows(q, in.radius, limit, rest_a, rest_b, st.cost,
+                                            DimMajorRow<D, W>{in.Q, b, q, dim})
+                                 : diagonal_t<D>(in.Q, b, dim, q, limit, rest_a, rest_b);
+  if (!(d < limit)) return;
+  dist2[std::size_t(c)] = d;
+  if (c == st.c1) {
+    st.d1 = d;
+  } else if (c == st.c2) {
+    st.d2 = d;
+    if (st.d2 < st.d1) {
+      std::swap(st.d1, st.d2);
+      std::swap(st.c1, st.c2);
+    }
+  } else if (d < st.d1) {
+    st.d2 = st.d1;
+    st.c2 = st.c1;
+    st.d1 = d;
+    st.c1 = c;
+  } else {
+    st.d2 = d;
+    st.c2 = c;
+  }
+}
+
+// The search (see nearest_classes_packed), frames of D values (0: in.dim), W lanes.
+template <int D, int W>
+[[gnu::always_inline]] inline void search(const SearchInput& in, NearestClasses& out) {
+  // The cheapest bound first, for every exemplar in memory order (the store is megabytes: read in
+  // order, it streams): every path's two end cells. Then, per class, the exemplar of the smallest
+  // end bound, nearest first: their distances give the nearest two classes' distances a first
+  // value. Then every other exemplar in memory order again, skipped as soon as a bound reaches
+  // what it must beat (its own class's best and the runner-up's distance so far; both only
+  // decrease, so a skip stays right): the end bound, then LB_Keogh of its frames against the
+  // query's envelope, then of the query's frames against its cached envelope (both with the end
+  // cells exact), and only then the warping, abandoned with both bounds' suffix sums.
+  const int q = in.q, dim = in.dim;
+  const std::size_t n = in.n;
+  thread_local std::vector<double> ends;  // squared, per exemplar; -1 once visited
+  thread_local std::vector<std::size_t> lead;
+  thread_local std::vector<double> scratch, dist2;
+  ends.resize(n);
+  scratch.resize(3 * (std::size_t(q) + 1));
+  dist2.assign(out.distance.size(), kInf);
+  SearchState st{&dist2, scratch.data(), scratch.data() + q + 1, scratch.data() + 2 * (q + 1)};
+  lead.assign(std::size_t(in.classes), n);
+  const double* last = in.query + std::size_t(q - 1) * std::size_t(dim);
+  for (std::size_t e = 0; e < n; ++e) {
+    // The same sums as cost_t's (dimensions in order), from the compact copy of the end frames.
+    const double* b = in.end_frames + 2 * std::size_t(dim) * e;
+    const double bound =
+        frame_cost<D>(in.query, b, dim) + (q >= 2 ? frame_cost<D>(last, b + dim, dim) : 0.0);
+    ends[e] = bound;
+    std::size_t& l = lead[std::size_t(in.cls[e])];
+    if (bound < in.cap2 && (l == n || bound < ends[l])) l = e;
+  }
+  lead.erase(std::remove(lead.begin(), lead.end(), n), lead.end());
+  std::sort(lead.begin(), lead.end(), [](std::size_t x, std::size_t y) {
+    return ends[x] < ends[y] || (ends[x] == ends[y] && x < y);
+  });
+  for (const std::size_t e : lead) {
+    visit<D, W>(in, st, out, ends[e], e);
+    ends[e] = -1;  // visited (a bound is never negative)
+  }
+  for (std::size_t e = 0; e < n; ++e)
+    if (ends[e] >= 0) visit<D, W>(in, st, out, ends[e], e);
+  for (std::size_t c = 0; c < dist2.size(); ++c)
+    out.distance[c] = dist2[c] == kInf ? kInf : std::sqrt(dist2[c]);
+  out.best = st.c1;
+  out.second = st.c2;
+}
+
+template <int D>
+void search_baseline(const SearchInput& in, NearestClasses& out) {
+  search<D, 2>(in, out);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define MIMIC_WARP_AVX2 1
+template <int D>
+__attribute__((target("avx2"))) void search_avx2(const SearchInput& in, NearestClasses& out) {
+  search<D, 4>(in, out);
+}
+#endif
+
+bool have_avx2() {
+#ifdef MIMIC_WARP_AVX2
+  static const bool yes = __builtin_cpu_supports("avx2");
+  return yes;
+#else
+  return false;
+#endif
+}
+
+}  // namespace
+
+bool warp_kernels_wide() { return have_avx2(); }
+
 NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& packed,
                                       std::span<const int> cls, int classes, int radius,
-                                      double ceiling) {
+                                      double ceiling, WarpKernels kernels) {
   NearestClasses out = no_classes(classes);
   const int dim = int(query.rows()), q = int(query.cols());
   const std::size_t n = cls.size();
@@ -479,130 +658,41 @@ NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& pac
                 std::to_string(packed.rows()) + " x " + std::to_string(packed.cols()));
   if (n == 0 || q == 0) return out;
   for (const int c : cls) check_class(c, classes);
-  radius = std::clamp(radius, 0, std::max(q - 1, 0));
   // The query and its envelope, dim-major.
-  const Envelope env = envelope(query, radius);
+  const int r = std::clamp(radius, 0, std::max(q - 1, 0));
+  const Envelope env = envelope(query, r);
   thread_local std::vector<double> qbuf;
   const std::size_t size = std::size_t(q) * std::size_t(dim);  // one exemplar
   qbuf.resize(3 * size);
   transpose_into(query, qbuf.data());
   transpose_into(env.upper, qbuf.data() + size);
   transpose_into(env.lower, qbuf.data() + 2 * size);
-  const double* Q = qbuf.data();
-  const double* QU = Q + size;
-  const double* QL = Q + 2 * size;
-  const double* features = packed.data();
-  const double* uppers = features + n * size;
-  const double* lowers = uppers + n * size;
-  const double* end_frames = lowers + n * size;  // per exemplar: frame 0, then frame q - 1
-  const double* Qlast = query.data() + std::size_t(q - 1) * std::size_t(dim);
-  const double cap2 = ceiling < kInf ? ceiling * ceiling : kInf;
-  return by_dim(dim, [&]<int D>() {
-    // The cheapest bound first, for every exemplar in memory order (the store is megabytes: read
-    // in order, it streams): every path's two end cells. Then, per class, the exemplar of the
-    // smallest end bound, nearest first: their distances give the nearest two classes' distances
-    // a first value. Then every other exemplar in memory order again, skipped as soon as a bound
-    // reaches what it must beat (its own class's best and the runner-up's distance so far; both
-    // only decrease, so a skip stays right): the end bound, then LB_Keogh of its frames against
-    // the query's envelope, then of the query's frames against its cached envelope (both with
-    // the end cells exact), and only then the warping, abandoned with both bounds' suffix sums.
-    thread_local std::vector<double> ends;  // squared, per exemplar; -1 once visited
-    thread_local std::vector<std::size_t> lead;
-    thread_local std::vector<double> scratch;
-    ends.resize(n);
-    scratch.resize(3 * (std::size_t(q) + 1));
-    double* rest_b = scratch.data();
-    double* rest_a = rest_b + q + 1;
-    double* cost = rest_a + q + 1;
-    lead.assign(std::size_t(classes), n);
-    for (std::size_t e = 0; e < n; ++e) {
-      // The same sums as cost_t's (dimensions in order), from the compact copy of the end frames.
-      const double* b = end_frames + 2 * std::size_t(dim) * e;
-      const double bound =
-          frame_cost<D>(query.data(), b, dim) + (q >= 2 ? frame_cost<D>(Qlast, b + dim, dim) : 0.0);
-      ends[e] = bound;
-      std::size_t& l = lead[std::size_t(cls[e])];
-      if (bound < cap2 && (l == n || bound < ends[l])) l = e;
-    }
-    lead.erase(std::remove(lead.begin(), lead.end(), n), lead.end());
-    std::sort(lead.begin(), lead.end(), [&](std::size_t x, std::size_t y) {
-      return ends[x] < ends[y] || (ends[x] == ends[y] && x < y);
-    });
-    // d1 <= d2: the two smallest class distances so far (squared), and their classes.
-    thread_local std::vector<double> dist2;
-    dist2.assign(out.distance.size(), kInf);
-    double d1 = kInf, d2 = kInf;
-    int c1 = -1, c2 = -1;
-    std::size_t tried = 0, pruned = 0;  // by the second bound
-    auto visit = [&](std::size_t e) {
-      const int c = cls[e];
-      // An exemplar matters only when it can lower its class's distance and bring that class
-      // into the nearest two.
-      const double limit = std::min({dist2[std::size_t(c)], d2, cap2});
-      if (ends[e] >= limit) {
-        out.bounded += 1;
-        return;
-      }
-      const double* b = features + e * size;
-      if (q >= 2) {
-        rest_b[0] = rest_a[0] = cost_t<D>(Q, 0, b, 0, q, dim);
-        rest_b[q - 1] = rest_a[q - 1] = cost_t<D>(Q, q - 1, b, q - 1, q, dim);
-        outside_terms<D>(b, QU, QL, q, dim, rest_b);
-        if (!(total_of(rest_b, q) < limit)) {
-          out.bounded += 1;
-          return;
-        }
-        // The second bound reads the exemplar's envelopes (twice its size): tried on the first
-        // exemplars, and kept only where it prunes one in eight at least.
-        if (tried < 64 || 8 * pruned >= tried) {
-          ++tried;
-          outside_terms<D>(Q, uppers + e * size, lowers + e * size, q, dim, rest_a);
-          if (!(total_of(rest_a, q) < limit)) {
-            ++pruned;
-            out.bounded += 1;
-            return;
-          }
-        } else {
-          std::fill_n(rest_a, q + 1, 0.0);
-        }
-      } else {
-        rest_a[0] = rest_b[0] = rest_a[1] = rest_b[1] = 0.0;
-      }
-      out.compared += 1;
-      const double d = radius > 0 ? band_t<D>(Q, b, dim, q, radius, limit, rest_a, rest_b, cost)
-                                  : diagonal_t<D>(Q, b, dim, q, limit, rest_a, rest_b);
-      if (!(d < limit)) return;
-      dist2[std::size_t(c)] = d;
-      if (c == c1) {
-        d1 = d;
-      } else if (c == c2) {
-        d2 = d;
-        if (d2 < d1) {
-          std::swap(d1, d2);
-          std::swap(c1, c2);
-        }
-      } else if (d < d1) {
-        d2 = d1;
-        c2 = c1;
-        d1 = d;
-        c1 = c;
-      } else {
-        d2 = d;
-        c2 = c;
-      }
-    };
-    for (const std::size_t e : lead) {
-      visit(e);
-      ends[e] = -1;  // visited (a bound is never negative)
-    }
-    for (std::size_t e = 0; e < n; ++e)
-      if (ends[e] >= 0) visit(e);
-    for (std::size_t c = 0; c < dist2.size(); ++c)
-      out.distance[c] = dist2[c] == kInf ? kInf : std::sqrt(dist2[c]);
-    out.best = c1;
-    out.second = c2;
-    return out;
+  SearchInput in;
+  in.query = query.data();
+  in.Q = qbuf.data();
+  in.QU = in.Q + size;
+  in.QL = in.Q + 2 * size;
+  in.features = packed.data();
+  in.uppers = in.features + n * size;
+  in.lowers = in.uppers + n * size;
+  in.end_frames = in.lowers + n * size;
+  in.cls = cls;
+  in.classes = classes;
+  in.dim = dim;
+  in.q = q;
+  in.radius = r;
+  in.n = n;
+  in.size = size;
+  in.cap2 = ceiling < kInf ? ceiling * ceiling : kInf;
+  const bool wide = kernels == WarpKernels::best && have_avx2();
+  by_dim(dim, [&]<int D>() {
+#ifdef MIMIC_WARP_AVX2
+    if (wide) return search_avx2<D>(in, out);
+#endif
+    (void)wide;
+    search_baseline<D>(in, out);
   });
+  return out;
 }
 
 NearestClasses nearest_classes_exhaustive(const MatrixXd& query, const MatrixXd& exemplars,

@@ -12,7 +12,7 @@
 // pay (both bounds' suffix sums) exceeds what the exemplar must beat: its own class's best so far
 // and the runner-up's distance. An exemplar is skipped only when it can neither improve its class
 // nor bring it into the nearest two, so the two come out exact. The costs are summed in the same
-// order as the brute force's (two cells at a time in the lanes of a vector, each lane in order),
+// order as the brute force's (several cells at a time in the lanes of a vector, each in order),
 // so the distances are equal, not only close.
 #pragma once
 
@@ -35,10 +35,17 @@ Eigen::MatrixXd pack_exemplars(const Eigen::MatrixXd& exemplars, int q, int radi
 // nearest_classes() (core/classifier.hpp) over packed exemplars; `radius` must be the one they
 // were packed with. The same result: best, second and their distances exact, the other classes
 // at least distance[second] (or +inf), and with a finite `ceiling` only distances below it.
+// The vector kernels it uses: `best` the widest the processor offers (AVX2's four lanes when
+// present, chosen at run time; the build targets baseline x86-64), `baseline` SSE2's two lanes
+// (for the tests of both). Either gives the same result, bit for bit.
+enum class WarpKernels { best, baseline };
 NearestClasses nearest_classes_packed(const Eigen::MatrixXd& query_features,
                                       const Eigen::MatrixXd& packed, std::span<const int> cls,
                                       int classes, int radius,
-                                      double ceiling = std::numeric_limits<double>::infinity());
+                                      double ceiling = std::numeric_limits<double>::infinity(),
+                                      WarpKernels kernels = WarpKernels::best);
+// Whether WarpKernels::best is wider than the baseline on this processor.
+bool warp_kernels_wide();
 
 // The brute force: the full warping of every exemplar, no bound, no abandoning. distance[c] is
 // exact for every class (+inf without exemplars, or at or above a finite `ceiling`); best and

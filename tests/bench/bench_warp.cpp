@@ -22,6 +22,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <numbers>
@@ -199,8 +200,11 @@ int check(const Setup& s) {
   int bad = 0;
   for (const auto& f : s.query_features) {
     const auto p = mimic::nearest_classes_packed(f, s.packed, s.cls, s.classes, s.radius);
+    const auto b = mimic::nearest_classes_packed(f, s.packed, s.cls, s.classes, s.radius,
+                                                 std::numeric_limits<double>::infinity(),
+                                                 mimic::WarpKernels::baseline);
     const auto x = mimic::nearest_classes_exhaustive(f, s.exemplars, s.cls, s.classes, s.radius);
-    bad += !same(p, x);
+    bad += !same(p, x) || !same(b, x);
   }
   return bad;
 }
@@ -223,6 +227,15 @@ void register_setup(const Setup* s) {
       ++n;
     }
     st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
+  });
+  benchmark::RegisterBenchmark(("pruned-baseline/" + s->name).c_str(), [s](benchmark::State& st) {
+    std::size_t i = 0;
+    for (auto _ : st) {
+      const auto r = mimic::nearest_classes_packed(
+          s->query_features[i++ % s->queries.size()], s->packed, s->cls, s->classes, s->radius,
+          std::numeric_limits<double>::infinity(), mimic::WarpKernels::baseline);
+      benchmark::DoNotOptimize(r.best);
+    }
   });
   benchmark::RegisterBenchmark(("exhaustive/" + s->name).c_str(), [s](benchmark::State& st) {
     std::size_t i = 0;
@@ -275,7 +288,8 @@ int main(int argc, char** argv) {
   }
   int n = int(rest.size());
   benchmark::Initialize(&n, rest.data());
-  std::printf("bench_warp: load average %s\n", loadavg().c_str());
+  std::printf("bench_warp: load average %s; pruned search kernels: %s\n", loadavg().c_str(),
+              mimic::warp_kernels_wide() ? "AVX2 (4 lanes)" : "baseline SSE2 (2 lanes)");
   std::vector<std::unique_ptr<Setup>> setups;
   setups.push_back(std::make_unique<Setup>(synthetic(classes)));
   if (auto m = msr(data))
@@ -296,15 +310,16 @@ int main(int argc, char** argv) {
   Reporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   std::printf(
-      "\n| store | classify ms | pruned search ms | exhaustive ms | exhaustive / pruned |\n"
-      "|---|---|---|---|---|\n");
+      "\n| store | classify ms | pruned search ms | pruned, baseline kernels ms | exhaustive ms | "
+      "exhaustive / pruned |\n|---|---|---|---|---|---|\n");
   const double to_ms = reporter.unit == "ns" ? 1e-6 : reporter.unit == "us" ? 1e-3 : 1.0;
   for (const auto& s : setups) {
     const double c = reporter.cpu["classify/" + s->name], p = reporter.cpu["pruned/" + s->name],
+                 b = reporter.cpu["pruned-baseline/" + s->name],
                  x = reporter.cpu["exhaustive/" + s->name];
     if (p > 0)
-      std::printf("| %s | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c * to_ms, p * to_ms,
-                  x * to_ms, x / p);
+      std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c * to_ms,
+                  p * to_ms, b * to_ms, x * to_ms, x / p);
   }
   std::printf("(CPU time per sequence; load average %s at the end)\n", loadavg().c_str());
   benchmark::Shutdown();
