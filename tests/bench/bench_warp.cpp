@@ -252,10 +252,13 @@ void register_setup(const Setup* s) {
 class Reporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
+    // One run per benchmark, or with --benchmark_repetitions their median.
     for (const auto& r : runs)
-      if (r.run_type == Run::RT_Iteration) {
-        wall[r.benchmark_name()] = r.GetAdjustedRealTime();
-        cpu[r.benchmark_name()] = r.GetAdjustedCPUTime();
+      if (r.run_type == Run::RT_Iteration ||
+          (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median")) {
+        const std::string name = r.run_name.function_name;
+        wall[name] = r.GetAdjustedRealTime();
+        cpu[name] = r.GetAdjustedCPUTime();
         unit = benchmark::GetTimeUnitString(r.time_unit);
       }
     ConsoleReporter::ReportRuns(runs);
@@ -321,7 +324,8 @@ int main(int argc, char** argv) {
       std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c * to_ms,
                   p * to_ms, b * to_ms, x * to_ms, x / p);
   }
-  std::printf("(CPU time per sequence; load average %s at the end)\n", loadavg().c_str());
+  std::printf("(CPU time per sequence, the median when repeated; load average %s at the end)\n",
+              loadavg().c_str());
   benchmark::Shutdown();
   if (bad) {
     std::fprintf(stderr,

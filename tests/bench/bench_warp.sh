@@ -5,5 +5,7 @@
 set -euo pipefail
 BUILD=${1:-build}
 mkdir -p out/bench
-"$BUILD/bin/bench_warp" --benchmark_out=out/bench/warp.json --benchmark_out_format=json \
+# Five repetitions, their median reported: the machine is shared and one run varies by 15%.
+"$BUILD/bin/bench_warp" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true \
+  --benchmark_min_time=0.3 --benchmark_out=out/bench/warp.json --benchmark_out_format=json \
   | tee out/bench/warp.txt
