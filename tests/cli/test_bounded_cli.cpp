@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 
@@ -54,6 +55,17 @@ Measured measured(const std::vector<std::string>& args, const fs::path& cwd) {
   m.r.out = slurp(out);
   m.r.err = slurp(err);
   return m;
+}
+
+// CRC-32 (IEEE 802.3, the one zlib and the state files use), bit by bit: crc32("123456789") is
+// 0xCBF43926.
+std::uint32_t crc32(const std::string& s) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (unsigned char b : s) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return ~c;
 }
 
 }  // namespace
@@ -113,6 +125,61 @@ TEST(BoundedCli, ValidateSaysWhatIsWrongWithThePathAndExits2) {
       << r.err;
   r = mimic({"run", "a.yaml"}, d, 30);
   EXPECT_EQ(r.code, 2);
+  fs::remove_all(d);
+}
+
+// Under `mimic run`, an element that could not load its file ended as "mimic: error:
+// std::bad_alloc" with no file named (a CRC-valid 150-byte LDA state declaring 2^20 x 2^20), or
+// read /dev/zero to about 2 GB first; both went through GStreamer's C code as exceptions.
+TEST(BoundedCli, RunNamesTheFileAnElementCannotLoad) {
+  const fs::path d = temp_dir("bounded-run");
+  write(d / "m.csv",
+        "# mimic markers v1\n# dims: 2\n# markers: a,b\n# fps: 10\n"
+        "time,label,a.x,a.y,a.conf,b.x,b.y,b.conf\n0,M1,10,20,1,30,40,1\n0.1,M1,11,21,1,31,41,1\n");
+  const std::string body =
+      "mimic-lda 1\nspace spatial\nkeep_scatter 0\nrows 1048576\nframes 1048576\nlayout -\n"
+      "classes 1\nclass M1\nn 1\ntrace 0\nmean 1048576 1048576\n0\nend\n";
+  char crc[32];
+  std::snprintf(crc, sizeof crc, "crc32 %08x\n", crc32(body));
+  write(d / "huge.lda", body + crc);
+  const auto pipeline = [](const std::string& seqbuffer, const std::string& synth) {
+    return "pipeline:\n  - element: filesrc\n    properties: {location: m.csv}\n"
+           "  - element: markerparse\n  - element: seqbuffer\n" +
+           seqbuffer + "  - element: lda-synth\n" + synth + "  - element: fakesink\n";
+  };
+  write(d / "state.yaml", pipeline("", "    properties: {model-location: huge.lda}\n"));
+  write(d / "zero.yaml", pipeline("    properties: {ranges-location: /dev/zero}\n", ""));
+  for (const char* file : {"state.yaml", "zero.yaml"}) {
+    const Measured m = measured({"run", file}, d);
+    EXPECT_NE(m.r.code, 0) << file << ": " << m.r.err;
+    EXPECT_LT(m.r.code, 128) << file << ": killed or aborted: " << m.r.err;
+    EXPECT_EQ(m.r.err.find("bad_alloc"), std::string::npos) << file << ": " << m.r.err;
+    EXPECT_LT(m.max_rss_kb, 400 * 1024) << file << ": peak RSS " << m.max_rss_kb << " KB";
+    const std::string named = std::string(file) == "state.yaml"
+                                  ? (d / "huge.lda").string() + ":4:"
+                                  : "/dev/zero: is a character device, not a ranges file";
+    EXPECT_NE(m.r.err.find(named), std::string::npos) << file << ": " << m.r.err;
+  }
+  fs::remove_all(d);
+}
+
+// Issue 17: duplicate keys were accepted silently, the first one winning; every YAML file the
+// project reads refuses them (core/yaml_file.hpp; the profiles and layouts: test_core.YamlFile.*).
+// The pipeline file too: a second `properties:` of one element, and a second `params:` entry.
+TEST(BoundedCli, ValidateRefusesDuplicateKeysInAPipeline) {
+  const fs::path d = temp_dir("bounded-dup");
+  write(d / "p.yaml",
+        "params:\n  n: 5\n  n: 500\npipeline:\n  - element: videotestsrc\n"
+        "    properties: {num-buffers: 1}\n    properties: {num-buffers: 100000}\n"
+        "  - element: fakesink\n");
+  const Result r = mimic({"validate", "p.yaml"}, d, 30);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err,
+            "p.yaml:3:3: duplicate key 'n' (first at line 2)\n"
+            "p.yaml:7:5: duplicate key 'properties' (first at line 6)\n"
+            "mimic: p.yaml: 2 problems, pipeline not valid\n");
+  // mimic run checks the same way and starts nothing.
+  EXPECT_EQ(mimic({"run", "p.yaml"}, d, 30).code, 2);
   fs::remove_all(d);
 }
 

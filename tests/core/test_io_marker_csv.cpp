@@ -165,6 +165,11 @@ TEST(IoMarkerCsv, RefusesBadTimesAndLabels) {
             "t.csv:7:3: expected a label made of [A-Za-z0-9_.:+-], found 'high wave'");
   EXPECT_EQ(row_error("0,\"wave\",1,2,1,3,4,1"),
             "t.csv:7:3: expected a label made of [A-Za-z0-9_.:+-], found '\"wave\"'");
+  // Issue 17: terminal escapes and text that is not UTF-8 are no label either.
+  EXPECT_EQ(row_error("0,wa\x1b[31mve,1,2,1,3,4,1"),
+            "t.csv:7:5: unexpected control byte 0x1b (binary data?)");
+  EXPECT_EQ(row_error("0,caf\xe9,1,2,1,3,4,1"),
+            "t.csv:7:3: expected a label made of [A-Za-z0-9_.:+-], found 'caf\\xe9'");
 }
 
 TEST(IoMarkerCsv, RefusesHalfMissingMarkers) {

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <set>
 
 #include "core/base/crc32.hpp"
 #include "core/base/error.hpp"
@@ -223,6 +225,43 @@ TEST(StateFiles, ValuesThatAreNotFiniteAreRefused) {
       << e;
   EXPECT_FALSE(fs::exists(out));
   fs::remove_all(d);
+}
+
+// The same, at every byte of the file: a NaN or an infinity written anywhere (8 bytes, the
+// container resealed) either makes the file refused or lands where it is no value (then it is some
+// other field, checked by its own rules); a model that loads never holds a value that is not
+// finite. The issue named class means, eigenvalues and E: each is among the matrices that refused
+// one.
+TEST(StateFiles, ANonFiniteValueAnywhereInTheModelIsRefused) {
+  const std::string good = small_model().serialise();
+  std::set<std::string> refused_in;
+  std::size_t loaded = 0;
+  for (const double bad :
+       {std::numeric_limits<double>::quiet_NaN(), -std::numeric_limits<double>::infinity()})
+    for (std::size_t at = kCfg; at + 8 + 4 <= good.size(); ++at) {
+      std::string s = good;
+      patch(s, at, bad);
+      try {
+        IncrementalPca m = IncrementalPca::deserialise(s, "n.mimic");
+        ++loaded;
+        ASSERT_TRUE(m.mean().allFinite()) << "byte " << at;
+        for (const auto& c : m.classes()) ASSERT_TRUE(c.mean.allFinite()) << "byte " << at;
+        ASSERT_TRUE(m.eigenvalues().allFinite()) << "byte " << at;
+        ASSERT_TRUE(m.basis().allFinite()) << "byte " << at;
+      } catch (const mimic::Error& e) {
+        const std::string w = e.what();
+        const std::size_t holds = w.find(" holds a value that is not finite");
+        if (holds != std::string::npos) {
+          const std::size_t from = w.rfind(": ", holds);
+          refused_in.insert(w.substr(from + 2, holds - from - 2));
+        }
+      }
+    }
+  for (const char* matrix :
+       {"mean", "eigenvalues", "eigenspace", "mean of class M1", "mean of class raise right hand"})
+    EXPECT_EQ(refused_in.count(matrix), 1u) << matrix << " never refused a NaN or an infinity";
+  std::printf("%zu matrices refused a value that is not finite; %zu patched files loaded\n",
+              refused_in.size(), loaded);
 }
 
 TEST(StateFiles, ClassLabelsMustBeShortUtf8WithoutControlCharacters) {

@@ -10,6 +10,7 @@
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -227,5 +229,64 @@ TEST(CheckpointKill, ALearningPipelineKilledAtAnyMomentLeavesAModelAndStateOfOne
       "save), %d stopped between the two saves of a checkpoint (the next start took the model "
       "back), %d before any checkpoint\n",
       kills, ended, left_temporaries, rewound, before_any);
+  fs::remove_all(dir);
+}
+
+// Issue 17: two processes writing the same model both exited 0, and one run's learning was lost
+// (60 sequences in the model instead of 90). Now the second learning pipeline is refused at start,
+// naming the file and the process that writes it, while the first learns on and saves everything.
+// The first reads its markers from a FIFO that this test writes, so it is certainly still running
+// (holding the model's writer lock) when the second starts.
+TEST(CheckpointKill, ASecondPipelineLearningIntoTheSameModelIsRefused) {
+  SKIP_UNDER_SANITIZER();
+  mimic_test::init_gst();
+  const fs::path dir = mimic_test::temp_dir("two-writers");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string fifo = (dir / "in.fifo").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  const std::string csv = mimic_test::write_file((dir / "in.csv").string(), marker_csv(30));
+  const std::string model = (dir / "m.mimic").string();
+  const std::string learn =
+      " ! markerparse ! seqbuffer mode=labels frames=8 ! ipca mode=train k=2 model-location=" +
+      model + " ! fakesink";
+  const pid_t first = ::fork();
+  ASSERT_GE(first, 0);
+  if (first == 0) exec_gst_launch(words("filesrc location=" + fifo + learn));
+  // O_RDWR: opens at once (no reader needed yet); filesrc sees the end when this is closed.
+  const int w = ::open(fifo.c_str(), O_RDWR);
+  ASSERT_GE(w, 0);
+  // The first holds the lock once its lock file names it.
+  const std::string held = "pid " + std::to_string(first) + ",";
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  auto lock_text = [&] {
+    std::ifstream in(mimic::WriterLock::lock_path(model));
+    std::string s;
+    std::getline(in, s);
+    return s;
+  };
+  while (lock_text().rfind(held, 0) != 0 && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(lock_text().rfind(held, 0), 0u) << "the first pipeline never took the lock";
+
+  const auto second = mimic_test::gst_launch("filesrc location=" + csv + learn, 30);
+  EXPECT_NE(second.status, 0) << second.output;
+  EXPECT_NE(second.status, 124) << "hung: " << second.output;
+  EXPECT_NE(second.output.find("ERROR: from element /GstPipeline:pipeline0/GstIpca:ipca0"),
+            std::string::npos)
+      << second.output;
+  EXPECT_NE(second.output.find(model + " is being written by another process (" + held),
+            std::string::npos)
+      << second.output;
+
+  // The first one learns all it is given and ends well.
+  const std::string text = marker_csv(30);
+  ASSERT_EQ(::write(w, text.data(), text.size()), ssize_t(text.size()));
+  ::close(w);
+  int status = 0;
+  ASSERT_EQ(::waitpid(first, &status, 0), first);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  const auto m = mimic::IncrementalPca::load(model);
+  EXPECT_EQ(m.updates(), 30u);
   fs::remove_all(dir);
 }

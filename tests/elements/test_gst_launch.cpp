@@ -5,10 +5,12 @@
 #include <gst/gst.h>
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
+#include "core/base/crc32.hpp"
 #include "element_test_support.hpp"
 
 using mimic_test::gst_launch;
@@ -103,6 +105,39 @@ TEST(GstLaunch, LdaSynthNamesAModelLocationInASymlinkLoop) {
                           "lda-synth model-location=" + f.loop + " ! fakesink"),
                "GstLdaSynth:ldasynth0",
                "model-location: Too many levels of symbolic links (" + f.loop + ")");
+}
+
+// Were SIGABRT: /dev/zero as a file property was read to about 2 GB, then std::bad_alloc escaped
+// into GStreamer's C code; so did a 150-byte LDA state with a valid CRC declaring 2^20 x 2^20.
+TEST(GstLaunch, DevicesAndHugeStatesInFilePropertiesAreRefused) {
+  SKIP_UNDER_SANITIZER();
+  const Files f("devices");
+  expect_error(
+      gst_launch("videotestsrc num-buffers=2 ! markertrack profile=/dev/zero ! fakesink"),
+      "GstMarkerTrack:markertrack0",
+      "/dev/zero: is a character device, not a marker profile (mimic reads regular files only)");
+  expect_error(gst_launch("filesrc location=" + f.markers +
+                          " ! markerparse ! seqbuffer ranges-location=/dev/zero ! fakesink"),
+               "GstSeqBuffer:seqbuffer0",
+               "/dev/zero: is a character device, not a ranges file (mimic reads regular files "
+               "only)");
+  expect_error(gst_launch("filesrc location=" + f.markers +
+                          " ! markerparse ! seqbuffer ! lda-synth model-location=/dev/zero ! "
+                          "fakesink"),
+               "GstLdaSynth:ldasynth0",
+               "/dev/zero: is a character device, not an LDA state file (mimic reads regular "
+               "files only)");
+  const std::string body =
+      "mimic-lda 1\nspace spatial\nkeep_scatter 0\nrows 1048576\nframes 1048576\nlayout -\n"
+      "classes 1\nclass M1\nn 1\ntrace 0\nmean 1048576 1048576\n0\nend\n";
+  char crc[32];
+  std::snprintf(crc, sizeof crc, "crc32 %08x\n", mimic::crc32(body));
+  const std::string state = mimic_test::write_file(f.dir + "/huge.lda", body + crc);
+  ASSERT_LT(body.size() + 15, 160u);
+  expect_error(
+      gst_launch("filesrc location=" + f.markers +
+                 " ! markerparse ! seqbuffer ! lda-synth model-location=" + state + " ! fakesink"),
+      "GstLdaSynth:ldasynth0", state + ":4:");
 }
 
 TEST(GstLaunch, SkeletonrenderSaysWhenDownstreamTakesNoVideoItDraws) {

@@ -5,6 +5,9 @@
 # BUILD/fuzz-report.json and a table on stdout. Exit status 1 when anything was found.
 #
 #   tests/fuzz/run.sh BUILD SECONDS [TARGET...]
+#
+# FUZZ_REPORT=FILE writes the report there instead (two runs of disjoint targets side by side, each
+# with its own report).
 set -uo pipefail
 build=${1:?build folder}
 seconds=${2:?seconds per target}
@@ -17,7 +20,7 @@ fi
 # Largest input per target: state files and pipelines are larger than a CSV line.
 declare -A max_len=([model]=65536 [lda_state]=65536 [pipeline]=16384 [marker_csv]=16384
                     [payloads]=4096 [profiles]=8192 [layout]=4096 [ranges]=4096)
-report="$build/fuzz-report.json"
+report=${FUZZ_REPORT:-$build/fuzz-report.json}
 echo "[" > "$report"
 found=0
 first=1
