@@ -339,8 +339,8 @@ std::string describe(const WindowOverlap& o, const std::vector<MarkerSpec>& mark
 Layout MarkerProfile::layout() const { return Layout(names(), 2, bones); }
 
 MarkerProfile default_marker_profile() {
-  // The humanoid figure's table is the one source of the colours; the sizes and rest positions
-  // are those of the standard body in a 640x480 frame (sizes scale with the frame height).
+  // The humanoid figure's table is the one source of the colours and bones; the sizes and rest
+  // positions are those of the standard body in a 640x480 frame (sizes scale with the frame height).
   constexpr int kW = 640, kH = 480;
   const humanoid::Body body = humanoid::Body::standard(kW, kH);
   const humanoid::Skeleton rest = humanoid::pose_skeleton(body, humanoid::Pose{});
@@ -360,6 +360,9 @@ MarkerProfile default_marker_profile() {
                                        std::round(rest.markers[k].y / kH * 1000) / 1000};
     p.markers.push_back(std::move(s));
   }
+  // The figure's bones, so that what is tracked draws as a stick figure and markertrack keeps
+  // identities by the figure's geometry.
+  p.bones = humanoid::layout().bones();
   return p;
 }
 

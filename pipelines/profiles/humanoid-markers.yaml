@@ -1,4 +1,6 @@
-# The humanoid figure's 11 markers (core/humanoid.hpp, kMarkers): markertrack's default profile.
+# The humanoid figure's 11 markers and 10 bones (core/humanoid.hpp): markertrack's default profile.
+# The bones make what is tracked draw as a stick figure (skeletonrender) and keep identities by
+# the figure's geometry (markertrack).
 # Generated from mimic::default_marker_profile(); tests/core/test_track_profile.cpp checks they agree.
 # mimic marker profile (docs/formats.md, "Marker profiles")
 adapt: 0.05
@@ -48,3 +50,4 @@ markers:
     hsv: {h: [215.176, 243.176], s: [0.45, 1], v: [0.3, 1]}
     size: 6
     position: [0.539, 0.898]
+bones: [[head, neck], [neck, r_elbow], [r_elbow, r_hand], [neck, l_elbow], [l_elbow, l_hand], [neck, waist], [waist, r_knee], [r_knee, r_foot], [waist, l_knee], [l_knee, l_foot]]

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.hpp"
+#include "core/humanoid.hpp"
 #include "core/marker_profile.hpp"
 
 using mimic::MarkerProfile;
@@ -110,6 +111,10 @@ TEST(TrackProfile, ShippedHumanoidProfileIsTheDefault) {
     EXPECT_NEAR((*a.position)[0], (*b.position)[0], 1e-3) << a.name;
     EXPECT_NEAR((*a.position)[1], (*b.position)[1], 1e-3) << a.name;
   }
+  // Both carry the figure's bones (#14: what is tracked renders as a stick figure).
+  EXPECT_EQ(def.layout(), mimic::humanoid::layout());
+  EXPECT_EQ(shipped.layout(), mimic::humanoid::layout());
+  EXPECT_EQ(def.bones.size(), 10u);
 }
 
 TEST(TrackProfile, ColorIsReadAsColourWithAWarning) {
