@@ -340,7 +340,8 @@ Layout MarkerProfile::layout() const { return Layout(names(), 2, bones); }
 
 MarkerProfile default_marker_profile() {
   // The humanoid figure's table is the one source of the colours and bones; the sizes and rest
-  // positions are those of the standard body in a 640x480 frame (sizes scale with the frame height).
+  // positions are those of the standard body in a 640x480 frame (sizes scale with the frame
+  // height).
   constexpr int kW = 640, kH = 480;
   const humanoid::Body body = humanoid::Body::standard(kW, kH);
   const humanoid::Skeleton rest = humanoid::pose_skeleton(body, humanoid::Pose{});
