@@ -62,6 +62,30 @@ GType classify_by_type() {
   return t;
 }
 
+GType online_update_type() {
+  using U = OnlineUpdate;
+  static const GType t = enum_type<U>(
+      "GstIpcaOnlineUpdate",
+      {{U::exact, "exact",
+        "The exact d x d scatter (eqs. (1), (3)): the eigenspace equals batch PCA of all samples"},
+       {U::reconstructed, "reconstructed",
+        "The paper's (section 5): from the new sample and the reconstructions of the old ones, "
+        "keeping only the k eigenpairs, the mean and the class statistics"}});
+  return t;
+}
+
+GType total_form_type() {
+  using F = TotalForm;
+  static const GType t = enum_type<F>(
+      "GstIpcaTotalForm",
+      {{F::squared, "squared",
+        "Sum of squared reconstruction errors about the new mean (relative: over trace(S'))"},
+       {F::printed, "printed",
+        "As printed (eq. (4)): sum of the error norms with the old mean (relative: over the sum "
+        "of ||X_i - m||, off-line methods only)"}});
+  return t;
+}
+
 }  // namespace
 
 Config make_config(const Settings& s) {
@@ -75,6 +99,8 @@ Config make_config(const Settings& s) {
   c.sample_threshold = {s.sample_threshold, rel};
   c.total_threshold = {s.total_threshold, rel};
   c.forgetting = s.forgetting;
+  c.online_update = s.online_update;
+  c.total_form = s.total_form;
   c.store_per_class = s.store_per_class;
   c.classify_by = s.classify_by;
   c.warp.window = s.warp_window;
@@ -112,6 +138,16 @@ const Properties<Settings>& properties() {
                        "(criterion 1) or of the scatter's trace (criterion 2); absolute: squared "
                        "norms",
                        &S::form, form_type(), Mutable::ready)
+          .enumeration("total-form", "Criterion 2 form",
+                       "squared: summed squared errors about the new mean (the default); printed: "
+                       "summed norms with the old mean, as eq. (4) is printed (its relative form "
+                       "needs an off-line method; on-line methods take an absolute threshold)",
+                       &S::total_form, total_form_type(), Mutable::ready)
+          .enumeration("online-update", "On-line update",
+                       "How the on-line methods update the eigenspace: exact (the d x d scatter, "
+                       "equal to batch PCA; the default) or reconstructed (the paper's section 5: "
+                       "from the new sample and the reconstructions of the old ones)",
+                       &S::online_update, online_update_type(), Mutable::ready)
           .enumeration("mode", "Mode", "What is done with each sequence", &S::mode, mode_type(),
                        Mutable::playing)
           .path("model-location", "Model location",

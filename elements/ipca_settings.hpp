@@ -54,6 +54,8 @@ struct Settings {
   double gate_min_relative_margin = gate_defaults().min_relative_margin;
   double gate_max_distance = gate_defaults().max_distance;
   double forgetting = defaults().forgetting;
+  OnlineUpdate online_update = defaults().online_update;
+  TotalForm total_form = defaults().total_form;
   bool post_messages = true;
   guint64 sequences = 0, classified = 0, learned = 0;  // since the last start
   gint current_k = 0;

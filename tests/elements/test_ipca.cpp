@@ -340,6 +340,76 @@ TEST_F(Ipca, SaveIntervalSavesDuringTheStream) {
   std::filesystem::remove_all(dir);
 }
 
+TEST_F(Ipca, OnlineUpdateReconstructedIsCoresPaperUpdate) {
+  // online-update=reconstructed: the stream's model is core's IncrementalPca with the paper's
+  // on-line update (section 5) fed the same sequences, and not the exact-scatter one; a model
+  // file's own configuration then wins over the property.
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/paper.mimicmodel";
+  std::filesystem::remove(path);
+  std::mt19937 rng(21);
+  std::vector<Sequence> stream;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+  g_object_set(element_, "k", 1u, "model-location", path.c_str(), nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "online-update", "reconstructed");
+  gst_util_set_object_arg(G_OBJECT(element_), "total-form", "printed");  // reaches the config
+  start();
+  for (std::size_t i = 0; i < stream.size(); ++i) {
+    GstBuffer* out = roundtrip(stream[i], int(i));
+    ASSERT_NE(out, nullptr);
+    gst_buffer_unref(out);
+  }
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  ASSERT_TRUE(std::filesystem::exists(path));
+  IncrementalPca got = IncrementalPca::load(path);
+  EXPECT_EQ(got.config().online_update, OnlineUpdate::reconstructed);
+  EXPECT_EQ(got.config().total_form, TotalForm::printed);
+  ASSERT_EQ(got.updates(), stream.size());
+
+  Config config = default_model_config();
+  config.k = 1;  // d = 4, two directions vary: the reconstructions drop one at every update
+  config.online_update = OnlineUpdate::reconstructed;
+  IncrementalPca paper(config);
+  config.online_update = OnlineUpdate::exact;
+  IncrementalPca exact(config);
+  for (const Sequence& q : stream) {
+    paper.update(q);
+    exact.update(q);
+  }
+  EXPECT_LT((got.mean() - paper.mean()).cwiseAbs().maxCoeff(), 1e-12);
+  const Eigen::VectorXd ge = got.eigenvalues(), pe = paper.eigenvalues(), xe = exact.eigenvalues();
+  ASSERT_EQ(ge.size(), pe.size());  // the paper's update keeps k eigenvalues, the exact one d
+  ASSERT_GE(xe.size(), ge.size());
+  EXPECT_LT((ge - pe).cwiseAbs().maxCoeff(), 1e-9 * pe(0));
+  // The exact scatter keeps what the reconstructions lose: its eigenvalue differs (1.5e-4 of
+  // lambda_1 measured, 1e5 times the match's tolerance above).
+  EXPECT_GT((ge - xe.head(ge.size())).cwiseAbs().maxCoeff(), 1e-5 * xe(0))
+      << "the exact update, not the paper's";
+  const Eigen::MatrixXd gb = got.basis(), pb = paper.basis();
+  ASSERT_EQ(gb.cols(), pb.cols());
+  for (Eigen::Index j = 0; j < gb.cols(); ++j)  // eigenvectors up to their sign
+    EXPECT_GT(std::abs(gb.col(j).dot(pb.col(j))), 1.0 - 1e-9) << "eigen behaviour " << j;
+  gst_harness_teardown(h_);
+  h_ = nullptr;
+  element_ = nullptr;
+
+  // The saved model's configuration wins over a fresh element's online-update=exact.
+  element_ = gst_element_factory_make("ipca", nullptr);
+  gst_element_set_bus(element_, bus_);
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "online-update", "exact");
+  start();
+  GstBuffer* out = roundtrip(stream[0], 100);
+  ASSERT_NE(out, nullptr);
+  gst_buffer_unref(out);
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  const IncrementalPca again = IncrementalPca::load(path);
+  EXPECT_EQ(again.updates(), stream.size() + 1);
+  EXPECT_EQ(again.config().online_update, OnlineUpdate::reconstructed);
+  std::filesystem::remove_all(dir);
+}
+
 TEST_F(Ipca, DamagedModelIsAnElementErrorNamingTheFile) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/damaged.mimicmodel";
