@@ -84,6 +84,10 @@ std::vector<SubsetScore> choose_behaviours(const ClassScalars& scalars, std::siz
   return rank_subsets(scalars, count, ro);
 }
 
+const char* to_string(ChoiceCriterion c) {
+  return c == ChoiceCriterion::kDeterminant ? "determinant" : "relative-trace";
+}
+
 std::vector<Sequence> configured_behaviours(const LdaModel& model,
                                             const std::vector<BlendSpec>& blends,
                                             const std::optional<std::vector<std::size_t>>& chosen,
@@ -193,6 +197,9 @@ SynthOptions synth_options(const SynthSettings& s, double rate) {
   o.blend = s.blend;
   o.select_count = s.select == SynthSelect::kAuto ? s.select_count : 0;
   o.choice_top = kChoiceTop;
+  o.criterion = s.criterion;
+  // The determinant criterion needs each class's scatter matrix, not only its trace.
+  o.lda.keep_scatter = s.keep_scatter || s.criterion == ChoiceCriterion::kDeterminant;
   o.playback.rate = rate;
   o.playback.frames_per_behaviour = s.frames_per_behaviour;
   o.playback.behaviour_duration = s.behaviour_duration;
@@ -324,9 +331,24 @@ Programme SynthSession::configured(std::optional<SynthChoice>* choice) {
   choice->reset();
   if (o_.select_count > 0) {
     const ClassScalars sc = ClassScalars::from_model(model_);
-    const std::vector<SubsetScore> ranking = choose_behaviours(sc, o_.select_count, o_.choice_top);
+    std::vector<SubsetScore> ranking;
+    if (o_.criterion == ChoiceCriterion::kDeterminant) {
+      if (o_.select_count > sc.classes())
+        throw Error("select-count=" + std::to_string(o_.select_count) + " but only " +
+                    std::to_string(sc.classes()) + " behaviours were learned");
+      if (!model_.options().keep_scatter)
+        throw Error("criterion=determinant needs each class's scatter matrix, but the model" +
+                    (o_.model_location.empty() ? std::string() : " \"" + o_.model_location + "\"") +
+                    " keeps their traces only (it was learned with keep-scatter=false)");
+      ranking = rank_subsets_by_determinant(model_, o_.select_count);
+      if (ranking.size() > o_.choice_top) ranking.resize(o_.choice_top);
+    } else {
+      ranking = choose_behaviours(sc, o_.select_count, o_.choice_top);
+    }
     const SubsetScore& best = ranking.front();
     SynthChoice c;
+    c.criterion = o_.criterion;
+    c.determinant = best.determinant;
     c.count = o_.select_count;
     c.classes = sc.classes();
     c.chosen = subset_name(sc, best.mask);

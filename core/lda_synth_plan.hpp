@@ -126,11 +126,18 @@ struct SynthProblem {
 };
 
 // What the relative-trace choice picked, as lda-synth posts it ("lda-synth-choice").
+// Which criterion ranks the p-subsets of the choice (section 7 names both): eq. (12)'s relative
+// trace, or the determinant criterion (rank_subsets_by_determinant; needs the class scatters).
+enum class ChoiceCriterion { kRelativeTrace, kDeterminant };
+const char* to_string(ChoiceCriterion c);
+
 struct SynthChoice {
+  ChoiceCriterion criterion = ChoiceCriterion::kRelativeTrace;
   std::size_t count = 0, classes = 0;
   std::string chosen;               // the subset's name, "M1-M2-M4-M5"
   std::vector<std::string> labels;  // its members
   double relative_trace = 0, between_trace = 0, total_trace = 0;
+  double determinant = 0;        // ln |S_p| - ln |S_wc| of the chosen (criterion kDeterminant only)
   std::vector<std::string> top;  // the best subsets, best first
   std::vector<double> top_relative_trace;
   std::vector<std::size_t> members;  // class indices of the chosen
@@ -143,8 +150,9 @@ struct SynthOptions {
   std::string blend;             // ';'-separated blends (parse_blends)
   std::size_t select_count = 0;  // > 0: the relative-trace choice of this many, after the blends
   std::size_t choice_top = 5;    // subsets listed in the choice
-  PlaybackOptions playback;      // rate, frame counts, duration, max_speed, rest_hold
-  std::string model_location;    // the model file: loaded at start, saved at EOS ("": none)
+  ChoiceCriterion criterion = ChoiceCriterion::kRelativeTrace;  // what ranks the subsets
+  PlaybackOptions playback;    // rate, frame counts, duration, max_speed, rest_hold
+  std::string model_location;  // the model file: loaded at start, saved at EOS ("": none)
 };
 
 // When the stage plays (lda-synth's trigger).
@@ -164,6 +172,7 @@ struct SynthSettings {
   std::string blend;
   SynthSelect select = SynthSelect::kNone;
   unsigned select_count = 4;
+  ChoiceCriterion criterion = ChoiceCriterion::kRelativeTrace;
   SynthTrigger trigger = SynthTrigger::kEos;
   LearnFrom learn_from = LearnFrom::kLabels;
   unsigned frames_per_behaviour = 0;

@@ -136,7 +136,10 @@ void post_choice(GstLdaSynth* self, const State& st, const mimic::SynthChoice& c
   gst_structure_set(s, "count", G_TYPE_UINT, guint(c.count), "classes", G_TYPE_UINT,
                     guint(c.classes), "chosen", G_TYPE_STRING, c.chosen.c_str(), "relative-trace",
                     G_TYPE_DOUBLE, c.relative_trace, "between-trace", G_TYPE_DOUBLE,
-                    c.between_trace, "total-trace", G_TYPE_DOUBLE, c.total_trace, nullptr);
+                    c.between_trace, "total-trace", G_TYPE_DOUBLE, c.total_trace, "criterion",
+                    G_TYPE_STRING, mimic::to_string(c.criterion), nullptr);
+  if (c.criterion == mimic::ChoiceCriterion::kDeterminant)
+    gst_structure_set(s, "determinant", G_TYPE_DOUBLE, c.determinant, nullptr);
   mimic::gst::set_array(s, "labels", c.labels);
   mimic::gst::set_array(s, "top", c.top);
   mimic::gst::set_array(s, "top-relative-trace", c.top_relative_trace);

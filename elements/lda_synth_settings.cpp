@@ -25,6 +25,18 @@ GType select_type() {
   return t;
 }
 
+GType criterion_type() {
+  using C = ChoiceCriterion;
+  static const GType t = enum_type<C>(
+      "GstLdaSynthCriterion",
+      {{C::kRelativeTrace, "relative-trace",
+        "Eq. (12): the relative trace tr S_B(P) / tr S_p(P) of the subset"},
+       {C::kDeterminant, "determinant",
+        "Section 7's determinant criterion ln |S_p(P)| - ln |S_wc(P)| (keeps each class's "
+        "scatter matrix)"}});
+  return t;
+}
+
 GType trigger_type() {
   static const GType t = enum_type<SynthTrigger>(
       "GstLdaSynthTrigger",
@@ -81,6 +93,12 @@ const Properties<LdaSynthSettings>& lda_synth_properties() {
           .number<guint>("select-count", "Select count",
                          "p, the number of behaviours the relative-trace choice picks",
                          &S::select_count, 2u, 64u, when)
+          .enumeration<ChoiceCriterion>(
+              "criterion", "Choice criterion",
+              "What ranks the subsets of the choice: the relative trace (eq. 12) or the "
+              "determinant criterion ln |S_p| - ln |S_wc| that section 7 names beside it "
+              "(determinant implies keep-scatter)",
+              &S::criterion, criterion_type(), when)
           .enumeration<SynthTrigger>(
               "trigger", "Trigger",
               "When to synthesise: at EOS, on the \"synthesise\" action signal, or "

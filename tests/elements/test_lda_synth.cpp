@@ -321,6 +321,53 @@ TEST_F(LdaSynth, SelectAutoPostsTheCoreChoiceAndPlaysIt) {
   unref(out);
 }
 
+TEST_F(LdaSynth, DeterminantCriterionPostsCoresDeterminantChoiceAndPlaysIt) {
+  // criterion=determinant: the chosen subset is core's rank_subsets_by_determinant's first on
+  // the same data (the class scatters kept although keep-scatter is false), where the relative
+  // trace picks another one (so the check tells the criteria apart).
+  g_object_set(element_, "select", 1 /* auto */, "select-count", 4u, "frames-per-behaviour", 8u,
+               nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "criterion", "determinant");
+  start();
+  const auto seqs = training();
+  push_all(seqs);
+  ASSERT_TRUE(send_eos());
+  auto out = pull_all();
+
+  LdaModel model(LdaOptions{SampleSpace::kSpatial, true});
+  for (const Sequence& q : seqs) model.add(q);
+  const ClassScalars sc = ClassScalars::from_model(model);
+  const auto ranking = rank_subsets_by_determinant(model, 4);
+  ASSERT_GE(ranking.size(), 5u);
+  const SubsetScore& best = ranking.front();
+  ASSERT_NE(best.mask, most_dissimilar(sc, 4).mask) << "the data cannot tell the criteria apart";
+
+  auto msgs = messages("lda-synth-choice");
+  ASSERT_EQ(msgs.size(), 1u);
+  const GstStructure* s = gst_message_get_structure(msgs[0]);
+  EXPECT_EQ(gst_structure_get_string(s, "chosen"), subset_name(sc, best.mask));
+  EXPECT_STREQ(gst_structure_get_string(s, "criterion"), "determinant");
+  double det = 0, j = 0;
+  ASSERT_TRUE(gst_structure_get_double(s, "determinant", &det));
+  EXPECT_NEAR(det, best.determinant, 1e-9 * (1 + std::abs(best.determinant)));
+  ASSERT_TRUE(gst_structure_get_double(s, "relative-trace", &j));
+  EXPECT_NEAR(j, best.relative_trace, 1e-12);
+  const GValue* top = gst_structure_get_value(s, "top");
+  ASSERT_NE(top, nullptr);
+  ASSERT_EQ(gst_value_array_get_size(top), 5u);
+  for (guint i = 0; i < 5; ++i)
+    EXPECT_EQ(g_value_get_string(gst_value_array_get_value(top, i)),
+              subset_name(sc, ranking[i].mask));
+  for (GstMessage* m : msgs) gst_message_unref(m);
+
+  // The chosen behaviours are what is played.
+  const auto members = best.members();
+  ASSERT_EQ(out.size(), members.size() * 8u);
+  for (std::size_t b = 0; b < members.size(); ++b)
+    EXPECT_EQ(gst::get_label_meta(out[8 * b]).value_or("?"), sc.labels[members[b]]);
+  unref(out);
+}
+
 TEST_F(LdaSynth, MaxSpeedPlaysThroughTheCoreChain) {
   g_object_set(element_, "blend", "M1;M6", "frames-per-behaviour", 12u, "max-speed", 400.0,
                "rest-hold", 0.2, nullptr);
