@@ -1,6 +1,9 @@
-// The incremental and lazy methods: no growth below the thresholds, none for the non-incremental
-// methods, lazy decomposition bounds, new training's frozen eigenspace.
+// The incremental and lazy methods: growth on either side of the threshold, none for the
+// non-incremental methods, lazy decomposition bounds, new training's frozen eigenspace.
 #include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <vector>
 
 #include "core/error.hpp"
 #include "ipca_test_util.hpp"
@@ -18,26 +21,62 @@ using mimic::SampleSpace;
 // criterion 2, forgetting). This file keeps the properties that need no reference.
 
 TEST(IpcaGrowth, NoGrowthBelowThresholdAndNoneForNonIncremental) {
+  // Three patterns, k = 2: every sample leaves part of the third pattern outside the subspace.
+  // Criterion 1 (relative) computed here from its definition for each judged sample: with E the
+  // k leading eigenvectors of the batch scatter of the samples before it (the exact solver's
+  // eigenspace) and m their mean, ||(I - E E^T)(X - m)||^2 / ||X - m||^2, judged once more than k
+  // samples were learned. With the threshold just above the largest value nothing grows; just
+  // below it, k grows at that sample and no earlier.
+  constexpr int kK = 2, kN = 30;
   Generator g(8, 4, 3, 28, 50.0, 0.01);
+  std::vector<mimic::Sequence> seqs;
+  for (int i = 0; i < kN; ++i) seqs.push_back(g.next());
+  std::vector<Eigen::VectorXd> x;
+  for (const auto& s : seqs) x.push_back(Eigen::Map<const Eigen::VectorXd>(s.X.data(), s.X.size()));
+  double top = -1;
+  int at = -1;
+  for (int i = kK + 1; i < kN; ++i) {
+    Eigen::VectorXd m = Eigen::VectorXd::Zero(x[0].size());
+    for (int j = 0; j < i; ++j) m += x[std::size_t(j)];
+    m /= double(i);
+    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(m.size(), m.size());
+    for (int j = 0; j < i; ++j) S += (x[std::size_t(j)] - m) * (x[std::size_t(j)] - m).transpose();
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(S);  // ascending
+    const Eigen::MatrixXd E = es.eigenvectors().rightCols(kK);
+    const Eigen::VectorXd d = x[std::size_t(i)] - m;
+    const double v = (d - E * (E.transpose() * d)).squaredNorm() / d.squaredNorm();
+    if (v > top) {
+      top = v;
+      at = i;
+    }
+  }
+  ASSERT_GT(top, 1e-3) << "the data leave nothing outside the subspace";
   Config c;
-  c.space = SampleSpace::kSpatiotemporal;  // three patterns span three dimensions
+  c.space = SampleSpace::kSpatiotemporal;
   c.solver = mimic::Solver::exact;
   c.method = Method::incremental_online;
-  c.k = 3;
+  c.k = kK;
+  c.k_max = kK + 1;  // one growth at most: the values above stay those of k = 2
   c.criterion = Criterion::sample;
-  c.sample_threshold = {0.5, true};  // three patterns, k = 3: every sample is well explained
-  IncrementalPca m(c);
-  Config c2 = c;
-  c2.method = Method::nonincremental_online;
-  c2.sample_threshold = {0.0, true};
-  IncrementalPca fixed(c2);
-  for (int i = 0; i < 40; ++i) {
-    auto s = g.next();
-    EXPECT_FALSE(m.update(s).grew);
-    EXPECT_FALSE(fixed.update(s).grew);
+  Config above = c, below = c;
+  above.sample_threshold = {top * (1 + 1e-6), true};
+  below.sample_threshold = {top * (1 - 1e-6), true};
+  Config fixed_config = c;
+  fixed_config.method = Method::nonincremental_online;
+  fixed_config.sample_threshold = {0.0, true};
+  IncrementalPca no(above), yes(below), fixed(fixed_config);
+  for (int i = 0; i < kN; ++i) {
+    EXPECT_FALSE(no.update(seqs[std::size_t(i)]).grew) << "sample " << i;
+    EXPECT_FALSE(fixed.update(seqs[std::size_t(i)]).grew) << "sample " << i;
+    const auto r = yes.update(seqs[std::size_t(i)]);
+    EXPECT_EQ(r.grew, i == at) << "sample " << i << " (the largest value is sample " << at << "'s)";
+    if (r.growth) {
+      EXPECT_NEAR(r.growth->sample_error, top, 1e-9 * top);
+    }
   }
-  EXPECT_EQ(m.k(), 3);
-  EXPECT_EQ(fixed.k(), 3);
+  EXPECT_EQ(no.k(), kK);
+  EXPECT_EQ(yes.k(), kK + 1);
+  EXPECT_EQ(fixed.k(), kK);
 }
 
 TEST(IpcaGrowth, LazyOnlineErrorIsBetweenTheOptimumAndTheFrozenSpace) {
