@@ -352,6 +352,14 @@ TEST(SynthSession, TheElementsSettingsMakeItsOptions) {
   EXPECT_EQ(o.playback.rate, 25.0);
   EXPECT_EQ(o.playback.rest_hold, 0.5);
   EXPECT_TRUE(o.blend.empty() && o.model_location.empty());
+  EXPECT_EQ(o.criterion, ChoiceCriterion::kRelativeTrace);
+  {
+    SynthSettings d;
+    d.criterion = ChoiceCriterion::kDeterminant;  // needs the class scatters: kept
+    const SynthOptions od = synth_options(d, 25.0);
+    EXPECT_EQ(od.criterion, ChoiceCriterion::kDeterminant);
+    EXPECT_TRUE(od.lda.keep_scatter);
+  }
   // The settings of the configured-programme test above play what its options play.
   s.space = SampleSpace::kSpatiotemporal;
   s.blend = "M2+M5";
