@@ -5,7 +5,8 @@
 // loads (ipca first takes back a checkpoint lda-synth never reached: core rewind_leader, run here
 // on a copy of the files) must be a whole model and a whole state of the same checkpoint, holding
 // the same sequences; a checkpoint never goes back beyond one seen before. A last run that is not
-// killed ends with the pair consistent and no temporary file beside them.
+// killed ends with the pair consistent and no temporary file beside them. And two learning
+// pipelines on one model: the second is refused (the model's writer lock).
 #include <fcntl.h>
 #include <gst/gst.h>
 #include <gtest/gtest.h>

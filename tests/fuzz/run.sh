@@ -32,7 +32,13 @@ for t in "${targets[@]}"; do
   findings="$build/findings/$t"
   mkdir -p "$work" "$findings"
   log="$build/fuzz-$t.log"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  # GLib is built without frame pointers: only the slow unwinder sees past g_malloc to the caller a
+  # suppression names (lsan_suppressions.txt), so the target that calls GStreamer uses it.
+  unwind=""
+  [ "$t" = payloads ] && unwind=":fast_unwind_on_malloc=0"
+  ASAN_OPTIONS="detect_leaks=1:abort_on_error=1$unwind" \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    LSAN_OPTIONS=suppressions="$src/lsan_suppressions.txt" \
     "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=2048 \
     -max_len="${max_len[$t]:-8192}" -print_final_stats=1 -artifact_prefix="$findings/" \
     -close_fd_mask=3 "$work" "$src/corpus/$t" > "$log" 2>&1
