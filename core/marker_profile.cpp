@@ -61,6 +61,10 @@ std::array<double, 2> pair(const std::string& file, const YAML::Node& n, const s
 void check_keys(const std::string& file, const YAML::Node& map,
                 std::initializer_list<const char*> allowed, const std::string& where) {
   for (const auto& kv : map) {
+    // A list or mapping as a key ({[a]: 1}) is valid YAML but no name: as<std::string> would throw
+    // yaml-cpp's conversion error, which names neither the file nor the place.
+    if (!kv.first.IsScalar())
+      fail(file, kv.first, where + ": a key must be a name, not a list or a mapping");
     const std::string key = kv.first.as<std::string>();
     if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
       std::string list;

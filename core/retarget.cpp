@@ -31,6 +31,9 @@ void only_keys(const std::string& file, const YAML::Node& map, const std::string
                std::initializer_list<const char*> keys) {
   if (!map.IsMap()) fail(file, map, what + " must be a mapping");
   for (const auto& kv : map) {
+    // A list or mapping as a key ({[a]: 1}) is valid YAML but no name (see marker_profile.cpp).
+    if (!kv.first.IsScalar())
+      fail(file, kv.first, "a key in " + what + " must be a name, not a list or a mapping");
     const std::string k = kv.first.as<std::string>();
     if (std::none_of(keys.begin(), keys.end(), [&](const char* x) { return k == x; })) {
       std::string list;

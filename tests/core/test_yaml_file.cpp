@@ -105,6 +105,22 @@ TEST(YamlFile, MarkerProfilesAndLayoutsRefuseDuplicateKeys) {
             "l.yaml:4:1: duplicate key 'bones' (first at line 3)");
 }
 
+// Found by make fuzz (corpus/profiles/a-list-as-a-key-threw-yaml-cpps-conversion-error): a list as
+// a key, valid YAML, threw yaml-cpp's TypedBadConversion out of the profile readers, a message
+// naming neither file nor place (and an exception that is not mimic::Error).
+TEST(YamlFile, AKeyThatIsNotANameIsRefusedWithItsPlace) {
+  EXPECT_EQ(error_of([] {
+              mimic::MarkerProfile::parse(
+                  "markers:\n  - name: a\n    hsv: {h: [0, 20], s: [0.4, 1], [v]: [0.3, 1]}\n",
+                  "m.yaml");
+            }),
+            "m.yaml:3:36: marker 'a': hsv: a key must be a name, not a list or a mapping");
+  EXPECT_EQ(error_of([] {
+              mimic::RobotProfile::parse("robot: test\n[controller]: maestro\n", "r.yaml");
+            }),
+            "r.yaml:2:1: a key in the profile must be a name, not a list or a mapping");
+}
+
 // A directory as a profile or layout said "must be a mapping" / "the file is empty".
 TEST(YamlFile, ADirectoryIsADirectory) {
   const std::string d = MIMIC_SOURCE_DIR "/pipelines";
