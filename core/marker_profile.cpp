@@ -11,6 +11,7 @@
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/humanoid.hpp"
+#include "core/marker_csv.hpp"  // printable_excerpt
 #include "core/markers.hpp"
 #include "core/yaml_file.hpp"
 
@@ -69,7 +70,8 @@ void check_keys(const std::string& file, const YAML::Node& map,
     if (std::none_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) {
       std::string list;
       for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-      fail(file, kv.first, where + ": unknown key '" + key + "' (expected one of " + list + ")");
+      fail(file, kv.first,
+           where + ": unknown key '" + printable_excerpt(key) + "' (expected one of " + list + ")");
     }
   }
 }

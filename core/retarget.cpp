@@ -9,6 +9,7 @@
 
 #include "core/base/read_file.hpp"
 #include "core/error.hpp"
+#include "core/marker_csv.hpp"  // printable_excerpt
 #include "core/yaml_file.hpp"
 
 namespace mimic {
@@ -39,7 +40,8 @@ void only_keys(const std::string& file, const YAML::Node& map, const std::string
       std::string list;
       for (const char* x : keys) list += (list.empty() ? "" : ", ") + std::string(x);
       fail(file, kv.first,
-           "unknown key '" + k + "' in " + what + " (expected one of: " + list + ")");
+           "unknown key '" + printable_excerpt(k) + "' in " + what + " (expected one of: " + list +
+               ")");
     }
   }
 }

@@ -119,6 +119,14 @@ TEST(YamlFile, AKeyThatIsNotANameIsRefusedWithItsPlace) {
               mimic::RobotProfile::parse("robot: test\n[controller]: maestro\n", "r.yaml");
             }),
             "r.yaml:2:1: a key in the profile must be a name, not a list or a mapping");
+  // Found the same way (corpus/profiles/a-key-holding-a-newline-made-a-two-line-error): an unknown
+  // key is quoted as one printable line.
+  EXPECT_EQ(error_of([] { mimic::RobotProfile::parse("robot: test\n\"a\\nb\": 1\n", "r.yaml"); }),
+            "r.yaml:2:1: unknown key 'a\\x0ab' in the profile (expected one of: robot, controller, "
+            "channels, units, safety, joints)");
+  EXPECT_EQ(error_of([] { mimic::MarkerProfile::parse("\"a\\nb\": 1\n", "m.yaml"); }),
+            "m.yaml:1:1: profile: unknown key 'a\\x0ab' (expected one of markers, bones, adapt, "
+            "frame-height)");
 }
 
 // A directory as a profile or layout said "must be a mapping" / "the file is empty".
