@@ -9,6 +9,7 @@
 
 #include "core/base/read_file.hpp"
 #include "core/error.hpp"
+#include "core/marker_csv.hpp"  // printable_excerpt
 #include "core/yaml_file.hpp"
 
 namespace mimic {
@@ -31,12 +32,16 @@ void only_keys(const std::string& file, const YAML::Node& map, const std::string
                std::initializer_list<const char*> keys) {
   if (!map.IsMap()) fail(file, map, what + " must be a mapping");
   for (const auto& kv : map) {
+    // A list or mapping as a key ({[a]: 1}) is valid YAML but no name (see marker_profile.cpp).
+    if (!kv.first.IsScalar())
+      fail(file, kv.first, "a key in " + what + " must be a name, not a list or a mapping");
     const std::string k = kv.first.as<std::string>();
     if (std::none_of(keys.begin(), keys.end(), [&](const char* x) { return k == x; })) {
       std::string list;
       for (const char* x : keys) list += (list.empty() ? "" : ", ") + std::string(x);
       fail(file, kv.first,
-           "unknown key '" + k + "' in " + what + " (expected one of: " + list + ")");
+           "unknown key '" + printable_excerpt(k) + "' in " + what + " (expected one of: " + list +
+               ")");
     }
   }
 }
