@@ -3,7 +3,9 @@
 // with every condition at once, raw and through MJPG and H.264 (GStreamer), with the profile a
 // careful user writes from the suit's true colours and the take's first frame
 // (capture::take_profile), and the plain OpenCV approach for comparison. Scored by
-// core/capture_score.hpp. (Registration by `markers suggest` is not benchmarked yet.)
+// core/capture_score.hpp. Rows "CONDITION,suggest" register the markers first as `mimic markers
+// suggest CLIP --layout` does (core/marker_register.hpp, the take's first --clip frames, the suit's
+// layout) and track with that profile unedited.
 //
 //   bench_capture [--split dev|held-out] [--per-subject N] [--frames N] [--rows a,b,...]
 //                 [--msr DIR] [--json FILE] [--write DIR]
@@ -32,6 +34,7 @@
 #include "core/capture_score.hpp"
 #include "core/error.hpp"
 #include "core/marker_detect.hpp"
+#include "core/marker_register.hpp"
 
 using namespace mimic;
 using capture::Conditions;
@@ -59,6 +62,11 @@ std::vector<Row> all_rows() {
   r.push_back({"all+mjpg", all, "mjpg"});
   r.push_back({"all+h264", all, "h264"});
   r.push_back({"all,opencv", all, "", "suit", "opencv"});
+  // Registration by `markers suggest` from the take's first frames with the suit's layout
+  // (capture::layout(): names and bones only), then markertrack with that profile unedited.
+  for (const char* c : {"none", "clutter", "distractors", "lighting", "noise", "blur", "occlusion",
+                        "jumps", "drops", "shake", "all"})
+    r.push_back({std::string(c) + ",suggest", Conditions::parse(c), "", "suggest"});
   return r;
 }
 
@@ -115,7 +123,8 @@ struct TakeResult {
   std::string note;
 };
 
-int g_diag = 0;  // --diag N: print up to N failures per take
+int g_diag = 0;           // --diag N: print up to N failures per take
+std::size_t g_clip = 60;  // --clip N: frames `markers suggest` registers from
 // --min-seen F: the detector's min_seen_fraction (chosen on the development takes).
 DetectorOptions g_options;
 
@@ -203,7 +212,49 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
   TakeResult r;
   r.take = take.spec().name();
   capture::Scorer scorer;
-  const MarkerProfile profile = capture::take_profile(take);
+  MarkerProfile profile;
+  if (row.profile == "suggest") {
+    // What `mimic markers suggest CLIP --layout L` does: the clip's first frames, the layout.
+    std::vector<cv::Mat> clip(std::min(g_clip, take.frames()));
+    std::vector<capture::FrameTruth> truth;
+    for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]));
+    Registration reg;
+    try {
+      reg = register_markers(clip, &capture::layout(), 0);
+    } catch (const Error& e) {
+      r.note = std::string("registration failed: ") + e.what();
+      return r;
+    }
+    profile = reg.profile;
+    // Named right: the marker's blob lies on the marker of that name where it was first seen.
+    int right = 0;
+    std::string wrong;
+    for (std::size_t k = 0; k < reg.kept.size(); ++k) {
+      const ClipTrack& t = reg.tracks[reg.kept[k]];
+      const auto li = capture::layout().index_of(t.name);
+      const capture::MarkerTruth& m = truth[t.first].markers[*li];
+      if (std::hypot(t.x0 - m.x, t.y0 - m.y) <= std::max(3.0, m.radius)) {
+        ++right;
+      } else {
+        // Which marker it is instead, if any.
+        std::string is = "clutter";
+        for (std::size_t j = 0; j < truth[t.first].markers.size(); ++j) {
+          const capture::MarkerTruth& o = truth[t.first].markers[j];
+          if (std::hypot(t.x0 - o.x, t.y0 - o.y) <= std::max(3.0, o.radius))
+            is = capture::layout().names()[j];
+        }
+        wrong += " " + t.name + "=" + is;
+      }
+    }
+    r.note = "suggest: " + std::to_string(right) + "/" + std::to_string(capture::kMarkerCount) +
+             " named right, " + std::to_string(reg.tracks.size()) + " tracks, " +
+             std::to_string(reg.colours) + " colours";
+    if (!wrong.empty()) r.note += ", wrong:" + wrong;
+    for (const auto& miss : reg.missing) r.note += ", missing " + miss;
+    if (reg.search_exhausted) r.note += ", search exhausted";
+  } else {
+    profile = capture::take_profile(take);
+  }
   // The profile's names in the layout's order.
   const Layout& layout = capture::layout();
   std::vector<int> to_layout(profile.markers.size(), -1);
@@ -308,6 +359,8 @@ int main(int argc, char** argv) {
       write_dir = next();
     else if (!std::strcmp(argv[i], "--diag"))
       g_diag = std::atoi(next().c_str());
+    else if (!std::strcmp(argv[i], "--clip"))
+      g_clip = std::size_t(std::atol(next().c_str()));
     else if (!std::strcmp(argv[i], "--min-seen"))
       g_options.min_seen_fraction = std::atof(next().c_str());
     else if (!std::strcmp(argv[i], "--speed"))
@@ -315,7 +368,8 @@ int main(int argc, char** argv) {
     else {
       std::fprintf(stderr,
                    "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
-                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F]\n");
+                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
+                   "[--clip N]\n");
       return 2;
     }
   }

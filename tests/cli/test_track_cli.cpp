@@ -109,7 +109,7 @@ TEST(TrackCli, SuggestReportsBadInput) {
   // A usage error (CLI11's exit code: main.cpp passes it through).
   EXPECT_NE(r.status, 0) << r.out;
   EXPECT_NE(r.status, 1) << r.out;
-  EXPECT_NE(r.out.find("IMAGE is required"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("INPUT is required"), std::string::npos) << r.out;
   r = run("markers suggest --help");
   EXPECT_EQ(r.status, 0);
   EXPECT_NE(r.out.find("--min-saturation"), std::string::npos);

@@ -1,0 +1,663 @@
+#include "core/marker_register.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+#include <optional>
+
+#include "core/error.hpp"
+
+namespace mimic {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double wrap360(double h) {
+  h = std::fmod(h, 360.0);
+  return h < 0 ? h + 360.0 : h;
+}
+// Signed hue difference a - b in (-180, 180].
+double hue_diff(double a, double b) {
+  double d = std::fmod(a - b, 360.0);
+  if (d > 180) d -= 360;
+  if (d <= -180) d += 360;
+  return d;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(m), v.end());
+  return v[m];
+}
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::size_t(std::clamp(q * double(v.size() - 1), 0.0, double(v.size() - 1)))];
+}
+
+struct Blob {
+  double x = 0, y = 0, r = 0;
+  double hue = 0, sat = 0, val = 0;
+  double h_lo = 0, h_hi = 0;  // hue spread of its pixels around `hue` (5th, 95th percentile)
+  bool pale = false;
+};
+
+// Round blobs of one mask; a component that is not round (a marker touching something of
+// another hue) is split once by its hue modes.
+void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const RegisterOptions& o,
+                std::vector<Blob>& out) {
+  cv::Mat labels, stats, cents;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, cents, 8, CV_32S);
+  auto measure = [&](const cv::Rect& box, auto&& in) -> std::optional<Blob> {
+    int area = 0;
+    double sx = 0, sy = 0, sw = 0, cs = 0, sn = 0;
+    std::vector<double> hs, ss, vs;
+    for (int y = box.y; y < box.y + box.height; ++y)
+      for (int x = box.x; x < box.x + box.width; ++x) {
+        if (!in(x, y)) continue;
+        const cv::Vec3f p = hsv.at<cv::Vec3f>(y, x);
+        const double w = std::max(1e-3, double(p[1]) * double(p[2]));
+        ++area;
+        sx += w * (x + 0.5), sy += w * (y + 0.5), sw += w;
+        const double a = double(p[0]) * std::numbers::pi / 180;
+        cs += w * std::cos(a), sn += w * std::sin(a);
+        hs.push_back(p[0]), ss.push_back(p[1]), vs.push_back(p[2]);
+      }
+    if (area < o.min_area || area > o.max_area) return std::nullopt;
+    const double r = 0.5 * std::max(box.width, box.height);
+    if (area < o.min_roundness * std::numbers::pi * r * r) return std::nullopt;
+    Blob b;
+    b.x = sx / sw, b.y = sy / sw;
+    b.r = std::sqrt(area / std::numbers::pi);
+    b.hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
+    for (double& h : hs) h = hue_diff(h, b.hue);
+    b.h_lo = quantile(hs, 0.05), b.h_hi = quantile(hs, 0.95);
+    b.sat = median(ss), b.val = median(vs);
+    b.pale = pale;
+    return b;
+  };
+  for (int k = 1; k < n; ++k) {
+    const int area = stats.at<int>(k, cv::CC_STAT_AREA);
+    if (area < o.min_area) continue;
+    const cv::Rect box(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
+                       stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    auto whole = measure(box, [&](int x, int y) { return labels.at<int>(y, x) == k; });
+    if (whole) {
+      out.push_back(*whole);
+      continue;
+    }
+    if (pale || area > 8 * o.max_area) continue;
+    // Split by hue modes: 10-degree bins, modes with enough pixels, pixels within 8 degrees.
+    std::vector<double> hist(36, 0);
+    for (int y = box.y; y < box.y + box.height; ++y)
+      for (int x = box.x; x < box.x + box.width; ++x)
+        if (labels.at<int>(y, x) == k)
+          hist[std::size_t(int(hsv.at<cv::Vec3f>(y, x)[0] / 10) % 36)] += 1;
+    for (int b = 0; b < 36; ++b) {
+      const double v = hist[std::size_t(b)];
+      if (v < o.min_area || v < hist[std::size_t((b + 35) % 36)] ||
+          v <= hist[std::size_t((b + 1) % 36)])
+        continue;
+      const double centre = b * 10.0 + 5.0;
+      cv::Mat sub = cv::Mat::zeros(box.size(), CV_8U);
+      for (int y = box.y; y < box.y + box.height; ++y)
+        for (int x = box.x; x < box.x + box.width; ++x)
+          if (labels.at<int>(y, x) == k &&
+              std::abs(hue_diff(hsv.at<cv::Vec3f>(y, x)[0], centre)) <= 9)
+            sub.at<uchar>(y - box.y, x - box.x) = 255;
+      cv::Mat l2, s2, c2;
+      const int n2 = cv::connectedComponentsWithStats(sub, l2, s2, c2, 8, CV_32S);
+      for (int j = 1; j < n2; ++j) {
+        const cv::Rect bb(box.x + s2.at<int>(j, cv::CC_STAT_LEFT),
+                          box.y + s2.at<int>(j, cv::CC_STAT_TOP), s2.at<int>(j, cv::CC_STAT_WIDTH),
+                          s2.at<int>(j, cv::CC_STAT_HEIGHT));
+        auto part =
+            measure(bb, [&](int x, int y) { return l2.at<int>(y - box.y, x - box.x) == j; });
+        if (part) out.push_back(*part);
+      }
+    }
+  }
+}
+
+struct Obs {
+  bool seen = false;
+  Blob b;
+  double sx = 0, sy = 0;  // camera motion taken out
+};
+
+struct Track {
+  std::vector<Obs> obs;  // one per frame
+  std::size_t last = 0, count = 0;
+  double vx = 0, vy = 0;  // stabilised velocity, px/frame
+};
+
+// "l_elbow" -> {+1, "elbow"}, "right_hand" -> {-1, "hand"}, "hip" -> {0, "hip"}.
+std::pair<int, std::string> side_of(const std::string& name) {
+  std::string n;
+  for (char c : name) n += char(std::tolower(static_cast<unsigned char>(c)));
+  const std::pair<const char*, int> prefixes[] = {{"left_", 1},  {"right_", -1}, {"left", 1},
+                                                  {"right", -1}, {"l_", 1},      {"r_", -1}};
+  for (const auto& [p, s] : prefixes)
+    if (n.size() > std::strlen(p) && n.compare(0, std::strlen(p), p) == 0)
+      return {s, n.substr(std::strlen(p))};
+  const std::pair<const char*, int> suffixes[] = {
+      {"_left", 1}, {"_right", -1}, {"_l", 1}, {"_r", -1}};
+  for (const auto& [p, s] : suffixes)
+    if (n.size() > std::strlen(p) && n.compare(n.size() - std::strlen(p), std::strlen(p), p) == 0)
+      return {s, n.substr(0, n.size() - std::strlen(p))};
+  return {0, n};
+}
+
+}  // namespace
+
+Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* layout,
+                              std::size_t count, const RegisterOptions& o) {
+  if (frames.empty()) throw Error("registration: the clip has no frame");
+  const cv::Size size = frames.front().size();
+  for (std::size_t t = 0; t < frames.size(); ++t)
+    if (frames[t].type() != CV_8UC3 || frames[t].size() != size)
+      throw Error("registration: frame " + std::to_string(t) +
+                  " is not an 8-bit BGR image of the first frame's size");
+  const std::size_t T = frames.size();
+
+  // Blobs of every frame, and the camera's motion (phase correlation of consecutive frames at half
+  // size; the still background dominates the figure).
+  std::vector<std::vector<Blob>> blobs(T);
+  std::vector<cv::Point2d> cam(T);
+  cv::Mat prev_grey, window;
+  const bool pale_on = o.pale_value > 0 && o.pale_value < 1;
+  for (std::size_t t = 0; t < T; ++t) {
+    cv::Mat f, hsv;
+    frames[t].convertTo(f, CV_32F, 1.0 / 255);
+    cv::cvtColor(f, hsv, cv::COLOR_BGR2HSV);
+    cv::Mat sat, pale;
+    cv::inRange(hsv, cv::Scalar(0, o.min_saturation, o.min_value), cv::Scalar(361, 1.01, 1.01),
+                sat);
+    find_blobs(hsv, sat, false, o, blobs[t]);
+    if (pale_on) {
+      cv::inRange(hsv, cv::Scalar(0, o.pale_saturation, o.pale_value),
+                  cv::Scalar(361, o.min_saturation, 1.01), pale);
+      pale &= ~sat;
+      find_blobs(hsv, pale, true, o, blobs[t]);
+    }
+    cv::Mat grey, small;
+    cv::cvtColor(frames[t], grey, cv::COLOR_BGR2GRAY);
+    cv::pyrDown(grey, small);
+    small.convertTo(small, CV_32F);
+    if (t == 0) cv::createHanningWindow(window, small.size(), CV_32F);
+    if (t > 0) {
+      // Against the first frame (no drift from adding up small errors); shifts under half a
+      // pixel are the estimate's noise.
+      const cv::Point2d d = 2.0 * cv::phaseCorrelate(prev_grey, small, window);
+      cam[t] = std::hypot(d.x, d.y) < 0.5 ? cv::Point2d(0, 0) : d;
+    } else {
+      prev_grey = small;
+    }
+  }
+
+  // Follow the blobs: nearest compatible blob to each track's prediction, closest pairs first.
+  std::vector<Track> tracks;
+  for (std::size_t t = 0; t < T; ++t) {
+    struct Pair {
+      double d;
+      std::size_t tr, b;
+    };
+    std::vector<Pair> pairs;
+    const auto& bs = blobs[t];
+    for (std::size_t i = 0; i < tracks.size(); ++i) {
+      const Track& tr = tracks[i];
+      const std::size_t gap = t - tr.last;
+      if (gap > 30) continue;
+      const Obs& l = tr.obs[tr.last];
+      const double px = l.sx + tr.vx * double(gap), py = l.sy + tr.vy * double(gap);
+      const double gate = std::min(90.0, 20 + 3 * l.b.r + 12.0 * double(gap));
+      for (std::size_t j = 0; j < bs.size(); ++j) {
+        const Blob& b = bs[j];
+        if (b.pale != l.b.pale) continue;
+        if (std::abs(hue_diff(b.hue, l.b.hue)) > (b.pale ? 30 : 12)) continue;
+        const double d = std::hypot(b.x - cam[t].x - px, b.y - cam[t].y - py);
+        if (d <= gate) pairs.push_back({d, i, j});
+      }
+    }
+    std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+    std::vector<char> tr_used(tracks.size(), 0), b_used(bs.size(), 0);
+    auto put = [&](Track& tr, const Blob& b) {
+      Obs& ob = tr.obs[t];
+      ob.seen = true, ob.b = b, ob.sx = b.x - cam[t].x, ob.sy = b.y - cam[t].y;
+      if (tr.count) {
+        const Obs& l = tr.obs[tr.last];
+        const double g = double(t - tr.last);
+        const double vx = (ob.sx - l.sx) / g, vy = (ob.sy - l.sy) / g;
+        tr.vx = tr.count > 1 ? 0.5 * (tr.vx + vx) : vx;
+        tr.vy = tr.count > 1 ? 0.5 * (tr.vy + vy) : vy;
+      }
+      tr.last = t;
+      ++tr.count;
+    };
+    for (const Pair& p : pairs) {
+      if (tr_used[p.tr] || b_used[p.b]) continue;
+      tr_used[p.tr] = b_used[p.b] = 1;
+      put(tracks[p.tr], bs[p.b]);
+    }
+    for (std::size_t j = 0; j < bs.size(); ++j)
+      if (!b_used[j]) {
+        Track tr;
+        tr.obs.resize(T);
+        put(tr, bs[j]);
+        tracks.push_back(std::move(tr));
+      }
+    if (tracks.size() > 5000)
+      throw Error(
+          "registration: more than 5000 colour blobs followed; is the clip a video of "
+          "markers? (raise --min-area or --min-saturation)");
+  }
+
+  // What each track is.
+  Registration out;
+  out.frames = T;
+  std::vector<std::size_t> idx;  // tracks considered
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const Track& tr = tracks[i];
+    ClipTrack c;
+    c.presence = double(tr.count) / double(T);
+    if (c.presence < o.min_presence) continue;
+    std::vector<double> xs, ys, ss, vs, rs;
+    double cs = 0, sn = 0;
+    bool first = true;
+    for (std::size_t t = 0; t < T; ++t) {
+      const Obs& ob = tr.obs[t];
+      if (!ob.seen) continue;
+      if (first) c.first = t, c.x0 = ob.b.x, c.y0 = ob.b.y, first = false;
+      xs.push_back(ob.sx), ys.push_back(ob.sy);
+      ss.push_back(ob.b.sat), vs.push_back(ob.b.val), rs.push_back(ob.b.r);
+      const double a = ob.b.hue * std::numbers::pi / 180;
+      cs += std::cos(a), sn += std::sin(a);
+    }
+    const double mx = median(xs), my = median(ys);
+    std::vector<double> dev;
+    for (std::size_t k = 0; k < xs.size(); ++k) dev.push_back(std::hypot(xs[k] - mx, ys[k] - my));
+    c.motion = quantile(dev, 0.9);
+    c.hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
+    c.saturation = median(ss), c.value = median(vs), c.radius = median(rs);
+    c.pale = tr.obs[c.first].b.pale;
+    out.tracks.push_back(c);
+    idx.push_back(i);
+  }
+  const std::size_t m = out.tracks.size();
+  if (m == 0)
+    throw Error("registration: no colour blob was seen in " +
+                std::to_string(int(std::round(o.min_presence * 100))) +
+                " % of the clip's frames (saturation >= " + std::to_string(o.min_saturation) +
+                ", area " + std::to_string(o.min_area) + ".." + std::to_string(o.max_area) +
+                " px)");
+  const bool clip_moves = T > 1 && std::any_of(out.tracks.begin(), out.tracks.end(),
+                                               [&](auto& c) { return c.motion >= o.still_motion; });
+  auto moving = [&](std::size_t i) {
+    return !clip_moves || out.tracks[i].motion >= o.still_motion;
+  };
+
+  // Distances between every two tracks over the frames both were seen in.
+  std::vector<double> dmean(m * m, 0), drel(m * m, kInf);
+  for (std::size_t a = 0; a < m; ++a)
+    for (std::size_t b = a + 1; b < m; ++b) {
+      double s = 0, s2 = 0;
+      int n = 0;
+      for (std::size_t t = 0; t < T; ++t) {
+        const Obs& oa = tracks[idx[a]].obs[t];
+        const Obs& ob = tracks[idx[b]].obs[t];
+        if (!oa.seen || !ob.seen) continue;
+        const double d = std::hypot(oa.b.x - ob.b.x, oa.b.y - ob.b.y);
+        s += d, s2 += d * d, ++n;
+      }
+      if (n == 0) continue;
+      const double mean = s / n, sd = std::sqrt(std::max(0.0, s2 / n - mean * mean));
+      dmean[a * m + b] = dmean[b * m + a] = mean;
+      if (std::size_t(n) >= std::min<std::size_t>(5, T))
+        drel[a * m + b] = drel[b * m + a] = sd / std::max(mean, 1.0);
+    }
+  std::vector<double> radii;
+  for (std::size_t a = 0; a < m; ++a)
+    if (moving(a) && !out.tracks[a].pale) radii.push_back(out.tracks[a].radius);
+  // The figure's scale, what a bone's length is measured in: six marker radii (markers are sized
+  // to the figure; the median over the moving blobs).
+  const double rmed = radii.empty() ? 4.0 : median(radii);
+  const double scale = 6 * rmed;
+
+  auto node_cost = [&](std::size_t i) {
+    const ClipTrack& c = out.tracks[i];
+    double cost = (1 - c.presence);
+    if (!moving(i)) cost += 2.0;
+    if (c.pale) cost += 1.0;
+    cost += 1.5 * std::max(0.0, std::abs(std::log(c.radius / rmed)) - 0.4);
+    return cost;
+  };
+  // A bone joins neighbours (short, in units of the figure's scale) rigidly (their distance
+  // changes little through the clip).
+  auto bone_cost = [&](std::size_t a, std::size_t b) {
+    const double rel = drel[a * m + b];
+    if (!std::isfinite(rel)) return 4.0;
+    return dmean[a * m + b] / scale + 3 * std::min(rel, 0.5);
+  };
+
+  std::vector<std::size_t> chosen;  // track per kept marker, in profile order
+  std::vector<std::string> names;
+  std::vector<Bone> bones;
+  if (layout) {
+    const std::size_t n = layout->size();
+    std::vector<std::vector<std::size_t>> adj(n);
+    for (const Bone& b : layout->bones()) adj[b.a].push_back(b.b), adj[b.b].push_back(b.a);
+    // Order: breadth first from the best-connected marker of each connected part; parent[k] is
+    // the marker k was reached from (a spanning forest of the bones).
+    std::vector<std::size_t> order;
+    const std::size_t none = n;
+    std::vector<std::size_t> parent(n, none);
+    std::vector<char> placed(n, 0);
+    while (order.size() < n) {
+      std::size_t root = n;
+      for (std::size_t k = 0; k < n; ++k)
+        if (!placed[k] && (root == n || adj[k].size() > adj[root].size())) root = k;
+      std::vector<std::size_t> q{root};
+      placed[root] = 1;
+      for (std::size_t h = 0; h < q.size(); ++h) {
+        order.push_back(q[h]);
+        for (std::size_t nb : adj[q[h]])
+          if (!placed[nb]) placed[nb] = 1, parent[nb] = q[h], q.push_back(nb);
+      }
+    }
+    std::vector<std::size_t> pos(n);
+    for (std::size_t k = 0; k < n; ++k) pos[order[k]] = k;
+    std::vector<std::vector<std::size_t>> children(n);
+    for (std::size_t k = 0; k < n; ++k)
+      if (parent[k] != none) children[parent[k]].push_back(k);
+    // Twins (l_x, r_x): the left one at larger x when the figure faces the camera.
+    std::vector<std::pair<std::size_t, std::size_t>> twins;  // (left, right)
+    for (std::size_t a = 0; a < n; ++a)
+      for (std::size_t b = 0; b < n; ++b) {
+        const auto sa = side_of(layout->names()[a]), sb = side_of(layout->names()[b]);
+        if (sa.first == 1 && sb.first == -1 && sa.second == sb.second) twins.push_back({a, b});
+      }
+    std::vector<double> medx(m, 0);
+    for (std::size_t i = 0; i < m; ++i) {
+      std::vector<double> xs;
+      for (const Obs& ob : tracks[idx[i]].obs)
+        if (ob.seen) xs.push_back(ob.b.x);
+      medx[i] = median(xs);
+    }
+    // Twins are mirror images: at about one height (the median over the clip of their height
+    // difference, in units of the figure's scale).
+    std::vector<double> twin_dy(m * m, 0);
+    if (!twins.empty())
+      for (std::size_t a = 0; a < m; ++a)
+        for (std::size_t b = a + 1; b < m; ++b) {
+          std::vector<double> dy;
+          for (std::size_t t = 0; t < T; ++t) {
+            const Obs& oa = tracks[idx[a]].obs[t];
+            const Obs& ob = tracks[idx[b]].obs[t];
+            if (oa.seen && ob.seen) dy.push_back(std::abs(oa.b.y - ob.b.y));
+          }
+          twin_dy[a * m + b] = twin_dy[b * m + a] =
+              dy.empty() ? 3.0 : std::min(3.0, median(dy) / scale);
+        }
+    // A marker left without a track costs kMiss, and each of its bones kBoneMiss (more than a
+    // long bone), so that leaving a marker out never pays for itself by dropping its bones.
+    constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3, kTwin = 0.5;
+    constexpr std::size_t kBranch = 6;
+    std::vector<double> ncost(m);
+    for (std::size_t i = 0; i < m; ++i) ncost[i] = node_cost(i);
+
+    // One exact search over which track each marker is (or none), given which tracks each marker
+    // may take. Bound: the forest's dynamic programme without the one-track-per-marker rule
+    // (sub[k][j]: the best of k's subtree with k on track j), which never overestimates.
+    std::vector<int> best_assign(n, -1);
+    double best_cost = kInf;
+    auto search = [&](const std::vector<std::vector<char>>& allowed) {
+      std::vector<std::vector<double>> sub(n, std::vector<double>(m, kInf));
+      std::vector<double> sub_miss(n, 0), free_best(n, 0);
+      std::vector<std::vector<double>> child_best(n, std::vector<double>(m, kInf));
+      for (std::size_t q = n; q-- > 0;) {
+        const std::size_t k = order[q];
+        sub_miss[k] = kMiss;
+        for (std::size_t c : children[k]) sub_miss[k] += kBoneMiss + free_best[c];
+        free_best[k] = sub_miss[k];
+        for (std::size_t j = 0; j < m; ++j) {
+          if (!allowed[k][j]) continue;
+          double v = ncost[j];
+          for (std::size_t c : children[k]) v += child_best[c][j];
+          sub[k][j] = v;
+          free_best[k] = std::min(free_best[k], v);
+        }
+        for (std::size_t i = 0; i < m; ++i) {
+          double v = kBoneMiss + sub_miss[k];
+          for (std::size_t j = 0; j < m; ++j)
+            if (j != i && std::isfinite(sub[k][j])) v = std::min(v, bone_cost(i, j) + sub[k][j]);
+          child_best[k][i] = v;
+        }
+      }
+      std::vector<int> cur(n, -1);
+      std::vector<char> used(m, 0), done(n, 0);
+      std::size_t visited = 0;
+      // The bound of everything not yet placed: each unplaced marker whose parent is placed (or
+      // that has none) stands for its whole subtree.
+      auto bound = [&]() {
+        double lb = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+          if (done[k]) continue;
+          const std::size_t p = parent[k];
+          if (p == none)
+            lb += free_best[k];
+          else if (done[p] && cur[p] < 0)
+            lb += kBoneMiss + free_best[k];
+          else if (done[p])
+            lb += child_best[k][std::size_t(cur[p])];
+        }
+        return lb;
+      };
+      auto rec = [&](auto&& self, std::size_t q, double acc) -> void {
+        if (acc + bound() >= best_cost - 1e-12) return;
+        if (++visited > o.max_search) {
+          out.search_exhausted = true;
+          return;
+        }
+        if (q == n) {
+          best_cost = acc, best_assign = cur;
+          return;
+        }
+        const std::size_t k = order[q];
+        std::vector<std::pair<double, int>> cand;  // (what it adds, track; -1 = none)
+        for (std::size_t j = 0; j < m; ++j) {
+          if (used[j] || !allowed[k][j]) continue;
+          double c = ncost[j];
+          for (std::size_t nb : adj[k])
+            if (done[nb]) c += cur[nb] >= 0 ? bone_cost(std::size_t(cur[nb]), j) : kBoneMiss;
+          for (const auto& [l, r] : twins) {
+            const std::size_t other = l == k ? r : r == k ? l : n;
+            if (other == n || !done[other] || cur[other] < 0) continue;
+            const auto jo = std::size_t(cur[other]);
+            c += kTwin * twin_dy[j * m + jo];
+            if (o.facing_camera && (l == k ? medx[j] < medx[jo] : medx[jo] < medx[j])) c += kSide;
+          }
+          cand.push_back({c, int(j)});
+        }
+        double miss_cost = kMiss;
+        for (std::size_t nb : adj[k])
+          if (done[nb]) miss_cost += kBoneMiss;
+        cand.push_back({miss_cost, -1});
+        // Best first by what the whole subtree would cost.
+        std::sort(cand.begin(), cand.end(), [&](const auto& x, const auto& y) {
+          const double ex =
+              x.first +
+              (x.second < 0 ? 0.0 : sub[k][std::size_t(x.second)] - ncost[std::size_t(x.second)]);
+          const double ey =
+              y.first +
+              (y.second < 0 ? 0.0 : sub[k][std::size_t(y.second)] - ncost[std::size_t(y.second)]);
+          return ex < ey;
+        });
+        // The few best tracks only (and none): a marker's own blob is among its best fits.
+        if (cand.size() > kBranch + 1) {
+          const bool miss_kept = std::any_of(cand.begin(), cand.begin() + kBranch,
+                                             [](const auto& x) { return x.second < 0; });
+          cand.resize(kBranch);
+          if (!miss_kept) cand.push_back({miss_cost, -1});
+        }
+        done[k] = 1;
+        for (const auto& [c, j] : cand) {
+          cur[k] = j;
+          if (j >= 0) used[std::size_t(j)] = 1;
+          self(self, q + 1, acc + c);
+          if (j >= 0) used[std::size_t(j)] = 0;
+        }
+        cur[k] = -1;
+        done[k] = 0;
+      };
+      rec(rec, 0, 0.0);
+    };
+    // Every blob may be any marker; a pale blob costs more (skin is pale too).
+    search(std::vector<std::vector<char>>(n, std::vector<char>(m, 1)));
+    out.cost = best_cost;
+    std::vector<int> new_index(n, -1);
+    for (std::size_t k = 0; k < n; ++k) {
+      if (best_assign[k] < 0) {
+        out.missing.push_back(layout->names()[k]);
+        continue;
+      }
+      new_index[k] = int(chosen.size());
+      chosen.push_back(std::size_t(best_assign[k]));
+      names.push_back(layout->names()[k]);
+    }
+    for (const Bone& b : layout->bones())
+      if (new_index[b.a] >= 0 && new_index[b.b] >= 0)
+        bones.push_back({std::size_t(new_index[b.a]), std::size_t(new_index[b.b])});
+  } else {
+    // The moving tracks, most present first; with a count, still ones nearest the figure fill up.
+    std::vector<std::size_t> mv, still;
+    for (std::size_t i = 0; i < m; ++i) (moving(i) ? mv : still).push_back(i);
+    std::stable_sort(mv.begin(), mv.end(),
+                     [&](std::size_t a, std::size_t b) { return node_cost(a) < node_cost(b); });
+    if (count) {
+      if (m < count)
+        throw Error("registration: " + std::to_string(count) + " markers asked for, but only " +
+                    std::to_string(m) + " colour blobs were followed through the clip");
+      if (mv.size() > count) mv.resize(count);
+      if (mv.size() < count) {
+        double cx = 0, cy = 0;
+        for (std::size_t i : mv) cx += out.tracks[i].x0, cy += out.tracks[i].y0;
+        if (!mv.empty()) cx /= double(mv.size()), cy /= double(mv.size());
+        std::stable_sort(still.begin(), still.end(), [&](std::size_t a, std::size_t b) {
+          return std::hypot(out.tracks[a].x0 - cx, out.tracks[a].y0 - cy) <
+                 std::hypot(out.tracks[b].x0 - cx, out.tracks[b].y0 - cy);
+        });
+        still.resize(count - mv.size());
+        mv.insert(mv.end(), still.begin(), still.end());
+      }
+    }
+    std::sort(mv.begin(), mv.end(), [&](std::size_t a, std::size_t b) {
+      return out.tracks[a].y0 != out.tracks[b].y0 ? out.tracks[a].y0 < out.tracks[b].y0
+                                                  : out.tracks[a].x0 < out.tracks[b].x0;
+    });
+    for (std::size_t k = 0; k < mv.size(); ++k) {
+      chosen.push_back(mv[k]);
+      names.push_back("marker" + std::to_string(k + 1));
+    }
+  }
+  if (chosen.empty()) throw Error("registration: no marker was found in the clip");
+
+  // Colour windows from the kept markers: one window for markers of (nearly) one colour.
+  const std::size_t nk = chosen.size();
+  std::vector<std::size_t> group(nk);
+  std::iota(group.begin(), group.end(), 0);
+  auto root = [&](std::size_t g) {
+    while (group[g] != g) g = group[g];
+    return g;
+  };
+  for (std::size_t a = 0; a < nk; ++a)
+    for (std::size_t b = a + 1; b < nk; ++b) {
+      const ClipTrack &ta = out.tracks[chosen[a]], &tb = out.tracks[chosen[b]];
+      if (ta.pale != tb.pale) continue;
+      if (std::abs(hue_diff(ta.hue, tb.hue)) <= (ta.pale ? 10 : 4)) group[root(b)] = root(a);
+    }
+  struct Group {
+    double hue = 0, sat = 0, val = 0;
+    bool pale = false;
+    HsvRange r;
+  };
+  std::vector<Group> groups(nk);
+  std::vector<int> gi(nk, -1);
+  std::vector<std::size_t> roots;
+  for (std::size_t a = 0; a < nk; ++a) {
+    const std::size_t g = root(a);
+    if (std::find(roots.begin(), roots.end(), g) == roots.end()) roots.push_back(g);
+  }
+  groups.resize(roots.size());
+  for (std::size_t g = 0; g < roots.size(); ++g) {
+    double cs = 0, sn = 0;
+    std::vector<double> ss, vs;
+    for (std::size_t a = 0; a < nk; ++a) {
+      if (root(a) != roots[g]) continue;
+      gi[a] = int(g);
+      const ClipTrack& t = out.tracks[chosen[a]];
+      cs += std::cos(t.hue * std::numbers::pi / 180),
+          sn += std::sin(t.hue * std::numbers::pi / 180);
+      ss.push_back(t.saturation), vs.push_back(t.value);
+      groups[g].pale = t.pale;
+    }
+    groups[g].hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
+    groups[g].sat = median(ss), groups[g].val = median(vs);
+  }
+  auto r1 = [](double v) { return std::round(v * 10) / 10; };
+  auto r2 = [](double v) { return std::round(v * 100) / 100; };
+  double pale_s_hi = 0;
+  for (Group& g : groups) {
+    if (!g.pale) continue;
+    g.r.s_lo = r2(std::max(0.06, g.sat - 0.14));
+    g.r.s_hi = r2(std::min(o.min_saturation + 0.03, g.sat + 0.2));
+    g.r.v_lo = r2(std::max(0.4, g.val - 0.35));
+    pale_s_hi = std::max(pale_s_hi, g.r.s_hi);
+  }
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    Group& gr = groups[g];
+    // Half the gap to the nearest other colour of the same kind, at most 8 degrees (18 for a
+    // pale marker, whose hue is noisy), less a degree.
+    double gap = 360;
+    for (std::size_t h = 0; h < groups.size(); ++h)
+      if (h != g && groups[h].pale == gr.pale)
+        gap = std::min(gap, std::abs(hue_diff(groups[h].hue, gr.hue)));
+    const double hw = gr.pale ? std::min(18.0, gap / 2 - 1) : std::min(8.0, gap / 2 - 1);
+    gr.r.h_lo = wrap360(r1(gr.hue - hw));
+    gr.r.h_hi = wrap360(r1(gr.hue + hw));
+    if (gr.r.h_hi == 0) gr.r.h_hi = 360;
+    if (!gr.pale) {
+      gr.r.s_lo = r2(std::clamp(gr.sat - 0.35, std::max(0.3, pale_s_hi), 0.9));
+      gr.r.v_lo = r2(std::clamp(gr.val - 0.5, 0.15, 0.3));
+    }
+    gr.r.s_hi = gr.pale ? gr.r.s_hi : 1;
+    gr.r.v_hi = 1;
+  }
+  out.colours = int(groups.size());
+  MarkerProfile& p = out.profile;
+  p.frame_height = size.height;
+  for (std::size_t a = 0; a < nk; ++a) {
+    ClipTrack& t = out.tracks[chosen[a]];
+    t.name = names[a];
+    MarkerSpec s;
+    s.name = names[a];
+    s.hsv = groups[std::size_t(gi[a])].r;
+    s.size = std::max(1.0, r1(t.radius));
+    s.position = std::array<double, 2>{std::round(t.x0 / size.width * 1000) / 1000,
+                                       std::round(t.y0 / size.height * 1000) / 1000};
+    p.markers.push_back(s);
+    out.kept.push_back(chosen[a]);
+  }
+  p.bones = bones;
+  return out;
+}
+
+}  // namespace mimic

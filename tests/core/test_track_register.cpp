@@ -1,0 +1,220 @@
+// Registration from a clip (core/marker_register.hpp, `mimic markers suggest CLIP --layout`):
+// the markers found and only those, named as the figure's truth names them, the bones carried,
+// hue groups split where the markers are, and markertrack tracking with the profile unedited.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <opencv2/imgproc.hpp>
+
+#include "core/capture_scene.hpp"
+#include "core/capture_score.hpp"
+#include "core/error.hpp"
+#include "core/humanoid.hpp"
+#include "core/marker_detect.hpp"
+#include "core/marker_register.hpp"
+
+using namespace mimic;
+
+namespace {
+
+// The humanoid figure raising both arms (its legs stay still) among still stray blobs in marker
+// colours: the clip, and the truth of every frame.
+struct HumanoidClip {
+  std::vector<cv::Mat> frames;
+  std::vector<Frame> truth;
+};
+HumanoidClip humanoid_clip(std::size_t n, int clutter, const char* behaviour = "M3") {
+  humanoid::SceneOptions scene;
+  scene.noise = 2;
+  scene.clutter = clutter;
+  scene.seed = 5;
+  humanoid::PerformerOptions perf;
+  perf.behaviours = {behaviour};
+  perf.rest_frames = 5;
+  perf.variation = 0;
+  humanoid::Renderer r(scene);
+  humanoid::Performer p(perf, humanoid::Body::standard(scene.width, scene.height));
+  HumanoidClip c;
+  for (std::size_t i = 0; i < n; ++i) {
+    auto st = p.next();
+    if (!st) break;
+    cv::Mat m;
+    c.truth.push_back(r.render(st->body, st->pose, st->occluder, st->frame, m));
+    c.frames.push_back(m);
+  }
+  return c;
+}
+
+// Markers whose first sighting lies on the truth of the marker of the same name.
+int named_right(const Registration& reg, const Layout& layout, const std::vector<Frame>& truth) {
+  int right = 0;
+  for (std::size_t k : reg.kept) {
+    const ClipTrack& t = reg.tracks[k];
+    const auto li = layout.index_of(t.name);
+    if (!li) continue;
+    const Marker& m = truth[t.first].markers[*li];
+    if (m.visible && std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3) ++right;
+  }
+  return right;
+}
+
+}  // namespace
+
+TEST(TrackRegister, HumanoidClipIsNamedByTheLayoutsBones) {
+  const HumanoidClip clip = humanoid_clip(60, 8);
+  const Layout& layout = humanoid::layout();
+  const Registration reg = register_markers(clip.frames, &layout, 0);
+  EXPECT_TRUE(reg.missing.empty());
+  EXPECT_FALSE(reg.search_exhausted);
+  ASSERT_EQ(reg.profile.markers.size(), layout.size());
+  EXPECT_EQ(named_right(reg, layout, clip.truth), int(layout.size()));
+  // The profile carries the layout (names and bones) as it is.
+  EXPECT_EQ(reg.profile.layout(), layout);
+  // 11 colours 360/11 degrees apart: 11 windows, none overlapping.
+  EXPECT_EQ(reg.colours, 11);
+  EXPECT_TRUE(window_overlaps(reg.profile.markers).empty());
+  // Each window holds its marker's true hue.
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    const auto& spec = humanoid::kMarkers[k];
+    double h, s, v;
+    rgb_to_hsv(spec.bgr[2], spec.bgr[1], spec.bgr[0], h, s, v);
+    EXPECT_TRUE(reg.profile.markers[k].hsv.contains(h, s, v)) << spec.name;
+  }
+  // The still clutter is not a marker: only 11 of the tracks are kept.
+  EXPECT_GT(reg.tracks.size(), layout.size());
+}
+
+TEST(TrackRegister, HumanoidProfileTracksAsIs) {
+  const HumanoidClip clip = humanoid_clip(150, 8);
+  const std::vector<cv::Mat> first(clip.frames.begin(), clip.frames.begin() + 60);
+  const Registration reg = register_markers(first, &humanoid::layout(), 0);
+  ASSERT_EQ(reg.profile.markers.size(), humanoid::kMarkerCount);
+  // Through the YAML a user gets, unedited.
+  MarkerDetector det(MarkerProfile::parse(reg.profile.to_yaml(), "suggested.yaml"));
+  long visible = 0, found = 0, wrong = 0;
+  for (std::size_t i = 0; i < clip.frames.size(); ++i) {
+    const cv::Mat& m = clip.frames[i];
+    const auto& res =
+        det.detect(packed_view(PixelFormat::BGR, m.data, m.cols, m.rows, int(m.step)));
+    for (std::size_t k = 0; k < res.size(); ++k) {
+      const Marker& t = clip.truth[i].markers[k];
+      if (!t.visible) continue;
+      ++visible;
+      if (!res[k].visible) continue;
+      ++found;
+      if (std::hypot(res[k].x - t.p[0], res[k].y - t.p[1]) > 3) ++wrong;
+    }
+  }
+  std::printf("suggested profile on the humanoid clip: %ld of %ld found, %ld wrong\n", found,
+              visible, wrong);
+  EXPECT_GE(double(found), 0.995 * double(visible));
+  EXPECT_EQ(wrong, 0);
+}
+
+TEST(TrackRegister, MarkerCountKeepsTheMovingBlobs) {
+  const HumanoidClip clip = humanoid_clip(60, 8, "M3");
+  // Both arms move (4 markers), the rest of the figure stands still among still clutter: with a
+  // count of 4 the four arm markers are kept, named top to bottom.
+  const Registration reg = register_markers(clip.frames, nullptr, 4);
+  ASSERT_EQ(reg.profile.markers.size(), 4u);
+  EXPECT_TRUE(reg.profile.bones.empty());
+  const Layout& l = humanoid::layout();
+  for (std::size_t k : reg.kept) {
+    const ClipTrack& t = reg.tracks[k];
+    bool arm = false;
+    for (const char* n : {"r_elbow", "r_hand", "l_elbow", "l_hand"}) {
+      const Marker& m = clip.truth[t.first].markers[*l.index_of(n)];
+      arm = arm || std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3;
+    }
+    EXPECT_TRUE(arm) << t.name << " at " << t.x0 << ", " << t.y0;
+  }
+  EXPECT_EQ(reg.profile.markers[0].name, "marker1");
+}
+
+TEST(TrackRegister, HueGroupsSplitWhereTheMarkersAre) {
+  // Two moving markers 10 degrees apart (hue 40 and 50) and still clutter at 45: two windows,
+  // each holding its marker's hue and not the other's.
+  std::vector<cv::Mat> frames;
+  auto bgr = [](double h) {
+    double r, g, b;
+    hsv_to_rgb(h, 0.9, 0.9, r, g, b);
+    return cv::Scalar(b, g, r);
+  };
+  for (int t = 0; t < 30; ++t) {
+    cv::Mat m(240, 320, CV_8UC3, cv::Scalar(120, 120, 120));
+    cv::circle(m, {40, 40}, 6, bgr(45), -1, cv::LINE_AA);
+    cv::circle(m, {280, 200}, 6, bgr(45), -1, cv::LINE_AA);
+    cv::circle(m, {100 + 2 * t, 120}, 6, bgr(40), -1, cv::LINE_AA);
+    cv::circle(m, {130 + 2 * t, 150 - t}, 6, bgr(50), -1, cv::LINE_AA);
+    frames.push_back(m);
+  }
+  const Layout two({"a", "b"}, 2, {{0, 1}});
+  const Registration reg = register_markers(frames, &two, 0);
+  ASSERT_EQ(reg.profile.markers.size(), 2u);
+  EXPECT_EQ(reg.colours, 2);
+  const HsvRange &a = reg.profile.markers[0].hsv, &b = reg.profile.markers[1].hsv;
+  const bool a40 = a.contains(40, 0.9, 0.9);
+  EXPECT_NE(a40, a.contains(50, 0.9, 0.9));
+  EXPECT_NE(b.contains(40, 0.9, 0.9), b.contains(50, 0.9, 0.9));
+  EXPECT_NE(a40, b.contains(40, 0.9, 0.9));
+  EXPECT_TRUE(window_overlaps(reg.profile.markers).empty());
+}
+
+TEST(TrackRegister, RefusesWhatItCannotUse) {
+  EXPECT_THROW(register_markers({}, nullptr, 0), Error);
+  std::vector<cv::Mat> two{cv::Mat(10, 10, CV_8UC3, cv::Scalar(0, 0, 0)),
+                           cv::Mat(12, 10, CV_8UC3, cv::Scalar(0, 0, 0))};
+  try {
+    register_markers(two, nullptr, 0);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 1"), std::string::npos) << e.what();
+  }
+  const std::vector<cv::Mat> grey(3, cv::Mat(40, 40, CV_8UC3, cv::Scalar(90, 90, 90)));
+  EXPECT_THROW(register_markers(grey, nullptr, 0), Error);
+  const HumanoidClip clip = humanoid_clip(10, 0);
+  try {
+    register_markers(clip.frames, nullptr, 40);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("40 markers asked for"), std::string::npos) << e.what();
+  }
+}
+
+// The capture benchmark's takes (MSR Action3D motion drawn unlike humanoidsrc): suggest from the
+// first 60 frames with the suit's layout, then markertrack with that profile unedited.
+TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
+  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+  if (!std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << dir
+                 << " (the capture benchmark draws their motion)";
+  // A development take (MSR training subject 1), no conditions: the clutter-free case.
+  auto specs =
+      capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+  capture::TakeSpec s = specs.front();
+  s.max_frames = 150;
+  const capture::Take take(s, dir);
+  std::vector<cv::Mat> clip(60);
+  std::vector<Frame> truth;
+  for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
+  const Registration reg = register_markers(clip, &capture::layout(), 0);
+  EXPECT_EQ(named_right(reg, capture::layout(), truth), int(capture::kMarkerCount));
+  EXPECT_EQ(reg.profile.layout(), capture::layout());
+  MarkerDetector det(reg.profile);
+  capture::Scorer scorer;
+  cv::Mat bgr;
+  for (std::size_t i = 0; i < take.frames(); ++i) {
+    const capture::FrameTruth t = take.render(i, bgr);
+    const auto& res =
+        det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)));
+    Frame f(res.size());
+    for (std::size_t k = 0; k < res.size(); ++k)
+      if (res[k].visible) f.markers[k] = Marker::at(res[k].x, res[k].y);
+    scorer.frame(t, f);
+  }
+  const capture::Score sc = scorer.score();
+  std::printf("suggest then markertrack, %s: %s\n", s.name().c_str(), sc.summary().c_str());
+  EXPECT_GE(sc.found_rate(), 0.995);
+  EXPECT_EQ(sc.swaps, 0);
+}
