@@ -195,10 +195,23 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     small.convertTo(small, CV_32F);
     if (t == 0) cv::createHanningWindow(window, small.size(), CV_32F);
     if (t > 0) {
-      // Against the first frame (no drift from adding up small errors); shifts under half a
-      // pixel are the estimate's noise.
+      // Against the first frame (no drift from adding up small errors). The estimate is taken
+      // only when the still blobs agree: more blobs of this frame lie where a blob of the first
+      // frame of their colour lay, moved by it, than unmoved (the figure's motion can pull it).
       const cv::Point2d d = 2.0 * cv::phaseCorrelate(prev_grey, small, window);
-      cam[t] = std::hypot(d.x, d.y) < 0.5 ? cv::Point2d(0, 0) : d;
+      auto support = [&](cv::Point2d sh) {
+        int k = 0;
+        for (const Blob& b : blobs[t])
+          for (const Blob& a : blobs[0])
+            if (std::abs(hue_diff(a.hue, b.hue)) < 8 &&
+                std::hypot(b.x - sh.x - a.x, b.y - sh.y - a.y) < 1.0) {
+              ++k;
+              break;
+            }
+        return k;
+      };
+      const bool moved = std::hypot(d.x, d.y) >= 0.5 && support(d) > support({0, 0}) + 1;
+      cam[t] = moved ? d : cv::Point2d(0, 0);
     } else {
       prev_grey = small;
     }
