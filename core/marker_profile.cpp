@@ -42,7 +42,7 @@ double number(const std::string& file, const YAML::Node& n, const std::string& w
     if (!std::isfinite(v)) fail(file, n, what + ": expected a finite number");
     return v;
   } catch (const YAML::Exception&) {
-    fail(file, n, what + ": expected a number, got '" + n.Scalar() + "'");
+    fail(file, n, what + ": expected a number, got '" + printable_excerpt(n.Scalar()) + "'");
   }
 }
 

@@ -127,6 +127,13 @@ TEST(YamlFile, AKeyThatIsNotANameIsRefusedWithItsPlace) {
   EXPECT_EQ(error_of([] { mimic::MarkerProfile::parse("\"a\\nb\": 1\n", "m.yaml"); }),
             "m.yaml:1:1: profile: unknown key 'a\\x0ab' (expected one of markers, bones, adapt, "
             "frame-height)");
+  // And a number holding a newline (make fuzz, profiles, third run).
+  EXPECT_EQ(error_of([] {
+              mimic::MarkerProfile::parse(
+                  "markers:\n  - name: a\n    hsv: {h: [0, 20], s: [0.4, 1], v: [\"0\\n1\", 1]}\n",
+                  "m.yaml");
+            }),
+            "m.yaml:3:40: marker 'a': hsv.v: expected a number, got '0\\x0a1'");
 }
 
 // A directory as a profile or layout said "must be a mapping" / "the file is empty".
