@@ -1,5 +1,5 @@
 # The humanoid figure's 11 markers (core/humanoid.hpp, kMarkers): markertrack's default profile.
-# Generated from mimic::default_marker_profile(); tests/core/test_track_profile.cpp checks they agree.
+# Generated from mimic::default_marker_profile(); tests/core/test_marker_profile.cpp checks they agree.
 # mimic marker profile (docs/formats.md, "Marker profiles")
 adapt: 0.05
 frame-height: 480

@@ -1,5 +1,6 @@
-// Shared helpers of the tests/core/test_ipca_*.cpp files: synthetic sequences with a known
-// structure and a batch PCA reference (all samples kept, decomposed directly).
+// Shared helpers of the tests/core/test_ipca_*.cpp and test_model_file*.cpp files: synthetic
+// sequences with a known structure and a batch PCA reference (all samples kept, decomposed
+// directly).
 #pragma once
 
 #include <Eigen/Eigenvalues>

@@ -457,7 +457,7 @@ TEST(IpcaForgetting, MergeOfEveryMethodAndUpdateKeepsEachSampleItsOwnAge) {
 
 // The model file holds the paper's update and the printed criterion 2 ("PCA " record v2): a saved
 // model loads with them and learns on exactly as the saved one does (every mode:
-// tests/core/test_model_records.cpp).
+// tests/core/test_model_file_records.cpp).
 TEST(IpcaPaperUpdate, SaveKeepsThePapersUpdateAndCriterionForm) {
   Generator g(8, 4, 3, 220);
   Config c = base(Method::incremental_online, OnlineUpdate::reconstructed, 2);

@@ -1,6 +1,6 @@
 // The one YAML loader (core/yaml_file.hpp): duplicate keys refused with file:line:column in every
-// YAML file mimic reads (robot and marker profiles, layouts here; pipelines in test_run_validate),
-// and bytes that are not text refused before YAML sees them.
+// YAML file mimic reads (robot and marker profiles, layouts here; pipelines in
+// test_cmd_run_validate), and bytes that are not text refused before YAML sees them.
 #include <gtest/gtest.h>
 
 #include "core/base/error.hpp"
