@@ -1,7 +1,7 @@
 # The humanoid figure's 11 markers and 10 bones (core/humanoid.hpp): markertrack's default profile.
 # The bones make what is tracked draw as a stick figure (skeletonrender) and keep identities by
 # the figure's geometry (markertrack).
-# Generated from mimic::default_marker_profile(); tests/core/test_track_profile.cpp checks they agree.
+# Generated from mimic::default_marker_profile(); tests/core/test_marker_profile.cpp checks they agree.
 # mimic marker profile (docs/formats.md, "Marker profiles")
 adapt: 0.05
 frame-height: 480
