@@ -78,6 +78,15 @@ class Ipca : public mimic_test::ElementTest {
     const auto e = errors(true);
     return e.empty() ? "" : e.front();
   }
+  // Ends this run (the harness owns the element) and makes a fresh ipca on the same bus whose
+  // model-location is `model`.
+  void fresh_element_loading(const std::string& model) {
+    gst_harness_teardown(h_);
+    h_ = nullptr;
+    element_ = gst_element_factory_make("ipca", nullptr);
+    gst_element_set_bus(element_, bus_);
+    g_object_set(element_, "model-location", model.c_str(), nullptr);
+  }
   void train(int per_class, std::mt19937& rng, int& index) {
     for (int r = 0; r < per_class; ++r)
       for (int c = 0; c < 3; ++c) {
@@ -299,14 +308,8 @@ TEST_F(Ipca, ModelSavedAtEosAndLoadedBack) {
   for (const auto& e : std::filesystem::directory_iterator(dir))
     EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos)
         << "temporary file left: " << e.path();
-  gst_harness_teardown(h_);
-  h_ = nullptr;
-  element_ = nullptr;
-
   // A fresh element loads it and classifies without any training.
-  element_ = gst_element_factory_make("ipca", nullptr);
-  gst_element_set_bus(element_, bus_);
-  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  fresh_element_loading(path);
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
   start();
   gint k = 0;
@@ -390,14 +393,8 @@ TEST_F(Ipca, OnlineUpdateReconstructedIsCoresPaperUpdate) {
   ASSERT_EQ(gb.cols(), pb.cols());
   for (Eigen::Index j = 0; j < gb.cols(); ++j)  // eigenvectors up to their sign
     EXPECT_GT(std::abs(gb.col(j).dot(pb.col(j))), 1.0 - 1e-9) << "eigen behaviour " << j;
-  gst_harness_teardown(h_);
-  h_ = nullptr;
-  element_ = nullptr;
-
   // The saved model's configuration wins over a fresh element's online-update=exact.
-  element_ = gst_element_factory_make("ipca", nullptr);
-  gst_element_set_bus(element_, bus_);
-  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  fresh_element_loading(path);
   gst_util_set_object_arg(G_OBJECT(element_), "online-update", "exact");
   start();
   GstBuffer* out = roundtrip(stream[0], 100);
