@@ -207,7 +207,8 @@ MarkerProfile MarkerProfile::parse(std::string_view text, const std::string& fil
     if (!n["name"] || !n["name"].IsScalar()) fail(file, n, "marker: missing 'name'");
     m.name = n["name"].Scalar();
     if (!Layout::valid_name(m.name))
-      fail(file, n["name"], "marker name '" + m.name + "' is not made of [A-Za-z0-9_.]");
+      fail(file, n["name"],
+           "marker name '" + printable_excerpt(m.name) + "' is not made of [A-Za-z0-9_.]");
     if (!seen.insert(m.name).second)
       fail(file, n["name"], "marker name '" + m.name + "' appears twice");
     const std::string where = "marker '" + m.name + "'";

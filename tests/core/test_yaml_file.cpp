@@ -134,6 +134,14 @@ TEST(YamlFile, AKeyThatIsNotANameIsRefusedWithItsPlace) {
                   "m.yaml");
             }),
             "m.yaml:3:40: marker 'a': hsv.v: expected a number, got '0\\x0a1'");
+  // And a marker name holding a newline (make fuzz, profiles, session 7's 600 s run).
+  EXPECT_EQ(
+      error_of([] {
+        mimic::MarkerProfile::parse(
+            "markers:\n  - name: \"a\\nb\"\n    hsv: {h: [0, 20], s: [0.4, 1], v: [0.3, 1]}\n",
+            "m.yaml");
+      }),
+      "m.yaml:2:11: marker name 'a\\x0ab' is not made of [A-Za-z0-9_.]");
 }
 
 // A directory as a profile or layout said "must be a mapping" / "the file is empty".

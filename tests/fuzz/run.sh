@@ -33,9 +33,10 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "$findings"
   log="$build/fuzz-$t.log"
   # GLib is built without frame pointers: only the slow unwinder sees past g_malloc to the caller a
-  # suppression names (lsan_suppressions.txt), so the target that calls GStreamer uses it.
+  # suppression names (lsan_suppressions.txt), so the target that calls GStreamer uses it, with
+  # stacks deeper than the default 30 frames (a leak in GStreamer's caps parser is reported deeper).
   unwind=""
-  [ "$t" = payloads ] && unwind=":fast_unwind_on_malloc=0"
+  [ "$t" = payloads ] && unwind=":fast_unwind_on_malloc=0:malloc_context_size=128"
   ASAN_OPTIONS="detect_leaks=1:abort_on_error=1$unwind" \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     LSAN_OPTIONS=suppressions="$src/lsan_suppressions.txt" \
