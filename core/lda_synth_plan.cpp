@@ -74,11 +74,18 @@ std::vector<BlendSpec> parse_blends(const std::string& text) {
   return blends;
 }
 
+namespace {
+// Both criteria choose `count` of the learned behaviours.
+void require_select_count(std::size_t count, std::size_t classes) {
+  if (count > classes)
+    throw Error("select-count=" + std::to_string(count) + " but only " + std::to_string(classes) +
+                " behaviours were learned");
+}
+}  // namespace
+
 std::vector<SubsetScore> choose_behaviours(const ClassScalars& scalars, std::size_t count,
                                            std::size_t top) {
-  if (count > scalars.classes())
-    throw Error("select-count=" + std::to_string(count) + " but only " +
-                std::to_string(scalars.classes()) + " behaviours were learned");
+  require_select_count(count, scalars.classes());
   RankOptions ro;
   ro.top = top;
   return rank_subsets(scalars, count, ro);
@@ -333,9 +340,7 @@ Programme SynthSession::configured(std::optional<SynthChoice>* choice) {
     const ClassScalars sc = ClassScalars::from_model(model_);
     std::vector<SubsetScore> ranking;
     if (o_.criterion == ChoiceCriterion::kDeterminant) {
-      if (o_.select_count > sc.classes())
-        throw Error("select-count=" + std::to_string(o_.select_count) + " but only " +
-                    std::to_string(sc.classes()) + " behaviours were learned");
+      require_select_count(o_.select_count, sc.classes());
       if (!model_.options().keep_scatter)
         throw Error("criterion=determinant needs each class's scatter matrix, but the model" +
                     (o_.model_location.empty() ? std::string() : " \"" + o_.model_location + "\"") +
