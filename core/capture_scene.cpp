@@ -1025,6 +1025,7 @@ struct Take::Impl {
     ft.time = t[i];
     ft.bump = bump[i] != 0;
     ft.dropped_before = dropped[i];
+    ft.camera_x = cam[i].x, ft.camera_y = cam[i].y;
     const Figure f = figure(t[i], cam[i]);
     for (std::size_t k = 0; k < kMarkerCount; ++k) {
       MarkerTruth m;

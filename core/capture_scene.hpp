@@ -114,6 +114,9 @@ struct FrameTruth {
   bool bump = false;       // the camera was bumped (60-90 px) just before this frame
   int dropped_before = 0;  // frames dropped just before this one
   double max_move = 0;     // largest move of a marker since the previous frame, px
+  // The camera's shift (bumps and shake): a still point of the room drawn at (x, y) in the take's
+  // first frame is drawn at (x + camera_x - first camera_x, ...) here.
+  double camera_x = 0, camera_y = 0;
   // As a mimic::Frame of the layout: visible markers at their centres, the others missing.
   Frame frame() const;
 };

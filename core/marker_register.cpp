@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <numbers>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
@@ -128,6 +127,135 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
   }
 }
 
+// The camera's shift (bumps of any size, shake) from the still blobs. A shift moves every still
+// blob by the same offset, so the offsets between like blobs (one colour, one size) of two frames
+// pile up at the camera's shift while the figure's markers spread theirs. Phase correlation of the
+// whole image is no good here: a pixel and more off on noise, lighting drift and the figure's
+// motion, and tens of pixels off on stripes (a period's alias) or when the figure dominates a
+// plain room.
+bool alike(const Blob& a, const Blob& b) {
+  return a.pale == b.pale && std::abs(hue_diff(a.hue, b.hue)) < 8 && std::abs(a.r - b.r) < 1.5;
+}
+// The densest offset from `ref`'s blobs to `now`'s: a 1-px grid, each cell counting its 3x3
+// neighbourhood.
+cv::Point2d densest_offset(const std::vector<Blob>& ref, const std::vector<Blob>& now) {
+  std::map<std::pair<long, long>, int> cells;
+  for (const Blob& b : now)
+    for (const Blob& a : ref)
+      if (alike(a, b)) ++cells[{std::lround(b.x - a.x), std::lround(b.y - a.y)}];
+  cv::Point2d best_at(0, 0);
+  int best = 0;
+  for (const auto& [c, n] : cells) {
+    int k = 0;
+    for (long dy = -1; dy <= 1; ++dy)
+      for (long dx = -1; dx <= 1; ++dx)
+        if (auto it = cells.find({c.first + dx, c.second + dy}); it != cells.end()) k += it->second;
+    if (k > best) best = k, best_at = {double(c.first), double(c.second)};
+  }
+  return best_at;
+}
+// How many of `now`'s blobs the shift `sh` puts within `tol` px of a like blob of `ref`, and
+// (`mean`) their mean offset.
+int shift_support(const std::vector<Blob>& ref, const std::vector<Blob>& now, cv::Point2d sh,
+                  double tol, cv::Point2d* mean = nullptr) {
+  int k = 0;
+  cv::Point2d sum(0, 0);
+  for (const Blob& b : now) {
+    double bd = tol;
+    cv::Point2d off;
+    for (const Blob& a : ref) {
+      if (!alike(a, b)) continue;
+      const double e = std::hypot(b.x - sh.x - a.x, b.y - sh.y - a.y);
+      if (e < bd) bd = e, off = {b.x - a.x, b.y - a.y};
+    }
+    if (bd < tol) ++k, sum += off;
+  }
+  if (mean && k) *mean = sum / double(k);
+  return k;
+}
+// How unlike frame `now` is to frame `first` moved by `sh` (rounded to a pixel): the mean of the
+// grey levels' absolute differences, each cut at 24 (what the figure, noise and lighting add),
+// on a 4-px grid of the pixels both frames see. The room is most of the frame, so the camera's
+// shift makes the frames less unlike than no shift; a layer of specks moving alone (noise) or the
+// figure moving as a whole does not.
+double unlike(const cv::Mat& first, const cv::Mat& now, cv::Point2d sh) {
+  const int dx = int(std::lround(sh.x)), dy = int(std::lround(sh.y));
+  double sum = 0;
+  long n = 0;
+  for (int y = std::max(0, dy); y < std::min(now.rows, first.rows + dy); y += 4) {
+    const uchar* a = first.ptr<uchar>(y - dy);
+    const uchar* b = now.ptr<uchar>(y);
+    for (int x = std::max(0, dx); x < std::min(now.cols, first.cols + dx); x += 4)
+      sum += std::min(24.0, std::fabs(double(b[x]) - double(a[x - dx]))), ++n;
+  }
+  return n ? sum / double(n) : kInf;
+}
+
+// Per frame, the shift against the first frame. The camera is taken to have kept still since the
+// previous frame unless the blobs say otherwise:
+//  - against the first frame (no drift): a candidate (the densest offset against the first frame,
+//    or the previous shift plus the densest offset against the previous frame) that puts more
+//    blobs on like blobs of the first frame than the figure has markers (`figure`; so the figure
+//    moving as a whole cannot pass for the camera) and clearly more than the previous shift
+//    does; the shift taken (also the previous one) is refined to the mean offset of those blobs;
+//  - failing that (a plain room, the figure's markers the only blobs), a jump: the densest offset
+//    against the previous frame, when it is longer than the blob tracks can follow (20 px) and
+//    moves at least half the figure's markers alike (a jump moves everything; the chance
+//    coincidences of noise specks and of the figure's own colours do not reach that), clearly more
+//    blobs than no motion does. A plain room's shake (a few px) is left in:
+//    the tracks follow it, and it cannot be told from the figure's own motion there;
+// and in both cases the room must agree (`unlike`).
+std::vector<cv::Point2d> camera_shifts(const std::vector<std::vector<Blob>>& blobs,
+                                       const std::vector<cv::Mat>& grey, std::size_t figure) {
+  const std::size_t T = blobs.size();
+  std::vector<cv::Point2d> cam(T, cv::Point2d(0, 0));
+  constexpr double kTol = 1.0, kFigure = 3.0, kJump = 20;
+  const int still_bar = std::max(3, int(figure) + 1), jump_bar = std::max(3, int(figure + 1) / 2);
+  auto clearly_more = [](int k, int than) { return k > than + std::max(2, than / 2); };
+  // Only blobs that persist: a like blob within 6 px in the frame before or after (a still thing
+  // under shake, a marker), not a speck of camera noise, which comes and goes.
+  std::vector<std::vector<Blob>> kept(T);
+  for (std::size_t t = 0; t < T; ++t)
+    for (const Blob& b : blobs[t]) {
+      bool persists = T == 1;
+      for (std::size_t u : {t - 1, t + 1}) {
+        if (u >= T) continue;  // t - 1 wraps for t == 0
+        for (const Blob& c : blobs[u])
+          if (alike(b, c) && std::hypot(b.x - c.x, b.y - c.y) < 6) persists = true;
+      }
+      if (persists) kept[t].push_back(b);
+    }
+  for (std::size_t t = 1; t < T; ++t) {
+    const auto &first = kept[0], &prev = kept[t - 1], &now = kept[t];
+    const cv::Point2d still = cam[t - 1], step = densest_offset(prev, now);
+    const cv::Point2d cands[] = {still, still + step, densest_offset(first, now)};
+    int s0[3];
+    for (int i = 0; i < 3; ++i) s0[i] = shift_support(first, now, cands[i], kTol);
+    const double u_still = unlike(grey[0], grey[t], still);
+    auto room_agrees = [&](cv::Point2d c) { return unlike(grey[0], grey[t], c) < u_still; };
+    int pick = 0;
+    for (int i = 1; i < 3; ++i)
+      if (clearly_more(s0[i], s0[0]) && s0[i] > s0[pick] && room_agrees(cands[i])) pick = i;
+    cam[t] = still;
+    if (s0[pick] >= still_bar) {
+      cv::Point2d m = cands[pick];
+      shift_support(first, now, cands[pick], kTol, &m);
+      shift_support(first, now, m, kTol, &m);
+      cam[t] = m;
+    } else if (std::hypot(step.x, step.y) > kJump) {
+      // The figure moves on between the frames: matched within kFigure px.
+      const int k = shift_support(prev, now, step, kFigure);
+      if (k >= jump_bar && clearly_more(k, shift_support(prev, now, {0, 0}, kFigure)) &&
+          room_agrees(still + step)) {
+        cv::Point2d m = step;
+        shift_support(prev, now, step, kFigure, &m);
+        cam[t] = still + m;
+      }
+    }
+  }
+  return cam;
+}
+
 struct Obs {
   bool seen = false;
   Blob b;
@@ -169,16 +297,15 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
                   " is not an 8-bit BGR image of the first frame's size");
   const std::size_t T = frames.size();
 
-  // Blobs of every frame, and the camera's motion (phase correlation of consecutive frames at half
-  // size; the still background dominates the figure).
+  // Blobs of every frame, and the camera's motion.
   std::vector<std::vector<Blob>> blobs(T);
-  std::vector<cv::Point2d> cam(T);
-  cv::Mat prev_grey, window;
+  std::vector<cv::Mat> grey(T);
   const bool pale_on = o.pale_value > 0 && o.pale_value < 1;
   for (std::size_t t = 0; t < T; ++t) {
     cv::Mat f, hsv;
     frames[t].convertTo(f, CV_32F, 1.0 / 255);
     cv::cvtColor(f, hsv, cv::COLOR_BGR2HSV);
+    cv::cvtColor(frames[t], grey[t], cv::COLOR_BGR2GRAY);
     cv::Mat sat, pale;
     cv::inRange(hsv, cv::Scalar(0, o.min_saturation, o.min_value), cv::Scalar(361, 1.01, 1.01),
                 sat);
@@ -189,33 +316,8 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       pale &= ~sat;
       find_blobs(hsv, pale, true, o, blobs[t]);
     }
-    cv::Mat grey, small;
-    cv::cvtColor(frames[t], grey, cv::COLOR_BGR2GRAY);
-    cv::pyrDown(grey, small);
-    small.convertTo(small, CV_32F);
-    if (t == 0) cv::createHanningWindow(window, small.size(), CV_32F);
-    if (t > 0) {
-      // Against the first frame (no drift from adding up small errors). The estimate is taken
-      // only when the still blobs agree: more blobs of this frame lie where a blob of the first
-      // frame of their colour lay, moved by it, than unmoved (the figure's motion can pull it).
-      const cv::Point2d d = 2.0 * cv::phaseCorrelate(prev_grey, small, window);
-      auto support = [&](cv::Point2d sh) {
-        int k = 0;
-        for (const Blob& b : blobs[t])
-          for (const Blob& a : blobs[0])
-            if (std::abs(hue_diff(a.hue, b.hue)) < 8 &&
-                std::hypot(b.x - sh.x - a.x, b.y - sh.y - a.y) < 1.0) {
-              ++k;
-              break;
-            }
-        return k;
-      };
-      const bool moved = std::hypot(d.x, d.y) >= 0.5 && support(d) > support({0, 0}) + 1;
-      cam[t] = moved ? d : cv::Point2d(0, 0);
-    } else {
-      prev_grey = small;
-    }
   }
+  const std::vector<cv::Point2d> cam = camera_shifts(blobs, grey, layout ? layout->size() : count);
 
   // Follow the blobs: nearest compatible blob to each track's prediction, closest pairs first.
   std::vector<Track> tracks;
@@ -277,6 +379,7 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
   // What each track is.
   Registration out;
   out.frames = T;
+  out.camera = cam;
   std::vector<std::size_t> idx;  // tracks considered
   for (std::size_t i = 0; i < tracks.size(); ++i) {
     const Track& tr = tracks[i];

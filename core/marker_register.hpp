@@ -3,7 +3,9 @@
 //
 // The clip's idea: the figure moves, the clutter does not. Round colour blobs (saturated ones, and
 // pale bright ones) are found in every frame and followed through the clip, with the camera's
-// own motion (bumps, shake) taken out by phase correlation against the previous frame. Each
+// own motion (bumps, shake) taken out: the offset that puts the most lasting blobs of a frame on
+// like blobs of the first frame, more than the figure has markers (the room's still things), or,
+// in a plain room, a jump that moves the figure's markers alike (marker_register.cpp). Each
 // followed blob (a track) has a presence, a motion, a colour and a size; every two tracks have
 // the spread of the distance between them. Then:
 //  - with a layout (names and bones), the markers are named by the figure's geometry: the layout's
@@ -66,9 +68,11 @@ struct Registration {
   std::vector<std::size_t> kept;  // profile.markers[i] came from tracks[kept[i]]
   std::vector<std::string> missing;  // layout markers no track was found for (not in the profile)
   std::size_t frames = 0;            // frames of the clip used
-  int colours = 0;                   // distinct colour windows in the profile
-  double cost = 0;                   // the naming's cost (layout mode)
-  bool search_exhausted = false;     // the naming search hit max_search (best so far taken)
+  // Per frame, the camera's shift against the first frame (what a still point moved by), px.
+  std::vector<cv::Point2d> camera;
+  int colours = 0;                // distinct colour windows in the profile
+  double cost = 0;                // the naming's cost (layout mode)
+  bool search_exhausted = false;  // the naming search hit max_search (best so far taken)
 };
 
 // `frames`: the clip, 8-bit BGR, all of one size (two frames at least; one frame works, without

@@ -251,6 +251,35 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
              std::to_string(reg.colours) + " colours";
     if (!wrong.empty()) r.note += ", wrong:" + wrong;
     for (const auto& miss : reg.missing) r.note += ", missing " + miss;
+    // --diag: the camera's estimated shift against the truth, and the tracks that lie on each
+    // marker where they were first seen (presence, motion).
+    if (g_diag > 0) {
+      double worst = 0, sum = 0;
+      std::size_t at = 0;
+      for (std::size_t i = 0; i < clip.size(); ++i) {
+        const double e = std::hypot(reg.camera[i].x - (truth[i].camera_x - truth[0].camera_x),
+                                    reg.camera[i].y - (truth[i].camera_y - truth[0].camera_y));
+        sum += e;
+        if (e > worst) worst = e, at = i;
+      }
+      std::fprintf(stderr, "    camera shift error: mean %.2f px, worst %.2f px (frame %zu)\n",
+                   sum / double(clip.size()), worst, at);
+      const Layout& l = capture::layout();
+      for (std::size_t j = 0; j < l.size(); ++j) {
+        std::string on;
+        for (const ClipTrack& t : reg.tracks) {
+          const capture::MarkerTruth& m = truth[t.first].markers[j];
+          if (std::hypot(t.x0 - m.x, t.y0 - m.y) > std::max(3.0, m.radius)) continue;
+          char buf[160];
+          std::snprintf(buf, sizeof buf, " [from %zu present %.2f motion %.1f hue %.0f r %.1f%s%s]",
+                        t.first, t.presence, t.motion, t.hue, t.radius, t.pale ? " pale" : "",
+                        t.name.empty() ? "" : (" = " + t.name).c_str());
+          on += buf;
+        }
+        std::fprintf(stderr, "    %s:%s\n", l.names()[j].c_str(),
+                     on.empty() ? " no track" : on.c_str());
+      }
+    }
     if (reg.search_exhausted) r.note += ", search exhausted";
   } else {
     profile = capture::take_profile(take);

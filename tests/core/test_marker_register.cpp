@@ -218,3 +218,45 @@ TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
   EXPECT_GE(sc.found_rate(), 0.995);
   EXPECT_EQ(sc.swaps, 0);
 }
+
+// The camera's shift that registration takes out (Registration::camera) against the truth, on
+// development takes of the capture benchmark: a cluttered room with every condition (shake, a
+// 60-90 px bump, noise, lighting drift, blur), and a plain room (no still blob) with bumps only.
+// Phase correlation, used before, was pixels off under shake and tens of pixels off on the
+// clutter's stripes; with it every marker of these takes was named wrong.
+TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
+  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+  if (!std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << dir
+                 << " (the capture benchmark draws their motion)";
+  auto specs =
+      capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+  // s03's first 90 frames hold a bump.
+  capture::TakeSpec s = specs.at(1);
+  s.max_frames = 90;
+  for (const char* cond : {"all", "jumps"}) {
+    s.conditions = capture::Conditions::parse(cond);
+    const capture::Take take(s, dir);
+    std::vector<cv::Mat> clip(take.frames());
+    std::vector<capture::FrameTruth> truth;
+    bool bumped = false;
+    for (std::size_t i = 0; i < clip.size(); ++i) {
+      truth.push_back(take.render(i, clip[i]));
+      bumped = bumped || truth.back().bump;
+    }
+    ASSERT_TRUE(bumped) << cond << ": the clip should hold a bump";
+    const Registration reg = register_markers(clip, &capture::layout(), 0);
+    ASSERT_EQ(reg.camera.size(), clip.size());
+    double sum = 0, worst = 0;
+    for (std::size_t i = 0; i < clip.size(); ++i) {
+      const double e = std::hypot(reg.camera[i].x - (truth[i].camera_x - truth[0].camera_x),
+                                  reg.camera[i].y - (truth[i].camera_y - truth[0].camera_y));
+      sum += e, worst = std::max(worst, e);
+    }
+    const double mean = sum / double(clip.size());
+    std::printf("%s: camera shift error mean %.3f px, worst %.3f px\n", cond, mean, worst);
+    EXPECT_LE(mean, 0.3) << cond;
+    // In the plain room the figure's own motion between frames limits the jump's estimate.
+    EXPECT_LE(worst, 2.5) << cond;
+  }
+}
