@@ -61,22 +61,13 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_BEHAVIOUR_OVERLAY (gst_behaviour_overlay_get_type())
-G_DECLARE_FINAL_TYPE(GstBehaviourOverlay, gst_behaviour_overlay, GST, BEHAVIOUR_OVERLAY,
-                     GstAggregator)
-
-struct _GstBehaviourOverlay {
-  GstAggregator parent;
+// The streaming thread is the aggregator's src task.
+struct _GstBehaviourOverlay : mimic::gst::Instance<GstAggregator, State, Settings> {
   GstAggregatorPad* video;
   GstAggregatorPad* decisions;  // object lock; nullptr until requested
-  Settings* settings;           // object lock
-  State* state;                 // streaming thread (the aggregator's src task)
 };
-
-G_DEFINE_TYPE(GstBehaviourOverlay, gst_behaviour_overlay, GST_TYPE_AGGREGATOR)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(behaviouroverlay, "behaviouroverlay", GST_RANK_NONE,
-                                      GST_TYPE_BEHAVIOUR_OVERLAY, mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstBehaviourOverlay>;
+MIMIC_ELEMENT(GstBehaviourOverlay, gst_behaviour_overlay, BEHAVIOUR_OVERLAY, GstAggregator,
+              GST_TYPE_AGGREGATOR, behaviouroverlay, "behaviouroverlay")
 
 static GstStaticPadTemplate video_template = GST_STATIC_PAD_TEMPLATE(
     "video", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(MIMIC_OVERLAY_VIDEO_CAPS));
@@ -284,8 +275,7 @@ static gboolean gst_behaviour_overlay_sink_event(GstAggregator* agg, GstAggregat
   auto* self = GST_BEHAVIOUR_OVERLAY(agg);
   if (pad == self->video) {
     if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS) {
-      GstCaps* caps = nullptr;
-      gst_event_parse_caps(event, &caps);
+      GstCaps* caps = mimic::gst::caps_of(event);
       GstVideoInfo info;
       const bool ok = gst_video_info_from_caps(&info, caps);
       const GstVideoFormat f = ok ? GST_VIDEO_INFO_FORMAT(&info) : GST_VIDEO_FORMAT_UNKNOWN;
@@ -406,12 +396,15 @@ static void gst_behaviour_overlay_finalize_also(GstBehaviourOverlay* self) {
 }
 
 static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
-  auto* gobject_class = G_OBJECT_CLASS(klass);
   auto* element_class = GST_ELEMENT_CLASS(klass);
   auto* agg_class = GST_AGGREGATOR_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(behaviouroverlay_debug, "behaviouroverlay", 0, "mimic behaviour overlay");
-  Life::class_init(klass, gst_behaviour_overlay_finalize_also);
-  properties().install(gobject_class, behaviouroverlay_debug, Life::settings_of);
+  Life::class_init(klass,
+                   {&behaviouroverlay_debug, "mimic behaviour overlay", "Behaviour overlay",
+                    "Filter/Editor/Video",
+                    "Draws on a video the tracked stick figure, the stream time and, from ipca's "
+                    "decisions on a second pad, the behaviour decided over the frames it covers"},
+                   gst_behaviour_overlay_finalize_also);
+  Life::install(klass, properties());
   using mimic::gst::guard;
   element_class->release_pad = guard<gst_behaviour_overlay_release_pad, "release_pad">;
   agg_class->aggregate = guard<gst_behaviour_overlay_aggregate, "aggregate">;
@@ -428,11 +421,6 @@ static void gst_behaviour_overlay_class_init(GstBehaviourOverlayClass* klass) {
   gst_element_class_add_static_pad_template_with_gtype(element_class, &decisions_template,
                                                        GST_TYPE_AGGREGATOR_PAD);
   gst_element_class_add_static_pad_template(element_class, &src_template);
-  gst_element_class_set_static_metadata(
-      element_class, "Behaviour overlay", "Filter/Editor/Video",
-      "Draws on a video the tracked stick figure, the stream time and, from ipca's decisions on a "
-      "second pad, the behaviour decided over the frames it covers",
-      MIMIC_AUTHOR);
 }
 
 static void gst_behaviour_overlay_init(GstBehaviourOverlay* self) {

@@ -33,20 +33,12 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_DECISION_ENC (gst_decision_enc_get_type())
-G_DECLARE_FINAL_TYPE(GstDecisionEnc, gst_decision_enc, GST, DECISION_ENC, GstElement)
-
-struct _GstDecisionEnc {
-  GstElement parent;
+struct _GstDecisionEnc : mimic::gst::Instance<GstElement, State> {
   GstPad* sinkpad;
   GstPad* srcpad;
-  State* state;  // the streaming thread
 };
-
-G_DEFINE_TYPE(GstDecisionEnc, gst_decision_enc, GST_TYPE_ELEMENT)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(decisionenc, "decisionenc", GST_RANK_NONE,
-                                      GST_TYPE_DECISION_ENC, mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstDecisionEnc>;
+MIMIC_ELEMENT(GstDecisionEnc, gst_decision_enc, DECISION_ENC, GstElement, GST_TYPE_ELEMENT,
+              decisionenc, "decisionenc")
 
 namespace {
 
@@ -141,24 +133,18 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
 }  // namespace
 
 static void gst_decision_enc_class_init(GstDecisionEncClass* klass) {
-  auto* element_class = GST_ELEMENT_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(decisionenc_debug, "decisionenc", 0, "mimic decisions CSV encoder");
-  Life::class_init(klass);
-  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
-  gst_element_class_set_static_metadata(
-      element_class, "Decisions CSV encoder", "Codec/Encoder/Metadata",
-      "Writes the decisions of a classifier (ipca) about a sequence stream as a CSV, one line per "
-      "decision as it is made: start,end,label,distance,margin,unknown[,true_label]",
-      MIMIC_AUTHOR);
-  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_CSV_CAPS);
+  Life::class_init(
+      klass,
+      {&decisionenc_debug, "mimic decisions CSV encoder", "Decisions CSV encoder",
+       "Codec/Encoder/Metadata",
+       "Writes the decisions of a classifier (ipca) about a sequence stream as a CSV, one line per "
+       "decision as it is made: start,end,label,distance,margin,unknown[,true_label]",
+       MIMIC_SEQUENCE_CAPS, MIMIC_CSV_CAPS});
+  GST_ELEMENT_CLASS(klass)->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
 }
 
 static void gst_decision_enc_init(GstDecisionEnc* self) {
   using mimic::gst::pad_guard;
-  Life::init(self);
-  self->sinkpad = mimic::gst::add_pad(
-      GST_ELEMENT(self), "sink",
-      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
-  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
+  Life::init(self,
+             {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
 }

@@ -7,6 +7,7 @@
 #include <system_error>
 
 #include "core/error.hpp"
+#include "elements/elements.hpp"
 
 GST_DEBUG_CATEGORY_STATIC(mimic_element_debug);
 #define GST_CAT_DEFAULT mimic_element_debug
@@ -163,6 +164,15 @@ std::optional<double> lateness_seconds(GstElement* element, const GstSegment& se
   const GstClockTime rt = gst_segment_to_running_time(&segment, GST_FORMAT_TIME, ts);
   if (!GST_CLOCK_TIME_IS_VALID(rt) || now < base) return std::nullopt;
   return (double(now - base) - double(rt)) / GST_SECOND;
+}
+
+void describe_element(gpointer klass, const char* name, const ElementInfo& info) {
+  GST_DEBUG_CATEGORY_INIT(*info.category, name, 0, info.debug);
+  auto* element_class = GST_ELEMENT_CLASS(klass);
+  gst_element_class_set_static_metadata(element_class, info.longname, info.classification,
+                                        info.description, MIMIC_AUTHOR);
+  if (info.sink) add_pad_template(element_class, "sink", GST_PAD_SINK, info.sink);
+  if (info.src) add_pad_template(element_class, "src", GST_PAD_SRC, info.src);
 }
 
 void add_pad_template(GstElementClass* klass, const char* name, GstPadDirection direction,

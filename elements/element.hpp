@@ -12,7 +12,11 @@
 //   reading()/writing()   name the property and the file a piece of work concerns, for that error.
 //   change_state()        start()/stop() for elements that have no such vfuncs (plain GstElement).
 //   Lifecycle<GstFoo>     the instance's Settings* and State*: made, dropped, finalized; the
-//                         default start/stop vfuncs and change_state.
+//                         default start/stop vfuncs and change_state; the class's debug
+//                         category, metadata and pad templates (ElementInfo), a plain
+//                         element's "sink" and "src" pads.
+//   Instance<Parent, ...> the instance struct's common part, and MIMIC_ELEMENT the GObject type,
+//                         its registration and `Life` (docs/architecture.md, step 2).
 //
 // The locking rule: Settings are guarded by the object lock (GST_OBJECT_LOCK; ObjectLock, copy());
 // State belongs to the streaming thread: made in start(), dropped in stop(), never touched by
@@ -73,15 +77,91 @@ T copy(gpointer object, const T& value) {
   return value;
 }
 
+// ---- pads --------------------------------------------------------------------------------------
+
+// An always pad template with caps from a caps string (elements/streams.hpp has them).
+void add_pad_template(GstElementClass* klass, const char* name, GstPadDirection direction,
+                      const char* caps);
+
+// The pad functions of add_pad() (nullptr: GStreamer's default), each through pad_guard<>.
+struct PadFunctions {
+  GstPadChainFunction chain = nullptr;
+  GstPadEventFunction event = nullptr;
+  GstPadQueryFunction query = nullptr;
+};
+// The pad `name` of a plain GstElement, made from its class's pad template of that name, with
+// these functions, and added to it; a src pad has fixed caps (the element sets them).
+//   self->sinkpad = add_pad(GST_ELEMENT(self), "sink", {.chain = pad_guard<chain, "chain">});
+GstPad* add_pad(GstElement* element, const char* name, const PadFunctions& functions = {});
+
+// ---- the element type --------------------------------------------------------------------------
+
+// The common part of every element's instance struct: the parent instance first (GObject's
+// layout), the Settings (the object lock; an element without properties leaves them out) and the
+// State (the streaming thread: made in start(), dropped in stop()). An element adds its own
+// fields (a plain GstElement its `GstPad* sinkpad; GstPad* srcpad;`):
+//   struct _GstFoo : mimic::gst::Instance<GstBaseTransform, State, Settings> {};
+// GObject allocates it zeroed and never runs a constructor: fields are plain data, set in init.
+template <class Parent, class State, class Settings = void>
+struct Instance {
+  Parent parent;
+  Settings* settings;
+  State* state;
+};
+template <class Parent, class State>
+struct Instance<Parent, State, void> {
+  Parent parent;
+  State* state;
+};
+
+// What gst-inspect-1.0 shows of an element class, and its debug category (named as the element),
+// in this order (the metadata's as gst_element_class_set_static_metadata() takes it):
+//   Life::class_init(klass, {&foo_debug, "mimic foo", "Foo", "Filter/Analyzer/Metadata",
+//                            "What foo does", MIMIC_SEQUENCE_CAPS, MIMIC_MARKERS_CAPS});
+struct ElementInfo {
+  GstDebugCategory** category;  // the file's GST_DEBUG_CATEGORY_STATIC, made by class_init
+  const char* debug;            // the debug category's description
+  const char* longname;         // "Long-name", "Klass" and "Description" (the author is
+  const char* classification;   // MIMIC_AUTHOR)
+  const char* description;
+  const char* sink = nullptr;  // the caps of the always pad "sink" (elements/streams.hpp), if any
+  const char* src = nullptr;   // the same for "src"
+};
+// Class init's common part: the debug category `name`, the metadata, the pad templates.
+void describe_element(gpointer klass, const char* name, const ElementInfo& info);
+
+void register_metas();  // elements/streams.hpp
+
+// The element type `Type` (G_DECLARE_FINAL_TYPE's `type_prefix` and `UPPER`: GST_UPPER() casts),
+// a final subclass of `Parent` (its GType `PARENT_GTYPE`), registered as the element `name` by
+// gst_element_register_<reg>() (elements/elements.hpp), and `Life`, its Lifecycle. It follows the
+// instance struct (`struct _Type : Instance<...>`); the file then defines type_prefix_class_init
+// (Life::class_init) and type_prefix_init (Life::init).
+#define MIMIC_ELEMENT(Type, type_prefix, UPPER, Parent, PARENT_GTYPE, reg, name)                \
+  G_DECLARE_FINAL_TYPE(Type, type_prefix, GST, UPPER, Parent)                                   \
+  G_DEFINE_TYPE(Type, type_prefix, PARENT_GTYPE)                                                \
+  namespace {                                                                                   \
+  constexpr char type_prefix##_element_name[] = name;                                           \
+  }                                                                                             \
+  GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(reg, type_prefix##_element_name, GST_RANK_NONE,         \
+                                        type_prefix##_get_type(), mimic::gst::register_metas()) \
+  using Life = mimic::gst::Lifecycle<Type, type_prefix##_element_name>;
+
 // ---- the lifecycle -----------------------------------------------------------------------------
 
-// What an element's instance owns, made and dropped in one place. The instance struct declares
+// What an element's instance owns, made and dropped in one place. The instance struct holds
 //   Settings* settings;  // the object lock (an element without properties may leave it out)
 //   State* state;        // the streaming thread: made in start(), dropped in stop()
-// and Lifecycle<GstFoo> does the rest:
-//   class_init(klass[, also])  finalize drops the State and the Settings (and calls `also` for
+// (Instance<Parent, State, Settings>) and Lifecycle<GstFoo, name> does the rest:
+//   class_init(klass, info[, also])
+//                              the debug category, metadata and pad templates of `info`;
+//                              finalize drops the State and the Settings (and calls `also` for
 //                              whatever else the element owns), then chains up;
+//   install(klass, properties[, accept, changed])
+//                              Properties<Settings>::install() with the element's category;
 //   init(self)                 in instance_init: default Settings, no State;
+//   init(self, sink, src)      the same, and a plain element's pads "sink" and "src" (add_pad);
+//   state_for(self, buffer)    a chain function's State (nullptr when stopped: flushing);
 //   make(self), adopt(self, st), drop(self)
 //                              start's and stop's work: a default State, a prepared one, none
 //                              (an element whose State is shared with another thread takes its
@@ -92,7 +172,7 @@ T copy(gpointer object, const T& value) {
 //                              start_element/stop_element (make/drop) unless the element passes
 //                              its own;
 //   settings_of(object)        the Settings, for Properties<Settings>::install().
-template <class Instance>
+template <class Instance, const char* name = nullptr>
 class Lifecycle {
   template <class I>
   struct SettingsOf {
@@ -111,20 +191,43 @@ class Lifecycle {
 
   static Instance* self(gpointer object) { return reinterpret_cast<Instance*>(object); }
 
-  static void class_init(gpointer klass, void (*also)(Instance*) = nullptr) {
+  static void class_init(gpointer klass, const ElementInfo& info,
+                         void (*also)(Instance*) = nullptr) {
+    static_assert(name != nullptr, "Lifecycle<Type, name> (MIMIC_ELEMENT)");
+    describe_element(klass, name, info);
+    category_ = *info.category;
     parent_ = g_type_class_peek_parent(klass);
     also_ = also;
     G_OBJECT_CLASS(klass)->finalize = finalize;
   }
+  template <class Table>
+  static void install(gpointer klass, const Table& properties,
+                      typename Table::Accept accept = nullptr,
+                      typename Table::Changed changed = nullptr) requires has_settings {
+    properties.install(G_OBJECT_CLASS(klass), category_, settings_of, accept, changed);
+  }
   static void init(Instance* self) {
     if constexpr (has_settings) self->settings = new Settings();
     self->state = nullptr;
+  }
+  static void init(Instance* self, const PadFunctions& sink, const PadFunctions& src = {}) {
+    init(self);
+    self->sinkpad = add_pad(GST_ELEMENT(self), "sink", sink);
+    self->srcpad = add_pad(GST_ELEMENT(self), "src", src);
   }
 
   static State& make(Instance* self) {
     drop(self);
     self->state = new State();
     return *self->state;
+  }
+  // The State a chain function works on; nullptr when the element is stopped (no State), and then
+  // the buffer is dropped and the chain returns GST_FLOW_FLUSHING:
+  //   State* st = Life::state_for(self, buf);
+  //   if (!st) return GST_FLOW_FLUSHING;
+  static State* state_for(Instance* self, GstBuffer* buffer) {
+    if (!self->state) gst_buffer_unref(buffer);
+    return self->state;
   }
   static void adopt(Instance* self, std::unique_ptr<State> state) {
     drop(self);
@@ -176,6 +279,7 @@ class Lifecycle {
 
   static inline gpointer parent_ = nullptr;
   static inline void (*also_)(Instance*) = nullptr;
+  static inline GstDebugCategory* category_ = nullptr;
 };
 
 // ---- the exception boundary --------------------------------------------------------------------
@@ -678,22 +782,7 @@ double running_seconds(const GstSegment& segment, GstClockTime ts);
 std::optional<double> lateness_seconds(GstElement* element, const GstSegment& segment,
                                        GstClockTime ts);
 
-// ---- pads, caps and states ---------------------------------------------------------------------
-
-// An always pad template with caps from a caps string (elements/streams.hpp has them).
-void add_pad_template(GstElementClass* klass, const char* name, GstPadDirection direction,
-                      const char* caps);
-
-// The pad functions of add_pad() (nullptr: GStreamer's default), each through pad_guard<>.
-struct PadFunctions {
-  GstPadChainFunction chain = nullptr;
-  GstPadEventFunction event = nullptr;
-  GstPadQueryFunction query = nullptr;
-};
-// The pad `name` of a plain GstElement, made from its class's pad template of that name, with
-// these functions, and added to it; a src pad has fixed caps (the element sets them).
-//   self->sinkpad = add_pad(GST_ELEMENT(self), "sink", {.chain = pad_guard<chain, "chain">});
-GstPad* add_pad(GstElement* element, const char* name, const PadFunctions& functions = {});
+// ---- caps and states ---------------------------------------------------------------------------
 
 // change_state for a plain GstElement: `start` before READY -> PAUSED activates the pads (false
 // after an element error fails the change), `stop` after PAUSED -> READY deactivated them (no
@@ -702,11 +791,18 @@ GstStateChangeReturn change_state(GstElement* element, GstStateChange transition
                                   GstElementClass* parent_class, bool (*start)(GstElement*),
                                   void (*stop)(GstElement*));
 
-template <class Instance>
+template <class Instance, const char* name>
 template <bool (*Start)(GstElement*), void (*Stop)(GstElement*)>
-GstStateChangeReturn Lifecycle<Instance>::change_state(GstElement* element,
-                                                       GstStateChange transition) {
+GstStateChangeReturn Lifecycle<Instance, name>::change_state(GstElement* element,
+                                                             GstStateChange transition) {
   return mimic::gst::change_state(element, transition, GST_ELEMENT_CLASS(parent_), Start, Stop);
+}
+
+// The caps of a CAPS event (owned by the event).
+inline GstCaps* caps_of(GstEvent* caps_event) {
+  GstCaps* caps = nullptr;
+  gst_event_parse_caps(caps_event, &caps);
+  return caps;
 }
 
 // Pushes a stream-start on `srcpad` when none was sent (the element's own stream id), then

@@ -82,24 +82,15 @@ hm::PerformerOptions performer_options(const Settings& s, double fps) {
 
 }  // namespace
 
-#define GST_TYPE_HUMANOID_SRC (gst_humanoid_src_get_type())
-G_DECLARE_FINAL_TYPE(GstHumanoidSrc, gst_humanoid_src, GST, HUMANOID_SRC, GstPushSrc)
-
-struct _GstHumanoidSrc {
-  GstPushSrc parent;
-  Settings* settings;           // the object lock
+struct _GstHumanoidSrc : mimic::gst::Instance<GstPushSrc, State, Settings> {
   GstClockTime frame_duration;  // the object lock: for the latency query (NONE before caps)
   // The object lock: frames the schedule holds (0 when endless or before caps), for the duration
   // query (a progress display's ETA).
   guint64 total_frames;
   gint fps_n, fps_d;  // the object lock: the frame rate of the caps (0/1 before)
-  State* state;       // the streaming thread
 };
-
-G_DEFINE_TYPE(GstHumanoidSrc, gst_humanoid_src, GST_TYPE_PUSH_SRC)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(humanoidsrc, "humanoidsrc", GST_RANK_NONE,
-                                      GST_TYPE_HUMANOID_SRC, mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstHumanoidSrc>;
+MIMIC_ELEMENT(GstHumanoidSrc, gst_humanoid_src, HUMANOID_SRC, GstPushSrc, GST_TYPE_PUSH_SRC,
+              humanoidsrc, "humanoidsrc")
 
 namespace {
 
@@ -401,20 +392,13 @@ GstFlowReturn fill(GstPushSrc* psrc, GstBuffer* buf) {
 
 static void gst_humanoid_src_class_init(GstHumanoidSrcClass* klass) {
   using mimic::gst::guard;
-  auto* gobject_class = G_OBJECT_CLASS(klass);
-  auto* element_class = GST_ELEMENT_CLASS(klass);
   auto* base_class = GST_BASE_SRC_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(humanoidsrc_debug, "humanoidsrc", 0, "mimic humanoid performer");
-
-  Life::class_init(klass);
-  properties().install(gobject_class, humanoidsrc_debug, Life::settings_of, nullptr, changed);
-
-  gst_element_class_set_static_metadata(
-      element_class, "Humanoid performer", "Source/Video",
-      "A humanoid figure with 11 coloured markers performing behaviours M1-M6, with ground-truth "
-      "marker positions and behaviour labels as buffer metadata",
-      MIMIC_AUTHOR);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_DRAW_VIDEO_CAPS("1/1"));
+  Life::class_init(
+      klass, {&humanoidsrc_debug, "mimic humanoid performer", "Humanoid performer", "Source/Video",
+              "A humanoid figure with 11 coloured markers performing behaviours M1-M6, with "
+              "ground-truth marker positions and behaviour labels as buffer metadata",
+              nullptr, MIMIC_DRAW_VIDEO_CAPS("1/1")});
+  Life::install(klass, properties(), nullptr, changed);
 
   base_class->start = guard<start, "start">;
   base_class->stop = guard<stop, "stop">;

@@ -53,19 +53,8 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_IPCA (gst_ipca_get_type())
-G_DECLARE_FINAL_TYPE(GstIpca, gst_ipca, GST, IPCA, GstBaseTransform)
-
-struct _GstIpca {
-  GstBaseTransform parent;
-  Settings* settings;  // the object lock
-  State* state;        // the streaming thread
-};
-
-G_DEFINE_TYPE(GstIpca, gst_ipca, GST_TYPE_BASE_TRANSFORM)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(ipca, "ipca", GST_RANK_NONE, GST_TYPE_IPCA,
-                                      mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstIpca>;
+struct _GstIpca : mimic::gst::Instance<GstBaseTransform, State, Settings> {};
+MIMIC_ELEMENT(GstIpca, gst_ipca, IPCA, GstBaseTransform, GST_TYPE_BASE_TRANSFORM, ipca, "ipca")
 
 namespace {
 
@@ -402,19 +391,14 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
 
 static void gst_ipca_class_init(GstIpcaClass* klass) {
   using mimic::gst::guard;
-  GST_DEBUG_CATEGORY_INIT(ipca_debug, "ipca", 0, "mimic incremental PCA learner/classifier");
-  auto* gobject = G_OBJECT_CLASS(klass);
-  auto* element = GST_ELEMENT_CLASS(klass);
   auto* trans = GST_BASE_TRANSFORM_CLASS(klass);
-  Life::class_init(klass);
-  properties().install(gobject, ipca_debug, Life::settings_of);
-
-  mimic::gst::add_pad_template(element, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
-  mimic::gst::add_pad_template(element, "src", GST_PAD_SRC, MIMIC_SEQUENCE_CAPS);
-  gst_element_class_set_static_metadata(
-      element, "Incremental PCA behaviour learner", "Filter/Analyzer/Metadata",
-      "Learns eigen behaviours on-line (incremental PCA), classifies sequences, self-trains",
-      MIMIC_AUTHOR);
+  Life::class_init(
+      klass,
+      {&ipca_debug, "mimic incremental PCA learner/classifier", "Incremental PCA behaviour learner",
+       "Filter/Analyzer/Metadata",
+       "Learns eigen behaviours on-line (incremental PCA), classifies sequences, self-trains",
+       MIMIC_SEQUENCE_CAPS, MIMIC_SEQUENCE_CAPS});
+  Life::install(klass, properties());
   trans->start = guard<ipca_start, "start">;
   trans->stop = guard<Life::stop<GstBaseTransform>, "stop">;
   trans->set_caps = guard<ipca_set_caps, "set_caps">;

@@ -55,21 +55,13 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_LDA_SYNTH (gst_lda_synth_get_type())
-G_DECLARE_FINAL_TYPE(GstLdaSynth, gst_lda_synth, GST, LDA_SYNTH, GstElement)
-
-struct _GstLdaSynth {
-  GstElement parent;
+// The State is the streaming thread's, and the action's under the stream lock.
+struct _GstLdaSynth : mimic::gst::Instance<GstElement, State, Settings> {
   GstPad* sinkpad;
   GstPad* srcpad;
-  Settings* settings;  // the object lock
-  State* state;        // the streaming thread (and the action, under the stream lock)
 };
-
-G_DEFINE_TYPE(GstLdaSynth, gst_lda_synth, GST_TYPE_ELEMENT)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(lda_synth, "lda-synth", GST_RANK_NONE, GST_TYPE_LDA_SYNTH,
-                                      mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstLdaSynth>;
+MIMIC_ELEMENT(GstLdaSynth, gst_lda_synth, LDA_SYNTH, GstElement, GST_TYPE_ELEMENT, lda_synth,
+              "lda-synth")
 
 namespace {
 
@@ -229,10 +221,7 @@ bool have_training(GstLdaSynth* self, State& st, bool error) {
 
 GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   GstLdaSynth* self = self_of(parent);
-  if (!self->state) {
-    gst_buffer_unref(buf);
-    return GST_FLOW_FLUSHING;
-  }
+  if (!Life::state_for(self, buf)) return GST_FLOW_FLUSHING;
   State& st = *self->state;
   const std::optional<Layout>& layout = st.session.layout();
   if (!layout || st.session.frames() <= 0) {
@@ -322,8 +311,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   State& st = *self->state;
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
-      GstCaps* caps = nullptr;
-      gst_event_parse_caps(event, &caps);
+      GstCaps* caps = mimic::gst::caps_of(event);
       std::string why;
       auto layout = mimic::gst::layout_from_caps(caps, &why);
       int q = 0;
@@ -457,38 +445,29 @@ void stop(GstElement* element) {
 }  // namespace
 
 static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
-  GObjectClass* gobject_class = G_OBJECT_CLASS(klass);
-  GstElementClass* element_class = GST_ELEMENT_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(lda_synth_debug, "lda-synth", 0,
-                          "mimic: class statistics and LDA behaviour synthesis");
-  Life::class_init(klass);
-  mimic::gst::lda_synth_properties().install(gobject_class, lda_synth_debug, Life::settings_of);
-  element_class->change_state = mimic::gst::guard<Life::change_state<start, stop>, "change_state">;
+  Life::class_init(
+      klass, {&lda_synth_debug, "mimic: class statistics and LDA behaviour synthesis",
+              "LDA behaviour synthesis", "Filter/Generator/Metadata",
+              "Learns class statistics from labelled (or classified) behaviour sequences and "
+              "synthesises behaviours, blends and the relative-trace choice as a marker stream",
+              MIMIC_SEQUENCE_CAPS, MIMIC_MARKERS_CAPS});
+  Life::install(klass, mimic::gst::lda_synth_properties());
+  GST_ELEMENT_CLASS(klass)->change_state =
+      mimic::gst::guard<Life::change_state<start, stop>, "change_state">;
 
   // gboolean synthesise (void): an action signal, handled by synthesise_action.
   signals[SIGNAL_SYNTHESISE] = g_signal_new_class_handler(
       "synthesise", G_TYPE_FROM_CLASS(klass), GSignalFlags(G_SIGNAL_RUN_LAST | G_SIGNAL_ACTION),
       G_CALLBACK((mimic::gst::guard<synthesise_action, "synthesise">)), nullptr, nullptr, nullptr,
       G_TYPE_BOOLEAN, 0);
-
-  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_SEQUENCE_CAPS);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_MARKERS_CAPS);
-  gst_element_class_set_static_metadata(
-      element_class, "LDA behaviour synthesis", "Filter/Generator/Metadata",
-      "Learns class statistics from labelled (or classified) behaviour sequences and synthesises "
-      "behaviours, blends and the relative-trace choice as a marker stream",
-      MIMIC_AUTHOR);
 }
 
 static void gst_lda_synth_init(GstLdaSynth* self) {
   using mimic::gst::pad_guard;
-  Life::init(self);
-  self->sinkpad = mimic::gst::add_pad(GST_ELEMENT(self), "sink",
-                                      {.chain = pad_guard<chain, "chain">,
-                                       .event = pad_guard<sink_event, "sink event">,
-                                       .query = pad_guard<sink_query, "sink query">});
+  Life::init(self, {.chain = pad_guard<chain, "chain">,
+                    .event = pad_guard<sink_event, "sink event">,
+                    .query = pad_guard<sink_query, "sink query">});
   // The default caps and accept-caps queries answer from the template, by intersection.
   GST_PAD_SET_ACCEPT_TEMPLATE(self->sinkpad);
   GST_PAD_SET_ACCEPT_INTERSECT(self->sinkpad);
-  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
 }

@@ -47,21 +47,12 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_MARKER_ENC (gst_marker_enc_get_type())
-G_DECLARE_FINAL_TYPE(GstMarkerEnc, gst_marker_enc, GST, MARKER_ENC, GstElement)
-
-struct _GstMarkerEnc {
-  GstElement parent;
+struct _GstMarkerEnc : mimic::gst::Instance<GstElement, State, Settings> {
   GstPad* sinkpad;
   GstPad* srcpad;
-  Settings* settings;  // the object lock
-  State* state;        // the streaming thread
 };
-
-G_DEFINE_TYPE(GstMarkerEnc, gst_marker_enc, GST_TYPE_ELEMENT)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(markerenc, "markerenc", GST_RANK_NONE, GST_TYPE_MARKER_ENC,
-                                      mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstMarkerEnc>;
+MIMIC_ELEMENT(GstMarkerEnc, gst_marker_enc, MARKER_ENC, GstElement, GST_TYPE_ELEMENT, markerenc,
+              "markerenc")
 
 namespace {
 
@@ -91,8 +82,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   State* st = self->state;
   if (!st) return gst_pad_event_default(pad, parent, event);
   if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS) {
-    GstCaps* caps = nullptr;
-    gst_event_parse_caps(event, &caps);
+    GstCaps* caps = mimic::gst::caps_of(event);
     const GstStructure* s = gst_caps_get_structure(caps, 0);
     st->video = gst_structure_has_name(s, "video/x-raw");
     gint n = 0, d = 1;
@@ -140,11 +130,8 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
 
 GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   auto* self = GST_MARKER_ENC(parent);
-  State* st = self->state;
-  if (!st) {
-    gst_buffer_unref(in);
-    return GST_FLOW_FLUSHING;
-  }
+  State* st = Life::state_for(self, in);
+  if (!st) return GST_FLOW_FLUSHING;
   mimic::Layout layout;
   mimic::Frame frame;
   bool have = false;
@@ -270,27 +257,17 @@ GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
 }  // namespace
 
 static void gst_marker_enc_class_init(GstMarkerEncClass* klass) {
-  auto* gobject_class = G_OBJECT_CLASS(klass);
-  auto* element_class = GST_ELEMENT_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(markerenc_debug, "markerenc", 0, "mimic marker CSV encoder");
-  Life::class_init(klass);
-  properties().install(gobject_class, markerenc_debug, Life::settings_of);
-  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
-
-  gst_element_class_set_static_metadata(
-      element_class, "Marker CSV encoder", "Codec/Encoder/Metadata",
-      "Writes a marker stream (or the marker metadata of video) as mimic's marker CSV: the "
-      "header, then one row per frame with its time and label",
-      MIMIC_AUTHOR);
-  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_MARKERS_OR_VIDEO_CAPS);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_CSV_CAPS);
+  Life::class_init(klass, {&markerenc_debug, "mimic marker CSV encoder", "Marker CSV encoder",
+                           "Codec/Encoder/Metadata",
+                           "Writes a marker stream (or the marker metadata of video) as mimic's "
+                           "marker CSV: the header, then one row per frame with its time and label",
+                           MIMIC_MARKERS_OR_VIDEO_CAPS, MIMIC_CSV_CAPS});
+  Life::install(klass, properties());
+  GST_ELEMENT_CLASS(klass)->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
 }
 
 static void gst_marker_enc_init(GstMarkerEnc* self) {
   using mimic::gst::pad_guard;
-  Life::init(self);
-  self->sinkpad = mimic::gst::add_pad(
-      GST_ELEMENT(self), "sink",
-      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
-  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
+  Life::init(self,
+             {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
 }

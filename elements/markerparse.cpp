@@ -38,21 +38,12 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_MARKER_PARSE (gst_marker_parse_get_type())
-G_DECLARE_FINAL_TYPE(GstMarkerParse, gst_marker_parse, GST, MARKER_PARSE, GstElement)
-
-struct _GstMarkerParse {
-  GstElement parent;
+struct _GstMarkerParse : mimic::gst::Instance<GstElement, State, Settings> {
   GstPad* sinkpad;
   GstPad* srcpad;
-  Settings* settings;
-  State* state;  // the streaming thread
 };
-
-G_DEFINE_TYPE(GstMarkerParse, gst_marker_parse, GST_TYPE_ELEMENT)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(markerparse, "markerparse", GST_RANK_NONE,
-                                      GST_TYPE_MARKER_PARSE, mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstMarkerParse>;
+MIMIC_ELEMENT(GstMarkerParse, gst_marker_parse, MARKER_PARSE, GstElement, GST_TYPE_ELEMENT,
+              markerparse, "markerparse")
 
 namespace {
 
@@ -135,11 +126,8 @@ GstFlowReturn feed_line(GstMarkerParse* self, std::string_view line) {
 
 GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   auto* self = GST_MARKER_PARSE(parent);
-  State* st = self->state;
-  if (!st) {
-    gst_buffer_unref(in);
-    return GST_FLOW_FLUSHING;
-  }
+  State* st = Life::state_for(self, in);
+  if (!st) return GST_FLOW_FLUSHING;
   if (st->failed) {
     gst_buffer_unref(in);
     return GST_FLOW_ERROR;
@@ -260,30 +248,20 @@ gboolean src_event(GstPad* pad, GstObject* parent, GstEvent* event) {
 }  // namespace
 
 static void gst_marker_parse_class_init(GstMarkerParseClass* klass) {
-  auto* gobject_class = G_OBJECT_CLASS(klass);
-  auto* element_class = GST_ELEMENT_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(markerparse_debug, "markerparse", 0, "mimic marker CSV parser");
-  Life::class_init(klass);
+  Life::class_init(klass, {&markerparse_debug, "mimic marker CSV parser", "Marker CSV parser",
+                           "Codec/Parser/Metadata",
+                           "Reads mimic's marker CSV (recorded by markerenc or imported by 'mimic "
+                           "import') as a marker stream: layout and framerate from the header, one "
+                           "buffer per row, PTS from the time column, the label as metadata",
+                           MIMIC_CSV_INPUT_CAPS, MIMIC_MARKERS_CAPS});
   static const mimic::gst::Properties<Settings> none;
-  none.install(gobject_class, markerparse_debug, Life::settings_of);
-  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
-  gst_element_class_set_static_metadata(
-      element_class, "Marker CSV parser", "Codec/Parser/Metadata",
-      "Reads mimic's marker CSV (recorded by markerenc or imported by 'mimic import') as a marker "
-      "stream: layout and framerate from the header, one buffer per row, PTS from the time "
-      "column, the label as metadata",
-      MIMIC_AUTHOR);
-  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_CSV_INPUT_CAPS);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_MARKERS_CAPS);
+  Life::install(klass, none);
+  GST_ELEMENT_CLASS(klass)->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
 }
 
 static void gst_marker_parse_init(GstMarkerParse* self) {
   using mimic::gst::pad_guard;
-  Life::init(self);
-  self->sinkpad = mimic::gst::add_pad(
-      GST_ELEMENT(self), "sink",
-      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
-  self->srcpad = mimic::gst::add_pad(
-      GST_ELEMENT(self), "src",
+  Life::init(
+      self, {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">},
       {.event = pad_guard<src_event, "src event">, .query = pad_guard<src_query, "src query">});
 }

@@ -60,21 +60,12 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_MARKER_TRACK (gst_marker_track_get_type())
-G_DECLARE_FINAL_TYPE(GstMarkerTrack, gst_marker_track, GST, MARKER_TRACK, GstVideoFilter)
-
-struct _GstMarkerTrack {
-  GstVideoFilter parent;
-  Settings* settings;  // the object lock
-  Tracker* pending;    // the object lock: a profile loaded while playing, not yet taken
-  bool started;        // the object lock
-  State* state;        // the streaming thread
+struct _GstMarkerTrack : mimic::gst::Instance<GstVideoFilter, State, Settings> {
+  Tracker* pending;  // the object lock: a profile loaded while playing, not yet taken
+  bool started;      // the object lock
 };
-
-G_DEFINE_TYPE(GstMarkerTrack, gst_marker_track, GST_TYPE_VIDEO_FILTER)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(markertrack, "markertrack", GST_RANK_NONE,
-                                      GST_TYPE_MARKER_TRACK, mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstMarkerTrack>;
+MIMIC_ELEMENT(GstMarkerTrack, gst_marker_track, MARKER_TRACK, GstVideoFilter, GST_TYPE_VIDEO_FILTER,
+              markertrack, "markertrack")
 
 namespace {
 
@@ -379,21 +370,16 @@ void finalize_also(GstMarkerTrack* self) { delete self->pending; }
 
 static void gst_marker_track_class_init(GstMarkerTrackClass* klass) {
   using mimic::gst::guard;
-  GObjectClass* oc = G_OBJECT_CLASS(klass);
-  GstElementClass* ec = GST_ELEMENT_CLASS(klass);
   GstBaseTransformClass* bc = GST_BASE_TRANSFORM_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(markertrack_debug, "markertrack", 0, "mimic colour-marker tracker");
-
-  Life::class_init(klass, finalize_also);
-  properties().install(oc, markertrack_debug, Life::settings_of, accept_setting, changed);
-
-  gst_element_class_set_static_metadata(
-      ec, "Colour marker tracker", "Filter/Analyzer/Video",
-      "Finds the coloured markers of a marker profile in every frame: sub-pixel positions and "
-      "confidences as buffer metadata, optional bus messages and overlay",
-      MIMIC_AUTHOR);
-  mimic::gst::add_pad_template(ec, "sink", GST_PAD_SINK, MIMIC_TRACK_VIDEO_CAPS);
-  mimic::gst::add_pad_template(ec, "src", GST_PAD_SRC, MIMIC_TRACK_VIDEO_CAPS);
+  Life::class_init(
+      klass,
+      {&markertrack_debug, "mimic colour-marker tracker", "Colour marker tracker",
+       "Filter/Analyzer/Video",
+       "Finds the coloured markers of a marker profile in every frame: sub-pixel positions and "
+       "confidences as buffer metadata, optional bus messages and overlay",
+       MIMIC_TRACK_VIDEO_CAPS, MIMIC_TRACK_VIDEO_CAPS},
+      finalize_also);
+  Life::install(klass, properties(), accept_setting, changed);
 
   bc->start = guard<start, "start">;
   bc->stop = guard<stop, "stop">;

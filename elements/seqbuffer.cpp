@@ -60,24 +60,15 @@ struct State {
 
 }  // namespace
 
-#define GST_TYPE_SEQ_BUFFER (gst_seq_buffer_get_type())
-G_DECLARE_FINAL_TYPE(GstSeqBuffer, gst_seq_buffer, GST, SEQ_BUFFER, GstElement)
-
-struct _GstSeqBuffer {
-  GstElement parent;
+struct _GstSeqBuffer : mimic::gst::Instance<GstElement, State, Settings> {
   GstPad* sinkpad;
   GstPad* srcpad;
-  Settings* settings;  // the object lock
-  State* state;        // the streaming thread
   // What the latency query answers (the object lock): the settings in use (those of the start;
   // the properties before it), the input frame interval and the latency last reported.
   mimic::SegmentLatency* latency;
 };
-
-G_DEFINE_TYPE(GstSeqBuffer, gst_seq_buffer, GST_TYPE_ELEMENT)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(seqbuffer, "seqbuffer", GST_RANK_NONE, GST_TYPE_SEQ_BUFFER,
-                                      mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstSeqBuffer>;
+MIMIC_ELEMENT(GstSeqBuffer, gst_seq_buffer, SEQ_BUFFER, GstElement, GST_TYPE_ELEMENT, seqbuffer,
+              "seqbuffer")
 
 namespace {
 
@@ -244,10 +235,7 @@ GstFlowReturn markers_frame(GstSeqBuffer* self, State& st, GstBuffer* buf, Frame
 
 GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   GstSeqBuffer* self = self_of(parent);
-  if (!self->state) {
-    gst_buffer_unref(buf);
-    return GST_FLOW_FLUSHING;
-  }
+  if (!Life::state_for(self, buf)) return GST_FLOW_FLUSHING;
   State& st = *self->state;
   if (!GST_BUFFER_PTS_IS_VALID(buf)) {
     if (!st.warned_no_pts) {
@@ -300,8 +288,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   State& st = *self->state;
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
-      GstCaps* caps = nullptr;
-      gst_event_parse_caps(event, &caps);
+      GstCaps* caps = mimic::gst::caps_of(event);
       const bool video = gst_structure_has_name(gst_caps_get_structure(caps, 0), "video/x-raw");
       GST_DEBUG_OBJECT(self, "input caps %" GST_PTR_FORMAT, caps);
       note_interval(self, st, interval_of(caps));
@@ -436,31 +423,25 @@ void finalize_also(GstSeqBuffer* self) { delete self->latency; }
 }  // namespace
 
 static void gst_seq_buffer_class_init(GstSeqBufferClass* klass) {
-  GObjectClass* gobject_class = G_OBJECT_CLASS(klass);
-  GstElementClass* element_class = GST_ELEMENT_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(seqbuffer_debug, "seqbuffer", 0,
-                          "mimic: per-frame markers to behaviour sequences");
-  Life::class_init(klass, finalize_also);
-  mimic::gst::seqbuffer_properties().install(gobject_class, seqbuffer_debug, Life::settings_of);
-  element_class->change_state = mimic::gst::guard<Life::change_state<start>, "change_state">;
-
-  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_MARKERS_OR_VIDEO_CAPS);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_SEQUENCE_CAPS);
-  gst_element_class_set_static_metadata(
-      element_class, "Behaviour sequence buffer", "Filter/Analyzer/Metadata",
-      "Cuts per-frame marker positions into behaviour sequences (window, motion or labels), "
-      "fills short gaps, resamples each to q frames by time and optionally normalises it",
-      MIMIC_AUTHOR);
+  Life::class_init(
+      klass,
+      {&seqbuffer_debug, "mimic: per-frame markers to behaviour sequences",
+       "Behaviour sequence buffer", "Filter/Analyzer/Metadata",
+       "Cuts per-frame marker positions into behaviour sequences (window, motion or labels), fills "
+       "short gaps, resamples each to q frames by time and optionally normalises it",
+       MIMIC_MARKERS_OR_VIDEO_CAPS, MIMIC_SEQUENCE_CAPS},
+      finalize_also);
+  Life::install(klass, mimic::gst::seqbuffer_properties());
+  GST_ELEMENT_CLASS(klass)->change_state =
+      mimic::gst::guard<Life::change_state<start>, "change_state">;
 }
 
 static void gst_seq_buffer_init(GstSeqBuffer* self) {
   using mimic::gst::pad_guard;
-  Life::init(self);
+  Life::init(self,
+             {.chain = pad_guard<chain, "chain">,
+              .event = pad_guard<sink_event, "sink event">,
+              .query = pad_guard<sink_query, "sink query">},
+             {.query = pad_guard<src_query, "src query">});
   self->latency = new mimic::SegmentLatency(mimic::segment_config(*self->settings));
-  self->sinkpad = mimic::gst::add_pad(GST_ELEMENT(self), "sink",
-                                      {.chain = pad_guard<chain, "chain">,
-                                       .event = pad_guard<sink_event, "sink event">,
-                                       .query = pad_guard<sink_query, "sink query">});
-  self->srcpad =
-      mimic::gst::add_pad(GST_ELEMENT(self), "src", {.query = pad_guard<src_query, "src query">});
 }

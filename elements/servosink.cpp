@@ -106,24 +106,15 @@ struct Shared {
 
 }  // namespace
 
-#define GST_TYPE_SERVO_SINK (gst_servo_sink_get_type())
-G_DECLARE_FINAL_TYPE(GstServoSink, gst_servo_sink, GST, SERVO_SINK, GstBaseSink)
-
 // The locking rule of element.hpp, with one addition: the State is the streaming thread's, but
 // the gap watch's thread makes the servos safe when the stream stalls, so the State is also
 // guarded by `shared->mu` (start() and stop() make and drop it under mu; the gap thread touches it
 // only under mu).
-struct _GstServoSink {
-  GstBaseSink parent;
-  Settings* settings;  // the object lock
-  State* state;        // the streaming thread, and shared->mu
+struct _GstServoSink : mimic::gst::Instance<GstBaseSink, State, Settings> {
   Shared* shared;
 };
-
-G_DEFINE_TYPE(GstServoSink, gst_servo_sink, GST_TYPE_BASE_SINK)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(servosink, "servosink", GST_RANK_NONE, GST_TYPE_SERVO_SINK,
-                                      mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstServoSink>;
+MIMIC_ELEMENT(GstServoSink, gst_servo_sink, SERVO_SINK, GstBaseSink, GST_TYPE_BASE_SINK, servosink,
+              "servosink")
 
 namespace {
 
@@ -475,20 +466,16 @@ static void gst_servo_sink_init(GstServoSink* self) {
 
 static void gst_servo_sink_class_init(GstServoSinkClass* klass) {
   using mimic::gst::guard;
-  GObjectClass* oc = G_OBJECT_CLASS(klass);
-  GstElementClass* ec = GST_ELEMENT_CLASS(klass);
   GstBaseSinkClass* bc = GST_BASE_SINK_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(servosink_debug, "servosink", 0, "mimic servo controller sink");
-  Life::class_init(klass, finalize_also);
-  properties().install(oc, servosink_debug, Life::settings_of);
-
-  mimic::gst::add_pad_template(ec, "sink", GST_PAD_SINK, MIMIC_ROBOT_CAPS);
-  gst_element_class_set_static_metadata(
-      ec, "Servo controller sink", "Sink/Hardware/Metadata",
-      "Drives a robot's servos from a marker stream through a robot profile, within its limits "
-      "(Pololu Maestro, Kondo RCB-1/RCB-4/ICS, Dynamixel, or a CSV log)",
-      MIMIC_AUTHOR);
-  ec->change_state = guard<servo_change_state, "change_state">;
+  Life::class_init(klass,
+                   {&servosink_debug, "mimic servo controller sink", "Servo controller sink",
+                    "Sink/Hardware/Metadata",
+                    "Drives a robot's servos from a marker stream through a robot profile, within "
+                    "its limits (Pololu Maestro, Kondo RCB-1/RCB-4/ICS, Dynamixel, or a CSV log)",
+                    MIMIC_ROBOT_CAPS},
+                   finalize_also);
+  Life::install(klass, properties());
+  GST_ELEMENT_CLASS(klass)->change_state = guard<servo_change_state, "change_state">;
   bc->start = guard<servo_start, "start">;
   bc->stop = guard<servo_stop, "stop">;
   bc->set_caps = guard<servo_set_caps, "set_caps">;

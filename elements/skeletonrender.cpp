@@ -58,21 +58,12 @@ cv::Scalar argb_to_bgr(guint argb) {
 
 }  // namespace
 
-#define GST_TYPE_SKELETON_RENDER (gst_skeleton_render_get_type())
-G_DECLARE_FINAL_TYPE(GstSkeletonRender, gst_skeleton_render, GST, SKELETON_RENDER, GstElement)
-
-struct _GstSkeletonRender {
-  GstElement parent;
+struct _GstSkeletonRender : mimic::gst::Instance<GstElement, State, Settings> {
   GstPad* sinkpad;
   GstPad* srcpad;
-  Settings* settings;  // the object lock
-  State* state;        // the streaming thread
 };
-
-G_DEFINE_TYPE(GstSkeletonRender, gst_skeleton_render, GST_TYPE_ELEMENT)
-GST_ELEMENT_REGISTER_DEFINE_WITH_CODE(skeletonrender, "skeletonrender", GST_RANK_NONE,
-                                      GST_TYPE_SKELETON_RENDER, mimic::gst::register_metas())
-using Life = mimic::gst::Lifecycle<GstSkeletonRender>;
+MIMIC_ELEMENT(GstSkeletonRender, gst_skeleton_render, SKELETON_RENDER, GstElement, GST_TYPE_ELEMENT,
+              skeletonrender, "skeletonrender")
 
 namespace {
 
@@ -185,8 +176,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
   if (!st) return gst_pad_event_default(pad, parent, event);
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
-      GstCaps* caps = nullptr;
-      gst_event_parse_caps(event, &caps);
+      GstCaps* caps = mimic::gst::caps_of(event);
       std::string why;
       auto layout = mimic::gst::layout_from_caps(caps, &why);
       if (!layout) {
@@ -246,11 +236,8 @@ void draw(GstSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
 
 GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   auto* self = GST_SKELETON_RENDER(parent);
-  State* st = self->state;
-  if (!st) {
-    gst_buffer_unref(in);
-    return GST_FLOW_FLUSHING;
-  }
+  State* st = Life::state_for(self, in);
+  if (!st) return GST_FLOW_FLUSHING;
   if (!st->layout || !st->negotiated) {
     gst_buffer_unref(in);
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("skeletonrender: marker buffer before caps"),
@@ -295,27 +282,17 @@ GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
 }  // namespace
 
 static void gst_skeleton_render_class_init(GstSkeletonRenderClass* klass) {
-  auto* gobject_class = G_OBJECT_CLASS(klass);
-  auto* element_class = GST_ELEMENT_CLASS(klass);
-  GST_DEBUG_CATEGORY_INIT(skeletonrender_debug, "skeletonrender", 0, "mimic virtual robot");
-  Life::class_init(klass);
-  properties().install(gobject_class, skeletonrender_debug, Life::settings_of);
-  element_class->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
-
-  gst_element_class_set_static_metadata(
-      element_class, "Virtual robot (skeleton renderer)", "Converter/Video",
-      "Renders a marker stream as video of the articulated figure: bones from the layout, "
-      "coloured marker discs; same timestamps as the markers",
-      MIMIC_AUTHOR);
-  mimic::gst::add_pad_template(element_class, "sink", GST_PAD_SINK, MIMIC_MARKERS_CAPS);
-  mimic::gst::add_pad_template(element_class, "src", GST_PAD_SRC, MIMIC_DRAW_VIDEO_CAPS("0/1"));
+  Life::class_init(klass, {&skeletonrender_debug, "mimic virtual robot",
+                           "Virtual robot (skeleton renderer)", "Converter/Video",
+                           "Renders a marker stream as video of the articulated figure: bones from "
+                           "the layout, coloured marker discs; same timestamps as the markers",
+                           MIMIC_MARKERS_CAPS, MIMIC_DRAW_VIDEO_CAPS("0/1")});
+  Life::install(klass, properties());
+  GST_ELEMENT_CLASS(klass)->change_state = mimic::gst::guard<Life::change_state<>, "change_state">;
 }
 
 static void gst_skeleton_render_init(GstSkeletonRender* self) {
   using mimic::gst::pad_guard;
-  Life::init(self);
-  self->sinkpad = mimic::gst::add_pad(
-      GST_ELEMENT(self), "sink",
-      {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
-  self->srcpad = mimic::gst::add_pad(GST_ELEMENT(self), "src");
+  Life::init(self,
+             {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
 }
