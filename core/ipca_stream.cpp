@@ -26,6 +26,22 @@ const char* to_string(IpcaMode mode) {
   return "train";
 }
 
+std::optional<IpcaRefusal> refuse_without_model(const IpcaStart& start, bool present,
+                                                const std::string& shown) {
+  if (present || start.mode == IpcaMode::train || !start.initial_location.empty())
+    return std::nullopt;
+  const std::string m = to_string(start.mode);
+  if (start.model_location.empty())
+    return IpcaRefusal{"mode", "mode=" + m +
+                                   " needs a model: set model-location to a model learned with "
+                                   "mode=train (or initial-location to labelled recordings)"};
+  return IpcaRefusal{"model-location",
+                     "the model" + (shown.empty() ? std::string() : " " + shown) +
+                         " does not exist; mode=" + m +
+                         " starts from a learned model (train one with mode=train, or fix the "
+                         "path)"};
+}
+
 std::string leader_path(const std::string& location) {
   std::error_code ec;
   const auto abs = std::filesystem::absolute(location, ec).lexically_normal();
@@ -48,18 +64,10 @@ std::optional<IpcaStream> IpcaStream::open(const IpcaStart& start,
   bool present = !location.empty() && exists(location);
   // Fail before the first sequence, not after the stream (`mimic run` checks the same before
   // start: pipelines/spec/preflight.cpp).
-  if (!present && mode != IpcaMode::train && start.initial_location.empty()) {
-    const std::string m = to_string(mode);
-    *problem = {K::no_model,
-                location.empty()
-                    ? "ipca mode=" + m +
-                          " needs a model: set model-location to a model learned with mode=train "
-                          "(or initial-location to labelled recordings)"
-                    : "ipca model-location \"" + location +
-                          "\": the model does not exist; mode=" + m +
-                          " starts from a learned model (train one with mode=train, or fix the "
-                          "path)",
-                ""};
+  if (const auto refused = refuse_without_model(start, present)) {
+    const std::string named =
+        location.empty() ? "ipca " : "ipca model-location \"" + location + "\": ";
+    *problem = {K::no_model, named + refused->reason, ""};
     return std::nullopt;
   }
   std::optional<CheckpointFile> file;

@@ -52,6 +52,20 @@ struct IpcaStart {
   std::string follower;          // the file saved as the same checkpoints ("" for none)
 };
 
+// classify and self-train start from a learned model (or from initial-location): without one the
+// run is refused before it starts. The refusal, else nullopt: the property it concerns ("mode"
+// when model-location is unset, else "model-location") and why, in words that follow a name of
+// that property: the element says `ipca model-location "PATH": ` + reason (IpcaStream::open),
+// `mimic run` names the property's place in the pipeline file (pipelines/spec/preflight.cpp), so
+// both refuse in one text. `present`: the model file is there; `shown`: how the caller quotes the
+// path inside the reason ("" to leave it out, having named it before).
+struct IpcaRefusal {
+  const char* property;
+  std::string reason;
+};
+std::optional<IpcaRefusal> refuse_without_model(const IpcaStart& start, bool present,
+                                                const std::string& shown = "");
+
 // `location` absolute and normalised (as given when that fails): how the model names itself to
 // its follower.
 std::string leader_path(const std::string& location);

@@ -750,16 +750,26 @@ struct EnumValue {
 // finds it registered) and marks it as plugin API, so gst-inspect-1.0 documents it.
 GType register_enum(const char* name, const GEnumValue* values);
 
-// The GType of enum E under `name`; call it from one function per enum (its static keeps it):
-//   GType mode_type() { static const GType t = enum_type<Mode>("GstIpcaMode", {...}); return t; }
+// The GType of enum E under `name`, registered by the first call (later calls, from a second
+// property table or a second copy of this code, find it). The values are data, declared one per
+// line beside the property table that uses them, and the table names the type:
+//   constexpr EnumValue<IpcaMode> mode_values[] = {
+//       {IpcaMode::train, "train", "Learn labelled sequences"}, ...};
+//   .enumeration("mode", "Mode", "...", &S::mode, enum_type("GstIpcaMode", mode_values), ...)
+// (a list made at run time, as servosink's devices: enum_type<E>(name, vector)).
 template <class E, class List = std::initializer_list<EnumValue<E>>>
 GType enum_type(const char* name, const List& values) {
+  if (const GType known = g_type_from_name(name)) return known;
   // GLib keeps the array: it lives as long as the process.
-  auto* v = new GEnumValue[values.size() + 1];
+  auto* v = new GEnumValue[std::size(values) + 1];
   std::size_t i = 0;
   for (const EnumValue<E>& e : values) v[i++] = {int(e.value), e.description, e.nick};
   v[i] = {0, nullptr, nullptr};
   return register_enum(name, v);
+}
+template <class E, std::size_t N>
+GType enum_type(const char* name, const EnumValue<E> (&values)[N]) {
+  return enum_type<E, EnumValue<E>[N]>(name, values);
 }
 
 // ---- messages ----------------------------------------------------------------------------------

@@ -8,83 +8,51 @@ namespace mimic::gst::ipca {
 
 namespace {
 
-GType method_type() {
-  using M = Method;
-  static const GType t = enum_type<M>(
-      "GstIpcaMethod",
-      {{M::new_training, "new-training", "Eigenspace frozen after the initial training"},
-       {M::nonincremental_online, "nonincremental-online", "On-line, k fixed"},
-       {M::incremental_online, "incremental-online", "On-line, k grown by the criterion"},
-       {M::nonincremental_offline, "nonincremental-offline", "Batch PCA over all samples, k fixed"},
-       {M::incremental_offline, "incremental-offline", "Batch PCA over all samples, k grown"}});
-  return t;
-}
+constexpr EnumValue<Method> method_values[] = {
+    {Method::new_training, "new-training", "Eigenspace frozen after the initial training"},
+    {Method::nonincremental_online, "nonincremental-online", "On-line, k fixed"},
+    {Method::incremental_online, "incremental-online", "On-line, k grown by the criterion"},
+    {Method::nonincremental_offline, "nonincremental-offline",
+     "Batch PCA over all samples, k fixed"},
+    {Method::incremental_offline, "incremental-offline", "Batch PCA over all samples, k grown"}};
 
-GType criterion_type() {
-  using C = Criterion;
-  static const GType t =
-      enum_type<C>("GstIpcaCriterion",
-                   {{C::none, "none", "Never grow k"},
-                    {C::sample, "sample", "Criterion 1: the new sample's reconstruction error"},
-                    {C::total, "total", "Criterion 2: the total reconstruction error"},
-                    {C::either, "either", "Criterion 1 or criterion 2"}});
-  return t;
-}
+constexpr EnumValue<Criterion> criterion_values[] = {
+    {Criterion::none, "none", "Never grow k"},
+    {Criterion::sample, "sample", "Criterion 1: the new sample's reconstruction error"},
+    {Criterion::total, "total", "Criterion 2: the total reconstruction error"},
+    {Criterion::either, "either", "Criterion 1 or criterion 2"}};
 
-GType form_type() {
-  static const GType t = enum_type<ThresholdForm>(
-      "GstIpcaThresholdForm",
-      {{ThresholdForm::relative, "relative", "Fractions of the corresponding totals"},
-       {ThresholdForm::absolute, "absolute", "Squared Frobenius norms (data units squared)"}});
-  return t;
-}
+constexpr EnumValue<ThresholdForm> form_values[] = {
+    {ThresholdForm::relative, "relative", "Fractions of the corresponding totals"},
+    {ThresholdForm::absolute, "absolute", "Squared Frobenius norms (data units squared)"}};
 
-GType mode_type() {
-  static const GType t = enum_type<IpcaMode>(
-      "GstIpcaMode",
-      {{IpcaMode::train, "train", "Learn labelled sequences (unlabelled ones are only classified)"},
-       {IpcaMode::classify, "classify", "Classify every sequence, learn nothing"},
-       {IpcaMode::self_train, "self-train",
-        "Classify, and learn as the class found when the gate passes"}});
-  return t;
-}
+constexpr EnumValue<IpcaMode> mode_values[] = {
+    {IpcaMode::train, "train", "Learn labelled sequences (unlabelled ones are only classified)"},
+    {IpcaMode::classify, "classify", "Classify every sequence, learn nothing"},
+    {IpcaMode::self_train, "self-train",
+     "Classify, and learn as the class found when the gate passes"}};
 
-GType classify_by_type() {
-  using B = ClassifyBy;
-  static const GType t = enum_type<B>(
-      "GstIpcaClassifyBy",
-      {{B::class_mean, "class-mean", "Nearest class mean in the eigenspace"},
-       {B::nearest_neighbour, "nearest-neighbour",
-        "Nearest stored sample of a class (needs store-per-class)"},
-       {B::warped_neighbour, "warped-neighbour",
-        "Nearest stored sample under time warping of the per-frame eigenspace coefficients "
-        "(warp-window, warp-velocity, mirror; needs store-per-class), as `mimic eval`"}});
-  return t;
-}
+constexpr EnumValue<ClassifyBy> classify_by_values[] = {
+    {ClassifyBy::class_mean, "class-mean", "Nearest class mean in the eigenspace"},
+    {ClassifyBy::nearest_neighbour, "nearest-neighbour",
+     "Nearest stored sample of a class (needs store-per-class)"},
+    {ClassifyBy::warped_neighbour, "warped-neighbour",
+     "Nearest stored sample under time warping of the per-frame eigenspace coefficients "
+     "(warp-window, warp-velocity, mirror; needs store-per-class), as `mimic eval`"}};
 
-GType online_update_type() {
-  using U = OnlineUpdate;
-  static const GType t = enum_type<U>(
-      "GstIpcaOnlineUpdate",
-      {{U::exact, "exact",
-        "The exact d x d scatter (eqs. (1), (3)): the eigenspace equals batch PCA of all samples"},
-       {U::reconstructed, "reconstructed",
-        "The paper's (section 5): from the new sample and the reconstructions of the old ones, "
-        "keeping only the k eigenpairs, the mean and the class statistics"}});
-  return t;
-}
+constexpr EnumValue<OnlineUpdate> online_update_values[] = {
+    {OnlineUpdate::exact, "exact",
+     "The exact d x d scatter (eqs. (1), (3)): the eigenspace equals batch PCA of all samples"},
+    {OnlineUpdate::reconstructed, "reconstructed",
+     "The paper's (section 5): from the new sample and the reconstructions of the old ones, "
+     "keeping only the k eigenpairs, the mean and the class statistics"}};
 
-GType total_form_type() {
-  using F = TotalForm;
-  static const GType t = enum_type<F>(
-      "GstIpcaTotalForm",
-      {{F::squared, "squared",
-        "Sum of squared reconstruction errors about the new mean (relative: over trace(S'))"},
-       {F::printed, "printed",
-        "As printed (eq. (4)): sum of the error norms with the old mean (relative: over the sum "
-        "of ||X_i - m||, off-line methods only)"}});
-  return t;
-}
+constexpr EnumValue<TotalForm> total_form_values[] = {
+    {TotalForm::squared, "squared",
+     "Sum of squared reconstruction errors about the new mean (relative: over trace(S'))"},
+    {TotalForm::printed, "printed",
+     "As printed (eq. (4)): sum of the error norms with the old mean (relative: over the sum "
+     "of ||X_i - m||, off-line methods only)"}};
 
 }  // namespace
 
@@ -118,7 +86,7 @@ const Properties<Settings>& properties() {
           .enumeration("space", "Sample space", "How a sequence X_i is seen", &S::space,
                        sample_space_type(), Mutable::ready)
           .enumeration("method", "Method", "Which of the paper's five methods learns", &S::method,
-                       method_type(), Mutable::ready)
+                       enum_type("GstIpcaMethod", method_values), Mutable::ready)
           .number("k", "k", "Eigen behaviours used (the initial k for the incremental methods)",
                   &S::k, 1u, 4096u, Mutable::ready)
           .number("k-max", "Maximum k",
@@ -126,7 +94,7 @@ const Properties<Settings>& properties() {
                   0u, 1u << 20, Mutable::ready)
           .enumeration("criterion", "Growth criterion",
                        "When the incremental methods grow k to k + 1", &S::criterion,
-                       criterion_type(), Mutable::ready)
+                       enum_type("GstIpcaCriterion", criterion_values), Mutable::ready)
           .number("sample-threshold", "Criterion 1 threshold",
                   "Grow when the new sample's reconstruction error exceeds this",
                   &S::sample_threshold, 0.0, G_MAXDOUBLE, Mutable::ready)
@@ -137,19 +105,21 @@ const Properties<Settings>& properties() {
                        "relative: fractions of the sample's squared distance from the mean "
                        "(criterion 1) or of the scatter's trace (criterion 2); absolute: squared "
                        "norms",
-                       &S::form, form_type(), Mutable::ready)
+                       &S::form, enum_type("GstIpcaThresholdForm", form_values), Mutable::ready)
           .enumeration("total-form", "Criterion 2 form",
                        "squared: summed squared errors about the new mean (the default); printed: "
                        "summed norms with the old mean, as eq. (4) is printed (its relative form "
                        "needs an off-line method; on-line methods take an absolute threshold)",
-                       &S::total_form, total_form_type(), Mutable::ready)
+                       &S::total_form, enum_type("GstIpcaTotalForm", total_form_values),
+                       Mutable::ready)
           .enumeration("online-update", "On-line update",
                        "How the on-line methods update the eigenspace: exact (the d x d scatter, "
                        "equal to batch PCA; the default) or reconstructed (the paper's section 5: "
                        "from the new sample and the reconstructions of the old ones)",
-                       &S::online_update, online_update_type(), Mutable::ready)
-          .enumeration("mode", "Mode", "What is done with each sequence", &S::mode, mode_type(),
-                       Mutable::playing)
+                       &S::online_update, enum_type("GstIpcaOnlineUpdate", online_update_values),
+                       Mutable::ready)
+          .enumeration("mode", "Mode", "What is done with each sequence", &S::mode,
+                       enum_type("GstIpcaMode", mode_values), Mutable::playing)
           .path("model-location", "Model location",
                 "Model file: loaded at start when it exists (its configuration then wins over the "
                 "properties), saved atomically at EOS and every save-interval updates; none when "
@@ -172,7 +142,8 @@ const Properties<Settings>& properties() {
                   "Also save the model after every this many learned sequences (0: only at EOS)",
                   &S::save_interval, 0u, G_MAXUINT, Mutable::ready)
           .enumeration("classify-by", "Classify by", "How the nearest behaviour is found",
-                       &S::classify_by, classify_by_type(), Mutable::ready)
+                       &S::classify_by, enum_type("GstIpcaClassifyBy", classify_by_values),
+                       Mutable::ready)
           .number("store-per-class", "Store per class",
                   "Samples kept per class for nearest-neighbour classification",
                   &S::store_per_class, 0u, 1u << 20, Mutable::ready)

@@ -6,63 +6,41 @@ namespace mimic::gst {
 
 namespace {
 
-GType anchor_type() {
-  using A = SynthesisAnchor;
-  static const GType t = enum_type<A>(
-      "GstLdaSynthAnchor",
-      {{A::kGrandMean, "grand-mean",
-        "X' = m + E_B a_i: the class mean seen through the between-class eigen behaviours"},
-       {A::kClassMean, "class-mean", "X' = m_i + E_B a_i: eq. (11) as printed"}});
-  return t;
-}
+constexpr EnumValue<SynthesisAnchor> anchor_values[] = {
+    {SynthesisAnchor::kGrandMean, "grand-mean",
+     "X' = m + E_B a_i: the class mean seen through the between-class eigen behaviours"},
+    {SynthesisAnchor::kClassMean, "class-mean", "X' = m_i + E_B a_i: eq. (11) as printed"}};
 
-GType select_type() {
-  static const GType t = enum_type<SynthSelect>(
-      "GstLdaSynthSelect",
-      {{SynthSelect::kNone, "none", "No relative-trace choice"},
-       {SynthSelect::kAuto, "auto",
-        "Choose the select-count most dissimilar behaviours (eq. 12), post them and play them"}});
-  return t;
-}
+constexpr EnumValue<SynthSelect> select_values[] = {
+    {SynthSelect::kNone, "none", "No relative-trace choice"},
+    {SynthSelect::kAuto, "auto",
+     "Choose the select-count most dissimilar behaviours (eq. 12), post them and play them"}};
 
-GType criterion_type() {
-  using C = ChoiceCriterion;
-  static const GType t = enum_type<C>(
-      "GstLdaSynthCriterion",
-      {{C::kRelativeTrace, "relative-trace",
-        "Eq. (12): the relative trace tr S_B(P) / tr S_p(P) of the subset"},
-       {C::kDeterminant, "determinant",
-        "Section 7's determinant criterion ln |S_p(P)| - ln |S_wc(P)| (keeps each class's "
-        "scatter matrix)"}});
-  return t;
-}
+constexpr EnumValue<ChoiceCriterion> criterion_values[] = {
+    {ChoiceCriterion::kRelativeTrace, "relative-trace",
+     "Eq. (12): the relative trace tr S_B(P) / tr S_p(P) of the subset"},
+    {ChoiceCriterion::kDeterminant, "determinant",
+     "Section 7's determinant criterion ln |S_p(P)| - ln |S_wc(P)| (keeps each class's "
+     "scatter matrix)"}};
 
-GType trigger_type() {
-  static const GType t = enum_type<SynthTrigger>(
-      "GstLdaSynthTrigger",
-      {{SynthTrigger::kEos, "eos", "Synthesise at the end of training (EOS), then forward EOS"},
-       {SynthTrigger::kAction, "action",
-        "Synthesise when the \"synthesise\" action signal is emitted"},
-       {SynthTrigger::kImitate, "imitate",
-        "Answer each classified (or labelled) input sequence with its class's synthesis"}});
-  return t;
-}
+constexpr EnumValue<SynthTrigger> trigger_values[] = {
+    {SynthTrigger::kEos, "eos", "Synthesise at the end of training (EOS), then forward EOS"},
+    {SynthTrigger::kAction, "action",
+     "Synthesise when the \"synthesise\" action signal is emitted"},
+    {SynthTrigger::kImitate, "imitate",
+     "Answer each classified (or labelled) input sequence with its class's synthesis"}};
 
-GType learn_from_type() {
-  static const GType t = enum_type<LearnFrom>(
-      "GstLdaSynthLearnFrom",
-      {{LearnFrom::kLabels, "labels",
-        "Learn each sequence as its label (MimicLabelMeta, the ground truth); a classification "
-        "is never learned"},
-       {LearnFrom::kClassification, "classification",
-        "Learn only the sequences the classifier learned (MimicClassificationMeta learned=true, "
-        "not unknown), as the class it decided; the label meta is never read for learning "
-        "(self-training)"},
-       {LearnFrom::kBoth, "both",
-        "A sequence with a classification meta is learned as with 'classification', one "
-        "without as with 'labels' (training, then self-training, in one stream)"}});
-  return t;
-}
+constexpr EnumValue<LearnFrom> learn_from_values[] = {
+    {LearnFrom::kLabels, "labels",
+     "Learn each sequence as its label (MimicLabelMeta, the ground truth); a classification "
+     "is never learned"},
+    {LearnFrom::kClassification, "classification",
+     "Learn only the sequences the classifier learned (MimicClassificationMeta learned=true, "
+     "not unknown), as the class it decided; the label meta is never read for learning "
+     "(self-training)"},
+    {LearnFrom::kBoth, "both",
+     "A sequence with a classification meta is learned as with 'classification', one "
+     "without as with 'labels' (training, then self-training, in one stream)"}};
 
 }  // namespace
 
@@ -80,7 +58,7 @@ const Properties<LdaSynthSettings>& lda_synth_properties() {
               "anchor", "Synthesis anchor",
               "What eq. (11) adds to E_B a_i: the grand mean (reconstruction form) or the "
               "class mean (as printed)",
-              &S::anchor, anchor_type(), when)
+              &S::anchor, enum_type("GstLdaSynthAnchor", anchor_values), when)
           .string("blend", "Blends",
                   "Blends to synthesise, e.g. \"M2+M5\" or \"M1:0.5+M4\"; several separated by "
                   "';' are played one after another (empty: none)",
@@ -89,7 +67,7 @@ const Properties<LdaSynthSettings>& lda_synth_properties() {
               "select", "Select",
               "Relative-trace choice of the select-count most dissimilar behaviours "
               "(posted as \"lda-synth-choice\" and played after the blends)",
-              &S::select, select_type(), when)
+              &S::select, enum_type("GstLdaSynthSelect", select_values), when)
           .number<guint>("select-count", "Select count",
                          "p, the number of behaviours the relative-trace choice picks",
                          &S::select_count, 2u, 64u, when)
@@ -98,12 +76,12 @@ const Properties<LdaSynthSettings>& lda_synth_properties() {
               "What ranks the subsets of the choice: the relative trace (eq. 12) or the "
               "determinant criterion ln |S_p| - ln |S_wc| that section 7 names beside it "
               "(determinant implies keep-scatter)",
-              &S::criterion, criterion_type(), when)
+              &S::criterion, enum_type("GstLdaSynthCriterion", criterion_values), when)
           .enumeration<SynthTrigger>(
               "trigger", "Trigger",
               "When to synthesise: at EOS, on the \"synthesise\" action signal, or "
               "answering each classified input sequence (imitate)",
-              &S::trigger, trigger_type(), when)
+              &S::trigger, enum_type("GstLdaSynthTrigger", trigger_values), when)
           .enumeration<LearnFrom>(
               "learn-from", "Learn from",
               "What a sequence is learned as: its label (labels: the ground truth), the "
@@ -111,7 +89,7 @@ const Properties<LdaSynthSettings>& lda_synth_properties() {
               "MimicClassificationMeta learned=true; the label is never read, as in "
               "self-training), or the classification when there is one, else the label "
               "(both)",
-              &S::learn_from, learn_from_type(), when)
+              &S::learn_from, enum_type("GstLdaSynthLearnFrom", learn_from_values), when)
           .fraction("framerate", "Frame rate", "Output frames per second", &S::framerate, {1, 1},
                     {1000, 1}, when)
           .number<guint>("frames-per-behaviour", "Frames per behaviour",

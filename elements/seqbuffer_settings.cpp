@@ -6,44 +6,30 @@ namespace mimic::gst {
 
 namespace {
 
-GType mode_type() {
-  static const GType t = enum_type<SegmentMode>(
-      "GstSeqBufferMode",
-      {{SegmentMode::window, "window",
-        "Fixed windows of window seconds (or window-frames) every hop"},
-       {SegmentMode::motion, "motion",
-        "From leaving the rest pose to being back at rest or holding a pose (motion-threshold, "
-        "hold-time)"},
-       {SegmentMode::labels, "labels",
-        "Runs of the same label (label meta, marker file label column or ranges-location)"}});
-  return t;
-}
+constexpr EnumValue<SegmentMode> mode_values[] = {
+    {SegmentMode::window, "window", "Fixed windows of window seconds (or window-frames) every hop"},
+    {SegmentMode::motion, "motion",
+     "From leaving the rest pose to being back at rest or holding a pose (motion-threshold, "
+     "hold-time)"},
+    {SegmentMode::labels, "labels",
+     "Runs of the same label (label meta, marker file label column or ranges-location)"}};
 
-GType normalise_type() {
-  using N = mimic::NormaliseSetting;
-  static const GType t = enum_type<N>(
-      "GstSeqBufferNormalise",
-      {{N::none, "none", "Coordinates as they come"},
-       {N::root, "root", "Translate the root marker to the origin"},
-       {N::root_scale, "root-scale",
-        "Translate the root marker to the origin and divide by the body length (scale-markers)"},
-       {N::centroid_scale, "centroid-scale",
-        "Translate the centroid of all markers to the origin and divide by their spread"},
-       {N::automatic, "auto",
-        "What `mimic eval` does by default, chosen from the layout's marker names (docs/"
-        "evaluation.md)"}});
-  return t;
-}
+constexpr EnumValue<mimic::NormaliseSetting> normalise_values[] = {
+    {mimic::NormaliseSetting::none, "none", "Coordinates as they come"},
+    {mimic::NormaliseSetting::root, "root", "Translate the root marker to the origin"},
+    {mimic::NormaliseSetting::root_scale, "root-scale",
+     "Translate the root marker to the origin and divide by the body length (scale-markers)"},
+    {mimic::NormaliseSetting::centroid_scale, "centroid-scale",
+     "Translate the centroid of all markers to the origin and divide by their spread"},
+    {mimic::NormaliseSetting::automatic, "auto",
+     "What `mimic eval` does by default, chosen from the layout's marker names (docs/"
+     "evaluation.md)"}};
 
-GType root_reference_type() {
-  using R = mimic::ReferenceSetting;
-  static const GType t =
-      enum_type<R>("GstSeqBufferRootReference",
-                   {{R::frame, "frame", "Each frame's own root position (removes travel)"},
-                    {R::first, "first", "The root position of the sequence's first frame"},
-                    {R::automatic, "auto", "The default preparation's choice (as `mimic eval`)"}});
-  return t;
-}
+constexpr EnumValue<mimic::ReferenceSetting> root_reference_values[] = {
+    {mimic::ReferenceSetting::frame, "frame", "Each frame's own root position (removes travel)"},
+    {mimic::ReferenceSetting::first, "first", "The root position of the sequence's first frame"},
+    {mimic::ReferenceSetting::automatic, "auto",
+     "The default preparation's choice (as `mimic eval`)"}};
 
 }  // namespace
 
@@ -52,9 +38,9 @@ const Properties<SeqBufferSettings>& seqbuffer_properties() {
   const auto when = Mutable::ready;
   static const auto p =
       Properties<SeqBufferSettings>()
-          .enumeration<mimic::SegmentMode>("mode", "Mode",
-                                           "How the stream is cut into behaviour segments",
-                                           &S::mode, mode_type(), when)
+          .enumeration<mimic::SegmentMode>(
+              "mode", "Mode", "How the stream is cut into behaviour segments", &S::mode,
+              enum_type("GstSeqBufferMode", mode_values), when)
           .number<guint>(
               "frames", "Frames (q)",
               "Frames per output sequence: each segment is resampled by time to q equally "
@@ -123,7 +109,7 @@ const Properties<SeqBufferSettings>& seqbuffer_properties() {
               "normalise", "Normalise",
               "Normalisation of each sequence, for data from different bodies (auto: "
               "as `mimic eval`, from the layout's marker names)",
-              &S::normalise, normalise_type(), when)
+              &S::normalise, enum_type("GstSeqBufferNormalise", normalise_values), when)
           .string("root-marker", "Root marker",
                   "Marker moved to the origin by normalise=root|root-scale; in mode=motion, poses "
                   "are also compared relative to it",
@@ -131,7 +117,7 @@ const Properties<SeqBufferSettings>& seqbuffer_properties() {
           .enumeration<mimic::ReferenceSetting>(
               "root-reference", "Root reference",
               "Which root (or centroid) position normalisation subtracts", &S::root_reference,
-              root_reference_type(), when)
+              enum_type("GstSeqBufferRootReference", root_reference_values), when)
           .string("scale-markers", "Scale markers",
                   "\"a,b\": normalise=root-scale divides by the distance between these markers "
                   "(median over the sequence)",

@@ -44,32 +44,20 @@ GType device_get_type() {
   return t;
 }
 
-GType eos_get_type() {
-  static const GType t = mimic::gst::enum_type<EosAction>(
-      "GstServoSinkOnEos",
-      {{EosAction::home, "home", "Go home slowly (home-velocity of the profile)"},
-       {EosAction::hold, "hold", "Hold the last position"},
-       {EosAction::relax, "relax", "Free the servos (no torque) where the device can"}});
-  return t;
-}
+constexpr mimic::gst::EnumValue<EosAction> eos_values[] = {
+    {EosAction::home, "home", "Go home slowly (home-velocity of the profile)"},
+    {EosAction::hold, "hold", "Hold the last position"},
+    {EosAction::relax, "relax", "Free the servos (no torque) where the device can"}};
 
-GType onerror_get_type() {
-  static const GType t = mimic::gst::enum_type<SafeAction>(
-      "GstServoSinkOnError", {{SafeAction::hold, "hold", "Hold the last safe position"},
-                              {SafeAction::relax, "relax",
-                               "Free the servos (no torque) where the device can, else hold"}});
-  return t;
-}
+constexpr mimic::gst::EnumValue<SafeAction> onerror_values[] = {
+    {SafeAction::hold, "hold", "Hold the last safe position"},
+    {SafeAction::relax, "relax", "Free the servos (no torque) where the device can, else hold"}};
 
-GType onflush_get_type() {
-  static const GType t = mimic::gst::enum_type<FlushAction>(
-      "GstServoSinkOnFlush",
-      {{FlushAction::error, "error",
-        "Stop: hold or relax as on-error says and post an element error (nothing more is sent)"},
-       {FlushAction::hold, "hold",
-        "Hold, post a warning, and resume slew limited from the held position after the flush"}});
-  return t;
-}
+constexpr mimic::gst::EnumValue<FlushAction> onflush_values[] = {
+    {FlushAction::error, "error",
+     "Stop: hold or relax as on-error says and post an element error (nothing more is sent)"},
+    {FlushAction::hold, "hold",
+     "Hold, post a warning, and resume slew limited from the held position after the flush"}};
 
 // Properties (the object lock).
 struct Settings {
@@ -411,17 +399,20 @@ const mimic::gst::Properties<Settings>& properties() {
                 "device=log: the CSV file (time,channel,target,raw bytes)", &S::log_location,
                 PathKind::output, Mutable::ready)
           .enumeration("on-eos", "On EOS", "What the robot does at the end of the stream",
-                       &S::on_eos, eos_get_type(), Mutable::playing)
+                       &S::on_eos, mimic::gst::enum_type("GstServoSinkOnEos", eos_values),
+                       Mutable::playing)
           .enumeration("on-error", "On error",
                        "What the robot does on an error, a gap, a USB timeout, unplugging or a "
                        "stop without EOS",
-                       &S::on_error, onerror_get_type(), Mutable::playing)
+                       &S::on_error, mimic::gst::enum_type("GstServoSinkOnError", onerror_values),
+                       Mutable::playing)
           .enumeration("on-flush", "On flush",
                        "What a flush (a flushing seek) does while the robot moves: error = hold or "
                        "relax as on-error says and post an element error; hold = hold, post a "
                        "warning and resume slew limited from the held position. Either way the "
                        "robot never jumps",
-                       &S::on_flush, onflush_get_type(), Mutable::playing)
+                       &S::on_flush, mimic::gst::enum_type("GstServoSinkOnFlush", onflush_values),
+                       Mutable::playing)
           .number("timeout", "Timeout", "Timeout of each USB transfer or reply (ms)", &S::timeout,
                   1u, 10000u, Mutable::ready)
           .number("gap-timeout", "Gap timeout",

@@ -67,15 +67,11 @@ MIMIC_ELEMENT(GstSkeletonRender, gst_skeleton_render, SKELETON_RENDER, GstElemen
 
 namespace {
 
-GType fit_type() {
-  static const GType t = mimic::gst::enum_type<Fit>(
-      "GstSkeletonRenderFit",
-      {{Fit::automatic, "auto",
-        "Fit the figure of the first frames into the picture and keep that scale (grow it only "
-        "when a marker would leave the picture)"},
-       {Fit::none, "none", "Marker coordinates are output pixels"}});
-  return t;
-}
+constexpr mimic::gst::EnumValue<Fit> fit_values[] = {
+    {Fit::automatic, "auto",
+     "Fit the figure of the first frames into the picture and keep that scale (grow it only "
+     "when a marker would leave the picture)"},
+    {Fit::none, "none", "Marker coordinates are output pixels"}};
 
 const mimic::gst::Properties<Settings>& properties() {
   using S = Settings;
@@ -106,7 +102,7 @@ const mimic::gst::Properties<Settings>& properties() {
                    "Write the frame's behaviour label (MimicLabelMeta) in the top-left corner",
                    &S::show_behaviour, Mutable::playing)
           .enumeration("fit", "Fit", "How marker coordinates map to output pixels", &S::fit,
-                       fit_type(), Mutable::ready)
+                       mimic::gst::enum_type("GstSkeletonRenderFit", fit_values), Mutable::ready)
           .number("margin", "Margin",
                   "fit=auto: room left around the first frame's figure on every side, as a "
                   "fraction of its size (limbs moving out of it grow the view)",

@@ -10,6 +10,7 @@
 
 #include "core/error.hpp"
 #include "core/ipca.hpp"
+#include "core/ipca_stream.hpp"
 #include "elements/path_mark.hpp"
 
 namespace mimic::pipelines {
@@ -222,17 +223,14 @@ class Checker {
       return;
     }
     if (!exists) {
-      if (mode == "classify" || mode == "self-train") {
-        if (!loc)
-          diag_.add(where(e, "mode"),
-                    quoted(name) + " has mode=" + mode +
-                        " but no model: set model-location to a model learned with mode=train");
-        else
-          diag_.add(where(e, "model-location"),
-                    who(e, "model-location") + ": the model " + quoted(show(*loc)) +
-                        " does not exist; mode=" + mode +
-                        " starts from a learned model (train one with mode=train, e.g. "
-                        "pipelines/train-video.yaml, or fix the path)");
+      // The element's own refusal (core/ipca_stream.hpp), here before anything starts.
+      IpcaStart start;
+      for (IpcaMode m : {IpcaMode::train, IpcaMode::classify, IpcaMode::self_train})
+        if (mode == to_string(m)) start.mode = m;
+      start.model_location = loc.value_or("");
+      if (const auto refused =
+              refuse_without_model(start, false, loc ? quoted(show(*loc)) : std::string())) {
+        diag_.add(where(e, refused->property), who(e, refused->property) + ": " + refused->reason);
       } else if (loc) {
         result.notes.push_back(name + ": a new model " + quoted(show(*loc)) + " (mode=" + mode +
                                ", saved at the end)");

@@ -141,6 +141,18 @@ TEST_F(VideoCli, MissingModelInClassifyOrSelfTrainModeFailsBeforeStart) {
   const Result v = mimic({"validate", "c.yaml", "--set", "mode=train"}, dir_);
   EXPECT_EQ(v.code, 0) << v.err;
   EXPECT_THAT(v.err, HasSubstr("ipca0: a new model 'model.mimic' (mode=train, saved at the end)"));
+  // Without model-location the refusal names the mode, in the element's words
+  // (core/ipca_stream.hpp, refuse_without_model).
+  std::string no_location = kClassify;
+  const std::string property = ", model-location: \"${model}\"";
+  no_location.erase(no_location.find(property), property.size());
+  write(dir_ / "n.yaml", no_location);
+  const Result n = mimic({"validate", "n.yaml"}, dir_);
+  EXPECT_EQ(n.code, 2);
+  EXPECT_THAT(n.err, HasSubstr("n.yaml:14:24: property 'mode' of 'ipca0': mode=classify needs a "
+                               "model: set model-location to a model learned with mode=train (or "
+                               "initial-location to labelled recordings)"))
+      << n.err;
 }
 
 TEST_F(VideoCli, ModelTrainedWithOtherFramesNamesTheFix) {

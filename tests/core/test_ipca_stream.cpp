@@ -97,6 +97,37 @@ TEST(IpcaStream, RefusesToStartWithoutAModelOrAFolderToSaveIn) {
   EXPECT_EQ(p.message, "Invalid ipca settings: ipca: k must be at least 1 (got 0)");
 }
 
+// The refusal `mimic run` checks before start (pipelines/spec/preflight.cpp) is the element's.
+TEST(IpcaStream, TheRefusalWithoutAModelIsOneTextForTheElementAndMimicRun) {
+  IpcaStart s = start_of(IpcaMode::classify, "", small());
+  auto r = refuse_without_model(s, false);
+  ASSERT_TRUE(r);
+  EXPECT_STREQ(r->property, "mode");
+  EXPECT_EQ(r->reason,
+            "mode=classify needs a model: set model-location to a model learned with mode=train "
+            "(or initial-location to labelled recordings)");
+  IpcaProblem p{};
+  EXPECT_FALSE(open(s, &p));
+  EXPECT_EQ(p.message, "ipca " + r->reason);
+
+  s = start_of(IpcaMode::self_train, "nowhere/none.mimic", small());
+  r = refuse_without_model(s, false, "'nowhere/none.mimic'");
+  ASSERT_TRUE(r);
+  EXPECT_STREQ(r->property, "model-location");
+  EXPECT_EQ(r->reason,
+            "the model 'nowhere/none.mimic' does not exist; mode=self-train starts from a learned "
+            "model (train one with mode=train, or fix the path)");
+  EXPECT_FALSE(open(s, &p));
+  EXPECT_EQ(p.message, "ipca model-location \"nowhere/none.mimic\": " +
+                           refuse_without_model(s, false)->reason);
+
+  // Nothing to refuse: training (it makes the model), a model that is there, the off-line start.
+  EXPECT_FALSE(refuse_without_model(start_of(IpcaMode::train, "", small()), false));
+  EXPECT_FALSE(refuse_without_model(s, true));
+  s.initial_location = "takes/";
+  EXPECT_FALSE(refuse_without_model(s, false));
+}
+
 TEST(IpcaStream, TheStreamMustFitTheModel) {
   IpcaStream s = open_ok(IpcaMode::train, "", small());
   EXPECT_FALSE(s.set_stream(figure_layout(), 16, std::nullopt));
