@@ -4,12 +4,15 @@
 // Zhang & Liu (CVPR workshops 2010) on subsets AS1-AS3 of MSR Action3D, per subset and mean. Both
 // go through core/evaluate.hpp, i.e. prepare() as seqbuffer uses it (docs/evaluation.md).
 #include <algorithm>
+#include <atomic>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "core/atomic_file.hpp"
 #include "core/defaults.hpp"
@@ -358,22 +361,40 @@ std::vector<MsrItem> read_msr(const std::string& dir, bool train_subjects_only) 
   if (train_subjects_only)
     std::erase_if(entries,
                   [](const msr::DatasetEntry& e) { return !msr::is_train_subject(e.id.subject); });
-  Progress progress("reading", entries.size());
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    progress.update(i, entries[i].id.stem());
-    MsrItem it;
-    it.entry = entries[i];
-    if (imported) {
-      it.file = read_marker_file(entries[i].path);
-      it.all_zero = it.file.header.get("glitch") == std::optional<std::string>("all-zero");
-    } else {
-      msr::SkeletonFile s = msr::read_skeleton_file(entries[i].path, 2);
-      it.file = std::move(s.file);
-      it.all_zero = s.stats.all_zero;
+  // Read and parsed on every core (most of the run's work is here; the files are independent),
+  // kept in the listing's order; the first failing file in that order is the one reported.
+  items.resize(entries.size());
+  std::vector<std::exception_ptr> failed(entries.size());
+  std::atomic<std::size_t> next{0}, done{0};
+  Progress progress("reading", double(entries.size()));
+  auto work = [&] {
+    for (std::size_t i; (i = next.fetch_add(1)) < entries.size();) {
+      try {
+        MsrItem& it = items[i];
+        it.entry = entries[i];
+        if (imported) {
+          it.file = read_marker_file(entries[i].path);
+          it.all_zero = it.file.header.get("glitch") == std::optional<std::string>("all-zero");
+        } else {
+          msr::SkeletonFile s = msr::read_skeleton_file(entries[i].path, 2);
+          it.file = std::move(s.file);
+          it.all_zero = s.stats.all_zero;
+        }
+      } catch (...) {
+        failed[i] = std::current_exception();
+      }
+      progress.update(double(done.fetch_add(1) + 1), entries[i].id.stem());
     }
-    items.push_back(std::move(it));
-  }
+  };
+  const std::size_t threads =
+      std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8) - 1;
+  std::vector<std::thread> pool;
+  for (std::size_t t = 0; t < std::min(threads, entries.size()); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
   progress.finish();
+  for (const std::exception_ptr& e : failed)
+    if (e) std::rethrow_exception(e);
   return items;
 }
 
