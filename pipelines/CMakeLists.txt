@@ -8,10 +8,21 @@ target_link_libraries(mimic_pipelines PUBLIC mimic_core PkgConfig::GST yaml-cpp 
 # The `mimic` command. Each subcommand lives in its own file under cli/ and registers itself.
 file(GLOB MIMIC_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
 add_executable(mimic ${MIMIC_CLI_SOURCES})
-target_link_libraries(mimic PRIVATE mimic_pipelines mimic_gst mimic_core mimic_hw opencv_imgcodecs
+target_link_libraries(mimic PRIVATE mimic_pipelines mimic_gst mimic_core mimic_hw ${CMAKE_DL_LIBS}
                       mimic_warnings)
+# OpenCV's image codecs in a module the command loads only when it reads or writes an image
+# (pipelines/cli/image_codec.hpp): linked into the command, libopencv_imgcodecs made every start
+# load about 140 shared libraries (GDAL, GDCM, HDF5, ...).
+add_library(mimic_opencv_codecs MODULE ${CMAKE_CURRENT_SOURCE_DIR}/codecs/opencv_codecs.cpp)
+target_link_libraries(mimic_opencv_codecs PRIVATE opencv_imgcodecs opencv_core mimic_warnings)
+set_target_properties(mimic_opencv_codecs PROPERTIES LIBRARY_OUTPUT_DIRECTORY
+                      ${CMAKE_BINARY_DIR}/lib/mimic)
+install(TARGETS mimic_opencv_codecs LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/mimic)
+add_dependencies(mimic mimic_opencv_codecs)
 target_compile_definitions(mimic PRIVATE MIMIC_VERSION="${PROJECT_VERSION}"
                            MIMIC_BUILD_PLUGIN_DIR="${MIMIC_PLUGIN_DIR}"
+                           MIMIC_BUILD_CODECS="$<TARGET_FILE:mimic_opencv_codecs>"
+                           MIMIC_INSTALL_CODECS="${CMAKE_INSTALL_FULL_LIBDIR}/mimic/$<TARGET_FILE_NAME:mimic_opencv_codecs>"
                            MIMIC_SOURCE_PIPELINES_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                            MIMIC_INSTALL_PIPELINES_DIR="${CMAKE_INSTALL_FULL_DATADIR}/mimic/pipelines")
 

@@ -12,7 +12,6 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <optional>
 
 #include "core/atomic_file.hpp"
@@ -22,6 +21,7 @@
 #include "core/marker_register.hpp"
 #include "core/marker_suggest.hpp"
 #include "pipelines/cli/command.hpp"
+#include "pipelines/cli/image_codec.hpp"
 #include "pipelines/spec/build.hpp"
 
 namespace {
@@ -46,8 +46,7 @@ bool is_image(const std::string& path) {
 cv::Mat read_image(const std::string& path) {
   // Through the bounded reader (a FIFO would block OpenCV's reader, a device be read without end).
   const std::string bytes = mimic::read_file(path, {"an image", 256u << 20});
-  const cv::Mat img = cv::imdecode(
-      cv::Mat(1, int(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())), cv::IMREAD_COLOR);
+  const cv::Mat img = mimic::cli::decode_image(bytes);
   if (img.empty())
     throw mimic::Error(path +
                        ": cannot read the image (missing, or not an image OpenCV can decode)");

@@ -10,10 +10,10 @@
 #include <cstdlib>
 #include <mutex>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <thread>
 
 #include "core/error.hpp"
+#include "pipelines/cli/image_codec.hpp"
 #include "pipelines/spec/messages.hpp"
 
 namespace mimic::studio {
@@ -136,8 +136,7 @@ struct Camera::Impl {
             gst_buffer_map(buf, &map, GST_MAP_READ)) {
           cv::Mat bgr(GST_VIDEO_INFO_HEIGHT(&vi), GST_VIDEO_INFO_WIDTH(&vi), CV_8UC3, map.data,
                       std::size_t(GST_VIDEO_INFO_PLANE_STRIDE(&vi, 0)));
-          std::vector<unsigned char> out;
-          cv::imencode(".jpg", bgr, out, {cv::IMWRITE_JPEG_QUALITY, 85});
+          const std::vector<unsigned char> out = cli::encode_jpeg(bgr, 85);
           gst_buffer_unmap(buf, &map);
           std::lock_guard<std::mutex> l(jm);
           jpeg.assign(out.begin(), out.end());

@@ -7,9 +7,9 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.hpp"
+#include "pipelines/cli/image_codec.hpp"
 #include "pipelines/spec/messages.hpp"
 
 namespace mimic::studio {
@@ -177,8 +177,7 @@ VideoInfo index_video(const std::string& video, const fs::path& work_dir, Previe
       last_pts = pts;
       info.pts_ns.push_back(pts);
       info.times.push_back(double(pts) / double(GST_SECOND));
-      std::vector<unsigned char> jpeg;
-      cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 92});
+      const std::vector<unsigned char> jpeg = cli::encode_jpeg(bgr, 92);
       std::ofstream out(info.frames_dir / VideoInfo::frame_name(n), std::ios::binary);
       out.write(reinterpret_cast<const char*>(jpeg.data()), std::streamsize(jpeg.size()));
       if (!out)

@@ -71,6 +71,21 @@ TEST(EvalCli, Help) {
   EXPECT_EQ(r.code, 2);  // --test missing
 }
 
+TEST(EvalCli, TheCommandStartsWithoutOpenCvsImageCodecs) {
+  // Linked into mimic, libopencv_imgcodecs made every start load about 140 more shared libraries
+  // (0.1 s of CPU, 0.2-0.5 s wall: half of a whole `mimic eval msr-action3d` run). They are
+  // loaded only by the commands that read or write images (pipelines/cli/image_codec.hpp). The
+  // dynamic loader lists what the command loads at start when LD_TRACE_LOADED_OBJECTS is set.
+  fs::path d = temp_dir("start");
+  ASSERT_EQ(setenv("LD_TRACE_LOADED_OBJECTS", "1", 1), 0);
+  CliRun r = run({"--help"}, d);
+  unsetenv("LD_TRACE_LOADED_OBJECTS");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("libopencv_core"), std::string::npos) << r.out;  // the list is there
+  EXPECT_EQ(r.out.find("libopencv_imgcodecs"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("libgdal"), std::string::npos) << r.out;
+}
+
 TEST(EvalCli, ClassifyGeneratedRecordings) {
   fs::path d = temp_dir("classify");
   std::mt19937 rng(3);
