@@ -204,9 +204,9 @@ TEST(IoMsr, NumbersAreReadExactlyAsStrtodReadsThem) {
   std::uniform_real_distribution<double> pixel(-300, 600), depth(0, 1e5), conf(0, 1);
   using Format = int (*)(char*, double);
 #define MIMIC_FORMAT(f) +[](char* b, double x) { return std::snprintf(b, 64, f, x); }
-  const Format formats[] = {MIMIC_FORMAT("%.7e"), MIMIC_FORMAT("%.3e"),  MIMIC_FORMAT("%.15e"),
+  const Format formats[] = {MIMIC_FORMAT("%.7e"),  MIMIC_FORMAT("%.3e"), MIMIC_FORMAT("%.15e"),
                             MIMIC_FORMAT("%.17g"), MIMIC_FORMAT("%g"),   MIMIC_FORMAT("%.0f"),
-                            MIMIC_FORMAT("%.6f"), MIMIC_FORMAT("%.1E"),  MIMIC_FORMAT("%.9e"),
+                            MIMIC_FORMAT("%.6f"),  MIMIC_FORMAT("%.1E"), MIMIC_FORMAT("%.9e"),
                             MIMIC_FORMAT("%.16e"), MIMIC_FORMAT("%.2f")};
 #undef MIMIC_FORMAT
   std::vector<std::string> tokens;
@@ -215,8 +215,7 @@ TEST(IoMsr, NumbersAreReadExactlyAsStrtodReadsThem) {
     char buf[64];
     f(buf, x);
     std::string t = buf;
-    if (t.find('e') == std::string::npos && t.find('E') == std::string::npos &&
-        rng() % 4 == 0)
+    if (t.find('e') == std::string::npos && t.find('E') == std::string::npos && rng() % 4 == 0)
       t = (t[0] == '-' ? "-000" + t.substr(1) : "00" + t);  // leading zeros
     tokens.push_back(t);
     return t;
