@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <cstdint>
 #include <filesystem>
 #include <set>
 #include <system_error>
@@ -65,56 +64,6 @@ Layout make_layout(int dims) {
   std::vector<Bone> bones;
   for (const auto& b : kBones) bones.push_back({std::size_t(b[0] - 1), std::size_t(b[1] - 1)});
   return Layout(std::move(names), dims, std::move(bones));
-}
-
-// The number at [b, e) when it is written as -?digits[.digits][(e|E)[+-]digits] with at most 15
-// significant digits and a decimal exponent within +-22 (every number of the dataset's "%e"
-// files): then m * 10^p (or m / 10^-p) of the exact integer m < 2^53 and the exact power of ten is
-// one correctly rounded operation, the same double std::from_chars gives (Clinger's fast path).
-// Anything else (and every malformed token) is left to std::from_chars: false.
-bool parse_simple_number(const char* b, const char* e, double& out) {
-  static constexpr double kPow10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
-                                      1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
-                                      1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
-  const char* c = b;
-  const bool negative = c != e && *c == '-';
-  if (negative) ++c;
-  std::uint64_t m = 0;
-  int digits = 0, scale = 0;  // significant digits kept; digits after the point
-  auto digit = [](char ch) { return ch >= '0' && ch <= '9'; };
-  if (c == e || !digit(*c)) return false;
-  for (; c != e && digit(*c); ++c)
-    if (m != 0 || *c != '0') {
-      m = m * 10 + std::uint64_t(*c - '0');
-      if (++digits > 15) return false;
-    }
-  if (c != e && *c == '.') {
-    for (++c; c != e && digit(*c); ++c) {
-      if (m != 0 || *c != '0') {
-        m = m * 10 + std::uint64_t(*c - '0');
-        if (++digits > 15) return false;
-      }
-      ++scale;
-    }
-  }
-  int exponent = 0;
-  if (c != e && (*c == 'e' || *c == 'E')) {
-    ++c;
-    const bool minus = c != e && *c == '-';
-    if (c != e && (*c == '-' || *c == '+')) ++c;
-    if (c == e || !digit(*c)) return false;
-    for (int n = 0; c != e && digit(*c); ++c) {
-      if (++n > 4) return false;
-      exponent = exponent * 10 + (*c - '0');
-    }
-    if (minus) exponent = -exponent;
-  }
-  if (c != e) return false;
-  const int p = exponent - scale;
-  if (p < -22 || p > 22) return false;
-  const double v = p >= 0 ? double(m) * kPow10[p] : double(m) / kPow10[-p];
-  out = negative ? -v : v;
-  return true;
 }
 
 bool two_digits(std::string_view s, int& v) {
@@ -262,11 +211,8 @@ SkeletonFile parse_skeleton(std::string_view text, const std::string& source,
       const char* b = line.data() + i;
       std::size_t j = i;
       while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
-      if (!parse_simple_number(b, line.data() + j, v[k])) {
-        const auto r = std::from_chars(b, line.data() + j, v[k], std::chars_format::general);
-        if (r.ec != std::errc() || r.ptr != line.data() + j) v[k] = kNaN;
-      }
-      if (!std::isfinite(v[k]))
+      auto r = std::from_chars(b, line.data() + j, v[k], std::chars_format::general);
+      if (r.ec != std::errc() || r.ptr != line.data() + j || !std::isfinite(v[k]))
         throw ParseError(source, line_no, i + 1,
                          std::string("expected a finite number for ") + what[k] + ", found '" +
                              printable_excerpt(line.substr(i, j - i)) + "'");

@@ -2,14 +2,9 @@
 // glitch the dataset's README lists, and the real data when it is present.
 #include <gtest/gtest.h>
 
-#include <bit>
 #include <cmath>
-#include <cstdint>
-#include <cstdlib>
 #include <filesystem>
-#include <random>
 #include <set>
-#include <vector>
 
 #include "core/error.hpp"
 #include "core/marker_csv.hpp"
@@ -194,65 +189,4 @@ TEST(IoMsr, RealDataset) {
   EXPECT_EQ(subjects.count(4), 0u);
   EXPECT_EQ(subjects.size(), 9u);
   EXPECT_THROW(msr::list_dataset(kDataDir + "/no-such-folder"), Error);
-}
-
-TEST(IoMsr, NumbersAreReadExactlyAsStrtodReadsThem) {
-  // The parser's fast path for short decimal numbers must give the correctly rounded double, as
-  // std::strtod does, for the dataset's "%e" style and for every other spelling it meets (more
-  // digits, other exponents, no exponent, leading zeros, signs) — bit for bit.
-  std::mt19937 rng(13);
-  std::uniform_real_distribution<double> pixel(-300, 600), depth(0, 1e5), conf(0, 1);
-  using Format = int (*)(char*, double);
-#define MIMIC_FORMAT(f) +[](char* b, double x) { return std::snprintf(b, 64, f, x); }
-  const Format formats[] = {MIMIC_FORMAT("%.7e"),  MIMIC_FORMAT("%.3e"), MIMIC_FORMAT("%.15e"),
-                            MIMIC_FORMAT("%.17g"), MIMIC_FORMAT("%g"),   MIMIC_FORMAT("%.0f"),
-                            MIMIC_FORMAT("%.6f"),  MIMIC_FORMAT("%.1E"), MIMIC_FORMAT("%.9e"),
-                            MIMIC_FORMAT("%.16e"), MIMIC_FORMAT("%.2f")};
-#undef MIMIC_FORMAT
-  std::vector<std::string> tokens;
-  std::string text;
-  auto token = [&](double x, Format f) {
-    char buf[64];
-    f(buf, x);
-    std::string t = buf;
-    if (t.find('e') == std::string::npos && t.find('E') == std::string::npos && rng() % 4 == 0)
-      t = (t[0] == '-' ? "-000" + t.substr(1) : "00" + t);  // leading zeros
-    tokens.push_back(t);
-    return t;
-  };
-  const int frames = 60;
-  for (int f = 0; f < frames; ++f)
-    for (int j = 0; j < 20; ++j) {
-      const Format fmt = formats[rng() % std::size(formats)];
-      double u = pixel(rng), v = pixel(rng) * 0.7, d = depth(rng), c = conf(rng);
-      if (rng() % 3 == 0) u = std::round(u), v = std::round(v);  // integer valued, as the data
-      if (rng() % 5 == 0) c = std::round(c);
-      if (rng() % 7 == 0) d = std::ldexp(d, -20);  // far below 1: exponents beyond the fast path
-      const std::string tu = token(u, fmt), tv = token(v, fmt), td = token(d, fmt),
-                        tc = token(c, fmt);  // in this order: tokens[] is read back so
-      text += tu + " " + tv + "\t" + td + "  " + tc + "\n";
-    }
-  const msr::SkeletonFile s = msr::parse_skeleton(text, "n.txt", std::nullopt, 3);
-  ASSERT_EQ(s.file.frames.size(), std::size_t(frames));
-  std::size_t t = 0, checked = 0;
-  for (const Frame& f : s.file.frames)
-    for (const Marker& m : f.markers) {
-      double want[4];
-      for (double& w : want) w = std::strtod(tokens[t++].c_str(), nullptr);
-      if (want[0] == 0 && want[1] == 0) continue;  // untracked: no position
-      ASSERT_TRUE(m.visible) << tokens[t - 4];
-      for (int d = 0; d < 3; ++d)
-        EXPECT_EQ(std::bit_cast<std::uint64_t>(m.p[d]), std::bit_cast<std::uint64_t>(want[d]))
-            << tokens[t - 4 + std::size_t(d)];
-      EXPECT_EQ(std::bit_cast<std::uint64_t>(m.confidence), std::bit_cast<std::uint64_t>(want[3]))
-          << tokens[t - 1];
-      ++checked;
-    }
-  EXPECT_GT(checked, std::size_t(frames * 20 * 9 / 10));
-  // Spellings the fast path leaves to std::from_chars are still refused or read.
-  EXPECT_NE(error_of("1.0e+002 1e 6.0e+002 1\n").find("expected a finite number"),
-            std::string::npos);
-  EXPECT_NE(error_of("-  2 600 1\n").find("expected a finite number"), std::string::npos);
-  EXPECT_NE(error_of("1.5.2 2 600 1\n").find("expected a finite number"), std::string::npos);
-  EXPECT_NE(error_of("0x10 2 600 1\n").find("expected a finite number"), std::string::npos);
 }
