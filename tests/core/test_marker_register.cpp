@@ -59,6 +59,19 @@ int named_right(const Registration& reg, const Layout& layout, const std::vector
   return right;
 }
 
+// The capture benchmark's MSR Action3D folder, or "" when it is absent.
+constexpr const char* kNoMsr =
+    "MSR Action3D 2D skeletons not found beside the checkout (the capture benchmark draws their "
+    "motion)";
+std::string msr_dir() {
+  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+  return std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt") ? dir : "";
+}
+// One development take per MSR training subject (1, 3, 5, 7, 9), no conditions.
+std::vector<capture::TakeSpec> dev_takes(const std::string& dir) {
+  return capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+}
+
 }  // namespace
 
 TEST(TrackRegister, HumanoidClipIsNamedByTheLayoutsBones) {
@@ -185,13 +198,10 @@ TEST(TrackRegister, RefusesWhatItCannotUse) {
 // The capture benchmark's takes (MSR Action3D motion drawn unlike humanoidsrc): suggest from the
 // first 60 frames with the suit's layout, then markertrack with that profile unedited.
 TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
-  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
-  if (!std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt"))
-    GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << dir
-                 << " (the capture benchmark draws their motion)";
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
   // A development take (MSR training subject 1), no conditions: the clutter-free case.
-  auto specs =
-      capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+  const auto specs = dev_takes(dir);
   capture::TakeSpec s = specs.front();
   s.max_frames = 150;
   const capture::Take take(s, dir);
@@ -225,12 +235,9 @@ TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
 // Phase correlation, used before, was pixels off under shake and tens of pixels off on the
 // clutter's stripes; with it every marker of these takes was named wrong.
 TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
-  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
-  if (!std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt"))
-    GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << dir
-                 << " (the capture benchmark draws their motion)";
-  auto specs =
-      capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const auto specs = dev_takes(dir);
   // s03's first 90 frames hold a bump.
   capture::TakeSpec s = specs.at(1);
   s.max_frames = 90;
