@@ -50,10 +50,12 @@ struct Blob {
   bool pale = false;
 };
 
-// Round blobs of one mask; a component that is not round (a marker touching something of
-// another hue) is split once by its hue modes.
+// Round blobs of one mask (cut at saturation `level`). A component that is not round is a marker
+// touching something: first its saturated cores are looked for (the mask cut again at `level` +
+// 0.1, up to 0.95: a marker on skin or cloth of a near hue, which is less saturated than the
+// marker), then, when there is none, it is split once by its hue modes (two markers touching).
 void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const RegisterOptions& o,
-                std::vector<Blob>& out) {
+                std::vector<Blob>& out, double level) {
   cv::Mat labels, stats, cents;
   const int n = cv::connectedComponentsWithStats(mask, labels, stats, cents, 8, CV_32S);
   auto measure = [&](const cv::Rect& box, auto&& in) -> std::optional<Blob> {
@@ -95,6 +97,15 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
       continue;
     }
     if (pale || area > 8 * o.max_area) continue;
+    if (level + 0.1 <= 0.95) {
+      cv::Mat sat, core;
+      cv::extractChannel(hsv(box), sat, 1);
+      cv::bitwise_and(labels(box) == k, sat >= level + 0.1, core);
+      std::vector<Blob> cores;
+      find_blobs(hsv(box), core, false, o, cores, level + 0.1);
+      for (Blob& b : cores) b.x += box.x, b.y += box.y, out.push_back(b);
+      if (!cores.empty()) continue;
+    }
     // Split by hue modes: 10-degree bins, modes with enough pixels, pixels within 8 degrees.
     std::vector<double> hist(36, 0);
     for (int y = box.y; y < box.y + box.height; ++y)
@@ -309,12 +320,12 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     cv::Mat sat, pale;
     cv::inRange(hsv, cv::Scalar(0, o.min_saturation, o.min_value), cv::Scalar(361, 1.01, 1.01),
                 sat);
-    find_blobs(hsv, sat, false, o, blobs[t]);
+    find_blobs(hsv, sat, false, o, blobs[t], o.min_saturation);
     if (pale_on) {
       cv::inRange(hsv, cv::Scalar(0, o.pale_saturation, o.pale_value),
                   cv::Scalar(361, o.min_saturation, 1.01), pale);
       pale &= ~sat;
-      find_blobs(hsv, pale, true, o, blobs[t]);
+      find_blobs(hsv, pale, true, o, blobs[t], o.pale_saturation);
     }
   }
   const std::vector<cv::Point2d> cam = camera_shifts(blobs, grey, layout ? layout->size() : count);
@@ -501,6 +512,19 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         const auto sa = side_of(layout->names()[a]), sb = side_of(layout->names()[b]);
         if (sa.first == 1 && sb.first == -1 && sa.second == sb.second) twins.push_back({a, b});
       }
+    // Middles: a marker of neither side joined by bones to both twins (the neck to the shoulders,
+    // the hip to the knees) lies between them, the mirror image of itself.
+    struct Middle {
+      std::size_t c, l, r;
+    };
+    std::vector<Middle> middles;
+    auto joined = [&](std::size_t a, std::size_t b) {
+      return std::find(adj[a].begin(), adj[a].end(), b) != adj[a].end();
+    };
+    for (const auto& [l, r] : twins)
+      for (std::size_t c = 0; c < n; ++c)
+        if (side_of(layout->names()[c]).first == 0 && joined(c, l) && joined(c, r))
+          middles.push_back({c, l, r});
     std::vector<double> medx(m, 0);
     for (std::size_t i = 0; i < m; ++i) {
       std::vector<double> xs;
@@ -600,6 +624,18 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
             const auto jo = std::size_t(cur[other]);
             c += kTwin * twin_dy[j * m + jo];
             if (o.facing_camera && (l == k ? medx[j] < medx[jo] : medx[jo] < medx[j])) c += kSide;
+          }
+          // Placing the last of a middle and its twins: the middle between them (facing the
+          // camera, the right twin at smaller x).
+          for (const Middle& md : middles) {
+            if (k != md.c && k != md.l && k != md.r) continue;
+            auto at = [&](std::size_t w) -> int {
+              return w == k ? int(j) : done[w] && cur[w] >= 0 ? cur[w] : -1;
+            };
+            const int jc = at(md.c), jl = at(md.l), jr = at(md.r);
+            if (jc < 0 || jl < 0 || jr < 0 || !o.facing_camera) continue;
+            const double xc = medx[std::size_t(jc)];
+            if (xc < medx[std::size_t(jr)] || xc > medx[std::size_t(jl)]) c += kSide;
           }
           cand.push_back({c, int(j)});
         }

@@ -276,7 +276,9 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
                         t.name.empty() ? "" : (" = " + t.name).c_str());
           on += buf;
         }
-        std::fprintf(stderr, "    %s:%s\n", l.names()[j].c_str(),
+        const capture::MarkerTruth& m0 = truth[0].markers[j];
+        std::fprintf(stderr, "    %s (frame 0: %.1f, %.1f r %.1f seen %.2f):%s\n",
+                     l.names()[j].c_str(), m0.x, m0.y, m0.radius, m0.seen,
                      on.empty() ? " no track" : on.c_str());
       }
     }

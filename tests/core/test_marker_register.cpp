@@ -3,6 +3,7 @@
 // hue groups split where the markers are, and markertrack tracking with the profile unedited.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
@@ -265,5 +266,36 @@ TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
     EXPECT_LE(mean, 0.3) << cond;
     // In the plain room the figure's own motion between frames limits the jump's estimate.
     EXPECT_LE(worst, 2.5) << cond;
+  }
+}
+
+// Two development takes the first version named wrong, for two causes found there: (s03) the head
+// and neck markers sit on skin of a near hue that is saturated enough to join them into one blob
+// that is not round, so neither was followed (now: the blob's saturated cores); (s09) the neck and
+// a shoulder were named the other way round (now: a marker of neither side joined to two twins
+// lies between them). Their clips are still (the figure hardly moves in the first 60 frames), so
+// the bones' rigidity tells little; s03's ankles, crossed in those frames (the left ankle at the
+// right knee's side), stay wrong and are not checked here.
+TEST(TrackRegister, CaptureTakesHeadNeckAndShouldersNamedRight) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const auto specs = dev_takes(dir);
+  const Layout& l = capture::layout();
+  for (std::size_t take_index : {1, 4}) {
+    capture::TakeSpec s = specs.at(take_index);
+    s.max_frames = 60;
+    const capture::Take take(s, dir);
+    std::vector<cv::Mat> clip(take.frames());
+    std::vector<Frame> truth;
+    for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
+    const Registration reg = register_markers(clip, &l, 0);
+    for (const char* name : {"head", "neck", "l_shoulder", "r_shoulder"}) {
+      const auto it = std::find_if(reg.kept.begin(), reg.kept.end(),
+                                   [&](std::size_t k) { return reg.tracks[k].name == name; });
+      ASSERT_NE(it, reg.kept.end()) << s.name() << ": " << name << " not kept";
+      const ClipTrack& t = reg.tracks[*it];
+      const Marker& m = truth[t.first].markers[*l.index_of(name)];
+      EXPECT_LT(std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]), 3) << s.name() << ": " << name;
+    }
   }
 }
