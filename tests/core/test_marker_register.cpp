@@ -230,29 +230,37 @@ TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
   EXPECT_EQ(sc.swaps, 0);
 }
 
-// The camera's shift that registration takes out (Registration::camera) against the truth, on
-// development takes of the capture benchmark: a cluttered room with every condition (shake, a
-// 60-90 px bump, noise, lighting drift, blur), and a plain room (no still blob) with bumps only.
+// The camera's shift that registration takes out (Registration::camera) against the truth, on a
+// development take of the capture benchmark, 16 frames around a bump: a cluttered room with every
+// condition (shake, the 60-90 px bump, noise, lighting drift, blur), and a plain room (no still
+// blob) with bumps only.
 // Phase correlation, used before, was pixels off under shake and tens of pixels off on the
 // clutter's stripes; with it every marker of these takes was named wrong.
 TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
   const auto specs = dev_takes(dir);
-  // s03's first 90 frames hold a bump.
-  capture::TakeSpec s = specs.at(1);
-  s.max_frames = 90;
+  // s03's first bump (within its first 90 frames; dropped frames move it), and 8 frames either
+  // side of it: shake before and after, the bump between.
   for (const char* cond : {"all", "jumps"}) {
+    capture::TakeSpec s = specs.at(1);
     s.conditions = capture::Conditions::parse(cond);
+    s.max_frames = 90;
     const capture::Take take(s, dir);
-    std::vector<cv::Mat> clip(take.frames());
+    std::size_t bump = 0;
+    for (std::size_t i = 1; i < take.frames() && !bump; ++i)
+      if (take.truth(i).bump) bump = i;
+    ASSERT_TRUE(bump >= 8 && bump + 8 <= take.frames())
+        << cond << ": s03's first 90 frames should hold a bump";
+    std::vector<cv::Mat> clip(16);
     std::vector<capture::FrameTruth> truth;
-    bool bumped = false;
-    for (std::size_t i = 0; i < clip.size(); ++i) {
-      truth.push_back(take.render(i, clip[i]));
-      bumped = bumped || truth.back().bump;
-    }
-    ASSERT_TRUE(bumped) << cond << ": the clip should hold a bump";
+    for (std::size_t i = 0; i < clip.size(); ++i)
+      truth.push_back(take.render(bump - 8 + i, clip[i]));
+    ASSERT_TRUE(truth[8].bump) << cond;
+    ASSERT_GE(
+        std::hypot(truth[8].camera_x - truth[7].camera_x, truth[8].camera_y - truth[7].camera_y),
+        50)
+        << cond;
     const Registration reg = register_markers(clip, &capture::layout(), 0);
     ASSERT_EQ(reg.camera.size(), clip.size());
     double sum = 0, worst = 0;
