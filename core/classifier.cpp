@@ -46,7 +46,9 @@ int warp_radius(std::size_t q, double window) {
   return int(std::lround(std::min(window, 1.0) * double(q - 1)));
 }
 
-MatrixXd frame_features(const MatrixXd& A, double velocity) {
+namespace {
+
+MatrixXd with_velocity(const MatrixXd& A, double velocity) {
   if (velocity == 0.0 || A.cols() < 2) return A;
   const Index k = A.rows(), q = A.cols();
   MatrixXd F(2 * k, q);
@@ -57,6 +59,22 @@ MatrixXd frame_features(const MatrixXd& A, double velocity) {
     F.block(k, j, k, 1) = (A.col(b) - A.col(a)) * (per / double(b - a));
   }
   return F;
+}
+
+}  // namespace
+
+MatrixXd frame_features(const MatrixXd& A, double velocity, double displacement) {
+  if (displacement == 0.0 || A.cols() < 2) return with_velocity(A, velocity);
+  const MatrixXd F = with_velocity(A, velocity);
+  MatrixXd G(2 * F.rows(), F.cols());
+  G.topRows(F.rows()) = F;
+  G.bottomRows(F.rows()) = (F.colwise() - F.col(0)) * displacement;
+  return G;
+}
+
+Index frame_feature_rows(Index k, Index q, double velocity, double displacement) {
+  if (q < 2) return k;
+  return k * (velocity != 0.0 ? 2 : 1) * (displacement != 0.0 ? 2 : 1);
 }
 
 std::vector<std::size_t> mirror_map(const Layout& layout) {

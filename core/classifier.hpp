@@ -36,6 +36,12 @@ struct WarpConfig {
   // below `mirror` times the direct distance. 0 = off. Needs a layout whose marker names pair the
   // sides (l_/r_, left_/right_, _l/_r, _left/_right).
   double mirror = 0.0;
+  // Weight of the trajectory's displacement from its first frame, A - A_0 (the motion from the
+  // initial pose, EigenJoints' f_ci seen in the eigenspace; docs/evaluation.md, "Session 8"),
+  // appended to every frame's features after the velocity (last here, so that the
+  // brace-initialised {window, velocity, mirror} of older code keeps its meaning). 0 = off. It
+  // doubles the values the warping compares, and so about doubles the classification time.
+  double displacement = 0.0;
   bool operator==(const WarpConfig&) const = default;
 };
 
@@ -43,9 +49,14 @@ struct WarpConfig {
 int warp_radius(std::size_t q, double window);
 
 // Per-frame features of a coefficient trajectory A (k x q): A itself, with velocity > 0 followed by
-// velocity * dA/dt (central differences inside, one-sided at the ends, times q - 1), so
-// (k or 2k) x q.
-Eigen::MatrixXd frame_features(const Eigen::MatrixXd& coefficients, double velocity);
+// velocity * dA/dt (central differences inside, one-sided at the ends, times q - 1), then with
+// displacement > 0 by displacement * (F_j - F_0) of those features F (frame j's minus the first
+// frame's), so (k, 2k or 4k) x q.
+Eigen::MatrixXd frame_features(const Eigen::MatrixXd& coefficients, double velocity,
+                               double displacement = 0.0);
+// The rows frame_features gives for k coefficients and q frames.
+Eigen::Index frame_feature_rows(Eigen::Index k, Eigen::Index q, double velocity,
+                                double displacement);
 
 // DTW of two feature sequences of `dim` x q values each (column-major, column j = frame j):
 // steps (1,0), (0,1), (1,1), local cost the squared Euclidean distance, |i - j| <= radius.

@@ -11,6 +11,9 @@ Config default_model_config() {
   c.store_per_class = kDefaultStorePerClass;
   c.warp.window = 0.2;
   c.warp.velocity = 0.0;
+  // Off: it passes the leave-one-subject-out rule at k 16 but quadruples the classification time
+  // beyond the 1 ms target (docs/evaluation.md, "Session 8").
+  c.warp.displacement = 0.0;
   c.warp.mirror = 0.9;
   c.unknown = Threshold{0.0, true};
   c.unknown_distance = Threshold{1.25, true};

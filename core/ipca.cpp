@@ -152,6 +152,8 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
     warp_radius(16, cfg_.warp.window);  // throws on a bad window
     if (!(cfg_.warp.velocity >= 0) || !std::isfinite(cfg_.warp.velocity))
       bad("warp-velocity must be finite and >= 0");
+    if (!(cfg_.warp.displacement >= 0) || !std::isfinite(cfg_.warp.displacement))
+      bad("warp-displacement must be finite and >= 0");
     if (!(cfg_.warp.mirror >= 0) || !std::isfinite(cfg_.warp.mirror))
       bad("warp-mirror must be finite and >= 0");
   }

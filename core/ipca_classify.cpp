@@ -28,7 +28,7 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
   // sequence of mean frames, and warping moves frames along the sequence).
   if (!offline()) flush_store();
   const Index q = cols_;
-  const double v = cfg_.warp.velocity;
+  const double v = cfg_.warp.velocity, dsp = cfg_.warp.displacement;
   const int radius = warp_radius(std::size_t(q), cfg_.warp.window);
   WarpCache& cache = warp_cache_;
   if (cache.updates != updates_ || cache.classes != classes_.size() || cache.E != E_ ||
@@ -65,12 +65,12 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
         cls.push_back(int(i));
       }
     }
-    // frame_features doubles the rows only for trajectories of 2+ frames: in the spatio-temporal
-    // space a sequence is one column and has no velocity.
-    const Index dim = v > 0 && q >= 2 ? 2 * E_.cols() : E_.cols();
+    // frame_features adds rows only for trajectories of 2+ frames: in the spatio-temporal space a
+    // sequence is one column and has no velocity or displacement.
+    const Index dim = frame_feature_rows(E_.cols(), q, v, dsp);
     MatrixXd features(dim, q * Index(stored.size()));
     for (std::size_t e = 0; e < stored.size(); ++e)
-      features.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v);
+      features.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v, dsp);
     // Packed with their envelopes for the pruned search (core/warp_search.hpp): 3 * dim rows.
     cache.exemplars = pack_exemplars(features, int(q), radius);
     cache.cls = std::move(cls);
@@ -84,7 +84,7 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
   const MatrixXd& exemplars = cache.exemplars;
   const std::vector<int>& cls = cache.cls;
   auto search = [&](const MatrixXd& X, double ceiling) {
-    return nearest_classes_packed(frame_features(E_.transpose() * X, v), exemplars, cls,
+    return nearest_classes_packed(frame_features(E_.transpose() * X, v, dsp), exemplars, cls,
                                   int(classes_.size()), radius, ceiling);
   };
   NearestClasses direct = search(work(seq), std::numeric_limits<double>::infinity());
@@ -124,14 +124,14 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
       std::vector<std::size_t> which;
       for (std::size_t i = 0; i < classes_.size(); ++i)
         if (classes_[i].n > 0) {
-          class_means.push_back(frame_features(E_.transpose() * classes_[i].mean, v));
+          class_means.push_back(frame_features(E_.transpose() * classes_[i].mean, v, dsp));
           which.push_back(i);
         }
       auto partnered = [&](std::size_t cls_index) {
         const auto it = std::find(which.begin(), which.end(), cls_index);
         if (it == which.end()) return false;
         const MatrixXd mm =
-            frame_features(E_.transpose() * mirrored_of(classes_[cls_index].mean), v);
+            frame_features(E_.transpose() * mirrored_of(classes_[cls_index].mean), v, dsp);
         const int d = int(mm.rows()), qq = int(mm.cols());
         const double own = warped_distance(
             mm.data(), class_means[std::size_t(it - which.begin())].data(), d, qq, radius);

@@ -31,7 +31,8 @@ constexpr char kPcaTag[] = "PCA ";
 // Version 2 appends online-update and total-form to the configuration.
 constexpr std::uint16_t kPcaRecordVersion = 2;
 constexpr char kWarpTag[] = "WARP";
-constexpr std::uint16_t kWarpRecordVersion = 1;
+// Version 2 appends the displacement weight; a model without it (0) is still written as v1.
+constexpr std::uint16_t kWarpRecordVersion = 2;
 constexpr char kPrepTag[] = "PREP";
 constexpr std::uint16_t kPrepRecordVersion = 1;
 // A marker name in the preparation.
@@ -129,15 +130,17 @@ struct ModelCodec {
   }
 
   // "WARP" v1: the warped-neighbour classifier (core/classifier.hpp's WarpConfig) and its
-  // distance-based unknowns.
+  // distance-based unknowns; v2 appends the displacement weight.
+  static std::uint16_t warp_version(const Config& c) { return c.warp.displacement != 0 ? 2 : 1; }
   static void write_warp(FieldWriter& w, const Config& c) {
     w.f64(c.warp.window);
     w.f64(c.warp.velocity);
     w.f64(c.warp.mirror);
     w.f64(c.unknown_distance.value);
     w.flag(c.unknown_distance.relative);
+    if (warp_version(c) >= 2) w.f64(c.warp.displacement);
   }
-  static void read_warp(FieldReader& r, Config& c) {
+  static void read_warp(FieldReader& r, Config& c, std::uint16_t version) {
     auto non_negative = [&](const char* what) {
       const double v = r.finite(what);
       if (v < 0) r.fail(std::string(what) + " is negative (" + std::to_string(v) + ")");
@@ -148,6 +151,7 @@ struct ModelCodec {
     c.warp.mirror = non_negative("warp-mirror");
     c.unknown_distance.value = non_negative("unknown-distance");
     c.unknown_distance.relative = r.flag("unknown-distance form");
+    c.warp.displacement = version >= 2 ? non_negative("warp-displacement") : 0.0;
     r.expect_end();
   }
 
@@ -252,7 +256,7 @@ struct ModelCodec {
       w.f64(g.total_error);
     }
     w.u64(m.rng_);
-    write_warp(file.record(kWarpTag, kWarpRecordVersion), m.cfg_);
+    write_warp(file.record(kWarpTag, warp_version(m.cfg_)), m.cfg_);
     if (m.preparation_)
       write_preparation(file.record(kPrepTag, kPrepRecordVersion), *m.preparation_);
     return file.finish();
@@ -276,7 +280,7 @@ struct ModelCodec {
     Config cfg = read_config(r, rec->version);
     if (const Container::Record* warp = record(kWarpTag, kWarpRecordVersion)) {
       FieldReader wr = file.reader(*warp);
-      read_warp(wr, cfg);
+      read_warp(wr, cfg, warp->version);
     } else if (cfg.classify_by == ClassifyBy::warped_neighbour) {
       file.fail(
           "damaged model file: classify-by is warped-neighbour but the record 'WARP' with "

@@ -105,6 +105,7 @@ Config make_config(const Settings& s) {
   c.classify_by = s.classify_by;
   c.warp.window = s.warp_window;
   c.warp.velocity = s.warp_velocity;
+  c.warp.displacement = s.warp_displacement;
   c.warp.mirror = s.mirror;
   c.unknown = {s.unknown, true};
   c.unknown_distance = {s.unknown_distance, true};
@@ -184,6 +185,11 @@ const Properties<Settings>& properties() {
                   "classify-by=warped-neighbour: weight of the coefficients' velocity appended to "
                   "each frame's (0: positions only)",
                   &S::warp_velocity, 0.0, 1000.0, Mutable::ready)
+          .number("warp-displacement", "Warping displacement weight",
+                  "classify-by=warped-neighbour: weight of each frame's coefficients minus the "
+                  "first frame's (the motion from the initial pose) appended to each frame's "
+                  "(0: off; doubles the classification time)",
+                  &S::warp_displacement, 0.0, 1000.0, Mutable::ready)
           .number("mirror", "Mirrored matches",
                   "classify-by=warped-neighbour: also match the sequence mirrored left to right "
                   "(left-handed performers; needs l_/r_-style marker names) and take it when its "

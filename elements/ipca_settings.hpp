@@ -47,6 +47,7 @@ struct Settings {
   guint store_per_class = guint(defaults().store_per_class);
   double warp_window = defaults().warp.window;
   double warp_velocity = defaults().warp.velocity;
+  double warp_displacement = defaults().warp.displacement;
   double mirror = defaults().warp.mirror;
   double unknown = defaults().unknown.value;
   double unknown_distance = defaults().unknown_distance.value;

@@ -37,8 +37,8 @@ struct EvalOptions {
   std::string scale;
   std::string root_reference = "frame";
   std::string classify_by = "nearest-neighbour";
-  double warp_window = 0, warp_velocity = 0, warp_mirror = 0, unknown_distance = 0,
-         unknown_recon = 0;
+  double warp_window = 0, warp_velocity = 0, warp_displacement = 0, warp_mirror = 0,
+         unknown_distance = 0, unknown_recon = 0;
   std::size_t store = 0;
   bool loso = false;
   bool mirror_test = false;
@@ -84,6 +84,7 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
       ->check(CLI::IsMember({"warped-neighbour", "nearest-neighbour", "class-mean"}));
   o.warp_window = d.model.warp.window;
   o.warp_velocity = d.model.warp.velocity;
+  o.warp_displacement = d.model.warp.displacement;
   o.warp_mirror = d.model.warp.mirror;
   o.store = d.model.store_per_class;
   o.unknown_distance = d.model.unknown_distance.value;
@@ -94,6 +95,11 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
       ->check(CLI::Range(0.0, 1.0));
   c->add_option("--warp-velocity", o.warp_velocity,
                 "warped-neighbour: weight of the coefficient velocity features (0: none)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--warp-displacement", o.warp_displacement,
+                "warped-neighbour: weight of the motion from the initial pose (each frame's "
+                "coefficients minus the first frame's) appended to each frame's (0: none)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   c->add_option("--warp-mirror", o.warp_mirror,
@@ -144,6 +150,7 @@ EvalConfig make_config(const EvalOptions& o, const Layout& layout, SampleSpace s
   c.model.classify_by = parse_classify_by(o.classify_by, "--classify-by");
   c.model.warp.window = o.warp_window;
   c.model.warp.velocity = o.warp_velocity;
+  c.model.warp.displacement = o.warp_displacement;
   c.model.warp.mirror = o.warp_mirror;
   c.model.store_per_class = o.store;
   c.model.unknown_distance.value = o.unknown_distance;
@@ -702,6 +709,7 @@ void run_msr(const EvalOptions& o) {
     js["preparation"] = describe(cfg.prepare);
     js["warp"] = {{"window", cfg.model.warp.window},
                   {"velocity", cfg.model.warp.velocity},
+                  {"displacement", cfg.model.warp.displacement},
                   {"mirror", cfg.model.warp.mirror}};
     js["store_per_class"] = cfg.model.store_per_class;
     j["spaces"][to_string(space)] = js;

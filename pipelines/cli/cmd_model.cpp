@@ -66,7 +66,10 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   j["forgetting"] = c.forgetting;
   j["store_per_class"] = c.store_per_class;
   j["classify_by"] = to_string(c.classify_by);
-  j["warp"] = {{"window", c.warp.window}, {"velocity", c.warp.velocity}, {"mirror", c.warp.mirror}};
+  j["warp"] = {{"window", c.warp.window},
+               {"velocity", c.warp.velocity},
+               {"displacement", c.warp.displacement},
+               {"mirror", c.warp.mirror}};
   j["unknown_distance"] = {{"value", c.unknown_distance.value},
                            {"relative", c.unknown_distance.relative}};
   j["online_update"] = to_string(c.online_update);
@@ -134,8 +137,11 @@ void print(const nlohmann::json& j) {
   o << "  classify    " << j["classify_by"].get<std::string>();
   if (j["classify_by"] == "warped-neighbour")
     o << " (window " << num(j["warp"]["window"].get<double>()) << ", velocity "
-      << num(j["warp"]["velocity"].get<double>()) << ", mirror "
-      << num(j["warp"]["mirror"].get<double>()) << "; unknown beyond distance "
+      << num(j["warp"]["velocity"].get<double>())
+      << (j["warp"]["displacement"].get<double>() != 0
+              ? ", displacement " + num(j["warp"]["displacement"].get<double>())
+              : std::string())
+      << ", mirror " << num(j["warp"]["mirror"].get<double>()) << "; unknown beyond distance "
       << num(j["unknown_distance"]["value"].get<double>())
       << (j["unknown_distance"]["relative"].get<bool>() ? " x the reference spread" : "") << ")";
   o << "\n";

@@ -61,7 +61,7 @@ void derive_search(Setup& s) {
   mimic::IncrementalPca& m = *s.model;
   const MatrixXd E = m.basis();
   const MatrixXd offset = E.transpose() * m.representation_mean();
-  const double v = m.config().warp.velocity;
+  const double v = m.config().warp.velocity, dsp = m.config().warp.displacement;
   const int q = int(m.frames());
   s.radius = mimic::warp_radius(std::size_t(q), m.config().warp.window);
   std::vector<MatrixXd> all;
@@ -69,7 +69,7 @@ void derive_search(Setup& s) {
   s.classes = int(classes.size());
   for (std::size_t c = 0; c < classes.size(); ++c)
     for (const MatrixXd& a : m.stored_coefficients(classes[c].label)) {
-      all.push_back(mimic::frame_features(a + offset, v));
+      all.push_back(mimic::frame_features(a + offset, v, dsp));
       s.cls.push_back(int(c));
     }
   s.exemplars.resize(all.front().rows(), q * Eigen::Index(all.size()));
@@ -77,7 +77,7 @@ void derive_search(Setup& s) {
     s.exemplars.middleCols(Eigen::Index(e) * q, q) = all[e];
   s.packed = mimic::pack_exemplars(s.exemplars, q, s.radius);
   for (const auto& x : s.queries)
-    s.query_features.push_back(mimic::frame_features(E.transpose() * x.X, v));
+    s.query_features.push_back(mimic::frame_features(E.transpose() * x.X, v, dsp));
 }
 
 mimic::Config model_config() {

@@ -143,6 +143,27 @@ TEST(EvalCli, MsrAction3dLeaveOneSubjectOut) {
   // The defaults were chosen on this (docs/evaluation.md: 89.5%); a regression guard with a few
   // sequences of slack.
   EXPECT_GE(s["mean_dropped_as_errors"].get<double>(), 0.88);
+  EXPECT_EQ(s["warp"]["displacement"], 0.0);  // off by default (docs/evaluation.md, "Session 8")
+}
+
+TEST(EvalCli, MsrAction3dWarpDisplacementIsAnOption) {
+  // Session 8's candidate that passed the LOSO rule but not the time target (docs/evaluation.md):
+  // the option reaches the classifier and is reported; on the training subjects it gives the
+  // documented 92.4% (to within one point).
+  if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
+  fs::path d = temp_dir("msr-displacement");
+  const std::string json = (d / "loso.json").string();
+  CliRun r = run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "16", "--warp-displacement",
+                  "1", "--json", json, "-q"},
+                 d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(mimic::read_file(json, {"a JSON file", 1u << 26}));
+  const auto& s = j["spaces"]["spatial"];
+  EXPECT_EQ(s["warp"]["displacement"], 1.0);
+  EXPECT_NEAR(s["mean_dropped_as_errors"].get<double>(), 0.924, 0.01);
+  CliRun bad = run({"eval", "msr-action3d", kDataDir, "--warp-displacement", "-1"}, d);
+  EXPECT_NE(bad.code, 0);
 }
 
 TEST(EvalCli, MsrAction3dCrossSubjectScoresEveryTestSequence) {

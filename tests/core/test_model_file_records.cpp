@@ -309,7 +309,7 @@ TEST(ModelRecords, ADamagedRecordIsRefusedNamingTheFileAndField) {
     expect_refused(patched(s, root_length, std::uint64_t(1) << 20), "PREP", "root-marker");
   }
   // Record versions this reader does not know.
-  expect_refused(patched(good, warp.header + 4, std::uint16_t(2)), "", "record 'WARP' version 2");
+  expect_refused(patched(good, warp.header + 4, std::uint16_t(3)), "", "record 'WARP' version 3");
   expect_refused(patched(good, prep.header + 4, std::uint16_t(9)), "", "record 'PREP' version 9");
   expect_refused(patched(good, pca.header + 4, std::uint16_t(3)), "", "record 'PCA ' version 3");
   // A warped-neighbour model without its settings.
@@ -335,6 +335,48 @@ TEST(ModelRecords, ADamagedRecordIsRefusedNamingTheFileAndField) {
     EXPECT_FALSE(l.preparation());
     EXPECT_EQ(l.config().classify_by, ClassifyBy::warped_neighbour);
   }
+}
+
+TEST(ModelRecords, TheDisplacementWeightIsWARPVersion2AndOnlyWhenUsed) {
+  // Without the displacement (0, the default) the record stays version 1, byte for byte what
+  // mimic wrote before it existed, so an older mimic still reads the file.
+  IncrementalPca plain = full_model();
+  const std::string v1 = plain.serialise();
+  const Where w1 = record(v1, "WARP");
+  std::uint16_t version = 0;
+  std::memcpy(&version, v1.data() + w1.header + 4, 2);
+  EXPECT_EQ(version, 1);
+  EXPECT_EQ(w1.length, 4u * 8 + 1);
+  EXPECT_EQ(IncrementalPca::deserialise(v1, "v1.mimic").config().warp.displacement, 0.0);
+
+  // With it: version 2, the weight after the v1 fields, restored exactly.
+  Config c = plain.config();
+  c.warp.displacement = 0.75;
+  IncrementalPca m(c);
+  m.set_layout(body());
+  m.set_preparation(root_scale(5));
+  ipca_test::Generator g(8, 5, 4, 31);
+  for (int i = 0; i < 12; ++i) m.update(g.next(i % 2 ? "wave" : "raise"));
+  const std::string v2 = m.serialise();
+  const Where w2 = record(v2, "WARP");
+  std::memcpy(&version, v2.data() + w2.header + 4, 2);
+  EXPECT_EQ(version, 2);
+  ASSERT_EQ(w2.length, w1.length + 8);
+  IncrementalPca back = IncrementalPca::deserialise(v2, "v2.mimic");
+  EXPECT_EQ(back.config().warp, c.warp);
+  EXPECT_EQ(back.serialise(), v2);
+  // It changes what classify compares (here the distances), and comes back with the model.
+  const mimic::Sequence probe = g.next("wave");
+  EXPECT_EQ(back.classify(probe).distance, m.classify(probe).distance);
+  EXPECT_NE(m.classify(probe).distance, plain.classify(probe).distance);
+  // A damaged weight is refused by name; a v2 record without it is damaged.
+  expect_refused(patched(v2, w2.at + 33, -1.0), "WARP", "warp-displacement");
+  expect_refused(patched(v2, w2.at + 33, std::numeric_limits<double>::quiet_NaN()), "WARP",
+                 "warp-displacement");
+  expect_refused(patched(v1, w1.header + 4, std::uint16_t(2)), "WARP", "damaged model file");
+  // The model refuses a negative weight in its configuration.
+  c.warp.displacement = -0.5;
+  EXPECT_THROW(IncrementalPca{c}, mimic::Error);
 }
 
 TEST(ModelRecords, APreparationOfAnotherQIsRefused) {

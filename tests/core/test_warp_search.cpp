@@ -174,6 +174,36 @@ TEST(ClassifyWarp, VelocityFeaturesAreScaledDifferences) {
   EXPECT_EQ(frame_features(a, 0.0), a);
 }
 
+TEST(ClassifyWarp, DisplacementFeaturesAreTheMotionFromTheFirstFrame) {
+  MatrixXd a(2, 4);
+  a << 0, 1, 4, 9,  //
+      5, 5, 3, 8;
+  // Without velocity: [A; w (A_j - A_0)].
+  const MatrixXd f = frame_features(a, 0.0, 2.0);
+  ASSERT_EQ(f.rows(), 4);
+  ASSERT_EQ(f.cols(), 4);
+  EXPECT_EQ(f.topRows(2), a);
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_DOUBLE_EQ(f(2, j), 2.0 * (a(0, j) - a(0, 0)));
+    EXPECT_DOUBLE_EQ(f(3, j), 2.0 * (a(1, j) - a(1, 0)));
+  }
+  // With velocity: the displacement of the velocity-extended features, after them.
+  const MatrixXd v = frame_features(a, 0.5);
+  const MatrixXd g = frame_features(a, 0.5, 1.0);
+  ASSERT_EQ(g.rows(), 8);
+  EXPECT_EQ(g.topRows(4), v);
+  EXPECT_TRUE(g.bottomRows(4).isApprox(v.colwise() - v.col(0)));
+  // A translation of the whole trajectory (a constant offset, as E^T mu) leaves it unchanged.
+  const MatrixXd shifted = a.colwise() + Eigen::Vector2d(3, -7);
+  EXPECT_TRUE(frame_features(shifted, 0.0, 2.0).bottomRows(2).isApprox(f.bottomRows(2)));
+  EXPECT_EQ(frame_features(a, 0.0, 0.0), a);
+  EXPECT_EQ(frame_feature_rows(2, 4, 0.0, 2.0), 4);
+  EXPECT_EQ(frame_feature_rows(2, 4, 0.5, 1.0), 8);
+  EXPECT_EQ(frame_feature_rows(2, 4, 0.5, 0.0), 4);
+  EXPECT_EQ(frame_feature_rows(2, 1, 0.5, 1.0), 2);  // one column: nothing to add
+  EXPECT_EQ(frame_features(MatrixXd::Ones(2, 1), 0.5, 1.0).rows(), 2);
+}
+
 TEST(ClassifyWarp, MirrorMapPairsTheSides) {
   const Layout& msr = msr::layout(2);
   const std::vector<std::size_t> map = mirror_map(msr);
@@ -606,9 +636,11 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
   ASSERT_GT(data.train.size(), 250u);
   ASSERT_GT(data.test.size(), 250u);
   const Layout& layout = msr::layout(2);
-  for (double velocity : {0.0, 0.5}) {
+  for (const auto& [velocity, displacement] :
+       {std::pair{0.0, 0.0}, std::pair{0.5, 0.0}, std::pair{0.0, 1.0}}) {
     Config c = default_model_config();
     c.warp.velocity = velocity;
+    c.warp.displacement = displacement;
     IncrementalPca m(c);
     m.set_layout(layout);
     m.set_preparation(default_eval_config(layout).prepare);
@@ -622,7 +654,7 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
     std::vector<int> cls;
     for (std::size_t k = 0; k < classes.size(); ++k)
       for (const MatrixXd& a : m.stored_coefficients(classes[k].label)) {
-        all.push_back(frame_features(a + offset, velocity));
+        all.push_back(frame_features(a + offset, velocity, displacement));
         cls.push_back(int(k));
       }
     MatrixXd ex(all.front().rows(), q * Eigen::Index(all.size()));
@@ -632,11 +664,12 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
     std::size_t right = 0, mirrored = 0;
     for (std::size_t i = 0; i < data.test.size(); ++i) {
       const Sequence& s = data.test[i];
-      const std::string what =
-          "test sequence " + std::to_string(i) + " velocity " + std::to_string(velocity);
-      const MatrixXd direct = frame_features(E.transpose() * s.X, velocity);
+      const std::string what = "test sequence " + std::to_string(i) + " velocity " +
+                               std::to_string(velocity) + " displacement " +
+                               std::to_string(displacement);
+      const MatrixXd direct = frame_features(E.transpose() * s.X, velocity, displacement);
       const MatrixXd flipped =
-          frame_features(E.transpose() * mirror_sequence(s.X, 2, map), velocity);
+          frame_features(E.transpose() * mirror_sequence(s.X, 2, map), velocity, displacement);
       const NearestClasses brute =
           nearest_classes_exhaustive(direct, ex, cls, int(classes.size()), radius);
       const NearestClasses brute_mirror =

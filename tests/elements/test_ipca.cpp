@@ -407,6 +407,46 @@ TEST_F(Ipca, OnlineUpdateReconstructedIsCoresPaperUpdate) {
   std::filesystem::remove_all(dir);
 }
 
+TEST_F(Ipca, WarpDisplacementIsCoresAndTravelsWithTheModel) {
+  // warp-displacement (docs/evaluation.md, "Session 8") reaches core's configuration, is saved in
+  // the model file, and the stream's decisions are core's IncrementalPca::classify with it.
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/displacement.mimicmodel";
+  std::filesystem::remove(path);
+  std::mt19937 rng(23);
+  std::vector<Sequence> stream;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+  g_object_set(element_, "k", 2u, "model-location", path.c_str(), "warp-displacement", 0.75,
+               nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "classify-by", "warped-neighbour");
+  start();
+  for (std::size_t i = 0; i < stream.size(); ++i) {
+    GstBuffer* out = roundtrip(stream[i], int(i));
+    ASSERT_NE(out, nullptr);
+    gst_buffer_unref(out);
+  }
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  IncrementalPca saved = IncrementalPca::load(path);
+  EXPECT_EQ(saved.config().warp.displacement, 0.75);
+  // A fresh element (property at its default, 0) loads the model and classifies with its 0.75.
+  fresh_element_loading(path);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  start();
+  for (int c = 0; c < 3; ++c) {
+    const Sequence probe = make_sequence(c, rng, false);
+    GstBuffer* out = roundtrip(probe, 100 + c);
+    ASSERT_NE(out, nullptr);
+    const auto got = gst::get_classification_meta(out);
+    gst_buffer_unref(out);
+    ASSERT_TRUE(got);
+    const mimic::Classification want = saved.classify(probe);
+    EXPECT_EQ(got->label, want.label);
+    EXPECT_EQ(got->distance, want.distance);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST_F(Ipca, DamagedModelIsAnElementErrorNamingTheFile) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/damaged.mimicmodel";
