@@ -59,6 +59,19 @@ int named_right(const Registration& reg, const Layout& layout, const std::vector
   return right;
 }
 
+// The capture benchmark's MSR Action3D folder, or "" when it is absent.
+constexpr const char* kNoMsr =
+    "MSR Action3D 2D skeletons not found beside the checkout (the capture benchmark draws their "
+    "motion)";
+std::string msr_dir() {
+  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+  return std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt") ? dir : "";
+}
+// One development take per MSR training subject (1, 3, 5, 7, 9), no conditions.
+std::vector<capture::TakeSpec> dev_takes(const std::string& dir) {
+  return capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+}
+
 }  // namespace
 
 TEST(TrackRegister, HumanoidClipIsNamedByTheLayoutsBones) {
@@ -185,13 +198,10 @@ TEST(TrackRegister, RefusesWhatItCannotUse) {
 // The capture benchmark's takes (MSR Action3D motion drawn unlike humanoidsrc): suggest from the
 // first 60 frames with the suit's layout, then markertrack with that profile unedited.
 TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
-  const std::string dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
-  if (!std::filesystem::exists(dir + "/a10_s01_e01_skeleton.txt"))
-    GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << dir
-                 << " (the capture benchmark draws their motion)";
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
   // A development take (MSR training subject 1), no conditions: the clutter-free case.
-  auto specs =
-      capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
+  const auto specs = dev_takes(dir);
   capture::TakeSpec s = specs.front();
   s.max_frames = 150;
   const capture::Take take(s, dir);
@@ -217,4 +227,43 @@ TEST(TrackRegister, CaptureTakeSuggestThenTrack) {
   std::printf("suggest then markertrack, %s: %s\n", s.name().c_str(), sc.summary().c_str());
   EXPECT_GE(sc.found_rate(), 0.995);
   EXPECT_EQ(sc.swaps, 0);
+}
+
+// The camera's shift that registration takes out (Registration::camera) against the truth, on
+// development takes of the capture benchmark: a cluttered room with every condition (shake, a
+// 60-90 px bump, noise, lighting drift, blur), and a plain room (no still blob) with bumps only.
+// Phase correlation, used before, was pixels off under shake and tens of pixels off on the
+// clutter's stripes; with it every marker of these takes was named wrong.
+TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const auto specs = dev_takes(dir);
+  // s03's first 90 frames hold a bump.
+  capture::TakeSpec s = specs.at(1);
+  s.max_frames = 90;
+  for (const char* cond : {"all", "jumps"}) {
+    s.conditions = capture::Conditions::parse(cond);
+    const capture::Take take(s, dir);
+    std::vector<cv::Mat> clip(take.frames());
+    std::vector<capture::FrameTruth> truth;
+    bool bumped = false;
+    for (std::size_t i = 0; i < clip.size(); ++i) {
+      truth.push_back(take.render(i, clip[i]));
+      bumped = bumped || truth.back().bump;
+    }
+    ASSERT_TRUE(bumped) << cond << ": the clip should hold a bump";
+    const Registration reg = register_markers(clip, &capture::layout(), 0);
+    ASSERT_EQ(reg.camera.size(), clip.size());
+    double sum = 0, worst = 0;
+    for (std::size_t i = 0; i < clip.size(); ++i) {
+      const double e = std::hypot(reg.camera[i].x - (truth[i].camera_x - truth[0].camera_x),
+                                  reg.camera[i].y - (truth[i].camera_y - truth[0].camera_y));
+      sum += e, worst = std::max(worst, e);
+    }
+    const double mean = sum / double(clip.size());
+    std::printf("%s: camera shift error mean %.3f px, worst %.3f px\n", cond, mean, worst);
+    EXPECT_LE(mean, 0.3) << cond;
+    // In the plain room the figure's own motion between frames limits the jump's estimate.
+    EXPECT_LE(worst, 2.5) << cond;
+  }
 }
