@@ -87,6 +87,22 @@ class Ipca : public mimic_test::ElementTest {
     gst_element_set_bus(element_, bus_);
     g_object_set(element_, "model-location", model.c_str(), nullptr);
   }
+  // `rounds` labelled performances of each class in turn.
+  static std::vector<Sequence> labelled_rounds(int rounds, std::mt19937& rng) {
+    std::vector<Sequence> stream;
+    for (int r = 0; r < rounds; ++r)
+      for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+    return stream;
+  }
+  // Pushes every sequence through (each comes back), then EOS (the model is saved).
+  void learn_then_end(const std::vector<Sequence>& stream) {
+    for (std::size_t i = 0; i < stream.size(); ++i) {
+      GstBuffer* out = roundtrip(stream[i], int(i));
+      ASSERT_NE(out, nullptr);
+      gst_buffer_unref(out);
+    }
+    ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  }
   void train(int per_class, std::mt19937& rng, int& index) {
     for (int r = 0; r < per_class; ++r)
       for (int c = 0; c < 3; ++c) {
@@ -351,19 +367,12 @@ TEST_F(Ipca, OnlineUpdateReconstructedIsCoresPaperUpdate) {
   const std::string path = dir + "/paper.mimicmodel";
   std::filesystem::remove(path);
   std::mt19937 rng(21);
-  std::vector<Sequence> stream;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+  const std::vector<Sequence> stream = labelled_rounds(4, rng);
   g_object_set(element_, "k", 1u, "model-location", path.c_str(), nullptr);
   gst_util_set_object_arg(G_OBJECT(element_), "online-update", "reconstructed");
   gst_util_set_object_arg(G_OBJECT(element_), "total-form", "printed");  // reaches the config
   start();
-  for (std::size_t i = 0; i < stream.size(); ++i) {
-    GstBuffer* out = roundtrip(stream[i], int(i));
-    ASSERT_NE(out, nullptr);
-    gst_buffer_unref(out);
-  }
-  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  learn_then_end(stream);
   ASSERT_TRUE(std::filesystem::exists(path));
   IncrementalPca got = IncrementalPca::load(path);
   EXPECT_EQ(got.config().online_update, OnlineUpdate::reconstructed);
@@ -414,19 +423,12 @@ TEST_F(Ipca, WarpDisplacementIsCoresAndTravelsWithTheModel) {
   const std::string path = dir + "/displacement.mimicmodel";
   std::filesystem::remove(path);
   std::mt19937 rng(23);
-  std::vector<Sequence> stream;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+  const std::vector<Sequence> stream = labelled_rounds(4, rng);
   g_object_set(element_, "k", 2u, "model-location", path.c_str(), "warp-displacement", 0.75,
                nullptr);
   gst_util_set_object_arg(G_OBJECT(element_), "classify-by", "warped-neighbour");
   start();
-  for (std::size_t i = 0; i < stream.size(); ++i) {
-    GstBuffer* out = roundtrip(stream[i], int(i));
-    ASSERT_NE(out, nullptr);
-    gst_buffer_unref(out);
-  }
-  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  learn_then_end(stream);
   IncrementalPca saved = IncrementalPca::load(path);
   EXPECT_EQ(saved.config().warp.displacement, 0.75);
   // A fresh element (property at its default, 0) loads the model and classifies with its 0.75.
