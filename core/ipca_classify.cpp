@@ -72,7 +72,7 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
     for (std::size_t e = 0; e < stored.size(); ++e)
       features.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v);
     // Packed with their envelopes for the pruned search (core/warp_search.hpp): 3 * dim rows.
-    cache.exemplars = pack_exemplars(features, int(q), radius);
+    pack_exemplars(features, int(q), radius, cache.exemplars);
     cache.cls = std::move(cls);
     cache.updates = updates_;
     cache.classes = classes_.size();

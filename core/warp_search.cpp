@@ -455,12 +455,18 @@ Index end_columns(Index dim, Index q, Index n) { return (2 * dim * n + q - 1) / 
 }  // namespace
 
 MatrixXd pack_exemplars(const MatrixXd& exemplars, int q, int radius) {
+  MatrixXd packed;
+  pack_exemplars(exemplars, q, radius, packed);
+  return packed;
+}
+
+void pack_exemplars(const MatrixXd& exemplars, int q, int radius, MatrixXd& packed) {
   const Index dim = exemplars.rows();
   if (q <= 0 || exemplars.cols() % q != 0)
     throw Error("classifier: " + std::to_string(exemplars.cols()) +
                 " columns are not whole exemplars of " + std::to_string(q) + " frames");
   const Index n = exemplars.cols() / q;
-  MatrixXd packed = MatrixXd::Zero(q, 3 * dim * n + end_columns(dim, q, n));
+  packed.setZero(q, 3 * dim * n + end_columns(dim, q, n));  // no allocation when the shape holds
   double* ends = packed.data() + 3 * dim * n * q;
   for (Index e = 0; e < n; ++e) {
     const auto x = exemplars.middleCols(e * q, q);
@@ -471,7 +477,6 @@ MatrixXd pack_exemplars(const MatrixXd& exemplars, int q, int radius) {
     Eigen::Map<Eigen::VectorXd>(ends + 2 * dim * e, dim) = x.col(0);
     Eigen::Map<Eigen::VectorXd>(ends + 2 * dim * e + dim, dim) = x.col(q - 1);
   }
-  return packed;
 }
 
 namespace {

@@ -31,6 +31,10 @@ namespace mimic {
 // lower ones (frame j's maximum and minimum over frames j - radius .. j + radius). The search reads
 // the first block in order, and the envelopes of the few exemplars that get that far.
 Eigen::MatrixXd pack_exemplars(const Eigen::MatrixXd& exemplars, int q, int radius);
+// The same into `packed`, reusing its memory when its shape is already the result's (the
+// classifier's cache, rebuilt after every learned sequence, so allocates nothing once the store is
+// full).
+void pack_exemplars(const Eigen::MatrixXd& exemplars, int q, int radius, Eigen::MatrixXd& packed);
 
 // nearest_classes() (core/classifier.hpp) over packed exemplars; `radius` must be the one they
 // were packed with. The same result: best, second and their distances exact, the other classes

@@ -124,6 +124,9 @@ std::string with_pair_record(std::string_view bytes, std::string_view magic,
   FieldWriter payload;
   payload.str(partner);
   FieldWriter w;
+  // The exact size, reserved: growing by doubling would make every save of a model hold twice
+  // its size for a moment (the soak's resident memory, docs/reliability.md).
+  w.out.reserve(bytes.size() + 16 + payload.out.size());
   w.out.assign(bytes.substr(0, bytes.size() - 4));  // without the CRC
   w.out.append(kPairTag, 4);
   w.u16(1);

@@ -573,6 +573,26 @@ TEST(WarpSearch, PackedFramesHoldTheExemplarAndItsEnvelope) {
                Error);  // not packed: 10 x 12 where 10 x 39 is expected
 }
 
+// The classifier's cache is packed again after every learned sequence (core/ipca_classify.cpp):
+// into the same matrix, without allocating when the store's shape holds (the soak's flat memory,
+// docs/reliability.md), and the same values as a fresh pack whatever the matrix held before.
+TEST(WarpSearch, PackingIntoAMatrixOfTheRightShapeReusesItsMemory) {
+  std::mt19937 rng(29);
+  const RandomStore a = random_store(3, 10, 2, 2, 1.0, rng);
+  const RandomStore b = random_store(3, 10, 2, 2, 1.0, rng);
+  MatrixXd packed = pack_exemplars(a.exemplars, 10, 2);
+  packed.setConstant(7.0);  // the ends block's padding too
+  const double* memory = packed.data();
+  pack_exemplars(b.exemplars, 10, 2, packed);
+  EXPECT_EQ(packed.data(), memory);
+  EXPECT_EQ(packed, pack_exemplars(b.exemplars, 10, 2));
+  // Another store size: the matrix takes the new shape.
+  const RandomStore c = random_store(3, 10, 3, 2, 1.0, rng);
+  pack_exemplars(c.exemplars, 10, 2, packed);
+  EXPECT_EQ(packed, pack_exemplars(c.exemplars, 10, 2));
+  EXPECT_THROW(pack_exemplars(c.exemplars, 7, 2, packed), Error);
+}
+
 namespace {
 
 const std::string kMsrDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";

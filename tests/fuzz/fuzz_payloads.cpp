@@ -5,6 +5,27 @@
 #include "elements/streams.hpp"
 #include "fuzz.hpp"
 
+namespace {
+// How deep GStreamer's value parser may recurse on the caps and meta texts: lists `{}`, arrays
+// `<>` and ranges `[]` nested deeper are not parsed. The parser loses the values of a field it
+// cannot finish (lsan_suppressions.txt), and nested deeper its stack no longer reaches
+// gst_caps_from_string / gst_structure_from_string within LeakSanitizer's 128 frames
+// (tests/fuzz/run.sh), so the suppression would miss it. mimic's readers (elements/streams.cpp)
+// never look inside a list, array or range: a nested value is only a field of the wrong type.
+constexpr int kMaxNesting = 16;
+bool nests_deeper_than(std::string_view text, int limit) {
+  int depth = 0;
+  for (char c : text) {
+    if (c == '{' || c == '<' || c == '[') {
+      if (++depth > limit) return true;
+    } else if ((c == '}' || c == '>' || c == ']') && depth > 0) {
+      --depth;
+    }
+  }
+  return false;
+}
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace mimic;
   static const bool ready = [] {
@@ -17,6 +38,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string caps_text(fuzz::take_field(in));
   const std::string meta_text(fuzz::take_field(in));
   const std::string_view payload = in;
+  if (nests_deeper_than(caps_text, kMaxNesting) || nests_deeper_than(meta_text, kMaxNesting))
+    return 0;
 
   // An empty payload is an empty buffer (gst_buffer_new_memdup wants at least one byte): no
   // memory, so it maps to a null pointer of size 0.
