@@ -30,7 +30,8 @@ inline Eigen::MatrixXd read_matrix(FieldReader& r, const std::string& what) {
   const std::size_t at = r.position();
   Eigen::MatrixXd m(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
   r.doubles(m.data(), n);
-  if (!m.allFinite()) {
+  // (Not for an empty one: Eigen's check would step through its up to 2^24 empty columns.)
+  if (n != 0 && !m.allFinite()) {
     Eigen::Index i = 0;
     while (std::isfinite(m.data()[i])) ++i;
     r.fail(what + " holds a value that is not finite (" + std::to_string(m.data()[i]) +

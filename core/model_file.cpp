@@ -379,6 +379,21 @@ struct ModelCodec {
     const Index R = m.rows_, C = m.cols_;
     if (R <= 0 || C <= 0 || m.q_ <= 0) {
       if (R != 0 || C != 0 || m.updates_ != 0) fail("mismatched model file: bad shape");
+      // An empty model holds no statistics: a matrix of no values but a side of up to 2^24 would
+      // cost that many steps in every pass over it (a 565-byte file took seconds to load and save).
+      for (const auto& [x, what] : {std::pair<const MatrixXd*, const char*>{&m.mean_, "mean"},
+                                    {&m.scatter_, "scatter"},
+                                    {&m.U_, "truncated factors"},
+                                    {&m.evecs_, "eigenvectors"},
+                                    {&m.E_, "eigenspace"},
+                                    {&m.mu_, "representation mean"},
+                                    {&m.chain_.A, "coefficient moments"},
+                                    {&m.chain_.B, "coefficient sums"},
+                                    {&m.chain_.C, "cross moments"},
+                                    {&m.chain_.G, "centred sums"}})
+        want(*x, 0, 0, what);
+      if (m.lam_.size() != 0 || m.evals_.size() != 0 || !m.classes_.empty() || !m.raw_.empty())
+        fail("mismatched model file: an empty model holds values, classes or samples");
       return m;  // an empty model
     }
     if (cfg.space == SampleSpace::kSpatial ? C != m.q_ : (C != 1 || R % m.q_ != 0))

@@ -381,3 +381,19 @@ TEST(StateFiles, LoadersRefuseWhatIsNotARegularFile) {
       d.string() + ": is a directory, not an LDA state file (mimic reads regular files only)");
   fs::remove_all(d);
 }
+
+// make fuzz (model, session 8): a 565-byte "empty" model (rows = columns = 0) whose matrices had
+// no values but up to 65,536 columns loaded, and every pass over them (the finiteness check on
+// reading, again on saving) stepped through each empty column: seconds under the fuzzer. An empty
+// model now holds only 0 x 0 matrices; a fresh model still saves and loads.
+TEST(StateFiles, AnEmptyModelHoldsNoMatricesWithSides) {
+  const std::string found = bytes_of(fs::path(MIMIC_SOURCE_DIR) /
+                                     "tests/fuzz/corpus/model/"
+                                     "an-empty-model-holding-0-x-65536-matrices-took-seconds-to-"
+                                     "load-and-save");
+  ASSERT_EQ(found.size(), 565u);
+  EXPECT_EQ(error_of([&] { IncrementalPca::deserialise(found, "e.mimic"); }),
+            "e.mimic: mismatched model file: coefficient moments is 0 x 65536, expected 0 x 0");
+  const IncrementalPca empty = IncrementalPca::deserialise(IncrementalPca().serialise(), "fresh");
+  EXPECT_EQ(empty.rows(), 0u);
+}
