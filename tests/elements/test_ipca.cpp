@@ -87,6 +87,22 @@ class Ipca : public mimic_test::ElementTest {
     gst_element_set_bus(element_, bus_);
     g_object_set(element_, "model-location", model.c_str(), nullptr);
   }
+  // `rounds` labelled performances of each class in turn.
+  static std::vector<Sequence> labelled_rounds(int rounds, std::mt19937& rng) {
+    std::vector<Sequence> stream;
+    for (int r = 0; r < rounds; ++r)
+      for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+    return stream;
+  }
+  // Pushes every sequence through (each comes back), then EOS (the model is saved).
+  void learn_then_end(const std::vector<Sequence>& stream) {
+    for (std::size_t i = 0; i < stream.size(); ++i) {
+      GstBuffer* out = roundtrip(stream[i], int(i));
+      ASSERT_NE(out, nullptr);
+      gst_buffer_unref(out);
+    }
+    ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  }
   void train(int per_class, std::mt19937& rng, int& index) {
     for (int r = 0; r < per_class; ++r)
       for (int c = 0; c < 3; ++c) {
@@ -351,19 +367,12 @@ TEST_F(Ipca, OnlineUpdateReconstructedIsCoresPaperUpdate) {
   const std::string path = dir + "/paper.mimicmodel";
   std::filesystem::remove(path);
   std::mt19937 rng(21);
-  std::vector<Sequence> stream;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 3; ++c) stream.push_back(make_sequence(c, rng, true));
+  const std::vector<Sequence> stream = labelled_rounds(4, rng);
   g_object_set(element_, "k", 1u, "model-location", path.c_str(), nullptr);
   gst_util_set_object_arg(G_OBJECT(element_), "online-update", "reconstructed");
   gst_util_set_object_arg(G_OBJECT(element_), "total-form", "printed");  // reaches the config
   start();
-  for (std::size_t i = 0; i < stream.size(); ++i) {
-    GstBuffer* out = roundtrip(stream[i], int(i));
-    ASSERT_NE(out, nullptr);
-    gst_buffer_unref(out);
-  }
-  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  learn_then_end(stream);
   ASSERT_TRUE(std::filesystem::exists(path));
   IncrementalPca got = IncrementalPca::load(path);
   EXPECT_EQ(got.config().online_update, OnlineUpdate::reconstructed);
@@ -404,6 +413,39 @@ TEST_F(Ipca, OnlineUpdateReconstructedIsCoresPaperUpdate) {
   const IncrementalPca again = IncrementalPca::load(path);
   EXPECT_EQ(again.updates(), stream.size() + 1);
   EXPECT_EQ(again.config().online_update, OnlineUpdate::reconstructed);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(Ipca, WarpDisplacementIsCoresAndTravelsWithTheModel) {
+  // warp-displacement (docs/evaluation.md, "Session 8") reaches core's configuration, is saved in
+  // the model file, and the stream's decisions are core's IncrementalPca::classify with it.
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/displacement.mimicmodel";
+  std::filesystem::remove(path);
+  std::mt19937 rng(23);
+  const std::vector<Sequence> stream = labelled_rounds(4, rng);
+  g_object_set(element_, "k", 2u, "model-location", path.c_str(), "warp-displacement", 0.75,
+               nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "classify-by", "warped-neighbour");
+  start();
+  learn_then_end(stream);
+  IncrementalPca saved = IncrementalPca::load(path);
+  EXPECT_EQ(saved.config().warp.displacement, 0.75);
+  // A fresh element (property at its default, 0) loads the model and classifies with its 0.75.
+  fresh_element_loading(path);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  start();
+  for (int c = 0; c < 3; ++c) {
+    const Sequence probe = make_sequence(c, rng, false);
+    GstBuffer* out = roundtrip(probe, 100 + c);
+    ASSERT_NE(out, nullptr);
+    const auto got = gst::get_classification_meta(out);
+    gst_buffer_unref(out);
+    ASSERT_TRUE(got);
+    const mimic::Classification want = saved.classify(probe);
+    EXPECT_EQ(got->label, want.label);
+    EXPECT_EQ(got->distance, want.distance);
+  }
   std::filesystem::remove_all(dir);
 }
 
