@@ -144,7 +144,7 @@ TEST(IoCli, ImportWholeMsrAction3d) {
   // nothing else may be on stderr.
   std::istringstream err_lines(r.err);
   for (std::string line; std::getline(err_lines, line);)
-    EXPECT_EQ(line.rfind("importing: ", 0), 0u) << "not a progress line: " << line;
+    EXPECT_EQ(line.rfind("mimic: importing: ", 0), 0u) << "not a progress line: " << line;
   EXPECT_EQ(r.err.find('\r'), std::string::npos) << "a terminal's bar on a pipe";
   EXPECT_NE(r.out.find("msr-action3d: 567 input files, 567 marker files written"),
             std::string::npos)
