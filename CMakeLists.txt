@@ -83,6 +83,8 @@ pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
 # Data shipped outside the repository (../shared); tests skip when it is absent.
 set(MIMIC_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared/ folder beside the checkout")
 
+# The base library (base/): standard library only; core and hw both link it.
+add_subdirectory(base)
 add_subdirectory(core)
 add_subdirectory(hw)
 add_subdirectory(elements)

@@ -1,6 +1,3 @@
-# The base library (core/base/): standard library only; core and hw both link it.
-add_subdirectory(base)
-
 # The method itself: no GStreamer, no USB. Every .cpp in this folder is part of it.
 file(GLOB MIMIC_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(mimic_core STATIC ${MIMIC_CORE_SOURCES})

@@ -8,7 +8,7 @@
 #include <random>
 #include <set>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/msr_action3d.hpp"
 
 namespace mimic::capture {

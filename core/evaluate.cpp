@@ -6,8 +6,8 @@
 #include <limits>
 #include <map>
 
+#include "base/error.hpp"
 #include "core/defaults.hpp"
-#include "core/error.hpp"
 
 namespace mimic {
 

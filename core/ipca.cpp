@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/ipca_kernels.hpp"
 #include "core/preparation.hpp"
 

@@ -13,8 +13,8 @@
 #include <utility>
 #include <vector>
 
-#include "core/base/container.hpp"
-#include "core/base/read_file.hpp"
+#include "base/container.hpp"
+#include "base/read_file.hpp"
 #include "core/classifier.hpp"
 #include "core/markers.hpp"
 #include "core/resample.hpp"

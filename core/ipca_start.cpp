@@ -3,7 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/ipca.hpp"
 
 namespace mimic {

@@ -4,7 +4,7 @@
 #include <system_error>
 #include <utility>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/initial_set.hpp"
 
 namespace mimic {

@@ -1,6 +1,6 @@
 // ipca's stream policy without GStreamer: which model a run starts from (loaded, or new from the
 // properties) and what refuses to start; the model file's writer lock and checkpoints (a pair led
-// by the model when lda-synth's state follows it: core/base/checkpoint.hpp); whether a stream's
+// by the model when lda-synth's state follows it: base/checkpoint.hpp); whether a stream's
 // sequences fit the model (frames, markers, preparation); the paper's off-line start from
 // labelled recordings once the stream says how its sequences are prepared; what each sequence
 // does in each mode (train: learn a labelled one, classify an unlabelled one; classify;
@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "core/base/checkpoint.hpp"
+#include "base/checkpoint.hpp"
 #include "core/ipca.hpp"
 #include "core/marker_csv.hpp"
 #include "core/markers.hpp"

@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <optional>
 
-#include "core/base/atomic_file.hpp"
-#include "core/base/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/marker_csv.hpp"
 #include "core/yaml_file.hpp"
 

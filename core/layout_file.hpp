@@ -8,7 +8,7 @@
 
 #include <string>
 
-#include "core/base/read_file.hpp"
+#include "base/read_file.hpp"
 #include "core/markers.hpp"
 
 namespace mimic {

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <limits>
 
-#include "core/base/atomic_file.hpp"
-#include "core/base/error.hpp"
-#include "core/base/text.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/text.hpp"
 #include "core/matrix_codec.hpp"
 
 namespace mimic {

@@ -15,9 +15,9 @@
 #include <string_view>
 #include <vector>
 
-#include "core/base/container.hpp"
-#include "core/base/crc32.hpp"
-#include "core/base/read_file.hpp"
+#include "base/container.hpp"
+#include "base/crc32.hpp"
+#include "base/read_file.hpp"
 #include "core/markers.hpp"
 #include "core/sample_space.hpp"
 
@@ -137,7 +137,7 @@ class LdaModel {
   Eigen::VectorXd rest_pose(std::size_t frames = 1) const;
 
   // The state file (docs/formats.md, "LDA state"): the checked container of every state file
-  // (core/base/container.hpp), magic MIMICLDA, one record "LDA " with the statistics in binary
+  // (base/container.hpp), magic MIMICLDA, one record "LDA " with the statistics in binary
   // (exact). `checkpoint` goes into the header (core/checkpoint.hpp).
   std::string serialise(CheckpointId checkpoint = {}) const;
   // Accepts the container and the text form of mimic 0.1 (from_text). Throws mimic::Error (or

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <utility>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/playback.hpp"
 
 namespace mimic {

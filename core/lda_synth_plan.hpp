@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "core/base/checkpoint.hpp"
+#include "base/checkpoint.hpp"
 #include "core/blend.hpp"
 #include "core/lda.hpp"
 #include "core/markers.hpp"
@@ -210,7 +210,7 @@ class SynthSession {
   // but space=spatiotemporal".
   bool load();
   bool loaded() const { return loaded_; }
-  // The state is saved as checkpoints (core/base/checkpoint.hpp). Following ipca's model (a pair:
+  // The state is saved as checkpoints (base/checkpoint.hpp). Following ipca's model (a pair:
   // save_checkpoint at each of the model's checkpoints, naming it in the PAIR record), or else as
   // a series of its own. save(), at the end: when model_location is set and a class was learned
   // (after save_checkpoint: only when something was learned since). A state loaded from a pair's

@@ -15,7 +15,7 @@
 // Limits (anything outside is refused with file:line:column): coordinates finite with
 // |value| <= kMarkerCsvMaxCoordinate, confidence in [0, 1], time finite in [0, kMarkerCsvMaxTime]
 // and non-decreasing, fps in (0, kMarkerCsvMaxFps], at most kMarkerCsvMaxMarkers markers, lines at
-// most kMarkerCsvMaxLine bytes, labels at most kMaxLabelBytes (core/base/text.hpp), metadata values
+// most kMarkerCsvMaxLine bytes, labels at most kMaxLabelBytes (base/text.hpp), metadata values
 // at most kMarkerCsvMaxMetaValue.
 #pragma once
 
@@ -27,7 +27,7 @@
 #include <utility>
 #include <vector>
 
-#include "core/base/read_file.hpp"
+#include "base/read_file.hpp"
 #include "core/markers.hpp"
 
 namespace mimic {

@@ -8,7 +8,7 @@
 #include <limits>
 #include <map>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

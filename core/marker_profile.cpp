@@ -8,8 +8,9 @@
 #include <set>
 #include <sstream>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/humanoid.hpp"
 #include "core/marker_csv.hpp"  // printable_excerpt
 #include "core/markers.hpp"

@@ -11,7 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

@@ -5,7 +5,7 @@
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

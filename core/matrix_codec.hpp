@@ -1,11 +1,11 @@
-// Eigen matrices in the fields of a state-file record (core/base/container.hpp): u64 rows, u64
+// Eigen matrices in the fields of a state-file record (base/container.hpp): u64 rows, u64
 // cols, then rows*cols f64 in column-major order. Shared by the model file and the LDA state.
 #pragma once
 
 #include <Eigen/Core>
 #include <string>
 
-#include "core/base/container.hpp"
+#include "base/container.hpp"
 
 namespace mimic {
 

@@ -1,5 +1,5 @@
 // The model file: everything a restart of IncrementalPca needs, in the checked container of every
-// state file (core/base/container.hpp): magic MIMICPCA, the records "PCA " (the model), "WARP" (the
+// state file (base/container.hpp): magic MIMICPCA, the records "PCA " (the model), "WARP" (the
 // warped-neighbour classifier's settings) and "PREP" (how the sequences were prepared, when the
 // model recorded it), a length and a CRC-32, written atomically. Older files still read: version 1
 // (mimic 0.1: the "PCA " v1 body without records) and containers without "WARP"/"PREP" or with
@@ -9,11 +9,11 @@
 #include <cmath>
 #include <cstring>
 
-#include "core/base/atomic_file.hpp"
-#include "core/base/container.hpp"
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
-#include "core/base/text.hpp"
+#include "base/atomic_file.hpp"
+#include "base/container.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
+#include "base/text.hpp"
 #include "core/ipca.hpp"
 #include "core/matrix_codec.hpp"
 #include "core/preparation.hpp"

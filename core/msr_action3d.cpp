@@ -7,8 +7,9 @@
 #include <set>
 #include <system_error>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 
 namespace mimic::msr {
 

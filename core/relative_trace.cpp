@@ -8,7 +8,7 @@
 #include <limits>
 #include <queue>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/lda.hpp"
 
 namespace mimic {

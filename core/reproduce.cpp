@@ -7,8 +7,8 @@
 #include <map>
 #include <set>
 
+#include "base/error.hpp"
 #include "core/blend.hpp"
-#include "core/error.hpp"
 #include "core/humanoid.hpp"
 #include "core/ipca.hpp"
 #include "core/lda.hpp"

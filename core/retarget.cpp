@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <set>
 
-#include "core/base/read_file.hpp"
-#include "core/error.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/marker_csv.hpp"  // printable_excerpt
 #include "core/yaml_file.hpp"
 

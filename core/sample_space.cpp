@@ -1,6 +1,6 @@
 #include "core/sample_space.hpp"
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

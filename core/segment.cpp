@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <map>
 
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
-#include "core/base/text.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
+#include "base/text.hpp"
 
 namespace mimic {
 

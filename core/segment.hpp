@@ -21,7 +21,7 @@
 #include <string_view>
 #include <vector>
 
-#include "core/base/read_file.hpp"
+#include "base/read_file.hpp"
 #include "core/markers.hpp"
 #include "core/resample.hpp"
 
@@ -72,7 +72,7 @@ struct LabelRange {
 // Labelled time ranges file (docs/formats.md, "Labelled time ranges"): CSV "start,end,label",
 // times in seconds, ranges in time order and not overlapping. Throws mimic::ParseError naming
 // file:line:column.
-// Labels: UTF-8 text of at most kMaxLabelBytes (core/base/text.hpp), no control characters.
+// Labels: UTF-8 text of at most kMaxLabelBytes (base/text.hpp), no control characters.
 std::vector<LabelRange> parse_label_ranges(std::string_view text, const std::string& source_name);
 inline constexpr FileKind kRangesFileKind{"a ranges file", 16u << 20};
 std::vector<LabelRange> read_label_ranges(const std::string& path);

@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <limits>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

@@ -15,7 +15,7 @@
 #include <emmintrin.h>
 #endif
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

@@ -6,8 +6,8 @@
 #include <map>
 #include <sstream>
 
-#include "core/base/error.hpp"
-#include "core/base/text.hpp"
+#include "base/error.hpp"
+#include "base/text.hpp"
 
 namespace mimic {
 

@@ -12,7 +12,7 @@
 #include <string_view>
 #include <vector>
 
-#include "core/base/read_file.hpp"
+#include "base/read_file.hpp"
 
 namespace mimic {
 
@@ -32,7 +32,7 @@ std::vector<YamlProblem> yaml_duplicate_keys(std::string_view text);
 // Parses the first document of `text`, named `source` in errors; throws mimic::ParseError at the
 // first problem (text, syntax, duplicate key).
 YAML::Node load_yaml(std::string_view text, const std::string& source);
-// read_file(path, kind) (core/base/read_file.hpp) then load_yaml.
+// read_file(path, kind) (base/read_file.hpp) then load_yaml.
 YAML::Node read_yaml_file(const std::string& path, const FileKind& kind);
 
 }  // namespace mimic

@@ -1,4 +1,4 @@
-// ipca's model and lda-synth's state saved as a pair of checkpoints (core/base/checkpoint.hpp;
+// ipca's model and lda-synth's state saved as a pair of checkpoints (base/checkpoint.hpp;
 // docs/elements.md, "ipca" and "lda-synth"): ipca's model leads, lda-synth's state follows.
 //   "mimic-checkpoint-follower": an upstream custom query lda-synth sends at start with field
 //     follower (string, its state file, absolute). ipca answers it (when it saves its model) with
@@ -14,7 +14,7 @@
 #include <optional>
 #include <string>
 
-#include "core/base/container.hpp"
+#include "base/container.hpp"
 
 namespace mimic::gst {
 

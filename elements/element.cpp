@@ -6,7 +6,7 @@
 #include <new>
 #include <system_error>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "elements/elements.hpp"
 
 GST_DEBUG_CATEGORY_STATIC(mimic_element_debug);

@@ -10,7 +10,7 @@
 #include <optional>
 #include <string>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/humanoid.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"

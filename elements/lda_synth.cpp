@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/lda_synth_plan.hpp"
 #include "core/resample.hpp"
 #include "elements/checkpoint_pair.hpp"

@@ -8,7 +8,7 @@
 #include <optional>
 #include <string>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/marker_csv.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/marker_detect.hpp"
 #include "core/marker_profile.hpp"
 #include "elements/element.hpp"

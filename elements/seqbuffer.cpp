@@ -16,7 +16,7 @@
 #include <utility>
 #include <vector>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/segment_stream.hpp"
 #include "elements/element.hpp"
 #include "elements/elements.hpp"

@@ -2,7 +2,7 @@
 
 #include <cstdio>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::hw {
 

@@ -4,7 +4,7 @@
 #include <iterator>
 #include <string>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::hw::cp210x {
 

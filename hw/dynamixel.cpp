@@ -2,7 +2,7 @@
 
 #include <string>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::hw::dynamixel {
 

@@ -6,7 +6,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::hw::ftdi {
 

@@ -5,7 +5,7 @@
 #include <numeric>
 #include <string>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::hw::kondo {
 

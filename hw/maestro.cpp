@@ -2,7 +2,7 @@
 
 #include <array>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::hw::maestro {
 

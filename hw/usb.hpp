@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 #include "hw/bytes.hpp"
 
 struct libusb_context;

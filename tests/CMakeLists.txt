@@ -97,7 +97,7 @@ else()
   message(STATUS "No /usr/bin/python3: the studio tests are not registered (make deps installs it)")
 endif()
 
-# Layering: core/base/ uses only the standard library, hw/ only core/base/ and libusb (include
+# Layering: base/ uses only the standard library, hw/ only base/ and libusb (include
 # graphs from the compiler, link libraries from CMake). tests/layering.cmake.
 get_target_property(MIMIC_BASE_LINKS mimic_base LINK_LIBRARIES)
 get_target_property(MIMIC_HW_LINKS mimic_hw LINK_LIBRARIES)

@@ -1,5 +1,5 @@
-# The layering test (ctest -R layering): the base library (core/base/) includes only the standard
-# library and the system's C headers, and hw/ includes only itself, core/base/ and libusb. Every
+# The layering test (ctest -R layering): the base library (base/) includes only the standard
+# library and the system's C headers, and hw/ includes only itself, base/ and libusb. Every
 # source's full include graph is taken from the compiler (-M), so an indirect include counts too;
 # the link libraries of mimic_base and mimic_hw are checked as well (passed in from CMake).
 #
@@ -71,8 +71,8 @@ foreach(i ${USB_INCLUDE})
   list(APPEND usb_sys "^${i}/")
 endforeach()
 
-check_sources("core/base (standard library only)" "core/base/*.[ch]pp" "core/base/" "")
-check_sources("hw (core/base and libusb only)" "hw/*.[ch]pp" "hw/;core/base/" "${usb_sys}")
+check_sources("base (standard library only)" "base/*.[ch]pp" "base/" "")
+check_sources("hw (base and libusb only)" "hw/*.[ch]pp" "hw/;base/" "${usb_sys}")
 
 foreach(l ${BASE_LINKS})
   if(NOT l MATCHES "^(mimic_warnings)$")
@@ -88,4 +88,4 @@ endforeach()
 if(problems)
   message(FATAL_ERROR "layering broken:${problems}")
 endif()
-message(STATUS "layering: core/base includes only the standard library; hw only itself, core/base and libusb")
+message(STATUS "layering: base includes only the standard library; hw only itself, base and libusb")

@@ -14,9 +14,9 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "core/atomic_file.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/defaults.hpp"
-#include "core/error.hpp"
 #include "core/evaluate.hpp"
 #include "core/marker_csv.hpp"
 #include "core/msr_action3d.hpp"

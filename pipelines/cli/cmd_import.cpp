@@ -7,9 +7,9 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
-#include "core/atomic_batch.hpp"
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_batch.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/layout_file.hpp"
 #include "core/marker_csv.hpp"
 #include "core/msr_action3d.hpp"

@@ -8,10 +8,10 @@
 #include <optional>
 #include <sstream>
 
-#include "core/atomic_file.hpp"
-#include "core/base/container.hpp"
-#include "core/base/read_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/container.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/ipca.hpp"
 #include "core/lda.hpp"
 #include "core/preparation.hpp"

@@ -7,8 +7,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/label_ranges.hpp"
 #include "core/marker_csv.hpp"
 #include "pipelines/cli/command.hpp"

@@ -11,8 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/humanoid.hpp"
 #include "core/reproduce.hpp"
 #include "pipelines/cli/command.hpp"

@@ -19,8 +19,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "pipelines/cli/command.hpp"
 #include "pipelines/cli/decisions.hpp"
 #include "pipelines/spec/build.hpp"

@@ -3,7 +3,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "pipelines/cli/command.hpp"
 #include "pipelines/studio/studio.hpp"
 

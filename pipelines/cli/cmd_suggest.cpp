@@ -14,8 +14,9 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/humanoid.hpp"
 #include "core/layout_file.hpp"
 #include "core/marker_register.hpp"

@@ -7,7 +7,7 @@
 #include <opencv2/imgcodecs.hpp>  // the flag values only: nothing of libopencv_imgcodecs is linked
 #include <string>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::cli {
 

@@ -6,7 +6,7 @@
 #include <map>
 #include <vector>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "pipelines/cli/command.hpp"
 
 namespace mimic::cli {

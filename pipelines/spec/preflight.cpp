@@ -8,7 +8,7 @@
 #include <optional>
 #include <sstream>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/ipca.hpp"
 #include "core/ipca_stream.hpp"
 #include "elements/path_mark.hpp"

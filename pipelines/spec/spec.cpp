@@ -13,8 +13,8 @@
 #include <set>
 #include <sstream>
 
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/yaml_file.hpp"
 #include "pipelines/spec/suggest.hpp"
 

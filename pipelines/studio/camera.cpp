@@ -12,7 +12,7 @@
 #include <opencv2/core.hpp>
 #include <thread>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "pipelines/cli/image_codec.hpp"
 #include "pipelines/spec/messages.hpp"
 

@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "pipelines/cli/image_codec.hpp"
 #include "pipelines/spec/messages.hpp"
 

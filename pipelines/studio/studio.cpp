@@ -20,8 +20,9 @@
 #include <set>
 #include <thread>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/humanoid.hpp"
 #include "core/ipca.hpp"
 #include "core/layout_file.hpp"

@@ -3,10 +3,10 @@
 
 #include <filesystem>
 
-#include "core/base/atomic_batch.hpp"
-#include "core/base/atomic_file.hpp"
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
+#include "base/atomic_batch.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 
 namespace fs = std::filesystem;
 constexpr mimic::FileKind kText{"a text file", 1u << 20};

@@ -6,10 +6,10 @@
 #include <filesystem>
 #include <fstream>
 
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "base_test_util.hpp"
-#include "core/base/atomic_file.hpp"
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
 
 constexpr mimic::FileKind kText{"a text file", 1u << 20};
 

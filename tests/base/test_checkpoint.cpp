@@ -1,11 +1,11 @@
-// Generations of a state file and the previous one kept beside it (core/base/checkpoint.hpp).
+// Generations of a state file and the previous one kept beside it (base/checkpoint.hpp).
 #include <gtest/gtest.h>
 
 #include <fstream>
 
+#include "base/checkpoint.hpp"
+#include "base/error.hpp"
 #include "base_test_util.hpp"
-#include "core/base/checkpoint.hpp"
-#include "core/base/error.hpp"
 
 namespace fs = std::filesystem;
 using mimic::CheckpointId;

@@ -3,10 +3,10 @@
 
 #include <cstring>
 
+#include "base/container.hpp"
+#include "base/crc32.hpp"
+#include "base/error.hpp"
 #include "base_test_util.hpp"
-#include "core/base/container.hpp"
-#include "core/base/crc32.hpp"
-#include "core/base/error.hpp"
 
 using mimic::Container;
 using mimic::ContainerWriter;

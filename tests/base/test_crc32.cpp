@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "core/base/crc32.hpp"
+#include "base/crc32.hpp"
 
 // Reference values: the CRC-32 check value of the catalogue of parametrised CRCs (CRC-32/ISO-HDLC,
 // as zlib and PNG compute it) and zlib's crc32() of the strings below.

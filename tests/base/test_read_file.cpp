@@ -10,9 +10,9 @@
 #include <fstream>
 #include <thread>
 
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "base_test_util.hpp"
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
 
 using mimic::test::error_of;
 namespace fs = std::filesystem;

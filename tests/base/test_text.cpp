@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "core/base/text.hpp"
+#include "base/text.hpp"
 
 TEST(Text, Utf8ValidityFollowsTheStandard) {
   EXPECT_TRUE(mimic::valid_utf8(""));

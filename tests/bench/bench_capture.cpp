@@ -29,10 +29,10 @@
 #include <string>
 #include <vector>
 
+#include "base/error.hpp"
 #include "capture_codec.hpp"
 #include "core/capture_scene.hpp"
 #include "core/capture_score.hpp"
-#include "core/error.hpp"
 #include "core/marker_detect.hpp"
 #include "core/marker_register.hpp"
 

@@ -8,7 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "core/atomic_file.hpp"
+#include "base/atomic_file.hpp"
+#include "base/read_file.hpp"
 #include "core/marker_csv.hpp"
 #include "core/msr_action3d.hpp"
 

@@ -9,7 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
-#include "core/atomic_file.hpp"
+#include "base/atomic_file.hpp"
+#include "base/read_file.hpp"
 #include "core/ipca.hpp"
 #include "run_test_util.hpp"
 

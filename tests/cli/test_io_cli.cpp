@@ -9,7 +9,8 @@
 #include <sstream>
 #include <string>
 
-#include "core/atomic_file.hpp"
+#include "base/atomic_file.hpp"
+#include "base/read_file.hpp"
 #include "core/layout_file.hpp"
 #include "core/marker_csv.hpp"
 #include "run_test_util.hpp"

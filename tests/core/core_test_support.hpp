@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <string>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace core_test {
 

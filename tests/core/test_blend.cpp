@@ -4,8 +4,8 @@
 
 #include <cstdio>
 
+#include "base/error.hpp"
 #include "core/blend.hpp"
-#include "core/error.hpp"
 #include "core/lda.hpp"
 #include "synth_test_data.hpp"
 

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 
+#include "base/error.hpp"
 #include "core/capture_scene.hpp"
-#include "core/error.hpp"
 
 using namespace mimic;
 using namespace mimic::capture;

@@ -4,8 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "base/error.hpp"
 #include "core/decision_csv.hpp"
-#include "core/error.hpp"
 
 using namespace mimic;
 

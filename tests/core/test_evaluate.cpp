@@ -6,7 +6,7 @@
 #include <random>
 #include <set>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/evaluate.hpp"
 
 using namespace mimic;

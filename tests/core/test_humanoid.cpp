@@ -6,7 +6,7 @@
 #include <opencv2/imgproc.hpp>
 #include <set>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/humanoid.hpp"
 
 using namespace mimic;

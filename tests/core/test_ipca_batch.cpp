@@ -1,7 +1,7 @@
 // Incremental PCA against a batch reference (all samples kept, decomposed directly).
 #include <gtest/gtest.h>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "ipca_test_util.hpp"
 
 using namespace ipca_test;

@@ -1,7 +1,7 @@
 // Classification in the eigenspace, unknown detection, self-training, bounded memory.
 #include <gtest/gtest.h>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "ipca_paper_reference.hpp"
 #include "ipca_test_util.hpp"
 

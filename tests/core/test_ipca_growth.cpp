@@ -5,7 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <vector>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "ipca_test_util.hpp"
 
 using namespace ipca_test;

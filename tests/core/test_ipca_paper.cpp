@@ -3,7 +3,7 @@
 // criterion 2, the "more than k samples" rule, and forgetting for every method.
 #include <gtest/gtest.h>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "ipca_paper_reference.hpp"
 #include "ipca_test_util.hpp"
 

@@ -9,7 +9,7 @@
 #include <fstream>
 #include <random>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/initial_set.hpp"
 #include "core/ipca_stream.hpp"
 #include "core_test_support.hpp"

@@ -2,7 +2,7 @@
 // boundaries halfway between frames, and a file that reads back as the same ranges.
 #include <gtest/gtest.h>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/label_ranges.hpp"
 
 using namespace mimic;

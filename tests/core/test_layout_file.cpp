@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <random>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/layout_file.hpp"
 
 using namespace mimic;

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <map>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/lda.hpp"
 #include "synth_test_data.hpp"
 

@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <random>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/lda_synth_plan.hpp"
 #include "core/playback.hpp"
 #include "core_test_support.hpp"

@@ -9,8 +9,8 @@
 #include <limits>
 #include <random>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 #include "core/marker_csv.hpp"
 
 using namespace mimic;

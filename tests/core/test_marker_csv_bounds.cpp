@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 #include "core/marker_csv.hpp"
 #include "core/segment.hpp"
 #include "core_test_support.hpp"

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/marker_detect.hpp"
 #include "track_synth.hpp"
 

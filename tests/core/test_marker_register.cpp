@@ -8,9 +8,9 @@
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 
+#include "base/error.hpp"
 #include "core/capture_scene.hpp"
 #include "core/capture_score.hpp"
-#include "core/error.hpp"
 #include "core/humanoid.hpp"
 #include "core/marker_detect.hpp"
 #include "core/marker_register.hpp"

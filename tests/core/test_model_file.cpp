@@ -4,8 +4,9 @@
 
 #include <filesystem>
 
-#include "core/atomic_file.hpp"
-#include "core/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core_test_support.hpp"
 #include "ipca_test_util.hpp"
 

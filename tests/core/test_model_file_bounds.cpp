@@ -12,8 +12,8 @@
 #include <limits>
 #include <set>
 
-#include "core/base/crc32.hpp"
-#include "core/base/error.hpp"
+#include "base/crc32.hpp"
+#include "base/error.hpp"
 #include "core/ipca.hpp"
 #include "core/lda.hpp"
 #include "core_test_support.hpp"

@@ -1,6 +1,6 @@
 // Issue 17, "Crash and concurrency safety": a model save killed with SIGKILL at random moments
 // never leaves a half-written or unreadable model. A child process learns and saves the model as
-// checkpoints (core/base/checkpoint.hpp, as a learning pipeline does) in a loop; the parent kills
+// checkpoints (base/checkpoint.hpp, as a learning pipeline does) in a loop; the parent kills
 // it at a random moment, then loads what is on disk: it must be a whole model of a generation at
 // least as new as the last one seen, holding exactly the sequences that generation learned. The
 // temporaries a kill leaves beside the model are removed by the next writer's first save.
@@ -14,8 +14,8 @@
 #include <random>
 #include <thread>
 
-#include "core/base/checkpoint.hpp"
-#include "core/base/error.hpp"
+#include "base/checkpoint.hpp"
+#include "base/error.hpp"
 #include "core/ipca.hpp"
 #include "core_test_support.hpp"
 #include "ipca_test_util.hpp"

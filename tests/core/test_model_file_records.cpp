@@ -12,9 +12,9 @@
 #include <limits>
 #include <optional>
 
-#include "core/base/crc32.hpp"
-#include "core/base/error.hpp"
-#include "core/base/read_file.hpp"
+#include "base/crc32.hpp"
+#include "base/error.hpp"
+#include "base/read_file.hpp"
 #include "core/ipca.hpp"
 #include "core/preparation.hpp"
 #include "core_test_support.hpp"

@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <set>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/marker_csv.hpp"
 #include "core/msr_action3d.hpp"
 

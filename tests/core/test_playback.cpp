@@ -3,8 +3,8 @@
 
 #include <cmath>
 
+#include "base/error.hpp"
 #include "core/blend.hpp"
-#include "core/error.hpp"
 #include "core/lda.hpp"
 #include "core/playback.hpp"
 #include "synth_test_data.hpp"

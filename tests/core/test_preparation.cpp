@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/humanoid.hpp"
 #include "core/msr_action3d.hpp"
 #include "core/preparation.hpp"

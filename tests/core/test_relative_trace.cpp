@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <map>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/lda.hpp"
 #include "core/relative_trace.hpp"
 #include "synth_test_data.hpp"

@@ -7,8 +7,8 @@
 #include <cmath>
 #include <map>
 
+#include "base/error.hpp"
 #include "core/blend.hpp"
-#include "core/error.hpp"
 #include "core/lda.hpp"
 #include "core/reproduce.hpp"
 #include "ipca_paper_reference.hpp"

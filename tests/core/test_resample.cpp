@@ -4,7 +4,7 @@
 #include <cmath>
 #include <functional>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/resample.hpp"
 
 using namespace mimic;

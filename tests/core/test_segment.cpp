@@ -4,7 +4,7 @@
 #include <array>
 #include <cmath>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/segment.hpp"
 
 using namespace mimic;

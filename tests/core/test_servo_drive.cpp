@@ -14,7 +14,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/idle_watch.hpp"
 #include "core/servo_drive.hpp"
 

@@ -7,7 +7,7 @@
 #include <limits>
 #include <random>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/servo_safety.hpp"
 
 using namespace mimic;

@@ -8,7 +8,7 @@
 #include <cmath>
 #include <limits>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "core/servo_session.hpp"
 
 using namespace mimic;

@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "base/error.hpp"
 #include "core/classifier.hpp"
 #include "core/defaults.hpp"
-#include "core/error.hpp"
 #include "core/evaluate.hpp"
 #include "core/ipca.hpp"
 #include "core/msr_action3d.hpp"

@@ -3,7 +3,7 @@
 // test_cmd_run_validate), and bytes that are not text refused before YAML sees them.
 #include <gtest/gtest.h>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 #include "core/layout_file.hpp"
 #include "core/marker_profile.hpp"
 #include "core/retarget.hpp"

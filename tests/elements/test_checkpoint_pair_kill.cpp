@@ -1,7 +1,7 @@
 // Issue 17, "Crash and concurrency safety": a learning pipeline killed with SIGKILL at random
 // moments, 50 times and more (during saves too). ipca saves its model every sequence
 // (save-interval=1) and lda-synth its LDA state at each of the model's checkpoints (the pair:
-// core/base/checkpoint.hpp, elements/checkpoint_pair.hpp). After each kill, what the next start
+// base/checkpoint.hpp, elements/checkpoint_pair.hpp). After each kill, what the next start
 // loads (ipca first takes back a checkpoint lda-synth never reached: core rewind_leader, run here
 // on a copy of the files) must be a whole model and a whole state of the same checkpoint, holding
 // the same sequences; a checkpoint never goes back beyond one seen before. A last run that is not
@@ -26,8 +26,8 @@
 #include <thread>
 #include <vector>
 
-#include "core/base/checkpoint.hpp"
-#include "core/base/error.hpp"
+#include "base/checkpoint.hpp"
+#include "base/error.hpp"
 #include "core/ipca.hpp"
 #include "core/lda.hpp"
 #include "element_test_support.hpp"

@@ -12,7 +12,7 @@
 #include <system_error>
 #include <vector>
 
-#include "core/error.hpp"
+#include "base/error.hpp"
 #include "element_test_support.hpp"
 #include "elements/element.hpp"
 #include "elements/path_mark.hpp"

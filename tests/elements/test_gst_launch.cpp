@@ -10,7 +10,7 @@
 #include <fstream>
 #include <string>
 
-#include "core/base/crc32.hpp"
+#include "base/crc32.hpp"
 #include "element_test_support.hpp"
 
 using mimic_test::gst_launch;

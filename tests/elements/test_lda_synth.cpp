@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "base/error.hpp"
 #include "core/blend.hpp"
-#include "core/error.hpp"
 #include "core/lda.hpp"
 #include "core/markers.hpp"
 #include "core/playback.hpp"

@@ -14,7 +14,7 @@
 #include <string>
 #include <string_view>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic::fuzz {
 

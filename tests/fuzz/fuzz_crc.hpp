@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "core/base/crc32.hpp"
+#include "base/crc32.hpp"
 
 namespace mimic::fuzz {
 

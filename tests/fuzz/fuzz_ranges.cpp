@@ -1,6 +1,6 @@
 // Labelled time ranges (core/segment.cpp): ranges that read are sorted, non-overlapping, with
 // valid labels.
-#include "core/base/text.hpp"
+#include "base/text.hpp"
 #include "core/segment.hpp"
 #include "fuzz.hpp"
 

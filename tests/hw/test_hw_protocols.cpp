@@ -7,7 +7,7 @@
 
 #include <array>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 #include "hw/cdc_acm.hpp"
 #include "hw/cp210x.hpp"
 #include "hw/dynamixel.hpp"

@@ -1,4 +1,4 @@
-#include "core/base/atomic_batch.hpp"
+#include "base/atomic_batch.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,8 +9,8 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/base/atomic_file.hpp"
-#include "core/base/error.hpp"
+#include "base/atomic_file.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

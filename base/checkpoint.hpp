@@ -2,7 +2,7 @@
 // lda-synth's LDA state) can be brought back to the same point after a crash. docs/formats.md,
 // "Checkpoints".
 //
-// Each save of a file is a generation: the container header (core/base/container.hpp) holds its
+// Each save of a file is a generation: the container header (base/container.hpp) holds its
 // number and a lineage shared by the files saved together. Each save keeps the file it replaces
 // as PATH.prev, so after a crash between the two saves of a pair (one file at G, the other still
 // at G-1) the one ahead can go back (rewind_leader, reconcile_pair). load_generation takes, of
@@ -15,9 +15,9 @@
 #include <string>
 #include <string_view>
 
-#include "core/base/atomic_file.hpp"
-#include "core/base/container.hpp"
-#include "core/base/read_file.hpp"
+#include "base/atomic_file.hpp"
+#include "base/container.hpp"
+#include "base/read_file.hpp"
 
 namespace mimic {
 

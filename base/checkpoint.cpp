@@ -1,4 +1,4 @@
-#include "core/base/checkpoint.hpp"
+#include "base/checkpoint.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,8 +9,8 @@
 #include <random>
 #include <vector>
 
-#include "core/base/crc32.hpp"
-#include "core/base/error.hpp"
+#include "base/crc32.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

@@ -1,4 +1,4 @@
-#include "core/base/read_file.hpp"
+#include "base/read_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -8,7 +8,7 @@
 #include <cerrno>
 #include <cstring>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

@@ -1,4 +1,4 @@
-#include "core/base/atomic_file.hpp"
+#include "base/atomic_file.hpp"
 
 #include <dirent.h>
 #include <fcntl.h>
@@ -10,7 +10,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

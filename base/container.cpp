@@ -1,10 +1,10 @@
-#include "core/base/container.hpp"
+#include "base/container.hpp"
 
 #include <cmath>
 #include <cstdio>
 
-#include "core/base/crc32.hpp"
-#include "core/base/error.hpp"
+#include "base/crc32.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 

@@ -1,5 +1,5 @@
 // CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, as zlib's crc32 and PNG): the one checksum
-// of every mimic state file (core/base/container.hpp).
+// of every mimic state file (base/container.hpp).
 #pragma once
 
 #include <cstdint>

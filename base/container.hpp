@@ -10,7 +10,7 @@
 //   8      u64 lineage: a random number shared by the files of one checkpoint series (0: none)
 //   ...    records, each: 4 ASCII tag, u16 record version, u16 flags (bit 0: optional, a reader
 //          that does not know the tag skips it), u64 length, then length bytes
-//   4      u32 CRC-32 (core/base/crc32.hpp) of every byte before it
+//   4      u32 CRC-32 (base/crc32.hpp) of every byte before it
 //
 // All numbers little-endian, doubles IEEE 754 binary64. A reader checks, in this order: magic,
 // length, version, CRC, records (known tags, no tag twice, lengths inside the file); then the

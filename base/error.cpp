@@ -1,4 +1,4 @@
-#include "core/base/error.hpp"
+#include "base/error.hpp"
 
 namespace mimic {
 
