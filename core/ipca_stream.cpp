@@ -12,6 +12,10 @@ namespace mimic {
 namespace {
 constexpr char kModelMagic[] = "MIMICPCA";
 constexpr char kFollowerMagic[] = "MIMICLDA";
+
+std::string the_model(const std::string& shown) {
+  return shown.empty() ? "the model" : "the model " + shown;
+}
 }  // namespace
 
 const char* to_string(IpcaMode mode) {
@@ -36,10 +40,31 @@ std::optional<IpcaRefusal> refuse_without_model(const IpcaStart& start, bool pre
                                    " needs a model: set model-location to a model learned with "
                                    "mode=train (or initial-location to labelled recordings)"};
   return IpcaRefusal{"model-location",
-                     "the model" + (shown.empty() ? std::string() : " " + shown) +
-                         " does not exist; mode=" + m +
+                     the_model(shown) + " does not exist; mode=" + m +
                          " starts from a learned model (train one with mode=train, or fix the "
                          "path)"};
+}
+
+IpcaRefusal refuse_unreadable_model(const std::string& why, const std::string& shown) {
+  return {"model-location", the_model(shown) + " cannot be loaded: " + why};
+}
+
+std::optional<IpcaRefusal> refuse_initial_location(const IpcaStart& start, std::uint64_t learned,
+                                                   const std::string& shown) {
+  if (start.initial_location.empty() || learned == 0) return std::nullopt;
+  return IpcaRefusal{"initial-location",
+                     the_model(shown) + " has already learned " + std::to_string(learned) +
+                         (learned == 1 ? " sequence" : " sequences") +
+                         "; the off-line start begins a new model (unset initial-location, or "
+                         "name a new model-location)"};
+}
+
+std::optional<std::string> frames_mismatch(std::size_t frames, std::size_t model_frames,
+                                           const std::string& shown) {
+  if (model_frames == 0 || frames == model_frames) return std::nullopt;
+  const std::string want = std::to_string(model_frames);
+  return "sequences of frames=" + std::to_string(frames) + ", but " + the_model(shown) +
+         " was trained with frames=" + want + ": set seqbuffer frames=" + want;
 }
 
 std::string leader_path(const std::string& location) {
@@ -121,7 +146,10 @@ std::optional<IpcaStream> IpcaStream::open(const IpcaStart& start,
         if (auto id = IncrementalPca::checkpoint_of(bytes)) file->continue_from(*id);
       s->loaded_ = true;
     } catch (const std::exception& e) {
-      *problem = {K::unreadable, "Could not load the model \"" + location + "\".", e.what()};
+      *problem = {
+          K::unreadable,
+          "ipca model-location \"" + location + "\": " + refuse_unreadable_model(e.what()).reason,
+          ""};
       return std::nullopt;
     }
   } else {
@@ -134,13 +162,10 @@ std::optional<IpcaStream> IpcaStream::open(const IpcaStart& start,
   }
   // The off-line start is the beginning of a model: a model that has learned is refused, before
   // any frame.
-  if (!start.initial_location.empty() && s->model_.updates() > 0) {
+  if (const auto refused =
+          refuse_initial_location(start, s->model_.updates(), "\"" + location + "\"")) {
     *problem = {K::bad_settings,
-                "ipca initial-location \"" + start.initial_location + "\": the model \"" +
-                    location + "\" has already learned " + std::to_string(s->model_.updates()) +
-                    " sequences; the off-line start begins a new model (unset initial-location, "
-                    "or name a new model-location)",
-                ""};
+                "ipca initial-location \"" + start.initial_location + "\": " + refused->reason, ""};
     return std::nullopt;
   }
   s->file_ = std::move(file);
@@ -167,12 +192,10 @@ std::optional<IpcaProblem> IpcaStream::check_stream(const Layout& layout, int fr
         !known || (ml.names_string() == layout.names_string() && ml.dims() == layout.dims());
     // The one a property fixes says which ("mimic run" says it before start, with the place of
     // the property in the file).
-    if (same_layout && std::size_t(frames) != model_.frames())
-      return IpcaProblem{K::stream,
-                         "Input sequences of frames=" + std::to_string(frames) + ", but " + src +
-                             " was trained with frames=" + std::to_string(model_.frames()) +
-                             ": set seqbuffer frames=" + std::to_string(model_.frames()) + ".",
-                         input};
+    if (same_layout)
+      if (const auto why = frames_mismatch(std::size_t(frames), model_.frames(),
+                                           loaded_ ? "\"" + location_ + "\"" : ""))
+        return IpcaProblem{K::stream, "Input " + *why + ".", input};
     if (!same_layout) {
       const std::string names = known ? ml.names_string() : "?";
       const std::string dims = std::to_string(known ? ml.dims() : 0);

@@ -65,6 +65,19 @@ struct IpcaRefusal {
 };
 std::optional<IpcaRefusal> refuse_without_model(const IpcaStart& start, bool present,
                                                 const std::string& shown = "");
+// The same for the run's other refusals that `mimic run` can see before start, with `shown` as
+// above. A model file that does not load (damaged, not a model, unreadable; `why`: the reader's
+// words, IncrementalPca::load's), concerning model-location:
+IpcaRefusal refuse_unreadable_model(const std::string& why, const std::string& shown = "");
+// initial-location (the off-line start begins a model) against a model that has learned
+// `learned` sequences, concerning initial-location; nullopt when it may start:
+std::optional<IpcaRefusal> refuse_initial_location(const IpcaStart& start, std::uint64_t learned,
+                                                   const std::string& shown = "");
+// Sequences of `frames` frames into a model trained with `model_frames` (0: none yet): why not,
+// in words that follow who makes them (the element: "Input ", mimic run: "'seqbuffer0' cuts "),
+// ending with the fix; nullopt when they fit.
+std::optional<std::string> frames_mismatch(std::size_t frames, std::size_t model_frames,
+                                           const std::string& shown = "");
 
 // `location` absolute and normalised (as given when that fails): how the model names itself to
 // its follower.

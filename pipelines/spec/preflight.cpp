@@ -213,24 +213,29 @@ class Checker {
   void ipca(GstElement* e) {
     const std::string mode = enum_property(e, "mode");
     const std::optional<std::string> loc = string_property(e, "model-location");
+    // As the element asks (a folder there is a model that does not load, not a missing one).
     std::error_code ec;
-    const bool exists = loc && fs::is_regular_file(*loc, ec);
+    const bool exists = loc && fs::exists(*loc, ec);
     const std::string name = GST_ELEMENT_NAME(e);
     const std::optional<std::string> initial = string_property(e, "initial-location");
+    IpcaStart start;  // what the element starts from, for core's refusals (core/ipca_stream.hpp)
+    for (IpcaMode m : {IpcaMode::train, IpcaMode::classify, IpcaMode::self_train})
+      if (mode == to_string(m)) start.mode = m;
+    start.model_location = loc.value_or("");
+    start.initial_location = initial.value_or("");
+    const auto refuse = [&](const IpcaRefusal& r) {
+      diag_.add(where(e, r.property), who(e, r.property) + ": " + r.reason);
+    };
     if (!exists && initial) {  // the off-line start begins the model (docs/elements.md)
       result.notes.push_back(name + ": the off-line start from " + quoted(show(*initial)) +
                              (loc ? ", a new model " + quoted(show(*loc)) : std::string()));
       return;
     }
     if (!exists) {
-      // The element's own refusal (core/ipca_stream.hpp), here before anything starts.
-      IpcaStart start;
-      for (IpcaMode m : {IpcaMode::train, IpcaMode::classify, IpcaMode::self_train})
-        if (mode == to_string(m)) start.mode = m;
-      start.model_location = loc.value_or("");
+      // The element's own refusals (core/ipca_stream.hpp), here before anything starts.
       if (const auto refused =
               refuse_without_model(start, false, loc ? quoted(show(*loc)) : std::string())) {
-        diag_.add(where(e, refused->property), who(e, refused->property) + ": " + refused->reason);
+        refuse(*refused);
       } else if (loc) {
         result.notes.push_back(name + ": a new model " + quoted(show(*loc)) + " (mode=" + mode +
                                ", saved at the end)");
@@ -241,8 +246,11 @@ class Checker {
     try {
       model.emplace(IncrementalPca::load(*loc));
     } catch (const std::exception& ex) {
-      diag_.add(where(e, "model-location"),
-                who(e, "model-location") + ": cannot use the model: " + ex.what());
+      refuse(refuse_unreadable_model(ex.what()));
+      return;
+    }
+    if (const auto refused = refuse_initial_location(start, model->updates(), quoted(show(*loc)))) {
+      refuse(*refused);
       return;
     }
     if (mode == "train" || mode == "self-train") {
@@ -268,14 +276,12 @@ class Checker {
     GstElement* sb = upstream_seqbuffer(e);
     if (!sb) return;
     const std::optional<guint> frames = uint_property(sb, "frames");
-    if (frames && model->frames() > 0 && *frames != model->frames()) {
-      const std::string want = std::to_string(model->frames());
-      diag_.add(where(sb, "frames"),
-                quoted(GST_ELEMENT_NAME(sb)) +
-                    " cuts sequences of frames=" + std::to_string(*frames) + ", but the model " +
-                    quoted(show(*loc)) + " (" + name + ") was trained with frames=" + want +
-                    ": set seqbuffer frames=" + want + param_hint(sb, "frames", want));
-    }
+    if (frames)
+      if (const auto why =
+              frames_mismatch(*frames, model->frames(), quoted(show(*loc)) + " (" + name + ")"))
+        diag_.add(where(sb, "frames"),
+                  quoted(GST_ELEMENT_NAME(sb)) + " cuts " + *why +
+                      param_hint(sb, "frames", std::to_string(model->frames())));
     gst_object_unref(sb);
   }
 

@@ -8,6 +8,8 @@
 //   - ipca in mode classify or self-train without a model to start from;
 //   - a model that cannot be read, or whose sequences differ from what the seqbuffer upstream of
 //     ipca cuts ("the model was trained with frames=32: set seqbuffer frames=32");
+//   - ipca's initial-location (the off-line start) against a model that has already learned;
+//   (the ipca refusals in the element's own words: core/ipca_stream.hpp)
 //   - and it says what a training run will add to ("adding to model.mimic: 42 sequences of 6
 //     classes") or create.
 #pragma once

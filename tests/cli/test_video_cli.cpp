@@ -175,8 +175,94 @@ TEST_F(VideoCli, DamagedModelIsRefusedBeforeStart) {
   write(dir_ / "c.yaml", kClassify);
   const Result r = timed({"run", "c.yaml"});
   EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("property 'model-location' of 'ipca0': cannot use the model: "));
+  EXPECT_THAT(r.err, HasSubstr("c.yaml:14:51: property 'model-location' of 'ipca0': the model "
+                               "cannot be loaded: "));
   EXPECT_LT(seconds_, 2.0) << "start-up " << started_ << " s";
+}
+
+// gst-launch-1.0 is the system's, built without sanitizers: it cannot load a plugin built with
+// one.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+// The text of a line of `text` after `prefix` (to the end of that line); "" when there is none.
+std::string after(const std::string& text, const std::string& prefix) {
+  const std::size_t at = text.find(prefix);
+  if (at == std::string::npos) return "";
+  const std::size_t from = at + prefix.size();
+  return text.substr(from, text.find('\n', from) - from);
+}
+
+std::string replaced(std::string s, const std::string& from, const std::string& to) {
+  const std::size_t at = s.find(from);
+  if (at != std::string::npos) s.replace(at, from.size(), to);
+  return s;
+}
+
+// What `mimic run` refuses before start is what ipca itself refuses when it is started without
+// mimic (gst-launch-1.0, the same pipeline): one text (core/ipca_stream.hpp), each program
+// naming the place its way (mimic run the property's place in the file and the path as written,
+// the element its name, the property and the path it was given).
+TEST_F(VideoCli, MimicRunRefusesInTheElementsOwnWords) {
+  if (kSanitized) GTEST_SKIP() << "gst-launch-1.0 cannot load a plugin built with a sanitizer";
+  const std::string model = (dir_ / "model.mimic").string();
+  const std::string initial = (dir_ / "initial.csv").string();
+  write(initial, kLabelled);
+  const auto element_error = [&](const std::string& ipca) {
+    const std::string cmd = "cd '" + dir_.string() +
+                            "' && timeout 60 gst-launch-1.0 humanoidsrc repetitions=1 ! "
+                            "video/x-raw,format=BGR,width=160,height=120,framerate=30/1 ! "
+                            "markertrack ! seqbuffer mode=labels frames=16 ! ipca " +
+                            ipca + " ! fakesink >launch.out 2>&1";
+    const int status = std::system(cmd.c_str());
+    const std::string out = slurp(dir_ / "launch.out");
+    EXPECT_NE(WEXITSTATUS(status), 0) << out;
+    EXPECT_NE(WEXITSTATUS(status), 124) << "hung: " << out;
+    return after(out, "ERROR: from element /GstPipeline:pipeline0/GstIpca:ipca0: ");
+  };
+  // mimic run's refusal before anything starts (exit status 2): its text after `prefix`.
+  const auto refusal = [&](const std::vector<std::string>& args, const std::string& prefix) {
+    const Result r = mimic(args, dir_);
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_THAT(r.err, Not(HasSubstr("playing")));
+    return after(r.err, prefix);
+  };
+  write(dir_ / "c.yaml", kClassify);
+
+  // A damaged model: the reader's own words, after the same sentence.
+  write(model, "not a model");
+  std::string reason =
+      refusal({"run", "c.yaml"}, "c.yaml:14:51: property 'model-location' of 'ipca0': ");
+  EXPECT_THAT(reason, HasSubstr("the model cannot be loaded: "));
+  EXPECT_THAT(reason, HasSubstr(model)) << "the reader names the file";
+  EXPECT_EQ(element_error("mode=classify model-location=" + model),
+            "ipca model-location \"" + model + "\": " + reason);
+
+  // A model of 32-frame sequences (make_model: four learned) under a seqbuffer cutting 16.
+  make_model(model, 32);
+  reason = refusal({"run", "c.yaml"}, "c.yaml:12:40: 'seqbuffer0' cuts ");
+  EXPECT_EQ(reason,
+            "sequences of frames=16, but the model 'model.mimic' (ipca0) was trained with "
+            "frames=32: set seqbuffer frames=32 (--set q=32)");
+  EXPECT_EQ(element_error("mode=classify model-location=" + model),
+            "Input " + replaced(replaced(reason, "'model.mimic' (ipca0)", "\"" + model + "\""),
+                                " (--set q=32)", "."));
+
+  // initial-location against that model, which has learned four sequences: refused by both.
+  std::string yaml = kClassify;
+  const std::string property = "model-location: \"${model}\"";
+  yaml.replace(yaml.find(property), property.size(), property + ", initial-location: initial.csv");
+  write(dir_ / "i.yaml", yaml);
+  reason = refusal({"run", "i.yaml", "--set", "q=32"}, "property 'initial-location' of 'ipca0': ");
+  EXPECT_EQ(reason,
+            "the model 'model.mimic' has already learned 4 sequences; the off-line start begins "
+            "a new model (unset initial-location, or name a new model-location)");
+  EXPECT_EQ(element_error("mode=classify model-location=" + model + " initial-location=" + initial),
+            "ipca initial-location \"" + initial +
+                "\": " + replaced(reason, "'model.mimic'", "\"" + model + "\""));
 }
 
 TEST_F(VideoCli, TrainingIntoAnExistingModelSaysSoAtStart) {

@@ -88,8 +88,14 @@ TEST(IpcaStream, RefusesToStartWithoutAModelOrAFolderToSaveIn) {
   std::ofstream(junk) << "not a model";
   EXPECT_FALSE(open(start_of(IpcaMode::classify, junk, small()), &p));
   EXPECT_EQ(p.kind, IpcaProblem::Kind::unreadable);
-  EXPECT_EQ(p.message, "Could not load the model \"" + junk + "\".");
-  EXPECT_FALSE(p.detail.empty());
+  EXPECT_EQ(
+      p.message.rfind(
+          "ipca model-location \"" + junk + "\": the model cannot be loaded: " + junk + ": ", 0),
+      0u)
+      << p.message;
+  EXPECT_EQ(p.message,
+            "ipca model-location \"" + junk + "\": " +
+                refuse_unreadable_model(p.message.substr(p.message.find(junk + ": "))).reason);
   Config bad = small();
   bad.k = 0;
   EXPECT_FALSE(open(start_of(IpcaMode::train, "", bad), &p));
@@ -126,6 +132,28 @@ TEST(IpcaStream, TheRefusalWithoutAModelIsOneTextForTheElementAndMimicRun) {
   EXPECT_FALSE(refuse_without_model(s, true));
   s.initial_location = "takes/";
   EXPECT_FALSE(refuse_without_model(s, false));
+}
+
+// The other refusals `mimic run` makes before start in the element's words: when each applies.
+TEST(IpcaStream, TheRefusalsMimicRunSharesSayWhenAndWhy) {
+  EXPECT_FALSE(frames_mismatch(16, 16));
+  EXPECT_FALSE(frames_mismatch(16, 0));  // a model that learned nothing takes the stream's
+  EXPECT_EQ(frames_mismatch(16, 32, "'m.mimic'"),
+            "sequences of frames=16, but the model 'm.mimic' was trained with frames=32: set "
+            "seqbuffer frames=32");
+  IpcaStart s = start_of(IpcaMode::train, "m.mimic", small());
+  EXPECT_FALSE(refuse_initial_location(s, 5));  // no off-line start
+  s.initial_location = "takes/";
+  EXPECT_FALSE(refuse_initial_location(s, 0));  // a model that has learned nothing
+  auto r = refuse_initial_location(s, 1, "'m.mimic'");
+  ASSERT_TRUE(r);
+  EXPECT_STREQ(r->property, "initial-location");
+  EXPECT_EQ(r->reason,
+            "the model 'm.mimic' has already learned 1 sequence; the off-line start begins a new "
+            "model (unset initial-location, or name a new model-location)");
+  const IpcaRefusal u = refuse_unreadable_model("m.mimic: not a mimic model file");
+  EXPECT_STREQ(u.property, "model-location");
+  EXPECT_EQ(u.reason, "the model cannot be loaded: m.mimic: not a mimic model file");
 }
 
 TEST(IpcaStream, TheStreamMustFitTheModel) {
@@ -297,7 +325,8 @@ TEST(IpcaStream, LeadsAPairOfCheckpointsAndTakesBackOneTheFollowerMissed) {
   // The follower never saved checkpoint 1 (no state file): the model that save created goes.
   std::string said;
   IpcaStream again = open_ok(start, &said);
-  EXPECT_FALSE(said.empty());
+  EXPECT_EQ(said, path + " was removed: its first checkpoint 1 never reached " + follower +
+                      " (the run before stopped between their two saves)");
   EXPECT_FALSE(again.loaded());
   EXPECT_EQ(again.model().updates(), 0u);
   EXPECT_FALSE(std::filesystem::exists(path));
