@@ -1046,15 +1046,18 @@ void Studio::routes(httplib::Server& s) {
 
 int run_studio(const Options& options) {
   Options o = options;
-  mimic::pipelines::init_gstreamer(o.plugin_dir);
   // SIGINT/SIGTERM are taken by one thread (sigwait), which stops the server: blocked here,
-  // before any other thread starts, so every thread inherits the mask.
+  // before any other thread starts, so every thread inherits the mask, and before GStreamer's
+  // start (seconds under a sanitizer, or with a registry to rebuild), so that a Ctrl-C during it
+  // waits for the server instead of being lost: a command started with `&` by a script has
+  // SIGINT ignored until it takes it, and an ignored signal that is not blocked is discarded.
   sigset_t sigs;
   sigemptyset(&sigs);
   sigaddset(&sigs, SIGINT);
   sigaddset(&sigs, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
   signal(SIGPIPE, SIG_IGN);
+  mimic::pipelines::init_gstreamer(o.plugin_dir);
 
   Studio studio(o);
   httplib::Server server;
@@ -1082,15 +1085,20 @@ int run_studio(const Options& options) {
   else
     std::cerr << "mimic studio: no video given: open one from the page\n";
 
-  std::atomic<bool> signalled{false};
-  std::thread waiter([&server, &signalled, sigs] {
+  std::atomic<bool> signalled{false}, ended{false};
+  std::thread waiter([&server, &signalled, &ended, sigs] {
     int sig = 0;
     sigwait(&sigs, &sig);
     if (signalled.exchange(true)) return;  // woken by the main thread below
     std::cerr << "mimic studio: stopping (" << (sig == SIGINT ? "SIGINT" : "SIGTERM") << ")\n";
+    // httplib's stop() does nothing until the server runs (0.11: is_running()), and a signal
+    // that came with the URL can be here first: it stops the server once it runs.
+    while (!server.is_running() && !ended)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
     server.stop();
   });
   const bool ok = server.listen_after_bind();
+  ended = true;
   // The server ended by itself: wake the waiter.
   if (!signalled.exchange(true)) pthread_kill(waiter.native_handle(), SIGTERM);
   waiter.join();

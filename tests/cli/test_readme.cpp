@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 #include <vector>
@@ -62,6 +64,11 @@ std::vector<Block> blocks(const std::string& readme, const std::string& heading)
 
 class Readme : public ::testing::Test {
  protected:
+  // The studio's deadlines in bash(), in seconds: to print its URL (GStreamer's start and the
+  // plugin: a fraction of a second in Release, seconds under AddressSanitizer on a busy machine),
+  // and to stop once Ctrl-C'ed (it interrupts the video's indexing and joins it).
+  static constexpr int kStudioStart = 60, kStudioStop = 20;
+
   void SetUp() override {
     const std::string readme = slurp(fs::path(MIMIC_SOURCE_DIR) / "README.md");
     blocks_ = blocks(readme, "## A quick tour");
@@ -96,11 +103,28 @@ class Readme : public ::testing::Test {
     for (std::string c : commands) {
       c = std::regex_replace(c, std::regex("\\bautovideosink\\b"), "fakesink");
       if (c.rfind("mimic studio", 0) == 0) {
-        // A server: it must come up and say where; then it is stopped as a user would (Ctrl-C).
-        script += c +
-                  " >studio.out 2>&1 &\npid=$!\nfor i in $(seq 100); do grep -q 'open http' "
-                  "studio.out && break; sleep 0.1; done\nkill -INT $pid; wait $pid || true\n"
-                  "grep 'open http' studio.out >&2\n";
+        // A server: it must come up and say where; then it is stopped as a user would (Ctrl-C),
+        // only once it has said so (its start takes seconds under a sanitizer). Each wait has a
+        // deadline that fails with what the studio said, so a studio that does not start or does
+        // not stop fails here by name, not by the block's timeout.
+        script +=
+            c +
+            " >studio.out 2>&1 &\npid=$!\nSECONDS=0\n"
+            "until grep -q 'open http' studio.out; do\n"
+            "  if ! kill -0 $pid 2>/dev/null || ((SECONDS > " +
+            std::to_string(kStudioStart) +
+            ")); then\n"
+            "    echo \"mimic studio printed no URL in $SECONDS s:\" >&2; cat studio.out >&2\n"
+            "    kill -KILL $pid 2>/dev/null || true; exit 1\n  fi\n  sleep 0.1\ndone\n"
+            "kill -INT $pid\nSECONDS=0\n"
+            "while kill -0 $pid 2>/dev/null; do\n"
+            "  if ((SECONDS > " +
+            std::to_string(kStudioStop) +
+            ")); then\n"
+            "    echo \"mimic studio did not stop within $SECONDS s of SIGINT:\" >&2\n"
+            "    cat studio.out >&2; kill -KILL $pid; exit 1\n  fi\n  sleep 0.1\ndone\n"
+            "rc=0; wait $pid || rc=$?\ncat studio.out >&2\n"
+            "echo \"mimic studio exit status $rc\" >&2\n";
         continue;
       }
       script += "echo '+ " + std::regex_replace(c, std::regex("'"), "'\\''") + "' >&2\n" + c + "\n";
@@ -158,12 +182,29 @@ TEST_F(Readme, StudioBlock) {
   video("my-video", "repetitions=1 duration=2.0 rest-frames=10", "my-video.ranges.csv");
   fs::copy_file(fs::path(MIMIC_SOURCE_DIR) / "pipelines/profiles/humanoid-markers.yaml",
                 dir_ / "my-video.profile.yaml");  // what the page saves for the built-in figure
-  const Result r = bash(block_with("mimic studio"), 60);
+  const Result r = bash(block_with("mimic studio"), kStudioStart + kStudioStop + 20);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  EXPECT_THAT(r.err, HasSubstr("open http"));
+  EXPECT_THAT(r.err, HasSubstr("mimic studio: open http://127.0.0.1:8765/?token="));
+  // Ctrl-C stopped it, and it ended well.
+  EXPECT_THAT(r.err, HasSubstr("mimic studio: stopping (SIGINT)"));
+  EXPECT_THAT(r.err, HasSubstr("mimic studio exit status 0"));
   const Result t = bash(block_with("model=my-video.mimic"), 120);
   EXPECT_EQ(t.code, 0) << tail(t.err);
-  EXPECT_TRUE(fs::exists(dir_ / "my-video.mimic"));
+  // The model learned the behaviours humanoidsrc performed: one sequence per range of each
+  // behaviour in the ranges (made from its ground truth), the rest between them not a class.
+  std::map<std::string, double> performed;
+  for (const std::string& l : lines(slurp(dir_ / "my-video.ranges.csv"))) {
+    if (l.empty() || l[0] == '#' || l == "start,end,label") continue;
+    const std::string label = l.substr(l.rfind(',') + 1);
+    if (label != "rest") performed[label] += 1;
+  }
+  EXPECT_EQ(performed.size(), 6u) << "humanoidsrc's default round is M1..M6";
+  ASSERT_EQ(bash({"mimic model show my-video.mimic --json info.json"}, 30).code, 0);
+  const nlohmann::json info = nlohmann::json::parse(slurp(dir_ / "info.json"));
+  std::map<std::string, double> learned;
+  for (const auto& c : info.at("classes"))
+    learned[c["label"].get<std::string>()] = c["n"].get<double>();
+  EXPECT_EQ(learned, performed);
 }
 
 TEST_F(Readme, GstLaunchBlock) {
