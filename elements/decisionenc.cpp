@@ -96,10 +96,7 @@ GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   return push_text(self, mimic::decision_csv_row(row, st->with_true_label), pts, dur, false);
 }
 
-gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  auto* self = GST_DECISION_ENC(parent);
-  State* st = self->state;
-  if (!st) return gst_pad_event_default(pad, parent, event);
+gboolean sink_event(GstDecisionEnc* self, State& st, GstPad* pad, GstEvent* event) {
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS:
       // The sequence caps say nothing the text needs; ours are fixed.
@@ -108,26 +105,26 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
     case GST_EVENT_SEGMENT: {
       const GstSegment* seg = nullptr;
       gst_event_parse_segment(event, &seg);
-      if (seg->format == GST_FORMAT_TIME) gst_segment_copy_into(seg, &st->segment);
+      if (seg->format == GST_FORMAT_TIME) gst_segment_copy_into(seg, &st.segment);
       break;
     }
     case GST_EVENT_EOS:
-      if (!st->header_sent) {
+      if (!st.header_sent) {
         // A stream without a decision still gives a valid (empty) decisions CSV.
-        st->header_sent = true;
+        st.header_sent = true;
         push_text(self, mimic::decision_csv_header(false), GST_CLOCK_TIME_NONE, 0, true);
       }
-      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " decisions written", st->rows);
+      GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " decisions written", st.rows);
       break;
     case GST_EVENT_FLUSH_STOP:
-      gst_segment_init(&st->segment, GST_FORMAT_TIME);
+      gst_segment_init(&st.segment, GST_FORMAT_TIME);
       break;
     default:
       // GAP included: it lets the sinks preroll before the first decision (seqbuffer sends one
       // at the start).
       break;
   }
-  return gst_pad_event_default(pad, parent, event);
+  return gst_pad_event_default(pad, GST_OBJECT(self), event);
 }
 
 }  // namespace
@@ -145,6 +142,6 @@ static void gst_decision_enc_class_init(GstDecisionEncClass* klass) {
 
 static void gst_decision_enc_init(GstDecisionEnc* self) {
   using mimic::gst::pad_guard;
-  Life::init(self,
-             {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
+  Life::init(self, {.chain = pad_guard<chain, "chain">,
+                    .event = mimic::gst::sink_event_guard<sink_event, "sink event">});
 }

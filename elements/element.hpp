@@ -8,7 +8,9 @@
 //   enum_type<E>()        one GEnum registration (once per process, marked as plugin API).
 //   timed_structure()     an element message's time fields, as gst-plugins-good's `level` posts.
 //   guard<F, "name">      the exception boundary: a vfunc or callback whose C++ exceptions become
-//                         an element error naming the element, the property and the file.
+//                         an element error naming the element, the property and the file
+//                         (pad_guard for pad functions; sink_event_guard for a plain element's
+//                         sink event function, which runs only while the element has a State).
 //   reading()/writing()   name the property and the file a piece of work concerns, for that error.
 //   change_state()        start()/stop() for elements that have no such vfuncs (plain GstElement).
 //   Lifecycle<GstFoo>     the instance's Settings* and State*: made, dropped, finalized; the
@@ -379,6 +381,26 @@ inline constexpr auto guard = &Guard<F, where, 0>::call;
 // The same for pad functions (pad, parent, ...): the element is the parent.
 template <auto F, Name where>
 inline constexpr auto pad_guard = &Guard<F, where, 1>::call;
+
+// A plain element's sink event function over its State (elements with pads of their own: a
+// chain takes its State with Life::state_for): while the element is stopped (no State: before
+// start, after stop) the event gets GStreamer's default handling; else the element's
+//   gboolean sink_event(GstFoo* self, State& st, GstPad* pad, GstEvent* event);
+// runs inside the exception boundary (pad_guard):
+//   Life::init(self, {.chain = ..., .event = sink_event_guard<sink_event, "sink event">});
+template <auto F, Name where>
+struct SinkEvent;
+template <class Instance, class State, gboolean (*F)(Instance*, State&, GstPad*, GstEvent*),
+          Name where>
+struct SinkEvent<F, where> {
+  static gboolean call(GstPad* pad, GstObject* parent, GstEvent* event) {
+    auto* self = reinterpret_cast<Instance*>(parent);
+    if (!self->state) return gst_pad_event_default(pad, parent, event);
+    return F(self, *self->state, pad, event);
+  }
+};
+template <auto F, Name where>
+inline constexpr auto sink_event_guard = pad_guard<&SinkEvent<F, where>::call, where>;
 
 // ---- properties --------------------------------------------------------------------------------
 

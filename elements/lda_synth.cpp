@@ -305,10 +305,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   }
 }
 
-gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  GstLdaSynth* self = self_of(parent);
-  if (!self->state) return gst_pad_event_default(pad, parent, event);
-  State& st = *self->state;
+gboolean sink_event(GstLdaSynth* self, State& st, GstPad* pad, GstEvent* event) {
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
       GstCaps* caps = mimic::gst::caps_of(event);
@@ -346,7 +343,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       st.segment_sent = false;
       st.discont = true;
       gst_segment_init(&st.segment, GST_FORMAT_TIME);
-      return gst_pad_event_default(pad, parent, event);
+      return gst_pad_event_default(pad, GST_OBJECT(self), event);
     case GST_EVENT_EOS: {
       bool ok = true;
       if (st.cfg.trigger == Trigger::kEos) {
@@ -376,9 +373,9 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         gst_event_unref(event);
         return save_model(self, st, &*at) ? TRUE : FALSE;
       }
-      return gst_pad_event_default(pad, parent, event);
+      return gst_pad_event_default(pad, GST_OBJECT(self), event);
     default:
-      return gst_pad_event_default(pad, parent, event);
+      return gst_pad_event_default(pad, GST_OBJECT(self), event);
   }
 }
 
@@ -465,7 +462,7 @@ static void gst_lda_synth_class_init(GstLdaSynthClass* klass) {
 static void gst_lda_synth_init(GstLdaSynth* self) {
   using mimic::gst::pad_guard;
   Life::init(self, {.chain = pad_guard<chain, "chain">,
-                    .event = pad_guard<sink_event, "sink event">,
+                    .event = mimic::gst::sink_event_guard<sink_event, "sink event">,
                     .query = pad_guard<sink_query, "sink query">});
   // The default caps and accept-caps queries answer from the template, by intersection.
   GST_PAD_SET_ACCEPT_TEMPLATE(self->sinkpad);

@@ -77,18 +77,15 @@ GstFlowReturn push_text(GstMarkerEnc* self, const std::string& text, GstClockTim
                       mimic::gst::text_buffer(text, pts, duration, st->offset, header));
 }
 
-gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  auto* self = GST_MARKER_ENC(parent);
-  State* st = self->state;
-  if (!st) return gst_pad_event_default(pad, parent, event);
+gboolean sink_event(GstMarkerEnc* self, State& st, GstPad* pad, GstEvent* event) {
   if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS) {
     GstCaps* caps = mimic::gst::caps_of(event);
     const GstStructure* s = gst_caps_get_structure(caps, 0);
-    st->video = gst_structure_has_name(s, "video/x-raw");
+    st.video = gst_structure_has_name(s, "video/x-raw");
     gint n = 0, d = 1;
-    st->fps =
+    st.fps =
         gst_structure_get_fraction(s, "framerate", &n, &d) && n > 0 && d > 0 ? double(n) / d : 0.0;
-    if (!st->video) {
+    if (!st.video) {
       std::string why;
       auto layout = mimic::gst::layout_from_caps(caps, &why);
       if (!layout) {
@@ -97,35 +94,35 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
         gst_event_unref(event);
         return FALSE;
       }
-      if (st->layout && !(*layout == *st->layout)) {
+      if (st.layout && !(*layout == *st.layout)) {
         GST_ELEMENT_ERROR(self, STREAM, FORMAT,
                           ("markerenc: the layout changed mid-stream (one file holds one layout)"),
-                          ("was '%s', now '%s'", st->layout->names_string().c_str(),
+                          ("was '%s', now '%s'", st.layout->names_string().c_str(),
                            layout->names_string().c_str()));
         gst_event_unref(event);
         return FALSE;
       }
-      st->caps_layout = *layout;
+      st.caps_layout = *layout;
     }
     gst_event_unref(event);
-    if (!st->caps_sent) {
+    if (!st.caps_sent) {
       GstCaps* out = gst_caps_new_empty_simple(mimic::gst::kCsvCapsName);
       const gboolean ok = gst_pad_set_caps(self->srcpad, out);
       gst_caps_unref(out);
-      st->caps_sent = ok;
+      st.caps_sent = ok;
       return ok;
     }
     return TRUE;
   }
   if (GST_EVENT_TYPE(event) == GST_EVENT_EOS) {
-    if (st->skipped > 0)
+    if (st.skipped > 0)
       GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " buffers without markers were not written",
-                      st->skipped);
-    if (st->rows == 0)
+                      st.skipped);
+    if (st.rows == 0)
       GST_ELEMENT_WARNING(self, STREAM, FORMAT, ("markerenc: no marker frame was written"),
                           ("the stream ended before any buffer carried markers"));
   }
-  return gst_pad_event_default(pad, parent, event);
+  return gst_pad_event_default(pad, GST_OBJECT(self), event);
 }
 
 GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
@@ -268,6 +265,6 @@ static void gst_marker_enc_class_init(GstMarkerEncClass* klass) {
 
 static void gst_marker_enc_init(GstMarkerEnc* self) {
   using mimic::gst::pad_guard;
-  Life::init(self,
-             {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
+  Life::init(self, {.chain = pad_guard<chain, "chain">,
+                    .event = mimic::gst::sink_event_guard<sink_event, "sink event">});
 }

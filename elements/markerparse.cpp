@@ -176,10 +176,7 @@ GstFlowReturn chain(GstPad*, GstObject* parent, GstBuffer* in) {
   return ret;
 }
 
-gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  auto* self = GST_MARKER_PARSE(parent);
-  State* st = self->state;
-  if (!st) return gst_pad_event_default(pad, parent, event);
+gboolean sink_event(GstMarkerParse* self, State& st, GstPad* pad, GstEvent* event) {
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS:
       // Our own caps come from the file's header.
@@ -187,43 +184,43 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       return TRUE;
     case GST_EVENT_SEGMENT:
       // Upstream's segment is in bytes; ours (time) goes out before the first frame.
-      st->seqnum = gst_event_get_seqnum(event);
+      st.seqnum = gst_event_get_seqnum(event);
       gst_event_unref(event);
       return TRUE;
     case GST_EVENT_FLUSH_STOP:
-      st->pending.clear();
+      st.pending.clear();
       break;
     case GST_EVENT_EOS: {
-      if (st->failed) break;
-      if (!st->parser) {
-        st->source = source_name(self);
-        st->parser = std::make_unique<mimic::MarkerCsvParser>(st->source);
+      if (st.failed) break;
+      if (!st.parser) {
+        st.source = source_name(self);
+        st.parser = std::make_unique<mimic::MarkerCsvParser>(st.source);
       }
-      if (!st->pending.empty()) {
+      if (!st.pending.empty()) {
         // An unterminated last line: report the truncation rather than whatever is cut off in
         // it (as read_marker_file does).
-        std::size_t len = st->pending.size();
-        if (st->pending.back() == '\r') --len;
-        post_parse_error(self, mimic::ParseError(st->source, st->parser->line_number() + 1, len + 1,
+        std::size_t len = st.pending.size();
+        if (st.pending.back() == '\r') --len;
+        post_parse_error(self, mimic::ParseError(st.source, st.parser->line_number() + 1, len + 1,
                                                  "the last line ends without a newline "
                                                  "(truncated file?)"));
         gst_event_unref(event);
         return FALSE;
       }
       try {
-        st->parser->finish(true);
+        st.parser->finish(true);
       } catch (const mimic::Error& e) {
         post_parse_error(self, e);
         gst_event_unref(event);
         return FALSE;
       }
-      GST_INFO_OBJECT(self, "%s: %" G_GUINT64_FORMAT " frames", st->source.c_str(), st->frames);
+      GST_INFO_OBJECT(self, "%s: %" G_GUINT64_FORMAT " frames", st.source.c_str(), st.frames);
       break;
     }
     default:
       break;
   }
-  return gst_pad_event_default(pad, parent, event);
+  return gst_pad_event_default(pad, GST_OBJECT(self), event);
 }
 
 gboolean src_query(GstPad* pad, GstObject* parent, GstQuery* query) {
@@ -262,6 +259,8 @@ static void gst_marker_parse_class_init(GstMarkerParseClass* klass) {
 static void gst_marker_parse_init(GstMarkerParse* self) {
   using mimic::gst::pad_guard;
   Life::init(
-      self, {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">},
+      self,
+      {.chain = pad_guard<chain, "chain">,
+       .event = mimic::gst::sink_event_guard<sink_event, "sink event">},
       {.event = pad_guard<src_event, "src event">, .query = pad_guard<src_query, "src query">});
 }

@@ -282,10 +282,7 @@ GstFlowReturn chain(GstPad* /*pad*/, GstObject* parent, GstBuffer* buf) {
   return emit(self, st, p.results);
 }
 
-gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  GstSeqBuffer* self = self_of(parent);
-  if (!self->state) return gst_pad_event_default(pad, parent, event);
-  State& st = *self->state;
+gboolean sink_event(GstSeqBuffer* self, State& st, GstPad* pad, GstEvent* event) {
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
       GstCaps* caps = mimic::gst::caps_of(event);
@@ -323,7 +320,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       st.stream.reset();
       st.discont = true;
       st.need_gap = true;  // the sinks lost their preroll
-      return gst_pad_event_default(pad, parent, event);
+      return gst_pad_event_default(pad, GST_OBJECT(self), event);
     case GST_EVENT_EOS: {
       emit(self, st, st.stream.flush());
       for (const mimic::SegmentNotice& n : st.stream.end_notices()) warn(self, n);
@@ -341,7 +338,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
     st.pending.push_back(event);  // after our caps
     return TRUE;
   }
-  return gst_pad_event_default(pad, parent, event);
+  return gst_pad_event_default(pad, GST_OBJECT(self), event);
 }
 
 // LATENCY: a sequence leaves when its segment is complete, up to SegmentLatency::own() after its
@@ -440,7 +437,7 @@ static void gst_seq_buffer_init(GstSeqBuffer* self) {
   using mimic::gst::pad_guard;
   Life::init(self,
              {.chain = pad_guard<chain, "chain">,
-              .event = pad_guard<sink_event, "sink event">,
+              .event = mimic::gst::sink_event_guard<sink_event, "sink event">,
               .query = pad_guard<sink_query, "sink query">},
              {.query = pad_guard<src_query, "src query">});
   self->latency = new mimic::SegmentLatency(mimic::segment_config(*self->settings));

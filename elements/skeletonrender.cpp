@@ -166,10 +166,7 @@ bool negotiate_output(GstSkeletonRender* self) {
   return true;
 }
 
-gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
-  auto* self = GST_SKELETON_RENDER(parent);
-  State* st = self->state;
-  if (!st) return gst_pad_event_default(pad, parent, event);
+gboolean sink_event(GstSkeletonRender* self, State& st, GstPad* pad, GstEvent* event) {
   switch (GST_EVENT_TYPE(event)) {
     case GST_EVENT_CAPS: {
       GstCaps* caps = mimic::gst::caps_of(event);
@@ -185,11 +182,11 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
       const GstStructure* s = gst_caps_get_structure(caps, 0);
       gint n = 0, d = 1;
       if (!gst_structure_get_fraction(s, "framerate", &n, &d) || n < 0 || d <= 0) n = 0, d = 1;
-      st->layout = *layout;
-      st->colours = mimic::figure_joint_colours(*layout);
-      st->fps_n = n;
-      st->fps_d = d;
-      st->negotiated = false;
+      st.layout = *layout;
+      st.colours = mimic::figure_joint_colours(*layout);
+      st.fps_n = n;
+      st.fps_d = d;
+      st.negotiated = false;
       gst_event_unref(event);
       return negotiate_output(self);
     }
@@ -198,7 +195,7 @@ gboolean sink_event(GstPad* pad, GstObject* parent, GstEvent* event) {
     default:
       break;
   }
-  return gst_pad_event_default(pad, parent, event);
+  return gst_pad_event_default(pad, GST_OBJECT(self), event);
 }
 
 void draw(GstSkeletonRender* self, const Settings& s, const mimic::Frame& frame,
@@ -289,6 +286,6 @@ static void gst_skeleton_render_class_init(GstSkeletonRenderClass* klass) {
 
 static void gst_skeleton_render_init(GstSkeletonRender* self) {
   using mimic::gst::pad_guard;
-  Life::init(self,
-             {.chain = pad_guard<chain, "chain">, .event = pad_guard<sink_event, "sink event">});
+  Life::init(self, {.chain = pad_guard<chain, "chain">,
+                    .event = mimic::gst::sink_event_guard<sink_event, "sink event">});
 }
