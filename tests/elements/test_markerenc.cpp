@@ -45,9 +45,13 @@ TEST(MarkerEnc, TakesTrackedOrTruthMetaFromVideo) {
   // Frame 1 had no tracked meta: every marker missing, and one warning.
   EXPECT_EQ(f.frames[1].missing(), 2u);
   EXPECT_DOUBLE_EQ(f.frames[2].time, 0.2);
-  GstMessage* w = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING);
-  EXPECT_NE(w, nullptr);
-  if (w) gst_message_unref(w);
+  // One warning for the three buffers, naming the first without markers (frame 1, at 0.1 s).
+  const std::vector<std::string> w = mimic_test::warnings(bus, /*with_debug=*/true);
+  ASSERT_EQ(w.size(), 1u);
+  const std::size_t debug = w[0].find(" | ");
+  EXPECT_NE(w[0].substr(0, debug).find("written with every marker missing"), std::string::npos)
+      << w[0];
+  EXPECT_NE(w[0].find("first at buffer 0:00:00.100000000", debug), std::string::npos) << w[0];
   gst_element_set_bus(h->element, nullptr);
   gst_object_unref(bus);
   gst_harness_teardown(h);

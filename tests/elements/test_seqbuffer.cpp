@@ -334,18 +334,11 @@ TEST_F(SeqBuffer, BadBuffersAreErrorsOrSkippedWithOneWarning) {
   GstBuffer* small = gst_buffer_new_allocate(nullptr, 24, nullptr);
   GST_BUFFER_PTS(small) = 0;
   EXPECT_EQ(gst_harness_push(h_, small), GST_FLOW_ERROR);
-  GstMessage* m = gst_bus_pop_filtered(bus_, GST_MESSAGE_ERROR);
-  ASSERT_NE(m, nullptr);
-  GError* err = nullptr;
-  gchar* debug = nullptr;
-  gst_message_parse_error(m, &err, &debug);
-  EXPECT_STREQ(err->message, "A markers buffer does not match its caps");
-  EXPECT_NE(std::string(debug).find("24 bytes, the layout a,b (dims 2) needs 48"),
-            std::string::npos)
-      << debug;
-  g_error_free(err);
-  g_free(debug);
-  gst_message_unref(m);
+  // 24 bytes are 3 doubles; the layout a,b in 2 D needs 2 markers x (x, y, confidence) x 8.
+  const std::vector<std::string> e = errors(/*with_debug=*/true);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_EQ(e[0].rfind("A markers buffer does not match its caps | ", 0), 0u) << e[0];
+  EXPECT_NE(e[0].find("24 bytes, the layout a,b (dims 2) needs 48"), std::string::npos) << e[0];
 }
 
 TEST_F(SeqBuffer, LabelsModeWithoutLabelsSaysSoAtEos) {

@@ -394,15 +394,9 @@ TEST_F(ServoSink, BadProfileNamesFileLineAndColumn) {
   g_object_set(e, "profile", prof.c_str(), "log-location", (tmp_dir() + "/bad.csv").c_str(),
                nullptr);
   EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
-  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-  ASSERT_TRUE(m);
-  GError* err = nullptr;
-  gst_message_parse_error(m, &err, nullptr);
-  EXPECT_NE(std::string(err->message).find(prof + ":18:"), std::string::npos) << err->message;
-  EXPECT_NE(std::string(err->message).find("velocity must be positive"), std::string::npos)
-      << err->message;
-  g_error_free(err);
-  gst_message_unref(m);
+  const std::string err = mimic_test::first_error(bus);
+  EXPECT_NE(err.find(prof + ":18:"), std::string::npos) << err;
+  EXPECT_NE(err.find("velocity must be positive"), std::string::npos) << err;
   gst_element_set_state(e, GST_STATE_NULL);
   gst_object_unref(e);
   gst_object_unref(bus);
@@ -595,16 +589,10 @@ TEST_F(ServoSink, AnUnboundedTimingFieldIsRefusedAtStart) {
   g_object_set(e, "profile", prof.c_str(), "log-location", (tmp_dir() + "/log23.csv").c_str(),
                nullptr);
   EXPECT_EQ(gst_element_set_state(e, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
-  GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-  ASSERT_TRUE(m);
-  GError* err = nullptr;
-  gst_message_parse_error(m, &err, nullptr);
-  EXPECT_NE(std::string(err->message)
-                .find(prof + ":5:29: safety.max_step_interval 1e+300 is outside (0, 0.1] s"),
+  const std::string err = mimic_test::first_error(bus);
+  EXPECT_NE(err.find(prof + ":5:29: safety.max_step_interval 1e+300 is outside (0, 0.1] s"),
             std::string::npos)
-      << err->message;
-  g_error_free(err);
-  gst_message_unref(m);
+      << err;
   gst_element_set_state(e, GST_STATE_NULL);
   gst_object_unref(e);
   gst_object_unref(bus);

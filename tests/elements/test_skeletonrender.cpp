@@ -174,17 +174,11 @@ TEST(SkeletonRender, WrongBufferSizeIsAnElementError) {
   gst_element_set_bus(h->element, bus);
   GstBuffer* bad = gst_buffer_new_allocate(nullptr, 24, nullptr);
   EXPECT_EQ(gst_harness_push(h, bad), GST_FLOW_ERROR);
-  GstMessage* msg = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-  ASSERT_NE(msg, nullptr);
-  GError* e = nullptr;
-  gchar* dbg = nullptr;
-  gst_message_parse_error(msg, &e, &dbg);
-  EXPECT_NE(std::string(e->message).find("does not match the layout"), std::string::npos)
-      << e->message;
-  EXPECT_NE(std::string(dbg).find("24 bytes"), std::string::npos) << dbg;
-  g_error_free(e);
-  g_free(dbg);
-  gst_message_unref(msg);
+  const std::vector<std::string> e = mimic_test::errors(bus, /*with_debug=*/true);
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_NE(e[0].find("does not match the layout"), std::string::npos) << e[0];
+  EXPECT_NE(e[0].find(" | "), std::string::npos) << e[0];
+  EXPECT_NE(e[0].find("24 bytes", e[0].find(" | ")), std::string::npos) << e[0];
   gst_element_set_bus(h->element, nullptr);
   gst_object_unref(bus);
   gst_harness_teardown(h);
