@@ -8,6 +8,7 @@
 
 #include "core/error.hpp"
 #include "core/lda.hpp"
+#include "core_test_support.hpp"
 #include "synth_test_data.hpp"
 
 using namespace mimic;
@@ -278,9 +279,7 @@ TEST(LdaState, EmptyModelRoundTrips) {
 }
 
 TEST(LdaState, SaveAndLoadThroughAFile) {
-  const char* tmp = std::getenv("MIMIC_TEST_TMP");
-  const std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path();
-  std::filesystem::create_directories(dir);
+  const std::filesystem::path dir = core_test::fresh_dir("lda", "state");
   const std::string path = (dir / "synth_lda_state.txt").string();
   const auto seqs = random_sequences(2, 4, 2, 1);
   LdaModel model;

@@ -12,6 +12,7 @@
 #include "core/atomic_file.hpp"
 #include "core/error.hpp"
 #include "core/marker_csv.hpp"
+#include "core_test_support.hpp"
 
 using namespace mimic;
 
@@ -395,8 +396,7 @@ TEST(IoMarkerCsv, WriterRefusesWhatTheReaderWould) {
 
 TEST(IoMarkerCsv, WritesAndReadsFiles) {
   namespace fs = std::filesystem;
-  fs::path dir = fs::temp_directory_path() / ("mimic-io-csv-" + std::to_string(::getpid()));
-  fs::create_directories(dir);
+  const fs::path dir = core_test::fresh_dir("io", "csv");
   MarkerFile f = parse_marker_csv(kGood, "t.csv");
   const std::string path = (dir / "m.csv").string();
   write_marker_file(path, f);

@@ -60,9 +60,7 @@ TEST(IoBounds, MarkerCsvLabelsAndMetadataAreCapped) {
 }
 
 TEST(IoBounds, MarkerFilesAreStreamedAndRefusedWhenNotRegular) {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  const fs::path d = fs::path(t ? t : "/tmp") / ("bounds-" + std::to_string(::getpid()));
-  fs::create_directories(d);
+  const fs::path d = core_test::fresh_dir("bounds", "fifo");
   const std::string fifo = (d / "f.csv").string();
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
   EXPECT_EQ(error_of([&] { mimic::read_marker_file(fifo); }),

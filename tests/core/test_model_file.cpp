@@ -20,13 +20,7 @@ using core_test::error_of;
 
 namespace {
 
-std::string tmp_dir() {
-  const char* t = std::getenv("MIMIC_TEST_TMP");
-  std::filesystem::path p = t ? t : std::filesystem::temp_directory_path().string();
-  p /= "ipca-" + std::to_string(::getpid());
-  std::filesystem::create_directories(p);
-  return p.string();
-}
+std::string tmp_dir() { return core_test::fresh_dir("ipca", "file").string(); }
 
 Config labelled_config(SampleSpace space, Method method) {
   Config c;

@@ -7,6 +7,7 @@
 
 #include "core/error.hpp"
 #include "core/segment.hpp"
+#include "core_test_support.hpp"
 
 using namespace mimic;
 
@@ -64,10 +65,7 @@ TEST(SeqRanges, ErrorsNameFileLineAndColumn) {
 }
 
 TEST(SeqRanges, ReadsFilesAndNamesMissingOnes) {
-  const char* tmp = std::getenv("MIMIC_TEST_TMP");
-  std::filesystem::path dir = tmp ? tmp : std::filesystem::temp_directory_path().string();
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "seq_ranges_test.csv").string();
+  const std::string path = (core_test::fresh_dir("seq", "ranges") / "seq_ranges_test.csv").string();
   {
     std::ofstream o(path);
     o << "start,end,label\n0,1,M1\n1,x,M2\n";
