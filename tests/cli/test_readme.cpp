@@ -154,6 +154,96 @@ class Readme : public ::testing::Test {
     ASSERT_EQ(r.code, 0) << r.err;
   }
 
+  // The classes of a model and how many sequences each learned (mimic model show --json).
+  std::map<std::string, double> classes_of(const std::string& model) {
+    const Result r = bash({"mimic model show " + model + " --json model.json"}, 30);
+    EXPECT_EQ(r.code, 0) << r.err;
+    std::map<std::string, double> out;
+    if (r.code != 0) return out;
+    const nlohmann::json info = nlohmann::json::parse(slurp(dir_ / "model.json"));
+    for (const auto& c : info.at("classes")) out[c.at("label")] = c.at("n").get<double>();
+    return out;
+  }
+
+  // The behaviours of a ranges file (start,end,label) and how many ranges each has, the rest
+  // between them left out.
+  std::map<std::string, double> behaviours_in(const std::string& ranges) {
+    std::map<std::string, double> out;
+    for (const std::string& l : lines(slurp(dir_ / ranges))) {
+      if (l.empty() || l[0] == '#' || l == "start,end,label") continue;
+      const std::string label = l.substr(l.rfind(',') + 1);
+      if (label != "rest") out[label] += 1;
+    }
+    return out;
+  }
+
+  // A servo log (servosink device=log: time,channel,target,raw) against the robot profile it was
+  // written for: every target inside its joint's limits (degrees from the profile's calibration:
+  // device = offset + scale * direction * angle), only the profile's channels; returns how far
+  // each channel went from its centre (the offset).
+  std::map<int, double> check_servo_log(const std::string& log, const std::string& profile) {
+    struct Joint {
+      double lo = 0, hi = 0, centre = 0;
+    };
+    std::map<int, Joint> joints;
+    int channel = -1;
+    double scale = 1, offset = 0, direction = 1;
+    const std::regex num("(-?[0-9.]+)");
+    const auto field = [&](const std::string& l, const std::string& key) {
+      const std::size_t at = l.find(key + ": ");
+      std::smatch m;
+      const std::string rest = l.substr(at + key.size() + 2);
+      return std::regex_search(rest, m, num) ? std::stod(m[1]) : 0.0;
+    };
+    for (const std::string& l : lines(slurp(fs::path(MIMIC_SOURCE_DIR) / profile))) {
+      if (l.find("    channel: ") == 0) channel = int(field(l, "channel"));
+      if (l.find("calibration: {") != std::string::npos) {
+        scale = field(l, "scale");
+        offset = field(l, "offset");
+        direction = field(l, "direction");
+      }
+      if (l.find("limits: {") != std::string::npos && channel >= 0) {
+        const double a = offset + scale * direction * field(l, "min");
+        const double b = offset + scale * direction * field(l, "max");
+        joints[channel] = {std::min(a, b), std::max(a, b), offset};
+        channel = -1;
+      }
+    }
+    EXPECT_EQ(joints.size(), 10u) << profile << ": the KHR-1's ten joints";
+    std::map<int, double> reach;
+    std::size_t rows = 0;
+    for (const std::string& l : lines(slurp(dir_ / log))) {
+      if (l == "time,channel,target,raw" || l.empty() || l[0] == ',') continue;  // safety rows
+      const std::size_t c1 = l.find(','), c2 = l.find(',', c1 + 1), c3 = l.find(',', c2 + 1);
+      const int ch = std::stoi(l.substr(c1 + 1, c2 - c1 - 1));
+      const double target = std::stod(l.substr(c2 + 1, c3 - c2 - 1));
+      ++rows;
+      const auto j = joints.find(ch);
+      if (j == joints.end()) {
+        ADD_FAILURE() << log << ": channel " << ch << " is not in " << profile;
+        continue;
+      }
+      EXPECT_GE(target, j->second.lo) << log << ": " << l;
+      EXPECT_LE(target, j->second.hi) << log << ": " << l;
+      reach[ch] = std::max(reach[ch], std::abs(target - j->second.centre));
+    }
+    EXPECT_GT(rows, 0u) << log;
+    return reach;
+  }
+
+  // The labels of a marker CSV's frames in the order they come, each run once, rest left out.
+  std::vector<std::string> performed_in(const std::string& csv) {
+    std::vector<std::string> out;
+    for (const std::string& l : lines(slurp(dir_ / csv))) {
+      if (l.empty() || l[0] == '#' || l.rfind("time,", 0) == 0) continue;
+      const std::size_t c1 = l.find(','), c2 = l.find(',', c1 + 1);
+      const std::string label = l.substr(c1 + 1, c2 - c1 - 1);
+      if (!label.empty() && label != "rest" && (out.empty() || out.back() != label))
+        out.push_back(label);
+    }
+    return out;
+  }
+
   std::string tail(const std::string& s) const {
     return s.substr(s.size() > 4000 ? s.size() - 4000 : 0);
   }
@@ -192,26 +282,27 @@ TEST_F(Readme, StudioBlock) {
   EXPECT_EQ(t.code, 0) << tail(t.err);
   // The model learned the behaviours humanoidsrc performed: one sequence per range of each
   // behaviour in the ranges (made from its ground truth), the rest between them not a class.
-  std::map<std::string, double> performed;
-  for (const std::string& l : lines(slurp(dir_ / "my-video.ranges.csv"))) {
-    if (l.empty() || l[0] == '#' || l == "start,end,label") continue;
-    const std::string label = l.substr(l.rfind(',') + 1);
-    if (label != "rest") performed[label] += 1;
-  }
+  const std::map<std::string, double> performed = behaviours_in("my-video.ranges.csv");
   EXPECT_EQ(performed.size(), 6u) << "humanoidsrc's default round is M1..M6";
-  ASSERT_EQ(bash({"mimic model show my-video.mimic --json info.json"}, 30).code, 0);
-  const nlohmann::json info = nlohmann::json::parse(slurp(dir_ / "info.json"));
-  std::map<std::string, double> learned;
-  for (const auto& c : info.at("classes"))
-    learned[c["label"].get<std::string>()] = c["n"].get<double>();
-  EXPECT_EQ(learned, performed);
+  EXPECT_EQ(classes_of("my-video.mimic"), performed);
 }
 
 TEST_F(Readme, GstLaunchBlock) {
   const Result r = bash(block_with("gst-inspect-1.0 mimic"), 150, /*prelude=*/false);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  for (const char* f : {"out/tour.csv", "out/tour.mimic", "out/tour-servo.csv"})
-    EXPECT_TRUE(fs::exists(dir_ / f)) << f;
+  // What the comments say each command does, against what humanoidsrc performed and the robot's
+  // profile: "one round of M1..M6" recorded; the model learned one sequence of each; the replay
+  // kept every servo inside the KHR-1's limits, and the arms and legs moved (M1-M3 raise the
+  // hands, M4-M6 the legs: shoulders and hips turn far from their centres).
+  const std::vector<std::string> round{"M1", "M2", "M3", "M4", "M5", "M6"};
+  EXPECT_EQ(performed_in("out/tour.csv"), round);
+  const std::map<std::string, double> one_each{{"M1", 1}, {"M2", 1}, {"M3", 1},
+                                               {"M4", 1}, {"M5", 1}, {"M6", 1}};
+  EXPECT_EQ(classes_of("out/tour.mimic"), one_each);
+  std::map<int, double> reach =
+      check_servo_log("out/tour-servo.csv", "pipelines/profiles/khr1-rcb1.yaml");
+  for (int shoulder : {1, 4}) EXPECT_GE(reach[shoulder], 45) << "channel " << shoulder;
+  for (int hip : {13, 19}) EXPECT_GE(reach[hip], 20) << "channel " << hip;
 }
 
 TEST_F(Readme, YamlBlock) {
@@ -229,8 +320,12 @@ TEST_F(Readme, YamlBlock) {
   const Result r = bash(yaml, 120);
   EXPECT_EQ(r.code, 0) << tail(r.err);
   EXPECT_THAT(r.out, HasSubstr("valid: pipeline 'synthesise'"));
-  for (const char* f : {"out/synthesise.mp4", "out/synthesise.csv", "out/tour-servo.csv"})
-    EXPECT_TRUE(fs::exists(dir_ / f)) << f;
+  EXPECT_TRUE(fs::exists(dir_ / "out/synthesise.mp4"));
+  // The synthesis plays the blend the pipeline asks for (blend: M2+M5) and behaviours it learned.
+  const std::vector<std::string> played = performed_in("out/synthesise.csv");
+  EXPECT_THAT(played, ::testing::Contains("M2+M5"));
+  // The robot dry run: inside the profile's limits.
+  check_servo_log("out/tour-servo.csv", "pipelines/profiles/khr1-rcb1.yaml");
 }
 
 TEST_F(Readme, YourOwnVideoBlock) {
@@ -239,8 +334,19 @@ TEST_F(Readme, YourOwnVideoBlock) {
         "take2.ranges");
   const Result r = bash(block_with("classify-video.yaml"), 150);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  EXPECT_TRUE(fs::exists(dir_ / "out/mine.mimic"));
-  EXPECT_TRUE(fs::exists(dir_ / "out/classify-video.csv"));
+  // The model learned what take1's ranges (humanoidsrc's truth) say was performed: two rounds.
+  const std::map<std::string, double> learned = classes_of("out/mine.mimic");
+  EXPECT_EQ(learned, behaviours_in("take1.ranges"));
+  // The decisions CSV as the README's comment says, each a class the model knows (or unknown).
+  const std::vector<std::string> decisions = lines(slurp(dir_ / "out/classify-video.csv"));
+  ASSERT_GE(decisions.size(), 2u);
+  EXPECT_EQ(decisions[0], "start,end,label,distance,margin,unknown");
+  for (std::size_t i = 1; i < decisions.size(); ++i) {
+    const std::string& d = decisions[i];
+    const std::size_t c2 = d.find(',', d.find(',') + 1);
+    const std::string label = d.substr(c2 + 1, d.find(',', c2 + 1) - c2 - 1);
+    EXPECT_TRUE(learned.count(label) || label.empty()) << d;
+  }
   EXPECT_TRUE(fs::exists(dir_ / "out/classify-video.mp4"));
   EXPECT_THAT(r.out, HasSubstr("decisions: "));
 }
