@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 #include <vector>
@@ -62,6 +64,11 @@ std::vector<Block> blocks(const std::string& readme, const std::string& heading)
 
 class Readme : public ::testing::Test {
  protected:
+  // The studio's deadlines in bash(), in seconds: to print its URL (GStreamer's start and the
+  // plugin: a fraction of a second in Release, seconds under AddressSanitizer on a busy machine),
+  // and to stop once Ctrl-C'ed (it interrupts the video's indexing and joins it).
+  static constexpr int kStudioStart = 60, kStudioStop = 20;
+
   void SetUp() override {
     const std::string readme = slurp(fs::path(MIMIC_SOURCE_DIR) / "README.md");
     blocks_ = blocks(readme, "## A quick tour");
@@ -96,11 +103,28 @@ class Readme : public ::testing::Test {
     for (std::string c : commands) {
       c = std::regex_replace(c, std::regex("\\bautovideosink\\b"), "fakesink");
       if (c.rfind("mimic studio", 0) == 0) {
-        // A server: it must come up and say where; then it is stopped as a user would (Ctrl-C).
-        script += c +
-                  " >studio.out 2>&1 &\npid=$!\nfor i in $(seq 100); do grep -q 'open http' "
-                  "studio.out && break; sleep 0.1; done\nkill -INT $pid; wait $pid || true\n"
-                  "grep 'open http' studio.out >&2\n";
+        // A server: it must come up and say where; then it is stopped as a user would (Ctrl-C),
+        // only once it has said so (its start takes seconds under a sanitizer). Each wait has a
+        // deadline that fails with what the studio said, so a studio that does not start or does
+        // not stop fails here by name, not by the block's timeout.
+        script +=
+            c +
+            " >studio.out 2>&1 &\npid=$!\nSECONDS=0\n"
+            "until grep -q 'open http' studio.out; do\n"
+            "  if ! kill -0 $pid 2>/dev/null || ((SECONDS > " +
+            std::to_string(kStudioStart) +
+            ")); then\n"
+            "    echo \"mimic studio printed no URL in $SECONDS s:\" >&2; cat studio.out >&2\n"
+            "    kill -KILL $pid 2>/dev/null || true; exit 1\n  fi\n  sleep 0.1\ndone\n"
+            "kill -INT $pid\nSECONDS=0\n"
+            "while kill -0 $pid 2>/dev/null; do\n"
+            "  if ((SECONDS > " +
+            std::to_string(kStudioStop) +
+            ")); then\n"
+            "    echo \"mimic studio did not stop within $SECONDS s of SIGINT:\" >&2\n"
+            "    cat studio.out >&2; kill -KILL $pid; exit 1\n  fi\n  sleep 0.1\ndone\n"
+            "rc=0; wait $pid || rc=$?\ncat studio.out >&2\n"
+            "echo \"mimic studio exit status $rc\" >&2\n";
         continue;
       }
       script += "echo '+ " + std::regex_replace(c, std::regex("'"), "'\\''") + "' >&2\n" + c + "\n";
@@ -128,6 +152,96 @@ class Readme : public ::testing::Test {
               "mimic ranges from-markers " + name + "-truth.csv -o " + ranges},
              120);
     ASSERT_EQ(r.code, 0) << r.err;
+  }
+
+  // The classes of a model and how many sequences each learned (mimic model show --json).
+  std::map<std::string, double> classes_of(const std::string& model) {
+    const Result r = bash({"mimic model show " + model + " --json model.json"}, 30);
+    EXPECT_EQ(r.code, 0) << r.err;
+    std::map<std::string, double> out;
+    if (r.code != 0) return out;
+    const nlohmann::json info = nlohmann::json::parse(slurp(dir_ / "model.json"));
+    for (const auto& c : info.at("classes")) out[c.at("label")] = c.at("n").get<double>();
+    return out;
+  }
+
+  // The behaviours of a ranges file (start,end,label) and how many ranges each has, the rest
+  // between them left out.
+  std::map<std::string, double> behaviours_in(const std::string& ranges) {
+    std::map<std::string, double> out;
+    for (const std::string& l : lines(slurp(dir_ / ranges))) {
+      if (l.empty() || l[0] == '#' || l == "start,end,label") continue;
+      const std::string label = l.substr(l.rfind(',') + 1);
+      if (label != "rest") out[label] += 1;
+    }
+    return out;
+  }
+
+  // A servo log (servosink device=log: time,channel,target,raw) against the robot profile it was
+  // written for: every target inside its joint's limits (degrees from the profile's calibration:
+  // device = offset + scale * direction * angle), only the profile's channels; returns how far
+  // each channel went from its centre (the offset).
+  std::map<int, double> check_servo_log(const std::string& log, const std::string& profile) {
+    struct Joint {
+      double lo = 0, hi = 0, centre = 0;
+    };
+    std::map<int, Joint> joints;
+    int channel = -1;
+    double scale = 1, offset = 0, direction = 1;
+    const std::regex num("(-?[0-9.]+)");
+    const auto field = [&](const std::string& l, const std::string& key) {
+      const std::size_t at = l.find(key + ": ");
+      std::smatch m;
+      const std::string rest = l.substr(at + key.size() + 2);
+      return std::regex_search(rest, m, num) ? std::stod(m[1]) : 0.0;
+    };
+    for (const std::string& l : lines(slurp(fs::path(MIMIC_SOURCE_DIR) / profile))) {
+      if (l.find("    channel: ") == 0) channel = int(field(l, "channel"));
+      if (l.find("calibration: {") != std::string::npos) {
+        scale = field(l, "scale");
+        offset = field(l, "offset");
+        direction = field(l, "direction");
+      }
+      if (l.find("limits: {") != std::string::npos && channel >= 0) {
+        const double a = offset + scale * direction * field(l, "min");
+        const double b = offset + scale * direction * field(l, "max");
+        joints[channel] = {std::min(a, b), std::max(a, b), offset};
+        channel = -1;
+      }
+    }
+    EXPECT_EQ(joints.size(), 10u) << profile << ": the KHR-1's ten joints";
+    std::map<int, double> reach;
+    std::size_t rows = 0;
+    for (const std::string& l : lines(slurp(dir_ / log))) {
+      if (l == "time,channel,target,raw" || l.empty() || l[0] == ',') continue;  // safety rows
+      const std::size_t c1 = l.find(','), c2 = l.find(',', c1 + 1), c3 = l.find(',', c2 + 1);
+      const int ch = std::stoi(l.substr(c1 + 1, c2 - c1 - 1));
+      const double target = std::stod(l.substr(c2 + 1, c3 - c2 - 1));
+      ++rows;
+      const auto j = joints.find(ch);
+      if (j == joints.end()) {
+        ADD_FAILURE() << log << ": channel " << ch << " is not in " << profile;
+        continue;
+      }
+      EXPECT_GE(target, j->second.lo) << log << ": " << l;
+      EXPECT_LE(target, j->second.hi) << log << ": " << l;
+      reach[ch] = std::max(reach[ch], std::abs(target - j->second.centre));
+    }
+    EXPECT_GT(rows, 0u) << log;
+    return reach;
+  }
+
+  // The labels of a marker CSV's frames in the order they come, each run once, rest left out.
+  std::vector<std::string> performed_in(const std::string& csv) {
+    std::vector<std::string> out;
+    for (const std::string& l : lines(slurp(dir_ / csv))) {
+      if (l.empty() || l[0] == '#' || l.rfind("time,", 0) == 0) continue;
+      const std::size_t c1 = l.find(','), c2 = l.find(',', c1 + 1);
+      const std::string label = l.substr(c1 + 1, c2 - c1 - 1);
+      if (!label.empty() && label != "rest" && (out.empty() || out.back() != label))
+        out.push_back(label);
+    }
+    return out;
   }
 
   std::string tail(const std::string& s) const {
@@ -158,19 +272,37 @@ TEST_F(Readme, StudioBlock) {
   video("my-video", "repetitions=1 duration=2.0 rest-frames=10", "my-video.ranges.csv");
   fs::copy_file(fs::path(MIMIC_SOURCE_DIR) / "pipelines/profiles/humanoid-markers.yaml",
                 dir_ / "my-video.profile.yaml");  // what the page saves for the built-in figure
-  const Result r = bash(block_with("mimic studio"), 60);
+  const Result r = bash(block_with("mimic studio"), kStudioStart + kStudioStop + 20);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  EXPECT_THAT(r.err, HasSubstr("open http"));
+  EXPECT_THAT(r.err, HasSubstr("mimic studio: open http://127.0.0.1:8765/?token="));
+  // Ctrl-C stopped it, and it ended well.
+  EXPECT_THAT(r.err, HasSubstr("mimic studio: stopping (SIGINT)"));
+  EXPECT_THAT(r.err, HasSubstr("mimic studio exit status 0"));
   const Result t = bash(block_with("model=my-video.mimic"), 120);
   EXPECT_EQ(t.code, 0) << tail(t.err);
-  EXPECT_TRUE(fs::exists(dir_ / "my-video.mimic"));
+  // The model learned the behaviours humanoidsrc performed: one sequence per range of each
+  // behaviour in the ranges (made from its ground truth), the rest between them not a class.
+  const std::map<std::string, double> performed = behaviours_in("my-video.ranges.csv");
+  EXPECT_EQ(performed.size(), 6u) << "humanoidsrc's default round is M1..M6";
+  EXPECT_EQ(classes_of("my-video.mimic"), performed);
 }
 
 TEST_F(Readme, GstLaunchBlock) {
   const Result r = bash(block_with("gst-inspect-1.0 mimic"), 150, /*prelude=*/false);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  for (const char* f : {"out/tour.csv", "out/tour.mimic", "out/tour-servo.csv"})
-    EXPECT_TRUE(fs::exists(dir_ / f)) << f;
+  // What the comments say each command does, against what humanoidsrc performed and the robot's
+  // profile: "one round of M1..M6" recorded; the model learned one sequence of each; the replay
+  // kept every servo inside the KHR-1's limits, and the arms and legs moved (M1-M3 raise the
+  // hands, M4-M6 the legs: shoulders and hips turn far from their centres).
+  const std::vector<std::string> round{"M1", "M2", "M3", "M4", "M5", "M6"};
+  EXPECT_EQ(performed_in("out/tour.csv"), round);
+  const std::map<std::string, double> one_each{{"M1", 1}, {"M2", 1}, {"M3", 1},
+                                               {"M4", 1}, {"M5", 1}, {"M6", 1}};
+  EXPECT_EQ(classes_of("out/tour.mimic"), one_each);
+  std::map<int, double> reach =
+      check_servo_log("out/tour-servo.csv", "pipelines/profiles/khr1-rcb1.yaml");
+  for (int shoulder : {1, 4}) EXPECT_GE(reach[shoulder], 45) << "channel " << shoulder;
+  for (int hip : {13, 19}) EXPECT_GE(reach[hip], 20) << "channel " << hip;
 }
 
 TEST_F(Readme, YamlBlock) {
@@ -188,8 +320,12 @@ TEST_F(Readme, YamlBlock) {
   const Result r = bash(yaml, 120);
   EXPECT_EQ(r.code, 0) << tail(r.err);
   EXPECT_THAT(r.out, HasSubstr("valid: pipeline 'synthesise'"));
-  for (const char* f : {"out/synthesise.mp4", "out/synthesise.csv", "out/tour-servo.csv"})
-    EXPECT_TRUE(fs::exists(dir_ / f)) << f;
+  EXPECT_TRUE(fs::exists(dir_ / "out/synthesise.mp4"));
+  // The synthesis plays the blend the pipeline asks for (blend: M2+M5) and behaviours it learned.
+  const std::vector<std::string> played = performed_in("out/synthesise.csv");
+  EXPECT_THAT(played, ::testing::Contains("M2+M5"));
+  // The robot dry run: inside the profile's limits.
+  check_servo_log("out/tour-servo.csv", "pipelines/profiles/khr1-rcb1.yaml");
 }
 
 TEST_F(Readme, YourOwnVideoBlock) {
@@ -198,8 +334,19 @@ TEST_F(Readme, YourOwnVideoBlock) {
         "take2.ranges");
   const Result r = bash(block_with("classify-video.yaml"), 150);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  EXPECT_TRUE(fs::exists(dir_ / "out/mine.mimic"));
-  EXPECT_TRUE(fs::exists(dir_ / "out/classify-video.csv"));
+  // The model learned what take1's ranges (humanoidsrc's truth) say was performed: two rounds.
+  const std::map<std::string, double> learned = classes_of("out/mine.mimic");
+  EXPECT_EQ(learned, behaviours_in("take1.ranges"));
+  // The decisions CSV as the README's comment says, each a class the model knows (or unknown).
+  const std::vector<std::string> decisions = lines(slurp(dir_ / "out/classify-video.csv"));
+  ASSERT_GE(decisions.size(), 2u);
+  EXPECT_EQ(decisions[0], "start,end,label,distance,margin,unknown");
+  for (std::size_t i = 1; i < decisions.size(); ++i) {
+    const std::string& d = decisions[i];
+    const std::size_t c2 = d.find(',', d.find(',') + 1);
+    const std::string label = d.substr(c2 + 1, d.find(',', c2 + 1) - c2 - 1);
+    EXPECT_TRUE(learned.count(label) || label.empty()) << d;
+  }
   EXPECT_TRUE(fs::exists(dir_ / "out/classify-video.mp4"));
   EXPECT_THAT(r.out, HasSubstr("decisions: "));
 }
