@@ -107,7 +107,11 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
     const MatrixXd flipped = mirrored_of(work(seq));
     const double ceiling = cfg_.warp.mirror * direct.distance[std::size_t(direct.best)];
     NearestClasses mirror = search(flipped, ceiling);
-    if (mirror.best >= 0) mirror = search(flipped, std::numeric_limits<double>::infinity());
+    // Below the ceiling the search is exact: when it found two classes there, they are the full
+    // search's nearest two (every other class is farther); only one needs the full search for
+    // the runner-up.
+    if (mirror.best >= 0 && mirror.second < 0)
+      mirror = search(flipped, std::numeric_limits<double>::infinity());
     if (mirror.best >= 0 && mirror.distance[std::size_t(mirror.best)] < ceiling) {
       // Classes that are each other's mirror image (raise the right hand / the left hand) must be
       // told apart, not merged: a class whose mean, mirrored, lies within the classes' spread of

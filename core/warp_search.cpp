@@ -77,6 +77,8 @@ decltype(auto) by_dim(int dim, F&& f) {
       return f.template operator()<8>();
     case 16:
       return f.template operator()<16>();
+    case 32:
+      return f.template operator()<32>();
     default:
       return f.template operator()<0>();
   }
@@ -356,40 +358,69 @@ template <int D>
   return s;
 }
 
-// cost[j] for j = lo..hi: frame i of a against the frames of b.
+// Calls f(j0, j1) for pairs of W-frame chunks starting at j0 and j1 that together cover frames
+// lo..hi (hi - lo + 1 >= W): lo, lo + W, ..., the last one starting at hi - W + 1 (so it may
+// overlap the one before it, and j1 == j0 when there is only one). Two chunks at a time are two
+// independent sums in flight: each lane's sum over the dimensions is a chain of dependent adds,
+// and one chain alone leaves the processor waiting on the adds' latency.
+template <int W, class F>
+[[gnu::always_inline]] inline void chunk_pairs(int lo, int hi, const F& f) {
+  const int last = hi - W + 1;
+  for (int j = lo;; j += 2 * W) {
+    const int j0 = std::min(j, last), j1 = std::min(j + W, last);
+    f(j0, j1);
+    if (j1 == last) break;
+  }
+}
+
+// cost[j] for j = lo..hi: frame i of a against the frames of b (each lane the dimensions summed
+// in order, as cost_t).
 template <int D, int W>
 [[gnu::always_inline]] inline void row_costs(const double* a, int i, const double* b, int q,
                                              int dim, int lo, int hi, double* cost) {
   using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
-  int j = lo;
-  for (; j + W - 1 <= hi; j += W) {
-    V acc = {};
-    for (int d = 0; d < n; ++d) {
-      V x;
-      std::memcpy(&x, b + std::size_t(d) * sq + std::size_t(j), sizeof x);
-      const V t = a[std::size_t(d) * sq + std::size_t(i)] - x;
-      acc = acc + t * t;
-    }
-    std::memcpy(cost + j, &acc, sizeof acc);
+  if (hi - lo + 1 < W) {
+    for (int j = lo; j <= hi; ++j) cost[j] = cost_t<D>(a, i, b, j, q, dim);
+    return;
   }
-  for (; j <= hi; ++j) cost[j] = cost_t<D>(a, i, b, j, q, dim);
+  chunk_pairs<W>(lo, hi, [&](int j0, int j1) {
+    V acc0 = {}, acc1 = {};
+    for (int d = 0; d < n; ++d) {
+      const double* bd = b + std::size_t(d) * sq;
+      const double ad = a[std::size_t(d) * sq + std::size_t(i)];
+      V x0, x1;
+      std::memcpy(&x0, bd + j0, sizeof x0);
+      std::memcpy(&x1, bd + j1, sizeof x1);
+      const V t0 = ad - x0, t1 = ad - x1;
+      acc0 = acc0 + t0 * t0;
+      acc1 = acc1 + t1 * t1;
+    }
+    std::memcpy(cost + j0, &acc0, sizeof acc0);
+    std::memcpy(cost + j1, &acc1, sizeof acc1);
+  });
 }
 
 // The LB_Keogh terms of x's frames 1 .. q-2 against an envelope (all dim-major) into t[1 .. q-2].
+// With the usual lengths the terms are summed four dimensions at a time, and given up (returns
+// false, t unspecified) as soon as `ends` (the exact end cells) plus the terms so far reach
+// `limit`: a partial sum of the bound's terms is a bound too, and an exemplar far from the query
+// is then read only in part. Returns true when every term is in t.
 template <int D, int W>
-[[gnu::always_inline]] inline void outside_terms(const double* x, const double* up,
-                                                 const double* lo, int q, int dim, double* t) {
+[[gnu::always_inline]] inline bool outside_terms(const double* x, const double* up,
+                                                 const double* lo, int q, int dim, double* t,
+                                                 double ends, double limit) {
   using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
-  int j = 1;
-  for (; j + W - 1 <= q - 2; j += W) {
-    V acc = {};
+  if (q - 2 >= W && q - 2 <= 4 * W) {
+    // Up to four chunks (the usual q = 16: frames 1, 5, 9 and 11 on), four sums in flight.
+    const int last = q - 2 - W + 1;
+    const int j0 = 1, j1 = std::min(1 + W, last), j2 = std::min(1 + 2 * W, last), j3 = last;
+    V s0 = {}, s1 = {}, s2 = {}, s3 = {};
     const V zero = {};
-    for (int d = 0; d < n; ++d) {
-      const std::size_t at = std::size_t(d) * sq + std::size_t(j);
+    auto add = [&](V& acc, std::size_t at) {  // by reference: no vector passed by value
       V v, u, l;
       std::memcpy(&v, x + at, sizeof v);
       std::memcpy(&u, up + at, sizeof u);
@@ -397,10 +428,58 @@ template <int D, int W>
       const V above = v - u, below = l - v;
       const V o = (above > zero ? above : zero) + (below > zero ? below : zero);
       acc = acc + o * o;
+    };
+    // The chunks that do not overlap the one before (the last one usually does): their lanes are
+    // distinct frames, so their sum is a partial sum of the bound.
+    const bool use1 = j1 >= j0 + W, use2 = use1 && j2 >= j1 + W, use3 = use2 && j3 >= j2 + W;
+    for (int k = 0; k < n; ++k) {
+      const int d = n % 2 ? k : (k % 2 ? n / 2 + k / 2 : k / 2);
+      const std::size_t at = std::size_t(d) * sq;
+      add(s0, at + std::size_t(j0));
+      add(s1, at + std::size_t(j1));
+      add(s2, at + std::size_t(j2));
+      add(s3, at + std::size_t(j3));
+      if (k % 4 == 3 && k + 1 < n) {
+        V p = s0;
+        if (use1) p = p + s1;
+        if (use2) p = p + s2;
+        if (use3) p = p + s3;
+        double partial = ends;
+        for (int l = 0; l < W; ++l) partial += p[l];
+        if (partial >= limit) return false;
+      }
     }
-    std::memcpy(t + j, &acc, sizeof acc);
+    std::memcpy(t + j0, &s0, sizeof s0);
+    std::memcpy(t + j1, &s1, sizeof s1);
+    std::memcpy(t + j2, &s2, sizeof s2);
+    std::memcpy(t + j3, &s3, sizeof s3);
+    return true;
   }
-  for (; j <= q - 2; ++j) {
+  if (q - 2 >= W) {
+    chunk_pairs<W>(1, q - 2, [&](int j0, int j1) {
+      V acc0 = {}, acc1 = {};
+      const V zero = {};
+      for (int d = 0; d < n; ++d) {
+        const std::size_t at = std::size_t(d) * sq;
+        V v0, u0, l0, v1, u1, l1;
+        std::memcpy(&v0, x + at + j0, sizeof v0);
+        std::memcpy(&u0, up + at + j0, sizeof u0);
+        std::memcpy(&l0, lo + at + j0, sizeof l0);
+        std::memcpy(&v1, x + at + j1, sizeof v1);
+        std::memcpy(&u1, up + at + j1, sizeof u1);
+        std::memcpy(&l1, lo + at + j1, sizeof l1);
+        const V above0 = v0 - u0, below0 = l0 - v0, above1 = v1 - u1, below1 = l1 - v1;
+        const V o0 = (above0 > zero ? above0 : zero) + (below0 > zero ? below0 : zero);
+        const V o1 = (above1 > zero ? above1 : zero) + (below1 > zero ? below1 : zero);
+        acc0 = acc0 + o0 * o0;
+        acc1 = acc1 + o1 * o1;
+      }
+      std::memcpy(t + j0, &acc0, sizeof acc0);
+      std::memcpy(t + j1, &acc1, sizeof acc1);
+    });
+    return true;
+  }
+  for (int j = 1; j <= q - 2; ++j) {
     double f = 0;
     for (int d = 0; d < n; ++d) {
       const std::size_t at = std::size_t(d) * sq + std::size_t(j);
@@ -409,6 +488,7 @@ template <int D, int W>
     }
     t[j] = f;
   }
+  return true;
 }
 
 // A bound from its per-frame terms (t[0] and t[q-1] the exact end cells): the squared total, and
@@ -418,13 +498,62 @@ template <int D, int W>
   return t[0];
 }
 
-// One row's costs for dtw_rows: dim-major a against dim-major b.
+// The costs of two rows at once (rows i and i + 1 into c0 and c1), when each is one or two chunks
+// of W frames: four independent sums in flight instead of two. Returns false (nothing written)
+// for other widths.
+template <int D, int W>
+[[gnu::always_inline]] inline bool two_row_costs(const double* a, int i, const double* b, int q,
+                                                 int dim, int lo0, int hi0, int lo1, int hi1,
+                                                 double* c0, double* c1) {
+  using V = typename Lanes<W>::type;
+  const int w0 = hi0 - lo0 + 1, w1 = hi1 - lo1 + 1;
+  if (w0 < W || w1 < W || w0 > 2 * W || w1 > 2 * W) return false;
+  const int n = D > 0 ? D : dim;
+  const std::size_t sq = std::size_t(q);
+  const int j00 = lo0, j01 = hi0 - W + 1, j10 = lo1, j11 = hi1 - W + 1;
+  V s00 = {}, s01 = {}, s10 = {}, s11 = {};
+  for (int d = 0; d < n; ++d) {
+    const double* bd = b + std::size_t(d) * sq;
+    const double* ad = a + std::size_t(d) * sq + std::size_t(i);
+    const double a0 = ad[0], a1 = ad[1];
+    V x00, x01, x10, x11;
+    std::memcpy(&x00, bd + j00, sizeof x00);
+    std::memcpy(&x01, bd + j01, sizeof x01);
+    std::memcpy(&x10, bd + j10, sizeof x10);
+    std::memcpy(&x11, bd + j11, sizeof x11);
+    const V t00 = a0 - x00, t01 = a0 - x01, t10 = a1 - x10, t11 = a1 - x11;
+    s00 = s00 + t00 * t00;
+    s01 = s01 + t01 * t01;
+    s10 = s10 + t10 * t10;
+    s11 = s11 + t11 * t11;
+  }
+  std::memcpy(c0 + j00, &s00, sizeof s00);
+  std::memcpy(c0 + j01, &s01, sizeof s01);
+  std::memcpy(c1 + j10, &s10, sizeof s10);
+  std::memcpy(c1 + j11, &s11, sizeof s11);
+  return true;
+}
+
+// One row's costs for dtw_rows: dim-major a against dim-major b. Rows are computed two at a time
+// where two_row_costs can (the second kept in `next` for the following call: at most one row
+// is computed in vain, when the warping is abandoned after the first).
 template <int D, int W>
 struct DimMajorRow {
   const double* a;
   const double* b;
-  int q, dim;
+  int q, dim, radius;
+  double* next;  // q values
+  mutable int ready = -1;
   [[gnu::always_inline]] void operator()(int i, int lo, int hi, double* c) const {
+    if (ready == i) {
+      std::copy(next + lo, next + hi + 1, c + lo);
+      return;
+    }
+    if (i + 1 < q && two_row_costs<D, W>(a, i, b, q, dim, lo, hi, std::max(0, i + 1 - radius),
+                                         std::min(q - 1, i + 1 + radius), c, next)) {
+      ready = i + 1;
+      return;
+    }
     row_costs<D, W>(a, i, b, q, dim, lo, hi, c);
   }
 };
@@ -528,10 +657,14 @@ template <int D, int W>
   }
   const double* b = in.features + e * in.size;
   if (q >= 2) {
-    rest_b[0] = rest_a[0] = cost_t<D>(in.Q, 0, b, 0, q, dim);
-    rest_b[q - 1] = rest_a[q - 1] = cost_t<D>(in.Q, q - 1, b, q - 1, q, dim);
-    outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b);
-    if (!(total_of(rest_b, q) < limit)) {
+    // The end cells from the compact copy of the end frames (the same sums as cost_t's, read in
+    // one place instead of one cache line per dimension).
+    const double* eb = in.end_frames + 2 * std::size_t(dim) * e;
+    rest_b[0] = rest_a[0] = frame_cost<D>(in.query, eb, dim);
+    rest_b[q - 1] = rest_a[q - 1] =
+        frame_cost<D>(in.query + std::size_t(q - 1) * std::size_t(dim), eb + dim, dim);
+    if (!outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b, rest_b[0] + rest_b[q - 1], limit) ||
+        !(total_of(rest_b, q) < limit)) {
       out.bounded += 1;
       return;
     }
@@ -539,8 +672,9 @@ template <int D, int W>
     // exemplars, and kept only where it prunes one in eight at least.
     if (st.tried < 64 || 8 * st.pruned >= st.tried) {
       ++st.tried;
-      outside_terms<D, W>(in.Q, in.uppers + e * in.size, in.lowers + e * in.size, q, dim, rest_a);
-      if (!(total_of(rest_a, q) < limit)) {
+      if (!outside_terms<D, W>(in.Q, in.uppers + e * in.size, in.lowers + e * in.size, q, dim,
+                               rest_a, rest_a[0] + rest_a[q - 1], limit) ||
+          !(total_of(rest_a, q) < limit)) {
         ++st.pruned;
         out.bounded += 1;
         return;
@@ -552,9 +686,10 @@ template <int D, int W>
     rest_a[0] = rest_b[0] = rest_a[1] = rest_b[1] = 0.0;
   }
   out.compared += 1;
-  const double d = in.radius > 0 ? dtw_rows(q, in.radius, limit, rest_a, rest_b, st.cost,
-                                            DimMajorRow<D, W>{in.Q, b, q, dim})
-                                 : diagonal_t<D>(in.Q, b, dim, q, limit, rest_a, rest_b);
+  const double d = in.radius > 0
+                       ? dtw_rows(q, in.radius, limit, rest_a, rest_b, st.cost,
+                                  DimMajorRow<D, W>{in.Q, b, q, dim, in.radius, st.cost + q + 1})
+                       : diagonal_t<D>(in.Q, b, dim, q, limit, rest_a, rest_b);
   if (!(d < limit)) return;
   dist2[std::size_t(c)] = d;
   if (c == st.c1) {
@@ -593,7 +728,7 @@ template <int D, int W>
   thread_local std::vector<std::size_t> lead;
   thread_local std::vector<double> scratch, dist2;
   ends.resize(n);
-  scratch.resize(3 * (std::size_t(q) + 1));
+  scratch.resize(4 * (std::size_t(q) + 1));  // rest_a, rest_b, two rows of costs
   dist2.assign(out.distance.size(), kInf);
   SearchState st{&dist2, scratch.data(), scratch.data() + q + 1, scratch.data() + 2 * (q + 1)};
   lead.assign(std::size_t(in.classes), n);

@@ -13,7 +13,10 @@
 // when the data set is absent). Before timing, every query's pruned result is checked against the
 // exhaustive one (classes and distances); a difference fails the run.
 //
-//   bench_warp [--data DIR] [--classes N] [Google Benchmark options]
+//   bench_warp [--data DIR] [--classes N] [--k K] [--warp-displacement D]
+//              [Google Benchmark options]
+// (--k and --warp-displacement replace the defaults' k and WarpConfig::displacement, to time
+// another setting against the same brute force.)
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -43,6 +46,10 @@ namespace {
 using Eigen::MatrixXd;
 
 constexpr int kPerClass = 100;
+
+// The defaults, or the setting of --k / --warp-displacement.
+int g_k = 0;
+double g_displacement = -1;
 
 // One store and its queries, as the model and as the search sees them.
 struct Setup {
@@ -83,6 +90,8 @@ void derive_search(Setup& s) {
 mimic::Config model_config() {
   mimic::Config c = mimic::default_model_config();
   c.store_per_class = kPerClass;
+  if (g_k > 0) c.k = g_k;
+  if (g_displacement >= 0) c.warp.displacement = g_displacement;
   return c;
 }
 
@@ -286,6 +295,10 @@ int main(int argc, char** argv) {
       data = argv[++i];
     else if (a == "--classes" && i + 1 < argc)
       classes = std::atoi(argv[++i]);
+    else if (a == "--k" && i + 1 < argc)
+      g_k = std::atoi(argv[++i]);
+    else if (a == "--warp-displacement" && i + 1 < argc)
+      g_displacement = std::atof(argv[++i]);
     else
       rest.push_back(argv[i]);
   }
@@ -303,10 +316,11 @@ int main(int argc, char** argv) {
   for (const auto& s : setups) {
     const int b = check(*s);
     std::printf(
-        "bench_warp: %s: %d classes, %zu exemplars (d %td, q %zu, radius %d), %zu queries; "
-        "pruned = exhaustive on %zu of %zu\n",
-        s->name.c_str(), s->classes, s->cls.size(), s->exemplars.rows(), s->model->frames(),
-        s->radius, s->queries.size(), s->queries.size() - std::size_t(b), s->queries.size());
+        "bench_warp: %s: %d classes, %zu exemplars (k %d, displacement %g: d %td, q %zu, radius "
+        "%d), %zu queries; pruned = exhaustive on %zu of %zu\n",
+        s->name.c_str(), s->classes, s->cls.size(), s->model->config().k,
+        s->model->config().warp.displacement, s->exemplars.rows(), s->model->frames(), s->radius,
+        s->queries.size(), s->queries.size() - std::size_t(b), s->queries.size());
     bad += b;
     register_setup(s.get());
   }

@@ -536,11 +536,12 @@ TEST(WarpSearch, PrunedEqualsBruteForceOnRandomStores) {
   std::mt19937 rng(22);
   std::normal_distribution<double> n(0, 1);
   std::size_t compared = 0, total = 0;
-  // Every unrolled frame size (4, 8, 16) and others, short and long sequences, no warping to
-  // warping over the whole sequence, tight and loose classes, queries near a class and far.
-  for (int trial = 0; trial < 240; ++trial) {
-    const int dims[] = {4, 8, 16, 3, 5, 1};
-    const int dim = dims[trial % 6], q = 1 + (trial * 7) % 24;
+  // Every unrolled frame size (4, 8, 16, 32: k 16 with the displacement) and others, short and
+  // long sequences, no warping to warping over the whole sequence, tight and loose classes,
+  // queries near a class and far.
+  for (int trial = 0; trial < 280; ++trial) {
+    const int dims[] = {4, 8, 16, 32, 3, 5, 1};
+    const int dim = dims[trial % 7], q = 1 + (trial * 7) % 24;
     const int radius = std::vector<int>{0, 1, 2, 3, 5, q}[std::size_t(trial % 6)];
     const int classes = 2 + trial % 9, per_class = 1 + trial % 13;
     const double spread = trial % 3 == 0 ? 0.1 : trial % 3 == 1 ? 1.0 : 3.0;
