@@ -414,6 +414,7 @@ struct MarkerDetector::Impl {
   std::vector<int> assigned;  // per marker: index into cands[class], or -1
   std::vector<char> scanned_full;
   std::uint64_t frame_no = 0;
+  double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
 
   Impl(MarkerProfile p, DetectorOptions o) : profile(std::move(p)), opt(o) { build(); }
 
@@ -583,6 +584,7 @@ struct MarkerDetector::Impl {
     spans.clear();
     assigned.assign(profile.markers.size(), -1);
     scanned_full.assign(classes.size(), 0);
+    jump_x = jump_y = 0;
   }
 
   // Flood fill of class `cls` from (sx, sy) within +-half pixels of it, bounded to max_n pixels;
@@ -1239,6 +1241,7 @@ struct MarkerDetector::Impl {
         shift = best_n >= 2 && dist(sx, sy) > 0.5 * opt.search_radius;
       }
       if (shift) {
+        jump_x = sx, jump_y = sy;
         for (std::size_t c = 0; c < nc; ++c) {
           wants.clear();
           for (std::size_t k : classes[c].members) {
@@ -1377,12 +1380,14 @@ struct MarkerDetector::Impl {
           seen = b.area / (kPi * fr * fr);
         }
       }
+      // The camera's jump this frame (a bump, dropped frames) moved every marker at once: it is
+      // not the marker's own motion, so it stays out of the velocity.
       if (t.lost == 0) {
-        t.vx = 0.5 * t.vx + 0.5 * (cx - t.x);
-        t.vy = 0.5 * t.vy + 0.5 * (cy - t.y);
+        t.vx = 0.5 * t.vx + 0.5 * (cx - jump_x - t.x);
+        t.vy = 0.5 * t.vy + 0.5 * (cy - jump_y - t.y);
       } else if (t.ever && t.lost < 4) {
-        t.vx = (cx - t.x) / (t.lost + 1);
-        t.vy = (cy - t.y) / (t.lost + 1);
+        t.vx = (cx - jump_x - t.x) / (t.lost + 1);
+        t.vy = (cy - jump_y - t.y) / (t.lost + 1);
       } else {
         t.vx = t.vy = 0;
       }

@@ -361,7 +361,7 @@ void write_take(const capture::Take& take, const std::string& dir) {
 int main(int argc, char** argv) {
   gst_init(&argc, &argv);
   cv::setNumThreads(1);
-  std::string split = "held-out", json, write_dir, rows_arg;
+  std::string split = "held-out", json, write_dir, rows_arg, only_take;
   std::string msr = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
   int per_subject = 2;
   std::size_t frames = 0;
@@ -394,13 +394,15 @@ int main(int argc, char** argv) {
       g_clip = std::size_t(std::atol(next().c_str()));
     else if (!std::strcmp(argv[i], "--min-seen"))
       g_options.min_seen_fraction = std::atof(next().c_str());
+    else if (!std::strcmp(argv[i], "--take"))
+      only_take = next();
     else if (!std::strcmp(argv[i], "--speed"))
       speed_only = true;
     else {
       std::fprintf(stderr,
                    "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
                    "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-                   "[--clip N]\n");
+                   "[--clip N] [--take NAME] [--diag N] [--speed]\n");
       return 2;
     }
   }
@@ -437,6 +439,19 @@ int main(int argc, char** argv) {
   } catch (const Error& e) {
     std::fprintf(stderr, "bench_capture: %s\n", e.what());
     return 1;
+  }
+  if (!only_take.empty()) {
+    // --take NAME: only that take of the split (its name as printed, e.g.
+    // s05-a01-a18-a13-seed1055).
+    std::vector<capture::TakeSpec> one;
+    for (const auto& s : specs)
+      if (s.name() == only_take) one.push_back(s);
+    if (one.empty()) {
+      std::fprintf(stderr, "bench_capture: no take %s in the %s split with --per-subject %d\n",
+                   only_take.c_str(), split.c_str(), per_subject);
+      return 2;
+    }
+    specs = one;
   }
   for (auto& s : specs) s.max_frames = frames;
   if (speed_only) {

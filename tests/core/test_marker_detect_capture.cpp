@@ -1,0 +1,112 @@
+// The detector (core/marker_detect.hpp) on development takes of the capture benchmark
+// (core/capture_scene.hpp: MSR Action3D training subjects drawn as marker videos, every condition
+// at once), with the profile a careful user writes (capture::take_profile). Each test replays the
+// stretch of a take in which a failure was found and checks the reports against the scene's truth.
+// Held-out takes are never used here.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+#include "core/capture_scene.hpp"
+#include "core/capture_score.hpp"
+#include "core/marker_detect.hpp"
+
+using namespace mimic;
+using namespace mimic::capture;
+
+namespace {
+
+const std::string kDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+
+bool have_data() { return std::filesystem::exists(kDir + "/a10_s01_e01_skeleton.txt"); }
+
+#define NEED_DATA()                                                 \
+  if (!have_data())                                                 \
+  GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << kDir \
+               << " (the capture benchmark draws their motion)"
+
+// A development take by name (bench_capture --split dev --per-subject 6 lists them).
+TakeSpec dev_take(const std::string& name, const Conditions& c, std::size_t frames) {
+  for (TakeSpec s : benchmark_takes(kDir, Split::Development, 6, c))
+    if (s.name() == name) {
+      s.max_frames = frames;
+      return s;
+    }
+  ADD_FAILURE() << "no development take " << name;
+  return {};
+}
+
+struct Replay {
+  Score score;  // of the frames from `from` on
+  // Per layout marker, from `from` on: frames visible, frames found at its own place.
+  std::vector<int> visible, found;
+  // Per frame from `from` on: markers reported at another marker's place (their names).
+  std::vector<std::string> swapped;
+  std::string first_swaps() const {
+    std::string s;
+    for (std::size_t i = 0; i < swapped.size() && i < 3; ++i) s += swapped[i] + "; ";
+    return s;
+  }
+};
+
+// Runs the detector over the whole take (frames 0..end: tracking needs its past) and scores the
+// frames from `from` on against the truth.
+Replay replay(const TakeSpec& spec, std::size_t from) {
+  const Take take(spec, kDir);
+  MarkerDetector det(take_profile(take));
+  const Layout& layout = capture::layout();
+  Scorer scorer;
+  Replay out;
+  out.visible.assign(layout.size(), 0);
+  out.found.assign(layout.size(), 0);
+  cv::Mat bgr;
+  for (std::size_t i = 0; i < take.frames(); ++i) {
+    const FrameTruth t = take.render(i, bgr);
+    const auto& res =
+        det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)));
+    if (i < from) continue;
+    Frame f(layout.size());
+    for (std::size_t k = 0; k < res.size(); ++k) {
+      const auto li = layout.index_of(det.profile().markers[k].name);
+      const MarkerTruth& own = t.markers[*li];
+      out.visible[*li] += own.visible;
+      if (!res[k].visible) continue;
+      f.markers[*li] = Marker::at(res[k].x, res[k].y);
+      if (std::hypot(res[k].x - own.x, res[k].y - own.y) <= std::max(2.5, 0.75 * own.radius)) {
+        out.found[*li] += own.visible;
+        continue;
+      }
+      for (std::size_t j = 0; j < t.markers.size(); ++j)
+        if (j != *li && std::hypot(res[k].x - t.markers[j].x, res[k].y - t.markers[j].y) <=
+                            std::max(2.5, 0.75 * t.markers[j].radius))
+          out.swapped.push_back("frame " + std::to_string(i) + " " + layout.names()[*li] + " at " +
+                                layout.names()[j]);
+    }
+    scorer.frame(t, f);
+  }
+  out.score = scorer.score();
+  return out;
+}
+
+}  // namespace
+
+// DEV s05 (a01 a18 a13, seed 1055), every condition: the camera is bumped by ~60 px before frame
+// 46. Half of that jump went into the markers' velocities, so in the next frame both knees (one
+// colour, 40 px apart, the bump along the line between them) were predicted 30 px off, each
+// nearer the other's blob: they swapped and stayed swapped for the rest of the take (316 swaps).
+TEST(TrackCapture, ACameraBumpIsNotTheMarkersVelocity) {
+  NEED_DATA();
+  const TakeSpec spec = dev_take("s05-a01-a18-a13-seed1055", Conditions::all(), 62);
+  const Take probe(spec, kDir);
+  ASSERT_TRUE(probe.truth(46).bump) << "the take's bump moved";
+  const Replay r = replay(spec, 40);
+  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+  for (const char* knee : {"l_knee", "r_knee"}) {
+    const std::size_t k = *capture::layout().index_of(knee);
+    EXPECT_GT(r.visible[k], 15) << knee;
+    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
+  }
+}
