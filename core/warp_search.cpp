@@ -635,7 +635,8 @@ struct SearchState {
   double* cost;
   double d1 = kInf, d2 = kInf;
   int c1 = -1, c2 = -1;
-  std::size_t tried = 0, pruned = 0;
+  std::size_t tried = 0, pruned = 0;    // the second bound: tried, and pruned by it
+  std::size_t tried1 = 0, pruned1 = 0;  // the first likewise
 };
 
 // One exemplar: skipped by its bounds, or warped; its class's distance and the nearest two
@@ -663,10 +664,21 @@ template <int D, int W>
     rest_b[0] = rest_a[0] = frame_cost<D>(in.query, eb, dim);
     rest_b[q - 1] = rest_a[q - 1] =
         frame_cost<D>(in.query + std::size_t(q - 1) * std::size_t(dim), eb + dim, dim);
-    if (!outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b, rest_b[0] + rest_b[q - 1], limit) ||
-        !(total_of(rest_b, q) < limit)) {
-      out.bounded += 1;
-      return;
+    // The first bound costs about a quarter of a warping: tried on the first exemplars, and kept
+    // only where it prunes one in eight at least (on a store where every class lies at about the
+    // same distance it prunes almost nothing); without it the warping is abandoned on the end
+    // cells' share alone.
+    if (st.tried1 < 64 || 8 * st.pruned1 >= st.tried1) {
+      ++st.tried1;
+      if (!outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b, rest_b[0] + rest_b[q - 1], limit) ||
+          !(total_of(rest_b, q) < limit)) {
+        ++st.pruned1;
+        out.bounded += 1;
+        return;
+      }
+    } else {
+      std::fill_n(rest_b + 1, q - 2, 0.0);
+      total_of(rest_b, q);
     }
     // The second bound reads the exemplar's envelopes (twice its size): tried on the first
     // exemplars, and kept only where it prunes one in eight at least.
