@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Warped-neighbour classification per sequence against 100 stored exemplars per class (20 classes;
 # synthetic and MSR Action3D stores), the pruned search against the brute force in the same run
-# (Google Benchmark; tests/bench/bench_warp.cpp). Results: out/bench/warp.txt, out/bench/warp.json.
+# (Google Benchmark; tests/bench/bench_warp.cpp). Results: out/bench/warp.txt, out/bench/warp.json
+# (the defaults) and out/bench/warp-k16-displacement.{txt,json} (k 16 with warp-displacement 1,
+# the setting that waits on the 1 ms budget: docs/evaluation.md, "Session 9").
 set -euo pipefail
 BUILD=${1:-build}
 mkdir -p out/bench
@@ -9,3 +11,7 @@ mkdir -p out/bench
 "$BUILD/bin/bench_warp" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true \
   --benchmark_min_time=0.3 --benchmark_out=out/bench/warp.json --benchmark_out_format=json \
   | tee out/bench/warp.txt
+"$BUILD/bin/bench_warp" --k 16 --warp-displacement 1 --benchmark_repetitions=5 \
+  --benchmark_report_aggregates_only=true --benchmark_min_time=0.3 \
+  --benchmark_out=out/bench/warp-k16-displacement.json --benchmark_out_format=json \
+  | tee out/bench/warp-k16-displacement.txt
