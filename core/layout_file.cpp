@@ -3,6 +3,8 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
@@ -32,29 +34,29 @@ std::string kind(const YAML::Node& n) {
 
 }  // namespace
 
-Layout parse_layout_yaml(const std::string& text, const std::string& src) {
+LayoutFile parse_layout_with_rest(const std::string& text, const std::string& src) {
   if (text.size() > kLayoutFileKind.max_bytes)
     throw ParseError(
         src, 0, 0,
         "layout file larger than " + std::to_string(kLayoutFileKind.max_bytes) + " bytes");
   const YAML::Node root = load_yaml(text, src);
   const std::string shape = "expected a map with 'dims', 'markers' and 'bones'";
+  const std::string keys = "'dims', 'markers', 'bones' or 'rest'";
   if (!root.IsDefined() || root.IsNull())
     throw ParseError(src, 1, 1, "empty layout file, " + shape);
   if (!root.IsMap()) fail_at(src, root.Mark(), shape + ", found " + kind(root));
 
-  std::optional<YAML::Node> dims_o, markers_o, bones_o;
+  std::optional<YAML::Node> dims_o, markers_o, bones_o, rest_o;
   for (const auto& kv : root) {
     const YAML::Node k = kv.first;
-    if (!k.IsScalar()) fail_at(src, k.Mark(), "expected a key 'dims', 'markers' or 'bones'");
+    if (!k.IsScalar()) fail_at(src, k.Mark(), "expected a key " + keys);
     const std::string& key = k.Scalar();
     std::optional<YAML::Node>* slot = key == "dims"      ? &dims_o
                                       : key == "markers" ? &markers_o
                                       : key == "bones"   ? &bones_o
+                                      : key == "rest"    ? &rest_o
                                                          : nullptr;
-    if (!slot)
-      fail_at(src, k.Mark(),
-              "unknown key '" + shown(key) + "', expected 'dims', 'markers' or 'bones'");
+    if (!slot) fail_at(src, k.Mark(), "unknown key '" + shown(key) + "', expected " + keys);
     slot->emplace(kv.second);
   }
   if (!dims_o) fail_at(src, root.Mark(), "missing 'dims: 2' or 'dims: 3'");
@@ -105,12 +107,63 @@ Layout parse_layout_yaml(const std::string& text, const std::string& src) {
       bones.push_back({ends[0], ends[1]});
     }
   }
-  return Layout(std::move(names), dims, std::move(bones));
+
+  RestPose rest;
+  if (rest_o && !rest_o->IsNull()) {
+    const YAML::Node& rest_n = *rest_o;
+    if (!rest_n.IsMap())
+      fail_at(src, rest_n.Mark(),
+              "expected 'rest' to be a map of marker: [x, y], found " + kind(rest_n));
+    rest.assign(names.size(), {0, 0});
+    std::vector<char> given(names.size(), 0);
+    for (const auto& kv : rest_n) {
+      const YAML::Node k = kv.first, v = kv.second;
+      auto it = k.IsScalar() ? std::find(names.begin(), names.end(), k.Scalar()) : names.end();
+      if (it == names.end())
+        fail_at(src, k.Mark(),
+                "rest position for " + kind(k) + ", which is not one of the markers");
+      const std::size_t at = std::size_t(it - names.begin());
+      const std::string& name = names[at];
+      std::vector<YAML::Node> xy;
+      if (v.IsSequence())
+        for (const YAML::Node& e : v) xy.push_back(e);
+      if (xy.size() != 2)
+        fail_at(src, v.Mark(),
+                "expected the rest position of '" + name + "' as [x, y], found " + kind(v));
+      for (std::size_t e = 0; e < 2; ++e) {
+        double d = 0;
+        const std::string t = xy[e].IsScalar() ? xy[e].Scalar() : std::string();
+        const auto r = std::from_chars(t.data(), t.data() + t.size(), d);
+        if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size() || !std::isfinite(d) ||
+            std::abs(d) > 1e6)
+          fail_at(src, xy[e].Mark(),
+                  std::string("expected a number within +-1e6 for the rest ") + (e ? "y" : "x") +
+                      " of '" + name + "', found " + kind(xy[e]));
+        rest[at][e] = d;
+      }
+      given[at] = 1;
+    }
+    for (std::size_t k = 0; k < names.size(); ++k)
+      if (!given[k])
+        fail_at(src, rest_n.Mark(),
+                "the rest pose lacks marker '" + names[k] +
+                    "' (give every marker's [x, y], or no rest pose)");
+    if (std::all_of(rest.begin(), rest.end(), [&](const auto& p) { return p == rest.front(); }) &&
+        names.size() > 1)
+      fail_at(src, rest_n.Mark(), "the rest pose puts every marker at one point");
+  }
+  return {Layout(std::move(names), dims, std::move(bones)), std::move(rest)};
 }
 
-Layout read_layout_file(const std::string& path) {
-  return parse_layout_yaml(read_file(path, kLayoutFileKind), path);
+Layout parse_layout_yaml(const std::string& text, const std::string& src) {
+  return parse_layout_with_rest(text, src).layout;
 }
+
+LayoutFile read_layout_with_rest(const std::string& path) {
+  return parse_layout_with_rest(read_file(path, kLayoutFileKind), path);
+}
+
+Layout read_layout_file(const std::string& path) { return read_layout_with_rest(path).layout; }
 
 namespace {
 // Plain YAML scalars that would read back as null.
@@ -119,8 +172,14 @@ std::string yaml_name(const std::string& n) {
 }
 }  // namespace
 
-std::string layout_yaml(const Layout& layout) {
+std::string layout_yaml(const Layout& layout, const RestPose& rest) {
   if (layout.empty()) throw Error("layout file: the layout has no markers");
+  if (!rest.empty() && rest.size() != layout.size())
+    throw Error("layout file: the rest pose has " + std::to_string(rest.size()) + " points for " +
+                std::to_string(layout.size()) + " markers");
+  if (rest.size() > 1 &&
+      std::all_of(rest.begin(), rest.end(), [&](const auto& p) { return p == rest.front(); }))
+    throw Error("layout file: the rest pose puts every marker at one point");
   std::string s = "dims: " + std::to_string(layout.dims()) + "\nmarkers: [";
   for (std::size_t i = 0; i < layout.size(); ++i) {
     if (i) s += ", ";
@@ -133,11 +192,23 @@ std::string layout_yaml(const Layout& layout) {
     s += "[" + yaml_name(layout.names()[b.a]) + ", " + yaml_name(layout.names()[b.b]) + "]";
   }
   s += "]\n";
+  if (rest.empty()) return s;
+  auto num = [](double v) {
+    if (!std::isfinite(v) || std::abs(v) > 1e6)
+      throw Error("layout file: a rest coordinate is not a number within +-1e6");
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+  };
+  s += "rest:\n";
+  for (std::size_t i = 0; i < layout.size(); ++i)
+    s += "  " + yaml_name(layout.names()[i]) + ": [" + num(rest[i][0]) + ", " + num(rest[i][1]) +
+         "]\n";
   return s;
 }
 
-void write_layout_file(const std::string& path, const Layout& layout) {
-  write_file_atomically(path, layout_yaml(layout));
+void write_layout_file(const std::string& path, const Layout& layout, const RestPose& rest) {
+  write_file_atomically(path, layout_yaml(layout, rest));
 }
 
 }  // namespace mimic

@@ -299,8 +299,11 @@ std::pair<int, std::string> side_of(const std::string& name) {
 }  // namespace
 
 Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* layout,
-                              std::size_t count, const RegisterOptions& o) {
+                              std::size_t count, const RegisterOptions& o, const RestPose& rest) {
   if (frames.empty()) throw Error("registration: the clip has no frame");
+  if (layout && !rest.empty() && rest.size() != layout->size())
+    throw Error("registration: the rest pose has " + std::to_string(rest.size()) +
+                " points for the layout's " + std::to_string(layout->size()) + " markers");
   const cv::Size size = frames.front().size();
   for (std::size_t t = 0; t < frames.size(); ++t)
     if (frames[t].type() != CV_8UC3 || frames[t].size() != size)
@@ -432,11 +435,15 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     return !clip_moves || out.tracks[i].motion >= o.still_motion;
   };
 
-  // Distances between every two tracks over the frames both were seen in.
+  // Distances between every two tracks over the frames both were seen in, and (with a rest pose)
+  // the mean unit vector from one to the other (shorter than 1 when the direction changes).
+  const bool with_rest = layout && !rest.empty();
   std::vector<double> dmean(m * m, 0), drel(m * m, kInf);
+  std::vector<cv::Point2d> dir(with_rest ? m * m : 0, cv::Point2d(0, 0));
   for (std::size_t a = 0; a < m; ++a)
     for (std::size_t b = a + 1; b < m; ++b) {
       double s = 0, s2 = 0;
+      cv::Point2d u(0, 0);
       int n = 0;
       for (std::size_t t = 0; t < T; ++t) {
         const Obs& oa = tracks[idx[a]].obs[t];
@@ -444,10 +451,12 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         if (!oa.seen || !ob.seen) continue;
         const double d = std::hypot(oa.b.x - ob.b.x, oa.b.y - ob.b.y);
         s += d, s2 += d * d, ++n;
+        if (with_rest && d > 0) u += cv::Point2d(ob.b.x - oa.b.x, ob.b.y - oa.b.y) / d;
       }
       if (n == 0) continue;
       const double mean = s / n, sd = std::sqrt(std::max(0.0, s2 / n - mean * mean));
       dmean[a * m + b] = dmean[b * m + a] = mean;
+      if (with_rest) dir[a * m + b] = u / n, dir[b * m + a] = -u / n;
       if (std::size_t(n) >= std::min<std::size_t>(5, T))
         drel[a * m + b] = drel[b * m + a] = sd / std::max(mean, 1.0);
     }
@@ -525,6 +534,12 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       for (std::size_t c = 0; c < n; ++c)
         if (side_of(layout->names()[c]).first == 0 && joined(c, l) && joined(c, r))
           middles.push_back({c, l, r});
+    constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3, kTwin = 0.5;
+    // The rest pose's weights (chosen on the development takes): per bone's direction, per
+    // marker's miss of the fitted rest pose, the miss's cap, the figure's largest tilt.
+    constexpr double kDirection = 1.0, kFit = 1.0, kFitCap = 1.0;
+    constexpr double kMaxTilt = 20 * std::numbers::pi / 180;
+    constexpr int kRefits = 2;
     std::vector<double> medx(m, 0);
     for (std::size_t i = 0; i < m; ++i) {
       std::vector<double> xs;
@@ -532,6 +547,94 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         if (ob.seen) xs.push_back(ob.b.x);
       medx[i] = median(xs);
     }
+    // The rest pose (when the layout has one): each bone's direction on the figure at rest, and
+    // where every marker sits. Facing the camera the rest pose is as given; seen from behind
+    // (--mirror), mirrored.
+    const double flip = o.facing_camera ? 1.0 : -1.0;
+    std::vector<cv::Point2d> rest_at(with_rest ? n : 0), rdir(with_rest ? n * n : 0);
+    std::vector<cv::Point2d> med_at(with_rest ? m : 0);
+    double rest_rms = 1;
+    if (with_rest) {
+      cv::Point2d c(0, 0);
+      for (std::size_t k = 0; k < n; ++k)
+        rest_at[k] = {flip * rest[k][0], rest[k][1]}, c += rest_at[k];
+      c /= double(n);
+      double ss = 0;
+      for (const cv::Point2d& q : rest_at) ss += (q - c).dot(q - c);
+      rest_rms = std::max(1e-9, std::sqrt(ss / double(n)));
+      for (std::size_t a = 0; a < n; ++a)
+        for (std::size_t b = 0; b < n; ++b) {
+          const cv::Point2d d = rest_at[b] - rest_at[a];
+          const double len = std::hypot(d.x, d.y);
+          rdir[a * n + b] = len > 0 ? d / len : cv::Point2d(0, 0);
+        }
+      for (std::size_t i = 0; i < m; ++i) {
+        std::vector<double> xs, ys;
+        for (const Obs& ob : tracks[idx[i]].obs)
+          if (ob.seen) xs.push_back(ob.sx), ys.push_back(ob.sy);
+        med_at[i] = {median(xs), median(ys)};
+      }
+    }
+    // A bone from marker a on track i to marker b on track j: rigid and short (bone_cost) and,
+    // with a rest pose, pointing the way it points at rest (1 - cos of the angle between the
+    // rest direction and the clip's mean direction; a limb that swings through the clip has a
+    // short mean direction, so costs about 1 whichever way it points).
+    auto edge = [&](std::size_t a, std::size_t i, std::size_t b, std::size_t j) {
+      double c = bone_cost(i, j);
+      if (with_rest) c += kDirection * (1 - dir[i * m + j].dot(rdir[a * n + b]));
+      return c;
+    };
+    // The naming against the rest pose: a similarity (scale, position, a rotation of at most
+    // kMaxTilt) fitted to the named tracks' median positions, refitted without the markers it
+    // misses by more than kFitCap (a raised arm); a marker's miss is in units of the rest pose's
+    // size.
+    struct Similarity {
+      bool ok = false;
+      cv::Point2d pc, qc;
+      double sc = 0, ct = 1, st = 0;
+    };
+    auto miss_of = [&](const Similarity& f, std::size_t k, cv::Point2d at) {
+      if (!f.ok) return kFitCap;
+      const cv::Point2d Q = rest_at[k] - f.qc;
+      const cv::Point2d e =
+          at - f.pc - f.sc * cv::Point2d(f.ct * Q.x - f.st * Q.y, f.st * Q.x + f.ct * Q.y);
+      return std::min(kFitCap, std::hypot(e.x, e.y) / (f.sc * rest_rms));
+    };
+    auto fit_rest = [&](const std::vector<int>& assign) {
+      Similarity f;
+      std::vector<char> use(n, 0);
+      for (std::size_t k = 0; k < n; ++k) use[k] = assign[k] >= 0;
+      for (int pass = 0; pass < 2; ++pass) {
+        Similarity g;
+        double w = 0;
+        for (std::size_t k = 0; k < n; ++k)
+          if (use[k]) g.pc += med_at[std::size_t(assign[k])], g.qc += rest_at[k], w += 1;
+        if (w < 3) break;
+        g.pc /= w, g.qc /= w;
+        double a = 0, b = 0, qq = 0;
+        for (std::size_t k = 0; k < n; ++k) {
+          if (!use[k]) continue;
+          const cv::Point2d P = med_at[std::size_t(assign[k])] - g.pc, Q = rest_at[k] - g.qc;
+          a += P.dot(Q), b += Q.x * P.y - Q.y * P.x, qq += Q.dot(Q);
+        }
+        const double th = std::clamp(std::atan2(b, a), -kMaxTilt, kMaxTilt);
+        g.sc = (a * std::cos(th) + b * std::sin(th)) / std::max(qq, 1e-12);
+        g.ct = std::cos(th), g.st = std::sin(th);
+        g.ok = g.sc > 0;
+        if (!g.ok) break;
+        f = g;
+        for (std::size_t k = 0; k < n; ++k)
+          if (assign[k] >= 0) use[k] = miss_of(f, k, med_at[std::size_t(assign[k])]) < kFitCap;
+      }
+      return f;
+    };
+    auto rest_fit = [&](const std::vector<int>& assign) {
+      const Similarity f = fit_rest(assign);
+      double cost = 0;
+      for (std::size_t k = 0; k < n; ++k)
+        if (assign[k] >= 0) cost += miss_of(f, k, med_at[std::size_t(assign[k])]);
+      return kFit * cost;
+    };
     // Twins are mirror images: at about one height (the median over the clip of their height
     // difference, in units of the figure's scale).
     std::vector<double> twin_dy(m * m, 0);
@@ -549,10 +652,12 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         }
     // A marker left without a track costs kMiss, and each of its bones kBoneMiss (more than a
     // long bone), so that leaving a marker out never pays for itself by dropping its bones.
-    constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3, kTwin = 0.5;
     constexpr std::size_t kBranch = 6;
     std::vector<double> ncost(m);
     for (std::size_t i = 0; i < m; ++i) ncost[i] = node_cost(i);
+    // Marker k on track j: ncost[j] + unary[k * m + j] (the miss of a fitted rest pose).
+    std::vector<double> unary(n * m, 0);
+    auto node = [&](std::size_t k, std::size_t j) { return ncost[j] + unary[k * m + j]; };
 
     // One exact search over which track each marker is (or none), given which tracks each marker
     // may take. Bound: the forest's dynamic programme without the one-track-per-marker rule
@@ -570,7 +675,7 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         free_best[k] = sub_miss[k];
         for (std::size_t j = 0; j < m; ++j) {
           if (!allowed[k][j]) continue;
-          double v = ncost[j];
+          double v = node(k, j);
           for (std::size_t c : children[k]) v += child_best[c][j];
           sub[k][j] = v;
           free_best[k] = std::min(free_best[k], v);
@@ -578,7 +683,8 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         for (std::size_t i = 0; i < m; ++i) {
           double v = kBoneMiss + sub_miss[k];
           for (std::size_t j = 0; j < m; ++j)
-            if (j != i && std::isfinite(sub[k][j])) v = std::min(v, bone_cost(i, j) + sub[k][j]);
+            if (j != i && std::isfinite(sub[k][j]))
+              v = std::min(v, edge(parent[k], i, k, j) + sub[k][j]);
           child_best[k][i] = v;
         }
       }
@@ -615,9 +721,9 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         std::vector<std::pair<double, int>> cand;  // (what it adds, track; -1 = none)
         for (std::size_t j = 0; j < m; ++j) {
           if (used[j] || !allowed[k][j]) continue;
-          double c = ncost[j];
+          double c = node(k, j);
           for (std::size_t nb : adj[k])
-            if (done[nb]) c += cur[nb] >= 0 ? bone_cost(std::size_t(cur[nb]), j) : kBoneMiss;
+            if (done[nb]) c += cur[nb] >= 0 ? edge(nb, std::size_t(cur[nb]), k, j) : kBoneMiss;
           for (const auto& [l, r] : twins) {
             const std::size_t other = l == k ? r : r == k ? l : n;
             if (other == n || !done[other] || cur[other] < 0) continue;
@@ -647,10 +753,10 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         std::sort(cand.begin(), cand.end(), [&](const auto& x, const auto& y) {
           const double ex =
               x.first +
-              (x.second < 0 ? 0.0 : sub[k][std::size_t(x.second)] - ncost[std::size_t(x.second)]);
+              (x.second < 0 ? 0.0 : sub[k][std::size_t(x.second)] - node(k, std::size_t(x.second)));
           const double ey =
               y.first +
-              (y.second < 0 ? 0.0 : sub[k][std::size_t(y.second)] - ncost[std::size_t(y.second)]);
+              (y.second < 0 ? 0.0 : sub[k][std::size_t(y.second)] - node(k, std::size_t(y.second)));
           return ex < ey;
         });
         // The few best tracks only (and none): a marker's own blob is among its best fits.
@@ -673,7 +779,32 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       rec(rec, 0, 0.0);
     };
     // Every blob may be any marker; a pale blob costs more (skin is pale too).
-    search(std::vector<std::vector<char>>(n, std::vector<char>(m, 1)));
+    const std::vector<std::vector<char>> any(n, std::vector<char>(m, 1));
+    search(any);
+    if (with_rest) {
+      // The naming by the bones is then held against the rest pose: the pose is fitted to it,
+      // each marker's miss of that fit becomes a cost of where it is, and the naming is searched
+      // again (kRefits times); the naming whose own fit misses least, with the bones' costs,
+      // is kept.
+      auto unary_of = [&](const std::vector<int>& as) {
+        double u = 0;
+        for (std::size_t k = 0; k < n; ++k)
+          if (as[k] >= 0) u += unary[k * m + std::size_t(as[k])];
+        return u;
+      };
+      std::vector<int> keep = best_assign;
+      double keep_cost = best_cost + rest_fit(keep);
+      for (int r = 0; r < kRefits; ++r) {
+        const Similarity f = fit_rest(best_assign);
+        for (std::size_t k = 0; k < n; ++k)
+          for (std::size_t j = 0; j < m; ++j) unary[k * m + j] = kFit * miss_of(f, k, med_at[j]);
+        best_cost = kInf;
+        search(any);
+        const double c = best_cost - unary_of(best_assign) + rest_fit(best_assign);
+        if (c < keep_cost - 1e-9) keep = best_assign, keep_cost = c;
+      }
+      best_assign = keep, best_cost = keep_cost;
+    }
     out.cost = best_cost;
     std::vector<int> new_index(n, -1);
     for (std::size_t k = 0; k < n; ++k) {

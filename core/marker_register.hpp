@@ -15,7 +15,14 @@
 //    only part of the time and a layout marker left without a blob cost extra. Left and right are
 //    told apart by the figure facing the camera: a marker named l_*/left* lies at larger image x
 //    than its r_*/right* twin (as humanoidsrc and MSR Action3D draw the performer), unless
-//    `facing_camera` is false.
+//    `facing_camera` is false. With the layout's rest pose (core/layout_file.hpp: where each
+//    marker sits on the figure standing at rest), each bone also costs the angle between its
+//    rest direction and its mean direction in the clip, and the naming is then held against the
+//    rest pose itself: a similarity (scale, position, at most 20 degrees of tilt) is fitted to
+//    the named tracks, each marker's miss of it (capped: a raised arm) becomes a cost of where
+//    the marker is, the search runs again, and the naming whose own fit misses least, with the
+//    bones' costs, is kept. So up and down, and one chain from another, come from the pose when
+//    the figure hardly moves.
 //  - with a marker count, the count's most present moving tracks nearest the figure are kept and
 //    named marker1..N from top to bottom (no bones);
 //  - with neither, every moving track present most of the clip is kept.
@@ -30,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "core/layout_file.hpp"
 #include "core/marker_profile.hpp"
 #include "core/markers.hpp"
 
@@ -79,7 +87,10 @@ struct Registration {
 // motion). `layout`: names and bones (dims ignored), or nullptr. `count`: markers wanted when no
 // layout is given (0 = every moving track). Throws mimic::Error naming what is wrong (no frame,
 // frames of different sizes, nothing found, fewer tracks than `count`).
+// `rest`: the layout's rest pose (core/layout_file.hpp; empty: none, the naming then goes by the
+// bones alone), one point per layout marker.
 Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* layout,
-                              std::size_t count, const RegisterOptions& options = {});
+                              std::size_t count, const RegisterOptions& options = {},
+                              const RestPose& rest = {});
 
 }  // namespace mimic

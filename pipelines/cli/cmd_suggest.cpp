@@ -125,8 +125,17 @@ std::vector<cv::Mat> read_clip(const std::string& path, std::size_t n) {
 
 void run(const Args& a) {
   std::optional<mimic::Layout> layout;
-  if (!a.layout.empty())
-    layout = a.layout == "humanoid" ? mimic::humanoid::layout() : mimic::read_layout_file(a.layout);
+  mimic::RestPose rest;
+  if (a.layout == "humanoid") {
+    // The built-in figure and its rest pose: standing, arms and legs hanging (core/humanoid.hpp).
+    layout = mimic::humanoid::layout();
+    const auto sk = mimic::humanoid::pose_skeleton(mimic::humanoid::Body::standard(640, 480), {});
+    for (const cv::Point2d& p : sk.markers) rest.push_back({p.x, p.y});
+  } else if (!a.layout.empty()) {
+    mimic::LayoutFile lf = mimic::read_layout_with_rest(a.layout);
+    layout = std::move(lf.layout);
+    rest = std::move(lf.rest);
+  }
   const bool image = is_image(a.input);
   std::vector<cv::Mat> clip;
   if (image)
@@ -181,7 +190,7 @@ void run(const Args& a) {
     ro.facing_camera = !a.mirror;
     mimic::Registration r;
     try {
-      r = mimic::register_markers(clip, layout ? &*layout : nullptr, a.markers, ro);
+      r = mimic::register_markers(clip, layout ? &*layout : nullptr, a.markers, ro, rest);
     } catch (const mimic::Error& e) {
       throw mimic::Error(a.input + ": " + e.what());
     }
@@ -194,7 +203,8 @@ void run(const Args& a) {
                          "where every marker is seen, --min-saturation/--min-area, or "
                          "--allow-missing to write the profile without them");
     }
-    const std::string how = layout      ? "named from the layout " + a.layout + " by its bones"
+    const std::string how = layout ? "named from the layout " + a.layout + " by its bones" +
+                                         (rest.empty() ? "" : " and rest pose")
                             : a.markers ? "the " + std::to_string(a.markers) +
                                               " likeliest, named marker1..N from top to bottom"
                                         : "the moving blobs, named marker1..N from top to bottom";
@@ -206,7 +216,8 @@ void run(const Args& a) {
               std::to_string(r.colours) + " colours from " + std::to_string(clip.size()) +
               " frames (" + std::to_string(r.tracks.size()) + " blobs followed)";
     if (layout)
-      summary += ", named from the layout's " + std::to_string(layout->bones().size()) + " bones";
+      summary += ", named from the layout's " + std::to_string(layout->bones().size()) + " bones" +
+                 (rest.empty() ? "" : " and rest pose");
     if (!r.missing.empty()) {
       summary += "; not found:";
       for (const auto& n : r.missing) summary += " " + n;
@@ -262,8 +273,9 @@ MIMIC_COMMAND(20, [](CLI::App& root) {
   cmd->add_option("--json", args->json, "Also write the blobs found as JSON");
   auto* lay = cmd->add_option("--layout", args->layout,
                               "Name the markers from this layout file (docs/formats.md, \"Layout "
-                              "files\"), or 'humanoid' for the built-in figure; the profile "
-                              "carries its bones");
+                              "files\"; its rest pose, when it has one, tells up from down and "
+                              "left from right), or 'humanoid' for the built-in figure; the "
+                              "profile carries its bones");
   cmd->add_option("--markers", args->markers,
                   "Without a layout: keep this many markers (the likeliest)")
       ->check(CLI::Range(1, 250))

@@ -15,7 +15,8 @@ if(TARGET bench_servo)
 endif()
 # bench_capture renders MSR Action3D takes (the data set beside the checkout) and writes PNGs.
 if(TARGET bench_capture)
-  target_compile_definitions(bench_capture PRIVATE MIMIC_SHARED_DIR="${MIMIC_SHARED_DIR}")
+  target_compile_definitions(bench_capture PRIVATE MIMIC_SHARED_DIR="${MIMIC_SHARED_DIR}"
+                                                   MIMIC_BENCH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   target_link_libraries(bench_capture PRIVATE opencv_imgcodecs)
 endif()
 # bench_warp uses Google Benchmark (Debian libbenchmark-dev, in the Makefile's PACKAGES) and reads

@@ -5,10 +5,11 @@
 // (capture::take_profile), and the plain OpenCV approach for comparison. Scored by
 // core/capture_score.hpp. Rows "CONDITION,suggest" register the markers first as `mimic markers
 // suggest CLIP --layout` does (core/marker_register.hpp, the take's first --clip frames, the suit's
-// layout) and track with that profile unedited.
+// layout file pipelines/profiles/body13.layout.yaml with its rest pose, or --layout FILE) and
+// track with that profile unedited.
 //
 //   bench_capture [--split dev|held-out] [--per-subject N] [--frames N] [--rows a,b,...]
-//                 [--msr DIR] [--json FILE] [--write DIR]
+//                 [--msr DIR] [--json FILE] [--write DIR] [--layout FILE]
 //
 // Parameters are chosen on the development takes (MSR training subjects 1, 3, 5, 7, 9); the
 // figures reported in docs/ come from the held-out takes (test subjects 2, 4, 6, 8, 10), the
@@ -33,6 +34,7 @@
 #include "core/capture_scene.hpp"
 #include "core/capture_score.hpp"
 #include "core/error.hpp"
+#include "core/layout_file.hpp"
 #include "core/marker_detect.hpp"
 #include "core/marker_register.hpp"
 
@@ -125,6 +127,7 @@ struct TakeResult {
 
 int g_diag = 0;           // --diag N: print up to N failures per take
 std::size_t g_clip = 60;  // --clip N: frames `markers suggest` registers from
+RestPose g_rest;          // the --layout file's rest pose (the suit's markers and bones)
 // --min-seen F: the detector's min_seen_fraction (chosen on the development takes).
 DetectorOptions g_options;
 
@@ -220,7 +223,7 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
     for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]));
     Registration reg;
     try {
-      reg = register_markers(clip, &capture::layout(), 0);
+      reg = register_markers(clip, &capture::layout(), 0, {}, g_rest);
     } catch (const Error& e) {
       r.note = std::string("registration failed: ") + e.what();
       return r;
@@ -362,6 +365,8 @@ int main(int argc, char** argv) {
   gst_init(&argc, &argv);
   cv::setNumThreads(1);
   std::string split = "held-out", json, write_dir, rows_arg;
+  std::string layout_file =
+      std::string(MIMIC_BENCH_SOURCE_DIR) + "/pipelines/profiles/body13.layout.yaml";
   std::string msr = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
   int per_subject = 2;
   std::size_t frames = 0;
@@ -396,13 +401,25 @@ int main(int argc, char** argv) {
       g_options.min_seen_fraction = std::atof(next().c_str());
     else if (!std::strcmp(argv[i], "--speed"))
       speed_only = true;
+    else if (!std::strcmp(argv[i], "--layout"))
+      layout_file = next();
     else {
       std::fprintf(stderr,
                    "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
                    "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-                   "[--clip N]\n");
+                   "[--clip N] [--layout FILE]\n");
       return 2;
     }
+  }
+  try {
+    LayoutFile lf = read_layout_with_rest(layout_file);
+    if (!(lf.layout.names() == capture::layout().names()) ||
+        !(lf.layout.bones() == capture::layout().bones()))
+      throw Error(layout_file + ": not the suit's 13 markers and 12 bones in the suit's order");
+    g_rest = lf.rest;
+  } catch (const Error& e) {
+    std::fprintf(stderr, "bench_capture: %s\n", e.what());
+    return 1;
   }
   if (split != "dev" && split != "held-out") {
     std::fprintf(stderr, "bench_capture: --split is dev or held-out\n");

@@ -87,6 +87,22 @@ TEST(TrackCli, SuggestProposesAProfileThatTracksTheFigure) {
     EXPECT_LT(best, 0.5) << humanoid::kMarkers[k].name;
   }
   EXPECT_TRUE(std::filesystem::exists(dir + "/p.json"));
+
+  // With the built-in layout, one picture of the figure at rest is named by the layout's rest
+  // pose (no motion, so the bones' rigidity tells nothing): every marker where the truth has it.
+  const CliRun n =
+      run("markers suggest " + dir + "/rest.ppm --layout humanoid -o " + dir + "/named.yaml");
+  ASSERT_EQ(n.status, 0) << n.out;
+  EXPECT_NE(n.out.find("named from the layout's 10 bones and rest pose"), std::string::npos)
+      << n.out;
+  const MarkerProfile named = MarkerProfile::load(dir + "/named.yaml");
+  ASSERT_EQ(named.markers.size(), humanoid::kMarkerCount);
+  for (const auto& m : named.markers) {
+    const auto k = humanoid::layout().index_of(m.name);
+    ASSERT_TRUE(k && m.position) << m.name;
+    EXPECT_NEAR((*m.position)[0] * 640, truth.markers[*k].p[0], 1.0) << m.name;
+    EXPECT_NEAR((*m.position)[1] * 480, truth.markers[*k].p[1], 1.0) << m.name;
+  }
 }
 
 TEST(TrackCli, SuggestReportsBadInput) {
@@ -105,6 +121,15 @@ TEST(TrackCli, SuggestReportsBadInput) {
   r = run("markers suggest " + dir + "/grey.ppm");
   EXPECT_EQ(r.status, 1);
   EXPECT_NE(r.out.find("no saturated colour blobs"), std::string::npos) << r.out;
+  // A layout file whose rest pose is bad: refused naming the file, line and column.
+  std::ofstream(dir + "/bad.layout.yaml") << "dims: 2\nmarkers: [a, b]\nrest:\n  a: [0, 0]\n"
+                                             "  b: [1, high]\n";
+  r = run("markers suggest " + dir + "/grey.ppm --layout " + dir + "/bad.layout.yaml");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_NE(r.out.find(dir + "/bad.layout.yaml:5:10: expected a number within +-1e6 for the rest "
+                             "y of 'b', found 'high'"),
+            std::string::npos)
+      << r.out;
   r = run("markers suggest");
   // A usage error (CLI11's exit code: main.cpp passes it through).
   EXPECT_NE(r.status, 0) << r.out;

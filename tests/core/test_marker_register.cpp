@@ -12,6 +12,7 @@
 #include "core/capture_score.hpp"
 #include "core/error.hpp"
 #include "core/humanoid.hpp"
+#include "core/layout_file.hpp"
 #include "core/marker_detect.hpp"
 #include "core/marker_register.hpp"
 
@@ -306,4 +307,52 @@ TEST(TrackRegister, CaptureTakesHeadNeckAndShouldersNamedRight) {
       EXPECT_LT(std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]), 3) << s.name() << ": " << name;
     }
   }
+}
+
+// A nearly still clip: DEV s09 (MSR subject 9) with camera noise, whose figure hardly moves in the
+// first 60 frames, so the bones' rigidity tells little and, by the bones alone, the markers were
+// named shifted along the chains (0 of 13 right). The layout file's rest pose (the suit's,
+// pipelines/profiles/body13.layout.yaml: a person standing upright facing the camera) tells up
+// from down and one chain from another: every marker is named as the truth names it.
+TEST(TrackRegister, AStillCaptureTakeIsNamedRightByTheRestPose) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const LayoutFile lf = read_layout_with_rest(std::string(MIMIC_SOURCE_DIR) +
+                                              "/pipelines/profiles/body13.layout.yaml");
+  ASSERT_EQ(lf.layout, capture::layout());
+  capture::TakeSpec s = dev_takes(dir).at(4);
+  s.conditions = capture::Conditions::parse("noise");
+  s.max_frames = 60;
+  const capture::Take take(s, dir);
+  std::vector<cv::Mat> clip(take.frames());
+  std::vector<Frame> truth;
+  for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
+  const Registration reg = register_markers(clip, &lf.layout, 0, {}, lf.rest);
+  EXPECT_TRUE(reg.missing.empty());
+  EXPECT_EQ(named_right(reg, lf.layout, truth), int(capture::kMarkerCount)) << s.name();
+  EXPECT_EQ(reg.profile.layout(), lf.layout);
+}
+
+// The humanoid figure with its rest pose (what `--layout humanoid` uses: standing, limbs
+// hanging), also when seen from behind (mirrored frames, `--mirror`).
+TEST(TrackRegister, HumanoidClipIsNamedWithItsRestPoseAlsoMirrored) {
+  const HumanoidClip clip = humanoid_clip(60, 8);
+  const Layout& layout = humanoid::layout();
+  RestPose rest;
+  for (const cv::Point2d& p :
+       humanoid::pose_skeleton(humanoid::Body::standard(640, 480), {}).markers)
+    rest.push_back({p.x, p.y});
+  EXPECT_EQ(named_right(register_markers(clip.frames, &layout, 0, {}, rest), layout, clip.truth),
+            int(layout.size()));
+  // Mirrored: the figure's left side at smaller x; the truth mirrored with it.
+  std::vector<cv::Mat> mirrored(clip.frames.size());
+  std::vector<Frame> truth = clip.truth;
+  for (std::size_t i = 0; i < mirrored.size(); ++i) {
+    cv::flip(clip.frames[i], mirrored[i], 1);
+    for (Marker& m : truth[i].markers) m.p[0] = clip.frames[i].cols - m.p[0];
+  }
+  RegisterOptions behind;
+  behind.facing_camera = false;
+  EXPECT_EQ(named_right(register_markers(mirrored, &layout, 0, behind, rest), layout, truth),
+            int(layout.size()));
 }
