@@ -352,7 +352,10 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       for (std::size_t j = 0; j < bs.size(); ++j) {
         const Blob& b = bs[j];
         if (b.pale != l.b.pale) continue;
-        if (std::abs(hue_diff(b.hue, l.b.hue)) > (b.pale ? 30 : 12)) continue;
+        // One marker's hue changes little from frame to frame; 8 degrees keeps two markers 10-15
+        // degrees apart from taking each other's blobs where they pass (DEV s07's wrists in a
+        // golf swing were followed as one, so both got the mean hue and windows that missed them).
+        if (std::abs(hue_diff(b.hue, l.b.hue)) > (b.pale ? 30 : 8)) continue;
         const double d = std::hypot(b.x - cam[t].x - px, b.y - cam[t].y - py);
         if (d <= gate) pairs.push_back({d, i, j});
       }
@@ -534,7 +537,10 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       for (std::size_t c = 0; c < n; ++c)
         if (side_of(layout->names()[c]).first == 0 && joined(c, l) && joined(c, r))
           middles.push_back({c, l, r});
-    constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3, kTwin = 0.5;
+    // kTwin: twins at one height; with a rest pose, which tells left from right itself, half as
+    // much (an arm raised alone, DEV s09's throw, is no mirror image).
+    constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3;
+    const double kTwin = with_rest ? 0.25 : 0.5;
     // The rest pose's weights (chosen on the development takes): per bone's direction, per
     // marker's miss of the fitted rest pose, the miss's cap, the figure's largest tilt.
     constexpr double kDirection = 1.0, kFit = 1.0, kFitCap = 1.0;

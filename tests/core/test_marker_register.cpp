@@ -356,3 +356,30 @@ TEST(TrackRegister, HumanoidClipIsNamedWithItsRestPoseAlsoMirrored) {
   EXPECT_EQ(named_right(register_markers(mirrored, &layout, 0, behind, rest), layout, truth),
             int(layout.size()));
 }
+
+// Two markers of near hues that pass each other: DEV s07 (MSR subject 7) swings a golf club in
+// its first frames, the wrists (hues 46 and 58 degrees) meeting. Each keeps its own blobs through
+// the clip, so each gets a window around its own colour (when the wrists were followed as one,
+// both windows sat between the two hues and markertrack missed both wrists in every frame).
+TEST(TrackRegister, NearHuesPassingEachOtherKeepTheirOwnWindows) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const LayoutFile lf = read_layout_with_rest(std::string(MIMIC_SOURCE_DIR) +
+                                              "/pipelines/profiles/body13.layout.yaml");
+  capture::TakeSpec s = dev_takes(dir).at(3);
+  s.max_frames = 60;
+  const capture::Take take(s, dir);
+  std::vector<cv::Mat> clip(take.frames());
+  std::vector<Frame> truth;
+  for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
+  const Registration reg = register_markers(clip, &lf.layout, 0, {}, lf.rest);
+  EXPECT_EQ(named_right(reg, lf.layout, truth), int(capture::kMarkerCount)) << s.name();
+  for (const auto& m : reg.profile.markers) {
+    const auto k = lf.layout.index_of(m.name);
+    ASSERT_TRUE(k) << m.name;
+    const capture::SuitMarker& c = capture::suit()[*k];
+    EXPECT_TRUE(m.hsv.contains(c.hue, m.hsv.s_lo, m.hsv.v_hi))
+        << s.name() << ": " << m.name << " true hue " << c.hue << ", window " << m.hsv.h_lo << ".."
+        << m.hsv.h_hi;
+  }
+}
