@@ -8,11 +8,13 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <regex>
 #include <string>
 #include <vector>
 
+#include "core/marker_profile.hpp"
 #include "run_test_util.hpp"
 
 namespace {
@@ -164,6 +166,29 @@ TEST_F(Readme, StudioBlock) {
   const Result t = bash(block_with("model=my-video.mimic"), 120);
   EXPECT_EQ(t.code, 0) << tail(t.err);
   EXPECT_TRUE(fs::exists(dir_ / "my-video.mimic"));
+}
+
+// `mimic markers suggest my-video.mp4 --layout humanoid`: the profile names the built-in figure's
+// 11 markers where humanoidsrc draws them standing (pipelines/profiles/humanoid-markers.yaml, the
+// figure's own positions, as fractions of the frame); it loads as markertrack loads a profile.
+TEST_F(Readme, RegisterBlock) {
+  video("my-video", "repetitions=1 duration=2.0 rest-frames=10", "my-video.ranges.csv");
+  const Result r = bash(block_with("mimic markers suggest"), 60);
+  ASSERT_EQ(r.code, 0) << tail(r.err);
+  const mimic::MarkerProfile p =
+      mimic::MarkerProfile::load((dir_ / "my-video.profile.yaml").string());
+  const mimic::MarkerProfile figure = mimic::MarkerProfile::load(
+      std::string(MIMIC_SOURCE_DIR) + "/pipelines/profiles/humanoid-markers.yaml");
+  ASSERT_EQ(p.markers.size(), figure.markers.size());
+  for (const auto& want : figure.markers) {
+    const auto it = std::find_if(p.markers.begin(), p.markers.end(),
+                                 [&](const auto& m) { return m.name == want.name; });
+    ASSERT_NE(it, p.markers.end()) << want.name;
+    ASSERT_TRUE(it->position && want.position) << want.name;
+    EXPECT_NEAR((*it->position)[0], (*want.position)[0], 0.02) << want.name;
+    EXPECT_NEAR((*it->position)[1], (*want.position)[1], 0.02) << want.name;
+  }
+  EXPECT_EQ(p.bones, figure.bones);
 }
 
 TEST_F(Readme, GstLaunchBlock) {
