@@ -74,6 +74,32 @@ std::vector<capture::TakeSpec> dev_takes(const std::string& dir) {
   return capture::benchmark_takes(dir, capture::Split::Development, 1, capture::Conditions::none());
 }
 
+// The suit's layout file (pipelines/profiles/body13.layout.yaml: names, bones, rest pose).
+LayoutFile body13() {
+  return read_layout_with_rest(std::string(MIMIC_SOURCE_DIR) +
+                               "/pipelines/profiles/body13.layout.yaml");
+}
+// Development take `index` under `conditions`, registered from its first 60 frames with the suit's
+// layout file, and those frames' truth.
+struct Registered {
+  std::string take;
+  std::vector<Frame> truth;
+  Registration reg;
+};
+Registered register_dev_take(const std::string& dir, std::size_t index, const char* conditions) {
+  capture::TakeSpec s = dev_takes(dir).at(index);
+  s.conditions = capture::Conditions::parse(conditions);
+  s.max_frames = 60;
+  const capture::Take take(s, dir);
+  std::vector<cv::Mat> clip(take.frames());
+  Registered r;
+  r.take = s.name();
+  for (std::size_t i = 0; i < clip.size(); ++i) r.truth.push_back(take.render(i, clip[i]).frame());
+  const LayoutFile lf = body13();
+  r.reg = register_markers(clip, &lf.layout, 0, {}, lf.rest);
+  return r;
+}
+
 }  // namespace
 
 TEST(TrackRegister, HumanoidClipIsNamedByTheLayoutsBones) {
@@ -317,20 +343,11 @@ TEST(TrackRegister, CaptureTakesHeadNeckAndShouldersNamedRight) {
 TEST(TrackRegister, AStillCaptureTakeIsNamedRightByTheRestPose) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
-  const LayoutFile lf = read_layout_with_rest(std::string(MIMIC_SOURCE_DIR) +
-                                              "/pipelines/profiles/body13.layout.yaml");
-  ASSERT_EQ(lf.layout, capture::layout());
-  capture::TakeSpec s = dev_takes(dir).at(4);
-  s.conditions = capture::Conditions::parse("noise");
-  s.max_frames = 60;
-  const capture::Take take(s, dir);
-  std::vector<cv::Mat> clip(take.frames());
-  std::vector<Frame> truth;
-  for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
-  const Registration reg = register_markers(clip, &lf.layout, 0, {}, lf.rest);
-  EXPECT_TRUE(reg.missing.empty());
-  EXPECT_EQ(named_right(reg, lf.layout, truth), int(capture::kMarkerCount)) << s.name();
-  EXPECT_EQ(reg.profile.layout(), lf.layout);
+  ASSERT_EQ(body13().layout, capture::layout());
+  const Registered r = register_dev_take(dir, 4, "noise");
+  EXPECT_TRUE(r.reg.missing.empty());
+  EXPECT_EQ(named_right(r.reg, capture::layout(), r.truth), int(capture::kMarkerCount)) << r.take;
+  EXPECT_EQ(r.reg.profile.layout(), capture::layout());
 }
 
 // The humanoid figure with its rest pose (what `--layout humanoid` uses: standing, limbs
@@ -364,22 +381,15 @@ TEST(TrackRegister, HumanoidClipIsNamedWithItsRestPoseAlsoMirrored) {
 TEST(TrackRegister, NearHuesPassingEachOtherKeepTheirOwnWindows) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
-  const LayoutFile lf = read_layout_with_rest(std::string(MIMIC_SOURCE_DIR) +
-                                              "/pipelines/profiles/body13.layout.yaml");
-  capture::TakeSpec s = dev_takes(dir).at(3);
-  s.max_frames = 60;
-  const capture::Take take(s, dir);
-  std::vector<cv::Mat> clip(take.frames());
-  std::vector<Frame> truth;
-  for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
-  const Registration reg = register_markers(clip, &lf.layout, 0, {}, lf.rest);
-  EXPECT_EQ(named_right(reg, lf.layout, truth), int(capture::kMarkerCount)) << s.name();
-  for (const auto& m : reg.profile.markers) {
-    const auto k = lf.layout.index_of(m.name);
+  const Registered r = register_dev_take(dir, 3, "none");
+  const Layout& l = capture::layout();
+  EXPECT_EQ(named_right(r.reg, l, r.truth), int(capture::kMarkerCount)) << r.take;
+  for (const auto& m : r.reg.profile.markers) {
+    const auto k = l.index_of(m.name);
     ASSERT_TRUE(k) << m.name;
     const capture::SuitMarker& c = capture::suit()[*k];
     EXPECT_TRUE(m.hsv.contains(c.hue, m.hsv.s_lo, m.hsv.v_hi))
-        << s.name() << ": " << m.name << " true hue " << c.hue << ", window " << m.hsv.h_lo << ".."
+        << r.take << ": " << m.name << " true hue " << c.hue << ", window " << m.hsv.h_lo << ".."
         << m.hsv.h_hi;
   }
 }
