@@ -415,6 +415,14 @@ struct MarkerDetector::Impl {
   std::vector<char> scanned_full;
   std::uint64_t frame_no = 0;
   double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
+  // Where a marker is expected this frame: a probe near one that runs into a region of the
+  // colour (oversize) has the marker's disc cut out of it (carve()) before the region is given up.
+  struct Aim {
+    int cls;
+    double x, y, reach, r;
+    int tries;
+  };
+  std::vector<Aim> aims;
 
   Impl(MarkerProfile p, DetectorOptions o) : profile(std::move(p)), opt(o) { build(); }
 
@@ -585,16 +593,19 @@ struct MarkerDetector::Impl {
     assigned.assign(profile.markers.size(), -1);
     scanned_full.assign(classes.size(), 0);
     jump_x = jump_y = 0;
+    aims.clear();
   }
 
   // Flood fill of class `cls` from (sx, sy) within +-half pixels of it, bounded to max_n pixels;
   // a blob reaching the edge of that window (not the frame's) or more than max_n pixels is
   // oversize. The table is looked up once per pixel (a local cache): the fill is bound by
   // memory latency. Holes inside a row (a highlight, noise) up to `max_gap` pixels are counted as
-  // the marker's.
+  // the marker's. With crad > 0 only pixels whose centres lie within crad of (ccx, ccy) count (a
+  // marker's disc cut out of a region of its colour, see carve()).
   template <class R>
   void fill(const R& rd, const std::uint16_t* lut, int sx, int sy, int cls, int max_n, int max_gap,
-            int half, Blob& b) {
+            int half, Blob& b, double ccx = 0, double ccy = 0, double crad = 0) {
+    const double crad2 = crad * crad;
     const float knee = classes[std::size_t(cls)].knee;
     const int ox = std::max(0, sx - half), oy = std::max(0, sy - half);
     const int ex = std::min(vw - 1, sx + half), ey = std::min(vh - 1, sy + half);
@@ -616,6 +627,10 @@ struct MarkerDetector::Impl {
       if (v == 0xFFFF) {
         const std::uint16_t e = lut[rd.fine_key(x, y)];
         v = (e >> 8) == cls ? std::uint16_t(e & 0xFF) : 0;
+        if (crad2 > 0) {
+          const double dx = x + 0.5 - ccx, dy = y + 0.5 - ccy;
+          if (dx * dx + dy * dy > crad2) v = 0;
+        }
       }
       return v & 0xFF;
     };
@@ -809,6 +824,59 @@ struct MarkerDetector::Impl {
     b.conf = 1;
   }
 
+  // A marker in front of something of its own colour (a striped curtain, a poster's edge): the
+  // fill runs into it and the blob is oversize. Its disc is cut out instead: from a pixel of the
+  // colour, the fill is kept within 1.3 radii of the blob's centre, which moves to the centroid of
+  // what is inside, a few times; then within the radius. It is a marker's disc when that disc is
+  // full of the colour and at most a third of the ring just outside it is (a stripe narrower than
+  // the marker never fills the disc; a wider one, or a poster's edge, fills the ring along it).
+  // False otherwise.
+  template <class R>
+  bool carve(const R& rd, const std::uint16_t* lut, int sx, int sy, int cls, double r, Blob& out) {
+    double cx = sx + 0.5, cy = sy + 0.5;
+    const int half = int(std::ceil(1.6 * r)) + 3;
+    const int max_n = int(4 * kPi * r * r) + 16;
+    int seed_x = sx, seed_y = sy;
+    for (int it = 0; it < 5; ++it) {
+      Blob b;
+      fill(rd, lut, seed_x, seed_y, cls, max_n, std::max(2, int(0.6 * r)), half, b, cx, cy,
+           1.3 * r);
+      derive(b);
+      if (b.conf <= 0 || b.area < 0.5 * kPi * r * r) return false;
+      const double move = dist(b.cx - cx, b.cy - cy);
+      cx = b.cx, cy = b.cy;
+      // The next fill starts from the pixel at the centre when it is of the colour.
+      const int qx = int(std::floor(cx)), qy = int(std::floor(cy));
+      if (qx >= 0 && qy >= 0 && qx < vw && qy < vh && (lut[rd.fine_key(qx, qy)] >> 8) == cls)
+        seed_x = qx, seed_y = qy;
+      if (move < 0.1) break;
+    }
+    // The disc full, the ring outside mostly free.
+    const double ri = 0.85 * r, ro0 = 1.15 * r, ro1 = 1.45 * r + 0.5;
+    int in = 0, in_n = 0, ring = 0, ring_n = 0;
+    const int x0 = std::max(0, int(cx - ro1) - 1), x1 = std::min(vw - 1, int(cx + ro1) + 1);
+    const int y0 = std::max(0, int(cy - ro1) - 1), y1 = std::min(vh - 1, int(cy + ro1) + 1);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        const double d = dist(x + 0.5 - cx, y + 0.5 - cy);
+        if (d > ro1 || (d > ri && d < ro0)) continue;
+        const bool of = (lut[rd.fine_key(x, y)] >> 8) == cls;
+        if (d <= ri)
+          ++in_n, in += of;
+        else
+          ++ring_n, ring += of;
+      }
+    if (in_n == 0 || ring_n == 0 || in < 0.9 * in_n || ring > 0.35 * ring_n) return false;
+    Blob b;
+    const int qx = std::clamp(int(std::floor(cx)), 0, vw - 1),
+              qy = std::clamp(int(std::floor(cy)), 0, vh - 1);
+    fill(rd, lut, qx, qy, cls, max_n, std::max(2, int(0.6 * r)), half, b, cx, cy, 1.05 * r + 0.5);
+    derive(b);
+    if (b.conf <= 0) return false;
+    out = b;
+    return true;
+  }
+
   // How well blob b fits marker k: size (against its learned area) x shape x colour.
   double conf(const Blob& b, std::size_t k) const {
     if (b.conf <= 0) return 0;
@@ -865,9 +933,24 @@ struct MarkerDetector::Impl {
         const int max_n = int(8 * kPi * r * r) + 64;
         fill(rd, lut, x, y, c, max_n, std::max(2, int(0.6 * r)), int(3 * class_radius(c)) + 4, b);
         derive(b);
-        if (b.oversize)
-          big[std::size_t(c)].push_back({b.x0, b.y0, b.x1, b.y1});
-        else if (b.n >= 3)
+        if (b.oversize) {
+          Aim* aim = nullptr;
+          for (Aim& a : aims)
+            if (a.cls == c && a.tries > 0 && dist(x + 0.5 - a.x, y + 0.5 - a.y) <= a.reach) {
+              aim = &a;
+              break;
+            }
+          if (!aim) {
+            big[std::size_t(c)].push_back({b.x0, b.y0, b.x1, b.y1});
+            continue;
+          }
+          // Near where a marker is expected: the region is not given up; its probes each try
+          // to cut the marker's disc out of it (a few per marker and frame).
+          --aim->tries;
+          add_speck(x, y);
+          Blob d;
+          if (carve(rd, lut, x, y, c, aim->r, d)) cands[std::size_t(c)].push_back(d);
+        } else if (b.n >= 3)
           cands[std::size_t(c)].push_back(b);
         else
           add_speck(x, y);
@@ -1085,6 +1168,11 @@ struct MarkerDetector::Impl {
     for (std::size_t k = 0; k < nm; ++k) {
       const Track& t = tracks[k];
       if (t.lost != 0) continue;
+      aims.push_back({int(class_of[k]), t.x + t.vx, t.y + t.vy, track_gate(k), radius_of(k), 8});
+    }
+    for (std::size_t k = 0; k < nm; ++k) {
+      const Track& t = tracks[k];
+      if (t.lost != 0) continue;
       const std::size_t c = class_of[k];
       std::fill(want.begin(), want.end(), 0);
       want[c] = 1;
@@ -1169,6 +1257,18 @@ struct MarkerDetector::Impl {
     for (std::size_t k = 0; k < nm; ++k)
       if (assigned[k] < 0) missing.push_back(k);
     if (!missing.empty()) {
+      // Where the missing markers are expected: where their bone neighbours put them, or where
+      // they were heading (see Aim).
+      for (std::size_t k : missing) {
+        const Track& t = tracks[k];
+        double gx, gy, gg;
+        if (geometric_prediction(k, gx, gy, gg))
+          aims.push_back({int(class_of[k]), gx, gy, gg, radius_of(k), 8});
+        else if (t.ever && t.lost < 8)
+          aims.push_back({int(class_of[k]), t.x + t.vx, t.y + t.vy,
+                          std::min(opt.search_radius + 2 * radius_of(k) * t.lost, 0.3 * diag),
+                          radius_of(k), 8});
+      }
       // A marker just lost, never seen, or hidden with no known reach: the whole frame. One
       // hidden for a while: within the figure's reach of the nearest marker found (where it can
       // reappear), and the whole frame every 8th frame.

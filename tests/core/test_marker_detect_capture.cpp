@@ -110,3 +110,29 @@ TEST(TrackCapture, ACameraBumpIsNotTheMarkersVelocity) {
     EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
   }
 }
+
+// DEV s07 (a19 a02 a01, seed 1073), every condition: the left shoulder passes in front of
+// clutter of its own colour (a striped curtain, a poster's edge); its blob ran into it, was
+// oversize and given up, and the marker was reported missing in 11 of frames 80-97 while fully
+// seen. Its disc is now cut out of the region.
+TEST(TrackCapture, AMarkerInFrontOfClutterOfItsColourIsCutOutOfIt) {
+  NEED_DATA();
+  const Replay r = replay(dev_take("s07-a19-a02-a01-seed1073", Conditions::all(), 98), 80);
+  const std::size_t k = *capture::layout().index_of("l_shoulder");
+  EXPECT_GE(r.visible[k], 15);
+  EXPECT_GE(r.found[k], r.visible[k] - 1) << "l_shoulder found at its place";
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+  EXPECT_EQ(r.score.hidden_reported, 0) << r.score.summary();
+}
+
+// DEV s01 (a09 a20 a14, seed 1014), every condition: the right wrist moves over a striped curtain
+// of its own colour; whatever probe hits it, the fill runs into the stripes. Without the disc cut
+// out of them the wrist was reported on the stripes (frames 82-87) or missing.
+TEST(TrackCapture, AMarkerOnStripesOfItsColourIsItsDiscNotTheStripes) {
+  NEED_DATA();
+  const Replay r = replay(dev_take("s01-a09-a20-a14-seed1014", Conditions::all(), 89), 80);
+  const std::size_t k = *capture::layout().index_of("r_wrist");
+  EXPECT_GE(r.visible[k], 8);
+  EXPECT_GE(r.found[k], r.visible[k] - 1) << "r_wrist found at its place";
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+}
