@@ -39,4 +39,17 @@ std::string error_of(F&& f) {
   return "(no error)";
 }
 
+// MSR Action3D's 2D skeletons, read from the data set beside the checkout (never copied into the
+// repository); tests that need them skip with the reason when they are absent.
+inline const std::string msr_action3d_dir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
+inline bool have_msr_action3d() {
+  return std::filesystem::exists(msr_action3d_dir + "/a10_s01_e01_skeleton.txt");
+}
+
 }  // namespace core_test
+
+// Skips a test of the capture benchmark's scenes when MSR Action3D is absent.
+#define NEED_CAPTURE_DATA()                                                                \
+  if (!core_test::have_msr_action3d())                                                     \
+  GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << core_test::msr_action3d_dir \
+               << " (the capture benchmark draws their motion)"

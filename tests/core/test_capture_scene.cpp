@@ -8,20 +8,14 @@
 
 #include "base/error.hpp"
 #include "core/capture_scene.hpp"
+#include "core_test_support.hpp"
 
 using namespace mimic;
 using namespace mimic::capture;
 
 namespace {
 
-const std::string kDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
-
-bool have_data() { return std::filesystem::exists(kDir + "/a10_s01_e01_skeleton.txt"); }
-
-#define NEED_DATA()                                                 \
-  if (!have_data())                                                 \
-  GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << kDir \
-               << " (the capture benchmark draws their motion)"
+const std::string& kDir = core_test::msr_action3d_dir;
 
 TakeSpec spec(const Conditions& c, std::size_t frames = 90) {
   TakeSpec s;
@@ -91,7 +85,7 @@ TEST(CaptureScene, ConditionNamesRoundTrip) {
 }
 
 TEST(CaptureScene, TruthIsWhereTheMarkersAreDrawn) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const Take take(spec(Conditions::parse("occlusion")), kDir);
   ASSERT_GT(take.frames(), 40u);
   cv::Mat bgr;
@@ -128,7 +122,7 @@ TEST(CaptureScene, TruthIsWhereTheMarkersAreDrawn) {
 }
 
 TEST(CaptureScene, ConditionsAreThere) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const Take take(spec(Conditions::all(), 0), kDir);
   int bumps = 0, drops = 0, big_moves = 0;
   double min_r = 1e9, max_r = 0;
@@ -159,7 +153,7 @@ TEST(CaptureScene, ConditionsAreThere) {
 }
 
 TEST(CaptureScene, ReproducibleInAnyOrder) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const Take a(spec(Conditions::all(), 20), kDir), b(spec(Conditions::all(), 20), kDir);
   cv::Mat x, y, z;
   a.render(7, x);
@@ -185,7 +179,7 @@ TEST(CaptureScene, MissingDataIsNamed) {
 }
 
 TEST(CaptureScene, BenchmarkSplitsKeepSubjectsApart) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const auto dev = benchmark_takes(kDir, Split::Development, 2, Conditions::all());
   const auto held = benchmark_takes(kDir, Split::HeldOut, 2, Conditions::all());
   ASSERT_EQ(dev.size(), 10u);

@@ -12,20 +12,14 @@
 #include "core/capture_scene.hpp"
 #include "core/capture_score.hpp"
 #include "core/marker_detect.hpp"
+#include "core_test_support.hpp"
 
 using namespace mimic;
 using namespace mimic::capture;
 
 namespace {
 
-const std::string kDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
-
-bool have_data() { return std::filesystem::exists(kDir + "/a10_s01_e01_skeleton.txt"); }
-
-#define NEED_DATA()                                                 \
-  if (!have_data())                                                 \
-  GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << kDir \
-               << " (the capture benchmark draws their motion)"
+const std::string& kDir = core_test::msr_action3d_dir;
 
 // A development take by name (bench_capture --split dev --per-subject 6 lists them).
 TakeSpec dev_take(const std::string& name, const Conditions& c, std::size_t frames) {
@@ -97,7 +91,7 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
 // colour, 40 px apart, the bump along the line between them) were predicted 30 px off, each
 // nearer the other's blob: they swapped and stayed swapped for the rest of the take (316 swaps).
 TEST(TrackCapture, ACameraBumpIsNotTheMarkersVelocity) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const TakeSpec spec = dev_take("s05-a01-a18-a13-seed1055", Conditions::all(), 62);
   const Take probe(spec, kDir);
   ASSERT_TRUE(probe.truth(46).bump) << "the take's bump moved";
@@ -116,7 +110,7 @@ TEST(TrackCapture, ACameraBumpIsNotTheMarkersVelocity) {
 // oversize and given up, and the marker was reported missing in 11 of frames 80-97 while fully
 // seen. Its disc is now cut out of the region.
 TEST(TrackCapture, AMarkerInFrontOfClutterOfItsColourIsCutOutOfIt) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const Replay r = replay(dev_take("s07-a19-a02-a01-seed1073", Conditions::all(), 98), 80);
   const std::size_t k = *capture::layout().index_of("l_shoulder");
   EXPECT_GE(r.visible[k], 15);
@@ -129,7 +123,7 @@ TEST(TrackCapture, AMarkerInFrontOfClutterOfItsColourIsCutOutOfIt) {
 // of its own colour; whatever probe hits it, the fill runs into the stripes. Without the disc cut
 // out of them the wrist was reported on the stripes (frames 82-87) or missing.
 TEST(TrackCapture, AMarkerOnStripesOfItsColourIsItsDiscNotTheStripes) {
-  NEED_DATA();
+  NEED_CAPTURE_DATA();
   const Replay r = replay(dev_take("s01-a09-a20-a14-seed1014", Conditions::all(), 89), 80);
   const std::size_t k = *capture::layout().index_of("r_wrist");
   EXPECT_GE(r.visible[k], 8);
