@@ -686,6 +686,9 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
           sub[k][j] = v;
           free_best[k] = std::min(free_best[k], v);
         }
+        // child_best[k][i]: the best of k's subtree with k's parent on track i (a root has none,
+        // and its bone to the parent would index the rest directions with `none`).
+        if (parent[k] == none) continue;
         for (std::size_t i = 0; i < m; ++i) {
           double v = kBoneMiss + sub_miss[k];
           for (std::size_t j = 0; j < m; ++j)
