@@ -814,6 +814,84 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       }
       best_assign = keep, best_cost = keep_cost;
     }
+    // Which end of a limb goes with which: the limb drawn between them. Each end of a chain (a
+    // wrist, an ankle: a twin joined only to its parent, itself a twin) is checked against its
+    // twin: on the figure, the line from the parent's marker to its own end marker runs along
+    // the limb (a forearm, a shin), whose colour is that next to both markers all the way, while
+    // the line to the other end crosses whatever lies between the limbs. So a figure standing
+    // with its shins crossed (DEV s03: its left ankle beside the right knee through the whole
+    // clip) is named by its shins, where the bones, the side and the rest pose all say the
+    // crossed ends are the other way round. The upper limbs are not checked: an upper arm lies
+    // along the torso, of the shirt's colour, so the line says nothing there.
+    if (!twins.empty()) {
+      std::vector<std::size_t> at;  // the frames looked at, up to about 12 spread over the clip
+      for (std::size_t t = 0; t < T; t += std::max<std::size_t>(1, T / 12)) at.push_back(t);
+      std::vector<cv::Mat> smooth(at.size());
+      for (std::size_t f = 0; f < at.size(); ++f) cv::blur(frames[at[f]], smooth[f], {3, 3});
+      // The fraction of the line from track i's blob to track j's (outside both discs) whose
+      // colour is within kLimbColour of the colour next to one of the two blobs on the line,
+      // in frame f; negative when the line is too short or leaves the image.
+      constexpr int kLimbColour = 40;  // sum of the three 8-bit channels' differences
+      auto along = [&](std::size_t f, std::size_t i, std::size_t j) -> double {
+        const Obs &a = tracks[idx[i]].obs[at[f]], &b = tracks[idx[j]].obs[at[f]];
+        if (!a.seen || !b.seen) return -1;
+        const cv::Point2d p(a.b.x, a.b.y), q(b.b.x, b.b.y);
+        const double len = std::hypot(q.x - p.x, q.y - p.y), ra = 1.6 * a.b.r, rb = 1.6 * b.b.r;
+        if (len < ra + rb + 2) return -1;
+        const cv::Point2d u = (q - p) / len;
+        const cv::Mat& img = smooth[f];
+        auto colour = [&](cv::Point2d s, cv::Vec3b& c) {
+          const int x = int(std::floor(s.x)), y = int(std::floor(s.y));
+          if (x < 0 || y < 0 || x >= img.cols || y >= img.rows) return false;
+          c = img.at<cv::Vec3b>(y, x);
+          return true;
+        };
+        auto near = [](const cv::Vec3b& c, const cv::Vec3b& e) {
+          return std::abs(int(c[0]) - int(e[0])) + std::abs(int(c[1]) - int(e[1])) +
+                     std::abs(int(c[2]) - int(e[2])) <
+                 kLimbColour;
+        };
+        cv::Vec3b ca, cb, c;
+        if (!colour(p + ra * u, ca) || !colour(q - rb * u, cb)) return -1;
+        int k = 0, total = 0;
+        for (double s = ra; s <= len - rb; s += 1) {
+          if (!colour(p + s * u, c)) return -1;
+          ++total, k += near(c, ca) || near(c, cb);
+        }
+        return double(k) / double(total);
+      };
+      // Over the frames where all four are seen: the mean of the two lines kept, and swapped.
+      auto pairing = [&](std::size_t pl, std::size_t pr, std::size_t cl, std::size_t cr) {
+        double kept = 0, swapped = 0;
+        int k = 0;
+        for (std::size_t f = 0; f < at.size(); ++f) {
+          const double a = along(f, pl, cl), b = along(f, pr, cr), c = along(f, pl, cr),
+                       d = along(f, pr, cl);
+          if (a < 0 || b < 0 || c < 0 || d < 0) continue;
+          kept += a + b, swapped += c + d, ++k;
+        }
+        return k < 3 ? 0.0 : (swapped - kept) / (2 * k);
+      };
+      // Swapped only when the limbs say so clearly (kLimbSwap of the line; chosen on the
+      // development takes: a right naming's lines beat the swapped ones' by 0.1 and more).
+      constexpr double kLimbSwap = 0.3;
+      auto twin_of = [&](std::size_t a) -> std::optional<std::pair<std::size_t, std::size_t>> {
+        for (const auto& tw : twins)
+          if (tw.first == a || tw.second == a) return tw;
+        return std::nullopt;
+      };
+      for (const auto& [cl, cr] : twins) {
+        if (adj[cl].size() != 1 || adj[cr].size() != 1) continue;
+        const std::size_t pl = adj[cl][0], pr = adj[cr][0];
+        const auto tw = twin_of(pl);
+        if (!tw || tw->first != pl || tw->second != pr) continue;
+        const int jl = best_assign[pl], jr = best_assign[pr], il = best_assign[cl],
+                  ir = best_assign[cr];
+        if (jl < 0 || jr < 0 || il < 0 || ir < 0) continue;
+        if (pairing(std::size_t(jl), std::size_t(jr), std::size_t(il), std::size_t(ir)) > kLimbSwap)
+          std::swap(best_assign[cl], best_assign[cr]);
+      }
+    }
     out.cost = best_cost;
     std::vector<int> new_index(n, -1);
     for (std::size_t k = 0; k < n; ++k) {

@@ -309,8 +309,7 @@ TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
 // that is not round, so neither was followed (now: the blob's saturated cores); (s09) the neck and
 // a shoulder were named the other way round (now: a marker of neither side joined to two twins
 // lies between them). Their clips are still (the figure hardly moves in the first 60 frames), so
-// the bones' rigidity tells little; s03's ankles, crossed in those frames (the left ankle at the
-// right knee's side), stay wrong and are not checked here.
+// the bones' rigidity tells little. (s03's ankles, crossed in those frames: the next test.)
 TEST(TrackRegister, CaptureTakesHeadNeckAndShouldersNamedRight) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
@@ -348,6 +347,40 @@ TEST(TrackRegister, AStillCaptureTakeIsNamedRightByTheRestPose) {
   EXPECT_TRUE(r.reg.missing.empty());
   EXPECT_EQ(named_right(r.reg, capture::layout(), r.truth), int(capture::kMarkerCount)) << r.take;
   EXPECT_EQ(r.reg.profile.layout(), capture::layout());
+}
+
+// A figure standing with its shins crossed: DEV s03 (MSR subject 3, "two hand wave") has its left
+// ankle beside the right knee and its right ankle beside the left knee through the whole clip (the
+// shins drawn crossing). The bones' lengths, the side each marker is on and the rest pose all put
+// the ankles the other way round; the shins between the knees and the ankles do not. Named as the
+// benchmark's truth names them, also with the body hiding markers and camera noise.
+TEST(TrackRegister, CrossedShinsAreNamedByTheLimbsBetweenTheMarkers) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const Layout& l = capture::layout();
+  const std::size_t la = *l.index_of("l_ankle"), ra = *l.index_of("r_ankle"),
+                    lk = *l.index_of("l_knee"), rk = *l.index_of("r_knee");
+  for (const char* cond : {"none", "occlusion+noise"}) {
+    const Registered r = register_dev_take(dir, 1, cond);
+    // The premise: crossed in every frame the four are seen (facing the camera, the left knee at
+    // larger x than the right one, the left ankle at smaller x than the right one).
+    for (const Frame& f : r.truth) {
+      const auto& m = f.markers;
+      if (!m[la].visible || !m[ra].visible || !m[lk].visible || !m[rk].visible) continue;
+      ASSERT_GT(m[lk].p[0], m[rk].p[0]) << r.take;
+      ASSERT_LT(m[la].p[0], m[ra].p[0]) << r.take;
+    }
+    EXPECT_EQ(named_right(r.reg, l, r.truth), int(capture::kMarkerCount)) << r.take << " " << cond;
+    for (const char* name : {"l_ankle", "r_ankle"}) {
+      const auto it = std::find_if(r.reg.kept.begin(), r.reg.kept.end(),
+                                   [&](std::size_t k) { return r.reg.tracks[k].name == name; });
+      ASSERT_NE(it, r.reg.kept.end()) << r.take << ": " << name << " not kept";
+      const ClipTrack& t = r.reg.tracks[*it];
+      const Marker& m = r.truth[t.first].markers[*l.index_of(name)];
+      EXPECT_LT(std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]), 3)
+          << r.take << " " << cond << ": " << name;
+    }
+  }
 }
 
 // The humanoid figure with its rest pose (what `--layout humanoid` uses: standing, limbs
