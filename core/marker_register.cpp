@@ -872,8 +872,10 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         }
         return k < 3 ? 0.0 : (swapped - kept) / (2 * k);
       };
-      // Swapped only when the limbs say so clearly (kLimbSwap of the line; chosen on the
-      // development takes: a right naming's lines beat the swapped ones' by 0.1 and more).
+      // Swapped only when the limbs say so clearly, by kLimbSwap of the line (chosen on the
+      // development takes: on the 30 of `bench_capture --split dev --per-subject 6`, without and
+      // with every condition, the lines of the true naming were never beaten by the swapped
+      // ones'; DEV s03's crossed shins beat the uncrossed naming by 0.76).
       constexpr double kLimbSwap = 0.3;
       auto twin_of = [&](std::size_t a) -> std::optional<std::pair<std::size_t, std::size_t>> {
         for (const auto& tw : twins)

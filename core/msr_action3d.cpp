@@ -273,4 +273,40 @@ SkeletonFile read_skeleton_file(const std::string& path, int dims) {
   return parse_skeleton(read_file(path, kMsrSkeletonFileKind), path, parse_file_name(path), dims);
 }
 
+void RestPoseFinder::add(const MarkerFile& file) {
+  if (file.header.layout.names() != layout(file.header.layout.dims()).names()) return;
+  constexpr std::size_t kHipCentre = 6, kLFoot = 17, kRFoot = 18, kHead = 19;
+  for (const Frame& f : file.frames) {
+    if (f.markers.size() != kJoints ||
+        !std::all_of(f.markers.begin(), f.markers.end(), [](const Marker& m) {
+          return m.visible && std::isfinite(m.p[0]) && std::isfinite(m.p[1]);
+        }))
+      continue;
+    const double foot = std::max(f.markers[kLFoot].p[1], f.markers[kRFoot].p[1]);
+    const double height = foot - f.markers[kHead].p[1];
+    if (!(height > 0)) return;
+    const double cx = f.markers[kHipCentre].p[0];
+    std::array<std::array<double, 2>, kJoints> pose{};
+    for (std::size_t k = 0; k < kJoints; ++k)
+      pose[k] = {-(f.markers[k].p[0] - cx) / height, (f.markers[k].p[1] - foot) / height};
+    poses_.push_back(pose);
+    return;
+  }
+}
+
+RestPose RestPoseFinder::pose() const {
+  if (poses_.empty()) return {};
+  RestPose rest(kJoints);
+  std::vector<double> v(poses_.size());
+  for (std::size_t k = 0; k < kJoints; ++k)
+    for (std::size_t e = 0; e < 2; ++e) {
+      for (std::size_t i = 0; i < poses_.size(); ++i) v[i] = poses_[i][k][e];
+      const auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
+      std::nth_element(v.begin(), mid, v.end());
+      // Three decimals: a thousandth of the figure's height is finer than the dataset's pixels.
+      rest[k][e] = std::round(*mid * 1000) / 1000 + 0.0;
+    }
+  return rest;
+}
+
 }  // namespace mimic::msr

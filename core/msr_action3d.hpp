@@ -23,6 +23,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/layout_file.hpp"
 #include "core/marker_csv.hpp"
 #include "core/markers.hpp"
 
@@ -105,5 +106,25 @@ SkeletonFile parse_skeleton(std::string_view text, const std::string& source,
                             const std::optional<SequenceId>& id, int dims = 2);
 // Reads a file; the id comes from its name when it follows the dataset's naming.
 SkeletonFile read_skeleton_file(const std::string& path, int dims = 2);
+
+// The figure standing at rest as the dataset's own skeletons show it, for the imported layout
+// file's rest pose (core/layout_file.hpp): per sequence its first frame with every joint tracked,
+// turned into a camera's view (x = -u: the dataset's images are mirrored, the subject's right at
+// larger u; the rest pose has the figure's left at larger x), put with the hip centre at x = 0
+// and the lower foot at y = 0, in units of the height from the lower foot to the head joint; per
+// joint the median over the sequences added. The subjects start their actions standing with
+// their arms down, so the first frames are that rest.
+class RestPoseFinder {
+ public:
+  // A sequence of the 20-joint layout (dims 2 or 3; u, v used). A sequence without a frame of
+  // every joint tracked, or whose head is not above its feet there, adds nothing.
+  void add(const MarkerFile& file);
+  std::size_t sequences() const { return poses_.size(); }
+  // Empty when nothing was added.
+  RestPose pose() const;
+
+ private:
+  std::vector<std::array<std::array<double, 2>, kJoints>> poses_;
+};
 
 }  // namespace mimic::msr

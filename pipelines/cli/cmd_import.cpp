@@ -41,15 +41,7 @@ void run_import_msr(const ImportOptions& o) {
   const std::string layout_path = (fs::path(o.out) / kLayoutFileName).string();
   // Every output is written atomically, with one disk sync for the lot (commit() below).
   AtomicFileBatch batch;
-  batch.add(
-      layout_path,
-      "# MSR Action3D skeleton, 20 joints in file order, named by the subject's body side;\n"
-      "# bones from the dataset's drawskt.m. Coordinates: u (pixel column), v (pixel row, down)" +
-          std::string(o.depth ? ", d (depth, about z_mm/4)" : "") +
-          " in the 320x240 depth image.\n"
-          "# Data: W. Li, Z. Zhang, Z. Liu, \"Action Recognition Based on A Bag of 3D Points\",\n"
-          "# CVPR Workshop on Human Communicative Behavior Analysis, 2010.\n" +
-          layout_yaml(layout));
+  msr::RestPoseFinder rest;
 
   nlohmann::json seqs = nlohmann::json::array();
   nlohmann::json errors = nlohmann::json::array();
@@ -69,6 +61,7 @@ void run_import_msr(const ImportOptions& o) {
       errors.push_back(err.what());
       continue;
     }
+    rest.add(s.file);
     s.file.header.meta.emplace_back("cvpr12_list", e.in_cvpr12_list ? "yes" : "no");
     s.file.header.meta.emplace_back("layout_file", kLayoutFileName);
     const std::string out_path = (fs::path(o.out) / (stem + ".csv")).string();
@@ -91,6 +84,24 @@ void run_import_msr(const ImportOptions& o) {
                     {"out_of_frame", s.stats.out_of_frame},
                     {"all_zero", s.stats.all_zero}});
   }
+  // The layout, with the figure at rest as the sequences' first frames show it.
+  const RestPose rest_pose = rest.pose();
+  batch.add(
+      layout_path,
+      "# MSR Action3D skeleton, 20 joints in file order, named by the subject's body side;\n"
+      "# bones from the dataset's drawskt.m. Coordinates: u (pixel column), v (pixel row, down)" +
+          std::string(o.depth ? ", d (depth, about z_mm/4)" : "") +
+          " in the 320x240 depth image.\n" +
+          (rest_pose.empty()
+               ? std::string()
+               : "# rest: the figure standing at rest facing the camera (its left at larger x, so\n"
+                 "# u mirrored), hip centre at x 0, lower foot at y 0, y down, in units of the\n"
+                 "# height from the foot to the head joint; per joint the median over the first\n"
+                 "# fully tracked frame of " +
+                     std::to_string(rest.sequences()) + " sequences.\n") +
+          "# Data: W. Li, Z. Zhang, Z. Liu, \"Action Recognition Based on A Bag of 3D Points\",\n"
+          "# CVPR Workshop on Human Communicative Behavior Analysis, 2010.\n" +
+          layout_yaml(layout, rest_pose));
   progress.update(entries.size(), "syncing to disk");
   batch.commit();
   progress.finish();
@@ -111,12 +122,17 @@ void run_import_msr(const ImportOptions& o) {
   if (all_zero.empty()) std::cout << " none";
   for (const std::string& z : all_zero) std::cout << " " << z;
   std::cout << "\n  layout: " << layout_path << " (" << layout.size() << " joints, "
-            << layout.bones().size() << " bones, " << dims << "D)\n";
+            << layout.bones().size() << " bones, " << dims << "D, "
+            << (rest_pose.empty()
+                    ? std::string("no rest pose: no fully tracked standing frame")
+                    : "rest pose from " + std::to_string(rest.sequences()) + " sequences")
+            << ")\n";
 
   if (!o.json.empty()) {
     nlohmann::json j = {{"dataset_dir", o.dir},
                         {"output_dir", o.out},
                         {"layout_file", layout_path},
+                        {"rest_pose_sequences", rest.sequences()},
                         {"dims", dims},
                         {"fps", msr::kFps},
                         {"input_files", entries.size()},

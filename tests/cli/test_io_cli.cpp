@@ -128,6 +128,11 @@ TEST(IoCli, ImportRefusesBadInputCleanly) {
   EXPECT_EQ(m.frames.size(), 2u);
   EXPECT_EQ(m.frames[0].label, "high_arm_wave");
   EXPECT_FALSE(fs::exists(d / "out" / "a02_s01_e01.csv"));
+  // Its joints all at one point: no rest pose can be made, and the layout has none.
+  EXPECT_NE(r.out.find("2D, no rest pose: no fully tracked standing frame)"), std::string::npos)
+      << r.out;
+  EXPECT_TRUE(
+      read_layout_with_rest((d / "out" / "msr-action3d.layout.yaml").string()).rest.empty());
   fs::remove_all(d);
 }
 
@@ -162,8 +167,20 @@ TEST(IoCli, ImportWholeMsrAction3d) {
   EXPECT_EQ(j["all_zero"], nlohmann::json::array({"a13_s09_e02"}));
   ASSERT_EQ(j["sequences"].size(), 567u);
 
-  const Layout layout = read_layout_file((out / "msr-action3d.layout.yaml").string());
+  // The layout carries the figure at rest (core/msr_action3d.hpp, RestPoseFinder: the sequences'
+  // first fully tracked frames), so `markers suggest --layout` names by it; facing the camera, the
+  // subject's left at larger x.
+  const LayoutFile lf = read_layout_with_rest((out / "msr-action3d.layout.yaml").string());
+  const Layout& layout = lf.layout;
   EXPECT_EQ(layout.size(), 20u);
+  ASSERT_EQ(lf.rest.size(), 20u);
+  EXPECT_GT(lf.rest[*layout.index_of("l_shoulder")][0], lf.rest[*layout.index_of("r_shoulder")][0]);
+  EXPECT_LT(lf.rest[*layout.index_of("head")][1], lf.rest[*layout.index_of("l_knee")][1]);
+  EXPECT_GE(j["rest_pose_sequences"].get<int>(), 500);
+  EXPECT_NE(r.out.find("  layout: " + (out / "msr-action3d.layout.yaml").string() +
+                       " (20 joints, 19 bones, 2D, rest pose from "),
+            std::string::npos)
+      << r.out;
   std::size_t files = 0, frames = 0, missing = 0;
   std::vector<std::string> csvs;
   for (const auto& e : fs::directory_iterator(out)) {

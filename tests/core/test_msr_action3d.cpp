@@ -190,3 +190,75 @@ TEST(IoMsr, RealDataset) {
   EXPECT_EQ(subjects.size(), 9u);
   EXPECT_THROW(msr::list_dataset(kDataDir + "/no-such-folder"), Error);
 }
+
+// The imported layout's rest pose (mimic import msr-action3d): per sequence its first frame with
+// every joint tracked, mirrored to a camera's view, hip centre at x 0, lower foot at y 0, in units
+// of the foot-to-head height; the median over the sequences.
+TEST(IoMsr, RestPoseFromTheFirstFullyTrackedFrames) {
+  // Joint k < 19 at u = 100 + shift + size * (k % 3), v = 50 + size * k; the head (19) at
+  // v = 50 - size. So the hip centre (6) is at u = 100 + shift, the lower foot is r_foot (18),
+  // the height 19 size.
+  auto sequence = [](double shift, double size) {
+    MarkerFile f;
+    f.header.layout = msr::layout();
+    Frame partial(msr::kJoints);  // a joint untracked: skipped
+    for (std::size_t k = 1; k < msr::kJoints; ++k) partial.markers[k] = Marker::at(1, 1);
+    f.frames.push_back(partial);
+    Frame full(msr::kJoints);
+    for (std::size_t k = 0; k < msr::kJoints; ++k)
+      full.markers[k] = Marker::at(100 + shift + size * double(k % 3),
+                                   k == 19 ? 50 - size : 50 + size * double(k));
+    f.frames.push_back(full);
+    return f;
+  };
+  msr::RestPoseFinder finder;
+  EXPECT_TRUE(finder.pose().empty());
+  MarkerFile no_height = sequence(0, 1);
+  for (Marker& m : no_height.frames[1].markers) m.p[1] = 7;  // head at the feet's level
+  finder.add(no_height);
+  MarkerFile other;  // another layout: nothing
+  other.header.layout = Layout({"a", "b"}, 2, {});
+  other.frames.push_back(Frame(2));
+  other.frames[0].markers = {Marker::at(0, 0), Marker::at(0, 9)};
+  finder.add(other);
+  EXPECT_EQ(finder.sequences(), 0u);
+  for (double shift : {0.0, 30.0, -12.5}) finder.add(sequence(shift, 2));
+  finder.add(sequence(5, 4));  // a figure twice the size: the same pose
+  ASSERT_EQ(finder.sequences(), 4u);
+  const RestPose rest = finder.pose();
+  ASSERT_EQ(rest.size(), msr::kJoints);
+  for (std::size_t k = 0; k < msr::kJoints; ++k) {
+    // Mirrored: larger u is smaller x.
+    EXPECT_NEAR(rest[k][0], -double(k % 3) / 19, 5e-4) << k;
+    EXPECT_NEAR(rest[k][1], k == 19 ? -1.0 : (double(k) - 18) / 19, 5e-4) << k;
+  }
+}
+
+// The real dataset's rest pose against the world: the subject's left at larger x (facing the
+// camera; the dataset's right at larger u, its images mirrored), and the joints' heights above
+// the foot as the usual anthropometric fractions of the standing height give them (D. A. Winter,
+// "Biomechanics and Motor Control of Human Movement", after Drillis and Contini: shoulder 0.818,
+// elbow 0.630, wrist 0.485, knee 0.285), as ratios to the shoulder's height.
+TEST(IoMsr, RealDatasetRestPoseIsAStandingFigureFacingTheCamera) {
+  if (!std::filesystem::exists(kDataDir + "/README.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found at " << kDataDir;
+  msr::RestPoseFinder finder;
+  for (const msr::DatasetEntry& e : msr::list_dataset(kDataDir))
+    finder.add(msr::read_skeleton_file(e.path).file);
+  EXPECT_GE(finder.sequences(), 500u);
+  const RestPose rest = finder.pose();
+  ASSERT_EQ(rest.size(), msr::kJoints);
+  const Layout& l = msr::layout();
+  auto at = [&](const char* name) { return rest[*l.index_of(name)]; };
+  for (const char* part : {"shoulder", "hip", "elbow", "wrist", "hand", "knee", "ankle", "foot"})
+    EXPECT_GT(at(("l_" + std::string(part)).c_str())[0], at(("r_" + std::string(part)).c_str())[0])
+        << part;
+  EXPECT_DOUBLE_EQ(at("head")[1], -1);
+  const double shoulder = -0.5 * (at("l_shoulder")[1] + at("r_shoulder")[1]);
+  for (const auto& [part, winter] :
+       {std::pair{"elbow", 0.630}, std::pair{"wrist", 0.485}, std::pair{"knee", 0.285}}) {
+    const double h = -0.5 * (at(("l_" + std::string(part)).c_str())[1] +
+                             at(("r_" + std::string(part)).c_str())[1]);
+    EXPECT_NEAR(h / shoulder, winter / 0.818, 0.05) << part;
+  }
+}
