@@ -160,6 +160,30 @@ class Server(unittest.TestCase):
         self.assertEqual(status, 200, j)
         self.assertEqual(s.state()["layout"]["names"], ["shoulder", "elbow", "wrist"])
         self.assertEqual(s.state()["layout"]["bones"], [["shoulder", "elbow"], ["elbow", "wrist"]])
+        # A layout with a rest pose (what `markers suggest` names by; the page names by hand, so
+        # it uses the names and bones): loaded, and the file is left as it was (the studio reads
+        # layouts and never writes one, so nothing of a user's layout is lost).
+        rest_text = ("dims: 2\nmarkers: [shoulder, elbow, wrist]\n"
+                     "bones: [[shoulder, elbow], [elbow, wrist]]\n"
+                     "rest:\n  shoulder: [0, -0.8]\n  elbow: [0, -0.6]\n  wrist: [0, -0.45]\n")
+        with open(os.path.join(self.dir, "rest.layout.yaml"), "w") as f:
+            f.write(rest_text)
+        status, j = s.request("GET", "/api/load?kind=layout&path=rest.layout.yaml")
+        self.assertEqual(status, 200, j)
+        self.assertEqual(s.state()["layout"]["names"], ["shoulder", "elbow", "wrist"])
+        with open(os.path.join(self.dir, "rest.layout.yaml")) as f:
+            self.assertEqual(f.read(), rest_text)
+        status, j = s.request("POST", "/api/save", {"kind": "layout", "path": "rest.layout.yaml",
+                                                    "data": {}, "overwrite": True})
+        self.assertEqual(status, 400, j)
+        with open(os.path.join(self.dir, "rest.layout.yaml")) as f:
+            self.assertEqual(f.read(), rest_text)
+        # A damaged rest pose is refused naming its line, as markers suggest refuses it.
+        with open(os.path.join(self.dir, "badrest.layout.yaml"), "w") as f:
+            f.write(rest_text.replace("elbow: [0, -0.6]", "elbow: [0]"))
+        status, j = s.request("GET", "/api/load?kind=layout&path=badrest.layout.yaml")
+        self.assertEqual(status, 422, j)
+        self.assertIn("badrest.layout.yaml:6", j["error"])
         with open(os.path.join(self.dir, "bad.layout.yaml"), "w") as f:
             f.write("dims: 2\nmarkers: [a, b]\nbones: [[a, c]]\n")
         status, j = s.request("GET", "/api/load?kind=layout&path=bad.layout.yaml")
