@@ -18,6 +18,9 @@ namespace mimic {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// A track's colour and size come from its blobs at most this much less saturated than its most
+// saturated one.
+constexpr double kTrackSaturation = 0.15;
 
 double wrap360(double h) {
   h = std::fmod(h, 360.0);
@@ -403,24 +406,33 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     ClipTrack c;
     c.presence = double(tr.count) / double(T);
     if (c.presence < o.min_presence) continue;
-    std::vector<double> xs, ys, ss, vs, rs;
-    double cs = 0, sn = 0;
+    std::vector<double> xs, ys, ss;
     bool first = true;
     for (std::size_t t = 0; t < T; ++t) {
       const Obs& ob = tr.obs[t];
       if (!ob.seen) continue;
       if (first) c.first = t, c.x0 = ob.b.x, c.y0 = ob.b.y, first = false;
-      xs.push_back(ob.sx), ys.push_back(ob.sy);
-      ss.push_back(ob.b.sat), vs.push_back(ob.b.val), rs.push_back(ob.b.r);
-      const double a = ob.b.hue * std::numbers::pi / 180;
-      cs += std::cos(a), sn += std::sin(a);
+      xs.push_back(ob.sx), ys.push_back(ob.sy), ss.push_back(ob.b.sat);
     }
     const double mx = median(xs), my = median(ys);
     std::vector<double> dev;
     for (std::size_t k = 0; k < xs.size(); ++k) dev.push_back(std::hypot(xs[k] - mx, ys[k] - my));
     c.motion = quantile(dev, 0.9);
+    // Its colour and size from the frames it is seen at its most saturated: a marker's blob that
+    // took in something of a near hue and less saturated beside it (the hand by a wrist: DEV s03's
+    // two-hand wave, where the wrist's blob was mostly skin, hue 36 degrees for the marker's 46,
+    // in 39 of the 44 frames it was seen in) is the marker in the others.
+    const double s_top = *std::max_element(ss.begin(), ss.end()) - kTrackSaturation;
+    std::vector<double> ts, vs, rs;
+    double cs = 0, sn = 0;
+    for (const Obs& ob : tr.obs) {
+      if (!ob.seen || ob.b.sat < s_top) continue;
+      ts.push_back(ob.b.sat), vs.push_back(ob.b.val), rs.push_back(ob.b.r);
+      const double a = ob.b.hue * std::numbers::pi / 180;
+      cs += std::cos(a), sn += std::sin(a);
+    }
     c.hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
-    c.saturation = median(ss), c.value = median(vs), c.radius = median(rs);
+    c.saturation = median(ts), c.value = median(vs), c.radius = median(rs);
     c.pale = tr.obs[c.first].b.pale;
     out.tracks.push_back(c);
     idx.push_back(i);

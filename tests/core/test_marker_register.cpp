@@ -288,7 +288,10 @@ TEST(TrackRegister, CameraShiftFollowsShakeAndBumps) {
         std::hypot(truth[8].camera_x - truth[7].camera_x, truth[8].camera_y - truth[7].camera_y),
         50)
         << cond;
-    const Registration reg = register_markers(clip, &capture::layout(), 0);
+    // The shift is found before any naming and depends on the figure's marker count only (more
+    // still blobs than the figure has markers), so the count of the suit's markers gives the
+    // shift a layout gives, without the naming's search (most of the time with the layout).
+    const Registration reg = register_markers(clip, nullptr, capture::kMarkerCount);
     ASSERT_EQ(reg.camera.size(), clip.size());
     double sum = 0, worst = 0;
     for (std::size_t i = 0; i < clip.size(); ++i) {
@@ -411,10 +414,9 @@ TEST(TrackRegister, HumanoidClipIsNamedWithItsRestPoseAlsoMirrored) {
 // its first frames, the wrists (hues 46 and 58 degrees) meeting. Each keeps its own blobs through
 // the clip, so each gets a window around its own colour (when the wrists were followed as one,
 // both windows sat between the two hues and markertrack missed both wrists in every frame).
-TEST(TrackRegister, NearHuesPassingEachOtherKeepTheirOwnWindows) {
-  const std::string dir = msr_dir();
-  if (dir.empty()) GTEST_SKIP() << kNoMsr;
-  const Registered r = register_dev_take(dir, 3, "none");
+namespace {
+// Every marker named right, and its window holds the suit's true hue.
+void expect_named_right_with_true_hues(const Registered& r) {
   const Layout& l = capture::layout();
   EXPECT_EQ(named_right(r.reg, l, r.truth), int(capture::kMarkerCount)) << r.take;
   for (const auto& m : r.reg.profile.markers) {
@@ -425,4 +427,22 @@ TEST(TrackRegister, NearHuesPassingEachOtherKeepTheirOwnWindows) {
         << r.take << ": " << m.name << " true hue " << c.hue << ", window " << m.hsv.h_lo << ".."
         << m.hsv.h_hi;
   }
+}
+}  // namespace
+
+TEST(TrackRegister, NearHuesPassingEachOtherKeepTheirOwnWindows) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  expect_named_right_with_true_hues(register_dev_take(dir, 3, "none"));
+}
+
+// A marker beside something of a near hue and less saturated: DEV s03 waves both hands, and the
+// left wrist's blob (46 degrees, saturation 0.9) takes in the hand's skin (36 degrees, 0.48, just
+// above the saturated threshold) in 39 of the 44 frames it is seen in. Its colour comes from the
+// frames it is seen at its most saturated, so its window holds the marker's hue (it was a window
+// around 37 degrees that missed the marker in every frame: 92 % of the take's markers found).
+TEST(TrackRegister, AWristBesideItsHandKeepsTheMarkersColour) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  expect_named_right_with_true_hues(register_dev_take(dir, 1, "none"));
 }
