@@ -21,6 +21,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // A track's colour and size come from its blobs at most this much less saturated than its most
 // saturated one.
 constexpr double kTrackSaturation = 0.15;
+// Following blobs: px a degree of hue from a track's colour counts as.
+constexpr double kHueCost = 1.0;
 
 double wrap360(double h) {
   h = std::fmod(h, 360.0);
@@ -280,6 +282,8 @@ struct Track {
   std::vector<Obs> obs;  // one per frame
   std::size_t last = 0, count = 0;
   double vx = 0, vy = 0;  // stabilised velocity, px/frame
+  double hc = 0, hs = 0;  // sums of its blobs' hues' cosines and sines
+  double hue() const { return std::atan2(hs, hc) * 180 / std::numbers::pi; }
 };
 
 // "l_elbow" -> {+1, "elbow"}, "right_hand" -> {-1, "hand"}, "hip" -> {0, "hip"}.
@@ -360,7 +364,10 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         // golf swing were followed as one, so both got the mean hue and windows that missed them).
         if (std::abs(hue_diff(b.hue, l.b.hue)) > (b.pale ? 30 : 8)) continue;
         const double d = std::hypot(b.x - cam[t].x - px, b.y - cam[t].y - py);
-        if (d <= gate) pairs.push_back({d, i, j});
+        // Closest first, a degree of hue away from the track's own colour counting as a pixel:
+        // where two markers of near hues are together (DEV s07's wrists on a golf club, 12
+        // degrees apart, under camera noise) the blobs go to the tracks of their colour.
+        if (d <= gate) pairs.push_back({d + kHueCost * std::abs(hue_diff(b.hue, tr.hue())), i, j});
       }
     }
     std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
@@ -368,6 +375,8 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     auto put = [&](Track& tr, const Blob& b) {
       Obs& ob = tr.obs[t];
       ob.seen = true, ob.b = b, ob.sx = b.x - cam[t].x, ob.sy = b.y - cam[t].y;
+      tr.hc += std::cos(b.hue * std::numbers::pi / 180),
+          tr.hs += std::sin(b.hue * std::numbers::pi / 180);
       if (tr.count) {
         const Obs& l = tr.obs[tr.last];
         const double g = double(t - tr.last);
