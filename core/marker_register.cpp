@@ -52,6 +52,7 @@ struct Blob {
   double x = 0, y = 0, r = 0;
   double hue = 0, sat = 0, val = 0;
   double h_lo = 0, h_hi = 0;  // hue spread of its pixels around `hue` (5th, 95th percentile)
+  double sat_hi = 0;          // 90th percentile of its pixels' saturation
   bool pale = false;
 };
 
@@ -59,6 +60,8 @@ struct Blob {
 // touching something: first its saturated cores are looked for (the mask cut again at `level` +
 // 0.1, up to 0.95: a marker on skin or cloth of a near hue, which is less saturated than the
 // marker), then, when there is none, it is split once by its hue modes (two markers touching).
+// A blob's median saturation this far below its most saturated tenth's is two things.
+constexpr double kCoreGap = 0.2;
 void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const RegisterOptions& o,
                 std::vector<Blob>& out, double level) {
   cv::Mat labels, stats, cents;
@@ -88,6 +91,7 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
     for (double& h : hs) h = hue_diff(h, b.hue);
     b.h_lo = quantile(hs, 0.05), b.h_hi = quantile(hs, 0.95);
     b.sat = median(ss), b.val = median(vs);
+    b.sat_hi = quantile(ss, 0.9);
     b.pale = pale;
     return b;
   };
@@ -97,19 +101,36 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
     const cv::Rect box(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
                        stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
     auto whole = measure(box, [&](int x, int y) { return labels.at<int>(y, x) == k; });
+    // Its saturated cores (the mask cut at level + 0.1).
+    auto cores = [&]() {
+      std::vector<Blob> found;
+      if (level + 0.1 > 0.95) return found;
+      cv::Mat sat, core;
+      cv::extractChannel(hsv(box), sat, 1);
+      cv::bitwise_and(labels(box) == k, sat >= level + 0.1, core);
+      find_blobs(hsv(box), core, false, o, found, level + 0.1);
+      for (Blob& b : found) b.x += box.x, b.y += box.y;
+      return found;
+    };
     if (whole) {
+      // Round, but mostly less saturated than its most saturated tenth: a marker and the hand
+      // beside it (DEV s03's wrists in a two-hand wave: the blob took the skin's hue, so the right
+      // wrist's blob looked like the left one's). Its core when that is one blob of at least a
+      // third of its area (clutter's speckle falls apart into specks instead).
+      if (!pale && whole->sat_hi - whole->sat > kCoreGap) {
+        const std::vector<Blob> c = cores();
+        if (c.size() == 1 && c[0].r >= 0.55 * whole->r) {
+          out.push_back(c[0]);
+          continue;
+        }
+      }
       out.push_back(*whole);
       continue;
     }
     if (pale || area > 8 * o.max_area) continue;
-    if (level + 0.1 <= 0.95) {
-      cv::Mat sat, core;
-      cv::extractChannel(hsv(box), sat, 1);
-      cv::bitwise_and(labels(box) == k, sat >= level + 0.1, core);
-      std::vector<Blob> cores;
-      find_blobs(hsv(box), core, false, o, cores, level + 0.1);
-      for (Blob& b : cores) b.x += box.x, b.y += box.y, out.push_back(b);
-      if (!cores.empty()) continue;
+    if (const std::vector<Blob> c = cores(); !c.empty()) {
+      out.insert(out.end(), c.begin(), c.end());
+      continue;
     }
     // Split by hue modes: 10-degree bins, modes with enough pixels, pixels within 8 degrees.
     std::vector<double> hist(36, 0);

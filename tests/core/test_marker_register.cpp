@@ -434,15 +434,22 @@ TEST(TrackRegister, NearHuesPassingEachOtherKeepTheirOwnWindows) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
   expect_named_right_with_true_hues(register_dev_take(dir, 3, "none"));
+  // With camera noise the blobs' hues scatter by a few degrees, and the two tracks took each
+  // other's blobs where the wrists are together on the club (hues 49 and 53: both windows missed
+  // both wrists); a blob now goes to the track nearest in position and colour.
+  expect_named_right_with_true_hues(register_dev_take(dir, 3, "noise"));
 }
 
 // A marker beside something of a near hue and less saturated: DEV s03 waves both hands, and the
 // left wrist's blob (46 degrees, saturation 0.9) takes in the hand's skin (36 degrees, 0.48, just
-// above the saturated threshold) in 39 of the 44 frames it is seen in. Its colour comes from the
-// frames it is seen at its most saturated, so its window holds the marker's hue (it was a window
-// around 37 degrees that missed the marker in every frame: 92 % of the take's markers found).
+// above the saturated threshold) in 39 of the 44 frames it is seen in. The blob's saturated core
+// is the marker, and a track's colour comes from the frames it is seen at its most saturated, so
+// the window holds the marker's hue (it was a window around 37 degrees that missed the marker in
+// every frame: 92 % of the take's markers found). In clutter the skin-coloured right wrist looked
+// like the left one and the left wrist was left unnamed.
 TEST(TrackRegister, AWristBesideItsHandKeepsTheMarkersColour) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
   expect_named_right_with_true_hues(register_dev_take(dir, 1, "none"));
+  expect_named_right_with_true_hues(register_dev_take(dir, 1, "clutter"));
 }
