@@ -21,7 +21,7 @@ PACKAGES := build-essential cmake pkg-config clang-format \
   python3-sklearn gnuplot-nox ccache \
   libcpp-httplib-dev chromium chromium-driver python3-selenium \
   libftdi1-dev \
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev locales
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 

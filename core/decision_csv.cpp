@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -18,9 +19,7 @@ std::string field(const std::string& s) {
 }
 
 std::string seconds(double v) {
-  char b[48];
-  std::snprintf(b, sizeof b, "%.6f", v);
-  std::string s = b;
+  std::string s = fixed_text(v, 6);
   while (s.size() > 1 && s.back() == '0') s.pop_back();
   if (s.back() == '.') s.pop_back();
   return s;
@@ -29,9 +28,7 @@ std::string seconds(double v) {
 std::string number(double v) {
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
   if (std::isnan(v)) return "nan";
-  char b[48];
-  std::snprintf(b, sizeof b, "%.6g", v);
-  return b;
+  return general_text(v, 6);
 }
 
 // Splits one CSV line (RFC 4180 quoting).
@@ -103,12 +100,11 @@ std::vector<DecisionRow> parse_decision_csv(std::string_view text, const std::st
                        "expected " + std::to_string(truth ? 7 : 6) + " fields, found " +
                            std::to_string(f.size()));
     const auto num = [&](const std::string& s, const char* what) {
-      char* end = nullptr;
-      const double v = std::strtod(s.c_str(), &end);
-      if (s.empty() || end != s.c_str() + s.size())
+      const std::optional<double> v = number_from_text(s);
+      if (!v)
         throw ParseError(name, line_no, 0,
                          std::string(what) + ": expected a number, found '" + s + "'");
-      return v;
+      return *v;
     };
     DecisionRow r;
     r.start = num(f[0], "start");

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "core/ipca_kernels.hpp"
 #include "core/preparation.hpp"
 
@@ -125,7 +126,7 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
     bad("k-max (" + std::to_string(cfg_.k_max) + ") must be 0 or at least k (" +
         std::to_string(cfg_.k) + ")");
   if (!(cfg_.forgetting > 0.0 && cfg_.forgetting <= 1.0))
-    bad("forgetting must be in (0, 1] (got " + std::to_string(cfg_.forgetting) + ")");
+    bad("forgetting must be in (0, 1] (got " + general_text(cfg_.forgetting) + ")");
   auto check_threshold = [&](const Threshold& t, const char* what) {
     if (!(t.value >= 0.0) || !std::isfinite(t.value))
       bad(std::string(what) + " threshold must be finite and >= 0");

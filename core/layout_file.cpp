@@ -131,15 +131,12 @@ LayoutFile parse_layout_with_rest(const std::string& text, const std::string& sr
         fail_at(src, v.Mark(),
                 "expected the rest position of '" + name + "' as [x, y], found " + kind(v));
       for (std::size_t e = 0; e < 2; ++e) {
-        double d = 0;
-        const std::string t = xy[e].IsScalar() ? xy[e].Scalar() : std::string();
-        const auto r = std::from_chars(t.data(), t.data() + t.size(), d);
-        if (t.empty() || r.ec != std::errc() || r.ptr != t.data() + t.size() || !std::isfinite(d) ||
-            std::abs(d) > 1e6)
+        const std::optional<double> d = yaml_number(xy[e]);
+        if (!d || !std::isfinite(*d) || std::abs(*d) > 1e6)
           fail_at(src, xy[e].Mark(),
                   std::string("expected a number within +-1e6 for the rest ") + (e ? "y" : "x") +
                       " of '" + name + "', found " + kind(xy[e]));
-        rest[at][e] = d;
+        rest[at][e] = *d;
       }
       given[at] = 1;
     }

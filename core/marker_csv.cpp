@@ -9,6 +9,7 @@
 
 #include "base/atomic_file.hpp"
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "base/text.hpp"
 
 namespace mimic {
@@ -28,14 +29,8 @@ std::string shown(std::string_view s) { return printable_excerpt(s); }
 
 // A number in a message: whole numbers in plain digits (1e7 as 10000000), others shortest.
 std::string fmt(double v) {
-  if (std::isfinite(v) && v == std::trunc(v) && std::fabs(v) < 1e15) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.0f", v);
-    return buf;
-  }
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
+  if (std::isfinite(v) && v == std::trunc(v) && std::fabs(v) < 1e15) return fixed_text(v, 0);
+  return shortest_text(v);
 }
 
 std::string exact(double v) {

@@ -10,6 +10,7 @@
 
 #include "base/atomic_file.hpp"
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "base/read_file.hpp"
 #include "core/humanoid.hpp"
 #include "core/marker_csv.hpp"  // printable_excerpt
@@ -37,14 +38,10 @@ double wrap360(double h) {
 }
 
 double number(const std::string& file, const YAML::Node& n, const std::string& what) {
-  if (!n.IsScalar()) fail(file, n, what + ": expected a number");
-  try {
-    double v = n.as<double>();
-    if (!std::isfinite(v)) fail(file, n, what + ": expected a finite number");
-    return v;
-  } catch (const YAML::Exception&) {
-    fail(file, n, what + ": expected a number, got '" + printable_excerpt(n.Scalar()) + "'");
-  }
+  const std::optional<double> v = yaml_number(n);
+  if (!v || !std::isfinite(*v))
+    fail(file, n, what + ": expected a finite number, found " + yaml_found(n));
+  return *v;
 }
 
 std::array<double, 2> pair(const std::string& file, const YAML::Node& n, const std::string& what,
@@ -53,9 +50,9 @@ std::array<double, 2> pair(const std::string& file, const YAML::Node& n, const s
   std::array<double, 2> p{number(file, n[0], what), number(file, n[1], what)};
   for (int i = 0; i < 2; ++i)
     if (p[i] < lo || p[i] > hi) {
-      char buf[96];
-      std::snprintf(buf, sizeof buf, ": %g is outside [%g, %g]", p[i], lo, hi);
-      fail(file, n[i], what + buf);
+      fail(file, n[i],
+           what + ": " + general_text(p[i]) + " is outside [" + general_text(lo) + ", " +
+               general_text(hi) + "]");
     }
   return p;
 }
@@ -335,12 +332,14 @@ std::vector<WindowOverlap> window_overlaps(const std::vector<MarkerSpec>& marker
 }
 
 std::string describe(const WindowOverlap& o, const std::vector<MarkerSpec>& markers) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, "hue %.4g..%.4g, saturation %.3g..%.3g, value %.3g..%.3g",
-                o.common.h_lo, o.common.h_hi, o.common.s_lo, o.common.s_hi, o.common.v_lo,
-                o.common.v_hi);
+  const auto range = [](double lo, double hi, int digits) {
+    return general_text(lo, digits) + ".." + general_text(hi, digits);
+  };
+  const std::string common = "hue " + range(o.common.h_lo, o.common.h_hi, 4) + ", saturation " +
+                             range(o.common.s_lo, o.common.s_hi, 3) + ", value " +
+                             range(o.common.v_lo, o.common.v_hi, 3);
   return "markers '" + markers[o.a].name + "' and '" + markers[o.b].name +
-         "' have overlapping colour windows (" + buf +
+         "' have overlapping colour windows (" + common +
          "): a pixel in both goes to the closer colour, and either marker may lose pixels";
 }
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "base/container.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -34,8 +35,8 @@ inline Eigen::MatrixXd read_matrix(FieldReader& r, const std::string& what) {
   if (n != 0 && !m.allFinite()) {
     Eigen::Index i = 0;
     while (std::isfinite(m.data()[i])) ++i;
-    r.fail(what + " holds a value that is not finite (" + std::to_string(m.data()[i]) +
-           " at byte " + std::to_string(at + std::size_t(i) * sizeof(double)) + ")");
+    r.fail(what + " holds a value that is not finite (" + general_text(m.data()[i]) + " at byte " +
+           std::to_string(at + std::size_t(i) * sizeof(double)) + ")");
   }
   return m;
 }

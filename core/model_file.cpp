@@ -12,6 +12,7 @@
 #include "base/atomic_file.hpp"
 #include "base/container.hpp"
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "base/read_file.hpp"
 #include "base/text.hpp"
 #include "core/ipca.hpp"
@@ -143,7 +144,7 @@ struct ModelCodec {
   static void read_warp(FieldReader& r, Config& c, std::uint16_t version) {
     auto non_negative = [&](const char* what) {
       const double v = r.finite(what);
-      if (v < 0) r.fail(std::string(what) + " is negative (" + std::to_string(v) + ")");
+      if (v < 0) r.fail(std::string(what) + " is negative (" + general_text(v) + ")");
       return v;
     };
     c.warp.window = non_negative("warp-window");
@@ -171,10 +172,10 @@ struct ModelCodec {
     p.frames = r.count(kMaxMatrixSide, "frames");
     if (p.frames < 2) r.fail("frames is " + std::to_string(p.frames) + " (at least 2)");
     p.max_gap = r.f64();  // +inf: no limit
-    if (!(p.max_gap >= 0)) r.fail("max-gap is " + std::to_string(p.max_gap) + " (must be >= 0)");
+    if (!(p.max_gap >= 0)) r.fail("max-gap is " + general_text(p.max_gap) + " (must be >= 0)");
     p.max_missing = r.finite("max-missing");
     if (p.max_missing < 0 || p.max_missing > 1)
-      r.fail("max-missing is " + std::to_string(p.max_missing) + " (must be in [0, 1])");
+      r.fail("max-missing is " + general_text(p.max_missing) + " (must be in [0, 1])");
     p.normalise.mode = r.enumeration<Normalisation>(4, "normalise");
     p.normalise.root = r.str(kMaxMarkerName, "root-marker");
     p.normalise.reference = r.enumeration<RootReference>(2, "root-reference");

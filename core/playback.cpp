@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -202,8 +203,8 @@ ChainResult chain(const Eigen::VectorXd& rest, const std::vector<Sequence>& beha
       const double v = max_marker_speed(r.X, o.dims, o.rate);
       if (v <= o.max_speed) break;
       if (!o.stretch_to_speed)
-        throw Error("chain: behaviour '" + s.label + "' moves a marker at " + std::to_string(v) +
-                    " units/s, faster than max_speed " + std::to_string(o.max_speed));
+        throw Error("chain: behaviour '" + s.label + "' moves a marker at " + general_text(v) +
+                    " units/s, faster than max_speed " + general_text(o.max_speed));
       if (iter > 60) throw Error("chain: could not slow behaviour '" + s.label + "' down enough");
       stretch *= std::max(1.01, v / o.max_speed * 1.001);
       r = resample_at_rate(s, o.rate, span * stretch, o.interpolation);

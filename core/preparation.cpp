@@ -5,17 +5,13 @@
 #include <cstdlib>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
 namespace {
 
-std::string num(double v) {
-  if (std::isinf(v)) return "inf";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+std::string num(double v) { return general_text(v); }
 
 bool uses_markers(Normalisation m) {
   return m == Normalisation::root || m == Normalisation::root_scale;
@@ -64,11 +60,9 @@ PrepareConfig preparation_from_properties(
   NormaliseConfig& n = p.normalise;
   auto number = [](const std::string& name, const std::string& v) {
     if (v == "inf" || v == "infinity") return std::numeric_limits<double>::infinity();
-    char* end = nullptr;
-    const double x = std::strtod(v.c_str(), &end);
-    if (v.empty() || end != v.c_str() + v.size() || !std::isfinite(x))
-      throw Error(name + ": '" + v + "' is not a number");
-    return x;
+    const std::optional<double> x = number_from_text(v);
+    if (!x || !std::isfinite(*x)) throw Error(name + ": '" + v + "' is not a number");
+    return *x;
   };
   std::string mode = "auto", root, reference, scale;
   bool have_reference = false;

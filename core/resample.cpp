@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -13,11 +14,7 @@ namespace {
 // Times within this of each other are the same instant (GStreamer times are whole nanoseconds).
 constexpr double kTimeEps = 1e-9;
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+std::string num(double v) { return general_text(v); }
 
 void check_times(std::span<const Frame> frames, const char* who) {
   for (std::size_t j = 1; j < frames.size(); ++j)

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "base/read_file.hpp"
 #include "core/marker_csv.hpp"  // printable_excerpt
 #include "core/yaml_file.hpp"
@@ -54,21 +55,13 @@ YAML::Node need(const std::string& file, const YAML::Node& map, const char* key,
 }
 
 double number(const std::string& file, const YAML::Node& n, const std::string& what) {
-  if (!n.IsScalar()) fail(file, n, what + " must be a number");
-  try {
-    const double v = n.as<double>();
-    if (!std::isfinite(v)) fail(file, n, what + " must be finite");
-    return v;
-  } catch (const YAML::Exception&) {
-    fail(file, n, what + " must be a number, not '" + n.Scalar() + "'");
-  }
+  const std::optional<double> v = yaml_number(n);
+  if (!v || !std::isfinite(*v))
+    fail(file, n, what + " must be a finite number, found " + yaml_found(n));
+  return *v;
 }
 
-std::string fmt(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
+std::string fmt(double v) { return general_text(v); }
 
 int integer(const std::string& file, const YAML::Node& n, const std::string& what) {
   const double v = number(file, n, what);
@@ -259,9 +252,8 @@ RobotProfile RobotProfile::parse(const std::string& text_in, const std::string& 
           jp.calibration.offset + jp.calibration.direction * jp.calibration.scale * deg;
       if (u < p.unit_min - 1e-9 || u > p.unit_max + 1e-9)
         fail(file, lim,
-             w + " limit " + std::to_string(deg) + " degrees gives " + std::to_string(u) +
-                 " units, outside the unit range " + std::to_string(p.unit_min) + ".." +
-                 std::to_string(p.unit_max));
+             w + " limit " + fmt(deg) + " degrees gives " + fmt(u) +
+                 " units, outside the unit range " + fmt(p.unit_min) + ".." + fmt(p.unit_max));
     }
     p.joints.push_back(std::move(jp));
   }

@@ -7,6 +7,7 @@
 #include <map>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "base/read_file.hpp"
 #include "base/text.hpp"
 
@@ -16,11 +17,7 @@ namespace {
 
 constexpr double kEps = 1e-9;  // seconds; GStreamer times are whole nanoseconds
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+std::string num(double v) { return general_text(v); }
 
 bool usable(const Marker& m, std::size_t dims) {
   if (!m.visible) return false;

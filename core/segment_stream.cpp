@@ -1,30 +1,12 @@
 #include "core/segment_stream.hpp"
 
-#include <charconv>
 #include <cmath>
 #include <sstream>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
-
-namespace {
-
-// A number as the properties take it ("inf" for infinity; otherwise the shortest text that reads
-// back as the same double, whatever the locale).
-std::string number_text(double v) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char b[64];
-  return std::string(b, std::to_chars(b, b + sizeof b, v).ptr);
-}
-
-// Seconds with `decimals` decimals, whatever the locale.
-std::string seconds_text(double t, int decimals) {
-  char b[64];
-  return std::string(b, std::to_chars(b, b + sizeof b, t, std::chars_format::fixed, decimals).ptr);
-}
-
-}  // namespace
 
 SegmentConfig segment_config(const SegmentSettings& s) {
   SegmentConfig c;
@@ -52,8 +34,8 @@ SegmentConfig segment_config(const SegmentSettings& s) {
 
 std::vector<std::pair<std::string, std::string>> preparation_properties(const SegmentSettings& s) {
   std::vector<std::pair<std::string, std::string>> p{{"frames", std::to_string(s.frames)},
-                                                     {"max-gap", number_text(s.max_gap)},
-                                                     {"max-missing", number_text(s.max_missing)}};
+                                                     {"max-gap", shortest_text(s.max_gap)},
+                                                     {"max-missing", shortest_text(s.max_missing)}};
   static constexpr const char* kModes[] = {"none", "root", "root-scale", "centroid-scale", "auto"};
   p.emplace_back("normalise", kModes[int(s.normalise)]);
   if (!s.root_marker.empty()) p.emplace_back("root-marker", s.root_marker);
@@ -139,7 +121,7 @@ SegmentStream::Pushed SegmentStream::push(const Frame& frame, bool discont) {
   if (seg_->stats().frames_skipped > skipped && !warned_skipped_) {
     warned_skipped_ = true;
     out.warning = SegmentNotice{"Frames whose time does not increase are skipped",
-                                "first at " + seconds_text(frame.time, 6) + " s"};
+                                "first at " + fixed_text(frame.time, 6) + " s"};
   }
   return out;
 }
@@ -184,8 +166,8 @@ std::optional<SegmentNotice> SegmentStream::dropped(const SegmentResult& r) {
                             r.reason == DropReason::degenerate;
   if (!missing_data || warned_[i]) return std::nullopt;
   warned_[i] = true;
-  return SegmentNotice{"Dropped the segment " + seconds_text(r.t_begin, 3) + "-" +
-                           seconds_text(r.t_end, 3) + " s: " + r.message +
+  return SegmentNotice{"Dropped the segment " + fixed_text(r.t_begin, 3) + "-" +
+                           fixed_text(r.t_end, 3) + " s: " + r.message +
                            " (further ones are counted and reported at the end of the stream)",
                        std::string("reason: ") + to_string(r.reason)};
 }

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -16,22 +17,22 @@ ServoSafety::ServoSafety(std::vector<JointLimits> limits, SafetyOptions options)
     if (!std::isfinite(l.min) || !std::isfinite(l.max) || l.min > l.max)
       throw Error(j + "position limits must be finite with min <= max");
     if (!(l.max_velocity > 0) || !(l.max_velocity <= kMaxVelocityLimit))
-      throw Error(j + "max velocity must be in (0, " + std::to_string(kMaxVelocityLimit) + "]");
+      throw Error(j + "max velocity must be in (0, " + general_text(kMaxVelocityLimit) + "]");
     if (!(l.max_acceleration > 0) || !(l.max_acceleration <= kMaxAccelerationLimit))
-      throw Error(j + "max acceleration must be in (0, " + std::to_string(kMaxAccelerationLimit) +
+      throw Error(j + "max acceleration must be in (0, " + general_text(kMaxAccelerationLimit) +
                   "]");
     if (!(l.home >= l.min && l.home <= l.max)) throw Error(j + "home is outside the limits");
   }
   if (!(options_.max_step_dt > 0) || !(options_.max_step_dt <= kMaxStepDtLimit))
-    throw Error("safety: max step interval must be in (0, " + std::to_string(kMaxStepDtLimit) +
+    throw Error("safety: max step interval must be in (0, " + general_text(kMaxStepDtLimit) +
                 "] s");
   if (!(options_.home_velocity > 0) || !(options_.home_velocity <= kMaxVelocityLimit))
-    throw Error("safety: home velocity must be in (0, " + std::to_string(kMaxVelocityLimit) +
+    throw Error("safety: home velocity must be in (0, " + general_text(kMaxVelocityLimit) +
                 "] degrees/s");
   if (!(options_.max_time_jump >= options_.max_step_dt) ||
       !(options_.max_time_jump <= kMaxTimeJumpLimit))
     throw Error("safety: max time jump must be in [max step interval, " +
-                std::to_string(kMaxTimeJumpLimit) + "] s");
+                general_text(kMaxTimeJumpLimit) + "] s");
   if (options_.jump_confirm < 1) options_.jump_confirm = 1;
   const std::size_t n = limits_.size();
   position_.assign(n, 0.0);

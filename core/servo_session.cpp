@@ -6,17 +6,14 @@
 #include <limits>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
 namespace {
 constexpr double kNoTime = -1e300;
 
-std::string seconds(double t) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.3f s", t);
-  return b;
-}
+std::string seconds(double t) { return fixed_text(t, 3) + " s"; }
 }  // namespace
 
 ServoSession::ServoSession(RobotProfile profile)
@@ -46,8 +43,8 @@ std::vector<double> ServoSession::to_degrees(std::span<const int> units, bool st
     if (have && u >= profile_.unit_min && u <= profile_.unit_max) {
       deg[j] = profile_.to_degrees(j, u);
     } else if (strict) {
-      char range[64];
-      std::snprintf(range, sizeof range, "%g..%g", profile_.unit_min, profile_.unit_max);
+      const std::string range =
+          general_text(profile_.unit_min) + ".." + general_text(profile_.unit_max);
       throw Error("the servo on channel " + std::to_string(profile_.joints[j].channel) +
                   (have ? " reports " + std::to_string(int(u)) + " units, outside " + range
                         : " reports no position"));

@@ -7,7 +7,9 @@
 #include <sstream>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 #include "base/text.hpp"
+#include "core/marker_csv.hpp"  // printable_excerpt
 
 namespace mimic {
 
@@ -155,6 +157,18 @@ YAML::Node load_yaml(std::string_view text, const std::string& source) {
 
 YAML::Node read_yaml_file(const std::string& path, const FileKind& kind) {
   return load_yaml(read_file(path, kind), path);
+}
+
+std::optional<double> yaml_number(const YAML::Node& n) {
+  if (!n.IsDefined() || !n.IsScalar()) return std::nullopt;
+  return number_from_text(n.Scalar());
+}
+
+std::string yaml_found(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsMap()) return "a map";
+  if (n.IsSequence()) return "a list";
+  return "'" + printable_excerpt(n.Scalar()) + "'";
 }
 
 }  // namespace mimic

@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,5 +35,14 @@ std::vector<YamlProblem> yaml_duplicate_keys(std::string_view text);
 YAML::Node load_yaml(std::string_view text, const std::string& source);
 // read_file(path, kind) (base/read_file.hpp) then load_yaml.
 YAML::Node read_yaml_file(const std::string& path, const FileKind& kind);
+
+// A scalar's number, read the one way every mimic YAML file reads numbers: its whole text as
+// number_from_text (base/numbers.hpp) reads it, whatever the locale ("1.5", "+2", ".5", "1e-3",
+// "inf"; quoted or not). nullopt for a list, a map, nothing, or any other text (".inf", "0x10",
+// "1,5", "1e400"). Callers check the range and word the error, with yaml_found for what was there.
+std::optional<double> yaml_number(const YAML::Node& n);
+// What a node holds, for "..., found X" in an error: its text quoted and made printable
+// ("'abc'", "'0\x0a1'", cut at 40 bytes), or "a list", "a map", "nothing".
+std::string yaml_found(const YAML::Node& n);
 
 }  // namespace mimic

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic::hw::ftdi {
 
@@ -135,8 +136,7 @@ ControlRequest purge_tx(int interface) { return {kOut, 0x00, 1, std::uint16_t(in
 ControlRequest set_baud(int baud, Chip chip, int interface) {
   const BaudEncoding e = encode_baud(baud, chip);
   if (std::abs(double(e.actual_baud) - baud) > 0.03 * baud) {
-    char pct[16];
-    std::snprintf(pct, sizeof pct, "%.1f", 100.0 * std::abs(double(e.actual_baud) - baud) / baud);
+    const std::string pct = fixed_text(100.0 * std::abs(double(e.actual_baud) - baud) / baud, 1);
     throw Error(std::string("ftdi: an ") + chip_name(chip) + " cannot run at " +
                 std::to_string(baud) + " baud: its nearest rate is " +
                 std::to_string(e.actual_baud) + " (" + pct + " % off; at most 3 % is accepted)");

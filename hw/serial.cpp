@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "base/numbers.hpp"
+
 namespace mimic::hw {
 
 namespace {
@@ -150,8 +152,7 @@ Cp210xPort::Cp210xPort(std::unique_ptr<UsbDevice> device, const SerialSettings& 
   const std::uint32_t will_run = cp210x::actual_rate(part_, baud);
   auto off = [&](std::uint32_t r) { return std::abs(double(r) - double(baud)) > 0.03 * baud; };
   if (will_run == 0 || off(will_run)) {
-    char pct[16];
-    std::snprintf(pct, sizeof pct, "%.1f", 100.0 * std::abs(double(will_run) - baud) / baud);
+    const std::string pct = fixed_text(100.0 * std::abs(double(will_run) - baud) / baud, 1);
     throw UsbError(UsbError::Kind::Other,
                    where + ": a " + cp210x::part_name(part_) + " cannot run at " +
                        std::to_string(baud) + " baud" +

@@ -9,6 +9,7 @@
 #include <thread>
 #include <utility>
 
+#include "base/numbers.hpp"
 #include "hw/dynamixel.hpp"
 #include "hw/kondo.hpp"
 #include "hw/maestro.hpp"
@@ -686,7 +687,8 @@ class LogBackend : public ServoController {
       const std::string raw = to_hex(p.bytes);
       for (const ServoTarget& s : t)
         if (std::find(p.channels.begin(), p.channels.end(), s.channel) != p.channels.end())
-          std::fprintf(f_, "%.6f,%d,%d,%s\n", time, s.channel, s.value, raw.c_str());
+          std::fprintf(f_, "%s,%d,%d,%s\n", fixed_text(time, 6).c_str(), s.channel, s.value,
+                       raw.c_str());
     }
     if (std::fflush(f_) != 0) throw Error("log backend: write failed");
   }

@@ -4,6 +4,27 @@ pkg_check_modules(GSTCHECK REQUIRED IMPORTED_TARGET gstreamer-check-1.0)
 
 set(MIMIC_TEST_DATA_DIR "${MIMIC_SHARED_DIR}/data")
 
+# A German locale (decimal comma) for the tests that check mimic's text formats ignore the
+# process's locale (tests/base/comma_locale.hpp): gst-launch-1.0 and desktop programs call
+# setlocale(LC_ALL, ""), and mimic's elements write and read files inside them. Made once per build
+# with localedef from Debian's `locales` package (in the Makefile's PACKAGES); without it those
+# tests skip, saying so. The tests find it through MIMIC_TEST_LOCPATH.
+find_program(MIMIC_LOCALEDEF localedef)
+set(MIMIC_TEST_LOCALE_ENV "")
+if(MIMIC_LOCALEDEF AND EXISTS /usr/share/i18n/locales/de_DE)
+  set(MIMIC_TEST_LOCALE_DIR ${CMAKE_BINARY_DIR}/test-locale)
+  set(_locale ${MIMIC_TEST_LOCALE_DIR}/de_DE.UTF-8)
+  # localedef exits 1 on warnings about the locale's sources even when it wrote the locale.
+  add_custom_command(
+    OUTPUT ${_locale}/LC_NUMERIC
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${MIMIC_TEST_LOCALE_DIR}
+    COMMAND sh -c "'${MIMIC_LOCALEDEF}' -c -i de_DE -f UTF-8 '${_locale}' || test -f '${_locale}/LC_NUMERIC'"
+    COMMENT "Making the de_DE.UTF-8 locale for the tests"
+    VERBATIM)
+  add_custom_target(test_locale ALL DEPENDS ${_locale}/LC_NUMERIC)
+  set(MIMIC_TEST_LOCALE_ENV "MIMIC_TEST_LOCPATH=${MIMIC_TEST_LOCALE_DIR}")
+endif()
+
 # mimic_test(NAME name SOURCES ... LIBS ... [ENV k=v ...] [WRAPPER cmd...])
 # One GoogleTest executable; each TEST becomes a CTest test.
 function(mimic_test)
@@ -20,7 +41,7 @@ function(mimic_test)
   # gtest_discover_tests flattens a list-valued ENVIRONMENT property, so only its first variable
   # would reach the test.
   set_target_properties(${T_NAME} PROPERTIES CROSSCOMPILING_EMULATOR
-                        "env;MIMIC_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp;${T_ENV};${T_WRAPPER}")
+                        "env;MIMIC_TEST_TMP=${CMAKE_BINARY_DIR}/test-tmp;${MIMIC_TEST_LOCALE_ENV};${T_ENV};${T_WRAPPER}")
   gtest_discover_tests(${T_NAME} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
                        PROPERTIES LABELS "${T_LABELS}"
                        TEST_PREFIX "${T_NAME}.")

@@ -18,6 +18,7 @@
 
 #include "core/marker_profile.hpp"
 #include "run_test_util.hpp"
+#include "tests/base/comma_locale.hpp"
 
 namespace {
 
@@ -216,6 +217,8 @@ class Readme : public ::testing::Test {
     std::size_t rows = 0;
     for (const std::string& l : lines(slurp(dir_ / log))) {
       if (l == "time,channel,target,raw" || l.empty() || l[0] == ',') continue;  // safety rows
+      // time,channel,target,raw: the raw bytes are hex pairs with spaces, so three commas.
+      EXPECT_EQ(std::count(l.begin(), l.end(), ','), 3) << log << ": " << l;
       const std::size_t c1 = l.find(','), c2 = l.find(',', c1 + 1), c3 = l.find(',', c2 + 1);
       const int ch = std::stoi(l.substr(c1 + 1, c2 - c1 - 1));
       const double target = std::stod(l.substr(c2 + 1, c3 - c2 - 1));
@@ -248,6 +251,23 @@ class Readme : public ::testing::Test {
 
   std::string tail(const std::string& s) const {
     return s.substr(s.size() > 4000 ? s.size() - 4000 : 0);
+  }
+
+  // What the gst-launch block's comments say each command does, against what humanoidsrc
+  // performed and the robot's profile: "one round of M1..M6" recorded; the model learned one
+  // sequence of each; the replay kept every servo inside the KHR-1's limits, and the arms and legs
+  // moved (M1-M3 raise the hands, M4-M6 the legs: shoulders and hips turn far from their centres).
+  // The files are read here in the "C" locale (and the model by `mimic model show`).
+  void check_tour_outputs() {
+    const std::vector<std::string> round{"M1", "M2", "M3", "M4", "M5", "M6"};
+    EXPECT_EQ(performed_in("out/tour.csv"), round);
+    const std::map<std::string, double> one_each{{"M1", 1}, {"M2", 1}, {"M3", 1},
+                                                 {"M4", 1}, {"M5", 1}, {"M6", 1}};
+    EXPECT_EQ(classes_of("out/tour.mimic"), one_each);
+    std::map<int, double> reach =
+        check_servo_log("out/tour-servo.csv", "pipelines/profiles/khr1-rcb1.yaml");
+    for (int shoulder : {1, 4}) EXPECT_GE(reach[shoulder], 45) << "channel " << shoulder;
+    for (int hip : {13, 19}) EXPECT_GE(reach[hip], 20) << "channel " << hip;
   }
 
   std::vector<Block> blocks_;
@@ -315,19 +335,26 @@ TEST_F(Readme, RegisterBlock) {
 TEST_F(Readme, GstLaunchBlock) {
   const Result r = bash(block_with("gst-inspect-1.0 mimic"), 150, /*prelude=*/false);
   EXPECT_EQ(r.code, 0) << tail(r.err);
-  // What the comments say each command does, against what humanoidsrc performed and the robot's
-  // profile: "one round of M1..M6" recorded; the model learned one sequence of each; the replay
-  // kept every servo inside the KHR-1's limits, and the arms and legs moved (M1-M3 raise the
-  // hands, M4-M6 the legs: shoulders and hips turn far from their centres).
-  const std::vector<std::string> round{"M1", "M2", "M3", "M4", "M5", "M6"};
-  EXPECT_EQ(performed_in("out/tour.csv"), round);
-  const std::map<std::string, double> one_each{{"M1", 1}, {"M2", 1}, {"M3", 1},
-                                               {"M4", 1}, {"M5", 1}, {"M6", 1}};
-  EXPECT_EQ(classes_of("out/tour.mimic"), one_each);
-  std::map<int, double> reach =
-      check_servo_log("out/tour-servo.csv", "pipelines/profiles/khr1-rcb1.yaml");
-  for (int shoulder : {1, 4}) EXPECT_GE(reach[shoulder], 45) << "channel " << shoulder;
-  for (int hip : {13, 19}) EXPECT_GE(reach[hip], 20) << "channel " << hip;
+  check_tour_outputs();
+}
+
+// The same block where gst-launch-1.0 runs under a German locale (decimal comma), as on many
+// users' desktops: gst-launch-1.0 calls setlocale(LC_ALL, ""), so the elements run in it. Before
+// base/numbers.hpp, seqbuffer refused its own max-missing ("'0.5' is not a number") and the servo
+// log wrote "0,000000" into its time column. The files must be what the C locale writes: checked
+// as above, read in the "C" locale.
+TEST_F(Readme, GstLaunchBlockUnderAGermanLocale) {
+  std::string why;
+  const std::string locpath = mimic::test::comma_locale_path(&why);
+  if (locpath.empty()) GTEST_SKIP() << why;
+  Block commands{"export LOCPATH='" + locpath + "' LC_ALL=" + mimic::test::kCommaLocale,
+                 "locale decimal_point >locale.txt"};
+  for (const std::string& c : block_with("gst-inspect-1.0 mimic")) commands.push_back(c);
+  const Result r = bash(commands, 150, /*prelude=*/false);
+  EXPECT_EQ(r.code, 0) << tail(r.err);
+  ASSERT_EQ(slurp(dir_ / "locale.txt"), ",\n")
+      << "the block did not run under " << mimic::test::kCommaLocale;
+  check_tour_outputs();
 }
 
 TEST_F(Readme, YamlBlock) {

@@ -6,6 +6,7 @@
 
 #include "base/error.hpp"
 #include "core/decision_csv.hpp"
+#include "tests/base/comma_locale.hpp"
 
 using namespace mimic;
 
@@ -35,6 +36,22 @@ TEST(DecisionCsv, ReadsBackWhatItWrites) {
   EXPECT_EQ(rows[0].end, 1.5);
   EXPECT_TRUE(rows[1].unknown);
   EXPECT_EQ(rows[1].true_label, "");
+}
+
+// decisionenc writes these inside gst-launch-1.0, which takes the user's locale: under a German
+// one the rows are still the C locale's (a decimal comma would add fields), and read back.
+TEST(DecisionCsv, TheSameRowsUnderAGermanLocale) {
+  const DecisionRow r{4.0333333333, 7.1, "M2", 0.41234567, 0.33, false, "M2"};
+  const mimic::test::ScopedCommaLocale de;
+  if (!de.ok) GTEST_SKIP() << de.why;
+  const std::string text = decision_csv_header(true) + decision_csv_row(r, true);
+  EXPECT_EQ(text,
+            "start,end,label,distance,margin,unknown,true_label\n"
+            "4.033333,7.1,M2,0.412346,0.33,false,M2\n");
+  const auto rows = parse_decision_csv(text, "d.csv", nullptr);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].end, 7.1);
+  EXPECT_EQ(rows[0].distance, 0.412346);
 }
 
 TEST(DecisionCsv, RefusesOtherFiles) {

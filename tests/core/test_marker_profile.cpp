@@ -74,7 +74,7 @@ TEST(TrackProfile, ErrorsNameFileLineAndColumn) {
       error_of("markers:\n  - {name: a, color: \"#ff0000\"}\n  - {name: a, color: \"#00ff00\"}\n"),
       "p.yaml:3:12: marker name 'a' appears twice");
   EXPECT_EQ(error_of("markers:\n  - {name: a, color: \"#ff0000\", size: x}\n"),
-            "p.yaml:2:39: marker 'a': size: expected a number, got 'x'");
+            "p.yaml:2:39: marker 'a': size: expected a finite number, found 'x'");
   EXPECT_NE(error_of("markers: [\n"), "");
   EXPECT_EQ(error_of("markers: []\n"),
             "p.yaml:1:10: markers: expected a non-empty list of markers");

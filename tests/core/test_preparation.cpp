@@ -9,6 +9,7 @@
 #include "core/humanoid.hpp"
 #include "core/msr_action3d.hpp"
 #include "core/preparation.hpp"
+#include "tests/base/comma_locale.hpp"
 
 using namespace mimic;
 
@@ -97,6 +98,24 @@ TEST(SeqPreparation, DifferencesNameTheSeqbufferPropertyThatFixesThem) {
   ASSERT_EQ(preparation_differences(model, stream).size(), 1u);
   EXPECT_NE(preparation_differences(model, stream)[0].find("root-reference=first"),
             std::string::npos);
+}
+
+// seqbuffer passes its preparation on as these properties inside gst-launch-1.0, which takes the
+// user's locale: under a German one they are the same text and read back (before base/numbers.hpp
+// seqbuffer refused its own max-missing there: "'0.5' is not a number").
+TEST(SeqPreparation, PropertiesBothWaysUnderAGermanLocale) {
+  const Layout& layout = msr::layout(2);
+  PrepareConfig p = default_preparation(layout);
+  p.max_gap = 0.25;
+  const auto c = seqbuffer_properties(p);
+  const mimic::test::ScopedCommaLocale de;
+  if (!de.ok) GTEST_SKIP() << de.why;
+  const auto props = seqbuffer_properties(p);
+  EXPECT_EQ(props, c);
+  EXPECT_EQ(props[5].second, "0.25");
+  EXPECT_EQ(props[6].second, "0.5");
+  EXPECT_TRUE(same_preparation(preparation_from_properties(props, layout), p));
+  EXPECT_THROW(preparation_from_properties({{"max-missing", "0,5"}}, layout), Error);
 }
 
 TEST(SeqPreparation, PropertiesBothWays) {

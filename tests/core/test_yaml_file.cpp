@@ -1,6 +1,7 @@
 // The one YAML loader (core/yaml_file.hpp): duplicate keys refused with file:line:column in every
 // YAML file mimic reads (robot and marker profiles, layouts here; pipelines in
 // test_cmd_run_validate), and bytes that are not text refused before YAML sees them.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "base/error.hpp"
@@ -105,6 +106,44 @@ TEST(YamlFile, MarkerProfilesAndLayoutsRefuseDuplicateKeys) {
             "l.yaml:4:1: duplicate key 'bones' (first at line 3)");
 }
 
+// Every YAML file reads its numbers one way (core/yaml_file.hpp yaml_number), whatever the
+// locale: a marker profile, a layout's rest pose and a robot profile take and refuse the same
+// texts.
+TEST(YamlFile, NumbersAreReadOneWayInEveryFile) {
+  const auto marker = [](const std::string& size) {
+    return error_of([&] {
+      mimic::MarkerProfile::parse(
+          "markers:\n  - {name: a, color: \"#FF0000\", size: " + size + "}\n", "m.yaml");
+    });
+  };
+  const auto rest = [](const std::string& x) {
+    return error_of([&] {
+      mimic::parse_layout_with_rest(
+          "dims: 2\nmarkers: [a, b]\nbones: [[a, b]]\nrest: {a: [" + x + ", 0], b: [0, 1]}\n",
+          "l.yaml");
+    });
+  };
+  const auto robot = [](const std::string& min) {
+    return error_of([&] {
+      mimic::RobotProfile::parse(
+          "robot: test\ncontroller: maestro\nchannels: 6\nunits: {min: " + min + ", max: 8000}\n",
+          "r.yaml");
+    });
+  };
+  for (const std::string good : {"4", "+4", "4.", "4.0e0", "\"4\""}) {
+    EXPECT_EQ(marker(good), "(no error)") << good;
+    EXPECT_EQ(rest(good), "(no error)") << good;
+    EXPECT_THAT(robot(good), ::testing::Not(::testing::HasSubstr("units.min"))) << good;
+  }
+  for (const std::string bad : {".inf", "inf", "0x10", "\"4,0\"", "1e400", "1e-400", "[4]", "{}"}) {
+    EXPECT_THAT(marker(bad), ::testing::HasSubstr("size: expected a finite number, found ")) << bad;
+    EXPECT_THAT(rest(bad), ::testing::HasSubstr("expected a number within +-1e6 for the rest x"))
+        << bad;
+    EXPECT_THAT(robot(bad), ::testing::HasSubstr("units.min must be a finite number, found "))
+        << bad;
+  }
+}
+
 // Found by make fuzz (corpus/profiles/a-list-as-a-key-threw-yaml-cpps-conversion-error): a list as
 // a key, valid YAML, threw yaml-cpp's TypedBadConversion out of the profile readers, a message
 // naming neither file nor place (and an exception that is not mimic::Error).
@@ -133,7 +172,15 @@ TEST(YamlFile, AKeyThatIsNotANameIsRefusedWithItsPlace) {
                   "markers:\n  - name: a\n    hsv: {h: [0, 20], s: [0.4, 1], v: [\"0\\n1\", 1]}\n",
                   "m.yaml");
             }),
-            "m.yaml:3:40: marker 'a': hsv.v: expected a number, got '0\\x0a1'");
+            "m.yaml:3:40: marker 'a': hsv.v: expected a finite number, found '0\\x0a1'");
+  // The robot profile's numbers are read the same way (its message quoted the newline raw).
+  EXPECT_EQ(
+      error_of([] {
+        mimic::RobotProfile::parse(
+            "robot: test\ncontroller: maestro\nchannels: 6\nunits: {min: \"4\\n0\", max: 8000}\n",
+            "r.yaml");
+      }),
+      "r.yaml:4:14: units.min must be a finite number, found '4\\x0a0'");
   // And a marker name holding a newline (make fuzz, profiles, session 7's 600 s run).
   EXPECT_EQ(
       error_of([] {
