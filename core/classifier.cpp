@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -41,7 +42,7 @@ std::string partner(const std::string& name) {
 
 int warp_radius(std::size_t q, double window) {
   if (!(window >= 0) || !std::isfinite(window))
-    throw Error("warp-window: must be a fraction >= 0, not " + std::to_string(window));
+    throw Error("warp-window: must be a fraction >= 0, not " + general_text(window));
   if (q < 2) return 0;
   return int(std::lround(std::min(window, 1.0) * double(q - 1)));
 }
