@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -471,7 +472,7 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
   if (m == 0)
     throw Error("registration: no colour blob was seen in " +
                 std::to_string(int(std::round(o.min_presence * 100))) +
-                " % of the clip's frames (saturation >= " + std::to_string(o.min_saturation) +
+                " % of the clip's frames (saturation >= " + general_text(o.min_saturation) +
                 ", area " + std::to_string(o.min_area) + ".." + std::to_string(o.max_area) +
                 " px)");
   const bool clip_moves = T > 1 && std::any_of(out.tracks.begin(), out.tracks.end(),

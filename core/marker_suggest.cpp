@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "base/error.hpp"
+#include "base/numbers.hpp"
 
 namespace mimic {
 
@@ -51,8 +52,8 @@ Suggestion suggest_profile(const cv::Mat& bgr, const SuggestOptions& o) {
   }
   if (peaks.empty())
     throw Error(
-        "suggest: no saturated colour blobs (saturation >= " + std::to_string(o.min_saturation) +
-        ", value >= " + std::to_string(o.min_value) + ")");
+        "suggest: no saturated colour blobs (saturation >= " + general_text(o.min_saturation) +
+        ", value >= " + general_text(o.min_value) + ")");
 
   Suggestion out;
   out.hue_clusters = int(peaks.size());
