@@ -415,6 +415,11 @@ struct MarkerDetector::Impl {
   std::vector<char> scanned_full;
   std::uint64_t frame_no = 0;
   double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
+  // Frame intervals since the previous frame (1, or n + 1 after n dropped frames): the markers
+  // moved that many frames' worth since they were last seen.
+  double elapsed = 1;
+  double ahead_x(const Track& t) const { return t.x + t.vx * elapsed; }
+  double ahead_y(const Track& t) const { return t.y + t.vy * elapsed; }
   // Where a marker is expected this frame: a probe near one that runs into a region of the
   // colour (oversize) has the marker's disc cut out of it (carve()) before the region is given up.
   struct Aim {
@@ -981,7 +986,8 @@ struct MarkerDetector::Impl {
   // moves fast; beyond that it counts as lost and is looked for everywhere.
   double track_gate(std::size_t k) const {
     const Track& t = tracks[k];
-    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) + radius_of(k), 10.0, opt.search_radius);
+    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) * elapsed + radius_of(k), 10.0,
+                      opt.search_radius);
   }
 
   static constexpr int kStrayHits = 3;
@@ -1168,7 +1174,7 @@ struct MarkerDetector::Impl {
     for (std::size_t k = 0; k < nm; ++k) {
       const Track& t = tracks[k];
       if (t.lost != 0) continue;
-      aims.push_back({int(class_of[k]), t.x + t.vx, t.y + t.vy, track_gate(k), radius_of(k), 8});
+      aims.push_back({int(class_of[k]), ahead_x(t), ahead_y(t), track_gate(k), radius_of(k), 8});
     }
     for (std::size_t k = 0; k < nm; ++k) {
       const Track& t = tracks[k];
@@ -1178,7 +1184,7 @@ struct MarkerDetector::Impl {
       want[c] = 1;
       const double r = radius_of(k);
       const double half = track_gate(k) + 2 * r;
-      const double px = t.x + t.vx, py = t.y + t.vy;
+      const double px = ahead_x(t), py = ahead_y(t);
       scan(rd, lut, co, int(px - half), int(py - half), int(px + half), int(py + half), step_for(r),
            want);
     }
@@ -1240,7 +1246,7 @@ struct MarkerDetector::Impl {
         const Track& t = tracks[k];
         if (t.lost != 0) continue;
         Want w{k};
-        w.px = t.x + t.vx, w.py = t.y + t.vy;
+        w.px = ahead_x(t), w.py = ahead_y(t);
         w.gate = track_gate(k);
         w.stray_cost = 0.6;
         if (shared) w.geo = geometric_prediction(k, w.gx, w.gy, w.ggate);
@@ -1265,7 +1271,7 @@ struct MarkerDetector::Impl {
         if (geometric_prediction(k, gx, gy, gg))
           aims.push_back({int(class_of[k]), gx, gy, gg, radius_of(k), 8});
         else if (t.ever && t.lost < 8)
-          aims.push_back({int(class_of[k]), t.x + t.vx, t.y + t.vy,
+          aims.push_back({int(class_of[k]), ahead_x(t), ahead_y(t),
                           std::min(opt.search_radius + 2 * radius_of(k) * t.lost, 0.3 * diag),
                           radius_of(k), 8});
       }
@@ -1323,7 +1329,7 @@ struct MarkerDetector::Impl {
           const Track& t = tracks[k];
           for (const Blob& b : cands[class_of[k]]) {
             if (b.taken || conf(b, k) < opt.min_confidence) continue;
-            offs.push_back({b.cx - (t.x + t.vx), b.cy - (t.y + t.vy), double(k)});
+            offs.push_back({b.cx - ahead_x(t), b.cy - ahead_y(t), double(k)});
           }
         }
         std::size_t best_n = 0;
@@ -1348,7 +1354,7 @@ struct MarkerDetector::Impl {
             const Track& t = tracks[k];
             if (assigned[k] >= 0 || t.lost != 0) continue;
             Want w{k};
-            w.px = t.x + t.vx + sx, w.py = t.y + t.vy + sy;
+            w.px = ahead_x(t) + sx, w.py = ahead_y(t) + sy;
             w.gate = opt.search_radius;
             w.stray_cost = 0.6;
             wants.push_back(w);
@@ -1393,7 +1399,7 @@ struct MarkerDetector::Impl {
             } else if (t.ever && t.lost < 8) {
               w.avoid_strays = true;
               // Coast on the last velocity; the gate grows with the time missing.
-              const double coast = std::min(t.lost, 4) + 1;
+              const double coast = std::min(t.lost, 4) + elapsed;
               w.px = t.x + t.vx * coast, w.py = t.y + t.vy * coast;
               w.gate =
                   std::min(2 * opt.search_radius + 3 * dist(t.vx, t.vy) + 2 * radius_of(k) * t.lost,
@@ -1483,11 +1489,11 @@ struct MarkerDetector::Impl {
       // The camera's jump this frame (a bump, dropped frames) moved every marker at once: it is
       // not the marker's own motion, so it stays out of the velocity.
       if (t.lost == 0) {
-        t.vx = 0.5 * t.vx + 0.5 * (cx - jump_x - t.x);
-        t.vy = 0.5 * t.vy + 0.5 * (cy - jump_y - t.y);
+        t.vx = 0.5 * t.vx + 0.5 * (cx - jump_x - t.x) / elapsed;
+        t.vy = 0.5 * t.vy + 0.5 * (cy - jump_y - t.y) / elapsed;
       } else if (t.ever && t.lost < 4) {
-        t.vx = (cx - jump_x - t.x) / (t.lost + 1);
-        t.vy = (cy - jump_y - t.y) / (t.lost + 1);
+        t.vx = (cx - jump_x - t.x) / (t.lost + elapsed);
+        t.vy = (cy - jump_y - t.y) / (t.lost + elapsed);
       } else {
         t.vx = t.vy = 0;
       }
@@ -1590,7 +1596,10 @@ struct MarkerDetector::Impl {
     }
   }
 
-  void detect(const ImageView& im) {
+  void detect(const ImageView& im, double frames) {
+    if (!std::isfinite(frames) || frames < 1)
+      throw Error("marker detection: frames since the previous one must be at least 1");
+    elapsed = std::min(frames, 30.0);
     if (im.width <= 0 || im.height <= 0 || !im.data[0])
       throw Error("marker detection: empty image");
     if (im.planar_yuv() && (!im.data[1] || (!im.data[2] && (im.format == PixelFormat::I420 ||
@@ -1661,8 +1670,8 @@ void MarkerDetector::set_options(const DetectorOptions& options) {
 
 void MarkerDetector::reset() { impl_->reset_tracks(); }
 
-const std::vector<MarkerResult>& MarkerDetector::detect(const ImageView& image) {
-  impl_->detect(image);
+const std::vector<MarkerResult>& MarkerDetector::detect(const ImageView& image, double frames) {
+  impl_->detect(image, frames);
   return impl_->results;
 }
 
@@ -1677,6 +1686,12 @@ HsvRange MarkerDetector::current_range(std::size_t k) const {
 }
 
 std::array<double, 3> MarkerDetector::lighting() const { return impl_->gain; }
+
+double frames_between(std::int64_t previous_ns, std::int64_t now_ns, std::int64_t frame_ns) {
+  if (previous_ns < 0 || now_ns < 0 || frame_ns <= 0 || now_ns <= previous_ns) return 1;
+  const double n = std::round(double(now_ns - previous_ns) / double(frame_ns));
+  return std::clamp(n, 1.0, 30.0);
+}
 
 // ---- drawing ----
 

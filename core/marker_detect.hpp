@@ -123,7 +123,10 @@ class MarkerDetector {
   void reset();
 
   // Finds every marker of the profile in the frame; one result per profile marker, in order.
-  const std::vector<MarkerResult>& detect(const ImageView& image);
+  // `frames`: frame intervals since the previous frame given (1 = the next frame; n + 1 after
+  // n dropped frames, as the timestamps say), so that the markers are expected that far along
+  // their motion. Throws mimic::Error when it is below 1 or not finite.
+  const std::vector<MarkerResult>& detect(const ImageView& image, double frames = 1);
 
   // Marker k's window as it applies to the camera's pixels now (value scaled by the lighting).
   HsvRange current_range(std::size_t k) const;
@@ -134,6 +137,11 @@ class MarkerDetector {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// Frame intervals between two frames from their timestamps (nanoseconds) and the frame duration:
+// 1 for consecutive frames, n + 1 after n dropped ones (rounded: timestamps jitter), at most 30.
+// 1 when a timestamp or the duration is unknown (negative) or time did not move forward.
+double frames_between(std::int64_t previous_ns, std::int64_t now_ns, std::int64_t frame_ns);
 
 // Draws a cross and a circle at every visible marker, in place, in the frame's own format.
 void draw_markers(const ImageView& image, const std::vector<MarkerResult>& results);

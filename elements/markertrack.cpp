@@ -56,6 +56,9 @@ struct State {
   Tracker tracker;
   mimic::DetectorOptions options;  // last applied
   bool warned_format = false;
+  // The previous frame's timestamp: a gap of several frame durations is dropped frames, and the
+  // markers moved that many frames' worth (MarkerDetector::detect's `frames`).
+  GstClockTime last_pts = GST_CLOCK_TIME_NONE;
 };
 
 }  // namespace
@@ -284,8 +287,10 @@ gboolean sink_event(GstBaseTransform* bt, GstEvent* event) {
   GstMarkerTrack* self = GST_MARKER_TRACK(bt);
   if ((GST_EVENT_TYPE(event) == GST_EVENT_FLUSH_STOP ||
        GST_EVENT_TYPE(event) == GST_EVENT_STREAM_START) &&
-      self->state)
+      self->state) {
     self->state->tracker.detector->reset();
+    self->state->last_pts = GST_CLOCK_TIME_NONE;
+  }
   return GST_BASE_TRANSFORM_CLASS(gst_marker_track_parent_class)->sink_event(bt, event);
 }
 
@@ -336,9 +341,18 @@ GstFlowReturn transform_frame_ip(GstVideoFilter* vf, GstVideoFrame* frame) {
     return GST_FLOW_NOT_NEGOTIATED;
   }
   const mimic::ImageView view = view_of(frame, *fmt);
+  // The frame's duration from the caps' framerate, else from the buffer.
+  const GstVideoInfo& info = vf->in_info;
+  const GstClockTime pts = GST_BUFFER_PTS(frame->buffer);
+  GstClockTime frame_ns = GST_BUFFER_DURATION(frame->buffer);
+  if (info.fps_n > 0 && info.fps_d > 0)
+    frame_ns = gst_util_uint64_scale_int(GST_SECOND, info.fps_d, info.fps_n);
+  auto ns = [](GstClockTime t) { return GST_CLOCK_TIME_IS_VALID(t) ? std::int64_t(t) : -1; };
+  const double frames = mimic::frames_between(ns(st->last_pts), ns(pts), ns(frame_ns));
+  if (GST_CLOCK_TIME_IS_VALID(pts)) st->last_pts = pts;
   std::vector<mimic::MarkerResult> res;
   try {
-    res = st->tracker.detector->detect(view);
+    res = st->tracker.detector->detect(view, frames);
   } catch (const mimic::Error& e) {
     GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Marker detection failed: %s", e.what()), (nullptr));
     return GST_FLOW_ERROR;

@@ -125,6 +125,12 @@ struct TakeResult {
   std::string note;
 };
 
+// Frame intervals since the previous frame, as a camera's timestamps say (1, or n + 1 after n
+// dropped frames); 1 always with --no-timestamps (a stream whose timestamps hide the drops).
+bool g_timestamps = true;
+double elapsed(const capture::FrameTruth& t) {
+  return g_timestamps ? 1.0 + double(t.dropped_before) : 1.0;
+}
 int g_diag = 0;           // --diag N: print up to N failures per take
 std::size_t g_clip = 60;  // --clip N: frames `markers suggest` registers from
 RestPose g_rest;          // the --layout file's rest pose (the suit's markers and bones)
@@ -312,8 +318,8 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
     MarkerDetector det(profile, g_options);
     for (std::size_t i = 0; i < take.frames(); ++i) {
       const capture::FrameTruth t = take.render(i, bgr);
-      const auto& res =
-          det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)));
+      const auto& res = det.detect(
+          packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)), elapsed(t));
       scorer.frame(t, in_layout(to_frame(res)));
       if (budget > 0) diagnose(t, res, to_layout, budget);
     }
@@ -322,7 +328,7 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
     std::vector<capture::FrameTruth> truths;
     capture_test::CodecRoundTrip rt(row.codec, take.spec().width, take.spec().height,
                                     take.spec().fps, [&](std::size_t i, const ImageView& v) {
-                                      const auto& res = det.detect(v);
+                                      const auto& res = det.detect(v, elapsed(truths.at(i)));
                                       scorer.frame(truths.at(i), in_layout(to_frame(res)));
                                       if (budget > 0)
                                         diagnose(truths.at(i), res, to_layout, budget);
@@ -399,6 +405,8 @@ int main(int argc, char** argv) {
       g_clip = std::size_t(std::atol(next().c_str()));
     else if (!std::strcmp(argv[i], "--min-seen"))
       g_options.min_seen_fraction = std::atof(next().c_str());
+    else if (!std::strcmp(argv[i], "--no-timestamps"))
+      g_timestamps = false;
     else if (!std::strcmp(argv[i], "--take"))
       only_take = next();
     else if (!std::strcmp(argv[i], "--speed"))
@@ -409,7 +417,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr,
                    "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
                    "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-                   "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed]\n");
+                   "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed] [--no-timestamps]\n");
       return 2;
     }
   }

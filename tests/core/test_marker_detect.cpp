@@ -242,3 +242,23 @@ TEST(TrackDetect, DrawsOverlayInPlace) {
     det.reset();
   }
 }
+
+// Dropped frames from timestamps: a gap of n + 1 frame durations is n frames dropped; a camera's
+// timestamps jitter, so the count is rounded; unknown or backward time counts as the next frame.
+TEST(TrackDetect, FramesBetweenTimestampsCountDroppedFrames) {
+  const std::int64_t f = 33'333'333;  // 30 fps
+  EXPECT_EQ(mimic::frames_between(0, f, f), 1);
+  EXPECT_EQ(mimic::frames_between(10 * f, 15 * f, f), 5);  // 4 dropped
+  EXPECT_EQ(mimic::frames_between(0, f * 14 / 10, f), 1);  // late by 40 %: still the next one
+  EXPECT_EQ(mimic::frames_between(0, f * 16 / 10, f), 2);
+  EXPECT_EQ(mimic::frames_between(-1, f, f), 1);  // no previous timestamp
+  EXPECT_EQ(mimic::frames_between(0, -1, f), 1);
+  EXPECT_EQ(mimic::frames_between(0, f, -1), 1);  // no frame duration
+  EXPECT_EQ(mimic::frames_between(5 * f, f, f), 1);  // time went back (a seek)
+  EXPECT_EQ(mimic::frames_between(0, 1000 * f, f), 30);  // a long gap: capped
+  MarkerDetector det(MarkerProfile::parse(kProfile));
+  auto conv = track_test::convert(track_test::background(64, 48), PixelFormat::RGB);
+  EXPECT_THROW(det.detect(conv.view, 0.5), mimic::Error);
+  EXPECT_THROW(det.detect(conv.view, std::nan("")), mimic::Error);
+  EXPECT_NO_THROW(det.detect(conv.view, 3));
+}

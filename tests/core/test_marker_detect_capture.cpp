@@ -46,7 +46,9 @@ struct Replay {
 };
 
 // Runs the detector over the whole take (frames 0..end: tracking needs its past) and scores the
-// frames from `from` on against the truth.
+// frames from `from` on against the truth. The detector is told how many frame intervals passed
+// since the previous frame (n + 1 after n dropped frames), as a camera's timestamps tell
+// markertrack.
 Replay replay(const TakeSpec& spec, std::size_t from) {
   const Take take(spec, kDir);
   MarkerDetector det(take_profile(take));
@@ -59,7 +61,8 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
   for (std::size_t i = 0; i < take.frames(); ++i) {
     const FrameTruth t = take.render(i, bgr);
     const auto& res =
-        det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)));
+        det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)),
+                   1.0 + t.dropped_before);
     if (i < from) continue;
     Frame f(layout.size());
     for (std::size_t k = 0; k < res.size(); ++k) {
@@ -129,4 +132,26 @@ TEST(TrackCapture, AMarkerOnStripesOfItsColourIsItsDiscNotTheStripes) {
   EXPECT_GE(r.visible[k], 8);
   EXPECT_GE(r.found[k], r.visible[k] - 1) << "r_wrist found at its place";
   EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+}
+
+// DEV s01 (a11 a05 a20, seed 1015), dropped frames only: 4 frames are dropped before frame 223
+// while the legs cross (the left knee moves 26 px left, the right one 15 px right and 30 px
+// down). Expected one frame along their motion, each knee was nearer the other's blob: they
+// swapped and stayed swapped for the rest of the take (122 swaps). Told by the timestamps that
+// five frame intervals passed, the detector expects them five frames along.
+TEST(TrackCapture, DroppedFramesMoveTheMarkersThatManyFramesAlong) {
+  NEED_CAPTURE_DATA();
+  Conditions c = Conditions::none();
+  c.drops = true;
+  const TakeSpec spec = dev_take("s01-a11-a05-a20-seed1015", c, 236);
+  const Take probe(spec, kDir);
+  ASSERT_EQ(probe.truth(223).dropped_before, 4) << "the take's drop moved";
+  const Replay r = replay(spec, 215);
+  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+  for (const char* knee : {"l_knee", "r_knee"}) {
+    const std::size_t k = *capture::layout().index_of(knee);
+    EXPECT_GT(r.visible[k], 15) << knee;
+    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
+  }
 }
