@@ -265,6 +265,7 @@ struct Stray {
   double x = 0, y = 0, vx = 0, vy = 0;
   int hits = 0;
   std::uint64_t last = 0;
+  std::uint64_t first = 0;  // frame number it was first seen in
 };
 
 struct ColourClass {
@@ -276,6 +277,9 @@ struct ColourClass {
   std::vector<Stray> strays;
 };
 
+// The least confidence of a blob a tracked marker being covered holds on to (Want::hold_r).
+constexpr double kHoldConfidence = 0.05;
+
 // One wanted marker in an assignment.
 struct Want {
   std::size_t marker;
@@ -283,9 +287,23 @@ struct Want {
   double gate = 0;        // max distance; infinity = anywhere
   double dist_w = 1;      // weight of the distance term
   double stray_cost = 0;  // added for a blob that continues a stray
+  // A tracked marker of a colour of its own being covered: a blob this close to its prediction
+  // and of fewer pixels than hold_n (a part of the disc: a blurred disc has its pixels, only
+  // paler) is its own shrinking disc even when too small to be reported (confidence from
+  // kHoldConfidence on); taking it keeps the marker from jumping onto a blob of its colour beside
+  // it. 0 = none.
+  double hold_r = 0, hold_n = 0;
+  bool holds(const Blob& b, double cf, double d) const {
+    return cf >= kHoldConfidence && d <= hold_r && b.n <= hold_n;
+  }
   // A lost marker the figure's geometry does not place may not take a blob that continues a
   // stray followed for a while (clutter, a distractor): nothing tells the two apart.
   bool avoid_strays = false;
+  // A marker seen a moment ago and lost now (being covered) may not take a blob that continues a
+  // stray already there when the marker was last found: that blob is something else (a
+  // distractor, clutter), not the marker coming out again. (A stray that first appeared after the
+  // marker was lost may be the marker itself, unclaimed for a frame or two.)
+  bool refuse_old_strays = false;
   // Where the figure's geometry puts it (markers of a shared colour: identity by geometry).
   bool geo = false;
   double gx = 0, gy = 0, ggate = 1;
@@ -986,11 +1004,13 @@ struct MarkerDetector::Impl {
   // moves fast; beyond that it counts as lost and is looked for everywhere.
   double track_gate(std::size_t k) const {
     const Track& t = tracks[k];
-    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) * elapsed + radius_of(k), 10.0,
-                      opt.search_radius);
+    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) * elapsed + radius_of(k), 10.0, opt.search_radius);
   }
 
   static constexpr int kStrayHits = 3;
+  // A marker lost fewer frames ago than this refuses blobs that continue a stray older than its
+  // loss (Want::refuse_old_strays).
+  static constexpr int kJustLost = 8;
   static constexpr std::uint64_t kStrayScan =
       16;  // frames between whole-frame stray scans  // frames a stray is followed before it is
            // avoided
@@ -1007,12 +1027,15 @@ struct MarkerDetector::Impl {
       for (std::size_t j = 0; j < m; ++j) {
         const Blob& b = all[std::size_t(cs[j])];
         const double cf = conf(b, wants[i].marker);
-        if (cf < opt.min_confidence) continue;
         const double d = dist(b.cx - wants[i].px, b.cy - wants[i].py);
+        if (cf < opt.min_confidence && !wants[i].holds(b, cf, d)) continue;
         if (d > wants[i].gate) continue;
         if (!geometry_ok(wants[i].marker, b)) continue;
         if (wants[i].avoid_strays && b.stray >= 0 &&
             classes[cls].strays[std::size_t(b.stray)].hits >= kStrayHits)
+          continue;
+        if (wants[i].refuse_old_strays && b.stray >= 0 &&
+            classes[cls].strays[std::size_t(b.stray)].first <= tracks[wants[i].marker].seen_frame)
           continue;
         const double dn = std::isfinite(wants[i].gate) ? d / wants[i].gate : 0.0;
         double geo = 0;
@@ -1213,8 +1236,8 @@ struct MarkerDetector::Impl {
         double best_s = -1e18;
         for (const Want& w : wants) {
           const double cf = conf(b, w.marker);
-          if (cf < opt.min_confidence) continue;
           const double d = dist(b.cx - w.px, b.cy - w.py);
+          if (cf < opt.min_confidence && !w.holds(b, cf, d)) continue;
           if (d > w.gate) continue;
           const double dn = std::isfinite(w.gate) ? d / w.gate : 0.0;
           best_s = std::max(best_s, cf - w.dist_w * dn * dn);
@@ -1249,6 +1272,10 @@ struct MarkerDetector::Impl {
         w.px = ahead_x(t), w.py = ahead_y(t);
         w.gate = track_gate(k);
         w.stray_cost = 0.6;
+        // Only a slow marker: a fast one's blob is smeared by motion blur, paler and smaller,
+        // and a better blob of it may lie farther along.
+        if (!shared && t.streak >= 3 && dist(t.vx, t.vy) * elapsed <= radius_of(k))
+          w.hold_r = 1.2 * radius_of(k) + 2, w.hold_n = 0.75 * area_of(k);
         if (shared) w.geo = geometric_prediction(k, w.gx, w.gy, w.ggate);
         wants.push_back(w);
       }
@@ -1387,6 +1414,7 @@ struct MarkerDetector::Impl {
             const MarkerSpec& spec = profile.markers[k];
             Want w{k};
             w.stray_cost = 0.8;
+            w.refuse_old_strays = t.ever && t.lost < kJustLost;
             double gx, gy, gg;
             const bool geo = geometric_prediction(k, gx, gy, gg);
             if (mode == kGeometry) {
@@ -1571,7 +1599,7 @@ struct MarkerDetector::Impl {
           s.last = frame_no;
           updated[std::size_t(b.stray)] = 1;
         } else if (cc.strays.size() < 16) {
-          cc.strays.push_back({b.cx, b.cy, 0, 0, 1, frame_no});
+          cc.strays.push_back({b.cx, b.cy, 0, 0, 1, frame_no, frame_no});
           updated.push_back(1);
         }
       }

@@ -414,10 +414,11 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--layout"))
       layout_file = next();
     else {
-      std::fprintf(stderr,
-                   "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
-                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-                   "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed] [--no-timestamps]\n");
+      std::fprintf(
+          stderr,
+          "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
+          "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
+          "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed] [--no-timestamps]\n");
       return 2;
     }
   }

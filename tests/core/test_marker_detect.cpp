@@ -253,8 +253,8 @@ TEST(TrackDetect, FramesBetweenTimestampsCountDroppedFrames) {
   EXPECT_EQ(mimic::frames_between(0, f * 16 / 10, f), 2);
   EXPECT_EQ(mimic::frames_between(-1, f, f), 1);  // no previous timestamp
   EXPECT_EQ(mimic::frames_between(0, -1, f), 1);
-  EXPECT_EQ(mimic::frames_between(0, f, -1), 1);  // no frame duration
-  EXPECT_EQ(mimic::frames_between(5 * f, f, f), 1);  // time went back (a seek)
+  EXPECT_EQ(mimic::frames_between(0, f, -1), 1);         // no frame duration
+  EXPECT_EQ(mimic::frames_between(5 * f, f, f), 1);      // time went back (a seek)
   EXPECT_EQ(mimic::frames_between(0, 1000 * f, f), 30);  // a long gap: capped
   MarkerDetector det(MarkerProfile::parse(kProfile));
   auto conv = track_test::convert(track_test::background(64, 48), PixelFormat::RGB);

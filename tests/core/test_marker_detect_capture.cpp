@@ -34,8 +34,9 @@ TakeSpec dev_take(const std::string& name, const Conditions& c, std::size_t fram
 
 struct Replay {
   Score score;  // of the frames from `from` on
-  // Per layout marker, from `from` on: frames visible, frames found at its own place.
-  std::vector<int> visible, found;
+  // Per layout marker, from `from` on: frames visible, frames found at its own place, frames
+  // reported while hidden.
+  std::vector<int> visible, found, hidden_reported;
   // Per frame from `from` on: markers reported at another marker's place (their names).
   std::vector<std::string> swapped;
   std::string first_swaps() const {
@@ -45,11 +46,12 @@ struct Replay {
   }
 };
 
-// Runs the detector over the whole take (frames 0..end: tracking needs its past) and scores the
-// frames from `from` on against the truth. The detector is told how many frame intervals passed
+// Runs the detector over the take from frame `start` (0: the whole take; tracking needs its past,
+// a later start acquires the markers afresh there) and scores the frames from `from` on against
+// the truth. The detector is told how many frame intervals passed
 // since the previous frame (n + 1 after n dropped frames), as a camera's timestamps tell
 // markertrack.
-Replay replay(const TakeSpec& spec, std::size_t from) {
+Replay replay(const TakeSpec& spec, std::size_t from, std::size_t start = 0) {
   const Take take(spec, kDir);
   MarkerDetector det(take_profile(take));
   const Layout& layout = capture::layout();
@@ -57,8 +59,9 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
   Replay out;
   out.visible.assign(layout.size(), 0);
   out.found.assign(layout.size(), 0);
+  out.hidden_reported.assign(layout.size(), 0);
   cv::Mat bgr;
-  for (std::size_t i = 0; i < take.frames(); ++i) {
+  for (std::size_t i = start; i < take.frames(); ++i) {
     const FrameTruth t = take.render(i, bgr);
     const auto& res =
         det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)),
@@ -70,6 +73,7 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
       const MarkerTruth& own = t.markers[*li];
       out.visible[*li] += own.visible;
       if (!res[k].visible) continue;
+      out.hidden_reported[*li] += !own.visible;
       f.markers[*li] = Marker::at(res[k].x, res[k].y);
       if (std::hypot(res[k].x - own.x, res[k].y - own.y) <= std::max(2.5, 0.75 * own.radius)) {
         out.found[*li] += own.visible;
@@ -154,4 +158,32 @@ TEST(TrackCapture, DroppedFramesMoveTheMarkersThatManyFramesAlong) {
     EXPECT_GT(r.visible[k], 15) << knee;
     EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
   }
+}
+
+// DEV s03 (a12 a02 a04, seed 1035), every condition: the hip is covered by the arms in the take's
+// first frames; its blob shrank below what is reported and the hip, lost, took a clutter disc
+// of its colour 90 px away (nothing else of its colour was there). It stayed on that disc for the
+// rest of the take, reported while hidden in 55 frames. A tracked marker being covered now keeps
+// its own shrinking disc (reported missing) instead of looking elsewhere.
+TEST(TrackCapture, AMarkerBeingCoveredKeepsItsShrinkingDisc) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s03-a12-a02-a04-seed1035", Conditions::all(), 40), 0);
+  const std::size_t k = *capture::layout().index_of("hip");
+  EXPECT_GE(r.visible[k], 20);
+  EXPECT_GE(r.found[k], r.visible[k] - 2) << "hip found at its place";
+  EXPECT_EQ(r.hidden_reported[k], 0) << "hip reported while hidden";
+  EXPECT_EQ(r.score.hidden_reported, 0) << r.score.summary();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+}
+
+// DEV s03 (a10 a06 a14, seed 1032), every condition: the hip is covered by a hand while a
+// distractor of its colour appears beside it (frames 145-152); the hip took the distractor and
+// followed it away, reported while hidden. (Tracking starts at frame 110, 35 frames before.)
+TEST(TrackCapture, ACoveredMarkerDoesNotJumpOntoADistractorBesideIt) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s03-a10-a06-a14-seed1032", Conditions::all(), 158), 140, 110);
+  const std::size_t k = *capture::layout().index_of("hip");
+  EXPECT_GE(r.visible[k], 4);
+  EXPECT_GE(r.found[k], r.visible[k] - 1) << "hip found at its place";
+  EXPECT_EQ(r.hidden_reported[k], 0) << "hip reported while hidden; " << r.score.summary();
 }

@@ -13,11 +13,14 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "../core/core_test_support.hpp"
 #include "../core/track_score.hpp"
+#include "core/capture_scene.hpp"
 #include "core/humanoid.hpp"
 #include "element_test_support.hpp"
 #include "elements/streams.hpp"
@@ -473,4 +476,59 @@ markers:
   gst_element_set_bus(hr->element, nullptr);
   gst_object_unref(bus);
   gst_harness_teardown(hr);
+}
+
+// Dropped frames show as a gap in the timestamps: markertrack counts the frame intervals from the
+// PTS and the caps' framerate and expects the markers that far along. A development take of the
+// capture benchmark (MSR Action3D subject 1 drawn as a marker video, dropped frames only): 4
+// frames are dropped before frame 223 while the legs cross; the knees (one colour) keep their
+// identity only when the gap is counted (tests/core/test_marker_detect_capture.cpp has the
+// detector's side).
+TEST(MarkerTrack, DroppedFramesAreCountedFromTheTimestamps) {
+  NEED_CAPTURE_DATA();
+  capture::Conditions c = capture::Conditions::none();
+  c.drops = true;
+  std::optional<capture::TakeSpec> spec;
+  for (const capture::TakeSpec& s :
+       capture::benchmark_takes(core_test::msr_action3d_dir, capture::Split::Development, 6, c))
+    if (s.name() == "s01-a11-a05-a20-seed1015") spec = s;
+  ASSERT_TRUE(spec);
+  spec->max_frames = 236;
+  const capture::Take take(*spec, core_test::msr_action3d_dir);
+  ASSERT_EQ(take.truth(223).dropped_before, 4);
+  const std::string profile = write_file("take1015.yaml", capture::take_profile(take).to_yaml());
+  GstHarness* h = gst_harness_new_parse(("markertrack profile=" + profile).c_str());
+  gst_harness_set_src_caps_str(h, ("video/x-raw,format=BGR,width=" + std::to_string(spec->width) +
+                                   ",height=" + std::to_string(spec->height) +
+                                   ",framerate=" + std::to_string(int(spec->fps)) + "/1")
+                                      .c_str());
+  const Layout& layout = capture::layout();
+  int checked = 0, swapped = 0;
+  cv::Mat bgr;
+  for (std::size_t i = 0; i < take.frames(); ++i) {
+    const capture::FrameTruth t = take.render(i, bgr);
+    const gsize n = bgr.total() * bgr.elemSize();
+    GstBuffer* b = gst_buffer_new_allocate(nullptr, n, nullptr);
+    gst_buffer_fill(b, 0, bgr.data, n);
+    GST_BUFFER_PTS(b) = GstClockTime(std::llround(t.time * GST_SECOND));
+    GstBuffer* out = gst_harness_push_and_pull(h, b);
+    ASSERT_NE(out, nullptr);
+    Layout l;
+    Frame f;
+    ASSERT_TRUE(gst::get_markers_meta(out, gst::kMarkersMeta, l, f));
+    gst_buffer_unref(out);
+    if (i < 215) continue;
+    for (const char* knee : {"l_knee", "r_knee"}) {
+      const std::size_t k = *layout.index_of(knee), lk = *l.index_of(knee);
+      const capture::MarkerTruth& m = t.markers[k];
+      if (!m.visible) continue;
+      ++checked;
+      const Marker& r = f.markers[lk];
+      const bool here = r.visible && std::hypot(r.p[0] - m.x, r.p[1] - m.y) <= 2.5;
+      swapped += !here;
+    }
+  }
+  EXPECT_GT(checked, 30);
+  EXPECT_EQ(swapped, 0) << "knee reports not at their own knee, of " << checked;
+  gst_harness_teardown(h);
 }
