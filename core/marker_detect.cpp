@@ -245,7 +245,10 @@ struct Track {
   // learned with it: a blurred or compressed edge (chroma bleeding into whatever covers the
   // marker) adds weight outside the core, the core stays where the edge is.
   double core_ref = 0;
-  int streak = 0;                // frames found in a row
+  int streak = 0;  // frames found in a row
+  // Confidence of its last report while found without a break (held frames keep it; 0 once
+  // lost): only a marker seen well before it was covered holds on to its shrinking disc.
+  double last_conf = 0;
   std::uint64_t seen_frame = 0;  // frame number it was last found in
   bool ref_set = false;
   std::array<double, 3> ref{};  // its colour (RGB) under the lighting of the profile
@@ -430,6 +433,9 @@ struct MarkerDetector::Impl {
   std::vector<int> col_run;
   std::vector<std::vector<Blob>> cands;
   std::vector<int> assigned;  // per marker: index into cands[class], or -1
+  // Per marker: its blob is only held (a marker being covered, too little of it to report), so
+  // it tells nothing of where the others are.
+  std::vector<char> held;
   std::vector<char> scanned_full;
   std::uint64_t frame_no = 0;
   double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
@@ -614,6 +620,7 @@ struct MarkerDetector::Impl {
     nspecks = 0;
     spans.clear();
     assigned.assign(profile.markers.size(), -1);
+    held.assign(profile.markers.size(), 0);
     scanned_full.assign(classes.size(), 0);
     jump_x = jump_y = 0;
     aims.clear();
@@ -1035,7 +1042,7 @@ struct MarkerDetector::Impl {
             classes[cls].strays[std::size_t(b.stray)].hits >= kStrayHits)
           continue;
         if (wants[i].refuse_old_strays && b.stray >= 0 &&
-            classes[cls].strays[std::size_t(b.stray)].first <= tracks[wants[i].marker].seen_frame)
+            old_stray(b, classes[cls].strays[std::size_t(b.stray)], wants[i].marker))
           continue;
         const double dn = std::isfinite(wants[i].gate) ? d / wants[i].gate : 0.0;
         double geo = 0;
@@ -1106,7 +1113,7 @@ struct MarkerDetector::Impl {
     for (const auto& [j, bi, sign] : nbrs[k]) {
       const int ai = assigned[std::size_t(j)];
       const BoneStat& bs = bones[std::size_t(bi)];
-      if (ai < 0 || bs.n < 3) continue;
+      if (ai < 0 || held[std::size_t(j)] || bs.n < 3) continue;
       const Blob& nb = cands[class_of[std::size_t(j)]][std::size_t(ai)];
       // Offset from j to k: the bone runs a -> b; sign +1 means k is a.
       const double ox = sign > 0 ? -bs.ox : bs.ox, oy = sign > 0 ? -bs.oy : bs.oy;
@@ -1131,7 +1138,7 @@ struct MarkerDetector::Impl {
     for (std::size_t j = 0; j < nm; ++j) {
       const int ai = assigned[j];
       const double reach = reach_[k * nm + j];
-      if (ai < 0 || j == k || !std::isfinite(reach)) continue;
+      if (ai < 0 || held[j] || j == k || !std::isfinite(reach)) continue;
       const Blob& nb = cands[class_of[j]][std::size_t(ai)];
       const double d = dist(b.cx - nb.cx, b.cy - nb.cy);
       if (d > reach + 2 * rk + 2) return false;
@@ -1164,6 +1171,16 @@ struct MarkerDetector::Impl {
           if (v < reach_[i * nm + j]) reach_[i * nm + j] = v;
         }
       }
+  }
+
+  // Whether blob b is the stray st, there already when marker k was last found (Want::
+  // refuse_old_strays): seen in the last frames, or where it was expected to within its radius
+  // (the loose match of mark_strays() would take a marker passing a stray seen long ago).
+  bool old_stray(const Blob& b, const Stray& st, std::size_t k) const {
+    if (st.first > tracks[k].seen_frame) return false;
+    const double dt = double(frame_no - st.last);
+    if (dt <= 2) return true;
+    return dist(b.cx - (st.x + st.vx * dt), b.cy - (st.y + st.vy * dt)) <= 2 + b.radius;
   }
 
   // Marks candidates that continue a stray blob of their colour.
@@ -1250,8 +1267,11 @@ struct MarkerDetector::Impl {
     auto take = [&](std::size_t c) {
       for (std::size_t i = 0; i < wants.size(); ++i)
         if (best[i] >= 0) {
-          assigned[wants[i].marker] = best[i];
-          cands[c][std::size_t(best[i])].taken = true;
+          const std::size_t k = wants[i].marker;
+          assigned[k] = best[i];
+          Blob& b = cands[c][std::size_t(best[i])];
+          b.taken = true;
+          held[k] = conf(b, k) < opt.min_confidence;
         }
     };
     // Colours of one marker first: markers sharing a colour are then told apart by where the
@@ -1274,7 +1294,8 @@ struct MarkerDetector::Impl {
         w.stray_cost = 0.6;
         // Only a slow marker: a fast one's blob is smeared by motion blur, paler and smaller,
         // and a better blob of it may lie farther along.
-        if (!shared && t.streak >= 3 && dist(t.vx, t.vy) * elapsed <= radius_of(k))
+        if (!shared && t.streak >= 3 && t.last_conf >= 0.5 &&
+            dist(t.vx, t.vy) * elapsed <= radius_of(k))
           w.hold_r = 1.2 * radius_of(k) + 2, w.hold_n = 0.75 * area_of(k);
         if (shared) w.geo = geometric_prediction(k, w.gx, w.gy, w.ggate);
         wants.push_back(w);
@@ -1498,6 +1519,7 @@ struct MarkerDetector::Impl {
         res = MarkerResult{};
         if (t.lost < (1 << 20)) ++t.lost;
         t.streak = 0;
+        t.last_conf = 0;
         continue;
       }
       const std::size_t c = class_of[k];
@@ -1540,6 +1562,10 @@ struct MarkerDetector::Impl {
       res.confidence = cf;
       res.visible = seen >= opt.min_seen_fraction && cf >= opt.min_confidence;
       if (!res.visible) res.confidence = 0;
+      if (res.visible)
+        t.last_conf = cf;
+      else if (!held[k])
+        t.last_conf = 0;
       // Learn the marker's area from round, plausible blobs.
       if (round && (t.area_n == 0 || (seen > 0.75 && seen < 1.33))) {
         const double a = t.area_n < 5 ? 0.5 : 0.25;

@@ -35,8 +35,8 @@ TakeSpec dev_take(const std::string& name, const Conditions& c, std::size_t fram
 struct Replay {
   Score score;  // of the frames from `from` on
   // Per layout marker, from `from` on: frames visible, frames found at its own place, frames
-  // reported while hidden.
-  std::vector<int> visible, found, hidden_reported;
+  // reported while hidden, frames reported away from its own place.
+  std::vector<int> visible, found, hidden_reported, elsewhere;
   // Per frame from `from` on: markers reported at another marker's place (their names).
   std::vector<std::string> swapped;
   std::string first_swaps() const {
@@ -60,6 +60,7 @@ Replay replay(const TakeSpec& spec, std::size_t from, std::size_t start = 0) {
   out.visible.assign(layout.size(), 0);
   out.found.assign(layout.size(), 0);
   out.hidden_reported.assign(layout.size(), 0);
+  out.elsewhere.assign(layout.size(), 0);
   cv::Mat bgr;
   for (std::size_t i = start; i < take.frames(); ++i) {
     const FrameTruth t = take.render(i, bgr);
@@ -79,6 +80,7 @@ Replay replay(const TakeSpec& spec, std::size_t from, std::size_t start = 0) {
         out.found[*li] += own.visible;
         continue;
       }
+      ++out.elsewhere[*li];
       for (std::size_t j = 0; j < t.markers.size(); ++j)
         if (j != *li && std::hypot(res[k].x - t.markers[j].x, res[k].y - t.markers[j].y) <=
                             std::max(2.5, 0.75 * t.markers[j].radius))
@@ -186,4 +188,20 @@ TEST(TrackCapture, ACoveredMarkerDoesNotJumpOntoADistractorBesideIt) {
   EXPECT_GE(r.visible[k], 4);
   EXPECT_GE(r.found[k], r.visible[k] - 1) << "hip found at its place";
   EXPECT_EQ(r.hidden_reported[k], 0) << "hip reported while hidden; " << r.score.summary();
+}
+
+// DEV s01 (a09 a20 a14, seed 1014), every condition: the right wrist, over a striped curtain of
+// its colour, is lost at frame 14 and took a blob of the stripes beside it, which had been there
+// (followed as a stray) while the wrist was tracked; it was reported on the stripes in every
+// frame to 28. A marker just lost no longer takes a blob that was a stray before it was lost.
+// (It is still missed on the stripes in about half of these frames: "What still fails" in
+// docs/benchmarks.md.)
+TEST(TrackCapture, AMarkerJustLostDoesNotTakeClutterThatWasThereBeside) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s01-a09-a20-a14-seed1014", Conditions::all(), 29), 10);
+  const std::size_t k = *capture::layout().index_of("r_wrist");
+  EXPECT_GE(r.visible[k], 15);
+  EXPECT_EQ(r.elsewhere[k], 0) << "r_wrist reported away from its place";
+  EXPECT_GE(r.found[k], 5) << "r_wrist found at its place";
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
 }
