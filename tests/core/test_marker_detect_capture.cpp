@@ -93,6 +93,17 @@ Replay replay(const TakeSpec& spec, std::size_t from, std::size_t start = 0) {
   return out;
 }
 
+// No swaps, and both knees (one colour) found at their own places whenever visible.
+void expect_knees_kept(const Replay& r) {
+  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+  for (const char* knee : {"l_knee", "r_knee"}) {
+    const std::size_t k = *capture::layout().index_of(knee);
+    EXPECT_GT(r.visible[k], 15) << knee;
+    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
+  }
+}
+
 }  // namespace
 
 // DEV s05 (a01 a18 a13, seed 1055), every condition: the camera is bumped by ~60 px before frame
@@ -105,13 +116,7 @@ TEST(TrackCapture, ACameraBumpIsNotTheMarkersVelocity) {
   const Take probe(spec, kDir);
   ASSERT_TRUE(probe.truth(46).bump) << "the take's bump moved";
   const Replay r = replay(spec, 40);
-  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
-  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
-  for (const char* knee : {"l_knee", "r_knee"}) {
-    const std::size_t k = *capture::layout().index_of(knee);
-    EXPECT_GT(r.visible[k], 15) << knee;
-    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
-  }
+  expect_knees_kept(r);
 }
 
 // DEV s07 (a19 a02 a01, seed 1073), every condition: the left shoulder passes in front of
@@ -153,13 +158,7 @@ TEST(TrackCapture, DroppedFramesMoveTheMarkersThatManyFramesAlong) {
   const Take probe(spec, kDir);
   ASSERT_EQ(probe.truth(223).dropped_before, 4) << "the take's drop moved";
   const Replay r = replay(spec, 215);
-  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
-  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
-  for (const char* knee : {"l_knee", "r_knee"}) {
-    const std::size_t k = *capture::layout().index_of(knee);
-    EXPECT_GT(r.visible[k], 15) << knee;
-    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
-  }
+  expect_knees_kept(r);
 }
 
 // DEV s03 (a12 a02 a04, seed 1035), every condition: the hip is covered by the arms in the take's
