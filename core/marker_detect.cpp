@@ -245,7 +245,10 @@ struct Track {
   // learned with it: a blurred or compressed edge (chroma bleeding into whatever covers the
   // marker) adds weight outside the core, the core stays where the edge is.
   double core_ref = 0;
-  int streak = 0;                // frames found in a row
+  int streak = 0;  // frames found in a row
+  // Confidence of its last report while found without a break (held frames keep it; 0 once
+  // lost): only a marker seen well before it was covered holds on to its shrinking disc.
+  double last_conf = 0;
   std::uint64_t seen_frame = 0;  // frame number it was last found in
   bool ref_set = false;
   std::array<double, 3> ref{};  // its colour (RGB) under the lighting of the profile
@@ -265,6 +268,7 @@ struct Stray {
   double x = 0, y = 0, vx = 0, vy = 0;
   int hits = 0;
   std::uint64_t last = 0;
+  std::uint64_t first = 0;  // frame number it was first seen in
 };
 
 struct ColourClass {
@@ -276,6 +280,9 @@ struct ColourClass {
   std::vector<Stray> strays;
 };
 
+// The least confidence of a blob a tracked marker being covered holds on to (Want::hold_r).
+constexpr double kHoldConfidence = 0.05;
+
 // One wanted marker in an assignment.
 struct Want {
   std::size_t marker;
@@ -283,9 +290,23 @@ struct Want {
   double gate = 0;        // max distance; infinity = anywhere
   double dist_w = 1;      // weight of the distance term
   double stray_cost = 0;  // added for a blob that continues a stray
+  // A tracked marker of a colour of its own being covered: a blob this close to its prediction
+  // and of fewer pixels than hold_n (a part of the disc: a blurred disc has its pixels, only
+  // paler) is its own shrinking disc even when too small to be reported (confidence from
+  // kHoldConfidence on); taking it keeps the marker from jumping onto a blob of its colour beside
+  // it. 0 = none.
+  double hold_r = 0, hold_n = 0;
+  bool holds(const Blob& b, double cf, double d) const {
+    return cf >= kHoldConfidence && d <= hold_r && b.n <= hold_n;
+  }
   // A lost marker the figure's geometry does not place may not take a blob that continues a
   // stray followed for a while (clutter, a distractor): nothing tells the two apart.
   bool avoid_strays = false;
+  // A marker seen a moment ago and lost now (being covered) may not take a blob that continues a
+  // stray already there when the marker was last found: that blob is something else (a
+  // distractor, clutter), not the marker coming out again. (A stray that first appeared after the
+  // marker was lost may be the marker itself, unclaimed for a frame or two.)
+  bool refuse_old_strays = false;
   // Where the figure's geometry puts it (markers of a shared colour: identity by geometry).
   bool geo = false;
   double gx = 0, gy = 0, ggate = 1;
@@ -412,9 +433,17 @@ struct MarkerDetector::Impl {
   std::vector<int> col_run;
   std::vector<std::vector<Blob>> cands;
   std::vector<int> assigned;  // per marker: index into cands[class], or -1
+  // Per marker: its blob is only held (a marker being covered, too little of it to report), so
+  // it tells nothing of where the others are.
+  std::vector<char> held;
   std::vector<char> scanned_full;
   std::uint64_t frame_no = 0;
   double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
+  // Frame intervals since the previous frame (1, or n + 1 after n dropped frames): the markers
+  // moved that many frames' worth since they were last seen.
+  double elapsed = 1;
+  double ahead_x(const Track& t) const { return t.x + t.vx * elapsed; }
+  double ahead_y(const Track& t) const { return t.y + t.vy * elapsed; }
   // Where a marker is expected this frame: a probe near one that runs into a region of the
   // colour (oversize) has the marker's disc cut out of it (carve()) before the region is given up.
   struct Aim {
@@ -591,6 +620,7 @@ struct MarkerDetector::Impl {
     nspecks = 0;
     spans.clear();
     assigned.assign(profile.markers.size(), -1);
+    held.assign(profile.markers.size(), 0);
     scanned_full.assign(classes.size(), 0);
     jump_x = jump_y = 0;
     aims.clear();
@@ -981,10 +1011,13 @@ struct MarkerDetector::Impl {
   // moves fast; beyond that it counts as lost and is looked for everywhere.
   double track_gate(std::size_t k) const {
     const Track& t = tracks[k];
-    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) + radius_of(k), 10.0, opt.search_radius);
+    return std::clamp(8 + 1.5 * dist(t.vx, t.vy) * elapsed + radius_of(k), 10.0, opt.search_radius);
   }
 
   static constexpr int kStrayHits = 3;
+  // A marker lost fewer frames ago than this refuses blobs that continue a stray older than its
+  // loss (Want::refuse_old_strays).
+  static constexpr int kJustLost = 8;
   static constexpr std::uint64_t kStrayScan =
       16;  // frames between whole-frame stray scans  // frames a stray is followed before it is
            // avoided
@@ -1001,12 +1034,15 @@ struct MarkerDetector::Impl {
       for (std::size_t j = 0; j < m; ++j) {
         const Blob& b = all[std::size_t(cs[j])];
         const double cf = conf(b, wants[i].marker);
-        if (cf < opt.min_confidence) continue;
         const double d = dist(b.cx - wants[i].px, b.cy - wants[i].py);
+        if (cf < opt.min_confidence && !wants[i].holds(b, cf, d)) continue;
         if (d > wants[i].gate) continue;
         if (!geometry_ok(wants[i].marker, b)) continue;
         if (wants[i].avoid_strays && b.stray >= 0 &&
             classes[cls].strays[std::size_t(b.stray)].hits >= kStrayHits)
+          continue;
+        if (wants[i].refuse_old_strays && b.stray >= 0 &&
+            old_stray(b, classes[cls].strays[std::size_t(b.stray)], wants[i].marker))
           continue;
         const double dn = std::isfinite(wants[i].gate) ? d / wants[i].gate : 0.0;
         double geo = 0;
@@ -1077,7 +1113,7 @@ struct MarkerDetector::Impl {
     for (const auto& [j, bi, sign] : nbrs[k]) {
       const int ai = assigned[std::size_t(j)];
       const BoneStat& bs = bones[std::size_t(bi)];
-      if (ai < 0 || bs.n < 3) continue;
+      if (ai < 0 || held[std::size_t(j)] || bs.n < 3) continue;
       const Blob& nb = cands[class_of[std::size_t(j)]][std::size_t(ai)];
       // Offset from j to k: the bone runs a -> b; sign +1 means k is a.
       const double ox = sign > 0 ? -bs.ox : bs.ox, oy = sign > 0 ? -bs.oy : bs.oy;
@@ -1102,7 +1138,7 @@ struct MarkerDetector::Impl {
     for (std::size_t j = 0; j < nm; ++j) {
       const int ai = assigned[j];
       const double reach = reach_[k * nm + j];
-      if (ai < 0 || j == k || !std::isfinite(reach)) continue;
+      if (ai < 0 || held[j] || j == k || !std::isfinite(reach)) continue;
       const Blob& nb = cands[class_of[j]][std::size_t(ai)];
       const double d = dist(b.cx - nb.cx, b.cy - nb.cy);
       if (d > reach + 2 * rk + 2) return false;
@@ -1137,6 +1173,16 @@ struct MarkerDetector::Impl {
       }
   }
 
+  // Whether blob b is the stray st, there already when marker k was last found (Want::
+  // refuse_old_strays): seen in the last frames, or where it was expected to within its radius
+  // (the loose match of mark_strays() would take a marker passing a stray seen long ago).
+  bool old_stray(const Blob& b, const Stray& st, std::size_t k) const {
+    if (st.first > tracks[k].seen_frame) return false;
+    const double dt = double(frame_no - st.last);
+    if (dt <= 2) return true;
+    return dist(b.cx - (st.x + st.vx * dt), b.cy - (st.y + st.vy * dt)) <= 2 + b.radius;
+  }
+
   // Marks candidates that continue a stray blob of their colour.
   void mark_strays(std::size_t c) {
     ColourClass& cc = classes[c];
@@ -1168,7 +1214,7 @@ struct MarkerDetector::Impl {
     for (std::size_t k = 0; k < nm; ++k) {
       const Track& t = tracks[k];
       if (t.lost != 0) continue;
-      aims.push_back({int(class_of[k]), t.x + t.vx, t.y + t.vy, track_gate(k), radius_of(k), 8});
+      aims.push_back({int(class_of[k]), ahead_x(t), ahead_y(t), track_gate(k), radius_of(k), 8});
     }
     for (std::size_t k = 0; k < nm; ++k) {
       const Track& t = tracks[k];
@@ -1178,7 +1224,7 @@ struct MarkerDetector::Impl {
       want[c] = 1;
       const double r = radius_of(k);
       const double half = track_gate(k) + 2 * r;
-      const double px = t.x + t.vx, py = t.y + t.vy;
+      const double px = ahead_x(t), py = ahead_y(t);
       scan(rd, lut, co, int(px - half), int(py - half), int(px + half), int(py + half), step_for(r),
            want);
     }
@@ -1207,8 +1253,8 @@ struct MarkerDetector::Impl {
         double best_s = -1e18;
         for (const Want& w : wants) {
           const double cf = conf(b, w.marker);
-          if (cf < opt.min_confidence) continue;
           const double d = dist(b.cx - w.px, b.cy - w.py);
+          if (cf < opt.min_confidence && !w.holds(b, cf, d)) continue;
           if (d > w.gate) continue;
           const double dn = std::isfinite(w.gate) ? d / w.gate : 0.0;
           best_s = std::max(best_s, cf - w.dist_w * dn * dn);
@@ -1221,8 +1267,11 @@ struct MarkerDetector::Impl {
     auto take = [&](std::size_t c) {
       for (std::size_t i = 0; i < wants.size(); ++i)
         if (best[i] >= 0) {
-          assigned[wants[i].marker] = best[i];
-          cands[c][std::size_t(best[i])].taken = true;
+          const std::size_t k = wants[i].marker;
+          assigned[k] = best[i];
+          Blob& b = cands[c][std::size_t(best[i])];
+          b.taken = true;
+          held[k] = conf(b, k) < opt.min_confidence;
         }
     };
     // Colours of one marker first: markers sharing a colour are then told apart by where the
@@ -1240,9 +1289,14 @@ struct MarkerDetector::Impl {
         const Track& t = tracks[k];
         if (t.lost != 0) continue;
         Want w{k};
-        w.px = t.x + t.vx, w.py = t.y + t.vy;
+        w.px = ahead_x(t), w.py = ahead_y(t);
         w.gate = track_gate(k);
         w.stray_cost = 0.6;
+        // Only a slow marker: a fast one's blob is smeared by motion blur, paler and smaller,
+        // and a better blob of it may lie farther along.
+        if (!shared && t.streak >= 3 && t.last_conf >= 0.5 &&
+            dist(t.vx, t.vy) * elapsed <= radius_of(k))
+          w.hold_r = 1.2 * radius_of(k) + 2, w.hold_n = 0.75 * area_of(k);
         if (shared) w.geo = geometric_prediction(k, w.gx, w.gy, w.ggate);
         wants.push_back(w);
       }
@@ -1265,7 +1319,7 @@ struct MarkerDetector::Impl {
         if (geometric_prediction(k, gx, gy, gg))
           aims.push_back({int(class_of[k]), gx, gy, gg, radius_of(k), 8});
         else if (t.ever && t.lost < 8)
-          aims.push_back({int(class_of[k]), t.x + t.vx, t.y + t.vy,
+          aims.push_back({int(class_of[k]), ahead_x(t), ahead_y(t),
                           std::min(opt.search_radius + 2 * radius_of(k) * t.lost, 0.3 * diag),
                           radius_of(k), 8});
       }
@@ -1323,7 +1377,7 @@ struct MarkerDetector::Impl {
           const Track& t = tracks[k];
           for (const Blob& b : cands[class_of[k]]) {
             if (b.taken || conf(b, k) < opt.min_confidence) continue;
-            offs.push_back({b.cx - (t.x + t.vx), b.cy - (t.y + t.vy), double(k)});
+            offs.push_back({b.cx - ahead_x(t), b.cy - ahead_y(t), double(k)});
           }
         }
         std::size_t best_n = 0;
@@ -1348,7 +1402,7 @@ struct MarkerDetector::Impl {
             const Track& t = tracks[k];
             if (assigned[k] >= 0 || t.lost != 0) continue;
             Want w{k};
-            w.px = t.x + t.vx + sx, w.py = t.y + t.vy + sy;
+            w.px = ahead_x(t) + sx, w.py = ahead_y(t) + sy;
             w.gate = opt.search_radius;
             w.stray_cost = 0.6;
             wants.push_back(w);
@@ -1381,6 +1435,7 @@ struct MarkerDetector::Impl {
             const MarkerSpec& spec = profile.markers[k];
             Want w{k};
             w.stray_cost = 0.8;
+            w.refuse_old_strays = t.ever && t.lost < kJustLost;
             double gx, gy, gg;
             const bool geo = geometric_prediction(k, gx, gy, gg);
             if (mode == kGeometry) {
@@ -1393,7 +1448,7 @@ struct MarkerDetector::Impl {
             } else if (t.ever && t.lost < 8) {
               w.avoid_strays = true;
               // Coast on the last velocity; the gate grows with the time missing.
-              const double coast = std::min(t.lost, 4) + 1;
+              const double coast = std::min(t.lost, 4) + elapsed;
               w.px = t.x + t.vx * coast, w.py = t.y + t.vy * coast;
               w.gate =
                   std::min(2 * opt.search_radius + 3 * dist(t.vx, t.vy) + 2 * radius_of(k) * t.lost,
@@ -1464,6 +1519,7 @@ struct MarkerDetector::Impl {
         res = MarkerResult{};
         if (t.lost < (1 << 20)) ++t.lost;
         t.streak = 0;
+        t.last_conf = 0;
         continue;
       }
       const std::size_t c = class_of[k];
@@ -1483,11 +1539,11 @@ struct MarkerDetector::Impl {
       // The camera's jump this frame (a bump, dropped frames) moved every marker at once: it is
       // not the marker's own motion, so it stays out of the velocity.
       if (t.lost == 0) {
-        t.vx = 0.5 * t.vx + 0.5 * (cx - jump_x - t.x);
-        t.vy = 0.5 * t.vy + 0.5 * (cy - jump_y - t.y);
+        t.vx = 0.5 * t.vx + 0.5 * (cx - jump_x - t.x) / elapsed;
+        t.vy = 0.5 * t.vy + 0.5 * (cy - jump_y - t.y) / elapsed;
       } else if (t.ever && t.lost < 4) {
-        t.vx = (cx - jump_x - t.x) / (t.lost + 1);
-        t.vy = (cy - jump_y - t.y) / (t.lost + 1);
+        t.vx = (cx - jump_x - t.x) / (t.lost + elapsed);
+        t.vy = (cy - jump_y - t.y) / (t.lost + elapsed);
       } else {
         t.vx = t.vy = 0;
       }
@@ -1506,6 +1562,10 @@ struct MarkerDetector::Impl {
       res.confidence = cf;
       res.visible = seen >= opt.min_seen_fraction && cf >= opt.min_confidence;
       if (!res.visible) res.confidence = 0;
+      if (res.visible)
+        t.last_conf = cf;
+      else if (!held[k])
+        t.last_conf = 0;
       // Learn the marker's area from round, plausible blobs.
       if (round && (t.area_n == 0 || (seen > 0.75 && seen < 1.33))) {
         const double a = t.area_n < 5 ? 0.5 : 0.25;
@@ -1565,7 +1625,7 @@ struct MarkerDetector::Impl {
           s.last = frame_no;
           updated[std::size_t(b.stray)] = 1;
         } else if (cc.strays.size() < 16) {
-          cc.strays.push_back({b.cx, b.cy, 0, 0, 1, frame_no});
+          cc.strays.push_back({b.cx, b.cy, 0, 0, 1, frame_no, frame_no});
           updated.push_back(1);
         }
       }
@@ -1590,7 +1650,10 @@ struct MarkerDetector::Impl {
     }
   }
 
-  void detect(const ImageView& im) {
+  void detect(const ImageView& im, double frames) {
+    if (!std::isfinite(frames) || frames < 1)
+      throw Error("marker detection: frames since the previous one must be at least 1");
+    elapsed = std::min(frames, 30.0);
     if (im.width <= 0 || im.height <= 0 || !im.data[0])
       throw Error("marker detection: empty image");
     if (im.planar_yuv() && (!im.data[1] || (!im.data[2] && (im.format == PixelFormat::I420 ||
@@ -1661,8 +1724,8 @@ void MarkerDetector::set_options(const DetectorOptions& options) {
 
 void MarkerDetector::reset() { impl_->reset_tracks(); }
 
-const std::vector<MarkerResult>& MarkerDetector::detect(const ImageView& image) {
-  impl_->detect(image);
+const std::vector<MarkerResult>& MarkerDetector::detect(const ImageView& image, double frames) {
+  impl_->detect(image, frames);
   return impl_->results;
 }
 
@@ -1677,6 +1740,12 @@ HsvRange MarkerDetector::current_range(std::size_t k) const {
 }
 
 std::array<double, 3> MarkerDetector::lighting() const { return impl_->gain; }
+
+double frames_between(std::int64_t previous_ns, std::int64_t now_ns, std::int64_t frame_ns) {
+  if (previous_ns < 0 || now_ns < 0 || frame_ns <= 0 || now_ns <= previous_ns) return 1;
+  const double n = std::round(double(now_ns - previous_ns) / double(frame_ns));
+  return std::clamp(n, 1.0, 30.0);
+}
 
 // ---- drawing ----
 

@@ -34,8 +34,9 @@ TakeSpec dev_take(const std::string& name, const Conditions& c, std::size_t fram
 
 struct Replay {
   Score score;  // of the frames from `from` on
-  // Per layout marker, from `from` on: frames visible, frames found at its own place.
-  std::vector<int> visible, found;
+  // Per layout marker, from `from` on: frames visible, frames found at its own place, frames
+  // reported while hidden, frames reported away from its own place.
+  std::vector<int> visible, found, hidden_reported, elsewhere;
   // Per frame from `from` on: markers reported at another marker's place (their names).
   std::vector<std::string> swapped;
   std::string first_swaps() const {
@@ -45,9 +46,12 @@ struct Replay {
   }
 };
 
-// Runs the detector over the whole take (frames 0..end: tracking needs its past) and scores the
-// frames from `from` on against the truth.
-Replay replay(const TakeSpec& spec, std::size_t from) {
+// Runs the detector over the take from frame `start` (0: the whole take; tracking needs its past,
+// a later start acquires the markers afresh there) and scores the frames from `from` on against
+// the truth. The detector is told how many frame intervals passed
+// since the previous frame (n + 1 after n dropped frames), as a camera's timestamps tell
+// markertrack.
+Replay replay(const TakeSpec& spec, std::size_t from, std::size_t start = 0) {
   const Take take(spec, kDir);
   MarkerDetector det(take_profile(take));
   const Layout& layout = capture::layout();
@@ -55,11 +59,14 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
   Replay out;
   out.visible.assign(layout.size(), 0);
   out.found.assign(layout.size(), 0);
+  out.hidden_reported.assign(layout.size(), 0);
+  out.elsewhere.assign(layout.size(), 0);
   cv::Mat bgr;
-  for (std::size_t i = 0; i < take.frames(); ++i) {
+  for (std::size_t i = start; i < take.frames(); ++i) {
     const FrameTruth t = take.render(i, bgr);
     const auto& res =
-        det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)));
+        det.detect(packed_view(PixelFormat::BGR, bgr.data, bgr.cols, bgr.rows, int(bgr.step)),
+                   1.0 + t.dropped_before);
     if (i < from) continue;
     Frame f(layout.size());
     for (std::size_t k = 0; k < res.size(); ++k) {
@@ -67,11 +74,13 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
       const MarkerTruth& own = t.markers[*li];
       out.visible[*li] += own.visible;
       if (!res[k].visible) continue;
+      out.hidden_reported[*li] += !own.visible;
       f.markers[*li] = Marker::at(res[k].x, res[k].y);
       if (std::hypot(res[k].x - own.x, res[k].y - own.y) <= std::max(2.5, 0.75 * own.radius)) {
         out.found[*li] += own.visible;
         continue;
       }
+      ++out.elsewhere[*li];
       for (std::size_t j = 0; j < t.markers.size(); ++j)
         if (j != *li && std::hypot(res[k].x - t.markers[j].x, res[k].y - t.markers[j].y) <=
                             std::max(2.5, 0.75 * t.markers[j].radius))
@@ -82,6 +91,17 @@ Replay replay(const TakeSpec& spec, std::size_t from) {
   }
   out.score = scorer.score();
   return out;
+}
+
+// No swaps, and both knees (one colour) found at their own places whenever visible.
+void expect_knees_kept(const Replay& r) {
+  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+  for (const char* knee : {"l_knee", "r_knee"}) {
+    const std::size_t k = *capture::layout().index_of(knee);
+    EXPECT_GT(r.visible[k], 15) << knee;
+    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
+  }
 }
 
 }  // namespace
@@ -96,13 +116,7 @@ TEST(TrackCapture, ACameraBumpIsNotTheMarkersVelocity) {
   const Take probe(spec, kDir);
   ASSERT_TRUE(probe.truth(46).bump) << "the take's bump moved";
   const Replay r = replay(spec, 40);
-  EXPECT_TRUE(r.swapped.empty()) << r.swapped.size() << " swapped: " << r.first_swaps();
-  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
-  for (const char* knee : {"l_knee", "r_knee"}) {
-    const std::size_t k = *capture::layout().index_of(knee);
-    EXPECT_GT(r.visible[k], 15) << knee;
-    EXPECT_EQ(r.found[k], r.visible[k]) << knee << " found at its place";
-  }
+  expect_knees_kept(r);
 }
 
 // DEV s07 (a19 a02 a01, seed 1073), every condition: the left shoulder passes in front of
@@ -128,5 +142,65 @@ TEST(TrackCapture, AMarkerOnStripesOfItsColourIsItsDiscNotTheStripes) {
   const std::size_t k = *capture::layout().index_of("r_wrist");
   EXPECT_GE(r.visible[k], 8);
   EXPECT_GE(r.found[k], r.visible[k] - 1) << "r_wrist found at its place";
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+}
+
+// DEV s01 (a11 a05 a20, seed 1015), dropped frames only: 4 frames are dropped before frame 223
+// while the legs cross (the left knee moves 26 px left, the right one 15 px right and 30 px
+// down). Expected one frame along their motion, each knee was nearer the other's blob: they
+// swapped and stayed swapped for the rest of the take (122 swaps). Told by the timestamps that
+// five frame intervals passed, the detector expects them five frames along.
+TEST(TrackCapture, DroppedFramesMoveTheMarkersThatManyFramesAlong) {
+  NEED_CAPTURE_DATA();
+  Conditions c = Conditions::none();
+  c.drops = true;
+  const TakeSpec spec = dev_take("s01-a11-a05-a20-seed1015", c, 236);
+  const Take probe(spec, kDir);
+  ASSERT_EQ(probe.truth(223).dropped_before, 4) << "the take's drop moved";
+  const Replay r = replay(spec, 215);
+  expect_knees_kept(r);
+}
+
+// DEV s03 (a12 a02 a04, seed 1035), every condition: the hip is covered by the arms in the take's
+// first frames; its blob shrank below what is reported and the hip, lost, took a clutter disc
+// of its colour 90 px away (nothing else of its colour was there). It stayed on that disc for the
+// rest of the take, reported while hidden in 55 frames. A tracked marker being covered now keeps
+// its own shrinking disc (reported missing) instead of looking elsewhere.
+TEST(TrackCapture, AMarkerBeingCoveredKeepsItsShrinkingDisc) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s03-a12-a02-a04-seed1035", Conditions::all(), 40), 0);
+  const std::size_t k = *capture::layout().index_of("hip");
+  EXPECT_GE(r.visible[k], 20);
+  EXPECT_GE(r.found[k], r.visible[k] - 2) << "hip found at its place";
+  EXPECT_EQ(r.hidden_reported[k], 0) << "hip reported while hidden";
+  EXPECT_EQ(r.score.hidden_reported, 0) << r.score.summary();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+}
+
+// DEV s03 (a10 a06 a14, seed 1032), every condition: the hip is covered by a hand while a
+// distractor of its colour appears beside it (frames 145-152); the hip took the distractor and
+// followed it away, reported while hidden. (Tracking starts at frame 110, 35 frames before.)
+TEST(TrackCapture, ACoveredMarkerDoesNotJumpOntoADistractorBesideIt) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s03-a10-a06-a14-seed1032", Conditions::all(), 158), 140, 110);
+  const std::size_t k = *capture::layout().index_of("hip");
+  EXPECT_GE(r.visible[k], 4);
+  EXPECT_GE(r.found[k], r.visible[k] - 1) << "hip found at its place";
+  EXPECT_EQ(r.hidden_reported[k], 0) << "hip reported while hidden; " << r.score.summary();
+}
+
+// DEV s01 (a09 a20 a14, seed 1014), every condition: the right wrist, over a striped curtain of
+// its colour, is lost at frame 14 and took a blob of the stripes beside it, which had been there
+// (followed as a stray) while the wrist was tracked; it was reported on the stripes in every
+// frame to 28. A marker just lost no longer takes a blob that was a stray before it was lost.
+// (It is still missed on the stripes in about half of these frames: "What still fails" in
+// docs/benchmarks.md.)
+TEST(TrackCapture, AMarkerJustLostDoesNotTakeClutterThatWasThereBeside) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s01-a09-a20-a14-seed1014", Conditions::all(), 29), 10);
+  const std::size_t k = *capture::layout().index_of("r_wrist");
+  EXPECT_GE(r.visible[k], 15);
+  EXPECT_EQ(r.elsewhere[k], 0) << "r_wrist reported away from its place";
+  EXPECT_GE(r.found[k], 5) << "r_wrist found at its place";
   EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
 }
