@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "base/numbers.hpp"
+
 namespace mimic::capture {
 
 double Score::mean_error() const {
@@ -45,33 +47,20 @@ std::string Score::summary() const {
 
 std::string Targets::missed(const Score& s) const {
   std::string out;
-  char b[128];
-  auto add = [&](const char* text) { out += (out.empty() ? "" : "; ") + std::string(text); };
-  if (s.found_rate() < found) {
-    std::snprintf(b, sizeof b, "found %.2f%% < %.2f%%", 100 * s.found_rate(), 100 * found);
-    add(b);
-  }
-  if (s.mean_error() > mean) {
-    std::snprintf(b, sizeof b, "mean error %.3f px > %.2f px", s.mean_error(), mean);
-    add(b);
-  }
-  if (s.percentile(0.99) > p99) {
-    std::snprintf(b, sizeof b, "p99 error %.3f px > %.2f px", s.percentile(0.99), p99);
-    add(b);
-  }
-  if (s.swaps > swaps) {
-    std::snprintf(b, sizeof b, "%ld identity swaps", s.swaps);
-    add(b);
-  }
-  if (s.hidden_rate() > hidden) {
-    std::snprintf(b, sizeof b, "hidden reported %.3f%% > %.2f%%", 100 * s.hidden_rate(),
-                  100 * hidden);
-    add(b);
-  }
-  if (s.reappear_rate() < reappear) {
-    std::snprintf(b, sizeof b, "reappearances met %ld of %ld", s.reappear_found, s.reappear);
-    add(b);
-  }
+  auto add = [&](const std::string& text) { out += (out.empty() ? "" : "; ") + text; };
+  const auto f = [](double v, int decimals) { return fixed_text(v, decimals); };
+  if (s.found_rate() < found)
+    add("found " + f(100 * s.found_rate(), 2) + "% < " + f(100 * found, 2) + "%");
+  if (s.mean_error() > mean)
+    add("mean error " + f(s.mean_error(), 3) + " px > " + f(mean, 2) + " px");
+  if (s.percentile(0.99) > p99)
+    add("p99 error " + f(s.percentile(0.99), 3) + " px > " + f(p99, 2) + " px");
+  if (s.swaps > swaps) add(std::to_string(s.swaps) + " identity swaps");
+  if (s.hidden_rate() > hidden)
+    add("hidden reported " + f(100 * s.hidden_rate(), 3) + "% > " + f(100 * hidden, 2) + "%");
+  if (s.reappear_rate() < reappear)
+    add("reappearances met " + std::to_string(s.reappear_found) + " of " +
+        std::to_string(s.reappear));
   return out;
 }
 
