@@ -51,9 +51,8 @@ Suggestion suggest_profile(const cv::Mat& bgr, const SuggestOptions& o) {
     if (peak) peaks.push_back(i);
   }
   if (peaks.empty())
-    throw Error(
-        "suggest: no saturated colour blobs (saturation >= " + general_text(o.min_saturation) +
-        ", value >= " + general_text(o.min_value) + ")");
+    throw Error("suggest: no saturated colour blobs (saturation >= " +
+                general_text(o.min_saturation) + ", value >= " + general_text(o.min_value) + ")");
 
   Suggestion out;
   out.hue_clusters = int(peaks.size());
