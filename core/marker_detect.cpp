@@ -1014,13 +1014,13 @@ struct MarkerDetector::Impl {
     return std::clamp(8 + 1.5 * dist(t.vx, t.vy) * elapsed + radius_of(k), 10.0, opt.search_radius);
   }
 
+  // Frames a stray is followed before it is avoided (Want::avoid_strays).
   static constexpr int kStrayHits = 3;
   // A marker lost fewer frames ago than this refuses blobs that continue a stray older than its
   // loss (Want::refuse_old_strays).
   static constexpr int kJustLost = 8;
-  static constexpr std::uint64_t kStrayScan =
-      16;  // frames between whole-frame stray scans  // frames a stray is followed before it is
-           // avoided
+  // Frames between whole-frame stray scans.
+  static constexpr std::uint64_t kStrayScan = 16;
   static int step_for(double r) { return std::clamp(int(std::floor(0.85 * r)), 2, 16); }
 
   // Exhaustive minimum-cost assignment of candidates to wanted markers (a class has at most
