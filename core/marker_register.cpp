@@ -30,6 +30,17 @@ double wrap360(double h) {
   return h < 0 ? h + 360.0 : h;
 }
 // Signed hue difference a - b in (-180, 180].
+// The mean of hues (degrees) on the circle: the direction of the sum of their unit vectors,
+// each weighted. degrees() is in (-180, 180]; wrap360 it for [0, 360).
+struct HueMean {
+  double c = 0, s = 0;
+  void add(double hue, double w = 1) {
+    const double a = hue * std::numbers::pi / 180;
+    c += w * std::cos(a), s += w * std::sin(a);
+  }
+  double degrees() const { return std::atan2(s, c) * 180 / std::numbers::pi; }
+};
+
 double hue_diff(double a, double b) {
   double d = std::fmod(a - b, 360.0);
   if (d > 180) d -= 360;
@@ -69,7 +80,8 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
   const int n = cv::connectedComponentsWithStats(mask, labels, stats, cents, 8, CV_32S);
   auto measure = [&](const cv::Rect& box, auto&& in) -> std::optional<Blob> {
     int area = 0;
-    double sx = 0, sy = 0, sw = 0, cs = 0, sn = 0;
+    double sx = 0, sy = 0, sw = 0;
+    HueMean hue;
     std::vector<double> hs, ss, vs;
     for (int y = box.y; y < box.y + box.height; ++y)
       for (int x = box.x; x < box.x + box.width; ++x) {
@@ -78,8 +90,7 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
         const double w = std::max(1e-3, double(p[1]) * double(p[2]));
         ++area;
         sx += w * (x + 0.5), sy += w * (y + 0.5), sw += w;
-        const double a = double(p[0]) * std::numbers::pi / 180;
-        cs += w * std::cos(a), sn += w * std::sin(a);
+        hue.add(double(p[0]), w);
         hs.push_back(p[0]), ss.push_back(p[1]), vs.push_back(p[2]);
       }
     if (area < o.min_area || area > o.max_area) return std::nullopt;
@@ -88,7 +99,7 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
     Blob b;
     b.x = sx / sw, b.y = sy / sw;
     b.r = std::sqrt(area / std::numbers::pi);
-    b.hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
+    b.hue = wrap360(hue.degrees());
     for (double& h : hs) h = hue_diff(h, b.hue);
     b.h_lo = quantile(hs, 0.05), b.h_hi = quantile(hs, 0.95);
     b.sat = median(ss), b.val = median(vs);
@@ -304,8 +315,8 @@ struct Track {
   std::vector<Obs> obs;  // one per frame
   std::size_t last = 0, count = 0;
   double vx = 0, vy = 0;  // stabilised velocity, px/frame
-  double hc = 0, hs = 0;  // sums of its blobs' hues' cosines and sines
-  double hue() const { return std::atan2(hs, hc) * 180 / std::numbers::pi; }
+  HueMean hues;           // of its blobs
+  double hue() const { return hues.degrees(); }
 };
 
 // "l_elbow" -> {+1, "elbow"}, "right_hand" -> {-1, "hand"}, "hip" -> {0, "hip"}.
@@ -397,8 +408,7 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     auto put = [&](Track& tr, const Blob& b) {
       Obs& ob = tr.obs[t];
       ob.seen = true, ob.b = b, ob.sx = b.x - cam[t].x, ob.sy = b.y - cam[t].y;
-      tr.hc += std::cos(b.hue * std::numbers::pi / 180),
-          tr.hs += std::sin(b.hue * std::numbers::pi / 180);
+      tr.hues.add(b.hue);
       if (tr.count) {
         const Obs& l = tr.obs[tr.last];
         const double g = double(t - tr.last);
@@ -455,14 +465,13 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
     // in 39 of the 44 frames it was seen in) is the marker in the others.
     const double s_top = *std::max_element(ss.begin(), ss.end()) - kTrackSaturation;
     std::vector<double> ts, vs, rs;
-    double cs = 0, sn = 0;
+    HueMean hue;
     for (const Obs& ob : tr.obs) {
       if (!ob.seen || ob.b.sat < s_top) continue;
       ts.push_back(ob.b.sat), vs.push_back(ob.b.val), rs.push_back(ob.b.r);
-      const double a = ob.b.hue * std::numbers::pi / 180;
-      cs += std::cos(a), sn += std::sin(a);
+      hue.add(ob.b.hue);
     }
-    c.hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
+    c.hue = wrap360(hue.degrees());
     c.saturation = median(ts), c.value = median(vs), c.radius = median(rs);
     c.pale = tr.obs[c.first].b.pale;
     out.tracks.push_back(c);
@@ -1013,18 +1022,17 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
   }
   groups.resize(roots.size());
   for (std::size_t g = 0; g < roots.size(); ++g) {
-    double cs = 0, sn = 0;
+    HueMean hue;
     std::vector<double> ss, vs;
     for (std::size_t a = 0; a < nk; ++a) {
       if (root(a) != roots[g]) continue;
       gi[a] = int(g);
       const ClipTrack& t = out.tracks[chosen[a]];
-      cs += std::cos(t.hue * std::numbers::pi / 180),
-          sn += std::sin(t.hue * std::numbers::pi / 180);
+      hue.add(t.hue);
       ss.push_back(t.saturation), vs.push_back(t.value);
       groups[g].pale = t.pale;
     }
-    groups[g].hue = wrap360(std::atan2(sn, cs) * 180 / std::numbers::pi);
+    groups[g].hue = wrap360(hue.degrees());
     groups[g].sat = median(ss), groups[g].val = median(vs);
   }
   auto r1 = [](double v) { return std::round(v * 10) / 10; };
