@@ -42,8 +42,23 @@ struct WarpConfig {
   // brace-initialised {window, velocity, mirror} of older code keeps its meaning). 0 = off. It
   // doubles the values the warping compares, and so about doubles the classification time.
   double displacement = 0.0;
+  // A shortlist in front of the search (core/warp_search.hpp, nearest_classes_shortlist): when
+  // 0 < shortlist_rows < the frame features' rows, the exact pruned search over only the leading
+  // `shortlist_rows` rows of every frame's features (with displacement at k 16, shortlist_rows 8:
+  // the first 8 eigen coefficients, what a k 8 model without displacement compares) picks the
+  // `shortlist_classes` nearest classes (a class's distance: its nearest exemplar's), and the
+  // exact search over all the rows decides among their exemplars only. NOT exact: a class left
+  // out of the shortlist is never the decision nor the runner-up, so the decision can differ from
+  // the full search's and the margin (runner-up: the second nearest class of the shortlist) is at
+  // least the full search's when the decision is the same. 0 = off, the exact search (the
+  // default until session 11, and what a model file without these fields means).
+  int shortlist_rows = 0;
+  int shortlist_classes = 2;  // 2 .. kMaxShortlistClasses, read only when shortlist_rows > 0
   bool operator==(const WarpConfig&) const = default;
 };
+
+// The largest WarpConfig::shortlist_classes.
+inline constexpr int kMaxShortlistClasses = 64;
 
 // Band radius for q frames.
 int warp_radius(std::size_t q, double window);
@@ -100,8 +115,18 @@ struct NearestClasses {
   // nearer), +inf for a class without exemplars.
   std::vector<double> distance;
   int best = -1, second = -1;  // -1 when there are fewer classes with exemplars
-  std::size_t compared = 0;    // exemplars whose DTW was computed (possibly abandoned)
-  std::size_t bounded = 0;     // exemplars skipped by their lower bound
+  // The nearest classes, nearest first, whose distances are exact: best, second and, for a search
+  // asked to keep more (core/warp_search.hpp, SearchOptions::keep), the next ones.
+  std::vector<int> ranked;
+  // Per class: the exemplar whose distance is distance[c] (SIZE_MAX where none was computed).
+  std::vector<std::size_t> exemplar;
+  std::size_t compared = 0;  // exemplars whose DTW was computed (possibly abandoned)
+  std::size_t bounded = 0;   // exemplars skipped by their lower bound
+  // The shortlist's search (core/warp_search.hpp): the classes it searched in full (empty for the
+  // exact search), and whether its best and second are provably the exact search's (always true
+  // for the exact search; see nearest_classes_shortlist).
+  std::vector<int> shortlist;
+  bool proven_exact = true;
 };
 // With a finite `ceiling`, exemplars farther than it are of no interest: the result holds only
 // distances below it (a class whose exemplars are all farther is +inf).

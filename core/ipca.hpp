@@ -352,7 +352,11 @@ class IncrementalPca {
     std::uint64_t updates = ~std::uint64_t(0);
     Eigen::MatrixXd E, mu;
     std::size_t classes = 0;
-    Eigen::MatrixXd exemplars;  // features x (q * exemplars)
+    Eigen::MatrixXd exemplars;  // features x (q * exemplars), packed (core/warp_search.hpp)
+    // WarpConfig::shortlist_rows: the exemplars' leading `lead_rows` feature rows, packed
+    // likewise, for the shortlist's first stage (empty, lead_rows 0, without a shortlist).
+    Eigen::MatrixXd lead;
+    int lead_rows = 0;
     std::vector<int> cls;
   };
   WarpCache warp_cache_;

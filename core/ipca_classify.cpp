@@ -73,6 +73,16 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
       features.middleCols(Index(e) * q, q) = frame_features(*stored[e] + offset, v, dsp);
     // Packed with their envelopes for the pruned search (core/warp_search.hpp): 3 * dim rows.
     pack_exemplars(features, int(q), radius, cache.exemplars);
+    // The shortlist's first stage reads the leading rows only: a store of its own (a copy of
+    // them, so that its search streams through memory as the full one does).
+    const int rows = cfg_.warp.shortlist_rows;
+    if (rows > 0 && rows < dim) {
+      pack_exemplars(features.topRows(rows), int(q), radius, cache.lead);
+      cache.lead_rows = rows;
+    } else {
+      cache.lead.resize(0, 0);
+      cache.lead_rows = 0;
+    }
     cache.cls = std::move(cls);
     cache.updates = updates_;
     cache.classes = classes_.size();
@@ -83,9 +93,15 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
   if (cache.cls.empty()) return out;
   const MatrixXd& exemplars = cache.exemplars;
   const std::vector<int>& cls = cache.cls;
+  // The exact search, or with WarpConfig::shortlist_rows the shortlist's two stages: the same
+  // for the direct and the mirrored sequence, so a decision, its runner-up and margin, the unknown
+  // threshold and the self-training gate all read the same kind of distances.
   auto search = [&](const MatrixXd& X, double ceiling) {
-    return nearest_classes_packed(frame_features(E_.transpose() * X, v, dsp), exemplars, cls,
-                                  int(classes_.size()), radius, ceiling);
+    const MatrixXd f = frame_features(E_.transpose() * X, v, dsp);
+    if (cache.lead_rows > 0)
+      return nearest_classes_shortlist(f, exemplars, cache.lead, cls, int(classes_.size()), radius,
+                                       cache.lead_rows, cfg_.warp.shortlist_classes, ceiling);
+    return nearest_classes_packed(f, exemplars, cls, int(classes_.size()), radius, ceiling);
   };
   NearestClasses direct = search(work(seq), std::numeric_limits<double>::infinity());
   const std::vector<std::size_t> map =
@@ -109,7 +125,9 @@ std::vector<std::pair<double, std::size_t>> IncrementalPca::warped_distances(con
     NearestClasses mirror = search(flipped, ceiling);
     // Below the ceiling the search is exact: when it found two classes there, they are the full
     // search's nearest two (every other class is farther); only one needs the full search for
-    // the runner-up.
+    // the runner-up. (With the shortlist: its first stage keeps the nearest classes below the
+    // ceiling, the uncapped shortlist less the classes that cannot come below it, so the same
+    // holds of the shortlist's result.)
     if (mirror.best >= 0 && mirror.second < 0)
       mirror = search(flipped, std::numeric_limits<double>::infinity());
     if (mirror.best >= 0 && mirror.distance[std::size_t(mirror.best)] < ceiling) {

@@ -32,8 +32,9 @@ constexpr char kPcaTag[] = "PCA ";
 // Version 2 appends online-update and total-form to the configuration.
 constexpr std::uint16_t kPcaRecordVersion = 2;
 constexpr char kWarpTag[] = "WARP";
-// Version 2 appends the displacement weight; a model without it (0) is still written as v1.
-constexpr std::uint16_t kWarpRecordVersion = 2;
+// Version 2 appends the displacement weight, version 3 the shortlist (rows, classes); a model
+// without them is still written as the oldest version that holds it (v1: neither).
+constexpr std::uint16_t kWarpRecordVersion = 3;
 constexpr char kPrepTag[] = "PREP";
 constexpr std::uint16_t kPrepRecordVersion = 1;
 // A marker name in the preparation.
@@ -131,8 +132,12 @@ struct ModelCodec {
   }
 
   // "WARP" v1: the warped-neighbour classifier (core/classifier.hpp's WarpConfig) and its
-  // distance-based unknowns; v2 appends the displacement weight.
-  static std::uint16_t warp_version(const Config& c) { return c.warp.displacement != 0 ? 2 : 1; }
+  // distance-based unknowns; v2 appends the displacement weight; v3 the shortlist's rows and
+  // classes (v1 and v2: no shortlist, the exact search).
+  static std::uint16_t warp_version(const Config& c) {
+    if (c.warp.shortlist_rows != 0) return 3;
+    return c.warp.displacement != 0 ? 2 : 1;
+  }
   static void write_warp(FieldWriter& w, const Config& c) {
     w.f64(c.warp.window);
     w.f64(c.warp.velocity);
@@ -140,6 +145,10 @@ struct ModelCodec {
     w.f64(c.unknown_distance.value);
     w.flag(c.unknown_distance.relative);
     if (warp_version(c) >= 2) w.f64(c.warp.displacement);
+    if (warp_version(c) >= 3) {
+      w.i64(c.warp.shortlist_rows);
+      w.i64(c.warp.shortlist_classes);
+    }
   }
   static void read_warp(FieldReader& r, Config& c, std::uint16_t version) {
     auto non_negative = [&](const char* what) {
@@ -153,6 +162,13 @@ struct ModelCodec {
     c.unknown_distance.value = non_negative("unknown-distance");
     c.unknown_distance.relative = r.flag("unknown-distance form");
     c.warp.displacement = version >= 2 ? non_negative("warp-displacement") : 0.0;
+    c.warp.shortlist_rows = 0;
+    c.warp.shortlist_classes = WarpConfig{}.shortlist_classes;
+    if (version >= 3) {
+      c.warp.shortlist_rows = r.integer<int>(1, kMaxK, "warp-shortlist-rows");
+      c.warp.shortlist_classes =
+          r.integer<int>(2, kMaxShortlistClasses, "warp-shortlist-classes");
+    }
     r.expect_end();
   }
 

@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
 #include <cstring>
 #include <string>
 #include <utility>
@@ -624,19 +625,43 @@ struct SearchInput {
   int classes = 0, dim = 0, q = 0, radius = 0;
   std::size_t n = 0, size = 0;  // exemplars, values per exemplar
   double cap2 = kInf;           // the ceiling, squared
+  int keep = 2;                 // the nearest classes kept exact
+  std::span<const unsigned char> searched;  // per class; empty: all
+  std::span<const std::size_t> first;       // visited first; empty: by the end bound
 };
 
-// The search's running state: d1 <= d2 the two smallest class distances so far (squared), their
-// classes, and the second bound's record.
+// The search's running state: the `keep` smallest class distances so far (squared, ascending:
+// top_d[0..count)), their classes, dk the keep-th (+inf while fewer), and the bounds' records.
 struct SearchState {
   std::vector<double>* dist2;
+  std::vector<std::size_t>* nearest;  // per class: the exemplar of dist2[c]
   double* rest_a;
   double* rest_b;
   double* cost;
-  double d1 = kInf, d2 = kInf;
-  int c1 = -1, c2 = -1;
+  std::array<double, kMaxShortlistClasses> top_d;
+  std::array<int, kMaxShortlistClasses> top_c;
+  int keep = 2, count = 0;
+  double dk = kInf;
   std::size_t tried = 0, pruned = 0;    // the second bound: tried, and pruned by it
   std::size_t tried1 = 0, pruned1 = 0;  // the first likewise
+  // Class c's distance is now d (below its own and below dk): into the nearest `keep`.
+  void record(int c, double d) {
+    int at = 0;
+    while (at < count && top_c[std::size_t(at)] != c) ++at;
+    if (at == count) {
+      if (count < keep)
+        ++count;
+      else
+        at = keep - 1;  // d < dk: the keep-th drops out
+      top_c[std::size_t(at)] = c;
+    }
+    top_d[std::size_t(at)] = d;
+    for (; at > 0 && top_d[std::size_t(at)] < top_d[std::size_t(at - 1)]; --at) {
+      std::swap(top_d[std::size_t(at)], top_d[std::size_t(at - 1)]);
+      std::swap(top_c[std::size_t(at)], top_c[std::size_t(at - 1)]);
+    }
+    dk = count == keep ? top_d[std::size_t(keep - 1)] : kInf;
+  }
 };
 
 // One exemplar: skipped by its bounds, or warped; its class's distance and the nearest two
@@ -650,8 +675,8 @@ template <int D, int W>
   double* rest_b = st.rest_b;
   const int c = in.cls[e];
   // An exemplar matters only when it can lower its class's distance and bring that class into
-  // the nearest two.
-  const double limit = std::min({dist2[std::size_t(c)], st.d2, in.cap2});
+  // the nearest two (`keep`).
+  const double limit = std::min({dist2[std::size_t(c)], st.dk, in.cap2});
   if (ends >= limit) {
     out.bounded += 1;
     return;
@@ -704,23 +729,8 @@ template <int D, int W>
                        : diagonal_t<D>(in.Q, b, dim, q, limit, rest_a, rest_b);
   if (!(d < limit)) return;
   dist2[std::size_t(c)] = d;
-  if (c == st.c1) {
-    st.d1 = d;
-  } else if (c == st.c2) {
-    st.d2 = d;
-    if (st.d2 < st.d1) {
-      std::swap(st.d1, st.d2);
-      std::swap(st.c1, st.c2);
-    }
-  } else if (d < st.d1) {
-    st.d2 = st.d1;
-    st.c2 = st.c1;
-    st.d1 = d;
-    st.c1 = c;
-  } else {
-    st.d2 = d;
-    st.c2 = c;
-  }
+  (*st.nearest)[std::size_t(c)] = e;
+  st.record(c, d);
 }
 
 // The search (see nearest_classes_packed), frames of D values (0: in.dim), W lanes.
@@ -739,26 +749,43 @@ template <int D, int W>
   thread_local std::vector<double> ends;  // squared, per exemplar; -1 once visited
   thread_local std::vector<std::size_t> lead;
   thread_local std::vector<double> scratch, dist2;
+  thread_local std::vector<std::size_t> nearest;
   ends.resize(n);
   scratch.resize(4 * (std::size_t(q) + 1));  // rest_a, rest_b, two rows of costs
   dist2.assign(out.distance.size(), kInf);
-  SearchState st{&dist2, scratch.data(), scratch.data() + q + 1, scratch.data() + 2 * (q + 1)};
-  lead.assign(std::size_t(in.classes), n);
+  nearest.assign(out.distance.size(), SIZE_MAX);
+  SearchState st{&dist2,         &nearest, scratch.data(), scratch.data() + q + 1,
+                 scratch.data() + 2 * (q + 1)};
+  st.keep = in.keep;
+  const bool all = in.searched.empty();
+  const bool given = !in.first.empty();
+  lead.assign(given ? 0 : std::size_t(in.classes), n);
   const double* last = in.query + std::size_t(q - 1) * std::size_t(dim);
   for (std::size_t e = 0; e < n; ++e) {
+    if (!all && !in.searched[std::size_t(in.cls[e])]) {
+      ends[e] = -1;  // not searched: as if visited
+      continue;
+    }
     // The same sums as cost_t's (dimensions in order), from the compact copy of the end frames.
     const double* b = in.end_frames + 2 * std::size_t(dim) * e;
     const double bound =
         frame_cost<D>(in.query, b, dim) + (q >= 2 ? frame_cost<D>(last, b + dim, dim) : 0.0);
     ends[e] = bound;
+    if (given) continue;
     std::size_t& l = lead[std::size_t(in.cls[e])];
     if (bound < in.cap2 && (l == n || bound < ends[l])) l = e;
   }
-  lead.erase(std::remove(lead.begin(), lead.end(), n), lead.end());
-  std::sort(lead.begin(), lead.end(), [](std::size_t x, std::size_t y) {
-    return ends[x] < ends[y] || (ends[x] == ends[y] && x < y);
-  });
+  if (given) {
+    for (const std::size_t e : in.first)
+      if (e < n && ends[e] >= 0) lead.push_back(e);
+  } else {
+    lead.erase(std::remove(lead.begin(), lead.end(), n), lead.end());
+    std::sort(lead.begin(), lead.end(), [](std::size_t x, std::size_t y) {
+      return ends[x] < ends[y] || (ends[x] == ends[y] && x < y);
+    });
+  }
   for (const std::size_t e : lead) {
+    if (ends[e] < 0) continue;  // listed twice
     visit<D, W>(in, st, out, ends[e], e);
     ends[e] = -1;  // visited (a bound is never negative)
   }
@@ -766,8 +793,10 @@ template <int D, int W>
     if (ends[e] >= 0) visit<D, W>(in, st, out, ends[e], e);
   for (std::size_t c = 0; c < dist2.size(); ++c)
     out.distance[c] = dist2[c] == kInf ? kInf : std::sqrt(dist2[c]);
-  out.best = st.c1;
-  out.second = st.c2;
+  out.exemplar.assign(nearest.begin(), nearest.end());
+  out.ranked.assign(st.top_c.begin(), st.top_c.begin() + st.count);
+  out.best = st.count > 0 ? st.top_c[0] : -1;
+  out.second = st.count > 1 ? st.top_c[1] : -1;
 }
 
 template <int D>
@@ -799,7 +828,25 @@ bool warp_kernels_wide() { return have_avx2(); }
 NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& packed,
                                       std::span<const int> cls, int classes, int radius,
                                       double ceiling, WarpKernels kernels) {
+  SearchOptions o;
+  o.ceiling = ceiling;
+  o.kernels = kernels;
+  return nearest_classes_packed(query, packed, cls, classes, radius, o);
+}
+
+NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& packed,
+                                      std::span<const int> cls, int classes, int radius,
+                                      const SearchOptions& options) {
+  const double ceiling = options.ceiling;
+  const WarpKernels kernels = options.kernels;
+  if (options.keep < 2 || options.keep > kMaxShortlistClasses)
+    throw Error("classifier: the search keeps 2 to " + std::to_string(kMaxShortlistClasses) +
+                " classes, not " + std::to_string(options.keep));
+  if (!options.classes_searched.empty() && options.classes_searched.size() != std::size_t(classes))
+    throw Error("classifier: " + std::to_string(options.classes_searched.size()) +
+                " classes to search given for " + std::to_string(classes));
   NearestClasses out = no_classes(classes);
+  out.exemplar.assign(out.distance.size(), SIZE_MAX);
   const int dim = int(query.rows()), q = int(query.cols());
   const std::size_t n = cls.size();
   const Index columns = 3 * dim * Index(n) + end_columns(dim, q, Index(n));
@@ -836,6 +883,9 @@ NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& pac
   in.n = n;
   in.size = size;
   in.cap2 = ceiling < kInf ? ceiling * ceiling : kInf;
+  in.keep = options.keep;
+  in.searched = options.classes_searched;
+  in.first = options.first;
   const bool wide = kernels == WarpKernels::best && have_avx2();
   by_dim(dim, [&]<int D>() {
 #ifdef MIMIC_WARP_AVX2
@@ -847,10 +897,61 @@ NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& pac
   return out;
 }
 
+NearestClasses nearest_classes_shortlist(const MatrixXd& query, const MatrixXd& packed,
+                                         const MatrixXd& packed_lead, std::span<const int> cls,
+                                         int classes, int radius, int rows, int keep,
+                                         double ceiling, WarpKernels kernels) {
+  if (rows < 1 || rows > query.rows())
+    throw Error("classifier: a shortlist over " + std::to_string(rows) + " of " +
+                std::to_string(query.rows()) + " feature rows");
+  // Stage 1: the leading rows (their values exactly, so every warping costs at most the full
+  // one: the ceiling holds for them too).
+  const MatrixXd lead = query.topRows(rows);
+  SearchOptions first;
+  first.ceiling = ceiling;
+  first.kernels = kernels;
+  first.keep = keep;
+  const NearestClasses one = nearest_classes_packed(lead, packed_lead, cls, classes, radius, first);
+  // Stage 2: the shortlisted classes in full, each from its stage-1 nearest exemplar.
+  thread_local std::vector<unsigned char> searched;
+  thread_local std::vector<std::size_t> order;
+  searched.assign(std::size_t(std::max(classes, 0)), 0);
+  order.clear();
+  for (const int c : one.ranked) {
+    searched[std::size_t(c)] = 1;
+    order.push_back(one.exemplar[std::size_t(c)]);
+  }
+  SearchOptions second;
+  second.ceiling = ceiling;
+  second.kernels = kernels;
+  second.classes_searched = searched;
+  second.first = order;
+  NearestClasses out;
+  if (one.ranked.empty()) {
+    out = no_classes(classes);  // nothing below the ceiling even over the leading rows
+    out.exemplar.assign(out.distance.size(), SIZE_MAX);
+  } else {
+    out = nearest_classes_packed(query, packed, cls, classes, radius, second);
+  }
+  out.compared += one.compared;
+  out.bounded += one.bounded;
+  out.shortlist = one.ranked;
+  // Every class left out is at least stage 1's keep-th distance away over the leading rows, so
+  // at least that far over all of them (below the ceiling: every class with a chance is in when
+  // stage 1 found fewer than `keep`).
+  const bool full = int(one.ranked.size()) < keep;
+  const double left_out = full ? kInf : one.distance[std::size_t(one.ranked.back())];
+  // (An exact search holds only distances below the ceiling; ties are not proven.)
+  const double runner_up = out.second >= 0 ? out.distance[std::size_t(out.second)] : kInf;
+  out.proven_exact = full || runner_up < left_out || ceiling <= left_out;
+  return out;
+}
+
 NearestClasses nearest_classes_exhaustive(const MatrixXd& query, const MatrixXd& exemplars,
                                           std::span<const int> cls, int classes, int radius,
                                           double ceiling) {
   NearestClasses out = no_classes(classes);
+  out.exemplar.assign(out.distance.size(), SIZE_MAX);
   check_shape(query, exemplars, 1, cls.size());
   const int dim = int(query.rows()), q = int(query.cols());
   radius = std::clamp(radius, 0, std::max(q - 1, 0));
@@ -861,9 +962,14 @@ NearestClasses nearest_classes_exhaustive(const MatrixXd& query, const MatrixXd&
         std::sqrt(warp_squared(query.data(), exemplars.data() + e * size, std::size_t(dim), dim, q,
                                radius, kInf, nullptr, nullptr));
     out.compared += 1;
-    if (d < ceiling) out.distance[std::size_t(c)] = std::min(out.distance[std::size_t(c)], d);
+    if (d < ceiling && d < out.distance[std::size_t(c)]) {
+      out.distance[std::size_t(c)] = d;
+      out.exemplar[std::size_t(c)] = e;
+    }
   }
   nearest_two(out);
+  if (out.best >= 0) out.ranked.push_back(out.best);
+  if (out.second >= 0) out.ranked.push_back(out.second);
   return out;
 }
 

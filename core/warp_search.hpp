@@ -48,6 +48,47 @@ NearestClasses nearest_classes_packed(const Eigen::MatrixXd& query_features,
                                       int classes, int radius,
                                       double ceiling = std::numeric_limits<double>::infinity(),
                                       WarpKernels kernels = WarpKernels::best);
+// The same search with the options of a restricted search (the shortlist's second stage):
+struct SearchOptions {
+  double ceiling = std::numeric_limits<double>::infinity();
+  WarpKernels kernels = WarpKernels::best;
+  // The nearest classes whose distances come out exact (NearestClasses::ranked), 2 ..
+  // kMaxShortlistClasses: an exemplar is skipped only when it can neither improve its class nor
+  // bring it into the nearest `keep`.
+  int keep = 2;
+  // When not empty (one value per class): only the exemplars of the classes with a nonzero value
+  // are searched, as if the others had none (their distance +inf; compared + bounded counts only
+  // the searched ones).
+  std::span<const unsigned char> classes_searched;
+  // When not empty: these exemplars are visited first, in this order (those of classes not
+  // searched are ignored), instead of each class's exemplar of the smallest end bound, nearest
+  // first. The result does not depend on the order, only the time.
+  std::span<const std::size_t> first;
+};
+NearestClasses nearest_classes_packed(const Eigen::MatrixXd& query_features,
+                                      const Eigen::MatrixXd& packed, std::span<const int> cls,
+                                      int classes, int radius, const SearchOptions& options);
+
+// The shortlist (WarpConfig::shortlist_rows, shortlist_classes): stage 1, the exact pruned search
+// over the leading `rows` rows of the features (`packed_lead`: pack_exemplars of the exemplars'
+// top `rows` rows), keeping the `keep` nearest classes; stage 2, the exact pruned search over all
+// the rows (`packed`) restricted to those classes' exemplars, each class's stage-1 nearest
+// exemplar visited first (stage 1's nearest class first). The result is stage 2's: best, second
+// and their distances exact among the shortlisted classes; the classes left out +inf; compared
+// and bounded summed over both stages; `shortlist` the stage-1 classes, nearest first.
+//
+// Not exact: a class left out can be nearer over all the rows than the shortlisted ones. It is
+// provably not when stage 2's runner-up is below stage 1's distance of the keep-th class (or when
+// stage 1 found fewer than `keep` classes): a warping over fewer rows never costs more (the
+// squared costs are sums of non-negative terms, summed in the same order), so a class left out is
+// at least that far over all the rows. `proven_exact` says so; false does not mean that the
+// result differs, only that it was not proven equal.
+NearestClasses nearest_classes_shortlist(
+    const Eigen::MatrixXd& query_features, const Eigen::MatrixXd& packed,
+    const Eigen::MatrixXd& packed_lead, std::span<const int> cls, int classes, int radius,
+    int rows, int keep, double ceiling = std::numeric_limits<double>::infinity(),
+    WarpKernels kernels = WarpKernels::best);
+
 // Whether WarpKernels::best is wider than the baseline on this processor.
 bool warp_kernels_wide();
 

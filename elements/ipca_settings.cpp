@@ -74,6 +74,8 @@ Config make_config(const Settings& s) {
   c.warp.window = s.warp_window;
   c.warp.velocity = s.warp_velocity;
   c.warp.displacement = s.warp_displacement;
+  c.warp.shortlist_rows = int(s.warp_shortlist_rows);
+  c.warp.shortlist_classes = int(s.warp_shortlist_classes);
   c.warp.mirror = s.mirror;
   c.unknown = {s.unknown, true};
   c.unknown_distance = {s.unknown_distance, true};
@@ -161,6 +163,18 @@ const Properties<Settings>& properties() {
                   "first frame's (the motion from the initial pose) appended to each frame's "
                   "(0: off; doubles the classification time)",
                   &S::warp_displacement, 0.0, 1000.0, Mutable::ready)
+          .number("warp-shortlist-rows", "Warping shortlist rows",
+                  "classify-by=warped-neighbour: shortlist the nearest classes by the search over "
+                  "only this many leading rows of each frame's features (8 at k 16: the first 8 "
+                  "coefficients), then search their exemplars over all the rows (not exact: a "
+                  "class left out is never the decision nor the runner-up; 0: off, the exact "
+                  "search)",
+                  &S::warp_shortlist_rows, 0u, guint(kMaxK), Mutable::ready)
+          .number("warp-shortlist-classes", "Warping shortlist classes",
+                  "classify-by=warped-neighbour with warp-shortlist-rows: the classes the "
+                  "shortlist keeps (the runner-up, for the margin and the gate, is the second "
+                  "of them)",
+                  &S::warp_shortlist_classes, 2u, guint(kMaxShortlistClasses), Mutable::ready)
           .number("mirror", "Mirrored matches",
                   "classify-by=warped-neighbour: also match the sequence mirrored left to right "
                   "(left-handed performers; needs l_/r_-style marker names) and take it when its "

@@ -48,6 +48,8 @@ struct Settings {
   double warp_window = defaults().warp.window;
   double warp_velocity = defaults().warp.velocity;
   double warp_displacement = defaults().warp.displacement;
+  guint warp_shortlist_rows = guint(defaults().warp.shortlist_rows);
+  guint warp_shortlist_classes = guint(defaults().warp.shortlist_classes);
   double mirror = defaults().warp.mirror;
   double unknown = defaults().unknown.value;
   double unknown_distance = defaults().unknown_distance.value;

@@ -39,6 +39,7 @@ struct EvalOptions {
   std::string classify_by = "nearest-neighbour";
   double warp_window = 0, warp_velocity = 0, warp_displacement = 0, warp_mirror = 0,
          unknown_distance = 0, unknown_recon = 0;
+  int warp_shortlist_rows = 0, warp_shortlist_classes = 2;
   std::size_t store = 0;
   bool loso = false;
   bool mirror_test = false;
@@ -86,6 +87,8 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
   o.warp_velocity = d.model.warp.velocity;
   o.warp_displacement = d.model.warp.displacement;
   o.warp_mirror = d.model.warp.mirror;
+  o.warp_shortlist_rows = d.model.warp.shortlist_rows;
+  o.warp_shortlist_classes = d.model.warp.shortlist_classes;
   o.store = d.model.store_per_class;
   o.unknown_distance = d.model.unknown_distance.value;
   o.unknown_recon = d.model.unknown.value;
@@ -107,6 +110,17 @@ void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
                 "below this times the direct one (0: off)")
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--warp-shortlist-rows", o.warp_shortlist_rows,
+                "warped-neighbour: shortlist the nearest classes by the search over only this "
+                "many leading feature rows, then search their exemplars in full (not exact; 0: "
+                "off, the exact search)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, kMaxK));
+  c->add_option("--warp-shortlist-classes", o.warp_shortlist_classes,
+                "warped-neighbour: classes the shortlist keeps (the runner-up is the second of "
+                "them)")
+      ->capture_default_str()
+      ->check(CLI::Range(2, kMaxShortlistClasses));
   c->add_option("--store-per-class", o.store,
                 "Training sequences kept per class as exemplars (reservoir sample beyond)")
       ->capture_default_str()
@@ -152,6 +166,8 @@ EvalConfig make_config(const EvalOptions& o, const Layout& layout, SampleSpace s
   c.model.warp.velocity = o.warp_velocity;
   c.model.warp.displacement = o.warp_displacement;
   c.model.warp.mirror = o.warp_mirror;
+  c.model.warp.shortlist_rows = o.warp_shortlist_rows;
+  c.model.warp.shortlist_classes = o.warp_shortlist_classes;
   c.model.store_per_class = o.store;
   c.model.unknown_distance.value = o.unknown_distance;
   c.model.unknown.value = o.unknown_recon;
@@ -710,7 +726,9 @@ void run_msr(const EvalOptions& o) {
     js["warp"] = {{"window", cfg.model.warp.window},
                   {"velocity", cfg.model.warp.velocity},
                   {"displacement", cfg.model.warp.displacement},
-                  {"mirror", cfg.model.warp.mirror}};
+                  {"mirror", cfg.model.warp.mirror},
+                  {"shortlist_rows", cfg.model.warp.shortlist_rows},
+                  {"shortlist_classes", cfg.model.warp.shortlist_classes}};
     js["store_per_class"] = cfg.model.store_per_class;
     j["spaces"][to_string(space)] = js;
   }

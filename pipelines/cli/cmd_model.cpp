@@ -69,7 +69,9 @@ nlohmann::json describe(IncrementalPca& m, const std::string& path) {
   j["warp"] = {{"window", c.warp.window},
                {"velocity", c.warp.velocity},
                {"displacement", c.warp.displacement},
-               {"mirror", c.warp.mirror}};
+               {"mirror", c.warp.mirror},
+               {"shortlist_rows", c.warp.shortlist_rows},
+               {"shortlist_classes", c.warp.shortlist_classes}};
   j["unknown_distance"] = {{"value", c.unknown_distance.value},
                            {"relative", c.unknown_distance.relative}};
   j["online_update"] = to_string(c.online_update);
@@ -140,6 +142,11 @@ void print(const nlohmann::json& j) {
       << num(j["warp"]["velocity"].get<double>())
       << (j["warp"]["displacement"].get<double>() != 0
               ? ", displacement " + num(j["warp"]["displacement"].get<double>())
+              : std::string())
+      << (j["warp"]["shortlist_rows"].get<int>() != 0
+              ? ", shortlist of " + std::to_string(j["warp"]["shortlist_classes"].get<int>()) +
+                    " classes by " + std::to_string(j["warp"]["shortlist_rows"].get<int>()) +
+                    " rows"
               : std::string())
       << ", mirror " << num(j["warp"]["mirror"].get<double>()) << "; unknown beyond distance "
       << num(j["unknown_distance"]["value"].get<double>())

@@ -14,9 +14,19 @@
 // exhaustive one (classes and distances); a difference fails the run.
 //
 //   bench_warp [--data DIR] [--classes N] [--k K] [--warp-displacement D]
-//              [Google Benchmark options]
-// (--k and --warp-displacement replace the defaults' k and WarpConfig::displacement, to time
-// another setting against the same brute force.)
+//              [--warp-shortlist-rows R] [--warp-shortlist-classes C] [Google Benchmark options]
+// (--k, --warp-displacement and the shortlist's options replace the defaults' k and WarpConfig's
+// fields, to time another setting against the same brute force.) With a shortlist
+// (WarpConfig::shortlist_rows > 0, not exact) also, on the same exemplars and queries:
+//   shortlist/...        its search (nearest_classes_shortlist, direct query only), and how often
+//                        its result is the exhaustive one's (counted, not a failure: it is not
+//                        exact) and how often that was proven;
+//   classify-exact/...   classify() of a model learned from the same sequences with the same
+//                        setting but the exact search (shortlist_rows 0);
+// and whenever the setting is not the defaults':
+//   classify-default/... classify() of a model with the defaults (the same sequences);
+//   classify-k8/...      likewise with the defaults until session 11 (k 8, no displacement, exact),
+//                        when they are neither this setting nor the defaults.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -50,13 +60,19 @@ constexpr int kPerClass = 100;
 // The defaults, or the setting of --k / --warp-displacement.
 int g_k = 0;
 double g_displacement = -1;
+int g_shortlist_rows = -1, g_shortlist_classes = -1;
 
 // One store and its queries, as the model and as the search sees them.
 struct Setup {
   std::string name;
   std::unique_ptr<mimic::IncrementalPca> model;
+  // The peers of `model` learned from the same sequences: "exact" (its setting without the
+  // shortlist), "default" (the defaults); absent when they would be `model` itself.
+  std::map<std::string, std::unique_ptr<mimic::IncrementalPca>> peers;
   std::vector<mimic::Sequence> queries;
   MatrixXd exemplars, packed;  // features x (q * n), and packed with envelopes
+  MatrixXd packed_lead;        // the shortlist's leading rows, packed (empty without)
+  int shortlist_rows = 0, shortlist_classes = 2;
   std::vector<int> cls;
   int classes = 0, radius = 0;
   std::vector<MatrixXd> query_features;
@@ -83,6 +99,12 @@ void derive_search(Setup& s) {
   for (std::size_t e = 0; e < all.size(); ++e)
     s.exemplars.middleCols(Eigen::Index(e) * q, q) = all[e];
   s.packed = mimic::pack_exemplars(s.exemplars, q, s.radius);
+  const int rows = m.config().warp.shortlist_rows;
+  if (rows > 0 && rows < s.exemplars.rows()) {
+    s.packed_lead = mimic::pack_exemplars(s.exemplars.topRows(rows), q, s.radius);
+    s.shortlist_rows = rows;
+    s.shortlist_classes = m.config().warp.shortlist_classes;
+  }
   for (const auto& x : s.queries)
     s.query_features.push_back(mimic::frame_features(E.transpose() * x.X, v, dsp));
 }
@@ -92,7 +114,41 @@ mimic::Config model_config() {
   c.store_per_class = kPerClass;
   if (g_k > 0) c.k = g_k;
   if (g_displacement >= 0) c.warp.displacement = g_displacement;
+  if (g_shortlist_rows >= 0) c.warp.shortlist_rows = g_shortlist_rows;
+  if (g_shortlist_classes >= 0) c.warp.shortlist_classes = g_shortlist_classes;
   return c;
+}
+
+std::vector<mimic::IncrementalPca*> all_models(Setup& s) {
+  std::vector<mimic::IncrementalPca*> out{s.model.get()};
+  for (auto& [name, m] : s.peers) out.push_back(m.get());
+  return out;
+}
+
+// The model and its peers (Setup::peers), to learn the same sequences.
+void make_models(Setup& s, const mimic::Layout& layout, const mimic::PrepareConfig& prepare) {
+  const mimic::Config c = model_config();
+  s.model = std::make_unique<mimic::IncrementalPca>(c);
+  if (c.warp.shortlist_rows > 0) {
+    mimic::Config exact = c;
+    exact.warp.shortlist_rows = 0;
+    s.peers["exact"] = std::make_unique<mimic::IncrementalPca>(exact);
+  }
+  mimic::Config d = mimic::default_model_config();
+  d.store_per_class = kPerClass;
+  if (!(d.k == c.k && d.warp == c.warp))
+    s.peers["default"] = std::make_unique<mimic::IncrementalPca>(d);
+  // The defaults until session 11: k 8, no displacement, the exact search.
+  mimic::Config k8 = d;
+  k8.k = 8;
+  k8.warp.displacement = 0;
+  k8.warp.shortlist_rows = 0;
+  if (!(k8.k == c.k && k8.warp == c.warp) && !(k8.k == d.k && k8.warp == d.warp))
+    s.peers["k8"] = std::make_unique<mimic::IncrementalPca>(k8);
+  for (auto* m : all_models(s)) {
+    m->set_layout(layout);
+    m->set_preparation(prepare);
+  }
 }
 
 // ---- synthetic --------------------------------------------------------------------------------
@@ -139,13 +195,14 @@ struct Generator {
 Setup synthetic(int classes) {
   Setup s;
   s.name = "synthetic" + std::to_string(classes);
-  s.model = std::make_unique<mimic::IncrementalPca>(model_config());
-  s.model->set_layout(mimic::msr::layout(2));
-  s.model->set_preparation(mimic::default_preparation(mimic::msr::layout(2)));
+  make_models(s, mimic::msr::layout(2), mimic::default_preparation(mimic::msr::layout(2)));
   const int q = int(mimic::default_preparation(mimic::msr::layout(2)).frames);
   Generator g(classes, q, 7);
   for (int r = 0; r < kPerClass; ++r)
-    for (int k = 0; k < classes; ++k) s.model->update(g.next(k, "c" + std::to_string(k)));
+    for (int k = 0; k < classes; ++k) {
+      const mimic::Sequence seq = g.next(k, "c" + std::to_string(k));
+      for (auto* m : all_models(s)) m->update(seq);
+    }
   for (int i = 0; i < 200; ++i) s.queries.push_back(g.next(i % classes, {}));
   derive_search(s);
   return s;
@@ -170,9 +227,7 @@ std::unique_ptr<Setup> msr(const std::string& dir) {
       if (p.ok()) s->queries.push_back(std::move(*p.sequence));
     }
   }
-  s->model = std::make_unique<mimic::IncrementalPca>(model_config());
-  s->model->set_layout(layout);
-  s->model->set_preparation(config.prepare);
+  make_models(*s, layout, config.prepare);
   std::mt19937 rng(11);
   std::map<int, int> stored;
   // Round robin over the actions and their recordings, so that the eigenspace grows from all.
@@ -187,7 +242,7 @@ std::unique_ptr<Setup> msr(const std::string& dir) {
       mimic::Prepared p =
           mimic::make_sequence(layout, part, config, std::string(mimic::msr::action_label(action)));
       if (!p.ok()) continue;
-      s->model->update(*p.sequence);
+      for (auto* m : all_models(*s)) m->update(*p.sequence);
       stored[action] += 1;
     }
   derive_search(*s);
@@ -202,6 +257,26 @@ bool same(const mimic::NearestClasses& a, const mimic::NearestClasses& b) {
   };
   return a.best == b.best && a.second == b.second && d(a, a.best) == d(b, b.best) &&
          d(a, a.second) == d(b, b.second);
+}
+
+// The shortlist against the brute force (not exact: counted, not failed): queries with the same
+// result, and those proven so.
+struct ShortlistCheck {
+  std::size_t same = 0, proven = 0;
+};
+ShortlistCheck check_shortlist(const Setup& s) {
+  ShortlistCheck out;
+  if (s.shortlist_rows == 0) return out;
+  for (const auto& f : s.query_features) {
+    const auto r = mimic::nearest_classes_shortlist(f, s.packed, s.packed_lead, s.cls, s.classes,
+                                                    s.radius, s.shortlist_rows,
+                                                    s.shortlist_classes);
+    const auto x = mimic::nearest_classes_exhaustive(f, s.exemplars, s.cls, s.classes, s.radius);
+    out.same += same(r, x);
+    out.proven += r.proven_exact;
+    if (r.proven_exact && !same(r, x)) std::abort();  // a proof that does not hold: a bug
+  }
+  return out;
 }
 
 // Every query: the pruned search against the brute force. Returns the mismatches.
@@ -219,13 +294,31 @@ int check(const Setup& s) {
 }
 
 void register_setup(const Setup* s) {
-  benchmark::RegisterBenchmark(("classify/" + s->name).c_str(), [s](benchmark::State& st) {
-    std::size_t i = 0;
-    for (auto _ : st) {
-      const mimic::Classification c = s->model->classify(s->queries[i++ % s->queries.size()]);
-      benchmark::DoNotOptimize(c.distance);
-    }
-  });
+  auto classify = [s](const std::string& tag, mimic::IncrementalPca* m) {
+    benchmark::RegisterBenchmark((tag + "/" + s->name).c_str(), [s, m](benchmark::State& st) {
+      std::size_t i = 0;
+      for (auto _ : st) {
+        const mimic::Classification c = m->classify(s->queries[i++ % s->queries.size()]);
+        benchmark::DoNotOptimize(c.distance);
+      }
+    });
+  };
+  // Interleaved with its peers, so that they share the machine's load as equally as one run can.
+  classify("classify", s->model.get());
+  for (const auto& [name, m] : s->peers) classify("classify-" + name, m.get());
+  if (s->shortlist_rows > 0)
+    benchmark::RegisterBenchmark(("shortlist/" + s->name).c_str(), [s](benchmark::State& st) {
+      std::size_t i = 0, compared = 0, n = 0;
+      for (auto _ : st) {
+        const auto r = mimic::nearest_classes_shortlist(
+            s->query_features[i++ % s->queries.size()], s->packed, s->packed_lead, s->cls,
+            s->classes, s->radius, s->shortlist_rows, s->shortlist_classes);
+        benchmark::DoNotOptimize(r.best);
+        compared += r.compared;
+        ++n;
+      }
+      st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
+    });
   benchmark::RegisterBenchmark(("pruned/" + s->name).c_str(), [s](benchmark::State& st) {
     std::size_t i = 0, compared = 0, n = 0;
     for (auto _ : st) {
@@ -299,6 +392,10 @@ int main(int argc, char** argv) {
       g_k = std::atoi(argv[++i]);
     else if (a == "--warp-displacement" && i + 1 < argc)
       g_displacement = std::atof(argv[++i]);
+    else if (a == "--warp-shortlist-rows" && i + 1 < argc)
+      g_shortlist_rows = std::atoi(argv[++i]);
+    else if (a == "--warp-shortlist-classes" && i + 1 < argc)
+      g_shortlist_classes = std::atoi(argv[++i]);
     else
       rest.push_back(argv[i]);
   }
@@ -322,6 +419,14 @@ int main(int argc, char** argv) {
         s->model->config().warp.displacement, s->exemplars.rows(), s->model->frames(), s->radius,
         s->queries.size(), s->queries.size() - std::size_t(b), s->queries.size());
     bad += b;
+    if (s->shortlist_rows > 0) {
+      const ShortlistCheck sc = check_shortlist(*s);
+      std::printf(
+          "bench_warp: %s: shortlist of %d classes by %d rows: the exhaustive result on %zu of "
+          "%zu queries (proven on %zu)\n",
+          s->name.c_str(), s->shortlist_classes, s->shortlist_rows, sc.same, s->queries.size(),
+          sc.proven);
+    }
     register_setup(s.get());
   }
   Reporter reporter;
@@ -337,6 +442,21 @@ int main(int argc, char** argv) {
     if (p > 0)
       std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c * to_ms,
                   p * to_ms, b * to_ms, x * to_ms, x / p);
+  }
+  std::printf("\n| store: peer | CPU ms per sequence |\n|---|---|\n");
+  for (const auto& s : setups) {
+    for (const auto& [name, m] : s->peers) {
+      const double c = reporter.cpu["classify/" + s->name],
+                   o = reporter.cpu["classify-" + name + "/" + s->name];
+      if (o > 0)
+        std::printf("| %s: classify-%s | %.3f ms (this setting %.3f ms: %.2fx) |\n",
+                    s->name.c_str(), name.c_str(), o * to_ms, c * to_ms, c / o);
+    }
+    if (s->shortlist_rows > 0)
+      std::printf("| %s: shortlist search | %.3f ms (pruned exact %.3f ms: %.2fx) |\n",
+                  s->name.c_str(), reporter.cpu["shortlist/" + s->name] * to_ms,
+                  reporter.cpu["pruned/" + s->name] * to_ms,
+                  reporter.cpu["shortlist/" + s->name] / reporter.cpu["pruned/" + s->name]);
   }
   std::printf("(CPU time per sequence, the median when repeated; load average %s at the end)\n",
               loadavg().c_str());

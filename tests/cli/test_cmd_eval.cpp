@@ -167,6 +167,38 @@ TEST(EvalCli, MsrAction3dWarpDisplacementIsAnOption) {
   EXPECT_NE(bad.code, 0);
 }
 
+TEST(EvalCli, MsrAction3dWarpShortlistIsAnOption) {
+  // The shortlist (docs/evaluation.md, "Session 11") reaches the classifier and is reported;
+  // out-of-range values are refused.
+  if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
+    GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
+  fs::path d = temp_dir("msr-shortlist");
+  const std::string on = (d / "on.json").string(), off = (d / "off.json").string();
+  CliRun r = run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "16", "--warp-displacement",
+                  "1", "--warp-shortlist-rows", "8", "--warp-shortlist-classes", "3", "--json", on,
+                  "-q"},
+                 d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  CliRun x = run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "16", "--warp-displacement",
+                  "1", "--warp-shortlist-rows", "0", "--json", off, "-q"},
+                 d);
+  ASSERT_EQ(x.code, 0) << x.err;
+  const auto j = nlohmann::json::parse(mimic::read_file(on, {"a JSON file", 1u << 26}));
+  const auto k = nlohmann::json::parse(mimic::read_file(off, {"a JSON file", 1u << 26}));
+  EXPECT_EQ(j["spaces"]["spatial"]["warp"]["shortlist_rows"], 8);
+  EXPECT_EQ(j["spaces"]["spatial"]["warp"]["shortlist_classes"], 3);
+  EXPECT_EQ(k["spaces"]["spatial"]["warp"]["shortlist_rows"], 0);
+  // It changes what is compared: the margins (runner-up within the shortlist) are not all the
+  // exact search's.
+  EXPECT_NE(j["spaces"]["spatial"]["decisions"], k["spaces"]["spatial"]["decisions"]);
+  for (const char* bad : {"-1", "x"}) {
+    CliRun b = run({"eval", "msr-action3d", kDataDir, "--warp-shortlist-rows", bad}, d);
+    EXPECT_NE(b.code, 0) << bad;
+  }
+  CliRun b = run({"eval", "msr-action3d", kDataDir, "--warp-shortlist-classes", "1"}, d);
+  EXPECT_NE(b.code, 0);
+}
+
 TEST(EvalCli, MsrAction3dCrossSubjectScoresEveryTestSequence) {
   if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
     GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;

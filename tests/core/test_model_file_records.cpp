@@ -309,7 +309,7 @@ TEST(ModelRecords, ADamagedRecordIsRefusedNamingTheFileAndField) {
     expect_refused(patched(s, root_length, std::uint64_t(1) << 20), "PREP", "root-marker");
   }
   // Record versions this reader does not know.
-  expect_refused(patched(good, warp.header + 4, std::uint16_t(3)), "", "record 'WARP' version 3");
+  expect_refused(patched(good, warp.header + 4, std::uint16_t(4)), "", "record 'WARP' version 4");
   expect_refused(patched(good, prep.header + 4, std::uint16_t(9)), "", "record 'PREP' version 9");
   expect_refused(patched(good, pca.header + 4, std::uint16_t(3)), "", "record 'PCA ' version 3");
   // A warped-neighbour model without its settings.
@@ -376,6 +376,71 @@ TEST(ModelRecords, TheDisplacementWeightIsWARPVersion2AndOnlyWhenUsed) {
   expect_refused(patched(v1, w1.header + 4, std::uint16_t(2)), "WARP", "damaged model file");
   // The model refuses a negative weight in its configuration.
   c.warp.displacement = -0.5;
+  EXPECT_THROW(IncrementalPca{c}, mimic::Error);
+}
+
+TEST(ModelRecords, TheShortlistIsWARPVersion3AndOnlyWhenUsed) {
+  // Without a shortlist (shortlist_rows 0) the record is v1 or v2 as before, byte for byte, and
+  // reads back as the exact search; with one it is v3: v2's fields (the displacement always), then
+  // the rows and the classes (i64 each).
+  IncrementalPca plain = full_model();
+  const std::string v1 = plain.serialise();
+  const Where w1 = record(v1, "WARP");
+  std::uint16_t version = 0;
+  std::memcpy(&version, v1.data() + w1.header + 4, 2);
+  EXPECT_EQ(version, 1);
+  EXPECT_EQ(IncrementalPca::deserialise(v1, "v1.mimic").config().warp.shortlist_rows, 0);
+
+  Config c = plain.config();
+  c.k = 3;
+  c.warp.shortlist_rows = 2;
+  c.warp.shortlist_classes = 3;
+  IncrementalPca m(c);
+  m.set_layout(body());
+  m.set_preparation(root_scale(5));
+  ipca_test::Generator g(8, 5, 4, 37);
+  const char* labels[] = {"wave", "raise", "swing", "kick"};
+  for (int i = 0; i < 16; ++i) m.update(g.next(labels[i % 4]));
+  const std::string v3 = m.serialise();
+  const Where w3 = record(v3, "WARP");
+  std::memcpy(&version, v3.data() + w3.header + 4, 2);
+  EXPECT_EQ(version, 3);
+  ASSERT_EQ(w3.length, w1.length + 8 + 16);
+  std::int64_t rows = 0, classes = 0;
+  std::memcpy(&rows, v3.data() + w3.at + 41, 8);
+  std::memcpy(&classes, v3.data() + w3.at + 49, 8);
+  EXPECT_EQ(rows, 2);
+  EXPECT_EQ(classes, 3);
+  IncrementalPca back = IncrementalPca::deserialise(v3, "v3.mimic");
+  EXPECT_EQ(back.config().warp, c.warp);
+  EXPECT_EQ(back.serialise(), v3);
+  const mimic::Sequence probe = g.next("wave");
+  const mimic::Classification a = back.classify(probe), b = m.classify(probe);
+  EXPECT_EQ(a.label, b.label);
+  EXPECT_EQ(a.distance, b.distance);
+  EXPECT_EQ(a.margin, b.margin);
+  // Damaged fields are refused by name; a v3 record without them is damaged.
+  expect_refused(patched(v3, w3.at + 41, std::int64_t(0)), "WARP", "warp-shortlist-rows");
+  expect_refused(patched(v3, w3.at + 41, std::int64_t(-3)), "WARP", "warp-shortlist-rows");
+  expect_refused(patched(v3, w3.at + 49, std::int64_t(1)), "WARP", "warp-shortlist-classes");
+  expect_refused(patched(v3, w3.at + 49, std::int64_t(mimic::kMaxShortlistClasses + 1)), "WARP",
+                 "warp-shortlist-classes");
+  expect_refused(patched(v3, w3.at + 33, -1.0), "WARP", "warp-displacement");
+  expect_refused(patched(v1, w1.header + 4, std::uint16_t(3)), "WARP", "damaged model file");
+  // An older file (v2: the displacement, no shortlist) reads as the exact search.
+  Config d = plain.config();
+  d.warp.displacement = 0.5;
+  IncrementalPca m2(d);
+  m2.set_layout(body());
+  for (int i = 0; i < 8; ++i) m2.update(g.next(labels[i % 2]));
+  const IncrementalPca old2 = IncrementalPca::deserialise(m2.serialise(), "v2.mimic");
+  EXPECT_EQ(old2.config().warp.shortlist_rows, 0);
+  EXPECT_EQ(old2.config().warp.displacement, 0.5);
+  // The model refuses a shortlist of fewer than 2 classes or negative rows.
+  c.warp.shortlist_classes = 1;
+  EXPECT_THROW(IncrementalPca{c}, mimic::Error);
+  c.warp.shortlist_classes = 2;
+  c.warp.shortlist_rows = -1;
   EXPECT_THROW(IncrementalPca{c}, mimic::Error);
 }
 

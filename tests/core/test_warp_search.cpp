@@ -662,6 +662,7 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
     Config c = default_model_config();
     c.warp.velocity = velocity;
     c.warp.displacement = displacement;
+    c.warp.shortlist_rows = 0;  // the exact search (the shortlist: the test below)
     IncrementalPca m(c);
     m.set_layout(layout);
     m.set_preparation(default_eval_config(layout).prepare);
@@ -723,4 +724,294 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
     EXPECT_GT(double(right), 0.6 * double(data.test.size())) << "velocity " << velocity;
     (void)mirrored;
   }
+}
+
+// ---- the restricted search and the shortlist (WarpConfig::shortlist_rows) -----------------------
+
+namespace {
+
+// The brute force over the exemplars of the classes `searched` only (the others as if they had
+// none).
+NearestClasses brute_over(const MatrixXd& query, const RandomStore& s,
+                          const std::vector<unsigned char>& searched, int q, int radius) {
+  std::vector<int> cls;
+  std::vector<Eigen::Index> at;
+  for (std::size_t e = 0; e < s.cls.size(); ++e)
+    if (searched[std::size_t(s.cls[e])]) {
+      cls.push_back(s.cls[e]);
+      at.push_back(Eigen::Index(e));
+    }
+  MatrixXd ex(s.exemplars.rows(), q * Eigen::Index(cls.size()));
+  for (std::size_t i = 0; i < at.size(); ++i)
+    ex.middleCols(Eigen::Index(i) * q, q) = s.exemplars.middleCols(at[i] * q, q);
+  return nearest_classes_exhaustive(query, ex, cls, s.classes, radius);
+}
+
+}  // namespace
+
+TEST(WarpSearch, AMaskedSearchIsTheBruteForceOverTheSameClasses) {
+  std::mt19937 rng(41);
+  std::normal_distribution<double> n(0, 1);
+  int restricted = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    const int dims[] = {4, 8, 32, 3};
+    const int dim = dims[trial % 4], q = 2 + (trial * 5) % 20;
+    const int radius = std::vector<int>{0, 1, 3, q}[std::size_t(trial % 4)];
+    const int classes = 3 + trial % 7, per_class = 1 + trial % 6;
+    const RandomStore s = random_store(dim, q, classes, per_class, trial % 2 ? 0.3 : 1.5, rng);
+    MatrixXd query = s.exemplars.middleCols((trial % int(s.cls.size())) * q, q);
+    for (int i = 0; i < query.size(); ++i) query.data()[i] += 0.7 * n(rng);
+    std::vector<unsigned char> searched(std::size_t(classes), 0);
+    for (int c = 0; c < classes; ++c) searched[std::size_t(c)] = (c + trial) % 3 != 0;
+    restricted += int(std::count(searched.begin(), searched.end(), 0) > 0);
+    const MatrixXd packed = pack_exemplars(s.exemplars, q, radius);
+    const NearestClasses brute = brute_over(query, s, searched, q, radius);
+    SearchOptions o;
+    o.classes_searched = searched;
+    const std::string what = "trial " + std::to_string(trial);
+    const NearestClasses got = nearest_classes_packed(query, packed, s.cls, classes, radius, o);
+    expect_same(got, brute, what);
+    std::size_t in = 0;
+    for (const int c : s.cls) in += searched[std::size_t(c)];
+    EXPECT_EQ(got.compared + got.bounded, in) << what;
+    for (int c = 0; c < classes; ++c)
+      if (!searched[std::size_t(c)]) {
+        EXPECT_EQ(got.distance[std::size_t(c)], kInf) << what;
+      }
+    // The nearest classes' exemplars are the brute force's (the one its distance came from).
+    for (const int c : got.ranked)
+      EXPECT_EQ(got.exemplar[std::size_t(c)], [&] {
+        // brute_over numbers the searched exemplars apart: map back.
+        std::size_t i = 0;
+        for (std::size_t e = 0; e < s.cls.size(); ++e)
+          if (searched[std::size_t(s.cls[e])] && i++ == brute.exemplar[std::size_t(c)]) return e;
+        return std::size_t(-1);
+      }()) << what;
+    // Any order of visit gives the same result (here: the exemplars backwards).
+    std::vector<std::size_t> backwards(s.cls.size());
+    for (std::size_t e = 0; e < backwards.size(); ++e) backwards[e] = backwards.size() - 1 - e;
+    o.first = backwards;
+    expect_same(nearest_classes_packed(query, packed, s.cls, classes, radius, o), brute,
+                what + " backwards");
+    // Keeping more classes: the ranked ones are the brute force's nearest, exactly.
+    o.first = {};
+    o.classes_searched = {};
+    o.keep = std::min(classes, 5);
+    const NearestClasses all = nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius);
+    const NearestClasses kept = nearest_classes_packed(query, packed, s.cls, classes, radius, o);
+    std::vector<std::pair<double, int>> want;
+    for (int c = 0; c < classes; ++c) want.emplace_back(all.distance[std::size_t(c)], c);
+    std::sort(want.begin(), want.end());
+    ASSERT_EQ(kept.ranked.size(), std::size_t(o.keep)) << what;
+    for (int i = 0; i < o.keep; ++i) {
+      EXPECT_EQ(kept.distance[std::size_t(kept.ranked[std::size_t(i)])],
+                want[std::size_t(i)].first)
+          << what << " rank " << i;
+    }
+  }
+  EXPECT_GT(restricted, 100);
+  // A mask of the wrong size, a keep out of range: refused.
+  std::mt19937 rng2(1);
+  const RandomStore s = random_store(4, 6, 3, 2, 1.0, rng2);
+  const MatrixXd packed = pack_exemplars(s.exemplars, 6, 1);
+  const std::vector<unsigned char> two(2, 1);
+  SearchOptions bad;
+  bad.classes_searched = two;
+  EXPECT_THROW(nearest_classes_packed(s.exemplars.middleCols(0, 6), packed, s.cls, 3, 1, bad),
+               Error);
+  SearchOptions one;
+  one.keep = 1;
+  EXPECT_THROW(nearest_classes_packed(s.exemplars.middleCols(0, 6), packed, s.cls, 3, 1, one),
+               Error);
+}
+
+TEST(WarpSearch, AShortlistOfEveryClassIsTheExactSearch) {
+  // When the shortlist keeps every class, its second stage searches every exemplar: the exact
+  // search's decision and distances, bit for bit (and so proven).
+  std::mt19937 rng(43);
+  std::normal_distribution<double> n(0, 1);
+  for (int trial = 0; trial < 80; ++trial) {
+    const int dim = trial % 2 ? 32 : 16, q = 4 + trial % 16, rows = dim / 4 * (1 + trial % 3);
+    const int radius = std::vector<int>{0, 1, 3}[std::size_t(trial % 3)];
+    const int classes = 2 + trial % 9;
+    const RandomStore s = random_store(dim, q, classes, 1 + trial % 8, 1.0, rng);
+    MatrixXd query = s.exemplars.middleCols((trial % int(s.cls.size())) * q, q);
+    for (int i = 0; i < query.size(); ++i) query.data()[i] += 0.8 * n(rng);
+    const MatrixXd packed = pack_exemplars(s.exemplars, q, radius);
+    const MatrixXd lead = pack_exemplars(s.exemplars.topRows(rows), q, radius);
+    const NearestClasses brute =
+        nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius);
+    const std::string what = "trial " + std::to_string(trial);
+    const NearestClasses got = nearest_classes_shortlist(query, packed, lead, s.cls, classes,
+                                                         radius, rows, std::max(classes, 2));
+    expect_same(got, brute, what);
+    EXPECT_TRUE(got.proven_exact) << what;
+    EXPECT_EQ(got.shortlist.size(), std::size_t(classes)) << what;
+  }
+}
+
+TEST(WarpSearch, AShortlistIsExactOnlyWhereItIsProven) {
+  // Shortlists of 2 and 3 classes on random stores: where the result says it is proven exact it
+  // is the brute force's; where it differs from the brute force it never says so. Both happen.
+  std::mt19937 rng(47);
+  std::normal_distribution<double> n(0, 1);
+  int proven = 0, differ = 0, same_unproven = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int dim = 32, q = 8 + trial % 9, rows = trial % 2 ? 8 : 4;
+    const int radius = 1 + trial % 3;
+    const int classes = 5 + trial % 6, keep = 2 + trial % 2;
+    const RandomStore s =
+        random_store(dim, q, classes, 2 + trial % 4, trial % 3 ? 1.0 : 2.5, rng);
+    MatrixXd query = s.exemplars.middleCols((trial % int(s.cls.size())) * q, q);
+    for (int i = 0; i < query.size(); ++i) query.data()[i] += 1.5 * n(rng);
+    const MatrixXd packed = pack_exemplars(s.exemplars, q, radius);
+    const MatrixXd lead = pack_exemplars(s.exemplars.topRows(rows), q, radius);
+    const NearestClasses brute =
+        nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius);
+    const NearestClasses got =
+        nearest_classes_shortlist(query, packed, lead, s.cls, classes, radius, rows, keep);
+    const std::string what = "trial " + std::to_string(trial);
+    ASSERT_EQ(got.shortlist.size(), std::size_t(keep)) << what;
+    // Within the shortlist it is exact: the brute force over the shortlisted classes.
+    std::vector<unsigned char> searched(std::size_t(classes), 0);
+    for (const int c : got.shortlist) searched[std::size_t(c)] = 1;
+    expect_same(got, brute_over(query, s, searched, q, radius), what + " within the shortlist");
+    const bool same = got.best == brute.best && got.second == brute.second &&
+                      got.distance[std::size_t(got.best)] ==
+                          brute.distance[std::size_t(brute.best)] &&
+                      got.distance[std::size_t(got.second)] ==
+                          brute.distance[std::size_t(brute.second)];
+    if (got.proven_exact) {
+      ++proven;
+      expect_same(got, brute, what + " proven");
+    } else if (!same) {
+      ++differ;
+    } else {
+      ++same_unproven;
+    }
+  }
+  EXPECT_GT(proven, 0);
+  EXPECT_GT(differ, 0);
+  std::printf("[ shortlist ] proven exact %d, differs %d, same but not proven %d of 300\n", proven,
+              differ, same_unproven);
+}
+
+TEST(WarpSearch, AShortlistThatLeavesOutTheNearestClassSaysSo) {
+  // Over the leading 2 of 4 rows classes 0 and 1 are nearest; over all 4 class 2 is, far: the
+  // shortlist of 2 decides class 0 where the exact search decides class 2, and does not claim
+  // to be exact.
+  const int q = 8;
+  MatrixXd query = MatrixXd::Zero(4, q);
+  MatrixXd ex(4, 3 * q);
+  const double lead[] = {0.0, 1.0, 3.0}, rest[] = {10.0, 10.0, 0.0};
+  for (int c = 0; c < 3; ++c) {
+    ex.block(0, c * q, 2, q).setConstant(lead[c]);
+    ex.block(2, c * q, 2, q).setConstant(rest[c]);
+  }
+  const std::vector<int> cls{0, 1, 2};
+  const MatrixXd packed = pack_exemplars(ex, q, 1), packed_lead = pack_exemplars(ex.topRows(2), q, 1);
+  const NearestClasses exact = nearest_classes_packed(query, packed, cls, 3, 1);
+  const NearestClasses got = nearest_classes_shortlist(query, packed, packed_lead, cls, 3, 1, 2, 2);
+  EXPECT_EQ(exact.best, 2);
+  EXPECT_EQ(exact.distance[2], std::sqrt(9.0 * 2 * q));
+  EXPECT_EQ(got.shortlist, (std::vector<int>{0, 1}));
+  EXPECT_EQ(got.best, 0);
+  EXPECT_EQ(got.second, 1);
+  EXPECT_EQ(got.distance[0], std::sqrt(100.0 * 2 * q));
+  EXPECT_EQ(got.distance[2], kInf);  // left out
+  EXPECT_FALSE(got.proven_exact);
+  // Keeping 3 classes it is the exact search, and proven.
+  const NearestClasses three =
+      nearest_classes_shortlist(query, packed, packed_lead, cls, 3, 1, 2, 3);
+  expect_same(three, exact, "keep 3");
+  EXPECT_TRUE(three.proven_exact);
+  EXPECT_THROW(nearest_classes_shortlist(query, packed, packed_lead, cls, 3, 1, 5, 2), Error);
+}
+
+TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
+  // classify() with WarpConfig::shortlist_rows (k 16, displacement 1, shortlist of 2 classes by
+  // the leading 8 rows): its decision, runner-up, distance and margin are those of
+  // nearest_classes_shortlist over the exemplars as classify compares them, on the direct or the
+  // mirrored sequence; unknown and the gate read them. Training subjects only: 1, 3, 5 learned,
+  // 7 and 9 classified. Also counted: how often it differs from the exact search, and that its
+  // margin is never below the exact one where the decision is the same.
+  if (!std::filesystem::is_directory(kMsrDir))
+    GTEST_SKIP() << kMsrDir << " absent: MSR Action3D test";
+  const Layout& layout = msr::layout(2);
+  const EvalConfig config = default_eval_config(layout);
+  std::vector<Sequence> train, probe;
+  for (const auto& e : msr::list_dataset(kMsrDir)) {
+    if (!msr::is_train_subject(e.id.subject)) continue;
+    const msr::SkeletonFile f = msr::read_skeleton_file(e.path, 2);
+    if (f.stats.all_zero) continue;
+    Prepared p =
+        make_sequence(layout, f.file.frames, config, std::string(msr::action_label(e.id.action)));
+    if (!p.ok()) continue;
+    (e.id.subject <= 5 ? train : probe).push_back(std::move(*p.sequence));
+  }
+  ASSERT_GT(train.size(), 150u);
+  ASSERT_GT(probe.size(), 100u);
+  Config c = default_model_config();
+  c.k = 16;
+  c.warp.displacement = 1.0;
+  c.warp.shortlist_rows = 8;
+  c.warp.shortlist_classes = 2;
+  Config exact_config = c;
+  exact_config.warp.shortlist_rows = 0;
+  IncrementalPca m(c), exact(exact_config);
+  for (IncrementalPca* x : {&m, &exact}) {
+    x->set_layout(layout);
+    x->set_preparation(config.prepare);
+    for (const auto& s : train) x->update(s);
+  }
+  const MatrixXd E = m.basis();
+  const MatrixXd offset = E.transpose() * m.representation_mean();
+  const int q = int(m.frames()), radius = warp_radius(std::size_t(q), c.warp.window);
+  const auto classes = m.classes();
+  std::vector<MatrixXd> all;
+  std::vector<int> cls;
+  for (std::size_t k = 0; k < classes.size(); ++k)
+    for (const MatrixXd& a : m.stored_coefficients(classes[k].label)) {
+      all.push_back(frame_features(a + offset, 0.0, 1.0));
+      cls.push_back(int(k));
+    }
+  MatrixXd ex(all.front().rows(), q * Eigen::Index(all.size()));
+  ASSERT_EQ(ex.rows(), 32);
+  for (std::size_t e = 0; e < all.size(); ++e) ex.middleCols(Eigen::Index(e) * q, q) = all[e];
+  const MatrixXd packed = pack_exemplars(ex, q, radius);
+  const MatrixXd lead = pack_exemplars(ex.topRows(8), q, radius);
+  const std::vector<std::size_t> map = mirror_map(layout);
+  const int n = int(classes.size());
+  int differ = 0, unproven = 0, wider = 0;
+  for (std::size_t i = 0; i < probe.size(); ++i) {
+    const Sequence& s = probe[i];
+    const std::string what = "sequence " + std::to_string(i);
+    const MatrixXd direct = frame_features(E.transpose() * s.X, 0.0, 1.0);
+    const MatrixXd flipped = frame_features(E.transpose() * mirror_sequence(s.X, 2, map), 0.0, 1.0);
+    const Classification got = m.classify(s);
+    const NearestClasses want =
+        nearest_classes_shortlist(got.mirrored ? flipped : direct, packed, lead, cls, n, radius, 8, 2);
+    ASSERT_GE(want.second, 0) << what;
+    EXPECT_EQ(got.label, classes[std::size_t(want.best)].label) << what;
+    EXPECT_EQ(got.runner_up, classes[std::size_t(want.second)].label) << what;
+    EXPECT_EQ(got.distance, want.distance[std::size_t(want.best)]) << what;
+    EXPECT_EQ(got.margin,
+              want.distance[std::size_t(want.second)] - want.distance[std::size_t(want.best)])
+        << what;
+    const Classification x = exact.classify(s);
+    unproven += !want.proven_exact;
+    if (x.label != got.label || x.runner_up != got.runner_up || x.distance != got.distance) {
+      ++differ;
+    } else {
+      EXPECT_EQ(x.mirrored, got.mirrored) << what;
+      EXPECT_EQ(x.unknown, got.unknown) << what;
+    }
+    if (x.label == got.label && x.mirrored == got.mirrored) {
+      EXPECT_GE(got.margin, x.margin) << what;
+      wider += got.margin > x.margin;
+    }
+  }
+  std::printf("[ shortlist ] %zu sequences: %d differ from the exact search (label, runner-up or "
+              "distance), %d not proven exact, %d with a wider margin\n",
+              probe.size(), differ, unproven, wider);
 }

@@ -449,6 +449,41 @@ TEST_F(Ipca, WarpDisplacementIsCoresAndTravelsWithTheModel) {
   std::filesystem::remove_all(dir);
 }
 
+TEST_F(Ipca, WarpShortlistIsCoresAndTravelsWithTheModel) {
+  // warp-shortlist-rows / warp-shortlist-classes (docs/evaluation.md, "Session 11") reach core's
+  // configuration, are saved in the model file (WARP v3), and a fresh element with other property
+  // values classifies with the model's.
+  const std::string dir = tmp_dir();
+  const std::string path = dir + "/shortlist.mimicmodel";
+  std::filesystem::remove(path);
+  std::mt19937 rng(29);
+  const std::vector<Sequence> stream = labelled_rounds(4, rng);
+  g_object_set(element_, "k", 3u, "model-location", path.c_str(), "warp-displacement", 1.0,
+               "warp-shortlist-rows", 2u, "warp-shortlist-classes", 2u, nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "classify-by", "warped-neighbour");
+  start();
+  learn_then_end(stream);
+  IncrementalPca saved = IncrementalPca::load(path);
+  EXPECT_EQ(saved.config().warp.shortlist_rows, 2);
+  EXPECT_EQ(saved.config().warp.shortlist_classes, 2);
+  fresh_element_loading(path);
+  g_object_set(element_, "warp-shortlist-rows", 0u, nullptr);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  start();
+  for (int c = 0; c < 3; ++c) {
+    const Sequence probe = make_sequence(c, rng, false);
+    GstBuffer* out = roundtrip(probe, 100 + c);
+    ASSERT_NE(out, nullptr);
+    const auto got = gst::get_classification_meta(out);
+    gst_buffer_unref(out);
+    ASSERT_TRUE(got);
+    const mimic::Classification want = saved.classify(probe);
+    EXPECT_EQ(got->label, want.label);
+    EXPECT_EQ(got->distance, want.distance);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST_F(Ipca, DamagedModelIsAnElementErrorNamingTheFile) {
   const std::string dir = tmp_dir();
   const std::string path = dir + "/damaged.mimicmodel";
