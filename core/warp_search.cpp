@@ -623,9 +623,9 @@ struct SearchInput {
   const double* end_frames;
   std::span<const int> cls;
   int classes = 0, dim = 0, q = 0, radius = 0;
-  std::size_t n = 0, size = 0;  // exemplars, values per exemplar
-  double cap2 = kInf;           // the ceiling, squared
-  int keep = 2;                 // the nearest classes kept exact
+  std::size_t n = 0, size = 0;              // exemplars, values per exemplar
+  double cap2 = kInf;                       // the ceiling, squared
+  int keep = 2;                             // the nearest classes kept exact
   std::span<const unsigned char> searched;  // per class; empty: all
   std::span<const std::size_t> first;       // visited first; empty: by the end bound
 };
@@ -633,13 +633,13 @@ struct SearchInput {
 // The search's running state: the `keep` smallest class distances so far (squared, ascending:
 // top_d[0..count)), their classes, dk the keep-th (+inf while fewer), and the bounds' records.
 struct SearchState {
-  std::vector<double>* dist2;
-  std::vector<std::size_t>* nearest;  // per class: the exemplar of dist2[c]
-  double* rest_a;
-  double* rest_b;
-  double* cost;
-  std::array<double, kMaxShortlistClasses> top_d;
-  std::array<int, kMaxShortlistClasses> top_c;
+  std::vector<double>* dist2 = nullptr;
+  std::vector<std::size_t>* nearest = nullptr;  // per class: the exemplar of dist2[c]
+  double* rest_a = nullptr;
+  double* rest_b = nullptr;
+  double* cost = nullptr;
+  std::array<double, kMaxShortlistClasses> top_d{};
+  std::array<int, kMaxShortlistClasses> top_c{};
   int keep = 2, count = 0;
   double dk = kInf;
   std::size_t tried = 0, pruned = 0;    // the second bound: tried, and pruned by it
@@ -754,8 +754,12 @@ template <int D, int W>
   scratch.resize(4 * (std::size_t(q) + 1));  // rest_a, rest_b, two rows of costs
   dist2.assign(out.distance.size(), kInf);
   nearest.assign(out.distance.size(), SIZE_MAX);
-  SearchState st{&dist2,         &nearest, scratch.data(), scratch.data() + q + 1,
-                 scratch.data() + 2 * (q + 1)};
+  SearchState st;
+  st.dist2 = &dist2;
+  st.nearest = &nearest;
+  st.rest_a = scratch.data();
+  st.rest_b = scratch.data() + q + 1;
+  st.cost = scratch.data() + 2 * (q + 1);
   st.keep = in.keep;
   const bool all = in.searched.empty();
   const bool given = !in.first.empty();
@@ -938,8 +942,12 @@ NearestClasses nearest_classes_shortlist(const MatrixXd& query, const MatrixXd& 
   out.shortlist = one.ranked;
   // Every class left out is at least stage 1's keep-th distance away over the leading rows, so
   // at least that far over all of them (below the ceiling: every class with a chance is in when
-  // stage 1 found fewer than `keep`).
-  const bool full = int(one.ranked.size()) < keep;
+  // stage 1 found fewer than `keep`; and none is left out when every class with exemplars is in).
+  bool full = int(one.ranked.size()) < keep;
+  if (!full) {
+    for (const int c : cls) searched[std::size_t(c)] |= 2;  // 2: has exemplars
+    full = std::none_of(searched.begin(), searched.end(), [](unsigned char v) { return v == 2; });
+  }
   const double left_out = full ? kInf : one.distance[std::size_t(one.ranked.back())];
   // (An exact search holds only distances below the ceiling; ties are not proven.)
   const double runner_up = out.second >= 0 ? out.distance[std::size_t(out.second)] : kInf;

@@ -797,15 +797,15 @@ TEST(WarpSearch, AMaskedSearchIsTheBruteForceOverTheSameClasses) {
     o.first = {};
     o.classes_searched = {};
     o.keep = std::min(classes, 5);
-    const NearestClasses all = nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius);
+    const NearestClasses all =
+        nearest_classes_exhaustive(query, s.exemplars, s.cls, classes, radius);
     const NearestClasses kept = nearest_classes_packed(query, packed, s.cls, classes, radius, o);
     std::vector<std::pair<double, int>> want;
     for (int c = 0; c < classes; ++c) want.emplace_back(all.distance[std::size_t(c)], c);
     std::sort(want.begin(), want.end());
     ASSERT_EQ(kept.ranked.size(), std::size_t(o.keep)) << what;
     for (int i = 0; i < o.keep; ++i) {
-      EXPECT_EQ(kept.distance[std::size_t(kept.ranked[std::size_t(i)])],
-                want[std::size_t(i)].first)
+      EXPECT_EQ(kept.distance[std::size_t(kept.ranked[std::size_t(i)])], want[std::size_t(i)].first)
           << what << " rank " << i;
     }
   }
@@ -851,8 +851,10 @@ TEST(WarpSearch, AShortlistOfEveryClassIsTheExactSearch) {
 }
 
 TEST(WarpSearch, AShortlistIsExactOnlyWhereItIsProven) {
-  // Shortlists of 2 and 3 classes on random stores: where the result says it is proven exact it
-  // is the brute force's; where it differs from the brute force it never says so. Both happen.
+  // Shortlists of 2 and 3 classes on random stores whose rows weigh less and less (as eigen
+  // coefficients do, the leading ones carrying most of the variance): where the result says it
+  // is proven exact it is the brute force's; where it differs from the brute force it never says
+  // so. Both happen.
   std::mt19937 rng(47);
   std::normal_distribution<double> n(0, 1);
   int proven = 0, differ = 0, same_unproven = 0;
@@ -860,10 +862,12 @@ TEST(WarpSearch, AShortlistIsExactOnlyWhereItIsProven) {
     const int dim = 32, q = 8 + trial % 9, rows = trial % 2 ? 8 : 4;
     const int radius = 1 + trial % 3;
     const int classes = 5 + trial % 6, keep = 2 + trial % 2;
-    const RandomStore s =
-        random_store(dim, q, classes, 2 + trial % 4, trial % 3 ? 1.0 : 2.5, rng);
+    RandomStore s = random_store(dim, q, classes, 2 + trial % 4, trial % 3 ? 1.0 : 2.5, rng);
+    const double decay = trial % 4 < 2 ? 0.5 : 0.8;  // per row
+    for (int r = 0; r < dim; ++r) s.exemplars.row(r) *= std::pow(decay, r);
     MatrixXd query = s.exemplars.middleCols((trial % int(s.cls.size())) * q, q);
-    for (int i = 0; i < query.size(); ++i) query.data()[i] += 1.5 * n(rng);
+    for (int r = 0; r < dim; ++r)
+      for (int j = 0; j < q; ++j) query(r, j) += 1.5 * n(rng) * std::pow(decay, r);
     const MatrixXd packed = pack_exemplars(s.exemplars, q, radius);
     const MatrixXd lead = pack_exemplars(s.exemplars.topRows(rows), q, radius);
     const NearestClasses brute =
@@ -876,11 +880,10 @@ TEST(WarpSearch, AShortlistIsExactOnlyWhereItIsProven) {
     std::vector<unsigned char> searched(std::size_t(classes), 0);
     for (const int c : got.shortlist) searched[std::size_t(c)] = 1;
     expect_same(got, brute_over(query, s, searched, q, radius), what + " within the shortlist");
-    const bool same = got.best == brute.best && got.second == brute.second &&
-                      got.distance[std::size_t(got.best)] ==
-                          brute.distance[std::size_t(brute.best)] &&
-                      got.distance[std::size_t(got.second)] ==
-                          brute.distance[std::size_t(brute.second)];
+    const bool same =
+        got.best == brute.best && got.second == brute.second &&
+        got.distance[std::size_t(got.best)] == brute.distance[std::size_t(brute.best)] &&
+        got.distance[std::size_t(got.second)] == brute.distance[std::size_t(brute.second)];
     if (got.proven_exact) {
       ++proven;
       expect_same(got, brute, what + " proven");
@@ -909,7 +912,8 @@ TEST(WarpSearch, AShortlistThatLeavesOutTheNearestClassSaysSo) {
     ex.block(2, c * q, 2, q).setConstant(rest[c]);
   }
   const std::vector<int> cls{0, 1, 2};
-  const MatrixXd packed = pack_exemplars(ex, q, 1), packed_lead = pack_exemplars(ex.topRows(2), q, 1);
+  const MatrixXd packed = pack_exemplars(ex, q, 1),
+                 packed_lead = pack_exemplars(ex.topRows(2), q, 1);
   const NearestClasses exact = nearest_classes_packed(query, packed, cls, 3, 1);
   const NearestClasses got = nearest_classes_shortlist(query, packed, packed_lead, cls, 3, 1, 2, 2);
   EXPECT_EQ(exact.best, 2);
@@ -989,8 +993,8 @@ TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
     const MatrixXd direct = frame_features(E.transpose() * s.X, 0.0, 1.0);
     const MatrixXd flipped = frame_features(E.transpose() * mirror_sequence(s.X, 2, map), 0.0, 1.0);
     const Classification got = m.classify(s);
-    const NearestClasses want =
-        nearest_classes_shortlist(got.mirrored ? flipped : direct, packed, lead, cls, n, radius, 8, 2);
+    const NearestClasses want = nearest_classes_shortlist(got.mirrored ? flipped : direct, packed,
+                                                          lead, cls, n, radius, 8, 2);
     ASSERT_GE(want.second, 0) << what;
     EXPECT_EQ(got.label, classes[std::size_t(want.best)].label) << what;
     EXPECT_EQ(got.runner_up, classes[std::size_t(want.second)].label) << what;
@@ -1011,7 +1015,8 @@ TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
       wider += got.margin > x.margin;
     }
   }
-  std::printf("[ shortlist ] %zu sequences: %d differ from the exact search (label, runner-up or "
-              "distance), %d not proven exact, %d with a wider margin\n",
-              probe.size(), differ, unproven, wider);
+  std::printf(
+      "[ shortlist ] %zu sequences: %d differ from the exact search (label, runner-up or "
+      "distance), %d not proven exact, %d with a wider margin\n",
+      probe.size(), differ, unproven, wider);
 }
