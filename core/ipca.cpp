@@ -160,10 +160,10 @@ IncrementalPca::IncrementalPca(Config config) : cfg_(std::move(config)) {
     if (cfg_.warp.shortlist_rows < 0 || cfg_.warp.shortlist_rows > kMaxK)
       bad("warp-shortlist-rows must be 0 (off) to " + std::to_string(kMaxK) + ", not " +
           std::to_string(cfg_.warp.shortlist_rows));
-    if (cfg_.warp.shortlist_rows > 0 && (cfg_.warp.shortlist_classes < 2 ||
-                                         cfg_.warp.shortlist_classes > kMaxShortlistClasses))
-      bad("warp-shortlist-classes must be 2 to " + std::to_string(kMaxShortlistClasses) +
-          ", not " + std::to_string(cfg_.warp.shortlist_classes));
+    if (cfg_.warp.shortlist_rows > 0 &&
+        (cfg_.warp.shortlist_classes < 2 || cfg_.warp.shortlist_classes > kMaxShortlistClasses))
+      bad("warp-shortlist-classes must be 2 to " + std::to_string(kMaxShortlistClasses) + ", not " +
+          std::to_string(cfg_.warp.shortlist_classes));
   }
   const bool uses_total = cfg_.criterion == Criterion::total || cfg_.criterion == Criterion::either;
   if (!cfg_.keep_coefficients && !offline()) {

@@ -166,8 +166,7 @@ struct ModelCodec {
     c.warp.shortlist_classes = WarpConfig{}.shortlist_classes;
     if (version >= 3) {
       c.warp.shortlist_rows = r.integer<int>(1, kMaxK, "warp-shortlist-rows");
-      c.warp.shortlist_classes =
-          r.integer<int>(2, kMaxShortlistClasses, "warp-shortlist-classes");
+      c.warp.shortlist_classes = r.integer<int>(2, kMaxShortlistClasses, "warp-shortlist-classes");
     }
     r.expect_end();
   }

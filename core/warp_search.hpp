@@ -83,11 +83,13 @@ NearestClasses nearest_classes_packed(const Eigen::MatrixXd& query_features,
 // squared costs are sums of non-negative terms, summed in the same order), so a class left out is
 // at least that far over all the rows. `proven_exact` says so; false does not mean that the
 // result differs, only that it was not proven equal.
-NearestClasses nearest_classes_shortlist(
-    const Eigen::MatrixXd& query_features, const Eigen::MatrixXd& packed,
-    const Eigen::MatrixXd& packed_lead, std::span<const int> cls, int classes, int radius,
-    int rows, int keep, double ceiling = std::numeric_limits<double>::infinity(),
-    WarpKernels kernels = WarpKernels::best);
+NearestClasses nearest_classes_shortlist(const Eigen::MatrixXd& query_features,
+                                         const Eigen::MatrixXd& packed,
+                                         const Eigen::MatrixXd& packed_lead,
+                                         std::span<const int> cls, int classes, int radius,
+                                         int rows, int keep,
+                                         double ceiling = std::numeric_limits<double>::infinity(),
+                                         WarpKernels kernels = WarpKernels::best);
 
 // Whether WarpKernels::best is wider than the baseline on this processor.
 bool warp_kernels_wide();

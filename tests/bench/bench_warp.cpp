@@ -268,9 +268,9 @@ ShortlistCheck check_shortlist(const Setup& s) {
   ShortlistCheck out;
   if (s.shortlist_rows == 0) return out;
   for (const auto& f : s.query_features) {
-    const auto r = mimic::nearest_classes_shortlist(f, s.packed, s.packed_lead, s.cls, s.classes,
-                                                    s.radius, s.shortlist_rows,
-                                                    s.shortlist_classes);
+    const auto r =
+        mimic::nearest_classes_shortlist(f, s.packed, s.packed_lead, s.cls, s.classes, s.radius,
+                                         s.shortlist_rows, s.shortlist_classes);
     const auto x = mimic::nearest_classes_exhaustive(f, s.exemplars, s.cls, s.classes, s.radius);
     out.same += same(r, x);
     out.proven += r.proven_exact;
