@@ -6,14 +6,20 @@ Config default_model_config() {
   Config c;
   c.space = SampleSpace::kSpatial;
   c.method = Method::nonincremental_online;
-  c.k = 8;
+  // k 16 with the displacement and its shortlist (docs/evaluation.md, "Session 11"): k 8 without
+  // the displacement until session 11.
+  c.k = 16;
   c.classify_by = ClassifyBy::warped_neighbour;
   c.store_per_class = kDefaultStorePerClass;
   c.warp.window = 0.2;
   c.warp.velocity = 0.0;
-  // Off: it passes the leave-one-subject-out rule at k 16 but quadruples the classification time
-  // beyond the 1 ms target (docs/evaluation.md, "Session 8").
-  c.warp.displacement = 0.0;
+  // The motion from the initial pose (docs/evaluation.md, "Session 8"), with the shortlist that
+  // brings its classification time within the 1 ms target: the nearest 2 classes by the first 8
+  // coefficients, then the exact search over all 32 rows among their exemplars (not exact; the
+  // same leave-one-subject-out decisions as the exact search; "Session 11").
+  c.warp.displacement = 1.0;
+  c.warp.shortlist_rows = 8;
+  c.warp.shortlist_classes = 2;
   c.warp.mirror = 0.9;
   c.unknown = Threshold{0.0, true};
   c.unknown_distance = Threshold{1.25, true};

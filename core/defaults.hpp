@@ -15,9 +15,10 @@ namespace mimic {
 inline constexpr std::size_t kDefaultStorePerClass = 64;
 
 // The incremental PCA's defaults for recognition: spatial space, non-incremental on-line method,
-// k = 8, time-warped nearest neighbour (window 0.2, mirrored matches at 0.9) over at most
-// kDefaultStorePerClass exemplars per class, unknown detection on the reconstruction error and on
-// the distance.
+// k = 16, time-warped nearest neighbour (window 0.2, mirrored matches at 0.9, the displacement
+// from the first frame at weight 1, a shortlist of 2 classes by the first 8 coefficients) over at
+// most kDefaultStorePerClass exemplars per class, unknown detection on the reconstruction error
+// and on the distance. (k 16 needs sequences of at least 16 values per frame: 8 markers in 2D.)
 Config default_model_config();
 
 // The self-training gate of the defaults (ipca's gate-* properties).

@@ -144,7 +144,11 @@ TEST(EvalCli, MsrAction3dLeaveOneSubjectOut) {
   // The defaults were chosen on this (docs/evaluation.md: 89.5%); a regression guard with a few
   // sequences of slack.
   EXPECT_GE(s["mean_dropped_as_errors"].get<double>(), 0.88);
-  EXPECT_EQ(s["warp"]["displacement"], 0.0);  // off by default (docs/evaluation.md, "Session 8")
+  // Session 11's defaults (docs/evaluation.md): k 16, the displacement, its shortlist.
+  EXPECT_EQ(s["k"], 16);
+  EXPECT_EQ(s["warp"]["displacement"], 1.0);
+  EXPECT_EQ(s["warp"]["shortlist_rows"], 8);
+  EXPECT_EQ(s["warp"]["shortlist_classes"], 2);
 }
 
 TEST(EvalCli, MsrAction3dWarpDisplacementIsAnOption) {
@@ -174,10 +178,10 @@ TEST(EvalCli, MsrAction3dWarpShortlistIsAnOption) {
     GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
   fs::path d = temp_dir("msr-shortlist");
   const std::string on = (d / "on.json").string(), off = (d / "off.json").string();
-  CliRun r = run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "16", "--warp-displacement",
-                  "1", "--warp-shortlist-rows", "8", "--warp-shortlist-classes", "3", "--json", on,
-                  "-q"},
-                 d);
+  CliRun r =
+      run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "16", "--warp-displacement", "1",
+           "--warp-shortlist-rows", "8", "--warp-shortlist-classes", "3", "--json", on, "-q"},
+          d);
   ASSERT_EQ(r.code, 0) << r.err;
   CliRun x = run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "16", "--warp-displacement",
                   "1", "--warp-shortlist-rows", "0", "--json", off, "-q"},

@@ -105,6 +105,19 @@ TEST(StreamEval, MsrAction3dDecisionsAreMimicEvals) {
   gst_harness_set_src_caps_str(h, "text/x-csv");
   GstElement* ipca = gst_bin_get_by_name(GST_BIN(h->element), "learner");
   ASSERT_NE(ipca, nullptr);
+  // The defaults compared are session 11's (k 16, displacement, the shortlist): the element's
+  // properties are the same definition's.
+  {
+    guint k = 0, rows = 0, classes = 0;
+    double displacement = -1;
+    g_object_get(ipca, "k", &k, "warp-shortlist-rows", &rows, "warp-shortlist-classes", &classes,
+                 "warp-displacement", &displacement, nullptr);
+    EXPECT_GT(cfg.model.warp.shortlist_rows, 0) << "the default is the shortlist";
+    EXPECT_EQ(int(k), cfg.model.k);
+    EXPECT_EQ(int(rows), cfg.model.warp.shortlist_rows);
+    EXPECT_EQ(int(classes), cfg.model.warp.shortlist_classes);
+    EXPECT_EQ(displacement, cfg.model.warp.displacement);
+  }
   double t = 0;
   const std::vector<mimic::Frame> train_frames = concatenate(train, t);
   const std::vector<mimic::Frame> test_frames = concatenate(test, t);
