@@ -291,6 +291,8 @@ TEST(ClassifyWarp, FasterAndShiftedPerformancesStayInTheirClass) {
   std::mt19937 rng(9);
   Config c = default_model_config();
   c.k = 4;
+  c.warp.displacement =
+      0;  // the same features as the frame-by-frame peer: only the warping differs
   Config frobenius = c;
   frobenius.classify_by = ClassifyBy::nearest_neighbour;
   IncrementalPca warped = train_arms(c, rng);
@@ -424,6 +426,7 @@ TEST(ClassifyWarp, NoWarpingEqualsNearestNeighbour) {
   c.k = 4;
   c.warp.window = 0;
   c.warp.mirror = 0;
+  c.warp.displacement = 0;  // nearest-neighbour compares the coefficients only
   Config nn = c;
   nn.classify_by = ClassifyBy::nearest_neighbour;
   std::mt19937 rng2 = rng;
