@@ -136,6 +136,11 @@ std::size_t g_clip = 60;  // --clip N: frames `markers suggest` registers from
 RestPose g_rest;          // the --layout file's rest pose (the suit's markers and bones)
 // --min-seen F: the detector's min_seen_fraction (chosen on the development takes).
 DetectorOptions g_options;
+// --mix FIELDS (diagnosis of the suggest rows): the registered profile with these fields of each
+// named marker taken from the truth profile (capture::take_profile) instead: any of hsv (or hue,
+// sat, val), size, position, bones (comma separated). What remains registered is what a row's loss
+// comes from.
+std::string g_mix;
 
 // Detector frames per CPU second on the takes' frames held in memory (all conditions, raw BGR).
 double cpu_now() {
@@ -292,6 +297,44 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
       }
     }
     if (reg.search_exhausted) r.note += ", search exhausted";
+    if (!g_mix.empty() || g_diag > 0) {
+      const MarkerProfile truth_profile = capture::take_profile(take);
+      const Layout& l = capture::layout();
+      auto has = [&](const char* f) {
+        return ("," + g_mix + ",").find(std::string(",") + f + ",") != std::string::npos;
+      };
+      for (MarkerSpec& s : profile.markers) {
+        const auto li = l.index_of(s.name);
+        if (!li) continue;
+        const MarkerSpec& t = truth_profile.markers[*li];
+        if (g_diag > 0) {
+          // The sizes are both at the profile's frame height.
+          std::fprintf(stderr,
+                       "    profile %s: suggest h %.1f..%.1f s %.2f..%.2f v %.2f..%.2f size %.1f; "
+                       "truth h %.1f..%.1f s %.2f..%.2f v %.2f..%.2f size %.1f\n",
+                       s.name.c_str(), s.hsv.h_lo, s.hsv.h_hi, s.hsv.s_lo, s.hsv.s_hi, s.hsv.v_lo,
+                       s.hsv.v_hi, s.size * truth_profile.frame_height / profile.frame_height,
+                       t.hsv.h_lo, t.hsv.h_hi, t.hsv.s_lo, t.hsv.s_hi, t.hsv.v_lo, t.hsv.v_hi,
+                       t.size);
+        }
+        if (has("hsv") || has("hue")) s.hsv.h_lo = t.hsv.h_lo, s.hsv.h_hi = t.hsv.h_hi;
+        if (has("hsv") || has("sat")) s.hsv.s_lo = t.hsv.s_lo, s.hsv.s_hi = t.hsv.s_hi;
+        if (has("hsv") || has("val")) s.hsv.v_lo = t.hsv.v_lo, s.hsv.v_hi = t.hsv.v_hi;
+        if (has("size")) s.size = t.size * profile.frame_height / truth_profile.frame_height;
+        if (has("position")) s.position = t.position;
+      }
+      if (has("bones")) {
+        profile.bones.clear();
+        for (const Bone& b : truth_profile.bones) {
+          std::optional<std::size_t> a, c;
+          for (std::size_t k = 0; k < profile.markers.size(); ++k) {
+            if (profile.markers[k].name == l.names()[b.a]) a = k;
+            if (profile.markers[k].name == l.names()[b.b]) c = k;
+          }
+          if (a && c) profile.bones.push_back({*a, *c});
+        }
+      }
+    }
   } else {
     profile = capture::take_profile(take);
   }
@@ -413,12 +456,14 @@ int main(int argc, char** argv) {
       speed_only = true;
     else if (!std::strcmp(argv[i], "--layout"))
       layout_file = next();
+    else if (!std::strcmp(argv[i], "--mix"))
+      g_mix = next();
     else {
-      std::fprintf(
-          stderr,
-          "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
-          "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-          "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed] [--no-timestamps]\n");
+      std::fprintf(stderr,
+                   "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
+                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
+                   "[--clip N] [--take NAME] [--layout FILE] [--mix FIELDS] [--diag N] [--speed] "
+                   "[--no-timestamps]\n");
       return 2;
     }
   }
