@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -74,6 +76,14 @@ struct Blob {
 // marker), then, when there is none, it is split once by its hue modes (two markers touching).
 // A blob's median saturation this far below its most saturated tenth's is two things.
 constexpr double kCoreGap = 0.2;
+// A round blob whose pixels' hues spread wider than this (5th to 95th percentile, degrees) is
+// split by its hue modes when it has two or more (a marker's own spread is a few degrees).
+// Its modes are looked for in finer bins than a non-round blob's (a marker beside another of a
+// hue 13 degrees away, DEV 1091's head and neck, makes one 10-degree mode).
+constexpr double kHueSpread = 15;
+constexpr int kSpreadBin = 5;
+constexpr double kSpreadReach = 7;
+constexpr double kPatch = 4;
 void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const RegisterOptions& o,
                 std::vector<Blob>& out, double level) {
   cv::Mat labels, stats, cents;
@@ -124,6 +134,41 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
       for (Blob& b : found) b.x += box.x, b.y += box.y;
       return found;
     };
+    // Its hue modes: `bin`-degree bins, modes with enough pixels, the round parts of the pixels
+    // within `reach` degrees of a mode (two markers touching, a marker on clutter of another hue).
+    auto hue_parts = [&](int bin, double reach) {
+      std::vector<Blob> found;
+      const int nb = 360 / bin;
+      std::vector<double> hist(std::size_t(nb), 0);
+      for (int y = box.y; y < box.y + box.height; ++y)
+        for (int x = box.x; x < box.x + box.width; ++x)
+          if (labels.at<int>(y, x) == k)
+            hist[std::size_t(int(hsv.at<cv::Vec3f>(y, x)[0] / bin) % nb)] += 1;
+      for (int b = 0; b < nb; ++b) {
+        const double v = hist[std::size_t(b)];
+        if (v < o.min_area || v < hist[std::size_t((b + nb - 1) % nb)] ||
+            v <= hist[std::size_t((b + 1) % nb)])
+          continue;
+        const double centre = (b + 0.5) * bin;
+        cv::Mat sub = cv::Mat::zeros(box.size(), CV_8U);
+        for (int y = box.y; y < box.y + box.height; ++y)
+          for (int x = box.x; x < box.x + box.width; ++x)
+            if (labels.at<int>(y, x) == k &&
+                std::abs(hue_diff(hsv.at<cv::Vec3f>(y, x)[0], centre)) <= reach)
+              sub.at<uchar>(y - box.y, x - box.x) = 255;
+        cv::Mat l2, s2, c2;
+        const int n2 = cv::connectedComponentsWithStats(sub, l2, s2, c2, 8, CV_32S);
+        for (int j = 1; j < n2; ++j) {
+          const cv::Rect bb(box.x + s2.at<int>(j, cv::CC_STAT_LEFT),
+                            box.y + s2.at<int>(j, cv::CC_STAT_TOP),
+                            s2.at<int>(j, cv::CC_STAT_WIDTH), s2.at<int>(j, cv::CC_STAT_HEIGHT));
+          auto part =
+              measure(bb, [&](int x, int y) { return l2.at<int>(y - box.y, x - box.x) == j; });
+          if (part) found.push_back(*part);
+        }
+      }
+      return found;
+    };
     if (whole) {
       // Round, but mostly less saturated than its most saturated tenth: a marker and the hand
       // beside it (DEV s03's wrists in a two-hand wave: the blob took the skin's hue, so the right
@@ -136,6 +181,20 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
           continue;
         }
       }
+      // Round, but of many hues, one large patch and small things: a marker that is one
+      // component with a large patch of clutter of another hue (DEV s09 seed 1091 in clutter: the
+      // head and neck on a tilted ochre rectangle, taken whole as one round blob, so the head was
+      // never followed). Its hue modes, when the largest is kPatch times the next one's radius
+      // (not a marker and the skin beside it, whose parts are of a size).
+      if (!pale && whole->h_hi - whole->h_lo > kHueSpread) {
+        std::vector<Blob> parts = hue_parts(kSpreadBin, kSpreadReach);
+        std::sort(parts.begin(), parts.end(),
+                  [](const Blob& a, const Blob& b) { return a.r > b.r; });
+        if (parts.size() >= 2 && parts[0].r >= kPatch * parts[1].r) {
+          out.insert(out.end(), parts.begin(), parts.end());
+          continue;
+        }
+      }
       out.push_back(*whole);
       continue;
     }
@@ -144,35 +203,8 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
       out.insert(out.end(), c.begin(), c.end());
       continue;
     }
-    // Split by hue modes: 10-degree bins, modes with enough pixels, pixels within 8 degrees.
-    std::vector<double> hist(36, 0);
-    for (int y = box.y; y < box.y + box.height; ++y)
-      for (int x = box.x; x < box.x + box.width; ++x)
-        if (labels.at<int>(y, x) == k)
-          hist[std::size_t(int(hsv.at<cv::Vec3f>(y, x)[0] / 10) % 36)] += 1;
-    for (int b = 0; b < 36; ++b) {
-      const double v = hist[std::size_t(b)];
-      if (v < o.min_area || v < hist[std::size_t((b + 35) % 36)] ||
-          v <= hist[std::size_t((b + 1) % 36)])
-        continue;
-      const double centre = b * 10.0 + 5.0;
-      cv::Mat sub = cv::Mat::zeros(box.size(), CV_8U);
-      for (int y = box.y; y < box.y + box.height; ++y)
-        for (int x = box.x; x < box.x + box.width; ++x)
-          if (labels.at<int>(y, x) == k &&
-              std::abs(hue_diff(hsv.at<cv::Vec3f>(y, x)[0], centre)) <= 9)
-            sub.at<uchar>(y - box.y, x - box.x) = 255;
-      cv::Mat l2, s2, c2;
-      const int n2 = cv::connectedComponentsWithStats(sub, l2, s2, c2, 8, CV_32S);
-      for (int j = 1; j < n2; ++j) {
-        const cv::Rect bb(box.x + s2.at<int>(j, cv::CC_STAT_LEFT),
-                          box.y + s2.at<int>(j, cv::CC_STAT_TOP), s2.at<int>(j, cv::CC_STAT_WIDTH),
-                          s2.at<int>(j, cv::CC_STAT_HEIGHT));
-        auto part =
-            measure(bb, [&](int x, int y) { return l2.at<int>(y - box.y, x - box.x) == j; });
-        if (part) out.push_back(*part);
-      }
-    }
+    if (const std::vector<Blob> c = hue_parts(10, 9); !c.empty())
+      out.insert(out.end(), c.begin(), c.end());
   }
 }
 

@@ -86,8 +86,11 @@ struct Registered {
   std::vector<Frame> truth;
   Registration reg;
 };
-Registered register_dev_take(const std::string& dir, std::size_t index, const char* conditions) {
-  capture::TakeSpec s = dev_takes(dir).at(index);
+Registered register_dev_take(const std::string& dir, std::size_t index, const char* conditions,
+                             int per_subject = 1) {
+  capture::TakeSpec s = capture::benchmark_takes(dir, capture::Split::Development, per_subject,
+                                                 capture::Conditions::none())
+                            .at(index);
   s.conditions = capture::Conditions::parse(conditions);
   s.max_frames = 60;
   const capture::Take take(s, dir);
@@ -452,4 +455,18 @@ TEST(TrackRegister, AWristBesideItsHandKeepsTheMarkersColour) {
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
   expect_named_right_with_true_hues(register_dev_take(dir, 1, "none"));
   expect_named_right_with_true_hues(register_dev_take(dir, 1, "clutter"));
+}
+
+// A marker that is one component with a large patch of clutter of another hue: DEV s09 seed 1091
+// (`--per-subject 6`, MSR subject 9's second take) stands in clutter with its head and neck on a
+// tilted ochre rectangle. The rectangle, the head and the neck were one blob, round enough to be
+// taken whole, so the head was never followed and the naming shifted along the chains (8 of 13
+// named right, 61.5 % of the take's markers found). A round blob of widely spread hues is split
+// by its hue modes.
+TEST(TrackRegister, AMarkerOnClutterOfAnotherHueIsSplitFromIt) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const Registered r = register_dev_take(dir, 25, "clutter", 6);
+  ASSERT_EQ(r.take, "s09-a18-a07-a11-seed1091");
+  expect_named_right_with_true_hues(r);
 }
