@@ -245,6 +245,12 @@ struct Track {
   // learned with it: a blurred or compressed edge (chroma bleeding into whatever covers the
   // marker) adds weight outside the core, the core stays where the edge is.
   double core_ref = 0;
+  // The weighted area of the marker fully seen against the disc its outline fits (learned from
+  // blobs whose outline goes all round): 0.9-1 on clean frames, less where a codec's chroma
+  // leaves the disc's pixels paler or out of the window (MJPG on a small disc: ~0.6). A partly
+  // covered marker's fitted seen fraction is measured against it.
+  double dens_ref = 0;
+  int dens_n = 0;
   int streak = 0;  // frames found in a row
   // Confidence of its last report while found without a break (held frames keep it; 0 once
   // lost): only a marker seen well before it was covered holds on to its shrinking disc.
@@ -279,6 +285,10 @@ struct ColourClass {
   float knee = 1;          // weight = min(255, chroma * knee)
   std::vector<Stray> strays;
 };
+
+// A fitted outline whose largest angular gap is below this goes all round the disc: nothing
+// covers the marker, and its density (Track::dens_ref) is learned from it.
+constexpr double kDensityGap = 0.35 * 3.14159265358979323846;
 
 // The least confidence of a blob a tracked marker being covered holds on to (Want::hold_r).
 constexpr double kHoldConfidence = 0.05;
@@ -495,16 +505,7 @@ struct MarkerDetector::Impl {
       c.cref = std::max(20.0, s * v * 255);
       c.knee = float(255.0 / (0.5 * c.cref));
     }
-    hue_classes.assign(360, {});
-    for (std::size_t c = 0; c < classes.size(); ++c)
-      for (int h = 0; h < 360; ++h) {
-        const HsvRange& r = classes[c].range;
-        // A bin is covered when any hue in [h, h+1) is inside the window.
-        const bool in = r.contains(h + 0.5, 0.5 * (r.s_lo + r.s_hi), 0.5 * (r.v_lo + r.v_hi)) ||
-                        r.contains(h, 0.5 * (r.s_lo + r.s_hi), 0.5 * (r.v_lo + r.v_hi)) ||
-                        r.contains(h + 1 - 1e-9, 0.5 * (r.s_lo + r.s_hi), 0.5 * (r.v_lo + r.v_hi));
-        if (in) hue_classes[std::size_t(h)].push_back(std::uint8_t(c));
-      }
+    build_hue_classes();
     bones.assign(profile.bones.size(), BoneStat{});
     nbrs.assign(profile.markers.size(), {});
     for (std::size_t b = 0; b < profile.bones.size(); ++b) {
@@ -517,6 +518,26 @@ struct MarkerDetector::Impl {
     results.assign(profile.markers.size(), MarkerResult{});
     cands.assign(classes.size(), {});
     rgb_valid = yuv_valid = false;
+  }
+
+  // The hue bins each class's window covers, widened by the options' hue margin (a bin is
+  // covered when any hue in [h, h+1) is inside).
+  void build_hue_classes() {
+    hue_classes.assign(360, {});
+    for (std::size_t c = 0; c < classes.size(); ++c)
+      for (int h = 0; h < 360; ++h) {
+        const HsvRange& r = classes[c].range;
+        const double lim = r.h_width() + opt.hue_margin + 0.5;
+        if (hue_dist(h + 0.5, r.h_centre()) <= lim)
+          hue_classes[std::size_t(h)].push_back(std::uint8_t(c));
+      }
+  }
+
+  // Whether (h, s, v) belongs to window w with its hue widened by the options' hue margin.
+  bool in_window(const HsvRange& w, double h, double s, double v) const {
+    if (s < w.s_lo || s > w.s_hi || v < w.v_lo || v > w.v_hi) return false;
+    if (opt.hue_margin <= 0) return w.contains(h, s, v);
+    return hue_dist(h, w.h_centre()) <= w.h_width() + opt.hue_margin;
   }
 
   void build_remap() {
@@ -549,7 +570,7 @@ struct MarkerDetector::Impl {
       double best = 1e9;
       for (std::uint8_t k : hue_classes[std::size_t(std::min(359, int(h)))]) {
         const HsvRange& w = classes[k].range;
-        if (!w.contains(h, s, v)) continue;
+        if (!in_window(w, h, s, v)) continue;
         const double d = hue_dist(h, w.h_centre()) / std::max(0.5, w.h_width());
         if (d < best) best = d, best_c = k;
       }
@@ -747,7 +768,7 @@ struct MarkerDetector::Impl {
   // circle's (a streak, a merger) or too little of it is left.
   template <class R>
   bool fit_disc(const R& rd, const std::uint16_t* lut, const Blob& b, double r_prior, double& cx,
-                double& cy, double& rad) {
+                double& cy, double& rad, double* gap_out = nullptr) {
     const int cls = b.cls;
     const float knee = classes[std::size_t(cls)].knee;
     auto cover = [&](int x, int y) -> double {
@@ -829,6 +850,7 @@ struct MarkerDetector::Impl {
     double gap = ang.front() + 2 * kPi - ang.back();
     for (std::size_t i = 1; i < ang.size(); ++i) gap = std::max(gap, ang[i] - ang[i - 1]);
     if (gap > 0.9 * kPi) return false;
+    if (gap_out) *gap_out = gap;
     cx = x, cy = y, rad = r;
     return true;
   }
@@ -1529,11 +1551,21 @@ struct MarkerDetector::Impl {
       // part of, not from the centroid of what is left.
       double cx = b.cx, cy = b.cy, seen = b.area / area_of(k), rad = b.radius;
       const bool round = b.elong > 0.85 && b.fill > 0.85 && b.fill < 1.2;
-      if (seen < 0.9 || b.elong < 0.9 || b.fill < 0.9 || b.fill > 1.12) {
-        double fx, fy, fr;
-        if (fit_disc(rd, lut, b, radius_of(k), fx, fy, fr)) {
-          cx = fx, cy = fy, rad = fr;
-          seen = b.area / (kPi * fr * fr);
+      const bool partial = seen < 0.9 || b.elong < 0.9 || b.fill < 0.9 || b.fill > 1.12;
+      // The density is learned from round blobs (fitted now and then), and used for the others.
+      const bool learn = round && !partial && (t.dens_n < 8 || (frame_no + k) % 4 == 0);
+      if (partial || learn) {
+        double fx, fy, fr, gap = 2 * kPi;
+        if (fit_disc(rd, lut, b, radius_of(k), fx, fy, fr, &gap)) {
+          const double dens = b.area / (kPi * fr * fr);
+          if (gap < kDensityGap && dens > 0.3 && dens < 1.3) {
+            t.dens_ref = t.dens_n == 0 ? dens : t.dens_ref + 0.1 * (dens - t.dens_ref);
+            ++t.dens_n;
+          }
+          if (partial) {
+            cx = fx, cy = fy, rad = fr;
+            seen = dens / (t.dens_n >= 3 ? std::clamp(t.dens_ref, 0.5, 1.0) : 1.0);
+          }
         }
       }
       // The camera's jump this frame (a bump, dropped frames) moved every marker at once: it is
@@ -1710,7 +1742,12 @@ const DetectorOptions& MarkerDetector::options() const { return impl_->opt; }
 
 void MarkerDetector::set_options(const DetectorOptions& options) {
   const int old_max = impl_->opt.max_markers_per_colour;
+  const double old_margin = impl_->opt.hue_margin;
   impl_->opt = options;
+  if (options.hue_margin != old_margin) {
+    impl_->build_hue_classes();
+    impl_->rgb_valid = impl_->yuv_valid = false;
+  }
   if (options.max_markers_per_colour != old_max) {
     for (const auto& c : impl_->classes)
       if (int(c.members.size()) > options.max_markers_per_colour) {

@@ -105,6 +105,12 @@ struct DetectorOptions {
   // development takes: 0.55 reported 1 of 143 hidden markers, 0.6 none, at 0.1 point of found).
   double min_seen_fraction = 0.6;
   int max_markers_per_colour = 4;  // a profile with more markers of one colour is refused
+  // Degrees by which every hue window is widened when pixels are classified (a pixel within
+  // two widened windows goes to the nearer one, in units of each window's half-width). Through
+  // 4:2:0 chroma and MJPG the hue of a small disc spreads by +-10 degrees (chosen on the capture
+  // benchmark's development takes: 4 found 99.37 % of the markers through MJPG; 0 lost the
+  // elbows, hues 10 degrees apart in windows of +-4).
+  double hue_margin = 4;
 };
 
 class MarkerDetector {

@@ -344,6 +344,160 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
   return r;
 }
 
+// --pixels N: what a codec does to the markers' pixels. For the first N frames of a take, every
+// pixel of every fully seen marker's disc (centre within the truth's radius), raw (BGR) and
+// decoded (I420 read with bilinear chroma, as the detector reads it): in the profile's window or
+// not and why, the hue's offset from the window's centre, the saturation and the chroma against
+// the raw ones, per ring of the disc.
+void pixels(const capture::Take& take, const Row& row, std::size_t nframes) {
+  const MarkerProfile profile = capture::take_profile(take);
+  const Layout& layout = capture::layout();
+  const std::size_t nm = profile.markers.size();
+  struct Acc {
+    long n = 0, raw_in = 0, dec_in = 0, hue_out = 0, sat_out = 0, val_out = 0;
+    long ring_n[3] = {0, 0, 0}, ring_raw[3] = {0, 0, 0}, ring_dec[3] = {0, 0, 0};
+    double raw_chroma = 0, dec_chroma = 0, dhue = 0, dhue_abs = 0;
+    long hist[41] = {};  // decoded hue minus the window's centre, -20..20 degrees
+    double r = 0;
+    long discs = 0;
+  };
+  std::vector<Acc> acc(nm);
+  std::vector<cv::Mat> raw;
+  std::vector<capture::FrameTruth> truths;
+  auto hsv_of = [](double r, double g, double b, double& h, double& s, double& v) {
+    rgb_to_hsv(r, g, b, h, s, v);
+  };
+  auto yuv_rgb = [](const ImageView& im, int x, int y, double& r, double& g, double& b) {
+    auto chroma = [&](int plane, int px, int py) {
+      const int cw = (im.width + 1) / 2, ch = (im.height + 1) / 2;
+      auto tap = [](int q, bool cos, int n, int& i, int& i2, double& wa) {
+        i = q >> 1;
+        if (cos) {
+          i2 = std::min(i + 1, n - 1);
+          wa = (q & 1) ? 0.5 : 1.0;
+        } else {
+          i2 = (q & 1) ? std::min(i + 1, n - 1) : std::max(i - 1, 0);
+          wa = 0.75;
+        }
+      };
+      int i, i2, j, j2;
+      double wa, va;
+      tap(px, im.chroma_h_cosited, cw, i, i2, wa);
+      tap(py, im.chroma_v_cosited, ch, j, j2, va);
+      const std::uint8_t* p = im.data[plane];
+      const int st = im.stride[plane];
+      const double top = wa * p[j * st + i] + (1 - wa) * p[j * st + i2];
+      const double bot = wa * p[j2 * st + i] + (1 - wa) * p[j2 * st + i2];
+      return va * top + (1 - va) * bot;
+    };
+    const double Y = im.data[0][y * im.stride[0] + x];
+    const double U = chroma(1, x, y), V = chroma(2, x, y);
+    double yy, cb, cr;
+    if (im.full_range)
+      yy = Y / 255, cb = (U - 128) / 255, cr = (V - 128) / 255;
+    else
+      yy = (Y - 16) / 219, cb = (U - 128) / 224, cr = (V - 128) / 224;
+    const double kr = im.matrix == YuvMatrix::BT709 ? 0.2126 : 0.299,
+                 kb = im.matrix == YuvMatrix::BT709 ? 0.0722 : 0.114;
+    const double rr = yy + 2 * (1 - kr) * cr, bb = yy + 2 * (1 - kb) * cb;
+    const double gg = (yy - kr * rr - kb * bb) / (1 - kr - kb);
+    r = std::clamp(rr, 0.0, 1.0) * 255, g = std::clamp(gg, 0.0, 1.0) * 255,
+    b = std::clamp(bb, 0.0, 1.0) * 255;
+  };
+  auto visit = [&](std::size_t fi, const ImageView* dec) {
+    const capture::FrameTruth& t = truths[fi];
+    const cv::Mat& bgr = raw[fi];
+    for (std::size_t k = 0; k < nm; ++k) {
+      const auto li = layout.index_of(profile.markers[k].name);
+      const capture::MarkerTruth& m = t.markers[*li];
+      if (!m.visible || m.seen < 0.99) continue;
+      Acc& a = acc[k];
+      const HsvRange& w = profile.markers[k].hsv;
+      ++a.discs;
+      a.r += m.radius;
+      for (int y = int(m.y - m.radius) - 1; y <= int(m.y + m.radius) + 1; ++y)
+        for (int x = int(m.x - m.radius) - 1; x <= int(m.x + m.radius) + 1; ++x) {
+          if (x < 0 || y < 0 || x >= bgr.cols || y >= bgr.rows) continue;
+          const double d = std::hypot(x + 0.5 - m.x, y + 0.5 - m.y) / m.radius;
+          if (d > 1) continue;
+          const int ring = d < 0.5 ? 0 : d < 0.8 ? 1 : 2;
+          const cv::Vec3b q = bgr.at<cv::Vec3b>(y, x);
+          double h, s, v, r, g, b;
+          hsv_of(q[2], q[1], q[0], h, s, v);
+          const bool rin = w.contains(h, s, v);
+          const double rc = s * v * 255;
+          double h2 = h, s2 = s, v2 = v;
+          if (dec) {
+            yuv_rgb(*dec, x, y, r, g, b);
+            hsv_of(r, g, b, h2, s2, v2);
+          }
+          const bool din = w.contains(h2, s2, v2);
+          ++a.n, a.raw_in += rin, a.dec_in += din;
+          ++a.ring_n[ring], a.ring_raw[ring] += rin, a.ring_dec[ring] += din;
+          a.raw_chroma += rc, a.dec_chroma += s2 * v2 * 255;
+          double dh = h2 - w.h_centre();
+          dh -= 360 * std::round(dh / 360);
+          a.dhue += dh, a.dhue_abs += std::fabs(dh);
+          ++a.hist[std::clamp(int(std::lround(dh)), -20, 20) + 20];
+          if (!din) {
+            double hh = h2 - w.h_centre();
+            hh -= 360 * std::round(hh / 360);
+            if (std::fabs(hh) > w.h_width())
+              ++a.hue_out;
+            else if (s2 < w.s_lo || s2 > w.s_hi)
+              ++a.sat_out;
+            else
+              ++a.val_out;
+          }
+        }
+    }
+  };
+  cv::Mat bgr;
+  const std::size_t n = std::min(nframes, take.frames());
+  if (row.codec.empty()) {
+    for (std::size_t i = 0; i < n; ++i) {
+      truths.push_back(take.render(i, bgr));
+      raw.push_back(bgr.clone());
+      visit(i, nullptr);
+    }
+  } else {
+    capture_test::CodecRoundTrip rt(row.codec, take.spec().width, take.spec().height,
+                                    take.spec().fps,
+                                    [&](std::size_t i, const ImageView& v) { visit(i, &v); });
+    for (std::size_t i = 0; i < n; ++i) {
+      truths.push_back(take.render(i, bgr));
+      raw.push_back(bgr.clone());
+      rt.push(bgr);
+    }
+    rt.finish();
+  }
+  std::printf(
+      "pixels of fully seen markers, %s, %s, first %zu frames (window: hue centre +- "
+      "half-width, s_lo):\n",
+      take.spec().name().c_str(), row.name.c_str(), n);
+  for (std::size_t k = 0; k < nm; ++k) {
+    const Acc& a = acc[k];
+    if (a.n == 0) continue;
+    const HsvRange& w = profile.markers[k].hsv;
+    const double N = double(a.n);
+    std::printf(
+        "  %-10s r %.1f (%ld discs) window %.1f+-%.1f s>=%.2f: in raw %.3f decoded %.3f "
+        "[rings <0.5 %.2f/%.2f, 0.5-0.8 %.2f/%.2f, 0.8-1 %.2f/%.2f]; out by hue %.3f sat %.3f "
+        "val %.3f; hue off %.1f (|%.1f|); chroma %.0f -> %.0f\n",
+        profile.markers[k].name.c_str(), a.r / double(a.discs), a.discs, w.h_centre(), w.h_width(),
+        w.s_lo, a.raw_in / N, a.dec_in / N, a.ring_raw[0] / std::max(1.0, double(a.ring_n[0])),
+        a.ring_dec[0] / std::max(1.0, double(a.ring_n[0])),
+        a.ring_raw[1] / std::max(1.0, double(a.ring_n[1])),
+        a.ring_dec[1] / std::max(1.0, double(a.ring_n[1])),
+        a.ring_raw[2] / std::max(1.0, double(a.ring_n[2])),
+        a.ring_dec[2] / std::max(1.0, double(a.ring_n[2])), a.hue_out / N, a.sat_out / N,
+        a.val_out / N, a.dhue / N, a.dhue_abs / N, a.raw_chroma / N, a.dec_chroma / N);
+    std::printf("             hue off histogram (-20..20):");
+    for (int i = 0; i < 41; ++i) std::printf(" %ld", a.hist[i]);
+    std::printf("\n");
+  }
+}
+
 void write_take(const capture::Take& take, const std::string& dir) {
   std::filesystem::create_directories(dir);
   cv::Mat bgr;
@@ -377,6 +531,7 @@ int main(int argc, char** argv) {
   int per_subject = 2;
   std::size_t frames = 0;
   bool speed_only = false;
+  std::size_t pixel_frames = 0;
   for (int i = 1; i < argc; ++i) {
     auto next = [&]() -> std::string {
       if (i + 1 >= argc) {
@@ -405,10 +560,14 @@ int main(int argc, char** argv) {
       g_clip = std::size_t(std::atol(next().c_str()));
     else if (!std::strcmp(argv[i], "--min-seen"))
       g_options.min_seen_fraction = std::atof(next().c_str());
+    else if (!std::strcmp(argv[i], "--hue-margin"))
+      g_options.hue_margin = std::atof(next().c_str());
     else if (!std::strcmp(argv[i], "--no-timestamps"))
       g_timestamps = false;
     else if (!std::strcmp(argv[i], "--take"))
       only_take = next();
+    else if (!std::strcmp(argv[i], "--pixels"))
+      pixel_frames = std::size_t(std::atol(next().c_str()));
     else if (!std::strcmp(argv[i], "--speed"))
       speed_only = true;
     else if (!std::strcmp(argv[i], "--layout"))
@@ -418,7 +577,8 @@ int main(int argc, char** argv) {
           stderr,
           "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
           "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-          "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed] [--no-timestamps]\n");
+          "[--clip N] [--take NAME] [--layout FILE] [--diag N] [--speed] [--no-timestamps] "
+          "[--pixels N] [--hue-margin DEG]\n");
       return 2;
     }
   }
@@ -482,6 +642,14 @@ int main(int argc, char** argv) {
   for (auto& s : specs) s.max_frames = frames;
   if (speed_only) {
     speed(specs, msr, frames ? frames : 240);
+    return 0;
+  }
+  if (pixel_frames > 0) {
+    for (const Row& row : rows)
+      for (capture::TakeSpec s : specs) {
+        s.conditions = row.cond;
+        pixels(capture::Take(s, msr), row, pixel_frames);
+      }
     return 0;
   }
   if (!write_dir.empty()) {
