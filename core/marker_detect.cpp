@@ -533,11 +533,11 @@ struct MarkerDetector::Impl {
       }
   }
 
-  // Whether (h, s, v) belongs to window w with its hue widened by the options' hue margin.
-  bool in_window(const HsvRange& w, double h, double s, double v) const {
+  // Whether (h, s, v) belongs to window w with its hue widened by `margin` degrees.
+  static bool in_window(const HsvRange& w, double h, double s, double v, double margin) {
     if (s < w.s_lo || s > w.s_hi || v < w.v_lo || v > w.v_hi) return false;
-    if (opt.hue_margin <= 0) return w.contains(h, s, v);
-    return hue_dist(h, w.h_centre()) <= w.h_width() + opt.hue_margin;
+    if (margin <= 0) return w.contains(h, s, v);
+    return hue_dist(h, w.h_centre()) <= w.h_width() + margin;
   }
 
   void build_remap() {
@@ -555,6 +555,10 @@ struct MarkerDetector::Impl {
     const double gr = 1 / lg[0], gg = 1 / lg[1], gb = 1 / lg[2];
     double smin = 1;
     for (const auto& c : classes) smin = std::min(smin, c.range.s_lo);
+    // The hue margin applies to planar Y'CbCr, whose chroma is subsampled (4:2:0) and usually
+    // decoded from a lossy codec; packed RGB keeps the profile's windows (widened, they took
+    // more clutter on the development takes: hidden markers reported 15 -> 24 of 1176).
+    const double margin = yuv ? opt.hue_margin : 0.0;
     for (int i = 0; i < kLutSize; ++i) {
       const double q = 1 << kShift;
       const double a = ((i >> (2 * kBits)) & kMask) * q + q / 2,
@@ -570,7 +574,7 @@ struct MarkerDetector::Impl {
       double best = 1e9;
       for (std::uint8_t k : hue_classes[std::size_t(std::min(359, int(h)))]) {
         const HsvRange& w = classes[k].range;
-        if (!in_window(w, h, s, v)) continue;
+        if (!in_window(w, h, s, v, margin)) continue;
         const double d = hue_dist(h, w.h_centre()) / std::max(0.5, w.h_width());
         if (d < best) best = d, best_c = k;
       }

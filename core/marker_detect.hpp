@@ -105,8 +105,9 @@ struct DetectorOptions {
   // development takes: 0.55 reported 1 of 143 hidden markers, 0.6 none, at 0.1 point of found).
   double min_seen_fraction = 0.6;
   int max_markers_per_colour = 4;  // a profile with more markers of one colour is refused
-  // Degrees by which every hue window is widened when pixels are classified (a pixel within
-  // two widened windows goes to the nearer one, in units of each window's half-width). Through
+  // Degrees by which every hue window is widened when pixels of planar Y'CbCr frames (I420,
+  // YV12, NV12, NV21: 4:2:0 chroma) are classified (a pixel within two widened windows goes to
+  // the nearer one, in units of each window's half-width); packed RGB keeps the windows. Through
   // 4:2:0 chroma and MJPG the hue of a small disc spreads by +-10 degrees (chosen on the capture
   // benchmark's development takes: 4 found 99.37 % of the markers through MJPG; 0 lost the
   // elbows, hues 10 degrees apart in windows of +-4).

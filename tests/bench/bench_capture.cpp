@@ -9,7 +9,8 @@
 // track with that profile unedited.
 //
 //   bench_capture [--split dev|held-out] [--per-subject N] [--frames N] [--rows a,b,...]
-//                 [--msr DIR] [--json FILE] [--write DIR] [--layout FILE]
+//                 [--msr DIR] [--json FILE] [--write DIR] [--layout FILE] [--pixels N]
+//                 [--hue-margin DEG]
 //
 // Parameters are chosen on the development takes (MSR training subjects 1, 3, 5, 7, 9); the
 // figures reported in docs/ come from the held-out takes (test subjects 2, 4, 6, 8, 10), the
