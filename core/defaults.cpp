@@ -22,7 +22,10 @@ Config default_model_config() {
   c.warp.shortlist_classes = 2;
   c.warp.mirror = 0.9;
   c.unknown = Threshold{0.0, true};
-  c.unknown_distance = Threshold{1.25, true};
+  // 2.5 since session 11 (1.25 until then, chosen for k 8 without the displacement): the smallest
+  // of its grid for which LOSO flags no more known sequences than session 6's 2.4%
+  // (docs/evaluation.md, "Session 11: unknowns under the new defaults").
+  c.unknown_distance = Threshold{2.5, true};
   return c;
 }
 

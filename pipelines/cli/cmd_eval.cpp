@@ -560,7 +560,7 @@ nlohmann::json run_msr_unknown(const EvalOptions& o, const std::vector<msr::Data
   std::printf("  %zu known and %zu novel test sequences (each class left out in turn)\n",
               u.known_distance.size(), u.novel_distance.size());
   std::printf("  %-28s %-12s %s\n", "threshold", "known: unk.", "novel: unk.");
-  for (double t : {0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25, 1.5, 2.0}) {
+  for (double t : {0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0}) {
     const double fa = above(u.known_distance, t), hit = above(u.novel_distance, t);
     std::printf("  distance_relative > %-7g %6s       %6s\n", t, pct(fa).c_str(), pct(hit).c_str());
     js["distance"].push_back({{"threshold", t}, {"known_unknown", fa}, {"novel_unknown", hit}});
