@@ -396,6 +396,9 @@ TEST(ClassifyWarp, ReferenceSpreadIsAtLeastTheBetweenClassSpread) {
   std::mt19937 rng(21);
   Config c = default_model_config();
   c.k = 4;
+  // Session 6's threshold, where these performances are unknown without the floor (at the
+  // default 2.5 since session 11 they are not: 1.9 and 2.2 times the within-class spread).
+  c.unknown_distance.value = 1.25;
   IncrementalPca m = train_arms(c, rng);
   double n = 0, trace = 0;
   Eigen::MatrixXd grand = Eigen::MatrixXd::Zero(m.mean().rows(), m.mean().cols());
