@@ -654,6 +654,35 @@ Msr read_msr() {
   return out;
 }
 
+// A model's stored exemplars as classify() compares them (core/ipca_classify.cpp), from the
+// public model: the basis, the frames and band radius, every exemplar's frame features side by
+// side (column block e = exemplar e) and its class index.
+struct Store {
+  MatrixXd E;
+  int q = 0, radius = 0;
+  MatrixXd features;
+  std::vector<int> cls;
+};
+Store store_of(IncrementalPca& m) {
+  const WarpConfig& w = m.config().warp;
+  Store out;
+  out.E = m.basis();
+  const MatrixXd offset = out.E.transpose() * m.representation_mean();
+  out.q = int(m.frames());
+  out.radius = warp_radius(std::size_t(out.q), w.window);
+  const auto classes = m.classes();
+  std::vector<MatrixXd> all;
+  for (std::size_t k = 0; k < classes.size(); ++k)
+    for (const MatrixXd& a : m.stored_coefficients(classes[k].label)) {
+      all.push_back(frame_features(a + offset, w.velocity, w.displacement));
+      out.cls.push_back(int(k));
+    }
+  out.features.resize(all.front().rows(), out.q * Eigen::Index(all.size()));
+  for (std::size_t e = 0; e < all.size(); ++e)
+    out.features.middleCols(Eigen::Index(e) * out.q, out.q) = all[e];
+  return out;
+}
+
 }  // namespace
 
 TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
@@ -673,21 +702,12 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
     m.set_layout(layout);
     m.set_preparation(default_eval_config(layout).prepare);
     for (const auto& s : data.train) m.update(s);
-    // The exemplars as classify() compares them (core/ipca_classify.cpp), from the public model.
-    const MatrixXd E = m.basis();
-    const MatrixXd offset = E.transpose() * m.representation_mean();
-    const int q = int(m.frames()), radius = warp_radius(std::size_t(q), c.warp.window);
+    const Store store = store_of(m);
+    const MatrixXd& E = store.E;
+    const int q = store.q, radius = store.radius;
     const auto classes = m.classes();
-    std::vector<MatrixXd> all;
-    std::vector<int> cls;
-    for (std::size_t k = 0; k < classes.size(); ++k)
-      for (const MatrixXd& a : m.stored_coefficients(classes[k].label)) {
-        all.push_back(frame_features(a + offset, velocity, displacement));
-        cls.push_back(int(k));
-      }
-    MatrixXd ex(all.front().rows(), q * Eigen::Index(all.size()));
-    for (std::size_t e = 0; e < all.size(); ++e) ex.middleCols(Eigen::Index(e) * q, q) = all[e];
-    const MatrixXd packed = pack_exemplars(ex, q, radius);
+    const std::vector<int>& cls = store.cls;
+    const MatrixXd packed = pack_exemplars(store.features, q, radius);
     const std::vector<std::size_t> map = mirror_map(layout);
     std::size_t right = 0, mirrored = 0;
     for (std::size_t i = 0; i < data.test.size(); ++i) {
@@ -699,9 +719,9 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
       const MatrixXd flipped =
           frame_features(E.transpose() * mirror_sequence(s.X, 2, map), velocity, displacement);
       const NearestClasses brute =
-          nearest_classes_exhaustive(direct, ex, cls, int(classes.size()), radius);
+          nearest_classes_exhaustive(direct, store.features, cls, int(classes.size()), radius);
       const NearestClasses brute_mirror =
-          nearest_classes_exhaustive(flipped, ex, cls, int(classes.size()), radius);
+          nearest_classes_exhaustive(flipped, store.features, cls, int(classes.size()), radius);
       expect_same(nearest_classes_packed(direct, packed, cls, int(classes.size()), radius), brute,
                   what);
       expect_same(nearest_classes_packed(direct, packed, cls, int(classes.size()), radius, kInf,
@@ -974,22 +994,14 @@ TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
     x->set_preparation(config.prepare);
     for (const auto& s : train) x->update(s);
   }
-  const MatrixXd E = m.basis();
-  const MatrixXd offset = E.transpose() * m.representation_mean();
-  const int q = int(m.frames()), radius = warp_radius(std::size_t(q), c.warp.window);
+  const Store store = store_of(m);
+  const MatrixXd& E = store.E;
+  const int q = store.q, radius = store.radius;
   const auto classes = m.classes();
-  std::vector<MatrixXd> all;
-  std::vector<int> cls;
-  for (std::size_t k = 0; k < classes.size(); ++k)
-    for (const MatrixXd& a : m.stored_coefficients(classes[k].label)) {
-      all.push_back(frame_features(a + offset, 0.0, 1.0));
-      cls.push_back(int(k));
-    }
-  MatrixXd ex(all.front().rows(), q * Eigen::Index(all.size()));
-  ASSERT_EQ(ex.rows(), 32);
-  for (std::size_t e = 0; e < all.size(); ++e) ex.middleCols(Eigen::Index(e) * q, q) = all[e];
-  const MatrixXd packed = pack_exemplars(ex, q, radius);
-  const MatrixXd lead = pack_exemplars(ex.topRows(8), q, radius);
+  const std::vector<int>& cls = store.cls;
+  ASSERT_EQ(store.features.rows(), 32);
+  const MatrixXd packed = pack_exemplars(store.features, q, radius);
+  const MatrixXd lead = pack_exemplars(store.features.topRows(8), q, radius);
   const std::vector<std::size_t> map = mirror_map(layout);
   const int n = int(classes.size());
   int differ = 0, unproven = 0, wider = 0;

@@ -103,6 +103,21 @@ class Ipca : public mimic_test::ElementTest {
     }
     ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
   }
+  // One new performance of each class through the element (in classify mode): its label and
+  // distance are what `model` decides for it.
+  void classifies_as(IncrementalPca& model, std::mt19937& rng) {
+    for (int c = 0; c < 3; ++c) {
+      const Sequence probe = make_sequence(c, rng, false);
+      GstBuffer* out = roundtrip(probe, 100 + c);
+      ASSERT_NE(out, nullptr);
+      const auto got = gst::get_classification_meta(out);
+      gst_buffer_unref(out);
+      ASSERT_TRUE(got);
+      const mimic::Classification want = model.classify(probe);
+      EXPECT_EQ(got->label, want.label);
+      EXPECT_EQ(got->distance, want.distance);
+    }
+  }
   void train(int per_class, std::mt19937& rng, int& index) {
     for (int r = 0; r < per_class; ++r)
       for (int c = 0; c < 3; ++c) {
@@ -435,17 +450,7 @@ TEST_F(Ipca, WarpDisplacementIsCoresAndTravelsWithTheModel) {
   fresh_element_loading(path);
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
   start();
-  for (int c = 0; c < 3; ++c) {
-    const Sequence probe = make_sequence(c, rng, false);
-    GstBuffer* out = roundtrip(probe, 100 + c);
-    ASSERT_NE(out, nullptr);
-    const auto got = gst::get_classification_meta(out);
-    gst_buffer_unref(out);
-    ASSERT_TRUE(got);
-    const mimic::Classification want = saved.classify(probe);
-    EXPECT_EQ(got->label, want.label);
-    EXPECT_EQ(got->distance, want.distance);
-  }
+  classifies_as(saved, rng);
   std::filesystem::remove_all(dir);
 }
 
@@ -470,17 +475,7 @@ TEST_F(Ipca, WarpShortlistIsCoresAndTravelsWithTheModel) {
   g_object_set(element_, "warp-shortlist-rows", 0u, nullptr);
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
   start();
-  for (int c = 0; c < 3; ++c) {
-    const Sequence probe = make_sequence(c, rng, false);
-    GstBuffer* out = roundtrip(probe, 100 + c);
-    ASSERT_NE(out, nullptr);
-    const auto got = gst::get_classification_meta(out);
-    gst_buffer_unref(out);
-    ASSERT_TRUE(got);
-    const mimic::Classification want = saved.classify(probe);
-    EXPECT_EQ(got->label, want.label);
-    EXPECT_EQ(got->distance, want.distance);
-  }
+  classifies_as(saved, rng);
   std::filesystem::remove_all(dir);
 }
 
