@@ -8,7 +8,8 @@ Config default_model_config() {
   c.method = Method::nonincremental_online;
   // k 16 with the displacement and its shortlist (docs/evaluation.md, "Session 11"): k 8 without
   // the displacement until session 11.
-  c.k = 16;
+  c.k = kDefaultK;
+  c.k_at_most_dimension = true;  // min(16, d) where d is known (IncrementalPca::init_shape)
   c.classify_by = ClassifyBy::warped_neighbour;
   c.store_per_class = kDefaultStorePerClass;
   c.warp.window = 0.2;

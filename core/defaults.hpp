@@ -18,7 +18,10 @@ inline constexpr std::size_t kDefaultStorePerClass = 64;
 // k = 16, time-warped nearest neighbour (window 0.2, mirrored matches at 0.9, the displacement
 // from the first frame at weight 1, a shortlist of 2 classes by the first 8 coefficients) over at
 // most kDefaultStorePerClass exemplars per class, unknown detection on the reconstruction error
-// and on the distance. (k 16 needs sequences of at least 16 values per frame: 8 markers in 2D.)
+// and on the distance. k is at most the frame dimension d: on a smaller layout (fewer than 8
+// markers in 2D) the default k is d, decided at the first sequence and recorded in the model; a k
+// set explicitly above d is refused.
+inline constexpr int kDefaultK = 16;
 Config default_model_config();
 
 // The self-training gate of the defaults (ipca's gate-* properties).

@@ -95,11 +95,9 @@ EvalResult run_evaluation(const std::vector<Sequence>& train, const std::vector<
                           const std::function<void(std::size_t, std::size_t)>& progress) {
   if (train.empty()) throw Error("evaluate: no training sequence");
   if (test.empty()) throw Error("evaluate: no test sequence");
-  Config cfg = model;
-  // k cannot exceed the dimension of the sample space.
-  const Eigen::Index d =
-      cfg.space == SampleSpace::kSpatial ? train.front().X.rows() : train.front().X.size();
-  cfg.k = int(std::min<Eigen::Index>(cfg.k, d));
+  // k cannot exceed the dimension of the sample space: the default k is made min(k, d) by the
+  // model (Config::k_at_most_dimension), an explicit k above d is refused by it.
+  const Config& cfg = model;
   IncrementalPca pca(cfg);
   if (layout && Eigen::Index(layout->rows()) == train.front().X.rows()) pca.set_layout(*layout);
   if (prepare) pca.set_preparation(*prepare);
@@ -142,7 +140,6 @@ SelfTrainEval evaluate_self_training(const std::vector<Sequence>& labelled,
                                      const Layout& layout, const Gate& gate) {
   if (labelled.empty()) throw Error("evaluate: no labelled sequence to start from");
   Config cfg = config.model;
-  cfg.k = int(std::min<Eigen::Index>(cfg.k, labelled.front().X.rows()));
   IncrementalPca pca(cfg);
   if (Eigen::Index(layout.rows()) == labelled.front().X.rows()) pca.set_layout(layout);
   pca.set_preparation(config.prepare);
@@ -179,7 +176,6 @@ void collect_unknown_samples(const std::vector<Sequence>& train, const std::vect
     if (std::find(labels.begin(), labels.end(), s.label) == labels.end()) labels.push_back(s.label);
   for (const std::string& held : labels) {
     Config cfg = config.model;
-    cfg.k = int(std::min<Eigen::Index>(cfg.k, train.front().X.rows()));
     IncrementalPca pca(cfg);
     if (Eigen::Index(layout.rows()) == train.front().X.rows()) pca.set_layout(layout);
     pca.set_preparation(config.prepare);

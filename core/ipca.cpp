@@ -231,6 +231,13 @@ void IncrementalPca::init_shape(Index rows, Index cols, Index q) {
   // The paper's on-line update holds exactly k eigenpairs: the truncated factorisation with no rank
   // beyond k, updated one sample at a time.
   truncated_ = (s == Solver::truncated && !offline()) || reconstructed();
+  // The default k on a layout smaller than it: the whole frame (an explicit k > d is refused
+  // below).
+  if (cfg_.k_at_most_dimension && cfg_.k > d) {
+    cfg_.k = int(d);
+    k_ = cfg_.k;
+  }
+  cfg_.k_at_most_dimension = false;
   kmax_ = cfg_.k_max != 0 ? cfg_.k_max : (truncated_ && !reconstructed() ? cfg_.k : int(d));
   if (cfg_.k > d)
     throw Error("ipca: k = " + std::to_string(cfg_.k) + " exceeds the dimension d = " +

@@ -91,6 +91,9 @@ struct Config {
   Method method = Method::nonincremental_online;
   int k = 8;      // eigen behaviours used (the initial k for the incremental methods)
   int k_max = 0;  // ceiling for growth; 0 means d (exact solver) or k (truncated solver)
+  // k is the default (core/defaults.hpp), not chosen by the user: where the dimension d is known
+  // (the first sequence), k becomes min(k, d) and is recorded so; an explicit k > d is refused.
+  bool k_at_most_dimension = false;
   Criterion criterion = Criterion::sample;
   Threshold sample_threshold{0.05, true};  // criterion 1
   Threshold total_threshold{0.05, true};   // criterion 2

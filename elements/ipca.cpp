@@ -137,8 +137,27 @@ void post_growth(GstIpca* self, const mimic::GrowthEvent& g, const mimic::Config
 }
 
 void set_current_k(GstIpca* self, const mimic::IpcaStream& stream) {
-  mimic::gst::ObjectLock lock(self);
-  self->settings->current_k = stream.model().k();
+  int before = 0, configured = 0;
+  bool set = false;
+  const int now = stream.model().k();
+  {
+    mimic::gst::ObjectLock lock(self);
+    before = self->settings->current_k;
+    configured = int(self->settings->k);
+    set = self->settings->k_set;
+    self->settings->current_k = now;
+  }
+  // k only grows, except once: the default k made the frame dimension on a smaller layout.
+  if (!set && before == configured && now < before)
+    GST_INFO_OBJECT(self, "k %d: the default k %d exceeds the frame dimension d = %zu", now,
+                    configured, stream.model().dimension());
+}
+
+// The property k set explicitly (an explicit k above the frame dimension is refused).
+void ipca_changed(GObject* object, const Settings& /*now*/, const char* name) {
+  if (g_strcmp0(name, "k") != 0) return;
+  mimic::gst::ObjectLock lock(object);
+  GST_IPCA(object)->settings->k_set = true;
 }
 
 gboolean ipca_start(GstBaseTransform* trans) {
@@ -368,8 +387,8 @@ GstFlowReturn ipca_transform_ip(GstBaseTransform* trans, GstBuffer* buf) {
     mimic::gst::ObjectLock lock(self);
     if (cls) ++self->settings->classified;
     if (o.learned) ++self->settings->learned;
-    self->settings->current_k = st.stream->model().k();
   }
+  set_current_k(self, *st.stream);
   if (cls) {
     mimic::gst::Classification meta;
     meta.label = cls->label;
@@ -398,7 +417,7 @@ static void gst_ipca_class_init(GstIpcaClass* klass) {
        "Filter/Analyzer/Metadata",
        "Learns eigen behaviours on-line (incremental PCA), classifies sequences, self-trains",
        MIMIC_SEQUENCE_CAPS, MIMIC_SEQUENCE_CAPS});
-  Life::install(klass, properties());
+  Life::install(klass, properties(), nullptr, ipca_changed);
   trans->start = guard<ipca_start, "start">;
   trans->stop = guard<Life::stop<GstBaseTransform>, "stop">;
   trans->set_caps = guard<ipca_set_caps, "set_caps">;

@@ -61,6 +61,7 @@ Config make_config(const Settings& s) {
   c.space = s.space;
   c.method = s.method;
   c.k = int(s.k);
+  c.k_at_most_dimension = !s.k_set && c.k_at_most_dimension;
   c.k_max = int(s.k_max);
   c.criterion = s.criterion;
   const bool rel = s.form == ThresholdForm::relative;
@@ -90,7 +91,9 @@ const Properties<Settings>& properties() {
                        sample_space_type(), Mutable::ready)
           .enumeration("method", "Method", "Which of the paper's five methods learns", &S::method,
                        enum_type("GstIpcaMethod", method_values), Mutable::ready)
-          .number("k", "k", "Eigen behaviours used (the initial k for the incremental methods)",
+          .number("k", "k",
+                  "Eigen behaviours used (the initial k for the incremental methods); by default "
+                  "at most the frame dimension d (min(16, d)), set explicitly it must be at most d",
                   &S::k, 1u, 4096u, Mutable::ready)
           .number("k-max", "Maximum k",
                   "Ceiling for growth (0: the dimension, or k for the truncated solver)", &S::k_max,

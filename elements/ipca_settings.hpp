@@ -32,6 +32,7 @@ struct Settings {
   SampleSpace space = defaults().space;
   Method method = defaults().method;
   guint k = guint(defaults().k);
+  bool k_set = false;  // k set explicitly: refused above the frame dimension, not made min(k, d)
   guint k_max = guint(defaults().k_max);
   Criterion criterion = defaults().criterion;
   double sample_threshold = defaults().sample_threshold.value;

@@ -41,6 +41,7 @@ struct EvalOptions {
          unknown_distance = 0, unknown_recon = 0;
   int warp_shortlist_rows = 0, warp_shortlist_classes = 2;
   std::size_t store = 0;
+  bool k_set = false;  // --k given: refused above the frame dimension, not made min(k, d)
   bool loso = false;
   bool mirror_test = false;
   bool self_train = false;
@@ -60,9 +61,10 @@ std::string pct(double v) {
 void add_common(CLI::App* c, EvalOptions& o, const EvalConfig& d) {
   o.k = d.model.k;
   o.frames = d.prepare.frames;
-  c->add_option("--k", o.k, "Eigen behaviours k")
+  c->add_option("--k", o.k, "Eigen behaviours k (by default at most the frame dimension)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 100000));
+      ->check(CLI::Range(1, 100000))
+      ->each([&o](const std::string&) { o.k_set = true; });
   c->add_option("--frames", o.frames, "Frames q each sequence is resampled to")
       ->capture_default_str()
       ->check(CLI::Range(2, 100000));
@@ -160,6 +162,7 @@ EvalConfig make_config(const EvalOptions& o, const Layout& layout, SampleSpace s
   c.prepare.max_gap = o.max_gap;
   c.prepare.max_missing = o.max_missing;
   c.model.k = o.k;
+  c.model.k_at_most_dimension = !o.k_set;
   c.model.space = space;
   c.model.classify_by = parse_classify_by(o.classify_by, "--classify-by");
   c.model.warp.window = o.warp_window;

@@ -7,7 +7,9 @@
 #include <set>
 
 #include "base/error.hpp"
+#include "core/defaults.hpp"
 #include "core/evaluate.hpp"
+#include "core_test_support.hpp"
 
 using namespace mimic;
 
@@ -138,6 +140,59 @@ TEST(EvalEvaluate, WithoutNormalisationScaleConfusesTheClasses) {
       (rep < 5 ? train : test).push_back(*p.sequence);
     }
   EXPECT_LT(evaluate(train, test, cfg.model).confusion.accuracy(), 0.9);
+}
+
+// A hobbyist's robot of 6 markers in 2D: d = 12 values per frame, below the default k (16). The
+// defaults learn and classify it at k = d, recorded in the saved model; an explicit k above d is
+// refused with the dimension named.
+TEST(EvalEvaluate, DefaultsWorkOnASixMarkerLayout) {
+  const Layout layout({"m0", "m1", "m2", "m3", "m4", "m5"}, 2);
+  ASSERT_LT(12, kDefaultK);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  EvalConfig cfg = default_eval_config();
+  const char* names[] = {"circle", "line", "still"};
+  std::vector<Sequence> train, test;
+  for (int rep = 0; rep < 6; ++rep)
+    for (int c = 0; c < 3; ++c) {
+      std::vector<Frame> frames;
+      for (int i = 0; i < 30; ++i) {
+        const double t = i / 29.0;
+        Frame f(6);
+        f.time = i / 15.0;
+        for (int m = 0; m < 6; ++m) {
+          double x = m, y = 0;
+          if (c == 0 && m >= 3) x += std::cos(6.28 * t), y += std::sin(6.28 * t);
+          if (c == 1 && m >= 3) x += 2 * t - 1;
+          if (c == 2 && m >= 3) y -= 0.3 * m;
+          f.markers[std::size_t(m)] = Marker::at(x + noise(rng), y + noise(rng));
+        }
+        frames.push_back(f);
+      }
+      Prepared p = make_sequence(layout, frames, cfg, names[c]);
+      ASSERT_TRUE(p.ok()) << p.message;
+      ASSERT_EQ(p.sequence->X.rows(), 12);
+      (rep < 4 ? train : test).push_back(*p.sequence);
+    }
+  const EvalResult r = evaluate(train, test, cfg.model);  // the defaults, k untouched
+  EXPECT_EQ(r.k, 12);
+  EXPECT_EQ(r.confusion.correct(), 6u);
+
+  IncrementalPca m(default_model_config());
+  for (const Sequence& s : train) m.update(s);
+  EXPECT_EQ(m.k(), 12);
+  EXPECT_EQ(m.config().k, 12);  // the k used, in the model (and so in its file)
+  EXPECT_EQ(m.classify(test[0]).label, test[0].label);
+  const auto path = core_test::fresh_dir("eval", "six-markers") / "m.mimic";
+  m.save(path.string());
+  const IncrementalPca back = IncrementalPca::load(path.string());
+  EXPECT_EQ(back.config().k, 12);
+  EXPECT_EQ(back.k(), 12);
+
+  Config explicit_k = default_model_config();
+  explicit_k.k_at_most_dimension = false;  // k set by the user (ipca's k, `mimic eval --k`)
+  EXPECT_EQ(core_test::error_of([&] { (void)evaluate(train, test, explicit_k); }),
+            "ipca: k = 16 exceeds the dimension d = 12 of the spatial scatter");
 }
 
 TEST(EvalEvaluate, RefusesEmptyOrUnlabelled) {

@@ -147,6 +147,47 @@ TEST_F(Ipca, TrainThenClassifyGivesKnownLabels) {
   EXPECT_EQ(learned, 15u);
 }
 
+// The defaults on a layout smaller than the default k (16): 2 markers in 2D, d = 4. ipca learns
+// and classifies at k = d, says so in current-k and in the saved model; k set explicitly above d
+// is an element error naming the dimension.
+TEST_F(Ipca, DefaultKIsAtMostTheFrameDimension) {
+  const std::string dir = tmp_dir(), path = dir + "/small.mimic";
+  g_object_set(element_, "model-location", path.c_str(), nullptr);
+  start();
+  std::mt19937 rng(7);
+  int index = 0;
+  train(5, rng, index);
+  gint k = 0;
+  g_object_get(element_, "current-k", &k, nullptr);
+  EXPECT_EQ(k, 4);
+  gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
+  int correct = 0;
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) {
+      GstBuffer* out = roundtrip(make_sequence(c, rng, false), index++);
+      ASSERT_NE(out, nullptr);
+      auto cls = gst::get_classification_meta(out);
+      ASSERT_TRUE(cls.has_value());
+      correct += cls->label == kLabels[c];
+      gst_buffer_unref(out);
+    }
+  EXPECT_EQ(correct, 6);
+  EXPECT_EQ(error_text(), "");
+  ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
+  const IncrementalPca saved = IncrementalPca::load(path);
+  EXPECT_EQ(saved.config().k, 4);
+  std::filesystem::remove_all(dir);
+}
+
+TEST_F(Ipca, ExplicitKAboveTheFrameDimensionIsRefused) {
+  g_object_set(element_, "k", 16u, nullptr);  // the default's value, but set: d = 4 here
+  start();
+  std::mt19937 rng(7);
+  EXPECT_EQ(gst_harness_push(h_, seq_buffer(make_sequence(0, rng, true), 0)), GST_FLOW_ERROR);
+  EXPECT_NE(error_text().find("k = 16 exceeds the dimension d = 4"), std::string::npos)
+      << error_text();
+}
+
 TEST_F(Ipca, ClassificationMessageHasFieldsAndKeepsTrueLabel) {
   g_object_set(element_, "k", 3u, nullptr);
   start();
