@@ -157,6 +157,8 @@ TEST_F(Ipca, DefaultKIsAtMostTheFrameDimension) {
   std::mt19937 rng(7);
   int index = 0;
   train(5, rng, index);
+  ASSERT_FALSE(HasFatalFailure());  // a sequence refused (k above d): no classification below
+  ASSERT_EQ(error_text(), "");
   gint k = 0;
   g_object_get(element_, "current-k", &k, nullptr);
   EXPECT_EQ(k, 4);
@@ -172,7 +174,6 @@ TEST_F(Ipca, DefaultKIsAtMostTheFrameDimension) {
       gst_buffer_unref(out);
     }
   EXPECT_EQ(correct, 6);
-  EXPECT_EQ(error_text(), "");
   ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
   const IncrementalPca saved = IncrementalPca::load(path);
   EXPECT_EQ(saved.config().k, 4);
