@@ -109,6 +109,13 @@ Where record(const std::string& file, const char* tag) {
   return {};
 }
 
+// The version field of a record found by record().
+std::uint16_t version_of(const std::string& file, const Where& w) {
+  std::uint16_t version = 0;
+  std::memcpy(&version, file.data() + w.header + 4, 2);
+  return version;
+}
+
 // Length and CRC made right again after a patch: a well-formed but hostile file.
 void reseal(std::string& s) {
   const std::uint64_t total = s.size();
@@ -343,9 +350,7 @@ TEST(ModelRecords, TheDisplacementWeightIsWARPVersion2AndOnlyWhenUsed) {
   IncrementalPca plain = full_model();
   const std::string v1 = plain.serialise();
   const Where w1 = record(v1, "WARP");
-  std::uint16_t version = 0;
-  std::memcpy(&version, v1.data() + w1.header + 4, 2);
-  EXPECT_EQ(version, 1);
+  EXPECT_EQ(version_of(v1, w1), 1);
   EXPECT_EQ(w1.length, 4u * 8 + 1);
   EXPECT_EQ(IncrementalPca::deserialise(v1, "v1.mimic").config().warp.displacement, 0.0);
 
@@ -359,8 +364,7 @@ TEST(ModelRecords, TheDisplacementWeightIsWARPVersion2AndOnlyWhenUsed) {
   for (int i = 0; i < 12; ++i) m.update(g.next(i % 2 ? "wave" : "raise"));
   const std::string v2 = m.serialise();
   const Where w2 = record(v2, "WARP");
-  std::memcpy(&version, v2.data() + w2.header + 4, 2);
-  EXPECT_EQ(version, 2);
+  EXPECT_EQ(version_of(v2, w2), 2);
   ASSERT_EQ(w2.length, w1.length + 8);
   IncrementalPca back = IncrementalPca::deserialise(v2, "v2.mimic");
   EXPECT_EQ(back.config().warp, c.warp);
@@ -386,9 +390,7 @@ TEST(ModelRecords, TheShortlistIsWARPVersion3AndOnlyWhenUsed) {
   IncrementalPca plain = full_model();
   const std::string v1 = plain.serialise();
   const Where w1 = record(v1, "WARP");
-  std::uint16_t version = 0;
-  std::memcpy(&version, v1.data() + w1.header + 4, 2);
-  EXPECT_EQ(version, 1);
+  EXPECT_EQ(version_of(v1, w1), 1);
   EXPECT_EQ(IncrementalPca::deserialise(v1, "v1.mimic").config().warp.shortlist_rows, 0);
 
   Config c = plain.config();
@@ -403,8 +405,7 @@ TEST(ModelRecords, TheShortlistIsWARPVersion3AndOnlyWhenUsed) {
   for (int i = 0; i < 16; ++i) m.update(g.next(labels[i % 4]));
   const std::string v3 = m.serialise();
   const Where w3 = record(v3, "WARP");
-  std::memcpy(&version, v3.data() + w3.header + 4, 2);
-  EXPECT_EQ(version, 3);
+  EXPECT_EQ(version_of(v3, w3), 3);
   ASSERT_EQ(w3.length, w1.length + 8 + 16);
   std::int64_t rows = 0, classes = 0;
   std::memcpy(&rows, v3.data() + w3.at + 41, 8);
