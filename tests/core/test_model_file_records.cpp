@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <initializer_list>
 #include <limits>
 #include <optional>
 
@@ -77,6 +78,17 @@ void expect_same_config(const Config& a, const Config& b, const std::string& wha
   EXPECT_EQ(a.total_threshold.relative, b.total_threshold.relative) << what;
 }
 
+// A model of configuration c on body() with the root-scale preparation of 5 frames, trained on n
+// sequences of g cycling through labels.
+IncrementalPca trained(const Config& c, ipca_test::Generator& g,
+                       std::initializer_list<const char*> labels, int n) {
+  IncrementalPca m(c);
+  m.set_layout(body());
+  m.set_preparation(root_scale(5));
+  for (int i = 0; i < n; ++i) m.update(g.next(*(labels.begin() + i % labels.size())));
+  return m;
+}
+
 // A model of every record: warped-neighbour with non-default settings, a recorded preparation.
 IncrementalPca full_model() {
   ipca_test::Generator g(8, 5, 4, 31);
@@ -86,11 +98,7 @@ IncrementalPca full_model() {
   c.classify_by = ClassifyBy::warped_neighbour;
   c.warp = {0.3, 0.5, 1.2};
   c.unknown_distance = {2.5, true};
-  IncrementalPca m(c);
-  m.set_layout(body());
-  m.set_preparation(root_scale(5));
-  for (int i = 0; i < 12; ++i) m.update(g.next(i % 2 ? "wave" : "raise"));
-  return m;
+  return trained(c, g, {"raise", "wave"}, 12);
 }
 
 // Where a record's bytes start in a container (after its 16-byte header), and its length.
@@ -357,11 +365,8 @@ TEST(ModelRecords, TheDisplacementWeightIsWARPVersion2AndOnlyWhenUsed) {
   // With it: version 2, the weight after the v1 fields, restored exactly.
   Config c = plain.config();
   c.warp.displacement = 0.75;
-  IncrementalPca m(c);
-  m.set_layout(body());
-  m.set_preparation(root_scale(5));
   ipca_test::Generator g(8, 5, 4, 31);
-  for (int i = 0; i < 12; ++i) m.update(g.next(i % 2 ? "wave" : "raise"));
+  IncrementalPca m = trained(c, g, {"raise", "wave"}, 12);
   const std::string v2 = m.serialise();
   const Where w2 = record(v2, "WARP");
   EXPECT_EQ(version_of(v2, w2), 2);
@@ -397,12 +402,8 @@ TEST(ModelRecords, TheShortlistIsWARPVersion3AndOnlyWhenUsed) {
   c.k = 3;
   c.warp.shortlist_rows = 2;
   c.warp.shortlist_classes = 3;
-  IncrementalPca m(c);
-  m.set_layout(body());
-  m.set_preparation(root_scale(5));
   ipca_test::Generator g(8, 5, 4, 37);
-  const char* labels[] = {"wave", "raise", "swing", "kick"};
-  for (int i = 0; i < 16; ++i) m.update(g.next(labels[i % 4]));
+  IncrementalPca m = trained(c, g, {"wave", "raise", "swing", "kick"}, 16);
   const std::string v3 = m.serialise();
   const Where w3 = record(v3, "WARP");
   EXPECT_EQ(version_of(v3, w3), 3);
@@ -431,9 +432,7 @@ TEST(ModelRecords, TheShortlistIsWARPVersion3AndOnlyWhenUsed) {
   // An older file (v2: the displacement, no shortlist) reads as the exact search.
   Config d = plain.config();
   d.warp.displacement = 0.5;
-  IncrementalPca m2(d);
-  m2.set_layout(body());
-  for (int i = 0; i < 8; ++i) m2.update(g.next(labels[i % 2]));
+  IncrementalPca m2 = trained(d, g, {"wave", "raise"}, 8);
   const IncrementalPca old2 = IncrementalPca::deserialise(m2.serialise(), "v2.mimic");
   EXPECT_EQ(old2.config().warp.shortlist_rows, 0);
   EXPECT_EQ(old2.config().warp.displacement, 0.5);

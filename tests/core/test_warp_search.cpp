@@ -634,22 +634,28 @@ namespace {
 
 const std::string kMsrDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
 
-// MSR Action3D, the 20 actions: training subjects' recordings (labelled) and the test subjects'.
+// MSR Action3D, the 20 actions, prepared as mimic eval prepares them, in two sets: by default
+// the training subjects' recordings (train) and the test subjects' (test); `which(subject)` says
+// 0 for train, 1 for test, -1 for neither.
 struct Msr {
   std::vector<Sequence> train, test;
 };
 
-Msr read_msr() {
+int train_or_test(int subject) { return msr::is_train_subject(subject) ? 0 : 1; }
+
+Msr read_msr(int (*which)(int subject) = train_or_test) {
   Msr out;
   const Layout& layout = msr::layout(2);
   const EvalConfig config = default_eval_config(layout);
   for (const auto& e : msr::list_dataset(kMsrDir)) {
+    const int set = which(e.id.subject);
+    if (set < 0) continue;
     const msr::SkeletonFile f = msr::read_skeleton_file(e.path, 2);
     if (f.stats.all_zero) continue;
     Prepared p =
         make_sequence(layout, f.file.frames, config, std::string(msr::action_label(e.id.action)));
     if (!p.ok()) continue;
-    (msr::is_train_subject(e.id.subject) ? out.train : out.test).push_back(std::move(*p.sequence));
+    (set == 0 ? out.train : out.test).push_back(std::move(*p.sequence));
   }
   return out;
 }
@@ -683,6 +689,29 @@ Store store_of(IncrementalPca& m) {
   return out;
 }
 
+// The frame features classify() compares for a sequence X: as it is and mirrored left to right.
+struct Probe {
+  MatrixXd direct, flipped;
+};
+Probe probe_of(const Store& store, const MatrixXd& X, const std::vector<std::size_t>& map,
+               double velocity, double displacement) {
+  return {frame_features(store.E.transpose() * X, velocity, displacement),
+          frame_features(store.E.transpose() * mirror_sequence(X, 2, map), velocity, displacement)};
+}
+
+// classify()'s decision, runner-up, distance and margin are those of the search result `want`.
+template <typename Classes>
+void expect_decides_as(const Classification& got, const NearestClasses& want,
+                       const Classes& classes, const std::string& what) {
+  ASSERT_GE(want.second, 0) << what;
+  EXPECT_EQ(got.label, classes[std::size_t(want.best)].label) << what;
+  EXPECT_EQ(got.runner_up, classes[std::size_t(want.second)].label) << what;
+  EXPECT_EQ(got.distance, want.distance[std::size_t(want.best)]) << what;
+  EXPECT_EQ(got.margin,
+            want.distance[std::size_t(want.second)] - want.distance[std::size_t(want.best)])
+      << what;
+}
+
 }  // namespace
 
 TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
@@ -703,7 +732,6 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
     m.set_preparation(default_eval_config(layout).prepare);
     for (const auto& s : data.train) m.update(s);
     const Store store = store_of(m);
-    const MatrixXd& E = store.E;
     const int q = store.q, radius = store.radius;
     const auto classes = m.classes();
     const std::vector<int>& cls = store.cls;
@@ -715,9 +743,7 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
       const std::string what = "test sequence " + std::to_string(i) + " velocity " +
                                std::to_string(velocity) + " displacement " +
                                std::to_string(displacement);
-      const MatrixXd direct = frame_features(E.transpose() * s.X, velocity, displacement);
-      const MatrixXd flipped =
-          frame_features(E.transpose() * mirror_sequence(s.X, 2, map), velocity, displacement);
+      const auto [direct, flipped] = probe_of(store, s.X, map, velocity, displacement);
       const NearestClasses brute =
           nearest_classes_exhaustive(direct, store.features, cls, int(classes.size()), radius);
       const NearestClasses brute_mirror =
@@ -734,13 +760,7 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
       const Classification got = m.classify(s);
       const NearestClasses& want = got.mirrored ? brute_mirror : brute;
       mirrored += got.mirrored;
-      ASSERT_GE(want.second, 0);
-      EXPECT_EQ(got.label, classes[std::size_t(want.best)].label) << what;
-      EXPECT_EQ(got.runner_up, classes[std::size_t(want.second)].label) << what;
-      EXPECT_EQ(got.distance, want.distance[std::size_t(want.best)]) << what;
-      EXPECT_EQ(got.margin,
-                want.distance[std::size_t(want.second)] - want.distance[std::size_t(want.best)])
-          << what;
+      expect_decides_as(got, want, classes, what);
       if (got.mirrored) {  // taken only below `mirror` times the direct distance
         EXPECT_LT(got.distance, c.warp.mirror * brute.distance[std::size_t(brute.best)]) << what;
       }
@@ -969,16 +989,8 @@ TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
     GTEST_SKIP() << kMsrDir << " absent: MSR Action3D test";
   const Layout& layout = msr::layout(2);
   const EvalConfig config = default_eval_config(layout);
-  std::vector<Sequence> train, probe;
-  for (const auto& e : msr::list_dataset(kMsrDir)) {
-    if (!msr::is_train_subject(e.id.subject)) continue;
-    const msr::SkeletonFile f = msr::read_skeleton_file(e.path, 2);
-    if (f.stats.all_zero) continue;
-    Prepared p =
-        make_sequence(layout, f.file.frames, config, std::string(msr::action_label(e.id.action)));
-    if (!p.ok()) continue;
-    (e.id.subject <= 5 ? train : probe).push_back(std::move(*p.sequence));
-  }
+  const auto [train, probe] = read_msr(
+      [](int subject) { return msr::is_train_subject(subject) ? (subject <= 5 ? 0 : 1) : -1; });
   ASSERT_GT(train.size(), 150u);
   ASSERT_GT(probe.size(), 100u);
   Config c = default_model_config();
@@ -995,7 +1007,6 @@ TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
     for (const auto& s : train) x->update(s);
   }
   const Store store = store_of(m);
-  const MatrixXd& E = store.E;
   const int q = store.q, radius = store.radius;
   const auto classes = m.classes();
   const std::vector<int>& cls = store.cls;
@@ -1008,18 +1019,11 @@ TEST(WarpSearch, ClassifyWithAShortlistIsTheShortlistSearchOnMsrAction3D) {
   for (std::size_t i = 0; i < probe.size(); ++i) {
     const Sequence& s = probe[i];
     const std::string what = "sequence " + std::to_string(i);
-    const MatrixXd direct = frame_features(E.transpose() * s.X, 0.0, 1.0);
-    const MatrixXd flipped = frame_features(E.transpose() * mirror_sequence(s.X, 2, map), 0.0, 1.0);
+    const auto [direct, flipped] = probe_of(store, s.X, map, 0.0, 1.0);
     const Classification got = m.classify(s);
     const NearestClasses want = nearest_classes_shortlist(got.mirrored ? flipped : direct, packed,
                                                           lead, cls, n, radius, 8, 2);
-    ASSERT_GE(want.second, 0) << what;
-    EXPECT_EQ(got.label, classes[std::size_t(want.best)].label) << what;
-    EXPECT_EQ(got.runner_up, classes[std::size_t(want.second)].label) << what;
-    EXPECT_EQ(got.distance, want.distance[std::size_t(want.best)]) << what;
-    EXPECT_EQ(got.margin,
-              want.distance[std::size_t(want.second)] - want.distance[std::size_t(want.best)])
-        << what;
+    expect_decides_as(got, want, classes, what);
     const Classification x = exact.classify(s);
     unproven += !want.proven_exact;
     if (x.label != got.label || x.runner_up != got.runner_up || x.distance != got.distance) {

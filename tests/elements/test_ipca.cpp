@@ -118,6 +118,27 @@ class Ipca : public mimic_test::ElementTest {
       EXPECT_EQ(got->distance, want.distance);
     }
   }
+  // `rounds` new performances of each class through the element (in classify mode): how many
+  // it names right. Every one has a classification meta with a positive margin and no label meta
+  // (the prediction never leaks into the true label).
+  int correct_of(int rounds, std::mt19937& rng, int& index) {
+    int correct = 0;
+    for (int r = 0; r < rounds; ++r)
+      for (int c = 0; c < 3; ++c) {
+        GstBuffer* out = roundtrip(make_sequence(c, rng, false), index++);
+        EXPECT_NE(out, nullptr);
+        if (!out) return correct;
+        const auto cls = gst::get_classification_meta(out);
+        EXPECT_TRUE(cls.has_value());
+        EXPECT_FALSE(gst::get_label_meta(out).has_value()) << "prediction leaked into label meta";
+        if (cls) {
+          correct += cls->label == kLabels[c];
+          EXPECT_GT(cls->margin, 0.0);
+        }
+        gst_buffer_unref(out);
+      }
+    return correct;
+  }
   void train(int per_class, std::mt19937& rng, int& index) {
     for (int r = 0; r < per_class; ++r)
       for (int c = 0; c < 3; ++c) {
@@ -140,20 +161,7 @@ TEST_F(Ipca, TrainThenClassifyGivesKnownLabels) {
   EXPECT_EQ(learned, 15u);
 
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
-  int correct = 0;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 3; ++c) {
-      Sequence s = make_sequence(c, rng, false);
-      GstBuffer* out = roundtrip(s, index++);
-      ASSERT_NE(out, nullptr);
-      auto cls = gst::get_classification_meta(out);
-      ASSERT_TRUE(cls.has_value());
-      EXPECT_FALSE(gst::get_label_meta(out).has_value()) << "prediction leaked into label meta";
-      correct += cls->label == kLabels[c];
-      EXPECT_GT(cls->margin, 0.0);
-      gst_buffer_unref(out);
-    }
-  EXPECT_EQ(correct, 12);
+  EXPECT_EQ(correct_of(4, rng, index), 12);
   guint64 classified = 0, sequences = 0;
   g_object_get(element_, "classified", &classified, "sequences", &sequences, "learned", &learned,
                nullptr);
@@ -178,17 +186,7 @@ TEST_F(Ipca, DefaultKIsAtMostTheFrameDimension) {
   g_object_get(element_, "current-k", &k, nullptr);
   EXPECT_EQ(k, 4);
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "classify");
-  int correct = 0;
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < 3; ++c) {
-      GstBuffer* out = roundtrip(make_sequence(c, rng, false), index++);
-      ASSERT_NE(out, nullptr);
-      auto cls = gst::get_classification_meta(out);
-      ASSERT_TRUE(cls.has_value());
-      correct += cls->label == kLabels[c];
-      gst_buffer_unref(out);
-    }
-  EXPECT_EQ(correct, 6);
+  EXPECT_EQ(correct_of(2, rng, index), 6);
   ASSERT_TRUE(gst_harness_push_event(h_, gst_event_new_eos()));
   const IncrementalPca saved = IncrementalPca::load(path);
   EXPECT_EQ(saved.config().k, 4);
@@ -254,14 +252,7 @@ TEST_F(Ipca, SelfTrainLearnsWithoutTrueLabels) {
   int index = 0;
   train(3, rng, index);
   gst_util_set_object_arg(G_OBJECT(element_), "mode", "self-train");
-  int correct = 0;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) {
-      GstBuffer* out = roundtrip(make_sequence(c, rng, false), index++);
-      correct += gst::get_classification_meta(out)->label == kLabels[c];
-      gst_buffer_unref(out);
-    }
-  EXPECT_EQ(correct, 9);
+  EXPECT_EQ(correct_of(3, rng, index), 9);
   guint64 learned = 0;
   g_object_get(element_, "learned", &learned, nullptr);
   EXPECT_EQ(learned, 18u);  // 9 labelled + 9 self-trained (default gate accepts all known ones)
