@@ -29,8 +29,10 @@ using Eigen::VectorXd;
 
 constexpr char kMagic[] = "MIMICPCA";
 constexpr char kPcaTag[] = "PCA ";
-// Version 2 appends online-update and total-form to the configuration.
-constexpr std::uint16_t kPcaRecordVersion = 2;
+// Version 2 appends online-update and total-form to the configuration, version 3 the flag
+// k-at-most-dimension (Config::k_at_most_dimension); a model without it set is still written as
+// version 2 (the flag is only set before the first sequence: init_shape clears it).
+constexpr std::uint16_t kPcaRecordVersion = 3;
 constexpr char kWarpTag[] = "WARP";
 // Version 2 appends the displacement weight, version 3 the shortlist (rows, classes); a model
 // without them is still written as the oldest version that holds it (v1: neither).
@@ -96,9 +98,15 @@ struct ModelCodec {
     // "PCA " v2:
     w.u8(std::uint8_t(c.online_update));
     w.u8(std::uint8_t(c.total_form));
+    // "PCA " v3:
+    if (pca_version(c) >= 3) w.u8(c.k_at_most_dimension);
   }
+  // The oldest "PCA " version that holds the configuration: 3 when k is still the default to be
+  // made min(k, d) at the first sequence, else 2 (byte for byte what mimic wrote before v3).
+  static std::uint16_t pca_version(const Config& c) { return c.k_at_most_dimension ? 3 : 2; }
   // The configuration as "PCA " record version `version` holds it (v1: the exact on-line update
-  // and the squared criterion 2, the only ones there were).
+  // and the squared criterion 2, the only ones there were; v1 and v2: k as explicit, not lowered
+  // to d at the first sequence).
   static Config read_config(FieldReader& r, std::uint16_t version) {
     Config c;
     c.space = r.enumeration<SampleSpace>(2, "space");
@@ -128,6 +136,7 @@ struct ModelCodec {
       c.online_update = r.enumeration<OnlineUpdate>(2, "online-update");
       c.total_form = r.enumeration<TotalForm>(2, "total-form");
     }
+    if (version >= 3) c.k_at_most_dimension = r.flag("k-at-most-dimension");
     return c;
   }
 
@@ -212,7 +221,7 @@ struct ModelCodec {
     m.flush_store();
     m.flush_pending();
     ContainerWriter file(kMagic, checkpoint);
-    Writer w{file.record(kPcaTag, kPcaRecordVersion)};
+    Writer w{file.record(kPcaTag, pca_version(m.cfg_))};
     write_config(w, m.cfg_);
     w.str(m.layout_.empty() ? std::string() : m.layout_.names_string());
     w.i64(m.layout_.empty() ? 0 : m.layout_.dims());

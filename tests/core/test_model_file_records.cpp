@@ -1,4 +1,5 @@
-// The model file's records beyond the model itself: "PCA " v2 (online-update, total-form), "WARP"
+// The model file's records beyond the model itself: "PCA " v2 (online-update, total-form) and v3
+// (k-at-most-dimension), "WARP"
 // (the warped-neighbour classifier's settings) and "PREP" (the preparation the model learned
 // from). Every mode the core can make is stored and restored exactly; files without these records
 // still load (exact update, squared criterion 2, default warp settings, unknown preparation); a
@@ -143,8 +144,9 @@ void expect_refused(const std::string& bytes, const std::string& record_tag,
   EXPECT_NE(msg.find(field), std::string::npos) << "expected '" << field << "' in: " << msg;
 }
 
-// The "PCA " record: the v1 configuration is 114 bytes; v2 appends online-update and total-form.
-constexpr std::size_t kOnlineUpdate = 114, kTotalForm = 115;
+// The "PCA " record: the v1 configuration is 114 bytes; v2 appends online-update and total-form,
+// v3 k-at-most-dimension.
+constexpr std::size_t kOnlineUpdate = 114, kTotalForm = 115, kKAtMostDimension = 116;
 
 }  // namespace
 
@@ -318,7 +320,7 @@ TEST(ModelRecords, ADamagedRecordIsRefusedNamingTheFileAndField) {
   // Record versions this reader does not know.
   expect_refused(patched(good, warp.header + 4, std::uint16_t(4)), "", "record 'WARP' version 4");
   expect_refused(patched(good, prep.header + 4, std::uint16_t(9)), "", "record 'PREP' version 9");
-  expect_refused(patched(good, pca.header + 4, std::uint16_t(3)), "", "record 'PCA ' version 3");
+  expect_refused(patched(good, pca.header + 4, std::uint16_t(4)), "", "record 'PCA ' version 4");
   // A warped-neighbour model without its settings.
   {
     std::string s = good.substr(0, warp.header) + good.substr(warp.at + warp.length);
@@ -443,6 +445,49 @@ TEST(ModelRecords, TheShortlistIsWARPVersion3AndOnlyWhenUsed) {
   c.warp.shortlist_classes = 2;
   c.warp.shortlist_rows = -1;
   EXPECT_THROW(IncrementalPca{c}, mimic::Error);
+}
+
+TEST(ModelRecords, TheDefaultKSavedBeforeTheFirstSequenceStillBecomesMinOfKAndD) {
+  // k left to the defaults (Config::k_at_most_dimension: min(k, d) at the first sequence), saved
+  // before any sequence: "PCA " v3 with the flag, so that the reloaded model still lowers k on a
+  // small layout (here d 8 < k 16) instead of refusing it as an explicit k.
+  Config c;
+  c.k = 16;
+  c.k_at_most_dimension = true;
+  IncrementalPca fresh(c);
+  fresh.set_layout(body());
+  const std::string v3 = fresh.serialise();
+  const Where p3 = record(v3, "PCA ");
+  EXPECT_EQ(version_of(v3, p3), 3);
+  EXPECT_EQ(std::uint8_t(v3[p3.at + kKAtMostDimension]), 1);
+  IncrementalPca back = IncrementalPca::deserialise(v3, "fresh.mimic");
+  EXPECT_TRUE(back.config().k_at_most_dimension);
+  EXPECT_EQ(back.serialise(), v3);
+  ipca_test::Generator g(8, 5, 4, 41);
+  for (int i = 0; i < 4; ++i) back.update(g.next(i % 2 ? "wave" : "raise"));
+  EXPECT_EQ(back.k(), 8);
+  EXPECT_EQ(back.config().k, 8);
+  // Once k is settled the flag is gone and the record is v2, byte for byte as before v3.
+  const std::string after = back.serialise();
+  EXPECT_EQ(version_of(after, record(after, "PCA ")), 2);
+  EXPECT_FALSE(IncrementalPca::deserialise(after, "after.mimic").config().k_at_most_dimension);
+
+  // An explicit k 16 (the flag off) saved before its first sequence is v2 and still refused on
+  // the small layout.
+  c.k_at_most_dimension = false;
+  IncrementalPca explicit_k(c);
+  explicit_k.set_layout(body());
+  const std::string v2 = explicit_k.serialise();
+  EXPECT_EQ(version_of(v2, record(v2, "PCA ")), 2);
+  IncrementalPca back2 = IncrementalPca::deserialise(v2, "explicit.mimic");
+  EXPECT_FALSE(back2.config().k_at_most_dimension);
+  const std::string msg = error_of([&] { back2.update(g.next("wave")); });
+  EXPECT_NE(msg.find("k = 16 exceeds the dimension d = 8"), std::string::npos) << msg;
+
+  // A damaged flag is refused by name; a newer version than the reader's is refused.
+  expect_refused(patched(v3, p3.at + kKAtMostDimension, std::uint8_t(2)), "PCA ",
+                 "k-at-most-dimension");
+  expect_refused(patched(v3, p3.header + 4, std::uint16_t(4)), "", "record 'PCA ' version 4");
 }
 
 TEST(ModelRecords, APreparationOfAnotherQIsRefused) {
