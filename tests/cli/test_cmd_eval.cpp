@@ -120,6 +120,45 @@ TEST(EvalCli, ClassifyGeneratedRecordings) {
   EXPECT_NE(r.err.find("nope: no such file or folder"), std::string::npos) << r.err;
 }
 
+TEST(EvalCli, AnExplicitKAboveTheFrameDimensionIsRefused) {
+  // Three 2D markers: frames of d = 6 values. Without --k the default k (16) becomes min(16, d)
+  // and the run succeeds; --k 6 is accepted; --k 7 is the user's k above d: refused, naming k and
+  // d, with a non-zero exit (and no JSON written).
+  fs::path d = temp_dir("k-above-d");
+  std::mt19937 rng(5);
+  for (int rep = 0; rep < 4; ++rep)
+    for (int c = 0; c < 3; ++c)
+      write_recording(d / (rep < 3 ? "train" : "test") /
+                          ("r" + std::to_string(rep) + "_" + std::to_string(c) + ".csv"),
+                      c, rng);
+  const std::vector<std::string> base = {
+      "eval", "classify", "--train", (d / "train").string(), "--test", (d / "test").string()};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  const std::string json = (d / "out.json").string();
+  CliRun r = run(with({"--json", json}), d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(
+                mimic::read_file(json, {"a JSON file", 1u << 26}))["spaces"]["spatial"]["k"],
+            6);
+  r = run(with({"--k", "6"}), d);
+  EXPECT_EQ(r.code, 0) << r.err;
+  fs::remove(json);
+  r = run(with({"--k", "7", "--json", json}), d);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("k = 7 exceeds the dimension d = 6"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(json));
+  // The same in the MSR Action3D command (20 joints in 2D: d = 40).
+  if (fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt")) {
+    r = run({"eval", "msr-action3d", kDataDir, "--loso", "--k", "41", "-q"}, d);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.err.find("k = 41 exceeds the dimension d = 40"), std::string::npos) << r.err;
+  }
+}
+
 TEST(EvalCli, MsrAction3dLeaveOneSubjectOut) {
   if (!fs::exists(kDataDir + "/a01_s01_e01_skeleton.txt"))
     GTEST_SKIP() << "MSR Action3D 2D skeletons not found in " << kDataDir;
