@@ -11,7 +11,11 @@
 // subjects 1, 3, 5, 7, 9, each recording cut at random start and end points, up to 10% of its
 // frames at either end, until every class has 100; queries: the test subjects' recordings; skipped
 // when the data set is absent). Before timing, every query's pruned result is checked against the
-// exhaustive one (classes and distances); a difference fails the run.
+// exhaustive one (classes and distances); a difference fails the run. Every row gets two clocks
+// (counters wall_ms and thread_cpu_ms per iteration, read around its timed loop; and
+// preempted_per_1000, the thread's involuntary context switches): the summary tables and the
+// 1 ms target read the thread's CPU time (CLOCK_THREAD_CPUTIME_ID), which a loaded machine does
+// not inflate by its other processes' turns (only by what they leave in the caches).
 //
 //   bench_warp [--data DIR] [--classes N] [--k K] [--warp-displacement D]
 //              [--warp-shortlist-rows R] [--warp-shortlist-classes C] [Google Benchmark options]
@@ -28,6 +32,8 @@
 //   classify-k8/...      likewise with the defaults until session 11 (k 8, no displacement, exact),
 //                        when they are neither this setting nor the defaults.
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
+#include <time.h>
 
 #include <algorithm>
 #include <cmath>
@@ -293,14 +299,46 @@ int check(const Setup& s) {
   return bad;
 }
 
+// The benchmark thread's clocks, read around each timed loop: wall (CLOCK_MONOTONIC), the
+// thread's own CPU time (CLOCK_THREAD_CPUTIME_ID: only while it runs, so the other processes of a
+// loaded machine are not in it, though their trace in the caches is) and its involuntary context
+// switches (getrusage RUSAGE_THREAD: how often the load took the processor away).
+struct Clocks {
+  double wall = 0, cpu = 0, preempted = 0;
+  static Clocks now() {
+    timespec w{}, c{};
+    clock_gettime(CLOCK_MONOTONIC, &w);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c);
+    rusage u{};
+    getrusage(RUSAGE_THREAD, &u);
+    return {double(w.tv_sec) + 1e-9 * double(w.tv_nsec),
+            double(c.tv_sec) + 1e-9 * double(c.tv_nsec), double(u.ru_nivcsw)};
+  }
+};
+
+// Runs `body` as the timed loop of `st`, with the counters wall_ms and thread_cpu_ms (per
+// iteration) and preempted_per_1000 (involuntary context switches per 1,000 iterations).
+template <class F>
+void timed(benchmark::State& st, const F& body) {
+  const Clocks a = Clocks::now();
+  body();
+  const Clocks b = Clocks::now();
+  const double n = double(std::max<benchmark::IterationCount>(st.iterations(), 1));
+  st.counters["wall_ms"] = 1e3 * (b.wall - a.wall) / n;
+  st.counters["thread_cpu_ms"] = 1e3 * (b.cpu - a.cpu) / n;
+  st.counters["preempted_per_1000"] = 1e3 * (b.preempted - a.preempted) / n;
+}
+
 void register_setup(const Setup* s) {
   auto classify = [s](const std::string& tag, mimic::IncrementalPca* m) {
     benchmark::RegisterBenchmark((tag + "/" + s->name).c_str(), [s, m](benchmark::State& st) {
-      std::size_t i = 0;
-      for (auto _ : st) {
-        const mimic::Classification c = m->classify(s->queries[i++ % s->queries.size()]);
-        benchmark::DoNotOptimize(c.distance);
-      }
+      timed(st, [&] {
+        std::size_t i = 0;
+        for (auto _ : st) {
+          const mimic::Classification c = m->classify(s->queries[i++ % s->queries.size()]);
+          benchmark::DoNotOptimize(c.distance);
+        }
+      });
     });
   };
   // Interleaved with its peers, so that they share the machine's load as equally as one run can.
@@ -309,43 +347,52 @@ void register_setup(const Setup* s) {
   if (s->shortlist_rows > 0)
     benchmark::RegisterBenchmark(("shortlist/" + s->name).c_str(), [s](benchmark::State& st) {
       std::size_t i = 0, compared = 0, n = 0;
-      for (auto _ : st) {
-        const auto r = mimic::nearest_classes_shortlist(
-            s->query_features[i++ % s->queries.size()], s->packed, s->packed_lead, s->cls,
-            s->classes, s->radius, s->shortlist_rows, s->shortlist_classes);
-        benchmark::DoNotOptimize(r.best);
-        compared += r.compared;
-        ++n;
-      }
+      timed(st, [&] {
+        for (auto _ : st) {
+          const auto r = mimic::nearest_classes_shortlist(
+              s->query_features[i++ % s->queries.size()], s->packed, s->packed_lead, s->cls,
+              s->classes, s->radius, s->shortlist_rows, s->shortlist_classes);
+          benchmark::DoNotOptimize(r.best);
+          compared += r.compared;
+          ++n;
+        }
+      });
       st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
     });
   benchmark::RegisterBenchmark(("pruned/" + s->name).c_str(), [s](benchmark::State& st) {
     std::size_t i = 0, compared = 0, n = 0;
-    for (auto _ : st) {
-      const auto r = mimic::nearest_classes_packed(s->query_features[i++ % s->queries.size()],
-                                                   s->packed, s->cls, s->classes, s->radius);
-      benchmark::DoNotOptimize(r.best);
-      compared += r.compared;
-      ++n;
-    }
+    timed(st, [&] {
+      for (auto _ : st) {
+        const auto r = mimic::nearest_classes_packed(s->query_features[i++ % s->queries.size()],
+                                                     s->packed, s->cls, s->classes, s->radius);
+        benchmark::DoNotOptimize(r.best);
+        compared += r.compared;
+        ++n;
+      }
+    });
     st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
   });
   benchmark::RegisterBenchmark(("pruned-baseline/" + s->name).c_str(), [s](benchmark::State& st) {
     std::size_t i = 0;
-    for (auto _ : st) {
-      const auto r = mimic::nearest_classes_packed(
-          s->query_features[i++ % s->queries.size()], s->packed, s->cls, s->classes, s->radius,
-          std::numeric_limits<double>::infinity(), mimic::WarpKernels::baseline);
-      benchmark::DoNotOptimize(r.best);
-    }
+    timed(st, [&] {
+      for (auto _ : st) {
+        const auto r = mimic::nearest_classes_packed(
+            s->query_features[i++ % s->queries.size()], s->packed, s->cls, s->classes, s->radius,
+            std::numeric_limits<double>::infinity(), mimic::WarpKernels::baseline);
+        benchmark::DoNotOptimize(r.best);
+      }
+    });
   });
   benchmark::RegisterBenchmark(("exhaustive/" + s->name).c_str(), [s](benchmark::State& st) {
     std::size_t i = 0;
-    for (auto _ : st) {
-      const auto r = mimic::nearest_classes_exhaustive(s->query_features[i++ % s->queries.size()],
-                                                       s->exemplars, s->cls, s->classes, s->radius);
-      benchmark::DoNotOptimize(r.best);
-    }
+    timed(st, [&] {
+      for (auto _ : st) {
+        const auto r =
+            mimic::nearest_classes_exhaustive(s->query_features[i++ % s->queries.size()],
+                                              s->exemplars, s->cls, s->classes, s->radius);
+        benchmark::DoNotOptimize(r.best);
+      }
+    });
     st.counters["warped_per_query"] = double(s->cls.size());
   });
 }
@@ -359,14 +406,19 @@ class Reporter : public benchmark::ConsoleReporter {
       if (r.run_type == Run::RT_Iteration ||
           (r.run_type == Run::RT_Aggregate && r.aggregate_name == "median")) {
         const std::string name = r.run_name.function_name;
-        wall[name] = r.GetAdjustedRealTime();
-        cpu[name] = r.GetAdjustedCPUTime();
-        unit = benchmark::GetTimeUnitString(r.time_unit);
+        auto counter = [&](const char* c) {
+          const auto it = r.counters.find(c);
+          return it == r.counters.end() ? 0.0 : double(it->second);
+        };
+        wall[name] = counter("wall_ms");
+        cpu[name] = counter("thread_cpu_ms");
+        preempted[name] = counter("preempted_per_1000");
       }
     ConsoleReporter::ReportRuns(runs);
   }
-  std::map<std::string, double> wall, cpu;
-  std::string unit;
+  // Per benchmark (the median when repeated): ms per iteration, wall and the thread's CPU time;
+  // involuntary context switches per 1,000 iterations.
+  std::map<std::string, double> wall, cpu, preempted;
 };
 
 std::string loadavg() {
@@ -431,35 +483,44 @@ int main(int argc, char** argv) {
   }
   Reporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
+  // Every row's two clocks. The 1 ms target (#13) is read on the thread's CPU time: the wall
+  // time on a shared machine adds the other processes' turns on the processor.
+  std::printf(
+      "\n| benchmark | thread CPU ms | wall ms | wall / CPU | preempted per 1,000 |\n"
+      "|---|---|---|---|---|\n");
+  for (const auto& [name, c] : reporter.cpu)
+    std::printf("| %s | %.3f | %.3f | %.2f | %.0f |\n", name.c_str(), c, reporter.wall[name],
+                c > 0 ? reporter.wall[name] / c : 0.0, reporter.preempted[name]);
   std::printf(
       "\n| store | classify ms | pruned search ms | pruned, baseline kernels ms | exhaustive ms | "
       "exhaustive / pruned |\n|---|---|---|---|---|---|\n");
-  const double to_ms = reporter.unit == "ns" ? 1e-6 : reporter.unit == "us" ? 1e-3 : 1.0;
   for (const auto& s : setups) {
     const double c = reporter.cpu["classify/" + s->name], p = reporter.cpu["pruned/" + s->name],
                  b = reporter.cpu["pruned-baseline/" + s->name],
                  x = reporter.cpu["exhaustive/" + s->name];
     if (p > 0)
-      std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c * to_ms,
-                  p * to_ms, b * to_ms, x * to_ms, x / p);
+      std::printf("| %s | %.3f | %.3f | %.3f | %.3f | %.1fx |\n", s->name.c_str(), c, p, b, x,
+                  x / p);
   }
-  std::printf("\n| store: peer | CPU ms per sequence |\n|---|---|\n");
+  std::printf("\n| store: peer | thread CPU ms per sequence |\n|---|---|\n");
   for (const auto& s : setups) {
     for (const auto& [name, m] : s->peers) {
       const double c = reporter.cpu["classify/" + s->name],
                    o = reporter.cpu["classify-" + name + "/" + s->name];
       if (o > 0)
         std::printf("| %s: classify-%s | %.3f ms (this setting %.3f ms: %.2fx) |\n",
-                    s->name.c_str(), name.c_str(), o * to_ms, c * to_ms, c / o);
+                    s->name.c_str(), name.c_str(), o, c, c / o);
     }
-    if (s->shortlist_rows > 0)
+    if (s->shortlist_rows > 0 && reporter.cpu["pruned/" + s->name] > 0)
       std::printf("| %s: shortlist search | %.3f ms (pruned exact %.3f ms: %.2fx) |\n",
-                  s->name.c_str(), reporter.cpu["shortlist/" + s->name] * to_ms,
-                  reporter.cpu["pruned/" + s->name] * to_ms,
+                  s->name.c_str(), reporter.cpu["shortlist/" + s->name],
+                  reporter.cpu["pruned/" + s->name],
                   reporter.cpu["shortlist/" + s->name] / reporter.cpu["pruned/" + s->name]);
   }
-  std::printf("(CPU time per sequence, the median when repeated; load average %s at the end)\n",
-              loadavg().c_str());
+  std::printf(
+      "(ms per sequence, the median when repeated: the thread's CPU time, CLOCK_THREAD_CPUTIME_ID, "
+      "unless marked wall; load average %s at the end)\n",
+      loadavg().c_str());
   benchmark::Shutdown();
   if (bad) {
     std::fprintf(stderr,
