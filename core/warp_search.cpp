@@ -638,6 +638,8 @@ struct SearchState {
   double* rest_a = nullptr;
   double* rest_b = nullptr;
   double* cost = nullptr;
+  const double* zeros = nullptr;      // q + 1 zeros: rest_a while the second bound is off
+  const double* end_cells = nullptr;  // per exemplar its two end cells (the first pass's sums)
   std::array<double, kMaxShortlistClasses> top_d{};
   std::array<int, kMaxShortlistClasses> top_c{};
   int keep = 2, count = 0;
@@ -671,8 +673,8 @@ template <int D, int W>
                                          NearestClasses& out, double ends, std::size_t e) {
   const int q = in.q, dim = in.dim;
   std::vector<double>& dist2 = *st.dist2;
-  double* rest_a = st.rest_a;
   double* rest_b = st.rest_b;
+  const double* rest_a = st.rest_a;  // st.zeros while the second bound is off
   const int c = in.cls[e];
   // An exemplar matters only when it can lower its class's distance and bring that class into
   // the nearest two (`keep`).
@@ -683,44 +685,50 @@ template <int D, int W>
   }
   const double* b = in.features + e * in.size;
   if (q >= 2) {
-    // The end cells from the compact copy of the end frames (the same sums as cost_t's, read in
-    // one place instead of one cache line per dimension).
-    const double* eb = in.end_frames + 2 * std::size_t(dim) * e;
-    rest_b[0] = rest_a[0] = frame_cost<D>(in.query, eb, dim);
-    rest_b[q - 1] = rest_a[q - 1] =
-        frame_cost<D>(in.query + std::size_t(q - 1) * std::size_t(dim), eb + dim, dim);
+    // The end cells, as the first pass summed them from the compact copy of the end frames (the
+    // same sums as cost_t's, read in one place instead of one cache line per dimension).
+    const double first = st.end_cells[2 * e], last = st.end_cells[2 * e + 1];
+    rest_b[0] = first;
+    rest_b[q - 1] = last;
     // The first bound costs about a quarter of a warping: tried on the first exemplars, and kept
     // only where it prunes one in eight at least (on a store where every class lies at about the
     // same distance it prunes almost nothing); without it the warping is abandoned on the end
     // cells' share alone.
     if (st.tried1 < 64 || 8 * st.pruned1 >= st.tried1) {
       ++st.tried1;
-      if (!outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b, rest_b[0] + rest_b[q - 1], limit) ||
+      if (!outside_terms<D, W>(b, in.QU, in.QL, q, dim, rest_b, first + last, limit) ||
           !(total_of(rest_b, q) < limit)) {
         ++st.pruned1;
         out.bounded += 1;
         return;
       }
     } else {
-      std::fill_n(rest_b + 1, q - 2, 0.0);
-      total_of(rest_b, q);
+      // The end cells alone, as their suffix sums (total_of of zero terms between them), written
+      // directly: a zero fill here compiled to a call of memset per exemplar (6% of classify).
+      for (int j = 1; j < q; ++j) rest_b[j] = last;
+      rest_b[q] = 0.0;
+      rest_b[0] = first + last;
     }
     // The second bound reads the exemplar's envelopes (twice its size): tried on the first
     // exemplars, and kept only where it prunes one in eight at least.
     if (st.tried < 64 || 8 * st.pruned >= st.tried) {
       ++st.tried;
-      if (!outside_terms<D, W>(in.Q, in.uppers + e * in.size, in.lowers + e * in.size, q, dim,
-                               rest_a, rest_a[0] + rest_a[q - 1], limit) ||
-          !(total_of(rest_a, q) < limit)) {
+      double* ra = st.rest_a;
+      ra[0] = first;
+      ra[q - 1] = last;
+      if (!outside_terms<D, W>(in.Q, in.uppers + e * in.size, in.lowers + e * in.size, q, dim, ra,
+                               first + last, limit) ||
+          !(total_of(ra, q) < limit)) {
         ++st.pruned;
         out.bounded += 1;
         return;
       }
     } else {
-      std::fill_n(rest_a, q + 1, 0.0);
+      rest_a = st.zeros;  // nothing known (a zero fill here was a call of memset per exemplar)
     }
   } else {
-    rest_a[0] = rest_b[0] = rest_a[1] = rest_b[1] = 0.0;
+    rest_a = st.zeros;
+    rest_b[0] = rest_b[1] = 0.0;
   }
   out.compared += 1;
   const double d = in.radius > 0
@@ -746,12 +754,15 @@ template <int D, int W>
   // cells exact), and only then the warping, abandoned with both bounds' suffix sums.
   const int q = in.q, dim = in.dim;
   const std::size_t n = in.n;
-  thread_local std::vector<double> ends;  // squared, per exemplar; -1 once visited
+  thread_local std::vector<double> ends;       // squared, per exemplar; -1 once visited
+  thread_local std::vector<double> end_cells;  // per exemplar: the first and the last cell
   thread_local std::vector<std::size_t> lead;
   thread_local std::vector<double> scratch, dist2;
   thread_local std::vector<std::size_t> nearest;
   ends.resize(n);
-  scratch.resize(4 * (std::size_t(q) + 1));  // rest_a, rest_b, two rows of costs
+  end_cells.resize(2 * n);
+  // rest_a, rest_b, two rows of costs, then q + 1 zeros (never written).
+  scratch.assign(5 * (std::size_t(q) + 1), 0.0);
   dist2.assign(out.distance.size(), kInf);
   nearest.assign(out.distance.size(), SIZE_MAX);
   SearchState st;
@@ -760,6 +771,8 @@ template <int D, int W>
   st.rest_a = scratch.data();
   st.rest_b = scratch.data() + q + 1;
   st.cost = scratch.data() + 2 * (q + 1);
+  st.zeros = scratch.data() + 4 * (q + 1);
+  st.end_cells = end_cells.data();
   st.keep = in.keep;
   const bool all = in.searched.empty();
   const bool given = !in.first.empty();
@@ -772,8 +785,11 @@ template <int D, int W>
     }
     // The same sums as cost_t's (dimensions in order), from the compact copy of the end frames.
     const double* b = in.end_frames + 2 * std::size_t(dim) * e;
-    const double bound =
-        frame_cost<D>(in.query, b, dim) + (q >= 2 ? frame_cost<D>(last, b + dim, dim) : 0.0);
+    const double first_cell = frame_cost<D>(in.query, b, dim);
+    const double last_cell = q >= 2 ? frame_cost<D>(last, b + dim, dim) : 0.0;
+    const double bound = first_cell + last_cell;
+    end_cells[2 * e] = first_cell;
+    end_cells[2 * e + 1] = last_cell;
     ends[e] = bound;
     if (given) continue;
     std::size_t& l = lead[std::size_t(in.cls[e])];
