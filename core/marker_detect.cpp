@@ -320,6 +320,11 @@ struct Want {
   // Where the figure's geometry puts it (markers of a shared colour: identity by geometry).
   bool geo = false;
   double gx = 0, gy = 0, ggate = 1;
+  // A marker of a shared colour being reacquired: a blob costs by how far it lies from where the
+  // nearest of its found bone neighbours puts it (each alone: one neighbour on a wrong blob does
+  // not move the others' places), bounded below a miss, so that of two markers of one colour the
+  // one whose bones put it there takes the blob, and the other does not.
+  bool geo_each = false;
 };
 
 }  // namespace
@@ -976,9 +981,12 @@ struct MarkerDetector::Impl {
         const ColourClass& cc = classes[std::size_t(c)];
         const double r = cc.base_radius * scale;
         const int lim = int(std::ceil(2.4 * r / step)) + 1;
-        if (run > lim || vr > lim) {
-          continue;
-        }
+        // ... except near where a marker of the colour is expected: a marker beside clutter of
+        // its colour (a stripe, the coarse table's neighbours) continues the run, and skipped
+        // here it would be missed although fully seen; the fill tells (oversize: carve()).
+        // (Only the blob the fill finds: a probe in a run is not carved from a region.)
+        const bool in_run = run > lim || vr > lim;
+        if (in_run && !aimed(c, x, y)) continue;
         // The blob's rows, asked for at once (the fill reads them one after another).
         const int pr = int(1.4 * r) + 2;
         for (int py = std::max(0, y - pr); py <= std::min(vh - 1, y + pr); ++py) {
@@ -989,7 +997,9 @@ struct MarkerDetector::Impl {
         const int max_n = int(8 * kPi * r * r) + 64;
         fill(rd, lut, x, y, c, max_n, std::max(2, int(0.6 * r)), int(3 * class_radius(c)) + 4, b);
         derive(b);
-        if (b.oversize) {
+        if (b.oversize && in_run) {
+          big[std::size_t(c)].push_back({b.x0, b.y0, b.x1, b.y1});
+        } else if (b.oversize) {
           Aim* aim = nullptr;
           for (Aim& a : aims)
             if (a.cls == c && a.tries > 0 && dist(x + 0.5 - a.x, y + 0.5 - a.y) <= a.reach) {
@@ -1012,6 +1022,16 @@ struct MarkerDetector::Impl {
           add_speck(x, y);
       }
     }
+  }
+
+  // Whether probe (x, y) lies on the disc where a marker of class c is expected (within its
+  // radius and a bit of the aim's centre; not the aim's whole reach: on stripes of its colour
+  // that would fill stripes beside it).
+  bool aimed(int c, int x, int y) const {
+    for (const Aim& a : aims)
+      if (a.cls == c && dist(x + 0.5 - a.x, y + 0.5 - a.y) <= std::min(a.reach, 1.5 * a.r + 2))
+        return true;
+    return false;
   }
 
   // Whether (x, y) was part of a blob of class c filled this frame (or of a big region of it).
@@ -1075,6 +1095,10 @@ struct MarkerDetector::Impl {
         if (wants[i].geo) {
           const double dg = dist(b.cx - wants[i].gx, b.cy - wants[i].gy) / wants[i].ggate;
           geo = 0.5 * std::min(4.0, dg * dg);
+        }
+        if (wants[i].geo_each) {
+          const double dg = geometric_distance(wants[i].marker, b.cx, b.cy);
+          if (std::isfinite(dg)) geo = 0.5 * std::min(1.2, dg * dg);
         }
         cost[i * m + j] = wants[i].dist_w * dn * dn + geo + (1 - cf) +
                           (b.stray >= 0 && classes[cls].strays[std::size_t(b.stray)].hits >= 2
@@ -1152,6 +1176,25 @@ struct MarkerDetector::Impl {
     if (!n) return false;
     px = sx / n, py = sy / n, gate = g;
     return true;
+  }
+
+  // How far (x, y) lies from where marker k's found bone neighbours put it, each alone (the
+  // bone as last seen), in units of that neighbour's gate (geometric_prediction()); the nearest.
+  // Infinity when no neighbour tells.
+  double geometric_distance(std::size_t k, double x, double y) const {
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& [j, bi, sign] : nbrs[k]) {
+      const int ai = assigned[std::size_t(j)];
+      const BoneStat& bs = bones[std::size_t(bi)];
+      if (ai < 0 || held[std::size_t(j)] || bs.n < 3) continue;
+      const Blob& nb = cands[class_of[std::size_t(j)]][std::size_t(ai)];
+      const double ox = sign > 0 ? -bs.ox : bs.ox, oy = sign > 0 ? -bs.oy : bs.oy;
+      const double age = double(frame_no - bs.when);
+      const double g =
+          std::max(3 * radius_of(k), 0.35 * bs.len) + 0.15 * bs.len * std::min(age, 10.0);
+      best = std::min(best, dist(x - nb.cx - ox, y - nb.cy - oy) / g);
+    }
+    return best;
   }
 
   // Bones with a found neighbour: the blob may not be farther from it than the bone ever was.
@@ -1471,6 +1514,10 @@ struct MarkerDetector::Impl {
               w.px = gx, w.py = gy;
               w.gate = 0.5 * diag;  // geometry_ok() keeps it within reach of the figure
               w.dist_w = 0.3;
+              // Markers of a shared colour: where the bones put each is what tells them apart
+              // (the distance term above is too weak at this gate to keep a knee off the other
+              // knee's blob 30 px away).
+              w.geo_each = classes[c].members.size() > 1;
             } else if (t.ever && t.lost < 8) {
               w.avoid_strays = true;
               // Coast on the last velocity; the gate grows with the time missing.

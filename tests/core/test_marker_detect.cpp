@@ -262,3 +262,53 @@ TEST(TrackDetect, FramesBetweenTimestampsCountDroppedFrames) {
   EXPECT_THROW(det.detect(conv.view, std::nan("")), mimic::Error);
   EXPECT_NO_THROW(det.detect(conv.view, 3));
 }
+
+// Two knees of one colour on a figure (hips and ankles of colours of their own, the profile's
+// bones). Both are covered for a frame; then the left one comes back alone, its disc a little
+// smaller (motion blur, a codec), so that it looks more like the right knee's size. The right
+// knee, 40 px away by its bones, may not take it: the left knee's bones put it there.
+TEST(TrackDetect, AKneeComingBackIsNotTakenByTheOtherKneeOfItsColour) {
+  const auto profile = MarkerProfile::parse(R"(
+markers:
+  - {name: l_hip,   color: "#E02020", size: 6}
+  - {name: r_hip,   color: "#2040E0", size: 6}
+  - {name: l_knee,  color: "#20C040", size: 6}
+  - {name: r_knee,  color: "#20C040", size: 5}
+  - {name: l_ankle, color: "#E0D020", size: 6}
+  - {name: r_ankle, color: "#C020C0", size: 6}
+bones: [[l_hip, l_knee], [l_knee, l_ankle], [r_hip, r_knee], [r_knee, r_ankle]]
+)");
+  MarkerDetector det(profile);
+  const cv::Mat bg = track_test::background(640, 480);
+  const cv::Scalar kMagenta(192, 32, 192);
+  int wrong = 0;
+  for (int f = 0; f < 40; ++f) {
+    const double sway = 3 * std::sin(0.2 * f);
+    // (No positions in the profile: markers of one colour first found are named left to right.)
+    const double lx = 300.3 + sway, rx = 340.6 + sway;
+    Scene s;
+    s.discs = {{lx, 200.2, 6, kRed}, {rx, 200.7, 6, kBlue}};
+    const bool both_hidden = f == 20, right_hidden = f >= 20 && f < 26;
+    if (!both_hidden) s.discs.push_back({lx - 2, 250.5, f == 21 ? 5.0 : 6.0, kGreen});
+    if (!right_hidden) s.discs.push_back({rx + 2, 250.8, 5, kGreen});
+    s.discs.push_back({lx, 300.1, 6, kYellow});
+    s.discs.push_back({rx, 300.9, 6, kMagenta});
+    auto conv = track_test::convert(render(bg, s, 3, unsigned(f + 400)), PixelFormat::BGR);
+    const auto& res = det.detect(conv.view);
+    if (f < 5) continue;
+    // The right knee is never reported at the left knee's place, nor the left at the right's.
+    if (res[3].visible && std::hypot(res[3].x - (lx - 2), res[3].y - 250.5) < 10) {
+      ++wrong;
+      ADD_FAILURE() << "frame " << f << ": r_knee on the left knee";
+    }
+    if (res[2].visible && std::hypot(res[2].x - (rx + 2), res[2].y - 250.8) < 10) {
+      ++wrong;
+      ADD_FAILURE() << "frame " << f << ": l_knee on the right knee";
+    }
+    if (!both_hidden) {
+      EXPECT_TRUE(res[2].visible) << "frame " << f;
+    }
+    EXPECT_EQ(res[3].visible, !right_hidden) << "frame " << f;
+  }
+  EXPECT_EQ(wrong, 0);
+}

@@ -23,16 +23,17 @@ namespace {
 
 const bool kInit = (mimic_test::init_gst(), true);
 
-// Per layout marker: frames visible, frames found at its own place.
+// Per layout marker: frames visible, frames found at its own place, frames reported at another
+// visible marker's place (an identity swap, as the benchmark scores it).
 struct Counts {
-  std::vector<int> visible, found;
+  std::vector<int> visible, found, swapped;
 };
 
-Counts through_codec(const std::string& take_name, const std::string& codec, std::size_t frames) {
+Counts through_codec(const std::string& take_name, const std::string& codec, std::size_t frames,
+                     Conditions conditions = Conditions::none()) {
   TakeSpec spec;
   bool have = false;
-  for (TakeSpec s :
-       benchmark_takes(core_test::msr_action3d_dir, Split::Development, 6, Conditions::none()))
+  for (TakeSpec s : benchmark_takes(core_test::msr_action3d_dir, Split::Development, 6, conditions))
     if (s.name() == take_name) spec = s, have = true;
   EXPECT_TRUE(have) << "no development take " << take_name;
   spec.max_frames = frames;
@@ -42,6 +43,7 @@ Counts through_codec(const std::string& take_name, const std::string& codec, std
   Counts c;
   c.visible.assign(layout.size(), 0);
   c.found.assign(layout.size(), 0);
+  c.swapped.assign(layout.size(), 0);
   std::vector<FrameTruth> truths;
   capture_test::CodecRoundTrip rt(
       codec, spec.width, spec.height, spec.fps, [&](std::size_t i, const ImageView& v) {
@@ -50,6 +52,16 @@ Counts through_codec(const std::string& take_name, const std::string& codec, std
         for (std::size_t k = 0; k < res.size(); ++k) {
           const std::size_t li = *layout.index_of(det.profile().markers[k].name);
           const MarkerTruth& m = t.markers[li];
+          if (res[k].visible)
+            for (std::size_t j = 0; j < t.markers.size(); ++j) {
+              const MarkerTruth& o = t.markers[j];
+              if (j != li && o.visible &&
+                  std::hypot(res[k].x - o.x, res[k].y - o.y) <= std::max(2.5, 0.75 * o.radius) &&
+                  std::hypot(res[k].x - m.x, res[k].y - m.y) > std::max(2.5, 0.75 * m.radius)) {
+                ++c.swapped[li];
+                break;
+              }
+            }
           if (!m.visible) continue;
           ++c.visible[li];
           c.found[li] += res[k].visible && std::hypot(res[k].x - m.x, res[k].y - m.y) <=
@@ -83,5 +95,28 @@ TEST(TrackCaptureCodec, SmallMarkersOfCloseHuesHoldThroughMjpg) {
     const std::size_t k = *capture::layout().index_of(name);
     EXPECT_GE(c.visible[k], 100) << name;
     EXPECT_GE(c.found[k], c.visible[k] - 6) << name << " found at its place through MJPG";
+  }
+}
+
+// DEV s01 (a10 a18 a06, seed 1013), every condition, MJPG and H.264 (the benchmark's settings): the
+// two knees share one colour and stand ~30 px apart. Through either codec a knee's blob is now
+// and then not found (both knees in one frame through H.264, frame 86; the left one in frames
+// 46-51 through MJPG); when it came back, the assignment of the colour's blob to the two knees
+// went by the blob's size against each knee's (the two differ by a few per cent) and a distance
+// term too weak at the whole-frame gate to matter, so the right knee took the left one's blob and
+// the two stayed swapped (83 frames through MJPG, 112 through H.264 on main 9d570f6). Now a knee
+// being reacquired costs by how far the blob lies from where its own bone neighbours (hip,
+// ankle) put it, and the other knee does not take it.
+TEST(TrackCaptureCodec, KneesOfOneColourKeepTheirIdentityThroughCodecs) {
+  NEED_CAPTURE_DATA();
+  (void)kInit;
+  for (const char* codec : {"mjpg", "h264"}) {
+    const Counts c = through_codec("s01-a10-a18-a06-seed1013", codec, 150, Conditions::all());
+    for (const char* name : {"l_knee", "r_knee"}) {
+      const std::size_t k = *capture::layout().index_of(name);
+      EXPECT_GE(c.visible[k], 140) << name;
+      EXPECT_EQ(c.swapped[k], 0) << name << " at the other knee's place through " << codec;
+      EXPECT_GE(c.found[k], c.visible[k] - 15) << name << " found at its place through " << codec;
+    }
   }
 }
