@@ -142,6 +142,8 @@ DetectorOptions g_options;
 // sat, val), size, position, bones (comma separated). What remains registered is what a row's loss
 // comes from.
 std::string g_mix;
+// --tracks (with --diag, register12): print every track registration considered.
+bool g_tracks = false;
 
 // Detector frames per CPU second on the takes' frames held in memory (all conditions, raw BGR).
 double cpu_now() {
@@ -280,6 +282,15 @@ TakeResult run_take(const capture::Take& take, const Row& row) {
       std::fprintf(stderr, "    camera shift error: mean %.2f px, worst %.2f px (frame %zu)\n",
                    sum / double(clip.size()), worst, at);
       const Layout& l = capture::layout();
+      // --diag with --tracks: every track registration considered (register12).
+      if (g_tracks)
+        for (const ClipTrack& t : reg.tracks)
+          std::fprintf(
+              stderr,
+              "    track from %zu at (%.1f, %.1f) present %.2f motion %.1f hue %.0f s %.2f "
+              "v %.2f r %.1f%s%s\n",
+              t.first, t.x0, t.y0, t.presence, t.motion, t.hue, t.saturation, t.value, t.radius,
+              t.pale ? " pale" : "", t.name.empty() ? "" : (" = " + t.name).c_str());
       for (std::size_t j = 0; j < l.size(); ++j) {
         std::string on;
         for (const ClipTrack& t : reg.tracks) {
@@ -618,12 +629,15 @@ int main(int argc, char** argv) {
       layout_file = next();
     else if (!std::strcmp(argv[i], "--mix"))
       g_mix = next();
+    else if (!std::strcmp(argv[i], "--tracks"))
+      g_tracks = true;
     else {
-      std::fprintf(stderr,
-                   "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
-                   "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
-                   "[--clip N] [--take NAME] [--layout FILE] [--mix FIELDS] [--diag N] [--speed] "
-                   "[--no-timestamps] [--pixels N] [--hue-margin DEG]\n");
+      std::fprintf(
+          stderr,
+          "usage: bench_capture [--split dev|held-out] [--per-subject N] [--frames N] "
+          "[--rows a,b,...] [--msr DIR] [--json FILE] [--write DIR] [--min-seen F] "
+          "[--clip N] [--take NAME] [--layout FILE] [--mix FIELDS] [--diag N] [--tracks] [--speed] "
+          "[--no-timestamps] [--pixels N] [--hue-margin DEG]\n");
       return 2;
     }
   }
