@@ -368,6 +368,59 @@ std::pair<int, std::string> side_of(const std::string& name) {
   return {0, n};
 }
 
+// The camera's motion left over after `camera_shifts`, per frame (see register_markers): the
+// median offset of the lasting tracks (seen in at least `min_presence` of the clip) from their own
+// median positions, when at least kRoomTracks of them (and more than twice the figure's markers)
+// are seen in the frame; then once more over those of them that are still after that
+// (motion under kRoomStill still_motions; again at least that many). Zero where there are fewer:
+// in a plain room the figure's markers would be the majority and its motion taken for the
+// camera's. Every track's stabilised positions are corrected in place.
+constexpr std::size_t kRoomTracks = 8;
+constexpr double kRoomStill = 1.5;
+std::vector<cv::Point2d> room_residual(std::vector<Track>& tracks, std::size_t T,
+                                       std::size_t figure, const RegisterOptions& o) {
+  std::vector<cv::Point2d> total(T, cv::Point2d(0, 0));
+  if (T < 3) return total;
+  const std::size_t need = std::max(kRoomTracks, 2 * figure + 1);
+  std::vector<std::size_t> room;
+  for (std::size_t i = 0; i < tracks.size(); ++i)
+    if (double(tracks[i].count) >= o.min_presence * double(T)) room.push_back(i);
+  auto centre = [&](const Track& tr) {
+    std::vector<double> xs, ys;
+    for (const Obs& ob : tr.obs)
+      if (ob.seen) xs.push_back(ob.sx), ys.push_back(ob.sy);
+    return cv::Point2d(median(xs), median(ys));
+  };
+  for (int pass = 0; pass < 2 && room.size() >= need; ++pass) {
+    std::vector<cv::Point2d> c(room.size());
+    for (std::size_t k = 0; k < room.size(); ++k) c[k] = centre(tracks[room[k]]);
+    std::vector<cv::Point2d> res(T, cv::Point2d(0, 0));
+    for (std::size_t t = 0; t < T; ++t) {
+      std::vector<double> dx, dy;
+      for (std::size_t k = 0; k < room.size(); ++k) {
+        const Obs& ob = tracks[room[k]].obs[t];
+        if (ob.seen) dx.push_back(ob.sx - c[k].x), dy.push_back(ob.sy - c[k].y);
+      }
+      if (dx.size() >= need) res[t] = {median(dx), median(dy)};
+    }
+    for (Track& tr : tracks)
+      for (std::size_t t = 0; t < T; ++t)
+        if (tr.obs[t].seen) tr.obs[t].sx -= res[t].x, tr.obs[t].sy -= res[t].y;
+    for (std::size_t t = 0; t < T; ++t) total[t] += res[t];
+    // The still ones for the second pass.
+    std::vector<std::size_t> still;
+    for (std::size_t i : room) {
+      const cv::Point2d m = centre(tracks[i]);
+      std::vector<double> dev;
+      for (const Obs& ob : tracks[i].obs)
+        if (ob.seen) dev.push_back(std::hypot(ob.sx - m.x, ob.sy - m.y));
+      if (quantile(dev, 0.9) < kRoomStill * o.still_motion) still.push_back(i);
+    }
+    room = std::move(still);
+  }
+  return total;
+}
+
 }  // namespace
 
 Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* layout,
@@ -403,7 +456,8 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       find_blobs(hsv, pale, true, o, blobs[t], o.pale_saturation);
     }
   }
-  const std::vector<cv::Point2d> cam = camera_shifts(blobs, grey, layout ? layout->size() : count);
+  const std::size_t figure_of = layout ? layout->size() : count;
+  std::vector<cv::Point2d> cam = camera_shifts(blobs, grey, figure_of);
 
   // Follow the blobs: nearest compatible blob to each track's prediction, closest pairs first.
   std::vector<Track> tracks;
@@ -468,6 +522,19 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
           "registration: more than 5000 colour blobs followed; is the clip a video of "
           "markers? (raise --min-area or --min-saturation)");
   }
+
+  // The room's rest: what is left of the camera's motion. The shift found above from like blobs
+  // is a pixel or a few off under shake, noise and blur (DEV s01 seed 1012 with every condition:
+  // 2 px on average, 6 px at worst), so every still thing of the room seemed to move by 2-5 px,
+  // as much as a standing figure's ankles, and a patch of speckle in the markers' hues (still,
+  // perfectly rigid) was named as the figure (DEV s01 1012, s05 1053, s09 1092: 0 of 13). Where
+  // the room has many lasting blobs, far more than the figure has markers, the still ones are
+  // most of them: per frame, the median of the lasting tracks' offsets from their own median
+  // positions is the camera's motion left over, taken out of every track; then again from the
+  // tracks that are still after that (kRoomStill).
+  const std::vector<cv::Point2d> rest_of_camera = room_residual(tracks, T, figure_of, o);
+  // (against the first frame, as `cam` is)
+  for (std::size_t t = 0; t < T; ++t) cam[t] += rest_of_camera[t] - rest_of_camera[0];
 
   // What each track is.
   Registration out;
@@ -621,6 +688,33 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       for (std::size_t c = 0; c < n; ++c)
         if (side_of(layout->names()[c]).first == 0 && joined(c, l) && joined(c, r))
           middles.push_back({c, l, r});
+    // Twin bones (l_shoulder-l_elbow and r_shoulder-r_elbow; neck-l_shoulder and
+    // neck-r_shoulder): the figure's two sides are mirror images, so their bones are of about one
+    // length in the clip (a limb pointing at the camera is shorter in the image, hence the
+    // tolerance). A naming that takes a blob near the hip for a knee and the knee for its ankle
+    // (DEV s09 seed 1092 with every condition: thighs 16 and 62 px) has one short thigh.
+    struct BonePair {
+      std::size_t a, b, c, d;  // bone a-b and its mirror image c-d
+    };
+    std::vector<BonePair> bone_pairs;
+    {
+      auto mirror = [&](std::size_t k) -> std::size_t {
+        for (const auto& [l, r] : twins)
+          if (l == k)
+            return r;
+          else if (r == k)
+            return l;
+        return k;
+      };
+      const auto& lb = layout->bones();
+      for (std::size_t e = 0; e < lb.size(); ++e) {
+        const std::size_t c = mirror(lb[e].a), d = mirror(lb[e].b);
+        for (std::size_t f = e + 1; f < lb.size(); ++f)
+          if ((lb[f].a == c && lb[f].b == d) || (lb[f].a == d && lb[f].b == c))
+            bone_pairs.push_back({lb[e].a, lb[e].b, c, d});
+      }
+    }
+    constexpr double kTwinBone = 1.0, kTwinBoneTol = 0.405;  // log(1.5)
     // kTwin: twins at one height; with a rest pose, which tells left from right itself, half as
     // much (an arm raised alone, DEV s09's throw, is no mirror image).
     constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3;
@@ -835,6 +929,18 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
             if (jc < 0 || jl < 0 || jr < 0 || !o.facing_camera) continue;
             const double xc = medx[std::size_t(jc)];
             if (xc < medx[std::size_t(jr)] || xc > medx[std::size_t(jl)]) c += kSide;
+          }
+          // Placing the last of two twin bones: of about one length.
+          for (const BonePair& bp : bone_pairs) {
+            if (k != bp.a && k != bp.b && k != bp.c && k != bp.d) continue;
+            auto at = [&](std::size_t w) -> int {
+              return w == k ? int(j) : done[w] && cur[w] >= 0 ? cur[w] : -1;
+            };
+            const int ja = at(bp.a), jb = at(bp.b), jc = at(bp.c), jd = at(bp.d);
+            if (ja < 0 || jb < 0 || jc < 0 || jd < 0) continue;
+            const double l1 = std::max(1.0, dmean[std::size_t(ja) * m + std::size_t(jb)]);
+            const double l2 = std::max(1.0, dmean[std::size_t(jc) * m + std::size_t(jd)]);
+            c += kTwinBone * std::max(0.0, std::abs(std::log(l1 / l2)) - kTwinBoneTol);
           }
           cand.push_back({c, int(j)});
         }

@@ -470,3 +470,70 @@ TEST(TrackRegister, AMarkerOnClutterOfAnotherHueIsSplitFromIt) {
   ASSERT_EQ(r.take, "s09-a18-a07-a11-seed1091");
   expect_named_right_with_true_hues(r);
 }
+
+// The room is what does not move. Under shake, noise and blur the camera's shift found from like
+// blobs was a pixel or a few off (DEV s01 seed 1012 with every condition: 2 px on average, 6 px at
+// worst), so every still thing seemed to move by 2-5 px, as much as the figure's slowest
+// markers; a patch of speckle in the markers' hues (still, so perfectly rigid, and small) was
+// then named as the whole figure: 0 of 13 named right on DEV s01 seed 1012, s05 seed 1053 and
+// s09 seed 1092 (`--per-subject 6`) with every condition. What is left of the camera's motion is
+// now the median offset of the room's many lasting blobs.
+TEST(TrackRegister, TheRoomsStillBlobsStayStillUnderShake) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  capture::TakeSpec s =
+      capture::benchmark_takes(dir, capture::Split::Development, 6, capture::Conditions::none())
+          .at(2);
+  ASSERT_EQ(s.name(), "s01-a10-a03-a06-seed1012");
+  s.conditions = capture::Conditions::parse("all");
+  s.max_frames = 60;
+  const capture::Take take(s, dir);
+  std::vector<cv::Mat> clip(take.frames());
+  std::vector<capture::FrameTruth> truth;
+  for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]));
+  const Registration reg = register_markers(clip, nullptr, capture::kMarkerCount);
+  double sum = 0, worst = 0;
+  for (std::size_t i = 0; i < clip.size(); ++i) {
+    const double e = std::hypot(reg.camera[i].x - (truth[i].camera_x - truth[0].camera_x),
+                                reg.camera[i].y - (truth[i].camera_y - truth[0].camera_y));
+    sum += e, worst = std::max(worst, e);
+  }
+  std::printf("camera shift error mean %.3f px, worst %.3f px\n", sum / double(clip.size()), worst);
+  EXPECT_LE(sum / double(clip.size()), 0.5);
+  EXPECT_LE(worst, 1.5);
+}
+
+// The three takes of that: 0 of 13 before. s09 seed 1092's hip is still taken for a still disc of
+// the knees' colour beside it (its bones to the knees are shorter; see the next test).
+TEST(TrackRegister, ASpecklePatchOfTheMarkersHuesIsNotTheFigure) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  for (const std::size_t index : {2, 15, 26}) {
+    const Registered r = register_dev_take(dir, index, "all", 6);
+    EXPECT_GE(named_right(r.reg, capture::layout(), r.truth),
+              int(capture::kMarkerCount) - (index == 26 ? 1 : 0))
+        << r.take;
+  }
+}
+
+// The figure's two sides are mirror images: twin bones are of about one length. DEV s09 seed 1092
+// with every condition was named with a still disc of the knees' colour near the hip as its
+// right knee and the right knee as its right ankle (thighs of 16 and 62 px; the pale right
+// ankle left out).
+TEST(TrackRegister, TwinBonesAreOfAboutOneLength) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const Registered r = register_dev_take(dir, 26, "all", 6);
+  ASSERT_EQ(r.take, "s09-a05-a19-a18-seed1092");
+  const Layout& l = capture::layout();
+  for (const char* name : {"r_knee", "r_ankle", "l_knee", "l_ankle"}) {
+    bool right = false;
+    for (std::size_t k : r.reg.kept) {
+      const ClipTrack& t = r.reg.tracks[k];
+      if (t.name != name) continue;
+      const Marker& m = r.truth[t.first].markers[*l.index_of(name)];
+      right = m.visible && std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3;
+    }
+    EXPECT_TRUE(right) << name;
+  }
+}
