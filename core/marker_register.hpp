@@ -5,14 +5,18 @@
 // pale bright ones) are found in every frame and followed through the clip, with the camera's
 // own motion (bumps, shake) taken out: the offset that puts the most lasting blobs of a frame on
 // like blobs of the first frame, more than the figure has markers (the room's still things), or,
-// in a plain room, a jump that moves the figure's markers alike (marker_register.cpp). Each
-// followed blob (a track) has a presence, a motion, a colour and a size; every two tracks have
-// the spread of the distance between them. Then:
+// in a plain room, a jump that moves the figure's markers alike (marker_register.cpp); in a room
+// of many lasting tracks (at least 8, and more than twice the markers) what is left of the
+// camera's motion is taken out again per frame, the median offset of those tracks (then of the
+// ones that are still), so that still things stay still under shake. Each followed blob (a track)
+// has a presence, a motion, a colour and a size; every two tracks have the spread of the distance
+// between them. Then:
 //  - with a layout (names and bones), the markers are named by the figure's geometry: the layout's
 //    bones are matched to pairs of tracks whose distance stays nearly constant and short (a bone
 //    is a rigid link between neighbours), one track per marker, by a branch-and-bound (the 6
 //    best-fitting tracks per marker) over the layout's tree of bones; a still blob, a blob present
-//    only part of the time and a layout marker left without a blob cost extra. Left and right are
+//    only part of the time, a layout marker left without a blob and a bone whose mirror twin (the
+//    other thigh) is more than 1.5 times longer or shorter cost extra. Left and right are
 //    told apart by the figure facing the camera: a marker named l_*/left* lies at larger image x
 //    than its r_*/right* twin (as humanoidsrc and MSR Action3D draw the performer), unless
 //    `facing_camera` is false. With the layout's rest pose (core/layout_file.hpp: where each
