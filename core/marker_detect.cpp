@@ -1155,11 +1155,11 @@ struct MarkerDetector::Impl {
       if (best[i] >= 0) best[i] = cs[std::size_t(best[i])];
   }
 
-  // Where a marker is now, by the figure's geometry: its found bone neighbours plus the bone as
-  // last seen. False when no neighbour tells.
-  bool geometric_prediction(std::size_t k, double& px, double& py, double& gate) const {
-    double sx = 0, sy = 0, g = 0;
-    int n = 0;
+  // Each place marker k's found bone neighbours put it, one per neighbour: the neighbour's blob
+  // plus the bone as last seen, and that neighbour's gate (wider the longer ago the bone was
+  // seen); f(x, y, gate) for each.
+  template <typename F>
+  void for_each_bone_place(std::size_t k, F&& f) const {
     for (const auto& [j, bi, sign] : nbrs[k]) {
       const int ai = assigned[std::size_t(j)];
       const BoneStat& bs = bones[std::size_t(bi)];
@@ -1167,33 +1167,33 @@ struct MarkerDetector::Impl {
       const Blob& nb = cands[class_of[std::size_t(j)]][std::size_t(ai)];
       // Offset from j to k: the bone runs a -> b; sign +1 means k is a.
       const double ox = sign > 0 ? -bs.ox : bs.ox, oy = sign > 0 ? -bs.oy : bs.oy;
-      sx += nb.cx + ox, sy += nb.cy + oy;
       const double age = double(frame_no - bs.when);
-      g = std::max(g,
-                   std::max(3 * radius_of(k), 0.35 * bs.len) + 0.15 * bs.len * std::min(age, 10.0));
-      ++n;
+      f(nb.cx + ox, nb.cy + oy,
+        std::max(3 * radius_of(k), 0.35 * bs.len) + 0.15 * bs.len * std::min(age, 10.0));
     }
+  }
+
+  // Where a marker is now, by the figure's geometry: the mean of the places its found bone
+  // neighbours put it, within the widest of their gates. False when no neighbour tells.
+  bool geometric_prediction(std::size_t k, double& px, double& py, double& gate) const {
+    double sx = 0, sy = 0, g = 0;
+    int n = 0;
+    for_each_bone_place(k, [&](double x, double y, double gk) {
+      sx += x, sy += y, g = std::max(g, gk);
+      ++n;
+    });
     if (!n) return false;
     px = sx / n, py = sy / n, gate = g;
     return true;
   }
 
-  // How far (x, y) lies from where marker k's found bone neighbours put it, each alone (the
-  // bone as last seen), in units of that neighbour's gate (geometric_prediction()); the nearest.
-  // Infinity when no neighbour tells.
+  // How far (x, y) lies from where marker k's found bone neighbours put it, each alone, in units
+  // of that neighbour's gate; the nearest. Infinity when no neighbour tells.
   double geometric_distance(std::size_t k, double x, double y) const {
     double best = std::numeric_limits<double>::infinity();
-    for (const auto& [j, bi, sign] : nbrs[k]) {
-      const int ai = assigned[std::size_t(j)];
-      const BoneStat& bs = bones[std::size_t(bi)];
-      if (ai < 0 || held[std::size_t(j)] || bs.n < 3) continue;
-      const Blob& nb = cands[class_of[std::size_t(j)]][std::size_t(ai)];
-      const double ox = sign > 0 ? -bs.ox : bs.ox, oy = sign > 0 ? -bs.oy : bs.oy;
-      const double age = double(frame_no - bs.when);
-      const double g =
-          std::max(3 * radius_of(k), 0.35 * bs.len) + 0.15 * bs.len * std::min(age, 10.0);
-      best = std::min(best, dist(x - nb.cx - ox, y - nb.cy - oy) / g);
-    }
+    for_each_bone_place(k, [&](double px, double py, double g) {
+      best = std::min(best, dist(x - px, y - py) / g);
+    });
     return best;
   }
 
