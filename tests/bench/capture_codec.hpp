@@ -2,8 +2,11 @@
 // out, in order (appsrc ! videoconvert ! ENCODER ! DECODER ! appsink). Used by the benchmark tool
 // (tests/bench/bench_capture.cpp) and the element tests; core stays GStreamer-free.
 //   mjpg: jpegenc quality=75 ! jpegdec (a webcam's MJPG)
-//   h264: x264enc bitrate=1200 (kbit/s) speed-preset=veryfast tune=zerolatency key-int-max=60 !
-//         avdec_h264 (a video call's stream)
+//   h264: x264enc threads=1 bitrate=1200 (kbit/s) speed-preset=veryfast tune=zerolatency
+//         key-int-max=60 ! avdec_h264 (a video call's stream). One thread: tune=zerolatency turns
+//         on sliced threads, and with more than one the encoded stream differed between runs of
+//         the same take (docs/benchmarks.md, "Session 12"); one thread makes it the same bits
+//         every run, so that a benchmark row or a test through it is reproducible.
 #pragma once
 
 #include <gst/gst.h>
@@ -24,7 +27,8 @@ namespace capture_test {
 inline std::string codec_encoder(const std::string& codec) {
   if (codec == "mjpg") return "jpegenc name=enc quality=75 ! jpegdec";
   if (codec == "h264")
-    return "x264enc name=enc bitrate=1200 speed-preset=veryfast tune=zerolatency key-int-max=60 "
+    return "x264enc name=enc threads=1 bitrate=1200 speed-preset=veryfast tune=zerolatency "
+           "key-int-max=60 "
            "! avdec_h264";
   throw std::runtime_error("unknown codec '" + codec + "' (mjpg or h264)");
 }
