@@ -55,6 +55,16 @@ void write_recording(const fs::path& path, int cls, std::mt19937& rng) {
   mimic::write_marker_file(path.string(), f);
 }
 
+// `rounds` rounds of one recording per class: the first 3 rounds in dir/train, the rest in
+// dir/test, named r<round>_<class>.csv.
+void write_rounds(const fs::path& dir, int rounds, std::mt19937& rng) {
+  for (int rep = 0; rep < rounds; ++rep)
+    for (int c = 0; c < 3; ++c)
+      write_recording(dir / (rep < 3 ? "train" : "test") /
+                          ("r" + std::to_string(rep) + "_" + std::to_string(c) + ".csv"),
+                      c, rng);
+}
+
 const std::string kDataDir = std::string(MIMIC_SHARED_DIR) + "/data/msr-action3d-2d";
 
 }  // namespace
@@ -90,11 +100,7 @@ TEST(EvalCli, TheCommandStartsWithoutOpenCvsImageCodecs) {
 TEST(EvalCli, ClassifyGeneratedRecordings) {
   fs::path d = temp_dir("classify");
   std::mt19937 rng(3);
-  for (int rep = 0; rep < 5; ++rep)
-    for (int c = 0; c < 3; ++c)
-      write_recording(d / (rep < 3 ? "train" : "test") /
-                          ("r" + std::to_string(rep) + "_" + std::to_string(c) + ".csv"),
-                      c, rng);
+  write_rounds(d, 5, rng);
   const std::string json = (d / "out.json").string();
   CliRun r = run({"eval", "classify", "--train", (d / "train").string(), "--test",
                   (d / "test").string(), "--space", "both", "--k", "4", "--json", json},
@@ -126,11 +132,7 @@ TEST(EvalCli, AnExplicitKAboveTheFrameDimensionIsRefused) {
   // d, with a non-zero exit (and no JSON written).
   fs::path d = temp_dir("k-above-d");
   std::mt19937 rng(5);
-  for (int rep = 0; rep < 4; ++rep)
-    for (int c = 0; c < 3; ++c)
-      write_recording(d / (rep < 3 ? "train" : "test") /
-                          ("r" + std::to_string(rep) + "_" + std::to_string(c) + ".csv"),
-                      c, rng);
+  write_rounds(d, 4, rng);
   const std::vector<std::string> base = {
       "eval", "classify", "--train", (d / "train").string(), "--test", (d / "test").string()};
   auto with = [&](std::vector<std::string> extra) {
