@@ -344,56 +344,40 @@ void register_setup(const Setup* s) {
   // Interleaved with its peers, so that they share the machine's load as equally as one run can.
   classify("classify", s->model.get());
   for (const auto& [name, m] : s->peers) classify("classify-" + name, m.get());
-  if (s->shortlist_rows > 0)
-    benchmark::RegisterBenchmark(("shortlist/" + s->name).c_str(), [s](benchmark::State& st) {
+  // One search over the queries in turn: find(query features) -> NearestClasses; with `warped`,
+  // the counter warped_per_query (exemplars warped per query, the bounds' work).
+  auto search = [s](const std::string& tag, bool warped, auto find) {
+    benchmark::RegisterBenchmark((tag + "/" + s->name).c_str(), [s, warped,
+                                                                 find](benchmark::State& st) {
       std::size_t i = 0, compared = 0, n = 0;
       timed(st, [&] {
         for (auto _ : st) {
-          const auto r = mimic::nearest_classes_shortlist(
-              s->query_features[i++ % s->queries.size()], s->packed, s->packed_lead, s->cls,
-              s->classes, s->radius, s->shortlist_rows, s->shortlist_classes);
+          const mimic::NearestClasses r = find(s->query_features[i++ % s->queries.size()]);
           benchmark::DoNotOptimize(r.best);
           compared += r.compared;
           ++n;
         }
       });
-      st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
+      if (warped)
+        st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
     });
-  benchmark::RegisterBenchmark(("pruned/" + s->name).c_str(), [s](benchmark::State& st) {
-    std::size_t i = 0, compared = 0, n = 0;
-    timed(st, [&] {
-      for (auto _ : st) {
-        const auto r = mimic::nearest_classes_packed(s->query_features[i++ % s->queries.size()],
-                                                     s->packed, s->cls, s->classes, s->radius);
-        benchmark::DoNotOptimize(r.best);
-        compared += r.compared;
-        ++n;
-      }
+  };
+  if (s->shortlist_rows > 0)
+    search("shortlist", true, [s](const MatrixXd& q) {
+      return mimic::nearest_classes_shortlist(q, s->packed, s->packed_lead, s->cls, s->classes,
+                                              s->radius, s->shortlist_rows, s->shortlist_classes);
     });
-    st.counters["warped_per_query"] = double(compared) / double(std::max<std::size_t>(n, 1));
+  search("pruned", true, [s](const MatrixXd& q) {
+    return mimic::nearest_classes_packed(q, s->packed, s->cls, s->classes, s->radius);
   });
-  benchmark::RegisterBenchmark(("pruned-baseline/" + s->name).c_str(), [s](benchmark::State& st) {
-    std::size_t i = 0;
-    timed(st, [&] {
-      for (auto _ : st) {
-        const auto r = mimic::nearest_classes_packed(
-            s->query_features[i++ % s->queries.size()], s->packed, s->cls, s->classes, s->radius,
-            std::numeric_limits<double>::infinity(), mimic::WarpKernels::baseline);
-        benchmark::DoNotOptimize(r.best);
-      }
-    });
+  search("pruned-baseline", false, [s](const MatrixXd& q) {
+    return mimic::nearest_classes_packed(q, s->packed, s->cls, s->classes, s->radius,
+                                         std::numeric_limits<double>::infinity(),
+                                         mimic::WarpKernels::baseline);
   });
-  benchmark::RegisterBenchmark(("exhaustive/" + s->name).c_str(), [s](benchmark::State& st) {
-    std::size_t i = 0;
-    timed(st, [&] {
-      for (auto _ : st) {
-        const auto r =
-            mimic::nearest_classes_exhaustive(s->query_features[i++ % s->queries.size()],
-                                              s->exemplars, s->cls, s->classes, s->radius);
-        benchmark::DoNotOptimize(r.best);
-      }
-    });
-    st.counters["warped_per_query"] = double(s->cls.size());
+  // The exhaustive search warps every exemplar: warped_per_query is the store's size.
+  search("exhaustive", true, [s](const MatrixXd& q) {
+    return mimic::nearest_classes_exhaustive(q, s->exemplars, s->cls, s->classes, s->radius);
   });
 }
 
