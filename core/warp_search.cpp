@@ -85,16 +85,16 @@ decltype(auto) by_dim(int dim, F&& f) {
   }
 }
 
-// Two rows of the cost matrix for q frames (index 0: the border column j = -1): on the stack for
-// the usual lengths.
+// Two rows of the cost matrix for q frames (index 0: the border column j = -1), as dtw_rows
+// reads them: on the stack for the usual lengths, not initialised (dtw_rows writes every cell it
+// reads).
 struct Rows {
   explicit Rows(int q) {
     const std::size_t n = 2 * std::size_t(q + 1);
     if (n > small.size()) {
-      big.assign(n, kInf);
+      big.resize(n);
       data = big.data();
     } else {
-      std::fill_n(small.data(), n, kInf);
       data = small.data();
     }
   }
@@ -104,48 +104,38 @@ struct Rows {
 };
 
 // The DTW recurrence in the band |i - j| <= radius (radius >= 1) of q x q frames: fill(i, lo,
-// hi, cost) writes the local costs cost[lo..hi] of row i (frame i of the query against the
-// candidate's frames lo..hi). The squared cost is abandoned (+inf) as soon as every cell of a row,
-// its cost so far plus what a path through it must still pay, exceeds `limit`: at least
+// hi) returns the local costs of row i (frame i of the query against the candidate's frames
+// lo..hi), cost[j] for j = lo..hi. The squared cost is abandoned (+inf) as soon as every cell of a
+// row, its cost so far plus what a path through it must still pay, exceeds `limit`: at least
 // rest_a[i + 1] (the query's frames after i, each matched at least once) and at least
-// rest_b[j + 1] (the candidate's frames after j); either may be null (nothing known). `cost` holds
-// q values. Returns the squared cost.
-template <class Fill>
+// rest_b[j + 1] (the candidate's frames after j); with Rest false both are null (nothing known),
+// with Rest true neither is. `rows` holds 2 * (q + 1) values (any: only what a row writes is
+// read). Returns the squared cost.
+template <bool Rest, class Fill>
 [[gnu::always_inline]] inline double dtw_rows(int q, int radius, double limit, const double* rest_a,
-                                              const double* rest_b, double* cost,
+                                              const double* rest_b, double* rows,
                                               const Fill& fill) {
-  // D[i][j] for |i - j| <= radius, indexed by j + 1 (index 0: the border column j = -1). Only the
-  // band is written; the cells a row reads outside its band are infinite (index lo, reset per
-  // row; beyond hi + 1, never written by the rows that use it).
-  Rows rows(q);
-  double* prev = rows.data;
-  double* cur = rows.data + q + 1;
+  // D[i][j] for |i - j| <= radius, indexed by j + 1 (index 0: the border column j = -1). A row
+  // reads the row before at lo .. hi + 1: each row writes lo (+inf: outside the band), the band
+  // lo + 1 .. hi + 1, and hi + 2 (+inf: outside the band, read by the next row) when within the
+  // row; the row before the first, D[-1][*], is 0 at -1 and +inf where the first row reads it.
+  double* prev = rows;
+  double* cur = rows + q + 1;
   prev[0] = 0.0;  // D[-1][-1]
+  for (int j = 1; j <= std::min(q, radius + 1); ++j) prev[j] = kInf;
   for (int i = 0; i < q; ++i) {
     const int lo = std::max(0, i - radius), hi = std::min(q - 1, i + radius);
-    fill(i, lo, hi, cost);
+    const double* cost = fill(i, lo, hi);
     cur[lo] = kInf;
-    const double after_a = rest_a ? rest_a[i + 1] : 0.0;
+    if (hi + 2 <= q) cur[hi + 2] = kInf;
+    const double after_a = Rest ? rest_a[i + 1] : 0.0;
     double left = kInf;  // D[i][j - 1]
     double row_min = kInf;
-    // (The band's full rows at the default radius 3, seven cells, unrolled: no loop exit to
-    // predict on the rows' changing widths; the same operations in the same order.)
-    if (hi - lo == 6) {
-#pragma GCC unroll 7
-      for (int t = 0; t < 7; ++t) {
-        const int j = lo + t;
-        const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
-        cur[j + 1] = v;
-        left = v;
-        row_min = std::min(row_min, v + (rest_b ? std::max(after_a, rest_b[j + 1]) : after_a));
-      }
-    } else {
-      for (int j = lo; j <= hi; ++j) {
-        const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
-        cur[j + 1] = v;
-        left = v;
-        row_min = std::min(row_min, v + (rest_b ? std::max(after_a, rest_b[j + 1]) : after_a));
-      }
+    for (int j = lo; j <= hi; ++j) {
+      const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
+      cur[j + 1] = v;
+      left = v;
+      row_min = std::min(row_min, v + (Rest ? std::max(after_a, rest_b[j + 1]) : after_a));
     }
     if (row_min > limit) return kInf;
     std::swap(prev, cur);
@@ -175,12 +165,21 @@ double band(const double* a, const double* b, std::size_t bstride, int dim, int 
             double limit, const double* rest_a, const double* rest_b) {
   const std::size_t astep = D > 0 ? std::size_t(D) : std::size_t(dim);
   RowCosts cost(q);
-  return dtw_rows(q, radius, limit, rest_a, rest_b, cost.data,
-                  [&](int i, int lo, int hi, double* c) {
-                    const double* ai = a + std::size_t(i) * astep;
-                    for (int j = lo; j <= hi; ++j)
-                      c[j] = frame_cost<D>(ai, b + std::size_t(j) * bstride, dim);
-                  });
+  Rows rows(q);
+  double* c = cost.data;
+  auto fill = [&](int i, int lo, int hi) {
+    const double* ai = a + std::size_t(i) * astep;
+    for (int j = lo; j <= hi; ++j) c[j] = frame_cost<D>(ai, b + std::size_t(j) * bstride, dim);
+    return static_cast<const double*>(c);
+  };
+  if (rest_a && rest_b) return dtw_rows<true>(q, radius, limit, rest_a, rest_b, rows.data, fill);
+  if (!rest_a && !rest_b)
+    return dtw_rows<false>(q, radius, limit, nullptr, nullptr, rows.data, fill);
+  // One of the two known: the other nothing (zeros).
+  RowCosts zeros(q + 1);
+  std::fill_n(zeros.data, q + 1, 0.0);
+  return dtw_rows<true>(q, radius, limit, rest_a ? rest_a : zeros.data,
+                        rest_b ? rest_b : zeros.data, rows.data, fill);
 }
 
 // The squared warped distance (see band()), any radius.
@@ -357,6 +356,31 @@ template <>
 struct Lanes<4> {
   using type = double __attribute__((vector_size(32)));
 };
+template <>
+struct Lanes<8> {
+  using type = double __attribute__((vector_size(64)));
+};
+
+// One chunk of W costs: frame i of a against b's frames j0 .. j0 + W - 1 (j0 + W <= q) into
+// cost[j0 ..], each lane the dimensions summed in order, as cost_t. The product and the sum are
+// separate statements: no compiler fuses them into one multiply-add (ISO C++ mode: GCC contracts
+// none; clang only within one expression).
+template <int D, int W>
+[[gnu::always_inline]] inline void chunk_costs(const double* a, int i, const double* b, int q,
+                                               int dim, int j0, double* cost) {
+  using V = typename Lanes<W>::type;
+  const int n = D > 0 ? D : dim;
+  const std::size_t sq = std::size_t(q);
+  V acc = {};
+  for (int d = 0; d < n; ++d) {
+    V x;
+    std::memcpy(&x, b + std::size_t(d) * sq + std::size_t(j0), sizeof x);
+    const V t = a[std::size_t(d) * sq + std::size_t(i)] - x;
+    const V t2 = t * t;
+    acc = acc + t2;
+  }
+  std::memcpy(cost + j0, &acc, sizeof acc);
+}
 
 // The cost of frame i of dim-major a against frame j of dim-major b (q frames each).
 template <int D>
@@ -395,6 +419,11 @@ template <int D, int W>
   using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
+  if (hi - lo + 1 <= W && q >= W) {
+    // One chunk (the frames of it outside lo..hi computed in vain, cost[] has room for them).
+    chunk_costs<D, W>(a, i, b, q, dim, std::min(lo, q - W), cost);
+    return;
+  }
   if (hi - lo + 1 < W) {
     for (int j = lo; j <= hi; ++j) cost[j] = cost_t<D>(a, i, b, j, q, dim);
     return;
@@ -416,6 +445,18 @@ template <int D, int W>
   });
 }
 
+// The part of a value outside an envelope, per lane, from above = v - up and below = lo - v:
+// max(above, 0) + max(below, 0), the same value computed with one clamp: the envelope's upper
+// value is never below its lower one, so at most one of the two is positive, and the sum is that
+// one (x + 0 is x exactly) or 0.
+// (Into `o`: a vector returned by value would change the calling convention of the baseline's
+// copies.)
+template <class V>
+[[gnu::always_inline]] inline void outside_of(const V& above, const V& below, const V& zero, V& o) {
+  const V m = above > below ? above : below;
+  o = m > zero ? m : zero;
+}
+
 // The LB_Keogh terms of x's frames 1 .. q-2 against an envelope (all dim-major) into t[1 .. q-2].
 // With the usual lengths the terms are summed four dimensions at a time, and given up (returns
 // false, t unspecified) as soon as `ends` (the exact end cells) plus the terms so far reach
@@ -428,6 +469,42 @@ template <int D, int W>
   using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
+  if constexpr (W >= 8) {
+    if (q - 2 >= W && q - 2 <= 2 * W) {
+      // Two chunks (the usual q = 16: frames 1 and 7 on, overlapping by two frames), the
+      // partial sums over the first and the second's frames after it.
+      const int j0 = 1, j1 = q - 2 - W + 1, skip = j0 + W - j1;
+      V s0 = {}, s1 = {};
+      const V zero = {};
+      for (int k = 0; k < n; ++k) {
+        const int d = n % 2 ? k : (k % 2 ? n / 2 + k / 2 : k / 2);
+        const std::size_t at = std::size_t(d) * sq;
+        V v0, u0, l0, v1, u1, l1;
+        std::memcpy(&v0, x + at + j0, sizeof v0);
+        std::memcpy(&u0, up + at + j0, sizeof u0);
+        std::memcpy(&l0, lo + at + j0, sizeof l0);
+        std::memcpy(&v1, x + at + j1, sizeof v1);
+        std::memcpy(&u1, up + at + j1, sizeof u1);
+        std::memcpy(&l1, lo + at + j1, sizeof l1);
+        const V above0 = v0 - u0, below0 = l0 - v0, above1 = v1 - u1, below1 = l1 - v1;
+        V o0, o1;
+        outside_of(above0, below0, zero, o0);
+        outside_of(above1, below1, zero, o1);
+        const V p0 = o0 * o0, p1 = o1 * o1;
+        s0 = s0 + p0;
+        s1 = s1 + p1;
+        if (k % 4 == 3 && k + 1 < n) {
+          double partial = ends;
+          for (int l = 0; l < W; ++l) partial += s0[l];
+          for (int l = skip; l < W; ++l) partial += s1[l];
+          if (partial >= limit) return false;
+        }
+      }
+      std::memcpy(t + j0, &s0, sizeof s0);
+      std::memcpy(t + j1, &s1, sizeof s1);
+      return true;
+    }
+  }
   if (q - 2 >= W && q - 2 <= 4 * W) {
     // Up to four chunks (the usual q = 16: frames 1, 5, 9 and 11 on), four sums in flight.
     const int last = q - 2 - W + 1;
@@ -440,7 +517,8 @@ template <int D, int W>
       std::memcpy(&u, up + at, sizeof u);
       std::memcpy(&l, lo + at, sizeof l);
       const V above = v - u, below = l - v;
-      const V o = (above > zero ? above : zero) + (below > zero ? below : zero);
+      V o;
+      outside_of(above, below, zero, o);
       acc = acc + o * o;
     };
     // The chunks that do not overlap the one before (the last one usually does): their lanes are
@@ -483,8 +561,9 @@ template <int D, int W>
         std::memcpy(&u1, up + at + j1, sizeof u1);
         std::memcpy(&l1, lo + at + j1, sizeof l1);
         const V above0 = v0 - u0, below0 = l0 - v0, above1 = v1 - u1, below1 = l1 - v1;
-        const V o0 = (above0 > zero ? above0 : zero) + (below0 > zero ? below0 : zero);
-        const V o1 = (above1 > zero ? above1 : zero) + (below1 > zero ? below1 : zero);
+        V o0, o1;
+        outside_of(above0, below0, zero, o0);
+        outside_of(above1, below1, zero, o1);
         acc0 = acc0 + o0 * o0;
         acc1 = acc1 + o1 * o1;
       }
@@ -521,9 +600,28 @@ template <int D, int W>
                                                  double* c0, double* c1) {
   using V = typename Lanes<W>::type;
   const int w0 = hi0 - lo0 + 1, w1 = hi1 - lo1 + 1;
-  if (w0 < W || w1 < W || w0 > 2 * W || w1 > 2 * W) return false;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
+  if (w0 <= W && w1 <= W && q >= W) {
+    // One chunk per row (eight lanes and the default band's rows of at most seven cells).
+    const int j0 = std::min(lo0, q - W), j1 = std::min(lo1, q - W);
+    V s0 = {}, s1 = {};
+    for (int d = 0; d < n; ++d) {
+      const double* bd = b + std::size_t(d) * sq;
+      const double* ad = a + std::size_t(d) * sq + std::size_t(i);
+      V x0, x1;
+      std::memcpy(&x0, bd + j0, sizeof x0);
+      std::memcpy(&x1, bd + j1, sizeof x1);
+      const V t0 = ad[0] - x0, t1 = ad[1] - x1;
+      const V u0 = t0 * t0, u1 = t1 * t1;
+      s0 = s0 + u0;
+      s1 = s1 + u1;
+    }
+    std::memcpy(c0 + j0, &s0, sizeof s0);
+    std::memcpy(c1 + j1, &s1, sizeof s1);
+    return true;
+  }
+  if (w0 < W || w1 < W || w0 > 2 * W || w1 > 2 * W) return false;
   const int j00 = lo0, j01 = hi0 - W + 1, j10 = lo1, j11 = hi1 - W + 1;
   V s00 = {}, s01 = {}, s10 = {}, s11 = {};
   for (int d = 0; d < n; ++d) {
@@ -549,26 +647,25 @@ template <int D, int W>
 }
 
 // One row's costs for dtw_rows: dim-major a against dim-major b. Rows are computed two at a time
-// where two_row_costs can (the second kept in `next` for the following call: at most one row
-// is computed in vain, when the warping is abandoned after the first).
+// where two_row_costs can (the second into `next`, returned by the following call: at most one
+// row is computed in vain, when the warping is abandoned after the first).
 template <int D, int W>
 struct DimMajorRow {
   const double* a;
   const double* b;
   int q, dim, radius;
+  double* cost;  // q values
   double* next;  // q values
   mutable int ready = -1;
-  [[gnu::always_inline]] void operator()(int i, int lo, int hi, double* c) const {
-    if (ready == i) {
-      std::copy(next + lo, next + hi + 1, c + lo);
-      return;
-    }
+  [[gnu::always_inline]] const double* operator()(int i, int lo, int hi) const {
+    if (ready == i) return next;
     if (i + 1 < q && two_row_costs<D, W>(a, i, b, q, dim, lo, hi, std::max(0, i + 1 - radius),
-                                         std::min(q - 1, i + 1 + radius), c, next)) {
+                                         std::min(q - 1, i + 1 + radius), cost, next)) {
       ready = i + 1;
-      return;
+      return cost;
     }
-    row_costs<D, W>(a, i, b, q, dim, lo, hi, c);
+    row_costs<D, W>(a, i, b, q, dim, lo, hi, cost);
+    return cost;
   }
 };
 
@@ -650,7 +747,8 @@ struct SearchState {
   std::vector<std::size_t>* nearest = nullptr;  // per class: the exemplar of dist2[c]
   double* rest_a = nullptr;
   double* rest_b = nullptr;
-  double* cost = nullptr;
+  double* cost = nullptr;             // two rows' costs (2 * (q + 1))
+  double* rows = nullptr;             // dtw_rows' two rows of the cost matrix (2 * (q + 1))
   const double* zeros = nullptr;      // q + 1 zeros: rest_a while the second bound is off
   const double* end_cells = nullptr;  // per exemplar its two end cells (the first pass's sums)
   std::array<double, kMaxShortlistClasses> top_d{};
@@ -744,10 +842,11 @@ template <int D, int W>
     rest_b[0] = rest_b[1] = 0.0;
   }
   out.compared += 1;
-  const double d = in.radius > 0
-                       ? dtw_rows(q, in.radius, limit, rest_a, rest_b, st.cost,
-                                  DimMajorRow<D, W>{in.Q, b, q, dim, in.radius, st.cost + q + 1})
-                       : diagonal_t<D>(in.Q, b, dim, q, limit, rest_a, rest_b);
+  const double d =
+      in.radius > 0
+          ? dtw_rows<true>(q, in.radius, limit, rest_a, rest_b, st.rows,
+                           DimMajorRow<D, W>{in.Q, b, q, dim, in.radius, st.cost, st.cost + q + 1})
+          : diagonal_t<D>(in.Q, b, dim, q, limit, rest_a, rest_b);
   if (!(d < limit)) return;
   dist2[std::size_t(c)] = d;
   (*st.nearest)[std::size_t(c)] = e;
@@ -774,8 +873,8 @@ template <int D, int W>
   thread_local std::vector<std::size_t> nearest;
   ends.resize(n);
   end_cells.resize(2 * n);
-  // rest_a, rest_b, two rows of costs, then q + 1 zeros (never written).
-  scratch.assign(5 * (std::size_t(q) + 1), 0.0);
+  // rest_a, rest_b, two rows of costs, q + 1 zeros (never written), two rows of the matrix.
+  scratch.assign(7 * (std::size_t(q) + 1), 0.0);
   dist2.assign(out.distance.size(), kInf);
   nearest.assign(out.distance.size(), SIZE_MAX);
   SearchState st;
@@ -785,6 +884,7 @@ template <int D, int W>
   st.rest_b = scratch.data() + q + 1;
   st.cost = scratch.data() + 2 * (q + 1);
   st.zeros = scratch.data() + 4 * (q + 1);
+  st.rows = scratch.data() + 5 * (q + 1);
   st.end_cells = end_cells.data();
   st.keep = in.keep;
   const bool all = in.searched.empty();
@@ -845,6 +945,23 @@ __attribute__((target("avx2"))) void search_avx2(const SearchInput& in, NearestC
 }
 #endif
 
+#if defined(MIMIC_WARP_AVX2)
+#define MIMIC_WARP_AVX512 1
+template <int D>
+__attribute__((target("avx512f"))) void search_avx512(const SearchInput& in, NearestClasses& out) {
+  search<D, 8>(in, out);
+}
+#endif
+
+bool have_avx512() {
+#ifdef MIMIC_WARP_AVX512
+  static const bool yes = __builtin_cpu_supports("avx512f");
+  return yes;
+#else
+  return false;
+#endif
+}
+
 bool have_avx2() {
 #ifdef MIMIC_WARP_AVX2
   static const bool yes = __builtin_cpu_supports("avx2");
@@ -857,6 +974,8 @@ bool have_avx2() {
 }  // namespace
 
 bool warp_kernels_wide() { return have_avx2(); }
+
+int warp_kernel_lanes() { return have_avx512() ? 8 : have_avx2() ? 4 : 2; }
 
 NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& packed,
                                       std::span<const int> cls, int classes, int radius,
@@ -919,11 +1038,17 @@ NearestClasses nearest_classes_packed(const MatrixXd& query, const MatrixXd& pac
   in.keep = options.keep;
   in.searched = options.classes_searched;
   in.first = options.first;
-  const bool wide = kernels == WarpKernels::best && have_avx2();
+  const bool widest = kernels == WarpKernels::best && have_avx512();
+  const bool wide =
+      (kernels == WarpKernels::best || kernels == WarpKernels::four_lanes) && have_avx2();
   by_dim(dim, [&]<int D>() {
+#ifdef MIMIC_WARP_AVX512
+    if (widest) return search_avx512<D>(in, out);
+#endif
 #ifdef MIMIC_WARP_AVX2
     if (wide) return search_avx2<D>(in, out);
 #endif
+    (void)widest;
     (void)wide;
     search_baseline<D>(in, out);
   });

@@ -39,10 +39,11 @@ void pack_exemplars(const Eigen::MatrixXd& exemplars, int q, int radius, Eigen::
 // nearest_classes() (core/classifier.hpp) over packed exemplars; `radius` must be the one they
 // were packed with. The same result: best, second and their distances exact, the other classes
 // at least distance[second] (or +inf), and with a finite `ceiling` only distances below it.
-// The vector kernels it uses: `best` the widest the processor offers (AVX2's four lanes when
-// present, chosen at run time; the build targets baseline x86-64), `baseline` SSE2's two lanes
-// (for the tests of both). Either gives the same result, bit for bit.
-enum class WarpKernels { best, baseline };
+// The vector kernels it uses: `best` the widest the processor offers (AVX-512's eight lanes when
+// present, else AVX2's four, chosen at run time; the build targets baseline x86-64),
+// `four_lanes` AVX2's four when present (else the baseline), `baseline` SSE2's two lanes (for the
+// tests of each). Any gives the same result, bit for bit.
+enum class WarpKernels { best, baseline, four_lanes };
 NearestClasses nearest_classes_packed(const Eigen::MatrixXd& query_features,
                                       const Eigen::MatrixXd& packed, std::span<const int> cls,
                                       int classes, int radius,
@@ -91,8 +92,10 @@ NearestClasses nearest_classes_shortlist(const Eigen::MatrixXd& query_features,
                                          double ceiling = std::numeric_limits<double>::infinity(),
                                          WarpKernels kernels = WarpKernels::best);
 
-// Whether WarpKernels::best is wider than the baseline on this processor.
+// Whether WarpKernels::best is wider than the baseline on this processor, and its lanes (8, 4
+// or 2).
 bool warp_kernels_wide();
+int warp_kernel_lanes();
 
 // The brute force: the full warping of every exemplar, no bound, no abandoning. distance[c] is
 // exact for every class (+inf without exemplars, or at or above a finite `ceiling`); best and

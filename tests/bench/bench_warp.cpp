@@ -293,8 +293,11 @@ int check(const Setup& s) {
     const auto b = mimic::nearest_classes_packed(f, s.packed, s.cls, s.classes, s.radius,
                                                  std::numeric_limits<double>::infinity(),
                                                  mimic::WarpKernels::baseline);
+    const auto w = mimic::nearest_classes_packed(f, s.packed, s.cls, s.classes, s.radius,
+                                                 std::numeric_limits<double>::infinity(),
+                                                 mimic::WarpKernels::four_lanes);
     const auto x = mimic::nearest_classes_exhaustive(f, s.exemplars, s.cls, s.classes, s.radius);
-    bad += !same(p, x) || !same(b, x);
+    bad += !same(p, x) || !same(b, x) || !same(w, x);
   }
   return bad;
 }
@@ -375,6 +378,11 @@ void register_setup(const Setup* s) {
                                          std::numeric_limits<double>::infinity(),
                                          mimic::WarpKernels::baseline);
   });
+  search("pruned-four-lanes", false, [s](const MatrixXd& q) {
+    return mimic::nearest_classes_packed(q, s->packed, s->cls, s->classes, s->radius,
+                                         std::numeric_limits<double>::infinity(),
+                                         mimic::WarpKernels::four_lanes);
+  });
   // The exhaustive search warps every exemplar: warped_per_query is the store's size.
   search("exhaustive", true, [s](const MatrixXd& q) {
     return mimic::nearest_classes_exhaustive(q, s->exemplars, s->cls, s->classes, s->radius);
@@ -438,7 +446,9 @@ int main(int argc, char** argv) {
   int n = int(rest.size());
   benchmark::Initialize(&n, rest.data());
   std::printf("bench_warp: load average %s; pruned search kernels: %s\n", loadavg().c_str(),
-              mimic::warp_kernels_wide() ? "AVX2 (4 lanes)" : "baseline SSE2 (2 lanes)");
+              mimic::warp_kernel_lanes() == 8   ? "AVX-512 (8 lanes)"
+              : mimic::warp_kernel_lanes() == 4 ? "AVX2 (4 lanes)"
+                                                : "baseline SSE2 (2 lanes)");
   std::vector<std::unique_ptr<Setup>> setups;
   setups.push_back(std::make_unique<Setup>(synthetic(classes)));
   if (auto m = msr(data))

@@ -561,10 +561,14 @@ TEST(WarpSearch, PrunedEqualsBruteForceOnRandomStores) {
     const NearestClasses pruned = nearest_classes_packed(query, packed, s.cls, classes, radius);
     expect_same(pruned, brute, what);
     EXPECT_EQ(pruned.compared + pruned.bounded, s.cls.size()) << what;
-    // The baseline's two lanes give the same as the widest kernels (AVX2 where present).
+    // The baseline's two lanes and AVX2's four give the same as the widest kernels (AVX-512's
+    // eight where present).
     expect_same(
         nearest_classes_packed(query, packed, s.cls, classes, radius, kInf, WarpKernels::baseline),
         brute, what + " baseline kernels");
+    expect_same(nearest_classes_packed(query, packed, s.cls, classes, radius, kInf,
+                                       WarpKernels::four_lanes),
+                brute, what + " four-lane kernels");
     compared += pruned.compared;
     total += s.cls.size();
     // The old entry point (packs on the fly) is the same search.
@@ -753,6 +757,9 @@ TEST(WarpSearch, ClassifyIsTheBruteForceOnMsrAction3D) {
       expect_same(nearest_classes_packed(direct, packed, cls, int(classes.size()), radius, kInf,
                                          WarpKernels::baseline),
                   brute, what + " baseline kernels");
+      expect_same(nearest_classes_packed(direct, packed, cls, int(classes.size()), radius, kInf,
+                                         WarpKernels::four_lanes),
+                  brute, what + " four-lane kernels");
       expect_same(nearest_classes_packed(flipped, packed, cls, int(classes.size()), radius),
                   brute_mirror, what + " mirrored");
       // classify(): its decision, distance and margin are the brute force's, on the direct
