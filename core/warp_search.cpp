@@ -131,11 +131,25 @@ template <bool Rest, class Fill>
     const double after_a = Rest ? rest_a[i + 1] : 0.0;
     double left = kInf;  // D[i][j - 1]
     double row_min = kInf;
-    for (int j = lo; j <= hi; ++j) {
-      const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
-      cur[j + 1] = v;
-      left = v;
-      row_min = std::min(row_min, v + (Rest ? std::max(after_a, rest_b[j + 1]) : after_a));
+    // (The band's full rows at the default radius 3, seven cells, unrolled: no loop exit to
+    // predict on the rows' changing widths; the same operations in the same order. Session 13:
+    // 3.9% fewer instructions per search, 1-5% less time.)
+    if (hi - lo == 6) {
+#pragma GCC unroll 7
+      for (int t = 0; t < 7; ++t) {
+        const int j = lo + t;
+        const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
+        cur[j + 1] = v;
+        left = v;
+        row_min = std::min(row_min, v + (Rest ? std::max(after_a, rest_b[j + 1]) : after_a));
+      }
+    } else {
+      for (int j = lo; j <= hi; ++j) {
+        const double v = cost[j] + std::min(std::min(prev[j], prev[j + 1]), left);
+        cur[j + 1] = v;
+        left = v;
+        row_min = std::min(row_min, v + (Rest ? std::max(after_a, rest_b[j + 1]) : after_a));
+      }
     }
     if (row_min > limit) return kInf;
     std::swap(prev, cur);
