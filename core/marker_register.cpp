@@ -67,6 +67,7 @@ struct Blob {
   double hue = 0, sat = 0, val = 0;
   double h_lo = 0, h_hi = 0;  // hue spread of its pixels around `hue` (5th, 95th percentile)
   double sat_hi = 0;          // 90th percentile of its pixels' saturation
+  int far = 0;                // its pixels more than kHueSpread from `hue`
   bool pale = false;
 };
 
@@ -76,8 +77,9 @@ struct Blob {
 // marker), then, when there is none, it is split once by its hue modes (two markers touching).
 // A blob's median saturation this far below its most saturated tenth's is two things.
 constexpr double kCoreGap = 0.2;
-// A round blob whose pixels' hues spread wider than this (5th to 95th percentile, degrees) is
-// split by its hue modes when it has two or more (a marker's own spread is a few degrees).
+// A round blob whose pixels' hues spread wider than this (5th to 95th percentile, degrees), or
+// with at least min_area of its pixels farther than this from its hue, is split by its hue modes
+// when it has two or more (a marker's own spread is a few degrees).
 // Its modes are looked for in finer bins than a non-round blob's (a marker beside another of a
 // hue 13 degrees away, DEV 1091's head and neck, makes one 10-degree mode).
 constexpr double kHueSpread = 15;
@@ -110,7 +112,7 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
     b.x = sx / sw, b.y = sy / sw;
     b.r = std::sqrt(area / std::numbers::pi);
     b.hue = wrap360(hue.degrees());
-    for (double& h : hs) h = hue_diff(h, b.hue);
+    for (double& h : hs) h = hue_diff(h, b.hue), b.far += std::abs(h) > kHueSpread;
     b.h_lo = quantile(hs, 0.05), b.h_hi = quantile(hs, 0.95);
     b.sat = median(ss), b.val = median(vs);
     b.sat_hi = quantile(ss, 0.9);
@@ -185,8 +187,13 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
       // component with a large patch of clutter of another hue (DEV s09 seed 1091 in clutter: the
       // head and neck on a tilted ochre rectangle, taken whole as one round blob, so the head was
       // never followed). Its hue modes, when the largest is kPatch times the next one's radius
-      // (not a marker and the skin beside it, whose parts are of a size).
-      if (!pale && whole->h_hi - whole->h_lo > kHueSpread) {
+      // (not a marker and the skin beside it, whose parts are of a size). A marker on a far larger
+      // patch is too few of its pixels to widen the spread (DEV s03 seed 1032 in clutter: its
+      // left wrist, 63 px, one component with a green rectangle of 8,900 px, 0.7 % of it, so the
+      // wrist was never followed and the left arm was named shifted along the chain, 8 of 13):
+      // so also when a marker's worth of pixels (min_area) lie far from the blob's hue.
+      const bool far_part = whole->far >= o.min_area;
+      if (!pale && (whole->h_hi - whole->h_lo > kHueSpread || far_part)) {
         std::vector<Blob> parts = hue_parts(kSpreadBin, kSpreadReach);
         std::sort(parts.begin(), parts.end(),
                   [](const Blob& a, const Blob& b) { return a.r > b.r; });

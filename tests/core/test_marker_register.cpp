@@ -471,6 +471,23 @@ TEST(TrackRegister, AMarkerOnClutterOfAnotherHueIsSplitFromIt) {
   expect_named_right_with_true_hues(r);
 }
 
+// A marker on a patch of clutter far larger than itself: DEV s03 seed 1032 (`--per-subject 6`)
+// stands in clutter in front of a green rectangle, and its left wrist (63 px) is one component
+// with it (8,900 px): 0.7 % of the blob's pixels, too few to widen its hue spread, so the blob was
+// taken whole, the wrist never followed, and the left arm named shifted along the chain (8 of 13
+// named right, in clutter and with every condition). A blob with a marker's worth of pixels far
+// from its hue is split by its hue modes too.
+TEST(TrackRegister, AMarkerOnAFarLargerPatchIsSplitFromIt) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  for (const char* conditions : {"clutter", "all"}) {
+    const Registered r = register_dev_take(dir, 8, conditions, 6);
+    ASSERT_EQ(r.take, "s03-a10-a06-a14-seed1032");
+    EXPECT_EQ(named_right(r.reg, capture::layout(), r.truth), int(capture::kMarkerCount))
+        << conditions;
+  }
+}
+
 // The room is what does not move. Under shake, noise and blur the camera's shift found from like
 // blobs was a pixel or a few off (DEV s01 seed 1012 with every condition: 2 px on average, 6 px at
 // worst), so every still thing seemed to move by 2-5 px, as much as the figure's slowest
