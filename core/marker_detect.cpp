@@ -325,9 +325,6 @@ struct Want {
   // not move the others' places), bounded below a miss, so that of two markers of one colour the
   // one whose bones put it there takes the blob, and the other does not.
   bool geo_each = false;
-  // A marker being reacquired where its found bone neighbours say where it is: a blob farther
-  // than this (in units of the bone's gate, from the nearest neighbour's place) is not it.
-  double geo_max = std::numeric_limits<double>::infinity();
 };
 
 }  // namespace
@@ -455,6 +452,8 @@ struct MarkerDetector::Impl {
   // it tells nothing of where the others are.
   std::vector<char> held;
   std::vector<char> scanned_full;
+  // Per marker: not taken near its prediction (step 2) but found again in the search of step 3.
+  std::vector<char> reacquired;
   std::uint64_t frame_no = 0;
   double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
   // Frame intervals since the previous frame (1, or n + 1 after n dropped frames): the markers
@@ -1068,9 +1067,6 @@ struct MarkerDetector::Impl {
   // A marker lost fewer frames ago than this refuses blobs that continue a stray older than its
   // loss (Want::refuse_old_strays).
   static constexpr int kJustLost = 8;
-  // A marker reacquired where its found bone neighbours place it takes no blob farther than this
-  // from the nearest neighbour's place, in units of that bone's gate (Want::geo_max).
-  static constexpr double kGeoMax = 2.0;
   // Frames between whole-frame stray scans.
   static constexpr std::uint64_t kStrayScan = 16;
   static int step_for(double r) { return std::clamp(int(std::floor(0.85 * r)), 2, 16); }
@@ -1090,9 +1086,6 @@ struct MarkerDetector::Impl {
         if (cf < opt.min_confidence && !wants[i].holds(b, cf, d)) continue;
         if (d > wants[i].gate) continue;
         if (!geometry_ok(wants[i].marker, b)) continue;
-        if (wants[i].geo_max < std::numeric_limits<double>::infinity() &&
-            geometric_distance(wants[i].marker, b.cx, b.cy) > wants[i].geo_max)
-          continue;
         if (wants[i].avoid_strays && b.stray >= 0 &&
             classes[cls].strays[std::size_t(b.stray)].hits >= kStrayHits)
           continue;
@@ -1209,8 +1202,8 @@ struct MarkerDetector::Impl {
   // One blob, one marker: two markers of different colours found on one blob (a codec shifts the
   // hue of one marker's pixels into the window of another of a near colour, so the blob is a
   // candidate of both classes) are not both there. One gives it up and is missing this frame: the
-  // one found again this frame against one tracked from the previous frame; else the one its own
-  // bones put farther from it (in units of their gates); else the one of the lower confidence.
+  // one found again this frame (step 3) against one tracked near its prediction; else the one its
+  // own bones put farther from it (in units of their gates); else the one of the lower confidence.
   void one_blob_one_marker() {
     const std::size_t nm = profile.markers.size();
     for (std::size_t k = 0; k < nm; ++k)
@@ -1220,7 +1213,7 @@ struct MarkerDetector::Impl {
         const Blob& bk = cands[class_of[k]][std::size_t(assigned[k])];
         const Blob& bj = cands[class_of[j]][std::size_t(assigned[j])];
         if (dist(bk.cx - bj.cx, bk.cy - bj.cy) > std::max(radius_of(k), radius_of(j))) continue;
-        const bool tk = tracks[k].lost == 0, tj = tracks[j].lost == 0;
+        const bool tk = !reacquired[k], tj = !reacquired[j];
         const double gk = geometric_distance(k, bk.cx, bk.cy);
         const double gj = geometric_distance(j, bj.cx, bj.cy);
         bool drop_k;
@@ -1243,23 +1236,30 @@ struct MarkerDetector::Impl {
     return hue_dist(a.h_centre(), b.h_centre()) <= a.h_width() + b.h_width() + 10;
   }
 
-  // A marker found again a moment ago (fewer than 3 frames in a row) on a blob where the bones of
-  // a missing marker of a colour it can be confused with put that one clearly better than its
-  // own bones put it: of one colour, the blob is the other's (relabelled); of two colours, it is
-  // not this marker's (dropped; the other one's colour did not find it).
+  // A marker found again this frame or a moment ago (fewer than 3 frames in a row) on a blob where
+  // the bones of a missing marker of a colour it can be confused with put that one clearly better
+  // than its own bones put it: of one colour, the blob is the other's (relabelled); of two colours,
+  // it is not this marker's (dropped; the other one's colour did not find it).
   void fresh_identity() {
     const std::size_t nm = profile.markers.size();
     for (std::size_t k = 0; k < nm; ++k) {
-      if (assigned[k] < 0 || held[k] || tracks[k].streak >= 3) continue;
+      if (assigned[k] < 0 || held[k] || (!reacquired[k] && tracks[k].streak >= 3)) continue;
       const Blob& b = cands[class_of[k]][std::size_t(assigned[k])];
       const double gk = geometric_distance(k, b.cx, b.cy);
       if (!std::isfinite(gk)) continue;
+      // Only a blob away from where its own bones put it (farther than its size): two markers on
+      // one place (one covering the other) are not told apart this way.
+      double away = std::numeric_limits<double>::infinity();
+      for_each_bone_place(k, [&](double px, double py, double) {
+        away = std::min(away, dist(b.cx - px, b.cy - py));
+      });
+      if (away <= 3 * radius_of(k)) continue;
       for (std::size_t j = 0; j < nm; ++j) {
         if (j == k || assigned[j] >= 0 || !confusable(k, j)) continue;
         const double gj = geometric_distance(j, b.cx, b.cy);
         if (!std::isfinite(gj)) continue;
         const bool same = class_of[k] == class_of[j];
-        if (same ? gj + 0.15 < gk : (gj < 0.5 * gk && gk > 0.5)) {
+        if (same ? gj + 0.15 < gk : gj < 0.25 * gk) {
           if (same) {
             assigned[j] = assigned[k];
             held[j] = conf(b, j) < opt.min_confidence;
@@ -1592,7 +1592,6 @@ struct MarkerDetector::Impl {
               // (the distance term above is too weak at this gate to keep a knee off the other
               // knee's blob 30 px away).
               w.geo_each = classes[c].members.size() > 1;
-              w.geo_max = kGeoMax;
             } else if (t.ever && t.lost < 8) {
               w.avoid_strays = true;
               // Coast on the last velocity; the gate grows with the time missing.
@@ -1659,6 +1658,8 @@ struct MarkerDetector::Impl {
 
     // 3b. Identity by the figure's geometry: one blob is one marker's, and a marker just found
     // again where a missing one of its colour belongs gives it up.
+    reacquired.assign(nm, 0);
+    for (std::size_t k : missing) reacquired[k] = assigned[k] >= 0;
     one_blob_one_marker();
     fresh_identity();
 

@@ -312,3 +312,76 @@ bones: [[l_hip, l_knee], [l_knee, l_ankle], [r_hip, r_knee], [r_knee, r_ankle]]
   }
   EXPECT_EQ(wrong, 0);
 }
+
+namespace {
+
+// An RGB colour (0..255) of hue h (degrees), saturation s and value v.
+cv::Scalar hsv_colour(double h, double s, double v) {
+  const double c = v * s, hp = std::fmod(h, 360.0) / 60.0;
+  const double x = c * (1 - std::fabs(std::fmod(hp, 2.0) - 1)), m = v - c;
+  double r = 0, g = 0, b = 0;
+  if (hp < 1)
+    r = c, g = x;
+  else if (hp < 2)
+    r = x, g = c;
+  else if (hp < 3)
+    g = c, b = x;
+  else if (hp < 4)
+    g = x, b = c;
+  else if (hp < 5)
+    r = x, b = c;
+  else
+    r = c, b = x;
+  return cv::Scalar(255 * (r + m), 255 * (g + m), 255 * (b + m));
+}
+
+}  // namespace
+
+// Two arms whose elbows have colours 14 degrees apart (shoulders and wrists of colours of their
+// own, the profile's bones). The right elbow is covered for 8 frames; meanwhile a codec shifts the
+// left elbow's hue into the right elbow's window. The lost right elbow may not be found on the
+// left elbow's blob: its own bones put it where it was, 60 px (or, the arms closer, 30 px) away,
+// and the left elbow's bones put the left elbow there.
+TEST(TrackDetect, ALostElbowIsNotFoundOnTheOtherElbowOfANearColour) {
+  const auto profile = MarkerProfile::parse(R"(
+markers:
+  - {name: l_shoulder, color: "#E02020", size: 6}
+  - {name: r_shoulder, color: "#2040E0", size: 6}
+  - {name: l_elbow, hsv: {h: [109, 122], s: [0.5, 1], v: [0.4, 1]}, size: 6}
+  - {name: r_elbow, hsv: {h: [124, 137], s: [0.5, 1], v: [0.4, 1]}, size: 6}
+  - {name: l_wrist, color: "#E0D020", size: 6}
+  - {name: r_wrist, color: "#C020C0", size: 6}
+bones: [[l_shoulder, l_elbow], [l_elbow, l_wrist], [r_shoulder, r_elbow], [r_elbow, r_wrist]]
+)");
+  const cv::Mat bg = track_test::background(640, 480);
+  const cv::Scalar kMagenta(192, 32, 192);
+  const cv::Scalar kLeft = hsv_colour(116, 0.8, 0.8), kRight = hsv_colour(130, 0.8, 0.8);
+  for (const double apart : {60.0, 30.0}) {
+    MarkerDetector det(profile);
+    int wrong = 0;
+    for (int f = 0; f < 40; ++f) {
+      const double sway = 3 * std::sin(0.2 * f);
+      const double rx = 300.4 + sway, lx = rx + apart;
+      const bool covered = f >= 20 && f < 28;
+      Scene s;
+      s.discs = {{lx, 150.2, 6, kRed}, {rx, 150.7, 6, kBlue}};
+      s.discs.push_back({lx + 1, 200.5, 6, covered ? kRight : kLeft});
+      if (!covered) s.discs.push_back({rx - 1, 200.8, 6, kRight});
+      s.discs.push_back({lx, 250.1, 6, kYellow});
+      s.discs.push_back({rx, 250.9, 6, kMagenta});
+      auto conv = track_test::convert(render(bg, s, 3, unsigned(f + 500)), PixelFormat::BGR);
+      const auto& res = det.detect(conv.view);
+      if (f < 5) continue;
+      if (res[3].visible && std::hypot(res[3].x - (lx + 1), res[3].y - 200.5) < 10) {
+        ++wrong;
+        ADD_FAILURE() << apart << " px apart, frame " << f << ": r_elbow on the left elbow";
+      }
+      // Each elbow is found whenever its colour is its own.
+      if (!covered) {
+        EXPECT_TRUE(res[2].visible) << apart << " px apart, frame " << f;
+        EXPECT_TRUE(res[3].visible) << apart << " px apart, frame " << f;
+      }
+    }
+    EXPECT_EQ(wrong, 0) << apart << " px apart";
+  }
+}
