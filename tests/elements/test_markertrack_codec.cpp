@@ -120,3 +120,24 @@ TEST(TrackCaptureCodec, KneesOfOneColourKeepTheirIdentityThroughCodecs) {
     }
   }
 }
+
+// DEV s01 (a13 a09 a02, seed 1010), every condition, H.264 (the benchmark's one-thread encoder):
+// at frame 59 the figure changes action, shrinks and moves ~45 px, and every marker is lost. A
+// knee was found again first, alone, with no bone neighbour found (the colour's other blob is not
+// there through the codec): the right knee, nearer where it was, took the left knee's blob; in the
+// next frame the hip was found, the knee was kept as tracked, and from then on the bones (learned
+// from that frame) carried the swap (75 and 88 frames on main 54e4027). Now a marker found fewer
+// than 3 frames in a row gives its blob to a missing marker of its colour whose bones put that
+// one clearly nearer (here the hip's bone to the left knee): the swap lasts the one frame before
+// the hip is found.
+TEST(TrackCaptureCodec, AKneeFoundAgainAloneKeepsItsIdentityByTheBones) {
+  NEED_CAPTURE_DATA();
+  (void)kInit;
+  const Counts c = through_codec("s01-a13-a09-a02-seed1010", "h264", 150, Conditions::all());
+  for (const char* name : {"l_knee", "r_knee"}) {
+    const std::size_t k = *capture::layout().index_of(name);
+    EXPECT_GE(c.visible[k], 140) << name;
+    // At most the one frame in which the knee is found again before any bone neighbour is.
+    EXPECT_LE(c.swapped[k], 1) << name << " at the other knee's place through H.264";
+  }
+}
