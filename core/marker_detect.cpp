@@ -1201,7 +1201,8 @@ struct MarkerDetector::Impl {
 
   // One blob, one marker: two markers of different colours found on one blob (a codec shifts the
   // hue of one marker's pixels into the window of another of a near colour, so the blob is a
-  // candidate of both classes) are not both there. One gives it up and is missing this frame: the
+  // candidate of both classes; their centroids within 0.8 of the smaller radius) are not both
+  // there. One gives it up and is missing this frame: the
   // one found again this frame (step 3) against one tracked near its prediction; else the one its
   // own bones put farther from it (in units of their gates); else the one of the lower confidence.
   void one_blob_one_marker() {
@@ -1212,7 +1213,8 @@ struct MarkerDetector::Impl {
         if (class_of[k] == class_of[j]) continue;
         const Blob& bk = cands[class_of[k]][std::size_t(assigned[k])];
         const Blob& bj = cands[class_of[j]][std::size_t(assigned[j])];
-        if (dist(bk.cx - bj.cx, bk.cy - bj.cy) > std::max(radius_of(k), radius_of(j))) continue;
+        if (dist(bk.cx - bj.cx, bk.cy - bj.cy) > 0.8 * std::min(radius_of(k), radius_of(j)))
+          continue;
         const bool tk = !reacquired[k], tj = !reacquired[j];
         const double gk = geometric_distance(k, bk.cx, bk.cy);
         const double gj = geometric_distance(j, bj.cx, bj.cy);
@@ -1227,13 +1229,13 @@ struct MarkerDetector::Impl {
       }
   }
 
-  // Markers whose colours a codec can confuse: one colour, or hue windows within 10 degrees of
-  // each other.
+  // Markers whose colours a codec can confuse: one colour, or hue windows within 4 degrees of each
+  // other.
   bool confusable(std::size_t k, std::size_t j) const {
     if (class_of[k] == class_of[j]) return true;
     const HsvRange& a = profile.markers[k].hsv;
     const HsvRange& b = profile.markers[j].hsv;
-    return hue_dist(a.h_centre(), b.h_centre()) <= a.h_width() + b.h_width() + 10;
+    return hue_dist(a.h_centre(), b.h_centre()) <= a.h_width() + b.h_width() + 4;
   }
 
   // A marker found again this frame or a moment ago (fewer than 3 frames in a row) on a blob where
