@@ -452,6 +452,8 @@ struct MarkerDetector::Impl {
   // it tells nothing of where the others are.
   std::vector<char> held;
   std::vector<char> scanned_full;
+  // Per marker: not taken near its prediction (step 2) but found again in the search of step 3.
+  std::vector<char> reacquired;
   std::uint64_t frame_no = 0;
   double jump_x = 0, jump_y = 0;  // the camera's jump found this frame (0 when none)
   // Frame intervals since the previous frame (1, or n + 1 after n dropped frames): the markers
@@ -1197,6 +1199,80 @@ struct MarkerDetector::Impl {
     return best;
   }
 
+  // One blob, one marker: two markers of different colours found on one blob (a codec shifts the
+  // hue of one marker's pixels into the window of another of a near colour, so the blob is a
+  // candidate of both classes; their centroids within 0.8 of the smaller radius) are not both
+  // there. One gives it up and is missing this frame: the
+  // one found again this frame (step 3) against one tracked near its prediction; else the one its
+  // own bones put farther from it (in units of their gates); else the one of the lower confidence.
+  void one_blob_one_marker() {
+    const std::size_t nm = profile.markers.size();
+    for (std::size_t k = 0; k < nm; ++k)
+      for (std::size_t j = k + 1; j < nm; ++j) {
+        if (assigned[k] < 0 || assigned[j] < 0 || held[k] || held[j]) continue;
+        if (class_of[k] == class_of[j]) continue;
+        const Blob& bk = cands[class_of[k]][std::size_t(assigned[k])];
+        const Blob& bj = cands[class_of[j]][std::size_t(assigned[j])];
+        if (dist(bk.cx - bj.cx, bk.cy - bj.cy) > 0.8 * std::min(radius_of(k), radius_of(j)))
+          continue;
+        const bool tk = !reacquired[k], tj = !reacquired[j];
+        const double gk = geometric_distance(k, bk.cx, bk.cy);
+        const double gj = geometric_distance(j, bj.cx, bj.cy);
+        bool drop_k;
+        if (tk != tj)
+          drop_k = tj;
+        else if (std::isfinite(gk) && std::isfinite(gj) && gk != gj)
+          drop_k = gk > gj;
+        else
+          drop_k = conf(bk, k) < conf(bj, j);
+        assigned[drop_k ? k : j] = -1;
+      }
+  }
+
+  // Markers whose colours a codec can confuse: one colour, or hue windows within 4 degrees of each
+  // other.
+  bool confusable(std::size_t k, std::size_t j) const {
+    if (class_of[k] == class_of[j]) return true;
+    const HsvRange& a = profile.markers[k].hsv;
+    const HsvRange& b = profile.markers[j].hsv;
+    return hue_dist(a.h_centre(), b.h_centre()) <= a.h_width() + b.h_width() + 4;
+  }
+
+  // A marker found again this frame or a moment ago (fewer than 3 frames in a row) on a blob where
+  // the bones of a missing marker of a colour it can be confused with put that one clearly better
+  // than its own bones put it: of one colour, the blob is the other's (relabelled); of two colours,
+  // it is not this marker's (dropped; the other one's colour did not find it).
+  void fresh_identity() {
+    const std::size_t nm = profile.markers.size();
+    for (std::size_t k = 0; k < nm; ++k) {
+      if (assigned[k] < 0 || held[k] || (!reacquired[k] && tracks[k].streak >= 3)) continue;
+      const Blob& b = cands[class_of[k]][std::size_t(assigned[k])];
+      const double gk = geometric_distance(k, b.cx, b.cy);
+      if (!std::isfinite(gk)) continue;
+      // Only a blob away from where its own bones put it (farther than its size): two markers on
+      // one place (one covering the other) are not told apart this way.
+      double away = std::numeric_limits<double>::infinity();
+      for_each_bone_place(k, [&](double px, double py, double) {
+        away = std::min(away, dist(b.cx - px, b.cy - py));
+      });
+      if (away <= 3 * radius_of(k)) continue;
+      for (std::size_t j = 0; j < nm; ++j) {
+        if (j == k || assigned[j] >= 0 || !confusable(k, j)) continue;
+        const double gj = geometric_distance(j, b.cx, b.cy);
+        if (!std::isfinite(gj)) continue;
+        const bool same = class_of[k] == class_of[j];
+        if (same ? gj + 0.15 < gk : gj < 0.25 * gk) {
+          if (same) {
+            assigned[j] = assigned[k];
+            held[j] = conf(b, j) < opt.min_confidence;
+          }
+          assigned[k] = -1;
+          break;
+        }
+      }
+    }
+  }
+
   // Bones with a found neighbour: the blob may not be farther from it than the bone ever was.
   // The figure's reach: a blob may not be farther from a found marker than the bones between
   // them ever reached (their longest lengths along the shortest chain of bones, with a margin).
@@ -1581,6 +1657,13 @@ struct MarkerDetector::Impl {
         break;
       }
     }
+
+    // 3b. Identity by the figure's geometry: one blob is one marker's, and a marker just found
+    // again where a missing one of its colour belongs gives it up.
+    reacquired.assign(nm, 0);
+    for (std::size_t k : missing) reacquired[k] = assigned[k] >= 0;
+    one_blob_one_marker();
+    fresh_identity();
 
     // 4. Tracks, results, what was learned.
     std::array<std::vector<double>, 3> ratios;
