@@ -483,30 +483,29 @@ template <int D, int W>
   using V = typename Lanes<W>::type;
   const int n = D > 0 ? D : dim;
   const std::size_t sq = std::size_t(q);
+  const V zero = {};
+  // acc += the squared part of x's lanes at `at` outside the envelope there.
+  auto add = [&](V& acc, std::size_t at) {  // by reference: no vector passed by value
+    V v, u, l;
+    std::memcpy(&v, x + at, sizeof v);
+    std::memcpy(&u, up + at, sizeof u);
+    std::memcpy(&l, lo + at, sizeof l);
+    const V above = v - u, below = l - v;
+    V o;
+    outside_of(above, below, zero, o);
+    acc = acc + o * o;
+  };
   if constexpr (W >= 8) {
     if (q - 2 >= W && q - 2 <= 2 * W) {
       // Two chunks (the usual q = 16: frames 1 and 7 on, overlapping by two frames), the
       // partial sums over the first and the second's frames after it.
       const int j0 = 1, j1 = q - 2 - W + 1, skip = j0 + W - j1;
       V s0 = {}, s1 = {};
-      const V zero = {};
       for (int k = 0; k < n; ++k) {
         const int d = n % 2 ? k : (k % 2 ? n / 2 + k / 2 : k / 2);
         const std::size_t at = std::size_t(d) * sq;
-        V v0, u0, l0, v1, u1, l1;
-        std::memcpy(&v0, x + at + j0, sizeof v0);
-        std::memcpy(&u0, up + at + j0, sizeof u0);
-        std::memcpy(&l0, lo + at + j0, sizeof l0);
-        std::memcpy(&v1, x + at + j1, sizeof v1);
-        std::memcpy(&u1, up + at + j1, sizeof u1);
-        std::memcpy(&l1, lo + at + j1, sizeof l1);
-        const V above0 = v0 - u0, below0 = l0 - v0, above1 = v1 - u1, below1 = l1 - v1;
-        V o0, o1;
-        outside_of(above0, below0, zero, o0);
-        outside_of(above1, below1, zero, o1);
-        const V p0 = o0 * o0, p1 = o1 * o1;
-        s0 = s0 + p0;
-        s1 = s1 + p1;
+        add(s0, at + std::size_t(j0));
+        add(s1, at + std::size_t(j1));
         if (k % 4 == 3 && k + 1 < n) {
           double partial = ends;
           for (int l = 0; l < W; ++l) partial += s0[l];
@@ -524,17 +523,6 @@ template <int D, int W>
     const int last = q - 2 - W + 1;
     const int j0 = 1, j1 = std::min(1 + W, last), j2 = std::min(1 + 2 * W, last), j3 = last;
     V s0 = {}, s1 = {}, s2 = {}, s3 = {};
-    const V zero = {};
-    auto add = [&](V& acc, std::size_t at) {  // by reference: no vector passed by value
-      V v, u, l;
-      std::memcpy(&v, x + at, sizeof v);
-      std::memcpy(&u, up + at, sizeof u);
-      std::memcpy(&l, lo + at, sizeof l);
-      const V above = v - u, below = l - v;
-      V o;
-      outside_of(above, below, zero, o);
-      acc = acc + o * o;
-    };
     // The chunks that do not overlap the one before (the last one usually does): their lanes are
     // distinct frames, so their sum is a partial sum of the bound.
     const bool use1 = j1 >= j0 + W, use2 = use1 && j2 >= j1 + W, use3 = use2 && j3 >= j2 + W;
@@ -564,22 +552,10 @@ template <int D, int W>
   if (q - 2 >= W) {
     chunk_pairs<W>(1, q - 2, [&](int j0, int j1) {
       V acc0 = {}, acc1 = {};
-      const V zero = {};
       for (int d = 0; d < n; ++d) {
         const std::size_t at = std::size_t(d) * sq;
-        V v0, u0, l0, v1, u1, l1;
-        std::memcpy(&v0, x + at + j0, sizeof v0);
-        std::memcpy(&u0, up + at + j0, sizeof u0);
-        std::memcpy(&l0, lo + at + j0, sizeof l0);
-        std::memcpy(&v1, x + at + j1, sizeof v1);
-        std::memcpy(&u1, up + at + j1, sizeof u1);
-        std::memcpy(&l1, lo + at + j1, sizeof l1);
-        const V above0 = v0 - u0, below0 = l0 - v0, above1 = v1 - u1, below1 = l1 - v1;
-        V o0, o1;
-        outside_of(above0, below0, zero, o0);
-        outside_of(above1, below1, zero, o1);
-        acc0 = acc0 + o0 * o0;
-        acc1 = acc1 + o1 * o1;
+        add(acc0, at + std::size_t(j0));
+        add(acc1, at + std::size_t(j1));
       }
       std::memcpy(t + j0, &acc0, sizeof acc0);
       std::memcpy(t + j1, &acc1, sizeof acc1);
