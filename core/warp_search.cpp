@@ -354,9 +354,10 @@ namespace {
 // ---- the pruned search's kernels, on trajectories stored dimension by dimension ("dim-major":
 // value d of frame j at [d * q + j]), so that neighbouring frames lie side by side and W cells of
 // a row, or W frames of a bound, are computed at once in the lanes of a vector (W = 2 with the
-// baseline's SSE2, 4 in the AVX2 build of the search, chosen at run time). Each lane sums its
-// dimensions in order, as frame_cost() does, and no multiply-add is fused (AVX2 without FMA): the
-// costs are bit for bit those of the frame-major kernels (and of the brute force). The kernels are
+// baseline's SSE2, 4 in the AVX2 build of the search, 8 in the AVX-512 one, chosen at run time).
+// Each lane sums its dimensions in order, as frame_cost() does, and no multiply-add is fused (AVX2
+// has no FMA; AVX-512F has, and this file is compiled with -ffp-contract=off for it): the costs
+// are bit for bit those of the frame-major kernels (and of the brute force). The kernels are
 // always inlined so that they are compiled for the search that calls them, and pass no vector by
 // value (the AVX2 one would change the calling convention of the baseline's copies).
 
@@ -376,9 +377,9 @@ struct Lanes<8> {
 };
 
 // One chunk of W costs: frame i of a against b's frames j0 .. j0 + W - 1 (j0 + W <= q) into
-// cost[j0 ..], each lane the dimensions summed in order, as cost_t. The product and the sum are
-// separate statements: no compiler fuses them into one multiply-add (ISO C++ mode: GCC contracts
-// none; clang only within one expression).
+// cost[j0 ..], each lane the dimensions summed in order, as cost_t. No multiply-add is fused only
+// because this file is compiled with -ffp-contract=off (core/CMakeLists.txt): GCC contracts
+// separate statements too in C++ modes, and AVX-512F has FMA.
 template <int D, int W>
 [[gnu::always_inline]] inline void chunk_costs(const double* a, int i, const double* b, int q,
                                                int dim, int j0, double* cost) {
