@@ -1202,9 +1202,9 @@ struct MarkerDetector::Impl {
   // One blob, one marker: two markers of different colours found on one blob (a codec shifts the
   // hue of one marker's pixels into the window of another of a near colour, so the blob is a
   // candidate of both classes; their centroids within 0.8 of the smaller radius) are not both
-  // there. One gives it up and is missing this frame: the
-  // one found again this frame (step 3) against one tracked near its prediction; else the one its
-  // own bones put farther from it (in units of their gates); else the one of the lower confidence.
+  // there. One gives it up and is missing this frame: the one found again this frame (step 3)
+  // against one tracked near its prediction; else the one its own bones put farther from it (in
+  // units of their gates); else the one of the lower confidence.
   void one_blob_one_marker() {
     const std::size_t nm = profile.markers.size();
     for (std::size_t k = 0; k < nm; ++k)
