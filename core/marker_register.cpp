@@ -722,6 +722,20 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
       }
     }
     constexpr double kTwinBone = 1.0, kTwinBoneTol = 0.405;  // log(1.5)
+    // A suit's markers are told apart by colour: two named markers of one kind (saturated or
+    // pale) within kShareHue of each other cost kShare, unless they are twins (l_knee and
+    // r_knee may be of one colour: the side tells them apart). A blob of clutter in a named
+    // marker's colour taken for another marker (DEV s07 seed 1073 in clutter: the hip on a blob
+    // of the left ankle's hue; s09 seed 1092 with every condition: the hip on one of the knees'
+    // hue) is a second marker of that colour, where the marker's own blob is of a colour no
+    // other marker has.
+    constexpr double kShare = 1.0, kShareHue = 8.0;
+    std::vector<char> may_share(n * n, 0);
+    for (const auto& [l, r] : twins) may_share[l * n + r] = may_share[r * n + l] = 1;
+    auto shares = [&](std::size_t i, std::size_t j) {
+      const ClipTrack &a = out.tracks[i], &b = out.tracks[j];
+      return a.pale == b.pale && std::abs(hue_diff(a.hue, b.hue)) <= kShareHue;
+    };
     // kTwin: twins at one height; with a rest pose, which tells left from right itself, half as
     // much (an arm raised alone, DEV s09's throw, is no mirror image).
     constexpr double kMiss = 2.0, kBoneMiss = 4.0, kSide = 0.3;
@@ -925,6 +939,9 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
             c += kTwin * twin_dy[j * m + jo];
             if (o.facing_camera && (l == k ? medx[j] < medx[jo] : medx[jo] < medx[j])) c += kSide;
           }
+          for (std::size_t w = 0; w < n; ++w)
+            if (done[w] && cur[w] >= 0 && !may_share[k * n + w] && shares(j, std::size_t(cur[w])))
+              c += kShare;
           // Placing the last of a middle and its twins: the middle between them (facing the
           // camera, the right twin at smaller x).
           for (const Middle& md : middles) {

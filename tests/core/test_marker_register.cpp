@@ -520,8 +520,8 @@ TEST(TrackRegister, TheRoomsStillBlobsStayStillUnderShake) {
   EXPECT_LE(worst, 1.5);
 }
 
-// The three takes of that: 0 of 13 before. s09 seed 1092's hip is still taken for a still disc of
-// the knees' colour beside it (its bones to the knees are shorter; see the next test).
+// The three takes of that: 0 of 13 before. (s09 seed 1092's hip was then still taken for a still
+// disc of the knees' colour beside it, whose bones to the knees are shorter: see the last test.)
 TEST(TrackRegister, ASpecklePatchOfTheMarkersHuesIsNotTheFigure) {
   const std::string dir = msr_dir();
   if (dir.empty()) GTEST_SKIP() << kNoMsr;
@@ -552,5 +552,27 @@ TEST(TrackRegister, TwinBonesAreOfAboutOneLength) {
       right = m.visible && std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3;
     }
     EXPECT_TRUE(right) << name;
+  }
+}
+
+// A suit's markers are told apart by colour: a second marker of a named marker's colour (other
+// than its twin) is clutter. On main 361040f the naming took a blob of clutter of another
+// marker's colour for a marker whose own blob, of a colour no other marker has, was followed:
+// DEV s07 seed 1073 in clutter (the hip on a blob of the left ankle's hue), s09 seed 1092 with
+// every condition (the hip on a disc of the knees' hue beside it: shorter thighs) and s05 seed
+// 1052 with every condition (the pale right ankle left for a small red blob near the head's
+// hue): 12 of 13 each.
+TEST(TrackRegister, ASecondMarkerOfAMarkersColourIsClutter) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const std::pair<std::size_t, const char*> takes[] = {{21, "clutter"}, {26, "all"}, {14, "all"}};
+  const char* names[] = {"s07-a19-a02-a01-seed1073", "s09-a05-a19-a18-seed1092",
+                         "s05-a04-a10-a11-seed1052"};
+  for (std::size_t i = 0; i < 3; ++i) {
+    const Registered r = register_dev_take(dir, takes[i].first, takes[i].second, 6);
+    ASSERT_EQ(r.take, names[i]);
+    EXPECT_EQ(named_right(r.reg, capture::layout(), r.truth), int(capture::kMarkerCount))
+        << r.take << " " << takes[i].second;
+    EXPECT_EQ(r.reg.colours, 12) << r.take;
   }
 }
