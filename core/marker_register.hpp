@@ -15,8 +15,10 @@
 //    bones are matched to pairs of tracks whose distance stays nearly constant and short (a bone
 //    is a rigid link between neighbours), one track per marker, by a branch-and-bound (the 6
 //    best-fitting tracks per marker) over the layout's tree of bones; a still blob, a blob present
-//    only part of the time, a layout marker left without a blob and a bone whose mirror twin (the
-//    other thigh) is more than 1.5 times longer or shorter cost extra. Left and right are
+//    only part of the time, a layout marker left without a blob, a bone whose mirror twin (the
+//    other thigh) is more than 1.5 times longer or shorter, and two named markers within 8 degrees
+//    of hue that are not twins (a suit's markers are told apart by colour; l_knee and r_knee may
+//    share one) cost extra. Left and right are
 //    told apart by the figure facing the camera: a marker named l_*/left* lies at larger image x
 //    than its r_*/right* twin (as humanoidsrc and MSR Action3D draw the performer), unless
 //    `facing_camera` is false. With the layout's rest pose (core/layout_file.hpp: where each
