@@ -477,6 +477,7 @@ struct MarkerDetector::Impl {
     for (auto& r : results) r = MarkerResult{};
     for (auto& b : bones) b = BoneStat{};
     for (auto& c : classes) c.strays.clear();
+    crossed.clear();
   }
 
   void build() {
@@ -1273,6 +1274,70 @@ struct MarkerDetector::Impl {
     }
   }
 
+  // Frames in a row that two reported markers of one colour looked exchanged (tracked_identity()),
+  // per pair k * markers + j, k < j.
+  std::vector<int> crossed;
+  static constexpr int kCrossFrames = 3;
+
+  // How far the bones of marker k, put on blob x, turn from the profile's rest pose: the angle
+  // between each bone to a found neighbour (not `other`) and the same bone in the profile's
+  // positions, degrees, each at most 90, summed; n counts the bones. A neighbour farther from both
+  // blobs x and y than the bone ever reached (itself on a wrong blob) does not count.
+  double rest_turn(std::size_t k, std::size_t other, const Blob& x, const Blob& y, int& n) const {
+    double sum = 0;
+    n = 0;
+    const auto& pk = profile.markers[k].position;
+    if (!pk) return 0;
+    for (const auto& [q, bi, sign] : nbrs[k]) {
+      const std::size_t qq = std::size_t(q);
+      const auto& pq = profile.markers[qq].position;
+      if (qq == other || !pq || assigned[qq] < 0 || held[qq]) continue;
+      const BoneStat& bs = bones[std::size_t(bi)];
+      const Blob& nb = cands[class_of[qq]][std::size_t(assigned[qq])];
+      const double reach = 1.35 * bs.len_max + 2 * radius_of(qq) + 2;
+      if (bs.n < 5 ||
+          std::min(dist(x.cx - nb.cx, x.cy - nb.cy), dist(y.cx - nb.cx, y.cy - nb.cy)) > reach)
+        continue;
+      const double rx = ((*pk)[0] - (*pq)[0]) * vw, ry = ((*pk)[1] - (*pq)[1]) * vh;
+      const double a = std::atan2(x.cy - nb.cy, x.cx - nb.cx) - std::atan2(ry, rx);
+      sum += std::min(90.0, hue_dist(a * 180 / kPi, 0));  // an angle's size, degrees, [0, 180]
+      ++n;
+    }
+    return sum;
+  }
+
+  // Identity of markers tracked for a while (two of one colour, both reported): their bones to
+  // their found neighbours against the profile's rest pose (the positions), as they are and with
+  // the two blobs exchanged. When the exchange turns the bones clearly less from the rest pose (to
+  // less than a third, by 20 degrees) in kCrossFrames frames in a row, the two are on each other's
+  // blobs (put there by a glitch of the figure, a codec, both found again at once: the bones as
+  // last seen, learned from such frames, keep them so) and are exchanged, with their tracks.
+  void tracked_identity() {
+    const std::size_t nm = profile.markers.size();
+    crossed.resize(nm * nm, 0);
+    for (std::size_t k = 0; k < nm; ++k)
+      for (std::size_t j = k + 1; j < nm; ++j) {
+        int& n = crossed[k * nm + j];
+        if (class_of[k] != class_of[j] || assigned[k] < 0 || assigned[j] < 0 || held[k] ||
+            held[j]) {
+          n = 0;
+          continue;
+        }
+        const Blob& bk = cands[class_of[k]][std::size_t(assigned[k])];
+        const Blob& bj = cands[class_of[j]][std::size_t(assigned[j])];
+        int nk = 0, nj = 0, unused = 0;
+        const double cur = rest_turn(k, j, bk, bj, nk) + rest_turn(j, k, bj, bk, nj);
+        const double exch = rest_turn(k, j, bj, bk, unused) + rest_turn(j, k, bk, bj, unused);
+        n = nk > 0 && nj > 0 && exch < cur / 3 - 20 ? n + 1 : 0;
+        if (n < kCrossFrames) continue;
+        n = 0;
+        std::swap(assigned[k], assigned[j]);
+        std::swap(tracks[k], tracks[j]);
+        held[k] = conf(bj, k) < opt.min_confidence;
+        held[j] = conf(bk, j) < opt.min_confidence;
+      }
+  }
+
   // Bones with a found neighbour: the blob may not be farther from it than the bone ever was.
   // The figure's reach: a blob may not be farther from a found marker than the bones between
   // them ever reached (their longest lengths along the shortest chain of bones, with a margin).
@@ -1664,6 +1729,7 @@ struct MarkerDetector::Impl {
     for (std::size_t k : missing) reacquired[k] = assigned[k] >= 0;
     one_blob_one_marker();
     fresh_identity();
+    tracked_identity();
 
     // 4. Tracks, results, what was learned.
     std::array<std::vector<double>, 3> ratios;

@@ -385,3 +385,47 @@ bones: [[l_shoulder, l_elbow], [l_elbow, l_wrist], [r_shoulder, r_elbow], [r_elb
     EXPECT_EQ(wrong, 0) << apart << " px apart";
   }
 }
+
+// Two knees of one colour on a figure (hip and ankles of colours of their own, the profile's
+// bones and a rest pose). The figure stands 50 px to the right of the profile's positions, so that
+// the right knee's disc is where the left knee rests and the two knees are first found on each
+// other's discs; the bones learned from those frames would keep them so. Their bones to the hip
+// and the ankles turn against the rest pose: they are exchanged within a few frames, and the
+// identity then stays right.
+TEST(TrackDetect, KneesFoundOnEachOtherAreExchangedByTheRestPose) {
+  const auto profile = MarkerProfile::parse(R"(
+markers:
+  - {name: hip,     color: "#E02020", size: 6, position: [0.5, 0.4167]}
+  - {name: l_knee,  color: "#20C040", size: 6, position: [0.5391, 0.5208]}
+  - {name: r_knee,  color: "#20C040", size: 6, position: [0.4609, 0.5208]}
+  - {name: l_ankle, color: "#E0D020", size: 6, position: [0.5391, 0.625]}
+  - {name: r_ankle, color: "#C020C0", size: 6, position: [0.4609, 0.625]}
+bones: [[hip, l_knee], [hip, r_knee], [l_knee, l_ankle], [r_knee, r_ankle]]
+)");
+  MarkerDetector det(profile);
+  const cv::Mat bg = track_test::background(640, 480);
+  const cv::Scalar kMagenta(192, 32, 192);
+  int wrong = 0, right = 0;
+  for (int f = 0; f < 60; ++f) {
+    const double x = 370.3 + 3 * std::sin(0.15 * f), y = 200.4 + 2 * std::cos(0.1 * f);
+    Scene s;
+    s.discs = {{x, y, 6, kRed},
+               {x + 25, y + 50, 6, kGreen},
+               {x - 25, y + 50.5, 6, kGreen},
+               {x + 25.5, y + 100, 6, kYellow},
+               {x - 24.5, y + 100.5, 6, kMagenta}};
+    auto conv = track_test::convert(render(bg, s, 3, unsigned(f + 600)), PixelFormat::BGR);
+    const auto& res = det.detect(conv.view);
+    if (f < 15) continue;
+    const bool l_at_r =
+        res[1].visible && std::hypot(res[1].x - (x - 25), res[1].y - (y + 50.5)) < 5;
+    const bool r_at_l = res[2].visible && std::hypot(res[2].x - (x + 25), res[2].y - (y + 50)) < 5;
+    if (l_at_r || r_at_l) {
+      ++wrong;
+      ADD_FAILURE() << "frame " << f << ": the knees on each other's discs";
+    }
+    right += res[1].visible && res[2].visible && !l_at_r && !r_at_l;
+  }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(right, 45);
+}
