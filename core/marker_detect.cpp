@@ -290,6 +290,12 @@ struct ColourClass {
 // covers the marker, and its density (Track::dens_ref) is learned from it.
 constexpr double kDensityGap = 0.35 * 3.14159265358979323846;
 
+// A partly seen blob of packed RGB whose weighted area is at least this share of the marker's full
+// area holds the whole disc's colour (a covered marker loses part of it): motion blur, not a
+// cover, made its outline look partial (step 4 of Impl::run(); chosen on the capture benchmark's
+// development takes, docs/benchmarks.md "Session 14: the all row's failures").
+constexpr double kWholeDisc = 0.85;
+
 // The least confidence of a blob a tracked marker being covered holds on to (Want::hold_r).
 constexpr double kHoldConfidence = 0.05;
 
@@ -1724,9 +1730,19 @@ struct MarkerDetector::Impl {
       // blob against the share a fully seen one has corrects for that.
       if (t.core_ref > 0 && b.area > 0 && seen < 0.9)
         seen *= std::clamp(double(b.ncore) / b.area / t.core_ref, 0.6, 1.15);
-      res.x = cx, res.y = cy, res.radius = rad, res.seen = seen;
+      // A blob holding the weight of the whole disc is not covered, whatever its outline: motion
+      // blur smears a fast marker into a streak whose fitted circle and paler core make it look
+      // partly seen. It is reported seen at least by its share of the full area when its found
+      // bone neighbours place it there (within one of their gates: not a blob of clutter the
+      // marker followed), on packed RGB only (through a codec's 4:2:0 chroma the colour of a
+      // covered marker bleeds over the cover and adds weight).
+      const double whole = b.area / area_of(k);
+      const bool smeared =
+          !yuv && partial && whole >= kWholeDisc && geometric_distance(k, b.cx, b.cy) <= 1;
+      const double shown = smeared ? std::max(seen, std::min(1.0, whole)) : seen;
+      res.x = cx, res.y = cy, res.radius = rad, res.seen = shown;
       res.confidence = cf;
-      res.visible = seen >= opt.min_seen_fraction && cf >= opt.min_confidence;
+      res.visible = shown >= opt.min_seen_fraction && cf >= opt.min_confidence;
       if (!res.visible) res.confidence = 0;
       if (res.visible)
         t.last_conf = cf;

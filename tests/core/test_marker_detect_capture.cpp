@@ -204,3 +204,23 @@ TEST(TrackCapture, AMarkerJustLostDoesNotTakeClutterThatWasThereBeside) {
   EXPECT_GE(r.found[k], 5) << "r_wrist found at its place";
   EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
 }
+
+// DEV s05 (a13 a11 a09, seed 1054), every condition: in frames 70-85 both wrists and the left
+// elbow, fully seen, move 20-47 px a frame; motion blur smears each into a streak whose fitted
+// circle and paler core put its seen fraction under 0.6, although the streak holds the colour of
+// the whole disc, so they were reported missing (11 of their visible frames in 66-88). A blob
+// with the weight of the whole disc, where its bone neighbours place it, is now reported.
+TEST(TrackCapture, AMarkerSmearedByMotionBlurIsStillSeenWhole) {
+  NEED_CAPTURE_DATA();
+  const Replay r = replay(dev_take("s05-a13-a11-a09-seed1054", Conditions::all(), 89), 66);
+  int visible = 0, found = 0;
+  for (const char* name : {"l_wrist", "r_wrist", "l_elbow"}) {
+    const std::size_t k = *capture::layout().index_of(name);
+    visible += r.visible[k], found += r.found[k];
+    EXPECT_EQ(r.elsewhere[k], 0) << name << " reported away from its place";
+  }
+  EXPECT_GE(visible, 60);
+  EXPECT_LE(visible - found, 7) << "wrists and left elbow missed while visible";
+  EXPECT_EQ(r.score.hidden_reported, 0) << r.score.summary();
+  EXPECT_EQ(r.score.swaps, 0) << r.score.summary();
+}
