@@ -26,6 +26,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTrackSaturation = 0.15;
 // Following blobs: px a degree of hue from a track's colour counts as.
 constexpr double kHueCost = 1.0;
+// A marker's blob keeps about its size from frame to frame (the following's size gate).
 constexpr double kSizeGate = 2.5;
 
 double wrap360(double h) {
@@ -88,7 +89,7 @@ constexpr int kSpreadBin = 5;
 constexpr double kSpreadReach = 7;
 constexpr double kPatch = 4;
 void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const RegisterOptions& o,
-                std::vector<Blob>& out, double level, const cv::Mat* still = nullptr) {
+                std::vector<Blob>& out, double level) {
   cv::Mat labels, stats, cents;
   const int n = cv::connectedComponentsWithStats(mask, labels, stats, cents, 8, CV_32S);
   auto measure = [&](const cv::Rect& box, auto&& in) -> std::optional<Blob> {
@@ -201,25 +202,6 @@ void find_blobs(const cv::Mat& hsv, const cv::Mat& mask, bool pale, const Regist
         if (parts.size() >= 2 && parts[0].r >= kPatch * parts[1].r) {
           out.insert(out.end(), parts.begin(), parts.end());
           continue;
-        }
-      }
-      // Round, partly still and partly not: a marker touching a still patch of the room (`still`:
-      // the pixels saturated through the clip, see register_markers). Its moving part when that
-      // holds a round blob, and its still part apart (DEV s03 seed 1035 with every condition: the
-      // right elbow, 127 degrees, at the edge of a still green rectangle, 120, one round blob of
-      // overlapping hues, so no hue split saw it and the elbow had no track of its own).
-      if (still && !pale) {
-        const cv::Mat comp = labels(box) == k;
-        const cv::Mat moving_px = comp & ~(*still)(box), still_px = comp & (*still)(box);
-        if (cv::countNonZero(moving_px) >= o.min_area && cv::countNonZero(still_px) >= o.min_area) {
-          std::vector<Blob> parts;
-          find_blobs(hsv(box), moving_px, false, o, parts, level);
-          if (!parts.empty()) {
-            find_blobs(hsv(box), still_px, false, o, parts, level);
-            for (Blob& b : parts) b.x += box.x, b.y += box.y;
-            out.insert(out.end(), parts.begin(), parts.end());
-            continue;
-          }
         }
       }
       out.push_back(*whole);
@@ -465,55 +447,26 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
 
   // Blobs of every frame, and the camera's motion.
   std::vector<std::vector<Blob>> blobs(T);
-  std::vector<cv::Mat> grey(T), sats(T);
+  std::vector<cv::Mat> grey(T);
   const bool pale_on = o.pale_value > 0 && o.pale_value < 1;
-  auto blobs_of = [&](std::size_t t, const cv::Mat* still) {
+  for (std::size_t t = 0; t < T; ++t) {
     cv::Mat f, hsv;
     frames[t].convertTo(f, CV_32F, 1.0 / 255);
     cv::cvtColor(f, hsv, cv::COLOR_BGR2HSV);
-    if (grey[t].empty()) cv::cvtColor(frames[t], grey[t], cv::COLOR_BGR2GRAY);
+    cv::cvtColor(frames[t], grey[t], cv::COLOR_BGR2GRAY);
     cv::Mat sat, pale;
     cv::inRange(hsv, cv::Scalar(0, o.min_saturation, o.min_value), cv::Scalar(361, 1.01, 1.01),
                 sat);
-    sats[t] = sat;
-    blobs[t].clear();
-    find_blobs(hsv, sat, false, o, blobs[t], o.min_saturation, still);
+    find_blobs(hsv, sat, false, o, blobs[t], o.min_saturation);
     if (pale_on) {
       cv::inRange(hsv, cv::Scalar(0, o.pale_saturation, o.pale_value),
                   cv::Scalar(361, o.min_saturation, 1.01), pale);
       pale &= ~sat;
       find_blobs(hsv, pale, true, o, blobs[t], o.pale_saturation);
     }
-  };
-  for (std::size_t t = 0; t < T; ++t) blobs_of(t, nullptr);
+  }
   const std::size_t figure_of = layout ? layout->size() : count;
   std::vector<cv::Point2d> cam = camera_shifts(blobs, grey, figure_of);
-
-  // The still room: the pixels (in the first frame's place, after the camera's shift) saturated
-  // in kStillShare of the clip's frames, a pixel wider for the shift's error. What moves is the
-  // figure; a frame's round blob that is partly still and partly not is split (find_blobs), and
-  // the frames with such a blob are looked at again.
-  constexpr double kStillShare = 0.9;
-  constexpr std::size_t kStillFrames = 10;
-  if (T >= kStillFrames) {
-    cv::Mat held = cv::Mat::zeros(size, CV_16U), back;
-    for (std::size_t t = 0; t < T; ++t) {
-      const cv::Mat to_first = (cv::Mat_<double>(2, 3) << 1, 0, -cam[t].x, 0, 1, -cam[t].y);
-      cv::warpAffine(sats[t], back, to_first, size, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-      cv::add(held, back / 255, held, cv::noArray(), CV_16U);
-    }
-    cv::Mat still0 = held >= kStillShare * double(T);
-    cv::dilate(still0, still0, cv::Mat::ones(3, 3, CV_8U));
-    if (cv::countNonZero(still0) > 0)
-      for (std::size_t t = 0; t < T; ++t) {
-        cv::Mat still_t;
-        const cv::Mat to_frame = (cv::Mat_<double>(2, 3) << 1, 0, cam[t].x, 0, 1, cam[t].y);
-        cv::warpAffine(still0, still_t, to_frame, size, cv::INTER_NEAREST, cv::BORDER_CONSTANT, 0);
-        const cv::Mat mixed = sats[t] & ~still_t;
-        if (cv::countNonZero(mixed) < o.min_area) continue;
-        blobs_of(t, &still_t);
-      }
-  }
 
   // Follow the blobs: nearest compatible blob to each track's prediction, closest pairs first.
   std::vector<Track> tracks;
@@ -539,9 +492,10 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         // golf swing were followed as one, so both got the mean hue and windows that missed them).
         if (std::abs(hue_diff(b.hue, l.b.hue)) > (b.pale ? 30 : 8)) continue;
         // Nor does its size change much: a blob kSizeGate times larger or smaller than the track's
-        // last is another thing (DEV s03 seed 1035: the right elbow's track took the still green
-        // rectangle's blob, 3-4 times its radius, where the elbow was on it, and the rectangle's
-        // track the elbow's, so neither was one thing through the clip).
+        // last is another thing (DEV s03 seed 1035 with every condition: the right elbow, 127
+        // degrees, beside a still green rectangle, 120, whose blobs are 3 times its radius; the
+        // elbow's and the rectangle's tracks took each other's blobs, so the elbow had no track
+        // of its own and was named from the left elbow's).
         if (std::max(b.r, l.b.r) > kSizeGate * std::min(b.r, l.b.r)) continue;
         const double d = std::hypot(b.x - cam[t].x - px, b.y - cam[t].y - py);
         // Closest first, a degree of hue away from the track's own colour counting as a pixel:

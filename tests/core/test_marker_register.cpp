@@ -576,3 +576,30 @@ TEST(TrackRegister, ASecondMarkerOfAMarkersColourIsClutter) {
     EXPECT_EQ(r.reg.colours, 12) << r.take;
   }
 }
+
+// A marker touching a still patch of a near hue: DEV s03 seed 1035 (`--per-subject 6`) with every
+// condition; its right elbow (127 degrees) is at the edge of a still green rectangle (120) for
+// most of the clip's first 60 frames, one round blob with it, their hues overlapping under the
+// conditions, so no hue split sees it. The elbow had no track of its own (its track took the
+// rectangle's blob, 3-4 times its radius, where the elbow was on it), the left elbow's track was
+// named the right one, and clutter the left one: 10 of 13 named right. The still room (pixels
+// saturated through the clip) is split from the part of a blob that moves, and a track takes no
+// blob far larger or smaller than its last.
+TEST(TrackRegister, AMarkerTouchingAStillPatchOfANearHueIsFollowedAlone) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const Registered r = register_dev_take(dir, 11, "all", 6);
+  ASSERT_EQ(r.take, "s03-a12-a02-a04-seed1035");
+  const Layout& layout = capture::layout();
+  for (const char* name : {"l_elbow", "r_elbow"}) {
+    bool right = false;
+    for (std::size_t k : r.reg.kept) {
+      const ClipTrack& t = r.reg.tracks[k];
+      if (t.name != name) continue;
+      const Marker& m = r.truth[t.first].markers[*layout.index_of(name)];
+      right = m.visible && std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3;
+    }
+    EXPECT_TRUE(right) << name;
+  }
+  EXPECT_GE(named_right(r.reg, layout, r.truth), 12);
+}
