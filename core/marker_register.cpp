@@ -26,6 +26,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kTrackSaturation = 0.15;
 // Following blobs: px a degree of hue from a track's colour counts as.
 constexpr double kHueCost = 1.0;
+// A marker's blob keeps about its size from frame to frame (the following's size gate).
+constexpr double kSizeGate = 2.5;
 
 double wrap360(double h) {
   h = std::fmod(h, 360.0);
@@ -489,6 +491,12 @@ Registration register_markers(const std::vector<cv::Mat>& frames, const Layout* 
         // degrees apart from taking each other's blobs where they pass (DEV s07's wrists in a
         // golf swing were followed as one, so both got the mean hue and windows that missed them).
         if (std::abs(hue_diff(b.hue, l.b.hue)) > (b.pale ? 30 : 8)) continue;
+        // Nor does its size change much: a blob kSizeGate times larger or smaller than the track's
+        // last is another thing (DEV s03 seed 1035 with every condition: the right elbow, 127
+        // degrees, beside a still green rectangle, 120, whose blobs are 3 times its radius; the
+        // elbow's and the rectangle's tracks took each other's blobs, so the elbow had no track
+        // of its own and was named from the left elbow's).
+        if (std::max(b.r, l.b.r) > kSizeGate * std::min(b.r, l.b.r)) continue;
         const double d = std::hypot(b.x - cam[t].x - px, b.y - cam[t].y - py);
         // Closest first, a degree of hue away from the track's own colour counting as a pixel:
         // where two markers of near hues are together (DEV s07's wrists on a golf club, 12

@@ -84,6 +84,7 @@ LayoutFile body13() {
 struct Registered {
   std::string take;
   std::vector<Frame> truth;
+  std::vector<capture::FrameTruth> marks;  // the same frames' truth with hidden markers' places
   Registration reg;
 };
 Registered register_dev_take(const std::string& dir, std::size_t index, const char* conditions,
@@ -97,7 +98,10 @@ Registered register_dev_take(const std::string& dir, std::size_t index, const ch
   std::vector<cv::Mat> clip(take.frames());
   Registered r;
   r.take = s.name();
-  for (std::size_t i = 0; i < clip.size(); ++i) r.truth.push_back(take.render(i, clip[i]).frame());
+  for (std::size_t i = 0; i < clip.size(); ++i) {
+    r.marks.push_back(take.render(i, clip[i]));
+    r.truth.push_back(r.marks.back().frame());
+  }
   const LayoutFile lf = body13();
   r.reg = register_markers(clip, &lf.layout, 0, {}, lf.rest);
   return r;
@@ -574,5 +578,30 @@ TEST(TrackRegister, ASecondMarkerOfAMarkersColourIsClutter) {
     EXPECT_EQ(named_right(r.reg, capture::layout(), r.truth), int(capture::kMarkerCount))
         << r.take << " " << takes[i].second;
     EXPECT_EQ(r.reg.colours, 12) << r.take;
+  }
+}
+
+// A marker beside a still patch of a near hue: DEV s03 seed 1035 (`--per-subject 6`) with every
+// condition; its right elbow (127 degrees) is beside a still green rectangle (120) for most of
+// the clip's first 60 frames, their hues overlapping under the conditions. The elbow had no track
+// of its own (its track and the rectangle's, 3 times its radius, took each other's blobs), the
+// left elbow's track was named the right one and clutter the left one: 10 of 13 named right. A
+// track takes no blob far larger or smaller than its last.
+TEST(TrackRegister, AMarkerBesideAStillPatchOfANearHueKeepsItsOwnTrack) {
+  const std::string dir = msr_dir();
+  if (dir.empty()) GTEST_SKIP() << kNoMsr;
+  const Registered r = register_dev_take(dir, 11, "all", 6);
+  ASSERT_EQ(r.take, "s03-a12-a02-a04-seed1035");
+  const Layout& layout = capture::layout();
+  for (const char* name : {"l_elbow", "r_elbow"}) {
+    bool right = false;
+    for (std::size_t k : r.reg.kept) {
+      const ClipTrack& t = r.reg.tracks[k];
+      if (t.name != name) continue;
+      // As the capture benchmark scores it: where it was first seen, seen whole or in part.
+      const capture::MarkerTruth& m = r.marks[t.first].markers[*layout.index_of(name)];
+      right = std::hypot(t.x0 - m.x, t.y0 - m.y) <= std::max(3.0, m.radius);
+    }
+    EXPECT_TRUE(right) << name;
   }
 }
