@@ -1348,8 +1348,9 @@ struct MarkerDetector::Impl {
   // The figure's reach: a blob may not be farther from a found marker than the bones between
   // them ever reached (their longest lengths along the shortest chain of bones, with a margin).
   // A found marker no bone neighbour but k vouches for (vouched()) does not veto a blob that one
-  // of k's own found bone neighbours vouches for: of the two, it is the one that may be wrong (a
-  // leaf such as an ankle reported on clutter would refuse its knee's real blob).
+  // of k's own found bone neighbours vouches for and that lies within half a gate of where one of
+  // them puts it: of the two, it is the one that may be wrong (a leaf such as an ankle reported on
+  // clutter would refuse its knee's real blob).
   bool geometry_ok(std::size_t k, const Blob& b) const {
     const std::size_t nm = profile.markers.size();
     if (bones.empty()) return true;
@@ -1365,7 +1366,7 @@ struct MarkerDetector::Impl {
       if (vouched(j, nb, k)) return false;
       unvouched_veto = true;
     }
-    return !unvouched_veto || vouched(k, b, nm);
+    return !unvouched_veto || (vouched(k, b, nm) && geometric_distance(k, b.cx, b.cy) <= 0.5);
   }
 
   // Whether a found bone neighbour of marker k other than `except` (seen on the bone at least 5
