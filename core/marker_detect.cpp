@@ -1347,41 +1347,19 @@ struct MarkerDetector::Impl {
   // Bones with a found neighbour: the blob may not be farther from it than the bone ever was.
   // The figure's reach: a blob may not be farther from a found marker than the bones between
   // them ever reached (their longest lengths along the shortest chain of bones, with a margin).
-  // A found marker no bone neighbour but k vouches for (vouched()) does not veto a blob that one
-  // of k's own found bone neighbours vouches for and that lies within half a gate of where one of
-  // them puts it: of the two, it is the one that may be wrong (a leaf such as an ankle reported on
-  // clutter would refuse its knee's real blob).
   bool geometry_ok(std::size_t k, const Blob& b) const {
     const std::size_t nm = profile.markers.size();
     if (bones.empty()) return true;
     const double rk = radius_of(k);
-    bool unvouched_veto = false;
     for (std::size_t j = 0; j < nm; ++j) {
       const int ai = assigned[j];
       const double reach = reach_[k * nm + j];
       if (ai < 0 || held[j] || j == k || !std::isfinite(reach)) continue;
       const Blob& nb = cands[class_of[j]][std::size_t(ai)];
       const double d = dist(b.cx - nb.cx, b.cy - nb.cy);
-      if (d <= reach + 2 * rk + 2) continue;
-      if (vouched(j, nb, k)) return false;
-      unvouched_veto = true;
+      if (d > reach + 2 * rk + 2) return false;
     }
-    return !unvouched_veto || (vouched(k, b, nm) && geometric_distance(k, b.cx, b.cy) <= 0.5);
-  }
-
-  // Whether a found bone neighbour of marker k other than `except` (seen on the bone at least 5
-  // times, not held) has blob b within the bone's reach (1.35 x its longest length, a margin).
-  bool vouched(std::size_t k, const Blob& b, std::size_t except) const {
-    const double rk = radius_of(k);
-    for (std::size_t i = 0; i < bones.size(); ++i) {
-      const Bone& bn = profile.bones[i];
-      if (bones[i].n < 5 || (bn.a != k && bn.b != k)) continue;
-      const std::size_t m = bn.a == k ? bn.b : bn.a;
-      if (m == except || assigned[m] < 0 || held[m]) continue;
-      const Blob& mb = cands[class_of[m]][std::size_t(assigned[m])];
-      if (dist(b.cx - mb.cx, b.cy - mb.cy) <= 1.35 * bones[i].len_max + 2 * rk + 2) return true;
-    }
-    return false;
+    return true;
   }
 
   // Reach between every two markers: 1.35 x the sum of the bones' longest lengths along the

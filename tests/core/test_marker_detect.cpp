@@ -1,6 +1,5 @@
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -429,39 +428,4 @@ bones: [[hip, l_knee], [hip, r_knee], [l_knee, l_ankle], [r_knee, r_ankle]]
   }
   EXPECT_EQ(wrong, 0);
   EXPECT_EQ(right, 45);
-}
-
-// A leg (hip, knee, ankle of colours of their own, the profile's bones) tracked for 20 frames.
-// Then the knee is covered for 6 frames while the ankle's disc moves to 89 px from the knee
-// (beyond the knee-ankle bone's reach, within the figure's reach of the hip, as an ankle taken by
-// clutter) and stays there. When the knee's disc is back, it is within its bone's reach of the
-// hip: the ankle, which no bone neighbour but the knee vouches for, may not veto it (the knee of
-// DEV s09 seed 1094 through H.264 was missing 28 frames so).
-TEST(TrackDetect, AnAnkleBeyondItsBonesReachDoesNotVetoItsKneesRealBlob) {
-  const auto profile = MarkerProfile::parse(R"(
-markers:
-  - {name: hip,   color: "#E02020", size: 6}
-  - {name: knee,  color: "#20C040", size: 6}
-  - {name: ankle, color: "#E0D020", size: 6}
-bones: [[hip, knee], [knee, ankle]]
-)");
-  MarkerDetector det(profile);
-  const cv::Mat bg = track_test::background(640, 480);
-  int knee_found = 0;
-  for (int f = 0; f < 40; ++f) {
-    const double x = 320.3 + 3 * std::sin(0.2 * f), y = 150.4 + 2 * std::cos(0.15 * f);
-    Scene s;
-    s.discs = {{x, y, 6, kRed}};
-    if (f < 20 || f >= 26) s.discs.push_back({x + 1.2, y + 50.3, 6, kGreen});
-    const double t = std::clamp((f - 19) / 6.0, 0.0, 1.0);  // to 89 px from the knee
-    s.discs.push_back({x + 0.6 + t * 89.5, y + 100.2 - t * 60, 6, kYellow});
-    auto conv = track_test::convert(render(bg, s, 3, unsigned(f + 700)), PixelFormat::BGR);
-    const auto& res = det.detect(conv.view);
-    if (f < 26) continue;
-    const bool at_knee =
-        res[1].visible && std::hypot(res[1].x - (x + 1.2), res[1].y - (y + 50.3)) < 2;
-    EXPECT_TRUE(at_knee) << "frame " << f;
-    knee_found += at_knee;
-  }
-  EXPECT_EQ(knee_found, 14);
 }
