@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
+#include <string_view>
 
 #include "base/error.hpp"
 #include "core/capture_scene.hpp"
@@ -59,6 +60,14 @@ int named_right(const Registration& reg, const Layout& layout, const std::vector
     if (m.visible && std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3) ++right;
   }
   return right;
+}
+
+// The kept track the naming gave `name` (each layout name is given to one track at most), or
+// nullptr.
+const ClipTrack* kept_named(const Registration& reg, std::string_view name) {
+  for (std::size_t k : reg.kept)
+    if (reg.tracks[k].name == name) return &reg.tracks[k];
+  return nullptr;
 }
 
 // The capture benchmark's MSR Action3D folder, or "" when it is absent.
@@ -334,10 +343,9 @@ TEST(TrackRegister, CaptureTakesHeadNeckAndShouldersNamedRight) {
     for (std::size_t i = 0; i < clip.size(); ++i) truth.push_back(take.render(i, clip[i]).frame());
     const Registration reg = register_markers(clip, &l, 0);
     for (const char* name : {"head", "neck", "l_shoulder", "r_shoulder"}) {
-      const auto it = std::find_if(reg.kept.begin(), reg.kept.end(),
-                                   [&](std::size_t k) { return reg.tracks[k].name == name; });
-      ASSERT_NE(it, reg.kept.end()) << s.name() << ": " << name << " not kept";
-      const ClipTrack& t = reg.tracks[*it];
+      const ClipTrack* kt = kept_named(reg, name);
+      ASSERT_NE(kt, nullptr) << s.name() << ": " << name << " not kept";
+      const ClipTrack& t = *kt;
       const Marker& m = truth[t.first].markers[*l.index_of(name)];
       EXPECT_LT(std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]), 3) << s.name() << ": " << name;
     }
@@ -382,10 +390,9 @@ TEST(TrackRegister, CrossedShinsAreNamedByTheLimbsBetweenTheMarkers) {
     }
     EXPECT_EQ(named_right(r.reg, l, r.truth), int(capture::kMarkerCount)) << r.take << " " << cond;
     for (const char* name : {"l_ankle", "r_ankle"}) {
-      const auto it = std::find_if(r.reg.kept.begin(), r.reg.kept.end(),
-                                   [&](std::size_t k) { return r.reg.tracks[k].name == name; });
-      ASSERT_NE(it, r.reg.kept.end()) << r.take << ": " << name << " not kept";
-      const ClipTrack& t = r.reg.tracks[*it];
+      const ClipTrack* kt = kept_named(r.reg, name);
+      ASSERT_NE(kt, nullptr) << r.take << ": " << name << " not kept";
+      const ClipTrack& t = *kt;
       const Marker& m = r.truth[t.first].markers[*l.index_of(name)];
       EXPECT_LT(std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]), 3)
           << r.take << " " << cond << ": " << name;
@@ -548,14 +555,13 @@ TEST(TrackRegister, TwinBonesAreOfAboutOneLength) {
   ASSERT_EQ(r.take, "s09-a05-a19-a18-seed1092");
   const Layout& l = capture::layout();
   for (const char* name : {"r_knee", "r_ankle", "l_knee", "l_ankle"}) {
-    bool right = false;
-    for (std::size_t k : r.reg.kept) {
-      const ClipTrack& t = r.reg.tracks[k];
-      if (t.name != name) continue;
-      const Marker& m = r.truth[t.first].markers[*l.index_of(name)];
-      right = m.visible && std::hypot(t.x0 - m.p[0], t.y0 - m.p[1]) < 3;
+    const ClipTrack* t = kept_named(r.reg, name);
+    if (!t) {
+      ADD_FAILURE() << name << " not kept";
+      continue;
     }
-    EXPECT_TRUE(right) << name;
+    const Marker& m = r.truth[t->first].markers[*l.index_of(name)];
+    EXPECT_TRUE(m.visible && std::hypot(t->x0 - m.p[0], t->y0 - m.p[1]) < 3) << name;
   }
 }
 
@@ -594,14 +600,13 @@ TEST(TrackRegister, AMarkerBesideAStillPatchOfANearHueKeepsItsOwnTrack) {
   ASSERT_EQ(r.take, "s03-a12-a02-a04-seed1035");
   const Layout& layout = capture::layout();
   for (const char* name : {"l_elbow", "r_elbow"}) {
-    bool right = false;
-    for (std::size_t k : r.reg.kept) {
-      const ClipTrack& t = r.reg.tracks[k];
-      if (t.name != name) continue;
-      // As the capture benchmark scores it: where it was first seen, seen whole or in part.
-      const capture::MarkerTruth& m = r.marks[t.first].markers[*layout.index_of(name)];
-      right = std::hypot(t.x0 - m.x, t.y0 - m.y) <= std::max(3.0, m.radius);
+    const ClipTrack* t = kept_named(r.reg, name);
+    if (!t) {
+      ADD_FAILURE() << name << " not kept";
+      continue;
     }
-    EXPECT_TRUE(right) << name;
+    // As the capture benchmark scores it: where it was first seen, seen whole or in part.
+    const capture::MarkerTruth& m = r.marks[t->first].markers[*layout.index_of(name)];
+    EXPECT_LE(std::hypot(t->x0 - m.x, t->y0 - m.y), std::max(3.0, m.radius)) << name;
   }
 }
